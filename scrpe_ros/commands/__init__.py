@@ -1,0 +1,1 @@
+"""Subcommands of the ``scrpe`` command line (see scrpe_ros.cli)."""

@@ -1,0 +1,64 @@
+"""Arguments and helpers shared by the subcommands."""
+
+import argparse
+import os
+
+from ..resources import resolve
+from ..robot import load_errors, load_robot, RobotDescription, zero_errors
+
+
+def add_robot_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('robot', metavar='ROBOT.yaml',
+                        help='robot description (a path, or a shipped name: puma600)')
+
+
+def add_errors_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--errors', metavar='ERRORS.yaml',
+                        help='error parameters in the robot file\'s units '
+                             '(default: the robot file\'s errors: key, else zero)')
+
+
+def add_cache_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--cache-dir', metavar='DIR',
+                        help='model cache directory (default $XDG_CACHE_HOME/scrpe_ros '
+                             'or ~/.cache/scrpe_ros)')
+    parser.add_argument('--no-cache', action='store_true',
+                        help='derive the model in memory; neither read nor write the cache')
+
+
+def robot_from_args(args) -> RobotDescription:
+    return load_robot(resolve(args.robot))
+
+
+def errors_from_args(args, robot: RobotDescription):
+    """SI errors (N, 5) from --errors, the robot file, or zeros."""
+    if getattr(args, 'errors', None):
+        return load_errors(resolve(args.errors, 'errors'), robot)
+    if robot.errors is not None:
+        return robot.errors
+    return zero_errors(robot)
+
+
+def write_output(text: str, path) -> None:
+    """Print, or write ``path`` through a temporary file and a rename."""
+    if not path:
+        print(text, end='')
+        return
+    tmp = f'{path}.{os.getpid()}.tmp'
+    try:
+        with open(tmp, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def parse_number(text: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f'{what}: {text!r} is not a number') from None
+    if value != value or value in (float('inf'), float('-inf')):
+        raise ValueError(f'{what}: {text!r} is not finite')
+    return value

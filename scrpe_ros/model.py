@@ -1,0 +1,249 @@
+"""The symbolic pose-error model (Vira, Gill & Tunstel 1990, Eqs. 4-16).
+
+Builders here are pure functions from a :class:`RobotDescription` to SymPy objects;
+nothing here prints, reads files or imports rclpy.
+
+Symbols
+-------
+``theta{i}`` / ``d{i}``
+    The DH joint variable of joint i (revolute: the angle, prismatic: the offset),
+    *including* the file's offset, so ``theta_i = q_i + theta_offset_i``.
+``a{i}``, ``d{i}``
+    Non-zero constant lengths stay symbols; zero lengths vanish.
+``Dtheta{i} Dd{i} Da{i} Dalpha{i} Dbeta{i}``
+    The five small error parameters of link i.
+
+Structure
+---------
+Each link contributes a differential transform deltaA_i = A_i^-1 dA_i (Eq. 10), split
+into first- and second-order parts (Eqs. 11, 12) taken at the link's nominal
+parameters (so a non-zero nominal beta is right too). deltaA_i depends on a_i, alpha_i
+and beta_i only, never on theta_i or d_i. The per-link terms of Eqs. 15-16,
+(iT_N)^-1 deltaA_i iT_N, are formed in base coordinates, W_i = 0T_i deltaA_i 0T_i^-1,
+which is the same sum conjugated by 0T_N:
+
+    dT(1) = (sum_i W_i(1)) 0T_N
+    dT(2) = (sum_i W_i(2) + sum_{i<j} W_i(1) W_j(1)) 0T_N
+
+so every per-link term is built from the short prefix products 0T_i.
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import sympy as sp
+from sympy.simplify.fu import TR10i
+
+from .robot import ERROR_KEYS, RobotDescription
+
+#: Simplification levels: none (raw structured products), fast (expanded, grouped by
+#: error monomial, compound angles: the paper's concise form), full (trigsimp of every
+#: coefficient, the paper's TRIGSIMP).
+SIMPLIFY_LEVELS = ('none', 'fast', 'full')
+DEFAULT_SIMPLIFY = 'fast'
+ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
+#: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).
+ENTRY_NAMES = tuple(f'{col}_{row}' for col in ('dn', 'do', 'da', 'dp') for row in 'xyz')
+
+
+def exact_angle(value: float) -> sp.Expr:
+    """A nominal angle in radians as SymPy: exact for multiples of 15 deg."""
+    steps = value / (math.pi / 12)
+    if abs(steps - round(steps)) < 1e-9:
+        return sp.pi * sp.Rational(int(round(steps)), 12)
+    return sp.Float(value)
+
+
+def link_transform(theta, d, a, alpha, beta) -> sp.Matrix:
+    """A_i = Rot(z,theta) Trans(0,0,d) Trans(a,0,0) Rot(x,alpha) Rot(y,beta) (Eq. 4)."""
+    ct, st = sp.cos(theta), sp.sin(theta)
+    ca, sa = sp.cos(alpha), sp.sin(alpha)
+    cb, sb = sp.cos(beta), sp.sin(beta)
+    return sp.Matrix([
+        [ct * cb - st * sa * sb, -st * ca, ct * sb + st * sa * cb, a * ct],
+        [st * cb + ct * sa * sb, ct * ca, st * sb - ct * sa * cb, a * st],
+        [-ca * sb, sa, ca * cb, d],
+        [0, 0, 0, 1]])
+
+
+def rigid_inverse(T: sp.Matrix) -> sp.Matrix:
+    """Inverse of a homogeneous rigid transform."""
+    R = T[:3, :3]
+    p = T[:3, 3]
+    Rt = R.T
+    out = sp.eye(4)
+    out[:3, :3] = Rt
+    out[:3, 3] = -Rt * p
+    return out
+
+
+_GENERIC = sp.symbols('theta_ d_ a_ alpha_ beta_')
+
+
+def differential_transforms(a, alpha, beta, errors: Sequence[sp.Symbol]
+                            ) -> Tuple[sp.Matrix, sp.Matrix]:
+    """deltaA(1), deltaA(2) of one link at nominal (a, alpha, beta) (Eqs. 8-12).
+
+    ``errors`` are the link's (Dtheta, Dd, Da, Dalpha, Dbeta). theta and d are set to
+    zero: deltaA does not depend on them.
+    """
+    m = _GENERIC
+    A = link_transform(*m)
+    nominal = {m[0]: 0, m[1]: 0, m[2]: a, m[3]: alpha, m[4]: beta}
+    A_inv = rigid_inverse(A.subs(nominal))
+    first = sp.zeros(4)
+    second = sp.zeros(4)
+    for k in range(5):
+        dk = A.diff(m[k])
+        first += dk.subs(nominal) * errors[k]
+        for h in range(5):
+            second += dk.diff(m[h]).subs(nominal) * (errors[k] * errors[h] / 2)
+    return (A_inv * first).applyfunc(sp.expand), (A_inv * second).applyfunc(sp.expand)
+
+
+def _concise_trig(expr: sp.Expr) -> sp.Expr:
+    """Cheap compound-angle form: c1*c2 - s1*s2 -> cos(theta1 + theta2)."""
+    expr = sp.expand(expr)
+    if not expr.has(sp.sin, sp.cos):
+        return expr
+    return TR10i(expr)
+
+
+def _group_by_monomial(expr: sp.Expr, errors: Sequence[sp.Symbol]):
+    """Split an expanded expression into {error monomial: coefficient}."""
+    groups: Dict[sp.Expr, List[sp.Expr]] = {}
+    for term in sp.Add.make_args(sp.expand(expr)):
+        coeff, monomial = term.as_independent(*errors, as_Add=False)
+        groups.setdefault(monomial, []).append(coeff)
+    return {mono: sp.Add(*parts) for mono, parts in groups.items()}
+
+
+def simplify_entry(expr: sp.Expr, errors: Sequence[sp.Symbol], level: str) -> sp.Expr:
+    """Simplify one dT entry at ``level`` (see SIMPLIFY_LEVELS)."""
+    if level == 'none':
+        return expr
+    groups = _group_by_monomial(expr, errors)
+    simplify = _concise_trig if level == 'fast' else sp.trigsimp
+    out = []
+    for monomial, coeff in groups.items():
+        coeff = simplify(coeff)
+        if coeff != 0:
+            out.append(coeff * monomial)
+    return sp.Add(*out)
+
+
+@dataclass
+class ErrorModel:
+    """The derived symbolic model of one robot (see the module docstring).
+
+    Matrices are 4x4 SymPy matrices; ``dT`` is dT(1) (+ dT(2) for order 2), the
+    change of 0T_N in base coordinates, columns [dn do da dp].
+    """
+
+    robot: RobotDescription
+    order: int
+    simplify: str
+    joint_symbols: Tuple[sp.Symbol, ...]
+    error_symbols: Tuple[Tuple[sp.Symbol, ...], ...]
+    length_values: Dict[sp.Symbol, float]
+    A: List[sp.Matrix]
+    T0N: sp.Matrix
+    dT1: sp.Matrix
+    dT2: Optional[sp.Matrix] = None
+    delta_A: List[Tuple[sp.Matrix, sp.Matrix]] = field(default_factory=list, repr=False)
+
+    @property
+    def dT(self) -> sp.Matrix:
+        return self.dT1 if self.dT2 is None else self.dT1 + self.dT2
+
+    @property
+    def flat_errors(self) -> Tuple[sp.Symbol, ...]:
+        return tuple(s for row in self.error_symbols for s in row)
+
+    def iTN(self, i: int) -> sp.Matrix:
+        """iT_N = A_{i+1} ... A_N (Eq. 3), i = 0..N (NT_N = I)."""
+        out = sp.eye(4)
+        for A in reversed(self.A[i:]):
+            out = (A * out).applyfunc(_concise_trig)
+        return out
+
+    def numeric_subs(self, scale: float = 1.0) -> Dict[sp.Symbol, sp.Float]:
+        """Length symbol -> value, in SI divided by ``scale`` (metres per unit)."""
+        return {s: sp.Float(v / scale, 15) for s, v in self.length_values.items()}
+
+
+def robot_symbols(robot: RobotDescription):
+    """(joint symbols, error symbols, per-joint nominal values, length values)."""
+    joint_symbols = []
+    error_symbols = []
+    nominal = []
+    lengths: Dict[sp.Symbol, float] = {}
+    for i, joint in enumerate(robot.joints, start=1):
+        error_symbols.append(tuple(sp.Symbol(f'{p}{i}') for p in ERROR_PREFIXES))
+
+        def length(value, name):
+            if value == 0:
+                return sp.Integer(0)
+            symbol = sp.Symbol(name, real=True)
+            lengths[symbol] = value
+            return symbol
+
+        a = length(joint.a, f'a{i}')
+        if joint.revolute:
+            q = sp.Symbol(f'theta{i}', real=True)
+            theta, d = q, length(joint.d, f'd{i}')
+        else:
+            q = sp.Symbol(f'd{i}', real=True)
+            theta, d = exact_angle(joint.theta), q
+        joint_symbols.append(q)
+        nominal.append((theta, d, a, exact_angle(joint.alpha), exact_angle(joint.beta)))
+    return tuple(joint_symbols), tuple(error_symbols), nominal, lengths
+
+
+def derive_error_model(robot: RobotDescription, order: int = 2,
+                       simplify: str = DEFAULT_SIMPLIFY) -> ErrorModel:
+    """Derive A_i, 0T_N and dT of ``robot`` to first or second order (Eqs. 4-16)."""
+    if order not in (1, 2):
+        raise ValueError(f'order must be 1 or 2, got {order!r}')
+    if simplify not in SIMPLIFY_LEVELS:
+        raise ValueError(f'simplify must be one of {", ".join(SIMPLIFY_LEVELS)}, '
+                         f'got {simplify!r}')
+    joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
+    A = [link_transform(*m) for m in nominal]
+    n = len(A)
+    # between[i][j] = iT_j = A_{i+1} ... A_j (Eq. 3), kept in compound-angle form.
+    between = [[None] * (n + 1) for _ in range(n + 1)]
+    for i in range(n + 1):
+        T = sp.eye(4)
+        between[i][i] = T
+        for j in range(i + 1, n + 1):
+            T = (T * A[j - 1]).applyfunc(_concise_trig)
+            between[i][j] = T
+    deltas = [differential_transforms(m[2], m[3], m[4], errs)
+              for m, errs in zip(nominal, error_symbols)]
+    T0N = between[0][n]
+    flat = [s for row in error_symbols for s in row]
+
+    def entry(e):
+        return simplify_entry(e, flat, simplify)
+
+    # Eq. 15 premultiplied by 0T_N: 0T_N (iT_N)^-1 deltaA_i iT_N = 0T_i deltaA_i iT_N.
+    dT1 = sp.zeros(4)
+    for i in range(1, n + 1):
+        dT1 += between[0][i] * deltas[i - 1][0] * between[i][n]
+    dT1 = dT1.applyfunc(entry)
+    dT2 = None
+    if order == 2:
+        # Eq. 16 premultiplied by 0T_N.
+        dT2 = sp.zeros(4)
+        for i in range(1, n + 1):
+            left = between[0][i] * deltas[i - 1][0]
+            dT2 += between[0][i] * deltas[i - 1][1] * between[i][n]
+            for j in range(i + 1, n + 1):
+                dT2 += left * between[i][j] * deltas[j - 1][0] * between[j][n]
+        dT2 = dT2.applyfunc(entry)
+    return ErrorModel(robot=robot, order=order, simplify=simplify,
+                      joint_symbols=joint_symbols, error_symbols=error_symbols,
+                      length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
+                      delta_A=deltas)

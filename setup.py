@@ -1,0 +1,42 @@
+"""Build script for the scrpe_ros ament_python package."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'scrpe_ros'
+
+
+def config_files():
+    """Every file under config/, installed under share/scrpe_ros/config/..."""
+    entries = []
+    for directory, _, files in os.walk('config'):
+        if files:
+            entries.append((os.path.join('share', PACKAGE, directory),
+                            [os.path.join(directory, f) for f in sorted(files)]))
+    return entries
+
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'benchmarks']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
+    ] + config_files(),
+    install_requires=['setuptools', 'sympy', 'numpy', 'pyyaml'],
+    zip_safe=True,
+    maintainer='scrpe_ros maintainers',
+    maintainer_email='maintainers@scrpe-ros.invalid',
+    description='Symbolic robot pose-error models, online correction for ROS 2.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'scrpe = scrpe_ros.cli:main',
+        ],
+    },
+)
