@@ -1,0 +1,139 @@
+"""Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
+
+No rclpy here. The node and bag processing hand joint names and positions to a
+:class:`PoseCorrector` and turn its :class:`Correction` into messages; because both go
+through :meth:`PoseCorrector.correct` / :meth:`PoseCorrector.correct_batch`, they
+cannot disagree.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, Optional, Sequence
+
+import numpy as np
+
+from .compiled import CompiledModel, EvaluationResult
+from .robot import RobotDescription
+
+#: Layout labels of the error-magnitude message: [position m, orientation rad].
+MAGNITUDE_LABELS = ('position_error_m', 'orientation_error_rad')
+
+
+class BadJointState(ValueError):
+    """A joint state that cannot be used; the message names the problem."""
+
+
+def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) as (x, y, z, w), w >= 0.
+
+    Shepperd's method: the largest of the four squared components is taken from the
+    diagonal, the others from off-diagonal sums, so no component loses precision.
+    """
+    R = np.asarray(R, dtype=float)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    trace = m00 + m11 + m22
+    candidates = np.stack([trace, m00, m11, m22], axis=-1)
+    pick = np.argmax(candidates, axis=-1)
+    q = np.empty(R.shape[:-2] + (4,))
+    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], \
+        R[..., 1, 0] - R[..., 0, 1]
+    s01, s02, s12 = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], \
+        R[..., 1, 2] + R[..., 2, 1]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        rw = np.sqrt(np.maximum(1.0 + trace, 0.0)) * 2
+        rx = np.sqrt(np.maximum(1.0 + m00 - m11 - m22, 0.0)) * 2
+        ry = np.sqrt(np.maximum(1.0 - m00 + m11 - m22, 0.0)) * 2
+        rz = np.sqrt(np.maximum(1.0 - m00 - m11 + m22, 0.0)) * 2
+        options = [
+            np.stack([d21 / rw, d02 / rw, d10 / rw, 0.25 * rw], axis=-1),
+            np.stack([0.25 * rx, s01 / rx, s02 / rx, d21 / rx], axis=-1),
+            np.stack([s01 / ry, 0.25 * ry, s12 / ry, d02 / ry], axis=-1),
+            np.stack([s02 / rz, s12 / rz, 0.25 * rz, d10 / rz], axis=-1)]
+    for k, option in enumerate(options):
+        mask = pick == k
+        q[mask] = option[mask]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:4] < 0, -q, q)
+
+
+@dataclass
+class Correction:
+    """What the node publishes for one joint state (SI, base frame).
+
+    ``nominal_quaternion`` / ``corrected_quaternion`` are (x, y, z, w);
+    ``magnitudes`` is [position error m, orientation error rad].
+    """
+
+    nominal_position: np.ndarray
+    nominal_quaternion: np.ndarray
+    corrected_position: np.ndarray
+    corrected_quaternion: np.ndarray
+    position_delta: np.ndarray
+    rotation_vector: np.ndarray
+    magnitudes: np.ndarray
+    result: EvaluationResult
+
+
+def correction_from_result(result: EvaluationResult) -> Correction:
+    """EvaluationResult (single or batch) -> Correction with the same leading shape."""
+    return Correction(
+        nominal_position=result.nominal[..., :3, 3],
+        nominal_quaternion=rotation_to_quaternion(result.nominal[..., :3, :3]),
+        corrected_position=result.corrected[..., :3, 3],
+        corrected_quaternion=rotation_to_quaternion(result.corrected[..., :3, :3]),
+        position_delta=result.dT[..., :3, 3],
+        rotation_vector=result.rotation_vector,
+        magnitudes=np.stack([result.position_error, result.orientation_error], axis=-1),
+        result=result)
+
+
+class PoseCorrector:
+    """Matches joint states to the robot's joints and evaluates the compiled model.
+
+    ``prefix`` is prepended to the robot file's joint names when matching (for a robot
+    whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI (N, 5).
+    """
+
+    def __init__(self, robot: RobotDescription, model: CompiledModel,
+                 errors: Optional[np.ndarray] = None, prefix: str = ''):
+        self.robot = robot
+        self.model = model
+        self.names = tuple(prefix + n for n in robot.joint_names)
+        self.errors = np.zeros((robot.dof, 5)) if errors is None else np.array(errors)
+        self._index_cache: Dict[tuple, list] = {}
+
+    def set_errors(self, errors: np.ndarray) -> None:
+        """Replace the error parameters (SI, shape (N, 5)); used from the next state."""
+        errors = np.asarray(errors, dtype=float)
+        if errors.shape != (self.robot.dof, 5):
+            raise ValueError(f'errors must have shape ({self.robot.dof}, 5)')
+        self.errors = errors.copy()
+
+    def joint_vector(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
+        """The robot's joint values (SI, model order) from a JointState's fields."""
+        if len(names) != len(positions):
+            raise BadJointState(f'{len(names)} names but {len(positions)} positions')
+        key = tuple(names)
+        index = self._index_cache.get(key)
+        if index is None:
+            lookup = {n: i for i, n in enumerate(names)}
+            missing = [n for n in self.names if n not in lookup]
+            if missing:
+                raise BadJointState('missing joint ' + ', '.join(missing))
+            index = [lookup[n] for n in self.names]
+            if len(self._index_cache) < 64:
+                self._index_cache[key] = index
+        q = [float(positions[i]) for i in index]
+        bad = [self.names[k] for k, v in enumerate(q) if not math.isfinite(v)]
+        if bad:
+            raise BadJointState('non-finite position for ' + ', '.join(bad))
+        return np.array(q)
+
+    def correct(self, q: np.ndarray) -> Correction:
+        """One configuration (SI, model order) -> Correction."""
+        return correction_from_result(self.model.evaluate(q, self.errors))
+
+    def correct_batch(self, Q: np.ndarray) -> Correction:
+        """Configurations (M, N) -> Correction with arrays of leading shape (M,)."""
+        return correction_from_result(self.model.evaluate(np.asarray(Q, float),
+                                                          self.errors))
