@@ -1,4 +1,5 @@
-"""The ``scrpe`` command line: derive, evaluate and the rest.
+"""
+The ``scrpe`` command line: derive, evaluate and the rest.
 
 Each subcommand lives in ``scrpe_ros.commands.<name>`` with ``add_parser(sub)`` and
 ``run(args)``. Bad input raises ``ValueError`` in the core; here it becomes one line

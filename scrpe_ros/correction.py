@@ -1,4 +1,5 @@
-"""Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
+"""
+Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
 
 No rclpy here. The node and bag processing hand joint names and positions to a
 :class:`PoseCorrector` and turn its :class:`Correction` into messages; because both go
@@ -24,7 +25,8 @@ class BadJointState(ValueError):
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) as (x, y, z, w), w >= 0.
+    """
+    Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) as (x, y, z, w), w >= 0.
 
     Shepperd's method: the largest of the four squared components is taken from the
     diagonal, the others from off-diagonal sums, so no component loses precision.
@@ -58,7 +60,8 @@ def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Correction:
-    """What the node publishes for one joint state (SI, base frame).
+    """
+    What the node publishes for one joint state (SI, base frame).
 
     ``nominal_quaternion`` / ``corrected_quaternion`` are (x, y, z, w);
     ``magnitudes`` is [position error m, orientation error rad].
@@ -75,7 +78,7 @@ class Correction:
 
 
 def correction_from_result(result: EvaluationResult) -> Correction:
-    """EvaluationResult (single or batch) -> Correction with the same leading shape."""
+    """Turn an EvaluationResult (single or batch) into a Correction of the same shape."""
     return Correction(
         nominal_position=result.nominal[..., :3, 3],
         nominal_quaternion=rotation_to_quaternion(result.nominal[..., :3, :3]),
@@ -88,7 +91,8 @@ def correction_from_result(result: EvaluationResult) -> Correction:
 
 
 class PoseCorrector:
-    """Matches joint states to the robot's joints and evaluates the compiled model.
+    """
+    Matches joint states to the robot's joints and evaluates the compiled model.
 
     ``prefix`` is prepended to the robot file's joint names when matching (for a robot
     whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI (N, 5).
@@ -110,7 +114,7 @@ class PoseCorrector:
         self.errors = errors.copy()
 
     def joint_vector(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
-        """The robot's joint values (SI, model order) from a JointState's fields."""
+        """Pick the robot's joint values (SI, model order) from a JointState's fields."""
         if len(names) != len(positions):
             raise BadJointState(f'{len(names)} names but {len(positions)} positions')
         key = tuple(names)
@@ -130,10 +134,10 @@ class PoseCorrector:
         return np.array(q)
 
     def correct(self, q: np.ndarray) -> Correction:
-        """One configuration (SI, model order) -> Correction."""
+        """Correct one configuration (SI, model order)."""
         return correction_from_result(self.model.evaluate(q, self.errors))
 
     def correct_batch(self, Q: np.ndarray) -> Correction:
-        """Configurations (M, N) -> Correction with arrays of leading shape (M,)."""
+        """Correct configurations (M, N): a Correction with arrays of leading shape (M,)."""
         return correction_from_result(self.model.evaluate(np.asarray(Q, float),
                                                           self.errors))

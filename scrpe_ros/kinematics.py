@@ -1,4 +1,5 @@
-"""Exact forward kinematics in NumPy: the reference that needs no trust in algebra.
+"""
+Exact forward kinematics in NumPy: the reference that needs no trust in algebra.
 
 ``exact_pose`` multiplies the perturbed link transforms A_i(m_i + Delta m_i) (Eq. 4)
 directly; the derived model must agree with it to O(eps^2) (first order) or O(eps^3)
@@ -44,7 +45,8 @@ def dh_parameters(robot: RobotDescription, q) -> np.ndarray:
 
 
 def exact_pose(robot: RobotDescription, q, errors=None) -> np.ndarray:
-    """0T_N of the robot with its links' parameters m_i + Delta m_i -> (..., 4, 4).
+    """
+    0T_N of the robot with its links' parameters m_i + Delta m_i -> (..., 4, 4).
 
     q: joint values in SI, shape (..., N); errors: SI, shape (N, 5) or (..., N, 5).
     """

@@ -7,7 +7,7 @@ _CHECKOUT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file_
 
 
 def config_dir() -> str:
-    """The installed share/scrpe_ros/config, else config/ of this checkout."""
+    """Return the installed share/scrpe_ros/config, else config/ of this checkout."""
     try:
         from ament_index_python.packages import (get_package_share_directory,
                                                  PackageNotFoundError)
@@ -21,7 +21,7 @@ def config_dir() -> str:
 
 
 def shipped_robots() -> list:
-    """Names of the robots in config/robots."""
+    """List the names of the robots in config/robots."""
     directory = os.path.join(config_dir(), 'robots')
     if not os.path.isdir(directory):
         return []
@@ -29,7 +29,7 @@ def shipped_robots() -> list:
 
 
 def resolve(name_or_path: str, kind: str = 'robots') -> str:
-    """A path as given, or the shipped file of that name (``puma600``)."""
+    """Return a path as given, or the shipped file of that name (``puma600``)."""
     if os.path.exists(name_or_path) or os.sep in name_or_path \
             or name_or_path.endswith(('.yaml', '.yml')):
         return name_or_path

@@ -1,4 +1,5 @@
-"""Robot description and error parameters, read from YAML and validated.
+"""
+Robot description and error parameters, read from YAML and validated.
 
 Everything inside the package is SI (metres, radians); the units a robot file was
 written in are kept on the description so that the command line can speak them back.
@@ -30,7 +31,8 @@ class RobotFileError(ValueError):
 
 @dataclass(frozen=True)
 class Joint:
-    """One classic DH joint/link (Eq. 4), SI units.
+    """
+    One classic DH joint/link (Eq. 4), SI units.
 
     For a revolute joint ``theta`` is the offset added to the joint variable; for a
     prismatic joint ``d`` is. ``*_exact`` hold the angles as a multiple of pi/12 when
@@ -38,7 +40,7 @@ class Joint:
     """
 
     name: str
-    type: str
+    type: str  # noqa: A003 (the schema's name)
     theta: float
     d: float
     a: float
@@ -103,12 +105,12 @@ class RobotDescription:
         return np.asarray(values, dtype=float) / self.joint_scales()
 
     def structure(self) -> dict:
-        """What the derived model depends on: a plain, JSON-ready description."""
+        """Describe what the derived model depends on, JSON-ready."""
         return {'joints': [{'type': j.type, 'theta': j.theta, 'd': j.d, 'a': j.a,
                             'alpha': j.alpha, 'beta': j.beta} for j in self.joints]}
 
     def to_yaml_dict(self) -> dict:
-        """The robot as a robot-file mapping in its own units (round-trips)."""
+        """Return the robot as a robot-file mapping in its own units (round-trips)."""
         ls, an = self.length_scale, self.angle_scale
         joints = []
         for j in self.joints:
@@ -277,11 +279,11 @@ def load_errors(path: str, robot: RobotDescription) -> np.ndarray:
     if unknown:
         raise _fail(path, '', f'unknown key {sorted(map(str, unknown))[0]!r} '
                     '(expected errors)')
-    if 'units' in data and _units(path, data['units']) != (robot.length_unit,
-                                                         robot.angle_unit):
-        raise _fail(path, 'units', 'differ from the robot file\'s '
+    robot_units = (robot.length_unit, robot.angle_unit)
+    if 'units' in data and _units(path, data['units']) != robot_units:
+        raise _fail(path, 'units', "differ from the robot file's "
                     f'({robot.length_unit}, {robot.angle_unit}); errors are '
-                    'written in the robot file\'s units')
+                    "written in the robot file's units")
     return parse_errors(path, data['errors'], robot)
 
 

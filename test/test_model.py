@@ -1,14 +1,13 @@
 """The symbolic engine against the paper's example and the exact perturbed kinematics."""
 
+from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-import sympy as sp
-
-from conftest import errors_path, robot_path
 from scrpe_ros.compiled import compile_model, evaluate_exact
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.model import derive_error_model, differential_transforms, exact_angle
 from scrpe_ros.robot import load_errors, load_robot, parse_robot
+import sympy as sp
 
 S = sp.Symbol
 

@@ -14,8 +14,8 @@ def add_robot_argument(parser: argparse.ArgumentParser) -> None:
 
 def add_errors_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--errors', metavar='ERRORS.yaml',
-                        help='error parameters in the robot file\'s units '
-                             '(default: the robot file\'s errors: key, else zero)')
+                        help="error parameters in the robot file's units "
+                             "(default: the robot file's errors: key, else zero)")
 
 
 def add_cache_arguments(parser: argparse.ArgumentParser) -> None:

@@ -13,7 +13,7 @@ from ..pipeline import compiled_model
 def add_parser(sub) -> None:
     p = sub.add_parser('evaluate', help='evaluate nominal pose, dT and corrected pose',
                        description='Evaluate the derived model at one configuration; '
-                                   'joint values and results in the robot file\'s units.')
+                                   "joint values and results in the robot file's units.")
     add_robot_argument(p)
     p.add_argument('--joints', nargs='+', required=True, metavar='V',
                    help='the N joint values (robot file units)')
@@ -26,14 +26,14 @@ def add_parser(sub) -> None:
 
 
 def to_file_units(robot, T: np.ndarray) -> list:
-    """A 4x4 in SI -> nested list with the translation in robot length units."""
+    """Convert a 4x4 in SI to a nested list with the translation in robot units."""
     out = np.array(T, dtype=float)
     out[:3, 3] /= robot.length_scale
     return out.tolist()
 
 
 def result_document(robot, result, order) -> dict:
-    """The evaluate --json object (robot file units)."""
+    """Build the evaluate --json object (robot file units)."""
     return {'robot': robot.name, 'order': order,
             'units': {'length': robot.length_unit, 'angle': robot.angle_unit},
             'nominal': to_file_units(robot, result.nominal),
