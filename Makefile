@@ -18,8 +18,16 @@ $(STAMP): requirements.txt setup.py package.xml
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# scrpe_node for $(ROBOT) with $(ERRORS) (ERRORS= for none), fed by scrpe_demo unless
+# DEMO=0; the node logs a status line a second. Ctrl-C stops both.
 run: install
-	$(BIN)/scrpe derive $(ROBOT) --order 2 --show T0N dT1
+	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; demo=; \
+	if [ "$(DEMO)" != 0 ]; then \
+		$(BIN)/scrpe_demo --ros-args -p robot:=$(ROBOT) & demo=$$!; \
+	fi; \
+	trap 'if [ -n "$$demo" ]; then kill $$demo 2>/dev/null; wait $$demo; fi' EXIT; \
+	trap : INT TERM; \
+	$(BIN)/scrpe_node --ros-args -p robot:=$(ROBOT) $(if $(ERRORS),-p errors_file:=$(ERRORS))
 
 test: install
 	$(BIN)/python -m pytest -q test

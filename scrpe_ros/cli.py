@@ -14,6 +14,14 @@ import sys
 COMMANDS = {
     'derive': 'derive',
     'evaluate': 'evaluate',
+    'interactive': 'interactive',
+    'bag': 'bag',
+    'replay': 'replay',
+    'identify': 'identify',
+    'compensate': 'compensate',
+    'sensitivity': 'sensitivity',
+    'import-ur': 'import_ur',
+    'bench': 'bench',
 }
 
 
@@ -21,17 +29,25 @@ class UsageError(ValueError):
     """Bad command-line input (exit status 2)."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command=None) -> argparse.ArgumentParser:
+    """
+    Build the parser; with ``command``, import only that subcommand's module.
+
+    (So that ``scrpe evaluate`` does not pay for SymPy or matplotlib, which other
+    subcommands import.)
+    """
     parser = argparse.ArgumentParser(
         prog='scrpe', description='Symbolic robot pose-error models (SCRPE) for ROS 2.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
-    for name, module in COMMANDS.items():
-        importlib.import_module(f'scrpe_ros.commands.{module}').add_parser(sub)
+    names = [command] if command in COMMANDS else list(COMMANDS)
+    for name in names:
+        importlib.import_module(f'scrpe_ros.commands.{COMMANDS[name]}').add_parser(sub)
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     try:
         return args.run(args) or 0

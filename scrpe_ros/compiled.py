@@ -1,4 +1,5 @@
-"""Numeric evaluation of the derived model: the one path for the numbers.
+"""
+Numeric evaluation of the derived model: the one path for the numbers.
 
 Call convention (every compiled function, written down once):
 
@@ -17,22 +18,25 @@ written by hand.
 """
 
 from dataclasses import dataclass
-from typing import Optional
+import math
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .kinematics import exact_pose
-from .robot import RobotDescription
-from .tape import compile_functions, python_source
+from .robot import ERROR_KEYS, RobotDescription
+from .tape import compile_functions, function_source, reuse_names, split_stages, \
+    TapeBuilder
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
 #: small enough to keep the temporaries in cache.
-CHUNK = 16384
+CHUNK = 4096
 
 
 @dataclass
 class EvaluationResult:
-    """One evaluation (arrays carry a leading batch axis when evaluated in batch).
+    """
+    One evaluation (arrays carry a leading batch axis when evaluated in batch).
 
     Lengths in metres, angles in radians. ``corrected`` is nominal + dT with its
     rotation re-orthonormalised; ``rotation_vector`` is the orientation error of the
@@ -52,7 +56,7 @@ class EvaluationResult:
 
 
 def orthonormalize(M: np.ndarray, steps: int = 3) -> np.ndarray:
-    """Nearest rotation to near-orthogonal 3x3 matrices (Newton-Schulz polar steps)."""
+    """Return the nearest rotations to near-orthogonal 3x3s (Newton-Schulz steps)."""
     X = M
     eye3 = np.eye(3)
     for _ in range(steps):
@@ -95,18 +99,88 @@ def finish(nominal: np.ndarray, actual: np.ndarray,
                             rotation_vector=rotvec)
 
 
-def _prologue(robot: RobotDescription, joint_names, error_names, vector: bool):
+def _prologue(robot: RobotDescription, joint_names):
     lines = []
     for i, (joint, name) in enumerate(zip(robot.joints, joint_names)):
         offset = joint.theta if joint.revolute else joint.d
         lines.append(f'{name} = q[{i}] + {float(offset)!r}')
-    for k, name in enumerate(error_names):
-        lines.append(f'{name} = e[{k}]')
     return lines
 
 
+class _Lib:
+    """The few functions :func:`finish_components` needs, for floats or arrays."""
+
+    def __init__(self, vector: bool):
+        self.sqrt = np.sqrt if vector else math.sqrt
+        self.atan2 = np.arctan2 if vector else math.atan2
+        self.vector = vector
+
+    def ratio(self, angle, s):
+        """Return angle / s, and 1 where s is 0 (the rotation vector's factor)."""
+        if self.vector:
+            with np.errstate(invalid='ignore', divide='ignore'):
+                return np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
+        return angle / s if s > 1e-300 else 1.0
+
+
+_SCALAR, _VECTOR = _Lib(False), _Lib(True)
+
+
+def finish_components(T, D, lib: _Lib = _SCALAR, steps: int = 3):
+    """
+    Finish an evaluation: corrected pose and magnitudes from T and dT top rows.
+
+    The same arithmetic as :func:`finish` (``steps`` Newton-Schulz polar steps, then
+    the rotation vector of corrected R times nominal R^T), written on components so
+    that one configuration runs on floats and a batch on 1-D arrays, with the same
+    numbers. Returns (corrected top rows (12), rotation vector (3), position error,
+    orientation error).
+    """
+    x = [T[0] + D[0], T[1] + D[1], T[2] + D[2], T[4] + D[4], T[5] + D[5], T[6] + D[6],
+         T[8] + D[8], T[9] + D[9], T[10] + D[10]]
+    for _ in range(steps):
+        x00, x01, x02, x10, x11, x12, x20, x21, x22 = x
+        y00 = 1.5 - 0.5 * (x00 * x00 + x10 * x10 + x20 * x20)
+        y11 = 1.5 - 0.5 * (x01 * x01 + x11 * x11 + x21 * x21)
+        y22 = 1.5 - 0.5 * (x02 * x02 + x12 * x12 + x22 * x22)
+        y01 = -0.5 * (x00 * x01 + x10 * x11 + x20 * x21)
+        y02 = -0.5 * (x00 * x02 + x10 * x12 + x20 * x22)
+        y12 = -0.5 * (x01 * x02 + x11 * x12 + x21 * x22)
+        x = [x00 * y00 + x01 * y01 + x02 * y02, x00 * y01 + x01 * y11 + x02 * y12,
+             x00 * y02 + x01 * y12 + x02 * y22,
+             x10 * y00 + x11 * y01 + x12 * y02, x10 * y01 + x11 * y11 + x12 * y12,
+             x10 * y02 + x11 * y12 + x12 * y22,
+             x20 * y00 + x21 * y01 + x22 * y02, x20 * y01 + x21 * y11 + x22 * y12,
+             x20 * y02 + x21 * y12 + x22 * y22]
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = x
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (T[0], T[1], T[2], T[4], T[5], T[6],
+                                                   T[8], T[9], T[10])
+    # relative = corrected R @ nominal R^T: rel[i][j] = row i of C . row j of R.
+    rel01 = c00 * r10 + c01 * r11 + c02 * r12
+    rel02 = c00 * r20 + c01 * r21 + c02 * r22
+    rel10 = c10 * r00 + c11 * r01 + c12 * r02
+    rel12 = c10 * r20 + c11 * r21 + c12 * r22
+    rel20 = c20 * r00 + c21 * r01 + c22 * r02
+    rel21 = c20 * r10 + c21 * r11 + c22 * r12
+    trace = ((c00 * r00 + c01 * r01 + c02 * r02) + (c10 * r10 + c11 * r11 + c12 * r12)
+             + (c20 * r20 + c21 * r21 + c22 * r22))
+    v0, v1, v2 = 0.5 * (rel21 - rel12), 0.5 * (rel02 - rel20), 0.5 * (rel10 - rel01)
+    s = lib.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    factor = lib.ratio(lib.atan2(s, 0.5 * (trace - 1.0)), s)
+    w0, w1, w2 = v0 * factor, v1 * factor, v2 * factor
+    corrected = [c00, c01, c02, T[3] + D[3], c10, c11, c12, T[7] + D[7],
+                 c20, c21, c22, T[11] + D[11]]
+    return (corrected, (w0, w1, w2), lib.sqrt(D[3] * D[3] + D[7] * D[7] + D[11] * D[11]),
+            lib.sqrt(w0 * w0 + w1 * w1 + w2 * w2))
+
+
 class CompiledModel:
-    """The derived model of one robot, compiled from its tape (see module docstring)."""
+    """
+    The derived model of one robot, compiled from its tape (see module docstring).
+
+    The tape's temporaries that depend on the error parameters only are computed
+    once per error vector and reused while the errors stay the same.
+    """
 
     def __init__(self, robot: RobotDescription, order: int, tape: dict,
                  joint_names, error_names):
@@ -115,58 +189,114 @@ class CompiledModel:
         self.tape = tape
         self.joint_names = tuple(joint_names)
         self.error_names = tuple(error_names)
-        sources = {
-            'scalar': python_source(tape, 'scalar',
-                                    _prologue(robot, joint_names, error_names, False)),
-            'vector': python_source(tape, 'vector',
-                                    _prologue(robot, joint_names, error_names, True),
-                                    vector=True)}
-        functions = compile_functions(sources)
+        early, late, exported = split_stages(tape, self.error_names)
+        unpack = [', '.join(exported) + ', = s'] if exported else []
+        error_lines = [f'{name} = e[{k}]' for k, name in enumerate(self.error_names)]
+        prologue = _prologue(robot, joint_names) + unpack
+        returns = [['s', name] for name in exported]
+        late, outputs = reuse_names(late, tape['outputs'])
+        functions = compile_functions({
+            'early': function_source('early', 'e', error_lines, early, returns),
+            'scalar': function_source('scalar', 'q, s', prologue, late, outputs),
+            'vector': function_source('vector', 'q, s', prologue, late, outputs,
+                                      vector=True)})
+        self._early = functions['early']
         self._scalar = functions['scalar']
         self._vector = functions['vector']
+        self._last_errors = None
+        self._last_stage = None
+        self._zero = (0.0,) * (5 * robot.dof)
 
-    def _errors(self, errors) -> list:
+    def _stage(self, errors):
+        """Return the error-only part of the tape for ``errors`` (validated, cached)."""
         if errors is None:
-            return [0.0] * (5 * self.robot.dof)
-        errors = np.asarray(errors, dtype=float)
-        if errors.shape != (self.robot.dof, 5):
-            raise ValueError(f'errors must have shape ({self.robot.dof}, 5), '
-                             f'got {errors.shape}')
-        return errors.ravel().tolist()
+            key = self._zero
+        else:
+            if not isinstance(errors, np.ndarray):
+                errors = np.asarray(errors, dtype=float)
+            if errors.shape != (self.robot.dof, 5):
+                raise ValueError(f'errors must have shape ({self.robot.dof}, 5), '
+                                 f'got {errors.shape}')
+            key = tuple(errors.ravel().tolist())
+        if key != self._last_errors:
+            self._last_stage = self._early(key)
+            self._last_errors = key
+        return self._last_stage
 
     def raw(self, q, errors=None):
         """T, dT top rows for one configuration, as two flat 12-tuples (row-major)."""
-        out = self._scalar(q, self._errors(errors))
+        out = self._scalar(q, self._stage(errors))
         return out[:12], out[12:]
 
-    def pose_and_delta(self, q, errors=None):
-        """(T, dT) with shape (..., 4, 4) for q of shape (N,) or (M, N)."""
+    def _joints(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.shape[-1:] != (self.robot.dof,) or q.ndim > 2:
             raise ValueError(f'joint values must have shape (N,) or (M, N) with '
                              f'N = {self.robot.dof}, got {q.shape}')
-        e = self._errors(errors)
-        if q.ndim == 1:
-            out = np.array(self._scalar(q.tolist(), e))
-            return homogeneous(out[:12].reshape(3, 4), 1.0), homogeneous(
-                out[12:].reshape(3, 4), 0.0)
-        T = np.empty((q.shape[0], 24))
+        return q
+
+    def _rows(self, q: np.ndarray, stage, finished: bool) -> np.ndarray:
+        """
+        Batch (M, N) -> (M, 32) T and dT as flat 4x4s, + (M, 21) finish columns.
+
+        Chunks of CHUNK configurations go through the vectorised tape (arrays of
+        CHUNK values, a working set that stays in cache), then one cheap transpose.
+        """
+        zero, one = np.zeros(q.shape[0]), np.ones(q.shape[0])
+        out = np.empty((q.shape[0], 53 if finished else 32))
         for start in range(0, q.shape[0], CHUNK):
-            block = np.ascontiguousarray(q[start:start + CHUNK].T)
-            for k, column in enumerate(self._vector(block, e)):
-                T[start:start + CHUNK, k] = column
-        return (homogeneous(T[:, :12].reshape(-1, 3, 4), 1.0),
-                homogeneous(T[:, 12:].reshape(-1, 3, 4), 0.0))
+            stop = min(start + CHUNK, q.shape[0])
+            z, o = zero[start:stop], one[start:stop]
+            columns = self._vector(np.ascontiguousarray(q[start:stop].T), stage)
+            T, D = columns[:12], columns[12:]
+            rows = list(T) + [z, z, z, o] + list(D) + [z, z, z, z]
+            if finished:
+                corrected, rotvec, position, orientation = finish_components(T, D,
+                                                                             _VECTOR)
+                rows += list(corrected) + [z, z, z, o] + list(rotvec)
+                rows += [position, orientation]
+            block = np.empty((len(rows), stop - start))
+            for k, row in enumerate(rows):
+                block[k] = row
+            out[start:stop] = block.T
+        return out
+
+    def pose_and_delta(self, q, errors=None):
+        """(T, dT) with shape (..., 4, 4) for q of shape (N,) or (M, N)."""
+        q = self._joints(q)
+        stage = self._stage(errors)
+        if q.ndim == 1:
+            out = self._scalar(q.tolist(), stage)
+            return (np.array(out[:12] + (0.0, 0.0, 0.0, 1.0)).reshape(4, 4),
+                    np.array(out[12:] + (0.0, 0.0, 0.0, 0.0)).reshape(4, 4))
+        out = self._rows(q, stage, False)
+        return out[:, :16].reshape(-1, 4, 4), out[:, 16:].reshape(-1, 4, 4)
 
     def evaluate(self, q, errors=None) -> EvaluationResult:
         """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
-        nominal, delta = self.pose_and_delta(q, errors)
-        return finish(nominal, nominal + delta)
+        q = self._joints(q)
+        stage = self._stage(errors)
+        if q.ndim == 1:
+            out = self._scalar(q.tolist(), stage)
+            T, D = out[:12], out[12:]
+            corrected, rotvec, position, orientation = finish_components(T, D)
+            return EvaluationResult(
+                nominal=np.array(T + (0.0, 0.0, 0.0, 1.0)).reshape(4, 4),
+                dT=np.array(D + (0.0, 0.0, 0.0, 0.0)).reshape(4, 4),
+                corrected=np.array(corrected + [0.0, 0.0, 0.0, 1.0]).reshape(4, 4),
+                position_error=np.float64(position),
+                orientation_error=np.float64(orientation),
+                rotation_vector=np.array(rotvec))
+        out = self._rows(q, stage, True)
+        return EvaluationResult(
+            nominal=out[:, :16].reshape(-1, 4, 4), dT=out[:, 16:32].reshape(-1, 4, 4),
+            corrected=out[:, 32:48].reshape(-1, 4, 4), rotation_vector=out[:, 48:51],
+            position_error=out[:, 51], orientation_error=out[:, 52])
 
 
 def evaluate_exact(robot: RobotDescription, q, errors: Optional[np.ndarray] = None
                    ) -> EvaluationResult:
-    """The reference: exact perturbed forward kinematics, same result type."""
+    """Evaluate the reference: exact perturbed forward kinematics, same result type."""
     q = np.asarray(q, dtype=float)
     return finish(exact_pose(robot, q), exact_pose(robot, q, errors),
                   reorthonormalize=False)
@@ -175,10 +305,171 @@ def evaluate_exact(robot: RobotDescription, q, errors: Optional[np.ndarray] = No
 def compile_model(model, simplify_outputs: bool = False) -> CompiledModel:
     """Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers)."""
     from .tape import make_tape
-    subs = model.numeric_subs()
-    outputs = [model.T0N[r, c].subs(subs) for r in range(3) for c in range(4)]
-    outputs += [model.dT[r, c].subs(subs) for r in range(3) for c in range(4)]
+    outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
+    outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
     joint_names = [s.name for s in model.joint_symbols]
     error_names = [s.name for s in model.flat_errors]
-    tape = make_tape(outputs, joint_names + error_names)
+    tape = make_tape(outputs, joint_names + error_names, model.numeric_subs())
     return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
+
+
+def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
+    """Return the tape's input names as the symbolic model spells them (theta1, Dd2)."""
+    joints = [f'theta{i}' if j.revolute else f'd{i}'
+              for i, j in enumerate(robot.joints, start=1)]
+    errors = [f'D{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
+    return joints, errors
+
+
+def _snap(value: float) -> float:
+    """Exact 0 and +-1 for cos/sin of right angles, so the builder can fold them."""
+    for exact in (0.0, 1.0, -1.0):
+        if abs(value - exact) < 1e-14:
+            return exact
+    return float(value)
+
+
+def _rx_ry(alpha: float, beta: float) -> np.ndarray:
+    ca, sa = _snap(math.cos(alpha)), _snap(math.sin(alpha))
+    cb, sb = _snap(math.cos(beta)), _snap(math.sin(beta))
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
+    return rx @ ry, ry
+
+
+def error_twists(a: float, alpha: float, beta: float) -> np.ndarray:
+    """
+    Return the unit twists (omega, v) of the five errors in link frame i, (5, 6).
+
+    A_i(m + Dm) = A_i exp(sum_k u_k Dm_k + 1/2 sum_{k<h} [u_k, u_h] Dm_k Dm_h + ...):
+    each elementary factor of Eq. 4 moved to the right of the link transform
+    (u = Ad(G^-1) of its axis, G the factors to its right). To second order
+    deltaA_i(1) = X1^ and deltaA_i(2) = X2^ + X1^2 / 2 (Eqs. 11, 12).
+    """
+    C, ry = _rx_ry(alpha, beta)
+    z = np.array([0.0, 0.0, 1.0])
+    # Ad(G^-1)(w, v) = (R^T w, R^T (v - p x w)); for theta, G = Tz(d) Tx(a) C.
+    return np.array([
+        np.concatenate([C.T @ z, C.T @ (-np.cross([a, 0.0, 0.0], z))]),
+        np.concatenate([np.zeros(3), C.T @ z]),
+        np.concatenate([np.zeros(3), C.T @ np.array([1.0, 0.0, 0.0])]),
+        np.concatenate([ry.T @ np.array([1.0, 0.0, 0.0]), np.zeros(3)]),
+        np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])])
+
+
+def bracket(x: Sequence[float], y: Sequence[float]) -> np.ndarray:
+    """Return the Lie bracket of twists (omega, v): (w1 x w2, w1 x v2 - w2 x v1)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    return np.concatenate([np.cross(x[:3], y[:3]),
+                           np.cross(x[:3], y[3:]) - np.cross(y[:3], x[3:])])
+
+
+def _cross(b: TapeBuilder, x, y):
+    return [b.lin([(1.0, b.mul(x[1], y[2])), (-1.0, b.mul(x[2], y[1]))]),
+            b.lin([(1.0, b.mul(x[2], y[0])), (-1.0, b.mul(x[0], y[2]))]),
+            b.lin([(1.0, b.mul(x[0], y[1])), (-1.0, b.mul(x[1], y[0]))])]
+
+
+def _matvec(b: TapeBuilder, M: np.ndarray, x):
+    return [b.lin([(float(M[r, c]), x[c]) for c in range(3)]) for r in range(3)]
+
+
+def structured_tape(robot: RobotDescription, order: int = 2) -> dict:
+    """
+    Build the tape of 0T_N and dT (Eqs. 13-16) link by link, without SymPy.
+
+    Same model as :func:`~scrpe_ros.model.derive_error_model` (equal to rounding; the
+    tests compare them), organised as twists: with W_i = 0T_i deltaA_i 0T_i^-1,
+    dT(1) + dT(2) = (S + K + S^2 / 2) 0T_N where S = sum_i X1_i and
+    K = sum_i X2_i + 1/2 sum_{i<j} [X1_i, X1_j], all carried in the current link's
+    frame (Ad(A_i^-1) per link) and applied in the tool frame at the end.
+    """
+    if order not in (1, 2):
+        raise ValueError(f'order must be 1 or 2, got {order!r}')
+    joint_names, error_names = model_names(robot)
+    b = TapeBuilder(joint_names + error_names)
+    R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    p = [0.0, 0.0, 0.0]
+    S = [0.0] * 6
+    K = [0.0] * 6
+    for i, joint in enumerate(robot.joints):
+        if joint.revolute:
+            ct, st = b.function('cos', joint_names[i]), b.function('sin', joint_names[i])
+            d = _snap(joint.d) if joint.d == 0 else float(joint.d)
+        else:
+            ct, st = _snap(math.cos(joint.theta)), _snap(math.sin(joint.theta))
+            d = joint_names[i]
+        a = float(joint.a)
+        C, _ = _rx_ry(joint.alpha, joint.beta)
+        # Forward kinematics: 0T_i = 0T_{i-1} Rz(theta) Tz(d) Tx(a) Rx(alpha) Ry(beta).
+        cols = [[R[r][k] for r in range(3)] for k in range(3)]
+        m0 = [b.dot([ct, st], [cols[0][r], cols[1][r]]) for r in range(3)]
+        m1 = [b.dot([b.lin([(-1.0, st)]), ct], [cols[0][r], cols[1][r]])
+              for r in range(3)]
+        m = [m0, m1, cols[2]]
+        p = [b.add(p[r], b.lin([(a, m0[r])]), b.mul(d, cols[2][r])) for r in range(3)]
+        R = [[b.lin([(float(C[j, k]), m[j][r]) for j in range(3)]) for k in range(3)]
+             for r in range(3)]
+
+        def to_link(twist):
+            """Ad(A_i^-1) twist: (C^T Rz^T w, C^T (Rz^T v - (a, 0, d) x Rz^T w))."""
+            w, v = twist[:3], twist[3:]
+            if all(isinstance(x, float) and x == 0.0 for x in twist):
+                return [0.0] * 6
+            wz = [b.dot([ct, st], w[:2]), b.dot([b.lin([(-1.0, st)]), ct], w[:2]), w[2]]
+            vz = [b.dot([ct, st], v[:2]), b.dot([b.lin([(-1.0, st)]), ct], v[:2]), v[2]]
+            arm = _cross(b, [a, 0.0, d], wz)
+            vz = [b.sub(vz[r], arm[r]) for r in range(3)]
+            return _matvec(b, C.T, wz) + _matvec(b, C.T, vz)
+
+        errs = error_names[5 * i:5 * i + 5]
+        units = error_twists(a, joint.alpha, joint.beta)
+        X1 = [b.lin([(_snap(units[k, c]), errs[k]) for k in range(5)]) for c in range(6)]
+        S = to_link(S)
+        if order == 2:
+            K = to_link(K)
+            terms = [[] for _ in range(6)]
+            for k in range(5):
+                for h in range(k + 1, 5):
+                    coefficient = 0.5 * bracket(units[k], units[h])
+                    if np.any(np.abs(coefficient) > 1e-15):
+                        product = b.mul(errs[k], errs[h])
+                        for c in range(6):
+                            terms[c].append((_snap(coefficient[c]), product))
+            half = [b.lin([(0.5 * _snap(units[k, c]), errs[k]) for k in range(5)])
+                    for c in range(6)]
+            commutator = (_cross(b, S[:3], half[:3])
+                          + [b.add(x, y) for x, y in zip(_cross(b, S[:3], half[3:]),
+                                                         _cross(b, S[3:], half[:3]))])
+            K = [b.add(K[c], b.lin(terms[c]), commutator[c]) for c in range(6)]
+        S = [b.add(S[c], X1[c]) for c in range(6)]
+    w, v = S[:3], S[3:]
+    # Delta^ = [[Mr, mt], [0, 0]] in the tool frame; dT = 0T_N Delta^.
+    if order == 2:
+        spin = [b.add(w[c], K[c]) for c in range(3)]
+        square = [[b.lin([(0.5, b.mul(w[r], w[c]))]) for c in range(3)] for r in range(3)]
+        for r in range(3):
+            others = [w[c] for c in range(3) if c != r]
+            square[r][r] = b.lin([(-0.5, b.mul(x, x)) for x in others])
+        wv = _cross(b, w, v)
+        mt = [b.lin([(1.0, v[c]), (1.0, K[3 + c]), (0.5, wv[c])]) for c in range(3)]
+    else:
+        spin = w
+        square = [[0.0] * 3 for _ in range(3)]
+        mt = v
+    hat = [[0.0, b.lin([(-1.0, spin[2])]), spin[1]],
+           [spin[2], 0.0, b.lin([(-1.0, spin[0])])],
+           [b.lin([(-1.0, spin[1])]), spin[0], 0.0]]
+    Mr = [[b.add(hat[r][c], square[r][c]) for c in range(3)] for r in range(3)]
+    dR = [[b.dot(R[r], [Mr[k][c] for k in range(3)]) for c in range(3)] for r in range(3)]
+    dp = [b.dot(R[r], mt) for r in range(3)]
+    outputs = [x for r in range(3) for x in R[r] + [p[r]]]
+    outputs += [x for r in range(3) for x in dR[r] + [dp[r]]]
+    return b.tape(outputs)
+
+
+def structured_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
+    """Compile the model from :func:`structured_tape` (no SymPy needed)."""
+    joint_names, error_names = model_names(robot)
+    return CompiledModel(robot, order, structured_tape(robot, order), joint_names,
+                         error_names)

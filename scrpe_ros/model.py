@@ -1,4 +1,5 @@
-"""The symbolic pose-error model (Vira, Gill & Tunstel 1990, Eqs. 4-16).
+"""
+The symbolic pose-error model (Vira, Gill & Tunstel 1990, Eqs. 4-16).
 
 Builders here are pure functions from a :class:`RobotDescription` to SymPy objects;
 nothing here prints, reads files or imports rclpy.
@@ -26,12 +27,19 @@ which is the same sum conjugated by 0T_N:
     dT(2) = (sum_i W_i(2) + sum_{i<j} W_i(1) W_j(1)) 0T_N
 
 so every per-link term is built from the short prefix products 0T_i.
+
+Speed: at the default 'fast' level the products are formed and expanded in SymEngine
+as polynomials in c_i = cos(theta_i), s_i = sin(theta_i), and the terms are then
+combined pairwise by the sum formulas into compound angles (:func:`concise_entries`,
+what SymPy's TR10i does, on a polynomial representation) before they become SymPy
+expressions; 'none' and 'full' stay in SymPy throughout.
 """
 
 from dataclasses import dataclass, field
 import math
 from typing import Dict, List, Optional, Sequence, Tuple
 
+import symengine as se
 import sympy as sp
 from sympy.simplify.fu import TR10i
 
@@ -48,7 +56,7 @@ ENTRY_NAMES = tuple(f'{col}_{row}' for col in ('dn', 'do', 'da', 'dp') for row i
 
 
 def exact_angle(value: float) -> sp.Expr:
-    """A nominal angle in radians as SymPy: exact for multiples of 15 deg."""
+    """Return a nominal angle in radians as SymPy: exact for multiples of 15 deg."""
     steps = value / (math.pi / 12)
     if abs(steps - round(steps)) < 1e-9:
         return sp.pi * sp.Rational(int(round(steps)), 12)
@@ -83,23 +91,33 @@ _GENERIC = sp.symbols('theta_ d_ a_ alpha_ beta_')
 
 def differential_transforms(a, alpha, beta, errors: Sequence[sp.Symbol]
                             ) -> Tuple[sp.Matrix, sp.Matrix]:
-    """deltaA(1), deltaA(2) of one link at nominal (a, alpha, beta) (Eqs. 8-12).
+    """
+    deltaA(1), deltaA(2) of one link at nominal (a, alpha, beta) (Eqs. 8-12).
 
     ``errors`` are the link's (Dtheta, Dd, Da, Dalpha, Dbeta). theta and d are set to
-    zero: deltaA does not depend on them.
+    zero: deltaA does not depend on them. (The derivatives and products are done in
+    SymEngine, the result is SymPy.)
     """
-    m = _GENERIC
-    A = link_transform(*m)
-    nominal = {m[0]: 0, m[1]: 0, m[2]: a, m[3]: alpha, m[4]: beta}
-    A_inv = rigid_inverse(A.subs(nominal))
-    first = sp.zeros(4)
-    second = sp.zeros(4)
+    m = [se.sympify(x) for x in _GENERIC]
+    A = se.DenseMatrix(link_transform(*_GENERIC).tolist())
+    nominal = {m[0]: 0, m[1]: 0, m[2]: se.sympify(a), m[3]: se.sympify(alpha),
+               m[4]: se.sympify(beta)}
+    A_inv = se.DenseMatrix(rigid_inverse(link_transform(0, 0, a, alpha, beta)).tolist())
+    errs = [se.sympify(e) for e in errors]
+    first = se.zeros(4, 4)
+    second = se.zeros(4, 4)
     for k in range(5):
         dk = A.diff(m[k])
-        first += dk.subs(nominal) * errors[k]
+        first += dk.subs(nominal) * errs[k]
         for h in range(5):
-            second += dk.diff(m[h]).subs(nominal) * (errors[k] * errors[h] / 2)
-    return (A_inv * first).applyfunc(sp.expand), (A_inv * second).applyfunc(sp.expand)
+            second += dk.diff(m[h]).subs(nominal) * (errs[k] * errs[h] / 2)
+    # SymEngine drops assumptions: give the caller's symbols back.
+    symbols = set().union(*(sp.sympify(x).free_symbols for x in (a, alpha, beta)))
+    symbols |= set(errors)
+    real = {sp.Symbol(s.name): s for s in symbols if s != sp.Symbol(s.name)}
+    return tuple(sp.Matrix(4, 4, [sp.sympify(x).xreplace(real)
+                                  for x in (A_inv * M).expand()])
+                 for M in (first, second))
 
 
 def _concise_trig(expr: sp.Expr) -> sp.Expr:
@@ -133,9 +151,238 @@ def simplify_entry(expr: sp.Expr, errors: Sequence[sp.Symbol], level: str) -> sp
     return sp.Add(*out)
 
 
+def _factor_kind(f, trig: Dict[str, Tuple[str, int]], n: int):
+    """Classify one factor of a term: ('number', f), ('trig', [...]) or ('rest', x)."""
+    if not f.free_symbols:
+        return 'number', f
+    base, power = f.args if isinstance(f, se.Pow) else (f, se.Integer(1))
+    name = str(base)
+    if name in trig:
+        kind, index = trig[name]
+        angle = tuple(1 if k == index else 0 for k in range(n))
+        return 'trig', [(kind, angle)] * int(power)
+    return 'rest', (name, int(power))
+
+
+def _trig_terms(expr, trig: Dict[str, Tuple[str, int]], n: int,
+                kinds: Dict[object, tuple]) -> Dict[tuple, object]:
+    """
+    Split an expanded SymEngine polynomial into {(trig, other factors): coeff}.
+
+    Trig factors are (kind, angle) with kind 'c' or 's' and the angle an integer
+    vector over the joint variables; other factors are (name, power) pairs.
+    ``kinds`` caches the classification of factors across calls.
+    """
+    terms: Dict[tuple, object] = {}
+    for term in (expr.args if isinstance(expr, se.Add) else (expr,)):
+        coefficient = se.Integer(1)
+        factors: List[Tuple[str, tuple]] = []
+        rest: List[Tuple[str, int]] = []
+        for f in (term.args if isinstance(term, se.Mul) else (term,)):
+            kind = kinds.get(f)
+            if kind is None:
+                kind = kinds[f] = _factor_kind(f, trig, n)
+            if kind[0] == 'number':
+                coefficient = coefficient * f
+            elif kind[0] == 'trig':
+                factors += kind[1]
+            else:
+                rest.append(kind[1])
+        _add_term(terms, tuple(sorted(factors)), tuple(sorted(rest)), coefficient)
+    return terms
+
+
+def _add_term(terms, factors, rest, coefficient):
+    """terms[factors, rest] += coefficient, normalising cos/sin of 0 and of -angle."""
+    normal = []
+    for kind, angle in factors:
+        first = next((x for x in angle if x != 0), 0)
+        if first == 0:
+            if kind == 's':
+                return
+            continue
+        if first < 0:
+            angle = tuple(-x for x in angle)
+            if kind == 's':
+                coefficient = -coefficient
+        normal.append((kind, angle))
+    key = (tuple(sorted(normal)), rest)
+    total = terms.get(key, 0) + coefficient
+    if total == 0:
+        terms.pop(key, None)
+        return None
+    terms[key] = total
+    return key
+
+
+def _partner(terms, factors, rest, k):
+    """
+    Find a term that combines with (factors, rest, k), and the combined factor.
+
+    c(A)c(B) k_c + s(A)s(B) k_s = k_c c(A+B) if k_s = -k_c, k_c c(A-B) if k_s = k_c;
+    s(A)c(B) k_1 + c(A)s(B) k_2 = k_1 s(A+B) if k_2 = k_1, k_1 s(A-B) if k_2 = -k_1.
+    Returns (partner key, remaining factors, new factor, coefficient) or None.
+    """
+    count = len(factors)
+    for p in range(count):
+        for q in range(count):
+            (kp, A), (kq, B) = factors[p], factors[q]
+            if p == q or (kp == kq and p > q) or (kp, kq) == ('c', 's'):
+                continue
+            swap = {'c': 's', 's': 'c'}
+            others = [f for i, f in enumerate(factors) if i not in (p, q)]
+            if kp == kq:
+                partner = tuple(sorted(others + [(swap[kp], A), (swap[kq], B)]))
+            else:
+                partner = tuple(sorted(others + [('c', A), ('s', B)]))
+            if partner == factors:
+                continue
+            other = terms.get((partner, rest))
+            if other is None:
+                continue
+            if kp == kq:
+                base, partner_k = (k, other) if kp == 'c' else (other, k)
+                if partner_k == -base:
+                    return partner, others, ('c', _plus(A, B, 1)), base
+                if partner_k == base:
+                    return partner, others, ('c', _plus(A, B, -1)), base
+            else:
+                if other == k:
+                    return partner, others, ('s', _plus(A, B, 1)), k
+                if other == -k:
+                    return partner, others, ('s', _plus(A, B, -1)), k
+    return None
+
+
+def _plus(A, B, sign):
+    return tuple(x + sign * y for x, y in zip(A, B))
+
+
+def _combine(terms) -> None:
+    """Apply the sum formulas until no pair of terms combines (compound angles)."""
+    queue = list(terms)
+    while queue:
+        key = queue.pop()
+        k = terms.get(key)
+        if k is None:
+            continue
+        factors, rest = key
+        found = _partner(terms, factors, rest, k)
+        if found is None:
+            continue
+        partner, others, factor, coefficient = found
+        del terms[key]
+        del terms[(partner, rest)]
+        new = _add_term(terms, tuple(others + [factor]), rest, coefficient)
+        if new is not None:
+            queue.append(new)
+
+
+def concise_entries(exprs, joint_symbols, errors, symbols) -> List[sp.Expr]:
+    """
+    Turn SymEngine polynomials in c_i, s_i into SymPy compound-angle form (fast).
+
+    Expanded, then combined pairwise by the sum formulas (what TR10i does, on a
+    polynomial representation) and grouped by error monomial as the paper prints it.
+    """
+    n = len(joint_symbols)
+    trig = {}
+    for i in range(n):
+        trig[f'_c{i}'] = ('c', i)
+        trig[f'_s{i}'] = ('s', i)
+    named = {s.name: s for s in list(symbols) + list(errors)}
+    error_names = {s.name for s in errors}
+    # SymPy objects made once: trig factors, numbers, symbol powers.
+    factor_cache: Dict[tuple, sp.Expr] = {}
+    number_cache: Dict[object, sp.Expr] = {}
+    power_cache: Dict[tuple, sp.Expr] = {}
+
+    def trig_factor(factor):
+        value = factor_cache.get(factor)
+        if value is None:
+            kind, angle = factor
+            argument = sp.Add(*[c * joint_symbols[i] for i, c in enumerate(angle) if c])
+            value = sp.cos(argument) if kind == 'c' else sp.sin(argument)
+            factor_cache[factor] = value
+        return value
+
+    def number(k):
+        value = number_cache.get(k)
+        if value is None:
+            value = number_cache[k] = sp.sympify(k)
+        return value
+
+    def power(name, exponent):
+        value = power_cache.get((name, exponent))
+        if value is None:
+            symbol = named.get(name) or sp.Symbol(name)
+            value = power_cache[(name, exponent)] = symbol ** exponent
+        return value
+
+    kinds: Dict[object, tuple] = {}
+    out = []
+    for expr in exprs:
+        terms = _trig_terms(se.expand(expr), trig, n, kinds)
+        _combine(terms)
+        groups: Dict[tuple, list] = {}
+        for (factors, rest), k in terms.items():
+            factor_list = [number(k)] + [trig_factor(f) for f in factors]
+            monomial = []
+            for name, exponent in rest:
+                (monomial if name in error_names else factor_list).append(
+                    power(name, exponent))
+            groups.setdefault(tuple(monomial), []).append(sp.Mul(*factor_list))
+        out.append(sp.Add(*[sp.Mul(sp.Add(*parts), *monomial)
+                            for monomial, parts in groups.items()]))
+    return out
+
+
+def _derive_fast(robot, order, joint_symbols, error_symbols, nominal, deltas):
+    """0T_N, dT(1), dT(2) at the 'fast' level: SymEngine products, then combined."""
+    raw_A = []
+    for i, m in enumerate(nominal):
+        theta = m[0]
+        if theta in joint_symbols:
+            ct, st = se.Symbol(f'_c{i}'), se.Symbol(f'_s{i}')
+        else:
+            ct, st = se.sympify(sp.cos(theta)), se.sympify(sp.sin(theta))
+        raw = [[se.sympify(x) for x in row]
+               for row in link_transform(sp.Symbol('_t'), *m[1:]).tolist()]
+        raw = se.DenseMatrix(raw).subs({se.cos(se.Symbol('_t')): ct,
+                                        se.sin(se.Symbol('_t')): st})
+        raw_A.append(raw)
+    D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
+    n = len(raw_A)
+    between = [[None] * (n + 1) for _ in range(n + 1)]
+    for i in range(n + 1):
+        T = se.eye(4)
+        between[i][i] = T
+        for j in range(i + 1, n + 1):
+            T = (T * raw_A[j - 1]).expand()
+            between[i][j] = T
+    dT1 = se.zeros(4, 4)
+    for i in range(1, n + 1):
+        dT1 += between[0][i] * D[i - 1][0] * between[i][n]
+    matrices = [between[0][n], dT1]
+    if order == 2:
+        dT2 = se.zeros(4, 4)
+        for i in range(1, n + 1):
+            left = between[0][i] * D[i - 1][0]
+            dT2 += between[0][i] * D[i - 1][1] * between[i][n]
+            for j in range(i + 1, n + 1):
+                dT2 += left * between[i][j] * D[j - 1][0] * between[j][n]
+        matrices.append(dT2)
+    flat = [s for row in error_symbols for s in row]
+    symbols = list(joint_symbols) + list(robot_symbols(robot)[3])
+    out = [sp.Matrix(4, 4, concise_entries(list(M), joint_symbols, flat, symbols))
+           for M in matrices]
+    return out[0], out[1], out[2] if order == 2 else None
+
+
 @dataclass
 class ErrorModel:
-    """The derived symbolic model of one robot (see the module docstring).
+    """
+    The derived symbolic model of one robot (see the module docstring).
 
     Matrices are 4x4 SymPy matrices; ``dT`` is dT(1) (+ dT(2) for order 2), the
     change of 0T_N in base coordinates, columns [dn do da dp].
@@ -212,6 +459,15 @@ def derive_error_model(robot: RobotDescription, order: int = 2,
     joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
     A = [link_transform(*m) for m in nominal]
     n = len(A)
+    if simplify == 'fast':
+        deltas = [differential_transforms(m[2], m[3], m[4], errs)
+                  for m, errs in zip(nominal, error_symbols)]
+        T0N, dT1, dT2 = _derive_fast(robot, order, joint_symbols, error_symbols, nominal,
+                                     deltas)
+        return ErrorModel(robot=robot, order=order, simplify=simplify,
+                          joint_symbols=joint_symbols, error_symbols=error_symbols,
+                          length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
+                          delta_A=deltas)
     # between[i][j] = iT_j = A_{i+1} ... A_j (Eq. 3), kept in compound-angle form.
     between = [[None] * (n + 1) for _ in range(n + 1)]
     for i in range(n + 1):

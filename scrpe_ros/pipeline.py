@@ -1,28 +1,63 @@
-"""From a robot description to a symbolic or compiled model, through the cache.
+"""
+From a robot description to a symbolic or compiled model, through the cache.
 
 The one place the command line, the node, bag processing and calibration get their
 models from, so that they all evaluate the same compiled expressions.
+
+The compiled model is built link by link from the robot (:func:`scrpe_ros.compiled.
+structured_tape`, no SymPy); the symbolic one by :func:`scrpe_ros.model.
+derive_error_model`. Both go through the model cache (:mod:`scrpe_ros.cache`) unless
+``use_cache`` is false. SymPy is imported only when a symbolic model is asked for,
+so a process that only evaluates starts quickly.
 """
 
-from typing import Optional
+from typing import Callable, Optional
 
-from .compiled import compile_model, CompiledModel
-from .model import DEFAULT_SIMPLIFY, derive_error_model, ErrorModel
+from .cache import cached, compiled_from_payload, compiled_payload, \
+    symbolic_from_payload, symbolic_payload
+from .compiled import CompiledModel, structured_model
 from .robot import RobotDescription
-
-#: The simplification the compiled model is built from: the structured form of the
-#: same expressions (cheapest to derive, best shared subexpressions).
-COMPILE_SIMPLIFY = 'none'
 
 
 def symbolic_model(robot: RobotDescription, order: int = 2,
-                   simplify: str = DEFAULT_SIMPLIFY) -> ErrorModel:
-    """The derived symbolic model of ``robot``."""
-    return derive_error_model(robot, order, simplify)
+                   simplify: Optional[str] = None, cache_dir: Optional[str] = None,
+                   use_cache: bool = True, warn: Optional[Callable[[str], None]] = None):
+    """
+    Return the derived symbolic :class:`~scrpe_ros.model.ErrorModel` of ``robot``.
+
+    ``simplify`` defaults to :data:`scrpe_ros.model.DEFAULT_SIMPLIFY`.
+    """
+    from .model import DEFAULT_SIMPLIFY, derive_error_model
+    simplify = simplify or DEFAULT_SIMPLIFY
+    if order not in (1, 2):
+        raise ValueError(f'order must be 1 or 2, got {order!r}')
+
+    def build():
+        return derive_error_model(robot, order, simplify)
+
+    if not use_cache:
+        return build()
+    return cached(robot, 'symbolic', order, simplify, build, symbolic_payload,
+                  lambda payload: symbolic_from_payload(robot, order, simplify, payload),
+                  cache_dir, warn)
 
 
 def compiled_model(robot: RobotDescription, order: int = 2,
                    cache_dir: Optional[str] = None, use_cache: bool = True,
-                   warn=None) -> CompiledModel:
-    """The compiled model of ``robot`` (orders 1 and 2)."""
-    return compile_model(derive_error_model(robot, order, COMPILE_SIMPLIFY))
+                   warn: Optional[Callable[[str], None]] = None) -> CompiledModel:
+    """
+    Return the compiled model of ``robot`` (orders 1, 2), from the cache if there.
+
+    ``warn`` receives one line per cache problem (default: standard error).
+    """
+    if order not in (1, 2):
+        raise ValueError(f'order must be 1 or 2, got {order!r}')
+
+    def build():
+        return structured_model(robot, order)
+
+    if not use_cache:
+        return build()
+    return cached(robot, 'compiled', order, None, build, compiled_payload,
+                  lambda payload: compiled_from_payload(robot, order, payload),
+                  cache_dir, warn)

@@ -1,4 +1,5 @@
-"""Straight-line programs ("tapes") made from SymPy expressions, and their code.
+"""
+Straight-line programs ("tapes") made from SymPy expressions, and their code.
 
 A tape is plain data: a list of temporaries and outputs, each an expression tree of
 whitelisted node kinds over named inputs. It is what the compiled model is built from
@@ -11,11 +12,15 @@ Tree nodes (JSON lists):
 ``["*", x, y, ...]``, ``["^", x, int]``, ``["sin", x]``, ``["cos", x]``.
 """
 
+import keyword
 import math
 import re
 from typing import Dict, List, Sequence, Tuple
 
-_NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]{0,40}$')
+#: Names on a tape: identifiers that cannot start with '_' (kept for the printer's
+#: own names), are no keyword and not the generated functions' arguments.
+_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]{0,40}$')
+_RESERVED = frozenset(('q', 'e', 's')) | frozenset(keyword.kwlist)
 _KINDS = frozenset(('s', 'n', '+', '*', '^', 'sin', 'cos'))
 _MAX_DEPTH = 200
 
@@ -25,7 +30,7 @@ class TapeError(ValueError):
 
 
 def tree_from_sympy(expr) -> list:
-    """SymPy expression -> tree (numbers become floats)."""
+    """Turn a SymPy expression into a tree (numbers become floats)."""
     import sympy as sp
     if expr.is_Symbol:
         return ['s', expr.name]
@@ -46,14 +51,54 @@ def tree_from_sympy(expr) -> list:
     raise TapeError(f'cannot put {type(expr).__name__} on a tape')
 
 
-def make_tape(outputs: Sequence, inputs: Sequence[str]) -> dict:
-    """Common-subexpression-eliminated tape of SymPy ``outputs`` over ``inputs``."""
-    import sympy as sp
-    replacements, reduced = sp.cse(list(outputs), symbols=sp.numbered_symbols('t'),
-                                   optimizations='basic', order='none')
+def tree_from_symengine(expr) -> list:
+    """
+    Turn a SymEngine expression into a tree (constant subtrees become floats).
+
+    The same node kinds as :func:`tree_from_sympy`.
+    """
+    import symengine as se
+    if not expr.free_symbols:
+        return ['n', float(expr)]
+    if isinstance(expr, se.Symbol):
+        return ['s', str(expr)]
+    if isinstance(expr, (se.Add, se.Mul)):
+        kind = '+' if isinstance(expr, se.Add) else '*'
+        return [kind] + [tree_from_symengine(a) for a in expr.args]
+    if isinstance(expr, se.Pow):
+        base, exp = expr.args
+        if isinstance(exp, se.Integer):
+            return ['^', tree_from_symengine(base), int(exp)]
+        raise TapeError('only integer powers are supported in tapes')
+    if isinstance(expr, (se.sin, se.cos)):
+        return [type(expr).__name__, tree_from_symengine(expr.args[0])]
+    raise TapeError(f'cannot put {type(expr).__name__} on a tape')
+
+
+def make_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
+    """
+    Common-subexpression-eliminated tape of SymPy ``outputs`` over ``inputs``.
+
+    ``subs`` ({symbol: number}) is applied first. (Substitution and elimination are
+    SymEngine's, much faster than SymPy's on these models.)
+    """
+    import symengine as se
+    values = {se.Symbol(s.name): se.sympify(v) for s, v in (subs or {}).items()}
+    replacements, reduced = se.cse([se.sympify(e).xreplace(values) if values
+                                    else se.sympify(e) for e in outputs])
+    taken = set(inputs)
+    names = {}
+    for sym, _ in replacements:
+        name = str(sym)
+        while name in taken:
+            name += '_'
+        taken.add(name)
+        names[se.Symbol(str(sym))] = se.Symbol(name)
     return {'inputs': list(inputs),
-            'temps': [[sym.name, tree_from_sympy(e)] for sym, e in replacements],
-            'outputs': [tree_from_sympy(sp.sympify(e)) for e in reduced]}
+            'temps': [[str(names[sym]), tree_from_symengine(e.xreplace(names))]
+                      for sym, e in replacements],
+            'outputs': [tree_from_symengine(se.sympify(e).xreplace(names))
+                        for e in reduced]}
 
 
 def _check_tree(tree, known: set, depth: int = 0) -> None:
@@ -83,26 +128,46 @@ def _check_tree(tree, known: set, depth: int = 0) -> None:
             _check_tree(arg, known, depth + 1)
 
 
+def _good_name(name) -> bool:
+    return isinstance(name, str) and bool(_NAME.match(name)) and name not in _RESERVED
+
+
 def validate_tape(tape) -> dict:
     """Check a tape loaded from anywhere; return it or raise TapeError."""
     if not isinstance(tape, dict) or set(tape) != {'inputs', 'temps', 'outputs'}:
         raise TapeError('tape must have inputs, temps and outputs')
     known = set()
     for name in tape['inputs']:
-        if not isinstance(name, str) or not _NAME.match(name) or name in known:
+        if not _good_name(name) or name in known:
             raise TapeError(f'bad input name {str(name)[:40]!r}')
         known.add(name)
     if not isinstance(tape['temps'], list) or not isinstance(tape['outputs'], list):
         raise TapeError('temps and outputs must be lists')
     for item in tape['temps']:
-        if (not isinstance(item, list) or len(item) != 2 or not isinstance(item[0], str)
-                or not _NAME.match(item[0]) or item[0] in known):
+        if (not isinstance(item, list) or len(item) != 2 or not _good_name(item[0])
+                or item[0] in known):
             raise TapeError(f'bad temporary {str(item)[:40]!r}')
         _check_tree(item[1], known)
         known.add(item[0])
     for tree in tape['outputs']:
         _check_tree(tree, known)
     return tape
+
+
+def _term(tree, fn: str) -> Tuple[str, str]:
+    """
+    (sign, text) of a summand, so that ``a + (-1.0*b)`` prints as ``a - b``.
+
+    IEEE negation is exact, so the printed subtraction gives the same number.
+    """
+    if (tree[0] == '*' and len(tree) > 2 and tree[1][0] == 'n'
+            and float(tree[1][1]) < 0):
+        coefficient = -float(tree[1][1])
+        rest = [_print(a, fn) for a in tree[2:]]
+        if coefficient != 1.0:
+            rest.insert(0, repr(coefficient))
+        return '-', '*'.join(rest) if len(rest) > 1 else rest[0]
+    return '+', _print(tree, fn)
 
 
 def _print(tree, fn: str) -> str:
@@ -112,8 +177,14 @@ def _print(tree, fn: str) -> str:
     if kind == 'n':
         return repr(float(args[0]))
     if kind == '+':
-        return '(' + ' + '.join(_print(a, fn) for a in args) + ')'
+        terms = [_term(a, fn) for a in args]
+        text = terms[0][1] if terms[0][0] == '+' else '-' + terms[0][1]
+        for sign, part in terms[1:]:
+            text += f' {sign} {part}'
+        return '(' + text + ')'
     if kind == '*':
+        if len(args) == 2 and args[0] == ['n', -1.0]:
+            return f'(-{_print(args[1], fn)})'
         return '(' + '*'.join(_print(a, fn) for a in args) + ')'
     if kind == '^':
         base = _print(args[0], fn)
@@ -128,19 +199,198 @@ def _print(tree, fn: str) -> str:
     return f'{fn}{kind}({_print(args[0], fn)})'
 
 
+def tree_names(tree, out: set) -> set:
+    """Add the names a tree refers to to ``out``; return ``out``."""
+    if tree[0] == 's':
+        out.add(tree[1])
+    elif tree[0] != 'n':
+        for arg in tree[1:] if tree[0] != '^' else tree[1:2]:
+            tree_names(arg, out)
+    return out
+
+
+def split_stages(tape: dict, early_inputs: Sequence[str]):
+    """
+    Split a tape into the part that depends on ``early_inputs`` only and the rest.
+
+    Returns (early temporaries, late temporaries, early names the late part uses).
+    The early part is computed once per value of those inputs (the error parameters
+    of a running node change rarely, its joint values every message).
+    """
+    early_names = set(early_inputs)
+    early, late = [], []
+    for target, tree in tape['temps']:
+        if tree_names(tree, set()) <= early_names:
+            early.append([target, tree])
+            early_names.add(target)
+        else:
+            late.append([target, tree])
+    used: set = set()
+    for _, tree in late:
+        tree_names(tree, used)
+    for tree in tape['outputs']:
+        tree_names(tree, used)
+    exported = [name for name in list(early_inputs) + [t for t, _ in early]
+                if name in used]
+    return early, late, exported
+
+
+def function_source(name: str, args: str, prologue: Sequence[str], temps, returns,
+                    vector: bool = False) -> str:
+    """Python source of ``def name(args)`` computing ``temps`` and returning a tuple."""
+    fn = '_np.' if vector else '_m.'
+    lines = [f'def {name}({args}):']
+    lines += ['    ' + line for line in prologue]
+    for target, tree in temps:
+        lines.append(f'    {target} = {_print(tree, fn)}')
+    lines.append('    return (' + ''.join(_print(t, fn) + ', ' for t in returns) + ')')
+    return '\n'.join(lines) + '\n'
+
+
 def python_source(tape: dict, name: str, prologue: Sequence[str] = (),
                   vector: bool = False) -> str:
-    """Python source of ``def name(q, e)`` evaluating the tape's outputs as a tuple.
+    """
+    Python source of ``def name(q, e)`` evaluating the tape's outputs as a tuple.
 
     ``vector`` selects NumPy (arrays of any shape, broadcast) instead of math.
     """
-    fn = '_np.' if vector else '_m.'
-    lines = [f'def {name}(q, e):']
-    lines += ['    ' + line for line in prologue]
-    for target, tree in tape['temps']:
-        lines.append(f'    {target} = {_print(tree, fn)}')
-    lines.append('    return (' + ', '.join(_print(t, fn) for t in tape['outputs']) + ',)')
-    return '\n'.join(lines) + '\n'
+    return function_source(name, 'q, e', prologue, tape['temps'], tape['outputs'],
+                           vector)
+
+
+class TapeBuilder:
+    """
+    Build a tape by running a computation on names, folding constants as it goes.
+
+    Values are Python floats (constants), names (str) of inputs and temporaries, or
+    (c, name) pairs standing for c * name (a scaling kept pending, so that negations
+    and constant factors merge into the sum that uses them). Zero terms and unit
+    factors disappear and equal subexpressions are made once, so a structured
+    computation (link by link) gives a short straight-line program.
+    """
+
+    def __init__(self, inputs: Sequence[str]):
+        self.inputs = list(inputs)
+        self.temps: List[list] = []
+        self._memo: Dict[str, str] = {}
+
+    @staticmethod
+    def node(value) -> list:
+        if isinstance(value, float):
+            return ['n', value]
+        if isinstance(value, tuple):
+            return ['*', ['n', value[0]], ['s', value[1]]]
+        return ['s', value]
+
+    def _emit(self, tree: list) -> str:
+        key = repr(tree)
+        name = self._memo.get(key)
+        if name is None:
+            name = f't{len(self.temps)}'
+            self.temps.append([name, tree])
+            self._memo[key] = name
+        return name
+
+    def name(self, value) -> str:
+        """Return a plain name for a value (pending scalings become temporaries)."""
+        if isinstance(value, str):
+            return value
+        return self._emit(self.node(value))
+
+    def lin(self, terms, constant: float = 0.0):
+        """sum(c * x for c, x in terms) + constant, c constant floats."""
+        coefficients: Dict[str, float] = {}
+        for c, x in terms:
+            if isinstance(x, float):
+                constant += c * x
+            elif c != 0.0:
+                if isinstance(x, tuple):
+                    c, x = c * x[0], x[1]
+                coefficients[x] = coefficients.get(x, 0.0) + c
+        parts = sorted((x, c) for x, c in coefficients.items() if c != 0.0)
+        if not parts:
+            return float(constant)
+        if constant == 0.0 and len(parts) == 1:
+            x, c = parts[0]
+            return x if c == 1.0 else (c, x)
+        tree = ['+'] + [['s', x] if c == 1.0 else ['*', ['n', c], ['s', x]]
+                        for x, c in parts]
+        if constant != 0.0:
+            tree.append(['n', constant])
+        return self._emit(tree)
+
+    def add(self, *values):
+        return self.lin([(1.0, v) for v in values])
+
+    def sub(self, x, y):
+        return self.lin([(1.0, x), (-1.0, y)])
+
+    def mul(self, x, y):
+        if isinstance(x, float):
+            return self.lin([(x, y)])
+        if isinstance(y, float):
+            return self.lin([(y, x)])
+        c = 1.0
+        if isinstance(x, tuple):
+            c, x = c * x[0], x[1]
+        if isinstance(y, tuple):
+            c, y = c * y[0], y[1]
+        return self.lin([(c, self._emit(['*'] + sorted([['s', x], ['s', y]])))])
+
+    def dot(self, xs, ys):
+        """sum(x * y): products of names become temporaries, constants fold."""
+        return self.lin([(1.0, self.mul(x, y)) for x, y in zip(xs, ys)])
+
+    def function(self, kind: str, x):
+        if isinstance(x, float):
+            return getattr(math, kind)(x)
+        return self._emit([kind, ['s', self.name(x)]])
+
+    def tape(self, outputs) -> dict:
+        """Return the finished tape with ``outputs`` (values) in order."""
+        return {'inputs': list(self.inputs), 'temps': [list(t) for t in self.temps],
+                'outputs': [self.node(v) for v in outputs]}
+
+
+def _rename(tree, mapping: Dict[str, str]):
+    if tree[0] == 's':
+        return ['s', mapping.get(tree[1], tree[1])]
+    if tree[0] == 'n':
+        return tree
+    if tree[0] == '^':
+        return ['^', _rename(tree[1], mapping), tree[2]]
+    return [tree[0]] + [_rename(a, mapping) for a in tree[1:]]
+
+
+def reuse_names(temps, returns):
+    """
+    Rename temporaries so that dead ones give their names to new ones.
+
+    The same arithmetic; with NumPy arrays it keeps the working set (and the
+    allocator's cache) small instead of holding every temporary to the end.
+    """
+    defined = {target for target, _ in temps}
+    last: Dict[str, int] = {}
+    for index, (_, tree) in enumerate(temps):
+        for name in tree_names(tree, set()):
+            last[name] = index
+    for tree in returns:
+        for name in tree_names(tree, set()):
+            last[name] = len(temps)
+    mapping: Dict[str, str] = {}
+    free: List[str] = []
+    out = []
+    for index, (target, tree) in enumerate(temps):
+        out.append([None, _rename(tree, mapping)])
+        for name in sorted(tree_names(tree, set()) & defined):
+            if last[name] == index:
+                free.append(mapping[name])
+        register = free.pop() if free else f'_r{len(out) - 1}'
+        mapping[target] = register
+        out[-1][0] = register
+        if target not in last:
+            free.append(register)
+    return out, [_rename(t, mapping) for t in returns]
 
 
 def compile_functions(sources: Dict[str, str]) -> Dict[str, object]:
@@ -158,4 +408,6 @@ def tape_size(tape: dict) -> Tuple[int, int]:
 
 
 __all__: List[str] = ['TapeError', 'make_tape', 'validate_tape', 'python_source',
-                      'compile_functions', 'tree_from_sympy', 'tape_size']
+                      'compile_functions', 'tree_from_sympy', 'tape_size', 'TapeBuilder',
+                      'split_stages', 'function_source', 'tree_names', 'reuse_names',
+                      'tree_from_symengine']

@@ -1,4 +1,10 @@
-"""``scrpe derive ROBOT.yaml``: print the symbolic model (A_i, 0T_N, dT)."""
+"""
+``scrpe derive ROBOT.yaml``: print the symbolic model (A_i, 0T_N, dT) or code for it.
+
+Formats: text (readable algebra), latex, fortran (FORTRAN 77 fixed form), c, python,
+json. The code formats (c, python, fortran --subroutine) take SI inputs and carry the
+robot's lengths in metres; the call convention is in :mod:`scrpe_ros.printers`.
+"""
 
 import sympy as sp
 
@@ -6,7 +12,8 @@ from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
 from ..model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..pipeline import symbolic_model
-from ..printers import DEFAULT_SHOW, PRINTERS, Selection, SHOW_CHOICES
+from ..printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
+    SHOW_CHOICES
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
 
@@ -24,18 +31,31 @@ def add_parser(sub) -> None:
                    help=f'simplification level (default {DEFAULT_SIMPLIFY}: the concise '
                         'compound-angle form)')
     p.add_argument('--numeric', action='store_true',
-                   help='substitute the robot\'s lengths (file units) for a1, d4, ...')
+                   help="substitute the robot's lengths (file units) for a1, d4, ... "
+                        '(c, python and fortran --subroutine always have them, in metres)')
     p.add_argument('--subs', nargs='+', default=[], metavar='NAME=VALUE',
                    help='substitute chosen symbols, robot file units (a2=20 theta1=40)')
-    p.add_argument('--show', nargs='+', choices=SHOW_CHOICES, default=list(DEFAULT_SHOW),
-                   help='what to print (default: A T0N dT)')
+    p.add_argument('--show', nargs='+', choices=SHOW_CHOICES, default=None,
+                   help='what to print (default: A T0N dT; code formats: dT; they can '
+                        'print T0N dT1 dT2 dT)')
+    p.add_argument('--short-trig', action='store_true',
+                   help="text, latex: the paper's short forms s1 = sin(theta1), "
+                        'c23 = cos(theta2 + theta3), with a legend')
+    p.add_argument('--subroutine', action='store_true',
+                   help='fortran: a SUBROUTINE per matrix (Q, E and the outputs as '
+                        'DOUBLE PRECISION arguments) instead of bare assignments')
     p.add_argument('--output', metavar='FILE', help='write to FILE instead of stdout')
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
 
-def parse_subs(items, model) -> dict:
-    """NAME=VALUE pairs in robot file units -> SymPy substitutions."""
+def parse_subs(items, model, length_scale: float = 1.0) -> dict:
+    """
+    NAME=VALUE pairs in robot file units -> SymPy substitutions.
+
+    Angles become radians; lengths are multiplied by ``length_scale`` (1: stay in file
+    units, as --numeric; the robot's metres per unit: SI, for generated code).
+    """
     known = {s.name: s for s in model.joint_symbols + model.flat_errors}
     known.update({s.name: s for s in model.length_values})
     angle_scale = model.robot.angle_scale
@@ -51,18 +71,27 @@ def parse_subs(items, model) -> dict:
                 else sp.Float(value)
         except (TypeError, ValueError):
             raise ValueError(f'--subs {item!r}: {value!r} is not a number') from None
-        if name.startswith(_ANGLE_PREFIXES) and model.robot.angle_unit == 'deg':
-            number = number * sp.pi / 180 if isinstance(number, sp.Rational) \
-                else number * angle_scale
+        if name.startswith(_ANGLE_PREFIXES):
+            if model.robot.angle_unit == 'deg':
+                number = number * sp.pi / 180 if isinstance(number, sp.Rational) \
+                    else number * angle_scale
+        elif length_scale != 1.0:
+            number = exact_float(float(number) * length_scale)
         out[known[name]] = number
     return out
 
 
 def run(args) -> int:
     robot = robot_from_args(args)
-    model = symbolic_model(robot, args.order, args.simplify)
-    subs = model.numeric_subs(robot.length_scale) if args.numeric else {}
-    subs.update(parse_subs(args.subs, model))
-    text = PRINTERS[args.format](model, Selection(show=tuple(args.show), subs=subs))
+    model = symbolic_model(robot, args.order, args.simplify, cache_dir=args.cache_dir,
+                           use_cache=not args.no_cache)
+    show = tuple(args.show) if args.show else default_show(args.format)
+    selection = Selection(show=show, short_trig=args.short_trig,
+                          subroutine=args.subroutine)
+    si = self_contained(args.format, selection)
+    subs = model.numeric_subs(robot.length_scale) if args.numeric and not si else {}
+    subs.update(parse_subs(args.subs, model, robot.length_scale if si else 1.0))
+    selection.subs = subs
+    text = PRINTERS[args.format](model, selection)
     write_output(text, args.output)
     return 0

@@ -1,0 +1,22 @@
+# Example parameters for scrpe_node (ROS units: metres, radians).
+#   scrpe_node --ros-args --params-file config/scrpe_node.yaml
+#   ros2 launch scrpe_ros scrpe.launch.py
+# robot and errors_file take a path or the name of a shipped file
+# (config/robots/<name>.yaml, config/errors/<name>.yaml).
+scrpe_node:
+  ros__parameters:
+    robot: puma600
+    errors_file: puma600        # seeds errors.*; empty: the robot file's errors, else zero
+    order: 2                    # 1: Eq. 15, 2: Eq. 15 + 16
+    cache_dir: ''               # compiled-model cache; empty: the default
+    base_frame: base_link       # frame_id of every output
+    joint_prefix: ''            # joint_states names = joint_prefix + robot joint names
+    qos_depth: 10               # joint_states subscription (best effort, keep last)
+    max_error_length: 0.05      # m, bound on errors.d and errors.a
+    max_error_angle: 0.1        # rad, bound on errors.theta, errors.alpha, errors.beta
+    persist_errors: false       # write accepted updates back to errors_file
+    status_period: 1.0          # s between status lines
+    # The current error parameters (SI, one value per joint) are the parameters
+    # errors.theta, errors.d, errors.a, errors.alpha, errors.beta; set here they
+    # override errors_file, e.g.
+    # errors.theta: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -1,0 +1,42 @@
+"""
+Launch scrpe_node with config/scrpe_node.yaml, and optionally scrpe_demo.
+
+    ros2 launch scrpe_ros scrpe.launch.py
+    ros2 launch scrpe_ros scrpe.launch.py robot:=ur5e errors_file:='' demo:=false
+
+The arguments override the parameters file; every other parameter comes from
+``params_file`` (default: the installed config/scrpe_node.yaml).
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+
+def generate_launch_description():
+    """Return the node (and the demo) with the parameters file and the arguments."""
+    params_file = LaunchConfiguration('params_file')
+    robot = LaunchConfiguration('robot')
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'params_file',
+            default_value=PathJoinSubstitution(
+                [FindPackageShare('scrpe_ros'), 'config', 'scrpe_node.yaml']),
+            description='Parameters file of scrpe_node.'),
+        DeclareLaunchArgument('robot', default_value='puma600',
+                              description='Robot YAML path or shipped robot name.'),
+        DeclareLaunchArgument('errors_file', default_value='puma600',
+                              description='Error-parameter YAML path or shipped name.'),
+        DeclareLaunchArgument('demo', default_value='true',
+                              description='Also run scrpe_demo (a joint trajectory).'),
+        Node(package='scrpe_ros', executable='scrpe_node', name='scrpe_node',
+             output='screen', emulate_tty=True,
+             parameters=[params_file, {'robot': robot,
+                                       'errors_file': LaunchConfiguration('errors_file')}]),
+        Node(package='scrpe_ros', executable='scrpe_demo', name='scrpe_demo',
+             output='screen', parameters=[{'robot': robot}],
+             condition=IfCondition(LaunchConfiguration('demo'))),
+    ])

@@ -1,0 +1,477 @@
+"""
+The model cache: derived models kept as JSON data, never as code.
+
+An entry is one JSON file named by a SHA-256 key over everything that changes the
+model: the robot's structure as the model uses it (``RobotDescription.structure()``),
+the kind of entry (compiled tape or symbolic matrices), the order, the
+simplification, the cache format version and the package version. Loading an entry
+executes nothing from it: no pickle, no eval, no import. The file holds
+
+``{"format", "key", "meta", "checksum", "payload"}``
+
+and a load checks, in turn, the JSON, the format and key, the SHA-256 checksum of
+the payload, every node of every expression tree against a whitelist (tapes with
+:func:`scrpe_ros.tape.validate_tape`, symbolic trees by :func:`sympy_from_tree`,
+which knows symbols of this robot, numbers, +, *, ^, sin, cos and pi, and nothing
+else) and finally the numbers: the loaded model against the exact perturbed
+kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a random configuration with
+small errors, its first- and second-order parts separately, so that a tampered
+coefficient is caught even when the checksum was recomputed. Any failure is one
+warning line and a fresh derivation, which then replaces the entry; the result is
+always the right model.
+
+Writes go to a temporary file in the cache directory and are renamed into place, so
+concurrent writers and crashes never leave a half-written entry. A directory that
+cannot be created or written costs one warning: the model is used from memory.
+"""
+
+import hashlib
+import json
+import math
+import os
+import sys
+import tempfile
+from typing import Callable, Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .compiled import CompiledModel, model_names
+from .kinematics import dh_parameters, exact_pose, link_transforms
+from .robot import RobotDescription
+from .tape import TapeError, validate_tape
+
+#: Bump when the layout of an entry or the way models are built changes.
+FORMAT_VERSION = 1
+#: Error scale of the numeric self-check (rad and m): the exact pose's odd and even
+#: parts in s then match dT(1) and dT(2) to O(s^2) relative, far above rounding.
+SELF_CHECK_SCALE = 1e-4
+#: Tolerances relative to (s * N * size) and its square: a good model stays below
+#: 2e-8 and 2e-9 on every shipped robot, a coefficient changed by 1e-4 does not.
+_TOLERANCE_FIRST = 1e-6
+_TOLERANCE_SECOND = 1e-7
+_MAX_DEPTH = 400
+_MAX_INT = 10 ** 30
+
+Warn = Callable[[str], None]
+
+
+class CacheError(ValueError):
+    """A cache entry that cannot be used (the message says why, in one line)."""
+
+
+def warn_stderr(message: str) -> None:
+    """Print one warning line on standard error (the default ``warn``)."""
+    print(f'scrpe_ros: warning: {message}', file=sys.stderr)
+
+
+def default_cache_dir() -> str:
+    """$XDG_CACHE_HOME/scrpe_ros, else ~/.cache/scrpe_ros."""
+    base = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'),
+                                                            '.cache')
+    return os.path.join(base, 'scrpe_ros')
+
+
+def package_version() -> str:
+    """Return the installed scrpe_ros version (part of every key)."""
+    try:
+        from importlib.metadata import version
+        return version('scrpe_ros')
+    except Exception:  # noqa: B902 - not installed (source tree): still a stable key
+        return '0+unknown'
+
+
+def _canonical(data) -> bytes:
+    return json.dumps(data, sort_keys=True, separators=(',', ':'),
+                      allow_nan=False).encode('utf-8')
+
+
+def entry_key(robot: RobotDescription, kind: str, order: int,
+              simplify: Optional[str] = None) -> Tuple[str, dict]:
+    """(SHA-256 hex key, the plain description it was made from)."""
+    meta = {'kind': kind, 'order': order, 'simplify': simplify,
+            'format': FORMAT_VERSION, 'package': package_version(),
+            'structure': robot.structure()}
+    return hashlib.sha256(_canonical(meta)).hexdigest(), meta
+
+
+def entry_path(cache_dir: str, kind: str, key: str) -> str:
+    return os.path.join(cache_dir, f'{kind}-{key[:40]}.json')
+
+
+def read_entry(path: str, key: str) -> Optional[dict]:
+    """
+    Return the verified payload of the entry at ``path``, None if there is none.
+
+    Raises CacheError for an entry that is unreadable, not JSON, of another format
+    or key, or whose payload does not match its checksum.
+    """
+    try:
+        with open(path, 'rb') as stream:
+            raw = stream.read()
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError as exc:
+        raise CacheError(f'cannot read ({exc.strerror or exc})') from None
+    try:
+        entry = json.loads(raw.decode('utf-8'))
+    except (UnicodeDecodeError, ValueError):
+        raise CacheError('not valid JSON (corrupt or truncated)') from None
+    if not isinstance(entry, dict) or set(entry) != {'format', 'key', 'meta', 'checksum',
+                                                     'payload'}:
+        raise CacheError('not a scrpe_ros cache entry')
+    if entry['format'] != FORMAT_VERSION:
+        raise CacheError(f'format {entry["format"]!r}, this version reads '
+                         f'{FORMAT_VERSION}')
+    if entry['key'] != key:
+        raise CacheError('made for another robot, order or package version')
+    try:
+        checksum = hashlib.sha256(_canonical(entry['payload'])).hexdigest()
+    except (TypeError, ValueError):
+        raise CacheError('payload is not plain JSON data') from None
+    if checksum != entry['checksum']:
+        raise CacheError('checksum mismatch (corrupt or modified)')
+    return entry['payload']
+
+
+def write_entry(path: str, key: str, meta: dict, payload: dict) -> None:
+    """Write an entry atomically (temporary file in the same directory + rename)."""
+    directory = os.path.dirname(path)
+    os.makedirs(directory, exist_ok=True)
+    data = _canonical({'format': FORMAT_VERSION, 'key': key, 'meta': meta,
+                       'checksum': hashlib.sha256(_canonical(payload)).hexdigest(),
+                       'payload': payload})
+    fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.json', dir=directory)
+    try:
+        with os.fdopen(fd, 'wb') as stream:
+            stream.write(data)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[str],
+           build: Callable[[], object], to_payload: Callable[[object], dict],
+           from_payload: Callable[[dict], object], cache_dir: Optional[str] = None,
+           warn: Optional[Warn] = None):
+    """
+    Load the entry (kind, robot, order, simplify) or build it and store it.
+
+    ``from_payload`` validates and self-checks (raising ValueError); whatever goes
+    wrong with the cache is one ``warn`` line, and the built model is returned.
+    """
+    warn = warn_stderr if warn is None else warn
+    directory = cache_dir or default_cache_dir()
+    key, meta = entry_key(robot, kind, order, simplify)
+    path = entry_path(directory, kind, key)
+    try:
+        payload = read_entry(path, key)
+        if payload is not None:
+            return from_payload(payload)
+    except Exception as exc:  # noqa: B902 - whatever is wrong with an entry, rebuild
+        reason = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
+        warn(f'model cache entry {path} rejected ({reason}); deriving the model afresh')
+    model = build()
+    try:
+        payload = to_payload(model)
+    except (TapeError, ValueError) as exc:
+        warn(f'model not cached ({exc})')
+        return model
+    try:
+        write_entry(path, key, meta, payload)
+    except OSError as exc:
+        warn(f'cannot write the model cache in {directory} '
+             f'({exc.strerror or exc}); using the model from memory')
+    return model
+
+
+# --- the numeric self-check -------------------------------------------------------
+
+def _sample(robot: RobotDescription, rng) -> Tuple[np.ndarray, np.ndarray, float]:
+    """Draw a configuration, an error direction (N, 5); return them and the size."""
+    q = np.array([rng.uniform(-1.5, 1.5) if j.revolute else rng.uniform(0.0, 1.0)
+                  for j in robot.joints])
+    direction = rng.uniform(-1.0, 1.0, size=(robot.dof, 5))
+    size = 1.0 + sum(abs(j.a) + abs(j.d) for j in robot.joints) + float(np.abs(q).sum())
+    return q, direction, size
+
+
+def self_check_rng():
+    """Return the random generator of the self-check (fresh entropy every load)."""
+    return np.random.default_rng()
+
+
+def _compare(what: str, ours: np.ndarray, reference: np.ndarray, tolerance: float):
+    deviation = float(np.abs(np.asarray(ours) - reference).max())
+    if not deviation <= tolerance:
+        raise CacheError(f'self-check failed: {what} off by {deviation:.3g} '
+                         f'(tolerance {tolerance:.3g})')
+
+
+def check_against_exact(robot: RobotDescription, order: int,
+                        parts: Callable[[np.ndarray, np.ndarray], tuple],
+                        rng=None, samples: int = 3) -> None:
+    """
+    Check a model's 0T_N, first- and second-order dT against exact kinematics.
+
+    ``parts(q, errors)`` returns (0T_N, dT(1), dT(2)) as 4x4 arrays (dT(2) zero for a
+    first-order model). At ``samples`` random configurations and error directions,
+    with errors s * direction, the exact pose's odd part in s is s dT(1) + O(s^3) and
+    its even part s^2 dT(2) + O(s^4).
+    """
+    rng = rng or self_check_rng()
+    s = SELF_CHECK_SCALE
+    for _ in range(samples):
+        q, direction, size = _sample(robot, rng)
+        scale = robot.dof * size
+        nominal, first, second = parts(q, s * direction)
+        reference = exact_pose(robot, q)
+        plus = exact_pose(robot, q, s * direction)
+        minus = exact_pose(robot, q, -s * direction)
+        _compare('0T_N', nominal, reference, 1e-9 * size)
+        _compare('dT(1)', first, (plus - minus) / 2, _TOLERANCE_FIRST * s * scale)
+        even = (plus + minus) / 2 - reference if order == 2 else np.zeros((4, 4))
+        _compare('dT(2)', second, even, _TOLERANCE_SECOND * (s * scale) ** 2)
+
+
+def compiled_parts(model: CompiledModel):
+    """parts(q, errors) of a compiled model: its odd and even parts in the errors."""
+    def parts(q, errors):
+        T, plus = model.pose_and_delta(q, errors)
+        _, minus = model.pose_and_delta(q, -errors)
+        return T, (plus - minus) / 2, (plus + minus) / 2
+    return parts
+
+
+# --- compiled entries ---------------------------------------------------------------
+
+def compiled_payload(model: CompiledModel) -> dict:
+    return {'tape': model.tape, 'order': model.order,
+            'joint_names': list(model.joint_names),
+            'error_names': list(model.error_names)}
+
+
+def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,
+                          rng=None) -> CompiledModel:
+    """Validate, compile and self-check a compiled entry's payload."""
+    if not isinstance(payload, dict) or set(payload) != {'tape', 'order', 'joint_names',
+                                                         'error_names'}:
+        raise CacheError('bad compiled entry')
+    joint_names, error_names = model_names(robot)
+    if (payload['order'] != order or payload['joint_names'] != joint_names
+            or payload['error_names'] != error_names):
+        raise CacheError('entry does not describe this model')
+    tape = validate_tape(payload['tape'])
+    if tape['inputs'] != joint_names + error_names or len(tape['outputs']) != 24:
+        raise CacheError('tape inputs or outputs do not fit this robot')
+    model = CompiledModel(robot, order, tape, joint_names, error_names)
+    check_against_exact(robot, order, compiled_parts(model), rng)
+    return model
+
+
+# --- symbolic entries ---------------------------------------------------------------
+
+def tree_from_sympy(expr) -> list:
+    """Turn a SymPy expression into an exact JSON tree (see :func:`sympy_from_tree`)."""
+    import sympy as sp
+    if expr.is_Symbol:
+        return ['s', expr.name]
+    if expr.is_Integer:
+        return ['i', int(expr)]
+    if expr.is_Rational:
+        return ['q', int(expr.p), int(expr.q)]
+    if expr.is_Float:
+        if expr._prec != 53:
+            raise CacheError('only double-precision Floats can be cached')
+        return ['f', float(expr)]
+    if expr is sp.pi:
+        return ['pi']
+    if expr.is_Add or expr.is_Mul:
+        return ['+' if expr.is_Add else '*'] + [tree_from_sympy(a) for a in expr.args]
+    if expr.is_Pow:
+        return ['^', tree_from_sympy(expr.base), tree_from_sympy(expr.exp)]
+    if isinstance(expr, (sp.sin, sp.cos)):
+        return [type(expr).__name__, tree_from_sympy(expr.args[0])]
+    raise CacheError(f'cannot cache {type(expr).__name__}')
+
+
+def _int(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or abs(value) > _MAX_INT:
+        raise CacheError(f'bad integer {str(value)[:40]!r}')
+    return value
+
+
+def sympy_from_tree(tree, symbols: Dict[str, object], depth: int = 0):
+    """
+    Rebuild a SymPy expression from a tree, accepting only whitelisted nodes.
+
+    Nodes: ["s", name] (a symbol of this robot's model only), ["i", int],
+    ["q", p, q], ["f", float], ["pi"], ["+", ...], ["*", ...], ["^", base, exp],
+    ["sin", x], ["cos", x]. Anything else (an unknown kind, an unknown name such as
+    ``__import__``, a string where a number belongs) is rejected; no string is ever
+    parsed as an expression.
+    """
+    import sympy as sp
+    if depth > _MAX_DEPTH:
+        raise CacheError('expression nested too deeply')
+    if not isinstance(tree, list) or not tree or not isinstance(tree[0], str):
+        raise CacheError(f'bad node {str(tree)[:40]!r}')
+    kind, args = tree[0], tree[1:]
+    if kind == 's':
+        if len(args) != 1 or not isinstance(args[0], str) or args[0] not in symbols:
+            raise CacheError(f'unknown name in {str(tree)[:40]!r}')
+        return symbols[args[0]]
+    if kind == 'i' and len(args) == 1:
+        return sp.Integer(_int(args[0]))
+    if kind == 'q' and len(args) == 2 and _int(args[1]) > 0:
+        return sp.Rational(_int(args[0]), args[1])
+    if kind == 'f' and len(args) == 1:
+        value = args[0]
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value)):
+            raise CacheError(f'bad number in {str(tree)[:40]!r}')
+        return sp.Float(float(value))
+    if kind == 'pi' and not args:
+        return sp.pi
+    children = [sympy_from_tree(a, symbols, depth + 1) for a in args]
+    if kind == '+' and children:
+        return sp.Add(*children)
+    if kind == '*' and children:
+        return sp.Mul(*children)
+    if kind == '^' and len(children) == 2:
+        return sp.Pow(*children)
+    if kind in ('sin', 'cos') and len(children) == 1:
+        return (sp.sin if kind == 'sin' else sp.cos)(children[0])
+    raise CacheError(f'bad node {str(tree)[:40]!r}')
+
+
+def evaluate_tree(tree, values: Dict[str, float]) -> float:
+    """Evaluate a validated tree at numeric symbol ``values`` (the self-check)."""
+    kind = tree[0]
+    if kind == 's':
+        return values[tree[1]]
+    if kind in ('i', 'f'):
+        return float(tree[1])
+    if kind == 'q':
+        return tree[1] / tree[2]
+    if kind == 'pi':
+        return math.pi
+    if kind == '+':
+        return math.fsum(evaluate_tree(a, values) for a in tree[1:])
+    if kind == '*':
+        out = 1.0
+        for a in tree[1:]:
+            out *= evaluate_tree(a, values)
+        return out
+    if kind == '^':
+        return evaluate_tree(tree[1], values) ** evaluate_tree(tree[2], values)
+    return (math.sin if kind == 'sin' else math.cos)(evaluate_tree(tree[1], values))
+
+
+_MATRICES = ('A', 'T0N', 'dT1', 'dT2', 'delta_A')
+
+
+def _matrix_trees(M) -> list:
+    return [tree_from_sympy(M[r, c]) for r in range(4) for c in range(4)]
+
+
+def symbolic_payload(model) -> dict:
+    """Store the matrices of an ErrorModel as exact trees (16 per 4x4, row-major)."""
+    return {'A': [_matrix_trees(A) for A in model.A],
+            'T0N': _matrix_trees(model.T0N), 'dT1': _matrix_trees(model.dT1),
+            'dT2': None if model.dT2 is None else _matrix_trees(model.dT2),
+            'delta_A': [[_matrix_trees(first), _matrix_trees(second)]
+                        for first, second in model.delta_A]}
+
+
+def _numeric(trees, values) -> np.ndarray:
+    return np.array([evaluate_tree(t, values) for t in trees]).reshape(4, 4)
+
+
+def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_symbols,
+                    error_symbols, lengths, rng=None) -> None:
+    """Numeric self-check of every stored matrix against exact kinematics."""
+    rng = rng or self_check_rng()
+    base = {s.name: v for s, v in lengths.items()}
+    flat = [s.name for row in error_symbols for s in row]
+
+    def values(q, errors):
+        out = dict(base)
+        for joint, symbol, value in zip(robot.joints, joint_symbols, q):
+            out[symbol.name] = value + (joint.theta if joint.revolute else joint.d)
+        out.update(zip(flat, np.asarray(errors, dtype=float).ravel().tolist()))
+        return out
+
+    def parts(q, errors):
+        v = values(q, errors)
+        second = _numeric(payload['dT2'], v) if order == 2 else np.zeros((4, 4))
+        return _numeric(payload['T0N'], v), _numeric(payload['dT1'], v), second
+
+    check_against_exact(robot, order, parts, rng, samples=2)
+    q, direction, size = _sample(robot, rng)
+    s = SELF_CHECK_SCALE
+    params = dh_parameters(robot, q)
+    v = values(q, s * direction)
+    for i in range(robot.dof):
+        A = link_transforms(*params[i])
+        _compare(f'A{i + 1}', _numeric(payload['A'][i], v), A, 1e-9 * size)
+        plus = link_transforms(*(params[i] + s * direction[i]))
+        minus = link_transforms(*(params[i] - s * direction[i]))
+        inverse = np.linalg.inv(A)
+        first, second = (_numeric(t, v) for t in payload['delta_A'][i])
+        _compare(f'deltaA{i + 1}(1)', first, inverse @ (plus - minus) / 2,
+                 _TOLERANCE_FIRST * s * size)
+        _compare(f'deltaA{i + 1}(2)', second, inverse @ ((plus + minus) / 2 - A),
+                 _TOLERANCE_SECOND * (s * size) ** 2)
+
+
+def symbolic_from_payload(robot: RobotDescription, order: int, simplify: str,
+                          payload: dict, rng=None):
+    """Parse (whitelist), self-check and rebuild the ErrorModel of a symbolic entry."""
+    from .model import ErrorModel, robot_symbols
+    if not isinstance(payload, dict) or set(payload) != set(_MATRICES):
+        raise CacheError('bad symbolic entry')
+    joint_symbols, error_symbols, _, lengths = robot_symbols(robot)
+    symbols = {s.name: s for s in joint_symbols}
+    symbols.update({s.name: s for row in error_symbols for s in row})
+    symbols.update({s.name: s for s in lengths})
+    n = robot.dof
+
+    def matrix_list(trees, count):
+        if not isinstance(trees, list) or len(trees) != count:
+            raise CacheError('bad symbolic entry')
+        return trees
+
+    for name in ('T0N', 'dT1') + (('dT2',) if order == 2 else ()):
+        matrix_list(payload[name], 16)
+    if order == 1 and payload['dT2'] is not None:
+        raise CacheError('bad symbolic entry')
+    for trees in matrix_list(payload['A'], n):
+        matrix_list(trees, 16)
+    for pair in matrix_list(payload['delta_A'], n):
+        for trees in matrix_list(pair, 2):
+            matrix_list(trees, 16)
+
+    def matrix(trees):
+        import sympy as sp
+        return sp.Matrix(4, 4, [sympy_from_tree(t, symbols) for t in trees])
+
+    # Whitelist first (nothing is evaluated before every node has been checked).
+    A = [matrix(trees) for trees in payload['A']]
+    T0N, dT1 = matrix(payload['T0N']), matrix(payload['dT1'])
+    dT2 = matrix(payload['dT2']) if order == 2 else None
+    delta_A = [(matrix(first), matrix(second)) for first, second in payload['delta_A']]
+    _check_symbolic(robot, order, payload, joint_symbols, error_symbols, lengths, rng)
+    return ErrorModel(robot=robot, order=order, simplify=simplify,
+                      joint_symbols=joint_symbols, error_symbols=error_symbols,
+                      length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
+                      delta_A=delta_A)
+
+
+__all__: List[str] = ['CacheError', 'cached', 'default_cache_dir', 'entry_key',
+                      'entry_path', 'read_entry', 'write_entry', 'compiled_payload',
+                      'compiled_from_payload', 'symbolic_payload', 'symbolic_from_payload',
+                      'sympy_from_tree', 'tree_from_sympy', 'check_against_exact',
+                      'FORMAT_VERSION', 'warn_stderr']

@@ -1,0 +1,60 @@
+"""``scrpe bag INPUT_BAG --robot ROBOT.yaml --output OUTPUT_BAG``: offline correction."""
+
+import os
+
+from .common import add_cache_arguments, add_errors_argument, errors_from_args, \
+    robot_from_args
+from ..bag import process_bag, write_plot
+from ..correction import PoseCorrector
+from ..pipeline import compiled_model
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        'bag', help='correct every joint state of a rosbag2 into a new bag',
+        description='Read the sensor_msgs/msg/JointState messages of a rosbag2 bag '
+                    '(sqlite3 or mcap) and write a new bag, in the same storage, with '
+                    'the topics the live node publishes (corrected_pose, nominal_pose, '
+                    'pose_error, error_magnitude under /scrpe_node), each message with '
+                    "the input's header stamp at the input's bag time. Bad joint "
+                    'states are skipped and counted.')
+    p.add_argument('input', metavar='INPUT_BAG', help='rosbag2 directory (or .db3/.mcap)')
+    p.add_argument('--robot', required=True, metavar='ROBOT.yaml',
+                   help='robot description (a path, or a shipped name: puma600)')
+    add_errors_argument(p)
+    p.add_argument('--order', choices=('1', '2'), default='2',
+                   help='model order (default 2)')
+    p.add_argument('--topic', default='/joint_states',
+                   help='joint-state topic in the input (default /joint_states)')
+    p.add_argument('--output', required=True, metavar='OUTPUT_BAG',
+                   help='new bag directory (must not exist)')
+    p.add_argument('--base-frame', default='base_link',
+                   help='frame_id of the output messages (default base_link)')
+    p.add_argument('--joint-prefix', default='',
+                   help="prefix of the joint names in the bag (as the node's joint_prefix)")
+    p.add_argument('--node-name', default='scrpe_node',
+                   help='the output topics are /NODE_NAME/... (default scrpe_node)')
+    p.add_argument('--csv', metavar='FILE',
+                   help='also write one CSV row per processed message (SI units)')
+    p.add_argument('--plot', metavar='FILE.png',
+                   help='also plot both error magnitudes over time')
+    add_cache_arguments(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    if os.path.exists(args.output):
+        raise ValueError(f'{args.output}: already exists; not overwriting')
+    robot = robot_from_args(args)
+    errors = errors_from_args(args, robot)
+    model = compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+                           use_cache=not args.no_cache)
+    corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix)
+    summary = process_bag(args.input, args.output, corrector, topic=args.topic,
+                          base_frame=args.base_frame, node_name=args.node_name,
+                          csv_path=args.csv)
+    if args.plot:
+        write_plot(args.plot, summary, title=f'{robot.name}, order {args.order}: '
+                                             f'{os.path.basename(args.input)}')
+    print(summary.summary_line())
+    return 0

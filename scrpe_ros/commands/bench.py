@@ -1,0 +1,212 @@
+"""
+``scrpe bench``: derivation, cache and evaluation speed beside the paper's Table 2.
+
+For the five robots of Table 2 (planar3, minimover5, stanford, elbow, puma600), first
+and second order: the paper's VAX 11/750 MACSYMA time, the straightforward SymPy
+derivation (``benchmarks/naive_sympy.py``: expand prod A_i(m + eps Dm) in eps) and
+``scrpe``'s own derivation (the default 'fast' level), each timed in a fresh process
+so that no SymPy cache is shared; then the compiled model: building its tape, loading
+it from the cache (read, checks, compile), one evaluation (nominal, dT, corrected
+pose, magnitudes) and a vectorised batch. Measurements, not tests.
+"""
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from ..resources import resolve
+from ..robot import load_robot
+
+#: Table 2 of the paper (VAX 11/750, MACSYMA), seconds: robot -> (first, second).
+PAPER_TABLE_2 = {
+    'planar3': (41.33, 55.27),
+    'minimover5': (50.42, 175.45),
+    'stanford': (83.23, 277.65),
+    'elbow': (84.22, 284.65),
+    'puma600': (85.27, 290.00),
+}
+_NAIVE = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__)))), 'benchmarks', 'naive_sympy.py')
+_DERIVE = ('import sys, time\n'
+           'from scrpe_ros.model import derive_error_model\n'
+           'from scrpe_ros.resources import resolve\n'
+           'from scrpe_ros.robot import load_robot\n'
+           'robot = load_robot(resolve(sys.argv[1]))\n'
+           'start = time.perf_counter()\n'
+           'derive_error_model(robot, int(sys.argv[2]), sys.argv[3])\n'
+           'print(f"{time.perf_counter() - start:.4f}")\n')
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('bench', help='time derivation, cache and evaluation (Table 2)',
+                       description=__doc__.splitlines()[0])
+    p.add_argument('--robots', nargs='+', default=list(PAPER_TABLE_2),
+                   metavar='ROBOT', help='robots to time (default: the five of Table 2)')
+    p.add_argument('--quick', action='store_true',
+                   help='naive SymPy only for puma600, smaller batches')
+    p.add_argument('--naive-timeout', type=float, default=120.0, metavar='S',
+                   help='give up on one naive SymPy run after S seconds (default 120)')
+    p.add_argument('--no-naive', action='store_true', help='skip the naive SymPy runs')
+    p.add_argument('--batch', type=int, default=None, metavar='M',
+                   help='configurations in the batch evaluation (default 1000000, '
+                        '100000 with --quick)')
+    p.set_defaults(run=run)
+
+
+def _timed_process(argv, timeout: float):
+    """Return the float a timing subprocess prints, None on timeout or failure."""
+    try:
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout,
+                              check=False)
+    except subprocess.TimeoutExpired:
+        return None
+    if done.returncode != 0:
+        return None
+    try:
+        return float(done.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        return None
+
+
+def derive_time(name: str, order: int, simplify: str = 'fast', timeout: float = 600):
+    """Time the derivation of ``name`` in a fresh process (no SymPy cache shared)."""
+    return _timed_process([sys.executable, '-c', _DERIVE, name, str(order), simplify],
+                          timeout)
+
+
+def naive_time(name: str, order: int, timeout: float):
+    """Time benchmarks/naive_sympy.py; None if it is missing or ran out of time."""
+    if not os.path.exists(_NAIVE):
+        return None
+    return _timed_process([sys.executable, _NAIVE, name, '--order', str(order)], timeout)
+
+
+def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
+    """Time tape build, cache load, single and batch evaluation of one model."""
+    from ..compiled import structured_model
+    from ..pipeline import compiled_model
+    rng = np.random.default_rng(1)
+    start = time.perf_counter()
+    structured_model(robot, order)
+    build = time.perf_counter() - start
+    compiled_model(robot, order, cache_dir=cache_dir)
+    start = time.perf_counter()
+    model = compiled_model(robot, order, cache_dir=cache_dir)
+    load = time.perf_counter() - start
+    errors = rng.uniform(-1, 1, size=(robot.dof, 5)) * 1e-3
+    q = rng.uniform(-1.5, 1.5, size=robot.dof)
+    model.evaluate(q, errors)
+    best = float('inf')
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(2000):
+            model.evaluate(q, errors)
+        best = min(best, (time.perf_counter() - start) / 2000)
+    Q = rng.uniform(-1.5, 1.5, size=(batch, robot.dof))
+    model.evaluate(Q[:1000], errors)
+    fastest = float('inf')
+    for _ in range(3):
+        start = time.perf_counter()
+        model.evaluate(Q, errors)
+        fastest = min(fastest, time.perf_counter() - start)
+    rate = batch / fastest
+    return {'build': build, 'load': load, 'single': best, 'batch': rate}
+
+
+def whole_process(argv, repeat: int = 3, env=None):
+    """Return the best wall time of ``scrpe ARGV`` as a whole process (s)."""
+    best = None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        done = subprocess.run([sys.executable, '-m', 'scrpe_ros.cli'] + list(argv),
+                              capture_output=True, check=False, env=env)
+        elapsed = time.perf_counter() - start
+        if done.returncode != 0:
+            return None
+        best = elapsed if best is None else min(best, elapsed)
+    return best
+
+
+def whole_process_lines(cache_dir: str):
+    """Yield the whole-process timings of the targets (PUMA 600, second order)."""
+    joints = ['--joints', '10', '20', '30', '40', '50', '60', '--errors', 'puma600']
+    evaluate = ['evaluate', 'puma600'] + joints
+    cases = [
+        ('scrpe derive puma600 --order 2 --no-cache (cold, text to a pipe)',
+         ['derive', 'puma600', '--order', '2', '--no-cache']),
+        ('scrpe evaluate puma600 ... --no-cache (cold)', evaluate + ['--no-cache']),
+        ('scrpe evaluate puma600 ... (warm: cache hit)',
+         evaluate + ['--cache-dir', cache_dir]),
+        ('scrpe derive puma600 --order 2 (warm: cache hit)',
+         ['derive', 'puma600', '--order', '2', '--cache-dir', cache_dir]),
+    ]
+    whole_process(cases[2][1], 1)
+    whole_process(cases[3][1], 1)
+    for label, argv in cases:
+        yield f'#   {label}: {_seconds(whole_process(argv))} s'
+
+
+def _seconds(value) -> str:
+    return '-' if value is None else f'{value:.2f}'
+
+
+def machine() -> str:
+    """Describe the machine: CPUs, CPU model, Python and NumPy versions."""
+    model = 'unknown CPU'
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as stream:
+            for line in stream:
+                if line.startswith('model name'):
+                    model = line.split(':', 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return (f'{os.cpu_count()} CPUs, {model}, Python {sys.version.split()[0]}, '
+            f'numpy {np.__version__}')
+
+
+def run(args) -> int:
+    batch = args.batch or (100_000 if args.quick else 1_000_000)
+    if batch < 1:
+        raise ValueError('--batch must be positive')
+    robots = [(name, load_robot(resolve(name))) for name in args.robots]
+    print(f'# scrpe bench: {machine()}')
+    print("# derivation times in s (fresh process each); VAX = the paper's Table 2 "
+          '(MACSYMA, VAX 11/750)')
+    header = (f'{"robot":<11} {"DOF":>3} {"ord":>3} {"VAX":>7} {"naive":>7} '
+              f'{"scrpe":>6} {"x naive":>8} {"tape":>6} {"load ms":>7} {"eval us":>7} '
+              f'{"batch /s":>10}')
+    print(header)
+    print('-' * len(header))
+    with tempfile.TemporaryDirectory(prefix='scrpe-bench-') as cache_dir:
+        for name, robot in robots:
+            for order in (1, 2):
+                paper = PAPER_TABLE_2.get(name, (None, None))[order - 1]
+                ours = derive_time(name, order)
+                naive = None
+                if not args.no_naive and (not args.quick or name == 'puma600'):
+                    naive = naive_time(name, order, args.naive_timeout)
+                    if naive is None:
+                        naive_text = f'>{args.naive_timeout:.0f}'
+                    else:
+                        naive_text = _seconds(naive)
+                else:
+                    naive_text = '-'
+                ratio = f'{naive / ours:.0f}x' if naive and ours else '-'
+                numbers = evaluation_times(robot, order, batch, cache_dir)
+                print(f'{name:<11} {robot.dof:>3} {order:>3} {_seconds(paper):>7} '
+                      f'{naive_text:>7} {_seconds(ours):>6} {ratio:>8} '
+                      f'{numbers["build"]:>6.3f} {numbers["load"] * 1e3:>7.1f} '
+                      f'{numbers["single"] * 1e6:>7.1f} {numbers["batch"]:>10.3g}',
+                      flush=True)
+        print('# tape: build the compiled model; load: from the cache (read, checks, '
+              'compile); eval: one evaluate() (best of 5 x 2000); batch: evaluate() '
+              f'of {batch} configurations (best of 3)')
+        print('# whole process, best of 3:')
+        for line in whole_process_lines(cache_dir):
+            print(line, flush=True)
+    return 0

@@ -1,0 +1,76 @@
+"""
+``scrpe compensate ROBOT.yaml --errors E.yaml --joints V...``: compensated command.
+
+Prints the joint values at which the actual robot (nominal + errors) reaches the pose
+the nominal robot reaches at the commanded values; see :mod:`scrpe_ros.compensation`.
+"""
+
+import json
+import sys
+
+from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
+    errors_from_args, parse_number, robot_from_args
+from ..compensation import compensate, SINGULAR_THRESHOLD
+from ..jacobians import joint_jacobian
+from ..pipeline import compiled_model
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('compensate', help='compensate a joint command for the errors',
+                       description='Find the joint values at which the actual robot '
+                                   '(nominal + errors, derived model) reaches the '
+                                   'nominal pose of the commanded joint values.')
+    add_robot_argument(p)
+    add_errors_argument(p)
+    p.add_argument('--joints', nargs='+', required=True, metavar='V',
+                   help='the N commanded joint values (robot file units)')
+    p.add_argument('--order', type=int, choices=(1, 2), default=2,
+                   help='model order of the actual robot (default 2)')
+    p.add_argument('--singular-threshold', type=float, default=SINGULAR_THRESHOLD,
+                   help='weighted smallest singular value of J below which the '
+                        f'configuration is near-singular (default {SINGULAR_THRESHOLD:g})')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    add_cache_arguments(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    robot = robot_from_args(args)
+    if len(args.joints) != robot.dof:
+        raise ValueError(f'--joints: {robot.name} has {robot.dof} joints, '
+                         f'got {len(args.joints)} values')
+    if not args.singular_threshold > 0:
+        raise ValueError('--singular-threshold must be positive')
+    values = [parse_number(v, f'--joints value {i + 1}') for i, v in enumerate(args.joints)]
+    errors = errors_from_args(args, robot)
+    compiled = compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                              use_cache=not args.no_cache)
+    # The first-order J steers the Newton steps; the residual is the chosen order's.
+    jacobian = joint_jacobian(robot, 1, args.cache_dir, not args.no_cache)
+    result = compensate(compiled, jacobian, robot.joints_to_si(values), errors,
+                        singular_threshold=args.singular_threshold)
+    joints = robot.joints_from_si(result.q).tolist()
+    residual = {'position': result.residual_position / robot.length_scale,
+                'orientation': result.residual_orientation / robot.angle_scale}
+    if result.near_singular:
+        print(f'scrpe compensate: warning: near a singularity (smallest weighted '
+              f'singular value {result.smallest_singular_value:.3g} < '
+              f'{args.singular_threshold:g}); best joints found leave a residual of '
+              f'{residual["position"]:.3g} {robot.length_unit}, '
+              f'{residual["orientation"]:.3g} {robot.angle_unit}', file=sys.stderr)
+    if args.json:
+        print(json.dumps({'robot': robot.name, 'order': args.order,
+                          'units': {'length': robot.length_unit,
+                                    'angle': robot.angle_unit},
+                          'commanded': values, 'joints': joints, 'residual': residual,
+                          'iterations': result.iterations, 'converged': result.converged,
+                          'near_singular': result.near_singular,
+                          'smallest_singular_value': result.smallest_singular_value}))
+        return 0
+    print(f'{robot.name}: compensated joints ({robot.angle_unit} / {robot.length_unit}):')
+    print(' '.join(f'{v:.10g}' for v in joints))
+    print(f'residual: position {residual["position"]:.3g} {robot.length_unit}, '
+          f'orientation {residual["orientation"]:.3g} {robot.angle_unit} '
+          f'({result.iterations} iterations'
+          f'{"" if result.converged else ", not converged"})')
+    return 0

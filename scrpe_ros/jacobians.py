@@ -1,0 +1,159 @@
+"""
+Compiled Jacobians of the derived model, for calibration and compensation.
+
+The pose of the model is P(q, errors) = 0T_N + dT (Eqs. 2, 14). Its derivatives are
+taken symbolically from the same :class:`~scrpe_ros.model.ErrorModel` the compiled
+model is printed from, put on a tape (:mod:`scrpe_ros.tape`) and compiled, so the
+Jacobians are those of the derived model itself, not finite differences.
+
+Call convention (as for :mod:`scrpe_ros.compiled`):
+
+    D = jacobian.derivatives(q, errors)
+
+``q`` SI, shape (N,) or (M, N); ``errors`` SI, shape (N, 5). ``D`` has shape
+(..., 3, 4, K): the derivative of the top three rows of P with respect to the K
+variables, which are the 5N errors in the order (Dtheta1, Dd1, Da1, Dalpha1, Dbeta1,
+Dtheta2, ...) for :func:`error_jacobian`, or the N joint values for
+:func:`joint_jacobian`. :func:`pose_jacobian` turns D into the 6 x K Jacobian of
+(position, rotation vector in base coordinates).
+
+For the first-order model the error Jacobian does not depend on the errors; for the
+second-order model it does, which is why it takes them.
+"""
+
+from typing import List, Optional, Sequence, TYPE_CHECKING
+
+import numpy as np
+
+from .compiled import orthonormalize
+from .pipeline import symbolic_model
+from .robot import ERROR_KEYS, RobotDescription
+from .tape import compile_functions, make_tape, python_source
+
+if TYPE_CHECKING:  # SymPy is imported only when a Jacobian is built.
+    from .model import ErrorModel
+
+#: The derivatives are taken of the raw structured products: cheapest to derive and
+#: to differentiate, and CSE finds their shared subexpressions.
+DERIVATIVE_SIMPLIFY = 'none'
+#: Which variables a Jacobian is taken with respect to.
+VARIABLES = ('errors', 'joints')
+
+
+def parameter_names(robot: RobotDescription) -> List[str]:
+    """Names of the 5N error parameters in Jacobian column order: theta1, d1, ... beta N."""
+    return [f'{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
+
+
+def parameter_index(name: str, robot: RobotDescription) -> int:
+    """Column of the error parameter ``name`` (theta3, Da2, ...); ValueError if unknown."""
+    names = parameter_names(robot)
+    key = name[1:] if name.startswith('D') and name[1:] in names else name
+    if key not in names:
+        raise ValueError(f'unknown error parameter {name!r} (expected one of '
+                         f'{", ".join(ERROR_KEYS)} followed by a joint number '
+                         f'1..{robot.dof}, e.g. theta2, a{robot.dof})')
+    return names.index(key)
+
+
+class CompiledJacobian:
+    """Derivatives of the model pose 0T_N + dT (see the module docstring)."""
+
+    def __init__(self, robot: RobotDescription, order: int, wrt: str, tape: dict,
+                 joint_names: Sequence[str], error_names: Sequence[str]):
+        self.robot = robot
+        self.order = order
+        self.wrt = wrt
+        self.tape = tape
+        self.columns = len(error_names) if wrt == 'errors' else len(joint_names)
+        self._vector = compile_functions({'jacobian': python_source(
+            tape, 'jacobian', _prologue(robot, joint_names, error_names),
+            vector=True)})['jacobian']
+
+    def derivatives(self, q, errors=None) -> np.ndarray:
+        """dP/dx for the top rows of the pose, shape (..., 3, 4, K)."""
+        q = np.asarray(q, dtype=float)
+        dof = self.robot.dof
+        if q.shape[-1:] != (dof,) or q.ndim > 2:
+            raise ValueError(f'joint values must have shape (N,) or (M, N) with '
+                             f'N = {dof}, got {q.shape}')
+        e = np.zeros((dof, 5)) if errors is None else np.asarray(errors, dtype=float)
+        if e.shape != (dof, 5):
+            raise ValueError(f'errors must have shape ({dof}, 5), got {e.shape}')
+        block = np.atleast_2d(q)
+        out = np.empty((block.shape[0], 12 * self.columns))
+        for k, column in enumerate(self._vector(np.ascontiguousarray(block.T),
+                                                e.ravel().tolist())):
+            out[:, k] = column
+        out = out.reshape(block.shape[0], self.columns, 3, 4).transpose(0, 2, 3, 1)
+        return out[0] if q.ndim == 1 else out
+
+
+def _prologue(robot: RobotDescription, joint_names, error_names) -> List[str]:
+    """Bind the tape's inputs: DH variable = q + offset, errors from the flat list."""
+    lines = []
+    for i, (joint, name) in enumerate(zip(robot.joints, joint_names)):
+        offset = joint.theta if joint.revolute else joint.d
+        lines.append(f'{name} = q[{i}] + {float(offset)!r}')
+    lines += [f'{name} = e[{k}]' for k, name in enumerate(error_names)]
+    return lines
+
+
+def _compile(model: 'ErrorModel', wrt: str) -> CompiledJacobian:
+    if wrt not in VARIABLES:
+        raise ValueError(f'wrt must be one of {", ".join(VARIABLES)}, got {wrt!r}')
+    import sympy as sp
+    if wrt == 'errors':
+        # 0T_N does not depend on the errors.
+        entries = [model.dT[r, c] for r in range(3) for c in range(4)]
+        variables = model.flat_errors
+    else:
+        entries = [model.T0N[r, c] + model.dT[r, c] for r in range(3) for c in range(4)]
+        variables = model.joint_symbols
+    # Symbols are matched by name: one plain symbol per name whatever its assumptions,
+    # so a length or variable can never survive substitution or differentiation as
+    # a second symbol of the same name.
+    lengths = {s.name: v for s, v in model.length_values.items()}
+    names = set().union(*(e.free_symbols for e in entries))
+    plain = {s: (sp.Float(lengths[s.name], 17) if s.name in lengths else sp.Symbol(s.name))
+             for s in names}
+    entries = [e.xreplace(plain) for e in entries]
+    outputs = [entry.diff(sp.Symbol(x.name)) for x in variables for entry in entries]
+    joint_names = [s.name for s in model.joint_symbols]
+    error_names = [s.name for s in model.flat_errors]
+    tape = make_tape(outputs, joint_names + error_names)
+    return CompiledJacobian(model.robot, model.order, wrt, tape, joint_names, error_names)
+
+
+def error_jacobian(robot: RobotDescription, order: int = 1,
+                   cache_dir: Optional[str] = None,
+                   use_cache: bool = True) -> CompiledJacobian:
+    """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
+    return _compile(symbolic_model(robot, order, DERIVATIVE_SIMPLIFY, cache_dir=cache_dir,
+                                   use_cache=use_cache), 'errors')
+
+
+def joint_jacobian(robot: RobotDescription, order: int = 1,
+                   cache_dir: Optional[str] = None,
+                   use_cache: bool = True) -> CompiledJacobian:
+    """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
+    return _compile(symbolic_model(robot, order, DERIVATIVE_SIMPLIFY, cache_dir=cache_dir,
+                                   use_cache=use_cache), 'joints')
+
+
+def pose_jacobian(pose: np.ndarray, derivatives: np.ndarray) -> np.ndarray:
+    """
+    Jacobian of (position, rotation vector) from derivatives of the pose's top rows.
+
+    ``pose``: (..., 4, 4) (its rotation is orthonormalised first); ``derivatives``:
+    (..., 3, 4, K). Returns (..., 6, K): rows 0-2 the position derivative, rows 3-5
+    the angular rate in base coordinates, vee of the skew part of (dR/dx) R^T.
+    """
+    R = orthonormalize(pose[..., :3, :3])
+    dR = derivatives[..., :3, :3, :]
+    # W[..., i, j, k] = sum_l dR[..., i, l, k] R[..., j, l]
+    W = np.einsum('...ilk,...jl->...ijk', dR, R)
+    omega = 0.5 * np.stack([W[..., 2, 1, :] - W[..., 1, 2, :],
+                            W[..., 0, 2, :] - W[..., 2, 0, :],
+                            W[..., 1, 0, :] - W[..., 0, 1, :]], axis=-2)
+    return np.concatenate([derivatives[..., :3, 3, :], omega], axis=-2)

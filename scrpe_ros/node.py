@@ -1,0 +1,349 @@
+"""
+``scrpe_node``: joint states in, corrected end-effector poses out.
+
+Subscribes ``joint_states`` (sensor_msgs/JointState, matched by joint name; extra
+joints are ignored, any order) and publishes, for every usable state, with the state's
+header stamp and ``frame_id`` = ``base_frame``:
+
+- ``~/corrected_pose`` (geometry_msgs/PoseStamped): nominal + dT (Eq. 14);
+- ``~/nominal_pose`` (geometry_msgs/PoseStamped): 0T_N (Eq. 2);
+- ``~/pose_error`` (geometry_msgs/TwistStamped): dp (m) and rotation vector (rad);
+- ``~/error_magnitude`` (std_msgs/Float64MultiArray): [position error m,
+  orientation error rad], one dimension labelled
+  ``position_error_m,orientation_error_rad``.
+
+It also subscribes ``~/joint_command`` (sensor_msgs/JointState): commanded joint values
+q_c, which the nominal model takes to a pose P; it publishes
+``~/compensated_joint_command`` (same type, names and stamp) with the values at which
+the robot with its errors reaches P (:func:`scrpe_ros.compensation.compensate`, on the
+derived model). A command near a singularity is still answered, with the best q found,
+and a warning giving the residual.
+
+The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
+``errors.alpha``, ``errors.beta`` (double arrays of length N, SI). They change through
+``~/update_error_parameters`` (rcl_interfaces/SetParametersAtomically) or the standard
+parameter services, all-or-nothing, validated by :mod:`scrpe_ros.node_parameters`.
+The numbers come from :func:`scrpe_ros.pipeline.compiled_model` and
+:class:`scrpe_ros.correction.PoseCorrector`, the same path as ``scrpe bag``.
+"""
+
+import math
+import sys
+import time
+
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rcl_interfaces.srv import SetParametersAtomically
+import rclpy
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
+                       QoSReliabilityPolicy)
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from .compensation import compensate
+from .correction import BadJointState, PoseCorrector
+from .jacobians import joint_jacobian
+from .node_parameters import (check_error_names, check_error_update, check_settings,
+                              error_parameter_key, ERROR_PARAMETERS,
+                              errors_from_parameters, parameters_from_errors)
+from .pipeline import compiled_model
+from .resources import resolve
+from .robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
+                    write_yaml_atomic)
+from .ros_messages import CorrectionMessages, empty_messages, fill_messages
+
+NODE_NAME = 'scrpe_node'
+#: Seconds between two warnings about unusable joint states.
+WARNING_THROTTLE_S = 5.0
+
+
+def joint_state_qos(depth: int) -> QoSProfile:
+    """Sensor-data QoS (best effort, volatile, keep last ``depth``) for joint states."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=QoSReliabilityPolicy.BEST_EFFORT,
+                      durability=QoSDurabilityPolicy.VOLATILE)
+
+
+#: Message type of each output topic ``~/<field>``, in CorrectionMessages order.
+OUTPUT_TYPES = (PoseStamped, PoseStamped, TwistStamped, Float64MultiArray)
+#: The outputs: reliable, keep last 10.
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=QoSReliabilityPolicy.RELIABLE,
+                        durability=QoSDurabilityPolicy.VOLATILE)
+
+
+def _descriptor(description: str, read_only: bool = True, **ranges) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=read_only, **ranges)
+
+
+def _float_range(low: float, high: float) -> dict:
+    return {'floating_point_range': [FloatingPointRange(from_value=low, to_value=high,
+                                                        step=0.0)]}
+
+
+def _integer_range(low: int, high: int) -> dict:
+    return {'integer_range': [IntegerRange(from_value=low, to_value=high, step=1)]}
+
+
+class ScrpeNode(Node):
+    """The online pose corrector (see the module docstring for its interface)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._declare_settings()
+        value = self._value
+        reason = check_settings(value('robot'), value('errors_file'),
+                                value('persist_errors'), value('max_error_length'),
+                                value('max_error_angle'))
+        if reason:
+            raise ValueError(reason)
+        self._robot = load_robot(resolve(value('robot'), 'robots'))
+        self._errors_file = (resolve(value('errors_file'), 'errors')
+                             if value('errors_file') else '')
+        if self._errors_file:
+            errors = load_errors(self._errors_file, self._robot)
+        elif self._robot.errors is not None:
+            errors = self._robot.errors
+        else:
+            errors = None
+        self._declare_errors(errors)
+        self._max_error_length = value('max_error_length')
+        self._max_error_angle = value('max_error_angle')
+        initial = {name: value(name) for name in ERROR_PARAMETERS}
+        reason = check_error_update(initial, self._robot.dof, self._max_error_length,
+                                    self._max_error_angle)
+        if reason:
+            source = self._errors_file or 'the errors.* parameters'
+            raise ValueError(f'{source}: {reason}')
+
+        cache_dir = value('cache_dir') or None
+        model = compiled_model(self._robot, value('order'), cache_dir=cache_dir,
+                               warn=self.get_logger().warning)
+        self._corrector = PoseCorrector(self._robot, model,
+                                        errors_from_parameters(initial),
+                                        prefix=value('joint_prefix'))
+        self._persist = value('persist_errors')
+        self._messages = empty_messages(value('base_frame'))
+        self._log = self.get_logger()
+        self._last = None
+        self._states = 0
+        self._rejected = 0
+        self._status_since = time.monotonic()
+
+        # No QoS-event handlers on the outputs: each would be one more waitable in every
+        # executor wake (about 7 us each here), and subscribers report incompatible
+        # QoS on their side anyway.
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self._outputs = tuple(
+            self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=quiet)
+            for field, kind in zip(CorrectionMessages._fields, OUTPUT_TYPES))
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._update_service = self.create_service(
+            SetParametersAtomically, '~/update_error_parameters',
+            self._update_error_parameters)
+        self._joint_states = self.create_subscription(
+            JointState, 'joint_states', self._on_joint_state,
+            joint_state_qos(value('qos_depth')))
+        self._cache_dir = cache_dir
+        self._jacobian = None
+        self._compensated = self.create_publisher(
+            JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
+        self._joint_commands = self.create_subscription(
+            JointState, '~/joint_command', self._on_joint_command, OUTPUT_QOS)
+        self._status_timer = self.create_timer(value('status_period'), self._report_status)
+        self._log.info(
+            f'ready: robot {self._robot.name} ({self._robot.dof} joints), order '
+            f'{value("order")}, errors from {self._errors_file or "parameters"}, '
+            f'listening on {self._joint_states.topic_name}')
+
+    def _value(self, name: str):
+        return self.get_parameter(name).value
+
+    def _declare_settings(self) -> None:
+        self.declare_parameter('robot', '', _descriptor(
+            'Robot YAML path, or the name of a shipped robot (puma600, ur5e, ...).'))
+        self.declare_parameter('errors_file', '', _descriptor(
+            'Error-parameter YAML path or shipped name (robot file units); its values '
+            "seed the errors.* parameters. Empty: the robot file's errors, else zero."))
+        self.declare_parameter('order', 2, _descriptor(
+            'Order of the error model: 1 (Eq. 15) or 2 (Eq. 15 + 16).',
+            **_integer_range(1, 2)))
+        self.declare_parameter('cache_dir', '', _descriptor(
+            'Directory of the compiled-model cache; empty: the default.'))
+        self.declare_parameter('base_frame', 'base_link', _descriptor(
+            'frame_id of every output (the robot base, frame 0).'))
+        self.declare_parameter('joint_prefix', '', _descriptor(
+            "Prepended to the robot file's joint names when matching joint states."))
+        self.declare_parameter('qos_depth', 10, _descriptor(
+            'History depth of the best-effort joint_states subscription.',
+            **_integer_range(1, 1000)))
+        self.declare_parameter('max_error_length', 0.05, _descriptor(
+            'Small-error bound for length errors (errors.d, errors.a), m.',
+            **_float_range(0.0, 1.0)))
+        self.declare_parameter('max_error_angle', 0.1, _descriptor(
+            'Small-error bound for angle errors (errors.theta, alpha, beta), rad.',
+            **_float_range(0.0, math.pi)))
+        self.declare_parameter('persist_errors', False, _descriptor(
+            'Write accepted error parameters back to errors_file (atomically).'))
+        self.declare_parameter('status_period', 1.0, _descriptor(
+            'Seconds between two status lines.', **_float_range(0.01, 3600.0)))
+
+    def _declare_errors(self, errors) -> None:
+        """errors.* from the file (or zero); parameter overrides take precedence."""
+        dof = self._robot.dof
+        defaults = (parameters_from_errors(errors) if errors is not None
+                    else {name: [0.0] * dof for name in ERROR_PARAMETERS})
+        for name in ERROR_PARAMETERS:
+            key = error_parameter_key(name)
+            unit = 'rad' if key in ANGLE_KEYS else 'm'
+            self.declare_parameter(name, defaults[name], _descriptor(
+                f'{key} errors of the {dof} links, base to tip, {unit}.', read_only=False))
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        """On-set callback: validation only, no side effects."""
+        changes = {p.name: p.value for p in parameters if p.name in ERROR_PARAMETERS}
+        if not changes:
+            return SetParametersResult(successful=True)
+        reason = check_error_update(changes, self._robot.dof, self._max_error_length,
+                                    self._max_error_angle)
+        return SetParametersResult(successful=not reason, reason=reason)
+
+    def _apply_parameters(self, parameters) -> None:
+        """Post-set callback: the validated errors.* take effect, all five at once."""
+        if not any(p.name in ERROR_PARAMETERS for p in parameters):
+            return
+        errors = errors_from_parameters({name: self._value(name)
+                                         for name in ERROR_PARAMETERS})
+        self._corrector.set_errors(errors)
+        changed = ', '.join(p.name for p in parameters if p.name in ERROR_PARAMETERS)
+        self._log.info(f'error parameters updated ({changed})')
+        if self._persist:
+            try:
+                self._write_errors(errors)
+            except OSError as exc:
+                self._log.error(f'{self._errors_file}: cannot write error parameters: '
+                                f'{exc.strerror or exc}')
+
+    def _write_errors(self, errors) -> None:
+        robot = self._robot
+        data = {'robot': robot.name,
+                'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
+        data.update(errors_to_yaml_dict(robot, errors))
+        write_yaml_atomic(self._errors_file, data, header=(
+            f'Error parameters of {robot.name} ({robot.length_unit}, '
+            f'{robot.angle_unit}), written by {NODE_NAME} on update.'))
+
+    def _update_error_parameters(self, request, response):
+        """~/update_error_parameters: errors.* only, all or nothing."""
+        reason = check_error_names([p.name for p in request.parameters])
+        if reason:
+            response.result = SetParametersResult(successful=False, reason=reason)
+            return response
+        parameters = [Parameter.from_parameter_msg(p) for p in request.parameters]
+        response.result = self.set_parameters_atomically(parameters)
+        return response
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            q = self._corrector.joint_vector(msg.name, msg.position)
+        except BadJointState as exc:
+            self._rejected += 1
+            self._log.warning(f'joint state ignored: {exc}',
+                              throttle_duration_sec=WARNING_THROTTLE_S)
+            return
+        correction = self._corrector.correct(q)
+        messages = fill_messages(self._messages, correction, msg.header.stamp)
+        for publisher, message in zip(self._outputs, messages):
+            publisher.publish(message)
+        self._last = correction
+        self._states += 1
+
+    def _on_joint_command(self, msg: JointState) -> None:
+        """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
+        corrector = self._corrector
+        try:
+            q_c = corrector.joint_vector(msg.name, msg.position)
+        except BadJointState as exc:
+            self._log.warning(f'joint command ignored: {exc}',
+                              throttle_duration_sec=WARNING_THROTTLE_S)
+            return
+        if self._jacobian is None:
+            # Built on first use: only nodes that compensate pay for it.
+            self._jacobian = joint_jacobian(self._robot, 1, cache_dir=self._cache_dir)
+        result = compensate(corrector.model, self._jacobian, q_c, corrector.errors)
+        if result.near_singular or not result.converged:
+            self._log.warning(
+                f'joint command near a singularity (smallest weighted singular value '
+                f'{result.smallest_singular_value:.2g}): best joint values sent, '
+                f'{result.residual_position * 1e3:.3g} mm and '
+                f'{result.residual_orientation * 1e3:.3g} mrad left over',
+                throttle_duration_sec=WARNING_THROTTLE_S)
+        out = JointState()
+        out.header = msg.header
+        out.name = list(msg.name)
+        positions = list(msg.position)
+        index = {name: k for k, name in enumerate(msg.name)}
+        for name, value in zip(corrector.names, result.q):
+            positions[index[name]] = float(value)
+        out.position = positions
+        out.velocity = list(msg.velocity)
+        out.effort = list(msg.effort)
+        self._compensated.publish(out)
+
+    def _report_status(self) -> None:
+        now = time.monotonic()
+        rate = self._states / max(now - self._status_since, 1e-9)
+        rejected = f', {self._rejected} rejected' if self._rejected else ''
+        self._states, self._rejected, self._status_since = 0, 0, now
+        last = self._last
+        if last is None:
+            self._log.info(f'waiting for joint states on {self._joint_states.topic_name}'
+                           f'{rejected}')
+            return
+        x, y, z = last.corrected_position
+        qx, qy, qz, qw = last.corrected_quaternion
+        position_error, orientation_error = last.magnitudes
+        self._log.info(
+            f'corrected position [{x:.4f} {y:.4f} {z:.4f}] m, quaternion '
+            f'[{qx:.4f} {qy:.4f} {qz:.4f} {qw:.4f}], position error '
+            f'{position_error * 1e3:.3f} mm, orientation error '
+            f'{orientation_error * 1e3:.3f} mrad, {rate:.0f} states/s{rejected}')
+
+
+def main(args=None) -> int:
+    """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = ScrpeNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except _rclpy.RCLError:
+        # A signal can shut the context down while the executor builds its wait set;
+        # that is the same clean stop as ExternalShutdownException.
+        if rclpy.ok():
+            raise
+    except (ValueError, OSError, ParameterException) as exc:
+        if node is not None:
+            raise
+        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())

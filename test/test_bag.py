@@ -1,0 +1,443 @@
+"""``scrpe bag``: rosbag2 joint states in, the node's topics out, checked value by value."""
+
+import io
+import math
+import os
+
+from conftest import errors_path, robot_path
+import numpy as np
+import pytest
+from scrpe_ros import bag
+from scrpe_ros.cli import main as cli_main
+from scrpe_ros.correction import PoseCorrector
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.ros_messages import magnitude_layout
+
+DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'data')
+EXAMPLE_BAG = os.path.join(DATA, 'planar3_joint_states')
+#: The recipe of test/data/planar3_joint_states (see test/data/README.md).
+EXAMPLE_RECIPE = {'count': 60, 'rate_hz': 50.0, 'bad_every': 10, 'seed': 3}
+
+
+@pytest.fixture(scope='module')
+def planar():
+    robot = load_robot(robot_path('planar3'))
+    errors = load_errors(errors_path('planar3'), robot)
+    return robot, errors, compiled_model(robot, 2)
+
+
+@pytest.fixture(scope='module')
+def corrector(planar):
+    robot, errors, model = planar
+    return PoseCorrector(robot, model, errors)
+
+
+def quaternion_rotation_vector(q_to, q_from):
+    """Rotation vector of q_to * conj(q_from), quaternions (x, y, z, w): independent path."""
+    x1, y1, z1, w1 = q_to
+    x2, y2, z2, w2 = -q_from[0], -q_from[1], -q_from[2], q_from[3]
+    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    if w < 0:
+        v, w = -v, -w
+    s = np.linalg.norm(v)
+    return v * (2 * math.atan2(s, w) / s) if s > 0 else v
+
+
+def stamp_ns(message):
+    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+
+
+def make_input(path, robot, storage, count=120, bad_every=7, seed=1):
+    samples = bag.synthetic_joint_states(robot.joint_names, count, rate_hz=200.0,
+                                         amplitude=1.2, bad_every=bad_every, seed=seed)
+    bag.write_joint_state_bag(path, samples, storage=storage)
+    return samples
+
+
+def good_samples(samples, robot):
+    """Keep what a correct matcher keeps, with q in model order (independent of it)."""
+    out = []
+    for s in samples:
+        if len(s.names) != len(s.positions):
+            continue
+        lookup = dict(zip(s.names, s.positions))
+        if any(n not in lookup for n in robot.joint_names):
+            continue
+        q = np.array([lookup[n] for n in robot.joint_names])
+        if np.all(np.isfinite(q)):
+            out.append((s, q))
+    return out
+
+
+def test_encoder_matches_rosbags_serializer():
+    ts = bag.typestore()
+    rng = np.random.default_rng(5)
+    for frame in ('base_link', 'w', 'a_much_longer_frame_name'):
+        for msgtype in (bag.POSE_STAMPED, bag.TWIST_STAMPED, bag.FLOAT64_MULTI_ARRAY):
+            encoder = bag.FixedLayoutEncoder(msgtype, frame)
+            values = rng.normal(size=(9, encoder.count))
+            sec = rng.integers(0, 2**31 - 1, 9)
+            nanosec = rng.integers(0, 10**9, 9)
+            encoded = encoder.encode(sec, nanosec, values)
+            for k in range(9):
+                message = bag.template_message(msgtype, frame, int(sec[k]), int(nanosec[k]),
+                                               values[k])
+                assert encoded[k] == bytes(ts.serialize_cdr(message, msgtype))
+
+
+def test_small_typestore_equals_jazzy():
+    small, full = bag.typestore(), bag.full_typestore()
+    for name in bag.MESSAGE_DEFINITIONS:
+        assert small.generate_msgdef(name, ros_version=2) == \
+            full.generate_msgdef(name, ros_version=2)
+        assert small.hash_rihs01(name) == full.hash_rihs01(name)
+    message = bag.template_message(bag.POSE_STAMPED, 'base_link', 3, 4, range(7))
+    assert bytes(small.serialize_cdr(message, bag.POSE_STAMPED)) == \
+        bytes(full.serialize_cdr(full.types[bag.POSE_STAMPED](
+            header=full.types['std_msgs/msg/Header'](
+                stamp=full.types['builtin_interfaces/msg/Time'](sec=3, nanosec=4),
+                frame_id='base_link'),
+            pose=full.types['geometry_msgs/msg/Pose'](
+                position=full.types['geometry_msgs/msg/Point'](x=0.0, y=1.0, z=2.0),
+                orientation=full.types['geometry_msgs/msg/Quaternion'](
+                    x=3.0, y=4.0, z=5.0, w=6.0))), bag.POSE_STAMPED))
+
+
+def test_joint_state_decoder_matches_rosbags():
+    ts = bag.typestore()
+    JointState = ts.types[bag.JOINT_STATE]
+    rng = np.random.default_rng(8)
+    decode = bag.JointStateDecoder()
+    raws = []
+    for k in range(60):
+        count = int(rng.integers(0, 5))
+        names = [f'j{"x" * int(rng.integers(0, 6))}{i}' for i in range(count)]
+        message = JointState(
+            header=bag._header(ts, int(rng.integers(0, 2**31 - 1)),
+                               int(rng.integers(0, 10**9)), 'f' * int(rng.integers(0, 7))),
+            name=names if k % 5 else names[::-1],
+            position=rng.normal(size=count + (k % 3 == 0)),
+            velocity=rng.normal(size=int(rng.integers(0, 3))), effort=np.zeros(0))
+        little = k % 7 != 3
+        raws.append((bytes(ts.serialize_cdr(message, bag.JOINT_STATE,
+                                            little_endian=little)), message))
+    for raw, message in raws + raws:  # the second pass hits the kept name blocks
+        sec, nanosec, names, positions = decode(raw)
+        assert (sec, nanosec) == (message.header.stamp.sec, message.header.stamp.nanosec)
+        assert names == tuple(message.name)
+        np.testing.assert_array_equal(np.asarray(positions), message.position)
+    with pytest.raises(ValueError, match='undecodable'):
+        decode(raws[1][0][:30])
+    with pytest.raises(ValueError, match='undecodable'):
+        decode(b'\x07\x07\x00\x00' + raws[1][0][4:])
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_write_many_equals_message_by_message(tmp_path, storage):
+    """The bulk writer gives the bag Writer.write gives (mcap: the same bytes)."""
+    from rosbags.rosbag2 import Reader
+    ts = bag.full_typestore()
+    rng = np.random.default_rng(2)
+    batches = []
+    for n in (3, 9000, 1, 14000):  # crosses 1 MiB chunk ends inside and between calls
+        times = sorted(rng.integers(0, 10**12, n).tolist())
+        columns = [[rng.bytes(size) for _ in range(n)] for size in (60, 84, 12)]
+        batches.append((times, columns))
+    contents = []
+    for name, bulk in (('bulk', True), ('single', False)):
+        (tmp_path / name).mkdir()
+        path = tmp_path / name / 'out'  # same name: the name is inside the mcap file
+        with bag.atomic_bag_writer(path, storage) as writer:
+            connections = [writer.add_connection(f'/t{k}', 'std_msgs/msg/Empty',
+                                                 typestore=ts) for k in range(3)]
+            for times, columns in batches:
+                if bulk:
+                    bag.write_many(writer, connections, times, columns)
+                else:
+                    for i, time in enumerate(times):
+                        for k in range(3):
+                            writer.write(connections[k], time, columns[k][i])
+        with Reader(path) as reader:
+            contents.append(([(c.topic, t, bytes(d)) for c, t, d in reader.messages()],
+                             reader.message_count, reader.start_time, reader.end_time))
+    assert contents[0] == contents[1]
+    assert contents[0][1] == 3 * (3 + 9000 + 1 + 14000)
+    if storage == 'mcap':
+        assert (tmp_path / 'bulk' / 'out' / 'out.mcap').read_bytes() == \
+            (tmp_path / 'single' / 'out' / 'out.mcap').read_bytes()
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, storage):
+    robot, errors, _ = planar
+    samples = make_input(tmp_path / 'in', robot, storage)
+    summary = bag.process_bag(tmp_path / 'in', tmp_path / 'out', corrector,
+                              csv_path=str(tmp_path / 'out.csv'))
+    good = good_samples(samples, robot)
+    assert summary.processed == len(good)
+    assert summary.skipped_total == len(samples) - len(good)
+    assert set(summary.skipped) == {'missing joint', 'non-finite position',
+                                    'unequal lengths'}
+    assert summary.storage == storage
+    with open(tmp_path / 'out' / 'metadata.yaml') as stream:
+        assert f'storage_identifier: {storage}' in stream.read()
+
+    out = bag.read_messages(tmp_path / 'out')
+    assert sorted(out) == sorted(t for t, _ in bag.output_topics())
+    for topic, msgtype in bag.output_topics():
+        assert len(out[topic]) == len(good)
+        assert all(type(m).__msgtype__ == msgtype for _, m in out[topic])
+    corrected = out['/scrpe_node/corrected_pose']
+    nominal = out['/scrpe_node/nominal_pose']
+    twist = out['/scrpe_node/pose_error']
+    magnitude = out['/scrpe_node/error_magnitude']
+    for k, (sample, q) in enumerate(good):
+        for topic in ('/scrpe_node/corrected_pose', '/scrpe_node/nominal_pose',
+                      '/scrpe_node/pose_error'):
+            time, message = out[topic][k]
+            assert time == sample.bag_time_ns
+            assert stamp_ns(message) == sample.stamp_ns
+            assert message.header.frame_id == 'base_link'
+        assert magnitude[k][0] == sample.bag_time_ns
+        T_nominal = exact_pose(robot, q)
+        T_actual = exact_pose(robot, q, errors)
+        n = nominal[k][1].pose
+        c = corrected[k][1].pose
+        p_nominal = np.array([n.position.x, n.position.y, n.position.z])
+        p_corrected = np.array([c.position.x, c.position.y, c.position.z])
+        q_nominal = np.array([n.orientation.x, n.orientation.y, n.orientation.z,
+                              n.orientation.w])
+        q_corrected = np.array([c.orientation.x, c.orientation.y, c.orientation.z,
+                                c.orientation.w])
+        np.testing.assert_allclose(p_nominal, T_nominal[:3, 3], atol=1e-12)
+        # Second-order model, errors ~1.6 mm / 1.7 mrad: residual ~ e^3 * reach.
+        np.testing.assert_allclose(p_corrected, T_actual[:3, 3], atol=1e-7)
+        t = twist[k][1].twist
+        linear = np.array([t.linear.x, t.linear.y, t.linear.z])
+        angular = np.array([t.angular.x, t.angular.y, t.angular.z])
+        np.testing.assert_allclose(linear, p_corrected - p_nominal, atol=1e-15)
+        np.testing.assert_allclose(angular, quaternion_rotation_vector(q_corrected,
+                                                                       q_nominal), atol=1e-12)
+        data = magnitude[k][1].data
+        assert data[0] == pytest.approx(np.linalg.norm(linear), abs=1e-15)
+        assert data[1] == pytest.approx(np.linalg.norm(angular), abs=1e-15)
+        # The node evaluates one message at a time: the same numbers to 1e-12.
+        single = corrector.correct(q)
+        np.testing.assert_allclose(p_corrected, single.corrected_position, atol=1e-12)
+        np.testing.assert_allclose(q_corrected, single.corrected_quaternion, atol=1e-12)
+
+    layout = magnitude[0][1].layout
+    node_layout = magnitude_layout()
+    assert [(d.label, d.size, d.stride) for d in layout.dim] == \
+        [(d.label, d.size, d.stride) for d in node_layout.dim]
+    assert layout.data_offset == node_layout.data_offset
+
+    rows = (tmp_path / 'out.csv').read_text().splitlines()
+    header = rows[0].split(',')
+    assert len(rows) == len(good) + 1
+    assert header[:4] == ['stamp', 'joint1', 'joint2', 'joint3']
+    last = dict(zip(header, rows[-1].split(',')))
+    sample, q = good[-1]
+    sec, nanosec = divmod(sample.stamp_ns, 10**9)
+    assert last['stamp'] == f'{sec}.{nanosec:09d}'
+    assert float(last['joint2']) == q[1]
+    assert float(last['corrected_x']) == corrected[-1][1].pose.position.x
+    assert float(last['nominal_qw']) == nominal[-1][1].pose.orientation.w
+    assert float(last['orientation_error_rad']) == magnitude[-1][1].data[1]
+
+
+def test_summary_statistics(tmp_path, planar, corrector):
+    robot = planar[0]
+    make_input(tmp_path / 'in', robot, 'sqlite3', count=50)
+    summary = bag.process_bag(tmp_path / 'in', tmp_path / 'out', corrector)
+    values = np.array([m.data for _, m in
+                       bag.read_messages(tmp_path / 'out')['/scrpe_node/error_magnitude']])
+    stats = summary.statistics()
+    for k, key in enumerate(('position_mm', 'orientation_mrad')):
+        column = values[:, k] * 1e3
+        assert stats[key] == pytest.approx((column.max(), column.mean(),
+                                            np.percentile(column, 95)), rel=1e-12)
+    line = summary.summary_line()
+    assert line.startswith(f'processed {summary.processed}; skipped {summary.skipped_total} (')
+    assert f'max {stats["position_mm"][0]:.6g}' in line
+    assert f'p95 {stats["orientation_mrad"][2]:.6g}' in line
+
+
+def test_joint_prefix_and_node_name(tmp_path, planar):
+    robot, errors, model = planar
+    samples = bag.synthetic_joint_states(['ur_' + n for n in robot.joint_names], 10,
+                                         bad_every=0)
+    bag.write_joint_state_bag(tmp_path / 'in', samples, topic='/robot/joint_states')
+    corrector = PoseCorrector(robot, model, errors, prefix='ur_')
+    summary = bag.process_bag(tmp_path / 'in', tmp_path / 'out', corrector,
+                              topic='/robot/joint_states', base_frame='world',
+                              node_name='arm_corrector')
+    out = bag.read_messages(tmp_path / 'out')
+    assert summary.processed == 10
+    assert sorted(out) == sorted(t for t, _ in bag.output_topics('arm_corrector'))
+    pose = out['/arm_corrector/nominal_pose'][3][1]
+    assert pose.header.frame_id == 'world'
+    lookup = dict(zip(samples[3].names, samples[3].positions))
+    q = np.array([lookup['ur_' + n] for n in robot.joint_names])
+    np.testing.assert_allclose([pose.pose.position.x, pose.pose.position.y],
+                               exact_pose(robot, q)[:2, 3], atol=1e-12)
+
+
+def test_failure_midway_leaves_nothing(tmp_path, planar, monkeypatch):
+    robot, errors, model = planar
+    make_input(tmp_path / 'in', robot, 'sqlite3', count=40)
+
+    class Failing(PoseCorrector):
+        calls = 0
+
+        def correct_batch(self, Q):
+            Failing.calls += 1
+            if Failing.calls == 2:
+                raise OSError('disk full')
+            return super().correct_batch(Q)
+
+    monkeypatch.setattr(bag, 'CHUNK', 8)
+    with pytest.raises(OSError):
+        bag.process_bag(tmp_path / 'in', tmp_path / 'out', Failing(robot, model, errors),
+                        csv_path=str(tmp_path / 'out.csv'))
+    assert sorted(os.listdir(tmp_path)) == ['in']
+
+
+def run_cli(argv, capsys):
+    status = cli_main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+@pytest.fixture(scope='module')
+def input_bag(tmp_path_factory, planar):
+    path = tmp_path_factory.mktemp('input') / 'in'
+    make_input(path, planar[0], 'mcap', count=30)
+    return str(path)
+
+
+@pytest.fixture(scope='module')
+def string_bag(tmp_path_factory):
+    """Write a bag whose /joint_states carries std_msgs/msg/String."""
+    path = tmp_path_factory.mktemp('string') / 'in'
+    ts = bag.full_typestore()
+    with bag.atomic_bag_writer(path) as writer:
+        connection = writer.add_connection('/joint_states', 'std_msgs/msg/String',
+                                           typestore=ts)
+        message = ts.types['std_msgs/msg/String'](data='hello')
+        writer.write(connection, 1, ts.serialize_cdr(message, 'std_msgs/msg/String'))
+    return str(path)
+
+
+@pytest.mark.parametrize('case', ['missing', 'text file', 'empty directory', 'no topic',
+                                  'wrong type', 'output exists', 'bad robot', 'damaged'])
+def test_bad_inputs(tmp_path, capsys, input_bag, string_bag, case):
+    output = tmp_path / 'out'
+    source, topic, robot = input_bag, '/joint_states', robot_path('planar3')
+    if case == 'missing':
+        source = str(tmp_path / 'nothing')
+        expected = 'no such bag'
+    elif case == 'text file':
+        source = str(tmp_path / 'notes.txt')
+        (tmp_path / 'notes.txt').write_text('not a bag\n')
+        expected = 'not a readable rosbag2 bag'
+    elif case == 'empty directory':
+        source = str(tmp_path / 'empty')
+        os.mkdir(source)
+        expected = 'not a readable rosbag2 bag'
+    elif case == 'no topic':
+        topic = '/arm/joint_states'
+        expected = 'no topic /arm/joint_states (topics: /joint_states)'
+    elif case == 'wrong type':
+        source = string_bag
+        expected = 'has type std_msgs/msg/String, expected sensor_msgs/msg/JointState'
+    elif case == 'output exists':
+        output.mkdir()
+        (output / 'keep.txt').write_text('mine')
+        expected = 'already exists; not overwriting'
+    elif case == 'bad robot':
+        robot = str(tmp_path / 'robot.yaml')
+        (tmp_path / 'robot.yaml').write_text('name: x\njoints: []\n')
+        expected = ''
+    else:
+        source = str(tmp_path / 'damaged')
+        make_input(source, load_robot(robot), 'sqlite3', count=400)
+        database = os.path.join(source, 'damaged.db3')
+        with open(database, 'r+b') as stream:
+            stream.seek(os.path.getsize(database) // 2)
+            stream.write(b'\xff' * 20000)
+        expected = 'not a readable rosbag2 bag'
+    before = sorted(os.listdir(tmp_path))
+    status, out, err = run_cli(['bag', source, '--robot', robot, '--order', '1',
+                                '--topic', topic, '--output', str(output)], capsys)
+    assert status == 2
+    assert out == ''
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('scrpe bag: error: ')
+    assert expected in lines[0]
+    assert sorted(os.listdir(tmp_path)) == before
+    if case == 'output exists':
+        assert os.listdir(output) == ['keep.txt']
+
+
+def test_storage_error_while_reading_is_one_line():
+    import sqlite3
+
+    def messages():
+        yield 1
+        raise sqlite3.DatabaseError('database disk image is malformed\nmore')
+
+    chunks = bag._chunks(messages(), 8, 'in')
+    with pytest.raises(ValueError) as info:
+        next(chunks)
+    assert str(info.value) == 'in: damaged bag (database disk image is malformed)'
+
+
+def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag):
+    from matplotlib import image
+    status, out, err = run_cli(
+        ['bag', input_bag, '--robot', robot_path('planar3'), '--errors',
+         errors_path('planar3'), '--order', '1', '--output', str(tmp_path / 'out'),
+         '--csv', str(tmp_path / 'out.csv'), '--plot', str(tmp_path / 'out.png')], capsys)
+    assert status == 0 and err == ''
+    processed = len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose'])
+    assert out.startswith(f'processed {processed}; skipped {30 - processed} ')
+    assert out.rstrip().endswith(f'{tmp_path / "out"} (mcap)')
+    assert len((tmp_path / 'out.csv').read_text().splitlines()) == processed + 1
+    assert image.imread(str(tmp_path / 'out.png')).shape == (500, 800, 4)
+
+
+def test_progress_bar_only_on_terminals():
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal, pipe = Terminal(), io.StringIO()
+    for stream in (terminal, pipe):
+        progress = bag.ProgressBar(200, stream, width=10)
+        for done in (50, 120, 200):
+            progress.update(done)
+        progress.close()
+    assert pipe.getvalue() == ''
+    frames = terminal.getvalue().split('\r')[1:]
+    assert frames[0] == '[##........]  25% 50/200'
+    assert frames[-1] == '[##########] 100% 200/200\n'
+
+
+def test_example_bag_is_what_its_note_says(tmp_path, planar, corrector):
+    """test/data/planar3_joint_states is the recipe of test/data/README.md, exactly."""
+    robot = planar[0]
+    samples = bag.synthetic_joint_states(robot.joint_names, **EXAMPLE_RECIPE)
+    stored = bag.read_messages(EXAMPLE_BAG)['/joint_states']
+    assert len(stored) == len(samples)
+    for (time, message), sample in zip(stored, samples):
+        assert time == sample.bag_time_ns and stamp_ns(message) == sample.stamp_ns
+        assert list(message.name) == list(sample.names)
+        np.testing.assert_array_equal(message.position, sample.positions)
+    summary = bag.process_bag(EXAMPLE_BAG, tmp_path / 'out', corrector)
+    assert summary.processed == len(good_samples(samples, robot)) == 54

@@ -1,0 +1,133 @@
+"""Compensated joint commands against the exact perturbed kinematics."""
+
+import json
+
+from conftest import robot_path
+import numpy as np
+import pytest
+from scrpe_ros.cli import main
+from scrpe_ros.compensation import compensate
+from scrpe_ros.compiled import rotation_log
+from scrpe_ros.jacobians import joint_jacobian, pose_jacobian
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
+
+
+@pytest.fixture(scope='module')
+def puma():
+    robot = load_robot(robot_path('puma600'))
+    return (robot, compiled_model(robot, 2, use_cache=False),
+            joint_jacobian(robot, 1, use_cache=False))
+
+
+def errors_1mm_1mrad(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return 1e-3 * rng.choice([-1.0, 1.0], (6, 5))
+
+
+def exact_miss(robot, q, errors, q_c):
+    """Exact perturbed pose at q against the nominal pose at q_c: (m, rad)."""
+    actual, target = exact_pose(robot, q, errors), exact_pose(robot, q_c)
+    return (np.linalg.norm(actual[:3, 3] - target[:3, 3]),
+            np.linalg.norm(rotation_log(actual[:3, :3] @ target[:3, :3].T)))
+
+
+def test_joint_jacobian_matches_finite_differences(puma):
+    robot, model, jacobian = puma
+    errors = errors_1mm_1mrad(0)
+    q = np.radians([10.0, 30.0, -40.0, 20.0, 50.0, -30.0])
+    T, dT = model.pose_and_delta(q, errors)
+    J = pose_jacobian(T + dT, jacobian.derivatives(q, errors))
+    nominal = pose_jacobian(exact_pose(robot, q), joint_jacobian_exact(robot, q))
+    # The first-order model's J is the exact J to O(errors).
+    assert np.abs(J - nominal).max() < 1e-2
+    h = 1e-6
+    for k in range(6):
+        up, down = q.copy(), q.copy()
+        up[k] += h
+        down[k] -= h
+        numeric = (exact_pose(robot, up, errors)[:3, 3]
+                   - exact_pose(robot, down, errors)[:3, 3]) / (2 * h)
+        assert np.allclose(J[:3, k], numeric, atol=1e-5)
+
+
+def joint_jacobian_exact(robot, q):
+    """d(0T_N)/dq of the nominal kinematics by central differences, (3, 4, N)."""
+    h = 1e-6
+    out = np.empty((3, 4, robot.dof))
+    for k in range(robot.dof):
+        up, down = q.copy(), q.copy()
+        up[k] += h
+        down[k] -= h
+        out[:, :, k] = (exact_pose(robot, up) - exact_pose(robot, down))[:3, :] / (2 * h)
+    return out
+
+
+def test_compensated_command_reaches_the_nominal_pose_exactly(puma):
+    """1 mm / 1 mrad errors: the exact pose of the compensated q within 1e-6 m, rad."""
+    robot, model, jacobian = puma
+    rng = np.random.default_rng(1)
+    for trial in range(5):
+        errors = errors_1mm_1mrad(10 + trial)
+        q_c = rng.uniform(-2.5, 2.5, 6)
+        q_c[4] = rng.choice([-1, 1]) * rng.uniform(0.4, 2.0)
+        result = compensate(model, jacobian, q_c, errors)
+        assert result.converged and not result.near_singular
+        position, orientation = exact_miss(robot, result.q, errors, q_c)
+        assert position < 1e-6 and orientation < 1e-6
+        # Without compensation the same command misses by millimetres.
+        assert exact_miss(robot, q_c, errors, q_c)[0] > 5e-4
+        assert result.residual_position < 1e-10
+
+
+def test_wrist_singularity_is_reported_not_hidden(puma):
+    """q5 = 0: flagged; position still reached, orientation residual stated truly."""
+    robot, model, jacobian = puma
+    errors = errors_1mm_1mrad(2)
+    q_c = np.radians([10.0, 30.0, -40.0, 20.0, 0.0, -30.0])
+    result = compensate(model, jacobian, q_c, errors)
+    assert result.near_singular and not result.converged
+    assert result.smallest_singular_value < 1e-2
+    position, orientation = exact_miss(robot, result.q, errors, q_c)
+    assert abs(position - result.residual_position) < 1e-6
+    assert abs(orientation - result.residual_orientation) < 1e-6
+    assert result.residual_orientation > 1e-4
+    assert position < 1e-6
+    # No wrist flip: the answer stays near the command.
+    assert np.abs(result.q - q_c).max() < 0.05
+
+
+def test_cli_json_in_file_units(tmp_path, capsys):
+    robot = load_robot(robot_path('puma600'))
+    errors = errors_1mm_1mrad(3)
+    path = str(tmp_path / 'errors.yaml')
+    write_yaml_atomic(path, errors_to_yaml_dict(robot, errors))
+    command = [10.0, 30.0, -40.0, 20.0, 50.0, -30.0]
+    argv = ['compensate', robot_path('puma600'), '--errors', path, '--cache-dir',
+            str(tmp_path), '--json', '--joints'] + [str(v) for v in command]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    q = np.radians(doc['joints'])
+    position, orientation = exact_miss(robot, q, np.array(errors), np.radians(command))
+    assert position < 1e-6 and orientation < 1e-6
+    assert doc['residual']['position'] < 1e-9
+    assert not doc['near_singular']
+    # Singular command: a warning line on stderr, the JSON still printed.
+    argv[-2] = '0'
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert 'warning: near a singularity' in captured.err
+    assert json.loads(captured.out)['near_singular'] is True
+
+
+@pytest.mark.parametrize('joints, message', [
+    (['1', '2'], 'has 6 joints, got 2 values'),
+    (['1', '2', '3', '4', '5', 'x'], "'x' is not a number"),
+])
+def test_bad_joints_exit_2_with_one_line(joints, message, tmp_path, capsys):
+    status = main(['compensate', robot_path('puma600'), '--cache-dir', str(tmp_path),
+                   '--joints'] + joints)
+    err = capsys.readouterr().err
+    assert status == 2 and err.count('\n') == 1
+    assert err.startswith('scrpe compensate: error:') and message in err

@@ -1,0 +1,75 @@
+"""The shared joint-state core: quaternions, joint matching, batch equals single."""
+
+from conftest import errors_path, robot_path
+import numpy as np
+import pytest
+from scrpe_ros.compiled import evaluate_exact
+from scrpe_ros.correction import BadJointState, PoseCorrector, rotation_to_quaternion
+from scrpe_ros.kinematics import link_transforms
+from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.robot import load_errors, load_robot
+
+
+def quaternion_matrix(q):
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)],
+        -2)
+
+
+def test_quaternions_single_and_batch_agree_and_invert():
+    rng = np.random.default_rng(3)
+    n = 500
+    R = link_transforms(rng.uniform(-3, 3, n), 0, 0, rng.uniform(-3, 3, n),
+                        rng.uniform(-3, 3, n))[:, :3, :3]
+    # The four branches of Shepperd's method, including half turns.
+    R = np.concatenate([R, [np.eye(3), np.diag([1., -1, -1]), np.diag([-1., 1, -1]),
+                            np.diag([-1., -1, 1])]])
+    batch = rotation_to_quaternion(R)
+    single = np.array([rotation_to_quaternion(r) for r in R])
+    assert np.abs(batch - single).max() < 1e-15
+    assert np.abs(quaternion_matrix(batch) - R).max() < 1e-14
+    assert (batch[:, 3] >= 0).all()
+    assert np.allclose(np.linalg.norm(batch, axis=1), 1, atol=1e-15)
+
+
+@pytest.fixture(scope='module')
+def corrector():
+    robot = load_robot(robot_path('planar3'))
+    errors = load_errors(errors_path('planar3'), robot)
+    return PoseCorrector(robot, compiled_model(robot, 2, use_cache=False), errors,
+                         prefix='arm_')
+
+
+def test_joint_matching_by_name_with_extras(corrector):
+    q = corrector.joint_vector(['gripper', 'arm_joint3', 'arm_joint1', 'arm_joint2'],
+                               [9.0, 0.3, 0.1, 0.2])
+    assert q.tolist() == [0.1, 0.2, 0.3]
+
+
+@pytest.mark.parametrize('names,positions,message', [
+    (['arm_joint1', 'arm_joint2'], [0.1, 0.2], 'missing joint arm_joint3'),
+    (['arm_joint1', 'arm_joint2', 'arm_joint3'], [0.1, float('nan'), 0.3],
+     'non-finite position for arm_joint2'),
+    (['arm_joint1', 'arm_joint2', 'arm_joint3'], [0.1, 0.2], '3 names but 2 positions'),
+])
+def test_bad_joint_states_name_the_problem(corrector, names, positions, message):
+    with pytest.raises(BadJointState, match=message):
+        corrector.joint_vector(names, positions)
+
+
+def test_batch_equals_single_and_exact(corrector):
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(-2, 2, size=(50, 3))
+    batch = corrector.correct_batch(Q)
+    for k in (0, 17, 49):
+        one = corrector.correct(Q[k])
+        assert np.abs(one.corrected_position - batch.corrected_position[k]).max() < 1e-15
+        assert np.abs(one.corrected_quaternion - batch.corrected_quaternion[k]).max() < 1e-12
+        assert np.abs(one.magnitudes - batch.magnitudes[k]).max() < 1e-15
+    exact = evaluate_exact(corrector.robot, Q, corrector.errors)
+    assert np.abs(batch.corrected_position - exact.corrected[:, :3, 3]).max() < 1e-7
+    assert np.abs(quaternion_matrix(batch.corrected_quaternion)
+                  - exact.corrected[:, :3, :3]).max() < 1e-6

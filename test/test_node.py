@@ -1,0 +1,526 @@
+"""
+``scrpe_node`` over real DDS: a subprocess of the installed executable.
+
+The node runs puma600 with the second-order model and 1 mm / 1 mrad errors; this
+module publishes joint states from its own rclpy node and checks every output
+against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`).
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from builtin_interfaces.msg import Time
+from conftest import errors_path, robot_path, ROOT
+from geometry_msgs.msg import PoseStamped, TwistStamped
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from scrpe_ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
+                             parse_robot, write_yaml_atomic)
+from scrpe_ros.ros_messages import MAGNITUDE_LAYOUT_LABEL
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+import yaml
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+DOMAIN = 41
+SIGNAL_DOMAIN = 42
+DEMO_DOMAIN = 43
+PREFIX = 'arm_'
+BASE_FRAME = 'test_base'
+TOPICS = {'corrected_pose': PoseStamped, 'nominal_pose': PoseStamped,
+          'pose_error': TwistStamped, 'error_magnitude': Float64MultiArray}
+#: Small-error bounds the node is started with.
+MAX_LENGTH = 0.01
+MAX_ANGLE = 0.02
+
+
+def node_command():
+    script = os.path.join(ROOT, '.venv', 'bin', 'scrpe_node')
+    if os.access(script, os.X_OK):
+        return [script]
+    return [sys.executable, '-m', 'scrpe_ros.node']
+
+
+class NodeProcess:
+    """scrpe_node in a subprocess, its merged stdout/stderr collected by a thread."""
+
+    def __init__(self, parameters: dict, domain: int):
+        command = node_command() + ['--ros-args']
+        for name, value in parameters.items():
+            command += ['-p', f'{name}:={value}']
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                   ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   RCUTILS_COLORIZED_OUTPUT='0', PYTHONUNBUFFERED='1')
+        self.process = subprocess.Popen(command, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True, env=env)
+        self.lines = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.process.stdout:
+            self.lines.append(line.rstrip('\n'))
+
+    def output(self) -> str:
+        return '\n'.join(self.lines)
+
+    def wait_for(self, text: str, timeout: float = 60.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in self.lines):
+                return True
+            if self.process.poll() is not None:
+                self._reader.join(2.0)
+                return any(text in line for line in self.lines)
+            time.sleep(0.05)
+        return False
+
+    def stop(self, sig=signal.SIGTERM, timeout: float = 15.0) -> int:
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+        try:
+            rc = self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            rc = self.process.wait()
+        self._reader.join(2.0)
+        return rc
+
+
+class Client:
+    """The test's own rclpy node: publishes joint states, collects the outputs."""
+
+    def __init__(self, domain: int):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('scrpe_node_test', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
+        self.publisher = self.node.create_publisher(JointState, 'joint_states', reliable)
+        self.received = {topic: {} for topic in TOPICS}
+        self.counts = dict.fromkeys(TOPICS, 0)
+        self._in_flight = None
+        self._closed = False
+        self.subscriptions = [
+            self.node.create_subscription(
+                kind, f'/scrpe_node/{topic}',
+                lambda msg, topic=topic: self._store(topic, msg), reliable)
+            for topic, kind in TOPICS.items()]
+        self.update_client = self.node.create_client(
+            SetParametersAtomically, '/scrpe_node/update_error_parameters')
+        self.set_client = self.node.create_client(SetParameters,
+                                                  '/scrpe_node/set_parameters')
+        self._next_stamp = 1000
+
+    def _store(self, topic, msg):
+        self.counts[topic] += 1
+        if topic == 'error_magnitude':
+            # Float64MultiArray has no header: it belongs to the state in flight (the
+            # tests send one state at a time and wait for its outputs).
+            key = self._in_flight
+        else:
+            key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self.received[topic][key] = msg
+
+    def spin_until(self, predicate, timeout: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    def stamp(self) -> Time:
+        self._next_stamp += 1
+        return Time(sec=self._next_stamp, nanosec=123)
+
+    def publish(self, names, positions) -> tuple:
+        msg = JointState(name=list(names), position=[float(p) for p in positions])
+        msg.header.stamp = self.stamp()
+        msg.header.frame_id = 'ignored'
+        self._in_flight = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self.publisher.publish(msg)
+        return self._in_flight, msg
+
+    def has_all(self, key) -> bool:
+        return all(key in self.received[topic] for topic in TOPICS)
+
+    def correct(self, names, positions, timeout: float = 10.0) -> dict:
+        """Publish one state; return its four outputs (re-sent if the first is lost)."""
+        key, msg = self.publish(names, positions)
+        deadline = time.monotonic() + timeout
+        while not self.spin_until(lambda: self.has_all(key), 2.0):
+            assert time.monotonic() < deadline, f'no output for the state {key}'
+            self.publisher.publish(msg)
+        return {topic: self.received[topic][key] for topic in TOPICS}
+
+    def call(self, client, request, timeout: float = 10.0):
+        assert client.wait_for_service(timeout_sec=timeout)
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout)
+        return future.result()
+
+    def update(self, values: dict):
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(name, Parameter.Type.DOUBLE_ARRAY, list(v)).to_parameter_msg()
+            if isinstance(v, (list, tuple)) else
+            Parameter(name, value=v).to_parameter_msg()
+            for name, v in values.items()])
+        return self.call(self.update_client, request).result
+
+    def close(self):
+        if self._closed:
+            return
+        self._closed = True
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def error_parameters(errors) -> dict:
+    return {name: errors[:, k].tolist()
+            for k, name in enumerate(['errors.theta', 'errors.d', 'errors.a',
+                                      'errors.alpha', 'errors.beta'])}
+
+
+def write_errors(path, robot, errors):
+    write_yaml_atomic(str(path), errors_to_yaml_dict(robot, errors))
+    return load_errors(str(path), robot)
+
+
+class Setup:
+    """What the module's node runs with; ``errors`` follows accepted updates."""
+
+    robot = load_robot(robot_path('puma600'))
+    names = [PREFIX + n for n in robot.joint_names]
+
+
+@pytest.fixture(scope='module')
+def running(tmp_path_factory):
+    directory = tmp_path_factory.mktemp('scrpe_node')
+    setup = Setup()
+    signs = np.where(np.arange(30).reshape(6, 5) % 3 == 1, -1.0, 1.0)
+    setup.errors_file = directory / 'errors.yaml'
+    setup.errors = write_errors(setup.errors_file, setup.robot, 1e-3 * signs)
+    setup.process = NodeProcess({
+        'robot': 'puma600', 'errors_file': str(setup.errors_file), 'order': 2,
+        'cache_dir': str(directory / 'cache'), 'base_frame': BASE_FRAME,
+        'joint_prefix': PREFIX, 'persist_errors': 'true', 'status_period': 0.2,
+        'max_error_length': MAX_LENGTH, 'max_error_angle': MAX_ANGLE}, DOMAIN)
+    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    setup.client = Client(DOMAIN)
+    try:
+        assert setup.process.wait_for('ready:', 90), setup.process.output()
+        assert setup.client.spin_until(
+            lambda: setup.client.publisher.get_subscription_count() > 0
+            and all(s.get_publisher_count() > 0 for s in setup.client.subscriptions))
+        setup.client.correct(setup.names, np.zeros(6), timeout=30)
+        yield setup
+    finally:
+        setup.client.close()
+        setup.rc = setup.process.stop()
+        if previous is None:
+            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
+
+
+def rotation(q) -> np.ndarray:
+    """Quaternion message -> rotation matrix (independent of the package)."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def position(p) -> np.ndarray:
+    return np.array([p.x, p.y, p.z])
+
+
+def vector(v) -> np.ndarray:
+    return np.array([v.x, v.y, v.z])
+
+
+def check_outputs(out: dict, robot, q, errors, key=None):
+    """Every output of one state against the exact kinematics."""
+    nominal = exact_pose(robot, q)
+    actual = exact_pose(robot, q, errors)
+    corrected, nominal_msg = out['corrected_pose'], out['nominal_pose']
+    for msg in (corrected, nominal_msg, out['pose_error']):
+        assert msg.header.frame_id == BASE_FRAME
+        if key is not None:
+            assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == key
+    assert np.abs(position(nominal_msg.pose.position) - nominal[:3, 3]).max() < 1e-12
+    assert np.abs(rotation(nominal_msg.pose.orientation) - nominal[:3, :3]).max() < 1e-12
+    assert np.abs(position(corrected.pose.position) - actual[:3, 3]).max() < 1e-6
+    assert np.abs(rotation(corrected.pose.orientation) - actual[:3, :3]).max() < 1e-6
+    linear = vector(out['pose_error'].twist.linear)
+    angular = vector(out['pose_error'].twist.angular)
+    assert np.abs(linear - (position(corrected.pose.position)
+                            - position(nominal_msg.pose.position))).max() < 1e-12
+    relative = actual[:3, :3] @ nominal[:3, :3].T
+    skew = 0.5 * np.array([relative[2, 1] - relative[1, 2], relative[0, 2] - relative[2, 0],
+                           relative[1, 0] - relative[0, 1]])
+    assert np.abs(angular - skew).max() < 1e-6
+    magnitude = out['error_magnitude']
+    assert [d.label for d in magnitude.layout.dim] == [MAGNITUDE_LAYOUT_LABEL]
+    assert magnitude.layout.dim[0].size == 2
+    assert np.allclose(magnitude.data, [np.linalg.norm(linear), np.linalg.norm(angular)],
+                       rtol=1e-12, atol=0)
+    assert abs(magnitude.data[0] - np.linalg.norm(actual[:3, 3] - nominal[:3, 3])) < 1e-6
+    return linear
+
+
+def test_corrected_pose_matches_the_exact_perturbed_kinematics(running):
+    rng = np.random.default_rng(7)
+    for q in rng.uniform(-math.pi, math.pi, size=(4, 6)):
+        key, _ = running.client.publish(running.names, q)
+        assert running.client.spin_until(lambda: running.client.has_all(key))
+        out = {topic: running.client.received[topic][key] for topic in TOPICS}
+        linear = check_outputs(out, running.robot, q, running.errors, key)
+        # 1 mm errors on six links: the correction itself is of millimetres.
+        assert 1e-4 < np.linalg.norm(linear) < 1e-2
+
+
+def test_joints_in_any_order_with_extra_joints(running):
+    q = np.array([0.3, -1.1, 0.7, 2.0, -0.4, 1.3])
+    order = [4, 1, 5, 0, 3, 2]
+    names = [running.names[i] for i in order] + ['gripper', 'joint1']
+    positions = [q[i] for i in order] + [0.5, 9.0]
+    names.insert(3, 'conveyor')
+    positions.insert(3, -7.0)
+    out = running.client.correct(names, positions)
+    check_outputs(out, running.robot, q, running.errors)
+
+
+@pytest.mark.parametrize('names, positions, problem', [
+    (Setup.names[:5], [0.1] * 5, 'missing joint ' + PREFIX + 'joint6'),
+    (Setup.names, [0.1, 0.2, math.nan, 0.4, 0.5, 0.6], 'non-finite'),
+    (Setup.names, [0.1, 0.2, 0.3, 0.4, math.inf, 0.6], 'non-finite'),
+    (Setup.names, [0.1] * 5, '6 names but 5 positions'),
+])
+def test_a_bad_joint_state_publishes_nothing(running, names, positions, problem):
+    client = running.client
+    counts = dict(client.counts)
+    bad, _ = client.publish(names, positions)
+    q = np.array([0.2, 0.1, -0.3, 0.5, 0.6, -0.7])
+    key, _ = client.publish(running.names, q)
+    assert client.spin_until(lambda: client.has_all(key))
+    client.spin_until(lambda: False, 0.2)
+    for topic in TOPICS:
+        assert bad not in client.received[topic]
+        assert client.counts[topic] == counts[topic] + 1, topic
+    check_outputs({t: client.received[t][key] for t in TOPICS}, running.robot, q,
+                  running.errors, key)
+    # The warning is throttled: the first bad state of the module is logged.
+    assert running.process.wait_for('joint state ignored: ', 5)
+    assert running.process.process.poll() is None
+
+
+def test_status_lines_report_the_corrected_pose(running):
+    client = running.client
+    q = np.array([0.5, 0.4, 0.3, 0.2, 0.1, 0.0])
+    out = client.correct(running.names, q)
+    count = len(running.process.lines)
+
+    def status_lines():
+        return [s for s in running.process.lines[count:] if 'corrected position' in s]
+    assert client.spin_until(status_lines, 5.0)
+    line = status_lines()[0]
+    corrected = position(out['corrected_pose'].pose.position)
+    expected = '[' + ' '.join(f'{v:.4f}' for v in corrected) + '] m'
+    assert expected in line
+    assert f'position error {out["error_magnitude"].data[0] * 1e3:.3f} mm' in line
+    assert 'states/s' in line
+
+
+def test_an_accepted_update_takes_effect_and_is_persisted(running):
+    client = running.client
+    rng = np.random.default_rng(3)
+    new = np.column_stack([rng.uniform(-MAX_ANGLE, MAX_ANGLE, 6) / 10,
+                           rng.uniform(-MAX_LENGTH, MAX_LENGTH, (6, 2)) / 10,
+                           rng.uniform(-MAX_ANGLE, MAX_ANGLE, (6, 2)) / 10])
+    result = client.update(error_parameters(new))
+    assert result.successful, result.reason
+    q = np.array([-0.3, 0.8, 0.2, -1.0, 0.9, 0.4])
+    check_outputs(client.correct(running.names, q), running.robot, q, new)
+    stored = load_errors(str(running.errors_file), running.robot)
+    assert np.allclose(stored, new, rtol=1e-10, atol=1e-15)
+    # The file is in the robot file's units: degrees for puma600's angles.
+    raw = yaml.safe_load(running.errors_file.read_text())
+    assert raw['errors'][0]['theta'] == pytest.approx(math.degrees(new[0, 0]), rel=1e-10)
+    running.errors = stored
+
+    partial = running.errors.copy()
+    partial[:, 1] = [1e-4, -2e-4, 3e-4, -4e-4, 5e-4, -6e-4]
+    result = client.update({'errors.d': partial[:, 1].tolist()})
+    assert result.successful, result.reason
+    check_outputs(client.correct(running.names, q), running.robot, q, partial)
+    running.errors = load_errors(str(running.errors_file), running.robot)
+    assert np.allclose(running.errors, partial, rtol=1e-10, atol=1e-15)
+
+
+def refused_updates():
+    good = [0.0] * 6
+    return [
+        ({'errors.theta': [0.0] * 5}, 'must have 6 values'),
+        ({'errors.a': [0.0, 0.0, math.nan, 0.0, 0.0, 0.0]}, 'finite'),
+        ({'errors.alpha': [math.inf] + good[1:]}, 'finite'),
+        ({'errors.gamma': good}, 'unknown parameter'),
+        ({'order': 1}, 'unknown parameter'),
+        ({'errors.d': [0.0, 0.0, 0.0, 2 * MAX_LENGTH, 0.0, 0.0]}, 'max_error_length'),
+        ({'errors.beta': [0.0, -2 * MAX_ANGLE, 0.0, 0.0, 0.0, 0.0]}, 'max_error_angle'),
+        ({'errors.theta': good, 'errors.d': [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]}, 'beyond'),
+        ({'errors.theta': 0.5}, 'type'),
+    ]
+
+
+@pytest.mark.parametrize('values, reason', refused_updates())
+def test_a_refused_update_changes_nothing(running, values, reason):
+    client = running.client
+    before = running.errors_file.read_text()
+    result = client.update(values)
+    assert not result.successful
+    assert reason in result.reason
+    q = np.array([1.0, -0.5, 0.25, 0.3, -0.2, 0.1])
+    check_outputs(client.correct(running.names, q), running.robot, q, running.errors)
+    assert running.errors_file.read_text() == before
+
+
+def test_the_standard_parameter_service_validates_too(running):
+    client = running.client
+    request = SetParameters.Request(parameters=[
+        Parameter('errors.a', Parameter.Type.DOUBLE_ARRAY,
+                  [0.0, math.nan, 0.0, 0.0, 0.0, 0.0]).to_parameter_msg(),
+        Parameter('order', value=1).to_parameter_msg()])
+    results = client.call(client.set_client, request).results
+    assert not results[0].successful and 'finite' in results[0].reason
+    assert not results[1].successful and 'read-only' in results[1].reason
+    q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    check_outputs(client.correct(running.names, q), running.robot, q, running.errors)
+
+
+def run_failing(parameters: dict, timeout: float = 60.0):
+    process = NodeProcess(parameters, 59)
+    rc = process.process.wait(timeout)
+    process._reader.join(5.0)
+    return rc, [line for line in process.lines if line.strip()]
+
+
+@pytest.mark.parametrize('parameters, words', [
+    ({'robot': '/nonexistent/robot.yaml'}, ['no such robot file']),
+    ({'robot': 'no_such_robot'}, ['no_such_robot', 'no such robot file']),
+    ({}, ['robot is required']),
+    ({'robot': 'puma600', 'errors_file': errors_path('planar3')}, ['3 rows']),
+    ({'robot': 'puma600', 'errors_file': '/nonexistent/errors.yaml'},
+     ['no such error-parameter file']),
+    ({'robot': 'puma600', 'errors_file': errors_path('puma600'),
+      'max_error_angle': 0.0005}, ['beyond', 'max_error_angle']),
+    ({'robot': 'puma600', 'persist_errors': 'true'}, ['errors_file']),
+    ({'robot': 'puma600', 'order': 3}, ['order']),
+])
+def test_a_bad_start_exits_with_one_line(parameters, words):
+    rc, lines = run_failing(parameters)
+    assert rc == 2
+    assert len(lines) == 1, lines
+    assert lines[0].startswith('scrpe_node: error: ')
+    for word in words:
+        assert word in lines[0]
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_ends_the_node_cleanly(tmp_path, sig):
+    process = NodeProcess({'robot': 'planar3', 'order': 1, 'status_period': 0.1,
+                           'cache_dir': str(tmp_path)}, SIGNAL_DOMAIN)
+    assert process.wait_for('waiting for joint states', 60), process.output()
+    rc = process.stop(sig)
+    assert rc == 0, process.output()
+    assert 'Traceback' not in process.output()
+
+
+def test_the_demo_trajectory_stays_in_range_and_is_smooth():
+    robot = parse_robot('mixed', {'joints': [
+        {'type': 'revolute', 'theta': 0, 'd': 0, 'a': 0.3, 'alpha': 0},
+        {'type': 'prismatic', 'theta': 0, 'd': 0, 'a': 0, 'alpha': 0},
+        {'type': 'revolute', 'theta': 0, 'd': 0, 'a': 0.2, 'alpha': 0}]})
+    times = np.linspace(0.0, 60.0, 3001)
+    positions = np.array([trajectory(robot, t)[0] for t in times])
+    assert np.abs(positions[:, [0, 2]]).max() <= REVOLUTE_AMPLITUDE
+    assert np.abs(positions[:, [0, 2]]).max() > 0.95 * REVOLUTE_AMPLITUDE
+    assert positions[:, 1].min() >= 0.0
+    assert positions[:, 1].max() <= 2 * PRISMATIC_AMPLITUDE
+    h = 1e-6
+    for t in (0.0, 1.7, 12.3):
+        velocity = trajectory(robot, t)[1]
+        numeric = (trajectory(robot, t + h)[0] - trajectory(robot, t - h)[0]) / (2 * h)
+        assert np.allclose(velocity, numeric, rtol=1e-6, atol=1e-8)
+    # Different frequencies: the joints do not move in lockstep.
+    assert abs(np.corrcoef(positions[:, 0], positions[:, 2])[0, 1]) < 0.5
+
+
+def test_the_demo_publishes_the_trajectory_with_stamps():
+    """scrpe_demo's states: prefixed names, and stamps that agree with the motion."""
+    command = [os.path.join(ROOT, '.venv', 'bin', 'scrpe_demo')]
+    if not os.access(command[0], os.X_OK):
+        command = [sys.executable, '-m', 'scrpe_ros.demo']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DEMO_DOMAIN),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    demo = subprocess.Popen(command + ['--ros-args', '-p', 'robot:=puma600', '-p',
+                                       'rate:=100.0', '-p', f'joint_prefix:={PREFIX}'],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DEMO_DOMAIN,
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('scrpe_demo_test', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    states = []
+    node.create_subscription(JointState, 'joint_states', states.append, 100)
+    try:
+        deadline = time.monotonic() + 30
+        while len(states) < 20 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        demo.terminate()
+        rc = demo.wait(15)
+    assert rc == 0, demo.stderr.read()
+    assert len(states) >= 20
+    assert all(list(s.name) == Setup.names for s in states)
+    t = np.array([s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in states])
+    q = np.array([s.position for s in states])
+    v = np.array([s.velocity for s in states])
+    assert np.all(np.diff(t) > 0)
+    assert np.abs(q).max() <= REVOLUTE_AMPLITUDE
+    # Velocity is the derivative of position along the stamps (trapezoid rule).
+    dt = np.diff(t)[:, None]
+    assert np.allclose(np.diff(q, axis=0) / dt, 0.5 * (v[1:] + v[:-1]), atol=2e-3)
+    assert np.abs(v).max() > 0.05
+
+
+def test_the_module_node_exits_cleanly_under_traffic(running):
+    """Placed last: SIGTERM the shared node while it is busy with joint states."""
+    for k in range(200):
+        running.client.publish(running.names, np.full(6, 0.001 * k))
+    rc = running.process.stop(signal.SIGTERM)
+    assert rc == 0, running.process.output()
+    assert 'Traceback' not in running.process.output()

@@ -1,0 +1,95 @@
+"""``~/joint_command`` -> ``~/compensated_joint_command`` of scrpe_node over real DDS."""
+
+import os
+
+from builtin_interfaces.msg import Time
+from conftest import robot_path
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from scrpe_ros.compiled import rotation_log
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.robot import load_robot
+from sensor_msgs.msg import JointState
+from test_node import Client, NodeProcess, write_errors
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+DOMAIN = 44
+
+
+@pytest.fixture(scope='module')
+def commander(tmp_path_factory):
+    directory = tmp_path_factory.mktemp('compensation')
+    robot = load_robot(robot_path('puma600'))
+    rng = np.random.default_rng(11)
+    errors = write_errors(directory / 'errors.yaml', robot,
+                          1e-3 * rng.choice([-1.0, 1.0], size=(6, 5)))
+    process = NodeProcess({'robot': 'puma600', 'errors_file': str(directory / 'errors.yaml'),
+                           'order': 2, 'cache_dir': str(directory / 'cache')}, DOMAIN)
+    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    client = Client(DOMAIN)
+    reliable = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+    answers = []
+    publisher = client.node.create_publisher(JointState, '/scrpe_node/joint_command',
+                                             reliable)
+    client.node.create_subscription(JointState, '/scrpe_node/compensated_joint_command',
+                                    answers.append, reliable)
+    try:
+        assert process.wait_for('ready:', 90), process.output()
+        assert client.spin_until(lambda: publisher.get_subscription_count() > 0, 30)
+
+        def send(names, positions, sec):
+            msg = JointState(name=list(names), position=[float(p) for p in positions],
+                             velocity=[0.5] * len(names))
+            msg.header.stamp = Time(sec=sec, nanosec=7)
+            count = len(answers)
+            publisher.publish(msg)
+            assert client.spin_until(lambda: len(answers) > count, 60), process.output()
+            return answers[-1]
+
+        yield robot, errors, send, process
+    finally:
+        client.close()
+        process.stop()
+        if previous is None:
+            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
+
+
+def test_compensated_command_reaches_the_commanded_pose(commander):
+    robot, errors, send, _ = commander
+    q_c = np.array([0.3, -0.6, 0.4, 0.9, -0.7, 0.2])
+    order = [3, 0, 5, 1, 4, 2]
+    names = ['gripper'] + [robot.joint_names[k] for k in order]
+    answer = send(names, [0.04] + q_c[order].tolist(), 21)
+    assert list(answer.name) == names
+    assert (answer.header.stamp.sec, answer.header.stamp.nanosec) == (21, 7)
+    assert answer.position[0] == 0.04
+    assert list(answer.velocity) == [0.5] * 7
+    q = np.empty(6)
+    q[order] = answer.position[1:]
+    target = exact_pose(robot, q_c)
+    uncompensated = exact_pose(robot, q_c, errors)
+    reached = exact_pose(robot, q, errors)
+    assert np.linalg.norm(uncompensated[:3, 3] - target[:3, 3]) > 1e-3
+    assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 1e-6
+    assert np.linalg.norm(rotation_log(reached[:3, :3] @ target[:3, :3].T)) < 1e-6
+
+
+def test_command_near_a_singularity_is_answered_and_reported(commander):
+    robot, errors, send, process = commander
+    q_c = np.array([0.3, -0.6, 0.4, 0.9, 0.0, 0.2])   # q5 = 0: the wrist singularity
+    answer = send(robot.joint_names, q_c, 22)
+    q = np.array(answer.position)
+    target = exact_pose(robot, q_c)
+    reached = exact_pose(robot, q, errors)
+    before = np.linalg.norm(exact_pose(robot, q_c, errors)[:3, 3] - target[:3, 3])
+    after = np.linalg.norm(reached[:3, 3] - target[:3, 3])
+    # The best q near q_c (no wrist flip), far better than the uncompensated command;
+    # what the lost direction leaves over is reported rather than chased.
+    assert after < before / 100
+    assert np.abs(q - q_c).max() < 0.1
+    assert process.wait_for('near a singularity', 10), process.output()

@@ -1,0 +1,110 @@
+"""The node's pure parameter validation and conversions (no rclpy, no DDS)."""
+
+import math
+
+from conftest import errors_path, robot_path
+import numpy as np
+import pytest
+from scrpe_ros.node_parameters import (check_error_names, check_error_update,
+                                       check_error_values, check_settings,
+                                       ERROR_PARAMETERS, errors_from_parameters,
+                                       parameters_from_errors)
+from scrpe_ros.robot import ERROR_KEYS, load_errors, load_robot
+
+BOUND_LENGTH = 0.05
+BOUND_ANGLE = 0.1
+
+
+def check(name, values, dof=3):
+    return check_error_values(name, values, dof, BOUND_LENGTH, BOUND_ANGLE)
+
+
+def test_parameter_names_follow_error_keys():
+    assert ERROR_PARAMETERS == tuple('errors.' + k for k in ERROR_KEYS)
+    assert ERROR_PARAMETERS == ('errors.theta', 'errors.d', 'errors.a', 'errors.alpha',
+                                'errors.beta')
+
+
+def test_round_trip_of_the_shipped_errors():
+    robot = load_robot(robot_path('puma600'))
+    errors = load_errors(errors_path('puma600'), robot)
+    parameters = parameters_from_errors(errors)
+    assert parameters['errors.theta'] == errors[:, 0].tolist()
+    assert parameters['errors.beta'] == errors[:, 4].tolist()
+    assert all(len(v) == robot.dof for v in parameters.values())
+    assert np.array_equal(errors_from_parameters(parameters), errors)
+    assert check_error_update(parameters, robot.dof, BOUND_LENGTH, BOUND_ANGLE) == ''
+
+
+@pytest.mark.parametrize('name, values', [
+    ('errors.theta', [0.1, -0.1, 0.0]),
+    ('errors.d', [0.05, -0.05, 1e-3]),
+    ('errors.a', [0, 0, 0]),
+    ('errors.beta', (1e-4, 2e-4, -3e-4)),
+])
+def test_values_within_the_bound_are_accepted(name, values):
+    assert check(name, values) == ''
+
+
+@pytest.mark.parametrize('name, values, words', [
+    ('errors.theta', [0.0, 0.0], ['3 values', 'got 2']),
+    ('errors.d', [0.0] * 4, ['3 values', 'got 4']),
+    ('errors.a', [0.0, math.nan, 0.0], ['errors.a[1]', 'finite']),
+    ('errors.alpha', [0.0, 0.0, math.inf], ['errors.alpha[2]', 'finite']),
+    ('errors.alpha', [0.0, -math.inf, 0.0], ['errors.alpha[1]', 'finite']),
+    ('errors.d', [0.0, 0.0500001, 0.0], ['errors.d[1]', 'beyond', 'max_error_length']),
+    ('errors.theta', [-0.1000001, 0.0, 0.0],
+     ['errors.theta[0]', 'beyond', 'max_error_angle']),
+    ('errors.theta', ['x', 0.0, 0.0], ['errors.theta[0]', 'number']),
+    ('errors.theta', [True, 0.0, 0.0], ['errors.theta[0]', 'number']),
+    ('errors.theta', 0.0, ['array']),
+    ('errors.gamma', [0.0, 0.0, 0.0], ['unknown', 'errors.gamma']),
+    ('theta', [0.0, 0.0, 0.0], ['unknown', "'theta'"]),
+])
+def test_bad_values_are_refused_with_a_reason(name, values, words):
+    reason = check(name, values)
+    assert reason
+    assert '\n' not in reason
+    for word in words:
+        assert word in reason
+
+
+def test_the_bound_depends_on_the_kind_of_error():
+    """0.08 is a fine angle (rad) but not a fine length (m) with these bounds."""
+    assert check('errors.alpha', [0.08, 0.0, 0.0]) == ''
+    assert 'beyond' in check('errors.a', [0.08, 0.0, 0.0])
+
+
+def test_an_update_is_refused_when_any_part_is_bad():
+    good = [0.0, 0.0, 0.0]
+    assert check_error_update({'errors.theta': good, 'errors.d': good}, 3,
+                              BOUND_LENGTH, BOUND_ANGLE) == ''
+    reason = check_error_update({'errors.theta': good, 'errors.d': [0.0, 1.0, 0.0]}, 3,
+                                BOUND_LENGTH, BOUND_ANGLE)
+    assert 'errors.d[1]' in reason
+    reason = check_error_update({'errors.theta': good, 'bogus': good}, 3,
+                                BOUND_LENGTH, BOUND_ANGLE)
+    assert "'bogus'" in reason
+    assert 'no parameters' in check_error_update({}, 3, BOUND_LENGTH, BOUND_ANGLE)
+
+
+def test_names_of_an_update_request():
+    assert check_error_names(['errors.a', 'errors.theta']) == ''
+    assert 'twice' in check_error_names(['errors.a', 'errors.a'])
+    assert "'robot'" in check_error_names(['errors.a', 'robot'])
+    assert 'no parameters' in check_error_names([])
+
+
+@pytest.mark.parametrize('arguments, words', [
+    (('puma600', '', False, 0.05, 0.1), []),
+    (('puma600', 'e.yaml', True, 0.05, 0.1), []),
+    (('', '', False, 0.05, 0.1), ['robot is required']),
+    (('puma600', '', True, 0.05, 0.1), ['persist_errors', 'errors_file']),
+    (('puma600', '', False, 0.0, 0.1), ['max_error_length']),
+    (('puma600', '', False, 0.05, math.nan), ['max_error_angle']),
+])
+def test_settings(arguments, words):
+    reason = check_settings(*arguments)
+    assert bool(reason) == bool(words)
+    for word in words:
+        assert word in reason

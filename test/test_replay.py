@@ -1,0 +1,159 @@
+"""
+Bag-based testing of the live node: ``scrpe replay`` against ``scrpe bag``.
+
+A recorded-style bag (extra joints, shuffled names, bad messages) goes through the
+running ``scrpe_node`` (a subprocess, real DDS on a domain of its own) by ``scrpe
+replay``, and through ``scrpe bag``; the two output bags must agree message by
+message: the same count, the same stamps, the same values to 1e-12.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+
+from conftest import errors_path, robot_path
+import numpy as np
+import pytest
+from scrpe_ros import bag
+from scrpe_ros.cli import main as cli_main
+
+BIN = os.path.dirname(sys.executable)
+NODE_DOMAIN = '61'
+EMPTY_DOMAIN = '62'
+
+
+def dds_env(domain: str) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+@pytest.fixture(scope='module')
+def node(tmp_path_factory):
+    """Start scrpe_node for planar3, second order, with the shipped errors."""
+    log = tmp_path_factory.mktemp('node') / 'node.log'
+    cache = tmp_path_factory.mktemp('cache')
+    with open(log, 'w') as stream:
+        process = subprocess.Popen(
+            [os.path.join(BIN, 'scrpe_node'), '--ros-args',
+             '-p', f'robot:={robot_path("planar3")}',
+             '-p', f'errors_file:={errors_path("planar3")}',
+             '-p', 'order:=2', '-p', f'cache_dir:={cache}'],
+            stdout=stream, stderr=subprocess.STDOUT, env=dds_env(NODE_DOMAIN))
+    yield process
+    process.send_signal(signal.SIGINT)
+    try:
+        process.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
+def replay(argv, domain=NODE_DOMAIN, timeout=60):
+    return subprocess.run([os.path.join(BIN, 'scrpe'), 'replay'] + argv,
+                          capture_output=True, text=True, env=dds_env(domain),
+                          timeout=timeout)
+
+
+def values_of(message) -> list:
+    if hasattr(message, 'pose'):
+        p, q = message.pose.position, message.pose.orientation
+        return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+    if hasattr(message, 'twist'):
+        v, w = message.twist.linear, message.twist.angular
+        return [v.x, v.y, v.z, w.x, w.y, w.z]
+    return list(message.data)
+
+
+def stamp_of(message, fallback):
+    header = getattr(message, 'header', None)
+    return fallback if header is None else \
+        header.stamp.sec * 10**9 + header.stamp.nanosec
+
+
+def by_stamp(path) -> dict:
+    """Map topic -> [(stamp ns, frame, values)] in stamp order (magnitudes by order)."""
+    out = {}
+    messages = bag.read_messages(path)
+    for topic, _ in bag.output_topics():
+        rows = messages.get(topic, [])
+        out[topic] = [(stamp_of(m, k), getattr(getattr(m, 'header', None), 'frame_id', ''),
+                       values_of(m)) for k, (_, m) in enumerate(rows)]
+        if topic.endswith('error_magnitude'):
+            continue
+        out[topic].sort(key=lambda row: row[0])
+    return out
+
+
+@pytest.mark.parametrize('storage, timing', [('sqlite3', ['--fast']),
+                                             ('mcap', ['--rate', '4'])])
+def test_live_node_agrees_with_bag(tmp_path, capsys, node, storage, timing):
+    samples = bag.synthetic_joint_states(['joint1', 'joint2', 'joint3'], 48, rate_hz=50.0,
+                                         amplitude=1.5, bad_every=8, seed=11)
+    bag.write_joint_state_bag(tmp_path / 'in', samples, storage=storage)
+    good = {s.stamp_ns for s in samples
+            if len(s.names) == len(s.positions)
+            and {'joint1', 'joint2', 'joint3'} <= set(s.names)
+            and np.all(np.isfinite(s.positions))}
+    assert len(good) == 42
+
+    result = replay([str(tmp_path / 'in'), '--record', str(tmp_path / 'live'),
+                     '--timeout', '40'] + timing)
+    assert result.returncode == 0, result.stderr
+    assert cli_main(['bag', str(tmp_path / 'in'), '--robot', robot_path('planar3'),
+                     '--errors', errors_path('planar3'), '--order', '2',
+                     '--output', str(tmp_path / 'offline')]) == 0
+    capsys.readouterr()
+
+    live, offline = by_stamp(tmp_path / 'live'), by_stamp(tmp_path / 'offline')
+    with open(tmp_path / 'live' / 'metadata.yaml') as stream:
+        assert f'storage_identifier: {storage}' in stream.read()
+    for topic, _ in bag.output_topics():
+        assert len(live[topic]) == len(offline[topic]) == len(good), topic
+        if not topic.endswith('error_magnitude'):
+            assert {row[0] for row in live[topic]} == good
+        for (stamp_a, frame_a, a), (stamp_b, frame_b, b) in zip(live[topic],
+                                                                offline[topic]):
+            assert stamp_a == stamp_b and frame_a == frame_b
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # The magnitudes carry no stamp: in publication order they follow the poses.
+    magnitudes = np.array([row[2] for row in live['/scrpe_node/error_magnitude']])
+    twists = np.array([row[2] for row in
+                       sorted(live['/scrpe_node/pose_error'], key=lambda r: r[0])])
+    np.testing.assert_allclose(magnitudes[:, 0], np.linalg.norm(twists[:, :3], axis=1),
+                               atol=1e-15)
+
+
+def test_replay_without_node_fails_cleanly(tmp_path):
+    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(
+        ['joint1', 'joint2', 'joint3'], 5))
+    result = replay([str(tmp_path / 'in'), '--fast', '--record', str(tmp_path / 'rec'),
+                     '--timeout', '1'], domain=EMPTY_DOMAIN)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1
+    assert lines[0] == ('scrpe replay: error: no scrpe_node subscribed to /joint_states '
+                        'and publishing within 1 s')
+    assert sorted(os.listdir(tmp_path)) == ['in']
+
+
+@pytest.mark.parametrize('case', ['no topic', 'record exists', 'bad rate'])
+def test_replay_bad_input(tmp_path, capsys, case):
+    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(['joint1'], 3))
+    argv = ['replay', str(tmp_path / 'in'), '--record', str(tmp_path / 'rec')]
+    expected = {'no topic': 'no topic /arm/joint_states (topics: /joint_states)',
+                'record exists': 'already exists; not overwriting',
+                'bad rate': '--rate must be positive, got -1.0'}[case]
+    if case == 'no topic':
+        argv += ['--topic', '/arm/joint_states']
+    elif case == 'record exists':
+        (tmp_path / 'rec').mkdir()
+    else:
+        argv += ['--rate', '-1']
+    before = sorted(os.listdir(tmp_path))
+    assert cli_main(argv) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('scrpe replay: error: ')
+    assert expected in lines[0]
+    assert sorted(os.listdir(tmp_path)) == before

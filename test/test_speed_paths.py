@@ -1,0 +1,206 @@
+"""
+The fast paths compute the same model as the plain ones.
+
+The structured (twist) tape against the SymPy-compiled model and the exact
+kinematics; the float and array finishing against each other and against
+:func:`scrpe_ros.compiled.finish`; the SymEngine 'fast' simplification against the
+unsimplified model; the tape printer's renaming and the error-stage reuse.
+"""
+
+from conftest import robot_path
+import numpy as np
+import pytest
+from scrpe_ros.compiled import _VECTOR, compile_model, error_twists, finish, \
+    finish_components, structured_model, structured_tape
+from scrpe_ros.kinematics import exact_pose, link_transforms
+from scrpe_ros.model import concise_entries, derive_error_model, \
+    differential_transforms
+from scrpe_ros.robot import load_robot, parse_robot
+from scrpe_ros.tape import compile_functions, python_source, TapeBuilder
+import sympy as sp
+import yaml
+
+#: Prismatic joint, non-zero nominal beta, angles that are no multiple of 15 deg.
+ODD = yaml.safe_load("""
+name: odd
+joints:
+  - {type: revolute, theta: 0.3, d: 0.2, a: 0.1, alpha: 0.0}
+  - {type: revolute, theta: 0, d: 0, a: 0.5, alpha: 0, beta: 0.02}
+  - {type: prismatic, theta: 0.5236, d: 0.1, a: 0.05, alpha: 1.5708, beta: 0.1}
+  - {type: revolute, theta: 0, d: 0.05, a: 0.1, alpha: -0.7, beta: -0.3}
+""")
+
+
+def robot(name):
+    return parse_robot('odd', ODD) if name == 'odd' else load_robot(robot_path(name))
+
+
+def sample(r, count, seed=3, scale=1e-3):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-1.5, 1.5, size=(count, r.dof))
+    errors = rng.uniform(-1, 1, size=(r.dof, 5)) * scale
+    return q, errors
+
+
+@pytest.mark.parametrize('name, order', [('planar3', 2), ('stanford', 1), ('odd', 2),
+                                         ('odd', 1)])
+def test_structured_tape_equals_the_sympy_compiled_model(name, order):
+    r = robot(name)
+    q, errors = sample(r, 20)
+    fast = structured_model(r, order).pose_and_delta(q, errors)
+    plain = compile_model(derive_error_model(r, order, 'none')).pose_and_delta(q, errors)
+    assert np.abs(fast[0] - plain[0]).max() < 1e-14
+    # dT ~ 1e-3: agreement to rounding, far below the size of any one term.
+    assert np.abs(fast[1] - plain[1]).max() < 1e-16 + 1e-12 * np.abs(plain[1]).max()
+
+
+@pytest.mark.parametrize('name', ['puma600', 'minimover5', 'elbow', 'odd'])
+def test_structured_tape_residual_scaling(name):
+    """Against exact kinematics: residual falls 100x (order 1), 1000x (order 2)."""
+    r = robot(name)
+    q, errors = sample(r, 5, scale=1.0)
+    for order, ratio in ((1, 100), (2, 1000)):
+        model = structured_model(r, order)
+        residuals = []
+        for eps in (1e-2, 1e-3, 1e-4):
+            T, dT = model.pose_and_delta(q, eps * errors)
+            assert np.abs(T - exact_pose(r, q)).max() < 1e-12
+            residuals.append(np.abs(T + dT - exact_pose(r, q, eps * errors)).max())
+        for big, small in zip(residuals, residuals[1:]):
+            assert big / small == pytest.approx(ratio, rel=0.2), (order, residuals)
+
+
+def test_error_twists_give_eq_11_and_12():
+    """deltaA(1) = X1^ and deltaA(2) = X2^ + X1^2 / 2 from the twists (odd link)."""
+    a, alpha, beta = 0.3, 0.7, -0.2
+    names = sp.symbols('e0:5')
+    first, second = differential_transforms(sp.Float(a), sp.Float(alpha), sp.Float(beta),
+                                            names)
+    units = error_twists(a, alpha, beta)
+    values = np.random.default_rng(0).uniform(-1, 1, 5)
+    subs = dict(zip(names, values))
+
+    def hat(x):
+        w, v = x[:3], x[3:]
+        return np.array([[0, -w[2], w[1], v[0]], [w[2], 0, -w[0], v[1]],
+                         [-w[1], w[0], 0, v[2]], [0, 0, 0, 0]])
+
+    from scrpe_ros.compiled import bracket
+    X1 = values @ units
+    X2 = sum(0.5 * values[k] * values[h] * bracket(units[k], units[h])
+             for k in range(5) for h in range(k + 1, 5))
+    assert np.abs(np.array(first.subs(subs), dtype=float) - hat(X1)).max() < 1e-14
+    assert np.abs(np.array(second.subs(subs), dtype=float)
+                  - (hat(X2) + hat(X1) @ hat(X1) / 2)).max() < 1e-14
+    # And both against the exact link: A^-1 A(m + s e) = I + s dA1 + s^2 dA2 + O(s^3).
+    s = 1e-4
+    A = link_transforms(0.0, 0.0, a, alpha, beta)
+    moved = link_transforms(*(np.array([0.0, 0.0, a, alpha, beta]) + s * values))
+    step = np.linalg.inv(A) @ moved - np.eye(4)
+    assert np.abs(step - s * hat(X1) - s * s * (hat(X2) + hat(X1) @ hat(X1) / 2)
+                  ).max() < 1e-11
+
+
+def test_single_and_batch_evaluation_agree():
+    r = robot('puma600')
+    q, errors = sample(r, 50)
+    model = structured_model(r, 2)
+    batch = model.evaluate(q, errors)
+    for k in (0, 17, 49):
+        one = model.evaluate(q[k], errors)
+        for field in ('nominal', 'dT', 'corrected', 'rotation_vector'):
+            assert np.abs(getattr(one, field) - getattr(batch, field)[k]).max() < 1e-12
+        assert one.position_error == pytest.approx(batch.position_error[k], abs=1e-15)
+        assert one.orientation_error == pytest.approx(batch.orientation_error[k],
+                                                      abs=1e-15)
+
+
+def test_component_finish_equals_the_matrix_finish():
+    """finish_components (floats and arrays) == finish (NumPy 3x3 matrices)."""
+    r = robot('stanford')
+    q, errors = sample(r, 30, scale=1e-2)
+    model = structured_model(r, 2)
+    T, dT = model.pose_and_delta(q, errors)
+    reference = finish(T, T + dT)
+    ours = model.evaluate(q, errors)
+    assert np.abs(ours.corrected - reference.corrected).max() < 1e-12
+    assert np.abs(ours.rotation_vector - reference.rotation_vector).max() < 1e-12
+    assert np.abs(ours.position_error - reference.position_error).max() < 1e-15
+    flat_T = [T[:, i // 4, i % 4] for i in range(12)]
+    flat_D = [dT[:, i // 4, i % 4] for i in range(12)]
+    corrected, rotvec, _, angle = finish_components(flat_T, flat_D, _VECTOR)
+    assert np.abs(np.array(rotvec).T - reference.rotation_vector).max() < 1e-12
+    assert np.abs(angle - reference.orientation_error).max() < 1e-12
+    # The corrected rotation is orthonormal.
+    R = ours.corrected[:, :3, :3]
+    assert np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max() < 1e-14
+
+
+def test_error_stage_follows_changing_errors():
+    r = robot('planar3')
+    q, errors = sample(r, 1)
+    model = structured_model(r, 2)
+    results = [model.evaluate(q[0], e).dT for e in (errors, 2 * errors, errors, None)]
+    fresh = [structured_model(r, 2).evaluate(q[0], e).dT
+             for e in (errors, 2 * errors, errors, None)]
+    for ours, theirs in zip(results, fresh):
+        assert np.abs(ours - theirs).max() == 0.0
+    assert np.abs(results[1] - results[0]).max() > 1e-5
+    assert np.abs(results[3]).max() == 0.0
+
+
+def test_renamed_tape_computes_the_same_outputs():
+    """The model prints with reused names; the plain printer gives the same."""
+    r = robot('puma600')
+    tape = structured_tape(r, 2)
+    model = structured_model(r, 2)
+    q, errors = sample(r, 1)
+    names = [f'theta{i}' for i in range(1, 7)]
+    prologue = [f'{n} = q[{i}] + {j.theta!r}' for i, (n, j) in enumerate(zip(names,
+                                                                             r.joints))]
+    plain = compile_functions({'f': python_source(tape, 'f', prologue + [
+        f'{name} = e[{k}]' for k, name in enumerate(model.error_names)])})['f']
+    ours = model.raw(q[0].tolist(), errors)
+    theirs = plain(q[0].tolist(), errors.ravel().tolist())
+    assert np.abs(np.array(ours[0] + ours[1]) - np.array(theirs)).max() < 1e-15
+
+
+def test_builder_folds_constants_and_shares_subexpressions():
+    b = TapeBuilder(['x', 'y'])
+    assert b.lin([(0.0, 'x'), (2.0, 3.0)], 1.0) == 7.0
+    assert b.mul(1.0, 'x') == 'x' and b.mul(-1.0, 'x') == (-1.0, 'x')
+    first = b.dot(['x', 'y'], ['y', 'x'])
+    assert b.dot(['y', 'x'], ['x', 'y']) == first
+    assert b.sub('x', 'x') == 0.0
+    tape = b.tape([first, b.function('cos', 0.0)])
+    f = compile_functions({'f': python_source(tape, 'f', ['x, y = q'])})['f']
+    assert f((3.0, 4.0), ()) == (24.0, 1.0)
+
+
+@pytest.mark.parametrize('name, order', [('planar3', 2), ('odd', 2), ('stanford', 1)])
+def test_fast_simplification_is_the_same_model(name, order):
+    r = robot(name)
+    fast = derive_error_model(r, order, 'fast')
+    plain = derive_error_model(r, order, 'none')
+    # Same symbols (with their assumptions) as the model declares.
+    declared = set(fast.joint_symbols) | set(fast.flat_errors) | set(fast.length_values)
+    for model in (fast, plain):
+        assert (model.dT.free_symbols | model.T0N.free_symbols) <= declared
+    symbols = sorted(declared, key=str)
+    values = np.random.default_rng(2).uniform(-1, 1, len(symbols))
+    for a, b in ((fast.dT, plain.dT), (fast.T0N, plain.T0N)):
+        fa = sp.lambdify(symbols, a, 'numpy')(*values)
+        fb = sp.lambdify(symbols, b, 'numpy')(*values)
+        assert np.abs(np.array(fa, dtype=float) - np.array(fb, dtype=float)).max() < 1e-12
+
+
+def test_compound_angle_combination():
+    """c1 c2 - s1 s2 -> cos(t1 + t2); s1 c2 - c1 s2 -> sin(t1 - t2); c^2 + s^2 -> 1."""
+    import symengine as se
+    t1, t2 = sp.symbols('theta1 theta2', real=True)
+    c1, s1, c2, s2 = (se.Symbol(n) for n in ('_c0', '_s0', '_c1', '_s1'))
+    x = sp.Symbol('x')
+    out = concise_entries([c1 * c2 - s1 * s2, s1 * c2 - c1 * s2,
+                           3 * c1 ** 2 + 3 * s1 ** 2, se.Symbol('x') * (c1 * s2 + s1 * c2)],
+                          (t1, t2), (), (t1, t2))
+    assert out == [sp.cos(t1 + t2), sp.sin(t1 - t2), 3, x * sp.sin(t1 + t2)]
