@@ -12,21 +12,21 @@ change of it (first or second order), each the top three rows of the 4x4 matrix,
 shape (..., 3, 4). :meth:`CompiledModel.evaluate` adds the corrected pose and the
 error magnitudes (:class:`EvaluationResult`).
 
-The functions are printed from the tape of the symbolic expressions (T0N and dT of
-:class:`~scrpe_ros.model.ErrorModel` with the robot's lengths substituted), never
+The functions are printed from the tape of the symbolic expressions (0T_N and dT of
+the derived model with the robot's lengths substituted: :func:`derived_model`), never
 written by hand.
 """
 
 from dataclasses import dataclass
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
 from .kinematics import exact_pose
 from .robot import ERROR_KEYS, RobotDescription
-from .tape import compile_functions, function_source, reuse_names, split_stages, \
-    TapeBuilder
+from .tape import compile_functions, function_source, make_tape, reuse_names, \
+    split_stages
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
 #: small enough to keep the temporaries in cache.
@@ -314,162 +314,23 @@ def compile_model(model, simplify_outputs: bool = False) -> CompiledModel:
 
 
 def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
-    """Return the tape's input names as the symbolic model spells them (theta1, Dd2)."""
+    """Return the tape's input names, as the symbolic model spells them (theta1, Dd2)."""
     joints = [f'theta{i}' if j.revolute else f'd{i}'
               for i, j in enumerate(robot.joints, start=1)]
     errors = [f'D{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
     return joints, errors
 
 
-def _snap(value: float) -> float:
-    """Exact 0 and +-1 for cos/sin of right angles, so the builder can fold them."""
-    for exact in (0.0, 1.0, -1.0):
-        if abs(value - exact) < 1e-14:
-            return exact
-    return float(value)
-
-
-def _rx_ry(alpha: float, beta: float) -> np.ndarray:
-    ca, sa = _snap(math.cos(alpha)), _snap(math.sin(alpha))
-    cb, sb = _snap(math.cos(beta)), _snap(math.sin(beta))
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-    ry = np.array([[cb, 0.0, sb], [0.0, 1.0, 0.0], [-sb, 0.0, cb]])
-    return rx @ ry, ry
-
-
-def error_twists(a: float, alpha: float, beta: float) -> np.ndarray:
+def derived_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
     """
-    Return the unit twists (omega, v) of the five errors in link frame i, (5, 6).
+    Compile the derived model of ``robot``: the one the node, bags and CLI evaluate.
 
-    A_i(m + Dm) = A_i exp(sum_k u_k Dm_k + 1/2 sum_{k<h} [u_k, u_h] Dm_k Dm_h + ...):
-    each elementary factor of Eq. 4 moved to the right of the link transform
-    (u = Ad(G^-1) of its axis, G the factors to its right). To second order
-    deltaA_i(1) = X1^ and deltaA_i(2) = X2^ + X1^2 / 2 (Eqs. 11, 12).
+    The expressions are those of :func:`scrpe_ros.model.compiled_outputs` (the
+    symbolic model, per-link terms unexpanded, lengths in SI); SymEngine's
+    common-subexpression elimination makes the tape (about 470 temporaries for
+    PUMA 600, second order).
     """
-    C, ry = _rx_ry(alpha, beta)
-    z = np.array([0.0, 0.0, 1.0])
-    # Ad(G^-1)(w, v) = (R^T w, R^T (v - p x w)); for theta, G = Tz(d) Tx(a) C.
-    return np.array([
-        np.concatenate([C.T @ z, C.T @ (-np.cross([a, 0.0, 0.0], z))]),
-        np.concatenate([np.zeros(3), C.T @ z]),
-        np.concatenate([np.zeros(3), C.T @ np.array([1.0, 0.0, 0.0])]),
-        np.concatenate([ry.T @ np.array([1.0, 0.0, 0.0]), np.zeros(3)]),
-        np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])])
-
-
-def bracket(x: Sequence[float], y: Sequence[float]) -> np.ndarray:
-    """Return the Lie bracket of twists (omega, v): (w1 x w2, w1 x v2 - w2 x v1)."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    return np.concatenate([np.cross(x[:3], y[:3]),
-                           np.cross(x[:3], y[3:]) - np.cross(y[:3], x[3:])])
-
-
-def _cross(b: TapeBuilder, x, y):
-    return [b.lin([(1.0, b.mul(x[1], y[2])), (-1.0, b.mul(x[2], y[1]))]),
-            b.lin([(1.0, b.mul(x[2], y[0])), (-1.0, b.mul(x[0], y[2]))]),
-            b.lin([(1.0, b.mul(x[0], y[1])), (-1.0, b.mul(x[1], y[0]))])]
-
-
-def _matvec(b: TapeBuilder, M: np.ndarray, x):
-    return [b.lin([(float(M[r, c]), x[c]) for c in range(3)]) for r in range(3)]
-
-
-def structured_tape(robot: RobotDescription, order: int = 2) -> dict:
-    """
-    Build the tape of 0T_N and dT (Eqs. 13-16) link by link, without SymPy.
-
-    Same model as :func:`~scrpe_ros.model.derive_error_model` (equal to rounding; the
-    tests compare them), organised as twists: with W_i = 0T_i deltaA_i 0T_i^-1,
-    dT(1) + dT(2) = (S + K + S^2 / 2) 0T_N where S = sum_i X1_i and
-    K = sum_i X2_i + 1/2 sum_{i<j} [X1_i, X1_j], all carried in the current link's
-    frame (Ad(A_i^-1) per link) and applied in the tool frame at the end.
-    """
-    if order not in (1, 2):
-        raise ValueError(f'order must be 1 or 2, got {order!r}')
-    joint_names, error_names = model_names(robot)
-    b = TapeBuilder(joint_names + error_names)
-    R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-    p = [0.0, 0.0, 0.0]
-    S = [0.0] * 6
-    K = [0.0] * 6
-    for i, joint in enumerate(robot.joints):
-        if joint.revolute:
-            ct, st = b.function('cos', joint_names[i]), b.function('sin', joint_names[i])
-            d = _snap(joint.d) if joint.d == 0 else float(joint.d)
-        else:
-            ct, st = _snap(math.cos(joint.theta)), _snap(math.sin(joint.theta))
-            d = joint_names[i]
-        a = float(joint.a)
-        C, _ = _rx_ry(joint.alpha, joint.beta)
-        # Forward kinematics: 0T_i = 0T_{i-1} Rz(theta) Tz(d) Tx(a) Rx(alpha) Ry(beta).
-        cols = [[R[r][k] for r in range(3)] for k in range(3)]
-        m0 = [b.dot([ct, st], [cols[0][r], cols[1][r]]) for r in range(3)]
-        m1 = [b.dot([b.lin([(-1.0, st)]), ct], [cols[0][r], cols[1][r]])
-              for r in range(3)]
-        m = [m0, m1, cols[2]]
-        p = [b.add(p[r], b.lin([(a, m0[r])]), b.mul(d, cols[2][r])) for r in range(3)]
-        R = [[b.lin([(float(C[j, k]), m[j][r]) for j in range(3)]) for k in range(3)]
-             for r in range(3)]
-
-        def to_link(twist):
-            """Ad(A_i^-1) twist: (C^T Rz^T w, C^T (Rz^T v - (a, 0, d) x Rz^T w))."""
-            w, v = twist[:3], twist[3:]
-            if all(isinstance(x, float) and x == 0.0 for x in twist):
-                return [0.0] * 6
-            wz = [b.dot([ct, st], w[:2]), b.dot([b.lin([(-1.0, st)]), ct], w[:2]), w[2]]
-            vz = [b.dot([ct, st], v[:2]), b.dot([b.lin([(-1.0, st)]), ct], v[:2]), v[2]]
-            arm = _cross(b, [a, 0.0, d], wz)
-            vz = [b.sub(vz[r], arm[r]) for r in range(3)]
-            return _matvec(b, C.T, wz) + _matvec(b, C.T, vz)
-
-        errs = error_names[5 * i:5 * i + 5]
-        units = error_twists(a, joint.alpha, joint.beta)
-        X1 = [b.lin([(_snap(units[k, c]), errs[k]) for k in range(5)]) for c in range(6)]
-        S = to_link(S)
-        if order == 2:
-            K = to_link(K)
-            terms = [[] for _ in range(6)]
-            for k in range(5):
-                for h in range(k + 1, 5):
-                    coefficient = 0.5 * bracket(units[k], units[h])
-                    if np.any(np.abs(coefficient) > 1e-15):
-                        product = b.mul(errs[k], errs[h])
-                        for c in range(6):
-                            terms[c].append((_snap(coefficient[c]), product))
-            half = [b.lin([(0.5 * _snap(units[k, c]), errs[k]) for k in range(5)])
-                    for c in range(6)]
-            commutator = (_cross(b, S[:3], half[:3])
-                          + [b.add(x, y) for x, y in zip(_cross(b, S[:3], half[3:]),
-                                                         _cross(b, S[3:], half[:3]))])
-            K = [b.add(K[c], b.lin(terms[c]), commutator[c]) for c in range(6)]
-        S = [b.add(S[c], X1[c]) for c in range(6)]
-    w, v = S[:3], S[3:]
-    # Delta^ = [[Mr, mt], [0, 0]] in the tool frame; dT = 0T_N Delta^.
-    if order == 2:
-        spin = [b.add(w[c], K[c]) for c in range(3)]
-        square = [[b.lin([(0.5, b.mul(w[r], w[c]))]) for c in range(3)] for r in range(3)]
-        for r in range(3):
-            others = [w[c] for c in range(3) if c != r]
-            square[r][r] = b.lin([(-0.5, b.mul(x, x)) for x in others])
-        wv = _cross(b, w, v)
-        mt = [b.lin([(1.0, v[c]), (1.0, K[3 + c]), (0.5, wv[c])]) for c in range(3)]
-    else:
-        spin = w
-        square = [[0.0] * 3 for _ in range(3)]
-        mt = v
-    hat = [[0.0, b.lin([(-1.0, spin[2])]), spin[1]],
-           [spin[2], 0.0, b.lin([(-1.0, spin[0])])],
-           [b.lin([(-1.0, spin[1])]), spin[0], 0.0]]
-    Mr = [[b.add(hat[r][c], square[r][c]) for c in range(3)] for r in range(3)]
-    dR = [[b.dot(R[r], [Mr[k][c] for k in range(3)]) for c in range(3)] for r in range(3)]
-    dp = [b.dot(R[r], mt) for r in range(3)]
-    outputs = [x for r in range(3) for x in R[r] + [p[r]]]
-    outputs += [x for r in range(3) for x in dR[r] + [dp[r]]]
-    return b.tape(outputs)
-
-
-def structured_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
-    """Compile the model from :func:`structured_tape` (no SymPy needed)."""
-    joint_names, error_names = model_names(robot)
-    return CompiledModel(robot, order, structured_tape(robot, order), joint_names,
-                         error_names)
+    from .model import compiled_outputs
+    outputs, joint_names, error_names = compiled_outputs(robot, order)
+    return CompiledModel(robot, order, make_tape(outputs, joint_names + error_names),
+                         joint_names, error_names)

@@ -2,9 +2,10 @@
 Compiled Jacobians of the derived model, for calibration and compensation.
 
 The pose of the model is P(q, errors) = 0T_N + dT (Eqs. 2, 14). Its derivatives are
-taken symbolically from the same :class:`~scrpe_ros.model.ErrorModel` the compiled
-model is printed from, put on a tape (:mod:`scrpe_ros.tape`) and compiled, so the
-Jacobians are those of the derived model itself, not finite differences.
+taken symbolically (SymEngine) from the same expressions the compiled model is
+printed from (:func:`scrpe_ros.model.compiled_outputs`), put on a tape
+(:mod:`scrpe_ros.tape`) and compiled, so the Jacobians are those of the derived
+model itself, not finite differences.
 
 Call convention (as for :mod:`scrpe_ros.compiled`):
 
@@ -21,21 +22,14 @@ For the first-order model the error Jacobian does not depend on the errors; for 
 second-order model it does, which is why it takes them.
 """
 
-from typing import List, Optional, Sequence, TYPE_CHECKING
+from typing import List, Sequence
 
 import numpy as np
 
 from .compiled import orthonormalize
-from .pipeline import symbolic_model
 from .robot import ERROR_KEYS, RobotDescription
 from .tape import compile_functions, make_tape, python_source
 
-if TYPE_CHECKING:  # SymPy is imported only when a Jacobian is built.
-    from .model import ErrorModel
-
-#: The derivatives are taken of the raw structured products: cheapest to derive and
-#: to differentiate, and CSE finds their shared subexpressions.
-DERIVATIVE_SIMPLIFY = 'none'
 #: Which variables a Jacobian is taken with respect to.
 VARIABLES = ('errors', 'joints')
 
@@ -99,46 +93,32 @@ def _prologue(robot: RobotDescription, joint_names, error_names) -> List[str]:
     return lines
 
 
-def _compile(model: 'ErrorModel', wrt: str) -> CompiledJacobian:
+def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:
+    """Differentiate the compiled model's expressions (SymEngine) and compile that."""
     if wrt not in VARIABLES:
         raise ValueError(f'wrt must be one of {", ".join(VARIABLES)}, got {wrt!r}')
-    import sympy as sp
+    import symengine as se
+    from .model import compiled_outputs
+    outputs, joint_names, error_names = compiled_outputs(robot, order)
+    pose, delta = outputs[:12], outputs[12:]
     if wrt == 'errors':
         # 0T_N does not depend on the errors.
-        entries = [model.dT[r, c] for r in range(3) for c in range(4)]
-        variables = model.flat_errors
+        entries, variables = delta, error_names
     else:
-        entries = [model.T0N[r, c] + model.dT[r, c] for r in range(3) for c in range(4)]
-        variables = model.joint_symbols
-    # Symbols are matched by name: one plain symbol per name whatever its assumptions,
-    # so a length or variable can never survive substitution or differentiation as
-    # a second symbol of the same name.
-    lengths = {s.name: v for s, v in model.length_values.items()}
-    names = set().union(*(e.free_symbols for e in entries))
-    plain = {s: (sp.Float(lengths[s.name], 17) if s.name in lengths else sp.Symbol(s.name))
-             for s in names}
-    entries = [e.xreplace(plain) for e in entries]
-    outputs = [entry.diff(sp.Symbol(x.name)) for x in variables for entry in entries]
-    joint_names = [s.name for s in model.joint_symbols]
-    error_names = [s.name for s in model.flat_errors]
-    tape = make_tape(outputs, joint_names + error_names)
-    return CompiledJacobian(model.robot, model.order, wrt, tape, joint_names, error_names)
+        entries, variables = [p + d for p, d in zip(pose, delta)], joint_names
+    derivatives = [se.diff(entry, se.Symbol(x)) for x in variables for entry in entries]
+    tape = make_tape(derivatives, joint_names + error_names)
+    return CompiledJacobian(robot, order, wrt, tape, joint_names, error_names)
 
 
-def error_jacobian(robot: RobotDescription, order: int = 1,
-                   cache_dir: Optional[str] = None,
-                   use_cache: bool = True) -> CompiledJacobian:
+def error_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
-    return _compile(symbolic_model(robot, order, DERIVATIVE_SIMPLIFY, cache_dir=cache_dir,
-                                   use_cache=use_cache), 'errors')
+    return _compile(robot, order, 'errors')
 
 
-def joint_jacobian(robot: RobotDescription, order: int = 1,
-                   cache_dir: Optional[str] = None,
-                   use_cache: bool = True) -> CompiledJacobian:
+def joint_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
-    return _compile(symbolic_model(robot, order, DERIVATIVE_SIMPLIFY, cache_dir=cache_dir,
-                                   use_cache=use_cache), 'joints')
+    return _compile(robot, order, 'joints')
 
 
 def pose_jacobian(pose: np.ndarray, derivatives: np.ndarray) -> np.ndarray:

@@ -337,8 +337,18 @@ def concise_entries(exprs, joint_symbols, errors, symbols) -> List[sp.Expr]:
     return out
 
 
-def _derive_fast(robot, order, joint_symbols, error_symbols, nominal, deltas):
-    """0T_N, dT(1), dT(2) at the 'fast' level: SymEngine products, then combined."""
+def symengine_chain(robot: RobotDescription, order: int, joint_symbols, nominal,
+                    deltas, expand: bool = True):
+    """
+    Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
+
+    The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
+    summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
+    ``_s{i}`` (i from 0).
+
+    ``expand`` multiplies the partial chains iT_j out (what the 'fast' level combines
+    into compound angles); the compiled model takes them unexpanded.
+    """
     raw_A = []
     for i, m in enumerate(nominal):
         theta = m[0]
@@ -358,7 +368,9 @@ def _derive_fast(robot, order, joint_symbols, error_symbols, nominal, deltas):
         T = se.eye(4)
         between[i][i] = T
         for j in range(i + 1, n + 1):
-            T = (T * raw_A[j - 1]).expand()
+            T = T * raw_A[j - 1]
+            if expand:
+                T = T.expand()
             between[i][j] = T
     dT1 = se.zeros(4, 4)
     for i in range(1, n + 1):
@@ -372,11 +384,44 @@ def _derive_fast(robot, order, joint_symbols, error_symbols, nominal, deltas):
             for j in range(i + 1, n + 1):
                 dT2 += left * between[i][j] * D[j - 1][0] * between[j][n]
         matrices.append(dT2)
+    return matrices
+
+
+def _derive_fast(robot, order, joint_symbols, error_symbols, nominal, deltas):
+    """0T_N, dT(1), dT(2) at the 'fast' level: SymEngine products, then combined."""
+    matrices = symengine_chain(robot, order, joint_symbols, nominal, deltas)
     flat = [s for row in error_symbols for s in row]
     symbols = list(joint_symbols) + list(robot_symbols(robot)[3])
     out = [sp.Matrix(4, 4, concise_entries(list(M), joint_symbols, flat, symbols))
            for M in matrices]
     return out[0], out[1], out[2] if order == 2 else None
+
+
+def compiled_outputs(robot: RobotDescription, order: int):
+    """
+    Return the expressions the compiled model is printed from, lengths in SI.
+
+    The top three rows of 0T_N, then of dT (order 1, or dT(1) + dT(2)), as SymEngine
+    expressions over the joint variables (``theta{i}``/``d{i}``) and the errors: the
+    derived model of :func:`derive_error_model` with its structured per-link terms
+    left unexpanded, which common-subexpression elimination turns into a short
+    program. Returns (outputs, joint names, error names).
+    """
+    joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
+    deltas = [differential_transforms(m[2], m[3], m[4], errs)
+              for m, errs in zip(nominal, error_symbols)]
+    matrices = symengine_chain(robot, order, joint_symbols, nominal, deltas, expand=False)
+    values = {se.Symbol(s.name): se.Float(v) for s, v in lengths.items()}
+    for i, q in enumerate(joint_symbols):
+        if robot.joints[i].revolute:
+            values[se.Symbol(f'_c{i}')] = se.cos(se.Symbol(q.name))
+            values[se.Symbol(f'_s{i}')] = se.sin(se.Symbol(q.name))
+    pose = matrices[0]
+    delta = matrices[1] if order == 1 else matrices[1] + matrices[2]
+    outputs = [M[r, c].xreplace(values) for M in (pose, delta)
+               for r in range(3) for c in range(4)]
+    return (outputs, [s.name for s in joint_symbols],
+            [s.name for row in error_symbols for s in row])
 
 
 @dataclass

@@ -152,7 +152,6 @@ class ScrpeNode(Node):
         self._joint_states = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state,
             joint_state_qos(value('qos_depth')))
-        self._cache_dir = cache_dir
         self._jacobian = None
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
@@ -277,7 +276,7 @@ class ScrpeNode(Node):
             return
         if self._jacobian is None:
             # Built on first use: only nodes that compensate pay for it.
-            self._jacobian = joint_jacobian(self._robot, 1, cache_dir=self._cache_dir)
+            self._jacobian = joint_jacobian(self._robot, 1)
         result = compensate(corrector.model, self._jacobian, q_c, corrector.errors)
         if result.near_singular or not result.converged:
             self._log.warning(

@@ -4,18 +4,19 @@ From a robot description to a symbolic or compiled model, through the cache.
 The one place the command line, the node, bag processing and calibration get their
 models from, so that they all evaluate the same compiled expressions.
 
-The compiled model is built link by link from the robot (:func:`scrpe_ros.compiled.
-structured_tape`, no SymPy); the symbolic one by :func:`scrpe_ros.model.
-derive_error_model`. Both go through the model cache (:mod:`scrpe_ros.cache`) unless
-``use_cache`` is false. SymPy is imported only when a symbolic model is asked for,
-so a process that only evaluates starts quickly.
+The compiled model is printed from the derived symbolic model
+(:func:`scrpe_ros.compiled.derived_model`); the printable one comes from
+:func:`scrpe_ros.model.derive_error_model`. Both go through the model cache
+(:mod:`scrpe_ros.cache`) unless ``use_cache`` is false. A cache hit of the compiled
+model needs neither SymPy nor SymEngine, so a warm process that only evaluates
+starts quickly.
 """
 
 from typing import Callable, Optional
 
 from .cache import cached, compiled_from_payload, compiled_payload, \
     symbolic_from_payload, symbolic_payload
-from .compiled import CompiledModel, structured_model
+from .compiled import CompiledModel, derived_model
 from .robot import RobotDescription
 
 
@@ -54,7 +55,7 @@ def compiled_model(robot: RobotDescription, order: int = 2,
         raise ValueError(f'order must be 1 or 2, got {order!r}')
 
     def build():
-        return structured_model(robot, order)
+        return derived_model(robot, order)
 
     if not use_cache:
         return build()

@@ -258,100 +258,6 @@ def python_source(tape: dict, name: str, prologue: Sequence[str] = (),
                            vector)
 
 
-class TapeBuilder:
-    """
-    Build a tape by running a computation on names, folding constants as it goes.
-
-    Values are Python floats (constants), names (str) of inputs and temporaries, or
-    (c, name) pairs standing for c * name (a scaling kept pending, so that negations
-    and constant factors merge into the sum that uses them). Zero terms and unit
-    factors disappear and equal subexpressions are made once, so a structured
-    computation (link by link) gives a short straight-line program.
-    """
-
-    def __init__(self, inputs: Sequence[str]):
-        self.inputs = list(inputs)
-        self.temps: List[list] = []
-        self._memo: Dict[str, str] = {}
-
-    @staticmethod
-    def node(value) -> list:
-        if isinstance(value, float):
-            return ['n', value]
-        if isinstance(value, tuple):
-            return ['*', ['n', value[0]], ['s', value[1]]]
-        return ['s', value]
-
-    def _emit(self, tree: list) -> str:
-        key = repr(tree)
-        name = self._memo.get(key)
-        if name is None:
-            name = f't{len(self.temps)}'
-            self.temps.append([name, tree])
-            self._memo[key] = name
-        return name
-
-    def name(self, value) -> str:
-        """Return a plain name for a value (pending scalings become temporaries)."""
-        if isinstance(value, str):
-            return value
-        return self._emit(self.node(value))
-
-    def lin(self, terms, constant: float = 0.0):
-        """sum(c * x for c, x in terms) + constant, c constant floats."""
-        coefficients: Dict[str, float] = {}
-        for c, x in terms:
-            if isinstance(x, float):
-                constant += c * x
-            elif c != 0.0:
-                if isinstance(x, tuple):
-                    c, x = c * x[0], x[1]
-                coefficients[x] = coefficients.get(x, 0.0) + c
-        parts = sorted((x, c) for x, c in coefficients.items() if c != 0.0)
-        if not parts:
-            return float(constant)
-        if constant == 0.0 and len(parts) == 1:
-            x, c = parts[0]
-            return x if c == 1.0 else (c, x)
-        tree = ['+'] + [['s', x] if c == 1.0 else ['*', ['n', c], ['s', x]]
-                        for x, c in parts]
-        if constant != 0.0:
-            tree.append(['n', constant])
-        return self._emit(tree)
-
-    def add(self, *values):
-        return self.lin([(1.0, v) for v in values])
-
-    def sub(self, x, y):
-        return self.lin([(1.0, x), (-1.0, y)])
-
-    def mul(self, x, y):
-        if isinstance(x, float):
-            return self.lin([(x, y)])
-        if isinstance(y, float):
-            return self.lin([(y, x)])
-        c = 1.0
-        if isinstance(x, tuple):
-            c, x = c * x[0], x[1]
-        if isinstance(y, tuple):
-            c, y = c * y[0], y[1]
-        return self.lin([(c, self._emit(['*'] + sorted([['s', x], ['s', y]])))])
-
-    def dot(self, xs, ys):
-        """sum(x * y): products of names become temporaries, constants fold."""
-        return self.lin([(1.0, self.mul(x, y)) for x, y in zip(xs, ys)])
-
-    def function(self, kind: str, x):
-        if isinstance(x, float):
-            return getattr(math, kind)(x)
-        return self._emit([kind, ['s', self.name(x)]])
-
-    def tape(self, outputs) -> dict:
-        """Return the finished tape with ``outputs`` (values) in order."""
-        return {'inputs': list(self.inputs), 'temps': [list(t) for t in self.temps],
-                'outputs': [self.node(v) for v in outputs]}
-
-
 def _rename(tree, mapping: Dict[str, str]):
     if tree[0] == 's':
         return ['s', mapping.get(tree[1], tree[1])]
@@ -408,6 +314,6 @@ def tape_size(tape: dict) -> Tuple[int, int]:
 
 
 __all__: List[str] = ['TapeError', 'make_tape', 'validate_tape', 'python_source',
-                      'compile_functions', 'tree_from_sympy', 'tape_size', 'TapeBuilder',
+                      'compile_functions', 'tree_from_sympy', 'tape_size',
                       'split_stages', 'function_source', 'tree_names', 'reuse_names',
                       'tree_from_symengine']

@@ -8,7 +8,7 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros import cache, pipeline
-from scrpe_ros.compiled import evaluate_exact, structured_model
+from scrpe_ros.compiled import derived_model, evaluate_exact
 from scrpe_ros.robot import load_robot
 
 Q = np.radians([40.0, 20.0, -70.0])
@@ -51,7 +51,7 @@ def rewrite(path, change, checksum=True):
 
 def assert_right_model(model, robot, order=2):
     """Check the numbers against a model built now and exact kinematics."""
-    fresh = structured_model(robot, order).evaluate(Q, ERRORS)
+    fresh = derived_model(robot, order).evaluate(Q, ERRORS)
     ours = model.evaluate(Q, ERRORS)
     assert np.abs(ours.dT - fresh.dT).max() < 1e-15
     exact = evaluate_exact(robot, Q, ERRORS)
@@ -72,7 +72,7 @@ def test_hit_does_not_rebuild(planar, tmp_path, monkeypatch):
     def no_build(*args, **kwargs):
         raise AssertionError('built although cached')
 
-    monkeypatch.setattr(pipeline, 'structured_model', no_build)
+    monkeypatch.setattr(pipeline, 'derived_model', no_build)
     warnings = Warnings()
     model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert warnings == []
@@ -102,7 +102,7 @@ def test_symbolic_hit_does_not_derive(planar, tmp_path, monkeypatch):
     (lambda raw: raw[:len(raw) // 2], 'not valid JSON'),
     (lambda raw: b'\x00\xff garbage', 'not valid JSON'),
     (lambda raw: raw.replace(b'"payload"', b'"payloat"'), 'not a scrpe_ros cache entry'),
-    (lambda raw: raw.replace(b'"t1"', b'"t2"', 1), 'checksum mismatch'),
+    (lambda raw: raw.replace(b'"theta1"', b'"theta2"', 1), 'checksum mismatch'),
 ], ids=['truncated', 'corrupt', 'wrong layout', 'edited without checksum'])
 def test_damaged_entry_is_replaced(planar, tmp_path, damage, reason):
     path = stored(planar, tmp_path)
@@ -189,15 +189,26 @@ def test_tampered_second_order_term_is_caught(planar, tmp_path):
     """A change that only moves dT(2) (a product of two errors) is seen too."""
     path = stored(planar, tmp_path, 2)
 
+    errors = {f'D{k}{i}' for i in (1, 2, 3) for k in ('theta', 'd', 'a', 'alpha', 'beta')}
+
+    def error_factors(tree):
+        if tree[0] == 's' and tree[1] in errors:
+            return 1
+        if tree[0] == '^' and tree[1][0] == 's' and tree[1][1] in errors:
+            return tree[2]
+        return 0
+
+    def find(tree):
+        if tree[0] == '*' and sum(error_factors(arg) for arg in tree[1:]) == 2:
+            tree.insert(1, ['n', 1.01])
+            return True
+        return tree[0] not in ('s', 'n') and any(
+            find(arg) for arg in tree[1:] if isinstance(arg, list))
+
     def tamper(entry):
         tape = entry['payload']['tape']
-        errors = {f'D{k}{i}' for i in (1, 2, 3) for k in ('theta', 'beta')}
-        for _, tree in tape['temps']:
-            if (tree[0] == '*' and len(tree) == 3
-                    and {tree[1][-1], tree[2][-1]} <= errors):
-                tree.insert(1, ['n', 1.01])
-                return
-        raise AssertionError('no product of two errors on the tape')
+        if not any(find(tree) for tree in [t for _, t in tape['temps']] + tape['outputs']):
+            raise AssertionError('no product of two errors on the tape')
 
     rewrite(path, tamper)
     warnings = Warnings()

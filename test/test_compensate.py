@@ -18,7 +18,7 @@ from scrpe_ros.robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
 def puma():
     robot = load_robot(robot_path('puma600'))
     return (robot, compiled_model(robot, 2, use_cache=False),
-            joint_jacobian(robot, 1, use_cache=False))
+            joint_jacobian(robot, 1))
 
 
 def errors_1mm_1mrad(seed: int) -> np.ndarray:

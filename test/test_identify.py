@@ -19,8 +19,7 @@ NOISE = 20e-6
 @pytest.fixture(scope='module')
 def puma():
     robot = load_robot(robot_path('puma600'))
-    return robot, compiled_model(robot, 1, use_cache=False), error_jacobian(
-        robot, 1, use_cache=False)
+    return robot, compiled_model(robot, 1, use_cache=False), error_jacobian(robot, 1)
 
 
 def true_errors(seed: int, beta: bool = True) -> np.ndarray:
@@ -51,7 +50,7 @@ def test_error_jacobian_matches_finite_differences_of_the_model():
     """Second order: the Jacobian depends on the errors; check it at non-zero errors."""
     robot = load_robot(robot_path('planar3'))
     model = compiled_model(robot, 2, use_cache=False)
-    jacobian = error_jacobian(robot, 2, use_cache=False)
+    jacobian = error_jacobian(robot, 2)
     errors = np.random.default_rng(0).normal(0, 0.01, (3, 5))
     q = np.radians([40.0, 20.0, -70.0])
     T, dT = model.pose_and_delta(q, errors)
@@ -166,7 +165,7 @@ def test_second_order_relinearisation_beats_first_order():
     rms = {}
     for order in (1, 2):
         identifier = Identifier(compiled_model(robot, order, use_cache=False),
-                                error_jacobian(robot, order, use_cache=False), data)
+                                error_jacobian(robot, order), data)
         result = identifier.fit()
         rms[order] = result.rms(result.residual_after)['position']
         if order == 2:

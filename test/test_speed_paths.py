@@ -1,8 +1,10 @@
 """
 The fast paths compute the same model as the plain ones.
 
-The structured (twist) tape against the SymPy-compiled model and the exact
-kinematics; the float and array finishing against each other and against
+The compiled model the pipeline uses (:func:`scrpe_ros.compiled.derived_model`,
+SymEngine products of the same per-link terms) against the model compiled from the
+SymPy derivation and the exact kinematics; the float and array finishing against
+each other and against
 :func:`scrpe_ros.compiled.finish`; the SymEngine 'fast' simplification against the
 unsimplified model; the tape printer's renaming and the error-stage reuse.
 """
@@ -10,13 +12,12 @@ unsimplified model; the tape printer's renaming and the error-stage reuse.
 from conftest import robot_path
 import numpy as np
 import pytest
-from scrpe_ros.compiled import _VECTOR, compile_model, error_twists, finish, \
-    finish_components, structured_model, structured_tape
-from scrpe_ros.kinematics import exact_pose, link_transforms
-from scrpe_ros.model import concise_entries, derive_error_model, \
-    differential_transforms
+from scrpe_ros.compiled import _VECTOR, compile_model, derived_model, finish, \
+    finish_components
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.model import concise_entries, derive_error_model
 from scrpe_ros.robot import load_robot, parse_robot
-from scrpe_ros.tape import compile_functions, python_source, TapeBuilder
+from scrpe_ros.tape import compile_functions, python_source
 import sympy as sp
 import yaml
 
@@ -44,10 +45,10 @@ def sample(r, count, seed=3, scale=1e-3):
 
 @pytest.mark.parametrize('name, order', [('planar3', 2), ('stanford', 1), ('odd', 2),
                                          ('odd', 1)])
-def test_structured_tape_equals_the_sympy_compiled_model(name, order):
+def test_derived_model_equals_the_sympy_compiled_model(name, order):
     r = robot(name)
     q, errors = sample(r, 20)
-    fast = structured_model(r, order).pose_and_delta(q, errors)
+    fast = derived_model(r, order).pose_and_delta(q, errors)
     plain = compile_model(derive_error_model(r, order, 'none')).pose_and_delta(q, errors)
     assert np.abs(fast[0] - plain[0]).max() < 1e-14
     # dT ~ 1e-3: agreement to rounding, far below the size of any one term.
@@ -55,12 +56,12 @@ def test_structured_tape_equals_the_sympy_compiled_model(name, order):
 
 
 @pytest.mark.parametrize('name', ['puma600', 'minimover5', 'elbow', 'odd'])
-def test_structured_tape_residual_scaling(name):
+def test_derived_model_residual_scaling(name):
     """Against exact kinematics: residual falls 100x (order 1), 1000x (order 2)."""
     r = robot(name)
     q, errors = sample(r, 5, scale=1.0)
     for order, ratio in ((1, 100), (2, 1000)):
-        model = structured_model(r, order)
+        model = derived_model(r, order)
         residuals = []
         for eps in (1e-2, 1e-3, 1e-4):
             T, dT = model.pose_and_delta(q, eps * errors)
@@ -70,41 +71,10 @@ def test_structured_tape_residual_scaling(name):
             assert big / small == pytest.approx(ratio, rel=0.2), (order, residuals)
 
 
-def test_error_twists_give_eq_11_and_12():
-    """deltaA(1) = X1^ and deltaA(2) = X2^ + X1^2 / 2 from the twists (odd link)."""
-    a, alpha, beta = 0.3, 0.7, -0.2
-    names = sp.symbols('e0:5')
-    first, second = differential_transforms(sp.Float(a), sp.Float(alpha), sp.Float(beta),
-                                            names)
-    units = error_twists(a, alpha, beta)
-    values = np.random.default_rng(0).uniform(-1, 1, 5)
-    subs = dict(zip(names, values))
-
-    def hat(x):
-        w, v = x[:3], x[3:]
-        return np.array([[0, -w[2], w[1], v[0]], [w[2], 0, -w[0], v[1]],
-                         [-w[1], w[0], 0, v[2]], [0, 0, 0, 0]])
-
-    from scrpe_ros.compiled import bracket
-    X1 = values @ units
-    X2 = sum(0.5 * values[k] * values[h] * bracket(units[k], units[h])
-             for k in range(5) for h in range(k + 1, 5))
-    assert np.abs(np.array(first.subs(subs), dtype=float) - hat(X1)).max() < 1e-14
-    assert np.abs(np.array(second.subs(subs), dtype=float)
-                  - (hat(X2) + hat(X1) @ hat(X1) / 2)).max() < 1e-14
-    # And both against the exact link: A^-1 A(m + s e) = I + s dA1 + s^2 dA2 + O(s^3).
-    s = 1e-4
-    A = link_transforms(0.0, 0.0, a, alpha, beta)
-    moved = link_transforms(*(np.array([0.0, 0.0, a, alpha, beta]) + s * values))
-    step = np.linalg.inv(A) @ moved - np.eye(4)
-    assert np.abs(step - s * hat(X1) - s * s * (hat(X2) + hat(X1) @ hat(X1) / 2)
-                  ).max() < 1e-11
-
-
 def test_single_and_batch_evaluation_agree():
     r = robot('puma600')
     q, errors = sample(r, 50)
-    model = structured_model(r, 2)
+    model = derived_model(r, 2)
     batch = model.evaluate(q, errors)
     for k in (0, 17, 49):
         one = model.evaluate(q[k], errors)
@@ -119,7 +89,7 @@ def test_component_finish_equals_the_matrix_finish():
     """finish_components (floats and arrays) == finish (NumPy 3x3 matrices)."""
     r = robot('stanford')
     q, errors = sample(r, 30, scale=1e-2)
-    model = structured_model(r, 2)
+    model = derived_model(r, 2)
     T, dT = model.pose_and_delta(q, errors)
     reference = finish(T, T + dT)
     ours = model.evaluate(q, errors)
@@ -139,9 +109,9 @@ def test_component_finish_equals_the_matrix_finish():
 def test_error_stage_follows_changing_errors():
     r = robot('planar3')
     q, errors = sample(r, 1)
-    model = structured_model(r, 2)
+    model = derived_model(r, 2)
     results = [model.evaluate(q[0], e).dT for e in (errors, 2 * errors, errors, None)]
-    fresh = [structured_model(r, 2).evaluate(q[0], e).dT
+    fresh = [derived_model(r, 2).evaluate(q[0], e).dT
              for e in (errors, 2 * errors, errors, None)]
     for ours, theirs in zip(results, fresh):
         assert np.abs(ours - theirs).max() == 0.0
@@ -152,8 +122,8 @@ def test_error_stage_follows_changing_errors():
 def test_renamed_tape_computes_the_same_outputs():
     """The model prints with reused names; the plain printer gives the same."""
     r = robot('puma600')
-    tape = structured_tape(r, 2)
-    model = structured_model(r, 2)
+    model = derived_model(r, 2)
+    tape = model.tape
     q, errors = sample(r, 1)
     names = [f'theta{i}' for i in range(1, 7)]
     prologue = [f'{n} = q[{i}] + {j.theta!r}' for i, (n, j) in enumerate(zip(names,
@@ -163,18 +133,6 @@ def test_renamed_tape_computes_the_same_outputs():
     ours = model.raw(q[0].tolist(), errors)
     theirs = plain(q[0].tolist(), errors.ravel().tolist())
     assert np.abs(np.array(ours[0] + ours[1]) - np.array(theirs)).max() < 1e-15
-
-
-def test_builder_folds_constants_and_shares_subexpressions():
-    b = TapeBuilder(['x', 'y'])
-    assert b.lin([(0.0, 'x'), (2.0, 3.0)], 1.0) == 7.0
-    assert b.mul(1.0, 'x') == 'x' and b.mul(-1.0, 'x') == (-1.0, 'x')
-    first = b.dot(['x', 'y'], ['y', 'x'])
-    assert b.dot(['y', 'x'], ['x', 'y']) == first
-    assert b.sub('x', 'x') == 0.0
-    tape = b.tape([first, b.function('cos', 0.0)])
-    f = compile_functions({'f': python_source(tape, 'f', ['x, y = q'])})['f']
-    assert f((3.0, 4.0), ()) == (24.0, 1.0)
 
 
 @pytest.mark.parametrize('name, order', [('planar3', 2), ('odd', 2), ('stanford', 1)])

@@ -87,11 +87,11 @@ def naive_time(name: str, order: int, timeout: float):
 
 def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
     """Time tape build, cache load, single and batch evaluation of one model."""
-    from ..compiled import structured_model
+    from ..compiled import derived_model
     from ..pipeline import compiled_model
     rng = np.random.default_rng(1)
     start = time.perf_counter()
-    structured_model(robot, order)
+    derived_model(robot, order)
     build = time.perf_counter() - start
     compiled_model(robot, order, cache_dir=cache_dir)
     start = time.perf_counter()

@@ -84,7 +84,7 @@ def run(args) -> int:
         else args.orientation_weight * robot.length_scale
     compiled = compiled_model(robot, args.order, cache_dir=args.cache_dir,
                               use_cache=not args.no_cache)
-    jacobian = error_jacobian(robot, args.order, args.cache_dir, not args.no_cache)
+    jacobian = error_jacobian(robot, args.order)
     identifier = Identifier(compiled, jacobian, data, weight)
     result = identifier.fit(args.model, args.fix, args.tolerance)
     others = [identifier.fit(m, args.fix, args.tolerance) for m in MODELS
