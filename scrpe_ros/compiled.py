@@ -326,9 +326,9 @@ def derived_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
     Compile the derived model of ``robot``: the one the node, bags and CLI evaluate.
 
     The expressions are those of :func:`scrpe_ros.model.compiled_outputs` (the
-    symbolic model, per-link terms unexpanded, lengths in SI); SymEngine's
-    common-subexpression elimination makes the tape (about 470 temporaries for
-    PUMA 600, second order).
+    symbolic model in differential-motion form, lengths in SI); SymEngine's
+    common-subexpression elimination makes the tape (166 temporaries for PUMA 600,
+    second order).
     """
     from .model import compiled_outputs
     outputs, joint_names, error_names = compiled_outputs(robot, order)

@@ -185,3 +185,24 @@ def test_differential_transform_matches_eq_11_and_12():
         [0, 0, 0, 0]])
     assert (first - eq11).applyfunc(sp.simplify) == sp.zeros(4)
     assert (second - eq12).applyfunc(sp.simplify) == sp.zeros(4)
+
+
+def test_second_order_link_term_is_a_twist_plus_half_the_square():
+    """deltaA(2) - deltaA(1)^2 / 2 is a differential motion (what compiled_outputs uses)."""
+    import symengine as se
+    from scrpe_ros.model import link_twists
+    errs = sp.symbols('e0:5')
+    first, second = differential_transforms(sp.Float(0.3), sp.Float(0.7), sp.Float(-0.2),
+                                            errs)
+    rest = (second - first * first / 2).applyfunc(sp.expand)
+    X1, X2 = link_twists(sp.Float(0.3), sp.Float(0.7), sp.Float(-0.2), errs)
+    values = dict(zip(errs, np.random.default_rng(1).uniform(-1, 1, 5)))
+    numeric = np.array(rest.subs(values), dtype=float)
+    assert np.abs(numeric[:3, :3] + numeric[:3, :3].T).max() < 1e-15
+    assert np.abs(numeric[3]).max() == 0
+    assert np.abs(numeric[:3, :3]).max() > 1e-3
+    number = {se.Symbol(k.name): v for k, v in values.items()}
+    assert float(se.sympify(X2[0]).xreplace(number)) == pytest.approx(
+        float(rest[2, 1].subs(values)), abs=1e-14)
+    assert float(se.sympify(X1[3]).xreplace(number)) == pytest.approx(
+        float(first[0, 3].subs(values)), abs=1e-14)
