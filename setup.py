@@ -27,7 +27,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ] + config_files(),
-    install_requires=['setuptools', 'sympy', 'numpy', 'pyyaml'],
+    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml'],
     zip_safe=True,
     maintainer='scrpe_ros maintainers',
     maintainer_email='maintainers@scrpe-ros.invalid',
