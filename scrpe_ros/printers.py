@@ -56,6 +56,11 @@ FORTRAN_WIDTH = 72
 FORTRAN_CONTINUATIONS = 19
 
 
+def _str(expr) -> str:
+    """Readable algebra in the expression's stored order (sorting terms is slow)."""
+    return sp.sstr(expr, order='none')
+
+
 @dataclass
 class Selection:
     """
@@ -166,7 +171,7 @@ def _legend(legend: Dict[sp.Symbol, sp.Expr], prefix: str) -> List[str]:
     """Define the short forms in comment lines of at most 99 characters."""
     lines = [prefix + 'where']
     for s, e in legend.items():
-        item = f' {s.name} = {sp.sstr(e)},'
+        item = f' {s.name} = {_str(e)},'
         if len(lines[-1]) + len(item) > 99:
             lines.append(prefix + ' ')
         lines[-1] += item
@@ -176,7 +181,7 @@ def _legend(legend: Dict[sp.Symbol, sp.Expr], prefix: str) -> List[str]:
 
 def _grid(M: sp.Matrix, indent: str = '  ') -> Optional[List[str]]:
     """Lay the matrix out as aligned rows; None when its entries are too long for that."""
-    cells = [[sp.sstr(M[r, c]) for c in range(M.cols)] for r in range(M.rows)]
+    cells = [[_str(M[r, c]) for c in range(M.cols)] for r in range(M.rows)]
     widths = [max(len(cells[r][c]) for r in range(M.rows)) for c in range(M.cols)]
     if sum(widths) + 3 * M.cols > 96:
         return None
@@ -203,7 +208,7 @@ def text(model: ErrorModel, selection: Selection) -> str:
             lines += grid
             continue
         for label, expr in entries(name, M):
-            lines.append(f'  {label} = {sp.sstr(expr)}')
+            lines.append(f'  {label} = {_str(expr)}')
     return '\n'.join(lines) + '\n'
 
 
@@ -274,7 +279,7 @@ def as_json(model: ErrorModel, selection: Selection) -> str:
            'joint_symbols': [s.name for s in model.joint_symbols],
            'error_symbols': [[s.name for s in row] for row in model.error_symbols],
            'length_symbols': {s.name: v for s, v in model.length_values.items()},
-           'matrices': {name: [[sp.sstr(M[r, c]) for c in range(4)] for r in range(4)]
+           'matrices': {name: [[_str(M[r, c]) for c in range(4)] for r in range(4)]
                         for name, M in mats},
            'trees': {name: [[tree_from_sympy(sp.sympify(M[r, c])) for c in range(4)]
                             for r in range(4)] for name, M in mats}}

@@ -11,6 +11,7 @@ import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_errors, load_robot
+import sympy
 
 
 def run_cli(capsys, *argv):
@@ -70,7 +71,10 @@ def test_derive_prints_the_papers_names(capsys):
                            '--no-cache')
     assert code == 0
     line = next(ln for ln in out.splitlines() if ln.strip().startswith('dn_z'))
-    assert line.split('=', 1)[1].strip().startswith('Dalpha1*sin(theta2 + theta3)')
+    printed = sympy.sympify(line.split('=', 1)[1])
+    paper = sympy.sympify('-Dbeta1*cos(theta2 + theta3) - Dbeta2*cos(theta3) - Dbeta3'
+                          ' + Dalpha1*sin(theta2 + theta3) + Dalpha2*sin(theta3)')
+    assert sympy.expand(printed - paper) == 0
     for name in ('dn_x', 'do_y', 'da_z', 'dp_x', 'dp_y', 'dp_z'):
         assert f'  {name} = ' in out
 
