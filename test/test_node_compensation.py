@@ -40,13 +40,14 @@ def commander(tmp_path_factory):
         assert process.wait_for('ready:', 90), process.output()
         assert client.spin_until(lambda: publisher.get_subscription_count() > 0, 30)
 
-        def send(names, positions, sec):
+        def send(names, positions, sec, timeout=60.0):
             msg = JointState(name=list(names), position=[float(p) for p in positions],
                              velocity=[0.5] * len(names))
             msg.header.stamp = Time(sec=sec, nanosec=7)
             count = len(answers)
             publisher.publish(msg)
-            assert client.spin_until(lambda: len(answers) > count, 60), process.output()
+            assert client.spin_until(lambda: len(answers) > count, timeout), \
+                process.output()
             return answers[-1]
 
         yield robot, errors, send, process
@@ -93,3 +94,12 @@ def test_command_near_a_singularity_is_answered_and_reported(commander):
     assert after < before / 100
     assert np.abs(q - q_c).max() < 0.1
     assert process.wait_for('near a singularity', 10), process.output()
+
+
+def test_bad_joint_command_gets_no_answer_and_a_warning(commander):
+    robot, errors, send, process = commander
+    with pytest.raises(AssertionError):
+        send(robot.joint_names[:5], [0.1] * 5, 23, timeout=2.0)
+    assert process.wait_for('joint command ignored: missing joint joint6', 10)
+    answer = send(robot.joint_names, [0.1] * 6, 24)
+    assert answer.header.stamp.sec == 24
