@@ -35,6 +35,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .correction import BadJointState, MAGNITUDE_LABELS, PoseCorrector
+from .files import atomic_open
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
@@ -687,14 +688,11 @@ def write_plot(path: str, summary: BagSummary, title: str = '') -> None:
     for axes in (top, bottom):
         axes.grid(True, alpha=0.3)
     figure.tight_layout()
-    tmp = f'{path}.{os.getpid()}.tmp'
     try:
-        figure.savefig(tmp, format='png', dpi=100)
-        os.replace(tmp, path)
+        with atomic_open(path, 'wb') as stream:
+            figure.savefig(stream, format='png', dpi=100)
     finally:
         plt.close(figure)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _chunks(iterable, size: int, path):

@@ -302,9 +302,13 @@ def evaluate_exact(robot: RobotDescription, q, errors: Optional[np.ndarray] = No
                   reorthonormalize=False)
 
 
-def compile_model(model, simplify_outputs: bool = False) -> CompiledModel:
-    """Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers)."""
-    from .tape import make_tape
+def compile_model(model) -> CompiledModel:
+    """
+    Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers).
+
+    For a model derived by hand or printed at some level; the pipeline uses
+    :func:`derived_model`, and the tests check that the two agree.
+    """
     outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
     outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
     joint_names = [s.name for s in model.joint_symbols]

@@ -23,13 +23,13 @@ radian weighs as much as a displacement at the end of the arm.
 import csv
 from dataclasses import dataclass, field
 import math
-import os
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
 from .compiled import CompiledModel, orthonormalize, rotation_log
 from .correction import rotation_to_quaternion
+from .files import atomic_open
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
 from .robot import ERROR_KEYS, RobotDescription
@@ -151,16 +151,10 @@ def write_measurements(path: str, robot: RobotDescription, data: Measurements) -
         header += list(QUATERNION_COLUMNS)
         columns.append(rotation_to_quaternion(data.rotation))
     table = np.hstack(columns)
-    tmp = f'{path}.{os.getpid()}.tmp'
-    try:
-        with open(tmp, 'w', newline='', encoding='utf-8') as stream:
-            writer = csv.writer(stream)
-            writer.writerow(header)
-            writer.writerows([[repr(float(v)) for v in row] for row in table])
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows([[repr(float(v)) for v in row] for row in table])
 
 
 def reach(robot: RobotDescription) -> float:

@@ -20,13 +20,14 @@ Each link contributes a differential transform deltaA_i = A_i^-1 dA_i (Eq. 10), 
 into first- and second-order parts (Eqs. 11, 12) taken at the link's nominal
 parameters (so a non-zero nominal beta is right too). deltaA_i depends on a_i, alpha_i
 and beta_i only, never on theta_i or d_i. The per-link terms of Eqs. 15-16,
-(iT_N)^-1 deltaA_i iT_N, are formed in base coordinates, W_i = 0T_i deltaA_i 0T_i^-1,
-which is the same sum conjugated by 0T_N:
+premultiplied by 0T_N (Eq. 14), need no inverse:
 
-    dT(1) = (sum_i W_i(1)) 0T_N
-    dT(2) = (sum_i W_i(2) + sum_{i<j} W_i(1) W_j(1)) 0T_N
+    dT(1) = sum_i 0T_i deltaA_i(1) iT_N
+    dT(2) = sum_i 0T_i deltaA_i(2) iT_N + sum_{i<j} 0T_i deltaA_i(1) iT_j deltaA_j(1) jT_N
 
-so every per-link term is built from the short prefix products 0T_i.
+so every term is a product of partial chains iT_j (Eq. 3), each short and, at the
+default level, in compound-angle form. :func:`compiled_outputs` gives the same model in
+differential-motion form for the compiled evaluation.
 
 Speed: at the default 'fast' level the products are formed and expanded in SymEngine
 as polynomials in c_i = cos(theta_i), s_i = sin(theta_i), and the terms are then
@@ -337,8 +338,7 @@ def concise_entries(exprs, joint_symbols, errors, symbols) -> List[sp.Expr]:
     return out
 
 
-def symengine_chain(robot: RobotDescription, order: int, joint_symbols, nominal,
-                    deltas):
+def symengine_chain(order: int, joint_symbols, nominal, deltas):
     """
     Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
 
@@ -383,11 +383,11 @@ def symengine_chain(robot: RobotDescription, order: int, joint_symbols, nominal,
     return matrices
 
 
-def _derive_fast(robot, order, joint_symbols, error_symbols, nominal, deltas):
+def _derive_fast(order, joint_symbols, error_symbols, nominal, deltas, lengths):
     """0T_N, dT(1), dT(2) at the 'fast' level: SymEngine products, then combined."""
-    matrices = symengine_chain(robot, order, joint_symbols, nominal, deltas)
+    matrices = symengine_chain(order, joint_symbols, nominal, deltas)
     flat = [s for row in error_symbols for s in row]
-    symbols = list(joint_symbols) + list(robot_symbols(robot)[3])
+    symbols = list(joint_symbols) + list(lengths)
     out = [sp.Matrix(4, 4, concise_entries(list(M), joint_symbols, flat, symbols))
            for M in matrices]
     return out[0], out[1], out[2] if order == 2 else None
@@ -445,7 +445,7 @@ def compiled_outputs(robot: RobotDescription, order: int):
     p = [zero] * 3
     S = [zero] * 6
     K = [zero] * 6
-    for joint, m, errs in zip(robot.joints, nominal, error_symbols):
+    for m, errs in zip(nominal, error_symbols):
         theta, d, a, alpha, beta = (se.sympify(sp.sympify(x).xreplace(values))
                                     for x in m)
         ct, st = se.cos(theta), se.sin(theta)
@@ -577,8 +577,8 @@ def derive_error_model(robot: RobotDescription, order: int = 2,
     if simplify == 'fast':
         deltas = [differential_transforms(m[2], m[3], m[4], errs)
                   for m, errs in zip(nominal, error_symbols)]
-        T0N, dT1, dT2 = _derive_fast(robot, order, joint_symbols, error_symbols, nominal,
-                                     deltas)
+        T0N, dT1, dT2 = _derive_fast(order, joint_symbols, error_symbols, nominal, deltas,
+                                     lengths)
         return ErrorModel(robot=robot, order=order, simplify=simplify,
                           joint_symbols=joint_symbols, error_symbols=error_symbols,
                           length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,

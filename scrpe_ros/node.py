@@ -27,6 +27,7 @@ The numbers come from :func:`scrpe_ros.pipeline.compiled_model` and
 :class:`scrpe_ros.correction.PoseCorrector`, the same path as ``scrpe bag``.
 """
 
+import concurrent.futures
 import math
 import sys
 import time
@@ -36,7 +37,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -137,9 +138,9 @@ class ScrpeNode(Node):
         self._rejected = 0
         self._status_since = time.monotonic()
 
-        # No QoS-event handlers on the outputs: each would be one more waitable in every
-        # executor wake (about 7 us each here), and subscribers report incompatible
-        # QoS on their side anyway.
+        # No QoS-event handlers on the outputs or on the joint_states input: each is
+        # one more waitable in every executor wake (about 7 us each here) on the hot
+        # path, and the other side of a QoS mismatch reports it anyway.
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = tuple(
             self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=quiet)
@@ -151,8 +152,13 @@ class ScrpeNode(Node):
             self._update_error_parameters)
         self._joint_states = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state,
-            joint_state_qos(value('qos_depth')))
-        self._jacobian = None
+            joint_state_qos(value('qos_depth')),
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        # The compensation Jacobian is derived beside the executor, so that neither
+        # start-up nor the joint_states stream waits for it; the first joint command
+        # does if it comes early.
+        self._jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
+            joint_jacobian, self._robot, 1)
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
         self._joint_commands = self.create_subscription(
@@ -274,10 +280,7 @@ class ScrpeNode(Node):
             self._log.warning(f'joint command ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        if self._jacobian is None:
-            # Built on first use: only nodes that compensate pay for it.
-            self._jacobian = joint_jacobian(self._robot, 1)
-        result = compensate(corrector.model, self._jacobian, q_c, corrector.errors)
+        result = compensate(corrector.model, self._jacobian.result(), q_c, corrector.errors)
         if result.near_singular or not result.converged:
             self._log.warning(
                 f'joint command near a singularity (smallest weighted singular value '

@@ -15,6 +15,8 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
+from .files import atomic_open
+
 LENGTH_UNITS = {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'inch': 0.0254}
 ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
 JOINT_TYPES = ('revolute', 'prismatic')
@@ -35,8 +37,7 @@ class Joint:
     One classic DH joint/link (Eq. 4), SI units.
 
     For a revolute joint ``theta`` is the offset added to the joint variable; for a
-    prismatic joint ``d`` is. ``*_exact`` hold the angles as a multiple of pi/12 when
-    they are one (so the symbolic model can use exact values), else None.
+    prismatic joint ``d`` is.
     """
 
     name: str
@@ -168,14 +169,14 @@ def _units(path: str, units) -> Tuple[str, str]:
         raise _fail(path, 'units', 'must be a mapping like {length: m, angle: rad}')
     unknown = set(units) - {'length', 'angle'}
     if unknown:
-        raise _fail(path, 'units', f'unknown key {sorted(unknown)[0]!r} '
+        raise _fail(path, 'units', f'unknown key {sorted(map(str, unknown))[0]!r} '
                     '(expected length, angle)')
     length = units.get('length', 'm')
     angle = units.get('angle', 'rad')
-    if length not in LENGTH_UNITS:
+    if not isinstance(length, str) or length not in LENGTH_UNITS:
         raise _fail(path, 'units', f'unknown length unit {length!r} '
                     f'(expected one of {", ".join(LENGTH_UNITS)})')
-    if angle not in ANGLE_UNITS:
+    if not isinstance(angle, str) or angle not in ANGLE_UNITS:
         raise _fail(path, 'units', f'unknown angle unit {angle!r} '
                     f'(expected one of {", ".join(ANGLE_UNITS)})')
     return length, angle
@@ -298,20 +299,10 @@ def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
 
 def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:
     """Write ``data`` as YAML to ``path`` through a temporary file and a rename."""
-    directory = os.path.dirname(os.path.abspath(path))
-    tmp = os.path.join(directory, f'.{os.path.basename(path)}.{os.getpid()}.tmp')
-    try:
-        with open(tmp, 'w', encoding='utf-8') as stream:
-            if header:
-                stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
-            yaml.safe_dump(data, stream, sort_keys=False, default_flow_style=None)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, encoding='utf-8') as stream:
+        if header:
+            stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
+        yaml.safe_dump(data, stream, sort_keys=False, default_flow_style=None)
 
 
 def zero_errors(robot: RobotDescription) -> np.ndarray:

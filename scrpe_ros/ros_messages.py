@@ -80,9 +80,3 @@ def fill_messages(messages: CorrectionMessages, correction: Correction,
         correction.rotation_vector.tolist()
     messages.error_magnitude.data = correction.magnitudes.tolist()
     return messages
-
-
-def correction_messages(correction: Correction, stamp,
-                        frame_id: str) -> CorrectionMessages:
-    """One single-configuration Correction -> four new messages in ``frame_id``."""
-    return fill_messages(empty_messages(frame_id), correction, stamp)

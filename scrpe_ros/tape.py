@@ -308,12 +308,7 @@ def compile_functions(sources: Dict[str, str]) -> Dict[str, object]:
     return {name: namespace[name] for name in sources}
 
 
-def tape_size(tape: dict) -> Tuple[int, int]:
-    """(temporaries, outputs)."""
-    return len(tape['temps']), len(tape['outputs'])
-
-
 __all__: List[str] = ['TapeError', 'make_tape', 'validate_tape', 'python_source',
-                      'compile_functions', 'tree_from_sympy', 'tape_size',
+                      'compile_functions', 'tree_from_sympy',
                       'split_stages', 'function_source', 'tree_names', 'reuse_names',
                       'tree_from_symengine']

@@ -57,6 +57,10 @@ def test_evaluate_exact_order(capsys):
     (['evaluate', 'no/such.yaml', '--joints', '1'], 'no/such.yaml: no such robot file'),
     (['evaluate', robot_path('planar3'), '--joints', '1', '2', '3', '--errors',
       errors_path('puma600')], 'has 6 rows, the robot'),
+    (['derive', robot_path('planar3'), '--order', '1', '--no-cache', '--subs', 'a1=1/0'],
+     "'1/0' is not a number"),
+    (['derive', robot_path('planar3'), '--order', '1', '--no-cache', '--subs', 'a1=1e999'],
+     "'1e999' is not finite"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv, message):
     code, out, err = run_cli(capsys, *argv)

@@ -71,6 +71,10 @@ BAD_ROBOTS = [
      'alpha: 0}\n', "units: unknown length unit 'furlong'"),
     ('units: {angle: grad}\njoints:\n  - {type: revolute, theta: 0, d: 0, a: 1, '
      'alpha: 0}\n', "units: unknown angle unit 'grad'"),
+    ('units: {length: [m]}\njoints:\n  - {type: revolute, theta: 0, d: 0, a: 1, '
+     'alpha: 0}\n', "units: unknown length unit ['m']"),
+    ('units: {1: m, angle: rad}\njoints:\n  - {type: revolute, theta: 0, d: 0, a: 1, '
+     'alpha: 0}\n', "units: unknown key '1'"),
     ('joints: []\n', 'joints: must be a non-empty list'),
     ('joints:\n  - {type: revolute, theta: .nan, d: 0, a: 1, alpha: 0}\n',
      'joint 1 (joint1): theta must be finite'),

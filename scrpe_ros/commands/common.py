@@ -1,8 +1,8 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
-import os
 
+from ..files import atomic_open
 from ..resources import resolve
 from ..robot import load_errors, load_robot, RobotDescription, zero_errors
 
@@ -44,14 +44,8 @@ def write_output(text: str, path) -> None:
     if not path:
         print(text, end='')
         return
-    tmp = f'{path}.{os.getpid()}.tmp'
-    try:
-        with open(tmp, 'w', encoding='utf-8') as stream:
-            stream.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, encoding='utf-8') as stream:
+        stream.write(text)
 
 
 def parse_number(text: str, what: str) -> float:

@@ -6,6 +6,8 @@ json. The code formats (c, python, fortran --subroutine) take SI inputs and carr
 robot's lengths in metres; the call convention is in :mod:`scrpe_ros.printers`.
 """
 
+import math
+
 import sympy as sp
 
 from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
@@ -69,8 +71,10 @@ def parse_subs(items, model, length_scale: float = 1.0) -> dict:
         try:
             number = sp.Rational(value) if '.' not in value and 'e' not in value.lower() \
                 else sp.Float(value)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, ZeroDivisionError):
             raise ValueError(f'--subs {item!r}: {value!r} is not a number') from None
+        if not number.is_finite or not math.isfinite(float(number)):
+            raise ValueError(f'--subs {item!r}: {value!r} is not finite')
         if name.startswith(_ANGLE_PREFIXES):
             if model.robot.angle_unit == 'deg':
                 number = number * sp.pi / 180 if isinstance(number, sp.Rational) \
