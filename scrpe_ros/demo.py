@@ -13,13 +13,12 @@ import sys
 
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .resources import resolve
 from .robot import load_robot, RobotDescription
+from .spin import spin_until_shutdown
 
 #: Swing of a revolute joint about its zero, rad.
 REVOLUTE_AMPLITUDE = 0.8
@@ -81,24 +80,7 @@ class TrajectoryDemo(Node):
 
 def main(args=None) -> int:
     """Publish until Ctrl-C or SIGTERM; a bad robot exits 2 with one line."""
-    rclpy.init(args=args)
-    node = None
-    status = 0
-    try:
-        node = TrajectoryDemo()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        if node is not None:
-            raise
-        print(f'scrpe_demo: error: {exc}', file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return spin_until_shutdown(TrajectoryDemo, 'scrpe_demo', args)
 
 
 if __name__ == '__main__':

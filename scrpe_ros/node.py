@@ -36,11 +36,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rcl_interfaces.srv import SetParametersAtomically
-import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
@@ -59,6 +55,7 @@ from .resources import resolve
 from .robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
                     write_yaml_atomic)
 from .ros_messages import CorrectionMessages, empty_messages, fill_messages
+from .spin import spin_until_shutdown
 
 NODE_NAME = 'scrpe_node'
 #: Seconds between two warnings about unusable joint states.
@@ -322,29 +319,7 @@ class ScrpeNode(Node):
 
 def main(args=None) -> int:
     """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
-    rclpy.init(args=args)
-    node = None
-    status = 0
-    try:
-        node = ScrpeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        # A signal can shut the context down while the executor builds its wait set;
-        # that is the same clean stop as ExternalShutdownException.
-        if rclpy.ok():
-            raise
-    except (ValueError, OSError, ParameterException) as exc:
-        if node is not None:
-            raise
-        print(f'{NODE_NAME}: error: {exc}', file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return spin_until_shutdown(ScrpeNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

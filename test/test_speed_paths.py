@@ -19,17 +19,11 @@ from scrpe_ros.model import concise_entries, derive_error_model
 from scrpe_ros.robot import load_robot, parse_robot
 from scrpe_ros.tape import compile_functions, python_source
 import sympy as sp
+from test_model import BETA
 import yaml
 
 #: Prismatic joint, non-zero nominal beta, angles that are no multiple of 15 deg.
-ODD = yaml.safe_load("""
-name: odd
-joints:
-  - {type: revolute, theta: 0.3, d: 0.2, a: 0.1, alpha: 0.0}
-  - {type: revolute, theta: 0, d: 0, a: 0.5, alpha: 0, beta: 0.02}
-  - {type: prismatic, theta: 0.5236, d: 0.1, a: 0.05, alpha: 1.5708, beta: 0.1}
-  - {type: revolute, theta: 0, d: 0.05, a: 0.1, alpha: -0.7, beta: -0.3}
-""")
+ODD = yaml.safe_load(BETA)
 
 
 def robot(name):
