@@ -1,5 +1,6 @@
 """The one ``main`` of the package's ROS 2 executables (node and demo)."""
 
+import gc
 import sys
 
 import rclpy
@@ -20,6 +21,10 @@ def spin_until_shutdown(factory, name: str, args=None) -> int:
     status = 0
     try:
         node = factory()
+        # What start-up made (the model, rclpy's objects) lives as long as the node:
+        # keep it out of the cyclic collector, whose full passes over it would stall
+        # the joint-state stream for milliseconds.
+        gc.freeze()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
