@@ -41,7 +41,7 @@ from .robot import RobotDescription
 from .tape import TapeError, validate_tape
 
 #: Bump when the layout of an entry or the way models are built changes.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: compiled tapes from the symbolic differential-motion model
 #: Error scale of the numeric self-check (rad and m): the exact pose's odd and even
 #: parts in s then match dT(1) and dT(2) to O(s^2) relative, far above rounding.
 SELF_CHECK_SCALE = 1e-4
