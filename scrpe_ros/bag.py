@@ -739,8 +739,6 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     stamps: List[np.ndarray] = []
     magnitudes: List[np.ndarray] = []
     extra = [csv_path] if csv_path else []
-    if Path(output_bag).exists():
-        raise ValueError(f'{output_bag}: already exists; not overwriting')
     with open_joint_state_bag(input_bag, topic) as (reader, connections):
         summary.storage = storage_of(reader)
         bar = ProgressBar(sum(c.msgcount for c in connections), progress)

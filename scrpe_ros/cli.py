@@ -25,10 +25,6 @@ COMMANDS = {
 }
 
 
-class UsageError(ValueError):
-    """Bad command-line input (exit status 2)."""
-
-
 def build_parser(command=None) -> argparse.ArgumentParser:
     """
     Build the parser; with ``command``, import only that subcommand's module.

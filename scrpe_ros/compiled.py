@@ -99,7 +99,8 @@ def finish(nominal: np.ndarray, actual: np.ndarray,
                             rotation_vector=rotvec)
 
 
-def _prologue(robot: RobotDescription, joint_names):
+def joint_prologue(robot: RobotDescription, joint_names) -> List[str]:
+    """Bind the joint inputs of a tape: DH variable = q[i] + offset."""
     lines = []
     for i, (joint, name) in enumerate(zip(robot.joints, joint_names)):
         offset = joint.theta if joint.revolute else joint.d
@@ -192,7 +193,7 @@ class CompiledModel:
         early, late, exported = split_stages(tape, self.error_names)
         unpack = [', '.join(exported) + ', = s'] if exported else []
         error_lines = [f'{name} = e[{k}]' for k, name in enumerate(self.error_names)]
-        prologue = _prologue(robot, joint_names) + unpack
+        prologue = joint_prologue(robot, joint_names) + unpack
         returns = [['s', name] for name in exported]
         late, outputs = reuse_names(late, tape['outputs'])
         functions = compile_functions({
@@ -318,7 +319,12 @@ def compile_model(model) -> CompiledModel:
 
 
 def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
-    """Return the tape's input names, as the symbolic model spells them (theta1, Dd2)."""
+    """
+    Return the tape's input names, as the symbolic model spells them (theta1, Dd2).
+
+    The same names as :func:`scrpe_ros.model.robot_symbols` gives its symbols, spelt
+    here without SymPy so that loading a cached model does not import it.
+    """
     joints = [f'theta{i}' if j.revolute else f'd{i}'
               for i, j in enumerate(robot.joints, start=1)]
     errors = [f'D{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]

@@ -26,7 +26,7 @@ from typing import List, Sequence
 
 import numpy as np
 
-from .compiled import orthonormalize
+from .compiled import joint_prologue, orthonormalize
 from .robot import ERROR_KEYS, RobotDescription
 from .tape import compile_functions, make_tape, python_source
 
@@ -85,12 +85,8 @@ class CompiledJacobian:
 
 def _prologue(robot: RobotDescription, joint_names, error_names) -> List[str]:
     """Bind the tape's inputs: DH variable = q + offset, errors from the flat list."""
-    lines = []
-    for i, (joint, name) in enumerate(zip(robot.joints, joint_names)):
-        offset = joint.theta if joint.revolute else joint.d
-        lines.append(f'{name} = q[{i}] + {float(offset)!r}')
-    lines += [f'{name} = e[{k}]' for k, name in enumerate(error_names)]
-    return lines
+    return joint_prologue(robot, joint_names) + [f'{name} = e[{k}]'
+                                                 for k, name in enumerate(error_names)]
 
 
 def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:

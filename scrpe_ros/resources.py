@@ -20,14 +20,6 @@ def config_dir() -> str:
     return installed if os.path.isdir(installed) else _CHECKOUT
 
 
-def shipped_robots() -> list:
-    """List the names of the robots in config/robots."""
-    directory = os.path.join(config_dir(), 'robots')
-    if not os.path.isdir(directory):
-        return []
-    return sorted(f[:-5] for f in os.listdir(directory) if f.endswith('.yaml'))
-
-
 def resolve(name_or_path: str, kind: str = 'robots') -> str:
     """Return a path as given, or the shipped file of that name (``puma600``)."""
     if os.path.exists(name_or_path) or os.sep in name_or_path \
