@@ -37,8 +37,8 @@ setup(
     entry_points={
         'console_scripts': [
             'scrpe = scrpe_ros.cli:main',
-            'scrpe_demo = scrpe_ros.demo:main',
-            'scrpe_node = scrpe_ros.node:main',
+            'scrpe_demo = scrpe_ros.ros.demo:main',
+            'scrpe_node = scrpe_ros.ros.node:main',
         ],
     },
 )

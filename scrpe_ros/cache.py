@@ -27,16 +27,15 @@ cannot be created or written costs one warning: the model is used from memory.
 
 import hashlib
 import json
-import math
 import os
 import sys
 import tempfile
-from typing import Callable, Dict, List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
 from .compiled import CompiledModel, model_names
-from .kinematics import dh_parameters, exact_pose, link_transforms
+from .kinematics import exact_pose
 from .robot import RobotDescription
 from .tape import TapeError, validate_tape
 
@@ -271,207 +270,7 @@ def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,
     return model
 
 
-# --- symbolic entries ---------------------------------------------------------------
-
-def tree_from_sympy(expr) -> list:
-    """Turn a SymPy expression into an exact JSON tree (see :func:`sympy_from_tree`)."""
-    import sympy as sp
-    if expr.is_Symbol:
-        return ['s', expr.name]
-    if expr.is_Integer:
-        return ['i', int(expr)]
-    if expr.is_Rational:
-        return ['q', int(expr.p), int(expr.q)]
-    if expr.is_Float:
-        if expr._prec != 53:
-            raise CacheError('only double-precision Floats can be cached')
-        return ['f', float(expr)]
-    if expr is sp.pi:
-        return ['pi']
-    if expr.is_Add or expr.is_Mul:
-        return ['+' if expr.is_Add else '*'] + [tree_from_sympy(a) for a in expr.args]
-    if expr.is_Pow:
-        return ['^', tree_from_sympy(expr.base), tree_from_sympy(expr.exp)]
-    if isinstance(expr, (sp.sin, sp.cos)):
-        return [type(expr).__name__, tree_from_sympy(expr.args[0])]
-    raise CacheError(f'cannot cache {type(expr).__name__}')
-
-
-def _int(value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or abs(value) > _MAX_INT:
-        raise CacheError(f'bad integer {str(value)[:40]!r}')
-    return value
-
-
-def sympy_from_tree(tree, symbols: Dict[str, object], depth: int = 0):
-    """
-    Rebuild a SymPy expression from a tree, accepting only whitelisted nodes.
-
-    Nodes: ["s", name] (a symbol of this robot's model only), ["i", int],
-    ["q", p, q], ["f", float], ["pi"], ["+", ...], ["*", ...], ["^", base, exp],
-    ["sin", x], ["cos", x]. Anything else (an unknown kind, an unknown name such as
-    ``__import__``, a string where a number belongs) is rejected; no string is ever
-    parsed as an expression.
-    """
-    import sympy as sp
-    if depth > _MAX_DEPTH:
-        raise CacheError('expression nested too deeply')
-    if not isinstance(tree, list) or not tree or not isinstance(tree[0], str):
-        raise CacheError(f'bad node {str(tree)[:40]!r}')
-    kind, args = tree[0], tree[1:]
-    if kind == 's':
-        if len(args) != 1 or not isinstance(args[0], str) or args[0] not in symbols:
-            raise CacheError(f'unknown name in {str(tree)[:40]!r}')
-        return symbols[args[0]]
-    if kind == 'i' and len(args) == 1:
-        return sp.Integer(_int(args[0]))
-    if kind == 'q' and len(args) == 2 and _int(args[1]) > 0:
-        return sp.Rational(_int(args[0]), args[1])
-    if kind == 'f' and len(args) == 1:
-        value = args[0]
-        if (isinstance(value, bool) or not isinstance(value, (int, float))
-                or not math.isfinite(value)):
-            raise CacheError(f'bad number in {str(tree)[:40]!r}')
-        return sp.Float(float(value))
-    if kind == 'pi' and not args:
-        return sp.pi
-    children = [sympy_from_tree(a, symbols, depth + 1) for a in args]
-    if kind == '+' and children:
-        return sp.Add(*children)
-    if kind == '*' and children:
-        return sp.Mul(*children)
-    if kind == '^' and len(children) == 2:
-        return sp.Pow(*children)
-    if kind in ('sin', 'cos') and len(children) == 1:
-        return (sp.sin if kind == 'sin' else sp.cos)(children[0])
-    raise CacheError(f'bad node {str(tree)[:40]!r}')
-
-
-def evaluate_tree(tree, values: Dict[str, float]) -> float:
-    """Evaluate a validated tree at numeric symbol ``values`` (the self-check)."""
-    kind = tree[0]
-    if kind == 's':
-        return values[tree[1]]
-    if kind in ('i', 'f'):
-        return float(tree[1])
-    if kind == 'q':
-        return tree[1] / tree[2]
-    if kind == 'pi':
-        return math.pi
-    if kind == '+':
-        return math.fsum(evaluate_tree(a, values) for a in tree[1:])
-    if kind == '*':
-        out = 1.0
-        for a in tree[1:]:
-            out *= evaluate_tree(a, values)
-        return out
-    if kind == '^':
-        return evaluate_tree(tree[1], values) ** evaluate_tree(tree[2], values)
-    return (math.sin if kind == 'sin' else math.cos)(evaluate_tree(tree[1], values))
-
-
-_MATRICES = ('A', 'T0N', 'dT1', 'dT2', 'delta_A')
-
-
-def _matrix_trees(M) -> list:
-    return [tree_from_sympy(M[r, c]) for r in range(4) for c in range(4)]
-
-
-def symbolic_payload(model) -> dict:
-    """Store the matrices of an ErrorModel as exact trees (16 per 4x4, row-major)."""
-    return {'A': [_matrix_trees(A) for A in model.A],
-            'T0N': _matrix_trees(model.T0N), 'dT1': _matrix_trees(model.dT1),
-            'dT2': None if model.dT2 is None else _matrix_trees(model.dT2),
-            'delta_A': [[_matrix_trees(first), _matrix_trees(second)]
-                        for first, second in model.delta_A]}
-
-
-def _numeric(trees, values) -> np.ndarray:
-    return np.array([evaluate_tree(t, values) for t in trees]).reshape(4, 4)
-
-
-def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_symbols,
-                    error_symbols, lengths, rng=None) -> None:
-    """Numeric self-check of every stored matrix against exact kinematics."""
-    rng = rng or self_check_rng()
-    base = {s.name: v for s, v in lengths.items()}
-    flat = [s.name for row in error_symbols for s in row]
-
-    def values(q, errors):
-        out = dict(base)
-        for joint, symbol, value in zip(robot.joints, joint_symbols, q):
-            out[symbol.name] = value + (joint.theta if joint.revolute else joint.d)
-        out.update(zip(flat, np.asarray(errors, dtype=float).ravel().tolist()))
-        return out
-
-    def parts(q, errors):
-        v = values(q, errors)
-        second = _numeric(payload['dT2'], v) if order == 2 else np.zeros((4, 4))
-        return _numeric(payload['T0N'], v), _numeric(payload['dT1'], v), second
-
-    check_against_exact(robot, order, parts, rng, samples=2)
-    q, direction, size = _sample(robot, rng)
-    s = SELF_CHECK_SCALE
-    params = dh_parameters(robot, q)
-    v = values(q, s * direction)
-    for i in range(robot.dof):
-        A = link_transforms(*params[i])
-        _compare(f'A{i + 1}', _numeric(payload['A'][i], v), A, 1e-9 * size)
-        plus = link_transforms(*(params[i] + s * direction[i]))
-        minus = link_transforms(*(params[i] - s * direction[i]))
-        inverse = np.linalg.inv(A)
-        first, second = (_numeric(t, v) for t in payload['delta_A'][i])
-        _compare(f'deltaA{i + 1}(1)', first, inverse @ (plus - minus) / 2,
-                 _TOLERANCE_FIRST * s * size)
-        _compare(f'deltaA{i + 1}(2)', second, inverse @ ((plus + minus) / 2 - A),
-                 _TOLERANCE_SECOND * (s * size) ** 2)
-
-
-def symbolic_from_payload(robot: RobotDescription, order: int, simplify: str,
-                          payload: dict, rng=None):
-    """Parse (whitelist), self-check and rebuild the ErrorModel of a symbolic entry."""
-    from .model import ErrorModel, robot_symbols
-    if not isinstance(payload, dict) or set(payload) != set(_MATRICES):
-        raise CacheError('bad symbolic entry')
-    joint_symbols, error_symbols, _, lengths = robot_symbols(robot)
-    symbols = {s.name: s for s in joint_symbols}
-    symbols.update({s.name: s for row in error_symbols for s in row})
-    symbols.update({s.name: s for s in lengths})
-    n = robot.dof
-
-    def matrix_list(trees, count):
-        if not isinstance(trees, list) or len(trees) != count:
-            raise CacheError('bad symbolic entry')
-        return trees
-
-    for name in ('T0N', 'dT1') + (('dT2',) if order == 2 else ()):
-        matrix_list(payload[name], 16)
-    if order == 1 and payload['dT2'] is not None:
-        raise CacheError('bad symbolic entry')
-    for trees in matrix_list(payload['A'], n):
-        matrix_list(trees, 16)
-    for pair in matrix_list(payload['delta_A'], n):
-        for trees in matrix_list(pair, 2):
-            matrix_list(trees, 16)
-
-    def matrix(trees):
-        import sympy as sp
-        return sp.Matrix(4, 4, [sympy_from_tree(t, symbols) for t in trees])
-
-    # Whitelist first (nothing is evaluated before every node has been checked).
-    A = [matrix(trees) for trees in payload['A']]
-    T0N, dT1 = matrix(payload['T0N']), matrix(payload['dT1'])
-    dT2 = matrix(payload['dT2']) if order == 2 else None
-    delta_A = [(matrix(first), matrix(second)) for first, second in payload['delta_A']]
-    _check_symbolic(robot, order, payload, joint_symbols, error_symbols, lengths, rng)
-    return ErrorModel(robot=robot, order=order, simplify=simplify,
-                      joint_symbols=joint_symbols, error_symbols=error_symbols,
-                      length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
-                      delta_A=delta_A)
-
-
 __all__: List[str] = ['CacheError', 'cached', 'default_cache_dir', 'entry_key',
                       'entry_path', 'read_entry', 'write_entry', 'compiled_payload',
-                      'compiled_from_payload', 'symbolic_payload', 'symbolic_from_payload',
-                      'sympy_from_tree', 'tree_from_sympy', 'check_against_exact',
+                      'compiled_from_payload', 'check_against_exact',
                       'FORMAT_VERSION', 'warn_stderr']

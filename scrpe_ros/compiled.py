@@ -13,8 +13,8 @@ shape (..., 3, 4). :meth:`CompiledModel.evaluate` adds the corrected pose and th
 error magnitudes (:class:`EvaluationResult`).
 
 The functions are printed from the tape of the symbolic expressions (0T_N and dT of
-the derived model with the robot's lengths substituted: :func:`derived_model`), never
-written by hand.
+the derived model with the robot's lengths substituted:
+:func:`scrpe_ros.symbolic.build.derived_model`), never written by hand.
 """
 
 from dataclasses import dataclass
@@ -25,8 +25,7 @@ import numpy as np
 
 from .kinematics import exact_pose
 from .robot import ERROR_KEYS, RobotDescription
-from .tape import compile_functions, function_source, make_tape, reuse_names, \
-    split_stages
+from .tape import compile_functions, function_source, reuse_names, split_stages
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
 #: small enough to keep the temporaries in cache.
@@ -303,21 +302,6 @@ def evaluate_exact(robot: RobotDescription, q, errors: Optional[np.ndarray] = No
                   reorthonormalize=False)
 
 
-def compile_model(model) -> CompiledModel:
-    """
-    Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers).
-
-    For a model derived by hand or printed at some level; the pipeline uses
-    :func:`derived_model`, and the tests check that the two agree.
-    """
-    outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
-    outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
-    joint_names = [s.name for s in model.joint_symbols]
-    error_names = [s.name for s in model.flat_errors]
-    tape = make_tape(outputs, joint_names + error_names, model.numeric_subs())
-    return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
-
-
 def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
     """
     Return the tape's input names, as the symbolic model spells them (theta1, Dd2).
@@ -329,18 +313,3 @@ def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
               for i, j in enumerate(robot.joints, start=1)]
     errors = [f'D{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
     return joints, errors
-
-
-def derived_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
-    """
-    Compile the derived model of ``robot``: the one the node, bags and CLI evaluate.
-
-    The expressions are those of :func:`scrpe_ros.model.compiled_outputs` (the
-    symbolic model in differential-motion form, lengths in SI); SymEngine's
-    common-subexpression elimination makes the tape (166 temporaries for PUMA 600,
-    second order).
-    """
-    from .model import compiled_outputs
-    outputs, joint_names, error_names = compiled_outputs(robot, order)
-    return CompiledModel(robot, order, make_tape(outputs, joint_names + error_names),
-                         joint_names, error_names)

@@ -15,9 +15,7 @@ import numpy as np
 
 from .compiled import CompiledModel, EvaluationResult
 from .robot import RobotDescription
-
-#: Layout labels of the error-magnitude message: [position m, orientation rad].
-MAGNITUDE_LABELS = ('position_error_m', 'orientation_error_rad')
+from .topics import MAGNITUDE_LABELS  # noqa: F401 (re-exported for the edges)
 
 
 class BadJointState(ValueError):

@@ -3,9 +3,9 @@ Compiled Jacobians of the derived model, for calibration and compensation.
 
 The pose of the model is P(q, errors) = 0T_N + dT (Eqs. 2, 14). Its derivatives are
 taken symbolically (SymEngine) from the same expressions the compiled model is
-printed from (:func:`scrpe_ros.model.compiled_outputs`), put on a tape
-(:mod:`scrpe_ros.tape`) and compiled, so the Jacobians are those of the derived
-model itself, not finite differences.
+printed from (:func:`scrpe_ros.symbolic.motion.compiled_outputs`), put on a tape
+(:mod:`scrpe_ros.tape`) by :mod:`scrpe_ros.symbolic.build` and compiled, so the
+Jacobians are those of the derived model itself, not finite differences.
 
 Call convention (as for :mod:`scrpe_ros.compiled`):
 
@@ -28,7 +28,7 @@ import numpy as np
 
 from .compiled import joint_prologue, orthonormalize
 from .robot import ERROR_KEYS, RobotDescription
-from .tape import compile_functions, make_tape, python_source
+from .tape import compile_functions, python_source
 
 #: Which variables a Jacobian is taken with respect to.
 VARIABLES = ('errors', 'joints')
@@ -61,7 +61,7 @@ class CompiledJacobian:
         self.tape = tape
         self.columns = len(error_names) if wrt == 'errors' else len(joint_names)
         self._vector = compile_functions({'jacobian': python_source(
-            tape, 'jacobian', _prologue(robot, joint_names, error_names),
+            tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),
             vector=True)})['jacobian']
 
     def derivatives(self, q, errors=None) -> np.ndarray:
@@ -83,38 +83,10 @@ class CompiledJacobian:
         return out[0] if q.ndim == 1 else out
 
 
-def _prologue(robot: RobotDescription, joint_names, error_names) -> List[str]:
+def jacobian_prologue(robot: RobotDescription, joint_names, error_names) -> List[str]:
     """Bind the tape's inputs: DH variable = q + offset, errors from the flat list."""
     return joint_prologue(robot, joint_names) + [f'{name} = e[{k}]'
                                                  for k, name in enumerate(error_names)]
-
-
-def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:
-    """Differentiate the compiled model's expressions (SymEngine) and compile that."""
-    if wrt not in VARIABLES:
-        raise ValueError(f'wrt must be one of {", ".join(VARIABLES)}, got {wrt!r}')
-    import symengine as se
-    from .model import compiled_outputs
-    outputs, joint_names, error_names = compiled_outputs(robot, order)
-    pose, delta = outputs[:12], outputs[12:]
-    if wrt == 'errors':
-        # 0T_N does not depend on the errors.
-        entries, variables = delta, error_names
-    else:
-        entries, variables = [p + d for p, d in zip(pose, delta)], joint_names
-    derivatives = [se.diff(entry, se.Symbol(x)) for x in variables for entry in entries]
-    tape = make_tape(derivatives, joint_names + error_names)
-    return CompiledJacobian(robot, order, wrt, tape, joint_names, error_names)
-
-
-def error_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
-    """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
-    return _compile(robot, order, 'errors')
-
-
-def joint_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
-    """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
-    return _compile(robot, order, 'joints')
 
 
 def pose_jacobian(pose: np.ndarray, derivatives: np.ndarray) -> np.ndarray:

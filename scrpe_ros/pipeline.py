@@ -5,8 +5,8 @@ The one place the command line, the node, bag processing and calibration get the
 models from, so that they all evaluate the same compiled expressions.
 
 The compiled model is printed from the derived symbolic model
-(:func:`scrpe_ros.compiled.derived_model`); the printable one comes from
-:func:`scrpe_ros.model.derive_error_model`. Both go through the model cache
+(:func:`scrpe_ros.symbolic.build.derived_model`); the printable one comes from
+:func:`scrpe_ros.symbolic.model.derive_error_model`. Both go through the model cache
 (:mod:`scrpe_ros.cache`) unless ``use_cache`` is false. A cache hit of the compiled
 model needs neither SymPy nor SymEngine, so a warm process that only evaluates
 starts quickly.
@@ -14,9 +14,9 @@ starts quickly.
 
 from typing import Callable, Optional
 
-from .cache import cached, compiled_from_payload, compiled_payload, \
-    symbolic_from_payload, symbolic_payload
-from .compiled import CompiledModel, derived_model
+from .cache import cached, compiled_from_payload, compiled_payload
+from .compiled import CompiledModel
+from .jacobians import CompiledJacobian
 from .robot import RobotDescription
 
 
@@ -24,11 +24,12 @@ def symbolic_model(robot: RobotDescription, order: int = 2,
                    simplify: Optional[str] = None, cache_dir: Optional[str] = None,
                    use_cache: bool = True, warn: Optional[Callable[[str], None]] = None):
     """
-    Return the derived symbolic :class:`~scrpe_ros.model.ErrorModel` of ``robot``.
+    Return the derived symbolic :class:`~scrpe_ros.symbolic.model.ErrorModel` of ``robot``.
 
-    ``simplify`` defaults to :data:`scrpe_ros.model.DEFAULT_SIMPLIFY`.
+    ``simplify`` defaults to :data:`scrpe_ros.symbolic.model.DEFAULT_SIMPLIFY`.
     """
-    from .model import DEFAULT_SIMPLIFY, derive_error_model
+    from .symbolic.model import DEFAULT_SIMPLIFY, derive_error_model
+    from .symbolic.storage import symbolic_from_payload, symbolic_payload
     simplify = simplify or DEFAULT_SIMPLIFY
     if order not in (1, 2):
         raise ValueError(f'order must be 1 or 2, got {order!r}')
@@ -55,6 +56,7 @@ def compiled_model(robot: RobotDescription, order: int = 2,
         raise ValueError(f'order must be 1 or 2, got {order!r}')
 
     def build():
+        from .symbolic.build import derived_model
         return derived_model(robot, order)
 
     if not use_cache:
@@ -62,3 +64,15 @@ def compiled_model(robot: RobotDescription, order: int = 2,
     return cached(robot, 'compiled', order, None, build, compiled_payload,
                   lambda payload: compiled_from_payload(robot, order, payload),
                   cache_dir, warn)
+
+
+def error_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
+    """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
+    from .symbolic.build import error_jacobian as build
+    return build(robot, order)
+
+
+def joint_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
+    """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
+    from .symbolic.build import joint_jacobian as build
+    return build(robot, order)

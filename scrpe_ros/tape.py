@@ -1,8 +1,9 @@
 """
-Straight-line programs ("tapes") made from SymPy expressions, and their code.
+Straight-line programs ("tapes"): validation and the Python code printed from them.
 
 A tape is plain data: a list of temporaries and outputs, each an expression tree of
-whitelisted node kinds over named inputs. It is what the compiled model is built from
+whitelisted node kinds over named inputs (made from SymPy/SymEngine expressions by
+:mod:`scrpe_ros.symbolic.tapes`). It is what the compiled model is built from
 and what the model cache stores; loading one from JSON validates every node, so a
 cache file can never smuggle code in. Python source is printed from the validated
 tree by :func:`python_source` (text from a file never reaches the source).
@@ -27,78 +28,6 @@ _MAX_DEPTH = 200
 
 class TapeError(ValueError):
     """A tape that does not validate."""
-
-
-def tree_from_sympy(expr) -> list:
-    """Turn a SymPy expression into a tree (numbers become floats)."""
-    import sympy as sp
-    if expr.is_Symbol:
-        return ['s', expr.name]
-    if expr.is_number:
-        return ['n', float(expr)]
-    if expr.is_Add:
-        return ['+'] + [tree_from_sympy(a) for a in expr.args]
-    if expr.is_Mul:
-        return ['*'] + [tree_from_sympy(a) for a in expr.args]
-    if expr.is_Pow:
-        base, exp = expr.args
-        if exp.is_Integer:
-            return ['^', tree_from_sympy(base), int(exp)]
-        if exp == sp.Rational(1, 2):
-            raise TapeError('square roots are not supported in tapes')
-    if isinstance(expr, (sp.sin, sp.cos)):
-        return [type(expr).__name__, tree_from_sympy(expr.args[0])]
-    raise TapeError(f'cannot put {type(expr).__name__} on a tape')
-
-
-def tree_from_symengine(expr) -> list:
-    """
-    Turn a SymEngine expression into a tree (constant subtrees become floats).
-
-    The same node kinds as :func:`tree_from_sympy`.
-    """
-    import symengine as se
-    if not expr.free_symbols:
-        return ['n', float(expr)]
-    if isinstance(expr, se.Symbol):
-        return ['s', str(expr)]
-    if isinstance(expr, (se.Add, se.Mul)):
-        kind = '+' if isinstance(expr, se.Add) else '*'
-        return [kind] + [tree_from_symengine(a) for a in expr.args]
-    if isinstance(expr, se.Pow):
-        base, exp = expr.args
-        if isinstance(exp, se.Integer):
-            return ['^', tree_from_symengine(base), int(exp)]
-        raise TapeError('only integer powers are supported in tapes')
-    if isinstance(expr, (se.sin, se.cos)):
-        return [type(expr).__name__, tree_from_symengine(expr.args[0])]
-    raise TapeError(f'cannot put {type(expr).__name__} on a tape')
-
-
-def make_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
-    """
-    Common-subexpression-eliminated tape of SymPy ``outputs`` over ``inputs``.
-
-    ``subs`` ({symbol: number}) is applied first. (Substitution and elimination are
-    SymEngine's, much faster than SymPy's on these models.)
-    """
-    import symengine as se
-    values = {se.Symbol(s.name): se.sympify(v) for s, v in (subs or {}).items()}
-    replacements, reduced = se.cse([se.sympify(e).xreplace(values) if values
-                                    else se.sympify(e) for e in outputs])
-    taken = set(inputs)
-    names = {}
-    for sym, _ in replacements:
-        name = str(sym)
-        while name in taken:
-            name += '_'
-        taken.add(name)
-        names[se.Symbol(str(sym))] = se.Symbol(name)
-    return {'inputs': list(inputs),
-            'temps': [[str(names[sym]), tree_from_symengine(e.xreplace(names))]
-                      for sym, e in replacements],
-            'outputs': [tree_from_symengine(se.sympify(e).xreplace(names))
-                        for e in reduced]}
 
 
 def _check_tree(tree, known: set, depth: int = 0) -> None:
@@ -308,7 +237,5 @@ def compile_functions(sources: Dict[str, str]) -> Dict[str, object]:
     return {name: namespace[name] for name in sources}
 
 
-__all__: List[str] = ['TapeError', 'make_tape', 'validate_tape', 'python_source',
-                      'compile_functions', 'tree_from_sympy',
-                      'split_stages', 'function_source', 'tree_names', 'reuse_names',
-                      'tree_from_symengine']
+__all__: List[str] = ['TapeError', 'validate_tape', 'python_source', 'compile_functions',
+                      'split_stages', 'function_source', 'tree_names', 'reuse_names']

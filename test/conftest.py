@@ -1,6 +1,9 @@
-"""Shared fixtures: robots built in the tests, paths of the shipped files."""
+"""Shared fixtures: robots built in the tests, paths of the shipped files, DDS domains."""
 
+import fcntl
 import os
+import random
+import tempfile
 
 import pytest
 
@@ -25,3 +28,32 @@ def write_yaml(tmp_path):
         path.write_text(text)
         return str(path)
     return write
+
+
+#: Domain IDs that are safe for Fast DDS on Linux (ports stay below 32768); 0 is left to
+#: whatever else runs on the machine (``make run``).
+DOMAIN_IDS = range(1, 102)
+_held = []
+
+
+def free_domain() -> int:
+    """
+    Return a ROS_DOMAIN_ID no other test run on this machine holds, for this process.
+
+    Each ID is claimed with an exclusive lock on a file in the temporary directory,
+    held until the process ends, so two test runs at once never share a domain.
+    """
+    directory = os.path.join(tempfile.gettempdir(), 'scrpe_ros-domains')
+    os.makedirs(directory, exist_ok=True)
+    candidates = list(DOMAIN_IDS)
+    random.SystemRandom().shuffle(candidates)
+    for candidate in candidates:
+        stream = open(os.path.join(directory, f'{candidate}.lock'), 'w')
+        try:
+            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            stream.close()
+            continue
+        _held.append(stream)
+        return candidate
+    raise RuntimeError('no free ROS_DOMAIN_ID left for the DDS tests')

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
+from scrpe_ros.commands.progress import ProgressBar
 from scrpe_ros.correction import PoseCorrector
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import compiled_model
 from scrpe_ros.robot import load_errors, load_robot
-from scrpe_ros.ros_messages import magnitude_layout
+from scrpe_ros.ros.messages import magnitude_layout
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'data')
 EXAMPLE_BAG = os.path.join(DATA, 'planar3_joint_states')
@@ -118,8 +119,8 @@ def test_joint_state_decoder_matches_rosbags():
         count = int(rng.integers(0, 5))
         names = [f'j{"x" * int(rng.integers(0, 6))}{i}' for i in range(count)]
         message = JointState(
-            header=bag._header(ts, int(rng.integers(0, 2**31 - 1)),
-                               int(rng.integers(0, 10**9)), 'f' * int(rng.integers(0, 7))),
+            header=bag.cdr.header(ts, int(rng.integers(0, 2**31 - 1)),
+                                  int(rng.integers(0, 10**9)), 'f' * int(rng.integers(0, 7))),
             name=names if k % 5 else names[::-1],
             position=rng.normal(size=count + (k % 3 == 0)),
             velocity=rng.normal(size=int(rng.integers(0, 3))), effort=np.zeros(0))
@@ -301,7 +302,7 @@ def test_failure_midway_leaves_nothing(tmp_path, planar, monkeypatch):
                 raise OSError('disk full')
             return super().correct_batch(Q)
 
-    monkeypatch.setattr(bag, 'CHUNK', 8)
+    monkeypatch.setattr(bag.processing, 'CHUNK', 8)
     with pytest.raises(OSError):
         bag.process_bag(tmp_path / 'in', tmp_path / 'out', Failing(robot, model, errors),
                         csv_path=str(tmp_path / 'out.csv'))
@@ -392,7 +393,7 @@ def test_storage_error_while_reading_is_one_line():
         yield 1
         raise sqlite3.DatabaseError('database disk image is malformed\nmore')
 
-    chunks = bag._chunks(messages(), 8, 'in')
+    chunks = bag.processing._chunks(messages(), 8, 'in')
     with pytest.raises(ValueError) as info:
         next(chunks)
     assert str(info.value) == 'in: damaged bag (database disk image is malformed)'
@@ -419,7 +420,7 @@ def test_progress_bar_only_on_terminals():
 
     terminal, pipe = Terminal(), io.StringIO()
     for stream in (terminal, pipe):
-        progress = bag.ProgressBar(200, stream, width=10)
+        progress = ProgressBar(200, stream, width=10)
         for done in (50, 120, 200):
             progress.update(done)
         progress.close()

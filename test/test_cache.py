@@ -8,8 +8,11 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros import cache, pipeline
-from scrpe_ros.compiled import derived_model, evaluate_exact
+from scrpe_ros.compiled import evaluate_exact
 from scrpe_ros.robot import load_robot
+from scrpe_ros.symbolic import storage
+import scrpe_ros.symbolic.build
+from scrpe_ros.symbolic.build import derived_model
 
 Q = np.radians([40.0, 20.0, -70.0])
 ERRORS = np.array([[1e-3, 0.0, 1e-3, 0.0, 5e-4]] * 3)
@@ -72,7 +75,7 @@ def test_hit_does_not_rebuild(planar, tmp_path, monkeypatch):
     def no_build(*args, **kwargs):
         raise AssertionError('built although cached')
 
-    monkeypatch.setattr(pipeline, 'derived_model', no_build)
+    monkeypatch.setattr(scrpe_ros.symbolic.build, 'derived_model', no_build)
     warnings = Warnings()
     model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert warnings == []
@@ -81,12 +84,12 @@ def test_hit_does_not_rebuild(planar, tmp_path, monkeypatch):
 
 def test_symbolic_hit_does_not_derive(planar, tmp_path, monkeypatch):
     first = pipeline.symbolic_model(planar, 1, 'fast', cache_dir=str(tmp_path))
-    import scrpe_ros.model
+    import scrpe_ros.symbolic.model
 
     def no_derive(*args, **kwargs):
         raise AssertionError('derived although cached')
 
-    monkeypatch.setattr(scrpe_ros.model, 'derive_error_model', no_derive)
+    monkeypatch.setattr(scrpe_ros.symbolic.model, 'derive_error_model', no_derive)
     warnings = Warnings()
     loaded = pipeline.symbolic_model(planar, 1, 'fast', cache_dir=str(tmp_path),
                                      warn=warnings)
@@ -267,7 +270,7 @@ def test_code_injection_in_a_tape_is_rejected(planar, tmp_path, node, monkeypatc
 def test_code_injection_in_a_symbolic_tree_is_rejected(planar, node):
     symbols = {'theta1': object()}
     with pytest.raises(cache.CacheError):
-        cache.sympy_from_tree(['+', node, ['i', 1]], symbols)
+        storage.sympy_from_tree(['+', node, ['i', 1]], symbols)
 
 
 def test_unwritable_directory_costs_one_warning(planar, tmp_path):

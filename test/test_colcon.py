@@ -11,7 +11,7 @@ import shutil
 import subprocess
 import sys
 
-from conftest import ROOT
+from conftest import free_domain, ROOT
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -56,14 +56,14 @@ def test_the_layout_ros_tools_expect(installed):
     for relative in ('config/robots/puma600.yaml', 'config/errors/puma600.yaml',
                      'config/scrpe_node.yaml', 'launch/scrpe.launch.py'):
         assert (share / relative).read_text() == open(os.path.join(ROOT, relative)).read()
-    module = os.path.join(site_packages(installed), 'scrpe_ros', 'node.py')
-    assert open(module).read() == open(os.path.join(ROOT, 'scrpe_ros', 'node.py')).read()
+    module = os.path.join(site_packages(installed), 'scrpe_ros', 'ros', 'node.py')
+    assert open(module).read() == open(os.path.join(ROOT, 'scrpe_ros', 'ros', 'node.py')).read()
 
 
 def test_the_installed_node_reads_the_installed_share(installed):
     """A shipped name resolves through the ament index to the installed config/."""
     env = dict(os.environ, AMENT_PREFIX_PATH=str(installed),
-               PYTHONPATH=site_packages(installed), ROS_DOMAIN_ID='58',
+               PYTHONPATH=site_packages(installed), ROS_DOMAIN_ID=str(free_domain()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     run = subprocess.run(
         [str(installed / 'lib' / 'scrpe_ros' / 'scrpe_node'), '--ros-args',

@@ -8,9 +8,9 @@ import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.compensation import compensate
 from scrpe_ros.compiled import rotation_log
-from scrpe_ros.jacobians import joint_jacobian, pose_jacobian
+from scrpe_ros.jacobians import pose_jacobian
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.pipeline import compiled_model, joint_jacobian
 from scrpe_ros.robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
 
 

@@ -8,9 +8,9 @@ import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.identification import Identifier, Measurements, read_measurements, \
     write_measurements
-from scrpe_ros.jacobians import error_jacobian, parameter_index, pose_jacobian
+from scrpe_ros.jacobians import parameter_index, pose_jacobian
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.pipeline import compiled_model, error_jacobian
 from scrpe_ros.robot import load_errors, load_robot
 
 NOISE = 20e-6

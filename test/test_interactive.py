@@ -9,9 +9,9 @@ import sys
 from conftest import robot_path
 import numpy as np
 from scrpe_ros.commands.interactive import session_main
-from scrpe_ros.model import derive_error_model
-from scrpe_ros.printers import PRINTERS, Selection
 from scrpe_ros.robot import load_robot
+from scrpe_ros.symbolic.model import derive_error_model
+from scrpe_ros.symbolic.printers import PRINTERS, Selection
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -3,10 +3,11 @@
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros.compiled import compile_model, evaluate_exact
+from scrpe_ros.compiled import evaluate_exact
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.model import derive_error_model, differential_transforms, exact_angle
 from scrpe_ros.robot import load_errors, load_robot, parse_robot
+from scrpe_ros.symbolic.build import compile_model
+from scrpe_ros.symbolic.model import derive_error_model, differential_transforms, exact_angle
 import sympy as sp
 
 S = sp.Symbol
@@ -190,7 +191,7 @@ def test_differential_transform_matches_eq_11_and_12():
 def test_second_order_link_term_is_a_twist_plus_half_the_square():
     """deltaA(2) - deltaA(1)^2 / 2 is a differential motion (what compiled_outputs uses)."""
     import symengine as se
-    from scrpe_ros.model import link_twists
+    from scrpe_ros.symbolic.motion import link_twists
     errs = sp.symbols('e0:5')
     first, second = differential_transforms(sp.Float(0.3), sp.Float(0.7), sp.Float(-0.2),
                                             errs)

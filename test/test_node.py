@@ -15,7 +15,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from conftest import errors_path, robot_path, ROOT
+from conftest import errors_path, free_domain, robot_path, ROOT
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
@@ -25,20 +25,20 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from scrpe_ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
                              parse_robot, write_yaml_atomic)
-from scrpe_ros.ros_messages import MAGNITUDE_LAYOUT_LABEL
+from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
+from scrpe_ros.topics import MAGNITUDE_LAYOUT_LABEL
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-DOMAIN = 41
-SIGNAL_DOMAIN = 42
-DEMO_DOMAIN = 43
+DOMAIN = free_domain()
+SIGNAL_DOMAIN = free_domain()
+DEMO_DOMAIN = free_domain()
 PREFIX = 'arm_'
 BASE_FRAME = 'test_base'
 TOPICS = {'corrected_pose': PoseStamped, 'nominal_pose': PoseStamped,
@@ -52,7 +52,7 @@ def node_command():
     script = os.path.join(ROOT, '.venv', 'bin', 'scrpe_node')
     if os.access(script, os.X_OK):
         return [script]
-    return [sys.executable, '-m', 'scrpe_ros.node']
+    return [sys.executable, '-m', 'scrpe_ros.ros.node']
 
 
 class NodeProcess:
@@ -479,7 +479,7 @@ def test_the_demo_publishes_the_trajectory_with_stamps():
     """scrpe_demo's states: prefixed names, and stamps that agree with the motion."""
     command = [os.path.join(ROOT, '.venv', 'bin', 'scrpe_demo')]
     if not os.access(command[0], os.X_OK):
-        command = [sys.executable, '-m', 'scrpe_ros.demo']
+        command = [sys.executable, '-m', 'scrpe_ros.ros.demo']
     env = dict(os.environ, ROS_DOMAIN_ID=str(DEMO_DOMAIN),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     demo = subprocess.Popen(command + ['--ros-args', '-p', 'robot:=puma600', '-p',

@@ -3,7 +3,7 @@
 import os
 
 from builtin_interfaces.msg import Time
-from conftest import robot_path
+from conftest import free_domain, robot_path
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
@@ -15,7 +15,7 @@ from test_node import Client, NodeProcess, write_errors
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-DOMAIN = 44
+DOMAIN = free_domain()
 
 
 @pytest.fixture(scope='module')

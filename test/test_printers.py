@@ -17,10 +17,10 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.model import derive_error_model, ENTRY_NAMES
 from scrpe_ros.pipeline import compiled_model
-from scrpe_ros.printers import fixed_form, PRINTERS, routines, Selection
 from scrpe_ros.robot import load_robot
+from scrpe_ros.symbolic.model import derive_error_model, ENTRY_NAMES
+from scrpe_ros.symbolic.printers import fixed_form, PRINTERS, routines, Selection
 import sympy as sp
 
 #: A robot with what the shipped planar arm lacks: offsets, a prismatic joint, a

@@ -12,15 +12,15 @@ import signal
 import subprocess
 import sys
 
-from conftest import errors_path, robot_path
+from conftest import errors_path, free_domain, robot_path
 import numpy as np
 import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
 
 BIN = os.path.dirname(sys.executable)
-NODE_DOMAIN = '61'
-EMPTY_DOMAIN = '62'
+NODE_DOMAIN = str(free_domain())
+EMPTY_DOMAIN = str(free_domain())
 
 
 def dds_env(domain: str) -> dict:

@@ -12,11 +12,12 @@ unsimplified model; the tape printer's renaming and the error-stage reuse.
 from conftest import robot_path
 import numpy as np
 import pytest
-from scrpe_ros.compiled import _VECTOR, compile_model, derived_model, finish, \
-    finish_components
+from scrpe_ros.compiled import _VECTOR, finish, finish_components
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.model import concise_entries, derive_error_model
 from scrpe_ros.robot import load_robot, parse_robot
+from scrpe_ros.symbolic.build import compile_model, derived_model
+from scrpe_ros.symbolic.model import derive_error_model
+from scrpe_ros.symbolic.trig import concise_entries
 from scrpe_ros.tape import compile_functions, python_source
 import sympy as sp
 from test_model import BETA

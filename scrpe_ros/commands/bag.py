@@ -4,7 +4,9 @@ import os
 
 from .common import add_cache_arguments, add_errors_argument, errors_from_args, \
     robot_from_args
-from ..bag import process_bag, write_plot
+from .plots import write_plot
+from .progress import ProgressBar
+from ..bag import process_bag
 from ..correction import PoseCorrector
 from ..pipeline import compiled_model
 
@@ -52,7 +54,7 @@ def run(args) -> int:
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
                           base_frame=args.base_frame, node_name=args.node_name,
-                          csv_path=args.csv)
+                          csv_path=args.csv, progress=ProgressBar())
     if args.plot:
         write_plot(args.plot, summary, title=f'{robot.name}, order {args.order}: '
                                              f'{os.path.basename(args.input)}')

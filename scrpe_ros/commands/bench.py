@@ -87,7 +87,7 @@ def naive_time(name: str, order: int, timeout: float):
 
 def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
     """Time tape build, cache load, single and batch evaluation of one model."""
-    from ..compiled import derived_model
+    from ..symbolic.build import derived_model
     from ..pipeline import compiled_model
     rng = np.random.default_rng(1)
     start = time.perf_counter()

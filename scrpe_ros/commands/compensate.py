@@ -11,8 +11,7 @@ import sys
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args
 from ..compensation import compensate, SINGULAR_THRESHOLD
-from ..jacobians import joint_jacobian
-from ..pipeline import compiled_model
+from ..pipeline import compiled_model, joint_jacobian
 
 
 def add_parser(sub) -> None:

@@ -12,9 +12,9 @@ import sympy as sp
 
 from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
-from ..model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..pipeline import symbolic_model
-from ..printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
+from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
+from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
     SHOW_CHOICES
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')

@@ -14,8 +14,7 @@ from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
 from ..identification import DEFAULT_TOLERANCE, Identifier, MODELS, read_measurements, \
     report_document
-from ..jacobians import error_jacobian
-from ..pipeline import compiled_model
+from ..pipeline import compiled_model, error_jacobian
 from ..robot import errors_to_yaml_dict, write_yaml_atomic
 
 

@@ -9,8 +9,7 @@ Reads a Universal Robots calibration.conf and writes the calibrated robot exactl
 import json
 
 from .common import add_cache_arguments, write_output
-from ..jacobians import error_jacobian
-from ..pipeline import compiled_model
+from ..pipeline import compiled_model, error_jacobian
 from ..resources import resolve
 from ..robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
 from ..ur_calibration import calibrated_robot, exact_yaml_dict, fit_small_errors, \

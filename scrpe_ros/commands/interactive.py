@@ -12,12 +12,12 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from ..model import SIMPLIFY_LEVELS
 from ..pipeline import symbolic_model
-from ..printers import default_show, PRINTERS, Selection, self_contained, SHOW_CHOICES
 from ..resources import resolve
 from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, parse_robot, \
     RobotDescription, write_yaml_atomic
+from ..symbolic.model import SIMPLIFY_LEVELS
+from ..symbolic.printers import default_show, PRINTERS, Selection, self_contained, SHOW_CHOICES
 
 #: The error models on offer; the menu is where future models go.
 MODELS = ('five-parameter DH model (Hayati beta)',)

@@ -20,8 +20,7 @@ import numpy as np
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args, write_output
 from ..identification import random_configurations
-from ..jacobians import error_jacobian
-from ..pipeline import compiled_model
+from ..pipeline import compiled_model, error_jacobian
 from ..robot import ANGLE_KEYS
 from ..sensitivity import nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions

@@ -21,7 +21,7 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-from .robot import ANGLE_KEYS, ERROR_KEYS
+from ..robot import ANGLE_KEYS, ERROR_KEYS
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)

@@ -21,10 +21,8 @@ from typing import NamedTuple
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 
-from .correction import Correction, MAGNITUDE_LABELS
-
-#: Label of the error-magnitude array's one dimension: its two entries, in order.
-MAGNITUDE_LAYOUT_LABEL = ','.join(MAGNITUDE_LABELS)
+from ..correction import Correction
+from ..topics import MAGNITUDE_LABELS, MAGNITUDE_LAYOUT_LABEL
 
 
 def magnitude_layout() -> MultiArrayLayout:

@@ -44,18 +44,17 @@ from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .compensation import compensate
-from .correction import BadJointState, PoseCorrector
-from .jacobians import joint_jacobian
-from .node_parameters import (check_error_names, check_error_update, check_settings,
-                              error_parameter_key, ERROR_PARAMETERS,
-                              errors_from_parameters, parameters_from_errors)
-from .pipeline import compiled_model
-from .resources import resolve
-from .robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
-                    write_yaml_atomic)
-from .ros_messages import CorrectionMessages, empty_messages, fill_messages
+from .messages import CorrectionMessages, empty_messages, fill_messages
+from .parameters import (check_error_names, check_error_update, check_settings,
+                         error_parameter_key, ERROR_PARAMETERS,
+                         errors_from_parameters, parameters_from_errors)
 from .spin import spin_until_shutdown
+from ..compensation import compensate
+from ..correction import BadJointState, PoseCorrector
+from ..pipeline import compiled_model, joint_jacobian
+from ..resources import resolve
+from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
+                     write_yaml_atomic)
 
 NODE_NAME = 'scrpe_node'
 #: Seconds between two warnings about unusable joint states.

@@ -16,9 +16,9 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from .resources import resolve
-from .robot import load_robot, RobotDescription
 from .spin import spin_until_shutdown
+from ..resources import resolve
+from ..robot import load_robot, RobotDescription
 
 #: Swing of a revolute joint about its zero, rad.
 REVOLUTE_AMPLITUDE = 0.8

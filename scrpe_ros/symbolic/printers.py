@@ -41,7 +41,7 @@ from sympy.printing.fortran import FCodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from .model import ENTRY_NAMES, ErrorModel
-from .tape import tree_from_sympy
+from .tapes import tree_from_sympy
 
 #: What ``--show`` can select.
 SHOW_CHOICES = ('A', 'iTN', 'T0N', 'dT1', 'dT2', 'dT')

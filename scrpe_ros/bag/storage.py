@@ -1,0 +1,294 @@
+"""rosbag2 files (sqlite3 or mcap, through rosbags): open, write atomically, write fast."""
+
+import contextlib
+from dataclasses import dataclass
+import itertools
+import math
+import os
+from pathlib import Path
+import shutil
+from typing import Iterable, List, Optional, Sequence
+
+import numpy as np
+
+from .cdr import header, typestore
+from ..topics import JOINT_STATE
+
+#: Storage names as rosbag2 writes them in metadata.yaml.
+STORAGES = ('sqlite3', 'mcap')
+
+
+# --------------------------------------------------------------------------- bag files
+
+def _storage_plugin(storage: str):
+    from rosbags.rosbag2 import StoragePlugin
+    if storage not in STORAGES:
+        raise ValueError(f'storage must be one of {", ".join(STORAGES)}, got {storage!r}')
+    return StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
+
+
+@contextlib.contextmanager
+def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str] = ()):
+    """
+    Open a rosbags Writer on a temporary sibling, renamed to ``path`` on success.
+
+    On any exception the temporary directory is removed, so nothing that looks like a
+    finished bag is left at ``path``. ``extra_files`` are temporary files written
+    alongside (e.g. a CSV) that are renamed from ``<name>.tmp`` to ``<name>`` after the
+    bag, or removed on failure.
+    """
+    from rosbags.rosbag2 import Writer
+    path = Path(path)
+    if path.exists():
+        raise ValueError(f'{path}: already exists; not overwriting')
+    if not path.parent.is_dir():
+        raise ValueError(f'{path.parent}: no such directory')
+    # The bag is built as <parent>/.<name>.<pid>.tmp/<name> so that its storage file
+    # is already called <name>.db3 / <name>.mcap when the directory is moved in place.
+    tmp = path.parent / f'.{path.name}.{os.getpid()}.tmp'
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    writer = Writer(tmp / path.name, version=9, storage_plugin=_storage_plugin(storage))
+    try:
+        writer.open()
+        yield writer
+        writer.close()
+        if path.exists():
+            raise ValueError(f'{path}: appeared while writing; not overwriting')
+        os.rename(tmp / path.name, path)
+        tmp.rmdir()
+        for extra in extra_files:
+            os.replace(extra + '.tmp', extra)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            writer.abort()
+        shutil.rmtree(tmp, ignore_errors=True)
+        for extra in extra_files:
+            with contextlib.suppress(OSError):
+                os.unlink(extra + '.tmp')
+        raise
+
+
+_SQLITE_INSERT = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
+
+
+def write_many(writer, connections: Sequence, times: Sequence[int],
+               columns: Sequence[Sequence[bytes]]) -> None:
+    """
+    Write ``columns[k][i]`` on ``connections[k]`` at ``times[i]``, for i, then k.
+
+    The result is what the same ``Writer.write`` calls produce, but without their
+    per-message cost (a third of the run time of ``scrpe bag`` otherwise): for
+    uncompressed sqlite3 one ``executemany`` of the statement rosbags' Sqlite3Writer
+    executes per message; for uncompressed mcap the message records built as one
+    array and written a chunk at a time, with the same chunk boundaries and index
+    (the files are byte-identical, see the tests). Both keep the Writer's counts and
+    time range as ``Writer.write`` does (rosbags 0.11.9, pinned in requirements.txt).
+    Anything else goes through ``Writer.write``.
+    """
+    from rosbags.rosbag2 import CompressionMode
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+    if not len(times):
+        return
+    storage = writer.storage
+    plain = writer.compression_mode == CompressionMode.NONE and \
+        all(c in writer.connections for c in connections)
+    if plain and isinstance(storage, Sqlite3Writer):
+        per_topic = [zip(itertools.repeat(c.id), times, column)
+                     for c, column in zip(connections, columns)]
+        storage.cursor.executemany(_SQLITE_INSERT,
+                                   itertools.chain.from_iterable(zip(*per_topic)))
+    elif plain and isinstance(storage, McapWriter) and \
+            all(len({len(d) for d in column}) == 1 for column in columns):
+        _mcap_write_many(storage, connections, times, columns)
+    else:
+        write = writer.write
+        for time, *row in zip(times, *columns):
+            for connection, data in zip(connections, row):
+                write(connection, time, data)
+        return
+    for connection in connections:
+        writer.counts[connection.id] += len(times)
+    writer.min_timestamp = min(writer.min_timestamp, min(times))
+    writer.max_timestamp = max(writer.max_timestamp, max(times))
+
+
+#: McapWriter closes a chunk after the write that takes it past this many bytes.
+_MCAP_CHUNK_BYTES = 2**20
+
+
+def _mcap_write_many(storage, connections, times, columns) -> None:
+    """
+    Append message records (op 0x05) as McapWriter.write does, a chunk at a time.
+
+    The records are laid out in writing order in one array; each pass writes the
+    records up to and including the one that takes the chunk past 1 MiB (where
+    McapWriter closes it), and extends the chunk's message index the same way.
+    """
+    n, width = len(times), len(columns)
+    fields, sizes = [], []
+    for k, column in enumerate(columns):
+        sizes.append(31 + len(column[0]))
+        fields += [(f'op{k}', 'u1'), (f'length{k}', '<u8'), (f'channel{k}', '<u2'),
+                   (f'sequence{k}', '<u4'), (f'log{k}', '<u8'), (f'publish{k}', '<u8'),
+                   (f'data{k}', f'V{len(column[0])}')]
+    records = np.zeros(n, dtype=np.dtype(fields))
+    stamps = np.asarray(times, dtype=np.uint64)
+    for k, (connection, column) in enumerate(zip(connections, columns)):
+        records[f'op{k}'] = 0x05
+        records[f'length{k}'] = sizes[k] - 9
+        records[f'channel{k}'] = connection.id
+        records[f'log{k}'] = stamps
+        records[f'publish{k}'] = stamps
+        records[f'data{k}'] = np.frombuffer(b''.join(column), dtype=f'V{len(column[0])}')
+    blob = records.tobytes()
+    ends = np.cumsum(np.tile(sizes, n))
+    starts = ends - np.tile(sizes, n)
+    flat_times = np.repeat(np.asarray(times, dtype=np.int64), width)
+    kinds = np.tile(np.arange(width), n)
+    total = n * width
+    done = 0
+    while done < total:
+        chunk = storage.chunk
+        here = chunk.bio.tell()
+        origin = int(starts[done])
+        crossing = int(np.searchsorted(ends, _MCAP_CHUNK_BYTES - here + origin, 'right'))
+        stop = min(crossing + 1, total)
+        chunk.bio.write(blob[origin:int(ends[stop - 1])])
+        offsets = starts[done:stop] - origin + here
+        part_times, part_kinds = flat_times[done:stop], kinds[done:stop]
+        first_kind = int(kinds[done])
+        for k in [(first_kind + m) % width for m in range(width)]:
+            mask = part_kinds == k
+            if mask.any():
+                chunk.msgs[connections[k].id].extend(
+                    zip(part_times[mask].tolist(), offsets[mask].tolist()))
+        first, last = int(part_times.min()), int(part_times.max())
+        chunk.message_start_time = min(first, chunk.message_start_time)
+        chunk.message_end_time = max(last, chunk.message_end_time)
+        storage.message_start_time = min(first, storage.message_start_time)
+        storage.message_end_time = max(last, storage.message_end_time)
+        done = stop
+        if chunk.bio.tell() > _MCAP_CHUNK_BYTES:
+            storage.close_chunk()
+    for connection in connections:
+        storage.channel_stats[connection.id] += n
+
+
+def storage_of(reader) -> str:
+    """'sqlite3' or 'mcap': the storage of an open rosbags Reader."""
+    from rosbags.rosbag2.storage_mcap import McapReader
+    storage = reader.storage
+    parts = getattr(storage, 'storages', None) or [storage]
+    return 'mcap' if isinstance(parts[0], McapReader) else 'sqlite3'
+
+
+@contextlib.contextmanager
+def open_joint_state_bag(path, topic: str = '/joint_states'):
+    """
+    Open a bag and check ``topic`` holds JointStates: yields (reader, connections).
+
+    Raises ValueError with a one-line reason for a missing path, something that is not
+    a rosbag2 bag, a missing topic or a topic of another type.
+    """
+    from rosbags.rosbag2 import Reader
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f'{path}: no such bag')
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as exc:  # rosbags, sqlite3 and mcap raise many different types
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f'{path}: not a readable rosbag2 bag ({reason})') from None
+    try:
+        topics = reader.topics
+        if topic not in topics:
+            names = ', '.join(sorted(topics)) or 'none'
+            raise ValueError(f'{path}: no topic {topic} (topics: {names})')
+        types = sorted({c.msgtype for c in topics[topic].connections})
+        if types != [JOINT_STATE]:
+            raise ValueError(f'{path}: topic {topic} has type {", ".join(types)}, '
+                             f'expected {JOINT_STATE}')
+        yield reader, topics[topic].connections
+    finally:
+        reader.close()
+
+
+@dataclass
+class JointStateSample:
+    """One JointState to write into a bag (bag time defaults to the header stamp)."""
+
+    stamp_ns: int
+    names: Sequence[str]
+    positions: Sequence[float]
+    bag_time_ns: Optional[int] = None
+    velocities: Sequence[float] = ()
+
+
+def joint_state_cdr(sample: JointStateSample, frame_id: str = '') -> bytes:
+    """Serialise one sample as a sensor_msgs/msg/JointState (CDR bytes)."""
+    ts = typestore()
+    sec, nanosec = divmod(int(sample.stamp_ns), 10**9)
+    message = ts.types[JOINT_STATE](
+        header=header(ts, sec, nanosec, frame_id), name=list(sample.names),
+        position=np.asarray(sample.positions, dtype=np.float64),
+        velocity=np.asarray(sample.velocities, dtype=np.float64),
+        effort=np.zeros(0))
+    return bytes(ts.serialize_cdr(message, JOINT_STATE))
+
+
+def write_joint_state_bag(path, samples: Iterable[JointStateSample],
+                          topic: str = '/joint_states', storage: str = 'sqlite3') -> int:
+    """Write JointStates to a new rosbag2 (atomically); returns the message count."""
+    count = 0
+    with atomic_bag_writer(path, storage) as writer:
+        connection = writer.add_connection(topic, JOINT_STATE, typestore=typestore())
+        for sample in samples:
+            time = sample.stamp_ns if sample.bag_time_ns is None else sample.bag_time_ns
+            writer.write(connection, int(time), joint_state_cdr(sample))
+            count += 1
+    return count
+
+
+def synthetic_joint_states(joint_names: Sequence[str], count: int, rate_hz: float = 100.0,
+                           start_ns: int = 1_700_000_000 * 10**9, amplitude: float = 1.0,
+                           extra_joints: Sequence[str] = ('gripper_finger_joint',),
+                           shuffle: bool = True, bad_every: int = 0,
+                           seed: int = 0) -> List[JointStateSample]:
+    """
+    Make a recorded-style joint trajectory: smooth sinusoids, like a driver publishes.
+
+    Names come in a shuffled order with ``extra_joints`` mixed in (fixed per message,
+    varying between messages when ``shuffle``); bag times lag the stamps by a little
+    jitter. With ``bad_every`` = k > 0, every k-th message is bad, cycling through a
+    missing joint, a NaN position and unequal name/position lengths.
+    """
+    rng = np.random.default_rng(seed)
+    names = list(joint_names) + list(extra_joints)
+    n = len(joint_names)
+    phases = rng.uniform(0, 2 * np.pi, len(names))
+    freqs = rng.uniform(0.1, 0.5, len(names))
+    period_ns = int(round(1e9 / rate_hz))
+    samples = []
+    for k in range(count):
+        stamp = start_ns + k * period_ns
+        t = k / rate_hz
+        values = amplitude * np.sin(2 * np.pi * freqs * t + phases)
+        order = rng.permutation(len(names)) if shuffle else np.arange(len(names))
+        sample_names = [names[i] for i in order]
+        positions = [float(values[i]) for i in order]
+        if bad_every and k % bad_every == bad_every - 1:
+            kind = (k // bad_every) % 3
+            if kind == 0:
+                victim = sample_names.index(joint_names[k % n])
+                del sample_names[victim], positions[victim]
+            elif kind == 1:
+                positions[sample_names.index(joint_names[k % n])] = math.nan
+            else:
+                positions = positions[:-1]
+        samples.append(JointStateSample(stamp, sample_names, positions,
+                                        stamp + int(rng.integers(50_000, 400_000))))
+    return samples

@@ -1,0 +1,32 @@
+"""Plots of the command line (matplotlib, Agg backend), written atomically."""
+
+import numpy as np
+
+from ..bag.processing import BagSummary
+from ..files import atomic_open
+
+
+def write_plot(path: str, summary: BagSummary, title: str = '') -> None:
+    """Both error magnitudes (mm, mrad) over time (s from the first stamp) as a PNG."""
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+    if summary.processed:
+        t = (summary.stamps_ns - summary.stamps_ns[0]) * 1e-9
+    else:
+        t = np.zeros(0)
+    figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+    top.plot(t, summary.magnitudes[:, 0] * 1e3, lw=0.8)
+    top.set_ylabel('position error [mm]')
+    bottom.plot(t, summary.magnitudes[:, 1] * 1e3, lw=0.8, color='tab:red')
+    bottom.set_ylabel('orientation error [mrad]')
+    bottom.set_xlabel('time since first stamp [s]')
+    top.set_title(title)
+    for axes in (top, bottom):
+        axes.grid(True, alpha=0.3)
+    figure.tight_layout()
+    try:
+        with atomic_open(path, 'wb') as stream:
+            figure.savefig(stream, format='png', dpi=100)
+    finally:
+        plt.close(figure)

@@ -1,0 +1,136 @@
+"""
+The publishing side of ``scrpe replay``: a bag's joint states into a running node.
+
+Publishes serialised JointStates unchanged, with their original timing scaled by
+``rate`` or, with ``fast``, one after the other as soon as the node has answered the
+previous one (a message the node skips gets no answer; replay moves on after a short
+wait), and collects the node's output topics as raw CDR bytes.
+"""
+
+import collections
+import statistics
+import threading
+import time
+
+from geometry_msgs.msg import PoseStamped, TwistStamped
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
+
+#: Wait for an answer in fast mode: this many times the median latency so far ...
+ANSWER_FACTOR = 20
+#: ... and at least this long (s); a skipped message costs this much.
+MIN_ANSWER_WAIT = 0.05
+#: The node is done when nothing has arrived for this long after the last message (s).
+QUIET = 1.0
+
+
+class _Recorder:
+    """Collects (receive time ns, topic index, CDR bytes) from the raw subscriptions."""
+
+    def __init__(self, count: int):
+        self.lock = threading.Lock()
+        self.received = []
+        self.counts = [0] * count
+        self.last = time.monotonic()
+        self.answered = threading.Condition(self.lock)
+
+    def callback(self, index: int):
+        def store(data: bytes) -> None:
+            with self.lock:
+                self.received.append((time.time_ns(), index, data))
+                self.counts[index] += 1
+                self.last = time.monotonic()
+                if index == 0:
+                    self.answered.notify_all()
+        return store
+
+
+def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
+           rate: float, timeout: float):
+    """
+    Publish ``messages`` [(bag time ns, CDR bytes)] and record ``topics`` [(name, type)].
+
+    Returns (received [(receive time ns, topic index, CDR bytes)] in receive order,
+    message count per topic). Raises ValueError when no node answers within
+    ``timeout`` s.
+    """
+    classes = {POSE_STAMPED: PoseStamped, TWIST_STAMPED: TwistStamped,
+               FLOAT64_MULTI_ARRAY: Float64MultiArray}
+    recorder = _Recorder(len(topics))
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    executor = SingleThreadedExecutor(context=context)
+    node = rclpy.create_node('scrpe_replay', context=context)
+    spinner = None
+    try:
+        publisher = node.create_publisher(
+            JointState, publish_topic,
+            QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+        record_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                reliability=QoSReliabilityPolicy.RELIABLE)
+        subscriptions = [node.create_subscription(classes[msgtype], topic,
+                                                  recorder.callback(k), record_qos, raw=True)
+                         for k, (topic, msgtype) in enumerate(topics)]
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+
+        deadline = time.monotonic() + timeout
+        while publisher.get_subscription_count() < 1 or \
+                any(s.get_publisher_count() < 1 for s in subscriptions):
+            if time.monotonic() > deadline:
+                raise ValueError(f'no {node_name} subscribed to '
+                                 f'{publisher.topic_name} and publishing within '
+                                 f'{timeout:g} s')
+            time.sleep(0.02)
+        time.sleep(0.2)  # let both ends finish matching before the first message
+
+        latencies = collections.deque(maxlen=64)
+        start_wall = time.monotonic()
+        first_time = messages[0][0] if messages else 0
+        for bag_time, raw in messages:
+            if fast:
+                with recorder.lock:
+                    before = recorder.counts[0]
+                sent = time.monotonic()
+                publisher.publish(raw)
+                wait = max(MIN_ANSWER_WAIT, ANSWER_FACTOR * statistics.median(latencies)
+                           if latencies else 1.0)
+                with recorder.lock:
+                    if recorder.answered.wait_for(lambda: recorder.counts[0] > before,
+                                                  timeout=wait):
+                        latencies.append(time.monotonic() - sent)
+            else:
+                due = start_wall + (bag_time - first_time) * 1e-9 / rate
+                pause = due - time.monotonic()
+                if pause > 0:
+                    time.sleep(pause)
+                publisher.publish(raw)
+
+        finish = time.monotonic() + timeout
+        while time.monotonic() < finish:
+            with recorder.lock:
+                quiet = time.monotonic() - recorder.last > QUIET
+                even = len(set(recorder.counts)) == 1
+            if quiet and even:
+                break
+            time.sleep(0.02)
+    finally:
+        # The spinning thread must have left the executor before rclpy goes away, or
+        # the process aborts at exit.
+        executor.shutdown(timeout_sec=2.0)
+        if spinner is not None:
+            spinner.join(timeout=2.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+    with recorder.lock:
+        received = sorted(recorder.received, key=lambda item: item[0])
+        counts = list(recorder.counts)
+    return received, counts

@@ -1,0 +1,114 @@
+"""
+The model in differential-motion (adjoint) form: what the compiled model is built from.
+
+Derived symbolically (SymEngine) from the per-link deltaA_i of
+:func:`scrpe_ros.symbolic.model.differential_transforms` (Eqs. 10-12); the tests check
+that it equals :func:`scrpe_ros.symbolic.model.derive_error_model`.
+"""
+
+import symengine as se
+import sympy as sp
+
+from .model import differential_transforms, link_transform, robot_symbols
+from ..robot import RobotDescription
+
+
+def _vee(M) -> list:
+    """Twist (omega, v) of a 4x4 [[hat(omega), v], [0, 0]]."""
+    return [M[2, 1], M[0, 2], M[1, 0], M[0, 3], M[1, 3], M[2, 3]]
+
+
+def _cross(x, y) -> list:
+    return [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0]]
+
+
+def _rotate(M, x) -> list:
+    return [sum((M[r, c] * x[c] for c in range(3)), se.Integer(0)) for r in range(3)]
+
+
+def link_twists(a, alpha, beta, errors):
+    """
+    Differential motions of one link from its deltaA (Eqs. 11, 12), as twists.
+
+    Returns (X1, X2) with deltaA(1) = hat(X1) and deltaA(2) = hat(X2) + hat(X1)^2 / 2,
+    both (omega, v) in link frame i, SymEngine: deltaA(2) minus half the square of
+    deltaA(1) is again a differential motion (a twist), which the second-order sum
+    carries as six numbers instead of a 4x4 matrix.
+    """
+    first, second = (se.DenseMatrix(M.tolist())
+                     for M in differential_transforms(a, alpha, beta, errors))
+    return _vee(first), _vee((second - first * first / 2).expand())
+
+
+def compiled_outputs(robot: RobotDescription, order: int):
+    """
+    Return the expressions the compiled model is printed from, lengths in SI.
+
+    The top three rows of 0T_N, then of dT, as SymEngine expressions over the joint
+    variables (``theta{i}``/``d{i}``) and the errors, derived from the per-link
+    deltaA_i (Eqs. 10-12) in differential-motion (adjoint) form: with
+    X_i = (iT_N)^-1 deltaA_i iT_N the per-link terms of Eqs. 15 and 16 carried into the
+    tool frame link by link,
+
+        deltaT(1) + deltaT(2) = hat(S + K) + hat(S)^2 / 2,   S = sum_i X1_i,
+        K = sum_i X2_i + 1/2 sum_{i<j} [X1_i, X1_j],
+
+    and dT = 0T_N deltaT (Eq. 14). The same model as :func:`derive_error_model`
+    (the tests compare them); common-subexpression elimination turns it into a
+    short program. Returns (outputs, joint names, error names).
+    """
+    joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
+    values = {s: sp.Float(v, 17) for s, v in lengths.items()}
+    zero = se.Integer(0)
+    R = se.eye(3)
+    p = [zero] * 3
+    S = [zero] * 6
+    K = [zero] * 6
+    for m, errs in zip(nominal, error_symbols):
+        theta, d, a, alpha, beta = (se.sympify(sp.sympify(x).xreplace(values))
+                                    for x in m)
+        ct, st = se.cos(theta), se.sin(theta)
+        C = se.DenseMatrix(sp.Matrix(link_transform(0, 0, 0, m[3], m[4])[:3, :3]).tolist())
+        Rz = se.DenseMatrix([[ct, -st, 0], [st, ct, 0], [0, 0, 1]])
+        p = [p[r] + sum((R[r, c] * x for c, x in enumerate(Rz * se.DenseMatrix(
+            [a, 0, d]))), zero) for r in range(3)]
+        R = R * Rz * C
+
+        def to_link(twist):
+            """Ad(A_i^-1) of a twist in frame i-1: (C^T Rz^T w, C^T (Rz^T v - t x Rz^T w))."""
+            w = _rotate(Rz.T, twist[:3])
+            v = _rotate(Rz.T, twist[3:])
+            arm = _cross([a, zero, d], w)
+            return _rotate(C.T, w) + _rotate(C.T, [v[k] - arm[k] for k in range(3)])
+
+        X1, X2 = link_twists(a, m[3], m[4], errs)
+        S = to_link(S)
+        if order == 2:
+            K = to_link(K)
+            half_w = [x / 2 for x in X1[:3]]
+            half_v = [x / 2 for x in X1[3:]]
+            bracket = _cross(S[:3], half_w) + [x + y for x, y in zip(
+                _cross(S[:3], half_v), _cross(S[3:], half_w))]
+            K = [K[k] + X2[k] + bracket[k] for k in range(6)]
+        S = [S[k] + X1[k] for k in range(6)]
+    w, v = S[:3], S[3:]
+    if order == 2:
+        spin = [w[k] + K[k] for k in range(3)]
+        wv = _cross(w, v)
+        translation = [v[k] + K[3 + k] + wv[k] / 2 for k in range(3)]
+        square = [[(w[r] * w[c] - (w[0] ** 2 + w[1] ** 2 + w[2] ** 2 if r == c else 0)) / 2
+                   for c in range(3)] for r in range(3)]
+    else:
+        spin, translation = w, v
+        square = [[zero] * 3 for _ in range(3)]
+    hat = [[zero, -spin[2], spin[1]], [spin[2], zero, -spin[0]],
+           [-spin[1], spin[0], zero]]
+    rotation_part = se.DenseMatrix([[hat[r][c] + square[r][c] for c in range(3)]
+                                    for r in range(3)])
+    dR = R * rotation_part
+    dp = _rotate(R, translation)
+    outputs = [x for r in range(3) for x in [R[r, 0], R[r, 1], R[r, 2], p[r]]]
+    outputs += [x for r in range(3) for x in [dR[r, 0], dR[r, 1], dR[r, 2], dp[r]]]
+    return (outputs, [s.name for s in joint_symbols],
+            [s.name for row in error_symbols for s in row])
