@@ -9,7 +9,7 @@ derived model,
     q <- q - J(q)^+ r(q),    r = (p(q) - p_P, log(R(q) R_P^T)),
 
 where J is the Jacobian of (position, rotation vector) of the model pose with respect
-to q (:func:`scrpe_ros.jacobians.joint_jacobian`). J only steers the iteration: the
+to q (:func:`scrpe_ros.jacobians.load_joint_jacobian`). J only steers the iteration: the
 residual, and so the answer, is that of ``compiled`` (use the second-order model: its
 O(eps^3) model error, ~1e-9 m for mm/mrad errors, is far below anything measurable); a
 first-order J still converges in a few steps, because it differs from the exact one by
@@ -78,7 +78,7 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
     """Joint values q (SI, (N,)) at which the actual robot reaches the pose of q_c."""
     robot = compiled.robot
     if jacobian.wrt != 'joints':
-        raise ValueError('compensation needs the joint Jacobian (jacobians.joint_jacobian)')
+        raise ValueError('compensation needs the joint Jacobian (jacobians.load_joint_jacobian)')
     q_c = np.asarray(q_c, dtype=float)
     if q_c.shape != (robot.dof,) or not np.all(np.isfinite(q_c)):
         raise ValueError(f'commanded joint values must be {robot.dof} finite numbers')

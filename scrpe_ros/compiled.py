@@ -14,7 +14,7 @@ error magnitudes (:class:`EvaluationResult`).
 
 The functions are printed from the tape of the symbolic expressions (0T_N and dT of
 the derived model with the robot's lengths substituted:
-:func:`scrpe_ros.symbolic.build.derived_model`), never written by hand.
+:func:`scrpe_ros.symbolic.build.build_compiled_model`), never written by hand.
 """
 
 from dataclasses import dataclass

@@ -3,7 +3,7 @@ Compiled Jacobians of the derived model, for calibration and compensation.
 
 The pose of the model is P(q, errors) = 0T_N + dT (Eqs. 2, 14). Its derivatives are
 taken symbolically (SymEngine) from the same expressions the compiled model is
-printed from (:func:`scrpe_ros.symbolic.motion.compiled_outputs`), put on a tape
+printed from (:func:`scrpe_ros.symbolic.motion.derive_motion_outputs`), put on a tape
 (:mod:`scrpe_ros.tape`) by :mod:`scrpe_ros.symbolic.build` and compiled, so the
 Jacobians are those of the derived model itself, not finite differences.
 
@@ -14,8 +14,8 @@ Call convention (as for :mod:`scrpe_ros.compiled`):
 ``q`` SI, shape (N,) or (M, N); ``errors`` SI, shape (N, 5). ``D`` has shape
 (..., 3, 4, K): the derivative of the top three rows of P with respect to the K
 variables, which are the 5N errors in the order (Dtheta1, Dd1, Da1, Dalpha1, Dbeta1,
-Dtheta2, ...) for :func:`error_jacobian`, or the N joint values for
-:func:`joint_jacobian`. :func:`pose_jacobian` turns D into the 6 x K Jacobian of
+Dtheta2, ...) for :func:`load_error_jacobian`, or the N joint values for
+:func:`load_joint_jacobian`. :func:`pose_jacobian` turns D into the 6 x K Jacobian of
 (position, rotation vector in base coordinates).
 
 For the first-order model the error Jacobian does not depend on the errors; for the

@@ -5,7 +5,7 @@ The one place the command line, the node, bag processing and calibration get the
 models from, so that they all evaluate the same compiled expressions.
 
 The compiled model is printed from the derived symbolic model
-(:func:`scrpe_ros.symbolic.build.derived_model`); the printable one comes from
+(:func:`scrpe_ros.symbolic.build.build_compiled_model`); the printable one comes from
 :func:`scrpe_ros.symbolic.model.derive_error_model`. Both go through the model cache
 (:mod:`scrpe_ros.cache`) unless ``use_cache`` is false. A cache hit of the compiled
 model needs neither SymPy nor SymEngine, so a warm process that only evaluates
@@ -20,9 +20,9 @@ from .jacobians import CompiledJacobian
 from .robot import RobotDescription
 
 
-def symbolic_model(robot: RobotDescription, order: int = 2,
-                   simplify: Optional[str] = None, cache_dir: Optional[str] = None,
-                   use_cache: bool = True, warn: Optional[Callable[[str], None]] = None):
+def load_symbolic_model(robot: RobotDescription, order: int = 2,
+                        simplify: Optional[str] = None, cache_dir: Optional[str] = None,
+                        use_cache: bool = True, warn: Optional[Callable[[str], None]] = None):
     """
     Return the derived symbolic :class:`~scrpe_ros.symbolic.model.ErrorModel` of ``robot``.
 
@@ -44,9 +44,9 @@ def symbolic_model(robot: RobotDescription, order: int = 2,
                   cache_dir, warn)
 
 
-def compiled_model(robot: RobotDescription, order: int = 2,
-                   cache_dir: Optional[str] = None, use_cache: bool = True,
-                   warn: Optional[Callable[[str], None]] = None) -> CompiledModel:
+def load_compiled_model(robot: RobotDescription, order: int = 2,
+                        cache_dir: Optional[str] = None, use_cache: bool = True,
+                        warn: Optional[Callable[[str], None]] = None) -> CompiledModel:
     """
     Return the compiled model of ``robot`` (orders 1, 2), from the cache if there.
 
@@ -56,8 +56,8 @@ def compiled_model(robot: RobotDescription, order: int = 2,
         raise ValueError(f'order must be 1 or 2, got {order!r}')
 
     def build():
-        from .symbolic.build import derived_model
-        return derived_model(robot, order)
+        from .symbolic.build import build_compiled_model
+        return build_compiled_model(robot, order)
 
     if not use_cache:
         return build()
@@ -66,13 +66,13 @@ def compiled_model(robot: RobotDescription, order: int = 2,
                   cache_dir, warn)
 
 
-def error_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
+def load_error_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
-    from .symbolic.build import error_jacobian as build
-    return build(robot, order)
+    from .symbolic.build import build_error_jacobian
+    return build_error_jacobian(robot, order)
 
 
-def joint_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
+def load_joint_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
-    from .symbolic.build import joint_jacobian as build
-    return build(robot, order)
+    from .symbolic.build import build_joint_jacobian
+    return build_joint_jacobian(robot, order)

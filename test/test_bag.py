@@ -12,7 +12,7 @@ from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands.progress import ProgressBar
 from scrpe_ros.correction import PoseCorrector
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_errors, load_robot
 from scrpe_ros.ros.messages import magnitude_layout
 
@@ -26,7 +26,7 @@ EXAMPLE_RECIPE = {'count': 60, 'rate_hz': 50.0, 'bad_every': 10, 'seed': 3}
 def planar():
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
-    return robot, errors, compiled_model(robot, 2)
+    return robot, errors, load_compiled_model(robot, 2)
 
 
 @pytest.fixture(scope='module')

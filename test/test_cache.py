@@ -12,7 +12,7 @@ from scrpe_ros.compiled import evaluate_exact
 from scrpe_ros.robot import load_robot
 from scrpe_ros.symbolic import storage
 import scrpe_ros.symbolic.build
-from scrpe_ros.symbolic.build import derived_model
+from scrpe_ros.symbolic.build import build_compiled_model
 
 Q = np.radians([40.0, 20.0, -70.0])
 ERRORS = np.array([[1e-3, 0.0, 1e-3, 0.0, 5e-4]] * 3)
@@ -54,7 +54,7 @@ def rewrite(path, change, checksum=True):
 
 def assert_right_model(model, robot, order=2):
     """Check the numbers against a model built now and exact kinematics."""
-    fresh = derived_model(robot, order).evaluate(Q, ERRORS)
+    fresh = build_compiled_model(robot, order).evaluate(Q, ERRORS)
     ours = model.evaluate(Q, ERRORS)
     assert np.abs(ours.dT - fresh.dT).max() < 1e-15
     exact = evaluate_exact(robot, Q, ERRORS)
@@ -63,7 +63,7 @@ def assert_right_model(model, robot, order=2):
 
 def stored(robot, directory, order=2):
     warnings = Warnings()
-    pipeline.compiled_model(robot, order, cache_dir=str(directory), warn=warnings)
+    pipeline.load_compiled_model(robot, order, cache_dir=str(directory), warn=warnings)
     assert warnings == []
     (name,) = entries(directory)
     return os.path.join(directory, name)
@@ -75,15 +75,15 @@ def test_hit_does_not_rebuild(planar, tmp_path, monkeypatch):
     def no_build(*args, **kwargs):
         raise AssertionError('built although cached')
 
-    monkeypatch.setattr(scrpe_ros.symbolic.build, 'derived_model', no_build)
+    monkeypatch.setattr(scrpe_ros.symbolic.build, 'build_compiled_model', no_build)
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert warnings == []
     assert_right_model(model, planar)
 
 
 def test_symbolic_hit_does_not_derive(planar, tmp_path, monkeypatch):
-    first = pipeline.symbolic_model(planar, 1, 'fast', cache_dir=str(tmp_path))
+    first = pipeline.load_symbolic_model(planar, 1, 'fast', cache_dir=str(tmp_path))
     import scrpe_ros.symbolic.model
 
     def no_derive(*args, **kwargs):
@@ -91,8 +91,8 @@ def test_symbolic_hit_does_not_derive(planar, tmp_path, monkeypatch):
 
     monkeypatch.setattr(scrpe_ros.symbolic.model, 'derive_error_model', no_derive)
     warnings = Warnings()
-    loaded = pipeline.symbolic_model(planar, 1, 'fast', cache_dir=str(tmp_path),
-                                     warn=warnings)
+    loaded = pipeline.load_symbolic_model(planar, 1, 'fast', cache_dir=str(tmp_path),
+                                          warn=warnings)
     assert warnings == []
     assert loaded.dT1 == first.dT1 and loaded.T0N == first.T0N and loaded.A == first.A
     assert loaded.delta_A == first.delta_A and loaded.dT2 is None
@@ -114,12 +114,12 @@ def test_damaged_entry_is_replaced(planar, tmp_path, damage, reason):
     with open(path, 'wb') as stream:
         stream.write(damage(raw))
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and reason in warnings[0] and path in warnings[0]
     assert_right_model(model, planar)
     # The fresh model replaced the entry: the next load is a clean hit.
     again = Warnings()
-    pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=again)
+    pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=again)
     assert again == []
 
 
@@ -131,7 +131,7 @@ def test_entry_of_another_version_is_rejected(planar, tmp_path):
 
     rewrite(path, older)
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'format' in warnings[0]
     assert_right_model(model, planar)
 
@@ -140,7 +140,7 @@ def test_entry_of_another_version_is_rejected(planar, tmp_path):
 
     rewrite(path, other_key)
     warnings = Warnings()
-    pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'another robot' in warnings[0]
 
 
@@ -183,7 +183,7 @@ def test_tampered_coefficient_is_caught_by_the_self_check(planar, tmp_path, orde
     rewrite(path, tamper)
     assert touched
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, order, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, order, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'self-check failed' in warnings[0]
     assert_right_model(model, planar, order)
 
@@ -215,13 +215,13 @@ def test_tampered_second_order_term_is_caught(planar, tmp_path):
 
     rewrite(path, tamper)
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'dT(2)' in warnings[0]
     assert_right_model(model, planar)
 
 
 def test_tampered_symbolic_entry_is_caught(planar, tmp_path):
-    first = pipeline.symbolic_model(planar, 2, 'fast', cache_dir=str(tmp_path))
+    first = pipeline.load_symbolic_model(planar, 2, 'fast', cache_dir=str(tmp_path))
     (name,) = entries(tmp_path, 'symbolic')
 
     def swap(tree):
@@ -235,8 +235,8 @@ def test_tampered_symbolic_entry_is_caught(planar, tmp_path):
 
     rewrite(os.path.join(tmp_path, name), tamper)
     warnings = Warnings()
-    model = pipeline.symbolic_model(planar, 2, 'fast', cache_dir=str(tmp_path),
-                                    warn=warnings)
+    model = pipeline.load_symbolic_model(planar, 2, 'fast', cache_dir=str(tmp_path),
+                                         warn=warnings)
     assert len(warnings) == 1 and 'self-check failed: dT(1)' in warnings[0]
     assert model.dT1 == first.dT1
 
@@ -257,7 +257,7 @@ def test_code_injection_in_a_tape_is_rejected(planar, tmp_path, node, monkeypatc
 
     rewrite(path, inject)
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'rejected' in warnings[0]
     assert not os.path.exists(tmp_path / 'PWNED')
     assert_right_model(model, planar)
@@ -277,8 +277,8 @@ def test_unwritable_directory_costs_one_warning(planar, tmp_path):
     blocker = tmp_path / 'a-file'
     blocker.write_text('not a directory')
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(blocker / 'sub'),
-                                    warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(blocker / 'sub'),
+                                         warn=warnings)
     assert len(warnings) == 1 and 'cannot write the model cache' in warnings[0]
     assert_right_model(model, planar)
 
@@ -289,8 +289,8 @@ def test_concurrent_writers_leave_a_good_entry(planar, tmp_path):
 
     def worker():
         barrier.wait()
-        results.append(pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path),
-                                               warn=warnings))
+        results.append(pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path),
+                                                    warn=warnings))
 
     threads = [threading.Thread(target=worker) for _ in range(6)]
     for thread in threads:
@@ -303,15 +303,15 @@ def test_concurrent_writers_leave_a_good_entry(planar, tmp_path):
     # A crash mid-write leaves only a temporary file, which loads ignore.
     (tmp_path / '.tmp-crashed.json').write_text('{"format": 1, "ke')
     again = Warnings()
-    assert_right_model(pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path),
-                                               warn=again), planar)
+    assert_right_model(pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path),
+                                                    warn=again), planar)
     assert again == []
 
 
 def test_xdg_cache_home_is_respected(planar, tmp_path, monkeypatch):
     monkeypatch.setenv('XDG_CACHE_HOME', str(tmp_path / 'xdg'))
     assert cache.default_cache_dir() == str(tmp_path / 'xdg' / 'scrpe_ros')
-    pipeline.compiled_model(planar, 1)
+    pipeline.load_compiled_model(planar, 1)
     assert len(entries(tmp_path / 'xdg' / 'scrpe_ros')) == 1
     monkeypatch.delenv('XDG_CACHE_HOME')
     monkeypatch.setenv('HOME', str(tmp_path / 'home'))
@@ -319,8 +319,8 @@ def test_xdg_cache_home_is_respected(planar, tmp_path, monkeypatch):
 
 
 def test_no_cache_touches_nothing(planar, tmp_path):
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path / 'c'),
-                                    use_cache=False)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path / 'c'),
+                                         use_cache=False)
     assert not os.path.exists(tmp_path / 'c')
     assert_right_model(model, planar)
 
@@ -351,6 +351,6 @@ def test_bad_temporary_names_are_rejected(planar, tmp_path, name):
 
     rewrite(path, rename)
     warnings = Warnings()
-    model = pipeline.compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'bad temporary' in warnings[0]
     assert_right_model(model, planar)

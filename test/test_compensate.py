@@ -10,15 +10,15 @@ from scrpe_ros.compensation import compensate
 from scrpe_ros.compiled import rotation_log
 from scrpe_ros.jacobians import pose_jacobian
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import compiled_model, joint_jacobian
+from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
 from scrpe_ros.robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
 
 
 @pytest.fixture(scope='module')
 def puma():
     robot = load_robot(robot_path('puma600'))
-    return (robot, compiled_model(robot, 2, use_cache=False),
-            joint_jacobian(robot, 1))
+    return (robot, load_compiled_model(robot, 2, use_cache=False),
+            load_joint_jacobian(robot, 1))
 
 
 def errors_1mm_1mrad(seed: int) -> np.ndarray:

@@ -6,7 +6,7 @@ import pytest
 from scrpe_ros.compiled import evaluate_exact
 from scrpe_ros.correction import BadJointState, PoseCorrector, rotation_to_quaternion
 from scrpe_ros.kinematics import link_transforms
-from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_errors, load_robot
 
 
@@ -39,7 +39,7 @@ def test_quaternions_single_and_batch_agree_and_invert():
 def corrector():
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
-    return PoseCorrector(robot, compiled_model(robot, 2, use_cache=False), errors,
+    return PoseCorrector(robot, load_compiled_model(robot, 2, use_cache=False), errors,
                          prefix='arm_')
 
 

@@ -10,7 +10,7 @@ from scrpe_ros.identification import Identifier, Measurements, read_measurements
     write_measurements
 from scrpe_ros.jacobians import parameter_index, pose_jacobian
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import compiled_model, error_jacobian
+from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian
 from scrpe_ros.robot import load_errors, load_robot
 
 NOISE = 20e-6
@@ -19,7 +19,7 @@ NOISE = 20e-6
 @pytest.fixture(scope='module')
 def puma():
     robot = load_robot(robot_path('puma600'))
-    return robot, compiled_model(robot, 1, use_cache=False), error_jacobian(robot, 1)
+    return robot, load_compiled_model(robot, 1, use_cache=False), load_error_jacobian(robot, 1)
 
 
 def true_errors(seed: int, beta: bool = True) -> np.ndarray:
@@ -49,8 +49,8 @@ def run_cli(argv, capsys):
 def test_error_jacobian_matches_finite_differences_of_the_model():
     """Second order: the Jacobian depends on the errors; check it at non-zero errors."""
     robot = load_robot(robot_path('planar3'))
-    model = compiled_model(robot, 2, use_cache=False)
-    jacobian = error_jacobian(robot, 2)
+    model = load_compiled_model(robot, 2, use_cache=False)
+    jacobian = load_error_jacobian(robot, 2)
     errors = np.random.default_rng(0).normal(0, 0.01, (3, 5))
     q = np.radians([40.0, 20.0, -70.0])
     T, dT = model.pose_and_delta(q, errors)
@@ -78,7 +78,7 @@ def test_puma600_identification_meets_the_accuracy_target(tmp_path, capsys):
                                  '--cache-dir', str(tmp_path)], capsys)
     assert status == 0
     identified = load_errors(out, robot)
-    model = compiled_model(robot, 1, use_cache=False)
+    model = load_compiled_model(robot, 1, use_cache=False)
     q = np.random.default_rng(3).uniform(-np.pi, np.pi, (200, 6))
     actual = exact_pose(robot, q, truth)[:, :3, 3]
     T, dT = model.pose_and_delta(q, identified)
@@ -164,8 +164,8 @@ def test_second_order_relinearisation_beats_first_order():
     data = simulate(robot, truth, 30, seed=11, orientation=True, noise=0.0)
     rms = {}
     for order in (1, 2):
-        identifier = Identifier(compiled_model(robot, order, use_cache=False),
-                                error_jacobian(robot, order), data)
+        identifier = Identifier(load_compiled_model(robot, order, use_cache=False),
+                                load_error_jacobian(robot, order), data)
         result = identifier.fit()
         rms[order] = result.rms(result.residual_after)['position']
         if order == 2:

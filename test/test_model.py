@@ -6,7 +6,7 @@ import pytest
 from scrpe_ros.compiled import evaluate_exact
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_errors, load_robot, parse_robot
-from scrpe_ros.symbolic.build import compile_model
+from scrpe_ros.symbolic.build import build_model_from_expressions
 from scrpe_ros.symbolic.model import derive_error_model, differential_transforms, exact_angle
 import sympy as sp
 
@@ -85,7 +85,7 @@ def test_figures_numerically():
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
     q = robot.joints_to_si([40, 20, -70])
-    model = compile_model(derive_error_model(robot, order=1))
+    model = build_model_from_expressions(derive_error_model(robot, order=1))
     result = model.evaluate(q, errors)
     t = np.radians([40, 60, -10])
     a = 20 * 0.0254
@@ -100,7 +100,7 @@ def test_figures_numerically():
     # First order misses the quadratic terms (~a * Dtheta^2, about 1e-5 m here);
     # the second-order model leaves only the cubic ones.
     assert 1e-6 < np.abs(result.dT - exact.dT).max() < 1e-4
-    second = compile_model(derive_error_model(robot, order=2)).evaluate(q, errors)
+    second = build_model_from_expressions(derive_error_model(robot, order=2)).evaluate(q, errors)
     assert np.abs(second.dT - exact.dT).max() < 1e-7
 
 
@@ -140,7 +140,7 @@ def test_residual_scaling_against_exact_kinematics(name):
     q = rng.uniform(-1.5, 1.5, size=(5, robot.dof))
     errors = rng.uniform(-1, 1, size=(robot.dof, 5)) * np.array([1, .1, .1, 1, 1])
     for order, ratio in ((1, 100), (2, 1000)):
-        model = compile_model(derive_error_model(robot, order))
+        model = build_model_from_expressions(derive_error_model(robot, order))
         residuals = []
         for eps in (1e-2, 1e-3, 1e-4):
             nominal, delta = model.pose_and_delta(q, eps * errors)
@@ -189,7 +189,7 @@ def test_differential_transform_matches_eq_11_and_12():
 
 
 def test_second_order_link_term_is_a_twist_plus_half_the_square():
-    """deltaA(2) - deltaA(1)^2 / 2 is a differential motion (what compiled_outputs uses)."""
+    """deltaA(2) - deltaA(1)^2 / 2 is a differential motion (what derive_motion_outputs uses)."""
     import symengine as se
     from scrpe_ros.symbolic.motion import link_twists
     errs = sp.symbols('e0:5')

@@ -17,7 +17,7 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.pipeline import compiled_model
+from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_robot
 from scrpe_ros.symbolic.model import derive_error_model, ENTRY_NAMES
 from scrpe_ros.symbolic.printers import fixed_form, PRINTERS, routines, Selection
@@ -54,18 +54,18 @@ def odd(tmp_path_factory):
     path = tmp_path_factory.mktemp('odd') / 'odd.yaml'
     path.write_text(ODD_ROBOT)
     robot = load_robot(str(path))
-    return derive_error_model(robot, order=2), compiled_model(robot, 2, use_cache=False)
+    return derive_error_model(robot, order=2), load_compiled_model(robot, 2, use_cache=False)
 
 
 @pytest.fixture(scope='module')
 def planar_pair(planar2):
-    return planar2, compiled_model(planar2.robot, 2, use_cache=False)
+    return planar2, load_compiled_model(planar2.robot, 2, use_cache=False)
 
 
 @pytest.fixture(scope='module')
 def puma2():
     robot = load_robot(robot_path('puma600'))
-    return derive_error_model(robot, order=2), compiled_model(robot, 2, use_cache=False)
+    return derive_error_model(robot, order=2), load_compiled_model(robot, 2, use_cache=False)
 
 
 def random_inputs(robot, count, seed, scale=0.02):
@@ -281,7 +281,7 @@ def test_fortran_statements_compile_in_file_units(planar2, tmp_path):
     head = fixed_form(f'SUBROUTINE PLAIN({", ".join(inputs + outputs)})')
     head += fixed_form('IMPLICIT DOUBLE PRECISION (A-Z)')
     lib = fortran_library(tmp_path, '\n'.join(head) + '\n' + out + '      END\n', 'plain')
-    compiled = compiled_model(planar2.robot, 2, use_cache=False)
+    compiled = load_compiled_model(planar2.robot, 2, use_cache=False)
     scale = np.ones((3, 5))
     scale[:, 1:3] = 0.0254
     for q, errors in random_inputs(planar2.robot, 3, seed=2):
@@ -330,7 +330,7 @@ def test_c_function_compiles_and_matches(which, request, tmp_path):
     assert (f'void scrpe_{ident}_dT(const double q[{n}], const double e[{5 * n}], '
             'double dT[12])') in source
     lib = c_library(tmp_path, source, ident)
-    first = compiled_model(model.robot, 1, use_cache=False)
+    first = load_compiled_model(model.robot, 1, use_cache=False)
     for q, errors in random_inputs(model.robot, 5, seed=3):
         T, D = compiled.pose_and_delta(q, errors)
         np.testing.assert_allclose(call_c(getattr(lib, f'scrpe_{ident}_dT'), q, errors),
@@ -358,7 +358,7 @@ def test_python_module_matches(odd, tmp_path):
     path = tmp_path / 'odd_model.py'
     path.write_text(source)
     module = import_generated(path, 'odd_model')
-    first = compiled_model(model.robot, 1, use_cache=False)
+    first = load_compiled_model(model.robot, 1, use_cache=False)
     for q, errors in random_inputs(model.robot, 5, seed=4):
         T, D = compiled.pose_and_delta(q, errors)
         D1 = first.pose_and_delta(q, errors)[1]
@@ -381,7 +381,7 @@ def test_python_from_cli_with_subs_in_file_units(tmp_path, write_yaml):
     changed = text.replace('a: 20', 'a: 10', 2).replace('a: 10', 'a: 20', 1)
     robot = load_robot(write_yaml(changed))
     assert [j.a for j in robot.joints] == pytest.approx([0.508, 0.254, 0.508])
-    compiled = compiled_model(robot, 1, use_cache=False)
+    compiled = load_compiled_model(robot, 1, use_cache=False)
     for q, errors in random_inputs(robot, 3, seed=5):
         _, D = compiled.pose_and_delta(q, errors)
         got = np.array(module.dT(list(q), list(errors.ravel()))).reshape(3, 4)

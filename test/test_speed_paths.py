@@ -1,7 +1,7 @@
 """
 The fast paths compute the same model as the plain ones.
 
-The compiled model the pipeline uses (:func:`scrpe_ros.compiled.derived_model`,
+The compiled model the pipeline uses (:func:`scrpe_ros.compiled.build_compiled_model`,
 SymEngine products of the same per-link terms) against the model compiled from the
 SymPy derivation and the exact kinematics; the float and array finishing against
 each other and against
@@ -15,7 +15,7 @@ import pytest
 from scrpe_ros.compiled import _VECTOR, finish, finish_components
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_robot, parse_robot
-from scrpe_ros.symbolic.build import compile_model, derived_model
+from scrpe_ros.symbolic.build import build_compiled_model, build_model_from_expressions
 from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.trig import concise_entries
 from scrpe_ros.tape import compile_functions, python_source
@@ -43,8 +43,9 @@ def sample(r, count, seed=3, scale=1e-3):
 def test_derived_model_equals_the_sympy_compiled_model(name, order):
     r = robot(name)
     q, errors = sample(r, 20)
-    fast = derived_model(r, order).pose_and_delta(q, errors)
-    plain = compile_model(derive_error_model(r, order, 'none')).pose_and_delta(q, errors)
+    fast = build_compiled_model(r, order).pose_and_delta(q, errors)
+    plain = build_model_from_expressions(derive_error_model(
+        r, order, 'none')).pose_and_delta(q, errors)
     assert np.abs(fast[0] - plain[0]).max() < 1e-14
     # dT ~ 1e-3: agreement to rounding, far below the size of any one term.
     assert np.abs(fast[1] - plain[1]).max() < 1e-16 + 1e-12 * np.abs(plain[1]).max()
@@ -56,7 +57,7 @@ def test_derived_model_residual_scaling(name):
     r = robot(name)
     q, errors = sample(r, 5, scale=1.0)
     for order, ratio in ((1, 100), (2, 1000)):
-        model = derived_model(r, order)
+        model = build_compiled_model(r, order)
         residuals = []
         for eps in (1e-2, 1e-3, 1e-4):
             T, dT = model.pose_and_delta(q, eps * errors)
@@ -69,7 +70,7 @@ def test_derived_model_residual_scaling(name):
 def test_single_and_batch_evaluation_agree():
     r = robot('puma600')
     q, errors = sample(r, 50)
-    model = derived_model(r, 2)
+    model = build_compiled_model(r, 2)
     batch = model.evaluate(q, errors)
     for k in (0, 17, 49):
         one = model.evaluate(q[k], errors)
@@ -84,7 +85,7 @@ def test_component_finish_equals_the_matrix_finish():
     """finish_components (floats and arrays) == finish (NumPy 3x3 matrices)."""
     r = robot('stanford')
     q, errors = sample(r, 30, scale=1e-2)
-    model = derived_model(r, 2)
+    model = build_compiled_model(r, 2)
     T, dT = model.pose_and_delta(q, errors)
     reference = finish(T, T + dT)
     ours = model.evaluate(q, errors)
@@ -104,9 +105,9 @@ def test_component_finish_equals_the_matrix_finish():
 def test_error_stage_follows_changing_errors():
     r = robot('planar3')
     q, errors = sample(r, 1)
-    model = derived_model(r, 2)
+    model = build_compiled_model(r, 2)
     results = [model.evaluate(q[0], e).dT for e in (errors, 2 * errors, errors, None)]
-    fresh = [derived_model(r, 2).evaluate(q[0], e).dT
+    fresh = [build_compiled_model(r, 2).evaluate(q[0], e).dT
              for e in (errors, 2 * errors, errors, None)]
     for ours, theirs in zip(results, fresh):
         assert np.abs(ours - theirs).max() == 0.0
@@ -117,7 +118,7 @@ def test_error_stage_follows_changing_errors():
 def test_renamed_tape_computes_the_same_outputs():
     """The model prints with reused names; the plain printer gives the same."""
     r = robot('puma600')
-    model = derived_model(r, 2)
+    model = build_compiled_model(r, 2)
     tape = model.tape
     q, errors = sample(r, 1)
     names = [f'theta{i}' for i in range(1, 7)]

@@ -5,7 +5,7 @@ No rclpy here: bags are read and written with ``rosbags`` (sqlite3 or mcap stora
 found from the bag itself). The numbers come from the same place as the live node's:
 :class:`~scrpe_ros.correction.PoseCorrector` (``joint_vector`` to match each message,
 ``correct_batch`` to evaluate a chunk of them) on the model from
-:func:`scrpe_ros.pipeline.compiled_model`.
+:func:`scrpe_ros.pipeline.load_compiled_model`.
 
 Speed comes from doing per chunk what a straightforward script does per message:
 

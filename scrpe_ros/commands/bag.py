@@ -8,7 +8,7 @@ from .plots import write_plot
 from .progress import ProgressBar
 from ..bag import process_bag
 from ..correction import PoseCorrector
-from ..pipeline import compiled_model
+from ..pipeline import load_compiled_model
 
 
 def add_parser(sub) -> None:
@@ -49,8 +49,8 @@ def run(args) -> int:
         raise ValueError(f'{args.output}: already exists; not overwriting')
     robot = robot_from_args(args)
     errors = errors_from_args(args, robot)
-    model = compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
-                           use_cache=not args.no_cache)
+    model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+                                use_cache=not args.no_cache)
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
                           base_frame=args.base_frame, node_name=args.node_name,

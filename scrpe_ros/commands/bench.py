@@ -87,15 +87,15 @@ def naive_time(name: str, order: int, timeout: float):
 
 def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
     """Time tape build, cache load, single and batch evaluation of one model."""
-    from ..symbolic.build import derived_model
-    from ..pipeline import compiled_model
+    from ..symbolic.build import build_compiled_model
+    from ..pipeline import load_compiled_model
     rng = np.random.default_rng(1)
     start = time.perf_counter()
-    derived_model(robot, order)
+    build_compiled_model(robot, order)
     build = time.perf_counter() - start
-    compiled_model(robot, order, cache_dir=cache_dir)
+    load_compiled_model(robot, order, cache_dir=cache_dir)
     start = time.perf_counter()
-    model = compiled_model(robot, order, cache_dir=cache_dir)
+    model = load_compiled_model(robot, order, cache_dir=cache_dir)
     load = time.perf_counter() - start
     errors = rng.uniform(-1, 1, size=(robot.dof, 5)) * 1e-3
     q = rng.uniform(-1.5, 1.5, size=robot.dof)

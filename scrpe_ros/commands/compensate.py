@@ -11,7 +11,7 @@ import sys
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args
 from ..compensation import compensate, SINGULAR_THRESHOLD
-from ..pipeline import compiled_model, joint_jacobian
+from ..pipeline import load_compiled_model, load_joint_jacobian
 
 
 def add_parser(sub) -> None:
@@ -42,10 +42,10 @@ def run(args) -> int:
         raise ValueError('--singular-threshold must be positive')
     values = [parse_number(v, f'--joints value {i + 1}') for i, v in enumerate(args.joints)]
     errors = errors_from_args(args, robot)
-    compiled = compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                              use_cache=not args.no_cache)
+    compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     # The first-order J steers the Newton steps; the residual is the chosen order's.
-    jacobian = joint_jacobian(robot, 1)
+    jacobian = load_joint_jacobian(robot, 1)
     result = compensate(compiled, jacobian, robot.joints_to_si(values), errors,
                         singular_threshold=args.singular_threshold)
     joints = robot.joints_from_si(result.q).tolist()

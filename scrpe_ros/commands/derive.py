@@ -12,7 +12,7 @@ import sympy as sp
 
 from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
-from ..pipeline import symbolic_model
+from ..pipeline import load_symbolic_model
 from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
     SHOW_CHOICES
@@ -87,8 +87,8 @@ def parse_subs(items, model, length_scale: float = 1.0) -> dict:
 
 def run(args) -> int:
     robot = robot_from_args(args)
-    model = symbolic_model(robot, args.order, args.simplify, cache_dir=args.cache_dir,
-                           use_cache=not args.no_cache)
+    model = load_symbolic_model(robot, args.order, args.simplify, cache_dir=args.cache_dir,
+                                use_cache=not args.no_cache)
     show = tuple(args.show) if args.show else default_show(args.format)
     selection = Selection(show=show, short_trig=args.short_trig,
                           subroutine=args.subroutine)

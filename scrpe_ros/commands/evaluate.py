@@ -7,7 +7,7 @@ import numpy as np
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args
 from ..compiled import evaluate_exact
-from ..pipeline import compiled_model
+from ..pipeline import load_compiled_model
 
 
 def add_parser(sub) -> None:
@@ -55,8 +55,8 @@ def run(args) -> int:
         result = evaluate_exact(robot, q, errors)
         order = 'exact'
     else:
-        model = compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
-                               use_cache=not args.no_cache)
+        model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+                                    use_cache=not args.no_cache)
         result = model.evaluate(q, errors)
         order = int(args.order)
     doc = result_document(robot, result, order)

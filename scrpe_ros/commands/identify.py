@@ -14,7 +14,7 @@ from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
 from ..identification import DEFAULT_TOLERANCE, Identifier, MODELS, read_measurements, \
     report_document
-from ..pipeline import compiled_model, error_jacobian
+from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_to_yaml_dict, write_yaml_atomic
 
 
@@ -81,9 +81,9 @@ def run(args) -> int:
         raise ValueError('--tolerance must be between 0 and 1')
     weight = None if args.orientation_weight is None \
         else args.orientation_weight * robot.length_scale
-    compiled = compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                              use_cache=not args.no_cache)
-    jacobian = error_jacobian(robot, args.order)
+    compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
+    jacobian = load_error_jacobian(robot, args.order)
     identifier = Identifier(compiled, jacobian, data, weight)
     result = identifier.fit(args.model, args.fix, args.tolerance)
     others = [identifier.fit(m, args.fix, args.tolerance) for m in MODELS

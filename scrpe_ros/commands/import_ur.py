@@ -9,7 +9,7 @@ Reads a Universal Robots calibration.conf and writes the calibrated robot exactl
 import json
 
 from .common import add_cache_arguments, write_output
-from ..pipeline import compiled_model, error_jacobian
+from ..pipeline import load_compiled_model, load_error_jacobian
 from ..resources import resolve
 from ..robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
 from ..ur_calibration import calibrated_robot, exact_yaml_dict, fit_small_errors, \
@@ -65,9 +65,9 @@ def run(args) -> int:
           f'{", ".join(sorted(deltas))})')
     if not args.fit_errors:
         return 0
-    compiled = compiled_model(nominal, args.order, cache_dir=args.cache_dir,
-                              use_cache=not args.no_cache)
-    jacobian = error_jacobian(nominal, args.order)
+    compiled = load_compiled_model(nominal, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
+    jacobian = load_error_jacobian(nominal, args.order)
     fit = fit_small_errors(compiled, jacobian, robot, args.samples)
     write_yaml_atomic(args.fit_errors, errors_to_yaml_dict(nominal, fit.result.errors),
                       header=f'Small errors of {nominal.name} fitted to {robot.name} '

@@ -12,7 +12,7 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from ..pipeline import symbolic_model
+from ..pipeline import load_symbolic_model
 from ..resources import resolve
 from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, parse_robot, \
     RobotDescription, write_yaml_atomic
@@ -216,7 +216,7 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
     selection.show = session.ask(f'Show ({" ".join(choices)})', _show_for(order, choices),
                                  ' '.join(default_show(fmt)))
     subs = {}
-    model = symbolic_model(robot, order, simplify)
+    model = load_symbolic_model(robot, order, simplify)
     if not si and session.ask("Substitute the robot's lengths (y/n)", _yes_no, 'n'):
         subs = model.numeric_subs(robot.length_scale)
     selection.subs = subs

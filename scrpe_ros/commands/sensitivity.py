@@ -20,7 +20,7 @@ import numpy as np
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args, write_output
 from ..identification import random_configurations
-from ..pipeline import compiled_model, error_jacobian
+from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import ANGLE_KEYS
 from ..sensitivity import nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
@@ -140,7 +140,7 @@ def run_workspace(args, robot, compiled, errors) -> str:
     elif not np.any(errors):
         raise ValueError('all error parameters are zero: give --errors or --per-unit')
     Q = random_configurations(robot, args.samples, args.seed)
-    jacobian = error_jacobian(robot, args.order)
+    jacobian = load_error_jacobian(robot, args.order)
     ranked = workspace_contributions(compiled, jacobian, errors, Q)
     scales = dict(zip((c.parameter for c in ranked), [
         robot.angle_scale if _unit(robot, c.parameter) == robot.angle_unit
@@ -173,8 +173,8 @@ def run(args) -> int:
         raise ValueError('give either --sweep PARAM:START:STOP (with --joints) or '
                          '--workspace')
     errors = errors_from_args(args, robot)
-    compiled = compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                              use_cache=not args.no_cache)
+    compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     text = run_workspace(args, robot, compiled, errors) if args.workspace \
         else run_sweeps(args, robot, compiled, errors)
     write_output(text, args.csv)

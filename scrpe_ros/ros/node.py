@@ -23,7 +23,7 @@ The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors
 ``errors.alpha``, ``errors.beta`` (double arrays of length N, SI). They change through
 ``~/update_error_parameters`` (rcl_interfaces/SetParametersAtomically) or the standard
 parameter services, all-or-nothing, validated by :mod:`scrpe_ros.node_parameters`.
-The numbers come from :func:`scrpe_ros.pipeline.compiled_model` and
+The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
 :class:`scrpe_ros.correction.PoseCorrector`, the same path as ``scrpe bag``.
 """
 
@@ -51,7 +51,7 @@ from .parameters import (check_error_names, check_error_update, check_settings,
 from .spin import spin_until_shutdown
 from ..compensation import compensate
 from ..correction import BadJointState, PoseCorrector
-from ..pipeline import compiled_model, joint_jacobian
+from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
                      write_yaml_atomic)
@@ -121,8 +121,8 @@ class ScrpeNode(Node):
             raise ValueError(f'{source}: {reason}')
 
         cache_dir = value('cache_dir') or None
-        model = compiled_model(self._robot, value('order'), cache_dir=cache_dir,
-                               warn=self.get_logger().warning)
+        model = load_compiled_model(self._robot, value('order'), cache_dir=cache_dir,
+                                    warn=self.get_logger().warning)
         self._corrector = PoseCorrector(self._robot, model,
                                         errors_from_parameters(initial),
                                         prefix=value('joint_prefix'))
@@ -154,7 +154,7 @@ class ScrpeNode(Node):
         # start-up nor the joint_states stream waits for it; the first joint command
         # does if it comes early.
         self._jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
-            joint_jacobian, self._robot, 1)
+            load_joint_jacobian, self._robot, 1)
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
         self._joint_commands = self.create_subscription(

@@ -1,46 +1,46 @@
 """
 Build the compiled programs (tapes) from the derived symbolic model.
 
-:func:`derived_model` is the model the node, bags and the command line evaluate;
-:func:`error_jacobian` and :func:`joint_jacobian` its derivatives. Everything here
+:func:`build_compiled_model` is the model the node, bags and the command line evaluate;
+:func:`build_error_jacobian` and :func:`build_joint_jacobian` its derivatives. Everything here
 needs SymEngine; :mod:`scrpe_ros.pipeline` loads the results through the cache.
 """
 
 import symengine as se
 
-from .motion import compiled_outputs
-from .tapes import make_tape
+from .motion import derive_motion_outputs
+from .tapes import build_tape
 from ..compiled import CompiledModel
 from ..jacobians import CompiledJacobian, VARIABLES
 from ..robot import RobotDescription
 
 
-def compile_model(model) -> CompiledModel:
+def build_model_from_expressions(model) -> CompiledModel:
     """
     Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers).
 
     For a model derived by hand or printed at some level; the pipeline uses
-    :func:`derived_model`, and the tests check that the two agree.
+    :func:`build_compiled_model`, and the tests check that the two agree.
     """
     outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
     outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
     joint_names = [s.name for s in model.joint_symbols]
     error_names = [s.name for s in model.flat_errors]
-    tape = make_tape(outputs, joint_names + error_names, model.numeric_subs())
+    tape = build_tape(outputs, joint_names + error_names, model.numeric_subs())
     return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
 
 
-def derived_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
+def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
     """
     Compile the derived model of ``robot``: the one the node, bags and CLI evaluate.
 
-    The expressions are those of :func:`scrpe_ros.model.compiled_outputs` (the
+    The expressions are those of :func:`scrpe_ros.model.derive_motion_outputs` (the
     symbolic model in differential-motion form, lengths in SI); SymEngine's
     common-subexpression elimination makes the tape (166 temporaries for PUMA 600,
     second order).
     """
-    outputs, joint_names, error_names = compiled_outputs(robot, order)
-    return CompiledModel(robot, order, make_tape(outputs, joint_names + error_names),
+    outputs, joint_names, error_names = derive_motion_outputs(robot, order)
+    return CompiledModel(robot, order, build_tape(outputs, joint_names + error_names),
                          joint_names, error_names)
 
 
@@ -48,7 +48,7 @@ def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:
     """Differentiate the compiled model's expressions (SymEngine) and compile that."""
     if wrt not in VARIABLES:
         raise ValueError(f'wrt must be one of {", ".join(VARIABLES)}, got {wrt!r}')
-    outputs, joint_names, error_names = compiled_outputs(robot, order)
+    outputs, joint_names, error_names = derive_motion_outputs(robot, order)
     pose, delta = outputs[:12], outputs[12:]
     if wrt == 'errors':
         # 0T_N does not depend on the errors.
@@ -56,15 +56,15 @@ def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:
     else:
         entries, variables = [p + d for p, d in zip(pose, delta)], joint_names
     derivatives = [se.diff(entry, se.Symbol(x)) for x in variables for entry in entries]
-    tape = make_tape(derivatives, joint_names + error_names)
+    tape = build_tape(derivatives, joint_names + error_names)
     return CompiledJacobian(robot, order, wrt, tape, joint_names, error_names)
 
 
-def error_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
+def build_error_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
     return _compile(robot, order, 'errors')
 
 
-def joint_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
+def build_joint_jacobian(robot: RobotDescription, order: int = 1) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
     return _compile(robot, order, 'joints')

@@ -26,7 +26,7 @@ premultiplied by 0T_N (Eq. 14), need no inverse:
     dT(2) = sum_i 0T_i deltaA_i(2) iT_N + sum_{i<j} 0T_i deltaA_i(1) iT_j deltaA_j(1) jT_N
 
 so every term is a product of partial chains iT_j (Eq. 3), each short and, at the
-default level, in compound-angle form. :func:`scrpe_ros.symbolic.motion.compiled_outputs`
+default level, in compound-angle form. :func:`scrpe_ros.symbolic.motion.derive_motion_outputs`
 gives the same model in differential-motion form for the compiled evaluation.
 
 Speed: at the default 'fast' level the products are formed and expanded in SymEngine

@@ -41,7 +41,7 @@ def link_twists(a, alpha, beta, errors):
     return _vee(first), _vee((second - first * first / 2).expand())
 
 
-def compiled_outputs(robot: RobotDescription, order: int):
+def derive_motion_outputs(robot: RobotDescription, order: int):
     """
     Return the expressions the compiled model is printed from, lengths in SI.
 

@@ -52,7 +52,7 @@ def tree_from_symengine(expr) -> list:
     raise TapeError(f'cannot put {type(expr).__name__} on a tape')
 
 
-def make_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
+def build_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
     """
     Common-subexpression-eliminated tape of SymPy ``outputs`` over ``inputs``.
 
