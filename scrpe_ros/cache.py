@@ -40,7 +40,7 @@ from .robot import RobotDescription
 from .tape import TapeError, validate_tape
 
 #: Bump when the layout of an entry or the way models are built changes.
-FORMAT_VERSION = 2  # 2: compiled tapes from the symbolic differential-motion model
+FORMAT_VERSION = 3  # 3: base and tool, and their 12 errors, in every model
 #: Error scale of the numeric self-check (rad and m): the exact pose's odd and even
 #: parts in s then match dT(1) and dT(2) to O(s^2) relative, far above rounding.
 SELF_CHECK_SCALE = 1e-4
@@ -188,12 +188,22 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
 
 # --- the numeric self-check -------------------------------------------------------
 
-def _sample(robot: RobotDescription, rng) -> Tuple[np.ndarray, np.ndarray, float]:
-    """Draw a configuration, an error direction (N, 5); return them and the size."""
+def _sample(robot: RobotDescription, rng, frames: bool = True
+            ) -> Tuple[np.ndarray, np.ndarray, float]:
+    """
+    Draw a configuration and an error direction; return them and the size.
+
+    The direction is a full error vector (5N + 12,); its base and tool part is zero
+    unless ``frames``.
+    """
     q = np.array([rng.uniform(-1.5, 1.5) if j.revolute else rng.uniform(0.0, 1.0)
                   for j in robot.joints])
-    direction = rng.uniform(-1.0, 1.0, size=(robot.dof, 5))
-    size = 1.0 + sum(abs(j.a) + abs(j.d) for j in robot.joints) + float(np.abs(q).sum())
+    direction = rng.uniform(-1.0, 1.0, size=robot.error_count)
+    if not frames:
+        direction[5 * robot.dof:] = 0.0
+    offsets = [robot.base_matrix()[:3, 3], robot.tool_matrix()[:3, 3]]
+    size = (1.0 + sum(abs(j.a) + abs(j.d) for j in robot.joints)
+            + float(sum(np.abs(x).sum() for x in offsets)) + float(np.abs(q).sum()))
     return q, direction, size
 
 
@@ -211,19 +221,21 @@ def _compare(what: str, ours: np.ndarray, reference: np.ndarray, tolerance: floa
 
 def check_against_exact(robot: RobotDescription, order: int,
                         parts: Callable[[np.ndarray, np.ndarray], tuple],
-                        rng=None, samples: int = 3) -> None:
+                        rng=None, samples: int = 3, frames: bool = True) -> None:
     """
     Check a model's 0T_N, first- and second-order dT against exact kinematics.
 
     ``parts(q, errors)`` returns (0T_N, dT(1), dT(2)) as 4x4 arrays (dT(2) zero for a
-    first-order model). At ``samples`` random configurations and error directions,
-    with errors s * direction, the exact pose's odd part in s is s dT(1) + O(s^3) and
-    its even part s^2 dT(2) + O(s^4).
+    first-order model), ``errors`` a full error vector (5N + 12,). At ``samples``
+    random configurations and error directions, with errors s * direction, the exact
+    pose's odd part in s is s dT(1) + O(s^3) and its even part s^2 dT(2) + O(s^4).
+    The base and tool errors are part of the directions when ``frames`` (a model
+    without frame errors is checked with them zero).
     """
     rng = rng or self_check_rng()
     s = SELF_CHECK_SCALE
     for _ in range(samples):
-        q, direction, size = _sample(robot, rng)
+        q, direction, size = _sample(robot, rng, frames)
         scale = robot.dof * size
         nominal, first, second = parts(q, s * direction)
         reference = exact_pose(robot, q)

@@ -22,7 +22,9 @@ leave out those directions (truncated pseudo-inverse): the result is the best q 
 q_c, and the part of the pose error along the lost directions stays in the reported
 residual instead of being chased through the singularity. Within the remaining
 directions the step puts position first, so what cannot be reached is left
-mostly in orientation.
+mostly in orientation. Joints with ``limits`` in the robot file stay within them
+(each trial q is clipped to the limits; what the clipping costs stays in the
+residual).
 """
 
 from dataclasses import dataclass
@@ -30,7 +32,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .compiled import CompiledModel, orthonormalize, rotation_log
-from .identification import reach
 from .jacobians import CompiledJacobian, pose_jacobian
 
 #: Weighted smallest singular value of J below which a configuration is near-singular.
@@ -72,6 +73,20 @@ def pose_residual(pose: np.ndarray, target: np.ndarray) -> np.ndarray:
                            rotation_log(R @ target[:3, :3].T)])
 
 
+def _step(J, r, weights, column_scale, singular_threshold) -> np.ndarray:
+    """Return the Newton step -J^+ r, truncated below the threshold, position first."""
+    _, s, Vt = np.linalg.svd(J * weights[:, None] / column_scale[None, :],
+                             full_matrices=False)
+    # Joint directions below the threshold are left alone: following them would
+    # take joint motions of order residual / s, a wrist flip for a 1 mrad error.
+    # In the rest, position comes first (where not all of the pose can be
+    # reached, what is left over is orientation).
+    kept = Vt[s >= singular_threshold].T
+    step = -kept @ np.linalg.lstsq((J * POSITION_FIRST[:, None] / column_scale) @ kept,
+                                   r * POSITION_FIRST, rcond=None)[0]
+    return step / column_scale
+
+
 def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
                max_iterations: int = 30, tolerance: float = TOLERANCE,
                singular_threshold: float = SINGULAR_THRESHOLD) -> CompensationResult:
@@ -83,7 +98,7 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
     if q_c.shape != (robot.dof,) or not np.all(np.isfinite(q_c)):
         raise ValueError(f'commanded joint values must be {robot.dof} finite numbers')
     errors = np.asarray(errors, dtype=float)
-    length = reach(robot)
+    length = robot.reach
     weights = np.array([1 / length] * 3 + [1.0] * 3)
     column_scale = np.array([1.0 if j.revolute else 1 / length for j in robot.joints])
     target, _ = compiled.pose_and_delta(q_c)
@@ -92,6 +107,9 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
         T, dT = compiled.pose_and_delta(q, errors)
         pose = T + dT
         return pose, pose_residual(pose, target)
+
+    limits = [j.limits or (-np.inf, np.inf) for j in robot.joints]
+    low, high = np.array(limits).T
 
     q = q_c.copy()
     pose, r = state(q)
@@ -103,26 +121,24 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
             iterations -= 1
             break
         J = pose_jacobian(pose, jacobian.derivatives(q, errors))
-        U, s, Vt = np.linalg.svd(J * weights[:, None] / column_scale[None, :],
-                                 full_matrices=False)
-        smallest = min(smallest, s[-1])
-        # Joint directions below the threshold are left alone: following them would
-        # take joint motions of order residual / s, a wrist flip for a 1 mrad error.
-        # In the rest, position comes first (where not all of the pose can be
-        # reached, what is left over is orientation).
-        kept = Vt[s >= singular_threshold].T
-        step = -kept @ np.linalg.lstsq((J * POSITION_FIRST[:, None] / column_scale)
-                                       @ kept, r * POSITION_FIRST, rcond=None)[0]
-        step /= column_scale
+        smallest = min(smallest, np.linalg.svd(J * weights[:, None] / column_scale[None, :],
+                                               compute_uv=False)[-1])
+        step = _step(J, r, weights, column_scale, singular_threshold)
+        # A joint at its limit that the step would push beyond is held there, and
+        # the others take over what it cannot do.
+        blocked = ((q <= low) & (step < 0)) | ((q >= high) & (step > 0))
+        if blocked.any():
+            step = _step(J * ~blocked, r, weights, column_scale, singular_threshold)
         for _ in range(40):
-            trial_pose, trial_r = state(q + step)
+            trial_q = np.clip(q + step, low, high)
+            trial_pose, trial_r = state(trial_q)
             trial_size = np.linalg.norm(trial_r * weights)
             if trial_size < size:
                 break
             step = step / 2
         else:
             break
-        q, pose, r, size = q + step, trial_pose, trial_r, trial_size
+        q, pose, r, size = trial_q, trial_pose, trial_r, trial_size
     converged = np.linalg.norm(r[:3]) < tolerance and np.linalg.norm(r[3:]) < tolerance
     return CompensationResult(
         q=q, residual_position=float(np.linalg.norm(r[:3])),

@@ -6,10 +6,12 @@ Call convention (every compiled function, written down once):
     T, dT = f(q, errors)
 
 ``q``: joint values in SI (rad for revolute, m for prismatic), shape (N,) or (M, N).
-``errors``: the 5N error parameters in SI, shape (N, 5), columns
-(Dtheta, Dd, Da, Dalpha, Dbeta). ``T`` is the nominal 0T_N and ``dT`` the model's
-change of it (first or second order), each the top three rows of the 4x4 matrix,
-shape (..., 3, 4). :meth:`CompiledModel.evaluate` adds the corrected pose and the
+``errors``: the error parameters in SI, either the full vector (5N + 12,) (links,
+then base and tool, :mod:`scrpe_ros.robot`) or the link errors alone, shape (N, 5),
+columns (Dtheta, Dd, Da, Dalpha, Dbeta). ``T`` is the nominal pose
+base . 0T_N . tool and ``dT`` the model's change of it (first or second order),
+each the top three rows of the 4x4 matrix, shape (..., 3, 4).
+:meth:`CompiledModel.evaluate` adds the corrected pose and the
 error magnitudes (:class:`EvaluationResult`).
 
 The functions are printed from the tape of the symbolic expressions (0T_N and dT of
@@ -24,7 +26,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from .kinematics import exact_pose
-from .robot import ERROR_KEYS, RobotDescription
+from .robot import error_parameter_names, RobotDescription
 from .tape import compile_functions, function_source, reuse_names, split_stages
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
@@ -205,7 +207,8 @@ class CompiledModel:
         self._vector = functions['vector']
         self._last_errors = None
         self._last_stage = None
-        self._zero = (0.0,) * (5 * robot.dof)
+        self._zero = (0.0,) * robot.error_count
+        self._links_only = (0.0,) * (robot.error_count - 5 * robot.dof)
 
     def _stage(self, errors):
         """Return the error-only part of the tape for ``errors`` (validated, cached)."""
@@ -214,10 +217,13 @@ class CompiledModel:
         else:
             if not isinstance(errors, np.ndarray):
                 errors = np.asarray(errors, dtype=float)
-            if errors.shape != (self.robot.dof, 5):
-                raise ValueError(f'errors must have shape ({self.robot.dof}, 5), '
-                                 f'got {errors.shape}')
-            key = tuple(errors.ravel().tolist())
+            if errors.shape == (self.robot.dof, 5):
+                key = tuple(errors.ravel().tolist()) + self._links_only
+            elif errors.shape == (self.robot.error_count,):
+                key = tuple(errors.tolist())
+            else:
+                raise ValueError(f'errors must have shape ({self.robot.dof}, 5) or '
+                                 f'({self.robot.error_count},), got {errors.shape}')
         if key != self._last_errors:
             self._last_stage = self._early(key)
             self._last_errors = key
@@ -311,5 +317,4 @@ def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
     """
     joints = [f'theta{i}' if j.revolute else f'd{i}'
               for i, j in enumerate(robot.joints, start=1)]
-    errors = [f'D{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
-    return joints, errors
+    return joints, ['D' + name for name in error_parameter_names(robot)]

@@ -118,7 +118,9 @@ class PoseCorrector:
     Matches joint states to the robot's joints and evaluates the compiled model.
 
     ``prefix`` is prepended to the robot file's joint names when matching (for a robot
-    whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI (N, 5).
+    whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI, (N, 5)
+    or the full vector (5N + 12,) with the base and tool errors (:mod:`scrpe_ros.robot`);
+    they are kept as the full vector.
     """
 
     def __init__(self, robot: RobotDescription, model: CompiledModel,
@@ -126,15 +128,12 @@ class PoseCorrector:
         self.robot = robot
         self.model = model
         self.names = tuple(prefix + n for n in robot.joint_names)
-        self.errors = np.zeros((robot.dof, 5)) if errors is None else np.array(errors)
+        self.errors = robot.error_vector(errors)
         self._index_cache: Dict[tuple, list] = {}
 
     def set_errors(self, errors: np.ndarray) -> None:
-        """Replace the error parameters (SI, shape (N, 5)); used from the next state."""
-        errors = np.asarray(errors, dtype=float)
-        if errors.shape != (self.robot.dof, 5):
-            raise ValueError(f'errors must have shape ({self.robot.dof}, 5)')
-        self.errors = errors.copy()
+        """Replace the error parameters (SI, (N, 5) or (5N + 12,)); used from the next state."""
+        self.errors = self.robot.error_vector(errors)
 
     def joint_vector(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
         """Pick the robot's joint values (SI, model order) from a JointState's fields."""

@@ -16,8 +16,12 @@ kept at zero. Parameters pinned with ``fixed`` are left out before the factorisa
 
 Residual rows per measurement: the position difference (m) and, when orientations
 were measured, the rotation vector of R_measured R_model^T (rad) times
-``orientation_weight`` (m per rad; default the robot's reach, sum of |a| + |d|), so a
-radian weighs as much as a displacement at the end of the arm.
+``orientation_weight`` (m per rad; default the robot's reach,
+:attr:`~scrpe_ros.robot.RobotDescription.reach`), so a radian weighs as much as a
+displacement at the end of the arm.
+
+The 5N link errors are identified; the base and tool errors (the error Jacobian's
+last 12 columns) are held at zero here.
 """
 
 import csv
@@ -157,24 +161,6 @@ def write_measurements(path: str, robot: RobotDescription, data: Measurements) -
         writer.writerows([[repr(float(v)) for v in row] for row in table])
 
 
-def reach(robot: RobotDescription) -> float:
-    """Sum of |a| + |d| over the links (m): a length scale for the arm."""
-    return float(sum(abs(j.a) + abs(j.d) for j in robot.joints)) or 1.0
-
-
-def random_configurations(robot: RobotDescription, samples: int, seed: int = 0
-                          ) -> np.ndarray:
-    """
-    Draw joint values (SI, (samples, N)) uniformly over the workspace.
-
-    Revolute joints in [-pi, pi), prismatic ones in [0, reach / 2] (see :func:`reach`).
-    """
-    rng = np.random.default_rng(seed)
-    span = np.array([2 * np.pi if j.revolute else reach(robot) / 2 for j in robot.joints])
-    low = np.array([-np.pi if j.revolute else 0.0 for j in robot.joints])
-    return low + span * rng.random((samples, robot.dof))
-
-
 def pivoted_qr(A: np.ndarray):
     """
     QR with column pivoting (Businger-Golub): the largest remaining column first.
@@ -291,7 +277,7 @@ class Identifier:
         self.compiled = compiled
         self.jacobian = jacobian
         self.data = data
-        self.weight = reach(self.robot) if orientation_weight is None \
+        self.weight = self.robot.reach if orientation_weight is None \
             else float(orientation_weight)
 
     def _pose(self, errors):
@@ -316,9 +302,10 @@ class Identifier:
         return np.stack([np.linalg.norm(r[:, :3], axis=1), rot], axis=1)
 
     def jacobian_matrix(self, errors) -> np.ndarray:
-        """d(model rows)/d(errors), weighted like the residual, (M * rows, 5N)."""
+        """d(model rows)/d(link errors), weighted like the residual, (M * rows, 5N)."""
         pose = self._pose(errors)
-        J = pose_jacobian(pose, self.jacobian.derivatives(self.data.q, errors))
+        J = pose_jacobian(pose, self.jacobian.derivatives(self.data.q, errors)
+                          [..., :5 * self.robot.dof])
         if self.data.rotation is None:
             J = J[:, :3, :]
         else:
@@ -333,13 +320,14 @@ class Identifier:
         The identifiability rule applied to 10 x 5N random configurations measured
         like the data (position only, or position and orientation).
         """
-        q = random_configurations(self.robot, 50 * self.robot.dof, seed=0)
+        q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)))
         J = Identifier(self.compiled, self.jacobian, rich, self.weight).jacobian_matrix(
             np.zeros((self.robot.dof, 5)))
-        return analyse(J, parameter_names(self.robot), pinned, tolerance).rank
+        return analyse(J, parameter_names(self.robot)[:5 * self.robot.dof], pinned,
+                       tolerance).rank
 
     def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
             tolerance: float = DEFAULT_TOLERANCE, max_iterations: int = 30
@@ -348,8 +336,11 @@ class Identifier:
         if model not in MODELS:
             raise ValueError(f'unknown error model {model!r} (expected '
                              f'{" or ".join(MODELS)})')
-        names = parameter_names(self.robot)
+        names = parameter_names(self.robot)[:5 * self.robot.dof]
         pinned = {parameter_index(name, self.robot) for name in fixed}
+        if any(k >= len(names) for k in pinned):
+            raise ValueError('--fix: base and tool errors are not identified here '
+                             '(only the 5N link errors)')
         if model == 'dh4':
             pinned |= {i * 5 + ERROR_KEYS.index('beta') for i in range(self.robot.dof)}
         x = np.zeros(5 * self.robot.dof)
@@ -413,7 +404,7 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                     data: Measurements, order: int,
                     others: Sequence[IdentificationResult] = ()) -> dict:
     """Build the identify --report JSON object (values in robot file units)."""
-    names = parameter_names(robot)
+    names = parameter_names(robot)[:5 * robot.dof]
     scales = robot.error_scales().ravel()
     ident = result.identifiability
     units = {'length': robot.length_unit, 'angle': robot.angle_unit}

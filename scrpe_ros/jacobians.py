@@ -11,11 +11,14 @@ Call convention (as for :mod:`scrpe_ros.compiled`):
 
     D = jacobian.derivatives(q, errors)
 
-``q`` SI, shape (N,) or (M, N); ``errors`` SI, shape (N, 5). ``D`` has shape
-(..., 3, 4, K): the derivative of the top three rows of P with respect to the K
-variables, which are the 5N errors in the order (Dtheta1, Dd1, Da1, Dalpha1, Dbeta1,
-Dtheta2, ...) for :func:`load_error_jacobian`, or the N joint values for
-:func:`load_joint_jacobian`. :func:`pose_jacobian` turns D into the 6 x K Jacobian of
+``q`` SI, shape (N,) or (M, N); ``errors`` SI, (N, 5) or (5N + 12,) as for
+:mod:`scrpe_ros.compiled`. ``D`` has shape (..., 3, 4, K): the derivative of the top
+three rows of P with respect to the K variables, which are the 5N + 12 errors of the
+full error vector for :func:`load_error_jacobian` (Dtheta1, Dd1, Da1, Dalpha1, Dbeta1,
+Dtheta2, ..., DbetaN, then the base's x, y, z, rx, ry, rz and the tool's; names from
+:func:`parameter_names`: theta1 ... betaN, base_x ... base_rz, tool_x ... tool_rz),
+or the N joint values for :func:`load_joint_jacobian`. :func:`pose_jacobian` turns D
+into the 6 x K Jacobian of
 (position, rotation vector in base coordinates).
 
 For the first-order model the error Jacobian does not depend on the errors; for the
@@ -27,7 +30,7 @@ from typing import List, Sequence
 import numpy as np
 
 from .compiled import joint_prologue, orthonormalize
-from .robot import ERROR_KEYS, RobotDescription
+from .robot import ERROR_KEYS, error_parameter_names, FRAME_ERROR_KEYS, RobotDescription
 from .tape import compile_functions, python_source
 
 #: Which variables a Jacobian is taken with respect to.
@@ -35,18 +38,24 @@ VARIABLES = ('errors', 'joints')
 
 
 def parameter_names(robot: RobotDescription) -> List[str]:
-    """Names of the 5N error parameters in Jacobian column order: theta1, d1, ... beta N."""
-    return [f'{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
+    """
+    Names of the 5N + 12 error parameters in Jacobian column order.
+
+    theta1, d1, ... betaN, base_x, ..., base_rz, tool_x, ..., tool_rz
+    (:func:`scrpe_ros.robot.error_parameter_names`).
+    """
+    return error_parameter_names(robot)
 
 
 def parameter_index(name: str, robot: RobotDescription) -> int:
-    """Column of the error parameter ``name`` (theta3, Da2, ...); ValueError if unknown."""
+    """Column of the error parameter ``name`` (theta3, Da2, base_z, ...); ValueError if unknown."""
     names = parameter_names(robot)
     key = name[1:] if name.startswith('D') and name[1:] in names else name
     if key not in names:
         raise ValueError(f'unknown error parameter {name!r} (expected one of '
                          f'{", ".join(ERROR_KEYS)} followed by a joint number '
-                         f'1..{robot.dof}, e.g. theta2, a{robot.dof})')
+                         f'1..{robot.dof}, e.g. theta2, a{robot.dof}, or base_/tool_ '
+                         f'followed by one of {", ".join(FRAME_ERROR_KEYS)})')
     return names.index(key)
 
 
@@ -71,13 +80,11 @@ class CompiledJacobian:
         if q.shape[-1:] != (dof,) or q.ndim > 2:
             raise ValueError(f'joint values must have shape (N,) or (M, N) with '
                              f'N = {dof}, got {q.shape}')
-        e = np.zeros((dof, 5)) if errors is None else np.asarray(errors, dtype=float)
-        if e.shape != (dof, 5):
-            raise ValueError(f'errors must have shape ({dof}, 5), got {e.shape}')
+        e = self.robot.error_vector(errors)
         block = np.atleast_2d(q)
         out = np.empty((block.shape[0], 12 * self.columns))
         for k, column in enumerate(self._vector(np.ascontiguousarray(block.T),
-                                                e.ravel().tolist())):
+                                                e.tolist())):
             out[:, k] = column
         out = out.reshape(block.shape[0], self.columns, 3, 4).transpose(0, 2, 3, 1)
         return out[0] if q.ndim == 1 else out

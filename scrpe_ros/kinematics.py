@@ -1,14 +1,15 @@
 """
 Exact forward kinematics in NumPy: the reference that needs no trust in algebra.
 
-``exact_pose`` multiplies the perturbed link transforms A_i(m_i + Delta m_i) (Eq. 4)
-directly; the derived model must agree with it to O(eps^2) (first order) or O(eps^3)
-(second order) when the errors are scaled by eps.
+``exact_pose`` multiplies the base, the perturbed link transforms A_i(m_i + Delta m_i)
+(Eq. 4) and the tool directly, each frame displaced by its own error
+(:mod:`scrpe_ros.robot`); the derived model must agree with it to O(eps^2) (first
+order) or O(eps^3) (second order) when the errors are scaled by eps.
 """
 
 import numpy as np
 
-from .robot import RobotDescription
+from .robot import frame_transforms, RobotDescription
 
 
 def link_transforms(theta, d, a, alpha, beta) -> np.ndarray:
@@ -46,15 +47,26 @@ def dh_parameters(robot: RobotDescription, q) -> np.ndarray:
 
 def exact_pose(robot: RobotDescription, q, errors=None) -> np.ndarray:
     """
-    0T_N of the robot with its links' parameters m_i + Delta m_i -> (..., 4, 4).
+    T = base D(e_base) prod A_i(m_i + Delta m_i) tool D(e_tool) -> (..., 4, 4).
 
-    q: joint values in SI, shape (..., N); errors: SI, shape (N, 5) or (..., N, 5).
+    q: joint values in SI, shape (..., N); errors: SI, link errors (N, 5) or
+    (..., N, 5), or full error vectors (5N + 12,) or (..., 5N + 12) (the layout of
+    :mod:`scrpe_ros.robot`).
     """
     params = dh_parameters(robot, q)
+    base, tool = robot.base_matrix(), robot.tool_matrix()
     if errors is not None:
-        params = params + np.asarray(errors, dtype=float)
+        errors = np.asarray(errors, dtype=float)
+        if errors.shape[-1:] == (robot.error_count,):
+            n = 5 * robot.dof
+            links = errors[..., :n].reshape(errors.shape[:-1] + (robot.dof, 5))
+            base = base @ frame_transforms(errors[..., n:n + 6])
+            tool = tool @ frame_transforms(errors[..., n + 6:])
+        else:
+            links = errors
+        params = params + links
     links = link_transforms(*np.moveaxis(params, -1, 0))
-    pose = links[..., 0, :, :]
+    pose = base @ links[..., 0, :, :]
     for i in range(1, robot.dof):
         pose = pose @ links[..., i, :, :]
-    return pose
+    return pose @ tool

@@ -5,9 +5,30 @@ Everything inside the package is SI (metres, radians); the units a robot file wa
 written in are kept on the description so that the command line can speak them back.
 Every problem with a file is a :class:`RobotFileError` (a ``ValueError``) whose
 message is one line naming the file, the joint and the field.
+
+The pose of a robot is T = base . A_1 ... A_N . tool: ``base`` (world/measurement
+frame -> robot base) and ``tool`` (flange -> tool point) are fixed :class:`Frame`
+transforms, identity when the file has none. A modified-DH (Craig) table is
+converted exactly on loading into a classic DH chain and a base transform
+(:func:`mdh_to_dh`), so everything after loading sees classic DH only.
+
+Error parameters (call convention, written down once): the full set is a flat vector
+of length 5N + 12, SI,
+
+    [Dtheta1, Dd1, Da1, Dalpha1, Dbeta1, ..., DbetaN,
+     base x, y, z, rx, ry, rz, tool x, y, z, rx, ry, rz]
+
+(:func:`error_parameter_names`); an (N, 5) array is the same with zero base and tool
+errors, and is accepted everywhere. The perturbed pose is
+
+    T = base . D(e_base) . A_1(m_1 + Dm_1) ... A_N(m_N + Dm_N) . tool . D(e_tool),
+    D(x, y, z, rx, ry, rz) = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx),
+
+that is, each frame error is a small displacement of that frame in its own axes,
+in the same {xyz, rpy} form as the frames themselves.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import os
 from typing import Optional, Sequence, Tuple
@@ -23,12 +44,77 @@ JOINT_TYPES = ('revolute', 'prismatic')
 #: The five error parameters of a link (Hayati / Veitschegger-Wu model), in this order.
 ERROR_KEYS = ('theta', 'd', 'a', 'alpha', 'beta')
 ANGLE_KEYS = frozenset(('theta', 'alpha', 'beta'))
-_JOINT_KEYS = frozenset(('name', 'type') + ERROR_KEYS)
-_ROBOT_KEYS = frozenset(('name', 'units', 'joints', 'errors'))
+#: The six error parameters of the base and of the tool, in this order.
+FRAME_ERROR_KEYS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
+#: The two fixed frames that can carry errors, in error-vector order.
+FRAMES = ('base', 'tool')
+CONVENTIONS = ('dh', 'mdh')
+_JOINT_KEYS = frozenset(('name', 'type', 'limits') + ERROR_KEYS)
+_ROBOT_KEYS = frozenset(('name', 'units', 'convention', 'base', 'tool', 'joints',
+                         'errors', 'base_error', 'tool_error'))
+_ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'robot',
+                              'units'))
 
 
 class RobotFileError(ValueError):
     """A robot or error-parameter file that cannot be used; the message is one line."""
+
+
+def frame_transforms(values) -> np.ndarray:
+    """Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx) for (..., 6) arrays (x, y, z, rx, ry, rz)."""
+    values = np.asarray(values, dtype=float)
+    x, y, z, roll, pitch, yaw = np.moveaxis(values, -1, 0)
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    out = np.zeros(values.shape[:-1] + (4, 4))
+    out[..., 0, 0] = cy * cp
+    out[..., 0, 1] = cy * sp * sr - sy * cr
+    out[..., 0, 2] = cy * sp * cr + sy * sr
+    out[..., 1, 0] = sy * cp
+    out[..., 1, 1] = sy * sp * sr + cy * cr
+    out[..., 1, 2] = sy * sp * cr - cy * sr
+    out[..., 2, 0] = -sp
+    out[..., 2, 1] = cp * sr
+    out[..., 2, 2] = cp * cr
+    out[..., 0, 3] = x
+    out[..., 1, 3] = y
+    out[..., 2, 3] = z
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def rpy_from_rotation(R: np.ndarray) -> Tuple[float, float, float]:
+    """(roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll); yaw = 0 at gimbal lock."""
+    R = np.asarray(R, dtype=float)
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:
+        # cos(pitch) = 0: only roll -/+ yaw is defined; put it all in roll.
+        return (math.atan2(-R[1, 2], R[1, 1]), pitch, 0.0)
+    return (math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0]))
+
+
+def frame_matrix(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:
+    """Trans(xyz) Rz(yaw) Ry(pitch) Rx(roll) as a 4x4 (SI), rpy = (roll, pitch, yaw)."""
+    return frame_transforms(list(xyz) + list(rpy))
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A fixed transform Trans(xyz) Rz(yaw) Ry(pitch) Rx(roll); SI (m, rad)."""
+
+    xyz: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def matrix(self) -> np.ndarray:
+        """Return the 4x4 homogeneous transform."""
+        return frame_matrix(self.xyz, self.rpy)
+
+    @staticmethod
+    def from_matrix(T: np.ndarray) -> 'Frame':
+        """Return the frame of a rigid 4x4 (rpy extracted, yaw = 0 at gimbal lock)."""
+        T = np.asarray(T, dtype=float)
+        return Frame(tuple(float(x) for x in T[:3, 3]), rpy_from_rotation(T[:3, :3]))
 
 
 @dataclass(frozen=True)
@@ -47,6 +133,8 @@ class Joint:
     a: float
     alpha: float
     beta: float = 0.0
+    #: (lower, upper) joint value limits in SI, or None (unlimited).
+    limits: Optional[Tuple[float, float]] = None
 
     @property
     def revolute(self) -> bool:
@@ -59,7 +147,12 @@ class Joint:
 
 @dataclass(frozen=True)
 class RobotDescription:
-    """A serial robot in classic DH form, base to tip, SI units inside."""
+    """
+    A serial robot in classic DH form, base to tip, SI units inside.
+
+    ``base`` and ``tool`` are None when the file has none (identity transforms);
+    ``errors`` is the file's errors (SI, as :func:`parse_errors` returns them) or None.
+    """
 
     name: str
     joints: Tuple[Joint, ...]
@@ -67,6 +160,8 @@ class RobotDescription:
     angle_unit: str = 'rad'
     source: str = ''
     errors: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
+    base: Optional[Frame] = None
+    tool: Optional[Frame] = None
 
     @property
     def dof(self) -> int:
@@ -91,11 +186,89 @@ class RobotDescription:
         return np.array([self.angle_scale if j.revolute else self.length_scale
                          for j in self.joints])
 
+    @property
+    def has_frames(self) -> bool:
+        """Tell whether the file gives a base or a tool transform."""
+        return self.base is not None or self.tool is not None
+
+    def base_matrix(self) -> np.ndarray:
+        """Return the base transform, 4x4 (identity when there is none)."""
+        return np.eye(4) if self.base is None else self.base.matrix()
+
+    def tool_matrix(self) -> np.ndarray:
+        """Return the tool transform, 4x4 (identity when there is none)."""
+        return np.eye(4) if self.tool is None else self.tool.matrix()
+
+    @property
+    def error_count(self) -> int:
+        """Length of the full error vector: 5N + 12."""
+        return 5 * self.dof + 2 * len(FRAME_ERROR_KEYS)
+
     def error_scales(self) -> np.ndarray:
-        """SI per file unit for each error parameter, shape (N, 5)."""
+        """SI per file unit for each link error parameter, shape (N, 5)."""
         row = [self.angle_scale if k in ANGLE_KEYS else self.length_scale
                for k in ERROR_KEYS]
         return np.tile(row, (self.dof, 1))
+
+    def error_vector_scales(self) -> np.ndarray:
+        """SI per file unit for each entry of the full error vector, shape (5N + 12,)."""
+        frame = [self.length_scale] * 3 + [self.angle_scale] * 3
+        return np.concatenate([self.error_scales().ravel(), frame, frame])
+
+    def error_vector(self, errors=None) -> np.ndarray:
+        """
+        Return the full error vector (5N + 12,) of ``errors``: None, (N, 5) or (5N + 12,).
+
+        An (N, 5) array gets zero base and tool errors (see the module docstring).
+        """
+        out = np.zeros(self.error_count)
+        if errors is None:
+            return out
+        errors = np.asarray(errors, dtype=float)
+        if errors.shape == (self.dof, 5):
+            out[:5 * self.dof] = errors.ravel()
+        elif errors.shape == (self.error_count,):
+            out[:] = errors
+        else:
+            raise ValueError(f'errors must have shape ({self.dof}, 5) or '
+                             f'({self.error_count},), got {errors.shape}')
+        return out
+
+    def split_errors(self, errors) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(link errors (N, 5), base error (6,), tool error (6,)) of any error form."""
+        vector = self.error_vector(errors)
+        n = 5 * self.dof
+        return vector[:n].reshape(self.dof, 5), vector[n:n + 6], vector[n + 6:]
+
+    @property
+    def reach(self) -> float:
+        """Sum of |a| + |d| over the links plus the tool offset (m): the arm's length scale."""
+        tool = float(np.linalg.norm(self.tool.xyz)) if self.tool is not None else 0.0
+        return float(sum(abs(j.a) + abs(j.d) for j in self.joints)) + tool or 1.0
+
+    def joint_ranges(self) -> np.ndarray:
+        """
+        (low, high) of each joint value (SI), shape (N, 2): the workspace sampled.
+
+        A joint's ``limits`` where it has them; else revolute [-pi, pi), prismatic
+        [0, reach / 2].
+        """
+        out = np.empty((self.dof, 2))
+        for i, joint in enumerate(self.joints):
+            if joint.limits is not None:
+                out[i] = joint.limits
+            elif joint.revolute:
+                out[i] = (-math.pi, math.pi)
+            else:
+                out[i] = (0.0, self.reach / 2)
+        return out
+
+    def sample_configurations(self, samples: int, seed: int = 0) -> np.ndarray:
+        """Draw joint values (SI, (samples, N)) uniformly within :meth:`joint_ranges`."""
+        rng = np.random.default_rng(seed)
+        ranges = self.joint_ranges()
+        span = ranges[:, 1] - ranges[:, 0]
+        return ranges[:, 0] + span * rng.random((samples, self.dof))
 
     def joints_to_si(self, values: Sequence[float]) -> np.ndarray:
         """Joint values in file units -> SI, shape (..., N)."""
@@ -107,12 +280,28 @@ class RobotDescription:
 
     def structure(self) -> dict:
         """Describe what the derived model depends on, JSON-ready."""
+        def frame(f):
+            return None if f is None else {'xyz': list(f.xyz), 'rpy': list(f.rpy)}
+
         return {'joints': [{'type': j.type, 'theta': j.theta, 'd': j.d, 'a': j.a,
-                            'alpha': j.alpha, 'beta': j.beta} for j in self.joints]}
+                            'alpha': j.alpha, 'beta': j.beta,
+                            'limits': None if j.limits is None else list(j.limits)}
+                           for j in self.joints],
+                'base': frame(self.base), 'tool': frame(self.tool)}
 
     def to_yaml_dict(self) -> dict:
-        """Return the robot as a robot-file mapping in its own units (round-trips)."""
+        """
+        Return the robot as a robot-file mapping in its own units (round-trips).
+
+        Always classic DH (a modified-DH file comes back as its exact DH form).
+        """
         ls, an = self.length_scale, self.angle_scale
+        out = {'name': self.name,
+               'units': {'length': self.length_unit, 'angle': self.angle_unit}}
+        for key, frame in (('base', self.base), ('tool', self.tool)):
+            if frame is not None:
+                out[key] = {'xyz': [_clean(x / ls) for x in frame.xyz],
+                            'rpy': [_clean(x / an) for x in frame.rpy]}
         joints = []
         for j in self.joints:
             entry = {'name': j.name, 'type': j.type,
@@ -120,10 +309,50 @@ class RobotDescription:
                      'a': _clean(j.a / ls), 'alpha': _clean(j.alpha / an)}
             if j.beta:
                 entry['beta'] = _clean(j.beta / an)
+            if j.limits is not None:
+                scale = an if j.revolute else ls
+                entry['limits'] = [_clean(x / scale) for x in j.limits]
             joints.append(entry)
-        return {'name': self.name,
-                'units': {'length': self.length_unit, 'angle': self.angle_unit},
-                'joints': joints}
+        out['joints'] = joints
+        return out
+
+
+def error_parameter_names(robot: 'RobotDescription') -> list:
+    """
+    Names of the full error vector's entries, in order (see the module docstring).
+
+    theta1, d1, a1, alpha1, beta1, ..., betaN, base_x, base_y, base_z, base_rx,
+    base_ry, base_rz, tool_x, ..., tool_rz; the model's symbols are these with a D
+    in front (Dtheta1, Dbase_x).
+    """
+    return ([f'{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
+            + [f'{frame}_{key}' for frame in FRAMES for key in FRAME_ERROR_KEYS])
+
+
+def mdh_to_dh(joints: Sequence[Joint]) -> Tuple[Joint, ...]:
+    """
+    Convert a modified-DH (Craig) chain exactly into classic DH joints and a base.
+
+    Craig's A_i = Rot(x, alpha_{i-1}) Trans(a_{i-1}, 0, 0) Rot(z, theta_i)
+    Trans(0, 0, d_i), with row i holding (a_{i-1}, alpha_{i-1}, theta_i, d_i).
+    Regrouped, prod_i A_i = X_1 . prod_i [Z_i X_{i+1}] with Z_i = Rot(z, theta_i)
+    Trans(0, 0, d_i) and X_i = Trans(a, 0, 0) Rot(x, alpha) of row i (X_{N+1} = I):
+    classic DH link i keeps theta_i and d_i and takes a and alpha from row i + 1
+    (zero for the last link). Returns (DH joints, X_1 as a 4x4).
+    """
+    out = []
+    for i, joint in enumerate(joints):
+        following = joints[i + 1] if i + 1 < len(joints) else None
+        out.append(Joint(name=joint.name, type=joint.type, theta=joint.theta, d=joint.d,
+                         a=following.a if following else 0.0,
+                         alpha=following.alpha if following else 0.0,
+                         limits=joint.limits))
+    first = joints[0]
+    X = np.eye(4)
+    ca, sa = math.cos(first.alpha), math.sin(first.alpha)
+    X[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
+    X[0, 3] = first.a
+    return tuple(out), X
 
 
 def _clean(value: float) -> float:
@@ -211,10 +440,56 @@ def _joint(path: str, index: int, entry, length_scale: float, angle_scale: float
             raise _fail(path, where, f'{key}: missing')
         scale = angle_scale if key in ANGLE_KEYS else length_scale
         values[key] = _number(path, where, key, entry[key]) * scale
-    return Joint(name=name, type=joint_type, **values)
+    limits = None
+    if entry.get('limits') is not None:
+        raw = entry['limits']
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise _fail(path, where, f'limits must be [lower, upper], got {raw!r}')
+        scale = angle_scale if joint_type == 'revolute' else length_scale
+        low, high = (_number(path, where, 'limits', x) * scale for x in raw)
+        if not low < high:
+            raise _fail(path, where, f'limits: lower {raw[0]!r} is not below upper '
+                        f'{raw[1]!r}')
+        limits = (low, high)
+    return Joint(name=name, type=joint_type, limits=limits, **values)
 
 
-def parse_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
+def _frame(path: str, key: str, data, length_scale: float, angle_scale: float) -> Frame:
+    """Read a base: or tool: mapping {xyz: [x, y, z], rpy: [roll, pitch, yaw]} (file units)."""
+    if not isinstance(data, dict):
+        raise _fail(path, key, 'must be a mapping like {xyz: [0, 0, 0], rpy: [0, 0, 0]}')
+    unknown = set(data) - {'xyz', 'rpy'}
+    if unknown:
+        raise _fail(path, key, f'unknown key {sorted(map(str, unknown))[0]!r} '
+                    '(expected xyz, rpy)')
+    values = []
+    for part, scale in (('xyz', length_scale), ('rpy', angle_scale)):
+        raw = data.get(part, [0, 0, 0])
+        if not isinstance(raw, list) or len(raw) != 3:
+            raise _fail(path, key, f'{part} must be a list of three numbers, got {raw!r}')
+        values.append(tuple(_number(path, key, part, x) * scale for x in raw))
+    return Frame(*values)
+
+
+def _frame_error(path: str, key: str, data, robot: 'RobotDescription') -> np.ndarray:
+    """Read a base_error: or tool_error: mapping {x, y, z, rx, ry, rz} (file units) -> SI."""
+    out = np.zeros(len(FRAME_ERROR_KEYS))
+    if data is None:
+        return out
+    if not isinstance(data, dict):
+        raise _fail(path, key, 'must be a mapping with keys from '
+                    + ', '.join(FRAME_ERROR_KEYS))
+    for name, value in data.items():
+        if name not in FRAME_ERROR_KEYS:
+            raise _fail(path, key, f'unknown key {name!r} '
+                        f'(expected {", ".join(FRAME_ERROR_KEYS)})')
+        k = FRAME_ERROR_KEYS.index(name)
+        scale = robot.length_scale if k < 3 else robot.angle_scale
+        out[k] = _number(path, key, name, value) * scale
+    return out
+
+
+def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
     """Validate error rows (file units) for ``robot``; return SI array (N, 5)."""
     if not isinstance(rows, list):
         raise _fail(path, 'errors', 'must be a list with one mapping per joint')
@@ -237,6 +512,25 @@ def parse_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
     return out * robot.error_scales()
 
 
+def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
+    """
+    Read the error keys of a mapping (``errors:``, ``base_error:``, ``tool_error:``), SI.
+
+    Returns the smallest form that holds them: the link errors (N, 5) when there is
+    no ``base_error:`` or ``tool_error:``, else the full vector (5N + 12,) (module
+    docstring). ``errors:`` may be missing when a frame error is given.
+    """
+    if 'errors' in data:
+        links = parse_link_errors(path, data['errors'], robot)
+    else:
+        links = np.zeros((robot.dof, 5))
+    if 'base_error' not in data and 'tool_error' not in data:
+        return links
+    return np.concatenate([links.ravel(), _frame_error(path, 'base_error',
+                                                       data.get('base_error'), robot),
+                           _frame_error(path, 'tool_error', data.get('tool_error'), robot)])
+
+
 def parse_robot(path: str, data) -> RobotDescription:
     """Validate a loaded robot mapping; ``path`` is used in messages only."""
     if not isinstance(data, dict):
@@ -250,19 +544,32 @@ def parse_robot(path: str, data) -> RobotDescription:
     if not isinstance(name, str) or not name:
         raise _fail(path, 'name', f'must be a non-empty string, got {name!r}')
     length_unit, angle_unit = _units(path, data.get('units'))
+    length_scale, angle_scale = LENGTH_UNITS[length_unit], ANGLE_UNITS[angle_unit]
+    convention = data.get('convention', 'dh')
+    if convention not in CONVENTIONS:
+        raise _fail(path, 'convention', f'unknown convention {convention!r} '
+                    '(expected dh or mdh)')
     joints_data = data.get('joints')
     if not isinstance(joints_data, list) or not joints_data:
         raise _fail(path, 'joints', 'must be a non-empty list, one entry per joint')
     names: set = set()
-    joints = tuple(_joint(path, i, entry, LENGTH_UNITS[length_unit],
-                          ANGLE_UNITS[angle_unit], names)
+    joints = tuple(_joint(path, i, entry, length_scale, angle_scale, names)
                    for i, entry in enumerate(joints_data))
+    frames = {key: _frame(path, key, data[key], length_scale, angle_scale)
+              if data.get(key) is not None else None for key in FRAMES}
+    if convention == 'mdh':
+        for i, joint in enumerate(joints):
+            if joint.beta:
+                raise _fail(path, f'joint {i + 1} ({joint.name})',
+                            'beta: not used with convention mdh')
+        joints, first = mdh_to_dh(joints)
+        base = frames['base'].matrix() if frames['base'] is not None else np.eye(4)
+        frames['base'] = Frame.from_matrix(base @ first)
     robot = RobotDescription(name=name, joints=joints, length_unit=length_unit,
-                             angle_unit=angle_unit, source=path)
-    if 'errors' in data:
-        errors = parse_errors(path, data['errors'], robot)
-        robot = RobotDescription(name=name, joints=joints, length_unit=length_unit,
-                                 angle_unit=angle_unit, source=path, errors=errors)
+                             angle_unit=angle_unit, source=path, base=frames['base'],
+                             tool=frames['tool'])
+    if any(key in data for key in ('errors', 'base_error', 'tool_error')):
+        robot = replace(robot, errors=parse_errors(path, data, robot))
     return robot
 
 
@@ -272,29 +579,43 @@ def load_robot(path: str) -> RobotDescription:
 
 
 def load_errors(path: str, robot: RobotDescription) -> np.ndarray:
-    """Read an error-parameter YAML (``errors:`` list in ``robot``'s units) -> SI (N, 5)."""
+    """
+    Read an error-parameter YAML (``robot``'s units) -> SI errors (see parse_errors).
+
+    Keys: ``errors:`` (one mapping per joint, keys theta d a alpha beta),
+    ``base_error:`` and ``tool_error:`` ({x, y, z, rx, ry, rz}); at least one of them.
+    The result is (N, 5) for a file with link errors only, else (5N + 12,).
+    """
     data = _read_yaml(path, 'error-parameter')
-    if not isinstance(data, dict) or 'errors' not in data:
-        raise _fail(path, '', 'must be a mapping with an errors: list')
-    unknown = set(data) - {'errors', 'name', 'robot', 'units'}
+    keys = ('errors', 'base_error', 'tool_error')
+    if not isinstance(data, dict) or not any(k in data for k in keys):
+        raise _fail(path, '', 'must be a mapping with an errors: list '
+                    '(and/or base_error:, tool_error:)')
+    unknown = set(data) - _ERROR_FILE_KEYS
     if unknown:
         raise _fail(path, '', f'unknown key {sorted(map(str, unknown))[0]!r} '
-                    '(expected errors)')
+                    '(expected errors, base_error, tool_error)')
     robot_units = (robot.length_unit, robot.angle_unit)
     if 'units' in data and _units(path, data['units']) != robot_units:
         raise _fail(path, 'units', "differ from the robot file's "
                     f'({robot.length_unit}, {robot.angle_unit}); errors are '
                     "written in the robot file's units")
-    return parse_errors(path, data['errors'], robot)
+    return parse_errors(path, data, robot)
 
 
 def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
-    """SI errors (N, 5) -> an error-file mapping in the robot's units."""
-    values = np.asarray(errors, dtype=float) / robot.error_scales()
+    """SI errors ((N, 5) or (5N + 12,)) -> an error-file mapping in the robot's units."""
+    vector = robot.error_vector(errors) / robot.error_vector_scales()
+    links, base, tool = robot.split_errors(vector)
     rows = []
-    for row in values:
+    for row in links:
         rows.append({k: float(f'{v:.12g}') for k, v in zip(ERROR_KEYS, row) if v != 0})
-    return {'errors': rows}
+    out = {'errors': rows}
+    for key, values in (('base_error', base), ('tool_error', tool)):
+        if np.any(values != 0):
+            out[key] = {k: float(f'{v:.12g}') for k, v in zip(FRAME_ERROR_KEYS, values)
+                        if v != 0}
+    return out
 
 
 def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:

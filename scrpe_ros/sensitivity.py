@@ -21,7 +21,7 @@ import numpy as np
 from .compiled import CompiledModel
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
-from .robot import RobotDescription
+from .robot import ANGLE_KEYS, ERROR_KEYS, RobotDescription
 
 
 @dataclass
@@ -53,14 +53,29 @@ def parse_sweep(text: str, robot: RobotDescription) -> Tuple[str, float, float]:
     return name, bounds[0], bounds[1]
 
 
+def is_angle(robot: RobotDescription, name: str) -> bool:
+    """Tell whether error parameter ``name`` is an angle (else a length)."""
+    index = parameter_index(name, robot)
+    if index < 5 * robot.dof:
+        return ERROR_KEYS[index % 5] in ANGLE_KEYS
+    return (index - 5 * robot.dof) % 6 >= 3
+
+
 def nominal_value(robot: RobotDescription, name: str, q) -> float:
     """
     Nominal value (SI) of the DH parameter an error belongs to, at joint values q.
 
     theta of a revolute joint (d of a prismatic one) is the full DH variable,
-    q_i + offset, as in the paper's Dtheta2/theta2.
+    q_i + offset, as in the paper's Dtheta2/theta2. A base or tool error belongs to
+    the frame's xyz or rpy entry (zero where the file has no such frame).
     """
     index = parameter_index(name, robot)
+    if index >= 5 * robot.dof:
+        frame_number, key = divmod(index - 5 * robot.dof, 6)
+        frame = (robot.base, robot.tool)[frame_number]
+        if frame is None:
+            return 0.0
+        return float((frame.xyz + frame.rpy)[key])
     joint_number, key = divmod(index, 5)
     joint = robot.joints[joint_number]
     value = joint.parameters()[key]
@@ -77,8 +92,8 @@ def sweep(compiled: CompiledModel, q, errors, name: str, values) -> Sweep:
     position = np.empty(values.shape)
     orientation = np.empty(values.shape)
     for k, value in enumerate(values):
-        e = np.array(errors, dtype=float)
-        e.flat[index] = value
+        e = robot.error_vector(errors)
+        e[index] = value
         result = compiled.evaluate(q, e)
         position[k] = result.position_error
         orientation[k] = result.orientation_error
@@ -99,8 +114,13 @@ class Contribution:
 
 def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
                             errors, Q) -> List[Contribution]:
-    """Each parameter's RMS |J_k| |error_k| over configurations Q, largest first."""
-    errors = np.asarray(errors, dtype=float)
+    """
+    Each parameter's RMS |J_k| |error_k| over configurations Q, largest first.
+
+    All 5N + 12 parameters (links, base, tool) are ranked; ``errors`` in either
+    form of :mod:`scrpe_ros.robot`.
+    """
+    errors = compiled.robot.error_vector(errors)
     T, dT = compiled.pose_and_delta(Q, errors)
     J = pose_jacobian(T + dT, jacobian.derivatives(Q, errors))
     flat = np.abs(errors.ravel())
@@ -113,5 +133,5 @@ def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
 
 
 def unit_errors(robot: RobotDescription) -> np.ndarray:
-    """One robot-file unit of every error parameter, SI (N, 5)."""
-    return robot.error_scales().copy()
+    """One robot-file unit of every error parameter, SI, the full vector (5N + 12,)."""
+    return robot.error_vector_scales()

@@ -31,8 +31,7 @@ from typing import Dict
 import numpy as np
 
 from .compiled import CompiledModel
-from .identification import IdentificationResult, Identifier, Measurements, \
-    random_configurations
+from .identification import IdentificationResult, Identifier, Measurements
 from .jacobians import CompiledJacobian
 from .kinematics import exact_pose
 from .robot import Joint, RobotDescription
@@ -134,11 +133,11 @@ def fit_small_errors(compiled: CompiledModel, jacobian: CompiledJacobian,
     if calibrated.dof != nominal.dof:
         raise ValueError(f'{calibrated.name} has {calibrated.dof} joints, '
                          f'{nominal.name} {nominal.dof}')
-    Q = random_configurations(nominal, samples, seed)
+    Q = nominal.sample_configurations(samples, seed)
     poses = exact_pose(calibrated, Q)
     data = Measurements(q=Q, position=poses[:, :3, 3], rotation=poses[:, :3, :3])
     result = Identifier(compiled, jacobian, data).fit('hayati5')
-    Qv = random_configurations(nominal, samples, seed + 1)
+    Qv = nominal.sample_configurations(samples, seed + 1)
     truth = exact_pose(calibrated, Qv)
     check = Identifier(compiled, jacobian, Measurements(
         q=Qv, position=truth[:, :3, 3], rotation=truth[:, :3, :3]))

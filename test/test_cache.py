@@ -8,7 +8,7 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros import cache, pipeline
-from scrpe_ros.compiled import evaluate_exact
+from scrpe_ros.compiled import evaluate_exact, model_names
 from scrpe_ros.robot import load_robot
 from scrpe_ros.symbolic import storage
 import scrpe_ros.symbolic.build
@@ -192,17 +192,32 @@ def test_tampered_second_order_term_is_caught(planar, tmp_path):
     """A change that only moves dT(2) (a product of two errors) is seen too."""
     path = stored(planar, tmp_path, 2)
 
-    errors = {f'D{k}{i}' for i in (1, 2, 3) for k in ('theta', 'd', 'a', 'alpha', 'beta')}
+    errors = set(model_names(planar)[1])
+    degrees = {}
 
-    def error_factors(tree):
-        if tree[0] == 's' and tree[1] in errors:
-            return 1
-        if tree[0] == '^' and tree[1][0] == 's' and tree[1][1] in errors:
-            return tree[2]
-        return 0
+    def degree(tree):
+        """Degree of a tree in the errors (temporaries count as what they stand for)."""
+        kind = tree[0]
+        if kind == 's':
+            return 1 if tree[1] in errors else degrees.get(tree[1], 0)
+        if kind == 'n':
+            return 0
+        if kind == '+':
+            return max(degree(arg) for arg in tree[1:])
+        if kind == '*':
+            return sum(degree(arg) for arg in tree[1:])
+        if kind == '^':
+            return degree(tree[1]) * tree[2]
+        return 0 if degree(tree[1]) == 0 else 99
+
+    def rounding_noise(tree):
+        # CSE leaves products such as 4.8e-18 * Dtheta1^2: tampering them moves nothing.
+        return any(arg[0] == 'n' and abs(arg[1]) < 1e-12 for arg in tree[1:])
 
     def find(tree):
-        if tree[0] == '*' and sum(error_factors(arg) for arg in tree[1:]) == 2:
+        """Scale the first product of two factors linear in the errors."""
+        if (tree[0] == '*' and sorted(degree(arg) for arg in tree[1:])[-2:] == [1, 1]
+                and degree(tree) == 2 and not rounding_noise(tree)):
             tree.insert(1, ['n', 1.01])
             return True
         return tree[0] not in ('s', 'n') and any(
@@ -210,7 +225,11 @@ def test_tampered_second_order_term_is_caught(planar, tmp_path):
 
     def tamper(entry):
         tape = entry['payload']['tape']
-        if not any(find(tree) for tree in [t for _, t in tape['temps']] + tape['outputs']):
+        for name, tree in tape['temps']:
+            if find(tree):
+                return
+            degrees[name] = degree(tree)
+        if not any(find(tree) for tree in tape['outputs']):
             raise AssertionError('no product of two errors on the tape')
 
     rewrite(path, tamper)

@@ -7,7 +7,6 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.identification import random_configurations
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_errors, load_robot
 
@@ -96,7 +95,7 @@ def test_workspace_contributions_equal_single_error_kinematics(tmp_path, capsys)
     rows = read_csv(open(csv_path).read())
     robot = load_robot(robot_path('puma600'))
     errors = load_errors(errors_path('puma600'), robot)
-    q = random_configurations(robot, 200, 0)
+    q = robot.sample_configurations(200, 0)
     names = [f'{k}{i}' for i in range(1, 7) for k in ('theta', 'd', 'a', 'alpha', 'beta')]
     nominal = exact_pose(robot, q)[:, :3, 3]
     values = [float(r['position_rms']) for r in rows]

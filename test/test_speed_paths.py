@@ -127,7 +127,7 @@ def test_renamed_tape_computes_the_same_outputs():
     plain = compile_functions({'f': python_source(tape, 'f', prologue + [
         f'{name} = e[{k}]' for k, name in enumerate(model.error_names)])})['f']
     ours = model.raw(q[0].tolist(), errors)
-    theirs = plain(q[0].tolist(), errors.ravel().tolist())
+    theirs = plain(q[0].tolist(), r.error_vector(errors).tolist())
     assert np.abs(np.array(ours[0] + ours[1]) - np.array(theirs)).max() < 1e-15
 
 

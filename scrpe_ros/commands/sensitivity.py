@@ -19,10 +19,8 @@ import numpy as np
 
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args, write_output
-from ..identification import random_configurations
 from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import ANGLE_KEYS
-from ..sensitivity import nominal_value, parse_sweep, sweep, unit_errors, \
+from ..sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
 
 
@@ -75,8 +73,7 @@ def _pyplot():
 
 
 def _unit(robot, name: str) -> str:
-    return robot.angle_unit if name.rstrip('0123456789') in ANGLE_KEYS \
-        else robot.length_unit
+    return robot.angle_unit if is_angle(robot, name) else robot.length_unit
 
 
 def run_sweeps(args, robot, compiled, errors) -> str:
@@ -139,7 +136,7 @@ def run_workspace(args, robot, compiled, errors) -> str:
         errors = unit_errors(robot)
     elif not np.any(errors):
         raise ValueError('all error parameters are zero: give --errors or --per-unit')
-    Q = random_configurations(robot, args.samples, args.seed)
+    Q = robot.sample_configurations(args.samples, args.seed)
     jacobian = load_error_jacobian(robot, args.order)
     ranked = workspace_contributions(compiled, jacobian, errors, Q)
     scales = dict(zip((c.parameter for c in ranked), [

@@ -10,7 +10,7 @@ import symengine as se
 
 from .motion import derive_motion_outputs
 from .tapes import build_tape
-from ..compiled import CompiledModel
+from ..compiled import CompiledModel, model_names
 from ..jacobians import CompiledJacobian, VARIABLES
 from ..robot import RobotDescription
 
@@ -20,12 +20,14 @@ def build_model_from_expressions(model) -> CompiledModel:
     Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers).
 
     For a model derived by hand or printed at some level; the pipeline uses
-    :func:`build_compiled_model`, and the tests check that the two agree.
+    :func:`build_compiled_model`, and the tests check that the two agree. The tape
+    takes the full error vector; a model printed without frame errors (a robot file
+    without base or tool) does not depend on them.
     """
     outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
     outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
     joint_names = [s.name for s in model.joint_symbols]
-    error_names = [s.name for s in model.flat_errors]
+    error_names = model_names(model.robot)[1]
     tape = build_tape(outputs, joint_names + error_names, model.numeric_subs())
     return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
 

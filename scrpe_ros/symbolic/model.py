@@ -13,6 +13,14 @@ Symbols
     Non-zero constant lengths stay symbols; zero lengths vanish.
 ``Dtheta{i} Dd{i} Da{i} Dalpha{i} Dbeta{i}``
     The five small error parameters of link i.
+``base_x base_y base_z``, ``tool_x tool_y tool_z``
+    The non-zero translations of the base and tool transforms (their rotations are
+    numbers, exact for multiples of 15 deg).
+``Dbase_x Dbase_y Dbase_z Dbase_rx Dbase_ry Dbase_rz``, ``Dtool_x ... Dtool_rz``
+    The small displacement of the base and of the tool, each in its own frame:
+    base . D(e) with D = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx) (:mod:`scrpe_ros.robot`).
+    The printed model has them when the robot file has a ``base:`` or a ``tool:``;
+    the compiled model (:mod:`scrpe_ros.symbolic.motion`) always has them.
 
 Structure
 ---------
@@ -26,7 +34,10 @@ premultiplied by 0T_N (Eq. 14), need no inverse:
     dT(2) = sum_i 0T_i deltaA_i(2) iT_N + sum_{i<j} 0T_i deltaA_i(1) iT_j deltaA_j(1) jT_N
 
 so every term is a product of partial chains iT_j (Eq. 3), each short and, at the
-default level, in compound-angle form. :func:`scrpe_ros.symbolic.motion.derive_motion_outputs`
+default level, in compound-angle form. With a base B and a tool E the chain is
+B A_1 ... A_N E, and the base and the tool are two more members of it, each with its
+differential transform deltaB = D(e_base) - I, deltaE = D(e_tool) - I to second
+order (:func:`frame_differentials`). :func:`scrpe_ros.symbolic.motion.derive_motion_outputs`
 gives the same model in differential-motion form for the compiled evaluation.
 
 Speed: at the default 'fast' level the products are formed and expanded in SymEngine
@@ -45,7 +56,7 @@ import sympy as sp
 from sympy.simplify.fu import TR10i
 
 from .trig import concise_entries
-from ..robot import ERROR_KEYS, RobotDescription
+from ..robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, RobotDescription
 
 #: Simplification levels: none (raw structured products), fast (expanded, grouped by
 #: error monomial, compound angles: the paper's concise form), full (trigsimp of every
@@ -122,6 +133,70 @@ def differential_transforms(a, alpha, beta, errors: Sequence[sp.Symbol]
                  for M in (first, second))
 
 
+def frame_transform(x, y, z, roll, pitch, yaw) -> sp.Matrix:
+    """Trans(x, y, z) Rz(yaw) Ry(pitch) Rx(roll), the robot file's base/tool form."""
+    def rotation(axis, angle):
+        c, s_ = sp.cos(angle), sp.sin(angle)
+        return {'x': sp.Matrix([[1, 0, 0], [0, c, -s_], [0, s_, c]]),
+                'y': sp.Matrix([[c, 0, s_], [0, 1, 0], [-s_, 0, c]]),
+                'z': sp.Matrix([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])}[axis]
+
+    out = sp.eye(4)
+    out[:3, :3] = rotation('z', yaw) * rotation('y', pitch) * rotation('x', roll)
+    out[:3, 3] = sp.Matrix([x, y, z])
+    return out
+
+
+def frame_error_symbols() -> Tuple[sp.Symbol, ...]:
+    """Dbase_x ... Dbase_rz, Dtool_x ... Dtool_rz: the 12 frame errors, in vector order."""
+    return tuple(sp.Symbol(f'D{frame}_{key}') for frame in FRAMES for key in FRAME_ERROR_KEYS)
+
+
+def frame_differentials(errors: Sequence[sp.Symbol]) -> Tuple[sp.Matrix, sp.Matrix]:
+    """
+    First- and second-order parts of D(e) - I for one frame's six errors.
+
+    D(x, y, z, rx, ry, rz) = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx), expanded at e = 0:
+    the frame's counterpart of deltaA(1), deltaA(2) (Eqs. 10-12).
+    """
+    D = frame_transform(*errors)
+    zero = dict.fromkeys(errors, 0)
+    first = sp.zeros(4)
+    second = sp.zeros(4)
+    for k, ek in enumerate(errors):
+        dk = D.diff(ek)
+        first += dk.subs(zero) * ek
+        for eh in errors:
+            second += dk.diff(eh).subs(zero) * (ek * eh / 2)
+    return first.expand(), second.expand()
+
+
+def robot_frames(robot: RobotDescription):
+    """
+    Return the base and tool of ``robot`` as SymPy 4x4s (identity where there is none).
+
+    Non-zero translations are the symbols base_x ... tool_z (SI values returned in
+    ``lengths``); rotations are numbers, exact for multiples of 15 deg. Returns
+    (base, tool, lengths).
+    """
+    lengths: Dict[sp.Symbol, float] = {}
+    matrices = []
+    for key, frame in (('base', robot.base), ('tool', robot.tool)):
+        if frame is None:
+            matrices.append(sp.eye(4))
+            continue
+        xyz = []
+        for axis, value in zip('xyz', frame.xyz):
+            if value == 0:
+                xyz.append(sp.Integer(0))
+                continue
+            symbol = sp.Symbol(f'{key}_{axis}', real=True)
+            lengths[symbol] = value
+            xyz.append(symbol)
+        matrices.append(frame_transform(*xyz, *(exact_angle(a) for a in frame.rpy)))
+    return matrices[0], matrices[1], lengths
+
+
 def _concise_trig(expr: sp.Expr) -> sp.Expr:
     """Cheap compound-angle form: c1*c2 - s1*s2 -> cos(theta1 + theta2)."""
     expr = sp.expand(expr)
@@ -153,14 +228,16 @@ def simplify_entry(expr: sp.Expr, errors: Sequence[sp.Symbol], level: str) -> sp
     return sp.Add(*out)
 
 
-def symengine_chain(order: int, joint_symbols, nominal, deltas):
+def symengine_chain(order: int, joint_symbols, nominal, deltas, frames=None):
     """
     Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
 
     The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
     summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
     ``_s{i}`` (i from 0), the partial chains iT_j multiplied out (what the 'fast' level
-    combines into compound angles).
+    combines into compound angles). ``frames``, if given, is ((B, deltaB), (E, deltaE)):
+    the base and the tool, two more members of the chain with their own differential
+    transforms.
     """
     raw_A = []
     for i, m in enumerate(nominal):
@@ -174,6 +251,11 @@ def symengine_chain(order: int, joint_symbols, nominal, deltas):
         raw = se.DenseMatrix(raw).subs({se.cos(se.Symbol('_t')): ct,
                                         se.sin(se.Symbol('_t')): st})
         raw_A.append(raw)
+    deltas = list(deltas)
+    if frames is not None:
+        (base, base_delta), (tool, tool_delta) = frames
+        raw_A = [se.DenseMatrix(base.tolist())] + raw_A + [se.DenseMatrix(tool.tolist())]
+        deltas = [base_delta] + deltas + [tool_delta]
     D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
     n = len(raw_A)
     between = [[None] * (n + 1) for _ in range(n + 1)]
@@ -198,10 +280,11 @@ def symengine_chain(order: int, joint_symbols, nominal, deltas):
     return matrices
 
 
-def _derive_fast(order, joint_symbols, error_symbols, nominal, deltas, lengths):
+def _derive_fast(order, joint_symbols, error_symbols, nominal, deltas, lengths,
+                 frames=None, frame_errors=()):
     """0T_N, dT(1), dT(2) at the 'fast' level: SymEngine products, then combined."""
-    matrices = symengine_chain(order, joint_symbols, nominal, deltas)
-    flat = [s for row in error_symbols for s in row]
+    matrices = symengine_chain(order, joint_symbols, nominal, deltas, frames)
+    flat = [s for row in error_symbols for s in row] + list(frame_errors)
     symbols = list(joint_symbols) + list(lengths)
     out = [sp.Matrix(4, 4, concise_entries(list(M), joint_symbols, flat, symbols))
            for M in matrices]
@@ -214,7 +297,9 @@ class ErrorModel:
     The derived symbolic model of one robot (see the module docstring).
 
     Matrices are 4x4 SymPy matrices; ``dT`` is dT(1) (+ dT(2) for order 2), the
-    change of 0T_N in base coordinates, columns [dn do da dp].
+    change of 0T_N in base coordinates, columns [dn do da dp]. With frames (the robot
+    file has a base or a tool) ``T0N`` is base . A_1 ... A_N . tool and dT includes
+    the frame errors ``frame_error_symbols`` (else that tuple is empty).
     """
 
     robot: RobotDescription
@@ -228,6 +313,7 @@ class ErrorModel:
     dT1: sp.Matrix
     dT2: Optional[sp.Matrix] = None
     delta_A: List[Tuple[sp.Matrix, sp.Matrix]] = field(default_factory=list, repr=False)
+    frame_error_symbols: Tuple[sp.Symbol, ...] = ()
 
     @property
     def dT(self) -> sp.Matrix:
@@ -235,7 +321,8 @@ class ErrorModel:
 
     @property
     def flat_errors(self) -> Tuple[sp.Symbol, ...]:
-        return tuple(s for row in self.error_symbols for s in row)
+        """Return the error symbols in error-vector order: links, then base and tool (if any)."""
+        return tuple(s for row in self.error_symbols for s in row) + self.frame_error_symbols
 
     def iTN(self, i: int) -> sp.Matrix:
         """iT_N = A_{i+1} ... A_N (Eq. 3), i = 0..N (NT_N = I)."""
@@ -279,7 +366,12 @@ def robot_symbols(robot: RobotDescription):
 
 def derive_error_model(robot: RobotDescription, order: int = 2,
                        simplify: str = DEFAULT_SIMPLIFY) -> ErrorModel:
-    """Derive A_i, 0T_N and dT of ``robot`` to first or second order (Eqs. 4-16)."""
+    """
+    Derive A_i, 0T_N and dT of ``robot`` to first or second order (Eqs. 4-16).
+
+    With a base or a tool in the robot file, the chain is base . A_1 ... A_N . tool
+    and the 12 frame errors are in the model (see the module docstring).
+    """
     if order not in (1, 2):
         raise ValueError(f'order must be 1 or 2, got {order!r}')
     if simplify not in SIMPLIFY_LEVELS:
@@ -287,28 +379,39 @@ def derive_error_model(robot: RobotDescription, order: int = 2,
                          f'got {simplify!r}')
     joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
     A = [link_transform(*m) for m in nominal]
-    n = len(A)
+    deltas = [differential_transforms(m[2], m[3], m[4], errs)
+              for m, errs in zip(nominal, error_symbols)]
+    frame_errors: Tuple[sp.Symbol, ...] = ()
+    frames = None
+    if robot.has_frames:
+        base, tool, frame_lengths = robot_frames(robot)
+        lengths.update(frame_lengths)
+        frame_errors = frame_error_symbols()
+        frames = ((base, frame_differentials(frame_errors[:6])),
+                  (tool, frame_differentials(frame_errors[6:])))
+    common = {'robot': robot, 'order': order, 'simplify': simplify,
+              'joint_symbols': joint_symbols, 'error_symbols': error_symbols,
+              'length_values': lengths, 'A': A, 'delta_A': deltas,
+              'frame_error_symbols': frame_errors}
     if simplify == 'fast':
-        deltas = [differential_transforms(m[2], m[3], m[4], errs)
-                  for m, errs in zip(nominal, error_symbols)]
         T0N, dT1, dT2 = _derive_fast(order, joint_symbols, error_symbols, nominal, deltas,
-                                     lengths)
-        return ErrorModel(robot=robot, order=order, simplify=simplify,
-                          joint_symbols=joint_symbols, error_symbols=error_symbols,
-                          length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
-                          delta_A=deltas)
+                                     lengths, frames, frame_errors)
+        return ErrorModel(T0N=T0N, dT1=dT1, dT2=dT2, **common)
+    chain, chain_deltas = list(A), list(deltas)
+    if frames is not None:
+        chain = [frames[0][0]] + chain + [frames[1][0]]
+        chain_deltas = [frames[0][1]] + chain_deltas + [frames[1][1]]
+    n = len(chain)
     # between[i][j] = iT_j = A_{i+1} ... A_j (Eq. 3), kept in compound-angle form.
     between = [[None] * (n + 1) for _ in range(n + 1)]
     for i in range(n + 1):
         T = sp.eye(4)
         between[i][i] = T
         for j in range(i + 1, n + 1):
-            T = (T * A[j - 1]).applyfunc(_concise_trig)
+            T = (T * chain[j - 1]).applyfunc(_concise_trig)
             between[i][j] = T
-    deltas = [differential_transforms(m[2], m[3], m[4], errs)
-              for m, errs in zip(nominal, error_symbols)]
     T0N = between[0][n]
-    flat = [s for row in error_symbols for s in row]
+    flat = [s for row in error_symbols for s in row] + list(frame_errors)
 
     def entry(e):
         return simplify_entry(e, flat, simplify)
@@ -316,19 +419,16 @@ def derive_error_model(robot: RobotDescription, order: int = 2,
     # Eq. 15 premultiplied by 0T_N: 0T_N (iT_N)^-1 deltaA_i iT_N = 0T_i deltaA_i iT_N.
     dT1 = sp.zeros(4)
     for i in range(1, n + 1):
-        dT1 += between[0][i] * deltas[i - 1][0] * between[i][n]
+        dT1 += between[0][i] * chain_deltas[i - 1][0] * between[i][n]
     dT1 = dT1.applyfunc(entry)
     dT2 = None
     if order == 2:
         # Eq. 16 premultiplied by 0T_N.
         dT2 = sp.zeros(4)
         for i in range(1, n + 1):
-            left = between[0][i] * deltas[i - 1][0]
-            dT2 += between[0][i] * deltas[i - 1][1] * between[i][n]
+            left = between[0][i] * chain_deltas[i - 1][0]
+            dT2 += between[0][i] * chain_deltas[i - 1][1] * between[i][n]
             for j in range(i + 1, n + 1):
-                dT2 += left * between[i][j] * deltas[j - 1][0] * between[j][n]
+                dT2 += left * between[i][j] * chain_deltas[j - 1][0] * between[j][n]
         dT2 = dT2.applyfunc(entry)
-    return ErrorModel(robot=robot, order=order, simplify=simplify,
-                      joint_symbols=joint_symbols, error_symbols=error_symbols,
-                      length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
-                      delta_A=deltas)
+    return ErrorModel(T0N=T0N, dT1=dT1, dT2=dT2, **common)

@@ -9,7 +9,8 @@ that it equals :func:`scrpe_ros.symbolic.model.derive_error_model`.
 import symengine as se
 import sympy as sp
 
-from .model import differential_transforms, link_transform, robot_symbols
+from .model import (differential_transforms, frame_differentials, frame_error_symbols,
+                    frame_transform, link_transform, robot_symbols)
 from ..robot import RobotDescription
 
 
@@ -36,35 +37,62 @@ def link_twists(a, alpha, beta, errors):
     deltaA(1) is again a differential motion (a twist), which the second-order sum
     carries as six numbers instead of a 4x4 matrix.
     """
-    first, second = (se.DenseMatrix(M.tolist())
-                     for M in differential_transforms(a, alpha, beta, errors))
+    return _twists(differential_transforms(a, alpha, beta, errors))
+
+
+def _twists(differentials):
+    """(X1, X2) of a (first, second) pair of differential transforms (see link_twists)."""
+    first, second = (se.DenseMatrix(M.tolist()) for M in differentials)
     return _vee(first), _vee((second - first * first / 2).expand())
+
+
+def _frame(frame):
+    """Return a robot Frame's (or None's) rotation (SymEngine 3x3) and translation (SI)."""
+    if frame is None:
+        return se.eye(3), [se.Integer(0)] * 3
+    T = frame_transform(*(sp.Float(x, 17) for x in frame.xyz),
+                        *(sp.Float(x, 17) for x in frame.rpy))
+    return (se.DenseMatrix(T[:3, :3].tolist()),
+            [se.sympify(T[r, 3]) for r in range(3)])
+
+
+def _accumulate(order, S, K, X1, X2):
+    """Add one member's twists to the carried sums S and K (Eq. 16's cross terms in K)."""
+    if order == 2:
+        half_w = [x / 2 for x in X1[:3]]
+        half_v = [x / 2 for x in X1[3:]]
+        bracket = _cross(S[:3], half_w) + [x + y for x, y in zip(
+            _cross(S[:3], half_v), _cross(S[3:], half_w))]
+        K = [K[k] + X2[k] + bracket[k] for k in range(6)]
+    return [S[k] + X1[k] for k in range(6)], K
 
 
 def derive_motion_outputs(robot: RobotDescription, order: int):
     """
     Return the expressions the compiled model is printed from, lengths in SI.
 
-    The top three rows of 0T_N, then of dT, as SymEngine expressions over the joint
-    variables (``theta{i}``/``d{i}``) and the errors, derived from the per-link
-    deltaA_i (Eqs. 10-12) in differential-motion (adjoint) form: with
-    X_i = (iT_N)^-1 deltaA_i iT_N the per-link terms of Eqs. 15 and 16 carried into the
-    tool frame link by link,
+    The top three rows of T = base 0T_N tool, then of dT, as SymEngine expressions
+    over the joint variables (``theta{i}``/``d{i}``) and the 5N + 12 errors (links,
+    then base and tool: ``Dbase_x`` ... ``Dtool_rz``), derived from the per-link
+    deltaA_i (Eqs. 10-12) and the frames' D(e) - I
+    (:func:`scrpe_ros.symbolic.model.frame_differentials`) in differential-motion
+    (adjoint) form: with X_i = (iT)^-1 deltaA_i iT the terms of Eqs. 15 and 16
+    carried into the tool frame member by member (base, links, tool),
 
         deltaT(1) + deltaT(2) = hat(S + K) + hat(S)^2 / 2,   S = sum_i X1_i,
         K = sum_i X2_i + 1/2 sum_{i<j} [X1_i, X1_j],
 
-    and dT = 0T_N deltaT (Eq. 14). The same model as :func:`derive_error_model`
+    and dT = T deltaT (Eq. 14). The same model as :func:`derive_error_model`
     (the tests compare them); common-subexpression elimination turns it into a
     short program. Returns (outputs, joint names, error names).
     """
     joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
+    frame_errors = frame_error_symbols()
     values = {s: sp.Float(v, 17) for s, v in lengths.items()}
     zero = se.Integer(0)
-    R = se.eye(3)
-    p = [zero] * 3
-    S = [zero] * 6
-    K = [zero] * 6
+    R, p = _frame(robot.base)
+    S, K = _accumulate(order, [zero] * 6, [zero] * 6,
+                       *_twists(frame_differentials(frame_errors[:6])))
     for m, errs in zip(nominal, error_symbols):
         theta, d, a, alpha, beta = (se.sympify(sp.sympify(x).xreplace(values))
                                     for x in m)
@@ -82,16 +110,24 @@ def derive_motion_outputs(robot: RobotDescription, order: int):
             arm = _cross([a, zero, d], w)
             return _rotate(C.T, w) + _rotate(C.T, [v[k] - arm[k] for k in range(3)])
 
-        X1, X2 = link_twists(a, m[3], m[4], errs)
         S = to_link(S)
         if order == 2:
             K = to_link(K)
-            half_w = [x / 2 for x in X1[:3]]
-            half_v = [x / 2 for x in X1[3:]]
-            bracket = _cross(S[:3], half_w) + [x + y for x, y in zip(
-                _cross(S[:3], half_v), _cross(S[3:], half_w))]
-            K = [K[k] + X2[k] + bracket[k] for k in range(6)]
-        S = [S[k] + X1[k] for k in range(6)]
+        S, K = _accumulate(order, S, K, *link_twists(a, m[3], m[4], errs))
+    tool_R, tool_p = _frame(robot.tool)
+
+    def to_tool(twist):
+        """Ad(E^-1) of a twist in the flange frame: (R^T w, R^T (v - p x w))."""
+        arm = _cross(tool_p, twist[:3])
+        return (_rotate(tool_R.T, twist[:3])
+                + _rotate(tool_R.T, [twist[3 + k] - arm[k] for k in range(3)]))
+
+    p = [p[r] + sum((R[r, c] * tool_p[c] for c in range(3)), zero) for r in range(3)]
+    R = R * tool_R
+    S = to_tool(S)
+    if order == 2:
+        K = to_tool(K)
+    S, K = _accumulate(order, S, K, *_twists(frame_differentials(frame_errors[6:])))
     w, v = S[:3], S[3:]
     if order == 2:
         spin = [w[k] + K[k] for k in range(3)]
@@ -111,4 +147,4 @@ def derive_motion_outputs(robot: RobotDescription, order: int):
     outputs = [x for r in range(3) for x in [R[r, 0], R[r, 1], R[r, 2], p[r]]]
     outputs += [x for r in range(3) for x in [dR[r, 0], dR[r, 1], dR[r, 2], dp[r]]]
     return (outputs, [s.name for s in joint_symbols],
-            [s.name for row in error_symbols for s in row])
+            [s.name for row in error_symbols for s in row] + [s.name for s in frame_errors])

@@ -12,7 +12,7 @@ from typing import Dict
 import numpy as np
 import sympy as sp
 
-from .model import ErrorModel, robot_symbols
+from .model import ErrorModel, frame_error_symbols, robot_frames, robot_symbols
 from ..cache import _compare, _MAX_DEPTH, _MAX_INT, _sample, _TOLERANCE_FIRST, \
     _TOLERANCE_SECOND, CacheError, check_against_exact, self_check_rng, SELF_CHECK_SCALE
 from ..kinematics import dh_parameters, link_transforms
@@ -135,11 +135,11 @@ def _numeric(trees, values) -> np.ndarray:
 
 
 def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_symbols,
-                    error_symbols, lengths, rng=None) -> None:
+                    error_symbols, lengths, rng=None, frame_errors=()) -> None:
     """Numeric self-check of every stored matrix against exact kinematics."""
     rng = rng or self_check_rng()
     base = {s.name: v for s, v in lengths.items()}
-    flat = [s.name for row in error_symbols for s in row]
+    flat = [s.name for row in error_symbols for s in row] + [s.name for s in frame_errors]
 
     def values(q, errors):
         out = dict(base)
@@ -153,8 +153,9 @@ def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_sy
         second = _numeric(payload['dT2'], v) if order == 2 else np.zeros((4, 4))
         return _numeric(payload['T0N'], v), _numeric(payload['dT1'], v), second
 
-    check_against_exact(robot, order, parts, rng, samples=2)
-    q, direction, size = _sample(robot, rng)
+    check_against_exact(robot, order, parts, rng, samples=2, frames=bool(frame_errors))
+    q, direction, size = _sample(robot, rng, bool(frame_errors))
+    direction = direction[:5 * robot.dof].reshape(robot.dof, 5)
     s = SELF_CHECK_SCALE
     params = dh_parameters(robot, q)
     v = values(q, s * direction)
@@ -177,8 +178,13 @@ def symbolic_from_payload(robot: RobotDescription, order: int, simplify: str,
     if not isinstance(payload, dict) or set(payload) != set(_MATRICES):
         raise CacheError('bad symbolic entry')
     joint_symbols, error_symbols, _, lengths = robot_symbols(robot)
+    frame_errors = ()
+    if robot.has_frames:
+        lengths.update(robot_frames(robot)[2])
+        frame_errors = frame_error_symbols()
     symbols = {s.name: s for s in joint_symbols}
     symbols.update({s.name: s for row in error_symbols for s in row})
+    symbols.update({s.name: s for s in frame_errors})
     symbols.update({s.name: s for s in lengths})
     n = robot.dof
 
@@ -205,8 +211,9 @@ def symbolic_from_payload(robot: RobotDescription, order: int, simplify: str,
     T0N, dT1 = matrix(payload['T0N']), matrix(payload['dT1'])
     dT2 = matrix(payload['dT2']) if order == 2 else None
     delta_A = [(matrix(first), matrix(second)) for first, second in payload['delta_A']]
-    _check_symbolic(robot, order, payload, joint_symbols, error_symbols, lengths, rng)
+    _check_symbolic(robot, order, payload, joint_symbols, error_symbols, lengths, rng,
+                    frame_errors)
     return ErrorModel(robot=robot, order=order, simplify=simplify,
                       joint_symbols=joint_symbols, error_symbols=error_symbols,
                       length_values=lengths, A=A, T0N=T0N, dT1=dT1, dT2=dT2,
-                      delta_A=delta_A)
+                      delta_A=delta_A, frame_error_symbols=frame_errors)
