@@ -15,7 +15,12 @@ scrpe_node:
     max_error_length: 0.05      # m, bound on errors.d and errors.a
     max_error_angle: 0.1        # rad, bound on errors.theta, errors.alpha, errors.beta
     persist_errors: false       # write accepted updates back to errors_file
-    status_period: 1.0          # s between status lines
+    status_period: 1.0          # s between status lines and /diagnostics messages
+    warn_position_error: 0.005  # m: /diagnostics WARN when a position error is over this
+    warn_orientation_error: 0.01  # rad: the same for the orientation error
+    stale_timeout: 1.0          # s: /diagnostics WARN when no usable joint state came for this long
+    marker_rate: 10.0           # Hz, most ~/markers messages per second; 0: no markers
+    marker_scale: 100.0         # ~/markers error arrow length per metre of error (1 mm -> 10 cm)
     # The current error parameters (SI, one value per joint) are the parameters
     # errors.theta, errors.d, errors.a, errors.alpha, errors.beta; set here they
     # override errors_file, e.g.

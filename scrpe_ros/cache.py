@@ -265,7 +265,7 @@ def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,
     tape = validate_tape(payload['tape'])
     if tape['inputs'] != joint_names + error_names or len(tape['outputs']) != 24:
         raise CacheError('tape inputs or outputs do not fit this robot')
-    model = CompiledModel(robot, order, tape, joint_names, error_names)
+    model = CompiledModel(robot, order, tape, joint_names, error_names, source='cache')
     check_against_exact(robot, order, compiled_parts(model), rng)
     return model
 

@@ -22,6 +22,8 @@ COMMANDS = {
     'sensitivity': 'sensitivity',
     'import-ur': 'import_ur',
     'bench': 'bench',
+    'update-errors': 'update_errors',
+    'show-errors': 'show_errors',
 }
 
 

@@ -179,13 +179,16 @@ class CompiledModel:
     The derived model of one robot, compiled from its tape (see module docstring).
 
     The tape's temporaries that depend on the error parameters only are computed
-    once per error vector and reused while the errors stay the same.
+    once per error vector and reused while the errors stay the same. ``source`` says
+    where the model came from: ``'derived'`` (built in this process) or ``'cache'``
+    (loaded from a checked cache entry).
     """
 
     def __init__(self, robot: RobotDescription, order: int, tape: dict,
-                 joint_names, error_names):
+                 joint_names, error_names, source: str = 'derived'):
         self.robot = robot
         self.order = order
+        self.source = source
         self.tape = tape
         self.joint_names = tuple(joint_names)
         self.error_names = tuple(error_names)

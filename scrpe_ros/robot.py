@@ -297,12 +297,24 @@ def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
     return {'errors': rows}
 
 
+def errors_file_data(robot: RobotDescription, errors: np.ndarray) -> dict:
+    """SI errors (N, 5) -> a whole errors file: ``robot``, ``units`` and ``errors``."""
+    data = {'robot': robot.name,
+            'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
+    data.update(errors_to_yaml_dict(robot, errors))
+    return data
+
+
+def yaml_text(data: dict, header: str = '') -> str:
+    """Return ``data`` as YAML, after ``header`` as comment lines."""
+    comments = ''.join(f'# {line}\n' for line in header.splitlines())
+    return comments + yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+
+
 def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:
     """Write ``data`` as YAML to ``path`` through a temporary file and a rename."""
     with atomic_open(path, encoding='utf-8') as stream:
-        if header:
-            stream.write(''.join(f'# {line}\n' for line in header.splitlines()))
-        yaml.safe_dump(data, stream, sort_keys=False, default_flow_style=None)
+        stream.write(yaml_text(data, header))
 
 
 def zero_errors(robot: RobotDescription) -> np.ndarray:

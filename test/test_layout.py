@@ -9,7 +9,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CORE = ['scrpe_ros.robot', 'scrpe_ros.kinematics', 'scrpe_ros.compiled', 'scrpe_ros.tape',
         'scrpe_ros.cache', 'scrpe_ros.pipeline', 'scrpe_ros.correction',
         'scrpe_ros.identification', 'scrpe_ros.compensation', 'scrpe_ros.sensitivity',
-        'scrpe_ros.jacobians', 'scrpe_ros.topics', 'scrpe_ros.bag', 'scrpe_ros.cli']
+        'scrpe_ros.jacobians', 'scrpe_ros.topics', 'scrpe_ros.health', 'scrpe_ros.bag',
+        'scrpe_ros.cli', 'scrpe_ros.commands.update_errors',
+        'scrpe_ros.commands.show_errors']
 
 
 def blocking(blocked):
@@ -65,3 +67,17 @@ def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
     assert done.stdout.startswith('processed 50;')
     messages = bag.read_messages(tmp_path / 'out')
     assert sorted(len(v) for v in messages.values()) == [50, 50, 50, 50]
+
+
+def test_the_node_client_commands_need_rclpy_only_when_they_run():
+    """Without ROS, ``scrpe --help`` lists them and running one is one line, status 2."""
+    blocked = ['rclpy', 'rcl_interfaces', 'diagnostic_msgs']
+    code = blocking(blocked) + [
+        'from scrpe_ros.cli import build_parser, main',
+        'assert "update-errors" in build_parser().format_help()',
+        'sys.exit(main(["show-errors", "--timeout", "1"]))']
+    done = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith('scrpe show-errors: error: this command needs rclpy')
+    assert len(done.stderr.splitlines()) == 1

@@ -1,6 +1,7 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
+import importlib
 
 from ..files import atomic_open
 from ..resources import resolve
@@ -56,3 +57,24 @@ def parse_number(text: str, what: str) -> float:
     if value != value or value in (float('inf'), float('-inf')):
         raise ValueError(f'{what}: {text!r} is not finite')
     return value
+
+
+def add_node_arguments(parser: argparse.ArgumentParser) -> None:
+    """--node, --robot and --timeout of the commands that talk to a running scrpe_node."""
+    parser.add_argument('--node', default='/scrpe_node',
+                        help='the running node (default /scrpe_node)')
+    parser.add_argument('--robot', metavar='ROBOT.yaml',
+                        help="the node's robot file or shipped name (default: the file "
+                             'its robot parameter names)')
+    parser.add_argument('--timeout', type=float, default=5.0, metavar='S',
+                        help='seconds to wait for the node (default 5)')
+
+
+def ros_module(name: str):
+    """Return ``scrpe_ros.ros.<name>``, imported now: it needs rclpy, other commands not."""
+    try:
+        return importlib.import_module(f'scrpe_ros.ros.{name}')
+    except ImportError as exc:
+        raise ValueError(f'this command needs rclpy and the ROS 2 message packages '
+                         f'({exc}); source a ROS 2 Jazzy setup or use the package '
+                         'venv') from None

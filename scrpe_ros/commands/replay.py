@@ -11,6 +11,7 @@ rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 
 import os
 
+from .common import ros_module
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
 from ..topics import JOINT_STATE, output_topics
 
@@ -56,11 +57,7 @@ def run(args) -> int:
         raise ValueError(f'--timeout must be positive, got {args.timeout}')
     storage, messages = _read_input(args.input, args.topic)
 
-    try:
-        from ..ros.replay import replay
-    except ImportError as exc:
-        raise ValueError(f'replay needs rclpy and the ROS 2 message packages ({exc}); '
-                         'source a ROS 2 Jazzy setup or use the package venv') from None
+    replay = ros_module('replay').replay
     topics = output_topics(args.node_name)
     received, counts = replay(messages, topics, args.publish_topic, args.node_name,
                               fast=args.fast, rate=args.rate, timeout=args.timeout)

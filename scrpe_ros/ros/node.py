@@ -19,6 +19,11 @@ the robot with its errors reaches P (:func:`scrpe_ros.compensation.compensate`, 
 derived model). A command near a singularity is still answered, with the best q found,
 and a warning giving the residual.
 
+Once per ``status_period`` it publishes its health on ``/diagnostics``
+(diagnostic_msgs/DiagnosticArray, one status ``<node name>: pose correction``; the
+verdict is :mod:`scrpe_ros.health`'s) and, at most ``marker_rate`` times a second,
+``~/markers`` (visualization_msgs/MarkerArray: :mod:`scrpe_ros.ros.markers`).
+
 The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
 ``errors.alpha``, ``errors.beta`` (double arrays of length N, SI). They change through
 ``~/update_error_parameters`` (rcl_interfaces/SetParametersAtomically) or the standard
@@ -32,6 +37,7 @@ import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -43,7 +49,10 @@ from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
                        QoSReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
 
+from .diagnostics import diagnostic_array, DIAGNOSTICS_TOPIC
+from .markers import MarkerStream
 from .messages import CorrectionMessages, empty_messages, fill_messages
 from .parameters import (check_error_names, check_error_update, check_settings,
                          error_parameter_key, ERROR_PARAMETERS,
@@ -51,9 +60,10 @@ from .parameters import (check_error_names, check_error_update, check_settings,
 from .spin import spin_until_shutdown
 from ..compensation import compensate
 from ..correction import BadJointState, PoseCorrector
+from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
-from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
+from ..robot import (ANGLE_KEYS, errors_file_data, load_errors, load_robot,
                      write_yaml_atomic)
 
 NODE_NAME = 'scrpe_node'
@@ -95,6 +105,7 @@ class ScrpeNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._declare_settings()
+        self._declare_monitoring()
         value = self._value
         reason = check_settings(value('robot'), value('errors_file'),
                                 value('persist_errors'), value('max_error_length'),
@@ -129,10 +140,11 @@ class ScrpeNode(Node):
         self._persist = value('persist_errors')
         self._messages = empty_messages(value('base_frame'))
         self._log = self.get_logger()
-        self._last = None
-        self._states = 0
-        self._rejected = 0
-        self._status_since = time.monotonic()
+        self._health = StreamHealth(HealthLimits(
+            value('warn_position_error'), value('warn_orientation_error'),
+            value('stale_timeout')), time.monotonic())
+        self._facts = (('robot', self._robot.name), ('order', str(model.order)),
+                       ('model_source', model.source), ('base_frame', value('base_frame')))
 
         # No QoS-event handlers on the outputs or on the joint_states input: each is
         # one more waitable in every executor wake (about 7 us each here) on the hot
@@ -141,6 +153,15 @@ class ScrpeNode(Node):
         self._outputs = tuple(
             self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=quiet)
             for field, kind in zip(CorrectionMessages._fields, OUTPUT_TYPES))
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                  OUTPUT_QOS, event_callbacks=quiet)
+        self._markers = None
+        if value('marker_rate') > 0:
+            self._markers = MarkerStream(
+                self.create_publisher(MarkerArray, '~/markers', OUTPUT_QOS,
+                                      event_callbacks=quiet),
+                value('base_frame'), self.get_name(), value('marker_rate'),
+                value('marker_scale'))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._update_service = self.create_service(
@@ -197,6 +218,24 @@ class ScrpeNode(Node):
         self.declare_parameter('status_period', 1.0, _descriptor(
             'Seconds between two status lines.', **_float_range(0.01, 3600.0)))
 
+    def _declare_monitoring(self) -> None:
+        """Parameters of /diagnostics and ~/markers."""
+        self.declare_parameter('warn_position_error', 0.005, _descriptor(
+            '/diagnostics warns when a position error is over this, m.',
+            **_float_range(0.0, 1.0)))
+        self.declare_parameter('warn_orientation_error', 0.01, _descriptor(
+            '/diagnostics warns when an orientation error is over this, rad.',
+            **_float_range(0.0, math.pi)))
+        self.declare_parameter('stale_timeout', 1.0, _descriptor(
+            '/diagnostics warns when no usable joint state came for this long, s.',
+            **_float_range(0.0, 3600.0)))
+        self.declare_parameter('marker_rate', 10.0, _descriptor(
+            'Most ~/markers messages per second; 0: no markers.',
+            **_float_range(0.0, 1000.0)))
+        self.declare_parameter('marker_scale', 100.0, _descriptor(
+            'Length of the ~/markers error arrow per metre of position error.',
+            **_float_range(0.0, 1e6)))
+
     def _declare_errors(self, errors) -> None:
         """errors.* from the file (or zero); parameter overrides take precedence."""
         dof = self._robot.dof
@@ -235,10 +274,7 @@ class ScrpeNode(Node):
 
     def _write_errors(self, errors) -> None:
         robot = self._robot
-        data = {'robot': robot.name,
-                'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
-        data.update(errors_to_yaml_dict(robot, errors))
-        write_yaml_atomic(self._errors_file, data, header=(
+        write_yaml_atomic(self._errors_file, errors_file_data(robot, errors), header=(
             f'Error parameters of {robot.name} ({robot.length_unit}, '
             f'{robot.angle_unit}), written by {NODE_NAME} on update.'))
 
@@ -256,7 +292,7 @@ class ScrpeNode(Node):
         try:
             q = self._corrector.joint_vector(msg.name, msg.position)
         except BadJointState as exc:
-            self._rejected += 1
+            self._health.reject()
             self._log.warning(f'joint state ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
@@ -264,8 +300,10 @@ class ScrpeNode(Node):
         messages = fill_messages(self._messages, correction, msg.header.stamp)
         for publisher, message in zip(self._outputs, messages):
             publisher.publish(message)
-        self._last = correction
-        self._states += 1
+        now = time.monotonic()
+        self._health.accept(correction, now)
+        if self._markers is not None:
+            self._markers.offer(correction, msg.header.stamp, now)
 
     def _on_joint_command(self, msg: JointState) -> None:
         """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
@@ -297,11 +335,13 @@ class ScrpeNode(Node):
         self._compensated.publish(out)
 
     def _report_status(self) -> None:
-        now = time.monotonic()
-        rate = self._states / max(now - self._status_since, 1e-9)
-        rejected = f', {self._rejected} rejected' if self._rejected else ''
-        self._states, self._rejected, self._status_since = 0, 0, now
-        last = self._last
+        report = self._health.report(time.monotonic())
+        self._diagnostics.publish(diagnostic_array(
+            report, self.get_name(), self._robot.name, self._facts,
+            self.get_clock().now().to_msg()))
+        rate = report.rate_hz
+        rejected = f', {report.rejected} rejected' if report.rejected else ''
+        last = report.last
         if last is None:
             self._log.info(f'waiting for joint states on {self._joint_states.topic_name}'
                            f'{rejected}')

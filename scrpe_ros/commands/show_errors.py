@@ -1,0 +1,32 @@
+"""
+``scrpe show-errors``: the current errors of a running scrpe_node, as an errors file.
+
+Reads the node's ``errors.*`` parameters (SI) and prints them in its robot file's
+units, the format ``scrpe identify`` writes and ``scrpe update-errors`` reads.
+rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
+"""
+
+from .common import add_node_arguments, ros_module, write_output
+from ..robot import errors_file_data, yaml_text
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        'show-errors', help="print a running scrpe_node's errors as an errors file",
+        description='Print the current errors.* parameters of a running scrpe_node as '
+                    "an errors file in its robot file's units.")
+    add_node_arguments(p)
+    p.add_argument('--output', metavar='ERRORS.yaml',
+                   help='write the file here instead of printing it')
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    client = ros_module('client')
+    with client.NodeClient(args.node, args.timeout) as node:
+        robot = client.node_robot(node, args.robot)
+        errors = client.node_errors(node, robot)
+    header = (f'Error parameters of {node.node} ({robot.name}; {robot.length_unit}, '
+              f'{robot.angle_unit}), read by scrpe show-errors')
+    write_output(yaml_text(errors_file_data(robot, errors), header), args.output)
+    return 0

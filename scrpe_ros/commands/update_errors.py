@@ -1,0 +1,47 @@
+"""
+``scrpe update-errors ERRORS.yaml``: push an errors file into a running scrpe_node.
+
+The file is in the robot file's units (as ``scrpe identify`` writes it); it is
+converted to the SI values of the node's ``errors.*`` parameters and sent to
+``<node>/update_error_parameters`` in one all-or-nothing call. The node's robot comes
+from its ``robot`` parameter or ``--robot``. rclpy is imported only when the command
+runs (:mod:`scrpe_ros.ros.client`).
+"""
+
+from .common import add_node_arguments, ros_module
+from ..resources import resolve
+from ..robot import ANGLE_KEYS, load_errors, load_robot
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        'update-errors', help='push an errors file into a running scrpe_node',
+        description='Read an errors file (robot file units, as scrpe identify writes '
+                    "it), convert it to the node's SI errors.* parameters and send "
+                    'them to <node>/update_error_parameters, all or nothing. Exit '
+                    'status 0 when the node accepted them, 2 otherwise.')
+    p.add_argument('errors', metavar='ERRORS.yaml',
+                   help="error parameters in the robot file's units (or a shipped name)")
+    add_node_arguments(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    client = ros_module('client')
+    path = resolve(args.errors, 'errors')
+    robot = load_robot(resolve(args.robot, 'robots')) if args.robot else None
+    # With --robot a bad file is reported before the node is looked for.
+    errors = load_errors(path, robot) if robot is not None else None
+    with client.NodeClient(args.node, args.timeout) as node:
+        if robot is None:
+            robot = client.node_robot(node)
+            errors = load_errors(path, robot)
+        accepted, reason, sent = client.push_errors(node, errors)
+    if not accepted:
+        raise ValueError(f'{node.node} refused the update: {reason}')
+    print(f'{node.node} accepted the errors of {args.errors} ({robot.name}, '
+          f'{robot.dof} joints), in SI:')
+    for name, values in sent.items():
+        unit = 'rad' if name.split('.', 1)[1] in ANGLE_KEYS else 'm'
+        print(f'  {name} [{unit}]: ' + ' '.join(f'{v:.9g}' for v in values))
+    return 0

@@ -1,0 +1,130 @@
+"""
+The rclpy side of ``scrpe update-errors`` and ``scrpe show-errors``.
+
+A short-lived client of one running ``scrpe_node``: it asks the node's standard
+``<node>/get_parameters`` service for its robot and its ``errors.*`` parameters and
+sends new ones to ``<node>/update_error_parameters`` (rcl_interfaces/
+SetParametersAtomically, all or nothing). Every wait is bounded by one deadline; a node
+that is not there is a ``ValueError`` with one line.
+"""
+
+import time
+from typing import Dict, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+from rcl_interfaces.srv import GetParameters, SetParametersAtomically
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+
+from .parameters import ERROR_PARAMETERS, errors_from_parameters, parameters_from_errors
+from ..resources import resolve
+from ..robot import load_robot, RobotDescription
+
+
+def absolute_node_name(name: str) -> str:
+    """``scrpe_node`` -> ``/scrpe_node``; ``/ns/scrpe_node`` stays."""
+    name = name.strip()
+    if not name.strip('/'):
+        raise ValueError('--node must name a node, e.g. /scrpe_node')
+    return '/' + name.strip('/')
+
+
+class NodeClient:
+    """A client of the node ``node`` (a context manager); waits at most ``timeout`` s."""
+
+    def __init__(self, node: str, timeout: float):
+        if not timeout > 0:
+            raise ValueError(f'--timeout must be positive, got {timeout}')
+        self.node = absolute_node_name(node)
+        self.timeout = timeout
+        self._deadline = None
+        self._context = None
+
+    def __enter__(self) -> 'NodeClient':
+        self._deadline = time.monotonic() + self.timeout
+        self._context = rclpy.Context()
+        rclpy.init(args=[], context=self._context)
+        self._ros = rclpy.create_node('scrpe_client', context=self._context,
+                                      start_parameter_services=False)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._ros)
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self._executor.shutdown(timeout_sec=1.0)
+        self._ros.destroy_node()
+        rclpy.try_shutdown(context=self._context)
+
+    def _left(self) -> float:
+        return max(self._deadline - time.monotonic(), 0.0)
+
+    def _call(self, kind, service: str, request):
+        client = self._ros.create_client(kind, f'{self.node}/{service}')
+        try:
+            if not client.wait_for_service(timeout_sec=self._left()):
+                raise ValueError(f'no node {self.node}: its {service} service did not '
+                                 f'appear within {self.timeout:g} s')
+            future = client.call_async(request)
+            self._executor.spin_until_future_complete(future, timeout_sec=self._left())
+            if not future.done():
+                raise ValueError(f'{self.node} did not answer {service} within '
+                                 f'{self.timeout:g} s')
+            return future.result()
+        finally:
+            self._ros.destroy_client(client)
+
+    def parameters(self, names: Sequence[str]) -> Dict[str, object]:
+        """Return the node's values of ``names`` (``None`` for one it does not have)."""
+        response = self._call(GetParameters, 'get_parameters',
+                              GetParameters.Request(names=list(names)))
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, response.values)}
+
+    def update_error_parameters(self, values: Mapping[str, Sequence[float]]
+                                ) -> Tuple[bool, str]:
+        """Send ``errors.*`` arrays (SI) together; return (accepted, the node's reason)."""
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                      [float(v) for v in array]).to_parameter_msg()
+            for name, array in values.items()])
+        result = self._call(SetParametersAtomically, 'update_error_parameters',
+                            request).result
+        return result.successful, result.reason
+
+
+def node_robot(client: NodeClient, robot: Optional[str] = None) -> RobotDescription:
+    """
+    Return the robot of the node, for the units and the joint count of its errors.
+
+    ``robot`` (a path or shipped name) if given, else the file the node's ``robot``
+    parameter names, read here (a relative path must mean the same file from here).
+    """
+    if robot:
+        return load_robot(resolve(robot, 'robots'))
+    name = client.parameters(['robot'])['robot']
+    if not name:
+        raise ValueError(f'{client.node} has no robot parameter (is it a scrpe_node?); '
+                         'give its robot file with --robot')
+    try:
+        return load_robot(resolve(name, 'robots'))
+    except (ValueError, OSError) as exc:
+        raise ValueError(f'cannot read the robot of {client.node} ({exc}); give its '
+                         'robot file with --robot') from None
+
+
+def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
+    """Return the node's current error parameters, SI (N, 5)."""
+    values = client.parameters(list(ERROR_PARAMETERS))
+    for name, array in values.items():
+        if array is None or len(array) != robot.dof:
+            raise ValueError(f'{client.node} has no {robot.dof}-value {name} parameter; '
+                             f'is it a scrpe_node for {robot.name}?')
+    return errors_from_parameters(values)
+
+
+def push_errors(client: NodeClient, errors: np.ndarray) -> Tuple[bool, str, dict]:
+    """Send SI errors (N, 5) as the five ``errors.*``; return (accepted, reason, sent)."""
+    values = parameters_from_errors(errors)
+    accepted, reason = client.update_error_parameters(values)
+    return accepted, reason, values

@@ -1,0 +1,205 @@
+"""``scrpe update-errors`` and ``scrpe show-errors`` against scrpe_node over real DDS."""
+
+import os
+import subprocess
+import sys
+
+from conftest import free_domain, robot_path, ROOT
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from scrpe_ros.cli import main
+from scrpe_ros.identification import Measurements, write_measurements
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, \
+    write_yaml_atomic
+from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
+import yaml
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+DOMAIN = free_domain()
+MAX_LENGTH = 0.01
+MAX_ANGLE = 0.02
+Q = np.array([0.4, -0.9, 0.3, 1.2, -0.6, 0.8])
+
+
+def scrpe(*argv, timeout: float = 60.0):
+    """Run the ``scrpe`` command line in the node's domain; return (status, out, err)."""
+    script = os.path.join(ROOT, '.venv', 'bin', 'scrpe')
+    command = [script]
+    if not os.access(script, os.X_OK):
+        command = [sys.executable, '-m', 'scrpe_ros.cli']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    done = subprocess.run(command + list(argv), capture_output=True, text=True, env=env,
+                          timeout=timeout)
+    return done.returncode, done.stdout, done.stderr
+
+
+class Running:
+    robot = load_robot(robot_path('puma600'))
+    names = list(robot.joint_names)
+
+
+@pytest.fixture(scope='module')
+def running(tmp_path_factory):
+    directory = tmp_path_factory.mktemp('client')
+    setup = Running()
+    setup.directory = directory
+    setup.errors = write_errors(directory / 'start.yaml', setup.robot,
+                                np.full((6, 5), 2e-4))
+    setup.process = NodeProcess({
+        'robot': 'puma600', 'errors_file': str(directory / 'start.yaml'),
+        'cache_dir': str(directory / 'cache'), 'marker_rate': 0.0, 'status_period': 0.3,
+        'base_frame': BASE_FRAME,
+        'max_error_length': MAX_LENGTH, 'max_error_angle': MAX_ANGLE}, DOMAIN)
+    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    setup.client = Client(DOMAIN)
+    setup.statuses = []
+    setup.client.node.create_subscription(
+        DiagnosticArray, '/diagnostics', setup.statuses.append,
+        QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+    try:
+        assert setup.process.wait_for('ready:', 90), setup.process.output()
+        assert setup.client.spin_until(
+            lambda: setup.client.publisher.get_subscription_count() > 0
+            and all(s.get_publisher_count() > 0 for s in setup.client.subscriptions), 30)
+        setup.client.correct(setup.names, Q, timeout=30)
+        yield setup
+    finally:
+        setup.client.close()
+        setup.process.stop()
+        if previous is None:
+            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
+
+
+def node_errors(running) -> np.ndarray:
+    """``scrpe show-errors`` read back as an errors file."""
+    status, out, err = scrpe('show-errors')
+    assert status == 0, err
+    path = running.directory / 'shown.yaml'
+    path.write_text(out)
+    return load_errors(str(path), running.robot)
+
+
+def corrects_with(running, errors):
+    check_outputs(running.client.correct(running.names, Q), running.robot, Q, errors)
+
+
+def test_show_errors_prints_the_node_errors_as_an_errors_file(running):
+    status, out, err = scrpe('show-errors', '--node', 'scrpe_node')
+    assert status == 0, err
+    data = yaml.safe_load(out)
+    assert data['robot'] == 'puma600'
+    assert data['units'] == {'length': 'm', 'angle': 'deg'}
+    # Robot file units: degrees for puma600's angles, metres for its lengths.
+    assert data['errors'][0]['theta'] == pytest.approx(np.degrees(2e-4), rel=1e-10)
+    assert data['errors'][0]['d'] == pytest.approx(2e-4, rel=1e-10)
+    assert np.allclose(node_errors(running), running.errors, rtol=1e-10, atol=0)
+
+
+def test_calibrate_then_push_to_the_running_node(running, tmp_path, capsys):
+    """The README's example: scrpe identify writes the file, update-errors pushes it."""
+    robot = running.robot
+    truth = 8e-4 * np.random.default_rng(4).choice([-1.0, 1.0], (6, 5))
+    q = np.random.default_rng(6).uniform(-np.pi, np.pi, (40, 6))
+    pose = exact_pose(robot, q, truth)
+    csv_path = str(tmp_path / 'measured.csv')
+    write_measurements(csv_path, robot, Measurements(q=q, position=pose[:, :3, 3],
+                                                     rotation=pose[:, :3, :3]))
+    identified_path = str(tmp_path / 'identified.yaml')
+    assert main(['identify', 'puma600', csv_path, '--output', identified_path,
+                 '--cache-dir', str(tmp_path)]) == 0
+    capsys.readouterr()
+    identified = load_errors(identified_path, robot)
+
+    status, out, err = scrpe('update-errors', identified_path)
+    assert status == 0, err
+    assert out.startswith(f'/scrpe_node accepted the errors of {identified_path} '
+                          '(puma600, 6 joints)')
+    theta = [line for line in out.splitlines() if 'errors.theta [rad]:' in line][0]
+    assert np.allclose([float(v) for v in theta.split(':')[1].split()],
+                       identified[:, 0], rtol=1e-8, atol=0)
+    # The next corrected pose is the one of the identified errors, and so (the
+    # identification being exact here) the measured one.
+    out = running.client.correct(running.names, Q)
+    check_outputs(out, robot, Q, identified)
+    corrected = out['corrected_pose'].pose.position
+    assert np.allclose([corrected.x, corrected.y, corrected.z],
+                       exact_pose(robot, Q, truth)[:3, 3], atol=1e-5)
+    assert np.allclose(node_errors(running), identified, rtol=1e-9, atol=1e-15)
+    running.errors = identified
+
+
+def bad_files():
+    rows = [{'theta': 0.01}] * 6
+    return [
+        ('errors: [{theta: 0.01}, {}, {}]\n', 'has 3 rows'),
+        (yaml.safe_dump({'errors': [{'gamma': 0.01}] + [{}] * 5}), "unknown key 'gamma'"),
+        (yaml.safe_dump({'units': {'length': 'mm', 'angle': 'deg'}, 'errors': rows}),
+         "differ from the robot file's"),
+        (yaml.safe_dump({'errors': [{'theta': 'big'}] + [{}] * 5}), 'theta'),
+        ('errors: [{theta: 0.01\n', 'YAML'),
+    ]
+
+
+@pytest.mark.parametrize('text, words', bad_files())
+def test_a_bad_file_exits_2_and_the_errors_stay(running, tmp_path, text, words):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    status, out, err = scrpe('update-errors', str(path), '--node', '/scrpe_node')
+    assert status == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith('scrpe update-errors: error: ')
+    assert words in lines[0]
+    assert out == ''
+    corrects_with(running, running.errors)
+
+
+def test_a_refused_update_exits_2_with_the_node_reason(running, tmp_path):
+    refused = running.errors.copy()
+    refused[3, 1] = 2 * MAX_LENGTH
+    path = str(tmp_path / 'refused.yaml')
+    write_yaml_atomic(path, errors_to_yaml_dict(running.robot, refused))
+    status, out, err = scrpe('update-errors', path)
+    assert status == 2
+    assert err.strip() == ('scrpe update-errors: error: /scrpe_node refused the update: '
+                           'errors.d[3] = 0.02 m is beyond the small-error bound 0.01 m '
+                           '(max_error_length)')
+    corrects_with(running, running.errors)
+    assert np.allclose(node_errors(running), running.errors, rtol=1e-9, atol=1e-15)
+
+
+def test_the_robot_can_be_given_and_a_bad_file_is_caught_before_the_node(tmp_path):
+    path = tmp_path / 'short.yaml'
+    path.write_text('errors: [{}, {}]\n')
+    status, _, err = scrpe('update-errors', str(path), '--robot', 'puma600',
+                           '--node', '/nobody', '--timeout', '30')
+    assert status == 2
+    assert 'has 2 rows' in err and 'nobody' not in err
+
+
+def test_a_missing_node_is_one_line_after_the_timeout():
+    for command in (['update-errors', 'puma600'], ['show-errors']):
+        status, out, err = scrpe(*command, '--node', '/nobody', '--timeout', '0.5')
+        assert status == 2
+        assert err.splitlines() == [
+            f'scrpe {command[0]}: error: no node /nobody: its get_parameters service '
+            'did not appear within 0.5 s']
+        assert out == ''
+
+
+def test_diagnostics_say_derived_and_markers_are_off(running):
+    client = running.client
+    assert client.spin_until(lambda: len(running.statuses) >= 2, 10)
+    status = running.statuses[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['model_source'] == 'derived'
+    assert client.node.count_publishers('/scrpe_node/markers') == 0
+    assert client.node.count_publishers('/scrpe_node/corrected_pose') == 1

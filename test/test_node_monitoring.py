@@ -1,0 +1,228 @@
+"""``/diagnostics`` and ``~/markers`` of scrpe_node over real DDS."""
+
+import os
+import time
+
+from conftest import free_domain, robot_path
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.robot import load_robot
+from test_node import Client, error_parameters, NodeProcess, position, write_errors
+from visualization_msgs.msg import MarkerArray
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+DOMAIN = free_domain()
+BASE_FRAME = 'test_base'
+PERIOD = 0.2
+STALE = 0.5
+WARN_POSITION = 0.002
+WARN_ORIENTATION = 0.004
+MARKER_RATE = 5.0
+MARKER_SCALE = 50.0
+#: Errors well under the warning thresholds (checked below) and well over them.
+SMALL = 1e-4 * np.where(np.arange(30).reshape(6, 5) % 3 == 1, -1.0, 1.0)
+LARGE = 40 * SMALL
+CONFIGURATIONS = np.random.default_rng(5).uniform(-np.pi, np.pi, (8, 6))
+
+
+class Monitor(Client):
+    """The test client, also listening to /diagnostics and ~/markers (arrival times)."""
+
+    def __init__(self, domain: int):
+        super().__init__(domain)
+        self.statuses = []
+        self.markers = []
+        reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(
+            DiagnosticArray, '/diagnostics',
+            lambda msg: self.statuses.append((time.monotonic(), msg)), reliable)
+        self.node.create_subscription(
+            MarkerArray, '/scrpe_node/markers',
+            lambda msg: self.markers.append((time.monotonic(), msg)), reliable)
+
+    def feed(self, names, duration: float, rate: float = 50.0):
+        """Publish CONFIGURATIONS in turn at ``rate`` for ``duration`` s; return times."""
+        start = time.monotonic()
+        sent = []
+        while time.monotonic() - start < duration:
+            q = CONFIGURATIONS[len(sent) % len(CONFIGURATIONS)]
+            key, _ = self.publish(names, q)
+            sent.append((key, q))
+            self.spin_until(lambda: False, 1.0 / rate)
+        return start, time.monotonic(), sent
+
+    def settled(self, start: float, end: float):
+        """Return the statuses of the periods that lay wholly inside [start, end]."""
+        return [msg.status[0] for t, msg in self.statuses
+                if start + 2 * PERIOD <= t <= end]
+
+
+def values(status: DiagnosticStatus) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+@pytest.fixture(scope='module')
+def monitored(tmp_path_factory):
+    directory = tmp_path_factory.mktemp('monitoring')
+    robot = load_robot(robot_path('puma600'))
+    # A warm cache: the node reports model_source cache.
+    load_compiled_model(robot, 2, cache_dir=str(directory / 'cache'))
+    write_errors(directory / 'errors.yaml', robot, SMALL)
+    process = NodeProcess({
+        'robot': 'puma600', 'errors_file': str(directory / 'errors.yaml'),
+        'cache_dir': str(directory / 'cache'), 'base_frame': BASE_FRAME,
+        'status_period': PERIOD, 'stale_timeout': STALE,
+        'warn_position_error': WARN_POSITION, 'warn_orientation_error': WARN_ORIENTATION,
+        'marker_rate': MARKER_RATE, 'marker_scale': MARKER_SCALE}, DOMAIN)
+    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    client = Monitor(DOMAIN)
+    try:
+        assert process.wait_for('ready:', 90), process.output()
+        assert client.spin_until(lambda: client.publisher.get_subscription_count() > 0
+                                 and all(s.get_publisher_count() > 0
+                                         for s in client.subscriptions), 30)
+        client.correct(list(robot.joint_names), CONFIGURATIONS[0], timeout=30)
+        yield robot, client, process
+    finally:
+        client.close()
+        process.stop()
+        if previous is None:
+            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        else:
+            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
+
+
+def magnitudes(robot, errors):
+    """Exact position and orientation errors (m, rad) at CONFIGURATIONS."""
+    nominal = exact_pose(robot, CONFIGURATIONS)
+    actual = exact_pose(robot, CONFIGURATIONS, errors)
+    position_error = np.linalg.norm(actual[:, :3, 3] - nominal[:, :3, 3], axis=-1)
+    relative = np.einsum('kij,klj->kil', actual[:, :3, :3], nominal[:, :3, :3])
+    angle = np.arccos(np.clip((np.trace(relative, axis1=1, axis2=2) - 1) / 2, -1, 1))
+    return position_error, angle
+
+
+def test_the_thresholds_separate_the_two_error_sets(monitored):
+    robot = monitored[0]
+    small, large = magnitudes(robot, SMALL), magnitudes(robot, LARGE)
+    assert small[0].max() < WARN_POSITION / 3 and small[1].max() < WARN_ORIENTATION / 3
+    assert large[0].min() > WARN_POSITION and large[1].min() > WARN_ORIENTATION
+
+
+def test_ok_while_fed(monitored):
+    robot, client, _ = monitored
+    start, end, sent = client.feed(list(robot.joint_names), 1.5)
+    statuses = client.settled(start, end)
+    assert len(statuses) >= 3
+    for status in statuses:
+        assert status.level == DiagnosticStatus.OK, status.message
+        assert status.name == 'scrpe_node: pose correction'
+        assert status.hardware_id == 'puma600'
+        kv = values(status)
+        assert int(kv['accepted']) > 0 and kv['rejected'] == '0'
+        assert float(kv['rate_hz']) > 0
+        assert (kv['order'], kv['model_source'], kv['robot']) == ('2', 'cache', 'puma600')
+    # The next status reports the last state's errors, and the largest since start.
+    count = len(client.statuses)
+    assert client.spin_until(lambda: len(client.statuses) > count + 1, 5)
+    kv = values(client.statuses[-1][1].status[0])
+    last_q = dict(sent)[max(client.received['corrected_pose'])]
+    nominal, actual = exact_pose(robot, last_q), exact_pose(robot, last_q, SMALL)
+    assert float(kv['position_error_m']) == pytest.approx(
+        np.linalg.norm(actual[:3, 3] - nominal[:3, 3]), rel=1e-5)
+    largest = max(np.linalg.norm(position(msg.pose.position) - position(
+        client.received['nominal_pose'][key].pose.position))
+        for key, msg in client.received['corrected_pose'].items())
+    assert float(kv['max_position_error_m']) == pytest.approx(largest, rel=1e-7)
+    assert float(kv['max_position_error_m']) < WARN_POSITION
+
+
+def test_warn_on_a_stale_stream(monitored):
+    robot, client, _ = monitored
+    client.feed(list(robot.joint_names), 0.5)
+    quiet = time.monotonic()
+    client.spin_until(lambda: False, STALE + 3 * PERIOD)
+    late = [msg.status[0] for t, msg in client.statuses if t > quiet + STALE + PERIOD]
+    assert late
+    for status in late:
+        assert status.level == DiagnosticStatus.WARN
+        assert 'no usable joint state for' in status.message
+        assert float(values(status)['last_state_age_s']) > STALE
+        assert values(status)['accepted'] == '0'
+
+
+def test_warn_on_a_large_error(monitored):
+    robot, client, _ = monitored
+    assert client.update(error_parameters(LARGE)).successful
+    try:
+        start, end, sent = client.feed(list(robot.joint_names), 1.5)
+        statuses = client.settled(start, end)
+        assert len(statuses) >= 3
+        for status in statuses:
+            assert status.level == DiagnosticStatus.WARN
+            assert 'over warn_position_error 2 mm' in status.message
+            assert 'over warn_orientation_error 4 mrad' in status.message
+        # The largest since start is the largest configuration's (to the model's
+        # third-order residual, about 1e-6 m at these errors).
+        largest = magnitudes(robot, LARGE)[0].max()
+        assert float(values(statuses[-1])['max_position_error_m']) == \
+            pytest.approx(largest, abs=2e-6)
+    finally:
+        assert client.update(error_parameters(SMALL)).successful
+
+
+def test_error_when_every_state_is_rejected(monitored):
+    robot, client, _ = monitored
+    names = list(robot.joint_names)[:5]
+    start = time.monotonic()
+    while time.monotonic() - start < 1.2:
+        client.publish(names, CONFIGURATIONS[0][:5])
+        client.spin_until(lambda: False, 0.02)
+    statuses = client.settled(start, time.monotonic())
+    assert len(statuses) >= 2
+    for status in statuses:
+        assert status.level == DiagnosticStatus.ERROR
+        assert 'joint states of the last' in status.message
+        assert 'rejected' in status.message
+        kv = values(status)
+        assert kv['accepted'] == '0' and int(kv['rejected']) > 0
+    # Fed again, it recovers.
+    start, end, _ = client.feed(list(robot.joint_names), 1.0)
+    assert all(s.level == DiagnosticStatus.OK for s in client.settled(start, end))
+
+
+def test_markers_have_stable_ids_at_the_limited_rate(monitored):
+    robot, client, _ = monitored
+    client.markers.clear()
+    start, end, sent = client.feed(list(robot.joint_names), 2.0)
+    client.spin_until(lambda: False, 0.5)
+    arrivals = [t for t, _ in client.markers]
+    assert 2 <= len(arrivals) < len(sent)
+    # Published at most MARKER_RATE per second between the first state and the last
+    # marker (one monotonic clock on this machine).
+    assert len(arrivals) <= 1 + MARKER_RATE * (arrivals[-1] - start)
+    for _, array in client.markers:
+        markers = array.markers
+        assert [(m.ns, m.id) for m in markers] == [
+            ('scrpe_node/nominal', 0), ('scrpe_node/corrected', 0),
+            ('scrpe_node/error', 0)]
+        assert [m.type for m in markers] == [2, 2, 0]
+        assert all(m.header.frame_id == BASE_FRAME for m in markers)
+        stamp = (markers[0].header.stamp.sec, markers[0].header.stamp.nanosec)
+        nominal = position(client.received['nominal_pose'][stamp].pose.position)
+        corrected = position(client.received['corrected_pose'][stamp].pose.position)
+        assert np.array_equal(position(markers[0].pose.position), nominal)
+        assert np.array_equal(position(markers[1].pose.position), corrected)
+        tail, tip = (position(p) for p in markers[2].points)
+        assert np.array_equal(tail, nominal)
+        assert np.allclose(tip - tail, MARKER_SCALE * (corrected - nominal), atol=1e-12)
+        # The arrow is the position error the exact kinematics give, scaled.
+        q = dict(sent)[stamp]
+        dp = exact_pose(robot, q, SMALL)[:3, 3] - exact_pose(robot, q)[:3, 3]
+        assert np.abs((tip - tail) / MARKER_SCALE - dp).max() < 1e-9
