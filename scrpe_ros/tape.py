@@ -83,7 +83,41 @@ def validate_tape(tape) -> dict:
     return tape
 
 
-def _term(tree, fn: str) -> Tuple[str, str]:
+class Dialect:
+    """
+    How a tree prints in one language: numbers, sin/cos calls, integer powers.
+
+    This one prints Python (``prefix`` names the math module, ``_m.`` or ``_np.``);
+    the code printers of :mod:`scrpe_ros.symbolic.printers` subclass it for C and
+    FORTRAN.
+    """
+
+    def __init__(self, prefix: str = '_m.'):
+        self.prefix = prefix
+
+    def number(self, value: float) -> str:
+        """Print a finite float so that it reads back as the same double."""
+        return repr(float(value))
+
+    def call(self, kind: str, argument: str) -> str:
+        """Print sin(x) or cos(x)."""
+        return f'{self.prefix}{kind}({argument})'
+
+    def power(self, base: str, power: int) -> str:
+        """Print an integer power of ``base`` (exact products for 2 and -1)."""
+        if power == 1:
+            return base
+        if power == 2:
+            return f'({base}*{base})'
+        if power == -1:
+            return f'({self.number(1.0)}/{base})'
+        return f'(({base})**{power})'
+
+
+PYTHON, NUMPY = Dialect('_m.'), Dialect('_np.')
+
+
+def _term(tree, dialect: Dialect) -> Tuple[str, str]:
     """
     (sign, text) of a summand, so that ``a + (-1.0*b)`` prints as ``a - b``.
 
@@ -92,40 +126,33 @@ def _term(tree, fn: str) -> Tuple[str, str]:
     if (tree[0] == '*' and len(tree) > 2 and tree[1][0] == 'n'
             and float(tree[1][1]) < 0):
         coefficient = -float(tree[1][1])
-        rest = [_print(a, fn) for a in tree[2:]]
+        rest = [print_tree(a, dialect) for a in tree[2:]]
         if coefficient != 1.0:
-            rest.insert(0, repr(coefficient))
+            rest.insert(0, dialect.number(coefficient))
         return '-', '*'.join(rest) if len(rest) > 1 else rest[0]
-    return '+', _print(tree, fn)
+    return '+', print_tree(tree, dialect)
 
 
-def _print(tree, fn: str) -> str:
+def print_tree(tree, dialect: Dialect = PYTHON) -> str:
+    """Print one validated tree as an expression of ``dialect``'s language."""
     kind, args = tree[0], tree[1:]
     if kind == 's':
         return args[0]
     if kind == 'n':
-        return repr(float(args[0]))
+        return dialect.number(args[0])
     if kind == '+':
-        terms = [_term(a, fn) for a in args]
+        terms = [_term(a, dialect) for a in args]
         text = terms[0][1] if terms[0][0] == '+' else '-' + terms[0][1]
         for sign, part in terms[1:]:
             text += f' {sign} {part}'
         return '(' + text + ')'
     if kind == '*':
         if len(args) == 2 and args[0] == ['n', -1.0]:
-            return f'(-{_print(args[1], fn)})'
-        return '(' + '*'.join(_print(a, fn) for a in args) + ')'
+            return f'(-{print_tree(args[1], dialect)})'
+        return '(' + '*'.join(print_tree(a, dialect) for a in args) + ')'
     if kind == '^':
-        base = _print(args[0], fn)
-        power = args[1]
-        if power == 1:
-            return base
-        if power == 2:
-            return f'({base}*{base})'
-        if power == -1:
-            return f'(1.0/{base})'
-        return f'(({base})**{power})'
-    return f'{fn}{kind}({_print(args[0], fn)})'
+        return dialect.power(print_tree(args[0], dialect), args[1])
+    return dialect.call(kind, print_tree(args[0], dialect))
 
 
 def tree_names(tree, out: set) -> set:
@@ -136,6 +163,20 @@ def tree_names(tree, out: set) -> set:
         for arg in tree[1:] if tree[0] != '^' else tree[1:2]:
             tree_names(arg, out)
     return out
+
+
+def prune_tape(tape: dict, outputs: Sequence[int]) -> dict:
+    """Return the tape of the chosen outputs only, without the temporaries they do not use."""
+    kept = [tape['outputs'][k] for k in outputs]
+    needed: set = set()
+    for tree in kept:
+        tree_names(tree, needed)
+    temps = []
+    for target, tree in reversed(tape['temps']):
+        if target in needed:
+            temps.append([target, tree])
+            tree_names(tree, needed)
+    return {'inputs': list(tape['inputs']), 'temps': temps[::-1], 'outputs': kept}
 
 
 def split_stages(tape: dict, early_inputs: Sequence[str]):
@@ -167,12 +208,13 @@ def split_stages(tape: dict, early_inputs: Sequence[str]):
 def function_source(name: str, args: str, prologue: Sequence[str], temps, returns,
                     vector: bool = False) -> str:
     """Python source of ``def name(args)`` computing ``temps`` and returning a tuple."""
-    fn = '_np.' if vector else '_m.'
+    dialect = NUMPY if vector else PYTHON
     lines = [f'def {name}({args}):']
     lines += ['    ' + line for line in prologue]
     for target, tree in temps:
-        lines.append(f'    {target} = {_print(tree, fn)}')
-    lines.append('    return (' + ''.join(_print(t, fn) + ', ' for t in returns) + ')')
+        lines.append(f'    {target} = {print_tree(tree, dialect)}')
+    lines.append('    return (' + ''.join(print_tree(t, dialect) + ', ' for t in returns)
+                 + ')')
     return '\n'.join(lines) + '\n'
 
 
@@ -187,14 +229,15 @@ def python_source(tape: dict, name: str, prologue: Sequence[str] = (),
                            vector)
 
 
-def _rename(tree, mapping: Dict[str, str]):
+def rename_tree(tree, mapping: Dict[str, str]):
+    """Return the tree with the names in ``mapping`` replaced."""
     if tree[0] == 's':
         return ['s', mapping.get(tree[1], tree[1])]
     if tree[0] == 'n':
         return tree
     if tree[0] == '^':
-        return ['^', _rename(tree[1], mapping), tree[2]]
-    return [tree[0]] + [_rename(a, mapping) for a in tree[1:]]
+        return ['^', rename_tree(tree[1], mapping), tree[2]]
+    return [tree[0]] + [rename_tree(a, mapping) for a in tree[1:]]
 
 
 def reuse_names(temps, returns):
@@ -216,7 +259,7 @@ def reuse_names(temps, returns):
     free: List[str] = []
     out = []
     for index, (target, tree) in enumerate(temps):
-        out.append([None, _rename(tree, mapping)])
+        out.append([None, rename_tree(tree, mapping)])
         for name in sorted(tree_names(tree, set()) & defined):
             if last[name] == index:
                 free.append(mapping[name])
@@ -225,7 +268,7 @@ def reuse_names(temps, returns):
         out[-1][0] = register
         if target not in last:
             free.append(register)
-    return out, [_rename(t, mapping) for t in returns]
+    return out, [rename_tree(t, mapping) for t in returns]
 
 
 def compile_functions(sources: Dict[str, str]) -> Dict[str, object]:
@@ -237,5 +280,6 @@ def compile_functions(sources: Dict[str, str]) -> Dict[str, object]:
     return {name: namespace[name] for name in sources}
 
 
-__all__: List[str] = ['TapeError', 'validate_tape', 'python_source', 'compile_functions',
+__all__: List[str] = ['Dialect', 'TapeError', 'validate_tape', 'python_source',
+                      'compile_functions', 'print_tree', 'prune_tape', 'rename_tree',
                       'split_stages', 'function_source', 'tree_names', 'reuse_names']

@@ -445,3 +445,116 @@ def test_code_formats_refuse_what_they_cannot_print(planar):
     assert out.startswith('scrpe derive: error: ') and out.count('\n') == 1
     code, out = run_cli(['derive', robot_path('planar3'), '--order', '1', '--show', 'dT2'])
     assert code == 2 and 'second-order' in out
+
+
+# --- The program form: code printed from the compiled model's own program ----------
+
+SEVEN_JOINTS = """\
+name: seven-arm
+units: {length: mm, angle: deg}
+joints:
+  - {type: revolute, theta: 10, d: 340, a: 20, alpha: -90}
+  - {type: revolute, theta: 0, d: 0, a: 0, alpha: 90}
+  - {type: revolute, theta: -5, d: 400, a: 0, alpha: 90}
+  - {type: prismatic, theta: 0, d: 50, a: 10, alpha: -90}
+  - {type: revolute, theta: 0, d: 400, a: 0, alpha: -90, beta: 1}
+  - {type: revolute, theta: 0, d: 0, a: 30, alpha: 90}
+  - {type: revolute, theta: 0, d: 126, a: 0, alpha: 0}
+"""
+
+
+@pytest.fixture(scope='module')
+def seven(tmp_path_factory):
+    path = tmp_path_factory.mktemp('seven') / 'seven.yaml'
+    path.write_text(SEVEN_JOINTS)
+    robot = load_robot(str(path))
+    return str(path), robot, load_compiled_model(robot, 2, use_cache=False)
+
+
+def test_code_is_the_compiled_models_program(seven):
+    """T0N and dT print the compiled model's own tape: every temporary is on it."""
+    _, robot, compiled = seven
+    source = PRINTERS['python'](compiled, Selection(show=('T0N', 'dT')))
+    assigned = re.findall(r'^    x\d+ = ', source, re.M)
+    tape_temps = len(compiled.tape['temps'])
+    # Each function keeps the temporaries its outputs need; together all of the tape.
+    assert tape_temps <= len(assigned) <= 2 * tape_temps
+
+
+@pytest.mark.skipif(CC is None, reason='no C compiler on PATH')
+def test_c_from_the_cli_gives_the_nodes_numbers(seven, tmp_path):
+    """scrpe derive --format c of a 7-joint arm: dT, dT1, dT2 equal the compiled model."""
+    path, robot, compiled = seven
+    target = tmp_path / 'seven.c'
+    code, out = run_cli(['derive', path, '--order', '2', '--format', 'c', '--no-cache',
+                         '--show', 'T0N', 'dT1', 'dT2', 'dT', '--output', str(target)])
+    assert code == 0, out
+    lib = c_library(tmp_path, target.read_text(), 'seven')
+    first = load_compiled_model(robot, 1, use_cache=False)
+    for q, errors in random_inputs(robot, 5, seed=7, scale=0.01):
+        result = compiled.evaluate(q, errors)
+        D1 = first.pose_and_delta(q, errors)[1]
+        np.testing.assert_allclose(call_c(lib.scrpe_seven_arm_dT, q, errors),
+                                   result.dT[:3, :], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(call_c(lib.scrpe_seven_arm_T0N, q),
+                                   result.nominal[:3, :], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(call_c(lib.scrpe_seven_arm_dT1, q, errors),
+                                   D1[:3, :], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(call_c(lib.scrpe_seven_arm_dT2, q, errors),
+                                   (result.dT - D1)[:3, :], rtol=0, atol=1e-12)
+
+
+@pytest.mark.skipif(GFORTRAN is None, reason='gfortran is not on PATH')
+def test_fortran_subroutine_of_seven_joints_compiles_and_matches(seven, tmp_path):
+    _, robot, compiled = seven
+    out = PRINTERS['fortran'](compiled, Selection(show=('dT',), subroutine=True))
+    check_fixed_form(out)
+    lib = fortran_library(tmp_path, out, 'seven')
+    for q, errors in random_inputs(robot, 5, seed=8, scale=0.01):
+        _, D = compiled.pose_and_delta(q, errors)
+        outs = [ctypes.c_double() for _ in range(12)]
+        lib.scrpe_seven_arm_dt_((ctypes.c_double * 7)(*q),
+                                (ctypes.c_double * 35)(*errors.ravel()),
+                                *[ctypes.byref(o) for o in outs])
+        got = np.array([o.value for o in outs]).reshape(4, 3).T
+        np.testing.assert_allclose(got, D[:3, :], rtol=0, atol=1e-12)
+
+
+def test_subs_fix_joints_and_errors_in_the_program(seven, tmp_path):
+    """--subs theta1=40 Dd2=0.5 (deg, mm) a1=25 (mm): the code ignores q[0] and e[6]."""
+    path, robot, _ = seven
+    target = tmp_path / 'seven_subs.py'
+    code, out = run_cli(['derive', path, '--format', 'python', '--no-cache', '--subs',
+                         'theta1=40', 'Dd2=0.5', 'a1=25', '--output', str(target)])
+    assert code == 0, out
+    module = import_generated(target, 'seven_subs')
+    text = SEVEN_JOINTS.replace('a: 20, alpha: -90', 'a: 25, alpha: -90')
+    changed = tmp_path / 'changed.yaml'
+    changed.write_text(text)
+    compiled = load_compiled_model(load_robot(str(changed)), 2, use_cache=False)
+    for q, errors in random_inputs(robot, 3, seed=9, scale=0.01):
+        fixed_q, fixed_e = q.copy(), errors.copy()
+        fixed_q[0] = math.radians(40) - math.radians(10)
+        fixed_e[1, 1] = 0.5e-3
+        _, D = compiled.pose_and_delta(fixed_q, fixed_e)
+        got = np.array(module.dT(list(q), list(errors.ravel()))).reshape(3, 4)
+        np.testing.assert_allclose(got, D[:3, :], rtol=0, atol=1e-12)
+
+
+def test_json_program_evaluates_to_the_compiled_model(odd):
+    import json
+    model, compiled = odd
+    doc = json.loads(PRINTERS['json'](model, Selection(show=('T0N', 'dT'))))
+    program = doc['program']
+    assert sorted(program) == ['T0N', 'dT']
+    for q, errors in random_inputs(model.robot, 3, seed=10):
+        T, D = compiled.pose_and_delta(q, errors)
+        for item, expected in (('T0N', T), ('dT', D)):
+            values = {name: q[i] + offset for name, i, offset in program[item]['joints']}
+            values.update({name: errors.ravel()[k] for name, k in program[item]['errors']})
+            for name, tree in program[item]['temps']:
+                values[name] = eval_tree(tree, values)
+            labels = list(program[item]['outputs'])
+            got = [eval_tree(program[item]['outputs'][label], values) for label in labels]
+            np.testing.assert_allclose(np.array(got).reshape(3, 4), expected[:3, :],
+                                       rtol=0, atol=1e-12)

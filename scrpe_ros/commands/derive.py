@@ -12,7 +12,7 @@ import sympy as sp
 
 from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
-from ..pipeline import load_symbolic_model
+from ..pipeline import load_compiled_model, load_symbolic_model
 from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
     SHOW_CHOICES
@@ -51,16 +51,19 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def parse_subs(items, model, length_scale: float = 1.0) -> dict:
+def parse_subs(items, robot, length_scale: float = 1.0) -> dict:
     """
-    NAME=VALUE pairs in robot file units -> SymPy substitutions.
+    NAME=VALUE pairs in robot file units -> {SymPy symbol: SymPy number}.
 
     Angles become radians; lengths are multiplied by ``length_scale`` (1: stay in file
     units, as --numeric; the robot's metres per unit: SI, for generated code).
     """
-    known = {s.name: s for s in model.joint_symbols + model.flat_errors}
-    known.update({s.name: s for s in model.length_values})
-    angle_scale = model.robot.angle_scale
+    from ..symbolic.model import robot_symbols
+    joint_symbols, error_symbols, _, lengths = robot_symbols(robot)
+    known = {s.name: s for s in joint_symbols + tuple(x for row in error_symbols
+                                                      for x in row)}
+    known.update({s.name: s for s in lengths})
+    angle_scale = robot.angle_scale
     out = {}
     for item in items:
         name, sep, value = item.partition('=')
@@ -76,7 +79,7 @@ def parse_subs(items, model, length_scale: float = 1.0) -> dict:
         if not number.is_finite or not math.isfinite(float(number)):
             raise ValueError(f'--subs {item!r}: {value!r} is not finite')
         if name.startswith(_ANGLE_PREFIXES):
-            if model.robot.angle_unit == 'deg':
+            if robot.angle_unit == 'deg':
                 number = number * sp.pi / 180 if isinstance(number, sp.Rational) \
                     else number * angle_scale
         elif length_scale != 1.0:
@@ -87,15 +90,22 @@ def parse_subs(items, model, length_scale: float = 1.0) -> dict:
 
 def run(args) -> int:
     robot = robot_from_args(args)
-    model = load_symbolic_model(robot, args.order, args.simplify, cache_dir=args.cache_dir,
-                                use_cache=not args.no_cache)
     show = tuple(args.show) if args.show else default_show(args.format)
     selection = Selection(show=show, short_trig=args.short_trig,
                           subroutine=args.subroutine)
-    si = self_contained(args.format, selection)
-    subs = model.numeric_subs(robot.length_scale) if args.numeric and not si else {}
-    subs.update(parse_subs(args.subs, model, robot.length_scale if si else 1.0))
-    selection.subs = subs
+    # The programs (code, JSON's program) take SI values.
+    selection.si_subs = {s.name: float(v) for s, v in
+                         parse_subs(args.subs, robot, robot.length_scale).items()}
+    if self_contained(args.format, selection):
+        # Code is printed from the compiled model's own program.
+        model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                    use_cache=not args.no_cache)
+    else:
+        model = load_symbolic_model(robot, args.order, args.simplify,
+                                    cache_dir=args.cache_dir, use_cache=not args.no_cache)
+        subs = model.numeric_subs(robot.length_scale) if args.numeric else {}
+        subs.update(parse_subs(args.subs, robot))
+        selection.subs = subs
     text = PRINTERS[args.format](model, selection)
     write_output(text, args.output)
     return 0

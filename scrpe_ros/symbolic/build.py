@@ -8,7 +8,7 @@ needs SymEngine; :mod:`scrpe_ros.pipeline` loads the results through the cache.
 
 import symengine as se
 
-from .motion import derive_motion_outputs
+from .motion import derive_motion_outputs, derive_motion_parts
 from .tapes import build_tape
 from ..compiled import CompiledModel
 from ..jacobians import CompiledJacobian, VARIABLES
@@ -42,6 +42,23 @@ def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledMod
     outputs, joint_names, error_names = derive_motion_outputs(robot, order)
     return CompiledModel(robot, order, build_tape(outputs, joint_names + error_names),
                          joint_names, error_names)
+
+
+def build_programs(robot: RobotDescription, order: int, items, subs=None) -> dict:
+    """
+    Straight-line programs of the matrices ``items`` (T0N, dT1, dT2, dT), for printing.
+
+    Derived with the compiled model (:func:`derive_motion_parts`: the same expressions
+    for T0N and dT), each a tape over the joint variables and errors with 12 outputs
+    (top three rows, row-major), lengths in SI. ``subs`` ({name: number}, SI) fixes
+    joint variables or errors before the elimination. Returns {item: tape}.
+    """
+    if order == 1 and 'dT2' in items:
+        raise ValueError('dT2 needs a second-order model (--order 2)')
+    parts, joint_names, error_names = derive_motion_parts(robot, order)
+    values = {se.Symbol(name): se.sympify(value) for name, value in (subs or {}).items()}
+    return {item: build_tape([e.xreplace(values) if values else e for e in parts[item]],
+                             joint_names + error_names) for item in items}
 
 
 def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:

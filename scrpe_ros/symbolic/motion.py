@@ -58,6 +58,19 @@ def derive_motion_outputs(robot: RobotDescription, order: int):
     (the tests compare them); common-subexpression elimination turns it into a
     short program. Returns (outputs, joint names, error names).
     """
+    parts, joint_names, error_names = derive_motion_parts(robot, order)
+    return parts['T0N'] + parts['dT'], joint_names, error_names
+
+
+def derive_motion_parts(robot: RobotDescription, order: int):
+    """
+    Return 0T_N, dT(1), dT(2) and dT of :func:`derive_motion_outputs`, by name.
+
+    ``{'T0N': [...], 'dT1': [...], 'dT2': [...], 'dT': [...]}``, each the top three
+    rows (12 SymEngine expressions, row-major); ``dT2`` is None for order 1. dT(1) is
+    0T_N hat(S), dT(2) the rest (K and hat(S)^2 / 2), so dT(1) + dT(2) is dT.
+    Returns (parts, joint names, error names).
+    """
     joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
     values = {s: sp.Float(v, 17) for s, v in lengths.items()}
     zero = se.Integer(0)
@@ -93,22 +106,28 @@ def derive_motion_outputs(robot: RobotDescription, order: int):
             K = [K[k] + X2[k] + bracket[k] for k in range(6)]
         S = [S[k] + X1[k] for k in range(6)]
     w, v = S[:3], S[3:]
+    first = _pose_change(R, w, v)
     if order == 2:
         spin = [w[k] + K[k] for k in range(3)]
         wv = _cross(w, v)
         translation = [v[k] + K[3 + k] + wv[k] / 2 for k in range(3)]
         square = [[(w[r] * w[c] - (w[0] ** 2 + w[1] ** 2 + w[2] ** 2 if r == c else 0)) / 2
                    for c in range(3)] for r in range(3)]
+        total = _pose_change(R, spin, translation, square)
+        second = _pose_change(R, K[:3], [K[3 + k] + wv[k] / 2 for k in range(3)], square)
     else:
-        spin, translation = w, v
-        square = [[zero] * 3 for _ in range(3)]
+        total, second = first, None
+    pose = [x for r in range(3) for x in [R[r, 0], R[r, 1], R[r, 2], p[r]]]
+    return ({'T0N': pose, 'dT1': first, 'dT2': second, 'dT': total},
+            [s.name for s in joint_symbols], [s.name for row in error_symbols for s in row])
+
+
+def _pose_change(R, spin, translation, square=None) -> list:
+    """Top rows of 0T_N [[hat(spin) + square, translation], [0, 0]] (Eq. 14), row-major."""
+    zero = se.Integer(0)
     hat = [[zero, -spin[2], spin[1]], [spin[2], zero, -spin[0]],
            [-spin[1], spin[0], zero]]
-    rotation_part = se.DenseMatrix([[hat[r][c] + square[r][c] for c in range(3)]
-                                    for r in range(3)])
-    dR = R * rotation_part
+    dR = R * se.DenseMatrix([[hat[r][c] + (square[r][c] if square else zero)
+                              for c in range(3)] for r in range(3)])
     dp = _rotate(R, translation)
-    outputs = [x for r in range(3) for x in [R[r, 0], R[r, 1], R[r, 2], p[r]]]
-    outputs += [x for r in range(3) for x in [dR[r, 0], dR[r, 1], dR[r, 2], dp[r]]]
-    return (outputs, [s.name for s in joint_symbols],
-            [s.name for row in error_symbols for s in row])
+    return [x for r in range(3) for x in [dR[r, 0], dR[r, 1], dR[r, 2], dp[r]]]

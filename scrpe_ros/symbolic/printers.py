@@ -1,11 +1,13 @@
 """
 Printers of the symbolic model, one backend per output format, separate from the model.
 
-Each printer takes an :class:`~scrpe_ros.model.ErrorModel` and a :class:`Selection`
-of what to show and returns the text; they are registered in :data:`PRINTERS`.
-Like ``sympy.utilities.codegen``, the code backends (C, Python, FORTRAN) first turn
-the model into plain :class:`Routine` data (outputs, common subexpressions, the
-joint values and errors the code reads) and then print that in their language.
+Each printer takes a model and a :class:`Selection` of what to show and returns the
+text; they are registered in :data:`PRINTERS`. Text, LaTeX, plain FORTRAN and JSON's
+expressions print the symbolic :class:`~scrpe_ros.symbolic.model.ErrorModel`. The code
+backends (C, Python, FORTRAN ``--subroutine``, JSON's ``program``) print the
+straight-line program the compiled model evaluates (:mod:`scrpe_ros.symbolic.code`):
+they need only the model's ``robot`` and ``order``, and print a
+:class:`~scrpe_ros.compiled.CompiledModel`'s own program when given one.
 
 Call convention of the generated code (C, Python, FORTRAN ``--subroutine``),
 written down once:
@@ -36,24 +38,17 @@ import re
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import sympy as sp
-from sympy.printing.c import C99CodePrinter
 from sympy.printing.fortran import FCodePrinter
-from sympy.printing.pycode import PythonCodePrinter
 
+from . import codegen
+from .codegen import CODE_SHOW, DEFAULT_CODE_SHOW, fixed_form, FORTRAN_CONTINUATIONS, \
+    FORTRAN_WIDTH, identifier, Routine
 from .model import ENTRY_NAMES, ErrorModel
 from .tapes import tree_from_sympy
 
 #: What ``--show`` can select.
 SHOW_CHOICES = ('A', 'iTN', 'T0N', 'dT1', 'dT2', 'dT')
 DEFAULT_SHOW = ('A', 'T0N', 'dT')
-#: What the code backends can print, and what they print by default.
-CODE_SHOW = ('T0N', 'dT1', 'dT2', 'dT')
-DEFAULT_CODE_SHOW = ('dT',)
-#: The paper's names of the columns of 0T_N: normal, orientation, approach, position.
-POSE_COLUMNS = ('n', 'o', 'a', 'p')
-#: FORTRAN fixed form: statements in columns 7-72, at most 19 continuation lines.
-FORTRAN_WIDTH = 72
-FORTRAN_CONTINUATIONS = 19
 
 
 def _str(expr) -> str:
@@ -68,13 +63,16 @@ class Selection:
 
     ``short_trig`` (text, LaTeX): the paper's short forms s1 = sin(theta1),
     c23 = cos(theta2 + theta3). ``subroutine`` (FORTRAN): a self-contained
-    SUBROUTINE per matrix instead of bare assignment statements.
+    SUBROUTINE per matrix instead of bare assignment statements. ``subs`` apply to
+    the symbolic expressions (in their units), ``si_subs`` ({name: SI value}) to the
+    programs the code backends print.
     """
 
     show: Tuple[str, ...] = DEFAULT_SHOW
     subs: Dict[sp.Symbol, sp.Expr] = field(default_factory=dict)
     short_trig: bool = False
     subroutine: bool = False
+    si_subs: Dict[str, float] = field(default_factory=dict)
 
 
 def self_contained(fmt: str, selection: Selection) -> bool:
@@ -271,9 +269,12 @@ def as_json(model: ErrorModel, selection: Selection) -> str:
 
     ``trees`` holds each matrix entry as the tree of :mod:`scrpe_ros.tape`
     (``["+", ...]``, ``["*", ...]``, ``["^", x, n]``, ``["sin", x]``, ``["s", name]``,
-    ``["n", value]``).
+    ``["n", value]``). ``program`` holds, for each of T0N, dT1, dT2 and dT shown, the
+    straight-line program the compiled model evaluates (SI, the C code's call
+    convention; :func:`scrpe_ros.symbolic.codegen.program_json`).
     """
     mats = matrices(model, selection)
+    programs = [item for item in selection.show if item in CODE_SHOW]
     doc = {'robot': model.robot.name, 'order': model.order,
            'simplify': model.simplify,
            'joint_symbols': [s.name for s in model.joint_symbols],
@@ -283,32 +284,12 @@ def as_json(model: ErrorModel, selection: Selection) -> str:
                         for name, M in mats},
            'trees': {name: [[tree_from_sympy(sp.sympify(M[r, c])) for c in range(4)]
                             for r in range(4)] for name, M in mats}}
+    if programs:
+        doc['program'] = codegen.program_json(model, programs, selection.si_subs)
     return json.dumps(doc, indent=1) + '\n'
 
 
-# --- Routines: what the code backends print --------------------------------------
-
-@dataclass
-class Routine:
-    """
-    One generated function: plain data, printed by a language backend.
-
-    ``outputs`` are (row, column, label, expression) for the top three rows,
-    row-major; labels are the paper's names (dn_x, ..., or n_x ... p_z for 0T_N).
-    ``joints`` are (symbol, index into q, offset in SI) and ``errors`` (symbol, index
-    into e) for the inputs the expressions use. ``temps`` are the common
-    subexpressions, in order.
-    """
-
-    name: str
-    robot_name: str
-    dof: int
-    takes_errors: bool
-    joints: List[Tuple[sp.Symbol, int, float]]
-    errors: List[Tuple[sp.Symbol, int]]
-    temps: List[Tuple[sp.Symbol, sp.Expr]]
-    outputs: List[Tuple[int, int, str, sp.Expr]]
-
+# --- Code: the compiled model's program (scrpe_ros.symbolic.code) ----------------
 
 def exact_float(value: float) -> sp.Float:
     """Make a SymPy Float of ``value`` that prints as its shortest round-trip digits."""
@@ -324,191 +305,30 @@ def _numbers(expr: sp.Expr) -> sp.Expr:
     return expr.xreplace({a: a.evalf(17) for a in constants}) if constants else expr
 
 
-def _labels(item: str) -> List[str]:
-    if item == 'T0N':
-        return [f'{POSE_COLUMNS[c]}_{"xyz"[r]}' for r in range(3) for c in range(4)]
-    suffix = item[2:]
-    return [ENTRY_NAMES[c * 3 + r] + suffix for r in range(3) for c in range(4)]
-
-
-def routines(model: ErrorModel, selection: Selection, numeric_si: bool,
-             cse: bool = True) -> List[Routine]:
+def routines(model, selection: Selection, numeric_si: bool = True) -> List[Routine]:
     """
-    One :class:`Routine` per selected matrix (T0N, dT1, dT2, dT).
+    One :class:`~scrpe_ros.symbolic.codegen.Routine` per selected matrix (T0N, dT1, dT2, dT).
 
-    ``numeric_si`` substitutes the robot's lengths in metres; ``cse`` pulls common
-    subexpressions out (sympy.cse).
+    Printed from the compiled model's program, whose lengths are numbers in metres
+    (``numeric_si`` cannot be false); ``selection.si_subs`` are applied.
     """
-    for item in selection.show:
-        if item not in CODE_SHOW:
-            raise ValueError(f'code output prints {", ".join(CODE_SHOW)}; '
-                             f'it cannot print {item!r}')
-    lengths = {s: exact_float(v) for s, v in model.length_values.items()} \
-        if numeric_si else {}
-    offsets = {s: (j.theta if j.revolute else j.d)
-               for s, j in zip(model.joint_symbols, model.robot.joints)}
-    out = []
-    for item, (_, M) in zip(selection.show, matrices(model, selection)):
-        exprs = [_numbers(M[r, c].subs(lengths) if lengths else M[r, c])
-                 for r in range(3) for c in range(4)]
-        temps: List[Tuple[sp.Symbol, sp.Expr]] = []
-        if cse:
-            temps, exprs = sp.cse(exprs, symbols=sp.numbered_symbols('x'),
-                                  optimizations='basic', order='none')
-        used = set().union(*(sp.sympify(e).free_symbols for e in exprs),
-                           *(e.free_symbols for _, e in temps))
-        joints = [(s, i, float(offsets[s])) for i, s in enumerate(model.joint_symbols)
-                  if s in used]
-        errors = [(s, k) for k, s in enumerate(model.flat_errors) if s in used]
-        known = {t for t, _ in temps} | {s for s, _, _ in joints} | {s for s, _ in errors}
-        unknown = sorted(s.name for s in used - known)
-        if unknown and numeric_si:
-            raise ValueError(f'generated code cannot take symbol(s) {", ".join(unknown)}')
-        labels = _labels(item)
-        outputs = [(k // 4, k % 4, labels[k], sp.sympify(e)) for k, e in enumerate(exprs)]
-        out.append(Routine(name=item, robot_name=model.robot.name, dof=model.robot.dof,
-                           takes_errors=item != 'T0N', joints=joints, errors=errors,
-                           temps=list(temps), outputs=outputs))
-    return out
+    if not numeric_si:
+        raise ValueError("code is printed from the compiled program: the robot's lengths "
+                         'are numbers (metres) in it')
+    return codegen.routines(model, selection.show, selection.si_subs)
 
 
-def _plus_offset(variable: str, offset: float,
-                 number: Callable[[float], str] = repr) -> str:
-    """'q[0] + 0.5', 'q[0] - 0.5' or 'q[0]': the joint value plus its DH offset."""
-    if offset == 0:
-        return variable
-    return f'{variable} {"-" if offset < 0 else "+"} {number(abs(offset))}'
+def c_code(model, selection: Selection) -> str:
+    """Print C99 functions ``scrpe_<robot>_dT(q, e, dT)``, ... (:func:`codegen.c_code`)."""
+    return codegen.c_code(model, selection.show, selection.si_subs)
 
 
-def identifier(name: str) -> str:
-    """Turn a robot name into a C/FORTRAN/Python identifier part."""
-    out = re.sub(r'\W', '_', name, flags=re.ASCII)
-    return out if re.match(r'^[A-Za-z_]', out) else 'r' + out
+def python_code(model, selection: Selection) -> str:
+    """Print a Python module (math only) with ``dT(q, e)``, ... (:func:`codegen.python_code`)."""
+    return codegen.python_code(model, selection.show, selection.si_subs)
 
 
-# --- C -------------------------------------------------------------------------
-
-class _CPrinter(C99CodePrinter):
-    """C99 with small integer powers as products (exact, and no pow call)."""
-
-    def _print_Pow(self, expr):
-        base, exp = expr.args
-        if exp.is_Integer and 2 <= int(exp) <= 4:
-            b = self.parenthesize(base, 100)
-            return '(' + '*'.join([b] * int(exp)) + ')'
-        return super()._print_Pow(expr)
-
-
-def c_code(model: ErrorModel, selection: Selection) -> str:
-    """
-    Print self-contained C99 functions, one per matrix shown.
-
-    ``void scrpe_<robot>_dT(const double q[N], const double e[5N], double dT[12])``,
-    and ``_T0N(q, T)``, ``_dT1``, ``_dT2`` when shown.
-
-    No allocation, no globals; needs only ``<math.h>`` (sin, cos). Layouts: see the
-    module docstring.
-    """
-    printer = _CPrinter()
-    n = model.robot.dof
-    lines = ['/*', f' * {_header(model)}; generated by scrpe derive --format c.', ' *',
-             f' * q[{n}]: joint values in SI (rad, m) without the DH offsets (added here).',
-             f' * e[{5 * n}]: error parameters in SI, row-major ({n}, 5): e[5*i + k] is',
-             ' *   Dtheta, Dd, Da, Dalpha, Dbeta (k = 0..4) of joint i+1.',
-             ' * out[12]: top three rows of the 4x4 matrix, row-major, out[4*r + c]:',
-             ' *   dn_x = dT[0], do_x = dT[1], da_x = dT[2], dp_x = dT[3], dn_y = dT[4] ...',
-             ' * Lengths are in metres. No allocation; needs <math.h> (link with -lm).',
-             ' */', '#include <math.h>']
-    for r in routines(model, selection, numeric_si=True):
-        fname = f'scrpe_{identifier(r.robot_name)}_{r.name}'
-        out_name = 'T' if r.name == 'T0N' else r.name
-        args = [f'const double q[{n}]']
-        if r.takes_errors:
-            args.append(f'const double e[{5 * n}]')
-        args.append(f'double {out_name}[12]')
-        what = 'nominal pose 0T_N' if r.name == 'T0N' else f'{r.name} of the pose-error model'
-        lines += ['', f'/* {what}: {out_name}[4*r + c] = entry (r+1, c+1), top three rows. */',
-                  f'void {fname}({", ".join(args)})', '{']
-        if not r.joints:
-            lines.append('    (void)q;')
-        if r.takes_errors and not r.errors:
-            lines.append('    (void)e;')
-        for s, i, offset in r.joints:
-            lines.append(f'    const double {s.name} = {_plus_offset(f"q[{i}]", offset)};')
-        for s, k in r.errors:
-            lines.append(f'    const double {s.name} = e[{k}];')
-        for s, e in r.temps:
-            lines.append(f'    const double {s.name} = {printer.doprint(e)};')
-        for row, col, label, e in r.outputs:
-            lines.append(f'    {out_name}[{4 * row + col}] = {printer.doprint(e)};'
-                         f'  /* {label} */')
-        lines.append('}')
-    return '\n'.join(lines) + '\n'
-
-
-# --- Python --------------------------------------------------------------------
-
-def python_code(model: ErrorModel, selection: Selection) -> str:
-    """
-    Print a dependency-free Python module (math only): ``dT(q, e)`` -> 12-tuple.
-
-    Also ``T0N(q)``, ``dT1(q, e)``, ``dT2(q, e)`` when shown. Layouts: see the module
-    docstring of scrpe_ros.printers (same as the C function).
-    """
-    printer = PythonCodePrinter({'fully_qualified_modules': True})
-    n = model.robot.dof
-    lines = ['"""' + _header(model) + ' (generated by scrpe derive --format python).',
-             '',
-             'q: the N joint values in SI without the offsets (added here); e: the 5N',
-             'errors in SI, row-major (N, 5) theta, d, a, alpha, beta. Each function',
-             'returns the top three rows of its 4x4 matrix, row-major (12 floats).',
-             'Lengths are in metres.', '"""', '', 'import math', '', f'DOF = {n}']
-    for r in routines(model, selection, numeric_si=True):
-        args = 'q, e' if r.takes_errors else 'q'
-        what = 'The nominal pose 0T_N' if r.name == 'T0N' else f'{r.name}'
-        lines += ['', '', f'def {r.name}({args}):',
-                  f'    """{what}: 12 floats, entry (r+1, c+1) at index 4*r + c."""']
-        for s, i, offset in r.joints:
-            lines.append(f'    {s.name} = {_plus_offset(f"q[{i}]", offset)}')
-        for s, k in r.errors:
-            lines.append(f'    {s.name} = e[{k}]')
-        for s, e in r.temps:
-            lines.append(f'    {s.name} = {printer.doprint(e)}')
-        lines.append('    return (')
-        for _, _, label, e in r.outputs:
-            lines.append(f'        {printer.doprint(e)},  # {label}')
-        lines.append('    )')
-    return '\n'.join(lines) + '\n'
-
-
-# --- FORTRAN 77 fixed form -----------------------------------------------------
-
-def fixed_form(statement: str, label: str = '') -> List[str]:
-    """
-    One statement as fixed-form lines: columns 7-72, '@' in column 6 to continue.
-
-    Lines are broken at blanks where possible (blanks do not matter in fixed form).
-    """
-    body_width = FORTRAN_WIDTH - 6
-    lines = []
-    rest = statement.strip()
-    first = True
-    while rest:
-        if len(rest) <= body_width:
-            piece, rest = rest, ''
-        else:
-            cut = rest.rfind(' ', 1, body_width + 1)
-            cut = body_width if cut <= 0 else cut
-            piece, rest = rest[:cut].rstrip(), rest[cut:].lstrip()
-        lines.append((label.ljust(5) + ' ' if first else '     @') + piece)
-        first = False
-    return lines
-
-
-def _fortran_name(label: str) -> str:
-    """dn_x -> DNX, dn_x(2) -> DNX2, p_z -> PZ."""
-    return re.sub(r'[^A-Za-z0-9]', '', label).upper()
-
+# --- FORTRAN 77 fixed form: the paper's assignment statements ---------------------
 
 def _fortran_assign(target: str, expr: sp.Expr, printer: FCodePrinter) -> List[str]:
     """
@@ -544,63 +364,31 @@ def _fortran_assign(target: str, expr: sp.Expr, printer: FCodePrinter) -> List[s
     return lines
 
 
-def _comment(text: str) -> List[str]:
-    words, lines, line = text.split(), [], 'C    '
-    for word in words:
-        if len(line) + 1 + len(word) > FORTRAN_WIDTH:
-            lines.append(line)
-            line = 'C    '
-        line += ' ' + word
-    return lines + [line]
-
-
-def fortran(model: ErrorModel, selection: Selection) -> str:
+def fortran(model, selection: Selection) -> str:
     """
     FORTRAN 77 fixed form: assignment statements (DNX = ...), the paper's output.
 
-    With ``selection.subroutine``: one ``SUBROUTINE SCRPE_<ROBOT>_<ITEM>(Q, E, DNX, ...,
-    DPZ)`` per matrix, DOUBLE PRECISION throughout, IMPLICIT NONE, common
-    subexpressions pulled out, lengths in metres (call convention in the module
-    docstring; Q(N), E(5, N)).
+    In the model's own symbols (THETA1, DTHETA1, lengths A2 unless substituted), fully
+    expanded. With ``selection.subroutine``: the compiled program as one ``SUBROUTINE
+    SCRPE_<ROBOT>_<ITEM>(Q, E, DNX, ..., DPZ)`` per matrix
+    (:func:`codegen.fortran_subroutines`).
     """
+    if selection.subroutine:
+        return codegen.fortran_subroutines(model, selection.show, selection.si_subs)
     printer = FCodePrinter({'source_format': 'free', 'standard': 77})
-    sub = selection.subroutine
-    lines = _comment(f'{_header(model)}; generated by scrpe derive --format fortran '
-                     '--subroutine. Q(N): joint values in SI (rad, m) without the DH '
-                     'offsets (added here). E(5, N): E(K, I) is error K (DTHETA, DD, DA, '
-                     'DALPHA, DBETA) of joint I, SI. Lengths in metres.' if sub else
-                     f'{_header(model)}; generated by scrpe derive --format fortran. '
-                     'THETAi, Di: the DH joint variables (offsets included).')
-    n = model.robot.dof
-    for r in routines(model, selection, numeric_si=sub, cse=sub):
-        outputs = sorted(r.outputs, key=lambda o: (o[1], o[0]))
-        names = [_fortran_name(label) for _, _, label, _ in outputs]
-        if not sub:
-            lines += ['C', f'C     {r.name}']
-            for name, (_, _, _, e) in zip(names, outputs):
-                lines += _fortran_assign(name, e, printer)
-            continue
-        args = ['Q'] + (['E'] if r.takes_errors else []) + names
-        lines += ['C'] + fixed_form(f'SUBROUTINE SCRPE_{identifier(r.robot_name)}_'
-                                    f'{r.name}({", ".join(args)})'.upper())
-        lines += fixed_form('IMPLICIT NONE')
-        arrays = [f'Q({n})'] + ([f'E(5, {n})'] if r.takes_errors else [])
-        local = [s.name.upper() for s, _, _ in r.joints] + \
-            [s.name.upper() for s, _ in r.errors] + [s.name.upper() for s, _ in r.temps]
-        declared = arrays + names + local
-        for start in range(0, len(declared), 60):
-            lines += fixed_form('DOUBLE PRECISION ' + ', '.join(declared[start:start + 60]))
-        for s, i, offset in r.joints:
-            value = _plus_offset(f'Q({i + 1})', offset,
-                                 lambda v: printer._print(exact_float(v)))
-            lines += fixed_form(f'{s.name} = {value}'.upper())
-        for s, k in r.errors:
-            lines += fixed_form(f'{s.name} = E({k % 5 + 1}, {k // 5 + 1})'.upper())
-        for s, e in r.temps:
-            lines += _fortran_assign(s.name.upper(), e, printer)
-        for name, (_, _, _, e) in zip(names, outputs):
-            lines += _fortran_assign(name, e, printer)
-        lines += fixed_form('RETURN') + fixed_form('END')
+    lines = codegen.fortran_comment(f'{_header(model)}; generated by scrpe derive '
+                                    '--format fortran. THETAi, Di: the DH joint variables '
+                                    '(offsets included).')
+    for item in selection.show:
+        if item not in CODE_SHOW:
+            raise ValueError(f'code output prints {", ".join(CODE_SHOW)}; '
+                             f'it cannot print {item!r}')
+    for item, (_, M) in zip(selection.show, matrices(model, selection)):
+        lines += ['C', f'C     {item}']
+        for k in range(12):
+            r, c = k % 3, k // 3
+            label = codegen.labels(item)[4 * r + c]
+            lines += _fortran_assign(codegen.fortran_name(label), _numbers(M[r, c]), printer)
     return '\n'.join(lines) + '\n'
 
 
