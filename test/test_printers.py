@@ -483,7 +483,7 @@ def test_code_is_the_compiled_models_program(seven):
 
 @pytest.mark.skipif(CC is None, reason='no C compiler on PATH')
 def test_c_from_the_cli_gives_the_nodes_numbers(seven, tmp_path):
-    """scrpe derive --format c of a 7-joint arm: dT, dT1, dT2 equal the compiled model."""
+    """The C code of a 7-joint arm from scrpe derive: dT, dT1, dT2 are the compiled model."""
     path, robot, compiled = seven
     target = tmp_path / 'seven.c'
     code, out = run_cli(['derive', path, '--order', '2', '--format', 'c', '--no-cache',
