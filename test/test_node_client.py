@@ -5,16 +5,15 @@ import subprocess
 import sys
 
 from conftest import free_domain, robot_path, ROOT
-from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from scrpe_ros.cli import main
 from scrpe_ros.identification import Measurements, write_measurements
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, \
     write_yaml_atomic
-from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
+from test_node import BASE_FRAME, check_outputs, write_errors
+from test_node_monitoring import node_and_monitor
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -50,32 +49,13 @@ def running(tmp_path_factory):
     setup.directory = directory
     setup.errors = write_errors(directory / 'start.yaml', setup.robot,
                                 np.full((6, 5), 2e-4))
-    setup.process = NodeProcess({
+    parameters = {
         'robot': 'puma600', 'errors_file': str(directory / 'start.yaml'),
         'cache_dir': str(directory / 'cache'), 'marker_rate': 0.0, 'status_period': 0.3,
-        'base_frame': BASE_FRAME,
-        'max_error_length': MAX_LENGTH, 'max_error_angle': MAX_ANGLE}, DOMAIN)
-    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    setup.client = Client(DOMAIN)
-    setup.statuses = []
-    setup.client.node.create_subscription(
-        DiagnosticArray, '/diagnostics', setup.statuses.append,
-        QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
-    try:
-        assert setup.process.wait_for('ready:', 90), setup.process.output()
-        assert setup.client.spin_until(
-            lambda: setup.client.publisher.get_subscription_count() > 0
-            and all(s.get_publisher_count() > 0 for s in setup.client.subscriptions), 30)
-        setup.client.correct(setup.names, Q, timeout=30)
+        'base_frame': BASE_FRAME, 'max_error_length': MAX_LENGTH,
+        'max_error_angle': MAX_ANGLE}
+    with node_and_monitor(parameters, DOMAIN, setup.names) as (setup.process, setup.client):
         yield setup
-    finally:
-        setup.client.close()
-        setup.process.stop()
-        if previous is None:
-            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
-        else:
-            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
 
 
 def node_errors(running) -> np.ndarray:
@@ -197,8 +177,8 @@ def test_a_missing_node_is_one_line_after_the_timeout():
 
 def test_diagnostics_say_derived_and_markers_are_off(running):
     client = running.client
-    assert client.spin_until(lambda: len(running.statuses) >= 2, 10)
-    status = running.statuses[-1].status[0]
+    assert client.spin_until(lambda: len(client.statuses) >= 2, 10)
+    status = client.statuses[-1][1].status[0]
     values = {kv.key: kv.value for kv in status.values}
     assert values['model_source'] == 'derived'
     assert client.node.count_publishers('/scrpe_node/markers') == 0

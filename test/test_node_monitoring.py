@@ -1,6 +1,6 @@
 """``/diagnostics`` and ``~/markers`` of scrpe_node over real DDS."""
 
-import os
+import contextlib
 import time
 
 from conftest import free_domain, robot_path
@@ -11,13 +11,13 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_robot
-from test_node import Client, error_parameters, NodeProcess, position, write_errors
+from test_node import BASE_FRAME, Client, error_parameters, NodeProcess, position, \
+    write_errors
 from visualization_msgs.msg import MarkerArray
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 DOMAIN = free_domain()
-BASE_FRAME = 'test_base'
 PERIOD = 0.2
 STALE = 0.5
 WARN_POSITION = 0.002
@@ -66,6 +66,25 @@ def values(status: DiagnosticStatus) -> dict:
     return {kv.key: kv.value for kv in status.values}
 
 
+@contextlib.contextmanager
+def node_and_monitor(parameters: dict, domain: int, names):
+    """Start scrpe_node and a Monitor in ``domain``; yield both once the node answers."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        process = NodeProcess(parameters, domain)
+        client = Monitor(domain)
+        try:
+            assert process.wait_for('ready:', 90), process.output()
+            assert client.spin_until(lambda: client.publisher.get_subscription_count() > 0
+                                     and all(s.get_publisher_count() > 0
+                                             for s in client.subscriptions), 30)
+            client.correct(list(names), CONFIGURATIONS[0], timeout=30)
+            yield process, client
+        finally:
+            client.close()
+            process.stop()
+
+
 @pytest.fixture(scope='module')
 def monitored(tmp_path_factory):
     directory = tmp_path_factory.mktemp('monitoring')
@@ -73,29 +92,14 @@ def monitored(tmp_path_factory):
     # A warm cache: the node reports model_source cache.
     load_compiled_model(robot, 2, cache_dir=str(directory / 'cache'))
     write_errors(directory / 'errors.yaml', robot, SMALL)
-    process = NodeProcess({
+    parameters = {
         'robot': 'puma600', 'errors_file': str(directory / 'errors.yaml'),
         'cache_dir': str(directory / 'cache'), 'base_frame': BASE_FRAME,
         'status_period': PERIOD, 'stale_timeout': STALE,
         'warn_position_error': WARN_POSITION, 'warn_orientation_error': WARN_ORIENTATION,
-        'marker_rate': MARKER_RATE, 'marker_scale': MARKER_SCALE}, DOMAIN)
-    previous = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    client = Monitor(DOMAIN)
-    try:
-        assert process.wait_for('ready:', 90), process.output()
-        assert client.spin_until(lambda: client.publisher.get_subscription_count() > 0
-                                 and all(s.get_publisher_count() > 0
-                                         for s in client.subscriptions), 30)
-        client.correct(list(robot.joint_names), CONFIGURATIONS[0], timeout=30)
+        'marker_rate': MARKER_RATE, 'marker_scale': MARKER_SCALE}
+    with node_and_monitor(parameters, DOMAIN, robot.joint_names) as (process, client):
         yield robot, client, process
-    finally:
-        client.close()
-        process.stop()
-        if previous is None:
-            del os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
-        else:
-            os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = previous
 
 
 def magnitudes(robot, errors):
