@@ -183,3 +183,13 @@ def test_diagnostics_say_derived_and_markers_are_off(running):
     assert values['model_source'] == 'derived'
     assert client.node.count_publishers('/scrpe_node/markers') == 0
     assert client.node.count_publishers('/scrpe_node/corrected_pose') == 1
+
+
+def test_a_robot_that_does_not_fit_the_node_is_refused_here(running):
+    status, out, err = scrpe('show-errors', '--robot', 'planar3')
+    assert status == 2 and out == ''
+    assert err.strip().endswith('planar3.yaml: 3 joints, but /scrpe_node has 6 '
+                                'errors.theta values; give its robot file with --robot')
+    status, _, err = scrpe('update-errors', 'planar3', '--robot', 'planar3')
+    assert status == 2 and '3 joints, but /scrpe_node has 6' in err
+    corrects_with(running, running.errors)

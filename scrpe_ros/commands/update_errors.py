@@ -33,8 +33,8 @@ def run(args) -> int:
     # With --robot a bad file is reported before the node is looked for.
     errors = load_errors(path, robot) if robot is not None else None
     with client.NodeClient(args.node, args.timeout) as node:
-        if robot is None:
-            robot = client.node_robot(node)
+        robot = client.node_robot(node, args.robot)
+        if errors is None:
             errors = load_errors(path, robot)
         accepted, reason, sent = client.push_errors(node, errors)
     if not accepted:

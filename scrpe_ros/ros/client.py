@@ -99,18 +99,27 @@ def node_robot(client: NodeClient, robot: Optional[str] = None) -> RobotDescript
 
     ``robot`` (a path or shipped name) if given, else the file the node's ``robot``
     parameter names, read here (a relative path must mean the same file from here).
+    Either must have as many joints as the node's ``errors.theta`` has values.
     """
+    values = client.parameters(['robot', ERROR_PARAMETERS[0]])
     if robot:
-        return load_robot(resolve(robot, 'robots'))
-    name = client.parameters(['robot'])['robot']
-    if not name:
+        description = load_robot(resolve(robot, 'robots'))
+    elif not values['robot']:
         raise ValueError(f'{client.node} has no robot parameter (is it a scrpe_node?); '
                          'give its robot file with --robot')
-    try:
-        return load_robot(resolve(name, 'robots'))
-    except (ValueError, OSError) as exc:
-        raise ValueError(f'cannot read the robot of {client.node} ({exc}); give its '
-                         'robot file with --robot') from None
+    else:
+        try:
+            description = load_robot(resolve(values['robot'], 'robots'))
+        except (ValueError, OSError) as exc:
+            raise ValueError(f'cannot read the robot of {client.node} ({exc}); give its '
+                             'robot file with --robot') from None
+    joints = values[ERROR_PARAMETERS[0]]
+    if joints is None or len(joints) != description.dof:
+        count = 'no' if joints is None else len(joints)
+        raise ValueError(f'{description.source}: {description.dof} joints, but '
+                         f'{client.node} has {count} {ERROR_PARAMETERS[0]} values; '
+                         'give its robot file with --robot')
+    return description
 
 
 def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
