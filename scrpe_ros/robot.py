@@ -619,7 +619,7 @@ def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
 
 
 def errors_file_data(robot: RobotDescription, errors: np.ndarray) -> dict:
-    """SI errors (N, 5) -> a whole errors file: ``robot``, ``units`` and ``errors``."""
+    """SI errors (any form) -> a whole errors file: ``robot``, ``units``, the errors."""
     data = {'robot': robot.name,
             'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
     data.update(errors_to_yaml_dict(robot, errors))

@@ -170,7 +170,7 @@ def test_a_missing_node_is_one_line_after_the_timeout():
         status, out, err = scrpe(*command, '--node', '/nobody', '--timeout', '0.5')
         assert status == 2
         assert err.splitlines() == [
-            f'scrpe {command[0]}: error: no node /nobody: its get_parameters service '
+            f'scrpe {command[0]}: error: no node /nobody: its list_parameters service '
             'did not appear within 0.5 s']
         assert out == ''
 
@@ -192,4 +192,14 @@ def test_a_robot_that_does_not_fit_the_node_is_refused_here(running):
                                 'errors.theta values; give its robot file with --robot')
     status, _, err = scrpe('update-errors', 'planar3', '--robot', 'planar3')
     assert status == 2 and '3 joints, but /scrpe_node has 6' in err
+    corrects_with(running, running.errors)
+
+
+def test_base_and_tool_errors_need_a_node_that_has_them(running, tmp_path):
+    path = tmp_path / 'frames.yaml'
+    path.write_text('errors: [{}, {}, {}, {}, {}, {}]\nbase_error: {x: 0.001}\n')
+    status, out, err = scrpe('update-errors', str(path))
+    assert status == 2 and out == ''
+    assert err.strip() == ('scrpe update-errors: error: /scrpe_node has no errors.base '
+                           "parameter, so it cannot take the file's base_error")
     corrects_with(running, running.errors)

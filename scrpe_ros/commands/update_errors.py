@@ -10,7 +10,7 @@ runs (:mod:`scrpe_ros.ros.client`).
 
 from .common import add_node_arguments, ros_module
 from ..resources import resolve
-from ..robot import ANGLE_KEYS, load_errors, load_robot
+from ..robot import ANGLE_KEYS, FRAMES, load_errors, load_robot
 
 
 def add_parser(sub) -> None:
@@ -36,12 +36,14 @@ def run(args) -> int:
         robot = client.node_robot(node, args.robot)
         if errors is None:
             errors = load_errors(path, robot)
-        accepted, reason, sent = client.push_errors(node, errors)
+        accepted, reason, sent = client.push_errors(node, robot, errors)
     if not accepted:
         raise ValueError(f'{node.node} refused the update: {reason}')
     print(f'{node.node} accepted the errors of {args.errors} ({robot.name}, '
           f'{robot.dof} joints), in SI:')
     for name, values in sent.items():
-        unit = 'rad' if name.split('.', 1)[1] in ANGLE_KEYS else 'm'
+        key = name.split('.', 1)[1]
+        unit = ('x y z m, rx ry rz rad' if key in FRAMES
+                else 'rad' if key in ANGLE_KEYS else 'm')
         print(f'  {name} [{unit}]: ' + ' '.join(f'{v:.9g}' for v in values))
     return 0

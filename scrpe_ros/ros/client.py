@@ -3,7 +3,8 @@ The rclpy side of ``scrpe update-errors`` and ``scrpe show-errors``.
 
 A short-lived client of one running ``scrpe_node``: it asks the node's standard
 ``<node>/get_parameters`` service for its robot and its ``errors.*`` parameters and
-sends new ones to ``<node>/update_error_parameters`` (rcl_interfaces/
+sends new ones (with ``errors.base`` and ``errors.tool`` where the node has them) to
+``<node>/update_error_parameters`` (rcl_interfaces/
 SetParametersAtomically, all or nothing). Every wait is bounded by one deadline; a node
 that is not there is a ``ValueError`` with one line.
 """
@@ -12,14 +13,19 @@ import time
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
-from rcl_interfaces.srv import GetParameters, SetParametersAtomically
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-from .parameters import ERROR_PARAMETERS, errors_from_parameters, parameters_from_errors
+from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
+                         parameters_from_errors)
 from ..resources import resolve
-from ..robot import load_robot, RobotDescription
+from ..robot import FRAME_ERROR_KEYS, FRAMES, load_robot, RobotDescription
+
+#: The node's base and tool error parameters (double[6], SI: x, y, z in m, rx, ry, rz
+#: in rad), where it has them.
+FRAME_PARAMETERS = tuple(f'errors.{frame}' for frame in FRAMES)
 
 
 def absolute_node_name(name: str) -> str:
@@ -76,10 +82,18 @@ class NodeClient:
 
     def parameters(self, names: Sequence[str]) -> Dict[str, object]:
         """Return the node's values of ``names`` (``None`` for one it does not have)."""
-        response = self._call(GetParameters, 'get_parameters',
-                              GetParameters.Request(names=list(names)))
-        return {name: parameter_value_to_python(value)
-                for name, value in zip(names, response.values)}
+        # get_parameters answers nothing at all when one name is not declared: ask
+        # which are first.
+        listed = self._call(ListParameters, 'list_parameters',
+                            ListParameters.Request(prefixes=[], depth=0)).result.names
+        present = [name for name in names if name in set(listed)]
+        out = dict.fromkeys(names)
+        if present:
+            response = self._call(GetParameters, 'get_parameters',
+                                  GetParameters.Request(names=present))
+            out.update((name, parameter_value_to_python(value))
+                       for name, value in zip(present, response.values))
+        return out
 
     def update_error_parameters(self, values: Mapping[str, Sequence[float]]
                                 ) -> Tuple[bool, str]:
@@ -123,17 +137,43 @@ def node_robot(client: NodeClient, robot: Optional[str] = None) -> RobotDescript
 
 
 def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
-    """Return the node's current error parameters, SI (N, 5)."""
-    values = client.parameters(list(ERROR_PARAMETERS))
-    for name, array in values.items():
-        if array is None or len(array) != robot.dof:
-            raise ValueError(f'{client.node} has no {robot.dof}-value {name} parameter; '
+    """
+    Return the node's current errors, SI: the full vector (5N + 12,).
+
+    The base and tool errors are those of ``errors.base`` / ``errors.tool``; a node
+    without these parameters has none (zero).
+    """
+    values = client.parameters(list(ERROR_PARAMETERS) + list(FRAME_PARAMETERS))
+    for name, size in [(n, robot.dof) for n in ERROR_PARAMETERS] + \
+            [(n, len(FRAME_ERROR_KEYS)) for n in FRAME_PARAMETERS]:
+        array = values[name]
+        if array is None and name in FRAME_PARAMETERS:
+            values[name] = [0.0] * size
+        elif array is None or len(array) != size:
+            raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
-    return errors_from_parameters(values)
+    links = errors_from_parameters(values)
+    return np.concatenate([links.ravel()] + [np.asarray(values[name], dtype=float)
+                                             for name in FRAME_PARAMETERS])
 
 
-def push_errors(client: NodeClient, errors: np.ndarray) -> Tuple[bool, str, dict]:
-    """Send SI errors (N, 5) as the five ``errors.*``; return (accepted, reason, sent)."""
-    values = parameters_from_errors(errors)
+def push_errors(client: NodeClient, robot: RobotDescription,
+                errors: np.ndarray) -> Tuple[bool, str, dict]:
+    """
+    Send SI errors ((N, 5) or (5N + 12,)) in one call; return (accepted, reason, sent).
+
+    The five ``errors.*`` link arrays always; ``errors.base`` and ``errors.tool`` when
+    the node has them (so that it then holds exactly the file's errors, zero where the
+    file has none). Base or tool errors for a node without them are refused here.
+    """
+    links, *frames = robot.split_errors(errors)
+    values = parameters_from_errors(links)
+    present = client.parameters(list(FRAME_PARAMETERS))
+    for name, frame in zip(FRAME_PARAMETERS, frames):
+        if present[name] is not None:
+            values[name] = frame.tolist()
+        elif np.any(frame != 0):
+            raise ValueError(f'{client.node} has no {name} parameter, so it cannot take '
+                             f"the file's {error_parameter_key(name)}_error")
     accepted, reason = client.update_error_parameters(values)
     return accepted, reason, values
