@@ -21,6 +21,7 @@ COMMANDS = {
     'compensate': 'compensate',
     'sensitivity': 'sensitivity',
     'import-ur': 'import_ur',
+    'import-urdf': 'import_urdf',
     'bench': 'bench',
     'update-errors': 'update_errors',
     'show-errors': 'show_errors',
