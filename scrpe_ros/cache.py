@@ -20,21 +20,24 @@ coefficient is caught even when the checksum was recomputed. Any failure is one
 warning line and a fresh derivation, which then replaces the entry; the result is
 always the right model.
 
-Writes go to a temporary file in the cache directory and are renamed into place, so
-concurrent writers and crashes never leave a half-written entry. A directory that
+Writes go to a temporary file in the cache directory (``.tmp-PID-RANDOM.json``) and
+are renamed into place, so concurrent writers and crashes never leave a half-written
+entry; the temporaries of killed processes are removed (with a warning) by the next
+write. Entries get the umask's mode. A directory that
 cannot be created or written costs one warning: the model is used from memory.
 """
 
 import hashlib
 import json
 import os
-import sys
+import re
 import tempfile
 from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
 from .compiled import CompiledModel, model_names
+from .files import file_mode, remove_stale_temporaries, warn_stderr
 from .kinematics import exact_pose
 from .robot import RobotDescription
 from .tape import TapeError, validate_tape
@@ -54,13 +57,12 @@ _MAX_INT = 10 ** 30
 Warn = Callable[[str], None]
 
 
+#: Temporary entries: ``.tmp-PID-RANDOM.json`` (the PID of the writer).
+_TEMPORARY = re.compile(r'^\.tmp-(?P<pid>\d+)-[^.]+\.json$')
+
+
 class CacheError(ValueError):
     """A cache entry that cannot be used (the message says why, in one line)."""
-
-
-def warn_stderr(message: str) -> None:
-    """Print one warning line on standard error (the default ``warn``)."""
-    print(f'scrpe_ros: warning: {message}', file=sys.stderr)
 
 
 def default_cache_dir() -> str:
@@ -139,8 +141,10 @@ def write_entry(path: str, key: str, meta: dict, payload: dict) -> None:
     data = _canonical({'format': FORMAT_VERSION, 'key': key, 'meta': meta,
                        'checksum': hashlib.sha256(_canonical(payload)).hexdigest(),
                        'payload': payload})
-    fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.json', dir=directory)
+    fd, tmp = tempfile.mkstemp(prefix=f'.tmp-{os.getpid()}-', suffix='.json',
+                               dir=directory)
     try:
+        os.fchmod(fd, file_mode(path))
         with os.fdopen(fd, 'wb') as stream:
             stream.write(data)
             stream.flush()
@@ -173,6 +177,7 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
         reason = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
         warn(f'model cache entry {path} rejected ({reason}); deriving the model afresh')
     model = build()
+    remove_stale_temporaries(directory, _TEMPORARY, warn=warn)
     try:
         payload = to_payload(model)
     except (TapeError, ValueError) as exc:

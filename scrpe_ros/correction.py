@@ -137,7 +137,13 @@ class PoseCorrector:
         self.errors = errors.copy()
 
     def joint_vector(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
-        """Pick the robot's joint values (SI, model order) from a JointState's fields."""
+        """
+        Pick the robot's joint values (SI, model order) from a JointState's fields.
+
+        Raises :class:`BadJointState` for unequal name and position lengths, a missing
+        joint, a name given twice (which of its values is meant cannot be known) or a
+        non-finite value.
+        """
         if len(names) != len(positions):
             raise BadJointState(f'{len(names)} names but {len(positions)} positions')
         key = tuple(names)
@@ -147,6 +153,9 @@ class PoseCorrector:
             missing = [n for n in self.names if n not in lookup]
             if missing:
                 raise BadJointState('missing joint ' + ', '.join(missing))
+            if len(lookup) != len(names):
+                twice = sorted({n for n in names if names.count(n) > 1})
+                raise BadJointState('joint named twice: ' + ', '.join(twice))
             index = [lookup[n] for n in self.names]
             if len(self._index_cache) < 64:
                 self._index_cache[key] = index

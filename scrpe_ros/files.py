@@ -1,8 +1,47 @@
-"""Files that are either whole or absent: write to a temporary file, then rename."""
+"""
+Files that are either whole or absent: write to a temporary file, then rename.
+
+Temporary files are hidden siblings of their target whose name carries the writer's
+process ID (``.NAME.PID.RANDOM.tmp``), so that what a killed process left behind can
+be told apart from what a running one is writing: :func:`remove_stale_temporaries`
+removes the former on the next run. New files get the mode the umask gives (0666
+minus the umask, as ``open`` and every other tool do); a file that is rewritten
+keeps its mode.
+"""
 
 import contextlib
 import os
+import re
+import shutil
+import sys
 import tempfile
+from typing import Callable, List, Optional
+
+
+def _umask() -> int:
+    # Linux tells the umask in /proc; os.umask can only read it by setting it, which
+    # would race with files other threads create meanwhile.
+    with contextlib.suppress(OSError, ValueError):
+        with open('/proc/self/status', encoding='ascii') as stream:
+            for line in stream:
+                if line.startswith('Umask:'):
+                    return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def file_mode(path: str) -> int:
+    """Return the mode for writing ``path``: its own if it exists, else 0666 minus umask."""
+    try:
+        return os.stat(path).st_mode & 0o7777
+    except OSError:
+        return 0o666 & ~_umask()
+
+
+def temporary_name(path: str) -> str:
+    """Return the prefix of a temporary sibling of ``path``: ``.NAME.PID.``."""
+    return f'.{os.path.basename(path)}.{os.getpid()}.'
 
 
 @contextlib.contextmanager
@@ -13,11 +52,15 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
     The data is flushed and synced before the rename, so a crash leaves either the
     old file or the new one; on an exception the temporary file is removed and
     ``path`` is untouched. ``mode`` is 'w' or 'wb'; other arguments go to open().
+    The file gets :func:`file_mode` (an existing file's mode, else the umask's).
     """
     directory = os.path.dirname(os.path.abspath(path))
-    handle, tmp = tempfile.mkstemp(prefix=f'.{os.path.basename(path)}.', suffix='.tmp',
+    remove_stale_temporaries(directory, temporary_pattern(path))
+    permissions = file_mode(path)
+    handle, tmp = tempfile.mkstemp(prefix=temporary_name(path), suffix='.tmp',
                                    dir=directory)
     try:
+        os.fchmod(handle, permissions)
         with os.fdopen(handle, mode, **kwargs) as stream:
             yield stream
             stream.flush()
@@ -27,3 +70,79 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def temporary_pattern(path: str) -> 're.Pattern':
+    """Match the temporaries of ``path`` (``.NAME.PID.tmp``, ``.NAME.PID.RANDOM.tmp``)."""
+    name = re.escape(os.path.basename(os.fspath(path)))
+    return re.compile(rf'^\.{name}\.(?P<pid>\d+)(?:\.[^.]+)?\.tmp$')
+
+
+def warn_stderr(message: str) -> None:
+    """Print one warning line on standard error."""
+    print(f'scrpe_ros: warning: {message}', file=sys.stderr)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # it exists (another user's), or we cannot tell: leave it alone
+    return True
+
+
+def _size(path: str) -> int:
+    if os.path.isdir(path) and not os.path.islink(path):
+        return sum(os.path.getsize(os.path.join(root, name))
+                   for root, _, names in os.walk(path) for name in names)
+    return os.path.getsize(path)
+
+
+def remove_stale_temporaries(directory: str, pattern: 're.Pattern',
+                             warn: Optional[Callable[[str], None]] = warn_stderr) -> List[str]:
+    """
+    Remove the temporaries in ``directory`` of processes that are no longer running.
+
+    ``pattern`` matches the names of the temporaries looked at (:func:`temporary_pattern`)
+    and captures the PID of their writer as ``pid``; one whose PID is not a running
+    process was left by a killed run. ``warn`` gets one line saying what was removed.
+    Returns the paths removed.
+    """
+    try:
+        entries = os.listdir(directory or '.')
+    except OSError:
+        return []
+    removed, size = [], 0
+    for entry in entries:
+        match = pattern.match(entry)
+        if match is None:
+            continue
+        pid = int(match.group('pid'))
+        if _alive(pid):
+            continue
+        path = os.path.join(directory, entry)
+        try:
+            size += _size(path)
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path)
+            else:
+                os.unlink(path)
+        except OSError:
+            continue
+        removed.append(path)
+    if removed and warn is not None:
+        what = removed[0] if len(removed) == 1 else f'{len(removed)} files in {directory}'
+        warn(f'removed {what} ({_human(size)}), left by a process that no longer runs')
+    return removed
+
+
+def _human(size: int) -> str:
+    if size < 1024:
+        return f'{size} bytes'
+    if size < 1024 ** 2:
+        return f'{size / 1024:.0f} KB'
+    return f'{size / 1024 ** 2:.0f} MB'

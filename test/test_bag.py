@@ -393,10 +393,10 @@ def test_storage_error_while_reading_is_one_line():
         yield 1
         raise sqlite3.DatabaseError('database disk image is malformed\nmore')
 
-    chunks = bag.processing._chunks(messages(), 8, 'in')
-    with pytest.raises(ValueError) as info:
-        next(chunks)
-    assert str(info.value) == 'in: damaged bag (database disk image is malformed)'
+    summary = bag.BagSummary(output='out', storage='sqlite3', expected=3)
+    assert list(bag.processing._chunks(messages(), 8, summary)) == [[1]]
+    assert summary.damage == 'reading stopped: database disk image is malformed'
+    assert summary.damaged
 
 
 def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag):

@@ -23,14 +23,17 @@ the tests (test/test_bag.py).
 from collections import Counter
 from dataclasses import dataclass, field
 import math
+import os
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, typestore
-from .storage import atomic_bag_writer, open_joint_state_bag, storage_of, write_many
+from .storage import atomic_bag_writer, extra_temporary, open_joint_state_bag, storage_of, \
+    write_many
 from ..correction import BadJointState, PoseCorrector
+from ..files import file_mode
 from ..topics import MAGNITUDE_LABELS, OUTPUT_TOPICS, output_topics
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
@@ -47,6 +50,12 @@ class BagSummary:
     storage: str
     processed: int = 0
     skipped: Counter = field(default_factory=Counter)
+    #: Messages the metadata lists on the topic; how many of them could not be read
+    #: (missing from the storage, or undecodable); the bag times around what was lost.
+    expected: int = 0
+    lost: int = 0
+    lost_ranges_ns: List[Tuple[int, int]] = field(default_factory=list)
+    damage: str = ''
     stamps_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     magnitudes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
@@ -66,17 +75,71 @@ class BagSummary:
                             float(np.percentile(column, 95)))
         return out
 
+    @property
+    def damaged(self) -> bool:
+        return bool(self.lost or self.damage)
+
+    def damage_text(self) -> str:
+        """Say what a damaged bag lost: count and bag-time range ('' if nothing)."""
+        if not self.damaged:
+            return ''
+        text = f'damaged bag: {self.lost} of {self.expected} messages lost'
+        if self.lost_ranges_ns:
+            first, last = self.lost_ranges_ns[0][0], self.lost_ranges_ns[-1][1]
+            gaps = len(self.lost_ranges_ns)
+            text += (f' between bag times {_seconds(first)} and {_seconds(last)} s'
+                     + (f' ({gaps} gaps)' if gaps > 1 else ''))
+        if self.damage:
+            text += f' ({self.damage})'
+        return text
+
     def summary_line(self) -> str:
         """One line: counts, then max / mean / p95 of both magnitudes (mm, mrad)."""
         reasons = ', '.join(f'{n} {reason}' for reason, n in sorted(self.skipped.items()))
         skipped = f'skipped {self.skipped_total}' + (f' ({reasons})' if reasons else '')
         stats = self.statistics()
         parts = [f'processed {self.processed}', skipped]
+        if self.damaged:
+            parts.insert(0, self.damage_text())
         for key, unit in (('position_mm', 'mm'), ('orientation_mrad', 'mrad')):
             name = key.split('_')[0]
             peak, mean, p95 = stats[key]
             parts.append(f'{name} error {unit} max {peak:.6g} mean {mean:.6g} p95 {p95:.6g}')
         return '; '.join(parts) + f' -> {self.output} ({self.storage})'
+
+
+def _seconds(ns: int) -> str:
+    return f'{ns // 10**9}.{ns % 10**9:09d}'
+
+
+def lost_ranges(times_ns: Sequence[int], start_ns: int, end_ns: int,
+                lost: int) -> List[Tuple[int, int]]:
+    """
+    Bag-time intervals where ``lost`` messages are missing from sorted ``times_ns``.
+
+    The messages of a recording come at a steady rate; the gaps between the messages
+    read (and the recording's start and end from the metadata) that are far wider than
+    the usual spacing are where the lost ones were: the widest ones, as many as it
+    takes to hold ``lost`` messages at that spacing, in time order.
+    """
+    edges = np.concatenate([[start_ns], np.asarray(times_ns, dtype=np.int64), [end_ns]])
+    widths = np.diff(edges)
+    if not lost or widths.size == 0:
+        return []
+    inner = widths[1:-1]
+    spacing = float(np.median(inner)) if inner.size else float(max(end_ns - start_ns, 1)) \
+        / (lost + 1)
+    spacing = max(spacing, 1.0)
+    order = np.argsort(widths)[::-1]
+    picked, held = [], 0
+    for k in order.tolist():
+        if held >= lost or widths[k] <= 1.5 * spacing:
+            break
+        picked.append(k)
+        held += int(round(widths[k] / spacing)) - 1
+    if not picked:
+        picked = [int(order[0])]
+    return [(int(edges[k]), int(edges[k + 1])) for k in sorted(picked)]
 
 
 def _reason(exc: BadJointState) -> str:
@@ -87,6 +150,8 @@ def _reason(exc: BadJointState) -> str:
         return 'non-finite position'
     if 'names but' in text:
         return 'unequal lengths'
+    if text.startswith('joint named twice'):
+        return 'joint named twice'
     return text
 
 
@@ -108,8 +173,13 @@ def _csv_rows(sec, nanosec, Q, nominal, corrected, magnitudes) -> str:
                                             table.tolist()))
 
 
-def _chunks(iterable, size: int, path):
-    """Yield lists of ``size`` items; a storage error while reading is a ValueError."""
+def _chunks(iterable, size: int, summary: 'BagSummary'):
+    """
+    Yield lists of ``size`` items; a storage error while reading ends the iteration.
+
+    The error of a damaged file (sqlite3, mcap or rosbags raise many types) is kept in
+    ``summary.damage``: what came before it is processed, the rest counts as lost.
+    """
     chunk = []
     iterator = iter(iterable)
     while True:
@@ -117,11 +187,10 @@ def _chunks(iterable, size: int, path):
             item = next(iterator)
         except StopIteration:
             break
-        except (ValueError, OSError):
-            raise
-        except Exception as exc:  # sqlite3, mcap and rosbags errors of a damaged file
+        except Exception as exc:  # noqa: B902 - whatever a damaged file raises
             reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise ValueError(f'{path}: damaged bag ({reason})') from None
+            summary.damage = f'reading stopped: {reason}'
+            break
         chunk.append(item)
         if len(chunk) == size:
             yield chunk
@@ -133,7 +202,8 @@ def _chunks(iterable, size: int, path):
 def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                 topic: str = '/joint_states', base_frame: str = 'base_link',
                 node_name: str = 'scrpe_node', csv_path: Optional[str] = None,
-                progress=None) -> BagSummary:
+                progress=None, replace: bool = False,
+                allow_damaged: bool = False) -> BagSummary:
     """
     Correct every JointState of ``topic`` and write what the node would publish.
 
@@ -141,6 +211,13 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     :func:`output_topics`; each message carries the input's header stamp and is written
     at the input's bag time. Bad joint states are skipped and counted. ``progress``
     has ``update(done, total)`` and ``close()`` (the command line's progress bar).
+    ``replace`` lets an existing output bag (and CSV) be replaced.
+
+    A topic without messages, or without one usable joint state, is a ValueError
+    ('no joint states') and writes nothing. A damaged bag (fewer messages readable than
+    its metadata lists, or messages that do not decode) is a ValueError naming what was
+    lost, unless ``allow_damaged``: then the output holds what could be read and the
+    summary says what was lost (:attr:`BagSummary.damaged`).
     """
     if not base_frame:
         raise ValueError('base frame must not be empty')
@@ -152,20 +229,27 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     stamps: List[np.ndarray] = []
     magnitudes: List[np.ndarray] = []
     extra = [csv_path] if csv_path else []
+    read_times: List[np.ndarray] = []
     with open_joint_state_bag(input_bag, topic) as (reader, connections):
         summary.storage = storage_of(reader)
         total = sum(c.msgcount for c in connections)
+        summary.expected = total
+        if total == 0:
+            raise ValueError(f'{input_bag}: no joint states on {topic} (0 messages)')
         csv_stream = None
         try:
-            with atomic_bag_writer(output_bag, summary.storage, extra) as writer:
+            with atomic_bag_writer(output_bag, summary.storage, extra,
+                                   replace=replace) as writer:
                 outputs = [writer.add_connection(name, msgtype, typestore=ts)
                            for name, msgtype in output_topics(node_name)]
                 if csv_path:
-                    csv_stream = open(csv_path + '.tmp', 'w', encoding='utf-8')
+                    csv_stream = open(extra_temporary(csv_path), 'w', encoding='utf-8')
+                    os.chmod(csv_stream.fileno(), file_mode(csv_path))
                     csv_stream.write(csv_header(corrector.robot.joint_names))
                 done = 0
-                for chunk in _chunks(reader.messages(connections), CHUNK, input_bag):
+                for chunk in _chunks(reader.messages(connections), CHUNK, summary):
                     times, sec, nanosec, rows = [], [], [], []
+                    read_times.append(np.array([t for _, t, _ in chunk], dtype=np.int64))
                     for _, time, raw in chunk:
                         try:
                             stamp_sec, stamp_nanosec, names, positions = decode(raw)
@@ -190,6 +274,13 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                         progress.update(done, total)
                 if csv_stream is not None:
                     csv_stream.close()
+                _account_damage(summary, reader, read_times, done)
+                if summary.damaged and not allow_damaged:
+                    raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
+                                     'written (--allow-damaged writes what was read)')
+                if not stamps:
+                    raise ValueError(f'{input_bag}: no joint states on {topic} usable '
+                                     f'for {corrector.robot.name} ({_skipped(summary)})')
         finally:
             if csv_stream is not None and not csv_stream.closed:
                 csv_stream.close()
@@ -200,6 +291,24 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
         summary.magnitudes = np.concatenate(magnitudes)
     summary.processed = len(summary.stamps_ns)
     return summary
+
+
+def _skipped(summary: BagSummary) -> str:
+    reasons = ', '.join(f'{n} {reason}' for reason, n in sorted(summary.skipped.items()))
+    return f'{summary.skipped_total} skipped: {reasons}' if reasons else 'none read'
+
+
+def _account_damage(summary: BagSummary, reader, read_times, done: int) -> None:
+    """Compare what was read with the metadata's count; say what was lost, and when."""
+    undecodable = summary.skipped.get('undecodable', 0)
+    summary.lost = max(summary.expected - done, 0) + undecodable
+    if not summary.lost:
+        return
+    times = np.sort(np.concatenate(read_times)) if read_times else np.zeros(0, np.int64)
+    start = int(reader.start_time)
+    end = max(int(reader.end_time), start)
+    summary.lost_ranges_ns = lost_ranges(times, start, end, summary.expected - done) \
+        if summary.expected > done else []
 
 
 def _write_chunk(writer, outputs, encoders, corrector, times, sec, nanosec, Q,

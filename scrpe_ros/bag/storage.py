@@ -12,6 +12,7 @@ from typing import Iterable, List, Optional, Sequence
 import numpy as np
 
 from .cdr import header, typestore
+from ..files import remove_stale_temporaries, temporary_name, temporary_pattern
 from ..topics import JOINT_STATE
 
 #: Storage names as rosbag2 writes them in metadata.yaml.
@@ -28,21 +29,27 @@ def _storage_plugin(storage: str):
 
 
 @contextlib.contextmanager
-def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str] = ()):
+def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str] = (),
+                      replace: bool = False):
     """
     Open a rosbags Writer on a temporary sibling, renamed to ``path`` on success.
 
     On any exception the temporary directory is removed, so nothing that looks like a
-    finished bag is left at ``path``. ``extra_files`` are temporary files written
-    alongside (e.g. a CSV) that are renamed from ``<name>.tmp`` to ``<name>`` after the
-    bag, or removed on failure.
+    finished bag is left at ``path``. ``extra_files`` are files written alongside (e.g.
+    a CSV) to their :func:`extra_temporary` names, renamed into place after the bag,
+    or removed on failure. An existing ``path`` is refused unless ``replace``; then it
+    is removed once the new bag is complete. Temporaries that killed runs left beside
+    ``path`` are removed first (one warning line).
     """
     from rosbags.rosbag2 import Writer
     path = Path(path)
-    if path.exists():
+    if path.exists() and not replace:
         raise ValueError(f'{path}: already exists; not overwriting')
     if not path.parent.is_dir():
         raise ValueError(f'{path.parent}: no such directory')
+    for name in [path] + [Path(extra) for extra in extra_files]:
+        remove_stale_temporaries(str(path.parent if name == path else name.parent),
+                                 temporary_pattern(name))
     # The bag is built as <parent>/.<name>.<pid>.tmp/<name> so that its storage file
     # is already called <name>.db3 / <name>.mcap when the directory is moved in place.
     tmp = path.parent / f'.{path.name}.{os.getpid()}.tmp'
@@ -55,19 +62,28 @@ def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str]
         yield writer
         writer.close()
         if path.exists():
-            raise ValueError(f'{path}: appeared while writing; not overwriting')
+            if not replace:
+                raise ValueError(f'{path}: appeared while writing; not overwriting')
+            old = tmp / (path.name + '.old')
+            os.rename(path, old)
         os.rename(tmp / path.name, path)
-        tmp.rmdir()
+        shutil.rmtree(tmp)
         for extra in extra_files:
-            os.replace(extra + '.tmp', extra)
+            os.replace(extra_temporary(extra), extra)
     except BaseException:
         with contextlib.suppress(Exception):
             writer.abort()
         shutil.rmtree(tmp, ignore_errors=True)
         for extra in extra_files:
             with contextlib.suppress(OSError):
-                os.unlink(extra + '.tmp')
+                os.unlink(extra_temporary(extra))
         raise
+
+
+def extra_temporary(path) -> str:
+    """Return the temporary name of a file written beside a bag: ``.NAME.PID.tmp``."""
+    path = os.fspath(path)
+    return os.path.join(os.path.dirname(path), temporary_name(path) + 'tmp')
 
 
 _SQLITE_INSERT = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'

@@ -1,9 +1,10 @@
 """``scrpe bag INPUT_BAG --robot ROBOT.yaml --output OUTPUT_BAG``: offline correction."""
 
 import os
+import sys
 
-from .common import add_cache_arguments, add_errors_argument, errors_from_args, \
-    robot_from_args
+from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
+    check_outputs, errors_from_args, robot_from_args
 from .plots import write_plot
 from .progress import ProgressBar
 from ..bag import process_bag
@@ -29,7 +30,7 @@ def add_parser(sub) -> None:
     p.add_argument('--topic', default='/joint_states',
                    help='joint-state topic in the input (default /joint_states)')
     p.add_argument('--output', required=True, metavar='OUTPUT_BAG',
-                   help='new bag directory (must not exist)')
+                   help='new bag directory (must not exist unless --force)')
     p.add_argument('--base-frame', default='base_link',
                    help='frame_id of the output messages (default base_link)')
     p.add_argument('--joint-prefix', default='',
@@ -40,13 +41,16 @@ def add_parser(sub) -> None:
                    help='also write one CSV row per processed message (SI units)')
     p.add_argument('--plot', metavar='FILE.png',
                    help='also plot both error magnitudes over time')
+    p.add_argument('--allow-damaged', action='store_true',
+                   help='process what a damaged bag still holds (exit status 1; the '
+                        'summary says what was lost) instead of refusing it (status 2)')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    if os.path.exists(args.output):
-        raise ValueError(f'{args.output}: already exists; not overwriting')
+    check_outputs(args, args.output, args.csv, args.plot)
     robot = robot_from_args(args)
     errors = errors_from_args(args, robot)
     model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
@@ -54,9 +58,14 @@ def run(args) -> int:
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
                           base_frame=args.base_frame, node_name=args.node_name,
-                          csv_path=args.csv, progress=ProgressBar())
+                          csv_path=args.csv, progress=ProgressBar(), replace=args.force,
+                          allow_damaged=args.allow_damaged)
     if args.plot:
         write_plot(args.plot, summary, title=f'{robot.name}, order {args.order}: '
                                              f'{os.path.basename(args.input)}')
     print(summary.summary_line())
+    if summary.damaged:
+        print(f'scrpe bag: warning: {args.input}: {summary.damage_text()}; the output '
+              'holds what could be read (exit status 1)', file=sys.stderr)
+        return 1
     return 0

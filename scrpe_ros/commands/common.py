@@ -1,10 +1,13 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
+import os
+import sys
 
 from ..files import atomic_open
 from ..resources import resolve
-from ..robot import load_errors, load_robot, RobotDescription, zero_errors
+from ..robot import describe_violations, load_errors, load_robot, RobotDescription, \
+    small_error_violations, zero_errors
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -26,17 +29,64 @@ def add_cache_arguments(parser: argparse.ArgumentParser) -> None:
                         help='derive the model in memory; neither read nor write the cache')
 
 
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--force', action='store_true',
+                        help='replace output files (and output bags) that exist '
+                             '(default: refuse them before any work)')
+
+
+def check_outputs(args, *paths) -> None:
+    """
+    Check every output path before any work: the one rule for all commands.
+
+    Each path's directory must exist; a path that exists is refused unless ``--force``
+    (``args.force``); two outputs may not be the same file. None entries are skipped.
+    """
+    force = getattr(args, 'force', False)
+    seen = {}
+    for path in paths:
+        if not path:
+            continue
+        directory = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(directory):
+            raise ValueError(f'{path}: no such directory {directory}')
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise ValueError(f'{path}: cannot write in {directory}')
+        real = os.path.realpath(path)
+        if real in seen:
+            raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
+        seen[real] = path
+        if os.path.lexists(path) and not force:
+            raise ValueError(f'{path}: already exists; not overwriting (--force replaces it)')
+
+
 def robot_from_args(args) -> RobotDescription:
     return load_robot(resolve(args.robot))
 
 
+def warn(args, message: str) -> None:
+    """Print ``scrpe CMD: warning: MESSAGE`` on standard error."""
+    print(f'scrpe {args.command}: warning: {message}', file=sys.stderr)
+
+
 def errors_from_args(args, robot: RobotDescription):
-    """SI errors (N, 5) from --errors, the robot file, or zeros."""
+    """
+    SI errors (N, 5) from --errors, the robot file, or zeros.
+
+    Errors beyond the small-error bound (the node's defaults, which it refuses) are one
+    warning line: the numbers are computed, but the model is not valid there.
+    """
     if getattr(args, 'errors', None):
-        return load_errors(resolve(args.errors, 'errors'), robot)
-    if robot.errors is not None:
-        return robot.errors
-    return zero_errors(robot)
+        source = resolve(args.errors, 'errors')
+        errors = load_errors(source, robot)
+    elif robot.errors is not None:
+        source, errors = robot.source, robot.errors
+    else:
+        return zero_errors(robot)
+    violations = small_error_violations(errors)
+    if violations:
+        warn(args, f'{source}: {describe_violations(robot, violations)}')
+    return errors
 
 
 def write_output(text: str, path) -> None:

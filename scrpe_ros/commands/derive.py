@@ -10,8 +10,8 @@ import math
 
 import sympy as sp
 
-from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
-    write_output
+from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
+    check_outputs, robot_from_args, write_output
 from ..pipeline import load_symbolic_model
 from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
@@ -47,6 +47,7 @@ def add_parser(sub) -> None:
                    help='fortran: a SUBROUTINE per matrix (Q, E and the outputs as '
                         'DOUBLE PRECISION arguments) instead of bare assignments')
     p.add_argument('--output', metavar='FILE', help='write to FILE instead of stdout')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
@@ -86,6 +87,7 @@ def parse_subs(items, model, length_scale: float = 1.0) -> dict:
 
 
 def run(args) -> int:
+    check_outputs(args, args.output)
     robot = robot_from_args(args)
     model = load_symbolic_model(robot, args.order, args.simplify, cache_dir=args.cache_dir,
                                 use_cache=not args.no_cache)

@@ -1,6 +1,7 @@
 """``scrpe evaluate ROBOT.yaml --joints ...``: the model's numbers at one configuration."""
 
 import json
+import math
 
 import numpy as np
 
@@ -60,8 +61,13 @@ def run(args) -> int:
         result = model.evaluate(q, errors)
         order = int(args.order)
     doc = result_document(robot, result, order)
+    if not np.all(np.isfinite(np.array([doc['nominal'], doc['dT'], doc['corrected']]))) \
+            or not all(map(math.isfinite, (doc['position_error'],
+                                           doc['orientation_error']))):
+        raise ValueError('the result is not finite (a joint value or error too large for '
+                         'floating point?)')
     if args.json:
-        print(json.dumps(doc))
+        print(json.dumps(doc, allow_nan=False))
         return 0
     units = doc['units']
     np.set_printoptions(precision=6, suppress=True, linewidth=100)

@@ -8,7 +8,7 @@ Reads a Universal Robots calibration.conf and writes the calibrated robot exactl
 
 import json
 
-from .common import add_cache_arguments, write_output
+from .common import add_cache_arguments, add_force_argument, check_outputs, write_output
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..resources import resolve
 from ..robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
@@ -38,6 +38,7 @@ def add_parser(sub) -> None:
                    help='configurations of the fit, and as many to validate it '
                         '(default 200)')
     p.add_argument('--report', metavar='REPORT.json', help='write the fit report as JSON')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
@@ -47,6 +48,7 @@ def run(args) -> int:
         raise ValueError('--report describes the fit: give --fit-errors too')
     if args.samples < 10:
         raise ValueError('--samples must be at least 10')
+    check_outputs(args, args.output, args.fit_errors, args.report)
     nominal = load_robot(resolve(args.model))
     try:
         with open(args.calibration, encoding='utf-8') as stream:

@@ -1,5 +1,7 @@
 """Plots of the command line (matplotlib, Agg backend), written atomically."""
 
+import os
+
 import numpy as np
 
 from ..bag.processing import BagSummary
@@ -25,8 +27,17 @@ def write_plot(path: str, summary: BagSummary, title: str = '') -> None:
     for axes in (top, bottom):
         axes.grid(True, alpha=0.3)
     figure.tight_layout()
+    save_figure(figure, path, dpi=100, default_format='png')
+
+
+def save_figure(figure, path: str, default_format: str = 'png', **kwargs) -> None:
+    """Write a matplotlib figure atomically, in the format its extension names; close it."""
+    from matplotlib import pyplot as plt
+    extension = os.path.splitext(path)[1].lower().lstrip('.')
+    supported = figure.canvas.get_supported_filetypes()
+    fmt = extension if extension in supported else default_format
     try:
         with atomic_open(path, 'wb') as stream:
-            figure.savefig(stream, format='png', dpi=100)
+            figure.savefig(stream, format=fmt, **kwargs)
     finally:
         plt.close(figure)

@@ -9,8 +9,7 @@ records the node's four output topics into a new bag (same storage as the input)
 rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 """
 
-import os
-
+from .common import add_force_argument, check_outputs
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
 from ..topics import JOINT_STATE, output_topics
 
@@ -30,13 +29,15 @@ def add_parser(sub) -> None:
     timing.add_argument('--fast', action='store_true',
                         help='as fast as the node answers, one message at a time')
     p.add_argument('--record', required=True, metavar='OUTPUT_BAG',
-                   help="new bag directory for the node's outputs (must not exist)")
+                   help="new bag directory for the node's outputs (must not exist "
+                        'unless --force)')
     p.add_argument('--timeout', type=float, default=10.0, metavar='S',
                    help='seconds to wait for the node to appear and to finish (default 10)')
     p.add_argument('--publish-topic', default='joint_states',
                    help="topic to publish on (default joint_states, the node's input)")
     p.add_argument('--node-name', default='scrpe_node',
                    help='name of the node whose outputs are recorded (default scrpe_node)')
+    add_force_argument(p)
     p.set_defaults(run=run)
 
 
@@ -48,8 +49,7 @@ def _read_input(path, topic):
 
 
 def run(args) -> int:
-    if os.path.exists(args.record):
-        raise ValueError(f'{args.record}: already exists; not overwriting')
+    check_outputs(args, args.record)
     if not args.fast and not args.rate > 0:
         raise ValueError(f'--rate must be positive, got {args.rate}')
     if not args.timeout > 0:
@@ -65,7 +65,7 @@ def run(args) -> int:
     received, counts = replay(messages, topics, args.publish_topic, args.node_name,
                               fast=args.fast, rate=args.rate, timeout=args.timeout)
     store = typestore()
-    with atomic_bag_writer(args.record, storage) as writer:
+    with atomic_bag_writer(args.record, storage, replace=args.force) as writer:
         connections = [writer.add_connection(topic, msgtype, typestore=store)
                        for topic, msgtype in topics]
         for receive_time, index, data in received:

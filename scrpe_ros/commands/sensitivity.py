@@ -14,11 +14,14 @@ Workspace map (ranked contributions of the errors over random configurations)::
 
 import csv
 import io
+import sys
 
 import numpy as np
 
-from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
-    errors_from_args, parse_number, robot_from_args, write_output
+from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
+    add_robot_argument, check_outputs, errors_from_args, parse_number, robot_from_args, \
+    write_output
+from .plots import save_figure
 from ..identification import random_configurations
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import ANGLE_KEYS
@@ -55,6 +58,7 @@ def add_parser(sub) -> None:
                    help='model order (default 1, as in the paper)')
     p.add_argument('--plot', metavar='FILE', help='plot file (PNG, SVG, PDF by extension)')
     p.add_argument('--csv', metavar='FILE', help='data as CSV (default: standard output)')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
@@ -126,10 +130,22 @@ def run_sweeps(args, robot, compiled, errors) -> str:
         figure.suptitle(f'{robot.name}: one-at-a-time sensitivity, order {args.order}, '
                         f'joints {" ".join(args.joints)}')
         figure.tight_layout()
-        figure.savefig(args.plot)
-        plt.close(figure)
+        save_figure(figure, args.plot)
+    summary = []
+    for result, scale in sweeps:
+        ends = [0, -1]
+        value = ' .. '.join(f'{result.values[k] / scale:.4g}' for k in ends)
+        ratio = ' .. '.join(f'{result.relative[k]:.4g}' for k in ends)
+        position = ' .. '.join(f'{result.position_error[k] / robot.length_scale:.4g}'
+                               for k in ends)
+        orientation = ' .. '.join(
+            f'{result.orientation_error[k] / robot.angle_scale:.4g}' for k in ends)
+        summary.append(f'D{result.parameter} {value} {_unit(robot, result.parameter)} '
+                       f'(relative {ratio}): position error {position} '
+                       f'{robot.length_unit}, orientation error {orientation} '
+                       f'{robot.angle_unit}')
     return _csv_text(['parameter', 'value', 'relative', 'position_error',
-                      'orientation_error'], rows)
+                      'orientation_error'], rows), summary
 
 
 def run_workspace(args, robot, compiled, errors) -> str:
@@ -161,13 +177,17 @@ def run_workspace(args, robot, compiled, errors) -> str:
         axes.tick_params(axis='x', rotation=90)
         axes.grid(True, axis='y', alpha=0.3)
         figure.tight_layout()
-        figure.savefig(args.plot)
-        plt.close(figure)
+        save_figure(figure, args.plot)
+    top = ', '.join(f'D{c.parameter} {c.position / robot.length_scale:.3g}'
+                    for c in ranked[:5])
+    summary = [f'largest RMS position contributions over {args.samples} configurations '
+               f'({robot.length_unit}): {top}']
     return _csv_text(['rank', 'parameter', 'error', 'position_rms', 'orientation_rms'],
-                     rows)
+                     rows), summary
 
 
 def run(args) -> int:
+    check_outputs(args, args.plot, args.csv)
     robot = robot_from_args(args)
     if args.workspace == bool(args.sweep):
         raise ValueError('give either --sweep PARAM:START:STOP (with --joints) or '
@@ -175,7 +195,11 @@ def run(args) -> int:
     errors = errors_from_args(args, robot)
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
-    text = run_workspace(args, robot, compiled, errors) if args.workspace \
+    text, summary = run_workspace(args, robot, compiled, errors) if args.workspace \
         else run_sweeps(args, robot, compiled, errors)
     write_output(text, args.csv)
+    # The summary: on standard output when the data went to a file, else beside it.
+    stream = sys.stdout if args.csv else sys.stderr
+    for line in summary:
+        print(line, file=stream)
     return 0

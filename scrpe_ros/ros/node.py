@@ -54,7 +54,7 @@ from ..correction import BadJointState, PoseCorrector
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
-                     write_yaml_atomic)
+                     MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, write_yaml_atomic)
 
 NODE_NAME = 'scrpe_node'
 #: Seconds between two warnings about unusable joint states.
@@ -186,10 +186,10 @@ class ScrpeNode(Node):
         self.declare_parameter('qos_depth', 10, _descriptor(
             'History depth of the best-effort joint_states subscription.',
             **_integer_range(1, 1000)))
-        self.declare_parameter('max_error_length', 0.05, _descriptor(
+        self.declare_parameter('max_error_length', MAX_ERROR_LENGTH, _descriptor(
             'Small-error bound for length errors (errors.d, errors.a), m.',
             **_float_range(0.0, 1.0)))
-        self.declare_parameter('max_error_angle', 0.1, _descriptor(
+        self.declare_parameter('max_error_angle', MAX_ERROR_ANGLE, _descriptor(
             'Small-error bound for angle errors (errors.theta, alpha, beta), rad.',
             **_float_range(0.0, math.pi)))
         self.declare_parameter('persist_errors', False, _descriptor(

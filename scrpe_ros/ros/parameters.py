@@ -21,7 +21,7 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-from ..robot import ANGLE_KEYS, ERROR_KEYS
+from ..robot import ERROR_KEYS, small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)
@@ -63,18 +63,18 @@ def check_error_values(name: str, values: Sequence[float], dof: int,
     if len(values) != dof:
         return (f'{name} must have {dof} values (one per joint), '
                 f'got {len(values)}')
-    key = error_parameter_key(name)
-    angle = key in ANGLE_KEYS
-    bound, unit, bound_name = ((max_error_angle, 'rad', 'max_error_angle') if angle
-                               else (max_error_length, 'm', 'max_error_length'))
     for index, value in enumerate(values):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f'{name}[{index}] must be a number, got {value!r}'
         if not math.isfinite(value):
             return f'{name}[{index}] must be finite, got {value}'
-        if abs(value) > bound:
-            return (f'{name}[{index}] = {value:g} {unit} is beyond the small-error '
-                    f'bound {bound:g} {unit} ({bound_name})')
+    column = np.zeros((dof, 5))
+    column[:, ERROR_KEYS.index(error_parameter_key(name))] = values
+    violations = small_error_violations(column, max_error_length, max_error_angle)
+    if violations:
+        v = violations[0]
+        return (f'{name}[{v.joint}] = {v.value:g} {v.unit} is beyond the small-error '
+                f'bound {v.bound:g} {v.unit} ({v.bound_name})')
     return ''
 
 

@@ -4,11 +4,14 @@ The publishing side of ``scrpe replay``: a bag's joint states into a running nod
 Publishes serialised JointStates unchanged, with their original timing scaled by
 ``rate`` or, with ``fast``, one after the other as soon as the node has answered the
 previous one (a message the node skips gets no answer; replay moves on after a short
-wait), and collects the node's output topics as raw CDR bytes.
+wait), and collects the node's output topics as raw CDR bytes. Before the first
+message, probes (the bag's first states with another stamp, their answers dropped)
+make sure the node hears us and we hear it, so no message is lost to DDS discovery.
 """
 
 import collections
 import statistics
+import struct
 import threading
 import time
 
@@ -27,6 +30,19 @@ ANSWER_FACTOR = 20
 MIN_ANSWER_WAIT = 0.05
 #: The node is done when nothing has arrived for this long after the last message (s).
 QUIET = 1.0
+#: Wait for the answer to one probe (s) before trying the next.
+PROBE_WAIT = 0.5
+#: After the first answer to a probe, wait for this long without arrivals (s).
+PROBE_QUIET = 0.3
+#: Header stamp of the probes (sec, nanosec): far from any recording's stamps.
+PROBE_STAMP = (1, 234567890)
+
+
+def with_stamp(raw: bytes, sec: int, nanosec: int) -> bytes:
+    """Replace the stamp of a serialised message that starts with a Header (CDR)."""
+    little = raw[1] == 1
+    order = '<' if little else '>'
+    return raw[:4] + struct.pack(order + 'iI', sec, nanosec) + raw[12:]
 
 
 class _Recorder:
@@ -45,9 +61,41 @@ class _Recorder:
                 self.received.append((time.time_ns(), index, data))
                 self.counts[index] += 1
                 self.last = time.monotonic()
-                if index == 0:
-                    self.answered.notify_all()
+                self.answered.notify_all()
         return store
+
+
+def _probe(publisher, recorder, messages, node_name: str, deadline: float) -> None:
+    """
+    Publish the bag's states with a probe stamp until the node answers on every topic.
+
+    Seeing each other's endpoints on one side of DDS does not mean the other side has
+    matched them yet (best-effort joint_states, and the node's publishers towards our
+    subscriptions): messages sent meanwhile are lost, more of them on a loaded machine.
+    An answer on all topics proves both directions; the probes' outputs are dropped.
+    """
+    candidates = [raw for _, raw in messages[:64]]
+    k = 0
+    while candidates:
+        if time.monotonic() > deadline:
+            raise ValueError(f'{node_name} answered none of the first {len(candidates)} '
+                             f'joint states within the timeout')
+        publisher.publish(with_stamp(candidates[k % len(candidates)], *PROBE_STAMP))
+        k += 1
+        with recorder.lock:
+            if recorder.answered.wait_for(lambda: min(recorder.counts) > 0,
+                                          timeout=PROBE_WAIT):
+                break
+    # Answers to earlier probes may still be on their way: wait for quiet, then forget.
+    while True:
+        with recorder.lock:
+            quiet = time.monotonic() - recorder.last > PROBE_QUIET
+            even = len(set(recorder.counts)) == 1
+            if quiet and even or time.monotonic() > deadline:
+                recorder.received.clear()
+                recorder.counts = [0] * len(recorder.counts)
+                return
+        time.sleep(0.02)
 
 
 def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
@@ -89,7 +137,7 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
                                  f'{publisher.topic_name} and publishing within '
                                  f'{timeout:g} s')
             time.sleep(0.02)
-        time.sleep(0.2)  # let both ends finish matching before the first message
+        _probe(publisher, recorder, messages, node_name, deadline)
 
         latencies = collections.deque(maxlen=64)
         start_wall = time.monotonic()

@@ -1,0 +1,369 @@
+"""
+Bad input and faults (issue 12): nothing lost, nothing silently wrong.
+
+Each test here failed before the fix it names: damaged and empty bags, errors beyond
+the small-error bound, non-finite results, joints named twice, outputs that exist or
+cannot be written, file modes, and what killed runs leave behind.
+"""
+
+import json
+import os
+import stat
+import subprocess
+
+from conftest import errors_path, robot_path
+import numpy as np
+import pytest
+from scrpe_ros import bag
+from scrpe_ros.cli import main as cli_main
+from scrpe_ros.correction import BadJointState, PoseCorrector
+from scrpe_ros.files import atomic_open
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.robot import load_robot, MAX_ERROR_ANGLE, small_error_violations
+
+PLANAR_NAMES = ['joint1', 'joint2', 'joint3']
+
+
+def run_cli(argv, capsys):
+    status = cli_main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def dead_pid() -> int:
+    """Return the PID of a process that has ended (and been reaped)."""
+    process = subprocess.Popen(['true'])
+    process.wait()
+    return process.pid
+
+
+@pytest.fixture
+def umask_022():
+    old = os.umask(0o022)
+    yield
+    os.umask(old)
+
+
+@pytest.fixture(scope='module')
+def planar():
+    robot = load_robot(robot_path('planar3'))
+    return robot, load_compiled_model(robot, 2)
+
+
+def write_bag(path, count=200, storage='mcap', **kwargs):
+    samples = bag.synthetic_joint_states(PLANAR_NAMES, count, **kwargs)
+    bag.write_joint_state_bag(path, samples, storage=storage)
+    return samples
+
+
+def bag_args(input_bag, output, *extra):
+    return ['bag', str(input_bag), '--robot', robot_path('planar3'), '--errors',
+            errors_path('planar3'), '--output', str(output)] + list(extra)
+
+
+# --------------------------------------------------------------------------- bags
+
+def damage(path, offset_fraction=0.5, size=2000):
+    """Zero ``size`` bytes in the middle of the bag's storage file."""
+    storage = [os.path.join(path, n) for n in os.listdir(path) if not n.endswith('.yaml')][0]
+    data = bytearray(open(storage, 'rb').read())
+    start = int(len(data) * offset_fraction)
+    data[start:start + size] = bytes(size)
+    with open(storage, 'wb') as stream:
+        stream.write(data)
+
+
+def test_a_damaged_bag_is_refused_naming_what_was_lost(tmp_path, capsys):
+    samples = write_bag(tmp_path / 'in', count=2000, seed=1)
+    damage(tmp_path / 'in')
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
+    assert status == 2 and out == ''
+    assert len(err.splitlines()) == 1
+    assert 'damaged bag: ' in err and ' of 2000 messages lost between bag times ' in err
+    assert not (tmp_path / 'out').exists()
+    lost = int(err.split('damaged bag: ')[1].split()[0])
+    assert 0 < lost < 2000
+    # The range named is where the missing messages were: check against the samples.
+    words = err.split(' between bag times ')[1].split()
+    first, last = (int(words[k].replace('.', '')) for k in (0, 2))
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out',
+                                        '--allow-damaged'), capsys)
+    assert status == 1
+    assert out.startswith(f'damaged bag: {lost} of 2000 messages lost')
+    assert 'warning' in err and 'exit status 1' in err
+    written = {bag_time for bag_time, _ in
+               bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']}
+    missing = [s.bag_time_ns for s in samples if s.bag_time_ns not in written]
+    assert len(written) == int(out.split('processed ')[1].split(';')[0])
+    assert len(missing) == lost
+    assert first <= min(missing) and max(missing) <= last
+
+
+def test_an_intact_bag_is_not_called_damaged(tmp_path, capsys):
+    write_bag(tmp_path / 'in', count=300, storage='sqlite3', bad_every=7)
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
+    assert status == 0 and err == '' and 'damaged' not in out
+    assert out.startswith('processed 258; skipped 42 ')
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_an_empty_bag_says_no_joint_states(tmp_path, capsys, storage):
+    write_bag(tmp_path / 'in', count=0, storage=storage)
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
+    assert (status, out) == (2, '')
+    assert err == f'scrpe bag: error: {tmp_path / "in"}: no joint states on /joint_states ' \
+                  '(0 messages)\n'
+    assert 'nan' not in err and not (tmp_path / 'out').exists()
+
+
+def test_a_bag_without_one_usable_state_says_so(tmp_path, capsys):
+    samples = [bag.JointStateSample(10**18 + k, ['joint1', 'joint2'], [0.0, 0.1])
+               for k in range(5)]
+    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
+    assert (status, out) == (2, '')
+    assert err.endswith('no joint states on /joint_states usable for planar3 '
+                        '(5 skipped: 5 missing joint)\n')
+    assert not (tmp_path / 'out').exists()
+
+
+# --------------------------------------------------------------------------- joint states
+
+def test_a_joint_named_twice_is_rejected(planar):
+    robot, model = planar
+    corrector = PoseCorrector(robot, model)
+    with pytest.raises(BadJointState, match=r'^joint named twice: joint2$'):
+        corrector.joint_vector(['joint1', 'joint2', 'joint3', 'joint2'], [0.1, 0.2, 0.3, 0.4])
+    # A correct state with the same names in another order is still used.
+    assert corrector.joint_vector(['joint2', 'joint3', 'joint1'],
+                                  [0.2, 0.3, 0.1]).tolist() == [0.1, 0.2, 0.3]
+
+
+def test_the_bag_counts_joints_named_twice(tmp_path, capsys):
+    samples = [bag.JointStateSample(10**18 + k * 10**7,
+                                    PLANAR_NAMES + (['joint1'] if k % 2 else []),
+                                    [0.1, 0.2, 0.3, 0.4][:4 if k % 2 else 3])
+               for k in range(10)]
+    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
+    assert status == 0, err
+    assert out.startswith('processed 5; skipped 5 (5 joint named twice); ')
+    stamps = [bag_time for bag_time, _ in
+              bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']]
+    assert stamps == [10**18 + k * 10**7 for k in range(0, 10, 2)]
+
+
+# --------------------------------------------------------------------------- small errors
+
+@pytest.fixture
+def large_errors(tmp_path):
+    """planar3 errors (inch, deg): theta2 = 50 deg, far beyond the 0.1 rad bound."""
+    path = tmp_path / 'large.yaml'
+    path.write_text('errors:\n  - {theta: 0.1}\n  - {theta: 50}\n  - {a: 0.01}\n')
+    return str(path)
+
+
+def test_the_bound_check_is_one_function():
+    errors = np.zeros((3, 5))
+    errors[1, 0] = -0.2
+    errors[2, 2] = 0.06
+    found = small_error_violations(errors)
+    assert [(v.joint, v.key, v.value, v.bound, v.bound_name) for v in found] == [
+        (1, 'theta', -0.2, MAX_ERROR_ANGLE, 'max_error_angle'),
+        (2, 'a', 0.06, 0.05, 'max_error_length')]
+    assert small_error_violations(errors, max_error_length=0.1, max_error_angle=0.3) == []
+
+
+@pytest.mark.parametrize('command', [
+    ['evaluate', 'planar3', '--joints', '40', '20', '-70'],
+    ['compensate', 'planar3', '--joints', '40', '20', '-70'],
+    ['sensitivity', 'planar3', '--joints', '40', '20', '-70', '--sweep', 'a2:0:1'],
+])
+def test_the_command_line_warns_beyond_the_small_error_bound(command, large_errors,
+                                                             capsys):
+    # (sensitivity prints its summary on standard error when the CSV goes to stdout)
+    status, out, err = run_cli(command + ['--errors', large_errors], capsys)
+    assert status == 0 and out
+    assert [line for line in err.splitlines() if not line.startswith('Da2 ')] == [
+        f'scrpe {command[0]}: warning: {large_errors}: theta2 = 50 deg is beyond the '
+        'small-error bound 5.72958 deg; the model is not valid there']
+    status, out, err = run_cli(command + ['--errors', errors_path('planar3')], capsys)
+    assert status == 0 and 'warning' not in err
+
+
+def test_the_bag_warns_beyond_the_small_error_bound(tmp_path, large_errors, capsys):
+    write_bag(tmp_path / 'in', count=20)
+    status, out, err = run_cli(['bag', str(tmp_path / 'in'), '--robot', 'planar3',
+                                '--errors', large_errors, '--output',
+                                str(tmp_path / 'out')], capsys)
+    assert status == 0 and out.startswith('processed 20;')
+    assert err.count('\n') == 1 and 'theta2 = 50 deg is beyond the small-error' in err
+
+
+def test_a_non_finite_result_is_one_line_and_never_json_infinity(tmp_path, capsys):
+    errors = tmp_path / 'e.yaml'
+    errors.write_text('errors:\n' + '  - {theta: 0.01}\n' * 6)
+    status, out, err = run_cli(['evaluate', 'stanford', '--joints', '0', '0', '1e300',
+                                '0', '0', '0', '--errors', str(errors), '--json'], capsys)
+    assert (status, out) == (2, '')
+    assert err == 'scrpe evaluate: error: the result is not finite (a joint value or ' \
+                  'error too large for floating point?)\n'
+    status, out, err = run_cli(['evaluate', 'stanford', '--joints', '0', '0', '0.5',
+                                '0', '0', '0', '--errors', str(errors), '--json'], capsys)
+    assert status == 0 and 'Infinity' not in out and 'NaN' not in out
+    robot = load_robot(robot_path('stanford'))
+    nominal = exact_pose(robot, robot.joints_to_si([0, 0, 0.5, 0, 0, 0]), np.zeros((6, 5)))
+    assert np.allclose(json.loads(out)['nominal'], nominal, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- output files
+
+def test_every_output_refuses_an_existing_file_unless_forced(tmp_path, capsys):
+    existing = tmp_path / 'model.txt'
+    existing.write_text('keep me\n')
+    status, out, err = run_cli(['derive', 'planar3', '--order', '1', '--output',
+                                str(existing)], capsys)
+    assert status == 2 and existing.read_text() == 'keep me\n'
+    assert err == f'scrpe derive: error: {existing}: already exists; not overwriting ' \
+                  '(--force replaces it)\n'
+    status, out, err = run_cli(['derive', 'planar3', '--order', '1', '--show', 'dT',
+                                '--output', str(existing), '--force'], capsys)
+    assert status == 0 and existing.read_text().startswith('# planar3: 3 joints, order 1')
+
+
+def test_bag_checks_every_output_before_any_work(tmp_path, capsys):
+    write_bag(tmp_path / 'in', count=20)
+    csv = tmp_path / 'out.csv'
+    csv.write_text('keep me\n')
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--csv',
+                                        str(csv)), capsys)
+    assert status == 2 and csv.read_text() == 'keep me\n'
+    assert 'already exists' in err and not (tmp_path / 'out').exists()
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--plot',
+                                        str(tmp_path / 'nowhere' / 'plot.png')), capsys)
+    assert status == 2 and 'no such directory' in err
+    assert not (tmp_path / 'out').exists()
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--csv',
+                                        str(tmp_path / 'out')), capsys)
+    assert status == 2 and 'given for two outputs' in err
+    # --force replaces the CSV and, with a second run, the bag itself.
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--csv',
+                                        str(csv), '--force'), capsys)
+    assert status == 0 and len(csv.read_text().splitlines()) == 21
+    write_bag(tmp_path / 'in2', count=7, seed=5)
+    status, out, err = run_cli(bag_args(tmp_path / 'in2', tmp_path / 'out', '--force'),
+                               capsys)
+    assert status == 0
+    assert len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 7
+    assert sorted(os.listdir(tmp_path)) == ['in', 'in2', 'out', 'out.csv']
+
+
+def test_outputs_respect_the_umask_and_keep_an_existing_mode(tmp_path, umask_022):
+    new = tmp_path / 'new.txt'
+    with atomic_open(str(new)) as stream:
+        stream.write('x')
+    assert stat.S_IMODE(os.stat(new).st_mode) == 0o644
+    os.umask(0o027)
+    with atomic_open(str(tmp_path / 'other.txt')) as stream:
+        stream.write('x')
+    assert stat.S_IMODE(os.stat(tmp_path / 'other.txt').st_mode) == 0o640
+    os.chmod(new, 0o600)
+    with atomic_open(str(new)) as stream:
+        stream.write('y')
+    assert stat.S_IMODE(os.stat(new).st_mode) == 0o600 and new.read_text() == 'y'
+
+
+def test_cache_entries_respect_the_umask(tmp_path, umask_022, planar):
+    robot, _ = planar
+    load_compiled_model(robot, 1, cache_dir=str(tmp_path))
+    entries = os.listdir(tmp_path)
+    assert len(entries) == 1 and entries[0].startswith('compiled-')
+    assert stat.S_IMODE(os.stat(tmp_path / entries[0]).st_mode) == 0o644
+
+
+def test_bag_outputs_respect_the_umask(tmp_path, umask_022, capsys):
+    write_bag(tmp_path / 'in', count=10)
+    status, _, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--csv',
+                                      str(tmp_path / 'out.csv'), '--plot',
+                                      str(tmp_path / 'out.png')), capsys)
+    assert status == 0, err
+    for name in ('out.csv', 'out.png'):
+        assert stat.S_IMODE(os.stat(tmp_path / name).st_mode) == 0o644, name
+
+
+# --------------------------------------------------------------------------- temporaries
+
+def test_stale_temporaries_of_dead_processes_are_removed_and_reported(
+        tmp_path, capsys, planar):
+    robot, _ = planar
+    dead, alive = dead_pid(), os.getppid()
+    cache = tmp_path / 'cache'
+    cache.mkdir()
+    (cache / f'.tmp-{dead}-k2j3h4.json').write_bytes(b'x' * 540_000)
+    (cache / f'.tmp-{alive}-a1b2c3.json').write_text('being written')
+    load_compiled_model(robot, 1, cache_dir=str(cache))
+    err = capsys.readouterr().err
+    assert err == (f'scrpe_ros: warning: removed {cache}/.tmp-{dead}-k2j3h4.json '
+                   '(527 KB), left by a process that no longer runs\n')
+    assert sorted(n for n in os.listdir(cache) if n.startswith('.')) == [
+        f'.tmp-{alive}-a1b2c3.json']
+
+    write_bag(tmp_path / 'in', count=10)
+    stale = tmp_path / f'.out.{dead}.tmp'
+    (stale / 'out').mkdir(parents=True)
+    (stale / 'out' / 'out.mcap').write_bytes(b'x' * 4096)
+    (tmp_path / f'.out.csv.{dead}.tmp').write_text('half a csv')
+    (tmp_path / f'.out.{alive}.tmp').mkdir()
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--csv',
+                                        str(tmp_path / 'out.csv')), capsys)
+    assert status == 0
+    assert err.splitlines() == [
+        f'scrpe_ros: warning: removed {stale} (4 KB), left by a process that no '
+        'longer runs',
+        f'scrpe_ros: warning: removed {tmp_path}/.out.csv.{dead}.tmp (10 bytes), left by '
+        'a process that no longer runs']
+    assert sorted(n for n in os.listdir(tmp_path) if n.startswith('.')) == [
+        f'.out.{alive}.tmp']
+
+    target = tmp_path / 'model.c'
+    (tmp_path / f'.model.c.{dead}.x8y9z0ab.tmp').write_text('half')
+    with atomic_open(str(target)) as stream:
+        stream.write('whole')
+    assert not (tmp_path / f'.model.c.{dead}.x8y9z0ab.tmp').exists()
+    assert 'removed' in capsys.readouterr().err
+
+
+def test_import_ur_checks_its_outputs_first(tmp_path, capsys):
+    existing = tmp_path / 'errors.yaml'
+    existing.write_text('keep me\n')
+    status, out, err = run_cli(['import-ur', str(tmp_path / 'missing.conf'), '--model',
+                                'ur10e', '--output', str(tmp_path / 'robot.yaml'),
+                                '--fit-errors', str(existing)], capsys)
+    assert status == 2 and err == (f'scrpe import-ur: error: {existing}: already exists; '
+                                   'not overwriting (--force replaces it)\n')
+    assert sorted(os.listdir(tmp_path)) == ['errors.yaml']
+
+
+# --------------------------------------------------------------------------- summaries
+
+def test_sensitivity_prints_the_summary_the_readme_quotes(tmp_path, capsys):
+    csv = tmp_path / 'fig10.csv'
+    status, out, err = run_cli(['sensitivity', 'planar3', '--errors', 'planar3',
+                                '--joints', '40', '20', '-70', '--order', '1', '--sweep',
+                                'a2:0:1', '--sweep', 'theta2:0:1', '--relative', '--csv',
+                                str(csv)], capsys)
+    assert status == 0 and err == ''
+    lines = out.splitlines()
+    assert len(lines) == 2
+    rows = [line.split(',') for line in csv.read_text().splitlines()[1:]]
+    last = {row[0]: row for row in rows}
+    for line, name in zip(lines, ('a2', 'theta2')):
+        unit = 'inch' if name == 'a2' else 'deg'
+        assert line.startswith(f'D{name} 0 .. 1 {unit} (relative 0 .. 0.05): position '
+                               'error ')
+        end = float(line.split(' position error ')[1].split(' .. ')[1].split()[0])
+        assert end == pytest.approx(float(last[name][3]), rel=1e-3)
+    # The paper's Figure 10, as the README says: 1.19 inch against 0.73 inch at 0.05.
+    assert float(last['a2'][3]) == pytest.approx(1.19, abs=0.005)
+    assert float(last['theta2'][3]) == pytest.approx(0.73, abs=0.005)
