@@ -34,6 +34,7 @@ def build_parser(command=None) -> argparse.ArgumentParser:
     """
     parser = argparse.ArgumentParser(
         prog='scrpe', description='Symbolic robot pose-error models (SCRPE) for ROS 2.')
+    parser.add_argument('--version', action='version', version=f'scrpe {version()}')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     names = [command] if command in COMMANDS else list(COMMANDS)
     for name in names:
@@ -41,10 +42,19 @@ def build_parser(command=None) -> argparse.ArgumentParser:
     return parser
 
 
+def version() -> str:
+    """Return the installed package's version."""
+    from .cache import package_version
+    return package_version()
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
+    from .commands.progress import Elapsed
+    from .pipeline import set_derivation_progress
+    set_derivation_progress(Elapsed)
     try:
         return args.run(args) or 0
     except (ValueError, OSError) as exc:

@@ -100,7 +100,7 @@ def _header(path: str, header: List[str], robot: RobotDescription) -> List[int]:
 def read_measurements(path: str, robot: RobotDescription) -> Measurements:
     """Read a measurement CSV (robot file units; see the module docstring of identify)."""
     try:
-        with open(path, newline='', encoding='utf-8') as stream:
+        with open(path, newline='', encoding='utf-8-sig') as stream:
             rows = [row for row in csv.reader(stream) if row and any(c.strip() for c in row)]
     except FileNotFoundError:
         raise ValueError(f'{path}: no such measurement file') from None

@@ -12,12 +12,34 @@ model needs neither SymPy nor SymEngine, so a warm process that only evaluates
 starts quickly.
 """
 
-from typing import Callable, Optional
+import contextlib
+from typing import Callable, ContextManager, Optional
 
 from .cache import cached, compiled_from_payload, compiled_payload
 from .compiled import CompiledModel
 from .jacobians import CompiledJacobian
 from .robot import RobotDescription
+
+
+def _no_progress(what: str) -> ContextManager:
+    return contextlib.nullcontext()
+
+
+#: Makes the context a derivation runs in, given a one-line description of it; the
+#: command line sets it to show progress on a terminal (:func:`set_derivation_progress`).
+_progress: Callable[[str], ContextManager] = _no_progress
+
+
+def set_derivation_progress(factory: Callable[[str], ContextManager]) -> None:
+    """Run every derivation inside ``factory(description)`` (the command line's progress)."""
+    global _progress
+    _progress = factory
+
+
+def _deriving(what: str, robot: RobotDescription, order: int, build: Callable):
+    with _progress(f'deriving the order-{order} {what} of {robot.name} '
+                   f'({robot.dof} joints)'):
+        return build()
 
 
 def load_symbolic_model(robot: RobotDescription, order: int = 2,
@@ -35,7 +57,8 @@ def load_symbolic_model(robot: RobotDescription, order: int = 2,
         raise ValueError(f'order must be 1 or 2, got {order!r}')
 
     def build():
-        return derive_error_model(robot, order, simplify)
+        return _deriving('model', robot, order,
+                         lambda: derive_error_model(robot, order, simplify))
 
     if not use_cache:
         return build()
@@ -57,7 +80,8 @@ def load_compiled_model(robot: RobotDescription, order: int = 2,
 
     def build():
         from .symbolic.build import build_compiled_model
-        return build_compiled_model(robot, order)
+        return _deriving('compiled model', robot, order,
+                         lambda: build_compiled_model(robot, order))
 
     if not use_cache:
         return build()
@@ -69,10 +93,12 @@ def load_compiled_model(robot: RobotDescription, order: int = 2,
 def load_error_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
     from .symbolic.build import build_error_jacobian
-    return build_error_jacobian(robot, order)
+    return _deriving('error Jacobian', robot, order,
+                     lambda: build_error_jacobian(robot, order))
 
 
 def load_joint_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
     """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
     from .symbolic.build import build_joint_jacobian
-    return build_joint_jacobian(robot, order)
+    return _deriving('joint Jacobian', robot, order,
+                     lambda: build_joint_jacobian(robot, order))

@@ -10,6 +10,7 @@ message is one line naming the file, the joint and the field.
 from dataclasses import dataclass, field
 import math
 import os
+import re
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
@@ -137,16 +138,39 @@ def _fail(path: str, where: str, message: str) -> RobotFileError:
     return RobotFileError(prefix + message)
 
 
+#: Largest robot or error file read, bytes: a robot file is a few KB; this keeps a
+#: mistaken path (a bag, a log) from taking minutes and gigabytes to be refused.
+MAX_FILE_BYTES = 1 << 20
+#: Most joints of a robot: the second-order model grows with N^2 terms of growing
+#: chains (a 100-joint robot took 9 GB before it was refused); real arms have <= 9.
+MAX_JOINTS = 12
+#: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+#: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).
+_NUMBER = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
+
+
 def _read_yaml(path: str, what: str):
     try:
-        with open(path, encoding='utf-8') as stream:
-            return yaml.safe_load(stream)
+        with open(path, 'rb') as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise RobotFileError(f'{path}: no such {what} file') from None
     except IsADirectoryError:
         raise RobotFileError(f'{path}: is a directory, not a {what} file') from None
     except OSError as exc:
         raise RobotFileError(f'{path}: cannot read: {exc.strerror}') from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise RobotFileError(f'{path}: larger than {MAX_FILE_BYTES >> 20} MB, not a '
+                             f'{what} file')
+    try:
+        text = raw.decode('utf-8-sig')
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b'\n') + 1
+        raise RobotFileError(f'{path}: not UTF-8 text (line {line}: byte '
+                             f'0x{raw[exc.start]:02x})') from None
+    try:
+        return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         line = f' (line {mark.line + 1})' if mark is not None else ''
@@ -155,6 +179,8 @@ def _read_yaml(path: str, what: str):
 
 
 def _number(path: str, where: str, key: str, value) -> float:
+    if isinstance(value, str) and _NUMBER.match(value.strip()):
+        value = float(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _fail(path, where, f'{key} must be a number, got {value!r}')
     if not math.isfinite(value):
@@ -253,6 +279,9 @@ def parse_robot(path: str, data) -> RobotDescription:
     joints_data = data.get('joints')
     if not isinstance(joints_data, list) or not joints_data:
         raise _fail(path, 'joints', 'must be a non-empty list, one entry per joint')
+    if len(joints_data) > MAX_JOINTS:
+        raise _fail(path, 'joints', f'{len(joints_data)} joints; at most {MAX_JOINTS} are '
+                    'supported (the model grows with the square of the joint count)')
     names: set = set()
     joints = tuple(_joint(path, i, entry, LENGTH_UNITS[length_unit],
                           ANGLE_UNITS[angle_unit], names)

@@ -58,10 +58,11 @@ def node_command():
 class NodeProcess:
     """scrpe_node in a subprocess, its merged stdout/stderr collected by a thread."""
 
-    def __init__(self, parameters: dict, domain: int):
+    def __init__(self, parameters: dict, domain: int, extra=()):
         command = node_command() + ['--ros-args']
         for name, value in parameters.items():
             command += ['-p', f'{name}:={value}']
+        command += list(extra)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                    ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                    RCUTILS_COLORIZED_OUTPUT='0', PYTHONUNBUFFERED='1')
@@ -315,6 +316,7 @@ def test_joints_in_any_order_with_extra_joints(running):
     (Setup.names, [0.1, 0.2, math.nan, 0.4, 0.5, 0.6], 'non-finite'),
     (Setup.names, [0.1, 0.2, 0.3, 0.4, math.inf, 0.6], 'non-finite'),
     (Setup.names, [0.1] * 5, '6 names but 5 positions'),
+    (Setup.names + Setup.names[1:2], [0.1] * 7, 'joint named twice'),
 ])
 def test_a_bad_joint_state_publishes_nothing(running, names, positions, problem):
     client = running.client
@@ -417,8 +419,8 @@ def test_the_standard_parameter_service_validates_too(running):
     check_outputs(client.correct(running.names, q), running.robot, q, running.errors)
 
 
-def run_failing(parameters: dict, timeout: float = 60.0):
-    process = NodeProcess(parameters, 59)
+def run_failing(parameters: dict, timeout: float = 60.0, extra=()):
+    process = NodeProcess(parameters, SIGNAL_DOMAIN, extra)
     rc = process.process.wait(timeout)
     process._reader.join(5.0)
     return rc, [line for line in process.lines if line.strip()]
@@ -443,6 +445,54 @@ def test_a_bad_start_exits_with_one_line(parameters, words):
     assert lines[0].startswith('scrpe_node: error: ')
     for word in words:
         assert word in lines[0]
+
+
+@pytest.mark.parametrize('extra, message', [
+    (['-p', 'errors.d:=[0.1,0,0]'], "scrpe_node: error: bad --ros-args: Couldn't parse "
+                                    "parameter override rule: '-p errors.d:=[0.1,0,0]'"),
+    (['--bogus'], "scrpe_node: error: unknown --ros-args argument '--bogus'"),
+])
+def test_malformed_ros_args_are_one_line(extra, message):
+    rc, lines = run_failing({'robot': 'planar3'}, extra=extra)
+    assert rc == 2
+    assert len(lines) == 1 and lines[0].startswith(message), lines
+
+
+@pytest.mark.parametrize('command', ['scrpe_node', 'scrpe_demo'])
+def test_the_executables_print_help(command):
+    script = os.path.join(ROOT, '.venv', 'bin', command)
+    result = subprocess.run([script, '--help'], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0 and result.stderr == ''
+    assert result.stdout.startswith(f'usage: {command} --ros-args ')
+    assert 'robot ' in result.stdout and 'joint_prefix' in result.stdout
+
+
+def test_integer_values_for_double_parameters_are_accepted(tmp_path):
+    robot = load_robot(robot_path('planar3'))
+    errors = np.zeros((3, 5))
+    errors[1, 0] = 0.5  # rad: beyond the default bound 0.1, within max_error_angle:=1
+    write_errors(tmp_path / 'errors.yaml', robot, errors)
+    process = NodeProcess({'robot': 'planar3', 'order': 1, 'cache_dir': str(tmp_path),
+                           'errors_file': str(tmp_path / 'errors.yaml'),
+                           'max_error_angle': 1, 'status_period': 1,
+                           'errors.a': '[0, 0, 0]'}, SIGNAL_DOMAIN)
+    try:
+        assert process.wait_for('ready:', 60), process.output()
+    finally:
+        assert process.stop(signal.SIGINT) == 0, process.output()
+
+
+def test_waiting_for_joint_states_is_throttled(tmp_path):
+    process = NodeProcess({'robot': 'planar3', 'order': 1, 'status_period': 0.1,
+                           'cache_dir': str(tmp_path)}, SIGNAL_DOMAIN)
+    try:
+        assert process.wait_for('waiting for joint states', 60), process.output()
+        time.sleep(2.0)
+    finally:
+        process.stop(signal.SIGINT)
+    # Twenty status periods passed: one line (the throttle is 5 s), as for the warnings.
+    assert sum('waiting for joint states' in line for line in process.lines) == 1, \
+        process.output()
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
@@ -483,7 +533,7 @@ def test_the_demo_publishes_the_trajectory_with_stamps():
     env = dict(os.environ, ROS_DOMAIN_ID=str(DEMO_DOMAIN),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     demo = subprocess.Popen(command + ['--ros-args', '-p', 'robot:=puma600', '-p',
-                                       'rate:=100.0', '-p', f'joint_prefix:={PREFIX}'],
+                                       'rate:=100', '-p', f'joint_prefix:={PREFIX}'],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)
     context = rclpy.Context()

@@ -103,3 +103,12 @@ def test_bad_joint_command_gets_no_answer_and_a_warning(commander):
     assert process.wait_for('joint command ignored: missing joint joint6', 10)
     answer = send(robot.joint_names, [0.1] * 6, 24)
     assert answer.header.stamp.sec == 24
+
+
+def test_a_command_naming_a_joint_twice_gets_no_answer(commander):
+    robot, errors, send, process = commander
+    # (its warning shares the throttle of the other bad commands' warnings)
+    with pytest.raises(AssertionError):
+        send(list(robot.joint_names) + ['joint3'], [0.1] * 6 + [0.4], 25, timeout=2.0)
+    answer = send(robot.joint_names, [0.1] * 6, 26)
+    assert answer.header.stamp.sec == 26

@@ -6,10 +6,13 @@ the small-error bound, non-finite results, joints named twice, outputs that exis
 cannot be written, file modes, and what killed runs leave behind.
 """
 
+import contextlib
+import io
 import json
 import os
 import stat
 import subprocess
+import time
 
 from conftest import errors_path, robot_path
 import numpy as np
@@ -367,3 +370,167 @@ def test_sensitivity_prints_the_summary_the_readme_quotes(tmp_path, capsys):
     # The paper's Figure 10, as the README says: 1.19 inch against 0.73 inch at 0.05.
     assert float(last['a2'][3]) == pytest.approx(1.19, abs=0.005)
     assert float(last['theta2'][3]) == pytest.approx(0.73, abs=0.005)
+
+
+def test_derive_says_which_options_its_format_ignores(capsys):
+    status, out, err = run_cli(['derive', 'planar3', '--order', '1', '--format', 'c',
+                                '--short-trig', '--subroutine'], capsys)
+    assert status == 0 and out.startswith('/*')
+    assert err.splitlines() == [
+        'scrpe derive: warning: --short-trig applies to --format text and latex; '
+        'ignored for --format c',
+        'scrpe derive: warning: --subroutine applies to --format fortran; ignored for '
+        '--format c']
+    status, out, err = run_cli(['derive', 'planar3', '--order', '1', '--show', 'dT',
+                                '--short-trig'], capsys)
+    assert status == 0 and err == '' and 's123' in out
+
+
+def test_scrpe_version(capsys):
+    from scrpe_ros.cache import package_version
+    with pytest.raises(SystemExit) as info:
+        cli_main(['--version'])
+    assert info.value.code == 0
+    assert capsys.readouterr().out == f'scrpe {package_version()}\n'
+
+
+# --------------------------------------------------------------------------- files read
+
+ROBOT_TEXT = ('joints:\n'
+              '  - {type: revolute, theta: THETA, d: 0, a: 1.5, alpha: 0}\n'
+              '  - {type: prismatic, theta: 0, d: 2e-1, a: 0, alpha: 0}\n')
+
+
+def test_numbers_as_users_write_them(tmp_path):
+    path = tmp_path / 'r.yaml'
+    path.write_text(ROBOT_TEXT.replace('THETA', '1e-3'))
+    robot = load_robot(str(path))
+    assert robot.joints[0].theta == 1e-3 and robot.joints[1].d == 0.2
+    path.write_text(ROBOT_TEXT.replace('THETA', 'one'))
+    with pytest.raises(ValueError, match=r'joint 1 \(joint1\): theta must be a number, '
+                                         r"got 'one'$"):
+        load_robot(str(path))
+    errors = tmp_path / 'e.yaml'
+    errors.write_text('errors:\n  - {theta: 1E-4}\n  - {d: -5e-4}\n')
+    from scrpe_ros.robot import load_errors
+    assert load_errors(str(errors), robot).tolist() == [[1e-4, 0, 0, 0, 0],
+                                                        [0, -5e-4, 0, 0, 0]]
+
+
+def test_a_non_utf8_robot_file_is_named(tmp_path, capsys):
+    path = tmp_path / 'latin1.yaml'
+    path.write_bytes(ROBOT_TEXT.replace('THETA', '0').encode()
+                     + '# joint names: épaule\n'.encode('latin-1'))
+    status, out, err = run_cli(['evaluate', str(path), '--joints', '0', '0'], capsys)
+    assert status == 2
+    assert err == f'scrpe evaluate: error: {path}: not UTF-8 text (line 4: byte 0xe9)\n'
+
+
+def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
+    from scrpe_ros import robot as robot_module
+    assert robot_module._LOADER is getattr(__import__('yaml'), 'CSafeLoader')
+    big = tmp_path / 'big.yaml'
+    big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (robot_module.MAX_FILE_BYTES))
+    with pytest.raises(ValueError, match=r'big.yaml: larger than 1 MB, not a robot file$'):
+        load_robot(str(big))
+    many = tmp_path / 'many.yaml'
+    joint = '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n'
+    many.write_text('joints:\n' + joint * (robot_module.MAX_JOINTS + 1))
+    with pytest.raises(ValueError, match=rf'joints: {robot_module.MAX_JOINTS + 1} joints; at '
+                                         rf'most {robot_module.MAX_JOINTS} are supported'):
+        load_robot(str(many))
+    many.write_text('joints:\n' + joint * robot_module.MAX_JOINTS)
+    assert load_robot(str(many)).dof == robot_module.MAX_JOINTS
+
+
+def test_a_csv_with_a_bom_reads_and_shows_no_invisible_character(tmp_path, capsys):
+    from scrpe_ros.identification import read_measurements
+    robot = load_robot(robot_path('planar3'))
+    path = tmp_path / 'm.csv'
+    path.write_text('\ufeffq1,q2,q3,x,y,z\n10,20,30,1,2,3\n', encoding='utf-8')
+    data = read_measurements(str(path), robot)
+    assert np.allclose(data.q, np.radians([[10, 20, 30]]))
+    path.write_text('\ufeffa1,q2,q3,x,y,z\n10,20,30,1,2,3\n', encoding='utf-8')
+    with pytest.raises(ValueError) as info:
+        read_measurements(str(path), robot)
+    assert '\ufeff' not in str(info.value) and 'a1' in str(info.value)
+
+
+# --------------------------------------------------------------------------- progress
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_long_derivations_show_progress_on_a_terminal_only(planar):
+    from scrpe_ros.commands.progress import Elapsed
+    from scrpe_ros import pipeline
+    stream = Terminal()
+    with Elapsed('deriving', delay=0.01, stream=stream, period=0.01):
+        time.sleep(0.3)
+    assert stream.getvalue().startswith('\rderiving... 0 s')
+    assert stream.getvalue().endswith(' s\n') and '\rderiving: 0.' in stream.getvalue()
+    quiet = Terminal()
+    with Elapsed('deriving', delay=60, stream=quiet):
+        pass
+    pipe = io.StringIO()
+    with Elapsed('deriving', delay=0.0, stream=pipe, period=0.01):
+        time.sleep(0.05)
+    assert quiet.getvalue() == '' and pipe.getvalue() == ''
+    # Every derivation runs inside the command line's progress.
+    seen = []
+
+    @contextlib.contextmanager
+    def record(what):
+        seen.append(what)
+        yield
+
+    robot, _ = planar
+    pipeline.set_derivation_progress(record)
+    try:
+        pipeline.load_compiled_model(robot, 1, use_cache=False)
+        pipeline.load_joint_jacobian(robot, 1)
+    finally:
+        pipeline.set_derivation_progress(pipeline._no_progress)
+    assert seen == ['deriving the order-1 compiled model of planar3 (3 joints)',
+                    'deriving the order-1 joint Jacobian of planar3 (3 joints)']
+
+
+# --------------------------------------------------------------------------- interactive
+
+def session(answers):
+    from scrpe_ros.commands.interactive import session_main
+    out, err = io.StringIO(), io.StringIO()
+    status = session_main(io.StringIO(''.join(a + '\n' for a in answers)), out, err)
+    return status, out.getvalue(), err.getvalue()
+
+
+def test_interactive_prompts_name_a_prismatic_joints_parameters(tmp_path):
+    answers = ['1', 'arm', 'm', 'deg', '2',
+               'R', '', '0.3', '0.5', '0', '',
+               'P', '90', '', '0', '-90', '',
+               '1', '', '', '1', '', '', '', str(tmp_path / 'out.txt'), 'n', '']
+    status, out, err = session(answers)
+    assert status == 0, err
+    assert '  theta1 offset (deg) [0]: ' in out and '  d2 offset (m) [0]: ' in out
+    assert '  theta2 (deg): ' in out and '  d1 (m): ' in out
+    assert '  a2 (m): ' in out and '  alpha2 (deg): ' in out
+    assert 'a2 offset' not in out and 'alpha2 offset' not in out
+    # Order defaults to 2, as on the command line: the printed model has second-order terms.
+    assert 'Order (1 or 2) [2]' in out
+    assert 'order 2' in (tmp_path / 'out.txt').read_text().splitlines()[0]
+
+
+def test_interactive_save_asks_before_replacing(tmp_path):
+    existing = tmp_path / 'robot.yaml'
+    existing.write_text('keep me\n')
+    base = ['1', 'arm', 'm', 'rad', '1', 'R', '', '0', '1', '0', '',
+            '1', '', '', '', '', '', '', '', 'n']
+    status, out, err = session(base + [str(existing), 'n', ''])
+    assert status == 0, err
+    assert f'{existing} exists; replace it (y/n) [n]' in out
+    assert existing.read_text() == 'keep me\n'
+    status, out, err = session(base + [str(existing), 'y'])
+    assert status == 0 and f'saved {existing}' in out
+    assert load_robot(str(existing)).joints[0].a == 1.0

@@ -11,13 +11,15 @@ import math
 import sympy as sp
 
 from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
-    check_outputs, robot_from_args, write_output
+    check_outputs, robot_from_args, warn, write_output
 from ..pipeline import load_symbolic_model
 from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
     SHOW_CHOICES
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
+#: The options only some formats use: option -> those formats.
+FORMAT_OPTIONS = {'short_trig': ('text', 'latex'), 'subroutine': ('fortran',)}
 
 
 def add_parser(sub) -> None:
@@ -86,8 +88,21 @@ def parse_subs(items, model, length_scale: float = 1.0) -> dict:
     return out
 
 
+def ignored_options(args) -> list:
+    """Return the warnings for options that ``--format`` ignores (one line each)."""
+    out = []
+    for option, formats in FORMAT_OPTIONS.items():
+        if getattr(args, option) and args.format not in formats:
+            flag = '--' + option.replace('_', '-')
+            out.append(f'{flag} applies to --format {" and ".join(formats)}; ignored '
+                       f'for --format {args.format}')
+    return out
+
+
 def run(args) -> int:
     check_outputs(args, args.output)
+    for message in ignored_options(args):
+        warn(args, message)
     robot = robot_from_args(args)
     model = load_symbolic_model(robot, args.order, args.simplify, cache_dir=args.cache_dir,
                                 use_cache=not args.no_cache)

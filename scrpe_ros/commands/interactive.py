@@ -8,13 +8,14 @@ asked again with the reason; the end of standard input ends the session with a
 message and exit status 1.
 """
 
+import os
 import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
 from ..pipeline import load_symbolic_model
 from ..resources import resolve
-from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, parse_robot, \
+from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
     RobotDescription, write_yaml_atomic
 from ..symbolic.model import SIMPLIFY_LEVELS
 from ..symbolic.printers import default_show, PRINTERS, Selection, self_contained, SHOW_CHOICES
@@ -24,7 +25,7 @@ MODELS = ('five-parameter DH model (Hayati beta)',)
 #: Output menu: label -> printer name.
 OUTPUTS = (('algebra text', 'text'), ('FORTRAN 77', 'fortran'), ('C', 'c'),
            ('Python', 'python'), ('LaTeX', 'latex'), ('JSON', 'json'))
-MAX_LINKS = 12
+MAX_LINKS = MAX_JOINTS
 
 
 class EndOfInput(Exception):
@@ -162,11 +163,14 @@ def type_robot(session: Session) -> RobotDescription:
         joint_type = session.ask(f'  joint {i} type (R revolute, P prismatic)', _joint_type)
         revolute = joint_type == 'revolute'
         entry = {'name': f'joint{i}', 'type': joint_type}
+        # The joint variable's own parameter (theta of a revolute joint, d of a
+        # prismatic one) is an offset added to it, default 0; the others are fixed.
+        variable = 'theta' if revolute else 'd'
         for key, unit in (('theta', angle_unit), ('d', length_unit), ('a', length_unit),
                           ('alpha', angle_unit)):
-            offset = ' offset' if (key == 'theta') == revolute else ''
-            entry[key] = session.ask(f'  {key}{i}{offset} ({unit})', _number(key), None
-                                     if key in ('a', 'alpha') or not offset else '0')
+            offset = ' offset' if key == variable else ''
+            entry[key] = session.ask(f'  {key}{i}{offset} ({unit})', _number(key),
+                                     '0' if offset else None)
         entry['beta'] = session.ask(f'  beta{i} ({angle_unit})', _number('beta'), '0')
         if not entry['beta']:
             del entry['beta']
@@ -201,7 +205,7 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
     """One pass through the model menus: derive, print or write."""
     session.menu('Error model:', MODELS)
     order = session.ask('Order (1 or 2)', lambda a: int(_one_of(('1', '2'), 'the order')(a)),
-                        '1')
+                        '2')
     simplify = session.ask(f'Simplification ({", ".join(SIMPLIFY_LEVELS)})',
                            _one_of(SIMPLIFY_LEVELS, 'the simplification'), 'fast')
     fmt = OUTPUTS[session.menu('Output:', [label for label, _ in OUTPUTS])][1]
@@ -221,24 +225,37 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
         subs = model.numeric_subs(robot.length_scale)
     selection.subs = subs
     text = PRINTERS[fmt](model, selection)
-    path = session.ask('Write to file (path; Enter prints here)',
-                       _writer(lambda p: write_output(text, p)), '')
+    path = ask_path(session, 'Write to file (path; Enter prints here)',
+                    lambda p: write_output(text, p))
     if path:
         session.say(f'wrote {path}')
     else:
         session.stdout.write(text)
 
 
-def _writer(write: Callable[[str], None]):
-    """Make an answer parser that writes the file (a path that fails is asked again)."""
-    def parse(answer: str) -> str:
-        if answer:
-            try:
-                write(answer)
-            except OSError as exc:
-                raise ValueError(f'cannot write {answer!r}: {exc.strerror or exc}') from None
-        return answer
-    return parse
+def ask_path(session: Session, prompt: str, write: Callable[[str], None]) -> str:
+    """
+    Ask for a path and write it ('' skips); an existing file is replaced only on a yes.
+
+    A path that cannot be written is asked again with the reason.
+    """
+    while True:
+        path = session.ask(prompt, str, '')
+        if not path:
+            return ''
+        if os.path.isdir(path):
+            session.say(f'  {path!r} is a directory; please answer again')
+            continue
+        if os.path.lexists(path) and not session.ask(
+                f'  {path} exists; replace it (y/n)', _yes_no, 'n'):
+            continue
+        try:
+            write(path)
+        except OSError as exc:
+            session.say(f'  cannot write {path!r}: {exc.strerror or exc}; please answer '
+                        'again')
+            continue
+        return path
 
 
 def _show_for(order: int, choices: Sequence[str]):
@@ -270,9 +287,10 @@ def session_main(stdin: TextIO, stdout: TextIO, stderr: TextIO) -> int:
             if not session.ask('Another output for this robot (y/n)', _yes_no, 'n'):
                 break
         if typed:
-            path = session.ask('Save the robot file (path; Enter skips)', _writer(
-                lambda p: write_yaml_atomic(p, robot.to_yaml_dict(),
-                                            header='Written by scrpe interactive.')), '')
+            path = ask_path(session, 'Save the robot file (path; Enter skips)',
+                            lambda p: write_yaml_atomic(p, robot.to_yaml_dict(),
+                                                        header='Written by scrpe '
+                                                               'interactive.'))
             if path:
                 session.say(f'saved {path}')
     except EndOfInput:

@@ -16,7 +16,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from .spin import spin_until_shutdown
+from .spin import accept_integers, spin_until_shutdown
 from ..resources import resolve
 from ..robot import load_robot, RobotDescription
 
@@ -26,6 +26,16 @@ REVOLUTE_AMPLITUDE = 0.8
 PRISMATIC_AMPLITUDE = 0.05
 #: Frequency of joint 1, Hz; joint i runs at BASE_FREQUENCY * (1 + 0.37 * i).
 BASE_FREQUENCY = 0.1
+HELP = """
+usage: scrpe_demo --ros-args [-p robot:=ROBOT] [-p rate:=HZ] [-p joint_prefix:=PREFIX]
+
+Publishes a smooth joint trajectory of the robot on joint_states, for trying scrpe_node.
+
+parameters:
+  robot          robot YAML path or shipped name (default puma600)
+  rate           joint states per second, Hz (default 50)
+  joint_prefix   prepended to the robot file's joint names (default none)
+"""
 
 
 def trajectory(robot: RobotDescription, t: float):
@@ -49,6 +59,7 @@ class TrajectoryDemo(Node):
 
     def __init__(self, **kwargs):
         super().__init__('scrpe_demo', **kwargs)
+        accept_integers(self, ('rate',))
         self.declare_parameter('robot', 'puma600', ParameterDescriptor(
             description='Robot YAML path, or the name of a shipped robot.',
             read_only=True))
@@ -80,7 +91,7 @@ class TrajectoryDemo(Node):
 
 def main(args=None) -> int:
     """Publish until Ctrl-C or SIGTERM; a bad robot exits 2 with one line."""
-    return spin_until_shutdown(TrajectoryDemo, 'scrpe_demo', args)
+    return spin_until_shutdown(TrajectoryDemo, 'scrpe_demo', args, HELP)
 
 
 if __name__ == '__main__':

@@ -48,7 +48,7 @@ from .messages import CorrectionMessages, empty_messages, fill_messages
 from .parameters import (check_error_names, check_error_update, check_settings,
                          error_parameter_key, ERROR_PARAMETERS,
                          errors_from_parameters, parameters_from_errors)
-from .spin import spin_until_shutdown
+from .spin import accept_integers, spin_until_shutdown
 from ..compensation import compensate
 from ..correction import BadJointState, PoseCorrector
 from ..pipeline import load_compiled_model, load_joint_jacobian
@@ -57,6 +57,31 @@ from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
                      MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, write_yaml_atomic)
 
 NODE_NAME = 'scrpe_node'
+HELP = f"""
+usage: {NODE_NAME} --ros-args -p robot:=ROBOT [-p NAME:=VALUE ...] [--params-file FILE]
+
+Joint states in (joint_states), corrected end-effector poses out (~/corrected_pose,
+~/nominal_pose, ~/pose_error, ~/error_magnitude); ~/joint_command in,
+~/compensated_joint_command out; service ~/update_error_parameters.
+
+parameters (ROS units, m and rad):
+  robot               robot YAML path or shipped name (required)
+  errors_file         error-parameter YAML (robot file units); seeds errors.*
+  order               model order, 1 or 2 (default 2)
+  cache_dir           model cache directory (default: the user cache)
+  base_frame          frame_id of every output (default base_link)
+  joint_prefix        prepended to the robot's joint names when matching
+  qos_depth           depth of the joint_states subscription (default 10)
+  max_error_length    small-error bound on errors.d, errors.a, m (default {MAX_ERROR_LENGTH})
+  max_error_angle     small-error bound on errors.theta/alpha/beta, rad (default {MAX_ERROR_ANGLE})
+  persist_errors      write accepted updates back to errors_file (default false)
+  status_period       seconds between status lines (default 1.0)
+  errors.theta, errors.d, errors.a, errors.alpha, errors.beta
+                      the error parameters, N values each, SI
+"""
+#: The double (and double array) parameters, which integer values may set.
+DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period') \
+    + ERROR_PARAMETERS
 #: Seconds between two warnings about unusable joint states.
 WARNING_THROTTLE_S = 5.0
 
@@ -169,6 +194,7 @@ class ScrpeNode(Node):
         return self.get_parameter(name).value
 
     def _declare_settings(self) -> None:
+        accept_integers(self, DOUBLE_PARAMETERS)
         self.declare_parameter('robot', '', _descriptor(
             'Robot YAML path, or the name of a shipped robot (puma600, ur5e, ...).'))
         self.declare_parameter('errors_file', '', _descriptor(
@@ -304,7 +330,7 @@ class ScrpeNode(Node):
         last = self._last
         if last is None:
             self._log.info(f'waiting for joint states on {self._joint_states.topic_name}'
-                           f'{rejected}')
+                           f'{rejected}', throttle_duration_sec=WARNING_THROTTLE_S)
             return
         x, y, z = last.corrected_position
         qx, qy, qz, qw = last.corrected_quaternion
@@ -318,7 +344,7 @@ class ScrpeNode(Node):
 
 def main(args=None) -> int:
     """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
-    return spin_until_shutdown(ScrpeNode, NODE_NAME, args)
+    return spin_until_shutdown(ScrpeNode, NODE_NAME, args, HELP)
 
 
 if __name__ == '__main__':

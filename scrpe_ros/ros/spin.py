@@ -1,22 +1,81 @@
 """The one ``main`` of the package's ROS 2 executables (node and demo)."""
 
 import gc
+import re
 import sys
+from typing import Iterable, Optional, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+#: rcl appends where in its C sources an error was raised: not for users.
+_SOURCE_LOCATION = re.compile(r',? at /\S+:\d+')
 
 
-def spin_until_shutdown(factory, name: str, args=None) -> int:
+def _init_error(exc: Exception) -> str:
+    """One line for an rcl error while parsing the command line."""
+    if isinstance(exc, _rclpy.UnknownROSArgsError):
+        return f'unknown --ros-args argument {str(exc).strip("[]")}'
+    text = _SOURCE_LOCATION.sub('', str(exc).splitlines()[0] if str(exc) else '')
+    for prefix in ('failed to initialize rcl: ', 'Failed to parse ROS arguments: '):
+        text = text.replace(prefix, '')
+    if 'Sequence should be of same type' in text:
+        text += ' (write every element of a double array with a decimal point: ' \
+                '[0.1, 0.0, 0.0])'
+    return f'bad --ros-args: {text}'
+
+
+def accept_integers(node, names: Iterable[str]) -> None:
+    """
+    Let integer overrides (``-p rate:=50``, ``[0, 0, 0]``) set the double parameters ``names``.
+
+    rcl types ``50`` as an integer, and rclpy refuses an integer for a parameter declared
+    with a double default; users type numbers that way, so they are converted before the
+    parameters are declared.
+    """
+    overrides = node._parameter_overrides  # rclpy keeps the -p / params-file values here
+    for name in names:
+        parameter = overrides.get(name)
+        if parameter is None:
+            continue
+        if parameter.type_ == Parameter.Type.INTEGER:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(parameter.value))
+        elif parameter.type_ == Parameter.Type.INTEGER_ARRAY:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY,
+                                        [float(v) for v in parameter.value])
+
+
+def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None,
+                        help_text: str = '') -> int:
     """
     Construct ``factory()`` and spin it until Ctrl-C or SIGTERM.
 
-    A ``ValueError``, ``OSError`` or ``ParameterException`` while constructing (a bad
-    robot file, a bad ``-p`` value) is one line ``NAME: error: ...`` and status 2.
+    ``-h`` / ``--help`` (outside ``--ros-args``) prints ``help_text`` and returns 0; any
+    other argument outside ``--ros-args``, a malformed ``--ros-args`` (an unknown flag, a
+    ``-p`` rcl cannot parse) and a ``ValueError``, ``OSError`` or ``ParameterException``
+    while constructing (a bad robot file, a bad ``-p`` value) are one line
+    ``NAME: error: ...`` and status 2.
     """
-    rclpy.init(args=args)
+    argv = list(sys.argv if args is None else args)
+    try:
+        plain = remove_ros_args(argv)[1:]
+        if not ('-h' in plain or '--help' in plain or plain):
+            rclpy.init(args=argv)
+    except RuntimeError as exc:  # rclpy's RCLError, UnknownROSArgsError, ...
+        print(f'{name}: error: {_init_error(exc)}', file=sys.stderr)
+        return 2
+    if '-h' in plain or '--help' in plain:
+        print(help_text.strip())
+        return 0
+    if plain:
+        print(f'{name}: error: unknown argument {plain[0]!r} (parameters go after '
+              f'--ros-args: {name} --ros-args -p NAME:=VALUE; --help lists them)',
+              file=sys.stderr)
+        return 2
     node = None
     status = 0
     try:
