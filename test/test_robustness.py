@@ -534,3 +534,19 @@ def test_interactive_save_asks_before_replacing(tmp_path):
     status, out, err = session(base + [str(existing), 'y'])
     assert status == 0 and f'saved {existing}' in out
     assert load_robot(str(existing)).joints[0].a == 1.0
+
+
+def test_a_sqlite_bag_missing_rows_is_damaged(tmp_path, capsys):
+    import sqlite3
+    samples = write_bag(tmp_path / 'in', count=100, storage='sqlite3', seed=4)
+    database = sqlite3.connect(str(tmp_path / 'in' / 'in.db3'))
+    with database:
+        database.execute('DELETE FROM messages WHERE timestamp BETWEEN ? AND ?',
+                         (samples[40].bag_time_ns, samples[49].bag_time_ns))
+    database.close()
+    status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
+    assert status == 2
+    before, after = (f'{t // 10**9}.{t % 10**9:09d}' for t in
+                     (samples[39].bag_time_ns, samples[50].bag_time_ns))
+    assert f'damaged bag: 10 of 100 messages lost between bag times {before} and ' \
+           f'{after} s' in err
