@@ -460,8 +460,10 @@ def test_malformed_ros_args_are_one_line(extra, message):
 
 @pytest.mark.parametrize('command', ['scrpe_node', 'scrpe_demo'])
 def test_the_executables_print_help(command):
-    script = os.path.join(ROOT, '.venv', 'bin', command)
-    result = subprocess.run([script, '--help'], capture_output=True, text=True, timeout=60)
+    script = [os.path.join(ROOT, '.venv', 'bin', command)]
+    if not os.access(script[0], os.X_OK):
+        script = [sys.executable, '-m', f'scrpe_ros.ros.{command[len("scrpe_"):]}']
+    result = subprocess.run(script + ['--help'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and result.stderr == ''
     assert result.stdout.startswith(f'usage: {command} --ros-args ')
     assert 'robot ' in result.stdout and 'joint_prefix' in result.stdout
