@@ -234,8 +234,6 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
         summary.storage = storage_of(reader)
         total = sum(c.msgcount for c in connections)
         summary.expected = total
-        if total == 0:
-            raise ValueError(f'{input_bag}: no joint states on {topic} (0 messages)')
         csv_stream = None
         try:
             with atomic_bag_writer(output_bag, summary.storage, extra,
@@ -274,6 +272,9 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                         progress.update(done, total)
                 if csv_stream is not None:
                     csv_stream.close()
+                if done == 0 and not summary.damage:
+                    raise ValueError(f'{input_bag}: no joint states on {topic} '
+                                     '(0 messages)')
                 _account_damage(summary, reader, read_times, done)
                 if summary.damaged and not allow_damaged:
                     raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
