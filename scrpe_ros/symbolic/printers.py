@@ -18,7 +18,10 @@ written down once:
     d_i = q_i + d_offset_i), as :mod:`scrpe_ros.compiled` does.
 ``e``
     The 5N error parameters in SI, row-major (N, 5): e[5*i + k] is parameter k
-    (Dtheta, Dd, Da, Dalpha, Dbeta) of joint i+1. FORTRAN: E(5, N), E(k, i).
+    (Dtheta, Dd, Da, Dalpha, Dbeta) of joint i+1. FORTRAN: E(5, N), E(k, i). A model
+    with a base or a tool (:mod:`scrpe_ros.robot`) takes the full vector of 5N + 12:
+    e[5N .. 5N+5] the base's (x, y, z, rx, ry, rz) errors, e[5N+6 .. 5N+11] the
+    tool's; FORTRAN: a second argument F(12) after E.
 outputs
     The top three rows of the 4x4 matrix (dT, or 0T_N for ``T0N``), row-major:
     out[4*r + c] is entry (r+1, c+1), so dn_x = out[0], dp_x = out[3],
@@ -217,10 +220,22 @@ _LATEX_ERRORS = {'Dtheta': r'\Delta\theta', 'Dd': r'\Delta d', 'Da': r'\Delta a'
 
 
 def _latex_names(model: ErrorModel) -> Dict[sp.Symbol, str]:
+    """Error symbols as Delta theta_{2}; frame errors as Delta x_{base}, Delta phi_{tool,z}."""
     names = {}
     for s in model.flat_errors:
+        frame = re.match(r'^D(base|tool)_(r?)([xyz])$', s.name)
+        if frame:
+            kind, rotation, axis = frame.groups()
+            head = r'\Delta\varphi' if rotation else r'\Delta ' + axis
+            sub = f'{kind},{axis}' if rotation else kind
+            names[s] = head + r'_{\mathrm{' + sub + '}}'
+            continue
         prefix, index = re.match(r'^(D[a-z]+?)(\d+)$', s.name).groups()
         names[s] = f'{_LATEX_ERRORS[prefix]}_{{{index}}}'
+    for s in model.length_values:
+        frame = re.match(r'^(base|tool)_([xyz])$', s.name)
+        if frame:
+            names[s] = frame.group(2) + r'_{\mathrm{' + frame.group(1) + '}}'
     return names
 
 
