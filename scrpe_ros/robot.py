@@ -31,6 +31,7 @@ in the same {xyz, rpy} form as the frames themselves.
 from dataclasses import dataclass, field, replace
 import math
 import os
+import re
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
@@ -366,16 +367,39 @@ def _fail(path: str, where: str, message: str) -> RobotFileError:
     return RobotFileError(prefix + message)
 
 
+#: Largest robot or error file read, bytes: a robot file is a few KB; this keeps a
+#: mistaken path (a bag, a log) from taking minutes and gigabytes to be refused.
+MAX_FILE_BYTES = 1 << 20
+#: Most joints of a robot: the second-order model grows with N^2 terms of growing
+#: chains (a 100-joint robot took 9 GB before it was refused); real arms have <= 9.
+MAX_JOINTS = 12
+#: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+#: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).
+_NUMBER = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
+
+
 def _read_yaml(path: str, what: str):
     try:
-        with open(path, encoding='utf-8') as stream:
-            return yaml.safe_load(stream)
+        with open(path, 'rb') as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise RobotFileError(f'{path}: no such {what} file') from None
     except IsADirectoryError:
         raise RobotFileError(f'{path}: is a directory, not a {what} file') from None
     except OSError as exc:
         raise RobotFileError(f'{path}: cannot read: {exc.strerror}') from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise RobotFileError(f'{path}: larger than {MAX_FILE_BYTES >> 20} MB, not a '
+                             f'{what} file')
+    try:
+        text = raw.decode('utf-8-sig')
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b'\n') + 1
+        raise RobotFileError(f'{path}: not UTF-8 text (line {line}: byte '
+                             f'0x{raw[exc.start]:02x})') from None
+    try:
+        return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         line = f' (line {mark.line + 1})' if mark is not None else ''
@@ -384,6 +408,8 @@ def _read_yaml(path: str, what: str):
 
 
 def _number(path: str, where: str, key: str, value) -> float:
+    if isinstance(value, str) and _NUMBER.match(value.strip()):
+        value = float(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _fail(path, where, f'{key} must be a number, got {value!r}')
     if not math.isfinite(value):
@@ -552,6 +578,9 @@ def parse_robot(path: str, data) -> RobotDescription:
     joints_data = data.get('joints')
     if not isinstance(joints_data, list) or not joints_data:
         raise _fail(path, 'joints', 'must be a non-empty list, one entry per joint')
+    if len(joints_data) > MAX_JOINTS:
+        raise _fail(path, 'joints', f'{len(joints_data)} joints; at most {MAX_JOINTS} are '
+                    'supported (the model grows with the square of the joint count)')
     names: set = set()
     joints = tuple(_joint(path, i, entry, length_scale, angle_scale, names)
                    for i, entry in enumerate(joints_data))
@@ -641,3 +670,57 @@ def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:
 def zero_errors(robot: RobotDescription) -> np.ndarray:
     """All-zero error parameters, shape (N, 5)."""
     return np.zeros((robot.dof, 5))
+
+
+#: The small-error bounds (the node's ``max_error_length`` m, ``max_error_angle`` rad
+#: defaults): beyond them the first- and second-order models (Eqs. 15, 16) stop being
+#: good approximations of the perturbed pose.
+MAX_ERROR_LENGTH = 0.05
+MAX_ERROR_ANGLE = 0.1
+
+
+@dataclass(frozen=True)
+class BoundViolation:
+    """An error parameter beyond its small-error bound (SI values)."""
+
+    joint: int  # 0-based
+    key: str    # one of ERROR_KEYS
+    value: float
+    bound: float
+    bound_name: str  # max_error_length or max_error_angle
+
+    @property
+    def unit(self) -> str:
+        return 'rad' if self.key in ANGLE_KEYS else 'm'
+
+
+def small_error_violations(errors: np.ndarray, max_error_length: float = MAX_ERROR_LENGTH,
+                           max_error_angle: float = MAX_ERROR_ANGLE) -> list:
+    """
+    Return the entries of SI errors (N, 5) beyond the small-error bound, base to tip.
+
+    The bound is ``max_error_length`` (m) for d and a and ``max_error_angle`` (rad) for
+    theta, alpha and beta. The one check of the bound: the node refuses such values,
+    the command line warns about them.
+    """
+    out = []
+    for joint, row in enumerate(np.asarray(errors, dtype=float)):
+        for key, value in zip(ERROR_KEYS, row.tolist()):
+            angle = key in ANGLE_KEYS
+            bound = max_error_angle if angle else max_error_length
+            if abs(value) > bound:
+                out.append(BoundViolation(joint, key, value, bound,
+                                          'max_error_angle' if angle else
+                                          'max_error_length'))
+    return out
+
+
+def describe_violations(robot: RobotDescription, violations: Sequence[BoundViolation]) -> str:
+    """Say in one line, in the robot's units, which errors are beyond the bound."""
+    first = violations[0]
+    scale = robot.angle_scale if first.key in ANGLE_KEYS else robot.length_scale
+    unit = robot.angle_unit if first.key in ANGLE_KEYS else robot.length_unit
+    more = f' (and {len(violations) - 1} more)' if len(violations) > 1 else ''
+    return (f'{first.key}{first.joint + 1} = {first.value / scale:g} {unit} is beyond the '
+            f'small-error bound {first.bound / scale:g} {unit}{more}; the model is not '
+            'valid there')

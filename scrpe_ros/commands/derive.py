@@ -10,14 +10,16 @@ import math
 
 import sympy as sp
 
-from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
-    write_output
+from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
+    check_outputs, robot_from_args, warn, write_output
 from ..pipeline import load_compiled_model, load_symbolic_model
 from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
     SHOW_CHOICES
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
+#: The options only some formats use: option -> those formats.
+FORMAT_OPTIONS = {'short_trig': ('text', 'latex'), 'subroutine': ('fortran',)}
 
 
 def add_parser(sub) -> None:
@@ -47,6 +49,7 @@ def add_parser(sub) -> None:
                    help='fortran: a SUBROUTINE per matrix (Q, E and the outputs as '
                         'DOUBLE PRECISION arguments) instead of bare assignments')
     p.add_argument('--output', metavar='FILE', help='write to FILE instead of stdout')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
@@ -88,7 +91,21 @@ def parse_subs(items, robot, length_scale: float = 1.0) -> dict:
     return out
 
 
+def ignored_options(args) -> list:
+    """Return the warnings for options that ``--format`` ignores (one line each)."""
+    out = []
+    for option, formats in FORMAT_OPTIONS.items():
+        if getattr(args, option) and args.format not in formats:
+            flag = '--' + option.replace('_', '-')
+            out.append(f'{flag} applies to --format {" and ".join(formats)}; ignored '
+                       f'for --format {args.format}')
+    return out
+
+
 def run(args) -> int:
+    check_outputs(args, args.output)
+    for message in ignored_options(args):
+        warn(args, message)
     robot = robot_from_args(args)
     show = tuple(args.show) if args.show else default_show(args.format)
     selection = Selection(show=show, short_trig=args.short_trig,
