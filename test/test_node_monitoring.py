@@ -97,7 +97,8 @@ def monitored(tmp_path_factory):
         'cache_dir': str(directory / 'cache'), 'base_frame': BASE_FRAME,
         'status_period': PERIOD, 'stale_timeout': STALE,
         'warn_position_error': WARN_POSITION, 'warn_orientation_error': WARN_ORIENTATION,
-        'marker_rate': MARKER_RATE, 'marker_scale': MARKER_SCALE}
+        # An integer for a double parameter, as users type it.
+        'marker_rate': MARKER_RATE, 'marker_scale': int(MARKER_SCALE)}
     with node_and_monitor(parameters, DOMAIN, robot.joint_names) as (process, client):
         yield robot, client, process
 

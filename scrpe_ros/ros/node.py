@@ -72,7 +72,8 @@ usage: {NODE_NAME} --ros-args -p robot:=ROBOT [-p NAME:=VALUE ...] [--params-fil
 
 Joint states in (joint_states), corrected end-effector poses out (~/corrected_pose,
 ~/nominal_pose, ~/pose_error, ~/error_magnitude); ~/joint_command in,
-~/compensated_joint_command out; service ~/update_error_parameters.
+~/compensated_joint_command out; service ~/update_error_parameters; health on
+/diagnostics, RViz markers on ~/markers.
 
 parameters (ROS units, m and rad):
   robot               robot YAML path or shipped name (required)
@@ -85,13 +86,20 @@ parameters (ROS units, m and rad):
   max_error_length    small-error bound on errors.d, errors.a, m (default {MAX_ERROR_LENGTH})
   max_error_angle     small-error bound on errors.theta/alpha/beta, rad (default {MAX_ERROR_ANGLE})
   persist_errors      write accepted updates back to errors_file (default false)
-  status_period       seconds between status lines (default 1.0)
+  status_period       seconds between status lines and /diagnostics (default 1.0)
+  warn_position_error /diagnostics warns over this position error, m (default 0.005)
+  warn_orientation_error
+                      /diagnostics warns over this orientation error, rad (default 0.01)
+  stale_timeout       /diagnostics warns after this long without a usable state, s (default 1.0)
+  marker_rate         most ~/markers messages per second, 0: none (default 10)
+  marker_scale        ~/markers error arrow length per metre of error (default 100)
   errors.theta, errors.d, errors.a, errors.alpha, errors.beta
                       the error parameters, N values each, SI
 """
 #: The double (and double array) parameters, which integer values may set.
-DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period') \
-    + ERROR_PARAMETERS
+DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period',
+                     'warn_position_error', 'warn_orientation_error', 'stale_timeout',
+                     'marker_rate', 'marker_scale') + ERROR_PARAMETERS
 #: Seconds between two warnings about unusable joint states.
 WARNING_THROTTLE_S = 5.0
 
