@@ -37,89 +37,34 @@ expressions; 'none' and 'full' stay in SymPy throughout.
 """
 
 from dataclasses import dataclass, field
-import math
 from typing import Dict, List, Optional, Sequence, Tuple
 
-import symengine as se
 import sympy as sp
 from sympy.simplify.fu import TR10i
 
+from . import links
+from .links import delta_transforms, symengine_chain
 from .trig import concise_entries
-from ..robot import ERROR_KEYS, RobotDescription
+from ..robot import RobotDescription
 
 #: Simplification levels: none (raw structured products), fast (expanded, grouped by
 #: error monomial, compound angles: the paper's concise form), full (trigsimp of every
 #: coefficient, the paper's TRIGSIMP).
 SIMPLIFY_LEVELS = ('none', 'fast', 'full')
 DEFAULT_SIMPLIFY = 'fast'
-ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
 #: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).
 ENTRY_NAMES = tuple(f'{col}_{row}' for col in ('dn', 'do', 'da', 'dp') for row in 'xyz')
 
 
-def exact_angle(value: float) -> sp.Expr:
-    """Return a nominal angle in radians as SymPy: exact for multiples of 15 deg."""
-    steps = value / (math.pi / 12)
-    if abs(steps - round(steps)) < 1e-9:
-        return sp.pi * sp.Rational(int(round(steps)), 12)
-    return sp.Float(value)
-
-
-def link_transform(theta, d, a, alpha, beta) -> sp.Matrix:
-    """A_i = Rot(z,theta) Trans(0,0,d) Trans(a,0,0) Rot(x,alpha) Rot(y,beta) (Eq. 4)."""
-    ct, st = sp.cos(theta), sp.sin(theta)
-    ca, sa = sp.cos(alpha), sp.sin(alpha)
-    cb, sb = sp.cos(beta), sp.sin(beta)
-    return sp.Matrix([
-        [ct * cb - st * sa * sb, -st * ca, ct * sb + st * sa * cb, a * ct],
-        [st * cb + ct * sa * sb, ct * ca, st * sb - ct * sa * cb, a * st],
-        [-ca * sb, sa, ca * cb, d],
-        [0, 0, 0, 1]])
-
-
-def rigid_inverse(T: sp.Matrix) -> sp.Matrix:
-    """Inverse of a homogeneous rigid transform."""
-    R = T[:3, :3]
-    p = T[:3, 3]
-    Rt = R.T
-    out = sp.eye(4)
-    out[:3, :3] = Rt
-    out[:3, 3] = -Rt * p
-    return out
-
-
-_GENERIC = sp.symbols('theta_ d_ a_ alpha_ beta_')
-
-
 def differential_transforms(a, alpha, beta, errors: Sequence[sp.Symbol]
                             ) -> Tuple[sp.Matrix, sp.Matrix]:
-    """
-    deltaA(1), deltaA(2) of one link at nominal (a, alpha, beta) (Eqs. 8-12).
-
-    ``errors`` are the link's (Dtheta, Dd, Da, Dalpha, Dbeta). theta and d are set to
-    zero: deltaA does not depend on them. (The derivatives and products are done in
-    SymEngine, the result is SymPy.)
-    """
-    m = [se.sympify(x) for x in _GENERIC]
-    A = se.DenseMatrix(link_transform(*_GENERIC).tolist())
-    nominal = {m[0]: 0, m[1]: 0, m[2]: se.sympify(a), m[3]: se.sympify(alpha),
-               m[4]: se.sympify(beta)}
-    A_inv = se.DenseMatrix(rigid_inverse(link_transform(0, 0, a, alpha, beta)).tolist())
-    errs = [se.sympify(e) for e in errors]
-    first = se.zeros(4, 4)
-    second = se.zeros(4, 4)
-    for k in range(5):
-        dk = A.diff(m[k])
-        first += dk.subs(nominal) * errs[k]
-        for h in range(5):
-            second += dk.diff(m[h]).subs(nominal) * (errs[k] * errs[h] / 2)
-    # SymEngine drops assumptions: give the caller's symbols back.
+    """:func:`delta_transforms` as SymPy matrices, in the caller's symbols."""
     symbols = set().union(*(sp.sympify(x).free_symbols for x in (a, alpha, beta)))
     symbols |= set(errors)
+    # SymEngine drops assumptions: give the caller's symbols back.
     real = {sp.Symbol(s.name): s for s in symbols if s != sp.Symbol(s.name)}
-    return tuple(sp.Matrix(4, 4, [sp.sympify(x).xreplace(real)
-                                  for x in (A_inv * M).expand()])
-                 for M in (first, second))
+    return tuple(sp.Matrix(4, 4, [sp.sympify(x).xreplace(real) for x in M])
+                 for M in delta_transforms(a, alpha, beta, errors))
 
 
 def _concise_trig(expr: sp.Expr) -> sp.Expr:
@@ -153,59 +98,29 @@ def simplify_entry(expr: sp.Expr, errors: Sequence[sp.Symbol], level: str) -> sp
     return sp.Add(*out)
 
 
-def symengine_chain(order: int, joint_symbols, nominal, deltas):
-    """
-    Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
-
-    The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
-    summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
-    ``_s{i}`` (i from 0), the partial chains iT_j multiplied out (what the 'fast' level
-    combines into compound angles).
-    """
-    raw_A = []
-    for i, m in enumerate(nominal):
-        theta = m[0]
-        if theta in joint_symbols:
-            ct, st = se.Symbol(f'_c{i}'), se.Symbol(f'_s{i}')
-        else:
-            ct, st = se.sympify(sp.cos(theta)), se.sympify(sp.sin(theta))
-        raw = [[se.sympify(x) for x in row]
-               for row in link_transform(sp.Symbol('_t'), *m[1:]).tolist()]
-        raw = se.DenseMatrix(raw).subs({se.cos(se.Symbol('_t')): ct,
-                                        se.sin(se.Symbol('_t')): st})
-        raw_A.append(raw)
-    D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
-    n = len(raw_A)
-    between = [[None] * (n + 1) for _ in range(n + 1)]
-    for i in range(n + 1):
-        T = se.eye(4)
-        between[i][i] = T
-        for j in range(i + 1, n + 1):
-            T = (T * raw_A[j - 1]).expand()
-            between[i][j] = T
-    dT1 = se.zeros(4, 4)
-    for i in range(1, n + 1):
-        dT1 += between[0][i] * D[i - 1][0] * between[i][n]
-    matrices = [between[0][n], dT1]
-    if order == 2:
-        dT2 = se.zeros(4, 4)
-        for i in range(1, n + 1):
-            left = between[0][i] * D[i - 1][0]
-            dT2 += between[0][i] * D[i - 1][1] * between[i][n]
-            for j in range(i + 1, n + 1):
-                dT2 += left * between[i][j] * D[j - 1][0] * between[j][n]
-        matrices.append(dT2)
-    return matrices
-
-
 def _derive_fast(order, joint_symbols, error_symbols, nominal, deltas, lengths):
     """0T_N, dT(1), dT(2) at the 'fast' level: SymEngine products, then combined."""
-    matrices = symengine_chain(order, joint_symbols, nominal, deltas)
+    matrices, _ = symengine_chain(order, joint_symbols, nominal, deltas)
     flat = [s for row in error_symbols for s in row]
     symbols = list(joint_symbols) + list(lengths)
     out = [sp.Matrix(4, 4, concise_entries(list(M), joint_symbols, flat, symbols))
            for M in matrices]
     return out[0], out[1], out[2] if order == 2 else None
+
+
+def exact_angle(value: float) -> sp.Expr:
+    """Return a nominal angle in radians as SymPy: exact for multiples of 15 deg."""
+    return links.exact_angle(value, sp)
+
+
+def link_transform(theta, d, a, alpha, beta) -> sp.Matrix:
+    """A_i = Rot(z,theta) Trans(0,0,d) Trans(a,0,0) Rot(x,alpha) Rot(y,beta) (Eq. 4)."""
+    return links.link_transform(theta, d, a, alpha, beta, lib=sp)
+
+
+def robot_symbols(robot: RobotDescription):
+    """(joint symbols, error symbols, per-joint nominal values, length values), SymPy."""
+    return links.robot_symbols(robot, lib=sp)
 
 
 @dataclass
@@ -247,34 +162,6 @@ class ErrorModel:
     def numeric_subs(self, scale: float = 1.0) -> Dict[sp.Symbol, sp.Float]:
         """Length symbol -> value, in SI divided by ``scale`` (metres per unit)."""
         return {s: sp.Float(v / scale, 15) for s, v in self.length_values.items()}
-
-
-def robot_symbols(robot: RobotDescription):
-    """(joint symbols, error symbols, per-joint nominal values, length values)."""
-    joint_symbols = []
-    error_symbols = []
-    nominal = []
-    lengths: Dict[sp.Symbol, float] = {}
-    for i, joint in enumerate(robot.joints, start=1):
-        error_symbols.append(tuple(sp.Symbol(f'{p}{i}') for p in ERROR_PREFIXES))
-
-        def length(value, name):
-            if value == 0:
-                return sp.Integer(0)
-            symbol = sp.Symbol(name, real=True)
-            lengths[symbol] = value
-            return symbol
-
-        a = length(joint.a, f'a{i}')
-        if joint.revolute:
-            q = sp.Symbol(f'theta{i}', real=True)
-            theta, d = q, length(joint.d, f'd{i}')
-        else:
-            q = sp.Symbol(f'd{i}', real=True)
-            theta, d = exact_angle(joint.theta), q
-        joint_symbols.append(q)
-        nominal.append((theta, d, a, exact_angle(joint.alpha), exact_angle(joint.beta)))
-    return tuple(joint_symbols), tuple(error_symbols), nominal, lengths
 
 
 def derive_error_model(robot: RobotDescription, order: int = 2,

@@ -2,14 +2,13 @@
 The model in differential-motion (adjoint) form: what the compiled model is built from.
 
 Derived symbolically (SymEngine) from the per-link deltaA_i of
-:func:`scrpe_ros.symbolic.model.differential_transforms` (Eqs. 10-12); the tests check
+:func:`scrpe_ros.symbolic.links.delta_transforms` (Eqs. 10-12); the tests check
 that it equals :func:`scrpe_ros.symbolic.model.derive_error_model`.
 """
 
 import symengine as se
-import sympy as sp
 
-from .model import differential_transforms, link_transform, robot_symbols
+from .links import delta_transforms, link_transform, robot_symbols
 from ..robot import RobotDescription
 
 
@@ -36,8 +35,7 @@ def link_twists(a, alpha, beta, errors):
     deltaA(1) is again a differential motion (a twist), which the second-order sum
     carries as six numbers instead of a 4x4 matrix.
     """
-    first, second = (se.DenseMatrix(M.tolist())
-                     for M in differential_transforms(a, alpha, beta, errors))
+    first, second = delta_transforms(a, alpha, beta, errors)
     return _vee(first), _vee((second - first * first / 2).expand())
 
 
@@ -72,17 +70,16 @@ def derive_motion_parts(robot: RobotDescription, order: int):
     Returns (parts, joint names, error names).
     """
     joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
-    values = {s: sp.Float(v, 17) for s, v in lengths.items()}
+    values = {s: se.RealDouble(v) for s, v in lengths.items()}
     zero = se.Integer(0)
     R = se.eye(3)
     p = [zero] * 3
     S = [zero] * 6
     K = [zero] * 6
     for m, errs in zip(nominal, error_symbols):
-        theta, d, a, alpha, beta = (se.sympify(sp.sympify(x).xreplace(values))
-                                    for x in m)
+        theta, d, a, alpha, beta = (se.sympify(x).xreplace(values) for x in m)
         ct, st = se.cos(theta), se.sin(theta)
-        C = se.DenseMatrix(sp.Matrix(link_transform(0, 0, 0, m[3], m[4])[:3, :3]).tolist())
+        C = link_transform(0, 0, 0, alpha, beta)[:3, :3]
         Rz = se.DenseMatrix([[ct, -st, 0], [st, ct, 0], [0, 0, 1]])
         p = [p[r] + sum((R[r, c] * x for c, x in enumerate(Rz * se.DenseMatrix(
             [a, 0, d]))), zero) for r in range(3)]

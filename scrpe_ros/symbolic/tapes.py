@@ -5,7 +5,7 @@ from typing import Sequence
 import symengine as se
 import sympy as sp
 
-from ..tape import TapeError
+from ..tape import rename_tree, TapeError
 
 
 def tree_from_sympy(expr) -> list:
@@ -69,9 +69,11 @@ def build_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
         while name in taken:
             name += '_'
         taken.add(name)
-        names[se.Symbol(str(sym))] = se.Symbol(name)
-    return {'inputs': list(inputs),
-            'temps': [[str(names[sym]), tree_from_symengine(e.xreplace(names))]
-                      for sym, e in replacements],
-            'outputs': [tree_from_symengine(se.sympify(e).xreplace(names))
-                        for e in reduced]}
+        if name != str(sym):
+            names[str(sym)] = name
+    temps = [[str(sym), tree_from_symengine(e)] for sym, e in replacements]
+    outputs = [tree_from_symengine(se.sympify(e)) for e in reduced]
+    if names:
+        temps = [[names.get(t, t), rename_tree(tree, names)] for t, tree in temps]
+        outputs = [rename_tree(tree, names) for tree in outputs]
+    return {'inputs': list(inputs), 'temps': temps, 'outputs': outputs}

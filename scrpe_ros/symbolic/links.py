@@ -1,0 +1,159 @@
+"""
+The robot's links as SymEngine expressions: the builders under every symbolic form.
+
+Link transforms (Eq. 4), the per-link differential transforms deltaA_i (Eqs. 8-12),
+the symbols of a robot and the chain of partial products iT_j (Eqs. 2-3, 15-16).
+SymEngine by default; the builders that take ``lib`` make SymPy objects with
+``lib=sympy`` (:mod:`scrpe_ros.symbolic.model` does). Nothing here imports SymPy, so
+the expanded and nested text forms (:mod:`scrpe_ros.symbolic.expanded`) start quickly.
+"""
+
+import functools
+import math
+from typing import Dict
+
+import symengine as se
+
+from ..robot import ERROR_KEYS, RobotDescription
+
+ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
+
+
+def exact_angle(value: float, lib=se):
+    """
+    Return a nominal angle in radians: exact for multiples of 15 deg.
+
+    ``lib`` is :mod:`symengine` (the default) or :mod:`sympy`, for every builder here
+    that takes it.
+    """
+    steps = value / (math.pi / 12)
+    if abs(steps - round(steps)) < 1e-9:
+        return lib.pi * lib.Rational(int(round(steps)), 12)
+    return lib.Float(value)
+
+
+def link_transform(theta, d, a, alpha, beta, lib=se):
+    """A_i = Rot(z,theta) Trans(0,0,d) Trans(a,0,0) Rot(x,alpha) Rot(y,beta) (Eq. 4)."""
+    ct, st = lib.cos(theta), lib.sin(theta)
+    ca, sa = lib.cos(alpha), lib.sin(alpha)
+    cb, sb = lib.cos(beta), lib.sin(beta)
+    return lib.Matrix([
+        [ct * cb - st * sa * sb, -st * ca, ct * sb + st * sa * cb, a * ct],
+        [st * cb + ct * sa * sb, ct * ca, st * sb - ct * sa * cb, a * st],
+        [-ca * sb, sa, ca * cb, d],
+        [0, 0, 0, 1]])
+
+
+@functools.lru_cache(maxsize=None)
+def _generic_deltas():
+    """deltaA(1), deltaA(2) at symbolic (a, alpha, beta) and errors E0..E4 (SymEngine)."""
+    m = se.symbols('theta_ d_ a_ alpha_ beta_')
+    errs = se.symbols('E0_ E1_ E2_ E3_ E4_')
+    A = link_transform(*m, lib=se)
+    at_zero = {m[0]: 0, m[1]: 0}
+    ca, sa, cb, sb = se.cos(m[3]), se.sin(m[3]), se.cos(m[4]), se.sin(m[4])
+    # Rigid inverse of A(0, 0, a, alpha, beta): [[R^T, -R^T p], [0, 1]], p = (a, 0, 0).
+    R = se.DenseMatrix([[cb, 0, sb], [sa * sb, ca, -sa * cb], [-ca * sb, sa, ca * cb]])
+    A_inv = se.eye(4)
+    for r in range(3):
+        for c in range(3):
+            A_inv[r, c] = R[c, r]
+        A_inv[r, 3] = -R[0, r] * m[2]
+    first = se.zeros(4, 4)
+    second = se.zeros(4, 4)
+    for k in range(5):
+        dk = A.diff(m[k])
+        first += dk.subs(at_zero) * errs[k]
+        for h in range(5):
+            second += dk.diff(m[h]).subs(at_zero) * (errs[k] * errs[h] / 2)
+    return m[2:], errs, (A_inv * first).expand(), (A_inv * second).expand()
+
+
+def delta_transforms(a, alpha, beta, errors):
+    """
+    deltaA(1), deltaA(2) of one link at nominal (a, alpha, beta), SymEngine (Eqs. 8-12).
+
+    ``errors`` are the link's (Dtheta, Dd, Da, Dalpha, Dbeta). theta and d are set to
+    zero: deltaA does not depend on them. (Derived once for symbolic parameters, then
+    substituted.)
+    """
+    parameters, errs, first, second = _generic_deltas()
+    values = dict(zip(parameters, (se.sympify(x) for x in (a, alpha, beta))))
+    values.update(zip(errs, (se.sympify(e) for e in errors)))
+    return first.subs(values).expand(), second.subs(values).expand()
+
+
+def robot_symbols(robot: RobotDescription, lib=se):
+    """(joint symbols, error symbols, per-joint nominal values, length values)."""
+    def real(name):
+        return se.Symbol(name) if lib is se else lib.Symbol(name, real=True)
+
+    joint_symbols = []
+    error_symbols = []
+    nominal = []
+    lengths: Dict[object, float] = {}
+    for i, joint in enumerate(robot.joints, start=1):
+        error_symbols.append(tuple(lib.Symbol(f'{p}{i}') for p in ERROR_PREFIXES))
+
+        def length(value, name):
+            if value == 0:
+                return lib.Integer(0)
+            symbol = real(name)
+            lengths[symbol] = value
+            return symbol
+
+        a = length(joint.a, f'a{i}')
+        if joint.revolute:
+            q = real(f'theta{i}')
+            theta, d = q, length(joint.d, f'd{i}')
+        else:
+            q = real(f'd{i}')
+            theta, d = exact_angle(joint.theta, lib), q
+        joint_symbols.append(q)
+        nominal.append((theta, d, a, exact_angle(joint.alpha, lib),
+                        exact_angle(joint.beta, lib)))
+    return tuple(joint_symbols), tuple(error_symbols), nominal, lengths
+
+
+def symengine_chain(order: int, joint_symbols, nominal, deltas):
+    """
+    Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
+
+    The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
+    summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
+    ``_s{i}`` (i from 0), the partial chains iT_j multiplied out (what the 'fast' level
+    combines into compound angles). ``nominal`` and ``deltas`` may be SymPy or
+    SymEngine. Returns ([0T_N, dT(1), dT(2) if order 2], iT_j as ``between[i][j]``).
+    """
+    raw_A = []
+    t = se.Symbol('_t')
+    for i, m in enumerate(nominal):
+        theta = m[0]
+        if theta in joint_symbols:
+            ct, st = se.Symbol(f'_c{i}'), se.Symbol(f'_s{i}')
+        else:
+            ct, st = se.cos(se.sympify(theta)), se.sin(se.sympify(theta))
+        raw = link_transform(t, *(se.sympify(x) for x in m[1:]), lib=se)
+        raw_A.append(raw.subs({se.cos(t): ct, se.sin(t): st}))
+    D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
+    n = len(raw_A)
+    between = [[None] * (n + 1) for _ in range(n + 1)]
+    for i in range(n + 1):
+        T = se.eye(4)
+        between[i][i] = T
+        for j in range(i + 1, n + 1):
+            T = (T * raw_A[j - 1]).expand()
+            between[i][j] = T
+    dT1 = se.zeros(4, 4)
+    for i in range(1, n + 1):
+        dT1 += between[0][i] * D[i - 1][0] * between[i][n]
+    matrices = [between[0][n], dT1]
+    if order == 2:
+        dT2 = se.zeros(4, 4)
+        for i in range(1, n + 1):
+            left = between[0][i] * D[i - 1][0]
+            dT2 += between[0][i] * D[i - 1][1] * between[i][n]
+            for j in range(i + 1, n + 1):
+                dT2 += left * between[i][j] * D[j - 1][0] * between[j][n]
+        matrices.append(dT2)
+    return matrices, between
