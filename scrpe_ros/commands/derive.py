@@ -8,14 +8,11 @@ robot's lengths in metres; the call convention is in :mod:`scrpe_ros.printers`.
 
 import math
 
-import sympy as sp
-
 from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
     write_output
 from ..pipeline import load_compiled_model, load_symbolic_model
-from ..symbolic.model import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
-from ..symbolic.printers import default_show, exact_float, PRINTERS, Selection, self_contained, \
-    SHOW_CHOICES
+from ..symbolic.options import DEFAULT_FORM, default_show, DEFAULT_SIMPLIFY, FORMATS, FORMS, \
+    Selection, self_contained, SHOW_CHOICES, SIMPLIFY_LEVELS
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
 
@@ -27,8 +24,12 @@ def add_parser(sub) -> None:
     add_robot_argument(p)
     p.add_argument('--order', type=int, choices=(1, 2), default=2,
                    help='first- or second-order model (default 2)')
-    p.add_argument('--format', choices=sorted(PRINTERS), default='text',
+    p.add_argument('--format', choices=FORMATS, default='text',
                    help='output format (default text)')
+    p.add_argument('--form', choices=FORMS, default=DEFAULT_FORM,
+                   help='text, latex: expanded (default: every entry multiplied out, the '
+                        "paper's) or nested (deltaA_i, 0T_i, iT_N as named matrices, dT as "
+                        'sums of their products, Eqs. 15-16)')
     p.add_argument('--simplify', choices=SIMPLIFY_LEVELS, default=DEFAULT_SIMPLIFY,
                    help=f'simplification level (default {DEFAULT_SIMPLIFY}: the concise '
                         'compound-angle form)')
@@ -58,7 +59,11 @@ def parse_subs(items, robot, length_scale: float = 1.0) -> dict:
     Angles become radians; lengths are multiplied by ``length_scale`` (1: stay in file
     units, as --numeric; the robot's metres per unit: SI, for generated code).
     """
+    if not items:
+        return {}
+    import sympy as sp
     from ..symbolic.model import robot_symbols
+    from ..symbolic.printers import exact_float
     joint_symbols, error_symbols, _, lengths = robot_symbols(robot)
     known = {s.name: s for s in joint_symbols + tuple(x for row in error_symbols
                                                       for x in row)}
@@ -92,20 +97,34 @@ def run(args) -> int:
     robot = robot_from_args(args)
     show = tuple(args.show) if args.show else default_show(args.format)
     selection = Selection(show=show, short_trig=args.short_trig,
-                          subroutine=args.subroutine)
+                          subroutine=args.subroutine, form=args.form)
     # The programs (code, JSON's program) take SI values.
     selection.si_subs = {s.name: float(v) for s, v in
                          parse_subs(args.subs, robot, robot.length_scale).items()}
+    fast_text = args.format == 'text' and args.simplify == DEFAULT_SIMPLIFY and args.no_cache
     if self_contained(args.format, selection):
         # Code is printed from the compiled model's own program.
         model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                     use_cache=not args.no_cache)
+    elif args.form == 'nested' or fast_text:
+        # Made directly from the SymEngine products, without SymPy (quick: no cache).
+        from ..symbolic.expanded import TermModel
+        subs = {s.name: v for s, v in parse_subs(args.subs, robot).items()}
+        if args.numeric:
+            subs = dict(((name, v / robot.length_scale) for name, v in
+                         TermModel(robot, args.order).length_values.items()), **subs)
+        model = TermModel(robot, args.order, subs)
     else:
         model = load_symbolic_model(robot, args.order, args.simplify,
                                     cache_dir=args.cache_dir, use_cache=not args.no_cache)
         subs = model.numeric_subs(robot.length_scale) if args.numeric else {}
         subs.update(parse_subs(args.subs, robot))
         selection.subs = subs
-    text = PRINTERS[args.format](model, selection)
+    if args.format == 'text' and args.form == 'nested' or fast_text:
+        from ..symbolic.expanded import expanded_text, nested_text
+        text = (nested_text if args.form == 'nested' else expanded_text)(model, selection)
+    else:
+        from ..symbolic.printers import PRINTERS
+        text = PRINTERS[args.format](model, selection)
     write_output(text, args.output)
     return 0

@@ -12,12 +12,12 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from ..pipeline import load_symbolic_model
+from ..pipeline import load_compiled_model, load_symbolic_model
 from ..resources import resolve
 from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, parse_robot, \
     RobotDescription, write_yaml_atomic
-from ..symbolic.model import SIMPLIFY_LEVELS
-from ..symbolic.printers import default_show, PRINTERS, Selection, self_contained, SHOW_CHOICES
+from ..symbolic.options import default_show, Selection, self_contained, SHOW_CHOICES, \
+    SIMPLIFY_LEVELS
 
 #: The error models on offer; the menu is where future models go.
 MODELS = ('five-parameter DH model (Hayati beta)',)
@@ -215,8 +215,11 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
         else SHOW_CHOICES
     selection.show = session.ask(f'Show ({" ".join(choices)})', _show_for(order, choices),
                                  ' '.join(default_show(fmt)))
+    from ..symbolic.printers import PRINTERS
     subs = {}
-    model = load_symbolic_model(robot, order, simplify)
+    # Code is printed from the compiled model's own program.
+    model = load_compiled_model(robot, order) if si else load_symbolic_model(robot, order,
+                                                                             simplify)
     if not si and session.ask("Substitute the robot's lengths (y/n)", _yes_no, 'n'):
         subs = model.numeric_subs(robot.length_scale)
     selection.subs = subs

@@ -18,11 +18,9 @@ from dataclasses import dataclass
 import re
 from typing import Dict, List, Tuple
 
+from .options import CODE_SHOW
 from ..tape import Dialect, print_tree, prune_tape, rename_tree, tree_names
 
-#: What the code backends can print, and what they print by default.
-CODE_SHOW = ('T0N', 'dT1', 'dT2', 'dT')
-DEFAULT_CODE_SHOW = ('dT',)
 #: The paper's names of the columns of 0T_N: normal, orientation, approach, position.
 POSE_COLUMNS = ('n', 'o', 'a', 'p')
 #: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).

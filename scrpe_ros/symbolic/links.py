@@ -115,15 +115,12 @@ def robot_symbols(robot: RobotDescription, lib=se):
     return tuple(joint_symbols), tuple(error_symbols), nominal, lengths
 
 
-def symengine_chain(order: int, joint_symbols, nominal, deltas):
+def raw_links(joint_symbols, nominal) -> list:
     """
-    Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
+    Return the A_i as SymEngine matrices in the symbols ``_c{i}``, ``_s{i}`` (i from 0).
 
-    The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
-    summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
-    ``_s{i}`` (i from 0), the partial chains iT_j multiplied out (what the 'fast' level
-    combines into compound angles). ``nominal`` and ``deltas`` may be SymPy or
-    SymEngine. Returns ([0T_N, dT(1), dT(2) if order 2], iT_j as ``between[i][j]``).
+    ``_c{i}``, ``_s{i}`` stand for the cosine and sine of joint i's variable (revolute
+    joints; a prismatic joint's fixed angle stays a number).
     """
     raw_A = []
     t = se.Symbol('_t')
@@ -135,6 +132,20 @@ def symengine_chain(order: int, joint_symbols, nominal, deltas):
             ct, st = se.cos(se.sympify(theta)), se.sin(se.sympify(theta))
         raw = link_transform(t, *(se.sympify(x) for x in m[1:]), lib=se)
         raw_A.append(raw.subs({se.cos(t): ct, se.sin(t): st}))
+    return raw_A
+
+
+def symengine_chain(order: int, joint_symbols, nominal, deltas):
+    """
+    Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
+
+    The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
+    summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
+    ``_s{i}`` (i from 0), the partial chains iT_j multiplied out (what the 'fast' level
+    combines into compound angles). ``nominal`` and ``deltas`` may be SymPy or
+    SymEngine. Returns ([0T_N, dT(1), dT(2) if order 2], iT_j as ``between[i][j]``).
+    """
+    raw_A = raw_links(joint_symbols, nominal)
     D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
     n = len(raw_A)
     between = [[None] * (n + 1) for _ in range(n + 1)]

@@ -44,14 +44,10 @@ from sympy.simplify.fu import TR10i
 
 from . import links
 from .links import delta_transforms, symengine_chain
+from .options import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from .trig import concise_entries
 from ..robot import RobotDescription
 
-#: Simplification levels: none (raw structured products), fast (expanded, grouped by
-#: error monomial, compound angles: the paper's concise form), full (trigsimp of every
-#: coefficient, the paper's TRIGSIMP).
-SIMPLIFY_LEVELS = ('none', 'fast', 'full')
-DEFAULT_SIMPLIFY = 'fast'
 #: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).
 ENTRY_NAMES = tuple(f'{col}_{row}' for col in ('dn', 'do', 'da', 'dp') for row in 'xyz')
 

@@ -32,52 +32,28 @@ symbols (theta1 = the full DH variable, lengths a1, d4 as symbols unless the num
 substitution is selected, in the robot file's units).
 """
 
-from dataclasses import dataclass, field
 import json
 import re
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
+import symengine as se
 import sympy as sp
 from sympy.printing.fortran import FCodePrinter
 
 from . import codegen
-from .codegen import CODE_SHOW, DEFAULT_CODE_SHOW, fixed_form, FORTRAN_CONTINUATIONS, \
-    FORTRAN_WIDTH, identifier, Routine
+from .codegen import fixed_form, FORTRAN_CONTINUATIONS, FORTRAN_WIDTH, identifier, Routine
+from .expanded import expanded_text, legend_key, legend_lines, matrix_lines, nested_text, \
+    TermModel, TermPrinter
 from .model import ENTRY_NAMES, ErrorModel
+from .options import CODE_FORMATS, CODE_SHOW, DEFAULT_SHOW, default_show, Selection, \
+    self_contained, SHOW_CHOICES
 from .tapes import tree_from_sympy
-
-#: What ``--show`` can select.
-SHOW_CHOICES = ('A', 'iTN', 'T0N', 'dT1', 'dT2', 'dT')
-DEFAULT_SHOW = ('A', 'T0N', 'dT')
+from .trig import add_term
 
 
 def _str(expr) -> str:
     """Readable algebra in the expression's stored order (sorting terms is slow)."""
     return sp.sstr(expr, order='none')
-
-
-@dataclass
-class Selection:
-    """
-    What to print and with which substitutions and printing options.
-
-    ``short_trig`` (text, LaTeX): the paper's short forms s1 = sin(theta1),
-    c23 = cos(theta2 + theta3). ``subroutine`` (FORTRAN): a self-contained
-    SUBROUTINE per matrix instead of bare assignment statements. ``subs`` apply to
-    the symbolic expressions (in their units), ``si_subs`` ({name: SI value}) to the
-    programs the code backends print.
-    """
-
-    show: Tuple[str, ...] = DEFAULT_SHOW
-    subs: Dict[sp.Symbol, sp.Expr] = field(default_factory=dict)
-    short_trig: bool = False
-    subroutine: bool = False
-    si_subs: Dict[str, float] = field(default_factory=dict)
-
-
-def self_contained(fmt: str, selection: Selection) -> bool:
-    """Tell whether the output is code that runs on SI inputs with SI lengths in it."""
-    return fmt in ('c', 'python') or (fmt == 'fortran' and selection.subroutine)
 
 
 def matrices(model: ErrorModel, selection: Selection) -> List[Tuple[str, sp.Matrix]]:
@@ -143,11 +119,7 @@ def short_trig(exprs: Sequence[sp.Expr], model: ErrorModel
 
     out = [sp.sympify(e).replace(lambda e: isinstance(e, (sp.sin, sp.cos)), shorten)
            for e in exprs]
-    return out, dict(sorted(legend.items(), key=lambda kv: _legend_key(kv[0].name)))
-
-
-def _legend_key(name: str):
-    return (len(name.replace('_', '')), name[0] == 'c', name)
+    return out, dict(sorted(legend.items(), key=lambda kv: legend_key(kv[0].name)))
 
 
 def _apply_short_trig(model: ErrorModel, selection: Selection, mats):
@@ -160,54 +132,122 @@ def _apply_short_trig(model: ErrorModel, selection: Selection, mats):
         values, used = short_trig(list(M), model)
         legend.update(used)
         out.append((name, sp.Matrix(M.rows, M.cols, values)))
-    return out, dict(sorted(legend.items(), key=lambda kv: _legend_key(kv[0].name)))
+    return out, dict(sorted(legend.items(), key=lambda kv: legend_key(kv[0].name)))
 
 
 # --- text ----------------------------------------------------------------------
 
-def _legend(legend: Dict[sp.Symbol, sp.Expr], prefix: str) -> List[str]:
-    """Define the short forms in comment lines of at most 99 characters."""
-    lines = [prefix + 'where']
-    for s, e in legend.items():
-        item = f' {s.name} = {_str(e)},'
-        if len(lines[-1]) + len(item) > 99:
-            lines.append(prefix + ' ')
-        lines[-1] += item
-    lines[-1] = lines[-1].rstrip(',')
-    return lines
-
-
-def _grid(M: sp.Matrix, indent: str = '  ') -> Optional[List[str]]:
-    """Lay the matrix out as aligned rows; None when its entries are too long for that."""
-    cells = [[_str(M[r, c]) for c in range(M.cols)] for r in range(M.rows)]
-    widths = [max(len(cells[r][c]) for r in range(M.rows)) for c in range(M.cols)]
-    if sum(widths) + 3 * M.cols > 96:
-        return None
-    return [indent + '[ ' + '   '.join(cell.ljust(w) for cell, w in zip(row, widths))
-            .rstrip() + ' ]' for row in cells]
-
-
-def _header(model: ErrorModel) -> str:
+def _header(model) -> str:
     return (f'{model.robot.name}: {model.robot.dof} joints, order {model.order}, '
             f'simplify {model.simplify}')
 
 
-def text(model: ErrorModel, selection: Selection) -> str:
-    """Readable algebra, the paper's names (dn_x ... dp_z)."""
-    mats, legend = _apply_short_trig(model, selection, matrices(model, selection))
+def _add_terms(out: dict, factors, rest, k) -> None:
+    """out[factors, rest] += k, with cos/sin of -angle and of 0 normalised."""
+    add_term(out, tuple(sorted(factors)), tuple(sorted(rest)), k)
+
+
+def _terms_from_sympy(expr, joints: Dict[sp.Symbol, int], n: int) -> Optional[dict]:
+    """
+    Turn a SymPy polynomial in cos/sin of joint-angle sums into compound-angle terms.
+
+    The representation of :func:`scrpe_ros.symbolic.trig.combined_terms` (no
+    recombination: the 'fast' level has combined them already); None where the
+    expression is not of that form ('none' and 'full' levels).
+    """
+    if expr.is_Add:
+        out: dict = {}
+        for arg in expr.args:
+            part = _terms_from_sympy(arg, joints, n)
+            if part is None:
+                return None
+            for (factors, rest), k in part.items():
+                _add_terms(out, factors, rest, k)
+        return out
+    if expr.is_Mul:
+        out = {((), ()): se.Integer(1)}
+        for arg in expr.args:
+            part = _terms_from_sympy(arg, joints, n)
+            if part is None:
+                return None
+            product: dict = {}
+            for (f1, r1), k1 in out.items():
+                for (f2, r2), k2 in part.items():
+                    rest = dict(r1)
+                    for name, power in r2:
+                        rest[name] = rest.get(name, 0) + power
+                    _add_terms(product, f1 + f2, tuple(rest.items()), k1 * k2)
+            out = product
+        return out
+    if expr.is_number:
+        return {((), ()): se.sympify(expr)} if expr != 0 else {}
+    if expr.is_Symbol:
+        return {((), ((expr.name, 1),)): se.Integer(1)}
+    if expr.is_Pow and expr.exp.is_Integer and expr.exp > 0:
+        base = _terms_from_sympy(expr.base, joints, n)
+        if base is None or len(base) != 1:
+            return None
+        ((factors, rest), k), = base.items()
+        p = int(expr.exp)
+        return {(factors * p, tuple((name, e * p) for name, e in rest)): k ** p}
+    if isinstance(expr, (sp.sin, sp.cos)):
+        angle = [0] * n
+        for term in sp.Add.make_args(expr.args[0]):
+            coefficient, symbol = term.as_coeff_Mul()
+            if symbol not in joints or not coefficient.is_Integer:
+                return None
+            angle[joints[symbol]] += int(coefficient)
+        out = {}
+        _add_terms(out, (('c' if isinstance(expr, sp.cos) else 's', tuple(angle)),), (),
+                   se.Integer(1))
+        return out
+    return None
+
+
+def _text_cells(model, selection: Selection, M: sp.Matrix, printer: TermPrinter):
+    """Print a SymPy matrix's entries with the term printer where they are in term form."""
+    joints = {s: i for i, s in enumerate(model.joint_symbols)}
+    n = len(model.joint_symbols)
+    cells = []
+    for r in range(M.rows):
+        row = []
+        for c in range(M.cols):
+            terms = _terms_from_sympy(sp.sympify(M[r, c]), joints, n)
+            row.append(printer.entry(terms) if terms is not None else None)
+        cells.append(row)
+    return cells
+
+
+def text(model, selection: Selection) -> str:
+    """
+    Print readable algebra with the paper's names (dn_x ... dp_z).
+
+    A :class:`~scrpe_ros.symbolic.expanded.TermModel` prints without SymPy (expanded
+    or, with ``selection.form``, nested); an ErrorModel prints its entries with the
+    same term printer where they are polynomials in compound angles (the 'fast'
+    level), otherwise as SymPy writes them.
+    """
+    if isinstance(model, TermModel):
+        return (nested_text if selection.form == 'nested' else expanded_text)(model,
+                                                                              selection)
+    if selection.form == 'nested':
+        raise ValueError('the nested form is printed from the term model')
+    printer = TermPrinter([s.name for s in model.joint_symbols],
+                          [s.name for s in model.flat_errors], selection.short_trig)
+    blocks = []
+    for name, M in matrices(model, selection):
+        cells = _text_cells(model, selection, M, printer)
+        if any(cell is None for row in cells for cell in row):
+            shortened, legend = _apply_short_trig(model, selection, [(name, M)])
+            printer.legend.update({s.name: _str(e) for s, e in legend.items()})
+            M = shortened[0][1]
+            cells = [[_str(M[r, c]) for c in range(M.cols)] for r in range(M.rows)]
+        blocks += matrix_lines(name, cells)
     lines = [f'# {_header(model)}']
-    if legend:
-        lines += _legend(legend, '# ')
-    for name, M in mats:
-        lines.append('')
-        lines.append(f'{name} =')
-        grid = None if name.startswith('dT') else _grid(M)
-        if grid is not None:
-            lines += grid
-            continue
-        for label, expr in entries(name, M):
-            lines.append(f'  {label} = {_str(expr)}')
-    return '\n'.join(lines) + '\n'
+    if printer.legend:
+        pairs = sorted(printer.legend.items(), key=lambda kv: legend_key(kv[0]))
+        lines += legend_lines(pairs, '# ')
+    return '\n'.join(lines + blocks) + '\n'
 
 
 # --- LaTeX ---------------------------------------------------------------------
@@ -249,7 +289,7 @@ def latex(model: ErrorModel, selection: Selection) -> str:
 
     lines = [f'% {_header(model)} (scrpe derive --format latex; needs amsmath)']
     if legend:
-        lines += _legend(legend, '% ')
+        lines += legend_lines([(k.name, _str(v)) for k, v in legend.items()], '% ')
     for name, M in mats:
         lines += [r'\begin{equation*}', r'\begin{aligned}']
         if name.startswith('dT'):
@@ -400,15 +440,6 @@ PRINTERS: Dict[str, Callable[[ErrorModel, Selection], str]] = {
     'python': python_code,
     'json': as_json,
 }
-#: Formats that print code (they print T0N, dT1, dT2, dT only; default dT).
-CODE_FORMATS = ('c', 'fortran', 'python')
-
-
-def default_show(fmt: str) -> Tuple[str, ...]:
-    """Return what a format prints when ``--show`` is not given."""
-    return DEFAULT_CODE_SHOW if fmt in CODE_FORMATS else DEFAULT_SHOW
-
-
 __all__ = ['CODE_FORMATS', 'CODE_SHOW', 'DEFAULT_SHOW', 'PRINTERS', 'Routine', 'Selection',
            'SHOW_CHOICES', 'default_show', 'entries', 'exact_float', 'fixed_form',
            'identifier', 'matrices', 'routines', 'self_contained', 'short_trig']

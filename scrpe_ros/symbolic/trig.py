@@ -10,7 +10,6 @@ them by error monomial, as the paper prints them.
 from typing import Dict, List, Tuple
 
 import symengine as se
-import sympy as sp
 
 
 def _factor_kind(f, trig: Dict[str, Tuple[str, int]], n: int):
@@ -50,15 +49,25 @@ def _trig_terms(expr, trig: Dict[str, Tuple[str, int]], n: int,
                 factors += kind[1]
             else:
                 rest.append(kind[1])
-        _add_term(terms, tuple(sorted(factors)), tuple(sorted(rest)), coefficient)
+        # Single-angle factors are normal already (cos/sin of +theta_i).
+        key = (tuple(sorted(factors)), tuple(sorted(rest)))
+        total = terms.get(key, 0) + coefficient
+        if total == 0:
+            terms.pop(key, None)
+        else:
+            terms[key] = total
     return terms
 
 
-def _add_term(terms, factors, rest, coefficient):
+def add_term(terms, factors, rest, coefficient):
     """terms[factors, rest] += coefficient, normalising cos/sin of 0 and of -angle."""
     normal = []
     for kind, angle in factors:
-        first = next((x for x in angle if x != 0), 0)
+        first = 0
+        for x in angle:
+            if x:
+                first = x
+                break
         if first == 0:
             if kind == 's':
                 return
@@ -77,7 +86,34 @@ def _add_term(terms, factors, rest, coefficient):
     return key
 
 
-def _partner(terms, factors, rest, k):
+_SWAP = {'c': 's', 's': 'c'}
+
+
+def _candidates(factors) -> list:
+    """
+    List the partners a term with these trig factors may combine with.
+
+    Each (partner factors, remaining factors, kinds equal, kind, A, B); the same trig
+    factors recur with many other factors, so callers cache this.
+    """
+    out = []
+    count = len(factors)
+    for p in range(count):
+        for q in range(count):
+            (kp, A), (kq, B) = factors[p], factors[q]
+            if p == q or (kp == kq and p > q) or (kp, kq) == ('c', 's'):
+                continue
+            others = [f for i, f in enumerate(factors) if i not in (p, q)]
+            if kp == kq:
+                partner = tuple(sorted(others + [(_SWAP[kp], A), (_SWAP[kq], B)]))
+            else:
+                partner = tuple(sorted(others + [('c', A), ('s', B)]))
+            if partner != factors:
+                out.append((partner, others, kp == kq, kp, A, B))
+    return out
+
+
+def _partner(terms, factors, rest, k, cache):
     """
     Find a term that combines with (factors, rest, k), and the combined factor.
 
@@ -85,34 +121,24 @@ def _partner(terms, factors, rest, k):
     s(A)c(B) k_1 + c(A)s(B) k_2 = k_1 s(A+B) if k_2 = k_1, k_1 s(A-B) if k_2 = -k_1.
     Returns (partner key, remaining factors, new factor, coefficient) or None.
     """
-    count = len(factors)
-    for p in range(count):
-        for q in range(count):
-            (kp, A), (kq, B) = factors[p], factors[q]
-            if p == q or (kp == kq and p > q) or (kp, kq) == ('c', 's'):
-                continue
-            swap = {'c': 's', 's': 'c'}
-            others = [f for i, f in enumerate(factors) if i not in (p, q)]
-            if kp == kq:
-                partner = tuple(sorted(others + [(swap[kp], A), (swap[kq], B)]))
-            else:
-                partner = tuple(sorted(others + [('c', A), ('s', B)]))
-            if partner == factors:
-                continue
-            other = terms.get((partner, rest))
-            if other is None:
-                continue
-            if kp == kq:
-                base, partner_k = (k, other) if kp == 'c' else (other, k)
-                if partner_k == -base:
-                    return partner, others, ('c', _plus(A, B, 1)), base
-                if partner_k == base:
-                    return partner, others, ('c', _plus(A, B, -1)), base
-            else:
-                if other == k:
-                    return partner, others, ('s', _plus(A, B, 1)), k
-                if other == -k:
-                    return partner, others, ('s', _plus(A, B, -1)), k
+    candidates = cache.get(factors)
+    if candidates is None:
+        candidates = cache[factors] = _candidates(factors)
+    for partner, others, same, kp, A, B in candidates:
+        other = terms.get((partner, rest))
+        if other is None:
+            continue
+        if same:
+            base, partner_k = (k, other) if kp == 'c' else (other, k)
+            if partner_k == -base:
+                return partner, others, ('c', _plus(A, B, 1)), base
+            if partner_k == base:
+                return partner, others, ('c', _plus(A, B, -1)), base
+        else:
+            if other == k:
+                return partner, others, ('s', _plus(A, B, 1)), k
+            if other == -k:
+                return partner, others, ('s', _plus(A, B, -1)), k
     return None
 
 
@@ -120,7 +146,7 @@ def _plus(A, B, sign):
     return tuple(x + sign * y for x, y in zip(A, B))
 
 
-def _combine(terms) -> None:
+def _combine(terms, cache) -> None:
     """Apply the sum formulas until no pair of terms combines (compound angles)."""
     queue = list(terms)
     while queue:
@@ -129,29 +155,48 @@ def _combine(terms) -> None:
         if k is None:
             continue
         factors, rest = key
-        found = _partner(terms, factors, rest, k)
+        found = _partner(terms, factors, rest, k, cache)
         if found is None:
             continue
         partner, others, factor, coefficient = found
         del terms[key]
         del terms[(partner, rest)]
-        new = _add_term(terms, tuple(others + [factor]), rest, coefficient)
+        new = add_term(terms, tuple(others + [factor]), rest, coefficient)
         if new is not None:
             queue.append(new)
 
 
-def concise_entries(exprs, joint_symbols, errors, symbols) -> List[sp.Expr]:
+def combined_terms(exprs, n: int) -> List[Dict[tuple, object]]:
     """
-    Turn SymEngine polynomials in c_i, s_i into SymPy compound-angle form (fast).
+    Turn SymEngine polynomials in c_i, s_i (i < n) into compound-angle terms.
 
-    Expanded, then combined pairwise by the sum formulas (what TR10i does, on a
-    polynomial representation) and grouped by error monomial as the paper prints it.
+    Each expression becomes {(trig factors, other factors): coefficient}: trig factors
+    ('c' or 's', angle) with the angle an integer vector over the n joint variables
+    (cos(theta1 + theta2) is ('c', (1, 1, 0, ...))), other factors (name, power),
+    coefficients SymEngine numbers; expanded, then combined pairwise by the sum
+    formulas (what SymPy's TR10i does, on this representation).
     """
-    n = len(joint_symbols)
     trig = {}
     for i in range(n):
         trig[f'_c{i}'] = ('c', i)
         trig[f'_s{i}'] = ('s', i)
+    kinds: Dict[object, tuple] = {}
+    cache: Dict[tuple, list] = {}
+    out = []
+    for expr in exprs:
+        terms = _trig_terms(se.expand(expr), trig, n, kinds)
+        _combine(terms, cache)
+        out.append(terms)
+    return out
+
+
+def concise_entries(exprs, joint_symbols, errors, symbols) -> list:
+    """
+    Turn SymEngine polynomials in c_i, s_i into SymPy compound-angle form (fast).
+
+    :func:`combined_terms`, grouped by error monomial as the paper prints it.
+    """
+    import sympy as sp
     named = {s.name: s for s in list(symbols) + list(errors)}
     error_names = {s.name for s in errors}
     # SymPy objects made once: trig factors, numbers, symbol powers.
@@ -181,11 +226,8 @@ def concise_entries(exprs, joint_symbols, errors, symbols) -> List[sp.Expr]:
             value = power_cache[(name, exponent)] = symbol ** exponent
         return value
 
-    kinds: Dict[object, tuple] = {}
     out = []
-    for expr in exprs:
-        terms = _trig_terms(se.expand(expr), trig, n, kinds)
-        _combine(terms)
+    for terms in combined_terms(exprs, len(joint_symbols)):
         groups: Dict[tuple, list] = {}
         for (factors, rest), k in terms.items():
             factor_list = [number(k)] + [trig_factor(f) for f in factors]
