@@ -7,56 +7,193 @@ their terms pairwise by the sum formulas into cos/sin of sums of joint angles an
 them by error monomial, as the paper prints them.
 """
 
-from typing import Dict, List, Tuple
+import operator
+import re
+from typing import Dict, List
 
 import symengine as se
 
 
-def _factor_kind(f, trig: Dict[str, Tuple[str, int]], n: int):
-    """Classify one factor of a term: ('number', f), ('trig', [...]) or ('rest', x)."""
-    if not f.free_symbols:
-        return 'number', f
-    base, power = f.args if isinstance(f, se.Pow) else (f, se.Integer(1))
-    name = str(base)
-    if name in trig:
-        kind, index = trig[name]
-        angle = tuple(1 if k == index else 0 for k in range(n))
-        return 'trig', [(kind, angle)] * int(power)
-    return 'rest', (name, int(power))
+_SYMBOL = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 
 
-def _trig_terms(expr, trig: Dict[str, Tuple[str, int]], n: int,
-                kinds: Dict[object, tuple]) -> Dict[tuple, object]:
+class _Combiner:
     """
-    Split an expanded SymEngine polynomial into {(trig, other factors): coeff}.
+    Compound-angle terms with small integers for their factors (fast to hash).
 
-    Trig factors are (kind, angle) with kind 'c' or 's' and the angle an integer
-    vector over the joint variables; other factors are (name, power) pairs.
-    ``kinds`` caches the classification of factors across calls.
+    A term is {(trig factor ids, sorted), rest id}: coefficient; ``factors[id]`` is
+    (kind, angle), ``rests[id]`` the other factors ((name, power), ...).
     """
-    terms: Dict[tuple, object] = {}
-    for term in (expr.args if isinstance(expr, se.Add) else (expr,)):
-        coefficient = se.Integer(1)
-        factors: List[Tuple[str, tuple]] = []
-        rest: List[Tuple[str, int]] = []
-        for f in (term.args if isinstance(term, se.Mul) else (term,)):
-            kind = kinds.get(f)
-            if kind is None:
-                kind = kinds[f] = _factor_kind(f, trig, n)
-            if kind[0] == 'number':
-                coefficient = coefficient * f
-            elif kind[0] == 'trig':
-                factors += kind[1]
+
+    def __init__(self, n: int):
+        self.n = n
+        self.factor_ids: Dict[tuple, int] = {}
+        self.factors: List[tuple] = []
+        self.rest_ids: Dict[tuple, int] = {}
+        self.rests: List[tuple] = []
+        self.tokens: Dict[str, tuple] = {}
+        self.candidates: Dict[tuple, list] = {}
+        self.normal: Dict[tuple, tuple] = {}
+        self.monomials: Dict[str, tuple] = {}
+
+    def factor(self, kind: str, angle: tuple) -> int:
+        key = (kind, angle)
+        index = self.factor_ids.get(key)
+        if index is None:
+            index = self.factor_ids[key] = len(self.factors)
+            self.factors.append(key)
+        return index
+
+    def rest(self, rest: tuple) -> int:
+        index = self.rest_ids.get(rest)
+        if index is None:
+            index = self.rest_ids[rest] = len(self.rests)
+            self.rests.append(rest)
+        return index
+
+    def _token(self, text: str) -> tuple:
+        """Classify one factor of a printed monomial: trig, other symbol or number."""
+        name, _, power = text.partition('^')
+        if _SYMBOL.match(name) and (not power or power.isdigit()):
+            power = int(power or 1)
+            match = re.match(r'^_([cs])(\d+)$', name)
+            if match and int(match.group(2)) < self.n:
+                i = int(match.group(2))
+                angle = tuple(1 if k == i else 0 for k in range(self.n))
+                return 't', (self.factor(match.group(1), angle),) * power
+            return 'r', (name, power)
+        return 'n', se.sympify(text.replace('^', '**'))
+
+    def terms(self, expr) -> Dict[tuple, object]:
+        """Split an expanded SymEngine polynomial into terms."""
+        out: Dict[tuple, object] = {}
+        expanded = se.expand(expr)
+        if expanded == 0:
+            return out
+        for monomial, k in expanded.as_coefficients_dict().items():
+            text = str(monomial)
+            parsed = self.monomials.get(text)
+            if parsed is None:
+                parsed = self.monomials[text] = self._monomial(monomial, text)
+            factors, rest, number = parsed
+            key = (factors, rest)
+            coefficient = k if number is None else k * number
+            total = out.get(key, 0) + coefficient
+            if total == 0:
+                out.pop(key, None)
             else:
-                rest.append(kind[1])
-        # Single-angle factors are normal already (cos/sin of +theta_i).
-        key = (tuple(sorted(factors)), tuple(sorted(rest)))
-        total = terms.get(key, 0) + coefficient
-        if total == 0:
-            terms.pop(key, None)
+                out[key] = total
+        return out
+
+    def _monomial(self, monomial, text: str):
+        """Return (trig factor ids, rest id, number factor or None) of a monomial."""
+        if '(' in text and re.search(r'\([^)]*[* ]', text):
+            pieces = [str(f).replace('**', '^') for f in (
+                monomial.args if isinstance(monomial, se.Mul) else (monomial,))]
         else:
-            terms[key] = total
-    return terms
+            pieces = text.replace('**', '^').split('*')
+        factors: List[int] = []
+        rest: List[tuple] = []
+        number = None
+        for piece in pieces:
+            kind = self.tokens.get(piece)
+            if kind is None:
+                kind = self.tokens[piece] = self._token(piece)
+            if kind[0] == 't':
+                factors += kind[1]
+            elif kind[0] == 'r':
+                rest.append(kind[1])
+            else:
+                number = kind[1] if number is None else number * kind[1]
+        return tuple(sorted(factors)), self.rest(tuple(sorted(rest))), number
+
+    def _normal(self, kind: str, angle: tuple):
+        """Return (factor id or None for 1, sign, vanishes) of cos/sin(angle)."""
+        key = (kind, angle)
+        found = self.normal.get(key)
+        if found is None:
+            first = next((x for x in angle if x), 0)
+            if first == 0:
+                found = (None, 1, kind == 's')
+            elif first < 0:
+                found = (self.factor(kind, tuple(-x for x in angle)),
+                         -1 if kind == 's' else 1, False)
+            else:
+                found = (self.factor(kind, angle), 1, False)
+            self.normal[key] = found
+        return found
+
+    def _candidates(self, factors: tuple) -> list:
+        """Partners a term with these factors may combine with (cached per factors)."""
+        found = self.candidates.get(factors)
+        if found is not None:
+            return found
+        found = []
+        count = len(factors)
+        for p in range(count):
+            for q in range(count):
+                (kp, A), (kq, B) = self.factors[factors[p]], self.factors[factors[q]]
+                if p == q or (kp == kq and p > q) or (kp, kq) == ('c', 's'):
+                    continue
+                others = [f for i, f in enumerate(factors) if i not in (p, q)]
+                if kp == kq:
+                    pair = [self.factor(_SWAP[kp], A), self.factor(_SWAP[kq], B)]
+                else:
+                    pair = [self.factor('c', A), self.factor('s', B)]
+                partner = tuple(sorted(others + pair))
+                if partner == factors:
+                    continue
+                found.append((partner, others, kp == kq, kp, A, B))
+        self.candidates[factors] = found
+        return found
+
+    def combine(self, terms: Dict[tuple, object]) -> None:
+        """
+        Apply the sum formulas until no pair of terms combines (compound angles).
+
+        c(A)c(B) k_c + s(A)s(B) k_s = k_c c(A+B) if k_s = -k_c, k_c c(A-B) if k_s = k_c;
+        s(A)c(B) k_1 + c(A)s(B) k_2 = k_1 s(A+B) if k_2 = k_1, k_1 s(A-B) if k_2 = -k_1.
+        """
+        queue = list(terms)
+        while queue:
+            key = queue.pop()
+            k = terms.get(key)
+            if k is None:
+                continue
+            factors, rest = key
+            for partner, others, same, kp, A, B in self._candidates(factors):
+                other = terms.get((partner, rest))
+                if other is None:
+                    continue
+                if same:
+                    base, partner_k = (k, other) if kp == 'c' else (other, k)
+                    sign = 1 if partner_k == -base else -1 if partner_k == base else 0
+                    coefficient = base
+                else:
+                    sign = 1 if other == k else -1 if other == -k else 0
+                    coefficient = k
+                if sign == 0:
+                    continue
+                new = self._normal('c' if same else 's', _plus(A, B, sign))
+                del terms[key]
+                del terms[(partner, rest)]
+                index, sign, vanishes = new
+                if not vanishes:
+                    factors_new = tuple(sorted(others + ([index] if index is not None
+                                                         else [])))
+                    new_key = (factors_new, rest)
+                    total = terms.get(new_key, 0) + sign * coefficient
+                    if total == 0:
+                        terms.pop(new_key, None)
+                    else:
+                        terms[new_key] = total
+                        queue.append(new_key)
+                break
+
+    def export(self, terms: Dict[tuple, object]) -> Dict[tuple, object]:
+        """Return the terms as {((kind, angle), ...), ((name, power), ...)): k}."""
+        return {(tuple(sorted(self.factors[f] for f in factors)), self.rests[rest]): k
+                for (factors, rest), k in terms.items()}
 
 
 def add_term(terms, factors, rest, coefficient):
@@ -89,81 +226,8 @@ def add_term(terms, factors, rest, coefficient):
 _SWAP = {'c': 's', 's': 'c'}
 
 
-def _candidates(factors) -> list:
-    """
-    List the partners a term with these trig factors may combine with.
-
-    Each (partner factors, remaining factors, kinds equal, kind, A, B); the same trig
-    factors recur with many other factors, so callers cache this.
-    """
-    out = []
-    count = len(factors)
-    for p in range(count):
-        for q in range(count):
-            (kp, A), (kq, B) = factors[p], factors[q]
-            if p == q or (kp == kq and p > q) or (kp, kq) == ('c', 's'):
-                continue
-            others = [f for i, f in enumerate(factors) if i not in (p, q)]
-            if kp == kq:
-                partner = tuple(sorted(others + [(_SWAP[kp], A), (_SWAP[kq], B)]))
-            else:
-                partner = tuple(sorted(others + [('c', A), ('s', B)]))
-            if partner != factors:
-                out.append((partner, others, kp == kq, kp, A, B))
-    return out
-
-
-def _partner(terms, factors, rest, k, cache):
-    """
-    Find a term that combines with (factors, rest, k), and the combined factor.
-
-    c(A)c(B) k_c + s(A)s(B) k_s = k_c c(A+B) if k_s = -k_c, k_c c(A-B) if k_s = k_c;
-    s(A)c(B) k_1 + c(A)s(B) k_2 = k_1 s(A+B) if k_2 = k_1, k_1 s(A-B) if k_2 = -k_1.
-    Returns (partner key, remaining factors, new factor, coefficient) or None.
-    """
-    candidates = cache.get(factors)
-    if candidates is None:
-        candidates = cache[factors] = _candidates(factors)
-    for partner, others, same, kp, A, B in candidates:
-        other = terms.get((partner, rest))
-        if other is None:
-            continue
-        if same:
-            base, partner_k = (k, other) if kp == 'c' else (other, k)
-            if partner_k == -base:
-                return partner, others, ('c', _plus(A, B, 1)), base
-            if partner_k == base:
-                return partner, others, ('c', _plus(A, B, -1)), base
-        else:
-            if other == k:
-                return partner, others, ('s', _plus(A, B, 1)), k
-            if other == -k:
-                return partner, others, ('s', _plus(A, B, -1)), k
-    return None
-
-
 def _plus(A, B, sign):
-    return tuple(x + sign * y for x, y in zip(A, B))
-
-
-def _combine(terms, cache) -> None:
-    """Apply the sum formulas until no pair of terms combines (compound angles)."""
-    queue = list(terms)
-    while queue:
-        key = queue.pop()
-        k = terms.get(key)
-        if k is None:
-            continue
-        factors, rest = key
-        found = _partner(terms, factors, rest, k, cache)
-        if found is None:
-            continue
-        partner, others, factor, coefficient = found
-        del terms[key]
-        del terms[(partner, rest)]
-        new = add_term(terms, tuple(others + [factor]), rest, coefficient)
-        if new is not None:
-            queue.append(new)
+    return tuple(map(operator.add if sign > 0 else operator.sub, A, B))
 
 
 def combined_terms(exprs, n: int) -> List[Dict[tuple, object]]:
@@ -176,17 +240,12 @@ def combined_terms(exprs, n: int) -> List[Dict[tuple, object]]:
     coefficients SymEngine numbers; expanded, then combined pairwise by the sum
     formulas (what SymPy's TR10i does, on this representation).
     """
-    trig = {}
-    for i in range(n):
-        trig[f'_c{i}'] = ('c', i)
-        trig[f'_s{i}'] = ('s', i)
-    kinds: Dict[object, tuple] = {}
-    cache: Dict[tuple, list] = {}
+    combiner = _Combiner(n)
     out = []
     for expr in exprs:
-        terms = _trig_terms(se.expand(expr), trig, n, kinds)
-        _combine(terms, cache)
-        out.append(terms)
+        terms = combiner.terms(expr)
+        combiner.combine(terms)
+        out.append(combiner.export(terms))
     return out
 
 
