@@ -118,7 +118,9 @@ class PoseCorrector:
     Matches joint states to the robot's joints and evaluates the compiled model.
 
     ``prefix`` is prepended to the robot file's joint names when matching (for a robot
-    whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI (N, 5).
+    whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI, (N, 5)
+    or the full vector (5N + 12,) with the base and tool errors (:mod:`scrpe_ros.robot`);
+    they are kept as the full vector.
     """
 
     def __init__(self, robot: RobotDescription, model: CompiledModel,
@@ -126,18 +128,21 @@ class PoseCorrector:
         self.robot = robot
         self.model = model
         self.names = tuple(prefix + n for n in robot.joint_names)
-        self.errors = np.zeros((robot.dof, 5)) if errors is None else np.array(errors)
+        self.errors = robot.error_vector(errors)
         self._index_cache: Dict[tuple, list] = {}
 
     def set_errors(self, errors: np.ndarray) -> None:
-        """Replace the error parameters (SI, shape (N, 5)); used from the next state."""
-        errors = np.asarray(errors, dtype=float)
-        if errors.shape != (self.robot.dof, 5):
-            raise ValueError(f'errors must have shape ({self.robot.dof}, 5)')
-        self.errors = errors.copy()
+        """Replace the error parameters (SI, (N, 5) or (5N + 12,)); used from the next state."""
+        self.errors = self.robot.error_vector(errors)
 
     def joint_vector(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
-        """Pick the robot's joint values (SI, model order) from a JointState's fields."""
+        """
+        Pick the robot's joint values (SI, model order) from a JointState's fields.
+
+        Raises :class:`BadJointState` for unequal name and position lengths, a missing
+        joint, a name given twice (which of its values is meant cannot be known) or a
+        non-finite value.
+        """
         if len(names) != len(positions):
             raise BadJointState(f'{len(names)} names but {len(positions)} positions')
         key = tuple(names)
@@ -147,6 +152,9 @@ class PoseCorrector:
             missing = [n for n in self.names if n not in lookup]
             if missing:
                 raise BadJointState('missing joint ' + ', '.join(missing))
+            if len(lookup) != len(names):
+                twice = sorted({n for n in names if names.count(n) > 1})
+                raise BadJointState('joint named twice: ' + ', '.join(twice))
             index = [lookup[n] for n in self.names]
             if len(self._index_cache) < 64:
                 self._index_cache[key] = index

@@ -179,6 +179,41 @@ def prune_tape(tape: dict, outputs: Sequence[int]) -> dict:
     return {'inputs': list(tape['inputs']), 'temps': temps[::-1], 'outputs': kept}
 
 
+def _fold_zero(tree, zeros: set):
+    """Return ``tree`` with the names in ``zeros`` set to 0, folded (None if it is 0)."""
+    kind = tree[0]
+    if kind == 's':
+        return None if tree[1] in zeros else tree
+    if kind == 'n':
+        return None if tree[1] == 0 else tree
+    if kind == '^':
+        base = _fold_zero(tree[1], zeros)
+        return None if base is None else ['^', base, tree[2]]
+    args = [_fold_zero(arg, zeros) for arg in tree[1:]]
+    if kind == '*':
+        return None if any(arg is None for arg in args) else ['*'] + args
+    if kind == '+':
+        args = [arg for arg in args if arg is not None]
+        return None if not args else args[0] if len(args) == 1 else ['+'] + args
+    if args[0] is None:
+        return None if kind == 'sin' else ['n', 1.0]
+    return [kind, args[0]]
+
+
+def zero_inputs(tape: dict, names: Sequence[str]) -> dict:
+    """Return the tape with the inputs ``names`` fixed at 0, its terms in them dropped."""
+    zeros = set(names)
+    temps = []
+    for target, tree in tape['temps']:
+        folded = _fold_zero(tree, zeros)
+        if folded is None:
+            zeros.add(target)
+        else:
+            temps.append([target, folded])
+    outputs = [_fold_zero(tree, zeros) or ['n', 0.0] for tree in tape['outputs']]
+    return {'inputs': list(tape['inputs']), 'temps': temps, 'outputs': outputs}
+
+
 def split_stages(tape: dict, early_inputs: Sequence[str]):
     """
     Split a tape into the part that depends on ``early_inputs`` only and the rest.

@@ -24,6 +24,7 @@ from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.options import Selection
 from scrpe_ros.symbolic.printers import PRINTERS
 import sympy as sp
+from test_frames import CELL
 from test_printers import ODD_ROBOT, SEVEN_JOINTS
 
 
@@ -38,7 +39,7 @@ def run_cli(argv):
 def robots(tmp_path_factory):
     folder = tmp_path_factory.mktemp('robots')
     paths = {'puma600': robot_path('puma600'), 'planar3': robot_path('planar3')}
-    for name, text in (('odd', ODD_ROBOT), ('seven', SEVEN_JOINTS)):
+    for name, text in (('odd', ODD_ROBOT), ('seven', SEVEN_JOINTS), ('cell', CELL)):
         path = folder / f'{name}.yaml'
         path.write_text(text)
         paths[name] = str(path)
@@ -46,7 +47,8 @@ def robots(tmp_path_factory):
 
 
 @pytest.mark.parametrize('name, order, short', [('planar3', 1, True), ('planar3', 2, False),
-                                                ('puma600', 2, True), ('odd', 2, False)])
+                                                ('puma600', 2, True), ('odd', 2, False),
+                                                ('cell', 1, True)])
 def test_expanded_text_without_sympy_is_the_sympy_models_text(robots, name, order, short):
     robot = load_robot(robots[name])
     show = ('A', 'iTN', 'T0N', 'dT1') + (('dT2',) if order == 2 else ()) + ('dT',)
@@ -66,15 +68,17 @@ def test_cached_and_uncached_derive_print_the_same(robots, tmp_path):
     assert 'dp_z = ' in cached
 
 
-def test_expanded_derive_does_not_import_sympy(robots):
+def test_expanded_derive_does_not_import_sympy(tmp_path):
     """The paper's case, cold: scrpe derive puma600 --order 2 --no-cache, no SymPy."""
     script = ('import sys\nfrom scrpe_ros.cli import main\n'
               "code = main(['derive', 'puma600', '--order', '2', '--no-cache', "
               "'--output', sys.argv[1]])\n"
               "assert code == 0 and 'sympy' not in sys.modules, sorted(sys.modules)\n")
-    result = subprocess.run([sys.executable, '-c', script, '/dev/null'],
+    target = tmp_path / 'puma600.txt'
+    result = subprocess.run([sys.executable, '-c', script, str(target)],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
+    assert 'dp_z = ' in target.read_text()
 
 
 # --- The nested form, read back ------------------------------------------------------
@@ -131,7 +135,7 @@ def evaluate_nested(matrices, products, values):
 
 
 @pytest.mark.parametrize('name, order', [('puma600', 2), ('odd', 2), ('seven', 2),
-                                         ('planar3', 1)])
+                                         ('planar3', 1), ('cell', 2)])
 def test_nested_form_evaluates_to_the_compiled_model(robots, name, order):
     robot = load_robot(robots[name])
     code, out, err = run_cli(['derive', robots[name], '--order', str(order), '--form',
@@ -149,12 +153,15 @@ def test_nested_form_evaluates_to_the_compiled_model(robots, name, order):
         assert {'s1', 'c23'} <= set(locals_)
     matrices, products = parse_nested(out, locals_)
     assert 'dT' in products and ('dT(2)' in products) == (order == 2)
+    assert ('deltaB(1)' in matrices) == (name == 'cell')
     compiled = load_compiled_model(robot, order, use_cache=False)
     first = load_compiled_model(robot, 1, use_cache=False)
     rng = np.random.default_rng(11)
     for _ in range(2):
         q = rng.uniform(-math.pi, math.pi, robot.dof)
-        errors = rng.uniform(-0.01, 0.01, (robot.dof, 5))
+        errors = rng.uniform(-0.01, 0.01, len(model.error_names))
+        if not model.frames:
+            errors = errors.reshape(robot.dof, 5)
         values = {symbols[n]: v for n, v in model.length_values.items()}
         for i, (joint, value) in enumerate(zip(robot.joints, q)):
             values[symbols[model.joint_names[i]]] = value + (joint.theta if joint.revolute

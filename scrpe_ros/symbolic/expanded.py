@@ -17,6 +17,7 @@ products, Eqs. 15-16 as :mod:`scrpe_ros.symbolic.model` computes them:
 (iT_N inv(jT_N) = iT_j), O(N^2) products of 4N named matrices.
 """
 
+import re
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import symengine as se
@@ -207,9 +208,11 @@ class TermModel:
     """
     The derived model of one robot as compound-angle terms, printed as plain text.
 
-    Matrices are made on first use: ``A{i}``, ``0T{i}``, ``{i}T{N}``, ``dT1``, ``dT2``,
-    ``dT`` and ``deltaA{i}(1)``, ``deltaA{i}(2)`` (i from 1), each as 16 term
-    dictionaries (row-major).
+    Matrices are made on first use: ``A{i}``, ``0T{i}``, ``{i}T{N}`` (the links only),
+    ``T`` (the whole chain, base . 0T_N . tool), ``dT1``, ``dT2``, ``dT``,
+    ``deltaA{i}(1)``, ``deltaA{i}(2)`` (i from 1) and, for a robot file with a base or
+    a tool, ``B``, ``E``, ``deltaB(k)``, ``deltaE(k)``; each as 16 term dictionaries
+    (row-major).
     """
 
     def __init__(self, robot, order: int, subs: Optional[Dict[str, object]] = None):
@@ -227,50 +230,65 @@ class TermModel:
         joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
         self.joint_names = [s.name for s in joint_symbols]
         self.error_names = [s.name for row in error_symbols for s in row]
+        self.length_values = {s.name: v for s, v in lengths.items()}
         values = {se.Symbol(name): se.sympify(v) for name, v in (subs or {}).items()}
         for i, s in enumerate(joint_symbols):
             if s in values and s.name.startswith('theta'):
                 value = values.pop(s)
                 values[se.Symbol(f'_c{i}')] = se.cos(value)
                 values[se.Symbol(f'_s{i}')] = se.sin(value)
-        self._raw = [M.subs(values) if values else M
-                     for M in raw_links(joint_symbols, nominal)]
-        self._deltas = [tuple(M.subs(values).expand() if values else M
-                              for M in delta_transforms(m[2], m[3], m[4], errs))
-                        for m, errs in zip(nominal, error_symbols)]
-        self.length_values = {s.name: v for s, v in lengths.items()}
+        members = raw_links(joint_symbols, nominal)
+        deltas = [delta_transforms(m[2], m[3], m[4], errs)
+                  for m, errs in zip(nominal, error_symbols)]
+        self.frames = bool(getattr(robot, 'has_frames', False))
+        if self.frames:
+            # The base and the tool are two more members of the chain (SymPy builds them).
+            from .model import frame_differentials, frame_error_symbols, robot_frames
+            base, tool, frame_lengths = robot_frames(robot)
+            errors = frame_error_symbols()
+            self.error_names += [s.name for s in errors]
+            self.length_values.update({s.name: v for s, v in frame_lengths.items()})
+            members = ([se.DenseMatrix(base.tolist())] + members
+                       + [se.DenseMatrix(tool.tolist())])
+            deltas = ([tuple(se.DenseMatrix(M.tolist()) for M in
+                             frame_differentials(errors[:6]))] + deltas
+                      + [tuple(se.DenseMatrix(M.tolist()) for M in
+                               frame_differentials(errors[6:]))])
+        self._members = [M.subs(values) if values else M for M in members]
+        self._deltas = [tuple(M.subs(values).expand() if values else M for M in pair)
+                        for pair in deltas]
+        self._offset = 1 if self.frames else 0
         self._products: Dict[Tuple[int, int], object] = {}
         self._matrices: Dict[str, list] = {}
         self._dT = None
 
     @property
     def dof(self) -> int:
-        return len(self._raw)
+        return len(self.joint_names)
 
     def product(self, i: int, j: int):
-        """iT_j = A_{i+1} ... A_j (Eq. 3), expanded, SymEngine (i <= j)."""
+        """Return members i+1 ... j of the chain multiplied out, SymEngine (i <= j)."""
         key = (i, j)
         if key not in self._products:
             if i == j:
                 value = se.eye(4)
             elif j - i == 1:
-                value = self._raw[i]
+                value = self._members[i]
             elif i == 0:
-                value = (self.product(0, j - 1) * self._raw[j - 1]).expand()
+                value = (self.product(0, j - 1) * self._members[j - 1]).expand()
             else:
-                value = (self._raw[i] * self.product(i + 1, j)).expand()
+                value = (self._members[i] * self.product(i + 1, j)).expand()
             self._products[key] = value
         return self._products[key]
 
     def _sums(self):
         """dT(1) and dT(2) (Eqs. 15, 16 premultiplied by 0T_N), SymEngine."""
-        if self._dT is not None:
-            return self._dT
-        self._dT = self._make_sums()
+        if self._dT is None:
+            self._dT = self._make_sums()
         return self._dT
 
     def _make_sums(self):
-        n = self.dof
+        n = len(self._members)
         D = self._deltas
         dT1 = se.zeros(4, 4)
         for i in range(1, n + 1):
@@ -287,30 +305,36 @@ class TermModel:
 
     def _between(self, i: int, j: int):
         if (i, j) not in self._products:
-            self._products[(i, j)] = (self._between(i, j - 1) * self._raw[j - 1]).expand() \
-                if j - i > 1 else self._raw[i]
+            self._products[(i, j)] = (
+                self._between(i, j - 1) * self._members[j - 1]).expand() \
+                if j - i > 1 else self._members[i]
         return self._products[(i, j)]
+
+    def _raw_matrix(self, name: str):
+        o, n = self._offset, self.dof
+        if name in ('dT1', 'dT2', 'dT'):
+            dT1, dT2 = self._sums()
+            if dT2 is None and name == 'dT2':
+                raise ValueError('dT2 needs a second-order model (--order 2)')
+            return {'dT1': dT1, 'dT2': dT2, 'dT': dT1 if dT2 is None else dT1 + dT2}[name]
+        match = re.match(r'^delta(A(\d+)|B|E)\((\d)\)$', name)
+        if match:
+            member = {'B': 0, 'E': n + 1}.get(match.group(1))
+            member = int(match.group(2)) - 1 + o if member is None else member
+            return self._deltas[member][int(match.group(3)) - 1]
+        if name in ('B', 'E'):
+            return self._members[0 if name == 'B' else n + 1]
+        if name.startswith('A'):
+            return self._members[int(name[1:]) - 1 + o]
+        if name == 'T':
+            return self.product(0, len(self._members))
+        i, j = (int(x) for x in name.split('T'))
+        return self.product(i + o, j + o)
 
     def matrix(self, name: str) -> list:
         """Return the 16 term dictionaries (row-major) of a named matrix."""
         if name not in self._matrices:
-            n = self.dof
-            if name in ('dT1', 'dT2', 'dT'):
-                dT1, dT2 = self._sums()
-                if dT2 is None and name == 'dT2':
-                    raise ValueError('dT2 needs a second-order model (--order 2)')
-                M = {'dT1': dT1, 'dT2': dT2, 'dT': dT1 if dT2 is None else dT1 + dT2}[name]
-                self._matrices[name] = combined_terms(list(M), n)
-                return self._matrices[name]
-            if name.startswith('deltaA'):
-                i, k = int(name[6:-3]), int(name[-2])
-                M = self._deltas[i - 1][k - 1]
-            elif name.startswith('A'):
-                M = self._raw[int(name[1:]) - 1]
-            else:
-                i, j = (int(x) for x in name.split('T'))
-                M = self.product(i, j)
-            self._matrices[name] = combined_terms(list(M), n)
+            self._matrices[name] = combined_terms(list(self._raw_matrix(name)), self.dof)
         return self._matrices[name]
 
     def cells(self, name: str, printer: TermPrinter) -> List[List[str]]:
@@ -334,7 +358,7 @@ def _selected(model: TermModel, show: Sequence[str]) -> List[Tuple[str, str]]:
         elif item == 'iTN':
             out += [(f'{i}T{n}', f'{i}T{n}') for i in range(1, n)]
         elif item == 'T0N':
-            out.append((f'0T{n}', f'0T{n}'))
+            out.append((f'0T{n}', 'T'))
         elif item in ('dT1', 'dT2', 'dT'):
             if item == 'dT2' and model.order == 1:
                 raise ValueError('dT2 needs a second-order model (--order 2)')
@@ -382,11 +406,13 @@ def nested_blocks(model: TermModel, show: Sequence[str], printer: TermPrinter
     blocks: List[Tuple[str, object]] = []
     if 'A' in show or wants_dT or 'T0N' in show or 'iTN' in show:
         blocks += [(f'A{i}', model.cells(f'A{i}', printer)) for i in range(1, n + 1)]
+        if model.frames:
+            blocks += [(name, model.cells(name, printer)) for name in ('B', 'E')]
     if wants_dT:
-        for i in range(1, n + 1):
-            blocks.append((f'deltaA{i}(1)', model.cells(f'deltaA{i}(1)', printer)))
-            if model.order == 2 and ('dT2' in show or 'dT' in show):
-                blocks.append((f'deltaA{i}(2)', model.cells(f'deltaA{i}(2)', printer)))
+        orders = (1, 2) if model.order == 2 and ('dT2' in show or 'dT' in show) else (1,)
+        names = [f'A{i}' for i in range(1, n + 1)] + (['B', 'E'] if model.frames else [])
+        blocks += [(f'delta{name}({k})', model.cells(f'delta{name}({k})', printer))
+                   for name in names for k in orders]
 
     def chain(names, factors):
         out, explicit = [], True
@@ -410,25 +436,45 @@ def nested_blocks(model: TermModel, show: Sequence[str], printer: TermPrinter
     return blocks
 
 
+def _members(model: TermModel) -> List[Tuple[list, str, list]]:
+    """(left factors, differential's name, right factors) of each chain member."""
+    n = model.dof
+    links = [([f'0T{i}'], f'deltaA{i}', [f'{i}T{n}'] if i < n else [])
+             for i in range(1, n + 1)]
+    if not model.frames:
+        return links
+    return ([(['B'], 'deltaB', [f'0T{n}', 'E'])]
+            + [(['B'] + left, name, right + ['E']) for left, name, right in links]
+            + [(['B', f'0T{n}', 'E'], 'deltaE', [])])
+
+
+def _cancel(factors: list) -> list:
+    """Drop X inv(X) pairs: 1T6 E inv(E) inv(2T6) -> 1T6 inv(2T6)."""
+    out: list = []
+    for factor in factors:
+        if out and isinstance(factor, tuple) and out[-1] == factor[1]:
+            out.pop()
+        else:
+            out.append(factor)
+    return out
+
+
 def nested_sums(model: TermModel, show: Sequence[str]) -> List[Tuple[str, List[list]]]:
     """
     Return dT(1), dT(2), dT as sums of products of named matrices (Eqs. 15-16).
 
     Each is (name, terms) with every term a list of factors: a matrix name, or
-    ``('inv', name)`` for its inverse; dT is ``[['dT(1)'], ['dT(2)']]``.
+    ``('inv', name)`` for its inverse; dT is ``[['dT(1)'], ['dT(2)']]``. With a base
+    B and a tool E they are two more members of the chain (B 0T_N E).
     """
-    n = model.dof
-
-    def tail(i):
-        return [f'{i}T{n}'] if i < n else []
-
-    first = [[f'0T{i}', f'deltaA{i}(1)'] + tail(i) for i in range(1, n + 1)]
-    second = [[f'0T{i}', f'deltaA{i}(2)'] + tail(i) for i in range(1, n + 1)]
-    for i in range(1, n + 1):
-        for j in range(i + 1, n + 1):
-            second.append([f'0T{i}', f'deltaA{i}(1)'] + tail(i)
-                          + ([('inv', f'{j}T{n}')] if j < n else [])
-                          + [f'deltaA{j}(1)'] + tail(j))
+    members = _members(model)
+    first = [left + [f'{name}(1)'] + right for left, name, right in members]
+    second = [left + [f'{name}(2)'] + right for left, name, right in members]
+    for k, (left, name, right) in enumerate(members):
+        for _, other, other_right in members[k + 1:]:
+            inverse = [('inv', f) for f in reversed(other_right)]
+            second.append(_cancel(left + [f'{name}(1)'] + right + inverse
+                                  + [f'{other}(1)'] + other_right))
     out = []
     if 'dT1' in show or 'dT' in show:
         out.append(('dT(1)', first))

@@ -135,17 +135,24 @@ def raw_links(joint_symbols, nominal) -> list:
     return raw_A
 
 
-def symengine_chain(order: int, joint_symbols, nominal, deltas):
+def symengine_chain(order: int, joint_symbols, nominal, deltas, frames=None):
     """
     Build 0T_N, dT(1) and dT(2) (Eqs. 2, 15, 16) as SymEngine matrices.
 
     The per-link terms 0T_i deltaA_i iT_N and 0T_i deltaA_i iT_j deltaA_j jT_N are
     summed, with the cosine and sine of joint i's variable as the symbols ``_c{i}`` and
     ``_s{i}`` (i from 0), the partial chains iT_j multiplied out (what the 'fast' level
-    combines into compound angles). ``nominal`` and ``deltas`` may be SymPy or
-    SymEngine. Returns ([0T_N, dT(1), dT(2) if order 2], iT_j as ``between[i][j]``).
+    combines into compound angles). ``frames``, if given, is ((B, deltaB), (E, deltaE)):
+    the base and the tool, two more members of the chain with their own differential
+    transforms. ``nominal``, ``deltas`` and ``frames`` may be SymPy or SymEngine.
+    Returns ([0T_N, dT(1), dT(2) if order 2], iT_j as ``between[i][j]``).
     """
     raw_A = raw_links(joint_symbols, nominal)
+    deltas = list(deltas)
+    if frames is not None:
+        (base, base_delta), (tool, tool_delta) = frames
+        raw_A = [se.DenseMatrix(base.tolist())] + raw_A + [se.DenseMatrix(tool.tolist())]
+        deltas = [base_delta] + deltas + [tool_delta]
     D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
     n = len(raw_A)
     between = [[None] * (n + 1) for _ in range(n + 1)]
