@@ -206,3 +206,23 @@ def test_nested_form_grows_as_n_squared(tmp_path):
     assert sizes[12] < 4 * sizes[6]
     code, expanded, _ = run_cli(['derive', str(tmp_path / 'chain6.yaml'), '--no-cache'])
     assert len(expanded) > 5 * sizes[6]
+
+
+def test_nested_latex_names_every_matrix_and_balances(robots):
+    from test_printers import check_latex_balanced
+    code, tex, err = run_cli(['derive', robots['cell'], '--format', 'latex', '--form',
+                              'nested', '--short-trig'])
+    assert code == 0, err
+    check_latex_balanced(tex)
+    for label in (r'\delta A_{1}^{(1)} = ', r'\delta B^{(2)} = ', r'{}^{0}T_{4} = ',
+                  r'{}^{1}T_{4} = ', r'dT^{(2)} &= ', r'\left({}^{2}T_{4}\right)^{-1}',
+                  r'\Delta x_{\mathrm{base}}'):
+        assert label in tex, label
+
+
+def test_form_is_ignored_with_a_warning_for_code(robots, tmp_path):
+    code, out, err = run_cli(['derive', robots['planar3'], '--format', 'c', '--form',
+                              'nested', '--no-cache'])
+    assert code == 0
+    assert '--form applies to --format text and latex; ignored for --format c' in err
+    assert 'void scrpe_planar3_dT(' in out

@@ -125,7 +125,7 @@ def run(args) -> int:
         # Code is printed from the compiled model's own program.
         model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                     use_cache=not args.no_cache)
-    elif args.form == 'nested' or fast_text:
+    elif args.form == 'nested' and args.format in ('text', 'latex') or fast_text:
         # Made directly from the SymEngine products, without SymPy (quick: no cache).
         from ..symbolic.expanded import TermModel
         subs = {s.name: v for s, v in parse_subs(args.subs, robot).items()}

@@ -45,13 +45,13 @@ from sympy.printing.fortran import FCodePrinter
 
 from . import codegen
 from .codegen import fixed_form, FORTRAN_CONTINUATIONS, FORTRAN_WIDTH, identifier, Routine
-from .expanded import expanded_text, legend_key, legend_lines, matrix_lines, nested_text, \
-    TermModel, TermPrinter
+from .expanded import expanded_text, legend_key, legend_lines, matrix_lines, nested_blocks, \
+    nested_sums, nested_text, TermModel, TermPrinter
 from .model import ENTRY_NAMES, ErrorModel
 from .options import CODE_FORMATS, CODE_SHOW, DEFAULT_SHOW, default_show, Selection, \
     self_contained, SHOW_CHOICES
 from .tapes import tree_from_sympy
-from .trig import add_term
+from .trig import add_term, concise_entries
 
 
 def _str(expr) -> str:
@@ -291,11 +291,70 @@ def _latex_label(name: str) -> str:
     match = re.match(r'^A(\d+)$', name)
     if match:
         return f'A_{{{match.group(1)}}}'
+    match = re.match(r'^delta(A(\d+)|B|E)\((\d)\)$', name)
+    if match:
+        member = f'A_{{{match.group(2)}}}' if match.group(2) else match.group(1)
+        return rf'\delta {member}^{{({match.group(3)})}}'
+    match = re.match(r'^inv\((.+)\)$', name)
+    if match:
+        return f'\\left({_latex_label(match.group(1))}\\right)^{{-1}}'
+    match = re.match(r'^dT\((\d)\)$', name)
+    if match:
+        return f'dT^{{({match.group(1)})}}'
     return name
 
 
-def latex(model: ErrorModel, selection: Selection) -> str:
+def _term_model_view(model: TermModel):
+    """Give a term model's SymPy symbols, as the LaTeX helpers read an ErrorModel."""
+    from types import SimpleNamespace
+    return SimpleNamespace(
+        joint_symbols=tuple(sp.Symbol(n, real=True) for n in model.joint_names),
+        flat_errors=tuple(sp.Symbol(n) for n in model.error_names),
+        length_values={sp.Symbol(n, real=True): v for n, v in model.length_values.items()})
+
+
+def nested_latex(model: TermModel, selection: Selection) -> str:
+    """Print the nested form as LaTeX: named matrices, then dT as sums of products."""
+    view = _term_model_view(model)
+    symbols = list(view.joint_symbols) + list(view.length_values)
+    printer = TermPrinter(model.joint_names, model.error_names)
+    blocks = nested_blocks(model, selection.show, printer)
+    mats = [(name, sp.Matrix(4, 4, concise_entries(list(model._raw_matrix(name)),
+                                                   view.joint_symbols, view.flat_errors,
+                                                   symbols)))
+            for name, value in blocks if not (value and isinstance(value[0], str))]
+    mats, legend = _apply_short_trig(view, selection, mats)
+    defined = dict(mats)
+    names = _latex_names(view)
+    lines = [f'% {model.robot.name}: {model.dof} joints, order {model.order}, form nested '
+             '(scrpe derive --format latex --form nested; needs amsmath)']
+    if legend:
+        lines += legend_lines([(k.name, _str(v)) for k, v in legend.items()], '% ')
+
+    def product(factors):
+        return r'\,'.join(_latex_label(f'inv({f[1]})' if isinstance(f, tuple) else f)
+                          for f in factors)
+
+    for name, value in blocks:
+        body = sp.latex(defined[name], symbol_names=names) if name in defined \
+            else product(value)
+        lines += [r'\begin{equation*}', f'{_latex_label(name)} = {body}',
+                  r'\end{equation*}']
+    for name, terms in nested_sums(model, selection.show):
+        lines += [r'\begin{equation*}', r'\begin{aligned}']
+        rows = [(f'{_latex_label(name)} &= ' if k == 0 else '&+ ') + product(t)
+                for k, t in enumerate(terms)]
+        lines.append(' \\\\\n'.join(rows))
+        lines += [r'\end{aligned}', r'\end{equation*}']
+    return '\n'.join(lines) + '\n'
+
+
+def latex(model, selection: Selection) -> str:
     """LaTeX: one ``aligned`` environment (amsmath) per matrix, in ``equation*``."""
+    if isinstance(model, TermModel):
+        if selection.form != 'nested':
+            raise ValueError('LaTeX of a term model is printed in the nested form')
+        return nested_latex(model, selection)
     mats, legend = _apply_short_trig(model, selection, matrices(model, selection))
     names = _latex_names(model)
 
