@@ -32,13 +32,16 @@ PAPER_TABLE_2 = {
 _NAIVE = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
     os.path.abspath(__file__)))), 'benchmarks', 'naive_sympy.py')
 _DERIVE = ('import sys, time\n'
-           'from scrpe_ros.model import derive_error_model\n'
            'from scrpe_ros.resources import resolve\n'
            'from scrpe_ros.robot import load_robot\n'
+           'from scrpe_ros.symbolic.expanded import expanded_text, TermModel\n'
+           'from scrpe_ros.symbolic.options import Selection\n'
            'robot = load_robot(resolve(sys.argv[1]))\n'
            'start = time.perf_counter()\n'
-           'derive_error_model(robot, int(sys.argv[2]), sys.argv[3])\n'
+           "expanded_text(TermModel(robot, int(sys.argv[2])), Selection(show=('dT',)))\n"
            'print(f"{time.perf_counter() - start:.4f}")\n')
+#: Joints of the robots of the size sweep.
+SWEEP_SIZES = tuple(range(6, 13))
 
 
 def add_parser(sub) -> None:
@@ -51,6 +54,11 @@ def add_parser(sub) -> None:
     p.add_argument('--naive-timeout', type=float, default=120.0, metavar='S',
                    help='give up on one naive SymPy run after S seconds (default 120)')
     p.add_argument('--no-naive', action='store_true', help='skip the naive SymPy runs')
+    p.add_argument('--no-sweep', action='store_true',
+                   help='skip the size sweep (6..12 joints: code, nested and expanded text)')
+    p.add_argument('--sweep-timeout', type=float, default=120.0, metavar='S',
+                   help='give up on one expanded derivation of the sweep after S seconds '
+                        '(default 120)')
     p.add_argument('--batch', type=int, default=None, metavar='M',
                    help='configurations in the batch evaluation (default 1000000, '
                         '100000 with --quick)')
@@ -72,10 +80,9 @@ def _timed_process(argv, timeout: float):
         return None
 
 
-def derive_time(name: str, order: int, simplify: str = 'fast', timeout: float = 600):
-    """Time the derivation of ``name`` in a fresh process (no SymPy cache shared)."""
-    return _timed_process([sys.executable, '-c', _DERIVE, name, str(order), simplify],
-                          timeout)
+def derive_time(name: str, order: int, timeout: float = 600):
+    """Time the derivation of dT of ``name`` (expanded, as printed) in a fresh process."""
+    return _timed_process([sys.executable, '-c', _DERIVE, name, str(order)], timeout)
 
 
 def naive_time(name: str, order: int, timeout: float):
@@ -117,18 +124,72 @@ def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
     return {'build': build, 'load': load, 'single': best, 'batch': rate}
 
 
-def whole_process(argv, repeat: int = 3, env=None):
+def whole_process(argv, repeat: int = 3, env=None, timeout=None):
     """Return the best wall time of ``scrpe ARGV`` as a whole process (s)."""
-    best = None
+    return whole_process_output(argv, repeat, env, timeout)[0]
+
+
+def whole_process_output(argv, repeat: int = 3, env=None, timeout=None):
+    """Return (best wall time in s, bytes printed) of ``scrpe ARGV``; (None, 0) on failure."""
+    best, size = None, 0
     for _ in range(repeat):
         start = time.perf_counter()
-        done = subprocess.run([sys.executable, '-m', 'scrpe_ros.cli'] + list(argv),
-                              capture_output=True, check=False, env=env)
+        try:
+            done = subprocess.run([sys.executable, '-m', 'scrpe_ros.cli'] + list(argv),
+                                  capture_output=True, check=False, env=env,
+                                  timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None, 0
         elapsed = time.perf_counter() - start
         if done.returncode != 0:
-            return None
-        best = elapsed if best is None else min(best, elapsed)
-    return best
+            return None, 0
+        best, size = (elapsed if best is None else min(best, elapsed)), len(done.stdout)
+    return best, size
+
+
+def sweep_robot(n: int) -> str:
+    """
+    Return the robot file of the size sweep's N-joint arm.
+
+    The pattern of a 7-joint arm such as the KUKA iiwa (alternating -90/+90 deg
+    twists, link offsets d on every other joint, a = 0) continued to N joints.
+    """
+    lines = [f'name: arm{n}', 'units: {length: m, angle: deg}', 'joints:']
+    for i in range(n):
+        alpha = 0 if i == n - 1 else (-90 if i % 2 == 0 else 90)
+        d = 0.34 if i == 0 else 0.126 if i == n - 1 else 0.4 if i % 2 == 0 else 0
+        lines.append(f'  - {{type: revolute, theta: 0, d: {d}, a: 0, alpha: {alpha}}}')
+    return '\n'.join(lines) + '\n'
+
+
+def size_sweep_lines(folder: str, sizes=SWEEP_SIZES, timeout: float = 120.0):
+    """
+    Yield the size sweep: whole-process derive times and output sizes, 6..12 joints.
+
+    Second order, cold (``--no-cache``), best of 3 (of 1 for the expanded text): C,
+    Python and FORTRAN ``--subroutine`` (the compiled model's program), the nested
+    text form and the expanded one (the paper's).
+    """
+    formats = [('c', ['--format', 'c']), ('python', ['--format', 'python']),
+               ('fortran', ['--format', 'fortran', '--subroutine']),
+               ('nested', ['--form', 'nested'])]
+    header = (f'{"joints":>6} ' + ' '.join(f'{name + " s":>9} {"KB":>6}' for name, _ in formats)
+              + f' {"text s":>8} {"text MB":>8}')
+    yield header
+    yield '-' * len(header)
+    for n in sizes:
+        path = os.path.join(folder, f'arm{n}.yaml')
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write(sweep_robot(n))
+        base = ['derive', path, '--order', '2', '--no-cache']
+        cells = []
+        for _, extra in formats:
+            seconds, size = whole_process_output(base + extra)
+            cells.append(f'{_seconds(seconds):>9} {size / 1e3:>6.0f}')
+        seconds, size = whole_process_output(base, 1, timeout=timeout)
+        text = f'{_seconds(seconds):>8} {size / 1e6:>8.2f}' if seconds else \
+            f'{">" + str(int(timeout)):>8} {"-":>8}'
+        yield f'{n:>6} ' + ' '.join(cells) + ' ' + text
 
 
 def whole_process_lines(cache_dir: str):
@@ -209,4 +270,10 @@ def run(args) -> int:
         print('# whole process, best of 3:')
         for line in whole_process_lines(cache_dir):
             print(line, flush=True)
+        if not args.no_sweep:
+            print('# size sweep: scrpe derive armN.yaml --order 2 --no-cache, whole process '
+                  '(s, best of 3; expanded text: 1 run), output size; armN: '
+                  'scrpe_ros.commands.bench.sweep_robot')
+            for line in size_sweep_lines(cache_dir, timeout=args.sweep_timeout):
+                print(line, flush=True)
     return 0

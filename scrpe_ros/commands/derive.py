@@ -139,7 +139,10 @@ def run(args) -> int:
         subs = model.numeric_subs(robot.length_scale) if args.numeric else {}
         subs.update(parse_subs(args.subs, robot))
         selection.subs = subs
-    if args.format == 'text' and args.form == 'nested' or fast_text:
+    if self_contained(args.format, selection):
+        from ..symbolic.codegen import program_code
+        text = program_code(args.format, model, show, selection.si_subs)
+    elif args.format == 'text' and args.form == 'nested' or fast_text:
         from ..symbolic.expanded import expanded_text, nested_text
         text = (nested_text if args.form == 'nested' else expanded_text)(model, selection)
     else:

@@ -404,3 +404,9 @@ def program_json(model, show, subs=None) -> dict:
                        'temps': [[name, tree] for name, tree in r.temps],
                        'outputs': {label: tree for _, _, label, tree in r.outputs}}
     return out
+
+
+def program_code(fmt: str, model, show, subs=None) -> str:
+    """Print ``model``'s program as ``fmt`` (c, python or fortran: its subroutines)."""
+    return {'c': c_code, 'python': python_code, 'fortran': fortran_subroutines}[fmt](
+        model, show, subs)

@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import symengine as se
 
-from .links import delta_transforms, raw_links, robot_symbols
+from .links import delta_transforms, frame_deltas, raw_links, robot_symbols
 from .options import Selection
 from .trig import combined_terms
 
@@ -243,17 +243,14 @@ class TermModel:
         self.frames = bool(getattr(robot, 'has_frames', False))
         if self.frames:
             # The base and the tool are two more members of the chain (SymPy builds them).
-            from .model import frame_differentials, frame_error_symbols, robot_frames
+            from .model import frame_error_symbols, robot_frames
             base, tool, frame_lengths = robot_frames(robot)
             errors = frame_error_symbols()
             self.error_names += [s.name for s in errors]
             self.length_values.update({s.name: v for s, v in frame_lengths.items()})
             members = ([se.DenseMatrix(base.tolist())] + members
                        + [se.DenseMatrix(tool.tolist())])
-            deltas = ([tuple(se.DenseMatrix(M.tolist()) for M in
-                             frame_differentials(errors[:6]))] + deltas
-                      + [tuple(se.DenseMatrix(M.tolist()) for M in
-                               frame_differentials(errors[6:]))])
+            deltas = [frame_deltas(errors[:6])] + deltas + [frame_deltas(errors[6:])]
         self._members = [M.subs(values) if values else M for M in members]
         self._deltas = [tuple(M.subs(values).expand() if values else M for M in pair)
                         for pair in deltas]

@@ -14,7 +14,7 @@ from typing import Dict
 
 import symengine as se
 
-from ..robot import ERROR_KEYS, RobotDescription
+from ..robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, RobotDescription
 
 ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
 
@@ -81,6 +81,52 @@ def delta_transforms(a, alpha, beta, errors):
     values = dict(zip(parameters, (se.sympify(x) for x in (a, alpha, beta))))
     values.update(zip(errs, (se.sympify(e) for e in errors)))
     return first.subs(values).expand(), second.subs(values).expand()
+
+
+def frame_error_symbols(lib=se) -> tuple:
+    """Dbase_x ... Dbase_rz, Dtool_x ... Dtool_rz: the 12 frame errors, in vector order."""
+    return tuple(lib.Symbol(f'D{frame}_{key}') for frame in FRAMES for key in FRAME_ERROR_KEYS)
+
+
+def frame_transform(x, y, z, roll, pitch, yaw, lib=se):
+    """Trans(x, y, z) Rz(yaw) Ry(pitch) Rx(roll), the robot file's base/tool form."""
+    def rotation(axis, angle):
+        c, s_ = lib.cos(angle), lib.sin(angle)
+        return {'x': lib.Matrix([[1, 0, 0], [0, c, -s_], [0, s_, c]]),
+                'y': lib.Matrix([[c, 0, s_], [0, 1, 0], [-s_, 0, c]]),
+                'z': lib.Matrix([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])}[axis]
+
+    R = rotation('z', yaw) * rotation('y', pitch) * rotation('x', roll)
+    return lib.Matrix([[R[r, 0], R[r, 1], R[r, 2], (x, y, z)[r]] for r in range(3)]
+                      + [[0, 0, 0, 1]])
+
+
+@functools.lru_cache(maxsize=None)
+def _generic_frame_deltas():
+    """D(e) - I to first and second order at e = 0, for symbols E0_ .. E5_ (SymEngine)."""
+    errors = se.symbols('E0_ E1_ E2_ E3_ E4_ E5_')
+    D = frame_transform(*errors)
+    zero = dict.fromkeys(errors, 0)
+    first = se.zeros(4, 4)
+    second = se.zeros(4, 4)
+    for ek in errors:
+        dk = D.diff(ek)
+        first += dk.subs(zero) * ek
+        for eh in errors:
+            second += dk.diff(eh).subs(zero) * (ek * eh / 2)
+    return errors, first.expand(), second.expand()
+
+
+def frame_deltas(errors):
+    """
+    First- and second-order parts of D(e) - I for one frame's six errors (SymEngine).
+
+    D(x, y, z, rx, ry, rz) = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx), expanded at e = 0:
+    the frame's counterpart of deltaA(1), deltaA(2) (Eqs. 10-12).
+    """
+    generic, first, second = _generic_frame_deltas()
+    values = dict(zip(generic, (se.sympify(e) for e in errors)))
+    return first.subs(values), second.subs(values)
 
 
 def robot_symbols(robot: RobotDescription, lib=se):

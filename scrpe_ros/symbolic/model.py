@@ -57,7 +57,7 @@ from . import links
 from .links import delta_transforms, symengine_chain
 from .options import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from .trig import concise_entries
-from ..robot import FRAME_ERROR_KEYS, FRAMES, RobotDescription
+from ..robot import RobotDescription
 
 #: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).
 ENTRY_NAMES = tuple(f'{col}_{row}' for col in ('dn', 'do', 'da', 'dp') for row in 'xyz')
@@ -91,40 +91,23 @@ def differential_transforms(a, alpha, beta, errors: Sequence[sp.Symbol]
 
 def frame_transform(x, y, z, roll, pitch, yaw) -> sp.Matrix:
     """Trans(x, y, z) Rz(yaw) Ry(pitch) Rx(roll), the robot file's base/tool form."""
-    def rotation(axis, angle):
-        c, s_ = sp.cos(angle), sp.sin(angle)
-        return {'x': sp.Matrix([[1, 0, 0], [0, c, -s_], [0, s_, c]]),
-                'y': sp.Matrix([[c, 0, s_], [0, 1, 0], [-s_, 0, c]]),
-                'z': sp.Matrix([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])}[axis]
-
-    out = sp.eye(4)
-    out[:3, :3] = rotation('z', yaw) * rotation('y', pitch) * rotation('x', roll)
-    out[:3, 3] = sp.Matrix([x, y, z])
-    return out
+    return links.frame_transform(x, y, z, roll, pitch, yaw, lib=sp)
 
 
 def frame_error_symbols() -> Tuple[sp.Symbol, ...]:
     """Dbase_x ... Dbase_rz, Dtool_x ... Dtool_rz: the 12 frame errors, in vector order."""
-    return tuple(sp.Symbol(f'D{frame}_{key}') for frame in FRAMES for key in FRAME_ERROR_KEYS)
+    return links.frame_error_symbols(sp)
 
 
 def frame_differentials(errors: Sequence[sp.Symbol]) -> Tuple[sp.Matrix, sp.Matrix]:
     """
-    First- and second-order parts of D(e) - I for one frame's six errors.
+    First- and second-order parts of D(e) - I for one frame's six errors, SymPy.
 
-    D(x, y, z, rx, ry, rz) = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx), expanded at e = 0:
-    the frame's counterpart of deltaA(1), deltaA(2) (Eqs. 10-12).
+    :func:`scrpe_ros.symbolic.links.frame_deltas` in the caller's symbols.
     """
-    D = frame_transform(*errors)
-    zero = dict.fromkeys(errors, 0)
-    first = sp.zeros(4)
-    second = sp.zeros(4)
-    for k, ek in enumerate(errors):
-        dk = D.diff(ek)
-        first += dk.subs(zero) * ek
-        for eh in errors:
-            second += dk.diff(eh).subs(zero) * (ek * eh / 2)
-    return first.expand(), second.expand()
+    named = {sp.Symbol(e.name): e for e in errors}
+    return tuple(sp.Matrix(4, 4, [sp.sympify(x).xreplace(named) for x in M])
+                 for M in links.frame_deltas(errors))
 
 
 def robot_frames(robot: RobotDescription):

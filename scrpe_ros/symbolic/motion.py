@@ -7,10 +7,8 @@ that it equals :func:`scrpe_ros.symbolic.model.derive_error_model`.
 """
 
 import symengine as se
-import sympy as sp
 
-from .links import delta_transforms
-from .model import frame_differentials, frame_error_symbols, frame_transform, \
+from .links import delta_transforms, frame_deltas, frame_error_symbols, frame_transform, \
     link_transform, robot_symbols
 from ..robot import RobotDescription
 
@@ -51,10 +49,9 @@ def _frame(frame):
     """Return a robot Frame's (or None's) rotation (SymEngine 3x3) and translation (SI)."""
     if frame is None:
         return se.eye(3), [se.Integer(0)] * 3
-    T = frame_transform(*(sp.Float(x, 17) for x in frame.xyz),
-                        *(sp.Float(x, 17) for x in frame.rpy))
-    return (se.DenseMatrix(T[:3, :3].tolist()),
-            [se.sympify(T[r, 3]) for r in range(3)])
+    T = frame_transform(*(se.RealDouble(x) for x in frame.xyz),
+                        *(se.RealDouble(x) for x in frame.rpy))
+    return T[:3, :3], [T[r, 3] for r in range(3)]
 
 
 def _accumulate(order, S, K, X1, X2):
@@ -76,7 +73,7 @@ def derive_motion_outputs(robot: RobotDescription, order: int):
     over the joint variables (``theta{i}``/``d{i}``) and the 5N + 12 errors (links,
     then base and tool: ``Dbase_x`` ... ``Dtool_rz``), derived from the per-link
     deltaA_i (Eqs. 10-12) and the frames' D(e) - I
-    (:func:`scrpe_ros.symbolic.model.frame_differentials`) in differential-motion
+    (:func:`scrpe_ros.symbolic.links.frame_deltas`) in differential-motion
     (adjoint) form: with X_i = (iT)^-1 deltaA_i iT the terms of Eqs. 15 and 16
     carried into the tool frame member by member (base, links, tool),
 
@@ -102,16 +99,15 @@ def derive_motion_parts(robot: RobotDescription, order: int):
     """
     joint_symbols, error_symbols, nominal, lengths = robot_symbols(robot)
     frame_errors = frame_error_symbols()
-    values = {s: sp.Float(v, 17) for s, v in lengths.items()}
+    values = {s: se.RealDouble(v) for s, v in lengths.items()}
     zero = se.Integer(0)
     R, p = _frame(robot.base)
     S, K = _accumulate(order, [zero] * 6, [zero] * 6,
-                       *_twists(frame_differentials(frame_errors[:6])))
+                       *_twists(frame_deltas(frame_errors[:6])))
     for m, errs in zip(nominal, error_symbols):
-        theta, d, a, alpha, beta = (se.sympify(sp.sympify(x).xreplace(values))
-                                    for x in m)
+        theta, d, a, alpha, beta = (se.sympify(x).xreplace(values) for x in m)
         ct, st = se.cos(theta), se.sin(theta)
-        C = se.DenseMatrix(sp.Matrix(link_transform(0, 0, 0, m[3], m[4])[:3, :3]).tolist())
+        C = link_transform(0, 0, 0, alpha, beta)[:3, :3]
         Rz = se.DenseMatrix([[ct, -st, 0], [st, ct, 0], [0, 0, 1]])
         p = [p[r] + sum((R[r, c] * x for c, x in enumerate(Rz * se.DenseMatrix(
             [a, 0, d]))), zero) for r in range(3)]
@@ -141,7 +137,7 @@ def derive_motion_parts(robot: RobotDescription, order: int):
     S = to_tool(S)
     if order == 2:
         K = to_tool(K)
-    S, K = _accumulate(order, S, K, *_twists(frame_differentials(frame_errors[6:])))
+    S, K = _accumulate(order, S, K, *_twists(frame_deltas(frame_errors[6:])))
     w, v = S[:3], S[3:]
     first = _pose_change(R, w, v)
     if order == 2:

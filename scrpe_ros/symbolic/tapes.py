@@ -3,13 +3,13 @@
 from typing import Sequence
 
 import symengine as se
-import sympy as sp
 
 from ..tape import rename_tree, TapeError
 
 
 def tree_from_sympy(expr) -> list:
     """Turn a SymPy expression into a tree (numbers become floats)."""
+    import sympy as sp
     if expr.is_Symbol:
         return ['s', expr.name]
     if expr.is_number:
