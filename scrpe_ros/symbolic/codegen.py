@@ -21,12 +21,10 @@ from dataclasses import dataclass
 import re
 from typing import Dict, List, Tuple
 
+from .options import CODE_SHOW
 from ..robot import error_parameter_names
 from ..tape import Dialect, print_tree, prune_tape, rename_tree, tree_names, zero_inputs
 
-#: What the code backends can print, and what they print by default.
-CODE_SHOW = ('T0N', 'dT1', 'dT2', 'dT')
-DEFAULT_CODE_SHOW = ('dT',)
 #: The paper's names of the columns of 0T_N: normal, orientation, approach, position.
 POSE_COLUMNS = ('n', 'o', 'a', 'p')
 #: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).
@@ -406,3 +404,9 @@ def program_json(model, show, subs=None) -> dict:
                        'temps': [[name, tree] for name, tree in r.temps],
                        'outputs': {label: tree for _, _, label, tree in r.outputs}}
     return out
+
+
+def program_code(fmt: str, model, show, subs=None) -> str:
+    """Print ``model``'s program as ``fmt`` (c, python or fortran: its subroutines)."""
+    return {'c': c_code, 'python': python_code, 'fortran': fortran_subroutines}[fmt](
+        model, show, subs)
