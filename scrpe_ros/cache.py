@@ -29,12 +29,12 @@ import hashlib
 import json
 import os
 import sys
-import tempfile
 from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
 from .compiled import CompiledModel, model_names
+from .files import atomic_open
 from .kinematics import exact_pose
 from .robot import RobotDescription
 from .tape import TapeError, validate_tape
@@ -133,22 +133,13 @@ def read_entry(path: str, key: str) -> Optional[dict]:
 
 
 def write_entry(path: str, key: str, meta: dict, payload: dict) -> None:
-    """Write an entry atomically (temporary file in the same directory + rename)."""
-    directory = os.path.dirname(path)
-    os.makedirs(directory, exist_ok=True)
+    """Write an entry atomically (:func:`scrpe_ros.files.atomic_open`)."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     data = _canonical({'format': FORMAT_VERSION, 'key': key, 'meta': meta,
                        'checksum': hashlib.sha256(_canonical(payload)).hexdigest(),
                        'payload': payload})
-    fd, tmp = tempfile.mkstemp(prefix='.tmp-', suffix='.json', dir=directory)
-    try:
-        with os.fdopen(fd, 'wb') as stream:
-            stream.write(data)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, 'wb') as stream:
+        stream.write(data)
 
 
 def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[str],

@@ -29,9 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .compiled import CompiledModel, orthonormalize, rotation_log
+from .compiled import CompiledModel
 from .identification import reach
 from .jacobians import CompiledJacobian, pose_jacobian
+from .rotations import orthonormalize, rotation_log
 
 #: Weighted smallest singular value of J below which a configuration is near-singular.
 SINGULAR_THRESHOLD = 1e-2

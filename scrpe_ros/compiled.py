@@ -25,6 +25,7 @@ import numpy as np
 
 from .kinematics import exact_pose
 from .robot import ERROR_KEYS, RobotDescription
+from .rotations import orthonormalize, rotation_log
 from .tape import compile_functions, function_source, reuse_names, split_stages
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
@@ -52,27 +53,6 @@ class EvaluationResult:
     @property
     def dp(self) -> np.ndarray:
         return self.dT[..., :3, 3]
-
-
-def orthonormalize(M: np.ndarray, steps: int = 3) -> np.ndarray:
-    """Return the nearest rotations to near-orthogonal 3x3s (Newton-Schulz steps)."""
-    X = M
-    eye3 = np.eye(3)
-    for _ in range(steps):
-        X = X @ (1.5 * eye3 - 0.5 * np.swapaxes(X, -1, -2) @ X)
-    return X
-
-
-def rotation_log(R: np.ndarray) -> np.ndarray:
-    """Rotation vectors of rotation matrices (..., 3, 3) -> (..., 3), accurate near 0."""
-    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                        R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    s = np.linalg.norm(v, axis=-1)
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    angle = np.arctan2(s, c)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        factor = np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
-    return v * factor[..., None]
 
 
 def homogeneous(top: np.ndarray, last: float) -> np.ndarray:

@@ -15,70 +15,12 @@ import numpy as np
 
 from .compiled import CompiledModel, EvaluationResult
 from .robot import RobotDescription
+from .rotations import rotation_to_quaternion
 from .topics import MAGNITUDE_LABELS  # noqa: F401 (re-exported for the edges)
 
 
 class BadJointState(ValueError):
     """A joint state that cannot be used; the message names the problem."""
-
-
-def _shepperd(m00, m01, m02, m10, m11, m12, m20, m21, m22):
-    """Quaternion (x, y, z, w), w >= 0, of one rotation matrix given as nine floats."""
-    trace = m00 + m11 + m22
-    candidates = (trace, m00, m11, m22)
-    pick = candidates.index(max(candidates))
-    if pick == 0:
-        r = 2.0 * math.sqrt(max(1.0 + trace, 0.0))
-        q = ((m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r, 0.25 * r)
-    elif pick == 1:
-        r = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
-        q = (0.25 * r, (m01 + m10) / r, (m02 + m20) / r, (m21 - m12) / r)
-    elif pick == 2:
-        r = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
-        q = ((m01 + m10) / r, 0.25 * r, (m12 + m21) / r, (m02 - m20) / r)
-    else:
-        r = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
-        q = ((m02 + m20) / r, (m12 + m21) / r, 0.25 * r, (m10 - m01) / r)
-    scale = math.copysign(1.0 / math.sqrt(sum(c * c for c in q)), q[3])
-    return tuple(c * scale for c in q)
-
-
-def _shepperd_batch(R: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`_shepperd` for (M, 3, 3) -> (M, 4)."""
-    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
-    trace = m00 + m11 + m22
-    pick = np.argmax(np.stack([trace, m00, m11, m22], axis=-1), axis=-1)
-    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
-    s01, s02, s12 = R[:, 0, 1] + R[:, 1, 0], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 2] + R[:, 2, 1]
-    q = np.empty((R.shape[0], 4))
-    with np.errstate(invalid='ignore', divide='ignore'):
-        r = [2.0 * np.sqrt(np.maximum(x, 0.0)) for x in (
-            1.0 + trace, 1.0 + m00 - m11 - m22, 1.0 - m00 + m11 - m22, 1.0 - m00 - m11 + m22)]
-        options = [(d21 / r[0], d02 / r[0], d10 / r[0], 0.25 * r[0]),
-                   (0.25 * r[1], s01 / r[1], s02 / r[1], d21 / r[1]),
-                   (s01 / r[2], 0.25 * r[2], s12 / r[2], d02 / r[2]),
-                   (s02 / r[3], s12 / r[3], 0.25 * r[3], d10 / r[3])]
-    for k, option in enumerate(options):
-        mask = pick == k
-        q[mask] = np.stack(option, axis=-1)[mask]
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[:, 3:4] < 0, -q, q)
-
-
-def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """
-    Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) as (x, y, z, w), w >= 0.
-
-    Shepperd's method: the largest of the four squared components is taken from the
-    diagonal, the others from off-diagonal sums, so no component loses precision. A
-    single matrix (the node's case) runs in plain floats, where NumPy's per-call cost
-    would be thirty times the arithmetic; batches run vectorised. Both agree to
-    rounding (tested).
-    """
-    R = np.asarray(R, dtype=float)
-    if R.ndim == 2:
-        return np.array(_shepperd(*R.ravel().tolist()))
-    return _shepperd_batch(R.reshape(-1, 3, 3)).reshape(R.shape[:-2] + (4,))
 
 
 @dataclass

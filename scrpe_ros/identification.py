@@ -27,12 +27,13 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from .compiled import CompiledModel, orthonormalize, rotation_log
-from .correction import rotation_to_quaternion
+from .compiled import CompiledModel
 from .files import atomic_open
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
 from .robot import ERROR_KEYS, RobotDescription
+from .rotations import orthonormalize, quaternion_to_rotation, rotation_log, \
+    rotation_to_quaternion
 
 #: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0).
 MODELS = ('hayati5', 'dh4')
@@ -60,16 +61,6 @@ class Measurements:
     @property
     def rows_per_measurement(self) -> int:
         return 3 if self.rotation is None else 6
-
-
-def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
-    """Convert unit quaternions (..., 4) as (x, y, z, w) to rotation matrices (..., 3, 3)."""
-    x, y, z, w = np.moveaxis(np.asarray(quaternion, dtype=float), -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
 
 
 def _header(path: str, header: List[str], robot: RobotDescription) -> List[int]:

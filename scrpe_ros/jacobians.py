@@ -26,8 +26,9 @@ from typing import List, Sequence
 
 import numpy as np
 
-from .compiled import joint_prologue, orthonormalize
+from .compiled import joint_prologue
 from .robot import ERROR_KEYS, RobotDescription
+from .rotations import orthonormalize
 from .tape import compile_functions, python_source
 
 #: Which variables a Jacobian is taken with respect to.

@@ -308,3 +308,17 @@ def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:
 def zero_errors(robot: RobotDescription) -> np.ndarray:
     """All-zero error parameters, shape (N, 5)."""
     return np.zeros((robot.dof, 5))
+
+
+def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
+    """
+    Return the error parameters to start from (SI, (N, 5)): the one rule for it.
+
+    The errors file at ``path`` if one is given, else the robot file's ``errors:``
+    key, else zero (the node's ``errors_file`` and the commands' ``--errors``).
+    """
+    if path:
+        return load_errors(path, robot)
+    if robot.errors is not None:
+        return robot.errors
+    return zero_errors(robot)

@@ -20,6 +20,23 @@ def errors_path(name: str) -> str:
     return os.path.join(ERRORS, name + '.yaml')
 
 
+def build_model_from_expressions(model):
+    """
+    Compile a symbolic ErrorModel's 0T_N and dT directly (lengths -> SI numbers).
+
+    A second route to a CompiledModel, for the tests to compare with the pipeline's
+    :func:`scrpe_ros.symbolic.build.build_compiled_model`.
+    """
+    from scrpe_ros.compiled import CompiledModel
+    from scrpe_ros.symbolic.tapes import build_tape
+    outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
+    outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
+    joint_names = [s.name for s in model.joint_symbols]
+    error_names = [s.name for s in model.flat_errors]
+    tape = build_tape(outputs, joint_names + error_names, model.numeric_subs())
+    return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
+
+
 @pytest.fixture
 def write_yaml(tmp_path):
     """Write text to a YAML file in a temporary directory and return its path."""

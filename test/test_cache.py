@@ -300,6 +300,7 @@ def test_concurrent_writers_leave_a_good_entry(planar, tmp_path):
     assert warnings == [] and len(results) == 6
     assert len(entries(tmp_path)) == 1
     assert [p for p in os.listdir(tmp_path) if p.startswith('.tmp-')] == []
+    assert os.listdir(tmp_path) == entries(tmp_path)
     # A crash mid-write leaves only a temporary file, which loads ignore.
     (tmp_path / '.tmp-crashed.json').write_text('{"format": 1, "ke')
     again = Warnings()

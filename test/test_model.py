@@ -1,12 +1,11 @@
 """The symbolic engine against the paper's example and the exact perturbed kinematics."""
 
-from conftest import errors_path, robot_path
+from conftest import build_model_from_expressions, errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.compiled import evaluate_exact
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_errors, load_robot, parse_robot
-from scrpe_ros.symbolic.build import build_model_from_expressions
 from scrpe_ros.symbolic.model import derive_error_model, differential_transforms, exact_angle
 import sympy as sp
 

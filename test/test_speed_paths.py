@@ -9,13 +9,13 @@ each other and against
 unsimplified model; the tape printer's renaming and the error-stage reuse.
 """
 
-from conftest import robot_path
+from conftest import build_model_from_expressions, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.compiled import _VECTOR, finish, finish_components
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_robot, parse_robot
-from scrpe_ros.symbolic.build import build_compiled_model, build_model_from_expressions
+from scrpe_ros.symbolic.build import build_compiled_model
 from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.trig import concise_entries
 from scrpe_ros.tape import compile_functions, python_source

@@ -4,7 +4,7 @@ import argparse
 
 from ..files import atomic_open
 from ..resources import resolve
-from ..robot import load_errors, load_robot, RobotDescription, zero_errors
+from ..robot import load_robot, RobotDescription, starting_errors
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -32,11 +32,8 @@ def robot_from_args(args) -> RobotDescription:
 
 def errors_from_args(args, robot: RobotDescription):
     """SI errors (N, 5) from --errors, the robot file, or zeros."""
-    if getattr(args, 'errors', None):
-        return load_errors(resolve(args.errors, 'errors'), robot)
-    if robot.errors is not None:
-        return robot.errors
-    return zero_errors(robot)
+    path = getattr(args, 'errors', None)
+    return starting_errors(robot, resolve(path, 'errors') if path else '')
 
 
 def write_output(text: str, path) -> None:

@@ -53,7 +53,7 @@ from ..compensation import compensate
 from ..correction import BadJointState, PoseCorrector
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
-from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_errors, load_robot,
+from ..robot import (ANGLE_KEYS, errors_to_yaml_dict, load_robot, starting_errors,
                      write_yaml_atomic)
 
 NODE_NAME = 'scrpe_node'
@@ -104,13 +104,7 @@ class ScrpeNode(Node):
         self._robot = load_robot(resolve(value('robot'), 'robots'))
         self._errors_file = (resolve(value('errors_file'), 'errors')
                              if value('errors_file') else '')
-        if self._errors_file:
-            errors = load_errors(self._errors_file, self._robot)
-        elif self._robot.errors is not None:
-            errors = self._robot.errors
-        else:
-            errors = None
-        self._declare_errors(errors)
+        self._declare_errors(starting_errors(self._robot, self._errors_file))
         self._max_error_length = value('max_error_length')
         self._max_error_angle = value('max_error_angle')
         initial = {name: value(name) for name in ERROR_PARAMETERS}
@@ -198,10 +192,9 @@ class ScrpeNode(Node):
             'Seconds between two status lines.', **_float_range(0.01, 3600.0)))
 
     def _declare_errors(self, errors) -> None:
-        """errors.* from the file (or zero); parameter overrides take precedence."""
+        """errors.* from the starting errors; parameter overrides take precedence."""
         dof = self._robot.dof
-        defaults = (parameters_from_errors(errors) if errors is not None
-                    else {name: [0.0] * dof for name in ERROR_PARAMETERS})
+        defaults = parameters_from_errors(errors)
         for name in ERROR_PARAMETERS:
             key = error_parameter_key(name)
             unit = 'rad' if key in ANGLE_KEYS else 'm'

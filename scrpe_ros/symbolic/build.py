@@ -15,21 +15,6 @@ from ..jacobians import CompiledJacobian, VARIABLES
 from ..robot import RobotDescription
 
 
-def build_model_from_expressions(model) -> CompiledModel:
-    """
-    Compile an :class:`~scrpe_ros.model.ErrorModel` (lengths -> SI numbers).
-
-    For a model derived by hand or printed at some level; the pipeline uses
-    :func:`build_compiled_model`, and the tests check that the two agree.
-    """
-    outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
-    outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
-    joint_names = [s.name for s in model.joint_symbols]
-    error_names = [s.name for s in model.flat_errors]
-    tape = build_tape(outputs, joint_names + error_names, model.numeric_subs())
-    return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
-
-
 def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledModel:
     """
     Compile the derived model of ``robot``: the one the node, bags and CLI evaluate.
