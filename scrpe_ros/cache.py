@@ -3,7 +3,8 @@ The model cache: derived models kept as JSON data, never as code.
 
 An entry is one JSON file named by a SHA-256 key over everything that changes the
 model: the robot's structure as the model uses it (``RobotDescription.structure()``),
-the kind of entry (compiled tape or symbolic matrices), the order, the
+the kind of entry (compiled tape, symbolic matrices, or the tape of a Jacobian with
+respect to the errors or the joints), the order, the
 simplification, the cache format version and the package version. Loading an entry
 executes nothing from it: no pickle, no eval, no import. The file holds
 
@@ -15,8 +16,10 @@ the payload, every node of every expression tree against a whitelist (tapes with
 which knows symbols of this robot, numbers, +, *, ^, sin, cos and pi, and nothing
 else) and finally the numbers: the loaded model against the exact perturbed
 kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a random configuration with
-small errors, its first- and second-order parts separately, so that a tampered
-coefficient is caught even when the checksum was recomputed. Any failure is one
+small errors, its first- and second-order parts separately, and a Jacobian against
+central differences of the compiled model of the same order
+(:func:`check_jacobian`), so that a tampered coefficient is caught even when the
+checksum was recomputed. Any failure is one
 warning line and a fresh derivation, which then replaces the entry; the result is
 always the right model.
 
@@ -35,6 +38,7 @@ import numpy as np
 
 from .compiled import CompiledModel, model_names
 from .files import atomic_open
+from .jacobians import CompiledJacobian
 from .kinematics import exact_pose
 from .robot import RobotDescription
 from .tape import TapeError, validate_tape
@@ -48,6 +52,11 @@ SELF_CHECK_SCALE = 1e-4
 #: 2e-8 and 2e-9 on every shipped robot, a coefficient changed by 1e-4 does not.
 _TOLERANCE_FIRST = 1e-6
 _TOLERANCE_SECOND = 1e-7
+#: Error scale and tolerance (relative to the robot's size) of the Jacobians' check: a
+#: good Jacobian stays below 1e-11 on the shipped robots, a coefficient changed by 1e-4
+#: does not.
+JACOBIAN_CHECK_SCALE = 1e-2
+_TOLERANCE_JACOBIAN = 1e-8
 _MAX_DEPTH = 400
 _MAX_INT = 10 ** 30
 
@@ -235,6 +244,45 @@ def compiled_parts(model: CompiledModel):
     return parts
 
 
+def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None,
+                   samples: int = 2) -> None:
+    """
+    Check a Jacobian against central differences of the compiled model it belongs to.
+
+    The compiled model (itself checked against the exact kinematics when loaded) is
+    P(q, errors) = 0T_N + dT. Its dependence on the errors is a polynomial of degree
+    ``order``, so central differences in the errors are exact but for rounding; in the
+    joints they are O(h^2). At random configurations and error vectors (errors of
+    size :data:`JACOBIAN_CHECK_SCALE`, so that the second-order terms count), every
+    column must match.
+    """
+    rng = rng or self_check_rng()
+    robot = compiled.robot
+    for _ in range(samples):
+        q, direction, size = _sample(robot, rng)
+        errors = JACOBIAN_CHECK_SCALE * direction
+        ours = jacobian.derivatives(q, errors)
+        if jacobian.wrt == 'errors':
+            h = 1e-3
+            flat = errors.ravel()
+            columns = []
+            for k in range(flat.size):
+                step = np.zeros(flat.size)
+                step[k] = h
+                plus = compiled.pose_and_delta(q, (flat + step).reshape(errors.shape))
+                minus = compiled.pose_and_delta(q, (flat - step).reshape(errors.shape))
+                columns.append((plus[1] - minus[1]) / (2 * h))
+        else:
+            h = 1e-5
+            shifted = q + h * np.vstack([np.eye(robot.dof), -np.eye(robot.dof)])
+            T, dT = compiled.pose_and_delta(shifted, errors)
+            P = T + dT
+            columns = list((P[:robot.dof] - P[robot.dof:]) / (2 * h))
+        reference = np.stack([c[:3, :] for c in columns], axis=-1)
+        _compare(f'd(0T_N + dT)/d({jacobian.wrt})', ours, reference,
+                 _TOLERANCE_JACOBIAN * size)
+
+
 # --- compiled entries ---------------------------------------------------------------
 
 def compiled_payload(model: CompiledModel) -> dict:
@@ -261,7 +309,37 @@ def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,
     return model
 
 
+# --- Jacobian entries ---------------------------------------------------------------
+
+def jacobian_payload(jacobian: CompiledJacobian) -> dict:
+    return {'tape': jacobian.tape, 'order': jacobian.order, 'wrt': jacobian.wrt,
+            'joint_names': list(jacobian.joint_names),
+            'error_names': list(jacobian.error_names)}
+
+
+def jacobian_from_payload(compiled: CompiledModel, wrt: str, payload: dict,
+                          rng=None) -> CompiledJacobian:
+    """Validate, compile and check (against ``compiled``) a Jacobian entry's payload."""
+    if not isinstance(payload, dict) or set(payload) != {'tape', 'order', 'wrt',
+                                                         'joint_names', 'error_names'}:
+        raise CacheError('bad Jacobian entry')
+    joint_names, error_names = list(compiled.joint_names), list(compiled.error_names)
+    if (payload['order'] != compiled.order or payload['wrt'] != wrt
+            or payload['joint_names'] != joint_names
+            or payload['error_names'] != error_names):
+        raise CacheError('entry does not describe this Jacobian')
+    tape = validate_tape(payload['tape'])
+    columns = len(error_names) if wrt == 'errors' else len(joint_names)
+    if tape['inputs'] != joint_names + error_names or len(tape['outputs']) != 12 * columns:
+        raise CacheError('tape inputs or outputs do not fit this robot')
+    jacobian = CompiledJacobian(compiled.robot, compiled.order, wrt, tape, joint_names,
+                                error_names)
+    check_jacobian(jacobian, compiled, rng)
+    return jacobian
+
+
 __all__: List[str] = ['CacheError', 'cached', 'default_cache_dir', 'entry_key',
                       'entry_path', 'read_entry', 'write_entry', 'compiled_payload',
-                      'compiled_from_payload', 'check_against_exact',
+                      'compiled_from_payload', 'check_against_exact', 'check_jacobian',
+                      'jacobian_payload', 'jacobian_from_payload',
                       'FORMAT_VERSION', 'warn_stderr']

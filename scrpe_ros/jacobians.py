@@ -60,6 +60,8 @@ class CompiledJacobian:
         self.order = order
         self.wrt = wrt
         self.tape = tape
+        self.joint_names = tuple(joint_names)
+        self.error_names = tuple(error_names)
         self.columns = len(error_names) if wrt == 'errors' else len(joint_names)
         self._vector = compile_functions({'jacobian': python_source(
             tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),

@@ -5,16 +5,18 @@ The one place the command line, the node, bag processing and calibration get the
 models from, so that they all evaluate the same compiled expressions.
 
 The compiled model is printed from the derived symbolic model
-(:func:`scrpe_ros.symbolic.build.build_compiled_model`); the printable one comes from
-:func:`scrpe_ros.symbolic.model.derive_error_model`. Both go through the model cache
+(:func:`scrpe_ros.symbolic.build.build_compiled_model`), and so are its Jacobians for
+calibration and compensation; the printable model comes from
+:func:`scrpe_ros.symbolic.model.derive_error_model`. All go through the model cache
 (:mod:`scrpe_ros.cache`) unless ``use_cache`` is false. A cache hit of the compiled
-model needs neither SymPy nor SymEngine, so a warm process that only evaluates
-starts quickly.
+model or of a Jacobian needs neither SymPy nor SymEngine, so a warm process that
+evaluates, corrects, compensates or identifies starts quickly.
 """
 
 from typing import Callable, Optional
 
-from .cache import cached, compiled_from_payload, compiled_payload
+from .cache import cached, compiled_from_payload, compiled_payload, jacobian_from_payload, \
+    jacobian_payload
 from .compiled import CompiledModel
 from .jacobians import CompiledJacobian
 from .robot import RobotDescription
@@ -66,13 +68,38 @@ def load_compiled_model(robot: RobotDescription, order: int = 2,
                   cache_dir, warn)
 
 
-def load_error_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
-    """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``."""
-    from .symbolic.build import build_error_jacobian
-    return build_error_jacobian(robot, order)
+def _load_jacobian(robot: RobotDescription, order: int, wrt: str,
+                   cache_dir: Optional[str], use_cache: bool,
+                   warn: Optional[Callable[[str], None]]) -> CompiledJacobian:
+    """Load the Jacobian ``wrt`` errors or joints, through the cache like the model."""
+    if order not in (1, 2):
+        raise ValueError(f'order must be 1 or 2, got {order!r}')
+
+    def build():
+        from .symbolic.build import build_error_jacobian, build_joint_jacobian
+        build_jacobian = build_error_jacobian if wrt == 'errors' else build_joint_jacobian
+        return build_jacobian(robot, order)
+
+    if not use_cache:
+        return build()
+    # A cached Jacobian is checked against the compiled model of the same order, so
+    # that one is loaded (and cached) first, also when the Jacobian is built: a warm
+    # start then finds both.
+    compiled = load_compiled_model(robot, order, cache_dir=cache_dir, warn=warn)
+    return cached(robot, f'{wrt}-jacobian', order, None, build, jacobian_payload,
+                  lambda payload: jacobian_from_payload(compiled, wrt, payload),
+                  cache_dir, warn)
 
 
-def load_joint_jacobian(robot: RobotDescription, order: int = 2) -> CompiledJacobian:
-    """Compiled d(0T_N + dT)/dq of the derived model of ``robot``."""
-    from .symbolic.build import build_joint_jacobian
-    return build_joint_jacobian(robot, order)
+def load_error_jacobian(robot: RobotDescription, order: int = 2,
+                        cache_dir: Optional[str] = None, use_cache: bool = True,
+                        warn: Optional[Callable[[str], None]] = None) -> CompiledJacobian:
+    """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``, cached."""
+    return _load_jacobian(robot, order, 'errors', cache_dir, use_cache, warn)
+
+
+def load_joint_jacobian(robot: RobotDescription, order: int = 2,
+                        cache_dir: Optional[str] = None, use_cache: bool = True,
+                        warn: Optional[Callable[[str], None]] = None) -> CompiledJacobian:
+    """Compiled d(0T_N + dT)/dq of the derived model of ``robot``, cached."""
+    return _load_jacobian(robot, order, 'joints', cache_dir, use_cache, warn)

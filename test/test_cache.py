@@ -160,13 +160,17 @@ def test_key_covers_what_changes_the_model(planar, monkeypatch):
     assert cache.entry_key(planar, 'compiled', 2)[0] != key
 
 
-def _tamper_number(tree):
-    """Change the first non-trivial constant of a tape tree in place; True if done."""
-    if tree[0] == 'n' and abs(tree[1]) not in (0.0, 0.5, 1.0):
+def _tamper_number(tree, smallest=0.0):
+    """
+    Change the first non-trivial constant of a tape tree in place; True if done.
+
+    Constants below ``smallest`` in size (rounding left by the derivation) are passed.
+    """
+    if tree[0] == 'n' and abs(tree[1]) not in (0.0, 0.5, 1.0) and abs(tree[1]) > smallest:
         tree[1] *= 1.01
         return True
     return tree[0] not in ('s', 'n') and any(
-        _tamper_number(arg) for arg in tree[1:] if isinstance(arg, list))
+        _tamper_number(arg, smallest) for arg in tree[1:] if isinstance(arg, list))
 
 
 @pytest.mark.parametrize('order', [1, 2])
@@ -218,6 +222,97 @@ def test_tampered_second_order_term_is_caught(planar, tmp_path):
     model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'dT(2)' in warnings[0]
     assert_right_model(model, planar)
+
+
+JACOBIANS = {'errors': pipeline.load_error_jacobian, 'joints': pipeline.load_joint_jacobian}
+
+
+def assert_right_jacobian(jacobian, robot, order, wrt):
+    """Check the derivatives against those of a Jacobian built now."""
+    build = getattr(scrpe_ros.symbolic.build, f'build_{wrt[:-1]}_jacobian')
+    fresh = build(robot, order).derivatives(Q, ERRORS)
+    assert np.abs(jacobian.derivatives(Q, ERRORS) - fresh).max() < 1e-14
+
+
+@pytest.mark.parametrize('wrt', sorted(JACOBIANS))
+@pytest.mark.parametrize('order', [1, 2])
+def test_jacobian_hit_does_not_derive(planar, tmp_path, monkeypatch, wrt, order):
+    first = JACOBIANS[wrt](planar, order, cache_dir=str(tmp_path))
+    assert len(entries(tmp_path, f'{wrt}-jacobian')) == 1
+    assert len(entries(tmp_path)) == 1  # the compiled model it is checked against
+
+    def refuse(*args):
+        raise AssertionError('derived although cached')
+
+    monkeypatch.setattr(scrpe_ros.symbolic.build, f'build_{wrt[:-1]}_jacobian', refuse)
+    monkeypatch.setattr(scrpe_ros.symbolic.build, 'build_compiled_model', refuse)
+    warnings = Warnings()
+    loaded = JACOBIANS[wrt](planar, order, cache_dir=str(tmp_path), warn=warnings)
+    assert warnings == []
+    assert (loaded.wrt, loaded.order, loaded.columns) == (wrt, order, first.columns)
+    assert np.abs(loaded.derivatives(Q, ERRORS) - first.derivatives(Q, ERRORS)).max() == 0
+
+
+@pytest.mark.parametrize('wrt', sorted(JACOBIANS))
+@pytest.mark.parametrize('order', [1, 2])
+def test_tampered_jacobian_is_caught_by_its_check(planar, tmp_path, wrt, order):
+    JACOBIANS[wrt](planar, order, cache_dir=str(tmp_path))
+    (name,) = entries(tmp_path, f'{wrt}-jacobian')
+    touched = []
+
+    def tamper(entry):
+        tape = entry['payload']['tape']
+        for tree in [t for _, t in tape['temps']] + tape['outputs']:
+            if _tamper_number(tree, smallest=1e-6):
+                touched.append(tree)
+                return
+
+    rewrite(os.path.join(tmp_path, name), tamper)
+    assert touched
+    warnings = Warnings()
+    jacobian = JACOBIANS[wrt](planar, order, cache_dir=str(tmp_path), warn=warnings)
+    assert len(warnings) == 1 and 'self-check failed' in warnings[0], warnings
+    assert_right_jacobian(jacobian, planar, order, wrt)
+
+
+def test_tampered_error_dependence_of_the_jacobian_is_caught(planar, tmp_path):
+    """The second-order error Jacobian depends on the errors: a change there is seen."""
+    pipeline.load_error_jacobian(planar, 2, cache_dir=str(tmp_path))
+    (name,) = entries(tmp_path, 'errors-jacobian')
+    errors = {f'D{k}{i}' for i in (1, 2, 3) for k in ('theta', 'd', 'a', 'alpha', 'beta')}
+
+    def find(tree):
+        if tree[0] == '*' and any(arg[0] == 's' and arg[1] in errors for arg in tree[1:]):
+            tree.insert(1, ['n', 1.01])
+            return True
+        return tree[0] not in ('s', 'n') and any(
+            find(arg) for arg in tree[1:] if isinstance(arg, list))
+
+    def tamper(entry):
+        tape = entry['payload']['tape']
+        if not any(find(tree) for tree in [t for _, t in tape['temps']] + tape['outputs']):
+            raise AssertionError('no error-dependent product on the tape')
+
+    rewrite(os.path.join(tmp_path, name), tamper)
+    warnings = Warnings()
+    jacobian = pipeline.load_error_jacobian(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    assert len(warnings) == 1 and 'self-check failed' in warnings[0], warnings
+    assert_right_jacobian(jacobian, planar, 2, 'errors')
+
+
+def test_jacobian_entry_of_another_kind_is_rejected(planar, tmp_path):
+    """A joint Jacobian's payload under the error Jacobian's name is not used."""
+    pipeline.load_joint_jacobian(planar, 1, cache_dir=str(tmp_path))
+    pipeline.load_error_jacobian(planar, 1, cache_dir=str(tmp_path))
+    (joints,) = entries(tmp_path, 'joints-jacobian')
+    (errors,) = entries(tmp_path, 'errors-jacobian')
+    with open(os.path.join(tmp_path, joints), encoding='utf-8') as stream:
+        payload = json.load(stream)['payload']
+    rewrite(os.path.join(tmp_path, errors), lambda entry: entry.update(payload=payload))
+    warnings = Warnings()
+    jacobian = pipeline.load_error_jacobian(planar, 1, cache_dir=str(tmp_path), warn=warnings)
+    assert len(warnings) == 1 and 'does not describe this Jacobian' in warnings[0]
+    assert_right_jacobian(jacobian, planar, 1, 'errors')
 
 
 def test_tampered_symbolic_entry_is_caught(planar, tmp_path):

@@ -4,6 +4,9 @@ import os
 import subprocess
 import sys
 
+from conftest import free_domain
+import numpy as np
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 CORE = ['scrpe_ros.robot', 'scrpe_ros.kinematics', 'scrpe_ros.compiled', 'scrpe_ros.tape',
@@ -65,3 +68,54 @@ def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
     assert done.stdout.startswith('processed 50;')
     messages = bag.read_messages(tmp_path / 'out')
     assert sorted(len(v) for v in messages.values()) == [50, 50, 50, 50]
+
+
+def run_fresh(lines, env=None):
+    """Run ``lines`` in a new interpreter; return its output and the modules it loaded."""
+    code = ['import sys'] + lines + [
+        'print("modules", " ".join(sorted({m.split(".")[0] for m in sys.modules})))']
+    done = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT, env=env,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    *output, modules = done.stdout.splitlines()
+    return output, set(modules.split()[1:])
+
+
+def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tmp_path):
+    """With the models and Jacobians cached, the same numbers come without SymPy."""
+    from scrpe_ros.identification import Measurements, write_measurements
+    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.robot import load_robot
+    robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-2.0, 2.0, (12, 3))
+    errors = rng.uniform(-1e-3, 1e-3, (3, 5))
+    errors[:, 1:] = 0.0
+    errors[:, 2] = rng.uniform(-1e-3, 1e-3, 3)
+    measured = str(tmp_path / 'measured.csv')
+    write_measurements(measured, robot, Measurements(q=q, position=exact_pose(
+        robot, q, errors)[:, :3, 3]))
+    cache_dir = str(tmp_path / 'cache')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    cli = ['from scrpe_ros.cli import main']
+    compensate = cli + [f'main(["compensate", "planar3", "--errors", "planar3", "--joints", '
+                        f'"30", "-40", "50", "--json", "--cache-dir", {cache_dir!r}])']
+    identify = cli + [f'main(["identify", "planar3", {measured!r}, "--output", '
+                      f'{str(tmp_path / "identified.yaml")!r}, "--cache-dir", {cache_dir!r}])']
+    node = ['import rclpy', 'from rclpy.parameter import Parameter',
+            'from scrpe_ros.compensation import compensate',
+            'from scrpe_ros.ros.node import ScrpeNode', 'rclpy.init()',
+            'node = ScrpeNode(parameter_overrides=[Parameter("robot", value="planar3"), '
+            f'Parameter("errors_file", value="planar3"), Parameter("cache_dir", '
+            f'value={cache_dir!r})])',
+            'corrector = node._corrector',
+            'print(compensate(corrector.model, node._jacobian.result(), [0.5, -0.7, 0.9], '
+            'corrector.errors).q.tolist())',
+            'node.destroy_node()', 'rclpy.shutdown()']
+    for lines in (compensate, identify, node):
+        cold, _ = run_fresh(lines, env)
+        warm, modules = run_fresh(lines, env)
+        assert warm == cold and cold
+        assert 'scrpe_ros' in modules
+        assert 'sympy' not in modules and 'symengine' not in modules, lines[-1]

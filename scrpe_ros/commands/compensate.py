@@ -45,7 +45,8 @@ def run(args) -> int:
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
     # The first-order J steers the Newton steps; the residual is the chosen order's.
-    jacobian = load_joint_jacobian(robot, 1)
+    jacobian = load_joint_jacobian(robot, 1, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     result = compensate(compiled, jacobian, robot.joints_to_si(values), errors,
                         singular_threshold=args.singular_threshold)
     joints = robot.joints_from_si(result.q).tolist()

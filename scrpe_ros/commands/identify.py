@@ -83,7 +83,8 @@ def run(args) -> int:
         else args.orientation_weight * robot.length_scale
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
-    jacobian = load_error_jacobian(robot, args.order)
+    jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     identifier = Identifier(compiled, jacobian, data, weight)
     result = identifier.fit(args.model, args.fix, args.tolerance)
     others = [identifier.fit(m, args.fix, args.tolerance) for m in MODELS

@@ -67,7 +67,8 @@ def run(args) -> int:
         return 0
     compiled = load_compiled_model(nominal, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
-    jacobian = load_error_jacobian(nominal, args.order)
+    jacobian = load_error_jacobian(nominal, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     fit = fit_small_errors(compiled, jacobian, robot, args.samples)
     write_yaml_atomic(args.fit_errors, errors_to_yaml_dict(nominal, fit.result.errors),
                       header=f'Small errors of {nominal.name} fitted to {robot.name} '

@@ -140,7 +140,8 @@ def run_workspace(args, robot, compiled, errors) -> str:
     elif not np.any(errors):
         raise ValueError('all error parameters are zero: give --errors or --per-unit')
     Q = random_configurations(robot, args.samples, args.seed)
-    jacobian = load_error_jacobian(robot, args.order)
+    jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     ranked = workspace_contributions(compiled, jacobian, errors, Q)
     scales = dict(zip((c.parameter for c in ranked), [
         robot.angle_scale if _unit(robot, c.parameter) == robot.angle_unit

@@ -144,11 +144,12 @@ class ScrpeNode(Node):
             JointState, 'joint_states', self._on_joint_state,
             joint_state_qos(value('qos_depth')),
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        # The compensation Jacobian is derived beside the executor, so that neither
-        # start-up nor the joint_states stream waits for it; the first joint command
-        # does if it comes early.
+        # The compensation Jacobian is loaded (derived, when it is not cached yet) beside
+        # the executor, so that neither start-up nor the joint_states stream waits for
+        # it; the first joint command does if it comes early.
         self._jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
-            load_joint_jacobian, self._robot, 1)
+            load_joint_jacobian, self._robot, 1, cache_dir=cache_dir,
+            warn=self.get_logger().warning)
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
         self._joint_commands = self.create_subscription(
