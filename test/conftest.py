@@ -27,12 +27,14 @@ def build_model_from_expressions(model):
     A second route to a CompiledModel, for the tests to compare with the pipeline's
     :func:`scrpe_ros.symbolic.build.build_compiled_model`.
     """
-    from scrpe_ros.compiled import CompiledModel
+    from scrpe_ros.compiled import CompiledModel, model_names
     from scrpe_ros.symbolic.tapes import build_tape
     outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
     outputs += [model.dT[r, c] for r in range(3) for c in range(4)]
     joint_names = [s.name for s in model.joint_symbols]
-    error_names = [s.name for s in model.flat_errors]
+    # The full error vector: a model printed without frame errors (a robot file without
+    # base or tool) does not depend on them.
+    error_names = model_names(model.robot)[1]
     tape = build_tape(outputs, joint_names + error_names, model.numeric_subs())
     return CompiledModel(model.robot, model.order, tape, joint_names, error_names)
 
