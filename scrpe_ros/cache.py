@@ -23,21 +23,23 @@ checksum was recomputed. Any failure is one
 warning line and a fresh derivation, which then replaces the entry; the result is
 always the right model.
 
-Writes go to a temporary file in the cache directory and are renamed into place, so
-concurrent writers and crashes never leave a half-written entry. A directory that
+Writes go through :func:`scrpe_ros.files.atomic_open` (a temporary file in the cache
+directory, ``.ENTRY.json.PID.RANDOM.tmp``) and are renamed into place, so concurrent writers and crashes never leave a half-written
+entry; the temporaries of killed processes are removed (with a warning) by the next
+write. Entries get the umask's mode. A directory that
 cannot be created or written costs one warning: the model is used from memory.
 """
 
 import hashlib
 import json
 import os
-import sys
+import re
 from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
 from .compiled import CompiledModel, model_names
-from .files import atomic_open
+from .files import atomic_open, remove_stale_temporaries, warn_stderr
 from .jacobians import CompiledJacobian
 from .kinematics import exact_pose
 from .robot import RobotDescription
@@ -63,13 +65,14 @@ _MAX_INT = 10 ** 30
 Warn = Callable[[str], None]
 
 
+#: Temporary entries, with the PID of the writer: :func:`scrpe_ros.files.atomic_open`'s
+#: ``.ENTRY.json.PID.RANDOM.tmp``, and ``.tmp-PID-RANDOM.json`` of earlier versions.
+_TEMPORARY = re.compile(r'^\.(?=(?:tmp-|[\w-]+\.json\.)(?P<pid>\d+))'
+                        r'(?:tmp-\d+-[^.]+\.json|[\w-]+\.json\.\d+\.[^.]+\.tmp)$')
+
+
 class CacheError(ValueError):
     """A cache entry that cannot be used (the message says why, in one line)."""
-
-
-def warn_stderr(message: str) -> None:
-    """Print one warning line on standard error (the default ``warn``)."""
-    print(f'scrpe_ros: warning: {message}', file=sys.stderr)
 
 
 def default_cache_dir() -> str:
@@ -173,6 +176,7 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
         reason = (str(exc).splitlines() or [type(exc).__name__])[0][:120]
         warn(f'model cache entry {path} rejected ({reason}); deriving the model afresh')
     model = build()
+    remove_stale_temporaries(directory, _TEMPORARY, warn=warn)
     try:
         payload = to_payload(model)
     except (TapeError, ValueError) as exc:

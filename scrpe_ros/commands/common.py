@@ -2,10 +2,13 @@
 
 import argparse
 import importlib
+import os
+import sys
 
 from ..files import atomic_open
 from ..resources import resolve
-from ..robot import load_robot, RobotDescription, starting_errors
+from ..robot import describe_violations, load_robot, RobotDescription, \
+    small_error_violations, starting_errors
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -27,14 +30,59 @@ def add_cache_arguments(parser: argparse.ArgumentParser) -> None:
                         help='derive the model in memory; neither read nor write the cache')
 
 
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--force', action='store_true',
+                        help='replace output files (and output bags) that exist '
+                             '(default: refuse them before any work)')
+
+
+def check_outputs(args, *paths) -> None:
+    """
+    Check every output path before any work: the one rule for all commands.
+
+    Each path's directory must exist; a path that exists is refused unless ``--force``
+    (``args.force``); two outputs may not be the same file. None entries are skipped.
+    """
+    force = getattr(args, 'force', False)
+    seen = {}
+    for path in paths:
+        if not path:
+            continue
+        directory = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(directory):
+            raise ValueError(f'{path}: no such directory {directory}')
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise ValueError(f'{path}: cannot write in {directory}')
+        real = os.path.realpath(path)
+        if real in seen:
+            raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
+        seen[real] = path
+        if os.path.lexists(path) and not force:
+            raise ValueError(f'{path}: already exists; not overwriting (--force replaces it)')
+
+
 def robot_from_args(args) -> RobotDescription:
     return load_robot(resolve(args.robot))
 
 
+def warn(args, message: str) -> None:
+    """Print ``scrpe CMD: warning: MESSAGE`` on standard error."""
+    print(f'scrpe {args.command}: warning: {message}', file=sys.stderr)
+
+
 def errors_from_args(args, robot: RobotDescription):
-    """SI errors (N, 5) from --errors, the robot file, or zeros."""
-    path = getattr(args, 'errors', None)
-    return starting_errors(robot, resolve(path, 'errors') if path else '')
+    """
+    SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
+
+    Errors beyond the small-error bound (the node's defaults, which it refuses) are one
+    warning line: the numbers are computed, but the model is not valid there.
+    """
+    path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
+    errors = starting_errors(robot, path)
+    violations = small_error_violations(errors)
+    if violations:
+        warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')
+    return errors
 
 
 def write_output(text: str, path) -> None:
