@@ -24,10 +24,10 @@ warning line and a fresh derivation, which then replaces the entry; the result i
 always the right model.
 
 Writes go through :func:`scrpe_ros.files.atomic_open` (a temporary file in the cache
-directory, ``.ENTRY.json.PID.RANDOM.tmp``) and are renamed into place, so concurrent writers and crashes never leave a half-written
-entry; the temporaries of killed processes are removed (with a warning) by the next
-write. Entries get the umask's mode. A directory that
-cannot be created or written costs one warning: the model is used from memory.
+directory, ``.ENTRY.json.PID.RANDOM.tmp``, renamed into place), so concurrent writers
+and crashes never leave a half-written entry; the temporaries of killed processes are
+removed (with a warning) by the next write. Entries get the umask's mode. A directory
+that cannot be created or written costs one warning: the model is used from memory.
 """
 
 import hashlib

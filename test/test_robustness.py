@@ -490,7 +490,7 @@ def test_long_derivations_show_progress_on_a_terminal_only(planar):
     pipeline.set_derivation_progress(record)
     try:
         pipeline.load_compiled_model(robot, 1, use_cache=False)
-        pipeline.load_joint_jacobian(robot, 1)
+        pipeline.load_joint_jacobian(robot, 1, use_cache=False)
     finally:
         pipeline.set_derivation_progress(pipeline._no_progress)
     assert seen == ['deriving the order-1 compiled model of planar3 (3 joints)',
