@@ -11,17 +11,15 @@ executes nothing from it: no pickle, no eval, no import. The file holds
 ``{"format", "key", "meta", "checksum", "payload"}``
 
 and a load checks, in turn, the JSON, the format and key, the SHA-256 checksum of
-the payload, every node of every expression tree against a whitelist (tapes with
-:func:`scrpe_ros.tape.validate_tape`, symbolic trees by :func:`sympy_from_tree`,
-which knows symbols of this robot, numbers, +, *, ^, sin, cos and pi, and nothing
-else) and finally the numbers: the loaded model against the exact perturbed
-kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a random configuration with
-small errors, its first- and second-order parts separately, and a Jacobian against
-central differences of the compiled model of the same order
+the payload, every node of every expression tree against the one grammar of
+:mod:`scrpe_ros.trees` (symbols of this robot or tape, numbers, +, *, ^, sin, cos, and
+pi in symbolic entries; nothing else), and finally the numbers: the loaded model
+against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a
+random configuration with small errors, its first- and second-order parts separately,
+and a Jacobian against central differences of the compiled model of the same order
 (:func:`check_jacobian`), so that a tampered coefficient is caught even when the
-checksum was recomputed. Any failure is one
-warning line and a fresh derivation, which then replaces the entry; the result is
-always the right model.
+checksum was recomputed. Any failure is one warning line and a fresh derivation,
+which then replaces the entry; the result is always the right model.
 
 Writes go through :func:`scrpe_ros.files.atomic_open` (a temporary file in the cache
 directory, ``.ENTRY.json.PID.RANDOM.tmp``, renamed into place), so concurrent writers
@@ -59,8 +57,6 @@ _TOLERANCE_SECOND = 1e-7
 #: does not.
 JACOBIAN_CHECK_SCALE = 1e-2
 _TOLERANCE_JACOBIAN = 1e-8
-_MAX_DEPTH = 400
-_MAX_INT = 10 ** 30
 
 Warn = Callable[[str], None]
 
@@ -251,11 +247,11 @@ def check_against_exact(robot: RobotDescription, order: int,
         _compare('dT(2)', second, even, _TOLERANCE_SECOND * (s * scale) ** 2)
 
 
-def compiled_parts(model: CompiledModel):
+def compiled_parts(compiled: CompiledModel):
     """parts(q, errors) of a compiled model: its odd and even parts in the errors."""
     def parts(q, errors):
-        T, plus = model.pose_and_delta(q, errors)
-        _, minus = model.pose_and_delta(q, -errors)
+        T, plus = compiled.pose_and_delta(q, errors)
+        _, minus = compiled.pose_and_delta(q, -errors)
         return T, (plus - minus) / 2, (plus + minus) / 2
     return parts
 
@@ -301,10 +297,10 @@ def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None
 
 # --- compiled entries ---------------------------------------------------------------
 
-def compiled_payload(model: CompiledModel) -> dict:
-    return {'tape': model.tape, 'order': model.order,
-            'joint_names': list(model.joint_names),
-            'error_names': list(model.error_names)}
+def compiled_payload(compiled: CompiledModel) -> dict:
+    return {'tape': compiled.tape, 'order': compiled.order,
+            'joint_names': list(compiled.joint_names),
+            'error_names': list(compiled.error_names)}
 
 
 def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,

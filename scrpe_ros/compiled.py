@@ -21,13 +21,13 @@ the derived model with the robot's lengths substituted:
 
 from dataclasses import dataclass
 import math
-from typing import List, Optional, Tuple
+from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .kinematics import exact_pose
 from .robot import error_parameter_names, RobotDescription
-from .rotations import orthonormalize, rotation_log
+from .rotations import orthonormalize, quaternion_from_entries, rotation_log
 from .tape import compile_functions, function_source, reuse_names, split_stages
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
@@ -156,6 +156,82 @@ def finish_components(T, D, lib: _Lib = _SCALAR, steps: int = 3):
             lib.sqrt(w0 * w0 + w1 * w1 + w2 * w2))
 
 
+class PoseRecord(NamedTuple):
+    """
+    What the node publishes for one joint state, as 22 floats (SI, base frame).
+
+    In the order of the node's messages: corrected pose (position m, quaternion
+    x y z w, w >= 0), nominal pose (the same), pose error (dp m, rotation vector rad),
+    error magnitudes (m, rad). Made by :meth:`CompiledModel.recorder` from the same
+    arithmetic as :meth:`CompiledModel.evaluate`, with no arrays in between.
+    """
+
+    corrected_x: float
+    corrected_y: float
+    corrected_z: float
+    corrected_qx: float
+    corrected_qy: float
+    corrected_qz: float
+    corrected_qw: float
+    nominal_x: float
+    nominal_y: float
+    nominal_z: float
+    nominal_qx: float
+    nominal_qy: float
+    nominal_qz: float
+    nominal_qw: float
+    dx: float
+    dy: float
+    dz: float
+    rx: float
+    ry: float
+    rz: float
+    position_error: float
+    orientation_error: float
+
+    @property
+    def corrected_position(self) -> Tuple[float, float, float]:
+        return self[0:3]
+
+    @property
+    def corrected_quaternion(self) -> Tuple[float, float, float, float]:
+        return self[3:7]
+
+    @property
+    def nominal_position(self) -> Tuple[float, float, float]:
+        return self[7:10]
+
+    @property
+    def nominal_quaternion(self) -> Tuple[float, float, float, float]:
+        return self[10:14]
+
+    @property
+    def position_delta(self) -> Tuple[float, float, float]:
+        return self[14:17]
+
+    @property
+    def rotation_vector(self) -> Tuple[float, float, float]:
+        return self[17:20]
+
+    @property
+    def magnitudes(self) -> Tuple[float, float]:
+        return self[20:22]
+
+
+_new_record = tuple.__new__
+
+
+def pose_record(T: Sequence[float], D: Sequence[float]) -> PoseRecord:
+    """Return the PoseRecord of T and dT top rows (12 floats each, row-major)."""
+    c, (w0, w1, w2), position, orientation = finish_components(T, D)
+    return _new_record(PoseRecord, (
+        (c[3], c[7], c[11])
+        + quaternion_from_entries(c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10])
+        + (T[3], T[7], T[11])
+        + quaternion_from_entries(T[0], T[1], T[2], T[4], T[5], T[6], T[8], T[9], T[10])
+        + (D[3], D[7], D[11], w0, w1, w2, position, orientation)))
+
+
 class CompiledModel:
     """
     The derived model of one robot, compiled from its tape (see module docstring).
@@ -193,24 +269,42 @@ class CompiledModel:
         self._zero = (0.0,) * robot.error_count
         self._links_only = (0.0,) * (robot.error_count - 5 * robot.dof)
 
+    def _error_key(self, errors) -> tuple:
+        """Return ``errors`` (None, (N, 5) or (5N + 12,)) as the tape's flat tuple."""
+        if errors is None:
+            return self._zero
+        if not isinstance(errors, np.ndarray):
+            errors = np.asarray(errors, dtype=float)
+        if errors.shape == (self.robot.dof, 5):
+            return tuple(errors.ravel().tolist()) + self._links_only
+        if errors.shape == (self.robot.error_count,):
+            return tuple(errors.tolist())
+        raise ValueError(f'errors must have shape ({self.robot.dof}, 5) or '
+                         f'({self.robot.error_count},), got {errors.shape}')
+
     def _stage(self, errors):
         """Return the error-only part of the tape for ``errors`` (validated, cached)."""
-        if errors is None:
-            key = self._zero
-        else:
-            if not isinstance(errors, np.ndarray):
-                errors = np.asarray(errors, dtype=float)
-            if errors.shape == (self.robot.dof, 5):
-                key = tuple(errors.ravel().tolist()) + self._links_only
-            elif errors.shape == (self.robot.error_count,):
-                key = tuple(errors.tolist())
-            else:
-                raise ValueError(f'errors must have shape ({self.robot.dof}, 5) or '
-                                 f'({self.robot.error_count},), got {errors.shape}')
+        key = self._error_key(errors)
         if key != self._last_errors:
             self._last_stage = self._early(key)
             self._last_errors = key
         return self._last_stage
+
+    def recorder(self, errors=None) -> Callable[[Sequence[float]], PoseRecord]:
+        """
+        Return ``record(q)``: the :class:`PoseRecord` of one configuration at ``errors``.
+
+        The error-only part of the tape is computed here, once: a caller whose errors
+        change rarely (the node) makes a new recorder when they do and calls it for
+        every state. ``q``: the N joint values (SI, model order) as floats, unchecked.
+        """
+        stage = self._early(self._error_key(errors))
+        scalar = self._scalar
+
+        def record(q) -> PoseRecord:
+            out = scalar(q, stage)
+            return pose_record(out[:12], out[12:])
+        return record
 
     def raw(self, q, errors=None):
         """T, dT top rows for one configuration, as two flat 12-tuples (row-major)."""

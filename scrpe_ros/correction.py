@@ -13,7 +13,7 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from .compiled import CompiledModel, EvaluationResult
+from .compiled import CompiledModel, EvaluationResult, PoseRecord
 from .robot import RobotDescription
 from .rotations import rotation_to_quaternion
 from .topics import MAGNITUDE_LABELS  # noqa: F401 (re-exported for the edges)
@@ -65,21 +65,35 @@ class PoseCorrector:
     they are kept as the full vector.
     """
 
-    def __init__(self, robot: RobotDescription, model: CompiledModel,
+    def __init__(self, robot: RobotDescription, compiled: CompiledModel,
                  errors: Optional[np.ndarray] = None, prefix: str = ''):
         self.robot = robot
-        self.model = model
+        self.compiled = compiled
         self.names = tuple(prefix + n for n in robot.joint_names)
-        self.errors = robot.error_vector(errors)
         self._index_cache: Dict[tuple, list] = {}
+        self.set_errors(errors)
 
-    def set_errors(self, errors: np.ndarray) -> None:
-        """Replace the error parameters (SI, (N, 5) or (5N + 12,)); used from the next state."""
+    def set_errors(self, errors: Optional[np.ndarray]) -> None:
+        """
+        Replace the error parameters (SI, (N, 5) or (5N + 12,)); used from the next state.
+
+        They are pushed to the model here (:meth:`CompiledModel.recorder`), so that the
+        states that follow do not compare error vectors.
+        """
         self.errors = self.robot.error_vector(errors)
+        self._record = self.compiled.recorder(self.errors)
+
+    def record(self, q: Sequence[float]) -> PoseRecord:
+        """Correct one configuration (SI floats, model order): the node's hot path."""
+        return self._record(q)
 
     def joint_vector(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
+        """Pick the robot's joint values (SI, model order) from a JointState's fields."""
+        return np.array(self.joint_values(names, positions))
+
+    def joint_values(self, names: Sequence[str], positions: Sequence[float]) -> list:
         """
-        Pick the robot's joint values (SI, model order) from a JointState's fields.
+        Return :meth:`joint_vector` as a list of floats (what :meth:`record` takes).
 
         Raises :class:`BadJointState` for unequal name and position lengths, a missing
         joint, a name given twice (which of its values is meant cannot be known) or a
@@ -104,13 +118,13 @@ class PoseCorrector:
         bad = [self.names[k] for k, v in enumerate(q) if not math.isfinite(v)]
         if bad:
             raise BadJointState('non-finite position for ' + ', '.join(bad))
-        return np.array(q)
+        return q
 
     def correct(self, q: np.ndarray) -> Correction:
         """Correct one configuration (SI, model order)."""
-        return correction_from_result(self.model.evaluate(q, self.errors))
+        return correction_from_result(self.compiled.evaluate(q, self.errors))
 
     def correct_batch(self, Q: np.ndarray) -> Correction:
         """Correct configurations (M, N): a Correction with arrays of leading shape (M,)."""
-        return correction_from_result(self.model.evaluate(np.asarray(Q, float),
-                                                          self.errors))
+        return correction_from_result(self.compiled.evaluate(np.asarray(Q, float),
+                                                             self.errors))

@@ -44,7 +44,7 @@ class HealthReport:
     ``accepted`` per second of the period; ``position_error`` and
     ``orientation_error`` are the latest state's, the ``max_`` ones the largest since
     start; ``state_age`` is the time since the latest usable state; ``last`` is the
-    latest :class:`~scrpe_ros.correction.Correction` itself.
+    latest :class:`~scrpe_ros.compiled.PoseRecord` itself.
     """
 
     level: int
@@ -93,16 +93,15 @@ class StreamHealth:
         self._max_position = 0.0
         self._max_orientation = 0.0
 
-    def accept(self, correction, now: float) -> None:
-        """Count a usable state and its :class:`~scrpe_ros.correction.Correction`."""
+    def accept(self, record, now: float) -> None:
+        """Count a usable state and its :class:`~scrpe_ros.compiled.PoseRecord`."""
         self._accepted += 1
-        self._last = correction
+        self._last = record
         self._last_time = now
-        result = correction.result
-        if result.position_error > self._period_position:
-            self._period_position = result.position_error
-        if result.orientation_error > self._period_orientation:
-            self._period_orientation = result.orientation_error
+        if record.position_error > self._period_position:
+            self._period_position = record.position_error
+        if record.orientation_error > self._period_orientation:
+            self._period_orientation = record.orientation_error
 
     def reject(self) -> None:
         """Count a joint state that could not be used."""
@@ -145,9 +144,9 @@ class StreamHealth:
             level=level, message='; '.join(reasons), period=period, accepted=accepted,
             rejected=rejected, rate_hz=accepted / period,
             rejected_total=self._rejected_total,
-            position_error=None if last is None else float(last.result.position_error),
+            position_error=None if last is None else float(last.position_error),
             orientation_error=(None if last is None
-                               else float(last.result.orientation_error)),
+                               else float(last.orientation_error)),
             max_position_error=self._max_position,
             max_orientation_error=self._max_orientation,
             state_age=None if self._last_time is None else age, last=last)

@@ -8,7 +8,7 @@ and what the model cache stores; loading one from JSON validates every node, so 
 cache file can never smuggle code in. Python source is printed from the validated
 tree by :func:`python_source` (text from a file never reaches the source).
 
-Tree nodes (JSON lists):
+Tree nodes (JSON lists) are those of the tape form of :mod:`scrpe_ros.trees`:
 ``["s", name]`` input or earlier temporary, ``["n", float]``, ``["+", x, y, ...]``,
 ``["*", x, y, ...]``, ``["^", x, int]``, ``["sin", x]``, ``["cos", x]``.
 """
@@ -18,43 +18,23 @@ import math
 import re
 from typing import Dict, List, Sequence, Tuple
 
+from .trees import check_tree, TAPE, tree_names, TreeError
+
 #: Names on a tape: identifiers that cannot start with '_' (kept for the printer's
 #: own names), are no keyword and not the generated functions' arguments.
 _NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]{0,40}$')
 _RESERVED = frozenset(('q', 'e', 's')) | frozenset(keyword.kwlist)
-_KINDS = frozenset(('s', 'n', '+', '*', '^', 'sin', 'cos'))
-_MAX_DEPTH = 200
 
 
-class TapeError(ValueError):
+class TapeError(TreeError):
     """A tape that does not validate."""
 
 
-def _check_tree(tree, known: set, depth: int = 0) -> None:
-    if depth > _MAX_DEPTH:
-        raise TapeError('expression nested too deeply')
-    if not isinstance(tree, list) or not tree or tree[0] not in _KINDS:
-        raise TapeError(f'bad node {str(tree)[:40]!r}')
-    kind, args = tree[0], tree[1:]
-    if kind == 's':
-        if len(args) != 1 or not isinstance(args[0], str) or args[0] not in known:
-            raise TapeError(f'unknown name in {str(tree)[:40]!r}')
-    elif kind == 'n':
-        if (len(args) != 1 or isinstance(args[0], bool)
-                or not isinstance(args[0], (int, float)) or not math.isfinite(args[0])):
-            raise TapeError(f'bad number in {str(tree)[:40]!r}')
-    elif kind == '^':
-        if (len(args) != 2 or isinstance(args[1], bool) or not isinstance(args[1], int)
-                or abs(args[1]) > 64):
-            raise TapeError(f'bad power in {str(tree)[:40]!r}')
-        _check_tree(args[0], known, depth + 1)
-    else:
-        if kind in ('sin', 'cos') and len(args) != 1:
-            raise TapeError(f'{kind} takes one argument')
-        if not args:
-            raise TapeError(f'empty {kind}')
-        for arg in args:
-            _check_tree(arg, known, depth + 1)
+def _check_tree(tree, known: set) -> None:
+    try:
+        check_tree(tree, known, TAPE)
+    except TreeError as exc:
+        raise TapeError(str(exc)) from None
 
 
 def _good_name(name) -> bool:
@@ -153,16 +133,6 @@ def print_tree(tree, dialect: Dialect = PYTHON) -> str:
     if kind == '^':
         return dialect.power(print_tree(args[0], dialect), args[1])
     return dialect.call(kind, print_tree(args[0], dialect))
-
-
-def tree_names(tree, out: set) -> set:
-    """Add the names a tree refers to to ``out``; return ``out``."""
-    if tree[0] == 's':
-        out.add(tree[1])
-    elif tree[0] != 'n':
-        for arg in tree[1:] if tree[0] != '^' else tree[1:2]:
-            tree_names(arg, out)
-    return out
 
 
 def prune_tape(tape: dict, outputs: Sequence[int]) -> dict:

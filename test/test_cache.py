@@ -469,3 +469,21 @@ def test_bad_temporary_names_are_rejected(planar, tmp_path, name):
     model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
     assert len(warnings) == 1 and 'bad temporary' in warnings[0]
     assert_right_model(model, planar)
+
+
+@pytest.mark.parametrize('tree,form', [
+    (['n', 2.0], 'EXACT'), (['i', 2], 'TAPE'), (['^', ['s', 'x'], ['i', 2]], 'TAPE'),
+    (['^', ['s', 'x'], 2], 'EXACT'), (['sin', ['s', 'x'], ['s', 'x']], 'TAPE'),
+    (['s', 'y'], 'EXACT'), ([['s', 'x']], 'TAPE'), (['q', 1, 0], 'EXACT'),
+], ids=['float in exact', 'int in tape', 'tree power in tape', 'int power in exact',
+        'sin of two', 'unknown name', 'list as kind', 'zero denominator'])
+def test_one_grammar_two_forms(tree, form):
+    """Tapes and symbolic entries share the node kinds; each form keeps its numbers."""
+    from scrpe_ros import trees
+    trees.check_tree(['+', ['s', 'x'], ['*', ['n', 2.0], ['^', ['s', 'x'], 3]]], {'x'},
+                     trees.TAPE)
+    trees.check_tree(['+', ['s', 'x'], ['^', ['s', 'x'], ['q', 1, 2]], ['pi']], {'x'},
+                     trees.EXACT)
+    with pytest.raises(trees.TreeError):
+        trees.check_tree(['cos', tree], {'x'}, getattr(trees, form))
+    assert trees.tree_names(['+', ['s', 'x'], ['^', ['s', 'y'], 3]], set()) == {'x', 'y'}

@@ -73,3 +73,50 @@ def test_batch_equals_single_and_exact(corrector):
     assert np.abs(batch.corrected_position - exact.corrected[:, :3, 3]).max() < 1e-7
     assert np.abs(quaternion_matrix(batch.corrected_quaternion)
                   - exact.corrected[:, :3, :3]).max() < 1e-6
+
+
+def record_fields(correction, k=None):
+    """Return the 22 numbers of a Correction (row ``k`` of a batch), PoseRecord order."""
+    parts = [correction.corrected_position, correction.corrected_quaternion,
+             correction.nominal_position, correction.nominal_quaternion,
+             correction.position_delta, correction.rotation_vector, correction.magnitudes]
+    return np.concatenate([p if k is None else p[k] for p in parts])
+
+
+def test_the_node_record_is_the_evaluation_of_the_model():
+    """The flat record equals the Correction of evaluate(), single and batch, and exact."""
+    robot = load_robot(robot_path('planar3'))
+    errors = load_errors(errors_path('planar3'), robot)
+    corrector = PoseCorrector(robot, load_compiled_model(robot, 2, use_cache=False), errors)
+    rng = np.random.default_rng(8)
+    Q = rng.uniform(-2, 2, size=(20, 3))
+    batch = corrector.correct_batch(Q)
+    exact = evaluate_exact(robot, Q, corrector.errors)
+    for k in range(20):
+        record = corrector.record(Q[k].tolist())
+        assert len(record) == 22 and all(type(v) is float for v in record)
+        assert np.array_equal(np.array(record), record_fields(corrector.correct(Q[k])))
+        assert np.abs(np.array(record) - record_fields(batch, k)).max() < 1e-12
+        assert record.corrected_position == tuple(record[:3])
+        assert np.abs(np.array(record.corrected_position)
+                      - exact.corrected[k, :3, 3]).max() < 1e-7
+        assert np.abs(np.array(record.position_delta) - exact.dp[k]).max() < 1e-7
+        assert abs(record.position_error - exact.position_error[k]) < 1e-7
+
+
+def test_new_errors_take_effect_from_the_next_record():
+    """set_errors pushes the errors to the model; records before and after differ."""
+    robot = load_robot(robot_path('planar3'))
+    errors = load_errors(errors_path('planar3'), robot)
+    corrector = PoseCorrector(robot, load_compiled_model(robot, 2, use_cache=False))
+    q = [0.4, -0.3, 0.8]
+    nominal = corrector.record(q)
+    assert nominal.magnitudes == (0.0, 0.0)
+    assert nominal.corrected_position == nominal.nominal_position
+    corrector.set_errors(errors)
+    corrected = corrector.record(q)
+    exact = evaluate_exact(robot, np.array(q), corrector.errors)
+    assert np.abs(np.array(corrected.corrected_position) - exact.corrected[:3, 3]).max() < 1e-7
+    assert corrected.position_error > 1e-4
+    corrector.set_errors(np.zeros((3, 5)))
+    assert corrector.record(q) == nominal

@@ -8,9 +8,8 @@ from scrpe_ros.health import ERROR, HealthLimits, OK, StreamHealth, WARN
 
 
 def correction(position_error: float, orientation_error: float):
-    return SimpleNamespace(result=SimpleNamespace(
-        position_error=np.float64(position_error),
-        orientation_error=np.float64(orientation_error)))
+    return SimpleNamespace(position_error=np.float64(position_error),
+                           orientation_error=np.float64(orientation_error))
 
 
 LIMITS = HealthLimits(warn_position_error=0.005, warn_orientation_error=0.01,

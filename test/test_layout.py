@@ -126,7 +126,7 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
             f'Parameter("errors_file", value="planar3"), Parameter("cache_dir", '
             f'value={cache_dir!r})])',
             'corrector = node._corrector',
-            'print(compensate(corrector.model, node._jacobian.result(), [0.5, -0.7, 0.9], '
+            'print(compensate(corrector.compiled, node._jacobian.result(), [0.5, -0.7, 0.9], '
             'corrector.errors).q.tolist())',
             'node.destroy_node()', 'rclpy.shutdown()']
     for lines in (compensate, identify, node):

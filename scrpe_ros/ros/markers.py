@@ -47,11 +47,11 @@ def empty_markers(frame_id: str, node_name: str) -> MarkerArray:
     return MarkerArray(markers=markers)
 
 
-def fill_markers(array: MarkerArray, correction, stamp, scale: float) -> MarkerArray:
-    """Write one Correction into ``array`` (positions in m); return it."""
+def fill_markers(array: MarkerArray, record, stamp, scale: float) -> MarkerArray:
+    """Write one :class:`~scrpe_ros.compiled.PoseRecord` into ``array`` (m); return it."""
     nominal_sphere, corrected_sphere, arrow = array.markers
-    nx, ny, nz = correction.nominal_position.tolist()
-    cx, cy, cz = correction.corrected_position.tolist()
+    nx, ny, nz = record.nominal_position
+    cx, cy, cz = record.corrected_position
     for marker in array.markers:
         marker.header.stamp = stamp
     point = nominal_sphere.pose.position
@@ -77,9 +77,9 @@ class MarkerStream:
         self._scale = scale
         self._next = float('-inf')
 
-    def offer(self, correction, stamp, now: float) -> None:
-        """Publish ``correction`` unless the last publish was under a period ago."""
+    def offer(self, record, stamp, now: float) -> None:
+        """Publish ``record``'s markers unless the last publish was under a period ago."""
         if now < self._next:
             return
         self._next = now + self._period
-        self._publisher.publish(fill_markers(self._array, correction, stamp, self._scale))
+        self._publisher.publish(fill_markers(self._array, record, stamp, self._scale))

@@ -1,5 +1,5 @@
 """
-A :class:`~scrpe_ros.correction.Correction` as ROS 2 messages (no rclpy).
+A :class:`~scrpe_ros.compiled.PoseRecord` as ROS 2 messages (no rclpy).
 
 What the node publishes for one joint state, all in the base frame, SI units:
 
@@ -21,7 +21,7 @@ from typing import NamedTuple
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 
-from ..correction import Correction
+from ..compiled import PoseRecord
 from ..topics import MAGNITUDE_LABELS, MAGNITUDE_LAYOUT_LABEL
 
 
@@ -50,31 +50,33 @@ def empty_messages(frame_id: str) -> CorrectionMessages:
         error_magnitude=Float64MultiArray(layout=magnitude_layout()))
 
 
-def _set_pose(msg: PoseStamped, stamp, position, quaternion) -> None:
-    msg.header.stamp = stamp
-    point, orientation = msg.pose.position, msg.pose.orientation
-    point.x, point.y, point.z = position
-    orientation.x, orientation.y, orientation.z, orientation.w = quaternion
-
-
-def fill_messages(messages: CorrectionMessages, correction: Correction,
+def fill_messages(messages: CorrectionMessages, record: PoseRecord,
                   stamp) -> CorrectionMessages:
     """
-    Write one single-configuration Correction into ``messages``; return them.
+    Write one :class:`~scrpe_ros.compiled.PoseRecord` into ``messages``; return them.
 
     ``stamp`` is the joint state's header stamp (``builtin_interfaces/Time``), so that
     each output can be matched to the state it was computed from. The node fills the
-    same four messages for every state (publishing copies them out).
+    same four messages for every state (publishing copies them out); the record's 22
+    floats go straight into the fields.
     """
-    _set_pose(messages.corrected_pose, stamp, correction.corrected_position.tolist(),
-              correction.corrected_quaternion.tolist())
-    _set_pose(messages.nominal_pose, stamp, correction.nominal_position.tolist(),
-              correction.nominal_quaternion.tolist())
-    error = messages.pose_error
+    (cx, cy, cz, cqx, cqy, cqz, cqw, nx, ny, nz, nqx, nqy, nqz, nqw,
+     dx, dy, dz, rx, ry, rz, position_error, orientation_error) = record
+    corrected, nominal, error, magnitude = messages
+    corrected.header.stamp = stamp
+    pose = corrected.pose
+    point, orientation = pose.position, pose.orientation
+    point.x, point.y, point.z = cx, cy, cz
+    orientation.x, orientation.y, orientation.z, orientation.w = cqx, cqy, cqz, cqw
+    nominal.header.stamp = stamp
+    pose = nominal.pose
+    point, orientation = pose.position, pose.orientation
+    point.x, point.y, point.z = nx, ny, nz
+    orientation.x, orientation.y, orientation.z, orientation.w = nqx, nqy, nqz, nqw
     error.header.stamp = stamp
     twist = error.twist
-    twist.linear.x, twist.linear.y, twist.linear.z = correction.position_delta.tolist()
-    twist.angular.x, twist.angular.y, twist.angular.z = \
-        correction.rotation_vector.tolist()
-    messages.error_magnitude.data = correction.magnitudes.tolist()
+    linear, angular = twist.linear, twist.angular
+    linear.x, linear.y, linear.z = dx, dy, dz
+    angular.x, angular.y, angular.z = rx, ry, rz
+    magnitude.data = [position_error, orientation_error]
     return messages

@@ -318,20 +318,21 @@ class ScrpeNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         try:
-            q = self._corrector.joint_vector(msg.name, msg.position)
+            q = self._corrector.joint_values(msg.name, msg.position)
         except BadJointState as exc:
             self._health.reject()
             self._log.warning(f'joint state ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        correction = self._corrector.correct(q)
-        messages = fill_messages(self._messages, correction, msg.header.stamp)
-        for publisher, message in zip(self._outputs, messages):
+        record = self._corrector.record(q)
+        stamp = msg.header.stamp
+        for publisher, message in zip(self._outputs,
+                                      fill_messages(self._messages, record, stamp)):
             publisher.publish(message)
         now = time.monotonic()
-        self._health.accept(correction, now)
+        self._health.accept(record, now)
         if self._markers is not None:
-            self._markers.offer(correction, msg.header.stamp, now)
+            self._markers.offer(record, stamp, now)
 
     def _on_joint_command(self, msg: JointState) -> None:
         """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
@@ -342,7 +343,7 @@ class ScrpeNode(Node):
             self._log.warning(f'joint command ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        result = compensate(corrector.model, self._jacobian.result(), q_c, corrector.errors)
+        result = compensate(corrector.compiled, self._jacobian.result(), q_c, corrector.errors)
         if result.near_singular or not result.converged:
             self._log.warning(
                 f'joint command near a singularity (smallest weighted singular value '

@@ -13,14 +13,15 @@ import numpy as np
 import sympy as sp
 
 from .model import ErrorModel, frame_error_symbols, robot_frames, robot_symbols
-from ..cache import _compare, _MAX_DEPTH, _MAX_INT, _sample, _TOLERANCE_FIRST, \
-    _TOLERANCE_SECOND, CacheError, check_against_exact, self_check_rng, SELF_CHECK_SCALE
+from ..cache import _compare, _sample, _TOLERANCE_FIRST, _TOLERANCE_SECOND, CacheError, \
+    check_against_exact, self_check_rng, SELF_CHECK_SCALE
 from ..kinematics import dh_parameters, link_transforms
 from ..robot import RobotDescription
+from ..trees import check_tree, EXACT, TreeError
 
 
 def tree_from_sympy(expr) -> list:
-    """Turn a SymPy expression into an exact JSON tree (see :func:`sympy_from_tree`)."""
+    """Turn a SymPy expression into a tree of the exact form (:mod:`scrpe_ros.trees`)."""
     if expr.is_Symbol:
         return ['s', expr.name]
     if expr.is_Integer:
@@ -42,53 +43,43 @@ def tree_from_sympy(expr) -> list:
     raise CacheError(f'cannot cache {type(expr).__name__}')
 
 
-def _int(value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or abs(value) > _MAX_INT:
-        raise CacheError(f'bad integer {str(value)[:40]!r}')
-    return value
-
-
-def sympy_from_tree(tree, symbols: Dict[str, object], depth: int = 0):
+def sympy_from_tree(tree, symbols: Dict[str, object]):
     """
     Rebuild a SymPy expression from a tree, accepting only whitelisted nodes.
 
-    Nodes: ["s", name] (a symbol of this robot's model only), ["i", int],
-    ["q", p, q], ["f", float], ["pi"], ["+", ...], ["*", ...], ["^", base, exp],
-    ["sin", x], ["cos", x]. Anything else (an unknown kind, an unknown name such as
-    ``__import__``, a string where a number belongs) is rejected; no string is ever
-    parsed as an expression.
+    The exact form of :mod:`scrpe_ros.trees` over the symbols of this robot's model:
+    anything else (an unknown kind, an unknown name such as ``__import__``, a string
+    where a number belongs) is rejected with a CacheError before anything is built; no
+    string is ever parsed as an expression.
     """
-    if depth > _MAX_DEPTH:
-        raise CacheError('expression nested too deeply')
-    if not isinstance(tree, list) or not tree or not isinstance(tree[0], str):
-        raise CacheError(f'bad node {str(tree)[:40]!r}')
+    try:
+        check_tree(tree, symbols, EXACT)
+    except TreeError as exc:
+        raise CacheError(str(exc)) from None
+    return _build(tree, symbols)
+
+
+def _build(tree, symbols: Dict[str, object]):
+    """Build the SymPy expression of a checked tree."""
     kind, args = tree[0], tree[1:]
     if kind == 's':
-        if len(args) != 1 or not isinstance(args[0], str) or args[0] not in symbols:
-            raise CacheError(f'unknown name in {str(tree)[:40]!r}')
         return symbols[args[0]]
-    if kind == 'i' and len(args) == 1:
-        return sp.Integer(_int(args[0]))
-    if kind == 'q' and len(args) == 2 and _int(args[1]) > 0:
-        return sp.Rational(_int(args[0]), args[1])
-    if kind == 'f' and len(args) == 1:
-        value = args[0]
-        if (isinstance(value, bool) or not isinstance(value, (int, float))
-                or not math.isfinite(value)):
-            raise CacheError(f'bad number in {str(tree)[:40]!r}')
-        return sp.Float(float(value))
-    if kind == 'pi' and not args:
+    if kind == 'i':
+        return sp.Integer(args[0])
+    if kind == 'q':
+        return sp.Rational(args[0], args[1])
+    if kind == 'f':
+        return sp.Float(float(args[0]))
+    if kind == 'pi':
         return sp.pi
-    children = [sympy_from_tree(a, symbols, depth + 1) for a in args]
-    if kind == '+' and children:
+    children = [_build(a, symbols) for a in args]
+    if kind == '+':
         return sp.Add(*children)
-    if kind == '*' and children:
+    if kind == '*':
         return sp.Mul(*children)
-    if kind == '^' and len(children) == 2:
+    if kind == '^':
         return sp.Pow(*children)
-    if kind in ('sin', 'cos') and len(children) == 1:
-        return (sp.sin if kind == 'sin' else sp.cos)(children[0])
-    raise CacheError(f'bad node {str(tree)[:40]!r}')
+    return (sp.sin if kind == 'sin' else sp.cos)(children[0])
 
 
 def evaluate_tree(tree, values: Dict[str, float]) -> float:
