@@ -683,44 +683,60 @@ MAX_ERROR_ANGLE = 0.1
 class BoundViolation:
     """An error parameter beyond its small-error bound (SI values)."""
 
-    joint: int  # 0-based
-    key: str    # one of ERROR_KEYS
+    joint: int  # 0-based; -1 for the base and tool errors
+    key: str    # one of ERROR_KEYS, or base_x ... tool_rz
     value: float
     bound: float
     bound_name: str  # max_error_length or max_error_angle
 
     @property
+    def angle(self) -> bool:
+        return self.bound_name == 'max_error_angle'
+
+    @property
     def unit(self) -> str:
-        return 'rad' if self.key in ANGLE_KEYS else 'm'
+        return 'rad' if self.angle else 'm'
+
+    @property
+    def name(self) -> str:
+        """theta2, base_rz: the parameter as the files and the Jacobian name it."""
+        return self.key if self.joint < 0 else f'{self.key}{self.joint + 1}'
 
 
 def small_error_violations(errors: np.ndarray, max_error_length: float = MAX_ERROR_LENGTH,
                            max_error_angle: float = MAX_ERROR_ANGLE) -> list:
     """
-    Return the entries of SI errors (N, 5) beyond the small-error bound, base to tip.
+    Return the entries of SI errors ((N, 5) or (5N + 12,)) beyond the small-error bound.
 
-    The bound is ``max_error_length`` (m) for d and a and ``max_error_angle`` (rad) for
-    theta, alpha and beta. The one check of the bound: the node refuses such values,
-    the command line warns about them.
+    The bound is ``max_error_length`` (m) for d, a and the base/tool x, y, z, and
+    ``max_error_angle`` (rad) for theta, alpha, beta and the base/tool rx, ry, rz. The
+    one check of the bound: the node refuses such values, the command line warns
+    about them. Base to tip, then base and tool.
     """
+    errors = np.asarray(errors, dtype=float)
+    frames = np.zeros(0)
+    if errors.ndim == 1:
+        dof = (errors.size - 2 * len(FRAME_ERROR_KEYS)) // 5
+        errors, frames = errors[:5 * dof].reshape(dof, 5), errors[5 * dof:]
+    entries = [(joint, key, value, key in ANGLE_KEYS) for joint, row in enumerate(errors)
+               for key, value in zip(ERROR_KEYS, row.tolist())]
+    entries += [(-1, f'{FRAMES[k // 6]}_{FRAME_ERROR_KEYS[k % 6]}', value, k % 6 >= 3)
+                for k, value in enumerate(frames.tolist())]
     out = []
-    for joint, row in enumerate(np.asarray(errors, dtype=float)):
-        for key, value in zip(ERROR_KEYS, row.tolist()):
-            angle = key in ANGLE_KEYS
-            bound = max_error_angle if angle else max_error_length
-            if abs(value) > bound:
-                out.append(BoundViolation(joint, key, value, bound,
-                                          'max_error_angle' if angle else
-                                          'max_error_length'))
+    for joint, key, value, angle in entries:
+        bound = max_error_angle if angle else max_error_length
+        if abs(value) > bound:
+            out.append(BoundViolation(joint, key, value, bound,
+                                      'max_error_angle' if angle else 'max_error_length'))
     return out
 
 
 def describe_violations(robot: RobotDescription, violations: Sequence[BoundViolation]) -> str:
     """Say in one line, in the robot's units, which errors are beyond the bound."""
     first = violations[0]
-    scale = robot.angle_scale if first.key in ANGLE_KEYS else robot.length_scale
-    unit = robot.angle_unit if first.key in ANGLE_KEYS else robot.length_unit
+    scale = robot.angle_scale if first.angle else robot.length_scale
+    unit = robot.angle_unit if first.angle else robot.length_unit
     more = f' (and {len(violations) - 1} more)' if len(violations) > 1 else ''
-    return (f'{first.key}{first.joint + 1} = {first.value / scale:g} {unit} is beyond the '
+    return (f'{first.name} = {first.value / scale:g} {unit} is beyond the '
             f'small-error bound {first.bound / scale:g} {unit}{more}; the model is not '
             'valid there')

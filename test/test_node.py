@@ -429,7 +429,8 @@ def run_failing(parameters: dict, timeout: float = 60.0, extra=()):
 @pytest.mark.parametrize('parameters, words', [
     ({'robot': '/nonexistent/robot.yaml'}, ['no such robot file']),
     ({'robot': 'no_such_robot'}, ['no_such_robot', 'no such robot file']),
-    ({}, ['robot is required']),
+    ({'robot': 'puma600', 'robot_description': 'x'}, ['robot or robot_description']),
+    ({'robot_description': 'x'}, ['robot_description', 'not valid XML']),
     ({'robot': 'puma600', 'errors_file': errors_path('planar3')}, ['3 rows']),
     ({'robot': 'puma600', 'errors_file': '/nonexistent/errors.yaml'},
      ['no such error-parameter file']),

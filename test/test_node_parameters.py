@@ -98,7 +98,9 @@ def test_names_of_an_update_request():
 @pytest.mark.parametrize('arguments, words', [
     (('puma600', '', False, 0.05, 0.1), []),
     (('puma600', 'e.yaml', True, 0.05, 0.1), []),
-    (('', '', False, 0.05, 0.1), ['robot is required']),
+    (('', '', False, 0.05, 0.1), []),  # neither: the node waits for robot_description
+    (('puma600', '', False, 0.05, 0.1, '<robot/>'), ['robot or robot_description']),
+    (('', '', False, 0.05, 0.1, '<robot/>'), []),
     (('puma600', '', True, 0.05, 0.1), ['persist_errors', 'errors_file']),
     (('puma600', '', False, 0.0, 0.1), ['max_error_length']),
     (('puma600', '', False, 0.05, math.nan), ['max_error_angle']),
@@ -108,3 +110,26 @@ def test_settings(arguments, words):
     assert bool(reason) == bool(words)
     for word in words:
         assert word in reason
+
+
+def test_base_and_tool_errors_are_six_values_with_their_own_bounds():
+    assert check('errors.base', [0.05, 0.0, -0.05, 0.1, -0.1, 0.0]) == ''
+    assert '6 values' in check('errors.tool', [0.0] * 3)
+    # x, y, z are lengths, rx, ry, rz angles: 0.08 is fine as an angle only.
+    assert check('errors.tool', [0.0, 0.0, 0.0, 0.08, 0.0, 0.0]) == ''
+    reason = check('errors.tool', [0.0, 0.08, 0.0, 0.0, 0.0, 0.0])
+    assert 'errors.tool[1] = 0.08 m is beyond' in reason and 'max_error_length' in reason
+    reason = check('errors.base', [0.0, 0.0, 0.0, 0.0, 0.0, -0.2])
+    assert 'errors.base[5] = -0.2 rad is beyond' in reason and 'max_error_angle' in reason
+    assert check_error_names(['errors.base', 'errors.tool', 'errors.theta']) == ''
+
+
+def test_parameters_of_the_full_error_vector_round_trip():
+    robot = load_robot(robot_path('puma600'))
+    vector = np.linspace(-1e-3, 1e-3, robot.error_count)
+    parameters = parameters_from_errors(vector)
+    assert parameters['errors.base'] == vector[30:36].tolist()
+    assert parameters['errors.tool'] == vector[36:].tolist()
+    assert parameters['errors.d'] == vector[1:30:5].tolist()
+    assert np.array_equal(errors_from_parameters(parameters), vector)
+    assert check_error_update(parameters, robot.dof, BOUND_LENGTH, BOUND_ANGLE) == ''

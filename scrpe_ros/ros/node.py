@@ -24,10 +24,18 @@ Once per ``status_period`` it publishes its health on ``/diagnostics``
 verdict is :mod:`scrpe_ros.health`'s) and, at most ``marker_rate`` times a second,
 ``~/markers`` (visualization_msgs/MarkerArray: :mod:`scrpe_ros.ros.markers`).
 
+The robot comes from ``robot`` (a robot YAML), or from ``robot_description`` (URDF
+text, the chain from ``base_link`` to ``tip_link``: :mod:`scrpe_ros.urdf`); with
+neither, the node waits for the URDF on ``robot_description`` (std_msgs/String,
+reliable, transient local, as robot_state_publisher publishes it), starts correcting
+when it comes, and replaces the model when a new one comes (the errors are kept when
+the joint count matches, else zeroed with a warning).
+
 The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
-``errors.alpha``, ``errors.beta`` (double arrays of length N, SI). They change through
+``errors.alpha``, ``errors.beta`` (double arrays of length N, SI) and ``errors.base``,
+``errors.tool`` (double[6]: x, y, z, rx, ry, rz, SI). They change through
 ``~/update_error_parameters`` (rcl_interfaces/SetParametersAtomically) or the standard
-parameter services, all-or-nothing, validated by :mod:`scrpe_ros.node_parameters`.
+parameter services, all-or-nothing, validated by :mod:`scrpe_ros.ros.parameters`.
 The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
 :class:`scrpe_ros.correction.PoseCorrector`, the same path as ``scrpe bag``.
 """
@@ -48,15 +56,16 @@ from rclpy.parameter import Parameter
 from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
                        QoSReliabilityPolicy)
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from visualization_msgs.msg import MarkerArray
 
 from .diagnostics import diagnostic_array, DIAGNOSTICS_TOPIC
 from .markers import MarkerStream
 from .messages import CorrectionMessages, empty_messages, fill_messages
-from .parameters import (check_error_names, check_error_update, check_settings,
-                         error_parameter_key, ERROR_PARAMETERS,
-                         errors_from_parameters, parameters_from_errors)
+from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_update,
+                         check_settings, error_parameter_key, ERROR_PARAMETERS,
+                         errors_from_parameters, FRAME_ERROR_PARAMETERS,
+                         parameters_from_errors)
 from .spin import accept_integers, spin_until_shutdown
 from ..compensation import compensate
 from ..correction import BadJointState, PoseCorrector
@@ -65,17 +74,21 @@ from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_errors, load_robot,
                      MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, write_yaml_atomic)
+from ..urdf import parse_urdf, robot_from_urdf
 
 NODE_NAME = 'scrpe_node'
 HELP = f"""
-usage: {NODE_NAME} --ros-args -p robot:=ROBOT [-p NAME:=VALUE ...] [--params-file FILE]
+usage: {NODE_NAME} --ros-args [-p robot:=ROBOT] [-p NAME:=VALUE ...] [--params-file FILE]
 
 Joint states in (joint_states), corrected end-effector poses out (~/corrected_pose,
 ~/nominal_pose, ~/pose_error, ~/error_magnitude); ~/joint_command in,
 ~/compensated_joint_command out; service ~/update_error_parameters.
 
 parameters (ROS units, m and rad):
-  robot               robot YAML path or shipped name (required)
+  robot               robot YAML path or shipped name
+  robot_description   URDF text instead of robot (with base_link, tip_link); with
+                      neither, the URDF is awaited on the robot_description topic
+  base_link, tip_link the chain of the URDF (default: its root and its single leaf)
   errors_file         error-parameter YAML (robot file units); seeds errors.*
   order               model order, 1 or 2 (default 2)
   cache_dir           model cache directory (default: the user cache)
@@ -88,10 +101,12 @@ parameters (ROS units, m and rad):
   status_period       seconds between status lines (default 1.0)
   errors.theta, errors.d, errors.a, errors.alpha, errors.beta
                       the error parameters, N values each, SI
+  errors.base, errors.tool
+                      base and tool errors x, y, z, rx, ry, rz, SI
 """
 #: The double (and double array) parameters, which integer values may set.
 DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period') \
-    + ERROR_PARAMETERS
+    + ALL_ERROR_PARAMETERS
 #: Seconds between two warnings about unusable joint states.
 WARNING_THROTTLE_S = 5.0
 
@@ -105,6 +120,10 @@ def joint_state_qos(depth: int) -> QoSProfile:
 
 #: Message type of each output topic ``~/<field>``, in CorrectionMessages order.
 OUTPUT_TYPES = (PoseStamped, PoseStamped, TwistStamped, Float64MultiArray)
+#: The URDF topic, as robot_state_publisher publishes it: reliable, transient local.
+DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=QoSReliabilityPolicy.RELIABLE,
+                             durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 #: The outputs: reliable, keep last 10.
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=QoSReliabilityPolicy.RELIABLE,
@@ -134,42 +153,29 @@ class ScrpeNode(Node):
         value = self._value
         reason = check_settings(value('robot'), value('errors_file'),
                                 value('persist_errors'), value('max_error_length'),
-                                value('max_error_angle'))
+                                value('max_error_angle'), value('robot_description'))
         if reason:
             raise ValueError(reason)
-        self._robot = load_robot(resolve(value('robot'), 'robots'))
-        self._errors_file = (resolve(value('errors_file'), 'errors')
-                             if value('errors_file') else '')
-        if self._errors_file:
-            errors = load_errors(self._errors_file, self._robot)
-        elif self._robot.errors is not None:
-            errors = self._robot.errors
-        else:
-            errors = None
-        self._declare_errors(errors)
+        self._log = self.get_logger()
         self._max_error_length = value('max_error_length')
         self._max_error_angle = value('max_error_angle')
-        initial = {name: value(name) for name in ERROR_PARAMETERS}
-        reason = check_error_update(initial, self._robot.dof, self._max_error_length,
-                                    self._max_error_angle)
-        if reason:
-            source = self._errors_file or 'the errors.* parameters'
-            raise ValueError(f'{source}: {reason}')
-
-        cache_dir = value('cache_dir') or None
-        model = load_compiled_model(self._robot, value('order'), cache_dir=cache_dir,
-                                    warn=self.get_logger().warning)
-        self._corrector = PoseCorrector(self._robot, model,
-                                        errors_from_parameters(initial),
-                                        prefix=value('joint_prefix'))
+        self._errors_file = (resolve(value('errors_file'), 'errors')
+                             if value('errors_file') else '')
         self._persist = value('persist_errors')
+        self._robot = None
+        self._corrector = None
+        self._jacobian = None
+        self._facts = ()
+        self._errors_declared = False
         self._messages = empty_messages(value('base_frame'))
-        self._log = self.get_logger()
         self._health = StreamHealth(HealthLimits(
             value('warn_position_error'), value('warn_orientation_error'),
             value('stale_timeout')), time.monotonic())
-        self._facts = (('robot', self._robot.name), ('order', str(model.order)),
-                       ('model_source', model.source), ('base_frame', value('base_frame')))
+        if value('robot'):
+            self._start(load_robot(resolve(value('robot'), 'robots')))
+        elif value('robot_description'):
+            self._start(self._robot_from_urdf(value('robot_description'),
+                                              'parameter robot_description'))
 
         # No QoS-event handlers on the outputs or on the joint_states input: each is
         # one more waitable in every executor wake (about 7 us each here) on the hot
@@ -196,20 +202,101 @@ class ScrpeNode(Node):
             JointState, 'joint_states', self._on_joint_state,
             joint_state_qos(value('qos_depth')),
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        # The compensation Jacobian is derived beside the executor, so that neither
-        # start-up nor the joint_states stream waits for it; the first joint command
-        # does if it comes early.
-        self._jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
-            load_joint_jacobian, self._robot, 1)
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
         self._joint_commands = self.create_subscription(
             JointState, '~/joint_command', self._on_joint_command, OUTPUT_QOS)
         self._status_timer = self.create_timer(value('status_period'), self._report_status)
+        self._description = None
+        if self._robot is None:
+            self._description = self.create_subscription(
+                String, 'robot_description', self._on_robot_description, DESCRIPTION_QOS)
+            self._log.info(f'waiting for the robot description (URDF) on '
+                           f'{self._description.topic_name}')
+            return
+        self._log_ready()
+
+    def _log_ready(self) -> None:
+        robot = self._robot
         self._log.info(
-            f'ready: robot {self._robot.name} ({self._robot.dof} joints), order '
-            f'{value("order")}, errors from {self._errors_file or "parameters"}, '
+            f'ready: robot {robot.name} ({robot.dof} joints), order '
+            f'{self._value("order")}, errors from {self._errors_file or "parameters"}, '
             f'listening on {self._joint_states.topic_name}')
+
+    def _robot_from_urdf(self, text: str, source: str):
+        """Return the chain base_link -> tip_link of URDF text (defaults: root, leaf)."""
+        urdf = parse_urdf(text, source)
+        base = self._value('base_link') or urdf.root()
+        tip = self._value('tip_link') or urdf.default_tip(base)
+        return robot_from_urdf(urdf, base, tip)
+
+    def _start(self, robot) -> None:
+        """
+        Load the model of ``robot`` and start correcting with it.
+
+        The first time, the errors.* parameters are declared (errors_file, else the
+        robot file's errors, else zero; overrides win). Later (a new URDF), the
+        errors are kept when the joint count matches, else zeroed with a warning.
+        """
+        value = self._value
+        previous = self._robot
+        self._robot = robot
+        if not self._errors_declared:
+            if self._errors_file:
+                errors = load_errors(self._errors_file, robot)
+            else:
+                errors = robot.errors
+            self._declare_errors(errors)
+            self._errors_declared = True
+        initial = {name: value(name) for name in ALL_ERROR_PARAMETERS}
+        zeroed = previous is not None and previous.dof != robot.dof
+        if zeroed:
+            initial = parameters_from_errors(robot.error_vector())
+        reason = check_error_update(initial, robot.dof, self._max_error_length,
+                                    self._max_error_angle)
+        if reason:
+            self._robot = previous
+            source = self._errors_file or 'the errors.* parameters'
+            raise ValueError(f'{source}: {reason}')
+        model = load_compiled_model(robot, value('order'), cache_dir=value('cache_dir') or None,
+                                    warn=self.get_logger().warning)
+        self._corrector = PoseCorrector(robot, model, errors_from_parameters(initial),
+                                        prefix=value('joint_prefix'))
+        self._facts = (('robot', robot.name), ('order', str(model.order)),
+                       ('model_source', model.source), ('base_frame', value('base_frame')))
+        # The compensation Jacobian is derived beside the executor, so that neither
+        # start-up nor the joint_states stream waits for it; the first joint command
+        # does if it comes early.
+        self._jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
+            load_joint_jacobian, robot, 1)
+        if zeroed:
+            self._log.warning(f'the new robot has {robot.dof} joints, the old one '
+                              f'{previous.dof}: error parameters set to zero')
+            self.set_parameters([Parameter(name, Parameter.Type.DOUBLE_ARRAY, values)
+                                 for name, values in initial.items()])
+
+    def _on_robot_description(self, msg: String) -> None:
+        """Start with a URDF from robot_description, or replace the model with it."""
+        current = self._robot
+        keeping = 'still waiting' if current is None else 'keeping the current model'
+        try:
+            robot = self._robot_from_urdf(msg.data, 'robot_description topic')
+        except ValueError as exc:
+            self._log.error(f'{exc}; {keeping}')
+            return
+        if current is not None and robot.structure() == current.structure() \
+                and robot.joint_names == current.joint_names:
+            return
+        try:
+            self._start(robot)
+        except ValueError as exc:
+            self._log.error(f'{exc}; {keeping}')
+            return
+        if current is None:
+            self._log_ready()
+        else:
+            self._log.info(f'new robot description: robot {robot.name} ({robot.dof} '
+                           'joints), model replaced')
 
     def _value(self, name: str):
         return self.get_parameter(name).value
@@ -218,6 +305,13 @@ class ScrpeNode(Node):
         accept_integers(self, DOUBLE_PARAMETERS)
         self.declare_parameter('robot', '', _descriptor(
             'Robot YAML path, or the name of a shipped robot (puma600, ur5e, ...).'))
+        self.declare_parameter('robot_description', '', _descriptor(
+            'URDF text, instead of robot: the chain from base_link to tip_link. With '
+            'neither, the URDF is awaited on the robot_description topic.'))
+        self.declare_parameter('base_link', '', _descriptor(
+            "Base link of the URDF's chain; empty: the URDF's root link."))
+        self.declare_parameter('tip_link', '', _descriptor(
+            "Tip link of the URDF's chain; empty: the single leaf below base_link."))
         self.declare_parameter('errors_file', '', _descriptor(
             'Error-parameter YAML path or shipped name (robot file units); its values '
             "seed the errors.* parameters. Empty: the robot file's errors, else zero."))
@@ -265,31 +359,38 @@ class ScrpeNode(Node):
     def _declare_errors(self, errors) -> None:
         """errors.* from the file (or zero); parameter overrides take precedence."""
         dof = self._robot.dof
-        defaults = (parameters_from_errors(errors) if errors is not None
-                    else {name: [0.0] * dof for name in ERROR_PARAMETERS})
+        defaults = parameters_from_errors(self._robot.error_vector(errors))
         for name in ERROR_PARAMETERS:
             key = error_parameter_key(name)
             unit = 'rad' if key in ANGLE_KEYS else 'm'
             self.declare_parameter(name, defaults[name], _descriptor(
                 f'{key} errors of the {dof} links, base to tip, {unit}.', read_only=False))
+        for name in FRAME_ERROR_PARAMETERS:
+            self.declare_parameter(name, defaults[name], _descriptor(
+                f'{error_parameter_key(name)} errors x, y, z (m), rx, ry, rz (rad): a '
+                'small displacement of that frame in its own axes.', read_only=False))
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """On-set callback: validation only, no side effects."""
-        changes = {p.name: p.value for p in parameters if p.name in ERROR_PARAMETERS}
+        changes = {p.name: p.value for p in parameters if p.name in ALL_ERROR_PARAMETERS}
         if not changes:
             return SetParametersResult(successful=True)
+        if self._robot is None:
+            return SetParametersResult(successful=False, reason='no robot yet (waiting '
+                                       'for the robot description)')
         reason = check_error_update(changes, self._robot.dof, self._max_error_length,
                                     self._max_error_angle)
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _apply_parameters(self, parameters) -> None:
-        """Post-set callback: the validated errors.* take effect, all five at once."""
-        if not any(p.name in ERROR_PARAMETERS for p in parameters):
+        """Post-set callback: the validated errors.* take effect, all at once."""
+        if not any(p.name in ALL_ERROR_PARAMETERS for p in parameters) \
+                or self._corrector is None or self._corrector.robot is not self._robot:
             return
         errors = errors_from_parameters({name: self._value(name)
-                                         for name in ERROR_PARAMETERS})
+                                         for name in ALL_ERROR_PARAMETERS})
         self._corrector.set_errors(errors)
-        changed = ', '.join(p.name for p in parameters if p.name in ERROR_PARAMETERS)
+        changed = ', '.join(p.name for p in parameters if p.name in ALL_ERROR_PARAMETERS)
         self._log.info(f'error parameters updated ({changed})')
         if self._persist:
             try:
@@ -307,6 +408,8 @@ class ScrpeNode(Node):
     def _update_error_parameters(self, request, response):
         """~/update_error_parameters: errors.* only, all or nothing."""
         reason = check_error_names([p.name for p in request.parameters])
+        if not reason and self._robot is None:
+            reason = 'no robot yet (waiting for the robot description)'
         if reason:
             response.result = SetParametersResult(successful=False, reason=reason)
             return response
@@ -315,14 +418,17 @@ class ScrpeNode(Node):
         return response
 
     def _on_joint_state(self, msg: JointState) -> None:
+        corrector = self._corrector
+        if corrector is None:
+            return
         try:
-            q = self._corrector.joint_vector(msg.name, msg.position)
+            q = corrector.joint_vector(msg.name, msg.position)
         except BadJointState as exc:
             self._health.reject()
             self._log.warning(f'joint state ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        correction = self._corrector.correct(q)
+        correction = corrector.correct(q)
         messages = fill_messages(self._messages, correction, msg.header.stamp)
         for publisher, message in zip(self._outputs, messages):
             publisher.publish(message)
@@ -334,6 +440,8 @@ class ScrpeNode(Node):
     def _on_joint_command(self, msg: JointState) -> None:
         """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
         corrector = self._corrector
+        if corrector is None:
+            return
         try:
             q_c = corrector.joint_vector(msg.name, msg.position)
         except BadJointState as exc:
@@ -362,9 +470,15 @@ class ScrpeNode(Node):
 
     def _report_status(self) -> None:
         report = self._health.report(time.monotonic())
+        robot_name = self._robot.name if self._robot is not None else '(no robot yet)'
         self._diagnostics.publish(diagnostic_array(
-            report, self.get_name(), self._robot.name, self._facts,
+            report, self.get_name(), robot_name, self._facts,
             self.get_clock().now().to_msg()))
+        if self._robot is None:
+            self._log.info(f'waiting for the robot description on '
+                           f'{self._description.topic_name}',
+                           throttle_duration_sec=WARNING_THROTTLE_S)
+            return
         rate = report.rate_hz
         rejected = f', {report.rejected} rejected' if report.rejected else ''
         last = report.last

@@ -13,7 +13,9 @@ The error parameters are five double arrays, one per error kind, each of length 
     errors.theta  errors.d  errors.a  errors.alpha  errors.beta
 
 Together they are the (N, 5) error array of :mod:`scrpe_ros.robot` (columns in
-``ERROR_KEYS`` order).
+``ERROR_KEYS`` order). Beside them, ``errors.base`` and ``errors.tool`` are double
+arrays of six, the base's and the tool's (x, y, z, rx, ry, rz) errors, SI (m, rad);
+with them the errors are the full vector (5N + 12,) of :mod:`scrpe_ros.robot`.
 """
 
 import math
@@ -21,10 +23,14 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-from ..robot import ERROR_KEYS, small_error_violations
+from ..robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)
+#: The base's and the tool's six errors (x, y, z, rx, ry, rz), in that order.
+FRAME_ERROR_PARAMETERS = tuple('errors.' + frame for frame in FRAMES)
+#: Every error parameter the node has: the five link arrays, then base and tool.
+ALL_ERROR_PARAMETERS = ERROR_PARAMETERS + FRAME_ERROR_PARAMETERS
 
 
 def error_parameter_key(name: str) -> str:
@@ -35,12 +41,13 @@ def error_parameter_key(name: str) -> str:
 def check_error_names(names: Sequence[str]) -> str:
     """Names in an update request: known ``errors.*`` names, each at most once."""
     if not names:
-        return 'no parameters given (expected some of ' + ', '.join(ERROR_PARAMETERS) + ')'
+        return ('no parameters given (expected some of ' + ', '.join(ALL_ERROR_PARAMETERS)
+                + ')')
     seen = set()
     for name in names:
-        if name not in ERROR_PARAMETERS:
+        if name not in ALL_ERROR_PARAMETERS:
             return (f'unknown parameter {name!r} (expected one of '
-                    + ', '.join(ERROR_PARAMETERS) + ')')
+                    + ', '.join(ALL_ERROR_PARAMETERS) + ')')
         if name in seen:
             return f'parameter {name!r} given twice'
         seen.add(name)
@@ -50,30 +57,38 @@ def check_error_names(names: Sequence[str]) -> str:
 def check_error_values(name: str, values: Sequence[float], dof: int,
                        max_error_length: float, max_error_angle: float) -> str:
     """
-    One ``errors.*`` array: N finite values within the small-error bound.
+    One ``errors.*`` array: N (base, tool: 6) finite values within the small-error bound.
 
-    The bound is ``max_error_length`` (m) for ``d`` and ``a`` and ``max_error_angle``
-    (rad) for ``theta``, ``alpha`` and ``beta``: beyond it the first- and second-order
-    models (Eq. 15, 16) stop being good approximations of the perturbed pose.
+    The bound is ``max_error_length`` (m) for ``d``, ``a`` and the frames' x, y, z,
+    and ``max_error_angle`` (rad) for ``theta``, ``alpha``, ``beta`` and the frames'
+    rx, ry, rz: beyond it the first- and second-order models (Eq. 15, 16) stop being
+    good approximations of the perturbed pose.
     """
-    if name not in ERROR_PARAMETERS:
+    if name not in ALL_ERROR_PARAMETERS:
         return check_error_names([name])
+    frame = name in FRAME_ERROR_PARAMETERS
+    count = len(FRAME_ERROR_KEYS) if frame else dof
     if isinstance(values, (str, bytes)) or not hasattr(values, '__len__'):
-        return f'{name} must be an array of {dof} numbers, got {values!r}'
-    if len(values) != dof:
-        return (f'{name} must have {dof} values (one per joint), '
-                f'got {len(values)}')
+        return f'{name} must be an array of {count} numbers, got {values!r}'
+    if len(values) != count:
+        what = '(x, y, z, rx, ry, rz)' if frame else '(one per joint)'
+        return f'{name} must have {count} values {what}, got {len(values)}'
     for index, value in enumerate(values):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f'{name}[{index}] must be a number, got {value!r}'
         if not math.isfinite(value):
             return f'{name}[{index}] must be finite, got {value}'
-    column = np.zeros((dof, 5))
-    column[:, ERROR_KEYS.index(error_parameter_key(name))] = values
-    violations = small_error_violations(column, max_error_length, max_error_angle)
+    vector = np.zeros(5 * dof + 2 * len(FRAME_ERROR_KEYS))
+    if frame:
+        start = 5 * dof + len(FRAME_ERROR_KEYS) * FRAME_ERROR_PARAMETERS.index(name)
+        vector[start:start + len(FRAME_ERROR_KEYS)] = values
+    else:
+        vector[ERROR_KEYS.index(error_parameter_key(name)):5 * dof:5] = values
+    violations = small_error_violations(vector, max_error_length, max_error_angle)
     if violations:
         v = violations[0]
-        return (f'{name}[{v.joint}] = {v.value:g} {v.unit} is beyond the small-error '
+        index = v.joint if v.joint >= 0 else FRAME_ERROR_KEYS.index(v.key.split('_')[1])
+        return (f'{name}[{index}] = {v.value:g} {v.unit} is beyond the small-error '
                 f'bound {v.bound:g} {v.unit} ({v.bound_name})')
     return ''
 
@@ -92,11 +107,17 @@ def check_error_update(changes: Mapping[str, Sequence[float]], dof: int,
 
 
 def check_settings(robot: str, errors_file: str, persist_errors: bool,
-                   max_error_length: float, max_error_angle: float) -> str:
-    """Check what the descriptors' ranges cannot say: required and dependent values."""
-    if not robot:
-        return ('parameter robot is required: a robot YAML path or the name of a '
-                'shipped robot (e.g. puma600)')
+                   max_error_length: float, max_error_angle: float,
+                   robot_description: str = '') -> str:
+    """
+    Check what the descriptors' ranges cannot say: exclusive and dependent values.
+
+    ``robot`` and ``robot_description`` are alternatives; with neither the node
+    waits for the URDF on the robot_description topic.
+    """
+    if robot and robot_description:
+        return ('give robot or robot_description, not both (robot: a robot YAML; '
+                'robot_description: URDF text)')
     if persist_errors and not errors_file:
         return 'persist_errors is true but errors_file is empty: nowhere to write'
     if not (max_error_length > 0 and math.isfinite(max_error_length)):
@@ -107,12 +128,35 @@ def check_settings(robot: str, errors_file: str, persist_errors: bool,
 
 
 def parameters_from_errors(errors: np.ndarray) -> Dict[str, list]:
-    """SI error array (N, 5) -> {``errors.theta``: [N floats], ...}."""
+    """
+    SI errors -> {``errors.theta``: [N floats], ...}.
+
+    (N, 5) gives the five link arrays; the full vector (5N + 12,) also
+    ``errors.base`` and ``errors.tool``.
+    """
     errors = np.asarray(errors, dtype=float)
-    return {name: errors[:, k].tolist() for k, name in enumerate(ERROR_PARAMETERS)}
+    frames = None
+    if errors.ndim == 1:
+        dof = (errors.size - 2 * len(FRAME_ERROR_KEYS)) // 5
+        errors, frames = errors[:5 * dof].reshape(dof, 5), errors[5 * dof:]
+    out = {name: errors[:, k].tolist() for k, name in enumerate(ERROR_PARAMETERS)}
+    if frames is not None:
+        out.update({name: frames[6 * k:6 * k + 6].tolist()
+                    for k, name in enumerate(FRAME_ERROR_PARAMETERS)})
+    return out
 
 
 def errors_from_parameters(values: Mapping[str, Sequence[float]]) -> np.ndarray:
-    """{``errors.theta``: [N floats], ...} (all five) -> SI error array (N, 5)."""
-    return np.column_stack([np.asarray(values[name], dtype=float)
-                            for name in ERROR_PARAMETERS])
+    """
+    {``errors.theta``: [N floats], ...} (all five) -> SI errors.
+
+    (N, 5) when neither ``errors.base`` nor ``errors.tool`` is given or both are
+    zero, else the full vector (5N + 12,) (a missing frame is zero).
+    """
+    links = np.column_stack([np.asarray(values[name], dtype=float)
+                             for name in ERROR_PARAMETERS])
+    frames = [np.asarray(values.get(name, [0.0] * 6), dtype=float)
+              for name in FRAME_ERROR_PARAMETERS]
+    if not any(np.any(f) for f in frames):
+        return links
+    return np.concatenate([links.ravel()] + frames)

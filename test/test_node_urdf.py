@@ -1,0 +1,148 @@
+"""
+scrpe_node from a URDF over real DDS: the robot_description parameter and topic.
+
+The node takes the ur5e URDF (config/urdf/ur5e.urdf) as the parameter, or waits for
+it on robot_description (transient local, published here before and after the node
+starts); the base and tool errors go through the update service. Every output is
+checked against the exact perturbed kinematics of the imported chain.
+"""
+
+import os
+
+from conftest import free_domain, ROOT
+import numpy as np
+import pytest
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
+                       ReliabilityPolicy)
+from scrpe_ros.urdf import parse_urdf, robot_from_urdf
+from std_msgs.msg import String
+from test_node import BASE_FRAME, check_outputs, Client, NodeProcess
+from test_urdf import LIMIT, urdf
+import yaml
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+PARAMETER_DOMAIN = free_domain()
+TOPIC_DOMAIN = free_domain()
+UR5E = os.path.join(ROOT, 'config', 'urdf', 'ur5e.urdf')
+EXAMPLE = os.path.join(ROOT, 'config', 'scrpe_node_urdf.yaml')
+
+
+def ur5e_text():
+    with open(UR5E, encoding='utf-8') as stream:
+        return stream.read()
+
+
+def imported(text, base='base_link', tip='tool0'):
+    return robot_from_urdf(parse_urdf(text, 'test'), base, tip)
+
+
+def params_file(tmp_path, values):
+    path = tmp_path / 'params.yaml'
+    path.write_text(yaml.safe_dump({'scrpe_node': {'ros__parameters': values}}))
+    return ['--params-file', str(path)]
+
+
+def start(tmp_path, domain, values):
+    """Start the node on ``domain`` with ``values`` (as a params file)."""
+    values = dict(values, cache_dir=str(tmp_path / 'cache'), base_frame=BASE_FRAME,
+                  status_period=0.2)
+    return NodeProcess({}, domain, params_file(tmp_path, values))
+
+
+def connect(process, client, text='ready:'):
+    assert process.wait_for(text, 90), process.output()
+    assert client.spin_until(
+        lambda: client.publisher.get_subscription_count() > 0
+        and all(s.get_publisher_count() > 0 for s in client.subscriptions), 30)
+
+
+def check_random(client, robot, errors, count=3, seed=0):
+    rng = np.random.default_rng(seed)
+    for q in rng.uniform(-3, 3, size=(count, robot.dof)):
+        out = client.correct(list(robot.joint_names), q, timeout=30)
+        check_outputs(out, robot, q, errors)
+
+
+def test_robot_description_parameter_with_base_and_tool_errors(tmp_path):
+    with open(EXAMPLE, encoding='utf-8') as stream:
+        example = yaml.safe_load(stream)['scrpe_node']['ros__parameters']
+    assert example['robot_description'] == ur5e_text()
+    robot = imported(ur5e_text())
+    process = start(tmp_path, PARAMETER_DOMAIN, example)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    client = Client(PARAMETER_DOMAIN)
+    try:
+        connect(process, client)
+        errors = robot.error_vector()
+        errors[30:36], errors[36:] = example['errors.base'], example['errors.tool']
+        check_random(client, robot, errors)
+        # The frame errors through the update service, with the same checks.
+        tool = [0.001, -0.002, 0.0005, 0.003, -0.001, 0.002]
+        assert client.update({'errors.tool': tool}).successful
+        errors[36:] = tool
+        check_random(client, robot, errors, seed=1)
+        for values, reason in (({'errors.base': [0.0] * 5}, 'must have 6 values'),
+                               ({'errors.base': [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]},
+                                'errors.base[2] = 0.2 m is beyond'),
+                               ({'errors.tool': [0.0] * 5 + [0.5]}, 'errors.tool[5]')):
+            result = client.update(values)
+            assert not result.successful and reason in result.reason
+        check_random(client, robot, errors, count=1, seed=2)
+    finally:
+        client.close()
+        assert process.stop() == 0
+
+
+def planar_text():
+    return urdf(('j1', 'revolute', 'root', 'l1', '0 0 0.1', '0 0 0', '0 0 1', LIMIT.format(-3, 3)),
+                ('j2', 'revolute', 'l1', 'l2', '0.3 0 0', '0 0 0', '0 0 1', ''),
+                ('j3', 'prismatic', 'l2', 'l3', '0.25 0 0', '0 0 0', '1 0 0',
+                 LIMIT.format(0, 0.2)),
+                ('t', 'fixed', 'l3', 'tip', '0.05 0 0', '0 0 0', '', ''), name='planar')
+
+
+def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
+    transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    client = Client(TOPIC_DOMAIN)
+    description = client.node.create_publisher(String, '/robot_description', transient)
+    # Published before the node exists: transient local delivers it when it joins.
+    description.publish(String(data=ur5e_text()))
+    d_errors = [0.001, -0.0005, 0.0002, 0.0, 0.0007, -0.001]
+    process = None
+    try:
+        process = start(tmp_path, TOPIC_DOMAIN, {'errors.d': d_errors})
+        assert process.wait_for('waiting for the robot description', 60), process.output()
+        connect(process, client)
+        robot = imported(ur5e_text())
+        errors = robot.error_vector()
+        errors[1:30:5] = d_errors
+        check_random(client, robot, errors)
+
+        # A new URDF with the same joints (another tool): model replaced, errors kept.
+        longer = ur5e_text().replace(
+            '<child link="tool0"/><origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>',
+            '<child link="tool0"/><origin xyz="0.0 0.0 0.12" rpy="0.0 0.3 0.0"/>')
+        assert longer != ur5e_text()
+        description.publish(String(data=longer))
+        assert process.wait_for('model replaced', 60), process.output()
+        check_random(client, imported(longer), errors, seed=1)
+
+        # Another joint count: errors set to zero, with a warning.
+        description.publish(String(data=planar_text()))
+        assert process.wait_for('error parameters set to zero', 60), process.output()
+        planar = imported(planar_text(), 'root', 'tip')
+        check_random(client, planar, planar.error_vector(), seed=2)
+
+        # A bad URDF is one error line; the model stays.
+        description.publish(String(data='<robot name="x"><link name="a"/>'))
+        assert process.wait_for('not valid XML', 60), process.output()
+        assert 'keeping the current model' in process.output()
+        check_random(client, planar, planar.error_vector(), count=1, seed=3)
+    finally:
+        client.close()
+        if process is not None:
+            assert process.stop() == 0
