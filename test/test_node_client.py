@@ -195,11 +195,22 @@ def test_a_robot_that_does_not_fit_the_node_is_refused_here(running):
     corrects_with(running, running.errors)
 
 
-def test_base_and_tool_errors_need_a_node_that_has_them(running, tmp_path):
+def test_base_and_tool_errors_reach_the_node(running, tmp_path):
+    """A file's base_error and tool_error go to errors.base and errors.tool."""
+    robot = running.robot
     path = tmp_path / 'frames.yaml'
-    path.write_text('errors: [{}, {}, {}, {}, {}, {}]\nbase_error: {x: 0.001}\n')
+    errors = robot.error_vector(running.errors)
+    rows = yaml.safe_load(yaml.safe_dump(errors_to_yaml_dict(robot, running.errors)))
+    path.write_text(yaml.safe_dump(dict(rows, base_error={'x': 0.001, 'rz': 0.02},
+                                        tool_error={'z': -0.002})))
     status, out, err = scrpe('update-errors', str(path))
-    assert status == 2 and out == ''
-    assert err.strip() == ('scrpe update-errors: error: /scrpe_node has no errors.base '
-                           "parameter, so it cannot take the file's base_error")
+    assert status == 0, err
+    errors[30], errors[35], errors[38] = 0.001, np.radians(0.02), -0.002
+    corrects_with(running, errors)
+    assert np.allclose(node_errors(running), errors, rtol=1e-9, atol=1e-15)
+    # A file without them sets them back to zero.
+    back = tmp_path / 'links.yaml'
+    back.write_text(yaml.safe_dump(rows))
+    status, _, err = scrpe('update-errors', str(back))
+    assert status == 0, err
     corrects_with(running, running.errors)
