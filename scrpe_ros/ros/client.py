@@ -152,9 +152,7 @@ def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
         elif array is None or len(array) != size:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
-    links = errors_from_parameters(values)
-    return np.concatenate([links.ravel()] + [np.asarray(values[name], dtype=float)
-                                             for name in FRAME_PARAMETERS])
+    return robot.error_vector(errors_from_parameters(values))
 
 
 def push_errors(client: NodeClient, robot: RobotDescription,
