@@ -343,3 +343,27 @@ def test_generated_python_takes_the_frame_errors(tmp_path):
     assert np.abs(np.array(namespace['dT'](q, e)) - dT[:3].ravel()).max() < 1e-12
     c = PRINTERS['c'](model, Selection(show=('dT',)))
     assert f'const double e[{robot.error_count}]' in c
+
+
+def test_evaluate_takes_base_and_tool_errors_from_the_errors_file(tmp_path, capsys):
+    """scrpe evaluate: T = base D(e_base) ... tool D(e_tool), in the file's units."""
+    import json
+    from scrpe_ros.cli import main
+    robot_file = tmp_path / 'cell.yaml'
+    robot_file.write_text(CELL)
+    errors_file = tmp_path / 'errors.yaml'
+    errors_file.write_text('errors: [{theta: 0.02}, {}, {d: 0.3}, {}]\n'
+                           'base_error: {x: 0.4, rz: 0.03}\ntool_error: {y: -0.2, rx: 0.05}\n')
+    assert main(['evaluate', str(robot_file), '--joints', '10', '-20', '50', '30',
+                 '--errors', str(errors_file), '--json', '--no-cache']) == 0
+    doc = json.loads(capsys.readouterr().out)
+    robot = cell()
+    q = robot.joints_to_si([10, -20, 50, 30])
+    e = load_errors(str(errors_file), robot)
+    exact = exact_pose(robot, q, e)
+    corrected = np.array(doc['corrected'])
+    assert np.abs(corrected[:3, 3] * 1e-3 - exact[:3, 3]).max() < 1e-9
+    assert np.abs(corrected[:3, :3] - exact[:3, :3]).max() < 1e-8
+    # The frame errors are most of it: 0.4 mm at the base alone.
+    links_only = exact_pose(robot, q, e[:20].reshape(4, 5))
+    assert np.linalg.norm(exact[:3, 3] - links_only[:3, 3]) > 3e-4

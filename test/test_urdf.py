@@ -281,3 +281,15 @@ def test_tip_not_below_base(tmp_path, capsys):
                    str(tmp_path / 'out.yaml')])
     assert status == 2
     assert f"{path}: link 'l1' is not below link 'l3'" in capsys.readouterr().err
+
+
+def test_default_chain_is_the_root_and_the_single_leaf():
+    model = parse_urdf(AWKWARD, 'awkward.urdf')
+    assert model.root() == 'world' and model.default_tip('world') == 'tcp'
+    branched = AWKWARD.replace('</robot>', '<link name="camera"/><joint name="cam" '
+                               'type="fixed"><parent link="l2"/><child link="camera"/>'
+                               '</joint></robot>')
+    with pytest.raises(ValueError) as info:
+        parse_urdf(branched, 'branched.urdf').default_tip('world')
+    assert str(info.value) == ("branched.urdf: 2 leaf links below 'world' (tcp, camera): "
+                               'choose the tip link')

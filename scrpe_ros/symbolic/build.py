@@ -38,7 +38,7 @@ def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledMod
 
     The expressions are those of :func:`scrpe_ros.model.derive_motion_outputs` (the
     symbolic model in differential-motion form, lengths in SI); SymEngine's
-    common-subexpression elimination makes the tape (166 temporaries for PUMA 600,
+    common-subexpression elimination makes the tape (205 temporaries for PUMA 600,
     second order).
     """
     outputs, joint_names, error_names = derive_motion_outputs(robot, order)
