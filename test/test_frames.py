@@ -346,7 +346,7 @@ def test_generated_python_takes_the_frame_errors(tmp_path):
 
 
 def test_evaluate_takes_base_and_tool_errors_from_the_errors_file(tmp_path, capsys):
-    """scrpe evaluate: T = base D(e_base) ... tool D(e_tool), in the file's units."""
+    """The evaluate command: T = base D(e_base) ... tool D(e_tool), in file units."""
     import json
     from scrpe_ros.cli import main
     robot_file = tmp_path / 'cell.yaml'
