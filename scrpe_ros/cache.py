@@ -3,41 +3,42 @@ The model cache: derived models kept as JSON data, never as code.
 
 An entry is one JSON file named by a SHA-256 key over everything that changes the
 model: the robot's structure as the model uses it (``RobotDescription.structure()``),
-the kind of entry (compiled tape or symbolic matrices), the order, the
+the kind of entry (compiled tape, symbolic matrices, or the tape of a Jacobian with
+respect to the errors or the joints), the order, the
 simplification, the cache format version and the package version. Loading an entry
 executes nothing from it: no pickle, no eval, no import. The file holds
 
 ``{"format", "key", "meta", "checksum", "payload"}``
 
 and a load checks, in turn, the JSON, the format and key, the SHA-256 checksum of
-the payload, every node of every expression tree against a whitelist (tapes with
-:func:`scrpe_ros.tape.validate_tape`, symbolic trees by :func:`sympy_from_tree`,
-which knows symbols of this robot, numbers, +, *, ^, sin, cos and pi, and nothing
-else) and finally the numbers: the loaded model against the exact perturbed
-kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a random configuration with
-small errors, its first- and second-order parts separately, so that a tampered
-coefficient is caught even when the checksum was recomputed. Any failure is one
-warning line and a fresh derivation, which then replaces the entry; the result is
-always the right model.
+the payload, every node of every expression tree against the one grammar of
+:mod:`scrpe_ros.trees` (symbols of this robot or tape, numbers, +, *, ^, sin, cos, and
+pi in symbolic entries; nothing else), and finally the numbers: the loaded model
+against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a
+random configuration with small errors, its first- and second-order parts separately,
+and a Jacobian against central differences of the compiled model of the same order
+(:func:`check_jacobian`), so that a tampered coefficient is caught even when the
+checksum was recomputed. Any failure is one warning line and a fresh derivation,
+which then replaces the entry; the result is always the right model.
 
-Writes go to a temporary file in the cache directory (``.tmp-PID-RANDOM.json``) and
-are renamed into place, so concurrent writers and crashes never leave a half-written
-entry; the temporaries of killed processes are removed (with a warning) by the next
-write. Entries get the umask's mode. A directory that
-cannot be created or written costs one warning: the model is used from memory.
+Writes go through :func:`scrpe_ros.files.atomic_open` (a temporary file in the cache
+directory, ``.ENTRY.json.PID.RANDOM.tmp``, renamed into place), so concurrent writers
+and crashes never leave a half-written entry; the temporaries of killed processes are
+removed (with a warning) by the next write. Entries get the umask's mode. A directory
+that cannot be created or written costs one warning: the model is used from memory.
 """
 
 import hashlib
 import json
 import os
 import re
-import tempfile
 from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
 from .compiled import CompiledModel, model_names
-from .files import file_mode, remove_stale_temporaries, warn_stderr
+from .files import atomic_open, remove_stale_temporaries, warn_stderr
+from .jacobians import CompiledJacobian
 from .kinematics import exact_pose
 from .robot import RobotDescription
 from .tape import TapeError, validate_tape
@@ -51,14 +52,19 @@ SELF_CHECK_SCALE = 1e-4
 #: 2e-8 and 2e-9 on every shipped robot, a coefficient changed by 1e-4 does not.
 _TOLERANCE_FIRST = 1e-6
 _TOLERANCE_SECOND = 1e-7
-_MAX_DEPTH = 400
-_MAX_INT = 10 ** 30
+#: Error scale and tolerance (relative to the robot's size) of the Jacobians' check: a
+#: good Jacobian stays below 1e-11 on the shipped robots, a coefficient changed by 1e-4
+#: does not.
+JACOBIAN_CHECK_SCALE = 1e-2
+_TOLERANCE_JACOBIAN = 1e-8
 
 Warn = Callable[[str], None]
 
 
-#: Temporary entries: ``.tmp-PID-RANDOM.json`` (the PID of the writer).
-_TEMPORARY = re.compile(r'^\.tmp-(?P<pid>\d+)-[^.]+\.json$')
+#: Temporary entries, with the PID of the writer: :func:`scrpe_ros.files.atomic_open`'s
+#: ``.ENTRY.json.PID.RANDOM.tmp``, and ``.tmp-PID-RANDOM.json`` of earlier versions.
+_TEMPORARY = re.compile(r'^\.(?=(?:tmp-|[\w-]+\.json\.)(?P<pid>\d+))'
+                        r'(?:tmp-\d+-[^.]+\.json|[\w-]+\.json\.\d+\.[^.]+\.tmp)$')
 
 
 class CacheError(ValueError):
@@ -135,24 +141,13 @@ def read_entry(path: str, key: str) -> Optional[dict]:
 
 
 def write_entry(path: str, key: str, meta: dict, payload: dict) -> None:
-    """Write an entry atomically (temporary file in the same directory + rename)."""
-    directory = os.path.dirname(path)
-    os.makedirs(directory, exist_ok=True)
+    """Write an entry atomically (:func:`scrpe_ros.files.atomic_open`)."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     data = _canonical({'format': FORMAT_VERSION, 'key': key, 'meta': meta,
                        'checksum': hashlib.sha256(_canonical(payload)).hexdigest(),
                        'payload': payload})
-    fd, tmp = tempfile.mkstemp(prefix=f'.tmp-{os.getpid()}-', suffix='.json',
-                               dir=directory)
-    try:
-        os.fchmod(fd, file_mode(path))
-        with os.fdopen(fd, 'wb') as stream:
-            stream.write(data)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, 'wb') as stream:
+        stream.write(data)
 
 
 def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[str],
@@ -252,21 +247,60 @@ def check_against_exact(robot: RobotDescription, order: int,
         _compare('dT(2)', second, even, _TOLERANCE_SECOND * (s * scale) ** 2)
 
 
-def compiled_parts(model: CompiledModel):
+def compiled_parts(compiled: CompiledModel):
     """parts(q, errors) of a compiled model: its odd and even parts in the errors."""
     def parts(q, errors):
-        T, plus = model.pose_and_delta(q, errors)
-        _, minus = model.pose_and_delta(q, -errors)
+        T, plus = compiled.pose_and_delta(q, errors)
+        _, minus = compiled.pose_and_delta(q, -errors)
         return T, (plus - minus) / 2, (plus + minus) / 2
     return parts
 
 
+def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None,
+                   samples: int = 2) -> None:
+    """
+    Check a Jacobian against central differences of the compiled model it belongs to.
+
+    The compiled model (itself checked against the exact kinematics when loaded) is
+    P(q, errors) = 0T_N + dT. Its dependence on the errors is a polynomial of degree
+    ``order``, so central differences in the errors are exact but for rounding; in the
+    joints they are O(h^2). At random configurations and error vectors (errors of
+    size :data:`JACOBIAN_CHECK_SCALE`, so that the second-order terms count), every
+    column must match.
+    """
+    rng = rng or self_check_rng()
+    robot = compiled.robot
+    for _ in range(samples):
+        q, direction, size = _sample(robot, rng)
+        errors = JACOBIAN_CHECK_SCALE * direction
+        ours = jacobian.derivatives(q, errors)
+        if jacobian.wrt == 'errors':
+            h = 1e-3
+            flat = errors.ravel()
+            columns = []
+            for k in range(flat.size):
+                step = np.zeros(flat.size)
+                step[k] = h
+                plus = compiled.pose_and_delta(q, (flat + step).reshape(errors.shape))
+                minus = compiled.pose_and_delta(q, (flat - step).reshape(errors.shape))
+                columns.append((plus[1] - minus[1]) / (2 * h))
+        else:
+            h = 1e-5
+            shifted = q + h * np.vstack([np.eye(robot.dof), -np.eye(robot.dof)])
+            T, dT = compiled.pose_and_delta(shifted, errors)
+            P = T + dT
+            columns = list((P[:robot.dof] - P[robot.dof:]) / (2 * h))
+        reference = np.stack([c[:3, :] for c in columns], axis=-1)
+        _compare(f'd(0T_N + dT)/d({jacobian.wrt})', ours, reference,
+                 _TOLERANCE_JACOBIAN * size)
+
+
 # --- compiled entries ---------------------------------------------------------------
 
-def compiled_payload(model: CompiledModel) -> dict:
-    return {'tape': model.tape, 'order': model.order,
-            'joint_names': list(model.joint_names),
-            'error_names': list(model.error_names)}
+def compiled_payload(compiled: CompiledModel) -> dict:
+    return {'tape': compiled.tape, 'order': compiled.order,
+            'joint_names': list(compiled.joint_names),
+            'error_names': list(compiled.error_names)}
 
 
 def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,
@@ -287,7 +321,37 @@ def compiled_from_payload(robot: RobotDescription, order: int, payload: dict,
     return model
 
 
+# --- Jacobian entries ---------------------------------------------------------------
+
+def jacobian_payload(jacobian: CompiledJacobian) -> dict:
+    return {'tape': jacobian.tape, 'order': jacobian.order, 'wrt': jacobian.wrt,
+            'joint_names': list(jacobian.joint_names),
+            'error_names': list(jacobian.error_names)}
+
+
+def jacobian_from_payload(compiled: CompiledModel, wrt: str, payload: dict,
+                          rng=None) -> CompiledJacobian:
+    """Validate, compile and check (against ``compiled``) a Jacobian entry's payload."""
+    if not isinstance(payload, dict) or set(payload) != {'tape', 'order', 'wrt',
+                                                         'joint_names', 'error_names'}:
+        raise CacheError('bad Jacobian entry')
+    joint_names, error_names = list(compiled.joint_names), list(compiled.error_names)
+    if (payload['order'] != compiled.order or payload['wrt'] != wrt
+            or payload['joint_names'] != joint_names
+            or payload['error_names'] != error_names):
+        raise CacheError('entry does not describe this Jacobian')
+    tape = validate_tape(payload['tape'])
+    columns = len(error_names) if wrt == 'errors' else len(joint_names)
+    if tape['inputs'] != joint_names + error_names or len(tape['outputs']) != 12 * columns:
+        raise CacheError('tape inputs or outputs do not fit this robot')
+    jacobian = CompiledJacobian(compiled.robot, compiled.order, wrt, tape, joint_names,
+                                error_names)
+    check_jacobian(jacobian, compiled, rng)
+    return jacobian
+
+
 __all__: List[str] = ['CacheError', 'cached', 'default_cache_dir', 'entry_key',
                       'entry_path', 'read_entry', 'write_entry', 'compiled_payload',
-                      'compiled_from_payload', 'check_against_exact',
+                      'compiled_from_payload', 'check_against_exact', 'check_jacobian',
+                      'jacobian_payload', 'jacobian_from_payload',
                       'FORMAT_VERSION', 'warn_stderr']

@@ -7,8 +7,8 @@ import sys
 
 from ..files import atomic_open
 from ..resources import resolve
-from ..robot import describe_violations, load_errors, load_robot, RobotDescription, \
-    small_error_violations, zero_errors
+from ..robot import describe_violations, load_robot, RobotDescription, \
+    small_error_violations, starting_errors
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -72,21 +72,16 @@ def warn(args, message: str) -> None:
 
 def errors_from_args(args, robot: RobotDescription):
     """
-    SI errors (N, 5) from --errors, the robot file, or zeros.
+    SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
 
     Errors beyond the small-error bound (the node's defaults, which it refuses) are one
     warning line: the numbers are computed, but the model is not valid there.
     """
-    if getattr(args, 'errors', None):
-        source = resolve(args.errors, 'errors')
-        errors = load_errors(source, robot)
-    elif robot.errors is not None:
-        source, errors = robot.source, robot.errors
-    else:
-        return zero_errors(robot)
+    path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
+    errors = starting_errors(robot, path)
     violations = small_error_violations(errors)
     if violations:
-        warn(args, f'{source}: {describe_violations(robot, violations)}')
+        warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')
     return errors
 
 
