@@ -357,6 +357,18 @@ def robot_from_urdf(urdf: Urdf, base: str, tip: str, units: str = 'm',
     return robot
 
 
+def chain_robot(text: str, source: str, base: str = '', tip: str = '') -> RobotDescription:
+    """
+    Return the DH robot of the chain ``base`` -> ``tip`` of URDF text.
+
+    An empty ``base`` is the URDF's root link, an empty ``tip`` the single leaf below
+    ``base`` (as the node's ``base_link`` and ``tip_link`` parameters say).
+    """
+    urdf = parse_urdf(text, source)
+    base = base or urdf.root()
+    return robot_from_urdf(urdf, base, tip or urdf.default_tip(base))
+
+
 def _frame_or_none(T: np.ndarray) -> Optional[Frame]:
     """Return the Frame of T, or None where T is the identity (to rounding)."""
     if np.abs(T - np.eye(4)).max() < 1e-14:

@@ -7,13 +7,17 @@ import sys
 from conftest import free_domain, robot_path, ROOT
 import numpy as np
 import pytest
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
+                       ReliabilityPolicy)
 from scrpe_ros.cli import main
 from scrpe_ros.identification import Measurements, write_measurements
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, \
     write_yaml_atomic
-from test_node import BASE_FRAME, check_outputs, write_errors
+from std_msgs.msg import String
+from test_node import BASE_FRAME, check_outputs, Client, write_errors
 from test_node_monitoring import node_and_monitor
+from test_node_urdf import connect, imported, start, ur5e_text
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -24,13 +28,13 @@ MAX_ANGLE = 0.02
 Q = np.array([0.4, -0.9, 0.3, 1.2, -0.6, 0.8])
 
 
-def scrpe(*argv, timeout: float = 60.0):
-    """Run the ``scrpe`` command line in the node's domain; return (status, out, err)."""
+def scrpe(*argv, timeout: float = 60.0, domain: int = DOMAIN):
+    """Run the ``scrpe`` command line in ``domain``; return (status, out, err)."""
     script = os.path.join(ROOT, '.venv', 'bin', 'scrpe')
     command = [script]
     if not os.access(script, os.X_OK):
         command = [sys.executable, '-m', 'scrpe_ros.cli']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     done = subprocess.run(command + list(argv), capture_output=True, text=True, env=env,
                           timeout=timeout)
@@ -214,3 +218,51 @@ def test_base_and_tool_errors_reach_the_node(running, tmp_path):
     status, _, err = scrpe('update-errors', str(back))
     assert status == 0, err
     corrects_with(running, running.errors)
+
+
+URDF_DOMAIN = free_domain()
+
+
+@pytest.mark.parametrize('how', ['parameter', 'topic'])
+def test_a_node_from_a_urdf_is_read_from_its_robot_description(tmp_path, how):
+    """The robot of a URDF node: its robot_description parameter, or the topic."""
+    robot = imported(ur5e_text())
+    errors = robot.error_vector()
+    errors[1:30:5] = [0.001, -0.0005, 0.0002, 0.0, 0.0007, -0.001]
+    values = {name: v.tolist() for name, v in
+              zip(['errors.theta', 'errors.d', 'errors.a', 'errors.alpha', 'errors.beta'],
+                  robot.split_errors(errors)[0].T)}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        client = Client(URDF_DOMAIN)
+        transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        description = client.node.create_publisher(String, '/robot_description', transient)
+        if how == 'parameter':
+            values['robot_description'] = ur5e_text()
+        else:
+            description.publish(String(data=ur5e_text()))
+        process = start(tmp_path, URDF_DOMAIN, values)
+        try:
+            connect(process, client)
+            status, out, err = scrpe('show-errors', domain=URDF_DOMAIN)
+            assert status == 0, err
+            data = yaml.safe_load(out)
+            # A URDF is in metres and radians.
+            assert data['units'] == {'length': 'm', 'angle': 'rad'}
+            assert [row.get('d', 0.0) for row in data['errors']] == \
+                pytest.approx(errors[1:30:5], rel=1e-12)
+            # A pushed file takes effect with the URDF chain's base and tool errors.
+            path = tmp_path / 'new.yaml'
+            path.write_text('errors: [{a: 0.0004}, {}, {}, {}, {}, {alpha: -0.001}]\n'
+                            'tool_error: {z: 0.002, rx: 0.003}\n')
+            status, out, err = scrpe('update-errors', str(path), domain=URDF_DOMAIN)
+            assert status == 0, err
+            new = robot.error_vector()
+            new[2], new[28], new[38], new[39] = 0.0004, -0.001, 0.002, 0.003
+            q = np.array([0.3, -1.2, 0.8, -0.4, 1.1, 0.2])
+            check_outputs(client.correct(robot.joint_names, q), robot, q, new)
+        finally:
+            client.close()
+            assert process.stop() == 0

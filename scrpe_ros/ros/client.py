@@ -2,7 +2,8 @@
 The rclpy side of ``scrpe update-errors`` and ``scrpe show-errors``.
 
 A short-lived client of one running ``scrpe_node``: it asks the node's standard
-``<node>/get_parameters`` service for its robot and its ``errors.*`` parameters and
+parameter services for its robot (``robot``, else ``robot_description``, else the
+URDF on its ``robot_description`` topic) and its ``errors.*`` parameters and
 sends new ones (with ``errors.base`` and ``errors.tool`` where the node has them) to
 ``<node>/update_error_parameters`` (rcl_interfaces/
 SetParametersAtomically, all or nothing). Every wait is bounded by one deadline; a node
@@ -18,14 +19,20 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
-                         parameters_from_errors)
-from ..resources import resolve
-from ..robot import FRAME_ERROR_KEYS, FRAMES, load_robot, RobotDescription
+from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
+                       QoSReliabilityPolicy)
+from std_msgs.msg import String
 
-#: The node's base and tool error parameters (double[6], SI: x, y, z in m, rx, ry, rz
-#: in rad), where it has them.
-FRAME_PARAMETERS = tuple(f'errors.{frame}' for frame in FRAMES)
+from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
+                         FRAME_ERROR_PARAMETERS, parameters_from_errors)
+from ..resources import resolve
+from ..robot import FRAME_ERROR_KEYS, load_robot, RobotDescription
+from ..urdf import chain_robot
+
+#: How robot_state_publisher publishes the URDF (and the node reads it): transient local.
+DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=QoSReliabilityPolicy.RELIABLE,
+                             durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def absolute_node_name(name: str) -> str:
@@ -95,6 +102,27 @@ class NodeClient:
                        for name, value in zip(present, response.values))
         return out
 
+    @property
+    def description_topic(self) -> str:
+        """``robot_description`` in the node's namespace (where the node reads it)."""
+        return self.node.rsplit('/', 1)[0] + '/robot_description'
+
+    def robot_description(self) -> str:
+        """Return the URDF on :attr:`description_topic` (transient local: the latest)."""
+        received = []
+        subscription = self._ros.create_subscription(
+            String, self.description_topic, received.append, DESCRIPTION_QOS)
+        try:
+            while not received and self._left() > 0:
+                self._executor.spin_once(timeout_sec=min(0.05, self._left()))
+        finally:
+            self._ros.destroy_subscription(subscription)
+        if not received:
+            raise ValueError(f'{self.node} has neither a robot nor a robot_description '
+                             f'parameter, and no URDF came on {self.description_topic} '
+                             f'within {self.timeout:g} s')
+        return received[-1].data
+
     def update_error_parameters(self, values: Mapping[str, Sequence[float]]
                                 ) -> Tuple[bool, str]:
         """Send ``errors.*`` arrays (SI) together; return (accepted, the node's reason)."""
@@ -111,28 +139,38 @@ def node_robot(client: NodeClient, robot: Optional[str] = None) -> RobotDescript
     """
     Return the robot of the node, for the units and the joint count of its errors.
 
-    ``robot`` (a path or shipped name) if given, else the file the node's ``robot``
-    parameter names, read here (a relative path must mean the same file from here).
-    Either must have as many joints as the node's ``errors.theta`` has values.
+    ``robot`` (a path or shipped name) if given; else the file the node's ``robot``
+    parameter names, read here (a relative path must mean the same file from here);
+    else the chain ``base_link`` -> ``tip_link`` of its ``robot_description``
+    parameter or, without one, of the URDF on the node's ``robot_description`` topic
+    (SI units). It must have as many joints as the node's ``errors.theta`` values.
     """
-    values = client.parameters(['robot', ERROR_PARAMETERS[0]])
-    if robot:
-        description = load_robot(resolve(robot, 'robots'))
-    elif not values['robot']:
-        raise ValueError(f'{client.node} has no robot parameter (is it a scrpe_node?); '
-                         'give its robot file with --robot')
-    else:
-        try:
+    values = client.parameters(['robot', 'robot_description', 'base_link', 'tip_link',
+                                ERROR_PARAMETERS[0]])
+    hint = 'give its robot file with --robot'
+    try:
+        if robot:
+            description = load_robot(resolve(robot, 'robots'))
+        elif values['robot']:
             description = load_robot(resolve(values['robot'], 'robots'))
-        except (ValueError, OSError) as exc:
-            raise ValueError(f'cannot read the robot of {client.node} ({exc}); give its '
-                             'robot file with --robot') from None
+        elif values['robot_description']:
+            description = chain_robot(values['robot_description'],
+                                      f'{client.node} robot_description',
+                                      values['base_link'] or '', values['tip_link'] or '')
+        else:
+            description = chain_robot(client.robot_description(),
+                                      f'{client.description_topic} topic',
+                                      values['base_link'] or '', values['tip_link'] or '')
+    except (ValueError, OSError) as exc:
+        if robot:
+            raise
+        raise ValueError(f'cannot read the robot of {client.node} ({exc}); {hint}') \
+            from None
     joints = values[ERROR_PARAMETERS[0]]
     if joints is None or len(joints) != description.dof:
         count = 'no' if joints is None else len(joints)
         raise ValueError(f'{description.source}: {description.dof} joints, but '
-                         f'{client.node} has {count} {ERROR_PARAMETERS[0]} values; '
-                         'give its robot file with --robot')
+                         f'{client.node} has {count} {ERROR_PARAMETERS[0]} values; {hint}')
     return description
 
 
@@ -143,11 +181,11 @@ def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
     The base and tool errors are those of ``errors.base`` / ``errors.tool``; a node
     without these parameters has none (zero).
     """
-    values = client.parameters(list(ERROR_PARAMETERS) + list(FRAME_PARAMETERS))
+    values = client.parameters(list(ERROR_PARAMETERS) + list(FRAME_ERROR_PARAMETERS))
     for name, size in [(n, robot.dof) for n in ERROR_PARAMETERS] + \
-            [(n, len(FRAME_ERROR_KEYS)) for n in FRAME_PARAMETERS]:
+            [(n, len(FRAME_ERROR_KEYS)) for n in FRAME_ERROR_PARAMETERS]:
         array = values[name]
-        if array is None and name in FRAME_PARAMETERS:
+        if array is None and name in FRAME_ERROR_PARAMETERS:
             values[name] = [0.0] * size
         elif array is None or len(array) != size:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
@@ -166,8 +204,8 @@ def push_errors(client: NodeClient, robot: RobotDescription,
     """
     links, *frames = robot.split_errors(errors)
     values = parameters_from_errors(links)
-    present = client.parameters(list(FRAME_PARAMETERS))
-    for name, frame in zip(FRAME_PARAMETERS, frames):
+    present = client.parameters(list(FRAME_ERROR_PARAMETERS))
+    for name, frame in zip(FRAME_ERROR_PARAMETERS, frames):
         if present[name] is not None:
             values[name] = frame.tolist()
         elif np.any(frame != 0):

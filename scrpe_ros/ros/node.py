@@ -74,7 +74,7 @@ from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
                      MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic)
-from ..urdf import parse_urdf, robot_from_urdf
+from ..urdf import chain_robot
 
 NODE_NAME = 'scrpe_node'
 HELP = f"""
@@ -233,10 +233,7 @@ class ScrpeNode(Node):
 
     def _robot_from_urdf(self, text: str, source: str):
         """Return the chain base_link -> tip_link of URDF text (defaults: root, leaf)."""
-        urdf = parse_urdf(text, source)
-        base = self._value('base_link') or urdf.root()
-        tip = self._value('tip_link') or urdf.default_tip(base)
-        return robot_from_urdf(urdf, base, tip)
+        return chain_robot(text, source, self._value('base_link'), self._value('tip_link'))
 
     def _start(self, robot) -> None:
         """
