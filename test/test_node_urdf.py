@@ -146,3 +146,18 @@ def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
         client.close()
         if process is not None:
             assert process.stop() == 0
+
+
+def test_a_waiting_node_ends_cleanly(tmp_path):
+    """No robot yet: waiting, its parameters refused, SIGTERM ends it with status 0."""
+    process = start(tmp_path, PARAMETER_DOMAIN, {})
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    client = Client(PARAMETER_DOMAIN)
+    try:
+        assert process.wait_for('waiting for the robot description', 60), process.output()
+        result = client.update({'errors.base': [0.0] * 6})
+        assert not result.successful and 'waiting for the robot description' in result.reason
+    finally:
+        client.close()
+        assert process.stop() == 0, process.output()
+    assert 'Traceback' not in process.output()

@@ -133,6 +133,10 @@ def robot_frames(robot: RobotDescription):
             lengths[symbol] = value
             xyz.append(symbol)
         matrices.append(frame_transform(*xyz, *(exact_angle(a) for a in frame.rpy)))
+    if any(x.has(sp.Float) for M in matrices for x in M):
+        # Some angle is not exact: sqrt(3)/2 next to 0.819 prints better as 0.866.
+        matrices = [M.applyfunc(lambda x: x.evalf() if x.is_number and not
+                                x.is_Rational else x) for M in matrices]
     return matrices[0], matrices[1], lengths
 
 
