@@ -29,8 +29,9 @@ from typing import List, Sequence
 
 import numpy as np
 
-from .compiled import joint_prologue, orthonormalize
+from .compiled import joint_prologue
 from .robot import ERROR_KEYS, error_parameter_names, FRAME_ERROR_KEYS, RobotDescription
+from .rotations import orthonormalize
 from .tape import compile_functions, python_source
 
 #: Which variables a Jacobian is taken with respect to.
@@ -68,6 +69,8 @@ class CompiledJacobian:
         self.order = order
         self.wrt = wrt
         self.tape = tape
+        self.joint_names = tuple(joint_names)
+        self.error_names = tuple(error_names)
         self.columns = len(error_names) if wrt == 'errors' else len(joint_names)
         self._vector = compile_functions({'jacobian': python_source(
             tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),

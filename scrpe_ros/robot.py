@@ -672,6 +672,20 @@ def zero_errors(robot: RobotDescription) -> np.ndarray:
     return np.zeros((robot.dof, 5))
 
 
+def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
+    """
+    Return the error parameters to start from (SI, as :func:`load_errors`): the one rule.
+
+    The errors file at ``path`` if one is given, else the robot file's ``errors:``
+    key, else zero (the node's ``errors_file`` and the commands' ``--errors``).
+    """
+    if path:
+        return load_errors(path, robot)
+    if robot.errors is not None:
+        return robot.errors
+    return zero_errors(robot)
+
+
 #: The small-error bounds (the node's ``max_error_length`` m, ``max_error_angle`` rad
 #: defaults): beyond them the first- and second-order models (Eqs. 15, 16) stop being
 #: good approximations of the perturbed pose.
