@@ -120,6 +120,7 @@ class TermPrinter:
         self.short = short
         self.legend: Dict[str, str] = {}
         self._trig: Dict[tuple, str] = {}
+        self._products: Dict[tuple, List[str]] = {}
 
     def _argument(self, angle) -> str:
         text = ''
@@ -152,6 +153,9 @@ class TermPrinter:
         return negative, body + (f'/{denominator}' if denominator else '')
 
     def _trig_factors(self, factors) -> List[str]:
+        found = self._products.get(factors)
+        if found is not None:
+            return found
         out: List[str] = []
         previous, count = None, 0
         # Joint by joint: cos(theta1)*cos(theta2 + theta3)*sin(theta5).
@@ -163,6 +167,7 @@ class TermPrinter:
             if previous is not None:
                 out.append(_power(self.trig(previous), count))
             previous, count = factor, 1
+        self._products[factors] = out
         return out
 
     def entry(self, terms: Dict[tuple, object]) -> str:

@@ -35,6 +35,8 @@ class _Combiner:
         self.candidates: Dict[tuple, list] = {}
         self.normal: Dict[tuple, tuple] = {}
         self.monomials: Dict[str, tuple] = {}
+        self.angle_of: List[int] = []
+        self.angle_ids: Dict[tuple, int] = {}
 
     def factor(self, kind: str, angle: tuple) -> int:
         key = (kind, angle)
@@ -42,6 +44,7 @@ class _Combiner:
         if index is None:
             index = self.factor_ids[key] = len(self.factors)
             self.factors.append(key)
+            self.angle_of.append(self.angle_ids.setdefault(angle, len(self.angle_ids)))
         return index
 
     def rest(self, rest: tuple) -> int:
@@ -72,15 +75,22 @@ class _Combiner:
             return out
         for monomial, k in expanded.as_coefficients_dict().items():
             text = str(monomial)
+            if text == '1' and k == 0:
+                # An Add's constant term is listed even when it is zero.
+                continue
             parsed = self.monomials.get(text)
             if parsed is None:
                 parsed = self.monomials[text] = self._monomial(monomial, text)
             factors, rest, number = parsed
             key = (factors, rest)
             coefficient = k if number is None else k * number
-            total = out.get(key, 0) + coefficient
+            previous = out.get(key)
+            if previous is None:
+                out[key] = coefficient
+                continue
+            total = previous + coefficient
             if total == 0:
-                out.pop(key, None)
+                del out[key]
             else:
                 out[key] = total
         return out
@@ -154,7 +164,17 @@ class _Combiner:
         c(A)c(B) k_c + s(A)s(B) k_s = k_c c(A+B) if k_s = -k_c, k_c c(A-B) if k_s = k_c;
         s(A)c(B) k_1 + c(A)s(B) k_2 = k_1 s(A+B) if k_2 = k_1, k_1 s(A-B) if k_2 = -k_1.
         """
-        queue = list(terms)
+        # A term combines only with one of the same other factors and the same angles
+        # (c(A)c(B) with s(A)s(B), s(A)c(B) with c(A)s(B)): alone in its group, it does
+        # not, unless with a term made here (which is queued and finds it).
+        angle_of = self.angle_of
+        groups: Dict[tuple, int] = {}
+        signatures = {}
+        for key in terms:
+            signature = (key[1], tuple(sorted(angle_of[f] for f in key[0])))
+            signatures[key] = signature
+            groups[signature] = groups.get(signature, 0) + 1
+        queue = [key for key in terms if groups[signatures[key]] > 1]
         while queue:
             key = queue.pop()
             k = terms.get(key)
