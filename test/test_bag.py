@@ -442,3 +442,34 @@ def test_example_bag_is_what_its_note_says(tmp_path, planar, corrector):
         np.testing.assert_array_equal(message.position, sample.positions)
     summary = bag.process_bag(EXAMPLE_BAG, tmp_path / 'out', corrector)
     assert summary.processed == len(good_samples(samples, robot)) == 54
+
+
+def test_cli_bag_with_base_tool_and_their_errors(tmp_path, capsys):
+    """The bag command on a robot with base, tool and their errors: the exact pose."""
+    text = (open(robot_path('planar3')).read()
+            + 'base: {xyz: [10, -5, 2], rpy: [0, 0, 30]}\n'
+            + 'tool: {xyz: [1, 0, 3], rpy: [0, 20, 0]}\n')
+    robot_file = tmp_path / 'cell.yaml'
+    robot_file.write_text(text)
+    robot = load_robot(str(robot_file))
+    errors_file = tmp_path / 'errors.yaml'
+    errors_file.write_text(open(errors_path('planar3')).read()
+                           + 'base_error: {y: 0.05, rz: 0.1}\ntool_error: {x: -0.04}\n')
+    errors = load_errors(str(errors_file), robot)
+    assert errors.shape == (robot.error_count,)
+    samples = make_input(tmp_path / 'in', robot, 'sqlite3', count=20, bad_every=0)
+    status, _, err = run_cli(['bag', str(tmp_path / 'in'), '--robot', str(robot_file),
+                              '--errors', str(errors_file), '--output',
+                              str(tmp_path / 'out'), '--no-cache'], capsys)
+    assert status == 0, err
+    out = bag.read_messages(tmp_path / 'out')
+    corrected = out['/scrpe_node/corrected_pose']
+    nominal = out['/scrpe_node/nominal_pose']
+    good = good_samples(samples, robot)
+    assert len(good) == len(corrected) == len(nominal) >= 15
+    for (sample, q), (_, c), (_, n) in zip(good, corrected, nominal):
+        exact, reference = exact_pose(robot, q, errors), exact_pose(robot, q)
+        np.testing.assert_allclose([n.pose.position.x, n.pose.position.y,
+                                    n.pose.position.z], reference[:3, 3], atol=1e-12)
+        np.testing.assert_allclose([c.pose.position.x, c.pose.position.y,
+                                    c.pose.position.z], exact[:3, 3], atol=1e-7)
