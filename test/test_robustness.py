@@ -550,3 +550,16 @@ def test_a_sqlite_bag_missing_rows_is_damaged(tmp_path, capsys):
                      (samples[39].bag_time_ns, samples[50].bag_time_ns))
     assert f'damaged bag: 10 of 100 messages lost between bag times {before} and ' \
            f'{after} s' in err
+
+
+@pytest.mark.parametrize('command', [
+    ['import-urdf', 'missing.urdf', '--base', 'base_link', '--tip', 'tool0'],
+    ['show-errors', '--node', '/nowhere_node', '--timeout', '30'],
+])
+def test_the_other_writers_follow_the_same_rule(command, tmp_path, capsys):
+    existing = tmp_path / 'out.yaml'
+    existing.write_text('keep me\n')
+    status, out, err = run_cli(command + ['--output', str(existing)], capsys)
+    assert status == 2 and existing.read_text() == 'keep me\n'
+    assert err == (f'scrpe {command[0]}: error: {existing}: already exists; not '
+                   'overwriting (--force replaces it)\n')

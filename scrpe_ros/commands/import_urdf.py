@@ -5,6 +5,7 @@ Writes the robot file whose exact kinematics equal the URDF's from ``--base`` to
 ``--tip`` (:mod:`scrpe_ros.urdf`).
 """
 
+from .common import add_force_argument, check_outputs
 from ..robot import write_yaml_atomic
 from ..urdf import read_urdf, robot_from_urdf, yaml_dict
 
@@ -21,10 +22,12 @@ def add_parser(sub) -> None:
     p.add_argument('--output', required=True, metavar='ROBOT.yaml', help='robot file to write')
     p.add_argument('--units', choices=('m', 'mm'), default='m',
                    help='length unit of the robot file (default m; angles in rad)')
+    add_force_argument(p)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    check_outputs(args, args.output)
     urdf = read_urdf(args.urdf)
     robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
     write_yaml_atomic(args.output, yaml_dict(robot), header=(

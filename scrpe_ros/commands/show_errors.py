@@ -6,7 +6,8 @@ units, the format ``scrpe identify`` writes and ``scrpe update-errors`` reads.
 rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
 """
 
-from .common import add_node_arguments, ros_module, write_output
+from .common import add_force_argument, add_node_arguments, check_outputs, ros_module, \
+    write_output
 from ..robot import errors_file_data, yaml_text
 
 
@@ -18,10 +19,12 @@ def add_parser(sub) -> None:
     add_node_arguments(p)
     p.add_argument('--output', metavar='ERRORS.yaml',
                    help='write the file here instead of printing it')
+    add_force_argument(p)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    check_outputs(args, args.output)
     client = ros_module('client')
     with client.NodeClient(args.node, args.timeout) as node:
         robot = client.node_robot(node, args.robot)
