@@ -15,7 +15,8 @@ import re
 import shutil
 import sys
 import tempfile
-from typing import Callable, List, Optional
+import time
+from typing import Callable, List, Optional, Tuple
 
 
 def _umask() -> int:
@@ -95,11 +96,21 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _size(path: str) -> int:
+def _size_and_age(path: str) -> Tuple[int, float]:
+    """Bytes under ``path`` and seconds since anything in it was modified."""
     if os.path.isdir(path) and not os.path.islink(path):
-        return sum(os.path.getsize(os.path.join(root, name))
-                   for root, _, names in os.walk(path) for name in names)
-    return os.path.getsize(path)
+        stats = [os.stat(path)] + [os.stat(os.path.join(root, name))
+                                   for root, _, names in os.walk(path) for name in names]
+        size = sum(s.st_size for s in stats[1:])
+    else:
+        stats = [os.stat(path)]
+        size = stats[0].st_size
+    return size, time.time() - max(s.st_mtime for s in stats)
+
+
+#: A temporary of a PID that does not run here is left alone until it has not changed
+#: for this long (s): on a shared file system its writer may run on another machine.
+STALE_AFTER_S = 60.0
 
 
 def remove_stale_temporaries(directory: str, pattern: 're.Pattern',
@@ -109,8 +120,8 @@ def remove_stale_temporaries(directory: str, pattern: 're.Pattern',
 
     ``pattern`` matches the names of the temporaries looked at (:func:`temporary_pattern`)
     and captures the PID of their writer as ``pid``; one whose PID is not a running
-    process was left by a killed run. ``warn`` gets one line saying what was removed.
-    Returns the paths removed.
+    process and that has not changed for :data:`STALE_AFTER_S` was left by a killed
+    run. ``warn`` gets one line saying what was removed. Returns the paths removed.
     """
     try:
         entries = os.listdir(directory or '.')
@@ -126,7 +137,10 @@ def remove_stale_temporaries(directory: str, pattern: 're.Pattern',
             continue
         path = os.path.join(directory, entry)
         try:
-            size += _size(path)
+            entry_size, age = _size_and_age(path)
+            if age < STALE_AFTER_S:
+                continue
+            size += entry_size
             if os.path.isdir(path) and not os.path.islink(path):
                 shutil.rmtree(path)
             else:

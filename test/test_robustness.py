@@ -297,6 +297,16 @@ def test_bag_outputs_respect_the_umask(tmp_path, umask_022, capsys):
 
 # --------------------------------------------------------------------------- temporaries
 
+def age(*paths, seconds=120):
+    """Make files (and the files in directories) look ``seconds`` old."""
+    then = time.time() - seconds
+    for path in paths:
+        for root, _, names in os.walk(path) if os.path.isdir(path) else [('', [], [path])]:
+            for name in names:
+                os.utime(os.path.join(root, name), (then, then))
+        os.utime(path, (then, then))
+
+
 def test_stale_temporaries_of_dead_processes_are_removed_and_reported(
         tmp_path, capsys, planar):
     robot, _ = planar
@@ -304,13 +314,16 @@ def test_stale_temporaries_of_dead_processes_are_removed_and_reported(
     cache = tmp_path / 'cache'
     cache.mkdir()
     (cache / f'.tmp-{dead}-k2j3h4.json').write_bytes(b'x' * 540_000)
+    (cache / f'.tmp-{dead}-fresh1.json').write_text('maybe another machine')
     (cache / f'.tmp-{alive}-a1b2c3.json').write_text('being written')
+    age(cache / f'.tmp-{dead}-k2j3h4.json', cache / f'.tmp-{alive}-a1b2c3.json')
     load_compiled_model(robot, 1, cache_dir=str(cache))
     err = capsys.readouterr().err
     assert err == (f'scrpe_ros: warning: removed {cache}/.tmp-{dead}-k2j3h4.json '
                    '(527 KB), left by a process that no longer runs\n')
-    assert sorted(n for n in os.listdir(cache) if n.startswith('.')) == [
-        f'.tmp-{alive}-a1b2c3.json']
+    # Alive, or changed within the last minute (a writer on another machine): kept.
+    assert sorted(n for n in os.listdir(cache) if n.startswith('.')) == sorted([
+        f'.tmp-{dead}-fresh1.json', f'.tmp-{alive}-a1b2c3.json'])
 
     write_bag(tmp_path / 'in', count=10)
     stale = tmp_path / f'.out.{dead}.tmp'
@@ -318,6 +331,7 @@ def test_stale_temporaries_of_dead_processes_are_removed_and_reported(
     (stale / 'out' / 'out.mcap').write_bytes(b'x' * 4096)
     (tmp_path / f'.out.csv.{dead}.tmp').write_text('half a csv')
     (tmp_path / f'.out.{alive}.tmp').mkdir()
+    age(stale, tmp_path / f'.out.csv.{dead}.tmp', tmp_path / f'.out.{alive}.tmp')
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out', '--csv',
                                         str(tmp_path / 'out.csv')), capsys)
     assert status == 0
@@ -331,6 +345,7 @@ def test_stale_temporaries_of_dead_processes_are_removed_and_reported(
 
     target = tmp_path / 'model.c'
     (tmp_path / f'.model.c.{dead}.x8y9z0ab.tmp').write_text('half')
+    age(tmp_path / f'.model.c.{dead}.x8y9z0ab.tmp')
     with atomic_open(str(target)) as stream:
         stream.write('whole')
     assert not (tmp_path / f'.model.c.{dead}.x8y9z0ab.tmp').exists()
