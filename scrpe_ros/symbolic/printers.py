@@ -393,6 +393,7 @@ def as_json(model: ErrorModel, selection: Selection) -> str:
            'simplify': model.simplify,
            'joint_symbols': [s.name for s in model.joint_symbols],
            'error_symbols': [[s.name for s in row] for row in model.error_symbols],
+           'frame_error_symbols': [s.name for s in model.frame_error_symbols],
            'length_symbols': {s.name: v for s, v in model.length_values.items()},
            'matrices': {name: [[_str(M[r, c]) for c in range(4)] for r in range(4)]
                         for name, M in mats},
