@@ -2,6 +2,7 @@
 
 import math
 
+from conftest import build_model_from_expressions
 import numpy as np
 import pytest
 from scrpe_ros import cache, pipeline
@@ -9,8 +10,7 @@ from scrpe_ros.jacobians import parameter_index, parameter_names
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, parse_robot, \
     RobotFileError
-from scrpe_ros.symbolic.build import build_compiled_model, build_error_jacobian, \
-    build_model_from_expressions
+from scrpe_ros.symbolic.build import build_compiled_model, build_error_jacobian
 from scrpe_ros.symbolic.model import derive_error_model
 import yaml
 

@@ -72,8 +72,8 @@ from ..correction import BadJointState, PoseCorrector
 from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
-from ..robot import (ANGLE_KEYS, errors_file_data, load_errors, load_robot,
-                     MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, write_yaml_atomic)
+from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
+                     MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic)
 from ..urdf import parse_urdf, robot_from_urdf
 
 NODE_NAME = 'scrpe_node'
@@ -250,11 +250,7 @@ class ScrpeNode(Node):
         previous = self._robot
         self._robot = robot
         if not self._errors_declared:
-            if self._errors_file:
-                errors = load_errors(self._errors_file, robot)
-            else:
-                errors = robot.errors
-            self._declare_errors(errors)
+            self._declare_errors(starting_errors(robot, self._errors_file))
             self._errors_declared = True
         initial = {name: value(name) for name in ALL_ERROR_PARAMETERS}
         zeroed = previous is not None and previous.dof != robot.dof
@@ -272,11 +268,12 @@ class ScrpeNode(Node):
                                         prefix=value('joint_prefix'))
         self._facts = (('robot', robot.name), ('order', str(model.order)),
                        ('model_source', model.source), ('base_frame', value('base_frame')))
-        # The compensation Jacobian is derived beside the executor, so that neither
-        # start-up nor the joint_states stream waits for it; the first joint command
-        # does if it comes early.
+        # The compensation Jacobian is loaded (derived, when it is not cached yet) beside
+        # the executor, so that neither start-up nor the joint_states stream waits for
+        # it; the first joint command does if it comes early.
         self._jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
-            load_joint_jacobian, robot, 1)
+            load_joint_jacobian, robot, 1, cache_dir=value('cache_dir') or None,
+            warn=self.get_logger().warning)
         if zeroed:
             self._log.warning(f'the new robot has {robot.dof} joints, the old one '
                               f'{previous.dof}: error parameters set to zero')
@@ -430,20 +427,21 @@ class ScrpeNode(Node):
         if corrector is None:
             return
         try:
-            q = corrector.joint_vector(msg.name, msg.position)
+            q = corrector.joint_values(msg.name, msg.position)
         except BadJointState as exc:
             self._health.reject()
             self._log.warning(f'joint state ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        correction = corrector.correct(q)
-        messages = fill_messages(self._messages, correction, msg.header.stamp)
-        for publisher, message in zip(self._outputs, messages):
+        record = corrector.record(q)
+        stamp = msg.header.stamp
+        for publisher, message in zip(self._outputs,
+                                      fill_messages(self._messages, record, stamp)):
             publisher.publish(message)
         now = time.monotonic()
-        self._health.accept(correction, now)
+        self._health.accept(record, now)
         if self._markers is not None:
-            self._markers.offer(correction, msg.header.stamp, now)
+            self._markers.offer(record, stamp, now)
 
     def _on_joint_command(self, msg: JointState) -> None:
         """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
@@ -456,7 +454,7 @@ class ScrpeNode(Node):
             self._log.warning(f'joint command ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        result = compensate(corrector.model, self._jacobian.result(), q_c, corrector.errors)
+        result = compensate(corrector.compiled, self._jacobian.result(), q_c, corrector.errors)
         if result.near_singular or not result.converged:
             self._log.warning(
                 f'joint command near a singularity (smallest weighted singular value '
