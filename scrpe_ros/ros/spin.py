@@ -8,6 +8,7 @@ from typing import Iterable, Optional, Sequence
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -49,6 +50,30 @@ def accept_integers(node, names: Iterable[str]) -> None:
                                         [float(v) for v in parameter.value])
 
 
+#: Seconds one wait of the events executor may take before the loop looks at the context.
+SPIN_TIMEOUT_S = 1.0
+
+
+def spin_events(node) -> None:
+    """
+    Spin ``node`` on rclpy's EventsExecutor until its context shuts down.
+
+    The events executor hands each DDS event straight to its callback, where the
+    default executor rebuilds a wait set of every entity (a dozen services, the
+    subscriptions, the timer) on every wake: for ``scrpe_node`` at 1 kHz that is about
+    a third of its CPU per joint state (README, Performance). It is spun in steps with a
+    timeout: its ``spin()`` without one holds the GIL in a busy wait (rclpy 7.1.5),
+    which starves the node's other threads and timers.
+    """
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+    finally:
+        executor.shutdown()
+
+
 def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None,
                         help_text: str = '') -> int:
     """
@@ -84,7 +109,7 @@ def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None
         # keep it out of the cyclic collector, whose full passes over it would stall
         # the joint-state stream for milliseconds.
         gc.freeze()
-        rclpy.spin(node)
+        spin_events(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
