@@ -27,7 +27,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ] + config_files(),
-    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml'],
+    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'scipy==1.17.1'],
     zip_safe=True,
     maintainer='scrpe_ros maintainers',
     maintainer_email='maintainers@scrpe-ros.invalid',

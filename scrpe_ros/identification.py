@@ -1,18 +1,43 @@
 """
-Identification of the 5N error parameters from measured end-effector poses.
+Identification of the error parameters (and the cell's base and tool) from measurements.
 
-Iterated least squares (Gauss-Newton with step halving) on the derived model: at each
-step the model pose 0T_N + dT and its Jacobian with respect to the errors
-(:mod:`scrpe_ros.jacobians`) are evaluated at the current estimate, so the
-second-order model (whose Jacobian depends on the errors) is re-linearised every
-step; iteration stops when the weighted residual stops falling.
+The measured pose of row i is modelled as
+
+    W_i = B . P(q_i, errors) . T,
+
+P = 0T_N + dT the derived model (:mod:`scrpe_ros.compiled`, at the chosen order), B
+the measurement frame -> robot base and T the tool (flange -> measured point or frame).
+B and T are large transforms: they are estimated by re-linearising, i.e. small
+corrections (x, y, z, rx, ry, rz: B <- B . Trans(x, y, z) Rot(rx, ry, rz), the same for
+T) are fitted with the link errors, folded into B and T, and fitted again from zero
+until they vanish. ``--estimate-base`` starts B from a rigid registration (Kabsch) of
+the nominal model's points to the measured ones.
+
+Solver: :func:`scipy.optimize.least_squares` (trust-region reflective, the variant of
+Levenberg-Marquardt that takes robust losses; steps scaled by the Jacobian's column
+norms), on the analytic Jacobian of the derived model (:mod:`scrpe_ros.jacobians`),
+re-evaluated at every step, so the second-order model is re-linearised too. The loss
+(``huber`` by default, ``cauchy``, or ``linear``) works on each residual component
+scaled by ``k * sigma``, sigma = 1.4826 x the median absolute deviation of the
+residual components of the previous pass (k = 1.345 for huber, 2.385 for cauchy); the
+first pass is linear. A row is an *outlier* when the norm of its (weighted) residual
+exceeds the 99.9 % quantile of that norm under Gaussian noise of deviation sigma
+(4.03 sigma for positions, 4.74 sigma with orientations): reported, down-weighted by
+the loss, never dropped.
 
 Identifiability rule (stated once, reported with every result): the Jacobian over the
-measured set at the initial estimate, rows weighted as in the fit, columns scaled to
-unit norm, is factorised by QR with column pivoting (Businger-Golub); a parameter
-whose pivot |R_kk| falls below ``tolerance * |R_11|`` (default 1e-6), or whose
-column is zero, cannot be told apart from the parameters pivoted before it and is
-kept at zero. Parameters pinned with ``fixed`` are left out before the factorisation.
+fitted rows at the initial estimate, rows weighted as in the fit, columns scaled to
+unit norm, is factorised by QR with column pivoting (Businger-Golub; the base and tool
+columns pivoted before the link errors, so that a link parameter that trades off
+against the base or tool is the one reported); a parameter whose pivot |R_kk| falls
+below ``tolerance * |R_11|`` (default 1e-6), or whose column is zero, cannot be told
+apart from the parameters pivoted before it and is kept at zero. Parameters pinned
+with ``fixed`` are left out before the factorisation.
+
+Data that cannot identify what the robot's structure allows is refused
+(``ValueError``): too few distinct configurations, a rank below that of a rich random
+set, a rank lost at the fitted errors, or link errors beyond the node's small-error
+bound (:data:`scrpe_ros.robot.MAX_ERROR_LENGTH`, :data:`~scrpe_ros.robot.MAX_ERROR_ANGLE`).
 
 Residual rows per measurement: the position difference (m) and, when orientations
 were measured, the rotation vector of R_measured R_model^T (rad) times
@@ -32,13 +57,23 @@ from .correction import rotation_to_quaternion
 from .files import atomic_open
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
-from .robot import ERROR_KEYS, RobotDescription
+from .robot import ERROR_KEYS, LENGTH_UNITS, RobotDescription, small_error_violations
 
 #: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0).
 MODELS = ('hayati5', 'dh4')
+#: Robust losses (scipy.optimize.least_squares) and their tuning constants k.
+LOSSES = {'linear': None, 'huber': 1.345, 'cauchy': 2.385}
+DEFAULT_LOSS = 'huber'
 DEFAULT_TOLERANCE = 1e-6
 POSITION_COLUMNS = ('x', 'y', 'z')
 QUATERNION_COLUMNS = ('qx', 'qy', 'qz', 'qw')
+#: The small corrections of the base and the tool, after the 5N link errors.
+FRAME_KEYS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
+FRAME_NAMES = tuple(f'{frame}_{key}' for frame in ('base', 'tool') for key in FRAME_KEYS)
+#: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution).
+OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
+#: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
+FRAME_TOLERANCE = 1e-10
 
 
 @dataclass
@@ -61,6 +96,16 @@ class Measurements:
     def rows_per_measurement(self) -> int:
         return 3 if self.rotation is None else 6
 
+    def subset(self, rows: Sequence[int]) -> 'Measurements':
+        """Return the measurements of ``rows`` (0-based indices)."""
+        rows = np.asarray(rows, dtype=int)
+        return Measurements(q=self.q[rows], position=self.position[rows],
+                            rotation=None if self.rotation is None else self.rotation[rows])
+
+    def distinct_configurations(self) -> int:
+        """Count the configurations that differ by more than 1e-9 (rad or m) in a joint."""
+        return int(np.unique(np.round(self.q / 1e-9), axis=0).shape[0])
+
 
 def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
     """Convert unit quaternions (..., 4) as (x, y, z, w) to rotation matrices (..., 3, 3)."""
@@ -70,6 +115,25 @@ def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
     ], -2)
+
+
+def rotation_exp(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (3,) (Rodrigues)."""
+    w = np.asarray(w, dtype=float)
+    angle = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * K @ K
+    return (np.eye(3) + math.sin(angle) / angle * K
+            + (1 - math.cos(angle)) / angle ** 2 * K @ K)
+
+
+def small_transform(delta: np.ndarray) -> np.ndarray:
+    """Trans(x, y, z) Rot(rx, ry, rz as a rotation vector) of (x, y, z, rx, ry, rz)."""
+    out = np.eye(4)
+    out[:3, :3] = rotation_exp(delta[3:])
+    out[:3, 3] = delta[:3]
+    return out
 
 
 def _header(path: str, header: List[str], robot: RobotDescription) -> List[int]:
@@ -175,23 +239,33 @@ def random_configurations(robot: RobotDescription, samples: int, seed: int = 0
     return low + span * rng.random((samples, robot.dof))
 
 
-def pivoted_qr(A: np.ndarray):
+def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float = 0.0):
     """
     QR with column pivoting (Businger-Golub): the largest remaining column first.
 
-    Returns (order, diagonal, R): the column order, |R_kk| in that order (zero-padded
-    to the number of columns) and R of the columns in ``order``.
+    Columns in ``first`` are pivoted before all others, as long as the largest of
+    them left keeps a norm above ``first_threshold``. Returns (order, diagonal, R):
+    the column order, |R_kk| in that order (zero-padded to the number of columns) and
+    R of the columns in ``order``.
     """
     A = np.asarray(A, dtype=float)
     work = A.copy()
     remaining = list(range(A.shape[1]))
+    preferred = [j for j in first if j in remaining]
     order = []
-    for _ in range(min(A.shape)):
-        norms = np.linalg.norm(work[:, remaining], axis=0)
+    while remaining and len(order) < min(A.shape):
+        pool = preferred or remaining
+        norms = np.linalg.norm(work[:, pool], axis=0)
         best = int(np.argmax(norms))
+        if preferred and norms[best] <= first_threshold:
+            preferred = []
+            continue
         if norms[best] == 0:
             break
-        j = remaining.pop(best)
+        j = pool[best]
+        remaining.remove(j)
+        if preferred:
+            preferred.remove(j)
         order.append(j)
         q = work[:, j] / norms[best]
         for _ in range(2):
@@ -214,10 +288,16 @@ class Identifiability:
     pinned: List[int]
     unidentifiable: List[dict]
 
+    def trade_offs(self, against: Sequence[str]) -> List[dict]:
+        """Return the unidentifiable parameters that combine with one of ``against``."""
+        return [item for item in self.unidentifiable
+                if any(name in against for name in item.get('combination', ()))]
+
 
 def analyse(J: np.ndarray, names: Sequence[str], pinned: Sequence[int],
-            tolerance: float = DEFAULT_TOLERANCE) -> Identifiability:
-    """Apply the identifiability rule to the weighted Jacobian J (rows, 5N)."""
+            tolerance: float = DEFAULT_TOLERANCE, first: Sequence[int] = ()
+            ) -> Identifiability:
+    """Apply the identifiability rule to the weighted Jacobian J (rows, columns)."""
     candidates = [k for k in range(J.shape[1]) if k not in set(pinned)]
     norms = np.linalg.norm(J[:, candidates], axis=0)
     scale = norms.max() if norms.size and norms.max() > 0 else 1.0
@@ -227,8 +307,10 @@ def analyse(J: np.ndarray, names: Sequence[str], pinned: Sequence[int],
     free: List[int] = []
     if active:
         scaled = J[:, active] / np.linalg.norm(J[:, active], axis=0)
-        order, diagonal, R = pivoted_qr(scaled)
-        rank = int(np.sum(diagonal > tolerance * diagonal[0]))
+        preferred = [i for i, k in enumerate(active) if k in set(first)]
+        order, diagonal, R = pivoted_qr(scaled, preferred, 10 * tolerance)
+        kept = diagonal > tolerance * diagonal[0]
+        rank = int(np.argmin(kept)) if not kept.all() else len(kept)
         free = sorted(active[i] for i in order[:rank])
         for pos in range(rank, len(order)):
             k = active[order[pos]]
@@ -241,50 +323,121 @@ def analyse(J: np.ndarray, names: Sequence[str], pinned: Sequence[int],
                 'parameter': names[k],
                 'reason': 'cannot be told apart from the parameters before it '
                           f'(pivot {diagonal[pos] / diagonal[0]:.2e} of the first; '
-                          f'scaled column ~ {combo})'})
+                          f'scaled column ~ {combo})',
+                'combination': [n for _, n in terms]})
         singular = np.linalg.svd(J[:, free] / np.linalg.norm(J[:, free], axis=0),
                                  compute_uv=False)
         condition = float(singular[0] / singular[-1])
     else:
         rank, condition = 0, float('inf')
-    unidentifiable.sort(key=lambda item: names.index(item['parameter']))
+    unidentifiable.sort(key=lambda item: list(names).index(item['parameter']))
     return Identifiability(free=free, rank=rank, condition_number=condition,
                            tolerance=tolerance, pinned=sorted(pinned),
                            unidentifiable=unidentifiable)
 
 
+def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
+    """
+    Rigid transform B (4x4) minimising sum |measured - B model_points|^2 (Kabsch).
+
+    ``model_points``, ``measured``: (M, 3). ValueError when the points do not span a
+    plane (the rotation is then undetermined).
+    """
+    p_mean, m_mean = model_points.mean(axis=0), measured.mean(axis=0)
+    H = (model_points - p_mean).T @ (measured - m_mean)
+    U, s, Vt = np.linalg.svd(H)
+    if s[1] <= 1e-9 * max(s[0], 1e-300):
+        raise ValueError('the measured points lie on a line: the measurement frame '
+                         'cannot be registered; measure configurations that span '
+                         'the workspace')
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0])
+    out = np.eye(4)
+    out[:3, :3] = Vt.T @ D @ U.T
+    out[:3, 3] = m_mean - out[:3, :3] @ p_mean
+    return out
+
+
+def robust_sigma(residual: np.ndarray) -> float:
+    """1.4826 x the median absolute deviation of the residual components."""
+    values = np.asarray(residual, dtype=float).ravel()
+    return float(1.4826 * np.median(np.abs(values - np.median(values))))
+
+
+def split_holdout(count: int, fraction: float, seed: int = 0):
+    """(fitted rows, held-out rows), 0-based and sorted: a random ``fraction`` held out."""
+    if not 0 <= fraction < 1:
+        raise ValueError(f'--holdout must be at least 0 and below 1, got {fraction:g}')
+    held = int(round(fraction * count))
+    if fraction > 0 and held == 0:
+        held = 1
+    order = np.random.default_rng(seed).permutation(count)
+    return np.sort(order[held:]), np.sort(order[:held])
+
+
 @dataclass
 class IdentificationResult:
     """
-    Identified errors (SI, (N, 5)) with their statistics.
+    Identified errors (SI, (N, 5)), base and tool (4x4), with their statistics.
 
-    ``std`` (N, 5) is NaN for parameters kept at zero; ``residual_before`` /
-    ``residual_after`` are per-measurement (position m, orientation rad) norms, (M, 2).
+    ``std`` (N, 5) is NaN for parameters kept at zero, ``frame_std`` (12,) likewise
+    for the base and tool corrections (:data:`FRAME_NAMES`, about the result);
+    ``residual_before`` / ``residual_after`` are per fitted row (position m,
+    orientation rad) norms, (M, 2), ``holdout_before`` / ``holdout_after`` the same
+    for the held-out rows. ``outliers``: (0-based data row, position m, orientation
+    rad, held out) for the rows beyond the robust threshold.
     """
 
     model: str
     errors: np.ndarray
     std: np.ndarray
+    base: np.ndarray
+    tool: np.ndarray
+    frame_std: np.ndarray
     identifiability: Identifiability
     residual_before: np.ndarray
     residual_after: np.ndarray
+    rows: np.ndarray
+    holdout: np.ndarray
+    holdout_before: np.ndarray
+    holdout_after: np.ndarray
     iterations: int
     converged: bool
     orientation_weight: float
+    loss: str
+    sigma: float
+    threshold: float
+    outliers: List[tuple] = field(default_factory=list)
     history: List[float] = field(default_factory=list)
 
     @staticmethod
     def rms(residual: np.ndarray) -> Dict[str, float]:
         """RMS over measurements of the position and orientation residual norms."""
+        if residual.shape[0] == 0:
+            return {'position': float('nan'), 'orientation': float('nan')}
         values = np.sqrt(np.mean(residual ** 2, axis=0))
+        return {'position': float(values[0]), 'orientation': float(values[1])}
+
+    @staticmethod
+    def maximum(residual: np.ndarray) -> Dict[str, float]:
+        """Largest position and orientation residual norm."""
+        if residual.shape[0] == 0:
+            return {'position': float('nan'), 'orientation': float('nan')}
+        values = residual.max(axis=0)
         return {'position': float(values[0]), 'orientation': float(values[1])}
 
 
 class Identifier:
-    """Fits errors to measurements with one compiled model and its error Jacobian."""
+    """
+    Fits errors (and base and tool) to measurements with one compiled model.
+
+    ``base`` and ``tool`` (4x4, SI; default identity) are the starting measurement
+    frame -> model base and model tip -> measured point transforms, applied around
+    the compiled model's pose.
+    """
 
     def __init__(self, compiled: CompiledModel, jacobian: CompiledJacobian,
-                 data: Measurements, orientation_weight: Optional[float] = None):
+                 data: Measurements, orientation_weight: Optional[float] = None,
+                 base: Optional[np.ndarray] = None, tool: Optional[np.ndarray] = None):
         if jacobian.wrt != 'errors' or jacobian.order != compiled.order:
             raise ValueError('identification needs the error Jacobian of the same model')
         self.robot = compiled.robot
@@ -293,42 +446,83 @@ class Identifier:
         self.data = data
         self.weight = reach(self.robot) if orientation_weight is None \
             else float(orientation_weight)
+        self.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        self.tool = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
+        self.names = parameter_names(self.robot) + list(FRAME_NAMES)
 
-    def _pose(self, errors):
-        T, dT = self.compiled.pose_and_delta(self.data.q, errors)
-        return T + dT
+    def _poses(self, data, errors, base, tool):
+        T, dT = self.compiled.pose_and_delta(data.q, errors)
+        P = T + dT
+        return P, base @ P @ tool
 
-    def residual(self, errors) -> np.ndarray:
-        """Measured minus model, weighted rows, shape (M, 3 or 6)."""
-        pose = self._pose(errors)
-        r = self.data.position - pose[:, :3, 3]
-        if self.data.rotation is None:
+    def _residual(self, data, errors, base, tool) -> np.ndarray:
+        _, W = self._poses(data, errors, base, tool)
+        r = data.position - W[:, :3, 3]
+        if data.rotation is None:
             return r
-        R = orthonormalize(pose[:, :3, :3])
-        rotvec = rotation_log(self.data.rotation @ np.swapaxes(R, -1, -2))
+        R = orthonormalize(W[:, :3, :3])
+        rotvec = rotation_log(data.rotation @ np.swapaxes(R, -1, -2))
         return np.hstack([r, self.weight * rotvec])
 
-    def residual_norms(self, errors) -> np.ndarray:
-        """Per measurement (position m, orientation rad) residual norms, (M, 2)."""
-        r = self.residual(errors)
+    def residual(self, errors, base=None, tool=None) -> np.ndarray:
+        """Measured minus model, weighted rows, shape (M, 3 or 6)."""
+        return self._residual(self.data, errors, self.base if base is None else base,
+                              self.tool if tool is None else tool)
+
+    def _norms(self, r: np.ndarray) -> np.ndarray:
         rot = np.linalg.norm(r[:, 3:], axis=1) / self.weight if r.shape[1] == 6 \
             else np.zeros(r.shape[0])
         return np.stack([np.linalg.norm(r[:, :3], axis=1), rot], axis=1)
 
-    def jacobian_matrix(self, errors) -> np.ndarray:
-        """d(model rows)/d(errors), weighted like the residual, (M * rows, 5N)."""
-        pose = self._pose(errors)
-        J = pose_jacobian(pose, self.jacobian.derivatives(self.data.q, errors))
-        if self.data.rotation is None:
+    def residual_norms(self, errors, base=None, tool=None) -> np.ndarray:
+        """Per measurement (position m, orientation rad) residual norms, (M, 2)."""
+        return self._norms(self.residual(errors, base, tool))
+
+    def _jacobian(self, data, errors, base, tool) -> np.ndarray:
+        """
+        d(model rows)/d(5N errors, base and tool corrections), weighted, (M * rows, 5N + 12).
+
+        World position p = R_B (p_P + R_P t_T) + t_B: a link error moves it by
+        R_B (dp_P + w_P x R_P t_T) and turns it by R_B w_P; a base correction
+        (v, w) by R_B (v + w x (p_P + R_P t_T)) and R_B w; a tool correction by R_W v
+        and R_W w.
+        """
+        P, W = self._poses(data, errors, base, tool)
+        D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors))
+        R_B = base[:3, :3]
+        arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
+        tip = P[:, :3, 3] + arm
+        dp = D[:, :3, :] + np.cross(D[:, 3:, :], arm[:, :, None], axisa=1, axisb=1,
+                                    axisc=1)
+        link = np.concatenate([np.einsum('ij,mjk->mik', R_B, dp),
+                               np.einsum('ij,mjk->mik', R_B, D[:, 3:, :])], axis=1)
+        m = data.count
+        frames = np.zeros((m, 6, 12))
+        skew = np.zeros((m, 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -tip[:, 2], tip[:, 1], -tip[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = tip[:, 2], -tip[:, 1], tip[:, 0]
+        frames[:, :3, 0:3] = R_B
+        frames[:, :3, 3:6] = -R_B @ skew
+        frames[:, 3:, 3:6] = R_B
+        R_W = orthonormalize(W[:, :3, :3])
+        frames[:, :3, 6:9] = R_W
+        frames[:, 3:, 9:12] = R_W
+        J = np.concatenate([link, frames], axis=2)
+        if data.rotation is None:
             J = J[:, :3, :]
         else:
-            J = J.copy()
             J[:, 3:, :] *= self.weight
         return J.reshape(-1, J.shape[-1])
 
-    def identifiable_count(self, pinned: Sequence[int], tolerance: float) -> int:
+    def jacobian_matrix(self, errors, base=None, tool=None) -> np.ndarray:
+        """d(model rows)/d(errors, base, tool corrections), weighted, (M * rows, 5N + 12)."""
+        return self._jacobian(self.data, errors, self.base if base is None else base,
+                              self.tool if tool is None else tool)
+
+    def rich_analysis(self, pinned: Sequence[int], tolerance: float, base=None,
+                      tool=None) -> Identifiability:
         """
-        Parameters the robot's structure lets a rich measurement set identify.
+        Analyse what a rich measurement set identifies on this robot.
 
         The identifiability rule applied to 10 x 5N random configurations measured
         like the data (position only, or position and orientation).
@@ -337,121 +531,301 @@ class Identifier:
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)))
-        J = Identifier(self.compiled, self.jacobian, rich, self.weight).jacobian_matrix(
-            np.zeros((self.robot.dof, 5)))
-        return analyse(J, parameter_names(self.robot), pinned, tolerance).rank
+        J = self._jacobian(rich, np.zeros((self.robot.dof, 5)),
+                           self.base if base is None else base,
+                           self.tool if tool is None else tool)
+        n = 5 * self.robot.dof
+        return analyse(J, self.names, pinned, tolerance, first=range(n, n + 12))
 
-    def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
-            tolerance: float = DEFAULT_TOLERANCE, max_iterations: int = 30
-            ) -> IdentificationResult:
-        """Identify the errors with ``model`` (see MODELS), ``fixed`` pinned at zero."""
+    def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
+               estimate_tool: bool) -> List[int]:
+        """Columns kept at zero: ``fixed``, dh4's betas, base and tool unless estimated."""
         if model not in MODELS:
             raise ValueError(f'unknown error model {model!r} (expected '
                              f'{" or ".join(MODELS)})')
-        names = parameter_names(self.robot)
-        pinned = {parameter_index(name, self.robot) for name in fixed}
+        n = 5 * self.robot.dof
+        pinned = set()
+        for name in fixed:
+            if name in FRAME_NAMES:
+                pinned.add(n + FRAME_NAMES.index(name))
+            else:
+                pinned.add(parameter_index(name, self.robot))
         if model == 'dh4':
             pinned |= {i * 5 + ERROR_KEYS.index('beta') for i in range(self.robot.dof)}
-        x = np.zeros(5 * self.robot.dof)
-        J = self.jacobian_matrix(x.reshape(-1, 5))
-        ident = analyse(J, names, sorted(pinned), tolerance)
+        if not estimate_base:
+            pinned |= set(range(n, n + 6))
+        if not estimate_tool:
+            pinned |= set(range(n + 6, n + 12))
+        return sorted(pinned)
+
+    def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
+            tolerance: float = DEFAULT_TOLERANCE, loss: str = DEFAULT_LOSS,
+            estimate_base: bool = False, estimate_tool: bool = False,
+            holdout: Sequence[int] = (), max_rounds: int = 12) -> IdentificationResult:
+        """
+        Identify the errors with ``model`` (see MODELS), ``fixed`` pinned at zero.
+
+        ``holdout``: 0-based rows left out of the fit and evaluated before and after.
+        """
+        from scipy.optimize import least_squares
+        if loss not in LOSSES:
+            raise ValueError(f'unknown loss {loss!r} (expected {", ".join(LOSSES)})')
+        n = 5 * self.robot.dof
+        pinned = self.pinned(model, fixed, estimate_base, estimate_tool)
+        held = np.unique(np.asarray(holdout, dtype=int))
+        rows = np.setdiff1d(np.arange(self.data.count), held)
+        data = self.data.subset(rows)
+        check = self.data.subset(held)
+        per_row = data.rows_per_measurement
+        structure = self.rich_analysis(pinned, tolerance)
+        needed = structure.rank
+        distinct = data.distinct_configurations()
+        if distinct * per_row <= needed:
+            raise ValueError(
+                f'{data.count} measurements at {distinct} distinct configuration'
+                f'{"s" if distinct != 1 else ""} give {distinct * per_row} independent '
+                f'equations, fewer than the {needed + 1} that {needed} identifiable '
+                f'parameters need: measure at least {needed // per_row + 1} distinct '
+                'configurations')
+        zero = np.zeros((self.robot.dof, 5))
+        base, tool = self.base.copy(), self.tool.copy()
+        if estimate_base:
+            _, W = self._poses(data, zero, np.eye(4), tool)
+            base = registration(W[:, :3, 3], data.position)
+        J0 = self._jacobian(data, zero, base, tool)
+        ident = analyse(J0, self.names, pinned, tolerance, first=range(n, n + 12))
+        if ident.rank < needed:
+            lost = {item['parameter'] for item in structure.unidentifiable}
+            missing = [item['parameter'] for item in ident.unidentifiable
+                       if item['parameter'] not in lost]
+            raise ValueError(
+                f'the measured configurations determine {ident.rank} of the {needed} '
+                "parameters the robot's structure allows (not determined: "
+                f'{", ".join(missing[:6]) or "?"}): measure more varied configurations '
+                'or --fix them')
         free = ident.free
-        equations = J.shape[0]
-        needed = self.identifiable_count(sorted(pinned), tolerance)
-        if equations < needed:
-            rows = self.data.rows_per_measurement
-            raise ValueError(f'{self.data.count} measurements give {equations} equations, '
-                             f'fewer than the {needed} identifiable parameters: measure '
-                             f'at least {-(-needed // rows)} configurations')
-        before = self.residual_norms(x.reshape(-1, 5))
-        cost = float(np.sum(self.residual(x.reshape(-1, 5)) ** 2))
-        history = [cost]
-        converged = False
-        iterations = 0
-        for iterations in range(1, max_iterations + 1):
-            errors = x.reshape(-1, 5)
-            Jf = self.jacobian_matrix(errors)[:, free]
-            scale = np.linalg.norm(Jf, axis=0)
-            scale[scale == 0] = 1.0
-            step = np.linalg.lstsq(Jf / scale, self.residual(errors).ravel(),
-                                   rcond=None)[0] / scale
-            for _ in range(20):
-                trial = x.copy()
-                trial[free] += step
-                trial_cost = float(np.sum(self.residual(trial.reshape(-1, 5)) ** 2))
-                if trial_cost <= cost:
-                    break
-                step = step / 2
-            else:
-                converged = True
+        start_norms = self._norms(self._residual(data, zero, base, tool))
+        holdout_before = self._norms(self._residual(check, zero, base, tool))
+        x = np.zeros(n + 12)
+        free_links = [k for k in free if k < n]
+        scale = None
+        iterations, history, converged = 0, [], False
+        k_loss = LOSSES[loss]
+        for _ in range(max_rounds):
+            def unpack(values, base=base, tool=tool):
+                full = x.copy()
+                full[free] = values
+                return (full[:n].reshape(-1, 5), base @ small_transform(full[n:n + 6]),
+                        tool @ small_transform(full[n + 6:]))
+
+            def fun(values):
+                return self._residual(data, *unpack(values)).ravel()
+
+            def jac(values):
+                return -self._jacobian(data, *unpack(values))[:, free]
+
+            robust = scale is not None and k_loss is not None
+            solution = least_squares(fun, x[free], jac=jac, method='trf', x_scale='jac',
+                                     loss=loss if robust else 'linear',
+                                     f_scale=scale if robust else 1.0,
+                                     ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=200)
+            iterations += solution.nfev
+            converged = solution.status > 0
+            errors, new_base, new_tool = unpack(solution.x)
+            step = np.zeros(n + 12)
+            step[free] = solution.x
+            moved = float(np.abs(step[n:]).max()) if free else 0.0
+            x = np.zeros(n + 12)
+            x[free_links] = step[free_links]
+            base, tool = new_base, new_tool
+            r = self._residual(data, errors, base, tool)
+            history.append(float(np.sum(r ** 2)))
+            sigma = max(robust_sigma(r), 1e-12 * reach(self.robot))
+            new_scale = None if k_loss is None else k_loss * sigma
+            settled = (new_scale is None or scale is not None
+                       and abs(new_scale - scale) <= 0.05 * scale)
+            scale = new_scale
+            if moved < FRAME_TOLERANCE and settled:
                 break
-            x = trial
-            falling = cost - trial_cost > 1e-10 * cost
-            cost = trial_cost
-            history.append(cost)
-            if not falling:
-                converged = True
-                break
-        errors = x.reshape(-1, 5)
-        std = np.full(5 * self.robot.dof, np.nan)
-        dof_left = equations - len(free)
-        if free and dof_left > 0:
-            Jf = self.jacobian_matrix(errors)[:, free]
-            variance = cost / dof_left
-            scale = np.linalg.norm(Jf, axis=0)
-            covariance = np.linalg.inv((Jf / scale).T @ (Jf / scale)) / np.outer(scale,
-                                                                                 scale)
-            std[free] = np.sqrt(np.maximum(np.diag(covariance) * variance, 0.0))
+        errors = x[:n].reshape(-1, 5)
+        self._check_result(data, errors, base, tool, free, tolerance, start_norms)
+        r = self._residual(data, errors, base, tool)
+        sigma = robust_sigma(r)
+        threshold = OUTLIER_QUANTILE[per_row] * sigma
+        after = self._norms(r)
+        holdout_r = self._residual(check, errors, base, tool)
+        outliers = sorted(
+            [(int(rows[i]), *after[i], False) for i in
+             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
+            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
+               np.flatnonzero(np.linalg.norm(holdout_r, axis=1) > threshold)])
+        std = np.full(n + 12, np.nan)
+        equations = r.size
+        if free and equations > len(free):
+            Jf = self._jacobian(data, errors, base, tool)[:, free]
+            inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, per_row)
+            Jf = Jf[inlier] if inlier.sum() > len(free) else Jf
+            col = np.linalg.norm(Jf, axis=0)
+            covariance = np.linalg.pinv((Jf / col).T @ (Jf / col)) / np.outer(col, col)
+            std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * sigma
         return IdentificationResult(
-            model=model, errors=errors.copy(), std=std.reshape(-1, 5),
-            identifiability=ident, residual_before=before,
-            residual_after=self.residual_norms(errors), iterations=iterations,
-            converged=converged, orientation_weight=self.weight, history=history)
+            model=model, errors=errors.copy(), std=std[:n].reshape(-1, 5), base=base,
+            tool=tool, frame_std=std[n:], identifiability=ident,
+            residual_before=start_norms, residual_after=after, rows=rows, holdout=held,
+            holdout_before=holdout_before, holdout_after=self._norms(holdout_r),
+            iterations=iterations, converged=converged, orientation_weight=self.weight,
+            loss=loss, sigma=sigma, threshold=threshold, outliers=outliers,
+            history=history)
+
+    def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
+        """Refuse a fit that lost rank or left the small-error model (see module doc)."""
+        if free:
+            Jf = self._jacobian(data, errors, base, tool)[:, free]
+            singular = np.linalg.svd(Jf / np.linalg.norm(Jf, axis=0), compute_uv=False)
+            if singular[-1] <= tolerance * singular[0]:
+                raise ValueError(
+                    'at the fitted errors the measured configurations no longer '
+                    'determine the parameters (smallest scaled singular value '
+                    f'{singular[-1] / singular[0]:.2g} of the largest): measure more '
+                    'varied configurations or --fix some parameters')
+        violations = small_error_violations(errors)
+        if not violations:
+            return
+        robot = self.robot
+        worst = max(violations, key=lambda v: abs(v.value) / v.bound)
+        angle = worst.bound_name == 'max_error_angle'
+        scale = robot.angle_scale if angle else robot.length_scale
+        unit = robot.angle_unit if angle else robot.length_unit
+        message = (f'identified {worst.key}{worst.joint + 1} = {worst.value / scale:.4g} '
+                   f'{unit} is beyond the small-error bound {worst.bound / scale:g} {unit} '
+                   f'({worst.bound_name})')
+        before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2)))
+        arm = reach(robot)
+        if before > arm:
+            message += (f'; the residual before the fit ({before / robot.length_scale:.4g} '
+                        f"{robot.length_unit} RMS) is beyond the robot's reach "
+                        f'({arm / robot.length_scale:.4g} {robot.length_unit})'
+                        + unit_hint(robot, data, base, tool, self))
+        else:
+            message += ('; the data do not fit a small-error model of this robot (check '
+                        'the robot file, the joint zero positions and, for data in '
+                        'another frame, --estimate-base)')
+        raise ValueError(message)
+
+
+def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
+              identifier: Identifier) -> str:
+    """Suggest the length unit the measured positions seem to be in, or ''."""
+    _, W = identifier._poses(data, np.zeros((robot.dof, 5)), base, tool)
+    model = np.linalg.norm(W[:, :3, 3] - W[:, :3, 3].mean(axis=0), axis=1).mean()
+    measured = np.linalg.norm(data.position - data.position.mean(axis=0), axis=1).mean()
+    if not model > 0 or not measured > 0:
+        return ": are the positions in the robot file's units?"
+    ratio = measured / model
+    for unit, factor in LENGTH_UNITS.items():
+        if abs(math.log(ratio * factor / robot.length_scale)) < math.log(1.5) \
+                and unit != robot.length_unit:
+            return (f": the measured points spread {ratio:.4g}x the model's; are the "
+                    f'positions in {unit} rather than {robot.length_unit}?')
+    return (f": the measured points spread {ratio:.4g}x the model's; are the positions "
+            f"in the robot file's units ({robot.length_unit})?")
+
+
+def rpy_from_rotation(R: np.ndarray) -> List[float]:
+    """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll) (URDF), radians."""
+    return [math.atan2(R[2, 1], R[2, 2]), math.atan2(-R[2, 0], math.hypot(R[2, 1], R[2, 2])),
+            math.atan2(R[1, 0], R[0, 0])]
+
+
+def frame_document(robot: RobotDescription, T: np.ndarray) -> dict:
+    """Return a 4x4 (SI) as {xyz, rpy} in the robot file's units."""
+    return {'xyz': [float(v / robot.length_scale) for v in T[:3, 3]],
+            'rpy': [float(v / robot.angle_scale) for v in rpy_from_rotation(T[:3, :3])]}
 
 
 def report_document(robot: RobotDescription, result: IdentificationResult,
                     data: Measurements, order: int,
-                    others: Sequence[IdentificationResult] = ()) -> dict:
-    """Build the identify --report JSON object (values in robot file units)."""
+                    others: Sequence[IdentificationResult] = (),
+                    estimated: Sequence[str] = ()) -> dict:
+    """
+    Build the identify --report JSON object (values in robot file units).
+
+    Data rows are numbered from 1, the first row after the header. ``estimated``
+    names the frames estimated ('base', 'tool').
+    """
     names = parameter_names(robot)
     scales = robot.error_scales().ravel()
     ident = result.identifiability
     units = {'length': robot.length_unit, 'angle': robot.angle_unit}
+    frame_scales = [robot.length_scale] * 3 + [robot.angle_scale] * 3
 
-    def rms(residual):
-        values = IdentificationResult.rms(residual)
+    def in_units(values):
         return {'position': values['position'] / robot.length_scale,
                 'orientation': values['orientation'] / robot.angle_scale}
 
+    def stats(residual):
+        return {'rms': in_units(IdentificationResult.rms(residual)),
+                'max': in_units(IdentificationResult.maximum(residual))}
+
     def summary(res):
         return {'model': res.model, 'identified': res.identifiability.rank,
-                'residual_rms': rms(res.residual_after)}
+                'residual_rms': in_units(res.rms(res.residual_after))}
 
+    before, after = stats(result.residual_before), stats(result.residual_after)
     doc = {
         'robot': robot.name, 'model': result.model, 'order': order, 'units': units,
-        'measurements': data.count, 'orientation_measured': data.rotation is not None,
-        'equations': data.count * data.rows_per_measurement,
+        'measurements': data.count, 'fitted': int(result.rows.size),
+        'orientation_measured': data.rotation is not None,
+        'equations': int(result.rows.size) * data.rows_per_measurement,
         'orientation_weight_per_rad': result.orientation_weight / robot.length_scale,
+        'loss': result.loss,
+        'robust_sigma': result.sigma / robot.length_scale,
         'identifiability': {
             'rule': 'QR with column pivoting of the column-scaled, row-weighted '
-                    'Jacobian at the initial estimate (zero errors); parameters whose '
-                    f'pivot is below {ident.tolerance:g} times the first are kept at '
-                    'zero',
+                    'Jacobian at the initial estimate (zero errors), base and tool '
+                    'columns first; parameters whose pivot is below '
+                    f'{ident.tolerance:g} times the first are kept at zero',
             'tolerance': ident.tolerance, 'rank': ident.rank,
-            'parameters': len(names),
+            'parameters': len(names) + 6 * len(estimated),
             'condition_number': (ident.condition_number
                                  if math.isfinite(ident.condition_number) else None),
-            'fixed': [names[k] for k in ident.pinned],
-            'unidentifiable': ident.unidentifiable},
+            'fixed': [FRAME_NAMES[k - len(names)] if k >= len(names) else names[k]
+                      for k in ident.pinned
+                      if k < len(names) or FRAME_NAMES[k - len(names)].split('_')[0]
+                      in estimated],
+            'unidentifiable': [{'parameter': item['parameter'], 'reason': item['reason']}
+                               for item in ident.unidentifiable],
+            'trade_offs': [{'parameter': item['parameter'],
+                            'with': item['combination']}
+                           for item in ident.trade_offs(FRAME_NAMES)]},
         'parameters': [
             {'name': name, 'value': float(result.errors.ravel()[k] / scales[k]),
              'std': (None if math.isnan(result.std.ravel()[k])
                      else float(result.std.ravel()[k] / scales[k])),
              'identified': k in ident.free}
             for k, name in enumerate(names)],
-        'residual_rms': {'before': rms(result.residual_before),
-                         'after': rms(result.residual_after)},
+        'residual_rms': {'before': before['rms'], 'after': after['rms']},
+        'residual_max': {'before': before['max'], 'after': after['max']},
+        'outlier_threshold': result.threshold / robot.length_scale,
+        'outliers': [{'row': row + 1, 'position': position / robot.length_scale,
+                      'orientation': orientation / robot.angle_scale,
+                      'held_out': bool(held)}
+                     for row, position, orientation, held in result.outliers],
         'iterations': result.iterations, 'converged': result.converged}
+    if result.holdout.size:
+        h_before, h_after = stats(result.holdout_before), stats(result.holdout_after)
+        flagged = {row for row, _, _, held in result.outliers if held}
+        clean = [i for i, row in enumerate(result.holdout) if row not in flagged]
+        doc['holdout'] = {'rows': [int(r) + 1 for r in result.holdout],
+                          'rms': {'before': h_before['rms'], 'after': h_after['rms']},
+                          'max': {'before': h_before['max'], 'after': h_after['max']},
+                          'without_outliers': stats(result.holdout_after[clean])}
+    for frame, T, offset in (('base', result.base, 0), ('tool', result.tool, 6)):
+        if frame in estimated:
+            std = result.frame_std[offset:offset + 6]
+            doc[frame] = dict(frame_document(robot, T), std={
+                key: (None if math.isnan(v) else float(v / s))
+                for key, v, s in zip(FRAME_KEYS, std, frame_scales)})
     if others:
         models = [summary(result)] + [summary(o) for o in others]
         best = min(models, key=lambda m: m['residual_rms']['position'])

@@ -308,3 +308,57 @@ def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:
 def zero_errors(robot: RobotDescription) -> np.ndarray:
     """All-zero error parameters, shape (N, 5)."""
     return np.zeros((robot.dof, 5))
+
+
+#: The small-error bounds (the node's ``max_error_length`` m, ``max_error_angle`` rad
+#: defaults): beyond them the first- and second-order models (Eqs. 15, 16) stop being
+#: good approximations of the perturbed pose.
+MAX_ERROR_LENGTH = 0.05
+MAX_ERROR_ANGLE = 0.1
+
+
+@dataclass(frozen=True)
+class BoundViolation:
+    """An error parameter beyond its small-error bound (SI values)."""
+
+    joint: int  # 0-based
+    key: str    # one of ERROR_KEYS
+    value: float
+    bound: float
+    bound_name: str  # max_error_length or max_error_angle
+
+    @property
+    def unit(self) -> str:
+        return 'rad' if self.key in ANGLE_KEYS else 'm'
+
+
+def small_error_violations(errors: np.ndarray, max_error_length: float = MAX_ERROR_LENGTH,
+                           max_error_angle: float = MAX_ERROR_ANGLE) -> list:
+    """
+    Return the entries of SI errors (N, 5) beyond the small-error bound, base to tip.
+
+    The bound is ``max_error_length`` (m) for d and a and ``max_error_angle`` (rad) for
+    theta, alpha and beta. The one check of the bound: the node refuses such values,
+    the command line warns about them.
+    """
+    out = []
+    for joint, row in enumerate(np.asarray(errors, dtype=float)):
+        for key, value in zip(ERROR_KEYS, row.tolist()):
+            angle = key in ANGLE_KEYS
+            bound = max_error_angle if angle else max_error_length
+            if abs(value) > bound:
+                out.append(BoundViolation(joint, key, value, bound,
+                                          'max_error_angle' if angle else
+                                          'max_error_length'))
+    return out
+
+
+def describe_violations(robot: RobotDescription, violations: Sequence[BoundViolation]) -> str:
+    """Say in one line, in the robot's units, which errors are beyond the bound."""
+    first = violations[0]
+    scale = robot.angle_scale if first.key in ANGLE_KEYS else robot.length_scale
+    unit = robot.angle_unit if first.key in ANGLE_KEYS else robot.length_unit
+    more = f' (and {len(violations) - 1} more)' if len(violations) > 1 else ''
+    return (f'{first.key}{first.joint + 1} = {first.value / scale:g} {unit} is beyond the '
+            f'small-error bound {first.bound / scale:g} {unit}{more}; the model is not '
+            'valid there')

@@ -1,6 +1,7 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
+import os
 
 from ..files import atomic_open
 from ..resources import resolve
@@ -24,6 +25,37 @@ def add_cache_arguments(parser: argparse.ArgumentParser) -> None:
                              'or ~/.cache/scrpe_ros)')
     parser.add_argument('--no-cache', action='store_true',
                         help='derive the model in memory; neither read nor write the cache')
+
+
+def add_force_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--force', action='store_true',
+                        help='replace output files (and output bags) that exist '
+                             '(default: refuse them before any work)')
+
+
+def check_outputs(args, *paths) -> None:
+    """
+    Check every output path before any work: the one rule for all commands.
+
+    Each path's directory must exist; a path that exists is refused unless ``--force``
+    (``args.force``); two outputs may not be the same file. None entries are skipped.
+    """
+    force = getattr(args, 'force', False)
+    seen = {}
+    for path in paths:
+        if not path:
+            continue
+        directory = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(directory):
+            raise ValueError(f'{path}: no such directory {directory}')
+        if not os.access(directory, os.W_OK | os.X_OK):
+            raise ValueError(f'{path}: cannot write in {directory}')
+        real = os.path.realpath(path)
+        if real in seen:
+            raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
+        seen[real] = path
+        if os.path.lexists(path) and not force:
+            raise ValueError(f'{path}: already exists; not overwriting (--force replaces it)')
 
 
 def robot_from_args(args) -> RobotDescription:

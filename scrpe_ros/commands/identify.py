@@ -3,38 +3,56 @@
 
 MEASUREMENTS.csv (robot file units): a header row, then one row per measured
 configuration: the N joint values (columns named by joint name or q1..qN), x, y, z of
-the measured end-effector position and optionally qx, qy, qz, qw (orientation).
-Writes an errors YAML like config/errors/*.yaml; the rule for parameters that the data
-cannot determine is in :mod:`scrpe_ros.identification`.
+the measured point (the tool point, in the measurement frame) and optionally qx, qy,
+qz, qw (orientation). Writes an errors YAML like config/errors/*.yaml and, with
+``--output-robot``, the robot file with the estimated base and tool; the rules (solver,
+loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification`.
 """
 
 import json
 
-from .common import add_cache_arguments, add_robot_argument, robot_from_args, \
-    write_output
-from ..identification import DEFAULT_TOLERANCE, Identifier, MODELS, read_measurements, \
-    report_document
+import numpy as np
+
+from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
+    check_outputs, robot_from_args, write_output
+from ..identification import DEFAULT_LOSS, DEFAULT_TOLERANCE, frame_document, \
+    Identifier, LOSSES, MODELS, read_measurements, report_document, split_holdout
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_to_yaml_dict, write_yaml_atomic
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser('identify', help='identify error parameters from measured poses',
-                       description='Estimate the 5N error parameters from measured '
-                                   'end-effector poses by iterated least squares on '
-                                   'the derived model; both error models are fitted and '
-                                   'compared, the chosen one is written.')
+                       description='Estimate the 5N error parameters (and, on request, '
+                                   'the base and tool transforms) from measured poses '
+                                   'by robust Levenberg-Marquardt on the derived model; '
+                                   'both error models are fitted and compared, the '
+                                   'chosen one is written.')
     add_robot_argument(p)
     p.add_argument('measurements', metavar='MEASUREMENTS.csv',
                    help='joint values, x y z [qx qy qz qw] per row (robot file units)')
-    p.add_argument('--order', type=int, choices=(1, 2), default=1,
-                   help='model order (default 1: its O(eps^2) model error, ~1e-6 m for '
-                        'mm/mrad errors, is far below measurement noise)')
+    p.add_argument('--order', type=int, choices=(1, 2), default=2,
+                   help='model order (default 2, the order the node uses: a first-order '
+                        'fit applied at second order leaves an O(eps^2) model error, '
+                        'about 1e-6 m for mm/mrad errors and up to 1.6x the noise-limited '
+                        'accuracy)')
     p.add_argument('--model', choices=MODELS, default='hayati5',
                    help='hayati5: five errors per link; dh4: classic DH, beta fixed at 0 '
                         '(default hayati5)')
+    p.add_argument('--estimate-base', action='store_true',
+                   help='the measurements are in an unknown frame: register the nominal '
+                        'points to them, then estimate the base transform with the errors')
+    p.add_argument('--estimate-tool', action='store_true',
+                   help='estimate the tool point (position data) or frame, starting '
+                        "from the robot file's tool")
     p.add_argument('--fix', nargs='+', default=[], metavar='PARAM',
-                   help='pin parameters at zero (theta3 beta2 d1 ...)')
+                   help='pin parameters at zero (theta3 beta2 d1 base_z tool_rx ...)')
+    p.add_argument('--loss', choices=tuple(LOSSES), default=DEFAULT_LOSS,
+                   help='robust loss, scale from the median absolute deviation '
+                        f'(default {DEFAULT_LOSS})')
+    p.add_argument('--holdout', type=float, default=0.0, metavar='FRACTION',
+                   help='keep this random fraction of the rows out of the fit and report '
+                        'RMS/max on them before and after (default 0)')
     p.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
                    help='pivot tolerance of the identifiability rule '
                         f'(default {DEFAULT_TOLERANCE:g})')
@@ -42,27 +60,35 @@ def add_parser(sub) -> None:
                    help='length units per radian for orientation residuals '
                         "(default: the robot's reach, sum of |a| + |d|)")
     p.add_argument('--output', required=True, metavar='ERRORS.yaml',
-                   help='identified errors (robot file units)')
+                   help='identified errors (robot file units), relative to the robot '
+                        'file written by --output-robot when base or tool are estimated')
+    p.add_argument('--output-robot', metavar='ROBOT_OUT.yaml',
+                   help='the robot file with the estimated base and tool')
     p.add_argument('--report', metavar='REPORT.json', help='write the JSON report')
     p.add_argument('--plot', metavar='FILE.png',
                    help='residual per measurement before and after (PNG, SVG, PDF)')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
 
 def plot_residuals(path: str, robot, result) -> None:
-    """Position residual per measurement before and after, log scale."""
+    """Position residual per fitted row before and after, log scale; outliers marked."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    import numpy as np
-    index = np.arange(1, result.residual_before.shape[0] + 1)
+    index = result.rows + 1
     figure, axes = plt.subplots(figsize=(8, 4.5))
     axes.semilogy(index, result.residual_before[:, 0] / robot.length_scale, 'o-',
                   label='before (nominal model)')
     axes.semilogy(index, result.residual_after[:, 0] / robot.length_scale, 's-',
                   label=f'after ({result.model})')
-    axes.set_xlabel('measurement')
+    if result.holdout.size:
+        axes.semilogy(result.holdout + 1, result.holdout_after[:, 0] / robot.length_scale,
+                      'd', label='held out, after')
+    axes.axhline(result.threshold / robot.length_scale, color='grey', linestyle=':',
+                 label='outlier threshold')
+    axes.set_xlabel('data row')
     axes.set_ylabel(f'position residual [{robot.length_unit}]')
     axes.set_title(f'{robot.name}: identification residuals')
     axes.grid(True, which='both', alpha=0.3)
@@ -72,43 +98,102 @@ def plot_residuals(path: str, robot, result) -> None:
     plt.close(figure)
 
 
+def robot_document(robot, result) -> dict:
+    """Return the robot file (its own units) with the identified base and tool."""
+    doc = robot.to_yaml_dict()
+    base = np.asarray(getattr(robot, 'base', None) if getattr(robot, 'base', None)
+                      is not None else np.eye(4))
+    tool = np.asarray(getattr(robot, 'tool', None) if getattr(robot, 'tool', None)
+                      is not None else np.eye(4))
+    doc.pop('errors', None)
+    frames = {'base': result.base @ base, 'tool': tool @ result.tool}
+    out = {}
+    for key, value in doc.items():
+        if key == 'joints':
+            out.update({name: frame_document(robot, T) for name, T in frames.items()})
+        if key not in frames:
+            out[key] = value
+    return out
+
+
 def run(args) -> int:
+    check_outputs(args, args.output, args.output_robot, args.report, args.plot)
+    if args.output_robot is None and (args.estimate_base or args.estimate_tool):
+        raise ValueError('--estimate-base and --estimate-tool need --output-robot: the '
+                         'errors are relative to the estimated base and tool')
     robot = robot_from_args(args)
     data = read_measurements(args.measurements, robot)
     if args.orientation_weight is not None and not args.orientation_weight > 0:
         raise ValueError('--orientation-weight must be positive')
     if not 0 < args.tolerance < 1:
         raise ValueError('--tolerance must be between 0 and 1')
+    _, held = split_holdout(data.count, args.holdout)
     weight = None if args.orientation_weight is None \
         else args.orientation_weight * robot.length_scale
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
     jacobian = load_error_jacobian(robot, args.order)
     identifier = Identifier(compiled, jacobian, data, weight)
-    result = identifier.fit(args.model, args.fix, args.tolerance)
-    others = [identifier.fit(m, args.fix, args.tolerance) for m in MODELS
-              if m != args.model]
-    doc = report_document(robot, result, data, args.order, others)
+    options = {'fixed': args.fix, 'tolerance': args.tolerance, 'loss': args.loss,
+               'estimate_base': args.estimate_base, 'estimate_tool': args.estimate_tool,
+               'holdout': held}
+    result = identifier.fit(args.model, **options)
+    others = [identifier.fit(m, **options) for m in MODELS if m != args.model]
+    estimated = [name for name, on in (('base', args.estimate_base),
+                                       ('tool', args.estimate_tool)) if on]
+    doc = report_document(robot, result, data, args.order, others, estimated)
+    relative = f'\nrelative to {args.output_robot}' if estimated else ''
     write_yaml_atomic(args.output, errors_to_yaml_dict(robot, result.errors),
                       header=f'Identified by scrpe identify ({args.model}, order '
                              f'{args.order}) from {args.measurements}\nrobot file units '
-                             f'({robot.length_unit}, {robot.angle_unit})')
+                             f'({robot.length_unit}, {robot.angle_unit}){relative}')
+    if args.output_robot:
+        write_yaml_atomic(args.output_robot, robot_document(robot, result),
+                          header=f'{robot.source} with the base and tool identified by '
+                                 f'scrpe identify from {args.measurements}')
     if args.report:
         write_output(json.dumps(doc, indent=2) + '\n', args.report)
     if args.plot:
         plot_residuals(args.plot, robot, result)
-    before, after = doc['residual_rms']['before'], doc['residual_rms']['after']
+    print_summary(robot, data, args, doc)
+    return 0
+
+
+def print_summary(robot, data, args, doc) -> None:
+    """Print the lines the README quotes: rank, RMS before -> after, holdout, outliers."""
+    length, angle = robot.length_unit, robot.angle_unit
     ident = doc['identifiability']
-    print(f'{robot.name}: {data.count} measurements, {ident["rank"]} of '
-          f'{ident["parameters"]} parameters identified ({args.model}, order '
-          f'{args.order}), condition number {ident["condition_number"]:.3g}')
-    print(f'position RMS {before["position"]:.6g} -> {after["position"]:.6g} '
-          f'{robot.length_unit}' + (f'; orientation RMS {before["orientation"]:.6g} -> '
-                                    f'{after["orientation"]:.6g} {robot.angle_unit}'
-                                    if data.rotation is not None else ''))
+    print(f'{robot.name}: {doc["fitted"]} of {data.count} measurements fitted, '
+          f'{ident["rank"]} of {ident["parameters"]} parameters identified ({args.model}, '
+          f'order {args.order}, {args.loss} loss), condition number '
+          f'{ident["condition_number"] or float("inf"):.3g}')
+    before, after = doc['residual_rms']['before'], doc['residual_rms']['after']
+    print(f'fitted rows: position RMS {before["position"]:.6g} -> {after["position"]:.6g} '
+          f'{length} (max {doc["residual_max"]["after"]["position"]:.6g})'
+          + (f'; orientation RMS {before["orientation"]:.6g} -> '
+             f'{after["orientation"]:.6g} {angle}' if data.rotation is not None else ''))
+    if 'holdout' in doc:
+        h = doc['holdout']
+        print(f'held-out rows ({len(h["rows"])}): position RMS '
+              f'{h["rms"]["before"]["position"]:.6g} -> {h["rms"]["after"]["position"]:.6g} '
+              f'{length} (max {h["max"]["after"]["position"]:.6g}; without outliers RMS '
+              f'{h["without_outliers"]["rms"]["position"]:.6g})')
+    outliers = doc['outliers']
+    if outliers:
+        listed = ', '.join(f'{o["row"]} ({o["position"]:.3g})' for o in outliers[:10])
+        print(f'outliers (data row, position residual {length}; threshold '
+              f'{doc["outlier_threshold"]:.3g}): {listed}'
+              + (f' and {len(outliers) - 10} more' if len(outliers) > 10 else ''))
+    for trade in ident['trade_offs']:
+        print(f'  {trade["parameter"]} trades off against {" ".join(trade["with"])}: '
+              'kept at zero')
+    for frame in ('base', 'tool'):
+        if frame in doc:
+            xyz = ' '.join(f'{v:.6g}' for v in doc[frame]['xyz'])
+            rpy = ' '.join(f'{v:.6g}' for v in doc[frame]['rpy'])
+            print(f'{frame}: xyz [{xyz}] {length}, rpy [{rpy}] {angle}')
     for model in doc['comparison']['models']:
         print(f'  {model["model"]}: position RMS '
-              f'{model["residual_rms"]["position"]:.6g} {robot.length_unit}')
+              f'{model["residual_rms"]["position"]:.6g} {length}')
     print(f'better fit: {doc["comparison"]["better"]} (x'
           f'{doc["comparison"]["position_rms_ratio"] or float("nan"):.3g})')
-    return 0
