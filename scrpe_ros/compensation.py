@@ -3,26 +3,31 @@ Joint-command compensation: make the actual robot reach the nominal pose.
 
 Given commanded joint values q_c, which the nominal model takes to the pose
 P = 0T_N(q_c), and the error parameters, find q such that the derived model of the
-actual robot, 0T_N(q) + dT(q, errors) (Eqs. 13-14), reaches P. Newton iteration on the
-derived model,
+actual robot, 0T_N(q) + dT(q, errors) (Eqs. 13-14), reaches P, with the smallest joint
+change. Damped least squares (Levenberg-Marquardt) on the derived model:
 
-    q <- q - J(q)^+ r(q),    r = (p(q) - p_P, log(R(q) R_P^T)),
+    dq = -J^T (J J^T + lambda I)^-1 r,    r = (p(q) - p_P, log(R(q) R_P^T)),
 
-where J is the Jacobian of (position, rotation vector) of the model pose with respect
-to q (:func:`scrpe_ros.jacobians.load_joint_jacobian`). J only steers the iteration: the
-residual, and so the answer, is that of ``compiled`` (use the second-order model: its
-O(eps^3) model error, ~1e-9 m for mm/mrad errors, is far below anything measurable); a
-first-order J still converges in a few steps, because it differs from the exact one by
-O(eps).
+with lambda divided by 10 after a step that lowers |r| and multiplied by 10 after one
+that does not, so the step is Gauss-Newton away from singularities and a short,
+gradient-like one near them (where J loses rank and the plain pseudo-inverse step
+would be a wrist flip). J is the Jacobian of (position, rotation vector) of the model
+pose with respect to q (:func:`scrpe_ros.pipeline.load_joint_jacobian`); it only
+steers: the residual, and so the answer, is that of ``compiled`` (use the second-order
+model: its O(eps^3) model error, ~1e-9 m for mm/mrad errors, is far below anything
+measurable).
+
+Minimal change: steps are minimum-norm (the J^T form), and once the pose is reached a
+redundant arm (N > 6) is moved along the null space of J towards q_c, so the answer is
+the nearest solution to q_c. Joint limits (where the robot file gives them) are kept
+by clipping every trial. At an exact singularity the first-order model cannot see the
+lost direction, so when the search from q_c does not reach the pose it is restarted
+from nearby points (deterministic, within ``radius`` of q_c); the nearest solution
+found within ``radius`` is returned. Only when none is found is the result
+``converged = False``, with the best q and its residual.
 
 Rows are weighted as (position / L, rotation) with L the robot's reach (prismatic
-columns times L), so the singular values of the weighted J are dimensionless. Below
-``singular_threshold`` the configuration is reported near-singular, and the steps
-leave out those directions (truncated pseudo-inverse): the result is the best q near
-q_c, and the part of the pose error along the lost directions stays in the reported
-residual instead of being chased through the singularity. Within the remaining
-directions the step puts position first, so what cannot be reached is left
-mostly in orientation.
+columns times L), so the singular values of the weighted J are dimensionless.
 """
 
 from dataclasses import dataclass
@@ -35,10 +40,14 @@ from .jacobians import CompiledJacobian, pose_jacobian
 
 #: Weighted smallest singular value of J below which a configuration is near-singular.
 SINGULAR_THRESHOLD = 1e-2
-#: Row weights (per m, per rad) of the step within the well-conditioned directions.
-POSITION_FIRST = np.array([1e3] * 3 + [1.0] * 3)
 #: Residual at which the iteration stops: metres and radians.
 TOLERANCE = 1e-12
+#: Residual below which the pose counts as reached: metres and radians.
+REACHED = 1e-9
+#: Row weights of the fallback when the pose cannot be reached: position first.
+POSITION_FIRST = np.array([1e3] * 3 + [1.0] * 3)
+#: How far (rad, or m / reach for prismatic joints) from q_c solutions are searched.
+SEARCH_RADIUS = 0.2
 
 
 @dataclass
@@ -48,12 +57,10 @@ class CompensationResult:
 
     ``residual_position`` (m) and ``residual_orientation`` (rad) are the distance of
     the model's actual pose at ``q`` from the nominal pose of q_c. ``converged``: the
-    residual fell below the tolerance (a robot with fewer than six joints reaches
+    residual fell below :data:`REACHED` (a robot with fewer than six joints reaches
     only the poses its joints span: then ``converged`` is False and the residual is
-    the least-squares one). ``near_singular``: the weighted J had a
-    singular value below the threshold on the way (``smallest_singular_value`` is the
-    smallest seen); q may then be far from q_c (a wrist flip), or the pose out of
-    reach, as the residual says.
+    the least-squares one). ``near_singular``: the weighted J at q_c had a singular
+    value below the threshold (``smallest_singular_value``); informative only.
     """
 
     q: np.ndarray
@@ -72,10 +79,126 @@ def pose_residual(pose: np.ndarray, target: np.ndarray) -> np.ndarray:
                            rotation_log(R @ target[:3, :3].T)])
 
 
+def joint_limits(robot):
+    """(low, high) SI arrays of the robot's joint limits; +-inf where none is given."""
+    low = np.full(robot.dof, -np.inf)
+    high = np.full(robot.dof, np.inf)
+    for i, joint in enumerate(robot.joints):
+        limits = getattr(joint, 'limits', None)
+        if limits is not None:
+            low[i], high[i] = limits
+    return low, high
+
+
+class _Search:
+    """Damped least squares from one start (see the module docstring)."""
+
+    def __init__(self, compiled, jacobian, q_c, errors, tolerance):
+        robot = compiled.robot
+        self.compiled, self.jacobian, self.errors = compiled, jacobian, errors
+        self.q_c = q_c
+        self.tolerance = tolerance
+        length = reach(robot)
+        self.weights = np.array([1 / length] * 3 + [1.0] * 3)
+        self.column_scale = np.array([1.0 if j.revolute else 1 / length
+                                      for j in robot.joints])
+        self.low, self.high = joint_limits(robot)
+        self.target, _ = compiled.pose_and_delta(q_c)
+        self.redundant = robot.dof > 6
+        self.evaluations = 0
+
+    def state(self, q):
+        T, dT = self.compiled.pose_and_delta(q, self.errors)
+        pose = T + dT
+        return pose, pose_residual(pose, self.target)
+
+    def weighted_jacobian(self, pose, q, weights=None):
+        weights = self.weights if weights is None else weights
+        J = pose_jacobian(pose, self.jacobian.derivatives(q, self.errors))
+        return J * weights[:, None] / self.column_scale[None, :]
+
+    def reached(self, r, level) -> bool:
+        return bool(np.linalg.norm(r[:3]) < level and np.linalg.norm(r[3:]) < level)
+
+    def run(self, start, max_iterations: int, weights=None, floor: float = 0.0):
+        """
+        Damped least squares from ``start``; returns (q, residual).
+
+        The damping is mu |r| (Levenberg-Marquardt with the Yamashita-Fukushima /
+        Fan choice: Gauss-Newton steps as the residual vanishes, short ones where J
+        is near-singular and |r| is not small), mu adapted by the step's success.
+        With ``floor``, directions whose weighted singular value is below it are left
+        alone. A redundant arm that has reached the pose is then moved towards q_c
+        along the solutions (:meth:`nearest`).
+        """
+        q, r = self.descend(start, max_iterations, weights, floor)
+        if self.redundant and weights is None and self.reached(r, REACHED):
+            q, r = self.nearest(q, r, max_iterations)
+        return q, r
+
+    def descend(self, start, max_iterations: int, weights=None, floor: float = 0.0):
+        weights = self.weights if weights is None else weights
+        q = np.clip(start, self.low, self.high)
+        pose, r = self.state(q)
+        size = np.linalg.norm(r * weights)
+        mu = 1.0
+        for _ in range(max_iterations):
+            if self.reached(r, self.tolerance):
+                break
+            self.evaluations += 1
+            Jw = self.weighted_jacobian(pose, q, weights)
+            rw = r * weights
+            for _ in range(20):
+                if floor:
+                    # Truncated: directions below the threshold are left alone.
+                    U, sv, Vt = np.linalg.svd(Jw, full_matrices=False)
+                    keep = sv >= floor
+                    gain = sv[keep] / (sv[keep] ** 2 + mu * size)
+                    step = -Vt[keep].T @ (gain * (U[:, keep].T @ rw))
+                else:
+                    A = Jw @ Jw.T + mu * size * np.eye(6)
+                    step = -Jw.T @ np.linalg.solve(A, rw)
+                trial_q = np.clip(q + step / self.column_scale, self.low, self.high)
+                trial_pose, trial_r = self.state(trial_q)
+                trial_size = np.linalg.norm(trial_r * weights)
+                if trial_size < size:
+                    mu = max(mu / 4, 1e-8)
+                    break
+                mu *= 4
+            else:
+                break
+            q, pose, r, size = trial_q, trial_pose, trial_r, trial_size
+        return q, r
+
+    def nearest(self, q, r, max_iterations: int):
+        """Move a solution towards q_c along the null space of J, re-reaching the pose."""
+        def distance(x):
+            return np.linalg.norm((x - self.q_c) * self.column_scale)
+
+        for _ in range(30):
+            pose, _ = self.state(q)
+            Jw = self.weighted_jacobian(pose, q)
+            _, s, Vt = np.linalg.svd(Jw)
+            null = Vt[int(np.sum(s > 1e-6 * s[0])):].T
+            pull = null @ (null.T @ ((self.q_c - q) * self.column_scale))
+            if np.linalg.norm(pull) < 1e-9:
+                break
+            for alpha in (1.0, 0.5, 0.25, 0.1):
+                moved, moved_r = self.descend(q + alpha * pull / self.column_scale,
+                                              max_iterations)
+                if self.reached(moved_r, REACHED) and distance(moved) < distance(q) - 1e-12:
+                    q, r = moved, moved_r
+                    break
+            else:
+                break
+        return q, r
+
+
 def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
-               max_iterations: int = 30, tolerance: float = TOLERANCE,
-               singular_threshold: float = SINGULAR_THRESHOLD) -> CompensationResult:
-    """Joint values q (SI, (N,)) at which the actual robot reaches the pose of q_c."""
+               max_iterations: int = 50, tolerance: float = TOLERANCE,
+               singular_threshold: float = SINGULAR_THRESHOLD,
+               radius: float = SEARCH_RADIUS) -> CompensationResult:
+    """Joint values q (SI, (N,)) nearest q_c at which the actual robot reaches its pose."""
     robot = compiled.robot
     if jacobian.wrt != 'joints':
         raise ValueError('compensation needs the joint Jacobian (jacobians.load_joint_jacobian)')
@@ -83,49 +206,42 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
     if q_c.shape != (robot.dof,) or not np.all(np.isfinite(q_c)):
         raise ValueError(f'commanded joint values must be {robot.dof} finite numbers')
     errors = np.asarray(errors, dtype=float)
-    length = reach(robot)
-    weights = np.array([1 / length] * 3 + [1.0] * 3)
-    column_scale = np.array([1.0 if j.revolute else 1 / length for j in robot.joints])
-    target, _ = compiled.pose_and_delta(q_c)
+    search = _Search(compiled, jacobian, q_c, errors, tolerance)
+    pose, _ = search.state(q_c)
+    smallest = float(np.linalg.svd(search.weighted_jacobian(pose, q_c),
+                                   compute_uv=False)[-1])
 
-    def state(q):
-        T, dT = compiled.pose_and_delta(q, errors)
-        pose = T + dT
-        return pose, pose_residual(pose, target)
+    def within(q):
+        # A redundant arm's self-motion is free; the radius bounds the others' flips.
+        return search.redundant or \
+            bool(np.abs((q - q_c) * search.column_scale).max() <= radius)
 
-    q = q_c.copy()
-    pose, r = state(q)
-    size = np.linalg.norm(r * weights)
-    smallest = np.inf
-    iterations = 0
-    for iterations in range(1, max_iterations + 1):
-        if np.linalg.norm(r[:3]) < tolerance and np.linalg.norm(r[3:]) < tolerance:
-            iterations -= 1
-            break
-        J = pose_jacobian(pose, jacobian.derivatives(q, errors))
-        U, s, Vt = np.linalg.svd(J * weights[:, None] / column_scale[None, :],
-                                 full_matrices=False)
-        smallest = min(smallest, s[-1])
-        # Joint directions below the threshold are left alone: following them would
-        # take joint motions of order residual / s, a wrist flip for a 1 mrad error.
-        # In the rest, position comes first (where not all of the pose can be
-        # reached, what is left over is orientation).
-        kept = Vt[s >= singular_threshold].T
-        step = -kept @ np.linalg.lstsq((J * POSITION_FIRST[:, None] / column_scale)
-                                       @ kept, r * POSITION_FIRST, rcond=None)[0]
-        step /= column_scale
-        for _ in range(40):
-            trial_pose, trial_r = state(q + step)
-            trial_size = np.linalg.norm(trial_r * weights)
-            if trial_size < size:
+    best_q, best_r = search.run(q_c, max_iterations)
+    if not (search.reached(best_r, REACHED) and within(best_q)):
+        # Restarts near q_c: at a singularity the lost direction is invisible to J.
+        rng = np.random.default_rng(0)
+        solutions = []
+        for scale in (0.02, 0.05, 0.1, radius):
+            for _ in range(3):
+                offset = rng.uniform(-scale, scale, robot.dof) / search.column_scale
+                q, r = search.run(q_c + offset, 4 * max_iterations)
+                if search.reached(r, REACHED) and within(q):
+                    solutions.append((np.linalg.norm((q - q_c) * search.column_scale),
+                                      q, r))
+            if solutions:
                 break
-            step = step / 2
+        if solutions:
+            _, best_q, best_r = min(solutions, key=lambda item: item[0])
         else:
-            break
-        q, pose, r, size = q + step, trial_pose, trial_r, trial_size
-    converged = np.linalg.norm(r[:3]) < tolerance and np.linalg.norm(r[3:]) < tolerance
+            # Out of reach near q_c: reach the position, leave the rest in orientation,
+            # and do not follow directions below the singular threshold (a wrist flip).
+            best_q, best_r = search.run(q_c, 4 * max_iterations,
+                                        search.weights * POSITION_FIRST,
+                                        singular_threshold)
     return CompensationResult(
-        q=q, residual_position=float(np.linalg.norm(r[:3])),
-        residual_orientation=float(np.linalg.norm(r[3:])), iterations=iterations,
-        converged=bool(converged), near_singular=bool(smallest < singular_threshold),
-        smallest_singular_value=float(smallest))
+        q=best_q, residual_position=float(np.linalg.norm(best_r[:3])),
+        residual_orientation=float(np.linalg.norm(best_r[3:])),
+        iterations=search.evaluations,
+        converged=bool(search.reached(best_r, REACHED) and within(best_q)),
+        near_singular=bool(smallest < singular_threshold),
+        smallest_singular_value=smallest)

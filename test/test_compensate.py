@@ -113,12 +113,18 @@ def test_cli_json_in_file_units(tmp_path, capsys):
     assert position < 1e-6 and orientation < 1e-6
     assert doc['residual']['position'] < 1e-9
     assert not doc['near_singular']
-    # Singular command: a warning line on stderr, the JSON still printed.
+    # Singular command (q5 = 0): these errors leave no solution within 0.2 rad (the
+    # nearest is a wrist flip): a warning line on stderr with the residual, the JSON
+    # still printed, the position reached without a flip.
     argv[-2] = '0'
     assert main(argv) == 0
     captured = capsys.readouterr()
-    assert 'warning: near a singularity' in captured.err
-    assert json.loads(captured.out)['near_singular'] is True
+    doc = json.loads(captured.out)
+    assert doc['near_singular'] is True and doc['converged'] is False
+    assert 'warning: no joint values within 0.2 rad' in captured.err
+    q_c = np.radians(command[:4] + [0.0, command[5]])
+    position, _ = exact_miss(robot, np.radians(doc['joints']), np.array(errors), q_c)
+    assert position < 1e-6 and np.abs(np.radians(doc['joints']) - q_c).max() < 0.2
 
 
 @pytest.mark.parametrize('joints, message', [
@@ -131,3 +137,31 @@ def test_bad_joints_exit_2_with_one_line(joints, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 2 and err.count('\n') == 1
     assert err.startswith('scrpe compensate: error:') and message in err
+
+
+def test_seven_joint_arm_near_singular_configurations_reaches_the_pose():
+    """q2 = q4 = +-3 deg (shoulder and elbow almost stretched): exact to 1e-6 m, rad."""
+    import yaml
+    from scrpe_ros.robot import parse_robot
+    from test_model import SEVEN
+    robot = parse_robot('seven', yaml.safe_load(SEVEN))
+    model, jacobian = load_compiled_model(robot, 2, use_cache=False), load_joint_jacobian(robot, 1)
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        errors = 1e-3 * rng.choice([-1.0, 1.0], (7, 5))
+        errors[2, 1] = errors[4, 1] = 1e-3   # the arm 2 mm longer: the pose is reachable
+        q_c = rng.uniform(-1.5, 1.5, 7)
+        q_c[[1, 3]] = np.radians(3) * rng.choice([-1, 1], 2)
+        result = compensate(model, jacobian, q_c, errors)
+        assert result.near_singular and result.converged
+        position, orientation = exact_miss(robot, result.q, errors, q_c)
+        assert position < 1e-6 and orientation < 1e-6
+        assert exact_miss(robot, q_c, errors, q_c)[0] > 1e-3
+    # Stretched exactly and 2 mm shorter: the position is out of reach; reported.
+    errors[2, 1] = errors[4, 1] = -1e-3
+    q_c[[1, 3]] = 0.0
+    result = compensate(model, jacobian, q_c, errors)
+    assert not result.converged
+    position, _ = exact_miss(robot, result.q, errors, q_c)
+    assert abs(position - result.residual_position) < 1e-6
+    assert 1e-3 < result.residual_position < 3e-3

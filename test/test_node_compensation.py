@@ -89,11 +89,13 @@ def test_command_near_a_singularity_is_answered_and_reported(commander):
     reached = exact_pose(robot, q, errors)
     before = np.linalg.norm(exact_pose(robot, q_c, errors)[:3, 3] - target[:3, 3])
     after = np.linalg.norm(reached[:3, 3] - target[:3, 3])
-    # The best q near q_c (no wrist flip), far better than the uncompensated command;
-    # what the lost direction leaves over is reported rather than chased.
+    # Reached exactly when joint values within 0.2 rad do; else the best q near q_c
+    # (no wrist flip), far better than the uncompensated command, and a warning.
     assert after < before / 100
-    assert np.abs(q - q_c).max() < 0.1
-    assert process.wait_for('near a singularity', 10), process.output()
+    assert np.abs(q - q_c).max() < 0.2
+    orientation = np.linalg.norm(rotation_log(reached[:3, :3] @ target[:3, :3].T))
+    if after > 1e-6 or orientation > 1e-6:
+        assert process.wait_for('no joint values within 0.2 rad', 10), process.output()
 
 
 def test_bad_joint_command_gets_no_answer_and_a_warning(commander):

@@ -10,7 +10,7 @@ import sys
 
 from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
     errors_from_args, parse_number, robot_from_args
-from ..compensation import compensate, SINGULAR_THRESHOLD
+from ..compensation import compensate, SEARCH_RADIUS, SINGULAR_THRESHOLD
 from ..pipeline import load_compiled_model, load_joint_jacobian
 
 
@@ -27,7 +27,8 @@ def add_parser(sub) -> None:
                    help='model order of the actual robot (default 2)')
     p.add_argument('--singular-threshold', type=float, default=SINGULAR_THRESHOLD,
                    help='weighted smallest singular value of J below which the '
-                        f'configuration is near-singular (default {SINGULAR_THRESHOLD:g})')
+                        'configuration is reported near-singular in --json '
+                        f'(default {SINGULAR_THRESHOLD:g})')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     add_cache_arguments(p)
     p.set_defaults(run=run)
@@ -51,10 +52,10 @@ def run(args) -> int:
     joints = robot.joints_from_si(result.q).tolist()
     residual = {'position': result.residual_position / robot.length_scale,
                 'orientation': result.residual_orientation / robot.angle_scale}
-    if result.near_singular:
-        print(f'scrpe compensate: warning: near a singularity (smallest weighted '
-              f'singular value {result.smallest_singular_value:.3g} < '
-              f'{args.singular_threshold:g}); best joints found leave a residual of '
+    if not result.converged:
+        print(f'scrpe compensate: warning: no joint values within {SEARCH_RADIUS:g} rad of '
+              f'the command reach its pose (smallest weighted singular value '
+              f'{result.smallest_singular_value:.3g}); the best found leave '
               f'{residual["position"]:.3g} {robot.length_unit}, '
               f'{residual["orientation"]:.3g} {robot.angle_unit}', file=sys.stderr)
     if args.json:

@@ -16,8 +16,9 @@ It also subscribes ``~/joint_command`` (sensor_msgs/JointState): commanded joint
 q_c, which the nominal model takes to a pose P; it publishes
 ``~/compensated_joint_command`` (same type, names and stamp) with the values at which
 the robot with its errors reaches P (:func:`scrpe_ros.compensation.compensate`, on the
-derived model). A command near a singularity is still answered, with the best q found,
-and a warning giving the residual.
+derived model, damped least squares). A command whose pose no joint values within
+0.2 rad reach is still answered, with the best q found, and a warning giving the
+residual.
 
 The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
 ``errors.alpha``, ``errors.beta`` (double arrays of length N, SI). They change through
@@ -49,7 +50,7 @@ from .parameters import (check_error_names, check_error_update, check_settings,
                          error_parameter_key, ERROR_PARAMETERS,
                          errors_from_parameters, parameters_from_errors)
 from .spin import spin_until_shutdown
-from ..compensation import compensate
+from ..compensation import compensate, SEARCH_RADIUS
 from ..correction import BadJointState, PoseCorrector
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
@@ -277,11 +278,11 @@ class ScrpeNode(Node):
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
         result = compensate(corrector.model, self._jacobian.result(), q_c, corrector.errors)
-        if result.near_singular or not result.converged:
+        if not result.converged:
             self._log.warning(
-                f'joint command near a singularity (smallest weighted singular value '
-                f'{result.smallest_singular_value:.2g}): best joint values sent, '
-                f'{result.residual_position * 1e3:.3g} mm and '
+                f'joint command: no joint values within {SEARCH_RADIUS:g} rad reach its pose '
+                f'(smallest weighted singular value {result.smallest_singular_value:.2g}): '
+                f'best joint values sent, {result.residual_position * 1e3:.3g} mm and '
                 f'{result.residual_orientation * 1e3:.3g} mrad left over',
                 throttle_duration_sec=WARNING_THROTTLE_S)
         out = JointState()
