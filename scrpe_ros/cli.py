@@ -18,6 +18,7 @@ COMMANDS = {
     'bag': 'bag',
     'replay': 'replay',
     'identify': 'identify',
+    'plan-poses': 'plan_poses',
     'compensate': 'compensate',
     'sensitivity': 'sensitivity',
     'import-ur': 'import_ur',

@@ -1,0 +1,230 @@
+"""A calibration cell: tracker frame, tool point, outliers, holdout, refusals, pose planning."""
+
+import json
+
+from conftest import robot_path
+import numpy as np
+import pytest
+from scrpe_ros.cli import main
+from scrpe_ros.identification import FRAME_NAMES, Identifier, Measurements, \
+    random_configurations, read_measurements, small_transform, split_holdout, \
+    write_measurements
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian
+from scrpe_ros.pose_planning import plan_poses
+from scrpe_ros.robot import load_robot
+from test_identify import NOISE, true_errors
+
+#: The tracker frame: 2.1 m, -0.8 m, 0.3 m away and turned 35 deg (plus a tilt).
+BASE = small_transform(np.array([2.1, -0.8, 0.3, 0.02, -0.03, 0.61]))
+#: The tool point in the CAD drawing, and as built (off by about 2 mm).
+CAD_TOOL = small_transform(np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]))
+TOOL = small_transform(np.array([0.0021, -0.0013, 0.1017, 0.0, 0.0, 0.0]))
+OUTLIER_ROWS = (5, 17, 40)
+
+
+@pytest.fixture(scope='module')
+def puma():
+    robot = load_robot(robot_path('puma600'))
+    return robot, load_compiled_model(robot, 2, use_cache=False), load_error_jacobian(robot, 2)
+
+
+def tracker_data(robot, truth, count, seed, outliers=OUTLIER_ROWS):
+    """Tool point in the tracker frame, 20 um noise, 3 mm readings gone wrong."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (count, robot.dof))
+    position = (BASE @ exact_pose(robot, q, truth) @ TOOL)[:, :3, 3]
+    position += rng.normal(0, NOISE, position.shape)
+    direction = rng.normal(size=(len(outliers), 3))
+    position[list(outliers)] += 3e-3 * direction / np.linalg.norm(direction, axis=1)[:, None]
+    return Measurements(q=q, position=position)
+
+
+def validation_rms(robot, model, result, truth, seed=3, count=300):
+    q = np.random.default_rng(seed).uniform(-np.pi, np.pi, (count, robot.dof))
+    actual = (BASE @ exact_pose(robot, q, truth) @ TOOL)[:, :3, 3]
+    T, dT = model.pose_and_delta(q, result.errors)
+    predicted = (result.base @ (T + dT) @ result.tool)[:, :3, 3]
+    return float(np.sqrt(np.mean(np.sum((predicted - actual) ** 2, axis=1))))
+
+
+def run_cli(argv, capsys):
+    status = main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def test_tracker_cell_base_tool_and_links_to_the_noise(puma):
+    """Base metres away, tool off by mm, 1 mm / 1 mrad links, 20 um noise, 3 mm outliers."""
+    robot, model, jacobian = puma
+    truth = true_errors(1)
+    data = tracker_data(robot, truth, 80, seed=2)
+    fitted, held = split_holdout(data.count, 0.2)
+    result = Identifier(model, jacobian, data, tool=CAD_TOOL).fit(
+        estimate_base=True, estimate_tool=True, holdout=held)
+    assert validation_rms(robot, model, result, truth) < 3 * NOISE
+    # The outliers, and only they, are listed, with residuals of about 3 mm.
+    assert [row for row, *_ in result.outliers] == list(OUTLIER_ROWS)
+    assert all(2.5e-3 < position < 3.5e-3 for _, position, _, _ in result.outliers)
+    held_out = {row for row, *_, flag in result.outliers if flag}
+    assert held_out == set(OUTLIER_ROWS) & set(held.tolist())
+    # The inliers of both sets are fitted to the noise.
+    inliers = [i for i, row in enumerate(result.rows) if row not in OUTLIER_ROWS]
+    assert result.rms(result.residual_after[inliers])['position'] < 2 * NOISE
+    # Base and tool as built (the tool point to a few um; the base to what the link
+    # errors that trade off against it leave).
+    predicted_tool = result.tool[:3, 3]
+    assert np.linalg.norm(predicted_tool - TOOL[:3, 3]) < 2e-3
+    assert np.linalg.norm(result.base[:3, 3] - BASE[:3, 3]) < 5e-3
+    # The first joint's d and theta trade off against the base, the last link's
+    # lengths against the tool point: reported, kept at zero.
+    trades = {item['parameter']: item['combination']
+              for item in result.identifiability.trade_offs(FRAME_NAMES)}
+    assert trades['d1'] == ['base_z'] and trades['theta1'] == ['base_rz']
+    assert 'tool_z' in trades['d6']
+
+
+def test_huber_loss_beats_least_squares_with_outliers(puma):
+    robot, model, jacobian = puma
+    truth = true_errors(4)
+    data = tracker_data(robot, truth, 60, seed=5)
+    identifier = Identifier(model, jacobian, data, tool=CAD_TOOL)
+    options = {'estimate_base': True, 'estimate_tool': True}
+    robust = validation_rms(robot, model, identifier.fit(loss='huber', **options), truth)
+    plain = validation_rms(robot, model, identifier.fit(loss='linear', **options), truth)
+    assert robust < 3 * NOISE
+    assert plain > 2 * robust
+
+
+def test_identify_cli_holdout_outliers_and_order_2(puma, tmp_path, capsys):
+    """Flange positions in the robot's frame, one bad reading (data row 10)."""
+    robot, _, _ = puma
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-np.pi, np.pi, (60, 6))
+    position = exact_pose(robot, q, true_errors(6))[:, :3, 3] + rng.normal(0, NOISE, (60, 3))
+    position[9] += [3e-3, 0.0, 0.0]
+    csv_path = str(tmp_path / 'm.csv')
+    write_measurements(csv_path, robot, Measurements(q=q, position=position))
+    out, report = str(tmp_path / 'e.yaml'), str(tmp_path / 'r.json')
+    status, stdout, err = run_cli(['identify', robot_path('puma600'), csv_path, '--output',
+                                   out, '--report', report, '--holdout', '0.25',
+                                   '--cache-dir', str(tmp_path)], capsys)
+    assert status == 0, err
+    doc = json.loads(open(report).read())
+    assert doc['order'] == 2 and doc['loss'] == 'huber'
+    assert doc['fitted'] == 45 and len(doc['holdout']['rows']) == 15
+    holdout = doc['holdout']
+    assert [o['row'] for o in doc['outliers']] == [10]       # data rows count from 1
+    assert doc['outliers'][0]['held_out'] == (10 in holdout['rows'])
+    assert doc['outliers'][0]['position'] == pytest.approx(3e-3, rel=0.2)
+    assert holdout['without_outliers']['rms']['position'] < 3 * NOISE
+    assert holdout['rms']['before']['position'] > 30 * holdout['without_outliers']['rms'][
+        'position']
+    assert doc['residual_rms']['after']['position'] < 3 * NOISE + (
+        0 if 10 in holdout['rows'] else 3e-3 / np.sqrt(45))
+    assert 'held-out rows (15)' in stdout and 'outliers (data row' in stdout
+
+
+def test_sixty_identical_rows_are_refused(tmp_path, capsys):
+    path = tmp_path / 'm.csv'
+    path.write_text('q1,q2,q3,q4,q5,q6,x,y,z\n' + '10,20,30,40,50,60,0.4,0.1,0.3\n' * 60)
+    status, _, err = run_cli(['identify', robot_path('puma600'), str(path), '--output',
+                              str(tmp_path / 'e.yaml'), '--cache-dir', str(tmp_path)],
+                             capsys)
+    assert status == 2 and err.count('\n') == 1
+    assert '60 measurements at 1 distinct configuration give 3' in err
+    assert not (tmp_path / 'e.yaml').exists()
+
+
+def test_configurations_that_do_not_span_the_parameters_are_refused(puma, tmp_path):
+    """Joint 1 never moves: a rank below the structure's, refused naming parameters."""
+    robot, model, jacobian = puma
+    data = tracker_data(robot, true_errors(2), 40, seed=3, outliers=())
+    data.q[:, 0] = 0.3
+    data.q[:, 1] = 0.5
+    with pytest.raises(ValueError, match='the measured configurations determine'):
+        Identifier(model, jacobian, data).fit()
+
+
+def test_positions_in_mm_for_a_metre_robot_are_refused_with_the_unit(puma, tmp_path, capsys):
+    robot, _, _ = puma
+    rng = np.random.default_rng(8)
+    q = rng.uniform(-np.pi, np.pi, (40, 6))
+    millimetres = exact_pose(robot, q, true_errors(8))[:, :3, 3] * 1e3
+    csv_path = str(tmp_path / 'mm.csv')
+    write_measurements(csv_path, robot, Measurements(q=q, position=millimetres))
+    status, _, err = run_cli(['identify', robot_path('puma600'), csv_path, '--output',
+                              str(tmp_path / 'e.yaml'), '--cache-dir', str(tmp_path)],
+                             capsys)
+    assert status == 2 and err.count('\n') == 1
+    assert 'is beyond the small-error bound' in err and '(max_error_length)' in err
+    assert 'beyond the robot' in err and 'in mm rather than m' in err
+    assert not (tmp_path / 'e.yaml').exists()
+
+
+@pytest.mark.parametrize('option', ['--output', '--report', '--plot'])
+def test_existing_outputs_are_refused_before_any_work(option, tmp_path, capsys):
+    existing = tmp_path / 'existing'
+    existing.write_text('keep me')
+    outputs = {'--output': str(tmp_path / 'e.yaml'), '--report': str(tmp_path / 'r.json'),
+               '--plot': str(tmp_path / 'p.png')}
+    outputs[option] = str(existing)
+    argv = ['identify', robot_path('puma600'), str(tmp_path / 'missing.csv')]
+    for key, value in outputs.items():
+        argv += [key, value]
+    status, _, err = run_cli(argv, capsys)
+    assert status == 2 and 'already exists; not overwriting' in err
+    assert existing.read_text() == 'keep me'
+
+
+def test_force_replaces_an_existing_output(puma, tmp_path, capsys):
+    robot, _, _ = puma
+    q = random_configurations(robot, 40, seed=9)
+    csv_path = str(tmp_path / 'm.csv')
+    write_measurements(csv_path, robot, Measurements(
+        q=q, position=exact_pose(robot, q, true_errors(9))[:, :3, 3]))
+    out = tmp_path / 'e.yaml'
+    out.write_text('old')
+    argv = ['identify', robot_path('puma600'), csv_path, '--output', str(out),
+            '--cache-dir', str(tmp_path)]
+    assert run_cli(argv, capsys)[0] == 2
+    assert run_cli(argv + ['--force'], capsys)[0] == 0
+    assert 'errors:' in out.read_text()
+
+
+def test_planned_poses_are_better_conditioned_and_identify_better(puma, tmp_path, capsys):
+    """Same count: planned sets beat random ones in index, condition and validation RMS."""
+    robot, model, jacobian = puma
+    plan = plan_poses(model, jacobian, 12, position_only=True)
+    assert plan.index > plan.random['index_best']
+    assert plan.condition_number < plan.random['condition_number_best']
+    check = random_configurations(robot, 500, seed=99)
+
+    def validation(q, truth, seed):
+        rng = np.random.default_rng(seed)
+        position = exact_pose(robot, q, truth)[:, :3, 3] + rng.normal(0, NOISE, (len(q), 3))
+        result = Identifier(model, jacobian, Measurements(q=q, position=position)).fit()
+        T, dT = model.pose_and_delta(check, result.errors)
+        miss = (T + dT)[:, :3, 3] - exact_pose(robot, check, truth)[:, :3, 3]
+        return np.sqrt(np.mean(np.sum(miss ** 2, axis=1)))
+
+    planned = [validation(plan.q, true_errors(10 + s), s) for s in range(5)]
+    random = [validation(random_configurations(robot, 12, seed=200 + s), true_errors(10 + s), s)
+              for s in range(5)]
+    assert np.mean(planned) < 0.9 * np.mean(random)
+    # The command line writes what identify reads (x, y, z to fill in).
+    out, report = str(tmp_path / 'poses.csv'), str(tmp_path / 'plan.json')
+    status, stdout, _ = run_cli(['plan-poses', robot_path('puma600'), '--count', '12',
+                                 '--position-only', '--output', out, '--report', report,
+                                 '--cache-dir', str(tmp_path)], capsys)
+    assert status == 0 and 'noise amplification index' in stdout
+    lines = open(out).read().splitlines()
+    assert lines[0] == ','.join(robot.joint_names) + ',x,y,z' and len(lines) == 13
+    assert lines[1].endswith(',,,')
+    planned_q = np.radians([[float(v) for v in line.split(',')[:6]] for line in lines[1:]])
+    assert np.allclose(planned_q, plan.q)
+    doc = json.loads(open(report).read())
+    assert doc['chosen']['index'] == pytest.approx(plan.index)
+    filled = tmp_path / 'filled.csv'
+    filled.write_text('\n'.join([lines[0]] + [line[:-3] + ',1,2,3' for line in lines[1:]]))
+    assert read_measurements(str(filled), robot).count == 12
