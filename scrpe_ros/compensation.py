@@ -112,32 +112,30 @@ class _Search:
         pose = T + dT
         return pose, pose_residual(pose, self.target)
 
-    def weighted_jacobian(self, pose, q, weights=None):
-        weights = self.weights if weights is None else weights
+    def weighted_jacobian(self, pose, q):
         J = pose_jacobian(pose, self.jacobian.derivatives(q, self.errors))
-        return J * weights[:, None] / self.column_scale[None, :]
+        return J * self.weights[:, None] / self.column_scale[None, :]
 
     def reached(self, r, level) -> bool:
         return bool(np.linalg.norm(r[:3]) < level and np.linalg.norm(r[3:]) < level)
 
-    def run(self, start, max_iterations: int, weights=None, floor: float = 0.0):
+    def run(self, start, max_iterations: int):
         """
         Damped least squares from ``start``; returns (q, residual).
 
         The damping is mu |r| (Levenberg-Marquardt with the Yamashita-Fukushima /
         Fan choice: Gauss-Newton steps as the residual vanishes, short ones where J
         is near-singular and |r| is not small), mu adapted by the step's success.
-        With ``floor``, directions whose weighted singular value is below it are left
-        alone. A redundant arm that has reached the pose is then moved towards q_c
+        A redundant arm that has reached the pose is then moved towards q_c
         along the solutions (:meth:`nearest`).
         """
-        q, r = self.descend(start, max_iterations, weights, floor)
-        if self.redundant and weights is None and self.reached(r, REACHED):
+        q, r = self.descend(start, max_iterations)
+        if self.redundant and self.reached(r, REACHED):
             q, r = self.nearest(q, r, max_iterations)
         return q, r
 
-    def descend(self, start, max_iterations: int, weights=None, floor: float = 0.0):
-        weights = self.weights if weights is None else weights
+    def descend(self, start, max_iterations: int):
+        weights = self.weights
         q = np.clip(start, self.low, self.high)
         pose, r = self.state(q)
         size = np.linalg.norm(r * weights)
@@ -146,18 +144,11 @@ class _Search:
             if self.reached(r, self.tolerance):
                 break
             self.evaluations += 1
-            Jw = self.weighted_jacobian(pose, q, weights)
+            Jw = self.weighted_jacobian(pose, q)
             rw = r * weights
             for _ in range(20):
-                if floor:
-                    # Truncated: directions below the threshold are left alone.
-                    U, sv, Vt = np.linalg.svd(Jw, full_matrices=False)
-                    keep = sv >= floor
-                    gain = sv[keep] / (sv[keep] ** 2 + mu * size)
-                    step = -Vt[keep].T @ (gain * (U[:, keep].T @ rw))
-                else:
-                    A = Jw @ Jw.T + mu * size * np.eye(6)
-                    step = -Jw.T @ np.linalg.solve(A, rw)
+                A = Jw @ Jw.T + mu * size * np.eye(6)
+                step = -Jw.T @ np.linalg.solve(A, rw)
                 trial_q = np.clip(q + step / self.column_scale, self.low, self.high)
                 trial_pose, trial_r = self.state(trial_q)
                 trial_size = np.linalg.norm(trial_r * weights)
@@ -165,6 +156,41 @@ class _Search:
                     mu = max(mu / 4, 1e-8)
                     break
                 mu *= 4
+            else:
+                break
+            q, pose, r, size = trial_q, trial_pose, trial_r, trial_size
+        return q, r
+
+    def truncated(self, start, max_iterations: int, threshold: float):
+        """
+        Best q near ``start`` when the pose cannot be reached near q_c.
+
+        Newton steps on the directions whose weighted singular value is at least
+        ``threshold`` (the others would take joint motions of order residual / s, a
+        wrist flip for a 1 mrad error), position first within them, so what cannot be
+        reached is left mostly in orientation.
+        """
+        q = np.clip(start, self.low, self.high)
+        pose, r = self.state(q)
+        size = np.linalg.norm(r * self.weights)
+        for _ in range(max_iterations):
+            if self.reached(r, self.tolerance):
+                break
+            self.evaluations += 1
+            J = pose_jacobian(pose, self.jacobian.derivatives(q, self.errors))
+            _, s, Vt = np.linalg.svd(J * self.weights[:, None] / self.column_scale,
+                                     full_matrices=False)
+            kept = Vt[s >= threshold].T
+            step = -kept @ np.linalg.lstsq((J * POSITION_FIRST[:, None] / self.column_scale)
+                                           @ kept, r * POSITION_FIRST, rcond=None)[0]
+            step /= self.column_scale
+            for _ in range(40):
+                trial_q = np.clip(q + step, self.low, self.high)
+                trial_pose, trial_r = self.state(trial_q)
+                trial_size = np.linalg.norm(trial_r * self.weights)
+                if trial_size < size:
+                    break
+                step = step / 2
             else:
                 break
             q, pose, r, size = trial_q, trial_pose, trial_r, trial_size
@@ -222,9 +248,9 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
         rng = np.random.default_rng(0)
         solutions = []
         for scale in (0.02, 0.05, 0.1, radius):
-            for _ in range(3):
+            for _ in range(2):
                 offset = rng.uniform(-scale, scale, robot.dof) / search.column_scale
-                q, r = search.run(q_c + offset, 4 * max_iterations)
+                q, r = search.run(q_c + offset, max_iterations)
                 if search.reached(r, REACHED) and within(q):
                     solutions.append((np.linalg.norm((q - q_c) * search.column_scale),
                                       q, r))
@@ -233,11 +259,16 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
         if solutions:
             _, best_q, best_r = min(solutions, key=lambda item: item[0])
         else:
-            # Out of reach near q_c: reach the position, leave the rest in orientation,
-            # and do not follow directions below the singular threshold (a wrist flip).
-            best_q, best_r = search.run(q_c, 4 * max_iterations,
-                                        search.weights * POSITION_FIRST,
-                                        singular_threshold)
+            best_q, best_r = search.truncated(q_c, max_iterations, singular_threshold)
+            # The best within the radius: damped least squares held inside it.
+            box = radius / search.column_scale
+            low, high = search.low, search.high
+            search.low, search.high = np.maximum(low, q_c - box), np.minimum(high, q_c + box)
+            q, r = search.descend(q_c, max_iterations)
+            search.low, search.high = low, high
+            if np.linalg.norm(r * search.weights * POSITION_FIRST) < \
+                    np.linalg.norm(best_r * search.weights * POSITION_FIRST):
+                best_q, best_r = q, r
     return CompensationResult(
         q=best_q, residual_position=float(np.linalg.norm(best_r[:3])),
         residual_orientation=float(np.linalg.norm(best_r[3:])),
