@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .compiled import CompiledModel, orthonormalize, rotation_log
-from .identification import reach
 from .jacobians import CompiledJacobian, pose_jacobian
 
 #: Weighted smallest singular value of J below which a configuration is near-singular.
@@ -81,12 +80,8 @@ def pose_residual(pose: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 def joint_limits(robot):
     """(low, high) SI arrays of the robot's joint limits; +-inf where none is given."""
-    low = np.full(robot.dof, -np.inf)
-    high = np.full(robot.dof, np.inf)
-    for i, joint in enumerate(robot.joints):
-        limits = getattr(joint, 'limits', None)
-        if limits is not None:
-            low[i], high[i] = limits
+    limits = [j.limits or (-np.inf, np.inf) for j in robot.joints]
+    low, high = np.array(limits, dtype=float).T
     return low, high
 
 
@@ -98,7 +93,7 @@ class _Search:
         self.compiled, self.jacobian, self.errors = compiled, jacobian, errors
         self.q_c = q_c
         self.tolerance = tolerance
-        length = reach(robot)
+        length = robot.reach
         self.weights = np.array([1 / length] * 3 + [1.0] * 3)
         self.column_scale = np.array([1.0 if j.revolute else 1 / length
                                       for j in robot.joints])
@@ -147,8 +142,13 @@ class _Search:
             Jw = self.weighted_jacobian(pose, q)
             rw = r * weights
             for _ in range(20):
-                A = Jw @ Jw.T + mu * size * np.eye(6)
-                step = -Jw.T @ np.linalg.solve(A, rw)
+                step = -Jw.T @ np.linalg.solve(Jw @ Jw.T + mu * size * np.eye(6), rw)
+                blocked = self.blocked(q, step)
+                if blocked.any():
+                    # A joint at its limit that the step pushes beyond is held there,
+                    # and the others take over what it cannot do.
+                    Jb = Jw * ~blocked
+                    step = -Jb.T @ np.linalg.solve(Jb @ Jb.T + mu * size * np.eye(6), rw)
                 trial_q = np.clip(q + step / self.column_scale, self.low, self.high)
                 trial_pose, trial_r = self.state(trial_q)
                 trial_size = np.linalg.norm(trial_r * weights)
@@ -178,12 +178,10 @@ class _Search:
                 break
             self.evaluations += 1
             J = pose_jacobian(pose, self.jacobian.derivatives(q, self.errors))
-            _, s, Vt = np.linalg.svd(J * self.weights[:, None] / self.column_scale,
-                                     full_matrices=False)
-            kept = Vt[s >= threshold].T
-            step = -kept @ np.linalg.lstsq((J * POSITION_FIRST[:, None] / self.column_scale)
-                                           @ kept, r * POSITION_FIRST, rcond=None)[0]
-            step /= self.column_scale
+            step = self._truncated_step(J, r, threshold)
+            blocked = self.blocked(q, step)
+            if blocked.any():
+                step = self._truncated_step(J * ~blocked, r, threshold)
             for _ in range(40):
                 trial_q = np.clip(q + step, self.low, self.high)
                 trial_pose, trial_r = self.state(trial_q)
@@ -195,6 +193,18 @@ class _Search:
                 break
             q, pose, r, size = trial_q, trial_pose, trial_r, trial_size
         return q, r
+
+    def _truncated_step(self, J, r, threshold):
+        _, s, Vt = np.linalg.svd(J * self.weights[:, None] / self.column_scale,
+                                 full_matrices=False)
+        kept = Vt[s >= threshold].T
+        step = -kept @ np.linalg.lstsq((J * POSITION_FIRST[:, None] / self.column_scale)
+                                       @ kept, r * POSITION_FIRST, rcond=None)[0]
+        return step / self.column_scale
+
+    def blocked(self, q, step):
+        """Joints at a limit that ``step`` (either scaling) would push beyond it."""
+        return ((q <= self.low) & (step < 0)) | ((q >= self.high) & (step > 0))
 
     def nearest(self, q, r, max_iterations: int):
         """Move a solution towards q_c along the null space of J, re-reaching the pose."""

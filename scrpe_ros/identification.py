@@ -5,13 +5,15 @@ The measured pose of row i is modelled as
 
     W_i = B . P(q_i, errors) . T,
 
-P = 0T_N + dT the derived model (:mod:`scrpe_ros.compiled`, at the chosen order), B
-the measurement frame -> robot base and T the tool (flange -> measured point or frame).
+P = base . 0T_N . tool + dT the derived model of the robot file (:mod:`scrpe_ros.compiled`,
+at the chosen order), B the measurement frame -> robot file's base and T the tool
+correction (robot file's tool -> measured point or frame), identity at the start.
 B and T are large transforms: they are estimated by re-linearising, i.e. small
-corrections (x, y, z, rx, ry, rz: B <- B . Trans(x, y, z) Rot(rx, ry, rz), the same for
-T) are fitted with the link errors, folded into B and T, and fitted again from zero
-until they vanish. ``--estimate-base`` starts B from a rigid registration (Kabsch) of
-the nominal model's points to the measured ones.
+corrections (x, y, z, rx, ry, rz: B <- B . D, T <- T . D with D = Trans(x, y, z)
+Rz(rz) Ry(ry) Rx(rx), the frame errors of :mod:`scrpe_ros.robot`) are fitted with the
+link errors, folded into B and T, and fitted again from zero until they vanish; the
+robot file's base and tool become B . base and tool . T. ``--estimate-base`` starts B
+from a rigid registration (Kabsch) of the nominal model's points to the measured ones.
 
 Solver: :func:`scipy.optimize.least_squares` (trust-region reflective, the variant of
 Levenberg-Marquardt that takes robust losses; steps scaled by the Jacobian's column
@@ -41,8 +43,9 @@ bound (:data:`scrpe_ros.robot.MAX_ERROR_LENGTH`, :data:`~scrpe_ros.robot.MAX_ERR
 
 Residual rows per measurement: the position difference (m) and, when orientations
 were measured, the rotation vector of R_measured R_model^T (rad) times
-``orientation_weight`` (m per rad; default the robot's reach, sum of |a| + |d|), so a
-radian weighs as much as a displacement at the end of the arm.
+``orientation_weight`` (m per rad; default the robot's reach,
+:attr:`~scrpe_ros.robot.RobotDescription.reach`), so a radian weighs as much as a
+displacement at the end of the arm.
 """
 
 import csv
@@ -57,7 +60,8 @@ from .correction import rotation_to_quaternion
 from .files import atomic_open
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
-from .robot import ERROR_KEYS, LENGTH_UNITS, RobotDescription, small_error_violations
+from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, frame_transforms, FRAMES, LENGTH_UNITS, \
+    RobotDescription, rpy_from_rotation, small_error_violations
 
 #: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0).
 MODELS = ('hayati5', 'dh4')
@@ -68,8 +72,8 @@ DEFAULT_TOLERANCE = 1e-6
 POSITION_COLUMNS = ('x', 'y', 'z')
 QUATERNION_COLUMNS = ('qx', 'qy', 'qz', 'qw')
 #: The small corrections of the base and the tool, after the 5N link errors.
-FRAME_KEYS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
-FRAME_NAMES = tuple(f'{frame}_{key}' for frame in ('base', 'tool') for key in FRAME_KEYS)
+FRAME_KEYS = FRAME_ERROR_KEYS
+FRAME_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_KEYS)
 #: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution).
 OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
@@ -115,25 +119,6 @@ def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
     ], -2)
-
-
-def rotation_exp(w: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a rotation vector (3,) (Rodrigues)."""
-    w = np.asarray(w, dtype=float)
-    angle = float(np.linalg.norm(w))
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if angle < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return (np.eye(3) + math.sin(angle) / angle * K
-            + (1 - math.cos(angle)) / angle ** 2 * K @ K)
-
-
-def small_transform(delta: np.ndarray) -> np.ndarray:
-    """Trans(x, y, z) Rot(rx, ry, rz as a rotation vector) of (x, y, z, rx, ry, rz)."""
-    out = np.eye(4)
-    out[:3, :3] = rotation_exp(delta[3:])
-    out[:3, 3] = delta[:3]
-    return out
 
 
 def _header(path: str, header: List[str], robot: RobotDescription) -> List[int]:
@@ -219,24 +204,6 @@ def write_measurements(path: str, robot: RobotDescription, data: Measurements) -
         writer = csv.writer(stream)
         writer.writerow(header)
         writer.writerows([[repr(float(v)) for v in row] for row in table])
-
-
-def reach(robot: RobotDescription) -> float:
-    """Sum of |a| + |d| over the links (m): a length scale for the arm."""
-    return float(sum(abs(j.a) + abs(j.d) for j in robot.joints)) or 1.0
-
-
-def random_configurations(robot: RobotDescription, samples: int, seed: int = 0
-                          ) -> np.ndarray:
-    """
-    Draw joint values (SI, (samples, N)) uniformly over the workspace.
-
-    Revolute joints in [-pi, pi), prismatic ones in [0, reach / 2] (see :func:`reach`).
-    """
-    rng = np.random.default_rng(seed)
-    span = np.array([2 * np.pi if j.revolute else reach(robot) / 2 for j in robot.joints])
-    low = np.array([-np.pi if j.revolute else 0.0 for j in robot.joints])
-    return low + span * rng.random((samples, robot.dof))
 
 
 def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float = 0.0):
@@ -444,11 +411,11 @@ class Identifier:
         self.compiled = compiled
         self.jacobian = jacobian
         self.data = data
-        self.weight = reach(self.robot) if orientation_weight is None \
+        self.weight = self.robot.reach if orientation_weight is None \
             else float(orientation_weight)
         self.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
         self.tool = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
-        self.names = parameter_names(self.robot) + list(FRAME_NAMES)
+        self.names = parameter_names(self.robot)
 
     def _poses(self, data, errors, base, tool):
         T, dT = self.compiled.pose_and_delta(data.q, errors)
@@ -488,7 +455,8 @@ class Identifier:
         and R_W w.
         """
         P, W = self._poses(data, errors, base, tool)
-        D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors))
+        n = 5 * self.robot.dof
+        D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., :n])
         R_B = base[:3, :3]
         arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
         tip = P[:, :3, 3] + arm
@@ -527,7 +495,7 @@ class Identifier:
         The identifiability rule applied to 10 x 5N random configurations measured
         like the data (position only, or position and orientation).
         """
-        q = random_configurations(self.robot, 50 * self.robot.dof, seed=0)
+        q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)))
@@ -544,12 +512,7 @@ class Identifier:
             raise ValueError(f'unknown error model {model!r} (expected '
                              f'{" or ".join(MODELS)})')
         n = 5 * self.robot.dof
-        pinned = set()
-        for name in fixed:
-            if name in FRAME_NAMES:
-                pinned.add(n + FRAME_NAMES.index(name))
-            else:
-                pinned.add(parameter_index(name, self.robot))
+        pinned = {parameter_index(name, self.robot) for name in fixed}
         if model == 'dh4':
             pinned |= {i * 5 + ERROR_KEYS.index('beta') for i in range(self.robot.dof)}
         if not estimate_base:
@@ -615,8 +578,8 @@ class Identifier:
             def unpack(values, base=base, tool=tool):
                 full = x.copy()
                 full[free] = values
-                return (full[:n].reshape(-1, 5), base @ small_transform(full[n:n + 6]),
-                        tool @ small_transform(full[n + 6:]))
+                return (full[:n].reshape(-1, 5), base @ frame_transforms(full[n:n + 6]),
+                        tool @ frame_transforms(full[n + 6:]))
 
             def fun(values):
                 return self._residual(data, *unpack(values)).ravel()
@@ -640,7 +603,7 @@ class Identifier:
             base, tool = new_base, new_tool
             r = self._residual(data, errors, base, tool)
             history.append(float(np.sum(r ** 2)))
-            sigma = max(robust_sigma(r), 1e-12 * reach(self.robot))
+            sigma = max(robust_sigma(r), 1e-12 * self.robot.reach)
             new_scale = None if k_loss is None else k_loss * sigma
             settled = (new_scale is None or scale is not None
                        and abs(new_scale - scale) <= 0.05 * scale)
@@ -700,7 +663,7 @@ class Identifier:
                    f'{unit} is beyond the small-error bound {worst.bound / scale:g} {unit} '
                    f'({worst.bound_name})')
         before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2)))
-        arm = reach(robot)
+        arm = robot.reach
         if before > arm:
             message += (f'; the residual before the fit ({before / robot.length_scale:.4g} '
                         f"{robot.length_unit} RMS) is beyond the robot's reach "
@@ -731,12 +694,6 @@ def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
             f"in the robot file's units ({robot.length_unit})?")
 
 
-def rpy_from_rotation(R: np.ndarray) -> List[float]:
-    """(roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll) (URDF), radians."""
-    return [math.atan2(R[2, 1], R[2, 2]), math.atan2(-R[2, 0], math.hypot(R[2, 1], R[2, 2])),
-            math.atan2(R[1, 0], R[0, 0])]
-
-
 def frame_document(robot: RobotDescription, T: np.ndarray) -> dict:
     """Return a 4x4 (SI) as {xyz, rpy} in the robot file's units."""
     return {'xyz': [float(v / robot.length_scale) for v in T[:3, 3]],
@@ -753,7 +710,7 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
     Data rows are numbered from 1, the first row after the header. ``estimated``
     names the frames estimated ('base', 'tool').
     """
-    names = parameter_names(robot)
+    names = parameter_names(robot)[:5 * robot.dof]
     scales = robot.error_scales().ravel()
     ident = result.identifiability
     units = {'length': robot.length_unit, 'angle': robot.angle_unit}

@@ -26,7 +26,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .compiled import CompiledModel
-from .identification import Identifier, Measurements, random_configurations
+from .identification import Identifier, Measurements
 from .jacobians import CompiledJacobian
 
 #: Default number of random candidate configurations.
@@ -80,7 +80,7 @@ def plan_poses(compiled: CompiledModel, jacobian: CompiledJacobian, count: int,
     robot = compiled.robot
     if candidates < count:
         raise ValueError(f'--candidates ({candidates}) must be at least --count ({count})')
-    q = random_configurations(robot, candidates, seed)
+    q = robot.sample_configurations(candidates, seed)
     rows = 3 if position_only else 6
     data = Measurements(q=q, position=np.zeros((candidates, 3)),
                         rotation=None if position_only

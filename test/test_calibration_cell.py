@@ -7,19 +7,18 @@ import numpy as np
 import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.identification import FRAME_NAMES, Identifier, Measurements, \
-    random_configurations, read_measurements, small_transform, split_holdout, \
-    write_measurements
+    read_measurements, split_holdout, write_measurements
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian
 from scrpe_ros.pose_planning import plan_poses
-from scrpe_ros.robot import load_robot
+from scrpe_ros.robot import frame_transforms, load_robot
 from test_identify import NOISE, true_errors
 
 #: The tracker frame: 2.1 m, -0.8 m, 0.3 m away and turned 35 deg (plus a tilt).
-BASE = small_transform(np.array([2.1, -0.8, 0.3, 0.02, -0.03, 0.61]))
+BASE = frame_transforms(np.array([2.1, -0.8, 0.3, 0.02, -0.03, 0.61]))
 #: The tool point in the CAD drawing, and as built (off by about 2 mm).
-CAD_TOOL = small_transform(np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]))
-TOOL = small_transform(np.array([0.0021, -0.0013, 0.1017, 0.0, 0.0, 0.0]))
+CAD_TOOL = frame_transforms(np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]))
+TOOL = frame_transforms(np.array([0.0021, -0.0013, 0.1017, 0.0, 0.0, 0.0]))
 OUTLIER_ROWS = (5, 17, 40)
 
 
@@ -179,7 +178,7 @@ def test_existing_outputs_are_refused_before_any_work(option, tmp_path, capsys):
 
 def test_force_replaces_an_existing_output(puma, tmp_path, capsys):
     robot, _, _ = puma
-    q = random_configurations(robot, 40, seed=9)
+    q = robot.sample_configurations(40, seed=9)
     csv_path = str(tmp_path / 'm.csv')
     write_measurements(csv_path, robot, Measurements(
         q=q, position=exact_pose(robot, q, true_errors(9))[:, :3, 3]))
@@ -198,7 +197,7 @@ def test_planned_poses_are_better_conditioned_and_identify_better(puma, tmp_path
     plan = plan_poses(model, jacobian, 12, position_only=True)
     assert plan.index > plan.random['index_best']
     assert plan.condition_number < plan.random['condition_number_best']
-    check = random_configurations(robot, 500, seed=99)
+    check = robot.sample_configurations(500, seed=99)
 
     def validation(q, truth, seed):
         rng = np.random.default_rng(seed)
@@ -209,7 +208,7 @@ def test_planned_poses_are_better_conditioned_and_identify_better(puma, tmp_path
         return np.sqrt(np.mean(np.sum(miss ** 2, axis=1)))
 
     planned = [validation(plan.q, true_errors(10 + s), s) for s in range(5)]
-    random = [validation(random_configurations(robot, 12, seed=200 + s), true_errors(10 + s), s)
+    random = [validation(robot.sample_configurations(12, seed=200 + s), true_errors(10 + s), s)
               for s in range(5)]
     assert np.mean(planned) < 0.9 * np.mean(random)
     # The command line writes what identify reads (x, y, z to fill in).
@@ -228,3 +227,44 @@ def test_planned_poses_are_better_conditioned_and_identify_better(puma, tmp_path
     filled = tmp_path / 'filled.csv'
     filled.write_text('\n'.join([lines[0]] + [line[:-3] + ',1,2,3' for line in lines[1:]]))
     assert read_measurements(str(filled), robot).count == 12
+
+
+def test_identify_cli_writes_a_robot_file_that_predicts_the_tracker(puma, tmp_path, capsys):
+    """--estimate-base --estimate-tool: evaluate ROBOT_OUT --errors ERRORS gives the points."""
+    import yaml
+    robot, _, _ = puma
+    with open(robot_path('puma600')) as stream:
+        cad = yaml.safe_load(stream)
+    cad['tool'] = {'xyz': [0.0, 0.0, 0.1], 'rpy': [0.0, 0.0, 0.0]}
+    robot_file = tmp_path / 'cell.yaml'
+    robot_file.write_text(yaml.safe_dump(cad))
+    truth = true_errors(11)
+    data = tracker_data(robot, truth, 60, seed=12)
+    csv_path = str(tmp_path / 'tracker.csv')
+    write_measurements(csv_path, robot, data)
+    out, robot_out, report = (str(tmp_path / n) for n in ('e.yaml', 'cell_out.yaml', 'r.json'))
+    status, stdout, err = run_cli(['identify', str(robot_file), csv_path, '--estimate-base',
+                                   '--estimate-tool', '--output', out, '--output-robot',
+                                   robot_out, '--report', report, '--holdout', '0.2',
+                                   '--cache-dir', str(tmp_path)], capsys)
+    assert status == 0, err
+    doc = json.loads(open(report).read())
+    assert sorted(o['row'] for o in doc['outliers']) == [r + 1 for r in OUTLIER_ROWS]
+    assert {t['parameter'] for t in doc['identifiability']['trade_offs']} >= {'d1', 'theta1'}
+    assert 'base: xyz [' in stdout and 'tool: xyz [' in stdout
+    written = load_robot(robot_out)
+    assert written.errors is None
+    assert np.allclose(written.base.xyz, BASE[:3, 3], atol=5e-3)
+    q = np.random.default_rng(13).uniform(-np.pi, np.pi, (4, 6))
+    actual = (BASE @ exact_pose(robot, q, truth) @ TOOL)[:, :3, 3]
+    for k in range(4):
+        argv = ['evaluate', robot_out, '--errors', out, '--json', '--cache-dir',
+                str(tmp_path), '--joints'] + [f'{v:.12f}' for v in np.degrees(q[k])]
+        assert main(argv) == 0
+        predicted = np.array(json.loads(capsys.readouterr().out)['corrected'])[:3, 3]
+        assert np.linalg.norm(predicted - actual[k]) < 6 * NOISE
+    # Without --output-robot the errors would be relative to nothing written: refused.
+    status, _, err = run_cli(['identify', str(robot_file), csv_path, '--estimate-base',
+                              '--output', str(tmp_path / 'other.yaml'), '--cache-dir',
+                              str(tmp_path)], capsys)
+    assert status == 2 and 'need --output-robot' in err

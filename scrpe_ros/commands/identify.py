@@ -9,16 +9,15 @@ qz, qw (orientation). Writes an errors YAML like config/errors/*.yaml and, with
 loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification`.
 """
 
+from dataclasses import replace
 import json
-
-import numpy as np
 
 from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
     check_outputs, robot_from_args, write_output
-from ..identification import DEFAULT_LOSS, DEFAULT_TOLERANCE, frame_document, \
-    Identifier, LOSSES, MODELS, read_measurements, report_document, split_holdout
+from ..identification import DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, LOSSES, \
+    MODELS, read_measurements, report_document, split_holdout
 from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import errors_to_yaml_dict, write_yaml_atomic
+from ..robot import errors_to_yaml_dict, Frame, write_yaml_atomic
 
 
 def add_parser(sub) -> None:
@@ -100,20 +99,10 @@ def plot_residuals(path: str, robot, result) -> None:
 
 def robot_document(robot, result) -> dict:
     """Return the robot file (its own units) with the identified base and tool."""
-    doc = robot.to_yaml_dict()
-    base = np.asarray(getattr(robot, 'base', None) if getattr(robot, 'base', None)
-                      is not None else np.eye(4))
-    tool = np.asarray(getattr(robot, 'tool', None) if getattr(robot, 'tool', None)
-                      is not None else np.eye(4))
-    doc.pop('errors', None)
-    frames = {'base': result.base @ base, 'tool': tool @ result.tool}
-    out = {}
-    for key, value in doc.items():
-        if key == 'joints':
-            out.update({name: frame_document(robot, T) for name, T in frames.items()})
-        if key not in frames:
-            out[key] = value
-    return out
+    frames = replace(robot, errors=None,
+                     base=Frame.from_matrix(result.base @ robot.base_matrix()),
+                     tool=Frame.from_matrix(robot.tool_matrix() @ result.tool))
+    return frames.to_yaml_dict()
 
 
 def run(args) -> int:
