@@ -24,8 +24,10 @@ scaled by ``k * sigma``, sigma = 1.4826 x the median absolute deviation of the
 residual components of the previous pass (k = 1.345 for huber, 2.385 for cauchy); the
 first pass is linear. A row is an *outlier* when the norm of its (weighted) residual
 exceeds the 99.9 % quantile of that norm under Gaussian noise of deviation sigma
-(4.03 sigma for positions, 4.74 sigma with orientations): reported, down-weighted by
-the loss, never dropped.
+(4.03 sigma for positions, 4.74 sigma with orientations; for a held-out row, a
+prediction, sigma sqrt(1 + h) with h its leverage, the mean variance the parameters'
+uncertainty adds to its components): reported, down-weighted by the loss, never
+dropped.
 
 Identifiability rule (stated once, reported with every result): the Jacobian over the
 fitted rows at the initial estimate, rows weighted as in the fit, columns scaled to
@@ -574,6 +576,7 @@ class Identifier:
         scale = None
         iterations, history, converged = 0, [], False
         k_loss = LOSSES[loss]
+        reanalysed = False
         for _ in range(max_rounds):
             def unpack(values, base=base, tool=tool):
                 full = x.copy()
@@ -608,6 +611,18 @@ class Identifier:
             settled = (new_scale is None or scale is not None
                        and abs(new_scale - scale) <= 0.05 * scale)
             scale = new_scale
+            if (estimate_base or estimate_tool) and not reanalysed:
+                # The rule again at the estimated base and tool: a tool point off the
+                # drawing's axis can make a parameter (weakly) identifiable that the
+                # drawing's symmetry hid, or the other way round.
+                reanalysed = True
+                again = analyse(self._jacobian(data, zero, base, tool), self.names, pinned,
+                                tolerance, first=range(n, n + 12))
+                if again.free != free:
+                    ident, free = again, again.free
+                    free_links = [k for k in free if k < n]
+                    x[[k for k in range(n) if k not in free]] = 0.0
+                    continue
             if moved < FRAME_TOLERANCE and settled:
                 break
         errors = x[:n].reshape(-1, 5)
@@ -617,20 +632,27 @@ class Identifier:
         threshold = OUTLIER_QUANTILE[per_row] * sigma
         after = self._norms(r)
         holdout_r = self._residual(check, errors, base, tool)
-        outliers = sorted(
-            [(int(rows[i]), *after[i], False) for i in
-             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
-            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
-               np.flatnonzero(np.linalg.norm(holdout_r, axis=1) > threshold)])
         std = np.full(n + 12, np.nan)
-        equations = r.size
-        if free and equations > len(free):
+        leverage = np.zeros(check.count)
+        if free and r.size > len(free):
             Jf = self._jacobian(data, errors, base, tool)[:, free]
             inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, per_row)
             Jf = Jf[inlier] if inlier.sum() > len(free) else Jf
             col = np.linalg.norm(Jf, axis=0)
             covariance = np.linalg.pinv((Jf / col).T @ (Jf / col)) / np.outer(col, col)
             std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * sigma
+            if check.count:
+                # A held-out row is a prediction: its residual also carries the
+                # uncertainty of the fitted parameters (its leverage).
+                Jh = self._jacobian(check, errors, base, tool)[:, free].reshape(
+                    check.count, per_row, len(free))
+                leverage = np.einsum('mrp,pq,mrq->m', Jh, covariance, Jh) / per_row
+        outliers = sorted(
+            [(int(rows[i]), *after[i], False) for i in
+             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
+            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
+               np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
+                              > threshold * np.sqrt(1 + leverage))])
         return IdentificationResult(
             model=model, errors=errors.copy(), std=std[:n].reshape(-1, 5), base=base,
             tool=tool, frame_std=std[n:], identifiability=ident,
@@ -729,6 +751,8 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                 'residual_rms': in_units(res.rms(res.residual_after))}
 
     before, after = stats(result.residual_before), stats(result.residual_after)
+    flagged = {row for row, *_ in result.outliers}
+    inliers = [i for i, row in enumerate(result.rows) if row not in flagged]
     doc = {
         'robot': robot.name, 'model': result.model, 'order': order, 'units': units,
         'measurements': data.count, 'fitted': int(result.rows.size),
@@ -763,6 +787,7 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
             for k, name in enumerate(names)],
         'residual_rms': {'before': before['rms'], 'after': after['rms']},
         'residual_max': {'before': before['max'], 'after': after['max']},
+        'residual_without_outliers': stats(result.residual_after[inliers]),
         'outlier_threshold': result.threshold / robot.length_scale,
         'outliers': [{'row': row + 1, 'position': position / robot.length_scale,
                       'orientation': orientation / robot.angle_scale,
@@ -771,13 +796,13 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
         'iterations': result.iterations, 'converged': result.converged}
     if result.holdout.size:
         h_before, h_after = stats(result.holdout_before), stats(result.holdout_after)
-        flagged = {row for row, _, _, held in result.outliers if held}
         clean = [i for i, row in enumerate(result.holdout) if row not in flagged]
         doc['holdout'] = {'rows': [int(r) + 1 for r in result.holdout],
                           'rms': {'before': h_before['rms'], 'after': h_after['rms']},
                           'max': {'before': h_before['max'], 'after': h_after['max']},
                           'without_outliers': stats(result.holdout_after[clean])}
-    for frame, T, offset in (('base', result.base, 0), ('tool', result.tool, 6)):
+    for frame, T, offset in (('base', result.base @ robot.base_matrix(), 0),
+                             ('tool', robot.tool_matrix() @ result.tool, 6)):
         if frame in estimated:
             std = result.frame_std[offset:offset + 6]
             doc[frame] = dict(frame_document(robot, T), std={

@@ -158,7 +158,8 @@ def print_summary(robot, data, args, doc) -> None:
           f'{ident["condition_number"] or float("inf"):.3g}')
     before, after = doc['residual_rms']['before'], doc['residual_rms']['after']
     print(f'fitted rows: position RMS {before["position"]:.6g} -> {after["position"]:.6g} '
-          f'{length} (max {doc["residual_max"]["after"]["position"]:.6g})'
+          f'{length} (max {doc["residual_max"]["after"]["position"]:.6g}; without outliers '
+          f'RMS {doc["residual_without_outliers"]["rms"]["position"]:.6g})'
           + (f'; orientation RMS {before["orientation"]:.6g} -> '
              f'{after["orientation"]:.6g} {angle}' if data.rotation is not None else ''))
     if 'holdout' in doc:
