@@ -3,10 +3,12 @@
 import argparse
 import importlib
 import os
+import sys
 
 from ..files import atomic_open
 from ..resources import resolve
-from ..robot import load_errors, load_robot, RobotDescription, zero_errors
+from ..robot import describe_violations, load_errors, load_robot, RobotDescription, \
+    small_error_violations, zero_errors
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -63,13 +65,29 @@ def robot_from_args(args) -> RobotDescription:
     return load_robot(resolve(args.robot))
 
 
+def warn(args, message: str) -> None:
+    """Print ``scrpe CMD: warning: MESSAGE`` on standard error."""
+    print(f'scrpe {args.command}: warning: {message}', file=sys.stderr)
+
+
 def errors_from_args(args, robot: RobotDescription):
-    """SI errors (N, 5) from --errors, the robot file, or zeros."""
+    """
+    SI errors (N, 5) from --errors, the robot file, or zeros.
+
+    Errors beyond the small-error bound (the node's defaults, which it refuses) are one
+    warning line: the numbers are computed, but the model is not valid there.
+    """
     if getattr(args, 'errors', None):
-        return load_errors(resolve(args.errors, 'errors'), robot)
-    if robot.errors is not None:
-        return robot.errors
-    return zero_errors(robot)
+        source = resolve(args.errors, 'errors')
+        errors = load_errors(source, robot)
+    elif robot.errors is not None:
+        source, errors = robot.source, robot.errors
+    else:
+        return zero_errors(robot)
+    violations = small_error_violations(errors)
+    if violations:
+        warn(args, f'{source}: {describe_violations(robot, violations)}')
+    return errors
 
 
 def write_output(text: str, path) -> None:
