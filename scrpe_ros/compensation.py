@@ -20,11 +20,13 @@ measurable).
 Minimal change: steps are minimum-norm (the J^T form), and once the pose is reached a
 redundant arm (N > 6) is moved along the null space of J towards q_c, so the answer is
 the nearest solution to q_c. Joint limits (where the robot file gives them) are kept
-by clipping every trial. At an exact singularity the first-order model cannot see the
-lost direction, so when the search from q_c does not reach the pose it is restarted
-from nearby points (deterministic, within ``radius`` of q_c); the nearest solution
-found within ``radius`` is returned. Only when none is found is the result
-``converged = False``, with the best q and its residual.
+by clipping every trial. Near a singularity of q_c (weighted smallest singular value
+below ``singular_threshold``) only solutions within ``radius`` of q_c count (a farther
+one is a flip), and since at an exact singularity the first-order model cannot see the
+lost direction, a search that does not reach the pose is restarted from nearby points
+(deterministic, within ``radius``); the nearest solution found is returned. Only when
+none is found is the result ``converged = False``, with the best q within reach of
+q_c (position first, no flip) and its residual.
 
 Rows are weighted as (position / L, rotation) with L the robot's reach (prismatic
 columns times L), so the singular values of the weighted J are dimensionless.
@@ -248,12 +250,16 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
                                    compute_uv=False)[-1])
 
     def within(q):
-        # A redundant arm's self-motion is free; the radius bounds the others' flips.
-        return search.redundant or \
+        # Away from singularities the solution found is the regular continuation of
+        # q_c, however large the errors; near one, only solutions within the radius
+        # count (farther ones are flips). A redundant arm's self-motion is free.
+        return search.redundant or smallest >= singular_threshold or \
             bool(np.abs((q - q_c) * search.column_scale).max() <= radius)
 
     best_q, best_r = search.run(q_c, max_iterations)
-    if not (search.reached(best_r, REACHED) and within(best_q)):
+    # Fewer than six joints reach only the poses they span: the least-squares q is the
+    # answer there, nothing to search for.
+    if robot.dof >= 6 and not (search.reached(best_r, REACHED) and within(best_q)):
         # Restarts near q_c: at a singularity the lost direction is invisible to J.
         rng = np.random.default_rng(0)
         solutions = []

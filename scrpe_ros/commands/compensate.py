@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
                    help='model order of the actual robot (default 2)')
     p.add_argument('--singular-threshold', type=float, default=SINGULAR_THRESHOLD,
                    help='weighted smallest singular value of J below which the '
-                        'configuration is reported near-singular in --json '
-                        f'(default {SINGULAR_THRESHOLD:g})')
+                        'command is near-singular: only solutions within '
+                        f'{SEARCH_RADIUS:g} rad count (default {SINGULAR_THRESHOLD:g})')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     add_cache_arguments(p)
     p.set_defaults(run=run)
@@ -52,7 +52,7 @@ def run(args) -> int:
     joints = robot.joints_from_si(result.q).tolist()
     residual = {'position': result.residual_position / robot.length_scale,
                 'orientation': result.residual_orientation / robot.angle_scale}
-    if not result.converged:
+    if not result.converged and robot.dof >= 6:
         print(f'scrpe compensate: warning: no joint values within {SEARCH_RADIUS:g} rad of '
               f'the command reach its pose (smallest weighted singular value '
               f'{result.smallest_singular_value:.3g}); the best found leave '

@@ -342,7 +342,7 @@ class ScrpeNode(Node):
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
         result = compensate(corrector.model, self._jacobian.result(), q_c, corrector.errors)
-        if not result.converged:
+        if not result.converged and corrector.model.robot.dof >= 6:
             self._log.warning(
                 f'joint command: no joint values within {SEARCH_RADIUS:g} rad reach its pose '
                 f'(smallest weighted singular value {result.smallest_singular_value:.2g}): '
