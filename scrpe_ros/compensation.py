@@ -256,9 +256,12 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
         return search.redundant or smallest >= singular_threshold or \
             bool(np.abs((q - q_c) * search.column_scale).max() <= radius)
 
-    best_q, best_r = search.run(q_c, max_iterations)
-    # Fewer than six joints reach only the poses they span: the least-squares q is the
-    # answer there, nothing to search for.
+    if robot.dof < 6:
+        # Fewer than six joints reach only the poses they span: position first, what
+        # is left over stays in orientation; nothing to search for.
+        best_q, best_r = search.truncated(q_c, max_iterations, singular_threshold)
+    else:
+        best_q, best_r = search.run(q_c, max_iterations)
     if robot.dof >= 6 and not (search.reached(best_r, REACHED) and within(best_q)):
         # Restarts near q_c: at a singularity the lost direction is invisible to J.
         rng = np.random.default_rng(0)
