@@ -121,7 +121,8 @@ def run(args) -> int:
         else args.orientation_weight * robot.length_scale
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
-    jacobian = load_error_jacobian(robot, args.order)
+    jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
+                                   use_cache=not args.no_cache)
     identifier = Identifier(compiled, jacobian, data, weight)
     options = {'fixed': args.fix, 'tolerance': args.tolerance, 'loss': args.loss,
                'estimate_base': args.estimate_base, 'estimate_tool': args.estimate_tool,
