@@ -118,7 +118,8 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
     compensate = cli + [f'main(["compensate", "planar3", "--errors", "planar3", "--joints", '
                         f'"30", "-40", "50", "--json", "--cache-dir", {cache_dir!r}])']
     identify = cli + [f'main(["identify", "planar3", {measured!r}, "--output", '
-                      f'{str(tmp_path / "identified.yaml")!r}, "--cache-dir", {cache_dir!r}])']
+                      f'{str(tmp_path / "identified.yaml")!r}, "--force", "--cache-dir", '
+                      f'{cache_dir!r}])']
     node = ['import rclpy', 'from rclpy.parameter import Parameter',
             'from scrpe_ros.compensation import compensate',
             'from scrpe_ros.ros.node import ScrpeNode', 'rclpy.init()',
