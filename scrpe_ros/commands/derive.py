@@ -7,6 +7,7 @@ robot's lengths in metres; the call convention is in :mod:`scrpe_ros.printers`.
 """
 
 import math
+import os
 
 from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
     check_outputs, robot_from_args, warn, write_output
@@ -97,6 +98,14 @@ def parse_subs(items, robot, length_scale: float = 1.0) -> dict:
     return out
 
 
+def keep_symbolic_entry(robot, order: int, cache_dir=None) -> None:
+    """Derive and store the symbolic model (for the other formats) if the cache has none."""
+    from ..cache import default_cache_dir, entry_key, entry_path
+    key, _ = entry_key(robot, 'symbolic', order, DEFAULT_SIMPLIFY)
+    if not os.path.exists(entry_path(cache_dir or default_cache_dir(), 'symbolic', key)):
+        load_symbolic_model(robot, order, DEFAULT_SIMPLIFY, cache_dir=cache_dir)
+
+
 def ignored_options(args) -> list:
     """Return the warnings for options that ``--format`` ignores (one line each)."""
     out = []
@@ -120,14 +129,18 @@ def run(args) -> int:
     # The programs (code, JSON's program) take SI values.
     selection.si_subs = {s.name: float(v) for s, v in
                          parse_subs(args.subs, robot, robot.length_scale).items()}
-    fast_text = args.format == 'text' and args.simplify == DEFAULT_SIMPLIFY and args.no_cache
+    fast_text = (args.format == 'text' and args.simplify == DEFAULT_SIMPLIFY
+                 and args.form == DEFAULT_FORM)
     if self_contained(args.format, selection):
         # Code is printed from the compiled model's own program.
         model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                     use_cache=not args.no_cache)
     elif args.form == 'nested' and args.format in ('text', 'latex') or fast_text:
-        # Made directly from the SymEngine products, without SymPy (quick: no cache).
+        # Made directly from the SymEngine products, without SymPy: quicker than reading
+        # the SymPy model back from the cache, which is kept for the other formats.
         from ..symbolic.expanded import TermModel
+        if fast_text and not args.no_cache:
+            keep_symbolic_entry(robot, args.order, args.cache_dir)
         subs = {s.name: v for s, v in parse_subs(args.subs, robot).items()}
         if args.numeric:
             subs = dict(((name, v / robot.length_scale) for name, v in
