@@ -9,7 +9,8 @@ order) or O(eps^3) (second order) when the errors are scaled by eps.
 
 import numpy as np
 
-from .robot import frame_transforms, RobotDescription
+from .robot import RobotDescription
+from .rotations import frame_transforms
 
 
 def link_transforms(theta, d, a, alpha, beta) -> np.ndarray:

@@ -38,6 +38,7 @@ import numpy as np
 import yaml
 
 from .files import atomic_open
+from .rotations import frame_transforms, rpy_from_rotation
 
 LENGTH_UNITS = {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'inch': 0.0254}
 ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
@@ -59,40 +60,6 @@ _ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'rob
 
 class RobotFileError(ValueError):
     """A robot or error-parameter file that cannot be used; the message is one line."""
-
-
-def frame_transforms(values) -> np.ndarray:
-    """Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx) for (..., 6) arrays (x, y, z, rx, ry, rz)."""
-    values = np.asarray(values, dtype=float)
-    x, y, z, roll, pitch, yaw = np.moveaxis(values, -1, 0)
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    out = np.zeros(values.shape[:-1] + (4, 4))
-    out[..., 0, 0] = cy * cp
-    out[..., 0, 1] = cy * sp * sr - sy * cr
-    out[..., 0, 2] = cy * sp * cr + sy * sr
-    out[..., 1, 0] = sy * cp
-    out[..., 1, 1] = sy * sp * sr + cy * cr
-    out[..., 1, 2] = sy * sp * cr - cy * sr
-    out[..., 2, 0] = -sp
-    out[..., 2, 1] = cp * sr
-    out[..., 2, 2] = cp * cr
-    out[..., 0, 3] = x
-    out[..., 1, 3] = y
-    out[..., 2, 3] = z
-    out[..., 3, 3] = 1.0
-    return out
-
-
-def rpy_from_rotation(R: np.ndarray) -> Tuple[float, float, float]:
-    """(roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll); yaw = 0 at gimbal lock."""
-    R = np.asarray(R, dtype=float)
-    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
-    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:
-        # cos(pitch) = 0: only roll -/+ yaw is defined; put it all in roll.
-        return (math.atan2(-R[1, 2], R[1, 1]), pitch, 0.0)
-    return (math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0]))
 
 
 def frame_matrix(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:

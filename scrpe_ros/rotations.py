@@ -2,10 +2,12 @@
 Rotation maths, in one place: polar projection, logarithm and quaternions.
 
 Shapes: rotation matrices (..., 3, 3); rotation vectors (..., 3), radians, axis times
-angle; quaternions (..., 4) as (x, y, z, w) with w >= 0 (the ROS order).
+angle; quaternions (..., 4) as (x, y, z, w) with w >= 0 (the ROS order); roll, pitch,
+yaw as URDF and the robot files write frames: R = Rz(yaw) Ry(pitch) Rx(roll).
 """
 
 import math
+from typing import Tuple
 
 import numpy as np
 
@@ -96,3 +98,37 @@ def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
     ], -2)
+
+
+def frame_transforms(values) -> np.ndarray:
+    """Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx) for (..., 6) arrays (x, y, z, rx, ry, rz)."""
+    values = np.asarray(values, dtype=float)
+    x, y, z, roll, pitch, yaw = np.moveaxis(values, -1, 0)
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    out = np.zeros(values.shape[:-1] + (4, 4))
+    out[..., 0, 0] = cy * cp
+    out[..., 0, 1] = cy * sp * sr - sy * cr
+    out[..., 0, 2] = cy * sp * cr + sy * sr
+    out[..., 1, 0] = sy * cp
+    out[..., 1, 1] = sy * sp * sr + cy * cr
+    out[..., 1, 2] = sy * sp * cr - cy * sr
+    out[..., 2, 0] = -sp
+    out[..., 2, 1] = cp * sr
+    out[..., 2, 2] = cp * cr
+    out[..., 0, 3] = x
+    out[..., 1, 3] = y
+    out[..., 2, 3] = z
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def rpy_from_rotation(R: np.ndarray) -> Tuple[float, float, float]:
+    """(roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll); yaw = 0 at gimbal lock."""
+    R = np.asarray(R, dtype=float)
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:
+        # cos(pitch) = 0: only roll -/+ yaw is defined; put it all in roll.
+        return (math.atan2(-R[1, 2], R[1, 1]), pitch, 0.0)
+    return (math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0]))
