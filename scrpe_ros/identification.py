@@ -58,12 +58,13 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from .compiled import CompiledModel
+from .files import atomic_open
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
 from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, LENGTH_UNITS, RobotDescription, \
     small_error_violations
 from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, rotation_log, \
-    rpy_from_rotation
+    rotation_to_quaternion, rpy_from_rotation
 
 #: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0).
 MODELS = ('hayati5', 'dh4')
@@ -182,6 +183,20 @@ def read_measurements(path: str, robot: RobotDescription) -> Measurements:
                              f'norm {norms[bad[0]]:.6g}, expected 1')
         rotation = quaternion_to_rotation(quaternion / norms[:, None])
     return Measurements(q=q, position=position, rotation=rotation)
+
+
+def write_measurements(path: str, robot: RobotDescription, data: Measurements) -> None:
+    """Write measurements as CSV in robot file units (temporary file + rename)."""
+    header = list(robot.joint_names) + list(POSITION_COLUMNS)
+    columns = [robot.joints_from_si(data.q), data.position / robot.length_scale]
+    if data.rotation is not None:
+        header += list(QUATERNION_COLUMNS)
+        columns.append(rotation_to_quaternion(data.rotation))
+    table = np.hstack(columns)
+    with atomic_open(path, newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows([[repr(float(v)) for v in row] for row in table])
 
 
 def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float = 0.0):

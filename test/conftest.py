@@ -20,23 +20,6 @@ def errors_path(name: str) -> str:
     return os.path.join(ERRORS, name + '.yaml')
 
 
-def write_measurements(path, robot, data) -> None:
-    """Write identification Measurements as the CSV ``scrpe identify`` reads (file units)."""
-    import csv
-    import numpy as np
-    from scrpe_ros.identification import POSITION_COLUMNS, QUATERNION_COLUMNS
-    from scrpe_ros.rotations import rotation_to_quaternion
-    header = list(robot.joint_names) + list(POSITION_COLUMNS)
-    columns = [robot.joints_from_si(data.q), data.position / robot.length_scale]
-    if data.rotation is not None:
-        header += list(QUATERNION_COLUMNS)
-        columns.append(rotation_to_quaternion(data.rotation))
-    with open(path, 'w', newline='', encoding='utf-8') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(header)
-        writer.writerows([[repr(float(v)) for v in row] for row in np.hstack(columns)])
-
-
 def build_model_from_expressions(model):
     """
     Compile a symbolic ErrorModel's 0T_N and dT directly (lengths -> SI numbers).

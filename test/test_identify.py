@@ -2,11 +2,12 @@
 
 import json
 
-from conftest import robot_path, write_measurements
+from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.identification import Identifier, Measurements, read_measurements
+from scrpe_ros.identification import Identifier, Measurements, read_measurements, \
+    write_measurements
 from scrpe_ros.jacobians import parameter_index, pose_jacobian
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian

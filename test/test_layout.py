@@ -4,7 +4,7 @@ import os
 import subprocess
 import sys
 
-from conftest import free_domain, write_measurements
+from conftest import free_domain
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -99,7 +99,7 @@ def run_fresh(lines, env=None):
 
 def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tmp_path):
     """With the models and Jacobians cached, the same numbers come without SymPy."""
-    from scrpe_ros.identification import Measurements
+    from scrpe_ros.identification import Measurements, write_measurements
     from scrpe_ros.kinematics import exact_pose
     from scrpe_ros.robot import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))

@@ -4,11 +4,11 @@ import os
 import subprocess
 import sys
 
-from conftest import free_domain, robot_path, ROOT, write_measurements
+from conftest import free_domain, robot_path, ROOT
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.identification import Measurements
+from scrpe_ros.identification import Measurements, write_measurements
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, \
     write_yaml_atomic
