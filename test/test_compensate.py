@@ -5,6 +5,7 @@ import json
 from conftest import robot_path
 import numpy as np
 import pytest
+from scipy.optimize import minimize
 from scrpe_ros.cli import main
 from scrpe_ros.compensation import compensate
 from scrpe_ros.compiled import rotation_log
@@ -24,6 +25,13 @@ def puma():
 def errors_1mm_1mrad(seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     return 1e-3 * rng.choice([-1.0, 1.0], (6, 5))
+
+
+def exact_residual(robot, q, errors, q_c):
+    """Exact perturbed pose at q minus the nominal pose at q_c: (position, rotation vector)."""
+    actual, target = exact_pose(robot, q, errors), exact_pose(robot, q_c)
+    return np.concatenate([actual[:3, 3] - target[:3, 3],
+                           rotation_log(actual[:3, :3] @ target[:3, :3].T)])
 
 
 def exact_miss(robot, q, errors, q_c):
@@ -157,6 +165,15 @@ def test_seven_joint_arm_near_singular_configurations_reaches_the_pose():
         position, orientation = exact_miss(robot, result.q, errors, q_c)
         assert position < 1e-6 and orientation < 1e-6
         assert exact_miss(robot, q_c, errors, q_c)[0] > 1e-3
+        # The smallest joint change: the nearest exact solution to q_c (SLSQP on the
+        # exact kinematics, started at q_c) is no nearer.
+        nearest = minimize(lambda q: np.sum((q - q_c) ** 2), q_c + 1e-3, method='SLSQP',
+                           constraints=[{'type': 'eq', 'fun': lambda q: np.array(
+                               exact_residual(robot, q, errors, q_c))}],
+                           options={'ftol': 1e-14, 'maxiter': 200})
+        assert np.abs(exact_residual(robot, nearest.x, errors, q_c)).max() < 1e-9
+        assert np.linalg.norm(result.q - q_c) == pytest.approx(
+            np.linalg.norm(nearest.x - q_c), rel=1e-4)
     # Stretched exactly and 2 mm shorter: the position is out of reach; reported.
     errors[2, 1] = errors[4, 1] = -1e-3
     q_c[[1, 3]] = 0.0
