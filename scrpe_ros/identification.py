@@ -61,10 +61,10 @@ from .compiled import CompiledModel
 from .files import atomic_open
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
-from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, frame_transforms, FRAMES, LENGTH_UNITS, \
-    RobotDescription, rpy_from_rotation, small_error_violations
-from .rotations import orthonormalize, quaternion_to_rotation, rotation_log, \
-    rotation_to_quaternion
+from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, LENGTH_UNITS, RobotDescription, \
+    small_error_violations
+from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, rotation_log, \
+    rotation_to_quaternion, rpy_from_rotation
 
 #: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0).
 MODELS = ('hayati5', 'dh4')
