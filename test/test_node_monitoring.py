@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
 from scrpe_ros.robot import load_robot
 from test_node import BASE_FRAME, Client, error_parameters, NodeProcess, position, \
     write_errors
@@ -89,8 +89,11 @@ def node_and_monitor(parameters: dict, domain: int, names):
 def monitored(tmp_path_factory):
     directory = tmp_path_factory.mktemp('monitoring')
     robot = load_robot(robot_path('puma600'))
-    # A warm cache: the node reports model_source cache.
+    # A warm cache: the node reports model_source cache. The joint Jacobian too: a node
+    # that derives it in its background thread while the test feeds it starves its
+    # executor of the GIL, and a loaded machine then saw a period with no state accepted.
     load_compiled_model(robot, 2, cache_dir=str(directory / 'cache'))
+    load_joint_jacobian(robot, 1, cache_dir=str(directory / 'cache'))
     write_errors(directory / 'errors.yaml', robot, SMALL)
     parameters = {
         'robot': 'puma600', 'errors_file': str(directory / 'errors.yaml'),
