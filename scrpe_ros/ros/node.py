@@ -16,8 +16,9 @@ It also subscribes ``~/joint_command`` (sensor_msgs/JointState): commanded joint
 q_c, which the nominal model takes to a pose P; it publishes
 ``~/compensated_joint_command`` (same type, names and stamp) with the values at which
 the robot with its errors reaches P (:func:`scrpe_ros.compensation.compensate`, on the
-derived model). A command near a singularity is still answered, with the best q found,
-and a warning giving the residual.
+derived model, damped least squares). A command whose pose no joint values within
+0.2 rad reach is still answered, with the best q found, and a warning giving the
+residual.
 
 Once per ``status_period`` it publishes its health on ``/diagnostics``
 (diagnostic_msgs/DiagnosticArray, one status ``<node name>: pose correction``; the
@@ -67,14 +68,14 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_up
                          errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from .spin import accept_integers, spin_until_shutdown
-from ..compensation import compensate
+from ..compensation import compensate, SEARCH_RADIUS
 from ..correction import BadJointState, PoseCorrector
 from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
                      MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic)
-from ..urdf import parse_urdf, robot_from_urdf
+from ..urdf import chain_robot
 
 NODE_NAME = 'scrpe_node'
 HELP = f"""
@@ -233,10 +234,7 @@ class ScrpeNode(Node):
 
     def _robot_from_urdf(self, text: str, source: str):
         """Return the chain base_link -> tip_link of URDF text (defaults: root, leaf)."""
-        urdf = parse_urdf(text, source)
-        base = self._value('base_link') or urdf.root()
-        tip = self._value('tip_link') or urdf.default_tip(base)
-        return robot_from_urdf(urdf, base, tip)
+        return chain_robot(text, source, self._value('base_link'), self._value('tip_link'))
 
     def _start(self, robot) -> None:
         """
@@ -455,11 +453,11 @@ class ScrpeNode(Node):
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
         result = compensate(corrector.compiled, self._jacobian.result(), q_c, corrector.errors)
-        if result.near_singular or not result.converged:
+        if not result.converged and corrector.compiled.robot.dof >= 6:
             self._log.warning(
-                f'joint command near a singularity (smallest weighted singular value '
-                f'{result.smallest_singular_value:.2g}): best joint values sent, '
-                f'{result.residual_position * 1e3:.3g} mm and '
+                f'joint command: no joint values within {SEARCH_RADIUS:g} rad reach its pose '
+                f'(smallest weighted singular value {result.smallest_singular_value:.2g}): '
+                f'best joint values sent, {result.residual_position * 1e3:.3g} mm and '
                 f'{result.residual_orientation * 1e3:.3g} mrad left over',
                 throttle_duration_sec=WARNING_THROTTLE_S)
         out = JointState()
