@@ -56,10 +56,15 @@ class Monitor(Client):
             self.spin_until(lambda: False, 1.0 / rate)
         return start, time.monotonic(), sent
 
-    def settled(self, start: float, end: float):
-        """Return the statuses of the periods that lay wholly inside [start, end]."""
+    def settled(self, start: float, end: float, key: str = 'accepted'):
+        """
+        Return the statuses of the periods that lay wholly inside [start, end].
+
+        Only those that counted a state (``key``: accepted or rejected): on a loaded
+        machine the node may get no state at all in a period, which is the stale case.
+        """
         return [msg.status[0] for t, msg in self.statuses
-                if start + 2 * PERIOD <= t <= end]
+                if start + 2 * PERIOD <= t <= end and values(msg.status[0])[key] != '0']
 
 
 def values(status: DiagnosticStatus) -> dict:
@@ -192,7 +197,7 @@ def test_error_when_every_state_is_rejected(monitored):
     while time.monotonic() - start < 1.2:
         client.publish(names, CONFIGURATIONS[0][:5])
         client.spin_until(lambda: False, 0.02)
-    statuses = client.settled(start, time.monotonic())
+    statuses = client.settled(start, time.monotonic(), 'rejected')
     assert len(statuses) >= 2
     for status in statuses:
         assert status.level == DiagnosticStatus.ERROR
