@@ -268,3 +268,35 @@ def test_identify_cli_writes_a_robot_file_that_predicts_the_tracker(puma, tmp_pa
                               '--output', str(tmp_path / 'other.yaml'), '--cache-dir',
                               str(tmp_path)], capsys)
     assert status == 2 and 'need --output-robot' in err
+
+
+def test_pose_data_identify_the_tool_frame(puma):
+    """Tracker probe with orientation: base, tool frame (turned 10-30 mrad) and links."""
+    from scrpe_ros.rotations import orthonormalize, rotation_log
+    robot, model, jacobian = puma
+    tool = frame_transforms([0.0021, -0.0013, 0.1017, 0.01, -0.02, 0.03])
+    truth = true_errors(3)
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-np.pi, np.pi, (60, 6))
+    W = BASE @ exact_pose(robot, q, truth) @ tool
+    turn = frame_transforms(np.hstack([np.zeros((60, 3)), rng.normal(0, 20e-6, (60, 3))]))
+    data = Measurements(q=q, position=W[:, :3, 3] + rng.normal(0, NOISE, (60, 3)),
+                        rotation=W[:, :3, :3] @ turn[:, :3, :3])
+    result = Identifier(model, jacobian, data, tool=CAD_TOOL).fit(estimate_base=True,
+                                                                   estimate_tool=True)
+    check = rng.uniform(-np.pi, np.pi, (300, 6))
+    actual = BASE @ exact_pose(robot, check, truth) @ tool
+    T, dT = model.pose_and_delta(check, result.errors)
+    predicted = result.base @ (T + dT) @ result.tool
+    position = np.linalg.norm(predicted[:, :3, 3] - actual[:, :3, 3], axis=1)
+    rotation = np.linalg.norm(rotation_log(orthonormalize(predicted[:, :3, :3])
+                                           @ np.swapaxes(actual[:, :3, :3], 1, 2)), axis=1)
+    assert np.sqrt(np.mean(position ** 2)) < 3 * NOISE
+    assert np.sqrt(np.mean(rotation ** 2)) < 3 * 20e-6
+    # The tool frame's 37 mrad turn is found (the drawing's tool is not turned at all),
+    # up to the last link's angle errors (about 1 mrad each) that trade off against it.
+    turned = rotation_log(result.tool[:3, :3])
+    assert np.linalg.norm(turned - rotation_log(tool[:3, :3])) < 3e-3
+    trades = {item['parameter'] for item in result.identifiability.trade_offs(FRAME_NAMES)}
+    assert {'theta6', 'alpha6', 'beta6'} <= trades
+    assert result.outliers == []
