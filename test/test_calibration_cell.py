@@ -282,8 +282,8 @@ def test_pose_data_identify_the_tool_frame(puma):
     turn = frame_transforms(np.hstack([np.zeros((60, 3)), rng.normal(0, 20e-6, (60, 3))]))
     data = Measurements(q=q, position=W[:, :3, 3] + rng.normal(0, NOISE, (60, 3)),
                         rotation=W[:, :3, :3] @ turn[:, :3, :3])
-    result = Identifier(model, jacobian, data, tool=CAD_TOOL).fit(estimate_base=True,
-                                                                   estimate_tool=True)
+    identifier = Identifier(model, jacobian, data, tool=CAD_TOOL)
+    result = identifier.fit(estimate_base=True, estimate_tool=True)
     check = rng.uniform(-np.pi, np.pi, (300, 6))
     actual = BASE @ exact_pose(robot, check, truth) @ tool
     T, dT = model.pose_and_delta(check, result.errors)
