@@ -109,6 +109,8 @@ def start_node(args, cache_dir: str, domain: int) -> subprocess.Popen:
                '-p', f'qos_depth:={args.qos_depth}']
     if args.errors:
         command += ['-p', f'errors_file:={args.errors}']
+    for setting in args.param:
+        command += ['-p', setting]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     return subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL,
@@ -162,6 +164,8 @@ def main(argv=None) -> int:
     parser.add_argument('--rate', type=float, default=1000.0, help='Hz')
     parser.add_argument('--duration', type=float, default=10.0, help='s')
     parser.add_argument('--domain', type=int, default=50)
+    parser.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='one more node parameter (repeatable), e.g. marker_rate:=0')
     parser.add_argument('--qos-depth', type=int, default=10,
                         help="the node's joint_states history depth")
     parser.add_argument('--quiet', action='store_true', help="hide the node's log")
