@@ -464,22 +464,24 @@ def _frame(path: str, key: str, data, length_scale: float, angle_scale: float) -
     return Frame(*values)
 
 
-def _frame_error(path: str, key: str, data, robot: 'RobotDescription') -> np.ndarray:
-    """Read a base_error: or tool_error: mapping {x, y, z, rx, ry, rz} (file units) -> SI."""
-    out = np.zeros(len(FRAME_ERROR_KEYS))
+def _named_numbers(path: str, where: str, data, keys: Sequence[str]) -> np.ndarray:
+    """Read a mapping {key: number} with keys from ``keys`` (absent keys are 0)."""
+    out = np.zeros(len(keys))
     if data is None:
         return out
     if not isinstance(data, dict):
-        raise _fail(path, key, 'must be a mapping with keys from '
-                    + ', '.join(FRAME_ERROR_KEYS))
+        raise _fail(path, where, 'must be a mapping with keys from ' + ', '.join(keys))
     for name, value in data.items():
-        if name not in FRAME_ERROR_KEYS:
-            raise _fail(path, key, f'unknown key {name!r} '
-                        f'(expected {", ".join(FRAME_ERROR_KEYS)})')
-        k = FRAME_ERROR_KEYS.index(name)
-        scale = robot.length_scale if k < 3 else robot.angle_scale
-        out[k] = _number(path, key, name, value) * scale
+        if name not in keys:
+            raise _fail(path, where, f'unknown key {name!r} (expected {", ".join(keys)})')
+        out[keys.index(name)] = _number(path, where, name, value)
     return out
+
+
+def _frame_error(path: str, key: str, data, robot: 'RobotDescription') -> np.ndarray:
+    """Read a base_error: or tool_error: mapping {x, y, z, rx, ry, rz} (file units) -> SI."""
+    scales = [robot.length_scale] * 3 + [robot.angle_scale] * 3
+    return _named_numbers(path, key, data, FRAME_ERROR_KEYS) * scales
 
 
 def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
@@ -489,20 +491,9 @@ def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
     if len(rows) != robot.dof:
         raise _fail(path, 'errors', f'has {len(rows)} rows, the robot '
                     f'{robot.name!r} has {robot.dof} joints')
-    out = np.zeros((robot.dof, 5))
-    for i, row in enumerate(rows):
-        where = f'errors row {i + 1} ({robot.joints[i].name})'
-        if row is None:
-            continue
-        if not isinstance(row, dict):
-            raise _fail(path, where, 'must be a mapping with keys from '
-                        + ', '.join(ERROR_KEYS))
-        for key, value in row.items():
-            if key not in ERROR_KEYS:
-                raise _fail(path, where, f'unknown key {key!r} '
-                            f'(expected {", ".join(ERROR_KEYS)})')
-            out[i, ERROR_KEYS.index(key)] = _number(path, where, key, value)
-    return out * robot.error_scales()
+    out = np.array([_named_numbers(path, f'errors row {i + 1} ({robot.joints[i].name})',
+                                   row, ERROR_KEYS) for i, row in enumerate(rows)])
+    return out.reshape(robot.dof, 5) * robot.error_scales()
 
 
 def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
