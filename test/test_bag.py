@@ -14,7 +14,6 @@ from scrpe_ros.correction import PoseCorrector
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_errors, load_robot
-from scrpe_ros.ros.messages import magnitude_layout
 
 DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'data')
 EXAMPLE_BAG = os.path.join(DATA, 'planar3_joint_states')
@@ -233,10 +232,9 @@ def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, stora
         np.testing.assert_allclose(q_corrected, single.corrected_quaternion, atol=1e-12)
 
     layout = magnitude[0][1].layout
-    node_layout = magnitude_layout()
     assert [(d.label, d.size, d.stride) for d in layout.dim] == \
-        [(d.label, d.size, d.stride) for d in node_layout.dim]
-    assert layout.data_offset == node_layout.data_offset
+        [('position_error_m,orientation_error_rad', 2, 2)]
+    assert layout.data_offset == 0
 
     rows = (tmp_path / 'out.csv').read_text().splitlines()
     header = rows[0].split(',')

@@ -1,7 +1,9 @@
 """
 The ROS 2 edge: the only sub-package that imports rclpy and ROS message packages.
 
-``node`` (scrpe_node), ``parameters`` (its parameter checks, pure functions),
-``messages`` (a correction as ROS messages), ``demo`` (scrpe_demo), ``spin`` (the one
-main loop of both executables) and ``replay`` (scrpe replay's publisher side).
+``node`` (scrpe_node; its outputs are the CDR bytes of :mod:`scrpe_ros.bag.cdr`, the
+same encoder ``scrpe bag`` writes with), ``parameters`` (its parameter checks, pure
+functions), ``diagnostics`` and ``markers``, ``demo`` (scrpe_demo), ``spin`` (the one
+main loop of both executables), ``replay`` (scrpe replay's publisher side) and
+``client`` (scrpe update-errors / show-errors).
 """

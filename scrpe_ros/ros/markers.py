@@ -14,7 +14,7 @@ callback: the callback offers every correction, and a comparison of two floats
 decides; the message is made once and refilled.
 """
 
-from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Vector3
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
@@ -77,9 +77,10 @@ class MarkerStream:
         self._scale = scale
         self._next = float('-inf')
 
-    def offer(self, record, stamp, now: float) -> None:
+    def offer(self, record, sec: int, nanosec: int, now: float) -> None:
         """Publish ``record``'s markers unless the last publish was under a period ago."""
         if now < self._next:
             return
         self._next = now + self._period
+        stamp = Time(sec=sec, nanosec=nanosec)
         self._publisher.publish(fill_markers(self._array, record, stamp, self._scale))

@@ -62,12 +62,12 @@ from visualization_msgs.msg import MarkerArray
 
 from .diagnostics import diagnostic_array, DIAGNOSTICS_TOPIC
 from .markers import MarkerStream
-from .messages import CorrectionMessages, empty_messages, fill_messages
 from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_update,
                          check_settings, error_parameter_key, ERROR_PARAMETERS,
                          errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from .spin import accept_integers, spin_until_shutdown
+from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..compensation import compensate, SEARCH_RADIUS
 from ..correction import BadJointState, PoseCorrector
 from ..health import HealthLimits, StreamHealth
@@ -75,6 +75,7 @@ from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
                      MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic)
+from ..topics import OUTPUT_TOPICS
 from ..urdf import chain_robot
 
 NODE_NAME = 'scrpe_node'
@@ -127,7 +128,7 @@ def joint_state_qos(depth: int) -> QoSProfile:
                       durability=QoSDurabilityPolicy.VOLATILE)
 
 
-#: Message type of each output topic ``~/<field>``, in CorrectionMessages order.
+#: Message type of each output topic ``~/<field>``, in topics.OUTPUT_TOPICS order.
 OUTPUT_TYPES = (PoseStamped, PoseStamped, TwistStamped, Float64MultiArray)
 #: The URDF topic, as robot_state_publisher publishes it: reliable, transient local.
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -176,7 +177,11 @@ class ScrpeNode(Node):
         self._jacobian = None
         self._facts = ()
         self._errors_declared = False
-        self._messages = empty_messages(value('base_frame'))
+        # The outputs go out as CDR bytes made by the encoders scrpe bag writes with:
+        # the same bytes, without building and converting four messages a state.
+        self._encoders = tuple(FixedLayoutEncoder(msgtype, value('base_frame'))
+                               for _, msgtype in OUTPUT_TOPICS)
+        self._decode = JointStateDecoder()
         self._health = StreamHealth(HealthLimits(
             value('warn_position_error'), value('warn_orientation_error'),
             value('stale_timeout')), time.monotonic())
@@ -192,7 +197,8 @@ class ScrpeNode(Node):
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = tuple(
             self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=quiet)
-            for field, kind in zip(CorrectionMessages._fields, OUTPUT_TYPES))
+            for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES))
+        self._publish = tuple(publisher.publish for publisher in self._outputs)
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                   OUTPUT_QOS, event_callbacks=quiet)
         self._markers = None
@@ -209,7 +215,7 @@ class ScrpeNode(Node):
             self._update_error_parameters)
         self._joint_states = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state,
-            joint_state_qos(value('qos_depth')),
+            joint_state_qos(value('qos_depth')), raw=True,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
@@ -420,26 +426,31 @@ class ScrpeNode(Node):
         response.result = self.set_parameters_atomically(parameters)
         return response
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, raw: bytes) -> None:
+        """One serialised JointState in, the four outputs out as CDR bytes."""
         corrector = self._corrector
         if corrector is None:
             return
         try:
-            q = corrector.joint_values(msg.name, msg.position)
-        except BadJointState as exc:
+            sec, nanosec, names, positions = self._decode(raw)
+            q = corrector.joint_values(names, positions)
+        except ValueError as exc:  # BadJointState, or bytes that do not decode
             self._health.reject()
             self._log.warning(f'joint state ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
         record = corrector.record(q)
-        stamp = msg.header.stamp
-        for publisher, message in zip(self._outputs,
-                                      fill_messages(self._messages, record, stamp)):
-            publisher.publish(message)
+        (publish_corrected, publish_nominal, publish_error,
+         publish_magnitude) = self._publish
+        corrected, nominal, error, magnitude = self._encoders
+        publish_corrected(corrected.encode_one(sec, nanosec, record[0:7]))
+        publish_nominal(nominal.encode_one(sec, nanosec, record[7:14]))
+        publish_error(error.encode_one(sec, nanosec, record[14:20]))
+        publish_magnitude(magnitude.encode_one(sec, nanosec, record[20:22]))
         now = time.monotonic()
         self._health.accept(record, now)
         if self._markers is not None:
-            self._markers.offer(record, stamp, now)
+            self._markers.offer(record, sec, nanosec, now)
 
     def _on_joint_command(self, msg: JointState) -> None:
         """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
