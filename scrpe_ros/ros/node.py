@@ -42,6 +42,7 @@ The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
 """
 
 import concurrent.futures
+import itertools
 import math
 import sys
 import time
@@ -69,6 +70,7 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_up
 from .spin import accept_integers, spin_until_shutdown
 from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..compensation import compensate, SEARCH_RADIUS
+from ..compiled import PoseRecord
 from ..correction import BadJointState, PoseCorrector
 from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
@@ -198,7 +200,13 @@ class ScrpeNode(Node):
         self._outputs = tuple(
             self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=quiet)
             for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES))
-        self._publish = tuple(publisher.publish for publisher in self._outputs)
+        # Which slice of the pose record each output carries, from the encoders' counts.
+        ends = list(itertools.accumulate(encoder.count for encoder in self._encoders))
+        if ends[-1] != len(PoseRecord._fields):
+            raise RuntimeError('the output messages do not carry the pose record')
+        self._plan = tuple((publisher.publish, encoder.encode_one, end - encoder.count, end)
+                           for publisher, encoder, end
+                           in zip(self._outputs, self._encoders, ends))
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                   OUTPUT_QOS, event_callbacks=quiet)
         self._markers = None
@@ -440,13 +448,8 @@ class ScrpeNode(Node):
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
         record = corrector.record(q)
-        (publish_corrected, publish_nominal, publish_error,
-         publish_magnitude) = self._publish
-        corrected, nominal, error, magnitude = self._encoders
-        publish_corrected(corrected.encode_one(sec, nanosec, record[0:7]))
-        publish_nominal(nominal.encode_one(sec, nanosec, record[7:14]))
-        publish_error(error.encode_one(sec, nanosec, record[14:20]))
-        publish_magnitude(magnitude.encode_one(sec, nanosec, record[20:22]))
+        for publish, encode, start, stop in self._plan:
+            publish(encode(sec, nanosec, record[start:stop]))
         now = time.monotonic()
         self._health.accept(record, now)
         if self._markers is not None:
