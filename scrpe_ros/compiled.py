@@ -306,11 +306,6 @@ class CompiledModel:
             return pose_record(out[:12], out[12:])
         return record
 
-    def raw(self, q, errors=None):
-        """T, dT top rows for one configuration, as two flat 12-tuples (row-major)."""
-        out = self._scalar(q, self._stage(errors))
-        return out[:12], out[12:]
-
     def _joints(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.shape[-1:] != (self.robot.dof,) or q.ndim > 2:

@@ -2,9 +2,10 @@
 Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
 
 No rclpy here. The node and bag processing hand joint names and positions to a
-:class:`PoseCorrector` and turn its :class:`Correction` into messages; because both go
-through :meth:`PoseCorrector.correct` / :meth:`PoseCorrector.correct_batch`, they
-cannot disagree.
+:class:`PoseCorrector`: the node takes one flat :class:`PoseRecord` per state
+(:meth:`PoseCorrector.record`), bag processing a :class:`Correction` per batch
+(:meth:`PoseCorrector.correct_batch`); both are the compiled model's numbers (the tests
+hold them equal to 1e-12).
 """
 
 from dataclasses import dataclass
@@ -119,10 +120,6 @@ class PoseCorrector:
         if bad:
             raise BadJointState('non-finite position for ' + ', '.join(bad))
         return q
-
-    def correct(self, q: np.ndarray) -> Correction:
-        """Correct one configuration (SI, model order)."""
-        return correction_from_result(self.compiled.evaluate(q, self.errors))
 
     def correct_batch(self, Q: np.ndarray) -> Correction:
         """Correct configurations (M, N): a Correction with arrays of leading shape (M,)."""

@@ -227,7 +227,7 @@ def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, stora
         assert data[0] == pytest.approx(np.linalg.norm(linear), abs=1e-15)
         assert data[1] == pytest.approx(np.linalg.norm(angular), abs=1e-15)
         # The node evaluates one message at a time: the same numbers to 1e-12.
-        single = corrector.correct(q)
+        single = corrector.record(q.tolist())
         np.testing.assert_allclose(p_corrected, single.corrected_position, atol=1e-12)
         np.testing.assert_allclose(q_corrected, single.corrected_quaternion, atol=1e-12)
 

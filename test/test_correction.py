@@ -4,7 +4,8 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.compiled import evaluate_exact
-from scrpe_ros.correction import BadJointState, PoseCorrector, rotation_to_quaternion
+from scrpe_ros.correction import (BadJointState, correction_from_result, PoseCorrector,
+                                  rotation_to_quaternion)
 from scrpe_ros.kinematics import link_transforms
 from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_errors, load_robot
@@ -65,7 +66,7 @@ def test_batch_equals_single_and_exact(corrector):
     Q = rng.uniform(-2, 2, size=(50, 3))
     batch = corrector.correct_batch(Q)
     for k in (0, 17, 49):
-        one = corrector.correct(Q[k])
+        one = one_correction(corrector, Q[k])
         assert np.abs(one.corrected_position - batch.corrected_position[k]).max() < 1e-15
         assert np.abs(one.corrected_quaternion - batch.corrected_quaternion[k]).max() < 1e-12
         assert np.abs(one.magnitudes - batch.magnitudes[k]).max() < 1e-15
@@ -73,6 +74,11 @@ def test_batch_equals_single_and_exact(corrector):
     assert np.abs(batch.corrected_position - exact.corrected[:, :3, 3]).max() < 1e-7
     assert np.abs(quaternion_matrix(batch.corrected_quaternion)
                   - exact.corrected[:, :3, :3]).max() < 1e-6
+
+
+def one_correction(corrector, q):
+    """Return the Correction of one configuration (correct_batch of one row)."""
+    return correction_from_result(corrector.compiled.evaluate(q, corrector.errors))
 
 
 def record_fields(correction, k=None):
@@ -95,7 +101,7 @@ def test_the_node_record_is_the_evaluation_of_the_model():
     for k in range(20):
         record = corrector.record(Q[k].tolist())
         assert len(record) == 22 and all(type(v) is float for v in record)
-        assert np.array_equal(np.array(record), record_fields(corrector.correct(Q[k])))
+        assert np.array_equal(np.array(record), record_fields(one_correction(corrector, Q[k])))
         assert np.abs(np.array(record) - record_fields(batch, k)).max() < 1e-12
         assert record.corrected_position == tuple(record[:3])
         assert np.abs(np.array(record.corrected_position)

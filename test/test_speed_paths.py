@@ -126,9 +126,10 @@ def test_renamed_tape_computes_the_same_outputs():
                                                                              r.joints))]
     plain = compile_functions({'f': python_source(tape, 'f', prologue + [
         f'{name} = e[{k}]' for k, name in enumerate(model.error_names)])})['f']
-    ours = model.raw(q[0].tolist(), errors)
+    T, dT = model.pose_and_delta(q[0], errors)
     theirs = plain(q[0].tolist(), r.error_vector(errors).tolist())
-    assert np.abs(np.array(ours[0] + ours[1]) - np.array(theirs)).max() < 1e-15
+    ours = np.concatenate([T[:3].ravel(), dT[:3].ravel()])
+    assert np.abs(ours - np.array(theirs)).max() < 1e-15
 
 
 @pytest.mark.parametrize('name, order', [('planar3', 2), ('odd', 2), ('stanford', 1)])
