@@ -1,68 +1,108 @@
 """
-Latency and start-up of ``scrpe_node`` over real DDS (not a test: prints figures).
+Latency, CPU and start-up of ``scrpe_node`` over real DDS (not a test: prints figures).
 
     .venv/bin/python benchmarks/node_latency.py [--robot puma600] [--rate 1000]
-                                                [--duration 10] [--domain 50]
+                                                [--duration 10] [--runs 1]
+                                                [--domain 50] [--relay]
 
 1. Starts the node four times with the same fresh cache directory and measures the
    time from process start to the first ``~/corrected_pose`` received (joint states
    are published at 100 Hz meanwhile): the first start fills the cache, the others
    are warm start-ups.
 2. Drives the warm node with joint states at ``--rate`` Hz for ``--duration`` s
-   (best effort, like a driver) and reports the states received back on
-   ``~/corrected_pose`` and the latency publish -> receipt (the header stamp is the
-   publish time on the system clock, read again on receipt), and the node's CPU
-   time per state (from /proc).
+   (best effort, like a driver), ``--runs`` times (a fresh warm start each), and
+   reports per run the states that came back on ``~/corrected_pose``, the node's CPU
+   time per state (from /proc, split by thread) and two latencies from the joint
+   state's header stamp (the system clock just before it is published):
 
-Targets: nothing dropped at 1 kHz, p99 <= 2 ms, warm start-up <= 1 s.
+   - *to delivery*: until Fast DDS in the receiving process has the corrected pose
+     (its reception timestamp, rmw's ``received_timestamp``): what the node costs a
+     subscriber, without the benchmark's own executor;
+   - *to callback*: until the benchmark's Python callback runs (the above plus a
+     Python subscriber's executor on the same two cores).
+
+The benchmark's side is kept lean so that it disturbs the node little on a small
+machine: joint states go out as CDR bytes from a template (stamp and positions patched
+in place) and the corrected poses come in as bytes on rclpy's EventsExecutor.
+
+``--all-outputs`` subscribes to the other three outputs as well (the node writes only
+the outputs somebody subscribes to).
+
+``--relay`` runs, instead of ``scrpe_node``, a bare rclpy relay with the same
+subscription and the same four outputs written from fixed bytes (no model): the cost of
+rclpy and Fast DDS alone on this machine, the floor under any Python node.
+
+Targets: nothing dropped at 1 kHz, CPU <= 0.3 ms per state, p99 <= 1.5 ms, warm
+start-up <= 1 s.
 """
 
 import argparse
 import math
 import os
+import struct
 import subprocess
 import sys
 import tempfile
 import threading
 import time
 
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, QoSReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from scrpe_ros.resources import resolve
 from scrpe_ros.robot import load_robot
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-#: Warm starts measured (the last one is then driven).
+#: Warm starts measured before the first driven run.
 WARM_STARTS = 3
-
-
-def stamp_now() -> Time:
-    now = time.time_ns()
-    return Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
+#: Seconds between a start and driving: DDS discovery of a new node takes a while.
+SETTLE_S = 2.0
+_STAMP = struct.Struct('<iI')
+RELIABLE = QoSReliabilityPolicy.RELIABLE
+OTHER_OUTPUTS = (('nominal_pose', PoseStamped), ('pose_error', TwistStamped),
+                 ('error_magnitude', Float64MultiArray))
 
 
 class Driver:
-    """Publishes joint states, records when each corrected pose comes back."""
+    """Publishes joint states as bytes, records when each corrected pose comes back."""
 
-    def __init__(self, names, domain: int):
+    def __init__(self, names, domain: int, listen_all: bool = False):
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('scrpe_latency', context=self.context)
-        self.names = list(names)
+        self.dof = len(names)
         self.publisher = self.node.create_publisher(JointState, 'joint_states',
                                                     qos_profile_sensor_data)
-        self.received = {}
-        self.node.create_subscription(
+        # One serialised JointState; each state patches its stamp and positions.
+        marker = [1234.5 + k for k in range(len(names))]
+        template = serialize_message(JointState(name=list(names), position=marker))
+        self._template = bytearray(template)
+        self._positions = template.index(struct.pack('<d', marker[0]))
+        self._pack_positions = struct.Struct(f'<{len(names)}d').pack_into
+        self.delivered = {}
+        self.called = {}
+        subscription = self.node.create_subscription(
             PoseStamped, '/scrpe_node/corrected_pose', self._on_pose,
-            QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE))
-        self.executor = SingleThreadedExecutor(context=self.context)
+            QoSProfile(depth=1000, reliability=RELIABLE), raw=True)
+        # Message info (the reception timestamp) with a one-argument callback: rclpy
+        # 7.1's EventsExecutor hands (message, info) over as one tuple.
+        subscription._callback_type = Subscription.CallbackType.WithMessageInfo
+        # The node writes only the outputs somebody subscribes to; --all-outputs
+        # subscribes to the other three too (as bytes, dropped), the full cost.
+        self.others = [
+            self.node.create_subscription(kind, f'/scrpe_node/{topic}', lambda raw: None,
+                                          QoSProfile(depth=1000, reliability=RELIABLE),
+                                          raw=True)
+            for topic, kind in OTHER_OUTPUTS] if listen_all else []
+        self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinning = True
         self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -72,16 +112,27 @@ class Driver:
         while self._spinning:
             self.executor.spin_once(timeout_sec=0.05)
 
-    def _on_pose(self, msg):
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.received[stamp] = time.time_ns()
+    def _on_pose(self, pair, info=None):
+        now = time.time_ns()
+        raw, info = pair if info is None else (pair, info)
+        sec, nanosec = _STAMP.unpack_from(raw, 4)
+        stamp = sec * 1_000_000_000 + nanosec
+        self.called[stamp] = now
+        self.delivered[stamp] = info['received_timestamp']
+
+    def clear(self):
+        self.delivered.clear()
+        self.called.clear()
 
     def publish(self, t: float) -> int:
-        q = [0.6 * math.sin(0.7 * t + 0.5 * i) for i in range(len(self.names))]
-        msg = JointState(name=self.names, position=q)
-        msg.header.stamp = stamp_now()
-        self.publisher.publish(msg)
-        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        """Publish the joint state of time ``t``; return its stamp (ns)."""
+        buffer = self._template
+        self._pack_positions(buffer, self._positions,
+                             *[0.6 * math.sin(0.7 * t + 0.5 * i) for i in range(self.dof)])
+        now = time.time_ns()
+        _STAMP.pack_into(buffer, 4, now // 1_000_000_000, now % 1_000_000_000)
+        self.publisher.publish(bytes(buffer))
+        return now
 
     def drive(self, rate: float, duration: float) -> list:
         """Publish at ``rate`` Hz on absolute deadlines; return the stamps sent."""
@@ -98,15 +149,19 @@ class Driver:
     def close(self):
         self._spinning = False
         self._spinner.join()
+        self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
 
 def start_node(args, cache_dir: str, domain: int) -> subprocess.Popen:
-    command = [os.path.join(ROOT, '.venv', 'bin', 'scrpe_node'), '--ros-args',
-               '-p', f'robot:={args.robot}', '-p', f'order:={args.order}',
-               '-p', f'cache_dir:={cache_dir}', '-p', 'status_period:=5.0',
-               '-p', f'qos_depth:={args.qos_depth}']
+    if args.relay:
+        command = [sys.executable, os.path.join(ROOT, 'benchmarks', 'rclpy_relay.py')]
+    else:
+        command = [os.path.join(ROOT, '.venv', 'bin', 'scrpe_node')]
+    command += ['--ros-args', '-p', f'robot:={args.robot}', '-p', f'order:={args.order}',
+                '-p', f'cache_dir:={cache_dir}', '-p', 'status_period:=5.0',
+                '-p', f'qos_depth:={args.qos_depth}']
     if args.errors:
         command += ['-p', f'errors_file:={args.errors}']
     for setting in args.param:
@@ -117,14 +172,27 @@ def start_node(args, cache_dir: str, domain: int) -> subprocess.Popen:
                             stderr=subprocess.DEVNULL if args.quiet else None)
 
 
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process so far (Linux /proc), NaN elsewhere."""
+def thread_cpu(pid: int) -> dict:
+    """CPU seconds (user + system) so far of each thread of a process, by thread name."""
+    out = {}
+    tick = os.sysconf('SC_CLK_TCK')
     try:
-        with open(f'/proc/{pid}/stat') as stream:
-            fields = stream.read().rsplit(')', 1)[1].split()
+        tasks = os.listdir(f'/proc/{pid}/task')
     except OSError:
-        return math.nan
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+        return out
+    for task in tasks:
+        try:
+            with open(f'/proc/{pid}/task/{task}/comm') as stream:
+                name = stream.read().strip()
+            with open(f'/proc/{pid}/task/{task}/stat') as stream:
+                fields = stream.read().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        # The main thread carries the process name; Fast DDS names its threads dds.*.
+        name = 'main (Python)' if task == str(pid) else name.split('.')[0] + '.' + (
+            name.split('.')[1] if name.startswith('dds.') else '')
+        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
 
 
 def stop_node(process: subprocess.Popen) -> None:
@@ -138,13 +206,13 @@ def stop_node(process: subprocess.Popen) -> None:
 
 def start_and_wait(args, driver: Driver, cache_dir: str):
     """Start the node; return it and the seconds until its first corrected pose."""
-    driver.received.clear()
+    driver.clear()
     start = time.perf_counter()
     process = start_node(args, cache_dir, args.domain)
     try:
-        while not driver.received:
+        while not driver.delivered:
             if process.poll() is not None:
-                raise SystemExit(f'scrpe_node exited with status {process.returncode}')
+                raise SystemExit(f'the node exited with status {process.returncode}')
             if time.perf_counter() - start > 120:
                 raise SystemExit('no corrected pose within 120 s')
             driver.publish(0.0)
@@ -155,6 +223,46 @@ def start_and_wait(args, driver: Driver, cache_dir: str):
     return process, time.perf_counter() - start
 
 
+def drive_once(args, driver: Driver, process: subprocess.Popen) -> dict:
+    """Drive a started node once; return what came back and what it cost."""
+    time.sleep(SETTLE_S)
+    driver.clear()
+    before = thread_cpu(process.pid)
+    sent = driver.drive(args.rate, args.duration)
+    time.sleep(1.0)
+    after = thread_cpu(process.pid)
+    received = [s for s in sent if s in driver.delivered]
+    threads = {name: after[name] - before.get(name, 0.0) for name in after}
+    return {
+        'sent': len(sent), 'received': len(received), 'threads': threads,
+        'cpu': sum(threads.values()),
+        'delivery': np.array([driver.delivered[s] - s for s in received]) * 1e-6,
+        'callback': np.array([driver.called[s] - s for s in received]) * 1e-6}
+
+
+def percentiles(latencies: np.ndarray) -> str:
+    p50, p90, p99 = np.percentile(latencies, [50, 90, 99])
+    return (f'p50 {p50:.3f}, p90 {p90:.3f}, p99 {p99:.3f}, max {latencies.max():.3f} '
+            f'ms')
+
+
+def report(run: dict, duration: float) -> None:
+    if not run['received']:
+        print(f'sent {run["sent"]}, nothing came back')
+        return
+    per_state = run['cpu'] / run['received'] * 1e6
+    split = ', '.join(f'{name} {seconds / run["received"] * 1e6:.0f}'
+                      for name, seconds in sorted(run['threads'].items(),
+                                                  key=lambda item: -item[1])
+                      if seconds > 0)
+    print(f'  sent {run["sent"]}, received {run["received"]}, dropped '
+          f'{run["sent"] - run["received"]}; CPU {per_state:.0f} us per state '
+          f'({run["cpu"] / (duration + 1.0) * 100:.0f} % of one core; by thread: '
+          f'{split} us)')
+    print(f'  latency to delivery: {percentiles(run["delivery"])}')
+    print(f'  latency to callback: {percentiles(run["callback"])}')
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--robot', default='puma600')
@@ -163,16 +271,26 @@ def main(argv=None) -> int:
     parser.add_argument('--order', type=int, default=2)
     parser.add_argument('--rate', type=float, default=1000.0, help='Hz')
     parser.add_argument('--duration', type=float, default=10.0, help='s')
+    parser.add_argument('--runs', type=int, default=1,
+                        help='driven runs, each on a fresh warm start (default 1)')
     parser.add_argument('--domain', type=int, default=50)
     parser.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
                         help='one more node parameter (repeatable), e.g. marker_rate:=0')
     parser.add_argument('--qos-depth', type=int, default=10,
                         help="the node's joint_states history depth")
+    parser.add_argument('--all-outputs', action='store_true',
+                        help='subscribe to all four outputs, not only corrected_pose')
+    parser.add_argument('--relay', action='store_true',
+                        help='measure a bare rclpy relay (benchmarks/rclpy_relay.py) '
+                             'instead of scrpe_node')
     parser.add_argument('--quiet', action='store_true', help="hide the node's log")
     args = parser.parse_args(argv)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     robot = load_robot(resolve(args.robot, 'robots'))
-    driver = Driver(robot.joint_names, args.domain)
+    name = 'rclpy relay' if args.relay else f'scrpe_node {robot.name} order {args.order}'
+    name += ', all four outputs subscribed' if args.all_outputs else ''
+    driver = Driver(robot.joint_names, args.domain, args.all_outputs)
+    runs = []
     try:
         with tempfile.TemporaryDirectory(prefix='scrpe_cache_') as cache_dir:
             process, cold = start_and_wait(args, driver, cache_dir)
@@ -181,29 +299,32 @@ def main(argv=None) -> int:
                 stop_node(process)
                 process, seconds = start_and_wait(args, driver, cache_dir)
                 warm.append(seconds)
-            try:
-                time.sleep(0.5)
-                driver.received.clear()
-                cpu_before = cpu_seconds(process.pid)
-                sent = driver.drive(args.rate, args.duration)
-                time.sleep(1.0)
-                cpu = cpu_seconds(process.pid) - cpu_before
-            finally:
-                stop_node(process)
+            print(f'{name}: start-up to first corrected pose {cold:.2f} s cold, warm '
+                  f'(cache) {" ".join(f"{w:.2f}" for w in warm)} s')
+            print(f'{args.rate:g} Hz for {args.duration:g} s, {args.runs} run(s):')
+            for k in range(args.runs):
+                if k:
+                    stop_node(process)
+                    process, _ = start_and_wait(args, driver, cache_dir)
+                try:
+                    runs.append(drive_once(args, driver, process))
+                finally:
+                    if k == args.runs - 1:
+                        stop_node(process)
+                report(runs[-1], args.duration)
     finally:
         driver.close()
-    latencies = np.array([driver.received[s] - s for s in sent if s in driver.received])
-    latencies = latencies * 1e-6
-    print(f'scrpe_node {robot.name} order {args.order}: start-up to first corrected '
-          f'pose {cold:.2f} s cold, warm (cache) {" ".join(f"{w:.2f}" for w in warm)} s')
-    print(f'{args.rate:g} Hz for {args.duration:g} s: sent {len(sent)}, received '
-          f'{len(latencies)}, dropped {len(sent) - len(latencies)}')
-    if len(latencies):
-        print(f'node CPU {cpu / len(latencies) * 1e6:.0f} us per state '
-              f'({cpu / (args.duration + 1.0) * 100:.0f} % of one core)')
-        p50, p90, p99 = np.percentile(latencies, [50, 90, 99])
-        print(f'latency publish -> receipt: p50 {p50:.3f} ms, p90 {p90:.3f} ms, '
-              f'p99 {p99:.3f} ms, max {latencies.max():.3f} ms')
+    done = [run for run in runs if run['received']]
+    if len(done) > 1:
+        cpu = [run['cpu'] / run['received'] * 1e6 for run in done]
+        p99 = [np.percentile(run['delivery'], 99) for run in done]
+        p99_callback = [np.percentile(run['callback'], 99) for run in done]
+        print(f'over {len(done)} runs: CPU per state {min(cpu):.0f}-{max(cpu):.0f} us '
+              f'(median {np.median(cpu):.0f}); p99 to delivery {min(p99):.2f}-'
+              f'{max(p99):.2f} ms (median {np.median(p99):.2f}); p99 to callback '
+              f'{min(p99_callback):.2f}-{max(p99_callback):.2f} ms (median '
+              f'{np.median(p99_callback):.2f}); dropped '
+              f'{sum(run["sent"] - run["received"] for run in runs)}')
     return 0
 
 

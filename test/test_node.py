@@ -22,6 +22,7 @@ import pytest
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -29,6 +30,7 @@ from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
                              parse_robot, write_yaml_atomic)
 from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
+from scrpe_ros.ros.node import ScrpeNode
 from scrpe_ros.topics import MAGNITUDE_LAYOUT_LABEL
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -577,3 +579,54 @@ def test_the_module_node_exits_cleanly_under_traffic(running):
     rc = running.process.stop(signal.SIGTERM)
     assert rc == 0, running.process.output()
     assert 'Traceback' not in running.process.output()
+
+
+def test_only_outputs_with_subscribers_are_written(tmp_path, monkeypatch):
+    """A subscriber that comes later is served from then on; one that leaves is not."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=free_domain(),
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = ScrpeNode(context=context, parameter_overrides=[
+        Parameter('robot', value='puma600'), Parameter('order', value=1),
+        Parameter('cache_dir', value=str(tmp_path / 'cache')),
+        Parameter('marker_rate', value=0.0)])
+    other = rclpy.create_node('scrpe_node_listener', context=context)
+    executor = EventsExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(other)
+    reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
+
+    def spin_until(predicate, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    def written():
+        return sorted(stop for _, _, _, stop in node._plan)
+
+    try:
+        assert written() == []  # nobody listens yet: nothing is written
+        poses = []
+        subscription = other.create_subscription(
+            PoseStamped, '/scrpe_node/nominal_pose', poses.append, reliable)
+        assert spin_until(lambda: written() == [14])  # nominal pose: record[7:14]
+        publisher = other.create_publisher(JointState, 'joint_states', reliable)
+        assert spin_until(lambda: publisher.get_subscription_count() > 0)
+        q = np.array([0.1, -0.4, 0.3, 0.2, -0.5, 0.6])
+        deadline = time.monotonic() + 30
+        while not poses:  # re-sent until one comes back (discovery may still run)
+            assert time.monotonic() < deadline, 'no nominal pose came back'
+            publisher.publish(JointState(name=list(Setup.robot.joint_names),
+                                         position=q.tolist()))
+            spin_until(lambda: bool(poses), 2.0)
+        nominal = exact_pose(Setup.robot, q)
+        assert np.abs(position(poses[-1].pose.position) - nominal[:3, 3]).max() < 1e-12
+        other.destroy_subscription(subscription)
+        assert spin_until(lambda: written() == [])
+    finally:
+        executor.shutdown()
+        other.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -77,6 +77,10 @@ class MarkerStream:
         self._scale = scale
         self._next = float('-inf')
 
+    def listened(self) -> bool:
+        """Whether anybody subscribes to the markers now."""
+        return self._publisher.get_subscription_count() > 0
+
     def offer(self, record, sec: int, nanosec: int, now: float) -> None:
         """Publish ``record``'s markers unless the last publish was under a period ago."""
         if now < self._next:

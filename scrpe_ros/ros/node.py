@@ -193,29 +193,35 @@ class ScrpeNode(Node):
             self._start(self._robot_from_urdf(value('robot_description'),
                                               'parameter robot_description'))
 
-        # No QoS-event handlers on the outputs or on the joint_states input: each is
-        # one more waitable in every executor wake (about 7 us each here) on the hot
-        # path, and the other side of a QoS mismatch reports it anyway.
+        # The outputs' only QoS-event handler is "matched": an output nobody subscribes
+        # to is not written (a write costs 10-20 us per state here even with no reader).
+        # No handlers on the joint_states input: the other side of a QoS mismatch
+        # reports it anyway.
+        matched = PublisherEventCallbacks(matched=self._on_matched,
+                                          use_default_callbacks=False)
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = tuple(
-            self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=quiet)
+            self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=matched)
             for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES))
         # Which slice of the pose record each output carries, from the encoders' counts.
         ends = list(itertools.accumulate(encoder.count for encoder in self._encoders))
         if ends[-1] != len(PoseRecord._fields):
             raise RuntimeError('the output messages do not carry the pose record')
-        self._plan = tuple((publisher.publish, encoder.encode_one, end - encoder.count, end)
-                           for publisher, encoder, end
-                           in zip(self._outputs, self._encoders, ends))
+        self._steps = tuple((publisher, encoder.encode_one, end - encoder.count, end)
+                            for publisher, encoder, end
+                            in zip(self._outputs, self._encoders, ends))
+        self._plan = ()
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                   OUTPUT_QOS, event_callbacks=quiet)
         self._markers = None
+        self._marker_stream = None
         if value('marker_rate') > 0:
-            self._markers = MarkerStream(
+            self._marker_stream = MarkerStream(
                 self.create_publisher(MarkerArray, '~/markers', OUTPUT_QOS,
-                                      event_callbacks=quiet),
+                                      event_callbacks=matched),
                 value('base_frame'), self.get_name(), value('marker_rate'),
                 value('marker_scale'))
+        self._on_matched()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._update_service = self.create_service(
@@ -448,7 +454,7 @@ class ScrpeNode(Node):
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
         record = corrector.record(q)
-        for publish, encode, start, stop in self._plan:
+        for publish, encode, start, stop in self._plan:  # the outputs with subscribers
             publish(encode(sec, nanosec, record[start:stop]))
         now = time.monotonic()
         self._health.accept(record, now)
@@ -486,7 +492,22 @@ class ScrpeNode(Node):
         out.effort = list(msg.effort)
         self._compensated.publish(out)
 
+    def _on_matched(self, _info=None) -> None:
+        """
+        Write only the outputs (and markers) that have subscribers from now on.
+
+        Called when a subscriber comes or goes on any of them (the "matched" QoS event)
+        and, as a safety net, with each status report; the counts are read from the
+        publishers, not from the event.
+        """
+        self._plan = tuple((publisher.publish, encode, start, stop)
+                           for publisher, encode, start, stop in self._steps
+                           if publisher.get_subscription_count())
+        stream = self._marker_stream
+        self._markers = stream if stream is not None and stream.listened() else None
+
     def _report_status(self) -> None:
+        self._on_matched()
         report = self._health.report(time.monotonic())
         robot_name = self._robot.name if self._robot is not None else '(no robot yet)'
         self._diagnostics.publish(diagnostic_array(

@@ -1,0 +1,65 @@
+"""
+A bare rclpy relay shaped like ``scrpe_node``, for ``node_latency.py --relay``.
+
+It subscribes to ``joint_states`` as the node does (bytes, the node's QoS) and, for each
+state, publishes the node's four outputs with the node's QoS, as fixed CDR bytes with
+the state's stamp copied in: no decoding, no model, no encoding. What it costs per
+state is what rclpy and Fast DDS cost on the machine, the floor under any Python node.
+
+    .venv/bin/python benchmarks/rclpy_relay.py --ros-args -p qos_depth:=10
+"""
+
+import signal
+import sys
+
+import rclpy
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.serialization import serialize_message
+from scrpe_ros.ros.node import joint_state_qos, NODE_NAME, OUTPUT_QOS, OUTPUT_TYPES
+from scrpe_ros.topics import OUTPUT_TOPICS
+from sensor_msgs.msg import JointState
+
+
+def main() -> int:
+    rclpy.init(args=sys.argv)
+    node = rclpy.create_node(NODE_NAME, allow_undeclared_parameters=True,
+                             automatically_declare_parameters_from_overrides=True)
+    depth = node.get_parameter_or('qos_depth', None)
+    depth = depth.value if depth is not None and depth.value else 10
+    plan = []
+    for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES):
+        publisher = node.create_publisher(kind, '~/' + field, OUTPUT_QOS)
+        message = kind()
+        stamped = hasattr(message, 'header')
+        if stamped:
+            message.header.frame_id = 'base_link'
+        else:  # the error magnitudes: two numbers
+            message.data = [0.0, 0.0]
+        plan.append((publisher.publish, bytearray(serialize_message(message)), stamped))
+
+    def relay(raw: bytes) -> None:
+        stamp = raw[4:12]  # a header's stamp follows the 4-byte CDR encapsulation
+        for publish, template, stamped in plan:
+            if stamped:
+                template[4:12] = stamp
+            publish(bytes(template))
+
+    node.create_subscription(JointState, 'joint_states', relay, joint_state_qos(depth),
+                             raw=True)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
