@@ -319,11 +319,13 @@ def main(argv=None) -> int:
         cpu = [run['cpu'] / run['received'] * 1e6 for run in done]
         p99 = [np.percentile(run['delivery'], 99) for run in done]
         p99_callback = [np.percentile(run['callback'], 99) for run in done]
+        p50 = [np.percentile(run['delivery'], 50) for run in done]
         print(f'over {len(done)} runs: CPU per state {min(cpu):.0f}-{max(cpu):.0f} us '
               f'(median {np.median(cpu):.0f}); p99 to delivery {min(p99):.2f}-'
               f'{max(p99):.2f} ms (median {np.median(p99):.2f}); p99 to callback '
               f'{min(p99_callback):.2f}-{max(p99_callback):.2f} ms (median '
-              f'{np.median(p99_callback):.2f}); dropped '
+              f'{np.median(p99_callback):.2f}); p50 to delivery {min(p50):.2f}-'
+              f'{max(p50):.2f} ms; dropped '
               f'{sum(run["sent"] - run["received"] for run in runs)}')
     return 0
 

@@ -20,6 +20,7 @@ DOMAIN = free_domain()
 
 @pytest.fixture(scope='module')
 def commander(tmp_path_factory):
+    """Yield (robot, errors, send, process, client, command publisher, answers)."""
     directory = tmp_path_factory.mktemp('compensation')
     robot = load_robot(robot_path('puma600'))
     rng = np.random.default_rng(11)
@@ -50,7 +51,7 @@ def commander(tmp_path_factory):
                 process.output()
             return answers[-1]
 
-        yield robot, errors, send, process
+        yield robot, errors, send, process, client, publisher, answers
     finally:
         client.close()
         process.stop()
@@ -61,7 +62,7 @@ def commander(tmp_path_factory):
 
 
 def test_compensated_command_reaches_the_commanded_pose(commander):
-    robot, errors, send, _ = commander
+    robot, errors, send, _ = commander[:4]
     q_c = np.array([0.3, -0.6, 0.4, 0.9, -0.7, 0.2])
     order = [3, 0, 5, 1, 4, 2]
     names = ['gripper'] + [robot.joint_names[k] for k in order]
@@ -81,7 +82,7 @@ def test_compensated_command_reaches_the_commanded_pose(commander):
 
 
 def test_command_near_a_singularity_is_answered_and_reported(commander):
-    robot, errors, send, process = commander
+    robot, errors, send, process = commander[:4]
     q_c = np.array([0.3, -0.6, 0.4, 0.9, 0.0, 0.2])   # q5 = 0: the wrist singularity
     answer = send(robot.joint_names, q_c, 22)
     q = np.array(answer.position)
@@ -99,7 +100,7 @@ def test_command_near_a_singularity_is_answered_and_reported(commander):
 
 
 def test_bad_joint_command_gets_no_answer_and_a_warning(commander):
-    robot, errors, send, process = commander
+    robot, errors, send, process = commander[:4]
     with pytest.raises(AssertionError):
         send(robot.joint_names[:5], [0.1] * 5, 23, timeout=2.0)
     assert process.wait_for('joint command ignored: missing joint joint6', 10)
@@ -108,9 +109,25 @@ def test_bad_joint_command_gets_no_answer_and_a_warning(commander):
 
 
 def test_a_command_naming_a_joint_twice_gets_no_answer(commander):
-    robot, errors, send, process = commander
+    robot, errors, send, process = commander[:4]
     # (its warning shares the throttle of the other bad commands' warnings)
     with pytest.raises(AssertionError):
         send(list(robot.joint_names) + ['joint3'], [0.1] * 6 + [0.4], 25, timeout=2.0)
     answer = send(robot.joint_names, [0.1] * 6, 26)
     assert answer.header.stamp.sec == 26
+
+
+def test_joint_states_do_not_wait_for_a_slow_compensation(commander):
+    """A command near a singularity takes tens of ms; a state sent after it does not."""
+    robot, _, _, _, client, publisher, answers = commander
+    count = len(answers)
+    slow = JointState(name=list(robot.joint_names),
+                      position=[0.3, -0.6, 0.4, 0.9, 0.0, 0.2])  # the wrist singularity
+    slow.header.stamp = Time(sec=27, nanosec=7)
+    publisher.publish(slow)
+    key, _ = client.publish(robot.joint_names, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    assert client.spin_until(lambda: client.has_all(key), 10)
+    corrected_first = len(answers) == count
+    assert client.spin_until(lambda: len(answers) > count, 60)
+    assert answers[-1].header.stamp.sec == 27
+    assert corrected_first, 'the joint state waited for the compensation'

@@ -42,6 +42,7 @@ The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
 """
 
 import concurrent.futures
+import functools
 import itertools
 import math
 import sys
@@ -68,6 +69,7 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_up
                          errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from .spin import accept_integers, spin_until_shutdown
+from .worker import BoundedWorker
 from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..compensation import compensate, SEARCH_RADIUS
 from ..compiled import PoseRecord
@@ -121,6 +123,10 @@ DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period',
                      'marker_rate', 'marker_scale') + ALL_ERROR_PARAMETERS
 #: Seconds between two warnings about unusable joint states.
 WARNING_THROTTLE_S = 5.0
+#: Joint commands that wait for the command worker at most (as the topic's QoS depth).
+COMMAND_DEPTH = 10
+#: Seconds a thread holding the GIL keeps it while another waits (the node sets it).
+GIL_SWITCH_INTERVAL_S = 0.0005
 
 
 def joint_state_qos(depth: int) -> QoSProfile:
@@ -231,6 +237,8 @@ class ScrpeNode(Node):
             JointState, 'joint_states', self._on_joint_state,
             joint_state_qos(value('qos_depth')), raw=True,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        self._command_worker = BoundedWorker('joint_command', COMMAND_DEPTH,
+                                             self._command_failed)
         self._compensated = self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
         self._joint_commands = self.create_subscription(
@@ -462,7 +470,13 @@ class ScrpeNode(Node):
             self._markers.offer(record, sec, nanosec, now)
 
     def _on_joint_command(self, msg: JointState) -> None:
-        """~/joint_command -> ~/compensated_joint_command (same names and stamp)."""
+        """
+        ~/joint_command -> ~/compensated_joint_command (same names and stamp).
+
+        The command is checked here and compensated on the command worker: a
+        compensation takes milliseconds (near a singularity, with restarts, up to a
+        second), and the joint_states stream must not wait for it.
+        """
         corrector = self._corrector
         if corrector is None:
             return
@@ -472,7 +486,17 @@ class ScrpeNode(Node):
             self._log.warning(f'joint command ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        result = compensate(corrector.compiled, self._jacobian.result(), q_c, corrector.errors)
+        job = functools.partial(self._compensate, msg, q_c, corrector, corrector.errors,
+                                self._jacobian)
+        if not self._command_worker.submit(job):
+            self._log.warning(
+                f'joint commands come faster than they are compensated: the oldest '
+                f'waiting one was dropped ({COMMAND_DEPTH} wait at most)',
+                throttle_duration_sec=WARNING_THROTTLE_S)
+
+    def _compensate(self, msg: JointState, q_c, corrector, errors, jacobian) -> None:
+        """Compensate one checked command and publish it (on the command worker)."""
+        result = compensate(corrector.compiled, jacobian.result(), q_c, errors)
         if not result.converged and corrector.compiled.robot.dof >= 6:
             self._log.warning(
                 f'joint command: no joint values within {SEARCH_RADIUS:g} rad reach its pose '
@@ -491,6 +515,16 @@ class ScrpeNode(Node):
         out.velocity = list(msg.velocity)
         out.effort = list(msg.effort)
         self._compensated.publish(out)
+
+    def _command_failed(self, exc: BaseException) -> None:
+        self._log.error(f'joint command failed: {type(exc).__name__}: {exc}')
+
+    def destroy_node(self):
+        """Stop the command worker (its running compensation ends first), then the node."""
+        worker = getattr(self, '_command_worker', None)
+        if worker is not None:
+            worker.stop()
+        return super().destroy_node()
 
     def _on_matched(self, _info=None) -> None:
         """
@@ -537,6 +571,9 @@ class ScrpeNode(Node):
 
 def main(args=None) -> int:
     """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
+    # A compensation on the command worker holds the GIL in its Python parts; a short
+    # switch interval (default 5 ms) hands it to the joint-state stream within 0.5 ms.
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     return spin_until_shutdown(ScrpeNode, NODE_NAME, args, HELP)
 
 
