@@ -200,24 +200,52 @@ def symengine_chain(order: int, joint_symbols, nominal, deltas, frames=None):
         raw_A = [se.DenseMatrix(base.tolist())] + raw_A + [se.DenseMatrix(tool.tolist())]
         deltas = [base_delta] + deltas + [tool_delta]
     D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
-    n = len(raw_A)
+    between = partial_products(raw_A, se.eye(4), lambda T: T.expand())
+    dT1, dT2 = error_sums(order, between, D, lambda: se.zeros(4, 4))
+    matrices = [between[0][len(raw_A)], dT1] + ([dT2] if order == 2 else [])
+    return matrices, between
+
+
+def partial_products(chain, eye, tidy) -> list:
+    """
+    Return ``between`` with ``between[i][j]`` = iT_j = A_{i+1} ... A_j (Eq. 3).
+
+    ``chain`` is A_1 ... A_n (with the base first and the tool last, when the robot has
+    them), ``eye`` the 4x4 identity of the matrices' library and ``tidy`` what is done
+    to each product as it grows (expanded, or combined into compound angles).
+    """
+    n = len(chain)
     between = [[None] * (n + 1) for _ in range(n + 1)]
     for i in range(n + 1):
-        T = se.eye(4)
+        T = eye
         between[i][i] = T
         for j in range(i + 1, n + 1):
-            T = (T * raw_A[j - 1]).expand()
+            T = tidy(T * chain[j - 1])
             between[i][j] = T
-    dT1 = se.zeros(4, 4)
+    return between
+
+
+def error_sums(order: int, between, deltas, zeros):
+    """
+    Return dT(1) and dT(2) (None at order 1): Eqs. 15-16 premultiplied by 0T_N.
+
+    0T_N (iT_N)^-1 deltaA_i iT_N = 0T_i deltaA_i iT_N, so dT(1) sums the terms
+    0T_i deltaA(1)_i iT_N and dT(2) the terms 0T_i deltaA(2)_i iT_N and
+    0T_i deltaA(1)_i iT_j deltaA(1)_j jT_N (i < j), with ``between`` from
+    :func:`partial_products` and ``deltas[i - 1]`` = (deltaA(1)_i, deltaA(2)_i), in
+    whichever library ``zeros()`` makes its 4x4 zero matrix: the one home of the sums
+    for SymEngine (the default level) and SymPy (levels none and full).
+    """
+    n = len(deltas)
+    dT1 = zeros()
     for i in range(1, n + 1):
-        dT1 += between[0][i] * D[i - 1][0] * between[i][n]
-    matrices = [between[0][n], dT1]
-    if order == 2:
-        dT2 = se.zeros(4, 4)
-        for i in range(1, n + 1):
-            left = between[0][i] * D[i - 1][0]
-            dT2 += between[0][i] * D[i - 1][1] * between[i][n]
-            for j in range(i + 1, n + 1):
-                dT2 += left * between[i][j] * D[j - 1][0] * between[j][n]
-        matrices.append(dT2)
-    return matrices, between
+        dT1 += between[0][i] * deltas[i - 1][0] * between[i][n]
+    if order != 2:
+        return dT1, None
+    dT2 = zeros()
+    for i in range(1, n + 1):
+        left = between[0][i] * deltas[i - 1][0]
+        dT2 += between[0][i] * deltas[i - 1][1] * between[i][n]
+        for j in range(i + 1, n + 1):
+            dT2 += left * between[i][j] * deltas[j - 1][0] * between[j][n]
+    return dT1, dT2

@@ -54,7 +54,7 @@ import sympy as sp
 from sympy.simplify.fu import TR10i
 
 from . import links
-from .links import delta_transforms, symengine_chain
+from .links import delta_transforms, error_sums, partial_products, symengine_chain
 from .options import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from .trig import concise_entries
 from ..robot import RobotDescription
@@ -264,34 +264,16 @@ def derive_error_model(robot: RobotDescription, order: int = 2,
     if frames is not None:
         chain = [frames[0][0]] + chain + [frames[1][0]]
         chain_deltas = [frames[0][1]] + chain_deltas + [frames[1][1]]
-    n = len(chain)
-    # between[i][j] = iT_j = A_{i+1} ... A_j (Eq. 3), kept in compound-angle form.
-    between = [[None] * (n + 1) for _ in range(n + 1)]
-    for i in range(n + 1):
-        T = sp.eye(4)
-        between[i][i] = T
-        for j in range(i + 1, n + 1):
-            T = (T * chain[j - 1]).applyfunc(_concise_trig)
-            between[i][j] = T
-    T0N = between[0][n]
+    # iT_j kept in compound-angle form as the products grow.
+    between = partial_products(chain, sp.eye(4), lambda T: T.applyfunc(_concise_trig))
+    T0N = between[0][len(chain)]
     flat = [s for row in error_symbols for s in row] + list(frame_errors)
 
     def entry(e):
         return simplify_entry(e, flat, simplify)
 
-    # Eq. 15 premultiplied by 0T_N: 0T_N (iT_N)^-1 deltaA_i iT_N = 0T_i deltaA_i iT_N.
-    dT1 = sp.zeros(4)
-    for i in range(1, n + 1):
-        dT1 += between[0][i] * chain_deltas[i - 1][0] * between[i][n]
+    dT1, dT2 = error_sums(order, between, chain_deltas, lambda: sp.zeros(4))
     dT1 = dT1.applyfunc(entry)
-    dT2 = None
-    if order == 2:
-        # Eq. 16 premultiplied by 0T_N.
-        dT2 = sp.zeros(4)
-        for i in range(1, n + 1):
-            left = between[0][i] * chain_deltas[i - 1][0]
-            dT2 += between[0][i] * chain_deltas[i - 1][1] * between[i][n]
-            for j in range(i + 1, n + 1):
-                dT2 += left * between[i][j] * chain_deltas[j - 1][0] * between[j][n]
+    if dT2 is not None:
         dT2 = dT2.applyfunc(entry)
     return ErrorModel(T0N=T0N, dT1=dT1, dT2=dT2, **common)
