@@ -133,3 +133,16 @@ def test_end_of_input_ends_with_status_1_and_a_message():
     assert result.stderr == 'scrpe interactive: input ended before the session was ' \
         'complete\n'
     assert 'Length unit' in result.stdout
+
+
+def test_nested_text_is_what_derive_prints():
+    """The nested entries come last in the output menu; the text is derive's."""
+    answers = ['2', 'planar3', '1', '2', 'fast', '7', 'n', 'dT', 'n', '', 'n']
+    code, out, err = run_session(answers)
+    assert code == 0, err
+    result = subprocess.run([sys.executable, '-m', 'scrpe_ros.cli', 'derive', 'planar3',
+                             '--order', '2', '--form', 'nested', '--show', 'dT',
+                             '--no-cache'], capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    assert 'dT(2) =\n  0T1 deltaA1(2) 1T3\n' in result.stdout
+    assert result.stdout in out

@@ -126,40 +126,53 @@ def run(args) -> int:
     show = tuple(args.show) if args.show else default_show(args.format)
     selection = Selection(show=show, short_trig=args.short_trig,
                           subroutine=args.subroutine, form=args.form)
-    # The programs (code, JSON's program) take SI values.
-    selection.si_subs = {s.name: float(v) for s, v in
-                         parse_subs(args.subs, robot, robot.length_scale).items()}
-    fast_text = (args.format == 'text' and args.simplify == DEFAULT_SIMPLIFY
-                 and args.form == DEFAULT_FORM)
-    if self_contained(args.format, selection):
-        # Code is printed from the compiled model's own program.
-        model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                    use_cache=not args.no_cache)
-    elif args.form == 'nested' and args.format in ('text', 'latex') or fast_text:
-        # Made directly from the SymEngine products, without SymPy: quicker than reading
-        # the SymPy model back from the cache, which is kept for the other formats.
-        from ..symbolic.expanded import TermModel
-        if fast_text and not args.no_cache:
-            keep_symbolic_entry(robot, args.order, args.cache_dir)
-        subs = {s.name: v for s, v in parse_subs(args.subs, robot).items()}
-        if args.numeric:
-            subs = dict(((name, v / robot.length_scale) for name, v in
-                         TermModel(robot, args.order).length_values.items()), **subs)
-        model = TermModel(robot, args.order, subs)
-    else:
-        model = load_symbolic_model(robot, args.order, args.simplify,
-                                    cache_dir=args.cache_dir, use_cache=not args.no_cache)
-        subs = model.numeric_subs(robot.length_scale) if args.numeric else {}
-        subs.update(parse_subs(args.subs, robot))
-        selection.subs = subs
-    if self_contained(args.format, selection):
-        from ..symbolic.codegen import program_code
-        text = program_code(args.format, model, show, selection.si_subs)
-    elif args.format == 'text' and args.form == 'nested' or fast_text:
-        from ..symbolic.expanded import expanded_text, nested_text
-        text = (nested_text if args.form == 'nested' else expanded_text)(model, selection)
-    else:
-        from ..symbolic.printers import PRINTERS
-        text = PRINTERS[args.format](model, selection)
+    text = render_model(robot, args.order, args.format, selection, args.simplify,
+                        numeric=args.numeric, subs=args.subs, cache_dir=args.cache_dir,
+                        use_cache=not args.no_cache)
     write_output(text, args.output)
     return 0
+
+
+def render_model(robot, order: int, fmt: str, selection: Selection,
+                 simplify: str = DEFAULT_SIMPLIFY, numeric: bool = False, subs=(),
+                 cache_dir=None, use_cache: bool = True) -> str:
+    """
+    Return the text of ``robot``'s model in ``fmt`` (the one path of derive and interactive).
+
+    ``selection`` says what to show and how (its ``form``, ``short_trig``,
+    ``subroutine``); ``numeric`` substitutes the robot's lengths, ``subs`` are
+    ``NAME=VALUE`` texts (``--subs``). Code is printed from the compiled model's own
+    program; text and LaTeX in the nested form, and the default expanded text, are made
+    from the SymEngine products without SymPy (quicker than reading the SymPy model
+    back from the cache, which is still stored for the other formats); the rest comes
+    from the symbolic model through the cache.
+    """
+    # The programs (code, JSON's program) take SI values.
+    selection.si_subs = {s.name: float(v) for s, v in
+                         parse_subs(subs, robot, robot.length_scale).items()}
+    fast_text = (fmt == 'text' and simplify == DEFAULT_SIMPLIFY
+                 and selection.form == DEFAULT_FORM)
+    if self_contained(fmt, selection):
+        from ..symbolic.codegen import program_code
+        model = load_compiled_model(robot, order, cache_dir=cache_dir, use_cache=use_cache)
+        return program_code(fmt, model, selection.show, selection.si_subs)
+    if selection.form == 'nested' and fmt in ('text', 'latex') or fast_text:
+        from ..symbolic.expanded import expanded_text, nested_text, TermModel
+        if fast_text and use_cache:
+            keep_symbolic_entry(robot, order, cache_dir)
+        values = {s.name: v for s, v in parse_subs(subs, robot).items()}
+        if numeric:
+            values = dict(((name, v / robot.length_scale) for name, v in
+                           TermModel(robot, order).length_values.items()), **values)
+        model = TermModel(robot, order, values)
+        if fmt == 'text':
+            return (nested_text if selection.form == 'nested' else expanded_text)(
+                model, selection)
+    else:
+        model = load_symbolic_model(robot, order, simplify, cache_dir=cache_dir,
+                                    use_cache=use_cache)
+        values = model.numeric_subs(robot.length_scale) if numeric else {}
+        values.update(parse_subs(subs, robot))
+        selection.subs = values
+    from ..symbolic.printers import PRINTERS
+    return PRINTERS[fmt](model, selection)

@@ -13,7 +13,7 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from ..pipeline import load_compiled_model, load_symbolic_model
+from .derive import render_model
 from ..resources import resolve
 from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
     RobotDescription, write_yaml_atomic
@@ -22,9 +22,13 @@ from ..symbolic.options import default_show, Selection, self_contained, SHOW_CHO
 
 #: The error models on offer; the menu is where future models go.
 MODELS = ('five-parameter DH model (Hayati beta)',)
-#: Output menu: label -> printer name.
-OUTPUTS = (('algebra text', 'text'), ('FORTRAN 77', 'fortran'), ('C', 'c'),
-           ('Python', 'python'), ('LaTeX', 'latex'), ('JSON', 'json'))
+#: Output menu: (label, format, form); new entries go last (scripted sessions number them).
+OUTPUTS = (('algebra text', 'text', 'expanded'), ('FORTRAN 77', 'fortran', 'expanded'),
+           ('C', 'c', 'expanded'), ('Python', 'python', 'expanded'),
+           ('LaTeX', 'latex', 'expanded'), ('JSON', 'json', 'expanded'),
+           ('algebra text, nested (deltaA_i, 0T_i, iT_N named; dT as Eqs. 15-16 sum '
+            'them)', 'text', 'nested'),
+           ('LaTeX, nested', 'latex', 'nested'))
 MAX_LINKS = MAX_JOINTS
 
 
@@ -208,8 +212,8 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
                         '2')
     simplify = session.ask(f'Simplification ({", ".join(SIMPLIFY_LEVELS)})',
                            _one_of(SIMPLIFY_LEVELS, 'the simplification'), 'fast')
-    fmt = OUTPUTS[session.menu('Output:', [label for label, _ in OUTPUTS])][1]
-    selection = Selection(show=())
+    _, fmt, form = OUTPUTS[session.menu('Output:', [label for label, _, _ in OUTPUTS])]
+    selection = Selection(show=(), form=form)
     if fmt == 'fortran':
         selection.subroutine = session.ask('Wrap in SUBROUTINEs (y/n)', _yes_no, 'n')
     if fmt in ('text', 'latex'):
@@ -219,15 +223,9 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
         else SHOW_CHOICES
     selection.show = session.ask(f'Show ({" ".join(choices)})', _show_for(order, choices),
                                  ' '.join(default_show(fmt)))
-    from ..symbolic.printers import PRINTERS
-    subs = {}
-    # Code is printed from the compiled model's own program.
-    model = load_compiled_model(robot, order) if si else load_symbolic_model(robot, order,
-                                                                             simplify)
-    if not si and session.ask("Substitute the robot's lengths (y/n)", _yes_no, 'n'):
-        subs = model.numeric_subs(robot.length_scale)
-    selection.subs = subs
-    text = PRINTERS[fmt](model, selection)
+    # Code is printed from the compiled model's own program, in SI: no lengths to ask.
+    numeric = not si and session.ask("Substitute the robot's lengths (y/n)", _yes_no, 'n')
+    text = render_model(robot, order, fmt, selection, simplify, numeric=numeric)
     path = ask_path(session, 'Write to file (path; Enter prints here)',
                     lambda p: write_output(text, p))
     if path:
