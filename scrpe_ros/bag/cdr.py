@@ -134,21 +134,22 @@ class FixedLayoutEncoder:
             self.dtype = np.dtype({'names': ['values'],
                                    'formats': [('<f8', (self.count,))],
                                    'offsets': [tail], 'itemsize': self.size})
-        self._raw = raw
-        self._stamp = struct.Struct('<iI')
-        self._values = struct.Struct(f'<{self.count}d')
-        self._tail = tail
+        # One message is one struct: encapsulation, stamp, the fixed middle, the values.
+        if self.stamped:
+            self._head, self._middle = raw[:4], raw[12:tail]
+            self._one = struct.Struct(f'<4siI{len(self._middle)}s{self.count}d').pack
+        else:
+            self._head = raw[:tail]
+            self._one = struct.Struct(f'<{tail}s{self.count}d').pack
         check = self.encode(np.array([12345]), np.array([678]), np.array([probe_values]))
         if check[0] != raw or self.encode_one(12345, 678, probe_values) != raw:
             raise ValueError(f'{msgtype} does not have a fixed layout')
 
     def encode_one(self, sec: int, nanosec: int, values: Sequence[float]) -> bytes:
         """Serialise one message (the node's hot path): the same bytes as :meth:`encode`."""
-        buffer = bytearray(self._raw)
         if self.stamped:
-            self._stamp.pack_into(buffer, 4, sec, nanosec)
-        self._values.pack_into(buffer, self._tail, *values)
-        return bytes(buffer)
+            return self._one(self._head, sec, nanosec, self._middle, *values)
+        return self._one(self._head, *values)
 
     def encode(self, sec: np.ndarray, nanosec: np.ndarray, values: np.ndarray) -> list:
         """Serialise messages (list of bytes) for stamps (M,), (M,) and values (M, count)."""
