@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import symengine as se
 
-from .links import delta_transforms, frame_deltas, raw_links, robot_symbols
+from .links import delta_transforms, error_sums, frame_deltas, raw_links, robot_symbols
 from .options import Selection
 from .trig import combined_terms
 
@@ -290,26 +290,15 @@ class TermModel:
         return self._dT
 
     def _make_sums(self):
-        n = len(self._members)
-        D = self._deltas
-        dT1 = se.zeros(4, 4)
-        for i in range(1, n + 1):
-            dT1 += self.product(0, i) * D[i - 1][0] * self.product(i, n)
-        if self.order == 1:
-            return dT1, None
-        dT2 = se.zeros(4, 4)
-        for i in range(1, n + 1):
-            left = self.product(0, i) * D[i - 1][0]
-            dT2 += self.product(0, i) * D[i - 1][1] * self.product(i, n)
-            for j in range(i + 1, n + 1):
-                dT2 += left * self._between(i, j) * D[j - 1][0] * self.product(j, n)
-        return dT1, dT2
+        return error_sums(self.order, self._block, self._deltas, lambda: se.zeros(4, 4))
 
-    def _between(self, i: int, j: int):
+    def _block(self, i: int, j: int):
+        """iT_j, multiplied out: from the base for i = 0, else built from the left."""
+        if i == 0 or j - i <= 1:
+            return self.product(i, j)
         if (i, j) not in self._products:
-            self._products[(i, j)] = (
-                self._between(i, j - 1) * self._members[j - 1]).expand() \
-                if j - i > 1 else self._members[i]
+            self._products[(i, j)] = (self._block(i, j - 1)
+                                      * self._members[j - 1]).expand()
         return self._products[(i, j)]
 
     def _raw_matrix(self, name: str):

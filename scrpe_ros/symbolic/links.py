@@ -201,7 +201,7 @@ def symengine_chain(order: int, joint_symbols, nominal, deltas, frames=None):
         deltas = [base_delta] + deltas + [tool_delta]
     D = [tuple(se.DenseMatrix(x.tolist()) for x in pair) for pair in deltas]
     between = partial_products(raw_A, se.eye(4), lambda T: T.expand())
-    dT1, dT2 = error_sums(order, between, D, lambda: se.zeros(4, 4))
+    dT1, dT2 = error_sums(order, lambda i, j: between[i][j], D, lambda: se.zeros(4, 4))
     matrices = [between[0][len(raw_A)], dT1] + ([dT2] if order == 2 else [])
     return matrices, between
 
@@ -231,21 +231,22 @@ def error_sums(order: int, between, deltas, zeros):
 
     0T_N (iT_N)^-1 deltaA_i iT_N = 0T_i deltaA_i iT_N, so dT(1) sums the terms
     0T_i deltaA(1)_i iT_N and dT(2) the terms 0T_i deltaA(2)_i iT_N and
-    0T_i deltaA(1)_i iT_j deltaA(1)_j jT_N (i < j), with ``between`` from
-    :func:`partial_products` and ``deltas[i - 1]`` = (deltaA(1)_i, deltaA(2)_i), in
-    whichever library ``zeros()`` makes its 4x4 zero matrix: the one home of the sums
-    for SymEngine (the default level) and SymPy (levels none and full).
+    0T_i deltaA(1)_i iT_j deltaA(1)_j jT_N (i < j). ``between(i, j)`` is iT_j (from
+    :func:`partial_products`, or made as needed), ``deltas[i - 1]`` = (deltaA(1)_i,
+    deltaA(2)_i), in whichever library ``zeros()`` makes its 4x4 zero matrix: the one
+    home of the sums for the SymEngine chain (the default level), the expanded and
+    nested text (:mod:`scrpe_ros.symbolic.expanded`) and SymPy (levels none and full).
     """
     n = len(deltas)
     dT1 = zeros()
     for i in range(1, n + 1):
-        dT1 += between[0][i] * deltas[i - 1][0] * between[i][n]
+        dT1 += between(0, i) * deltas[i - 1][0] * between(i, n)
     if order != 2:
         return dT1, None
     dT2 = zeros()
     for i in range(1, n + 1):
-        left = between[0][i] * deltas[i - 1][0]
-        dT2 += between[0][i] * deltas[i - 1][1] * between[i][n]
+        left = between(0, i) * deltas[i - 1][0]
+        dT2 += between(0, i) * deltas[i - 1][1] * between(i, n)
         for j in range(i + 1, n + 1):
-            dT2 += left * between[i][j] * deltas[j - 1][0] * between[j][n]
+            dT2 += left * between(i, j) * deltas[j - 1][0] * between(j, n)
     return dT1, dT2

@@ -272,7 +272,8 @@ def derive_error_model(robot: RobotDescription, order: int = 2,
     def entry(e):
         return simplify_entry(e, flat, simplify)
 
-    dT1, dT2 = error_sums(order, between, chain_deltas, lambda: sp.zeros(4))
+    dT1, dT2 = error_sums(order, lambda i, j: between[i][j], chain_deltas,
+                          lambda: sp.zeros(4))
     dT1 = dT1.applyfunc(entry)
     if dT2 is not None:
         dT2 = dT2.applyfunc(entry)
