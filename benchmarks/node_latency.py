@@ -188,9 +188,14 @@ def thread_cpu(pid: int) -> dict:
                 fields = stream.read().rsplit(')', 1)[1].split()
         except OSError:
             continue
-        # The main thread carries the process name; Fast DDS names its threads dds.*.
-        name = 'main (Python)' if task == str(pid) else name.split('.')[0] + '.' + (
-            name.split('.')[1] if name.startswith('dds.') else '')
+        # The main thread carries the process name; Fast DDS names its threads dds.*
+        # (dds.shm.PORT, dds.ev.N, ...); Python's own threads carry the process name.
+        if task == str(pid):
+            name = 'main (Python)'
+        elif name.startswith('dds.'):
+            name = '.'.join(name.split('.')[:2])
+        else:
+            name = 'other'
         out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / tick
     return out
 
@@ -228,13 +233,15 @@ def drive_once(args, driver: Driver, process: subprocess.Popen) -> dict:
     time.sleep(SETTLE_S)
     driver.clear()
     before = thread_cpu(process.pid)
+    start = time.perf_counter()
     sent = driver.drive(args.rate, args.duration)
     time.sleep(1.0)
     after = thread_cpu(process.pid)
+    wall = time.perf_counter() - start
     received = [s for s in sent if s in driver.delivered]
     threads = {name: after[name] - before.get(name, 0.0) for name in after}
     return {
-        'sent': len(sent), 'received': len(received), 'threads': threads,
+        'sent': len(sent), 'received': len(received), 'threads': threads, 'wall': wall,
         'cpu': sum(threads.values()),
         'delivery': np.array([driver.delivered[s] - s for s in received]) * 1e-6,
         'callback': np.array([driver.called[s] - s for s in received]) * 1e-6}
@@ -246,7 +253,7 @@ def percentiles(latencies: np.ndarray) -> str:
             f'ms')
 
 
-def report(run: dict, duration: float) -> None:
+def report(run: dict) -> None:
     if not run['received']:
         print(f'sent {run["sent"]}, nothing came back')
         return
@@ -257,7 +264,7 @@ def report(run: dict, duration: float) -> None:
                       if seconds > 0)
     print(f'  sent {run["sent"]}, received {run["received"]}, dropped '
           f'{run["sent"] - run["received"]}; CPU {per_state:.0f} us per state '
-          f'({run["cpu"] / (duration + 1.0) * 100:.0f} % of one core; by thread: '
+          f'({run["cpu"] / run["wall"] * 100:.0f} % of one core; by thread: '
           f'{split} us)')
     print(f'  latency to delivery: {percentiles(run["delivery"])}')
     print(f'  latency to callback: {percentiles(run["callback"])}')
@@ -302,16 +309,15 @@ def main(argv=None) -> int:
             print(f'{name}: start-up to first corrected pose {cold:.2f} s cold, warm '
                   f'(cache) {" ".join(f"{w:.2f}" for w in warm)} s')
             print(f'{args.rate:g} Hz for {args.duration:g} s, {args.runs} run(s):')
-            for k in range(args.runs):
-                if k:
-                    stop_node(process)
-                    process, _ = start_and_wait(args, driver, cache_dir)
-                try:
-                    runs.append(drive_once(args, driver, process))
-                finally:
-                    if k == args.runs - 1:
+            try:
+                for k in range(args.runs):
+                    if k:
                         stop_node(process)
-                report(runs[-1], args.duration)
+                        process, _ = start_and_wait(args, driver, cache_dir)
+                    runs.append(drive_once(args, driver, process))
+                    report(runs[-1])
+            finally:
+                stop_node(process)
     finally:
         driver.close()
     done = [run for run in runs if run['received']]

@@ -2,8 +2,9 @@
 A bare rclpy relay shaped like ``scrpe_node``, for ``node_latency.py --relay``.
 
 It subscribes to ``joint_states`` as the node does (bytes, the node's QoS) and, for each
-state, publishes the node's four outputs with the node's QoS, as fixed CDR bytes with
-the state's stamp copied in: no decoding, no model, no encoding. What it costs per
+state, publishes those of the node's four outputs that have subscribers (as the node),
+with the node's QoS, as fixed CDR bytes with the state's stamp copied in: no decoding,
+no model, no encoding. What it costs per
 state is what rclpy and Fast DDS cost on the machine, the floor under any Python node.
 
     .venv/bin/python benchmarks/rclpy_relay.py --ros-args -p qos_depth:=10
@@ -13,6 +14,7 @@ import signal
 import sys
 
 import rclpy
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.serialization import serialize_message
 from scrpe_ros.ros.node import joint_state_qos, NODE_NAME, OUTPUT_QOS, OUTPUT_TYPES
@@ -26,16 +28,27 @@ def main() -> int:
                              automatically_declare_parameters_from_overrides=True)
     depth = node.get_parameter_or('qos_depth', None)
     depth = depth.value if depth is not None and depth.value else 10
-    plan = []
+    steps, plan = [], []
+
+    def on_matched(_info=None) -> None:
+        # As the node: only the outputs somebody subscribes to are written.
+        plan[:] = [(publisher.publish, template, stamped)
+                   for publisher, template, stamped in steps
+                   if publisher.get_subscription_count()]
+
     for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES):
-        publisher = node.create_publisher(kind, '~/' + field, OUTPUT_QOS)
+        publisher = node.create_publisher(
+            kind, '~/' + field, OUTPUT_QOS,
+            event_callbacks=PublisherEventCallbacks(matched=on_matched,
+                                                    use_default_callbacks=False))
         message = kind()
         stamped = hasattr(message, 'header')
         if stamped:
             message.header.frame_id = 'base_link'
         else:  # the error magnitudes: two numbers
             message.data = [0.0, 0.0]
-        plan.append((publisher.publish, bytearray(serialize_message(message)), stamped))
+        steps.append((publisher, bytearray(serialize_message(message)), stamped))
+    on_matched()
 
     def relay(raw: bytes) -> None:
         stamp = raw[4:12]  # a header's stamp follows the 4-byte CDR encapsulation

@@ -590,7 +590,9 @@ def test_only_outputs_with_subscribers_are_written(tmp_path, monkeypatch):
     node = ScrpeNode(context=context, parameter_overrides=[
         Parameter('robot', value='puma600'), Parameter('order', value=1),
         Parameter('cache_dir', value=str(tmp_path / 'cache')),
-        Parameter('marker_rate', value=0.0)])
+        Parameter('marker_rate', value=0.0),
+        # No status report within the test: the plan changes on the matched events.
+        Parameter('status_period', value=3600.0)])
     other = rclpy.create_node('scrpe_node_listener', context=context)
     executor = EventsExecutor(context=context)
     executor.add_node(node)

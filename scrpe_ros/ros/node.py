@@ -3,7 +3,8 @@
 
 Subscribes ``joint_states`` (sensor_msgs/JointState, matched by joint name; extra
 joints are ignored, any order) and publishes, for every usable state, with the state's
-header stamp and ``frame_id`` = ``base_frame``:
+header stamp and ``frame_id`` = ``base_frame`` (each output only while it has
+subscribers):
 
 - ``~/corrected_pose`` (geometry_msgs/PoseStamped): nominal + dT (Eq. 14);
 - ``~/nominal_pose`` (geometry_msgs/PoseStamped): 0T_N (Eq. 2);
@@ -486,17 +487,34 @@ class ScrpeNode(Node):
             self._log.warning(f'joint command ignored: {exc}',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
+        jacobian = self._jacobian
+        if jacobian.done() and jacobian.exception() is not None:
+            self._log.warning(f'joint command ignored: the compensation Jacobian could not '
+                              f'be loaded ({jacobian.exception()})',
+                              throttle_duration_sec=WARNING_THROTTLE_S)
+            return
         job = functools.partial(self._compensate, msg, q_c, corrector, corrector.errors,
-                                self._jacobian)
+                                jacobian)
         if not self._command_worker.submit(job):
+            waiting = '' if jacobian.done() else ' (the compensation Jacobian is still loading)'
             self._log.warning(
-                f'joint commands come faster than they are compensated: the oldest '
-                f'waiting one was dropped ({COMMAND_DEPTH} wait at most)',
+                f'joint commands come faster than they are compensated{waiting}: the '
+                f'oldest waiting one was dropped ({COMMAND_DEPTH} wait at most)',
                 throttle_duration_sec=WARNING_THROTTLE_S)
 
     def _compensate(self, msg: JointState, q_c, corrector, errors, jacobian) -> None:
         """Compensate one checked command and publish it (on the command worker)."""
-        result = compensate(corrector.compiled, jacobian.result(), q_c, errors)
+        worker = self._command_worker
+        while True:  # the Jacobian of a new robot may still be loading
+            try:
+                joint_jacobian = jacobian.result(timeout=0.2)
+                break
+            except concurrent.futures.TimeoutError:
+                if worker.stopping():
+                    return
+        result = compensate(corrector.compiled, joint_jacobian, q_c, errors)
+        if worker.stopping() or not self.context.ok():
+            return  # shutting down: nobody to answer
         if not result.converged and corrector.compiled.robot.dof >= 6:
             self._log.warning(
                 f'joint command: no joint values within {SEARCH_RADIUS:g} rad reach its pose '
@@ -517,7 +535,10 @@ class ScrpeNode(Node):
         self._compensated.publish(out)
 
     def _command_failed(self, exc: BaseException) -> None:
-        self._log.error(f'joint command failed: {type(exc).__name__}: {exc}')
+        if self._command_worker.stopping() or not self.context.ok():
+            return  # the context went down under a running compensation
+        self._log.error(f'joint command failed: {type(exc).__name__}: {exc}',
+                        throttle_duration_sec=WARNING_THROTTLE_S)
 
     def destroy_node(self):
         """Stop the command worker (its running compensation ends first), then the node."""

@@ -34,6 +34,10 @@ class BoundedWorker:
             self._condition.notify()
         return kept
 
+    def stopping(self) -> bool:
+        """Whether :meth:`stop` was called (a running job may end early on it)."""
+        return self._stopping
+
     def idle(self) -> bool:
         """Whether no job is running or waiting."""
         with self._condition:
