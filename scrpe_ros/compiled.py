@@ -118,42 +118,42 @@ def finish_components(T, D, lib: _Lib = _SCALAR, steps: int = 3):
     numbers. Returns (corrected top rows (12), rotation vector (3), position error,
     orientation error).
     """
-    x = [T[0] + D[0], T[1] + D[1], T[2] + D[2], T[4] + D[4], T[5] + D[5], T[6] + D[6],
-         T[8] + D[8], T[9] + D[9], T[10] + D[10]]
+    T0, T1, T2, T3, T4, T5, T6, T7, T8, T9, T10, T11 = T
+    D0, D1, D2, D3, D4, D5, D6, D7, D8, D9, D10, D11 = D
+    sqrt = lib.sqrt
+    x00, x01, x02 = T0 + D0, T1 + D1, T2 + D2
+    x10, x11, x12 = T4 + D4, T5 + D5, T6 + D6
+    x20, x21, x22 = T8 + D8, T9 + D9, T10 + D10
     for _ in range(steps):
-        x00, x01, x02, x10, x11, x12, x20, x21, x22 = x
         y00 = 1.5 - 0.5 * (x00 * x00 + x10 * x10 + x20 * x20)
         y11 = 1.5 - 0.5 * (x01 * x01 + x11 * x11 + x21 * x21)
         y22 = 1.5 - 0.5 * (x02 * x02 + x12 * x12 + x22 * x22)
         y01 = -0.5 * (x00 * x01 + x10 * x11 + x20 * x21)
         y02 = -0.5 * (x00 * x02 + x10 * x12 + x20 * x22)
         y12 = -0.5 * (x01 * x02 + x11 * x12 + x21 * x22)
-        x = [x00 * y00 + x01 * y01 + x02 * y02, x00 * y01 + x01 * y11 + x02 * y12,
-             x00 * y02 + x01 * y12 + x02 * y22,
-             x10 * y00 + x11 * y01 + x12 * y02, x10 * y01 + x11 * y11 + x12 * y12,
-             x10 * y02 + x11 * y12 + x12 * y22,
-             x20 * y00 + x21 * y01 + x22 * y02, x20 * y01 + x21 * y11 + x22 * y12,
-             x20 * y02 + x21 * y12 + x22 * y22]
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = x
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (T[0], T[1], T[2], T[4], T[5], T[6],
-                                                   T[8], T[9], T[10])
+        x00, x01, x02, x10, x11, x12, x20, x21, x22 = (
+            x00 * y00 + x01 * y01 + x02 * y02, x00 * y01 + x01 * y11 + x02 * y12,
+            x00 * y02 + x01 * y12 + x02 * y22,
+            x10 * y00 + x11 * y01 + x12 * y02, x10 * y01 + x11 * y11 + x12 * y12,
+            x10 * y02 + x11 * y12 + x12 * y22,
+            x20 * y00 + x21 * y01 + x22 * y02, x20 * y01 + x21 * y11 + x22 * y12,
+            x20 * y02 + x21 * y12 + x22 * y22)
     # relative = corrected R @ nominal R^T: rel[i][j] = row i of C . row j of R.
-    rel01 = c00 * r10 + c01 * r11 + c02 * r12
-    rel02 = c00 * r20 + c01 * r21 + c02 * r22
-    rel10 = c10 * r00 + c11 * r01 + c12 * r02
-    rel12 = c10 * r20 + c11 * r21 + c12 * r22
-    rel20 = c20 * r00 + c21 * r01 + c22 * r02
-    rel21 = c20 * r10 + c21 * r11 + c22 * r12
-    trace = ((c00 * r00 + c01 * r01 + c02 * r02) + (c10 * r10 + c11 * r11 + c12 * r12)
-             + (c20 * r20 + c21 * r21 + c22 * r22))
+    rel01 = x00 * T4 + x01 * T5 + x02 * T6
+    rel02 = x00 * T8 + x01 * T9 + x02 * T10
+    rel10 = x10 * T0 + x11 * T1 + x12 * T2
+    rel12 = x10 * T8 + x11 * T9 + x12 * T10
+    rel20 = x20 * T0 + x21 * T1 + x22 * T2
+    rel21 = x20 * T4 + x21 * T5 + x22 * T6
+    trace = ((x00 * T0 + x01 * T1 + x02 * T2) + (x10 * T4 + x11 * T5 + x12 * T6)
+             + (x20 * T8 + x21 * T9 + x22 * T10))
     v0, v1, v2 = 0.5 * (rel21 - rel12), 0.5 * (rel02 - rel20), 0.5 * (rel10 - rel01)
-    s = lib.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    s = sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     factor = lib.ratio(lib.atan2(s, 0.5 * (trace - 1.0)), s)
     w0, w1, w2 = v0 * factor, v1 * factor, v2 * factor
-    corrected = [c00, c01, c02, T[3] + D[3], c10, c11, c12, T[7] + D[7],
-                 c20, c21, c22, T[11] + D[11]]
-    return (corrected, (w0, w1, w2), lib.sqrt(D[3] * D[3] + D[7] * D[7] + D[11] * D[11]),
-            lib.sqrt(w0 * w0 + w1 * w1 + w2 * w2))
+    corrected = (x00, x01, x02, T3 + D3, x10, x11, x12, T7 + D7, x20, x21, x22, T11 + D11)
+    return (corrected, (w0, w1, w2), sqrt(D3 * D3 + D7 * D7 + D11 * D11),
+            sqrt(w0 * w0 + w1 * w1 + w2 * w2))
 
 
 class PoseRecord(NamedTuple):
@@ -225,11 +225,11 @@ def pose_record(T: Sequence[float], D: Sequence[float]) -> PoseRecord:
     """Return the PoseRecord of T and dT top rows (12 floats each, row-major)."""
     c, (w0, w1, w2), position, orientation = finish_components(T, D)
     return _new_record(PoseRecord, (
-        (c[3], c[7], c[11])
-        + quaternion_from_entries(c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10])
-        + (T[3], T[7], T[11])
-        + quaternion_from_entries(T[0], T[1], T[2], T[4], T[5], T[6], T[8], T[9], T[10])
-        + (D[3], D[7], D[11], w0, w1, w2, position, orientation)))
+        c[3], c[7], c[11],
+        *quaternion_from_entries(c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10]),
+        T[3], T[7], T[11],
+        *quaternion_from_entries(T[0], T[1], T[2], T[4], T[5], T[6], T[8], T[9], T[10]),
+        D[3], D[7], D[11], w0, w1, w2, position, orientation))
 
 
 class CompiledModel:
