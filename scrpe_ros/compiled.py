@@ -361,7 +361,7 @@ class CompiledModel:
             return EvaluationResult(
                 nominal=np.array(T + (0.0, 0.0, 0.0, 1.0)).reshape(4, 4),
                 dT=np.array(D + (0.0, 0.0, 0.0, 0.0)).reshape(4, 4),
-                corrected=np.array(corrected + [0.0, 0.0, 0.0, 1.0]).reshape(4, 4),
+                corrected=np.array(corrected + (0.0, 0.0, 0.0, 1.0)).reshape(4, 4),
                 position_error=np.float64(position),
                 orientation_error=np.float64(orientation),
                 rotation_vector=np.array(rotvec))
