@@ -3,6 +3,11 @@ Launch scrpe_node with config/scrpe_node.yaml, and optionally scrpe_demo.
 
     ros2 launch scrpe_ros scrpe.launch.py
     ros2 launch scrpe_ros scrpe.launch.py robot:=ur5e errors_file:='' demo:=false
+    ros2 launch scrpe_ros scrpe.launch.py robot:='' errors_file:='' demo:=false
+
+The last one takes the robot from the URDF that robot_state_publisher publishes on
+``/robot_description`` (or pass ``params_file:=`` a copy of config/scrpe_node_urdf.yaml
+with ``robot_description``, ``base_link`` and ``tip_link`` set).
 
 The arguments override the parameters file; every other parameter comes from
 ``params_file`` (default: the installed config/scrpe_node.yaml).
