@@ -90,7 +90,8 @@ usage: {NODE_NAME} --ros-args [-p robot:=ROBOT] [-p NAME:=VALUE ...] [--params-f
 Joint states in (joint_states), corrected end-effector poses out (~/corrected_pose,
 ~/nominal_pose, ~/pose_error, ~/error_magnitude); ~/joint_command in,
 ~/compensated_joint_command out; service ~/update_error_parameters; health on
-/diagnostics, RViz markers on ~/markers.
+/diagnostics, RViz markers on ~/markers. The pose outputs and the markers are written
+only while they have subscribers.
 
 parameters (ROS units, m and rad):
   robot               robot YAML path or shipped name
