@@ -125,10 +125,20 @@ def frame_transforms(values) -> np.ndarray:
 
 
 def rpy_from_rotation(R: np.ndarray) -> Tuple[float, float, float]:
-    """(roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll); yaw = 0 at gimbal lock."""
+    """
+    (roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll); yaw = 0 at gimbal lock.
+
+    Exact at any pitch: near gimbal lock (pitch -> +/-90 deg) roll and yaw are each
+    ill-determined by the small entries cos(pitch) scales, so roll is taken from
+    Ry(pitch)^T Rz(yaw)^T R, which is Rx(roll) whatever rounding left in yaw.
+    """
     R = np.asarray(R, dtype=float)
-    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
-    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:
-        # cos(pitch) = 0: only roll -/+ yaw is defined; put it all in roll.
-        return (math.atan2(-R[1, 2], R[1, 1]), pitch, 0.0)
-    return (math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0]))
+    cos_pitch = math.hypot(R[0, 0], R[1, 0])
+    pitch = math.atan2(-R[2, 0], cos_pitch)
+    yaw = math.atan2(R[1, 0], R[0, 0]) if cos_pitch >= 1e-15 else 0.0
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    # Rows 1 and 2 of Ry(-pitch) Rz(-yaw) R, column 1 and 2: [[c, -s], [s, c]] of roll.
+    m11 = -sy * R[0, 1] + cy * R[1, 1]
+    m21 = sp * (cy * R[0, 1] + sy * R[1, 1]) + cp * R[2, 1]
+    return (math.atan2(m21, m11), pitch, yaw)

@@ -293,3 +293,28 @@ def test_default_chain_is_the_root_and_the_single_leaf():
         parse_urdf(branched, 'branched.urdf').default_tip('world')
     assert str(info.value) == ("branched.urdf: 2 leaf links below 'world' (tcp, camera): "
                                'choose the tip link')
+
+
+TIAGO = os.path.join(ROOT, 'test', 'data', 'tiago', 'tiago_arm_chain.urdf')
+
+
+def test_tiago_chain_at_gimbal_lock_imports_exactly(tmp_path):
+    # The tool frame is 5e-12 rad from pitch -90 deg (the URDF writes pi/2 as
+    # 1.57079632679): rpy must reproduce it to rounding, not to the 1e-12 entries.
+    with open(TIAGO) as stream:
+        text = stream.read()
+    robot = import_file(tmp_path, text, 'base_footprint', 'wrist_ft_tool_link')
+    assert robot.dof == 8 and robot.joints[0].type == 'prismatic'
+    assert abs(abs(robot.tool.rpy[1]) - math.pi / 2) < 1e-10
+    assert_same_kinematics(text, robot, 'base_footprint', 'wrist_ft_tool_link', 1e-12)
+
+
+@pytest.mark.parametrize('pitch', [math.pi / 2, -math.pi / 2, 1.57079632679,
+                                   -1.5707963267, math.pi / 2 - 1e-7, 0.4])
+def test_rpy_is_exact_at_and_near_gimbal_lock(pitch):
+    from scrpe_ros.robot import frame_matrix
+    rng = np.random.default_rng(5)
+    for roll, yaw in rng.uniform(-math.pi, math.pi, size=(100, 2)):
+        R = _rpy(roll, pitch, yaw)
+        back = frame_matrix([0, 0, 0], rpy_from_rotation(R))[:3, :3]
+        assert np.abs(back - R).max() < 1e-14
