@@ -50,7 +50,6 @@ were measured, the rotation vector of R_measured R_model^T (rad) times
 displacement at the end of the arm.
 """
 
-import csv
 from dataclasses import dataclass, field
 import math
 from typing import Dict, List, Optional, Sequence
@@ -58,22 +57,29 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from .compiled import CompiledModel
-from .files import atomic_open
-from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
+from .jacobians import CompiledJacobian, parameter_index, parameter_label, parameter_names, \
     pose_jacobian
-from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, LENGTH_UNITS, RobotDescription, \
-    small_error_violations
-from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, rotation_log, \
-    rotation_to_quaternion, rpy_from_rotation
+from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
+    read_measurements, write_measurements
+from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, LENGTH_UNITS, MAX_ERROR_ANGLE, \
+    MAX_ERROR_LENGTH, RobotDescription, small_error_violations
+from .rotations import frame_transforms, orthonormalize, rotation_log, rpy_from_rotation
 
-#: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0).
-MODELS = ('hayati5', 'dh4')
+__all__ = ['Identifier', 'IdentificationResult', 'Measurements', 'POSITION_COLUMNS',
+           'QUATERNION_COLUMNS', 'read_measurements', 'write_measurements']
+
+#: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0),
+#: offsets (joint offsets only: theta of revolute, d of prismatic joints).
+MODELS = ('hayati5', 'dh4', 'offsets')
 #: Robust losses (scipy.optimize.least_squares) and their tuning constants k.
 LOSSES = {'linear': None, 'huber': 1.345, 'cauchy': 2.385}
-DEFAULT_LOSS = 'huber'
+#: The default: least squares, refitted with huber only when outliers are found.
+AUTO_LOSS = 'auto'
+DEFAULT_LOSS = AUTO_LOSS
 DEFAULT_TOLERANCE = 1e-6
-POSITION_COLUMNS = ('x', 'y', 'z')
-QUATERNION_COLUMNS = ('qx', 'qy', 'qz', 'qw')
+#: A link error whose standard deviation exceeds this fraction of its small-error
+#: bound is not determined by the data: it is kept at zero.
+SUPPORT = 0.5
 #: The small corrections of the base and the tool, after the 5N link errors.
 FRAME_KEYS = FRAME_ERROR_KEYS
 FRAME_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_KEYS)
@@ -81,122 +87,6 @@ FRAME_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_KEYS)
 OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
 FRAME_TOLERANCE = 1e-10
-
-
-@dataclass
-class Measurements:
-    """
-    Measured configurations and poses, SI.
-
-    ``q`` (M, N); ``position`` (M, 3); ``rotation`` (M, 3, 3) or None (position only).
-    """
-
-    q: np.ndarray
-    position: np.ndarray
-    rotation: Optional[np.ndarray] = None
-
-    @property
-    def count(self) -> int:
-        return self.q.shape[0]
-
-    @property
-    def rows_per_measurement(self) -> int:
-        return 3 if self.rotation is None else 6
-
-    def subset(self, rows: Sequence[int]) -> 'Measurements':
-        """Return the measurements of ``rows`` (0-based indices)."""
-        rows = np.asarray(rows, dtype=int)
-        return Measurements(q=self.q[rows], position=self.position[rows],
-                            rotation=None if self.rotation is None else self.rotation[rows])
-
-    def distinct_configurations(self) -> int:
-        """Count the configurations that differ by more than 1e-9 (rad or m) in a joint."""
-        return int(np.unique(np.round(self.q / 1e-9), axis=0).shape[0])
-
-
-def _header(path: str, header: List[str], robot: RobotDescription) -> List[int]:
-    """Validate the header; return the column of each joint, in joint order."""
-    n = robot.dof
-    names = [h.strip() for h in header]
-    if len(names) not in (n + 3, n + 7):
-        raise ValueError(f'{path}: header has {len(names)} columns; expected {n} joint '
-                         f'values, x, y, z ({n + 3}) and optionally qx, qy, qz, qw '
-                         f'({n + 7})')
-    joints = names[:n]
-    for spelling in (list(robot.joint_names), [f'q{i}' for i in range(1, n + 1)]):
-        if sorted(joints) == sorted(spelling):
-            order = [joints.index(name) for name in spelling]
-            break
-    else:
-        raise ValueError(f'{path}: the first {n} columns must be the joint names '
-                         f'{" ".join(robot.joint_names)} or q1..q{n} (any order), '
-                         f'got {" ".join(joints)}')
-    expected = list(POSITION_COLUMNS) + (list(QUATERNION_COLUMNS)
-                                         if len(names) == n + 7 else [])
-    if names[n:] != expected:
-        raise ValueError(f'{path}: columns after the joints must be '
-                         f'{" ".join(expected)}, got {" ".join(names[n:])}')
-    return order
-
-
-def read_measurements(path: str, robot: RobotDescription) -> Measurements:
-    """Read a measurement CSV (robot file units; see the module docstring of identify)."""
-    try:
-        with open(path, newline='', encoding='utf-8-sig') as stream:
-            rows = [row for row in csv.reader(stream) if row and any(c.strip() for c in row)]
-    except FileNotFoundError:
-        raise ValueError(f'{path}: no such measurement file') from None
-    except UnicodeDecodeError:
-        raise ValueError(f'{path}: not a text (CSV) file') from None
-    if not rows:
-        raise ValueError(f'{path}: empty; expected a header row and one row per '
-                         'measured configuration')
-    order = _header(path, rows[0], robot)
-    width = len(rows[0])
-    values = np.empty((len(rows) - 1, width))
-    for r, row in enumerate(rows[1:], start=2):
-        if len(row) != width:
-            raise ValueError(f'{path}: line {r}: {len(row)} columns, the header has '
-                             f'{width}')
-        for c, text in enumerate(row):
-            try:
-                value = float(text)
-            except ValueError:
-                raise ValueError(f'{path}: line {r}, column {rows[0][c].strip()}: '
-                                 f'{text.strip()!r} is not a number') from None
-            if not math.isfinite(value):
-                raise ValueError(f'{path}: line {r}, column {rows[0][c].strip()}: '
-                                 f'{text.strip()!r} is not finite')
-            values[r - 2, c] = value
-    if values.shape[0] == 0:
-        raise ValueError(f'{path}: no measurements after the header')
-    n = robot.dof
-    q = robot.joints_to_si(values[:, order])
-    position = values[:, n:n + 3] * robot.length_scale
-    rotation = None
-    if width == n + 7:
-        quaternion = values[:, n + 3:]
-        norms = np.linalg.norm(quaternion, axis=1)
-        bad = np.flatnonzero(np.abs(norms - 1.0) > 1e-3)
-        if bad.size:
-            raise ValueError(f'{path}: line {bad[0] + 2}: quaternion qx qy qz qw has '
-                             f'norm {norms[bad[0]]:.6g}, expected 1')
-        rotation = quaternion_to_rotation(quaternion / norms[:, None])
-    return Measurements(q=q, position=position, rotation=rotation)
-
-
-def write_measurements(path: str, robot: RobotDescription, data: Measurements) -> None:
-    """Write measurements as CSV in robot file units (temporary file + rename)."""
-    header = list(robot.joint_names) + list(POSITION_COLUMNS)
-    columns = [robot.joints_from_si(data.q), data.position / robot.length_scale]
-    if data.rotation is not None:
-        header += list(QUATERNION_COLUMNS)
-        columns.append(rotation_to_quaternion(data.rotation))
-    table = np.hstack(columns)
-    with atomic_open(path, newline='', encoding='utf-8') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(header)
-        writer.writerows([[repr(float(v)) for v in row] for row in table])
 
 
 def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float = 0.0):
@@ -343,8 +233,15 @@ class IdentificationResult:
     for the base and tool corrections (:data:`FRAME_NAMES`, about the result);
     ``residual_before`` / ``residual_after`` are per fitted row (position m,
     orientation rad) norms, (M, 2), ``holdout_before`` / ``holdout_after`` the same
-    for the held-out rows. ``outliers``: (0-based data row, position m, orientation
-    rad, held out) for the rows beyond the robust threshold.
+    for the held-out rows: "before" is the nominal robot registered to the data (the
+    base and tool fitted with the links as drawn, when they are estimated);
+    ``given_before`` / ``given_holdout`` are the robot file as given (after the rigid
+    registration of ``estimate_base``). ``outliers``: (0-based data row, position m,
+    orientation rad, held out) for the rows beyond the robust threshold.
+    ``nominal_base`` / ``nominal_tool``: the base and tool of "before".
+    ``unsupported``: the link errors the data do not support, kept at zero
+    ({parameter, label, reason}). ``loss`` is the loss of the final fit, ``loss_rule``
+    the one asked for (``auto`` chooses).
     """
 
     model: str
@@ -368,6 +265,12 @@ class IdentificationResult:
     threshold: float
     outliers: List[tuple] = field(default_factory=list)
     history: List[float] = field(default_factory=list)
+    unsupported: List[dict] = field(default_factory=list)
+    loss_rule: str = ''
+    given_before: Optional[np.ndarray] = None
+    given_holdout: Optional[np.ndarray] = None
+    nominal_base: Optional[np.ndarray] = None
+    nominal_tool: Optional[np.ndarray] = None
 
     @staticmethod
     def rms(residual: np.ndarray) -> Dict[str, float]:
@@ -499,35 +402,50 @@ class Identifier:
         return analyse(J, self.names, pinned, tolerance, first=range(n, n + 12))
 
     def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
-               estimate_tool: bool) -> List[int]:
-        """Columns kept at zero: ``fixed``, dh4's betas, base and tool unless estimated."""
+               estimate_tool: bool, free: Sequence[str] = ()) -> List[int]:
+        """
+        Columns kept at zero: the model's, base and tool unless estimated, ``fixed``.
+
+        dh4 pins the betas, offsets every link error but theta of a revolute and d of a
+        prismatic joint; ``free`` takes parameters out of that set (``fixed`` wins).
+        """
         if model not in MODELS:
             raise ValueError(f'unknown error model {model!r} (expected '
-                             f'{" or ".join(MODELS)})')
+                             f'{", ".join(MODELS)})')
         n = 5 * self.robot.dof
-        pinned = {parameter_index(name, self.robot) for name in fixed}
+        pinned = set()
         if model == 'dh4':
             pinned |= {i * 5 + ERROR_KEYS.index('beta') for i in range(self.robot.dof)}
+        if model == 'offsets':
+            pinned |= {i * 5 + k for i, joint in enumerate(self.robot.joints)
+                       for k in range(5)
+                       if k != ERROR_KEYS.index('theta' if joint.revolute else 'd')}
         if not estimate_base:
             pinned |= set(range(n, n + 6))
         if not estimate_tool:
             pinned |= set(range(n + 6, n + 12))
+        pinned -= {parameter_index(name, self.robot) for name in free}
+        pinned |= {parameter_index(name, self.robot) for name in fixed}
         return sorted(pinned)
 
     def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
             tolerance: float = DEFAULT_TOLERANCE, loss: str = DEFAULT_LOSS,
             estimate_base: bool = False, estimate_tool: bool = False,
-            holdout: Sequence[int] = (), max_rounds: int = 12) -> IdentificationResult:
+            holdout: Sequence[int] = (), max_rounds: int = 12,
+            free: Sequence[str] = ()) -> IdentificationResult:
         """
         Identify the errors with ``model`` (see MODELS), ``fixed`` pinned at zero.
 
-        ``holdout``: 0-based rows left out of the fit and evaluated before and after.
+        ``free``: parameters the model pins that are fitted all the same. ``holdout``:
+        0-based rows left out of the fit and evaluated before and after. ``loss``
+        ``auto``: least squares, refitted with the huber loss when the outlier test
+        finds outliers among the fitted rows.
         """
-        from scipy.optimize import least_squares
-        if loss not in LOSSES:
-            raise ValueError(f'unknown loss {loss!r} (expected {", ".join(LOSSES)})')
+        if loss not in LOSSES and loss != AUTO_LOSS:
+            raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
+                             f'{", ".join(LOSSES)})')
         n = 5 * self.robot.dof
-        pinned = self.pinned(model, fixed, estimate_base, estimate_tool)
+        pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
         held = np.unique(np.asarray(holdout, dtype=int))
         rows = np.setdiff1d(np.arange(self.data.count), held)
         data = self.data.subset(rows)
@@ -548,8 +466,19 @@ class Identifier:
         if estimate_base:
             _, W = self._poses(data, zero, np.eye(4), tool)
             base = registration(W[:, :3, 3], data.position)
-        J0 = self._jacobian(data, zero, base, tool)
-        ident = analyse(J0, self.names, pinned, tolerance, first=range(n, n + 12))
+        given = (self._norms(self._residual(data, zero, base, tool)),
+                 self._norms(self._residual(check, zero, base, tool)))
+        if estimate_base or estimate_tool:
+            # "Before" is the nominal robot registered to the data: the base and tool
+            # fitted with the links as drawn.
+            frames_only = sorted(set(pinned) | set(range(n)))
+            nominal = self._analyse(data, frames_only, base, tool, tolerance)
+            if nominal.free:
+                start = self._solve(data, nominal.free, np.zeros(n + 12), base, tool,
+                                    'linear', max_rounds)
+                base, tool = start.base, start.tool
+        nominal_frames = (base.copy(), tool.copy())
+        ident = self._analyse(data, pinned, base, tool, tolerance)
         if ident.rank < needed:
             lost = {item['parameter'] for item in structure.unidentifiable}
             missing = [item['parameter'] for item in ident.unidentifiable
@@ -559,15 +488,98 @@ class Identifier:
                 "parameters the robot's structure allows (not determined: "
                 f'{", ".join(missing[:6]) or "?"}): measure more varied configurations '
                 'or --fix them')
-        free = ident.free
         start_norms = self._norms(self._residual(data, zero, base, tool))
         holdout_before = self._norms(self._residual(check, zero, base, tool))
-        x = np.zeros(n + 12)
+        free = list(ident.free)
+        used = 'linear' if loss == AUTO_LOSS else loss
+        solution = self._solve(data, free, np.zeros(n + 12), base, tool, used, max_rounds)
+        if (estimate_base or estimate_tool) and free:
+            # The rule again at the estimated base and tool: a tool point off the
+            # drawing's axis can make a parameter (weakly) identifiable that the
+            # drawing's symmetry hid, or the other way round.
+            again = self._analyse(data, pinned, solution.base, solution.tool, tolerance)
+            if again.free != ident.free:
+                ident, free = again, list(again.free)
+                solution = self._solve(data, free, solution.x, solution.base,
+                                       solution.tool, used, max_rounds)
+        unsupported: List[dict] = []
+        iterations = solution.iterations
+        while True:
+            if loss == AUTO_LOSS and used == 'linear' and self._outlier_rows(data, solution):
+                used = 'huber'
+            else:
+                weak = self._least_supported(data, solution, free, start_norms)
+                if weak is None:
+                    break
+                index, reason = weak
+                free.remove(index)
+                unsupported.append({'parameter': self.names[index],
+                                    'label': parameter_label(index, self.robot),
+                                    'reason': reason})
+            solution = self._solve(data, free, solution.x, solution.base, solution.tool,
+                                   used, max_rounds)
+            iterations += solution.iterations
+        errors, base, tool = solution.errors, solution.base, solution.tool
+        self._check_result(data, errors, base, tool, free, tolerance, start_norms)
+        r = self._residual(data, errors, base, tool)
+        sigma = robust_sigma(r)
+        threshold = OUTLIER_QUANTILE[per_row] * sigma
+        after = self._norms(r)
+        holdout_r = self._residual(check, errors, base, tool)
+        std, covariance = self._uncertainty(data, errors, base, tool, free, r, threshold)
+        leverage = np.zeros(check.count)
+        if covariance is not None and check.count:
+            # A held-out row is a prediction: its residual also carries the
+            # uncertainty of the fitted parameters (its leverage).
+            Jh = self._jacobian(check, errors, base, tool)[:, free].reshape(
+                check.count, per_row, len(free))
+            leverage = np.einsum('mrp,pq,mrq->m', Jh, covariance, Jh) / per_row
+        outliers = sorted(
+            [(int(rows[i]), *after[i], False) for i in
+             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
+            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
+               np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
+                              > threshold * np.sqrt(1 + leverage))])
+        ident.free = sorted(free)
+        return IdentificationResult(
+            model=model, errors=errors.copy(), std=std[:n].reshape(-1, 5), base=base,
+            tool=tool, frame_std=std[n:], identifiability=ident,
+            residual_before=start_norms, residual_after=after, rows=rows, holdout=held,
+            holdout_before=holdout_before, holdout_after=self._norms(holdout_r),
+            iterations=iterations, converged=solution.converged,
+            orientation_weight=self.weight, loss=used, sigma=sigma, threshold=threshold,
+            outliers=outliers, history=solution.history, unsupported=unsupported,
+            loss_rule=loss, given_before=given[0], given_holdout=given[1],
+            nominal_base=nominal_frames[0], nominal_tool=nominal_frames[1])
+
+    def prediction_norms(self, data: Measurements, errors: np.ndarray, base: np.ndarray,
+                         tool: np.ndarray) -> np.ndarray:
+        """Per row (position m, orientation rad) residual norms of other measurements."""
+        return self._norms(self._residual(data, errors, base, tool))
+
+    def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
+        """Apply the identifiability rule at zero errors and the given base and tool."""
+        n = 5 * self.robot.dof
+        J = self._jacobian(data, np.zeros((self.robot.dof, 5)), base, tool)
+        return analyse(J, self.names, pinned, tolerance, first=range(n, n + 12))
+
+    def _solve(self, data, free, x, base, tool, loss, max_rounds) -> 'Solution':
+        """
+        Fit the ``free`` columns from ``x`` (5N + 12, link part used) by re-linearising.
+
+        Each round fits the link errors and small base and tool corrections, folds the
+        corrections into ``base`` and ``tool`` and starts again from zero corrections,
+        until they vanish; a robust ``loss`` is scaled by the previous round's sigma
+        (the first round is linear).
+        """
+        from scipy.optimize import least_squares
+        n = 5 * self.robot.dof
+        x = np.where(np.arange(n + 12) < n, x, 0.0)
+        x[[k for k in range(n) if k not in set(free)]] = 0.0
         free_links = [k for k in free if k < n]
         scale = None
         iterations, history, converged = 0, [], False
         k_loss = LOSSES[loss]
-        reanalysed = False
         for _ in range(max_rounds):
             def unpack(values, base=base, tool=tool):
                 full = x.copy()
@@ -588,70 +600,85 @@ class Identifier:
                                      ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=200)
             iterations += solution.nfev
             converged = solution.status > 0
-            errors, new_base, new_tool = unpack(solution.x)
+            _, new_base, new_tool = unpack(solution.x)
             step = np.zeros(n + 12)
             step[free] = solution.x
             moved = float(np.abs(step[n:]).max()) if free else 0.0
             x = np.zeros(n + 12)
             x[free_links] = step[free_links]
             base, tool = new_base, new_tool
-            r = self._residual(data, errors, base, tool)
+            r = self._residual(data, x[:n].reshape(-1, 5), base, tool)
             history.append(float(np.sum(r ** 2)))
             sigma = max(robust_sigma(r), 1e-12 * self.robot.reach)
             new_scale = None if k_loss is None else k_loss * sigma
             settled = (new_scale is None or scale is not None
                        and abs(new_scale - scale) <= 0.05 * scale)
             scale = new_scale
-            if (estimate_base or estimate_tool) and not reanalysed:
-                # The rule again at the estimated base and tool: a tool point off the
-                # drawing's axis can make a parameter (weakly) identifiable that the
-                # drawing's symmetry hid, or the other way round.
-                reanalysed = True
-                again = analyse(self._jacobian(data, zero, base, tool), self.names, pinned,
-                                tolerance, first=range(n, n + 12))
-                if again.free != free:
-                    ident, free = again, again.free
-                    free_links = [k for k in free if k < n]
-                    x[[k for k in range(n) if k not in free]] = 0.0
-                    continue
             if moved < FRAME_TOLERANCE and settled:
                 break
-        errors = x[:n].reshape(-1, 5)
-        self._check_result(data, errors, base, tool, free, tolerance, start_norms)
-        r = self._residual(data, errors, base, tool)
-        sigma = robust_sigma(r)
-        threshold = OUTLIER_QUANTILE[per_row] * sigma
-        after = self._norms(r)
-        holdout_r = self._residual(check, errors, base, tool)
-        std = np.full(n + 12, np.nan)
-        leverage = np.zeros(check.count)
-        if free and r.size > len(free):
-            Jf = self._jacobian(data, errors, base, tool)[:, free]
-            inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, per_row)
-            Jf = Jf[inlier] if inlier.sum() > len(free) else Jf
-            col = np.linalg.norm(Jf, axis=0)
-            covariance = np.linalg.pinv((Jf / col).T @ (Jf / col)) / np.outer(col, col)
-            std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * sigma
-            if check.count:
-                # A held-out row is a prediction: its residual also carries the
-                # uncertainty of the fitted parameters (its leverage).
-                Jh = self._jacobian(check, errors, base, tool)[:, free].reshape(
-                    check.count, per_row, len(free))
-                leverage = np.einsum('mrp,pq,mrq->m', Jh, covariance, Jh) / per_row
-        outliers = sorted(
-            [(int(rows[i]), *after[i], False) for i in
-             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
-            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
-               np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
-                              > threshold * np.sqrt(1 + leverage))])
-        return IdentificationResult(
-            model=model, errors=errors.copy(), std=std[:n].reshape(-1, 5), base=base,
-            tool=tool, frame_std=std[n:], identifiability=ident,
-            residual_before=start_norms, residual_after=after, rows=rows, holdout=held,
-            holdout_before=holdout_before, holdout_after=self._norms(holdout_r),
-            iterations=iterations, converged=converged, orientation_weight=self.weight,
-            loss=loss, sigma=sigma, threshold=threshold, outliers=outliers,
-            history=history)
+        return Solution(x=x, base=base, tool=tool, iterations=iterations,
+                        converged=converged, history=history)
+
+    def _outlier_rows(self, data, solution: 'Solution') -> bool:
+        """Return True when a fitted row is beyond the outlier threshold (module docstring)."""
+        r = self._residual(data, solution.errors, solution.base, solution.tool)
+        threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
+        return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
+
+    def _uncertainty(self, data, errors, base, tool, free, r, threshold):
+        """(std (5N + 12,), NaN where not fitted; covariance of ``free`` or None)."""
+        std = np.full(5 * self.robot.dof + 12, np.nan)
+        if not free or r.size <= len(free):
+            return std, None
+        per_row = data.rows_per_measurement
+        Jf = self._jacobian(data, errors, base, tool)[:, free]
+        inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, per_row)
+        Jf = Jf[inlier] if inlier.sum() > len(free) else Jf
+        col = np.linalg.norm(Jf, axis=0)
+        covariance = np.linalg.pinv((Jf / col).T @ (Jf / col)) / np.outer(col, col)
+        std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * robust_sigma(r)
+        return std, covariance
+
+    def _least_supported(self, data, solution: 'Solution', free, start_norms):
+        """
+        Return the fitted link error the data support least, with the reason, or None.
+
+        A link error is unsupported when its estimate leaves the small-error model
+        (beyond :data:`~scrpe_ros.robot.MAX_ERROR_LENGTH` / ``MAX_ERROR_ANGLE``) or its
+        standard deviation exceeds :data:`SUPPORT` times that bound; the worst (largest
+        ratio) is returned. When the residual before the fit is beyond the robot's
+        reach, nothing is dropped: the data do not describe this robot, and
+        :meth:`_check_result` says so.
+        """
+        n = 5 * self.robot.dof
+        if float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) > self.robot.reach:
+            return None
+        r = self._residual(data, solution.errors, solution.base, solution.tool)
+        threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
+        std, _ = self._uncertainty(data, solution.errors, solution.base, solution.tool,
+                                   free, r, threshold)
+        bounds = np.tile([MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, MAX_ERROR_LENGTH,
+                          MAX_ERROR_ANGLE, MAX_ERROR_ANGLE], self.robot.dof)
+        links = [k for k in free if k < n]
+        if not links:
+            return None
+        values = np.abs(solution.x[links]) / bounds[links]
+        spread = np.nan_to_num(std[links]) / (SUPPORT * bounds[links])
+        worst = int(np.argmax(np.maximum(values, spread)))
+        if max(values[worst], spread[worst]) <= 1.0:
+            return None
+        k = links[worst]
+        angle = bounds[k] == MAX_ERROR_ANGLE
+        scale = self.robot.angle_scale if angle else self.robot.length_scale
+        unit = self.robot.angle_unit if angle else self.robot.length_unit
+        if values[worst] >= spread[worst]:
+            reason = (f'its estimate {solution.x[k] / scale:.4g} {unit} would leave the '
+                      f'small-error model (bound {bounds[k] / scale:.4g} {unit})')
+        else:
+            reason = (f'its uncertainty {std[k] / scale:.3g} {unit} is of the order of the '
+                      f'small-error bound {bounds[k] / scale:.4g} {unit}: the data do not '
+                      'determine it')
+        return k, reason
 
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""
@@ -677,16 +704,28 @@ class Identifier:
                    f'({worst.bound_name})')
         before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2)))
         arm = robot.reach
-        if before > arm:
-            message += (f'; the residual before the fit ({before / robot.length_scale:.4g} '
-                        f"{robot.length_unit} RMS) is beyond the robot's reach "
-                        f'({arm / robot.length_scale:.4g} {robot.length_unit})'
-                        + unit_hint(robot, data, base, tool, self))
-        else:
-            message += ('; the data do not fit a small-error model of this robot (check '
-                        'the robot file, the joint zero positions and, for data in '
-                        'another frame, --estimate-base)')
+        message += (f'; the residual before the fit ({before / robot.length_scale:.4g} '
+                    f"{robot.length_unit} RMS) is beyond the robot's reach "
+                    f'({arm / robot.length_scale:.4g} {robot.length_unit})'
+                    + unit_hint(robot, data, base, tool, self))
         raise ValueError(message)
+
+
+@dataclass
+class Solution:
+    """One re-linearised fit: ``x`` (5N + 12; link errors, zero frame part), base, tool."""
+
+    x: np.ndarray
+    base: np.ndarray
+    tool: np.ndarray
+    iterations: int
+    converged: bool
+    history: List[float]
+
+    @property
+    def errors(self) -> np.ndarray:
+        """Return the link errors, (N, 5)."""
+        return self.x[:self.x.size - 12].reshape(-1, 5)
 
 
 def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
@@ -713,15 +752,26 @@ def frame_document(robot: RobotDescription, T: np.ndarray) -> dict:
             'rpy': [float(v / robot.angle_scale) for v in rpy_from_rotation(T[:3, :3])]}
 
 
+def validation_entry(robot: RobotDescription, path: str, before: np.ndarray,
+                     after: np.ndarray) -> dict:
+    """One ``validation`` entry: the file, its rows and position {rms, max} (file units)."""
+    def stats(norms):
+        return {'rms': IdentificationResult.rms(norms)['position'] / robot.length_scale,
+                'max': IdentificationResult.maximum(norms)['position'] / robot.length_scale}
+    return {'file': path, 'rows': int(before.shape[0]), 'before': stats(before),
+            'after': stats(after)}
+
+
 def report_document(robot: RobotDescription, result: IdentificationResult,
                     data: Measurements, order: int,
                     others: Sequence[IdentificationResult] = (),
-                    estimated: Sequence[str] = ()) -> dict:
+                    estimated: Sequence[str] = (), validation: Sequence[dict] = ()) -> dict:
     """
     Build the identify --report JSON object (values in robot file units).
 
     Data rows are numbered from 1, the first row after the header. ``estimated``
-    names the frames estimated ('base', 'tool').
+    names the frames estimated ('base', 'tool'); ``validation``: entries of
+    :func:`validation_entry` for other measurement files.
     """
     names = parameter_names(robot)[:5 * robot.dof]
     scales = robot.error_scales().ravel()
@@ -776,6 +826,8 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                      else float(result.std.ravel()[k] / scales[k])),
              'identified': k in ident.free}
             for k, name in enumerate(names)],
+        'before': 'the nominal robot registered to the data' if estimated
+                  else 'the robot file as given',
         'residual_rms': {'before': before['rms'], 'after': after['rms']},
         'residual_max': {'before': before['max'], 'after': after['max']},
         'residual_without_outliers': stats(result.residual_after[inliers]),
@@ -784,7 +836,14 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                       'orientation': orientation / robot.angle_scale,
                       'held_out': bool(held)}
                      for row, position, orientation, held in result.outliers],
+        'unsupported': [{'parameter': item['parameter'], 'reason': item['reason']}
+                        for item in result.unsupported],
+        'loss_rule': result.loss_rule or result.loss,
         'iterations': result.iterations, 'converged': result.converged}
+    if estimated and result.given_before is not None:
+        doc['robot_file_as_given'] = stats(result.given_before)
+    if validation:
+        doc['validation'] = list(validation)
     if result.holdout.size:
         h_before, h_after = stats(result.holdout_before), stats(result.holdout_after)
         clean = [i for i, row in enumerate(result.holdout) if row not in flagged]

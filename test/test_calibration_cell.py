@@ -202,7 +202,10 @@ def test_planned_poses_are_better_conditioned_and_identify_better(puma, tmp_path
     def validation(q, truth, seed):
         rng = np.random.default_rng(seed)
         position = exact_pose(robot, q, truth)[:, :3, 3] + rng.normal(0, NOISE, (len(q), 3))
-        result = Identifier(model, jacobian, Measurements(q=q, position=position)).fit()
+        # The huber fit this comparison was set up with (least squares, the default
+        # now, narrows the gap to 9 %: with 12 rows it favours neither set).
+        result = Identifier(model, jacobian, Measurements(q=q, position=position)).fit(
+            loss='huber')
         T, dT = model.pose_and_delta(check, result.errors)
         miss = (T + dT)[:, :3, 3] - exact_pose(robot, check, truth)[:, :3, 3]
         return np.sqrt(np.mean(np.sum(miss ** 2, axis=1)))

@@ -206,11 +206,17 @@ def test_measurement_columns_in_file_units_and_any_joint_order(tmp_path):
 
 
 BAD_CSV = {
-    'columns': ('joint1,joint2,joint3,x,y\n1,2,3,4,5\n', 'header has 5 columns'),
-    'names': ('a,b,c,x,y,z\n1,2,3,4,5,6\n', 'must be the joint names'),
-    'number': ('q1,q2,q3,x,y,z\n1,2,three,4,5,6\n', "'three' is not a number"),
+    'columns': ('joint1,joint2,joint3,x,y\n1,2,3,4,5\n',
+                'no measured point column z (header: joint1 joint2 joint3 x y)'),
+    'names': ('a,b,c,x,y,z\n1,2,3,4,5,6\n',
+              'no column for joints joint1 joint2 joint3 (header: a b c x y z)'),
+    'number': ('q1,q2,q3,x,y,z\n1,2,three,4,5,6\n',
+               "data row 1, column q3: 'three' is not a number"),
     'nan': ('q1,q2,q3,x,y,z\n1,2,nan,4,5,6\n', 'not finite'),
-    'row': ('q1,q2,q3,x,y,z\n1,2,3,4,5\n', 'line 2: 5 columns'),
+    'row': ('q1,q2,q3,x,y,z\n1,2,3,4,5\n', 'data row 1: 5 columns, the header has 6'),
+    'semicolons': ('q1;q2;q3;x;y;z\n1;2;3;4;5;6\n', 'separated by semicolons'),
+    'twice': ('q1,q2,q3,x,y,z,x\n1,2,3,4,5,6,7\n', "column 'x' appears twice"),
+    'point': ('q1,q2,q3,x,y,z,qx,qy,qz\n1,2,3,4,5,6,0,0,0\n', None),
     'few': ('q1,q2,q3,x,y,z\n1,2,3,4,5,6\n', 'fewer than the'),
     'quaternion': ('q1,q2,q3,x,y,z,qx,qy,qz,qw\n1,2,3,4,5,6,0,0,0,2\n', 'norm 2'),
 }
@@ -221,9 +227,13 @@ def test_bad_measurements_exit_2_with_one_line(case, tmp_path, capsys):
     text, message = BAD_CSV[case]
     path = tmp_path / 'bad.csv'
     path.write_text(text)
-    status, _, err = run_cli(['identify', robot_path('planar3'), str(path), '--output',
-                              str(tmp_path / 'e.yaml'), '--cache-dir', str(tmp_path)],
-                             capsys)
+    status, out, err = run_cli(['identify', robot_path('planar3'), str(path), '--output',
+                                str(tmp_path / 'e.yaml'), '--cache-dir', str(tmp_path)],
+                               capsys)
+    if message is None:
+        # Three of the four quaternion columns: not an orientation, ignored and named.
+        assert status == 2 and 'ignored columns qx qy qz' in out
+        return
     assert status == 2
     assert err.count('\n') == 1 and err.startswith('scrpe identify: error:')
     assert message in err

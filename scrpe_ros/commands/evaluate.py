@@ -1,14 +1,26 @@
-"""``scrpe evaluate ROBOT.yaml --joints ...``: the model's numbers at one configuration."""
+"""
+``scrpe evaluate ROBOT.yaml --joints ...``: the model's numbers at one configuration.
+
+``--csv Q.csv [--output P.csv]``: every configuration of a table (joint columns by name,
+:mod:`scrpe_ros.measurements`), nominal and corrected pose per row, in one process.
+"""
 
 import json
 import math
 
 import numpy as np
 
-from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
-    errors_from_args, parse_number, robot_from_args
+from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
+    add_robot_argument, check_outputs, errors_from_args, parse_number, robot_from_args, \
+    write_output
 from ..compiled import evaluate_exact
+from ..measurements import read_configurations
 from ..pipeline import load_compiled_model
+from ..rotations import rotation_to_quaternion
+
+#: Pose columns of ``--csv`` output, after the joints: nominal_x ... corrected_qw.
+POSE_COLUMNS = tuple(f'{pose}_{c}' for pose in ('nominal', 'corrected')
+                     for c in ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw'))
 
 
 def add_parser(sub) -> None:
@@ -16,12 +28,19 @@ def add_parser(sub) -> None:
                        description='Evaluate the derived model at one configuration; '
                                    "joint values and results in the robot file's units.")
     add_robot_argument(p)
-    p.add_argument('--joints', nargs='+', required=True, metavar='V',
-                   help='the N joint values (robot file units)')
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument('--joints', nargs='+', metavar='V',
+                       help='the N joint values (robot file units)')
+    where.add_argument('--csv', metavar='Q.csv',
+                       help='a table of configurations (joint columns by name or q1..qN, '
+                            'robot file units; other columns ignored): one output row each')
+    p.add_argument('--output', metavar='P.csv',
+                   help='with --csv: write the table here (default standard output)')
     add_errors_argument(p)
     p.add_argument('--order', choices=('1', '2', 'exact'), default='2',
                    help='model order, or exact perturbed kinematics (default 2)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
+    add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
@@ -44,8 +63,55 @@ def result_document(robot, result, order) -> dict:
             'orientation_error': float(result.orientation_error) / robot.angle_scale}
 
 
+def table_text(robot, q: np.ndarray, result) -> str:
+    """Return the --csv table: joints, nominal and corrected pose, magnitudes (file units)."""
+    joints = robot.joints_from_si(q)
+    poses = [np.hstack([T[:, :3, 3] / robot.length_scale,
+                        rotation_to_quaternion(T[:, :3, :3])])
+             for T in (result.nominal, result.corrected)]
+    table = np.hstack([joints] + poses + [
+        np.asarray(result.position_error).reshape(-1, 1) / robot.length_scale,
+        np.asarray(result.orientation_error).reshape(-1, 1) / robot.angle_scale])
+    if not np.all(np.isfinite(table)):
+        row = int(np.flatnonzero(~np.all(np.isfinite(table), axis=1))[0]) + 1
+        raise ValueError(f'data row {row}: the result is not finite (a joint value or '
+                         'error too large for floating point?)')
+    header = list(robot.joint_names) + list(POSE_COLUMNS) + [
+        'position_error', 'orientation_error']
+    # Joints as read (15 digits undo the unit round trip), results to full precision.
+    line = ','.join(['%.15g'] * robot.dof + ['%.17g'] * (table.shape[1] - robot.dof))
+    return ','.join(header) + '\n' + ''.join(line % tuple(r) + '\n' for r in table.tolist())
+
+
+def run_table(args, robot) -> int:
+    """Evaluate --csv: every row of the table in one batch."""
+    check_outputs(args, args.output)
+    q, table = read_configurations(args.csv, robot)
+    errors = errors_from_args(args, robot)
+    if args.order == 'exact':
+        result = evaluate_exact(robot, q, errors)
+    else:
+        model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+                                    use_cache=not args.no_cache)
+        result = model.evaluate(q, errors)
+    text = table_text(robot, q, result)
+    write_output(text, args.output)
+    if args.output:
+        print(f'{args.output}: {q.shape[0]} configurations, order {args.order} '
+              f'({robot.length_unit}, {robot.angle_unit})'
+              + (f'; ignored columns {" ".join(table.ignored)}' if table.ignored else ''))
+    return 0
+
+
 def run(args) -> int:
     robot = robot_from_args(args)
+    if args.csv is not None:
+        if args.json:
+            raise ValueError('--json is for one configuration (--joints); --csv writes a '
+                             'table')
+        return run_table(args, robot)
+    if args.output:
+        raise ValueError('--output is for --csv tables')
     if len(args.joints) != robot.dof:
         raise ValueError(f'--joints: {robot.name} has {robot.dof} joints, '
                          f'got {len(args.joints)} values')

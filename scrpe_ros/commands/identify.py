@@ -2,9 +2,11 @@
 ``scrpe identify ROBOT.yaml MEASUREMENTS.csv``: calibrate the error parameters.
 
 MEASUREMENTS.csv (robot file units): a header row, then one row per measured
-configuration: the N joint values (columns named by joint name or q1..qN), x, y, z of
-the measured point (the tool point, in the measurement frame) and optionally qx, qy,
-qz, qw (orientation). Writes an errors YAML like config/errors/*.yaml and, with
+configuration; columns by name in any order (:mod:`scrpe_ros.measurements`): the N joint
+values (joint names or q1..qN), x, y, z of the measured point (the tool point, in the
+measurement frame; or the columns of ``--point-columns``) and optionally qx, qy, qz, qw
+(orientation; ``--orientation-columns``); other columns are ignored. Writes an errors
+YAML like config/errors/*.yaml and, with
 ``--output-robot``, the robot file with the estimated base and tool; the rules (solver,
 loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification`.
 """
@@ -12,12 +14,18 @@ loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification
 from dataclasses import replace
 import json
 
+import numpy as np
+
 from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
     check_outputs, robot_from_args, write_output
-from ..identification import DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, LOSSES, \
-    MODELS, read_measurements, report_document, split_holdout
+from ..identification import AUTO_LOSS, DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, \
+    LOSSES, MODELS, read_measurements, report_document, split_holdout, validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_to_yaml_dict, Frame, write_yaml_atomic
+
+
+#: The model each fit is compared with (both error models; offsets stand alone).
+COMPARED = {'hayati5': ('dh4',), 'dh4': ('hayati5',)}
 
 
 def add_parser(sub) -> None:
@@ -29,15 +37,25 @@ def add_parser(sub) -> None:
                                    'chosen one is written.')
     add_robot_argument(p)
     p.add_argument('measurements', metavar='MEASUREMENTS.csv',
-                   help='joint values, x y z [qx qy qz qw] per row (robot file units)')
+                   help='joint values, x y z [qx qy qz qw] per row (robot file units; '
+                        'columns by name, others ignored)')
+    p.add_argument('--point-columns', nargs=3, metavar=('X', 'Y', 'Z'),
+                   help='the columns of the measured point (default x y z)')
+    p.add_argument('--orientation-columns', nargs=4, metavar=('QX', 'QY', 'QZ', 'QW'),
+                   help='the columns of the measured orientation quaternion (default '
+                        'qx qy qz qw when present)')
+    p.add_argument('--validate', nargs='+', default=[], metavar='FILE',
+                   help='score other measurement files (same columns) in the fitted '
+                        'measurement frame, without registering them again')
     p.add_argument('--order', type=int, choices=(1, 2), default=2,
                    help='model order (default 2, the order the node uses: a first-order '
                         'fit applied at second order leaves an O(eps^2) model error, '
                         'about 1e-6 m for mm/mrad errors and up to 1.6x the noise-limited '
                         'accuracy)')
     p.add_argument('--model', choices=MODELS, default='hayati5',
-                   help='hayati5: five errors per link; dh4: classic DH, beta fixed at 0 '
-                        '(default hayati5)')
+                   help='hayati5: five errors per link; dh4: classic DH, beta fixed at 0; '
+                        'offsets: joint offsets only (theta of revolute, d of prismatic '
+                        'joints) (default hayati5)')
     p.add_argument('--estimate-base', action='store_true',
                    help='the measurements are in an unknown frame: register the nominal '
                         'points to them, then estimate the base transform with the errors')
@@ -45,13 +63,19 @@ def add_parser(sub) -> None:
                    help='estimate the tool point (position data) or frame, starting '
                         "from the robot file's tool")
     p.add_argument('--fix', nargs='+', default=[], metavar='PARAM',
-                   help='pin parameters at zero (theta3 beta2 d1 base_z tool_rx ...)')
-    p.add_argument('--loss', choices=tuple(LOSSES), default=DEFAULT_LOSS,
-                   help='robust loss, scale from the median absolute deviation '
-                        f'(default {DEFAULT_LOSS})')
+                   help='pin parameters at zero (theta3 beta2 d1 base_z tool_rx, or '
+                        'JOINT.PARAM with a joint name: arm_5_joint.alpha)')
+    p.add_argument('--free', nargs='+', default=[], metavar='PARAM',
+                   help='fit parameters the model pins (names as --fix; --fix wins)')
+    p.add_argument('--loss', choices=(AUTO_LOSS,) + tuple(LOSSES), default=DEFAULT_LOSS,
+                   help='auto: least squares, refitted with huber when the outlier test '
+                        'finds outliers; or a robust loss scaled by the median absolute '
+                        f'deviation (default {DEFAULT_LOSS})')
     p.add_argument('--holdout', type=float, default=0.0, metavar='FRACTION',
                    help='keep this random fraction of the rows out of the fit and report '
                         'RMS/max on them before and after (default 0)')
+    p.add_argument('--holdout-seed', type=int, default=0, metavar='N',
+                   help='seed of the random holdout (default 0)')
     p.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
                    help='pivot tolerance of the identifiability rule '
                         f'(default {DEFAULT_TOLERANCE:g})')
@@ -111,12 +135,18 @@ def run(args) -> int:
         raise ValueError('--estimate-base and --estimate-tool need --output-robot: the '
                          'errors are relative to the estimated base and tool')
     robot = robot_from_args(args)
-    data = read_measurements(args.measurements, robot)
+    columns = {'point_columns': args.point_columns,
+               'orientation_columns': args.orientation_columns}
+    data = read_measurements(args.measurements, robot, **columns)
+    checks = [(path, read_measurements(path, robot, **columns)) for path in args.validate]
     if args.orientation_weight is not None and not args.orientation_weight > 0:
         raise ValueError('--orientation-weight must be positive')
     if not 0 < args.tolerance < 1:
         raise ValueError('--tolerance must be between 0 and 1')
-    _, held = split_holdout(data.count, args.holdout)
+    for path, other in [(args.measurements, data)] + checks:
+        if other.ignored:
+            print(f'{path}: ignored columns {" ".join(other.ignored)}')
+    _, held = split_holdout(data.count, args.holdout, args.holdout_seed)
     weight = None if args.orientation_weight is None \
         else args.orientation_weight * robot.length_scale
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
@@ -124,14 +154,20 @@ def run(args) -> int:
     jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
     identifier = Identifier(compiled, jacobian, data, weight)
-    options = {'fixed': args.fix, 'tolerance': args.tolerance, 'loss': args.loss,
-               'estimate_base': args.estimate_base, 'estimate_tool': args.estimate_tool,
-               'holdout': held}
+    options = {'fixed': args.fix, 'free': args.free, 'tolerance': args.tolerance,
+               'loss': args.loss, 'estimate_base': args.estimate_base,
+               'estimate_tool': args.estimate_tool, 'holdout': held}
     result = identifier.fit(args.model, **options)
-    others = [identifier.fit(m, **options) for m in MODELS if m != args.model]
+    others = [identifier.fit(m, **options) for m in COMPARED.get(args.model, ())]
     estimated = [name for name, on in (('base', args.estimate_base),
                                        ('tool', args.estimate_tool)) if on]
-    doc = report_document(robot, result, data, args.order, others, estimated)
+    zero = np.zeros_like(result.errors)
+    validation = [validation_entry(
+        robot, path, identifier.prediction_norms(other, zero, result.nominal_base,
+                                                 result.nominal_tool),
+        identifier.prediction_norms(other, result.errors, result.base, result.tool))
+        for path, other in checks]
+    doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
     write_yaml_atomic(args.output, errors_to_yaml_dict(robot, result.errors),
                       header=f'Identified by scrpe identify ({args.model}, order '
@@ -145,30 +181,41 @@ def run(args) -> int:
         write_output(json.dumps(doc, indent=2) + '\n', args.report)
     if args.plot:
         plot_residuals(args.plot, robot, result)
-    print_summary(robot, data, args, doc)
+    print_summary(robot, data, args, doc, result)
     return 0
 
 
-def print_summary(robot, data, args, doc) -> None:
+def print_summary(robot, data, args, doc, result) -> None:
     """Print the lines the README quotes: rank, RMS before -> after, holdout, outliers."""
     length, angle = robot.length_unit, robot.angle_unit
     ident = doc['identifiability']
+    identified = ident['rank'] - len(doc['unsupported'])
     print(f'{robot.name}: {doc["fitted"]} of {data.count} measurements fitted, '
-          f'{ident["rank"]} of {ident["parameters"]} parameters identified ({args.model}, '
-          f'order {args.order}, {args.loss} loss), condition number '
+          f'{identified} of {ident["parameters"]} parameters identified ({args.model}, '
+          f'order {args.order}, {doc["loss"]} loss), condition number '
           f'{ident["condition_number"] or float("inf"):.3g}')
+    for item in result.unsupported:
+        print(f'  {item["label"]} kept at zero: {item["reason"]}')
     before, after = doc['residual_rms']['before'], doc['residual_rms']['after']
+    given = doc.get('robot_file_as_given')
     print(f'fitted rows: position RMS {before["position"]:.6g} -> {after["position"]:.6g} '
           f'{length} (max {doc["residual_max"]["after"]["position"]:.6g}; without outliers '
           f'RMS {doc["residual_without_outliers"]["rms"]["position"]:.6g})'
           + (f'; orientation RMS {before["orientation"]:.6g} -> '
              f'{after["orientation"]:.6g} {angle}' if data.rotation is not None else ''))
+    if given:
+        print(f'  before: {doc["before"]}; the robot file as given: position RMS '
+              f'{given["rms"]["position"]:.6g} {length}')
     if 'holdout' in doc:
         h = doc['holdout']
         print(f'held-out rows ({len(h["rows"])}): position RMS '
               f'{h["rms"]["before"]["position"]:.6g} -> {h["rms"]["after"]["position"]:.6g} '
               f'{length} (max {h["max"]["after"]["position"]:.6g}; without outliers RMS '
               f'{h["without_outliers"]["rms"]["position"]:.6g})')
+    for entry in doc.get('validation', ()):
+        print(f'validation {entry["file"]} ({entry["rows"]} rows): position RMS '
+              f'{entry["before"]["rms"]:.6g} -> {entry["after"]["rms"]:.6g} {length} '
+              f'(max {entry["before"]["max"]:.6g} -> {entry["after"]["max"]:.6g})')
     outliers = doc['outliers']
     if outliers:
         listed = ', '.join(f'{o["row"]} ({o["position"]:.3g})' for o in outliers[:10])
@@ -183,8 +230,9 @@ def print_summary(robot, data, args, doc) -> None:
             xyz = ' '.join(f'{v:.6g}' for v in doc[frame]['xyz'])
             rpy = ' '.join(f'{v:.6g}' for v in doc[frame]['rpy'])
             print(f'{frame}: xyz [{xyz}] {length}, rpy [{rpy}] {angle}')
-    for model in doc['comparison']['models']:
-        print(f'  {model["model"]}: position RMS '
-              f'{model["residual_rms"]["position"]:.6g} {length}')
-    print(f'better fit: {doc["comparison"]["better"]} (x'
-          f'{doc["comparison"]["position_rms_ratio"] or float("nan"):.3g})')
+    if 'comparison' in doc:
+        for model in doc['comparison']['models']:
+            print(f'  {model["model"]}: position RMS '
+                  f'{model["residual_rms"]["position"]:.6g} {length}')
+        print(f'better fit: {doc["comparison"]["better"]} (x'
+              f'{doc["comparison"]["position_rms_ratio"] or float("nan"):.3g})')
