@@ -80,6 +80,9 @@ DEFAULT_TOLERANCE = 1e-6
 #: A link error whose standard deviation exceeds this fraction of its small-error
 #: bound is not determined by the data: it is kept at zero.
 SUPPORT = 0.5
+#: A link error beyond its bound whose standard deviation is below this fraction of
+#: the bound is a real, large error of the robot file: refused, not dropped.
+DETERMINED = 0.1
 #: The small corrections of the base and the tool, after the 5N link errors.
 FRAME_KEYS = FRAME_ERROR_KEYS
 FRAME_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_KEYS)
@@ -672,8 +675,20 @@ class Identifier:
         scale = self.robot.angle_scale if angle else self.robot.length_scale
         unit = self.robot.angle_unit if angle else self.robot.length_unit
         if values[worst] >= spread[worst]:
+            if std[k] < DETERMINED * bounds[k]:
+                # Not a weak parameter: the data pin a large error down. The nominal
+                # robot is wrong there; dropping the parameter would hide it.
+                raise ValueError(
+                    f'the data determine {parameter_label(k, self.robot)} = '
+                    f'{solution.x[k] / scale:.4g} {unit} (standard deviation '
+                    f'{std[k] / scale:.2g} {unit}), beyond the small-error bound '
+                    f'{bounds[k] / scale:.4g} {unit}: the robot file is off there (a '
+                    "joint's zero position or a nominal length or angle); correct it "
+                    'and identify again')
             reason = (f'its estimate {solution.x[k] / scale:.4g} {unit} would leave the '
-                      f'small-error model (bound {bounds[k] / scale:.4g} {unit})')
+                      f'small-error model (bound {bounds[k] / scale:.4g} {unit}) and the '
+                      f'data do not pin it down (standard deviation {std[k] / scale:.2g} '
+                      f'{unit})')
         else:
             reason = (f'its uncertainty {std[k] / scale:.3g} {unit} is of the order of the '
                       f'small-error bound {bounds[k] / scale:.4g} {unit}: the data do not '

@@ -303,3 +303,25 @@ def test_pose_data_identify_the_tool_frame(puma):
     trades = {item['parameter'] for item in result.identifiability.trade_offs(FRAME_NAMES)}
     assert {'theta6', 'alpha6', 'beta6'} <= trades
     assert result.outliers == []
+
+
+def test_a_weak_parameter_is_kept_at_zero_and_a_wrong_robot_file_refused(puma):
+    """Beyond the bound: dropped when the data leave it open, refused when they pin it."""
+    robot, model, jacobian = puma
+    truth = true_errors(3)
+    data = tracker_data(robot, truth, 40, seed=4, outliers=())
+    # The robot file's zero of joint 3 is 9 deg off: the data determine it.
+    wrong = truth.copy()
+    wrong[2, 0] += np.radians(9)
+    bad = tracker_data(robot, wrong, 40, seed=4, outliers=())
+    # (Joints 2 and 3 are parallel: the zero error shows as joint 3's theta or beta.)
+    with pytest.raises(ValueError, match=r'the data determine (theta|beta)3 \(joint3\.\w+\) '
+                       r'= -?9\.\d* deg \(standard deviation .*beyond the small-error bound '
+                       r'5\.73 deg: the robot file is off there'):
+        Identifier(model, jacobian, bad, tool=CAD_TOOL).fit(estimate_base=True,
+                                                            estimate_tool=True)
+    # The same cell with good data fits with nothing dropped ...
+    result = Identifier(model, jacobian, data, tool=CAD_TOOL).fit(estimate_base=True,
+                                                                  estimate_tool=True)
+    assert result.unsupported == []
+    assert validation_rms(robot, model, result, truth) < 3 * NOISE
