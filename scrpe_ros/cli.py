@@ -23,6 +23,7 @@ COMMANDS = {
     'sensitivity': 'sensitivity',
     'import-ur': 'import_ur',
     'import-urdf': 'import_urdf',
+    'export-urdf': 'export_urdf',
     'bench': 'bench',
     'update-errors': 'update_errors',
     'show-errors': 'show_errors',

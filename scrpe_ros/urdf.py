@@ -228,6 +228,11 @@ def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
 
 def read_urdf(path: str) -> Urdf:
     """Read a URDF file (a ``.xacro`` is expanded with the xacro package)."""
+    return parse_urdf(read_urdf_text(path), path)
+
+
+def read_urdf_text(path: str) -> str:
+    """Return the XML text of a URDF file (a ``.xacro`` expanded with the xacro package)."""
     if path.endswith('.xacro'):
         try:
             import xacro
@@ -237,20 +242,18 @@ def read_urdf(path: str) -> Urdf:
         if not os.path.exists(path):
             raise UrdfError(f'{path}: no such file')
         try:
-            text = xacro.process_file(path).toxml()
+            return xacro.process_file(path).toxml()
         except Exception as exc:  # noqa: B902 - xacro raises many kinds
             raise UrdfError(f'{path}: xacro failed: {str(exc).splitlines()[0]}') from None
-        return parse_urdf(text, path)
     try:
         with open(path, encoding='utf-8') as stream:
-            text = stream.read()
+            return stream.read()
     except FileNotFoundError:
         raise UrdfError(f'{path}: no such file') from None
     except IsADirectoryError:
         raise UrdfError(f'{path}: is a directory, not a URDF') from None
     except UnicodeDecodeError:
         raise UrdfError(f'{path}: not a text (URDF) file') from None
-    return parse_urdf(text, path)
 
 
 # --- the DH construction ---------------------------------------------------------------

@@ -14,7 +14,8 @@ CORE = ['scrpe_ros.robot', 'scrpe_ros.kinematics', 'scrpe_ros.compiled', 'scrpe_
         'scrpe_ros.identification', 'scrpe_ros.compensation', 'scrpe_ros.sensitivity',
         'scrpe_ros.jacobians', 'scrpe_ros.topics', 'scrpe_ros.health', 'scrpe_ros.bag',
         'scrpe_ros.cli', 'scrpe_ros.commands.update_errors',
-        'scrpe_ros.commands.show_errors']
+        'scrpe_ros.commands.show_errors', 'scrpe_ros.urdf_export',
+        'scrpe_ros.commands.export_urdf']
 
 
 def blocking(blocked):

@@ -569,6 +569,8 @@ def test_a_sqlite_bag_missing_rows_is_damaged(tmp_path, capsys):
 
 @pytest.mark.parametrize('command', [
     ['import-urdf', 'missing.urdf', '--base', 'base_link', '--tip', 'tool0'],
+    ['export-urdf', 'missing.urdf', '--base', 'base_link', '--tip', 'tool0', '--errors',
+     'missing.yaml'],
     ['show-errors', '--node', '/nowhere_node', '--timeout', '30'],
 ])
 def test_the_other_writers_follow_the_same_rule(command, tmp_path, capsys):

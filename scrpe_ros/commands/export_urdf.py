@@ -1,0 +1,61 @@
+"""
+``scrpe export-urdf URDF --base LINK --tip LINK --errors E.yaml --output OUT``.
+
+Writes the URDF with the chain's joint origins calibrated, or those origins as a
+kinematics YAML (:mod:`scrpe_ros.urdf_export`).
+"""
+
+from .common import add_force_argument, check_outputs, errors_from_args, write_output
+from ..robot import write_yaml_atomic
+from ..urdf import parse_urdf, read_urdf_text, robot_from_urdf
+from ..urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
+    largest_change
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('export-urdf', help='calibrated URDF (or kinematics YAML) from a URDF '
+                                           'and errors',
+                       description='Write the URDF with the joint origins of the chain '
+                                   'from --base to --tip changed so that its kinematics '
+                                   "equal scrpe's exact corrected kinematics (evaluate "
+                                   '--order exact of the chain import-urdf makes), base '
+                                   'and tool errors included; everything else is kept.')
+    p.add_argument('urdf', metavar='URDF', help='URDF file (.urdf, or .xacro with the '
+                                                'xacro package installed: written expanded)')
+    p.add_argument('--base', required=True, metavar='LINK', help='base link of the chain')
+    p.add_argument('--tip', required=True, metavar='LINK', help='tip link (tool point)')
+    p.add_argument('--errors', required=True, metavar='ERRORS.yaml',
+                   help='error parameters of the chain as import-urdf imports it (a path, '
+                        'or a shipped name: ur5e_urdf)')
+    p.add_argument('--units', choices=('m', 'mm'), default='m',
+                   help='length unit of the errors, as import-urdf --units (default m; '
+                        'angles in rad)')
+    p.add_argument('--output', required=True, metavar='CALIBRATED.urdf',
+                   help='file to write')
+    p.add_argument('--format', choices=('urdf', 'yaml'), default='urdf',
+                   help='urdf: the whole URDF (default); yaml: the origins of the chain '
+                        "joints only, in ur_description's default_kinematics.yaml shape")
+    add_force_argument(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    check_outputs(args, args.output)
+    text = read_urdf_text(args.urdf)
+    urdf = parse_urdf(text, args.urdf)
+    robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
+    errors = errors_from_args(args, robot)
+    origins = calibrated_origins(urdf, args.base, args.tip, robot, errors)
+    if args.format == 'yaml':
+        write_yaml_atomic(args.output, kinematics_yaml(origins), header=(
+            f'joint origins of {args.base} -> {args.tip} of {args.urdf}, calibrated with '
+            f'{args.errors} (scrpe export-urdf)\n'
+            'per URDF joint: origin xyz (m) and rpy (rad) relative to its parent link'))
+    else:
+        write_output(calibrated_urdf_text(text, args.urdf, origins), args.output)
+    changed = [o.joint for o in origins if o.changed]
+    length, angle = largest_change(urdf, origins)
+    print(f'{args.output}: {len(changed)} of {len(origins)} joint origins of '
+          f'{args.base} -> {args.tip} changed ({", ".join(changed) or "none"}); largest '
+          f'change {length * 1e3:.4g} mm, {angle * 1e3:.4g} mrad')
+    return 0
