@@ -145,7 +145,7 @@ def calibrated_origins(urdf: Urdf, base: str, tip: str, robot: RobotDescription,
     return out
 
 
-def calibrated_urdf(urdf: Urdf, origins: Sequence[JointOrigin]) -> Urdf:
+def _with_origins(urdf: Urdf, origins: Sequence[JointOrigin]) -> Urdf:
     """Return ``urdf`` with the given joint origins (as written)."""
     joints = dict(urdf.joints)
     for origin in origins:
@@ -156,7 +156,7 @@ def calibrated_urdf(urdf: Urdf, origins: Sequence[JointOrigin]) -> Urdf:
 def _check(urdf: Urdf, base: str, tip: str, robot: RobotDescription, errors,
            origins: Sequence[JointOrigin]) -> None:
     """Check the calibrated URDF against the exact perturbed kinematics."""
-    calibrated = calibrated_urdf(urdf, origins)
+    calibrated = _with_origins(urdf, origins)
     for q in robot.sample_configurations(20, seed=1):
         deviation = np.abs(calibrated.pose(base, tip, q) - exact_pose(robot, q, errors)).max()
         if not deviation < EXACT:
@@ -172,7 +172,7 @@ def _text(values: Sequence[float]) -> str:
 
 
 #: A start tag (quoted attribute values may hold '>').
-_START_TAG = re.compile(rb'''<(?:[^>"']|"[^"]*"|'[^']*')*>''')
+_START_TAG = re.compile(rb'<(?:[^>"\']|"[^"]*"|\'[^\']*\')*>')
 
 
 def _tag_end(data: bytes, start: int) -> int:
@@ -230,7 +230,7 @@ def _origin_tag(tag: bytes, origin: JointOrigin) -> bytes:
     """Return the ``<origin>`` start tag with xyz and rpy replaced (or added), the rest kept."""
     for name, values in (('xyz', origin.xyz), ('rpy', origin.rpy)):
         value = _text(values).encode()
-        attribute = re.compile(rb'''(\s%s\s*=\s*(["']))(.*?)\2''' % name.encode(), re.DOTALL)
+        attribute = re.compile(rb'(\s%s\s*=\s*(["\']))(.*?)\2' % name.encode(), re.DOTALL)
         if attribute.search(tag):
             tag = attribute.sub(lambda match: match.group(1) + value + match.group(2), tag,
                                 count=1)
