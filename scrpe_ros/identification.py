@@ -14,12 +14,16 @@ Rz(rz) Ry(ry) Rx(rx), the frame errors of :mod:`scrpe_ros.robot`) are fitted wit
 link errors, folded into B and T, and fitted again from zero until they vanish; the
 robot file's base and tool become B . base and tool . T. ``--estimate-base`` starts B
 from a rigid registration (Kabsch) of the nominal model's points to the measured ones.
+When B or T is estimated, they are first fitted with the links as drawn: that nominal
+robot registered to the data is "before", and the start of the full fit.
 
 Solver: :func:`scipy.optimize.least_squares` (trust-region reflective, the variant of
 Levenberg-Marquardt that takes robust losses; steps scaled by the Jacobian's column
 norms), on the analytic Jacobian of the derived model (:mod:`scrpe_ros.jacobians`),
 re-evaluated at every step, so the second-order model is re-linearised too. The loss
-(``huber`` by default, ``cauchy``, or ``linear``) works on each residual component
+``auto`` (the default) is least squares, refitted with huber only when the outlier test
+below finds outliers among the fitted rows; ``huber`` and ``cauchy`` work on each
+residual component
 scaled by ``k * sigma``, sigma = 1.4826 x the median absolute deviation of the
 residual components of the previous pass (k = 1.345 for huber, 2.385 for cauchy); the
 first pass is linear. A row is an *outlier* when the norm of its (weighted) residual
@@ -38,10 +42,17 @@ below ``tolerance * |R_11|`` (default 1e-6), or whose column is zero, cannot be 
 apart from the parameters pivoted before it and is kept at zero. Parameters pinned
 with ``fixed`` are left out before the factorisation.
 
+Support rule: a fitted link error whose estimate is beyond the node's small-error
+bound (:data:`scrpe_ros.robot.MAX_ERROR_LENGTH`, :data:`~scrpe_ros.robot.MAX_ERROR_ANGLE`)
+or whose standard deviation exceeds :data:`SUPPORT` times it is not supported by the
+data: the worst is kept at zero (listed in ``unsupported`` with the reason) and the fit
+done again, until none is left; one beyond the bound whose standard deviation is below
+:data:`DETERMINED` times it is a real error of the robot file, refused.
+
 Data that cannot identify what the robot's structure allows is refused
 (``ValueError``): too few distinct configurations, a rank below that of a rich random
-set, a rank lost at the fitted errors, or link errors beyond the node's small-error
-bound (:data:`scrpe_ros.robot.MAX_ERROR_LENGTH`, :data:`~scrpe_ros.robot.MAX_ERROR_ANGLE`).
+set, a rank lost at the fitted errors, a link error determined beyond the bound (above),
+or a residual before the fit beyond the robot's reach (with a unit hint).
 
 Residual rows per measurement: the position difference (m) and, when orientations
 were measured, the rotation vector of R_measured R_model^T (rad) times
