@@ -99,6 +99,8 @@ FRAME_KEYS = FRAME_ERROR_KEYS
 FRAME_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_KEYS)
 #: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution).
 OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
+#: Rows evaluated at once for residuals and Jacobians (bounds the temporaries).
+CHUNK_ROWS = 2048
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
 FRAME_TOLERANCE = 1e-10
 
@@ -333,6 +335,9 @@ class Identifier:
         return P, base @ P @ tool
 
     def _residual(self, data, errors, base, tool) -> np.ndarray:
+        if data.count > CHUNK_ROWS:
+            return np.concatenate([self._residual(part, errors, base, tool)
+                                   for part in _chunks(data)])
         _, W = self._poses(data, errors, base, tool)
         r = data.position - W[:, :3, 3]
         if data.rotation is None:
@@ -364,6 +369,17 @@ class Identifier:
         (v, w) by R_B (v + w x (p_P + R_P t_T)) and R_B w; a tool correction by R_W v
         and R_W w.
         """
+        if data.count > CHUNK_ROWS:
+            # Row blocks: the temporaries (derivatives, pose Jacobians) stay the size of
+            # one block, only the result grows with the data.
+            out = np.empty((data.count * data.rows_per_measurement,
+                            5 * self.robot.dof + 12))
+            row = 0
+            for part in _chunks(data):
+                block = self._jacobian(part, errors, base, tool)
+                out[row:row + block.shape[0]] = block
+                row += block.shape[0]
+            return out
         P, W = self._poses(data, errors, base, tool)
         n = 5 * self.robot.dof
         D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., :n])
@@ -735,6 +751,12 @@ class Identifier:
                     f'({arm / robot.length_scale:.4g} {robot.length_unit})'
                     + unit_hint(robot, data, base, tool, self))
         raise ValueError(message)
+
+
+def _chunks(data: Measurements):
+    """Yield ``data`` in blocks of :data:`CHUNK_ROWS` rows."""
+    for start in range(0, data.count, CHUNK_ROWS):
+        yield data.subset(np.arange(start, min(start + CHUNK_ROWS, data.count)))
 
 
 @dataclass

@@ -248,3 +248,21 @@ def test_unknown_fix_name_exits_2(tmp_path, capsys):
                               str(tmp_path)], capsys)
     assert status == 2 and err.count('\n') == 1
     assert "unknown error parameter 'gamma2'" in err
+
+
+@pytest.mark.parametrize('orientation', [False, True])
+def test_row_blocks_give_the_same_residuals_jacobian_and_fit(puma, monkeypatch, orientation):
+    """Residuals and Jacobians in blocks of rows (bounded memory) equal one batch."""
+    import scrpe_ros.identification as identification
+    robot, model, jacobian = puma
+    data = simulate(robot, true_errors(21), 50, seed=22, orientation=orientation)
+    base = identification.frame_transforms(np.array([0.3, -0.2, 0.1, 0.02, 0.01, 0.4]))
+    errors = true_errors(23)
+    whole = Identifier(model, jacobian, data, base=base)
+    r, J = whole.residual(errors), whole.jacobian_matrix(errors)
+    fit = whole.fit(estimate_base=True)
+    monkeypatch.setattr(identification, 'CHUNK_ROWS', 7)
+    blocks = Identifier(model, jacobian, data, base=base)
+    assert np.array_equal(blocks.residual(errors), r)
+    assert np.array_equal(blocks.jacobian_matrix(errors), J)
+    assert np.abs(blocks.fit(estimate_base=True).errors - fit.errors).max() < 1e-12
