@@ -650,9 +650,18 @@ class Identifier:
                         converged=converged, history=history)
 
     def _outlier_rows(self, data, solution: 'Solution') -> bool:
-        """Return True when a fitted row is beyond the outlier threshold (module docstring)."""
+        """
+        Return True when the fitted rows hold more outliers than chance gives.
+
+        The test of ``auto``: a row beyond the quantile that Gaussian noise exceeds
+        in one data set of this size with probability 0.1 % (chi distribution,
+        Bonferroni over the rows), so that a large clean data set does not switch to
+        the robust loss for the 0.1 % of its rows the per-row threshold lists.
+        """
+        from scipy.stats import chi
         r = self._residual(data, solution.errors, solution.base, solution.tool)
-        threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
+        per_row = data.rows_per_measurement
+        threshold = chi.isf(1e-3 / max(data.count, 1), per_row) * robust_sigma(r)
         return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
 
     def _uncertainty(self, data, errors, base, tool, free, r, threshold):

@@ -266,3 +266,15 @@ def test_row_blocks_give_the_same_residuals_jacobian_and_fit(puma, monkeypatch, 
     assert np.array_equal(blocks.residual(errors), r)
     assert np.array_equal(blocks.jacobian_matrix(errors), J)
     assert np.abs(blocks.fit(estimate_base=True).errors - fit.errors).max() < 1e-12
+
+
+def test_auto_loss_stays_least_squares_on_a_large_clean_set(puma):
+    """3000 rows of Gaussian noise: the 99.9 % per-row test lists a few, auto stays linear."""
+    robot, model, jacobian = puma
+    data = simulate(robot, true_errors(31), 3000, seed=32)
+    result = Identifier(model, jacobian, data).fit()
+    assert result.loss == 'linear' and result.loss_rule == 'auto'
+    assert 0 < len(result.outliers) < 15          # about 0.1 % of 3000, by chance
+    data.position[100] += [0.0, 2e-3, 0.0]         # one gross error (100 sigma)
+    result = Identifier(model, jacobian, data).fit()
+    assert result.loss == 'huber' and 100 in [row for row, *_ in result.outliers]
