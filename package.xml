@@ -11,7 +11,9 @@
   <maintainer email="maintainers@scrpe-ros.invalid">scrpe_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS packages the code imports (scrpe_ros/ros/, the message types it encodes). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -19,15 +21,24 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>xacro</exec_depend>
+  <!-- launch/scrpe.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <!-- Python packages (rosdep keys; versions are pinned in requirements.txt, not here).
+       symengine has no rosdep key: pip install it (README, "Using the package in a
+       colcon workspace"). -->
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend version_eq="1.17.1">python3-scipy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>pinocchio</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -27,7 +27,10 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ] + config_files(),
-    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'scipy==1.17.1'],
+    # The Python packages the code imports (pins in requirements.txt); the ROS ones
+    # (rclpy, the message packages, ament_index_python, xacro) come from package.xml.
+    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'scipy',
+                      'matplotlib', 'rosbags'],
     zip_safe=True,
     maintainer='scrpe_ros maintainers',
     maintainer_email='maintainers@scrpe-ros.invalid',

@@ -1,0 +1,101 @@
+"""
+package.xml and setup.py declare every third-party module the code imports.
+
+The modules are found by parsing every file of scrpe_ros/ (imports anywhere, also
+inside functions); the standard library is ``sys.stdlib_module_names``. Each module
+maps to its rosdep key (package.xml) and, for Python packages, its distribution name
+(setup.py); ROS packages come from the ROS distribution, so setup.py cannot name them.
+"""
+
+import ast
+import os
+import sys
+import xml.etree.ElementTree as ElementTree
+
+from conftest import ROOT
+
+#: Module -> (rosdep key, setup.py name or None for ROS packages). A key of None is a
+#: package with no rosdep key (README says how it is installed).
+DECLARED = {
+    'numpy': ('python3-numpy', 'numpy'),
+    'sympy': ('python3-sympy', 'sympy'),
+    'symengine': (None, 'symengine'),
+    'yaml': ('python3-yaml', 'pyyaml'),
+    'scipy': ('python3-scipy', 'scipy'),
+    'matplotlib': ('python3-matplotlib', 'matplotlib'),
+    'rosbags': ('python3-rosbags-pip', 'rosbags'),
+    'mcap': (None, 'mcap'),
+    'xacro': ('xacro', None),
+    'rclpy': ('rclpy', None),
+    'ament_index_python': ('ament_index_python', None),
+    'builtin_interfaces': ('builtin_interfaces', None),
+    'std_msgs': ('std_msgs', None),
+    'sensor_msgs': ('sensor_msgs', None),
+    'geometry_msgs': ('geometry_msgs', None),
+    'diagnostic_msgs': ('diagnostic_msgs', None),
+    'visualization_msgs': ('visualization_msgs', None),
+    'rcl_interfaces': ('rcl_interfaces', None),
+    'lifecycle_msgs': ('lifecycle_msgs', None),
+}
+
+
+def imported_modules():
+    found = set()
+    for directory, _, files in os.walk(os.path.join(ROOT, 'scrpe_ros')):
+        for name in files:
+            if not name.endswith('.py'):
+                continue
+            with open(os.path.join(directory, name)) as stream:
+                tree = ast.parse(stream.read())
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Import):
+                    found |= {alias.name.split('.')[0] for alias in node.names}
+                elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                    found.add(node.module.split('.')[0])
+    return {m for m in found if m not in sys.stdlib_module_names and m != 'scrpe_ros'}
+
+
+def package_xml_keys():
+    root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
+    return {e.tag: {x.text for x in root.findall(e.tag)} for e in root}
+
+
+def setup_requires():
+    with open(os.path.join(ROOT, 'setup.py')) as stream:
+        tree = ast.parse(stream.read())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == 'install_requires':
+            return {ast.literal_eval(e) for e in node.value.elts}
+    raise AssertionError('setup.py has no install_requires')
+
+
+def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
+    modules = imported_modules()
+    # The scan sees what it should (a module that moved would otherwise pass unseen).
+    assert {'numpy', 'sympy', 'symengine', 'rclpy', 'rosbags', 'scipy'} <= modules
+    unknown = sorted(modules - set(DECLARED))
+    assert not unknown, f'imported but not in this table: {unknown}'
+    keys = package_xml_keys().get('exec_depend', set())
+    requires = setup_requires()
+    for module in sorted(modules):
+        key, distribution = DECLARED[module]
+        assert key is None or key in keys, f'{module}: package.xml lacks {key}'
+        assert distribution is None or distribution in requires, \
+            f'{module}: setup.py lacks {distribution}'
+
+
+def test_no_version_pins_in_package_xml_or_setup_py():
+    """Pins live in requirements.txt: a distribution cannot satisfy version_eq=1.17.1."""
+    root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
+    pinned = [e.text for e in root if any(a.startswith('version_') for a in e.attrib)]
+    assert pinned == []
+    assert all(not any(c in r for c in '=<>') for r in setup_requires())
+
+
+def test_packages_without_a_rosdep_key_are_explained_in_the_readme():
+    with open(os.path.join(ROOT, 'README.md')) as stream:
+        readme = stream.read()
+    modules = imported_modules()
+    for module, (key, distribution) in DECLARED.items():
+        if key is None and module in modules:
+            assert f'pip install {distribution}' in readme, module
