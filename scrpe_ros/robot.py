@@ -52,8 +52,10 @@ FRAME_ERROR_KEYS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
 FRAMES = ('base', 'tool')
 CONVENTIONS = ('dh', 'mdh')
 _JOINT_KEYS = frozenset(('name', 'type', 'limits') + ERROR_KEYS)
-_ROBOT_KEYS = frozenset(('name', 'units', 'convention', 'base', 'tool', 'joints',
+_ROBOT_KEYS = frozenset(('name', 'units', 'convention', 'base', 'tool', 'frames', 'joints',
                          'errors', 'base_error', 'tool_error'))
+#: The frame names a robot file may give (``frames: {base: NAME, tool: NAME}``).
+FRAME_NAME_KEYS = ('base', 'tool')
 _ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'robot',
                               'units'))
 
@@ -120,6 +122,8 @@ class RobotDescription:
 
     ``base`` and ``tool`` are None when the file has none (identity transforms);
     ``errors`` is the file's errors (SI, as :func:`parse_errors` returns them) or None.
+    ``base_frame`` / ``tool_frame``: the names of the frame the pose is in and of the
+    frame it is the pose of (the file's ``frames:``, a URDF's links), '' when unnamed.
     """
 
     name: str
@@ -130,6 +134,8 @@ class RobotDescription:
     errors: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
     base: Optional[Frame] = None
     tool: Optional[Frame] = None
+    base_frame: str = ''
+    tool_frame: str = ''
 
     @property
     def dof(self) -> int:
@@ -257,6 +263,12 @@ class RobotDescription:
                            for j in self.joints],
                 'base': frame(self.base), 'tool': frame(self.tool)}
 
+    def frames_entry(self) -> dict:
+        """Return ``{'frames': {base: NAME, tool: NAME}}`` for the names given, or {}."""
+        names = {key: name for key, name in (('base', self.base_frame),
+                                              ('tool', self.tool_frame)) if name}
+        return {'frames': names} if names else {}
+
     def to_yaml_dict(self) -> dict:
         """
         Return the robot as a robot-file mapping in its own units (round-trips).
@@ -270,6 +282,7 @@ class RobotDescription:
             if frame is not None:
                 out[key] = {'xyz': [_clean(x / ls) for x in frame.xyz],
                             'rpy': [_clean(x / an) for x in frame.rpy]}
+        out.update(self.frames_entry())
         joints = []
         for j in self.joints:
             entry = {'name': j.name, 'type': j.type,
@@ -515,6 +528,23 @@ def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
                            _frame_error(path, 'tool_error', data.get('tool_error'), robot)])
 
 
+def _frame_names(path: str, data) -> dict:
+    """Validate ``frames: {base: NAME, tool: NAME}`` (either optional)."""
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise _fail(path, 'frames', 'must be a mapping {base: NAME, tool: NAME}')
+    unknown = set(data) - set(FRAME_NAME_KEYS)
+    if unknown:
+        raise _fail(path, 'frames', f'unknown key {sorted(map(str, unknown))[0]!r} '
+                    '(expected base, tool)')
+    for key, name in data.items():
+        if not isinstance(name, str) or not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_/]*', name):
+            raise _fail(path, f'frames.{key}', f'must be a frame name (letters, digits, _ '
+                        f'and /, not starting with a digit), got {name!r}')
+    return dict(data)
+
+
 def parse_robot(path: str, data) -> RobotDescription:
     """Validate a loaded robot mapping; ``path`` is used in messages only."""
     if not isinstance(data, dict):
@@ -552,9 +582,11 @@ def parse_robot(path: str, data) -> RobotDescription:
         joints, first = mdh_to_dh(joints)
         base = frames['base'].matrix() if frames['base'] is not None else np.eye(4)
         frames['base'] = Frame.from_matrix(base @ first)
+    names = _frame_names(path, data.get('frames'))
     robot = RobotDescription(name=name, joints=joints, length_unit=length_unit,
                              angle_unit=angle_unit, source=path, base=frames['base'],
-                             tool=frames['tool'])
+                             tool=frames['tool'], base_frame=names.get('base', ''),
+                             tool_frame=names.get('tool', ''))
     if any(key in data for key in ('errors', 'base_error', 'tool_error')):
         robot = replace(robot, errors=parse_errors(path, data, robot))
     return robot

@@ -355,7 +355,8 @@ def robot_from_urdf(urdf: Urdf, base: str, tip: str, units: str = 'm',
     tool = np.linalg.inv(F) @ tip_pose
     robot = RobotDescription(name=name or urdf.name, joints=tuple(joints), length_unit=units,
                              angle_unit='rad', source=urdf.source,
-                             base=_frame_or_none(base_frame), tool=_frame_or_none(tool))
+                             base=_frame_or_none(base_frame), tool=_frame_or_none(tool),
+                             base_frame=base, tool_frame=tip)
     _check(urdf, base, tip, robot)
     return robot
 
@@ -402,6 +403,7 @@ def yaml_dict(robot: RobotDescription) -> dict:
         if frame is not None:
             out[key] = {'xyz': [number(v, True) for v in frame.xyz],
                         'rpy': [number(v) for v in frame.rpy]}
+    out.update(robot.frames_entry())
     joints = []
     for joint in robot.joints:
         entry = {'name': joint.name, 'type': joint.type, 'theta': number(joint.theta),

@@ -406,7 +406,7 @@ def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag):
     assert status == 0 and err == ''
     processed = len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose'])
     assert out.startswith(f'processed {processed}; skipped {30 - processed} ')
-    assert out.rstrip().endswith(f'{tmp_path / "out"} (mcap)')
+    assert out.rstrip().endswith(f'{tmp_path / "out"} (mcap, frame base_link)')
     assert len((tmp_path / 'out.csv').read_text().splitlines()) == processed + 1
     assert image.imread(str(tmp_path / 'out.png')).shape == (500, 800, 4)
 
@@ -471,3 +471,19 @@ def test_cli_bag_with_base_tool_and_their_errors(tmp_path, capsys):
                                     n.pose.position.z], reference[:3, 3], atol=1e-12)
         np.testing.assert_allclose([c.pose.position.x, c.pose.position.y,
                                     c.pose.position.z], exact[:3, 3], atol=1e-7)
+
+
+def test_outputs_are_in_the_robot_files_base_frame(tmp_path, planar, write_yaml, capsys):
+    """frames.base labels the outputs; --base-frame still wins; base_link otherwise."""
+    text = open(robot_path('planar3')).read().replace('joints:', 'frames: {base: cell}\n'
+                                                      'joints:', 1)
+    robot_file = write_yaml(text, 'planar3_cell.yaml')
+    make_input(tmp_path / 'in', planar[0], 'sqlite3', count=5, bad_every=0)
+    for option, expected in (([], 'cell'), (['--base-frame', 'world'], 'world')):
+        out = tmp_path / f'out_{expected}'
+        status, stdout, _ = run_cli(['bag', str(tmp_path / 'in'), '--robot', robot_file,
+                                     '--output', str(out), '--cache-dir', str(tmp_path)]
+                                    + option, capsys)
+        assert status == 0 and stdout.rstrip().endswith(f'(sqlite3, frame {expected})')
+        messages = bag.read_messages(out)['/scrpe_node/corrected_pose']
+        assert {m.header.frame_id for _, m in messages} == {expected}

@@ -124,3 +124,34 @@ def test_to_yaml_dict_round_trips():
     robot = load_robot(robot_path('stanford'))
     again = parse_robot('again', robot.to_yaml_dict())
     assert again.joints == robot.joints
+
+
+def test_frames_are_named_in_the_robot_file_and_round_trip(write_yaml):
+    path = write_yaml('name: two\nframes: {base: base, tool: tool0}\njoints:\n'
+                      '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n'
+                      '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n')
+    robot = load_robot(path)
+    assert (robot.base_frame, robot.tool_frame) == ('base', 'tool0')
+    again = parse_robot('again', robot.to_yaml_dict())
+    assert (again.base_frame, again.tool_frame) == ('base', 'tool0')
+    # Without the key: unnamed, and the file written back has none.
+    plain = load_robot(write_yaml('joints:\n  - {type: revolute, theta: 0, d: 0, a: 1, '
+                                  'alpha: 0}\n', 'plain.yaml'))
+    assert plain.base_frame == '' and 'frames' not in plain.to_yaml_dict()
+    # The shipped UR files are in UR's base frame, not base_link.
+    assert load_robot(robot_path('ur5e')).base_frame == 'base'
+    assert load_robot(robot_path('ur10e')).base_frame == 'base'
+
+
+@pytest.mark.parametrize('frames, message', [
+    ('[base]', 'frames: must be a mapping'),
+    ('{world: w}', "frames: unknown key 'world'"),
+    ('{base: 3}', 'frames.base: must be a frame name'),
+    ('{tool: "a b"}', "frames.tool: must be a frame name (letters, digits, _ and /, not "
+                      "starting with a digit), got 'a b'")])
+def test_bad_frame_names_are_one_line(write_yaml, frames, message):
+    path = write_yaml(f'frames: {frames}\njoints:\n'
+                      '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n')
+    with pytest.raises(ValueError) as info:
+        load_robot(path)
+    assert message in str(info.value) and '\n' not in str(info.value)

@@ -4,8 +4,13 @@
 #   d6 = 0.11655 m; alpha = 90, 0, 0, 90, -90, 0 deg; theta offsets 0.
 # These are nominal values; each robot's factory calibration differs.
 # Joint names as published by ur_robot_driver in JointState.
+# Frames: the DH table's base frame is UR's `base` (the controller's base frame),
+# which ur_description places at base_link turned 180 deg about z; its last frame
+# is `tool0` (the flange, no TCP offset). The node's outputs are labelled `base`:
+# compare them with TF in `base`, not `base_link`.
 name: ur10e
 units: {length: m, angle: deg}
+frames: {base: base, tool: tool0}
 joints:
   - name: shoulder_pan_joint
     type: revolute

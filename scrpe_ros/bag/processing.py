@@ -48,6 +48,8 @@ class BagSummary:
 
     output: str
     storage: str
+    #: frame_id of the pose outputs.
+    frame: str = 'base_link'
     processed: int = 0
     skipped: Counter = field(default_factory=Counter)
     #: Messages the metadata lists on the topic; how many of them could not be read
@@ -105,7 +107,7 @@ class BagSummary:
             name = key.split('_')[0]
             peak, mean, p95 = stats[key]
             parts.append(f'{name} error {unit} max {peak:.6g} mean {mean:.6g} p95 {p95:.6g}')
-        return '; '.join(parts) + f' -> {self.output} ({self.storage})'
+        return '; '.join(parts) + f' -> {self.output} ({self.storage}, frame {self.frame})'
 
 
 def _seconds(ns: int) -> str:
@@ -225,7 +227,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     decode = JointStateDecoder()
     joint_vector = corrector.joint_vector
     encoders = [FixedLayoutEncoder(msgtype, base_frame) for _, msgtype in OUTPUT_TOPICS]
-    summary = BagSummary(output=str(output_bag), storage='')
+    summary = BagSummary(output=str(output_bag), storage='', frame=base_frame)
     stamps: List[np.ndarray] = []
     magnitudes: List[np.ndarray] = []
     extra = [csv_path] if csv_path else []

@@ -31,8 +31,10 @@ def add_parser(sub) -> None:
                    help='joint-state topic in the input (default /joint_states)')
     p.add_argument('--output', required=True, metavar='OUTPUT_BAG',
                    help='new bag directory (must not exist unless --force)')
-    p.add_argument('--base-frame', default='base_link',
-                   help='frame_id of the output messages (default base_link)')
+    p.add_argument('--base-frame', default='',
+                   help="frame_id of the output messages (default: the robot's base "
+                        "frame, the robot file's frames.base or a URDF's base link, "
+                        'else base_link)')
     p.add_argument('--joint-prefix', default='',
                    help="prefix of the joint names in the bag (as the node's joint_prefix)")
     p.add_argument('--node-name', default='scrpe_node',
@@ -57,7 +59,8 @@ def run(args) -> int:
                                 use_cache=not args.no_cache)
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
-                          base_frame=args.base_frame, node_name=args.node_name,
+                          base_frame=args.base_frame or robot.base_frame or 'base_link',
+                          node_name=args.node_name,
                           csv_path=args.csv, progress=ProgressBar(), replace=args.force,
                           allow_damaged=args.allow_damaged)
     if args.plot:
