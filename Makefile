@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 ROBOT ?= puma600
-ERRORS ?= config/errors/puma600.yaml
+ERRORS ?= $(wildcard config/errors/$(ROBOT).yaml)
 DEMO ?= 1
 
 .PHONY: install run test lint bench clean
@@ -18,7 +18,8 @@ $(STAMP): requirements.txt setup.py package.xml
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-# scrpe_node for $(ROBOT) with $(ERRORS) (ERRORS= for none), fed by scrpe_demo unless
+# scrpe_node for $(ROBOT) with $(ERRORS) (default: the shipped config/errors/$(ROBOT).yaml
+# if there is one; ERRORS= for none), fed by scrpe_demo unless
 # DEMO=0; the node logs a status line a second. Ctrl-C stops both.
 run: install
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; demo=; \

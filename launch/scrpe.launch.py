@@ -1,9 +1,9 @@
 """
 Launch scrpe_node with config/scrpe_node.yaml, and optionally scrpe_demo.
 
-    ros2 launch scrpe_ros scrpe.launch.py
-    ros2 launch scrpe_ros scrpe.launch.py robot:=ur5e errors_file:='' demo:=false
-    ros2 launch scrpe_ros scrpe.launch.py robot:='' errors_file:='' demo:=false
+    ros2 launch scrpe_ros scrpe.launch.py errors_file:=puma600
+    ros2 launch scrpe_ros scrpe.launch.py robot:=ur5e demo:=false
+    ros2 launch scrpe_ros scrpe.launch.py robot:='' demo:=false
 
 The last one takes the robot from the URDF that robot_state_publisher publishes on
 ``/robot_description`` (or pass ``params_file:=`` a copy of config/scrpe_node_urdf.yaml
@@ -33,8 +33,10 @@ def generate_launch_description():
             description='Parameters file of scrpe_node.'),
         DeclareLaunchArgument('robot', default_value='puma600',
                               description='Robot YAML path or shipped robot name.'),
-        DeclareLaunchArgument('errors_file', default_value='puma600',
-                              description='Error-parameter YAML path or shipped name.'),
+        DeclareLaunchArgument('errors_file', default_value='',
+                              description='Error-parameter YAML path or shipped name of '
+                                          "the robot's errors (default none: the robot "
+                                          "file's errors:, else zero)."),
         DeclareLaunchArgument('demo', default_value='true',
                               description='Also run scrpe_demo (a joint trajectory).'),
         Node(package='scrpe_ros', executable='scrpe_node', name='scrpe_node',

@@ -45,6 +45,20 @@ def temporary_name(path: str) -> str:
     return f'.{os.path.basename(path)}.{os.getpid()}.'
 
 
+def unwritable_reason(path: str) -> str:
+    """
+    Return '' when :func:`atomic_open` can write ``path``, else why not (one line).
+
+    The temporary sibling and the rename need the directory to exist and be writable.
+    """
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        return f'{path}: no such directory {directory}'
+    if not os.access(directory, os.W_OK | os.X_OK):
+        return f'{path}: cannot write in {directory}'
+    return ''
+
+
 @contextlib.contextmanager
 def atomic_open(path: str, mode: str = 'w', **kwargs):
     """

@@ -29,6 +29,8 @@ in the same {xyz, rpy} form as the frames themselves.
 """
 
 from dataclasses import dataclass, field, replace
+import hashlib
+import json
 import math
 import os
 import re
@@ -55,11 +57,15 @@ _JOINT_KEYS = frozenset(('name', 'type', 'limits') + ERROR_KEYS)
 _ROBOT_KEYS = frozenset(('name', 'units', 'convention', 'base', 'tool', 'joints',
                          'errors', 'base_error', 'tool_error'))
 _ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'robot',
-                              'units'))
+                              'fingerprint', 'units'))
 
 
 class RobotFileError(ValueError):
     """A robot or error-parameter file that cannot be used; the message is one line."""
+
+
+class ErrorsForAnotherRobot(RobotFileError):
+    """An errors file whose ``fingerprint:`` is not the robot's (:func:`robot_fingerprint`)."""
 
 
 def frame_matrix(xyz: Sequence[float], rpy: Sequence[float]) -> np.ndarray:
@@ -565,13 +571,63 @@ def load_robot(path: str) -> RobotDescription:
     return parse_robot(path, _read_yaml(path, 'robot'))
 
 
-def load_errors(path: str, robot: RobotDescription) -> np.ndarray:
+def robot_fingerprint(robot: RobotDescription) -> str:
+    """
+    Return 16 hex digits (SHA-256) of what error parameters refer to.
+
+    That is the units and, per joint, its name, type and nominal theta, d, a, alpha,
+    beta, each in the robot's file units rounded as robot files are written (10
+    decimals, -0.0 as 0: :func:`_clean`), so that writing the robot
+    (:meth:`RobotDescription.to_yaml_dict`) and reading it back, or importing the same
+    URDF again, gives the same fingerprint. Not the name, the base, the tool or the
+    limits: ``scrpe identify --estimate-base`` errors fit both the robot it read and
+    the robot file it writes with the new base.
+    """
+    ls, an = robot.length_scale, robot.angle_scale
+    content = {'units': [robot.length_unit, robot.angle_unit],
+               'joints': [[j.name, j.type, _clean(j.theta / an), _clean(j.d / ls),
+                           _clean(j.a / ls), _clean(j.alpha / an), _clean(j.beta / an)]
+                          for j in robot.joints]}
+    text = json.dumps(content, separators=(',', ':'))
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
+
+
+def check_errors_robot(path: str, data: dict, robot: RobotDescription, warn=None) -> None:
+    """
+    Refuse the errors mapping ``data`` (read from ``path``) when made for another robot.
+
+    A file with a ``fingerprint:`` (every file this package writes) must have
+    ``robot``'s (:func:`robot_fingerprint`); a file without one (hand-written, or
+    written before fingerprints) is taken as it is. A mismatch is
+    :class:`ErrorsForAnotherRobot`, or, when ``warn`` is given (``--force``), one call
+    ``warn(message)`` and the file is used anyway.
+    """
+    if 'fingerprint' not in data:
+        return
+    fingerprint = data['fingerprint']
+    if not isinstance(fingerprint, str):
+        raise _fail(path, 'fingerprint', f'must be a string, got {fingerprint!r}')
+    expected = robot_fingerprint(robot)
+    if fingerprint == expected:
+        return
+    message = (f'{path}: made for robot {str(data.get("robot", "?"))!r} '
+               f'(fingerprint {fingerprint}), not for {robot.name!r} of '
+               f'{robot.source or "the node"} ({expected}): their joints, nominal '
+               'parameters or units differ')
+    if warn is None:
+        raise ErrorsForAnotherRobot(message)
+    warn(message)
+
+
+def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
     """
     Read an error-parameter YAML (``robot``'s units) -> SI errors (see parse_errors).
 
     Keys: ``errors:`` (one mapping per joint, keys theta d a alpha beta),
     ``base_error:`` and ``tool_error:`` ({x, y, z, rx, ry, rz}); at least one of them.
-    The result is (N, 5) for a file with link errors only, else (5N + 12,).
+    ``robot:``, ``fingerprint:`` and ``units:`` say whose errors they are: a file made
+    for another robot is refused (:func:`check_errors_robot`; ``warn``: used with a
+    warning). The result is (N, 5) for a file with link errors only, else (5N + 12,).
     """
     data = _read_yaml(path, 'error-parameter')
     keys = ('errors', 'base_error', 'tool_error')
@@ -587,7 +643,9 @@ def load_errors(path: str, robot: RobotDescription) -> np.ndarray:
         raise _fail(path, 'units', "differ from the robot file's "
                     f'({robot.length_unit}, {robot.angle_unit}); errors are '
                     "written in the robot file's units")
-    return parse_errors(path, data, robot)
+    errors = parse_errors(path, data, robot)
+    check_errors_robot(path, data, robot, warn)
+    return errors
 
 
 def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
@@ -606,8 +664,13 @@ def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
 
 
 def errors_file_data(robot: RobotDescription, errors: np.ndarray) -> dict:
-    """SI errors (any form) -> a whole errors file: ``robot``, ``units``, the errors."""
-    data = {'robot': robot.name,
+    """
+    SI errors (any form) -> a whole errors file: whose they are, then the errors.
+
+    ``robot`` (the name), ``fingerprint`` (:func:`robot_fingerprint`) and ``units``
+    first: every errors file the package writes is made here.
+    """
+    data = {'robot': robot.name, 'fingerprint': robot_fingerprint(robot),
             'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
     data.update(errors_to_yaml_dict(robot, errors))
     return data
@@ -634,8 +697,9 @@ def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
     """
     Return the error parameters to start from (SI, as :func:`load_errors`): the one rule.
 
-    The errors file at ``path`` if one is given, else the robot file's ``errors:``
-    key, else zero (the node's ``errors_file`` and the commands' ``--errors``).
+    The errors file at ``path`` if one is given (refused when made for another robot:
+    :func:`check_errors_robot`), else the robot file's ``errors:`` key, else zero (the
+    node's ``errors_file`` and the commands' ``--errors``).
     """
     if path:
         return load_errors(path, robot)

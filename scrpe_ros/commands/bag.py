@@ -44,7 +44,7 @@ def add_parser(sub) -> None:
     p.add_argument('--allow-damaged', action='store_true',
                    help='process what a damaged bag still holds (exit status 1; the '
                         'summary says what was lost) instead of refusing it (status 2)')
-    add_force_argument(p)
+    add_force_argument(p, errors=True)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 

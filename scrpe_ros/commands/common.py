@@ -5,10 +5,10 @@ import importlib
 import os
 import sys
 
-from ..files import atomic_open
+from ..files import atomic_open, unwritable_reason
 from ..resources import resolve
-from ..robot import describe_violations, load_robot, RobotDescription, \
-    small_error_violations, starting_errors
+from ..robot import describe_violations, ErrorsForAnotherRobot, load_errors, \
+    load_robot, RobotDescription, small_error_violations, starting_errors
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -30,10 +30,17 @@ def add_cache_arguments(parser: argparse.ArgumentParser) -> None:
                         help='derive the model in memory; neither read nor write the cache')
 
 
-def add_force_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--force', action='store_true',
-                        help='replace output files (and output bags) that exist '
-                             '(default: refuse them before any work)')
+def add_force_argument(parser: argparse.ArgumentParser, outputs: bool = True,
+                       errors: bool = False) -> None:
+    """--force: replace existing ``outputs``; use an errors file of another robot."""
+    what = []
+    if outputs:
+        what.append('replace output files (and output bags) that exist (default: refuse '
+                    'them before any work)')
+    if errors:
+        what.append('use an errors file made for another robot, with a warning '
+                    '(default: refuse it)')
+    parser.add_argument('--force', action='store_true', help='; '.join(what))
 
 
 def check_outputs(args, *paths) -> None:
@@ -48,11 +55,9 @@ def check_outputs(args, *paths) -> None:
     for path in paths:
         if not path:
             continue
-        directory = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(directory):
-            raise ValueError(f'{path}: no such directory {directory}')
-        if not os.access(directory, os.W_OK | os.X_OK):
-            raise ValueError(f'{path}: cannot write in {directory}')
+        reason = unwritable_reason(path)
+        if reason:
+            raise ValueError(reason)
         real = os.path.realpath(path)
         if real in seen:
             raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
@@ -70,15 +75,35 @@ def warn(args, message: str) -> None:
     print(f'scrpe {args.command}: warning: {message}', file=sys.stderr)
 
 
+def errors_file(args, path: str, robot: RobotDescription):
+    """
+    SI errors of the errors file ``path`` for ``robot`` (robot.load_errors).
+
+    A file made for another robot (its ``fingerprint:`` is not ``robot``'s) is refused
+    with how to override it, or with ``--force`` (``args.force``) used after one
+    warning line.
+    """
+    def other_robot(message: str) -> None:
+        warn(args, f'{message}; used anyway (--force)')
+
+    try:
+        return load_errors(path, robot, other_robot if getattr(args, 'force', False)
+                           else None)
+    except ErrorsForAnotherRobot as exc:
+        raise ValueError(f'{exc} (--force uses it anyway)') from None
+
+
 def errors_from_args(args, robot: RobotDescription):
     """
     SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
 
-    Errors beyond the small-error bound (the node's defaults, which it refuses) are one
-    warning line: the numbers are computed, but the model is not valid there.
+    --errors goes through :func:`errors_file` (another robot's file is refused unless
+    --force). Errors beyond the small-error bound (the node's defaults, which it
+    refuses) are one warning line: the numbers are computed, but the model is not
+    valid there.
     """
     path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
-    errors = starting_errors(robot, path)
+    errors = errors_file(args, path, robot) if path else starting_errors(robot)
     violations = small_error_violations(errors)
     if violations:
         warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')
@@ -109,8 +134,9 @@ def add_node_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--node', default='/scrpe_node',
                         help='the running node (default /scrpe_node)')
     parser.add_argument('--robot', metavar='ROBOT.yaml',
-                        help="the node's robot file or shipped name (default: the file "
-                             'its robot parameter names)')
+                        help="the node's robot file or shipped name, checked against "
+                             'the robot the node publishes on NODE/robot (default: that '
+                             'robot)')
     parser.add_argument('--timeout', type=float, default=5.0, metavar='S',
                         help='seconds to wait for the node (default 5)')
 

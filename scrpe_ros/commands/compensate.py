@@ -8,8 +8,8 @@ the nominal robot reaches at the commanded values; see :mod:`scrpe_ros.compensat
 import json
 import sys
 
-from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
-    errors_from_args, parse_number, robot_from_args
+from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
+    add_robot_argument, errors_from_args, parse_number, robot_from_args
 from ..compensation import compensate, SEARCH_RADIUS, SINGULAR_THRESHOLD
 from ..pipeline import load_compiled_model, load_joint_jacobian
 
@@ -30,6 +30,7 @@ def add_parser(sub) -> None:
                         'command is near-singular: only solutions within '
                         f'{SEARCH_RADIUS:g} rad count (default {SINGULAR_THRESHOLD:g})')
     p.add_argument('--json', action='store_true', help='print one JSON object')
+    add_force_argument(p, outputs=False, errors=True)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 

@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 
-from .common import add_cache_arguments, add_errors_argument, add_robot_argument, \
-    errors_from_args, parse_number, robot_from_args
+from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
+    add_robot_argument, errors_from_args, parse_number, robot_from_args
 from ..compiled import evaluate_exact
 from ..pipeline import load_compiled_model
 
@@ -22,6 +22,7 @@ def add_parser(sub) -> None:
     p.add_argument('--order', choices=('1', '2', 'exact'), default='2',
                    help='model order, or exact perturbed kinematics (default 2)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
+    add_force_argument(p, outputs=False, errors=True)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 

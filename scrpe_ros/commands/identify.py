@@ -17,7 +17,7 @@ from .common import add_cache_arguments, add_force_argument, add_robot_argument,
 from ..identification import DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, LOSSES, \
     MODELS, read_measurements, report_document, split_holdout
 from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import errors_to_yaml_dict, Frame, write_yaml_atomic
+from ..robot import errors_file_data, Frame, write_yaml_atomic
 
 
 def add_parser(sub) -> None:
@@ -133,7 +133,7 @@ def run(args) -> int:
                                        ('tool', args.estimate_tool)) if on]
     doc = report_document(robot, result, data, args.order, others, estimated)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
-    write_yaml_atomic(args.output, errors_to_yaml_dict(robot, result.errors),
+    write_yaml_atomic(args.output, errors_file_data(robot, result.errors),
                       header=f'Identified by scrpe identify ({args.model}, order '
                              f'{args.order}) from {args.measurements}\nrobot file units '
                              f'({robot.length_unit}, {robot.angle_unit}){relative}')

@@ -11,7 +11,7 @@ import json
 from .common import add_cache_arguments, add_force_argument, check_outputs, write_output
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..resources import resolve
-from ..robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
+from ..robot import errors_file_data, load_robot, write_yaml_atomic
 from ..ur_calibration import calibrated_robot, exact_yaml_dict, fit_small_errors, \
     parse_calibration
 
@@ -72,7 +72,7 @@ def run(args) -> int:
     jacobian = load_error_jacobian(nominal, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
     fit = fit_small_errors(compiled, jacobian, robot, args.samples)
-    write_yaml_atomic(args.fit_errors, errors_to_yaml_dict(nominal, fit.result.errors),
+    write_yaml_atomic(args.fit_errors, errors_file_data(nominal, fit.result.errors),
                       header=f'Small errors of {nominal.name} fitted to {robot.name} '
                              f'(hayati5, order {args.order})\nvalidation: position RMS '
                              f'{fit.validation["position_rms"]:.3g} m, orientation RMS '

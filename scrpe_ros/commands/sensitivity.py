@@ -56,7 +56,7 @@ def add_parser(sub) -> None:
                    help='model order (default 1, as in the paper)')
     p.add_argument('--plot', metavar='FILE', help='plot file (PNG, SVG, PDF by extension)')
     p.add_argument('--csv', metavar='FILE', help='data as CSV (default: standard output)')
-    add_force_argument(p)
+    add_force_argument(p, errors=True)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 

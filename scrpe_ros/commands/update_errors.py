@@ -3,14 +3,15 @@
 
 The file is in the robot file's units (as ``scrpe identify`` writes it); it is
 converted to the SI values of the node's ``errors.*`` parameters and sent to
-``<node>/update_error_parameters`` in one all-or-nothing call. The node's robot comes
-from its ``robot`` parameter or ``--robot``. rclpy is imported only when the command
-runs (:mod:`scrpe_ros.ros.client`).
+``<node>/update_error_parameters`` in one all-or-nothing call. The node's robot (its
+units, joints and fingerprint) comes from the node itself; a file made for another
+robot is refused unless ``--force``. rclpy is imported only when the command runs
+(:mod:`scrpe_ros.ros.client`).
 """
 
-from .common import add_node_arguments, ros_module
+from .common import add_force_argument, add_node_arguments, errors_file, ros_module
 from ..resources import resolve
-from ..robot import ANGLE_KEYS, FRAMES, load_errors, load_robot
+from ..robot import ANGLE_KEYS, FRAMES, load_robot
 
 
 def add_parser(sub) -> None:
@@ -23,6 +24,7 @@ def add_parser(sub) -> None:
     p.add_argument('errors', metavar='ERRORS.yaml',
                    help="error parameters in the robot file's units (or a shipped name)")
     add_node_arguments(p)
+    add_force_argument(p, outputs=False, errors=True)
     p.set_defaults(run=run)
 
 
@@ -31,11 +33,11 @@ def run(args) -> int:
     path = resolve(args.errors, 'errors')
     robot = load_robot(resolve(args.robot, 'robots')) if args.robot else None
     # With --robot a bad file is reported before the node is looked for.
-    errors = load_errors(path, robot) if robot is not None else None
+    errors = errors_file(args, path, robot) if robot is not None else None
     with client.NodeClient(args.node, args.timeout) as node:
         robot = client.node_robot(node, args.robot)
         if errors is None:
-            errors = load_errors(path, robot)
+            errors = errors_file(args, path, robot)
         accepted, reason, sent = client.push_errors(node, robot, errors)
     if not accepted:
         raise ValueError(f'{node.node} refused the update: {reason}')

@@ -1,12 +1,11 @@
 """
 The rclpy side of ``scrpe update-errors`` and ``scrpe show-errors``.
 
-A short-lived client of one running ``scrpe_node``: it asks the node's standard
-parameter services for its robot (``robot``, else ``robot_description``, else the
-URDF on its ``robot_description`` topic) and its ``errors.*`` parameters and
-sends new ones (with ``errors.base`` and ``errors.tool`` where the node has them) to
-``<node>/update_error_parameters`` (rcl_interfaces/
-SetParametersAtomically, all or nothing). Every wait is bounded by one deadline; a node
+A short-lived client of one running ``scrpe_node``: it reads the node's robot from the
+node itself (the robot file it publishes on ``~/robot``), asks its standard parameter
+services for its ``errors.*`` parameters and sends new ones (with ``errors.base`` and
+``errors.tool`` where the node has them) to ``<node>/update_error_parameters``
+(rcl_interfaces/SetParametersAtomically, all or nothing). Every wait is bounded by one deadline; a node
 that is not there is a ``ValueError`` with one line.
 """
 
@@ -22,12 +21,13 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
                        QoSReliabilityPolicy)
 from std_msgs.msg import String
+import yaml
 
 from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
                          FRAME_ERROR_PARAMETERS, parameters_from_errors)
 from ..resources import resolve
-from ..robot import FRAME_ERROR_KEYS, load_robot, RobotDescription
-from ..urdf import chain_robot
+from ..robot import FRAME_ERROR_KEYS, load_robot, parse_robot, robot_fingerprint, \
+    RobotDescription
 
 #: How robot_state_publisher publishes the URDF (and the node reads it): transient local.
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -103,25 +103,28 @@ class NodeClient:
         return out
 
     @property
-    def description_topic(self) -> str:
-        """``robot_description`` in the node's namespace (where the node reads it)."""
-        return self.node.rsplit('/', 1)[0] + '/robot_description'
+    def robot_topic(self) -> str:
+        """``<node>/robot``: where the node publishes its robot file (transient local)."""
+        return self.node + '/robot'
 
-    def robot_description(self) -> str:
-        """Return the URDF on :attr:`description_topic` (transient local: the latest)."""
+    def robot(self) -> RobotDescription:
+        """Return the robot the node runs, as it publishes it on :attr:`robot_topic`."""
         received = []
         subscription = self._ros.create_subscription(
-            String, self.description_topic, received.append, DESCRIPTION_QOS)
+            String, self.robot_topic, received.append, DESCRIPTION_QOS)
         try:
             while not received and self._left() > 0:
                 self._executor.spin_once(timeout_sec=min(0.05, self._left()))
         finally:
             self._ros.destroy_subscription(subscription)
         if not received:
-            raise ValueError(f'{self.node} has neither a robot nor a robot_description '
-                             f'parameter, and no URDF came on {self.description_topic} '
-                             f'within {self.timeout:g} s')
-        return received[-1].data
+            raise ValueError(f'{self.node} published no robot on {self.robot_topic} within '
+                             f'{self.timeout:g} s (is it still waiting for its robot '
+                             'description?)')
+        try:
+            return parse_robot(self.node, yaml.safe_load(received[-1].data))
+        except (ValueError, yaml.YAMLError) as exc:
+            raise ValueError(f'{self.robot_topic}: not a robot file ({exc})') from None
 
     def update_error_parameters(self, values: Mapping[str, Sequence[float]]
                                 ) -> Tuple[bool, str]:
@@ -137,40 +140,28 @@ class NodeClient:
 
 def node_robot(client: NodeClient, robot: Optional[str] = None) -> RobotDescription:
     """
-    Return the robot of the node, for the units and the joint count of its errors.
+    Return the robot of the node, for the units, joints and fingerprint of its errors.
 
-    ``robot`` (a path or shipped name) if given; else the file the node's ``robot``
-    parameter names, read here (a relative path must mean the same file from here);
-    else the chain ``base_link`` -> ``tip_link`` of its ``robot_description``
-    parameter or, without one, of the URDF on the node's ``robot_description`` topic
-    (SI units). It must have as many joints as the node's ``errors.theta`` values.
+    The robot the node publishes (:meth:`NodeClient.robot`: never a file resolved
+    here, which may be another file of the same name). ``robot`` (a path or shipped
+    name), when given, must be that robot: as many joints as the node's
+    ``errors.theta`` values and the same fingerprint.
     """
-    values = client.parameters(['robot', 'robot_description', 'base_link', 'tip_link',
-                                ERROR_PARAMETERS[0]])
-    hint = 'give its robot file with --robot'
-    try:
-        if robot:
-            description = load_robot(resolve(robot, 'robots'))
-        elif values['robot']:
-            description = load_robot(resolve(values['robot'], 'robots'))
-        elif values['robot_description']:
-            description = chain_robot(values['robot_description'],
-                                      f'{client.node} robot_description',
-                                      values['base_link'] or '', values['tip_link'] or '')
-        else:
-            description = chain_robot(client.robot_description(),
-                                      f'{client.description_topic} topic',
-                                      values['base_link'] or '', values['tip_link'] or '')
-    except (ValueError, OSError) as exc:
-        if robot:
-            raise
-        raise ValueError(f'cannot read the robot of {client.node} ({exc}); {hint}') \
-            from None
-    joints = values[ERROR_PARAMETERS[0]]
+    # The parameter services first: a node that is not there is said so.
+    joints = client.parameters([ERROR_PARAMETERS[0]])[ERROR_PARAMETERS[0]]
+    if not robot:
+        return client.robot()
+    description = load_robot(resolve(robot, 'robots'))
     if joints is None or len(joints) != description.dof:
         count = 'no' if joints is None else len(joints)
         raise ValueError(f'{description.source}: {description.dof} joints, but '
-                         f'{client.node} has {count} {ERROR_PARAMETERS[0]} values; {hint}')
+                         f'{client.node} has {count} {ERROR_PARAMETERS[0]} values; give '
+                         'its robot file with --robot')
+    running = client.robot()
+    if robot_fingerprint(description) != robot_fingerprint(running):
+        raise ValueError(f'{description.source}: robot {description.name!r} is not the '
+                         f'robot {running.name!r} of {client.node}: their joints, nominal '
+                         'parameters or units differ')
     return description
 
 

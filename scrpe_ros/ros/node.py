@@ -75,11 +75,12 @@ from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..compensation import compensate, SEARCH_RADIUS
 from ..compiled import PoseRecord
 from ..correction import BadJointState, PoseCorrector
+from ..files import unwritable_reason
 from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
-                     MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic)
+                     MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic, yaml_text)
 from ..topics import OUTPUT_TOPICS
 from ..urdf import chain_robot
 
@@ -182,6 +183,9 @@ class ScrpeNode(Node):
         self._errors_file = (resolve(value('errors_file'), 'errors')
                              if value('errors_file') else '')
         self._persist = value('persist_errors')
+        reason = self._persist_problem()
+        if reason:
+            raise ValueError(reason)
         self._robot = None
         self._corrector = None
         self._jacobian = None
@@ -195,6 +199,9 @@ class ScrpeNode(Node):
         self._health = StreamHealth(HealthLimits(
             value('warn_position_error'), value('warn_orientation_error'),
             value('stale_timeout')), time.monotonic())
+        self._robot_topic = self.create_publisher(
+            String, '~/robot', DESCRIPTION_QOS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         if value('robot'):
             self._start(load_robot(resolve(value('robot'), 'robots')))
         elif value('robot_description'):
@@ -294,6 +301,8 @@ class ScrpeNode(Node):
                                     warn=self.get_logger().warning)
         self._corrector = PoseCorrector(robot, model, errors_from_parameters(initial),
                                         prefix=value('joint_prefix'))
+        # What clients read the node's errors files against (scrpe update-errors).
+        self._robot_topic.publish(String(data=yaml_text(robot.to_yaml_dict())))
         self._facts = (('robot', robot.name), ('order', str(model.order)),
                        ('model_source', model.source), ('base_frame', value('base_frame')))
         # The compensation Jacobian is loaded (derived, when it is not cached yet) beside
@@ -412,7 +421,7 @@ class ScrpeNode(Node):
             return SetParametersResult(successful=False, reason='no robot yet (waiting '
                                        'for the robot description)')
         reason = check_error_update(changes, self._robot.dof, self._max_error_length,
-                                    self._max_error_angle)
+                                    self._max_error_angle) or self._persist_problem()
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _apply_parameters(self, parameters) -> None:
@@ -431,6 +440,13 @@ class ScrpeNode(Node):
             except OSError as exc:
                 self._log.error(f'{self._errors_file}: cannot write error parameters: '
                                 f'{exc.strerror or exc}')
+
+    def _persist_problem(self) -> str:
+        """'' unless persist_errors is on and errors_file cannot be written (why then)."""
+        if not self._persist:
+            return ''
+        reason = unwritable_reason(self._errors_file)
+        return f'{reason}: errors could not be persisted (persist_errors)' if reason else ''
 
     def _write_errors(self, errors) -> None:
         robot = self._robot
