@@ -5,8 +5,8 @@ A short-lived client of one running ``scrpe_node``: it reads the node's robot fr
 node itself (the robot file it publishes on ``~/robot``), asks its standard parameter
 services for its ``errors.*`` parameters and sends new ones (with ``errors.base`` and
 ``errors.tool`` where the node has them) to ``<node>/update_error_parameters``
-(rcl_interfaces/SetParametersAtomically, all or nothing). Every wait is bounded by one deadline; a node
-that is not there is a ``ValueError`` with one line.
+(rcl_interfaces/SetParametersAtomically, all or nothing). Every wait is bounded by one
+deadline; a node that is not there is a ``ValueError`` with one line.
 """
 
 import time
