@@ -15,7 +15,8 @@ import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.compiled import rotation_log
 from scrpe_ros.kinematics import dh_parameters, exact_pose, link_transforms
-from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.robot import load_errors, load_robot, robot_fingerprint
+import yaml
 
 
 def hayati_frames(robot, errors):
@@ -103,6 +104,10 @@ def test_import_is_exact_and_the_small_error_fit_reproduces_it(
     assert np.abs(written[:, :3, :3] - physical[:, :3, :3]).max() < 1e-9
     # Nominal UR10e + fitted small errors (exact kinematics) against the calibration.
     fitted = load_errors(fit, robot)
+    with open(fit) as stream:
+        written_for = yaml.safe_load(stream)
+    assert (written_for['robot'], written_for['fingerprint']) == \
+        ('ur10e', robot_fingerprint(robot))
     assert np.abs(fitted[:, [1, 2]]).max() < 1e-2
     assert np.abs(fitted[:, [0, 3, 4]]).max() < 1e-2
     approx = exact_pose(robot, q, fitted)
