@@ -10,7 +10,7 @@ import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.identification import Measurements, write_measurements
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import ErrorsForAnotherRobot, errors_file_data, \
+from scrpe_ros.robot import errors_file_data, ErrorsForAnotherRobot, \
     Frame, frame_transforms, load_errors, load_robot, parse_robot, robot_fingerprint, \
     RobotFileError, write_yaml_atomic
 from scrpe_ros.urdf import chain_robot, read_urdf, robot_from_urdf, yaml_dict
@@ -238,4 +238,3 @@ def test_identify_output_fits_the_robot_it_read_and_its_output_robot(capsys, tmp
     status, _, err = run_cli(capsys, 'evaluate', other, '--errors', out, '--joints', *joints,
                              '--order', 'exact')
     assert status == 2 and "made for robot 'puma600'" in err
-
