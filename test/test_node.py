@@ -28,7 +28,7 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
-                             parse_robot, write_yaml_atomic)
+                             parse_robot, robot_fingerprint, write_yaml_atomic)
 from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
 from scrpe_ros.ros.node import ScrpeNode
 from scrpe_ros.topics import MAGNITUDE_LAYOUT_LABEL
@@ -408,6 +408,28 @@ def test_a_refused_update_changes_nothing(running, values, reason):
     assert running.errors_file.read_text() == before
 
 
+def test_an_update_that_cannot_be_persisted_is_refused(running):
+    """persist_errors: an update the node cannot write back is refused, not only logged."""
+    client = running.client
+    # What the node persists names its robot.
+    raw = yaml.safe_load(running.errors_file.read_text())
+    assert (raw['robot'], raw['fingerprint']) == ('puma600', robot_fingerprint(running.robot))
+    directory = running.errors_file.parent
+    moved = directory.with_name(directory.name + '_moved')
+    directory.rename(moved)
+    try:
+        result = client.update({'errors.d': [1e-4] * 6})
+    finally:
+        moved.rename(directory)
+    assert not result.successful
+    assert result.reason == (f'{running.errors_file}: no such directory {directory}: errors '
+                             'could not be persisted (persist_errors)')
+    q = np.array([0.2, -0.4, 0.6, -0.8, 1.0, -1.2])
+    check_outputs(client.correct(running.names, q), running.robot, q, running.errors)
+    assert np.allclose(load_errors(str(running.errors_file), running.robot), running.errors,
+                       rtol=1e-10, atol=1e-15)
+
+
 def test_the_standard_parameter_service_validates_too(running):
     client = running.client
     request = SetParameters.Request(parameters=[
@@ -439,6 +461,11 @@ def run_failing(parameters: dict, timeout: float = 60.0, extra=()):
     ({'robot': 'puma600', 'errors_file': errors_path('puma600'),
       'max_error_angle': 0.0005}, ['beyond', 'max_error_angle']),
     ({'robot': 'puma600', 'persist_errors': 'true'}, ['errors_file']),
+    ({'robot': 'ur5e', 'errors_file': errors_path('puma600')},
+     ["made for robot 'puma600'", "not for 'ur5e'", 'nominal parameters or units differ']),
+    # A place not even root can write (the node runs as root here).
+    ({'robot': 'puma600', 'errors_file': '/proc/self/errors.yaml', 'persist_errors': 'true'},
+     ['/proc/self/errors.yaml: cannot write in /proc/self', 'persist_errors']),
     ({'robot': 'puma600', 'order': 3}, ['order']),
 ])
 def test_a_bad_start_exits_with_one_line(parameters, words):

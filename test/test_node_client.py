@@ -1,5 +1,6 @@
 """``scrpe update-errors`` and ``scrpe show-errors`` against scrpe_node over real DDS."""
 
+from dataclasses import replace
 import os
 import subprocess
 import sys
@@ -12,8 +13,8 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
 from scrpe_ros.cli import main
 from scrpe_ros.identification import Measurements, write_measurements
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, \
-    write_yaml_atomic
+from scrpe_ros.robot import errors_file_data, errors_to_yaml_dict, load_errors, load_robot, \
+    robot_fingerprint, write_yaml_atomic
 from std_msgs.msg import String
 from test_node import BASE_FRAME, check_outputs, Client, write_errors
 from test_node_monitoring import node_and_monitor
@@ -28,8 +29,8 @@ MAX_ANGLE = 0.02
 Q = np.array([0.4, -0.9, 0.3, 1.2, -0.6, 0.8])
 
 
-def scrpe(*argv, timeout: float = 60.0, domain: int = DOMAIN):
-    """Run the ``scrpe`` command line in ``domain``; return (status, out, err)."""
+def scrpe(*argv, timeout: float = 60.0, domain: int = DOMAIN, cwd=None):
+    """Run the ``scrpe`` command line in ``domain`` (in ``cwd``); return (status, out, err)."""
     script = os.path.join(ROOT, '.venv', 'bin', 'scrpe')
     command = [script]
     if not os.access(script, os.X_OK):
@@ -37,7 +38,7 @@ def scrpe(*argv, timeout: float = 60.0, domain: int = DOMAIN):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     done = subprocess.run(command + list(argv), capture_output=True, text=True, env=env,
-                          timeout=timeout)
+                          timeout=timeout, cwd=cwd)
     return done.returncode, done.stdout, done.stderr
 
 
@@ -177,6 +178,61 @@ def test_a_missing_node_is_one_line_after_the_timeout():
             f'scrpe {command[0]}: error: no node /nobody: its list_parameters service '
             'did not appear within 0.5 s']
         assert out == ''
+
+
+def test_a_file_for_another_robot_is_refused_unless_forced(running, tmp_path):
+    puma, ur5e = running.robot, load_robot(robot_path('ur5e'))
+    forced = np.full((6, 5), 3e-4)
+    path = str(tmp_path / 'ur5e_errors.yaml')
+    write_yaml_atomic(path, errors_file_data(ur5e, forced))
+    status, out, err = scrpe('update-errors', path)
+    assert status == 2 and out == ''
+    assert err.splitlines() == [
+        f"scrpe update-errors: error: {path}: made for robot 'ur5e' (fingerprint "
+        f"{robot_fingerprint(ur5e)}), not for 'puma600' of /scrpe_node "
+        f'({robot_fingerprint(puma)}): their joints, nominal parameters or units differ '
+        '(--force uses it anyway)']
+    corrects_with(running, running.errors)
+    # --robot must be the node's robot, not one with as many joints.
+    status, out, err = scrpe('update-errors', path, '--robot', 'ur5e')
+    assert status == 2 and out == ''
+    assert err.strip().endswith("ur5e.yaml: robot 'ur5e' is not the robot 'puma600' of "
+                                '/scrpe_node: their joints, nominal parameters or units '
+                                'differ')
+    corrects_with(running, running.errors)
+    status, out, err = scrpe('update-errors', path, '--force')
+    assert status == 0, err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('scrpe update-errors: warning: ')
+    assert lines[0].endswith('used anyway (--force)')
+    # Both robots' files are in m / deg: the same numbers, the same SI values.
+    corrects_with(running, forced)
+    running.errors = forced
+
+
+def test_the_file_is_read_in_the_node_robot_units_from_any_directory(running, tmp_path):
+    """A robot file of the node's robot name where the client runs changes nothing."""
+    # Here 'puma600' is this file (mm, rad), not the shipped one the node runs (m, deg).
+    local = replace(running.robot, length_unit='mm', angle_unit='rad').to_yaml_dict()
+    (tmp_path / 'puma600').write_text(yaml.safe_dump(local))
+    (tmp_path / 'hand.yaml').write_text('errors: [{theta: 0.01}, {}, {}, {}, {}, '
+                                        '{d: 0.0002}]\n')
+    status, out, err = scrpe('update-errors', 'hand.yaml', cwd=str(tmp_path))
+    assert status == 0, err
+    expected = np.zeros((6, 5))
+    expected[0, 0], expected[5, 1] = np.radians(0.01), 0.0002
+    theta = [line for line in out.splitlines() if 'errors.theta [rad]:' in line][0]
+    sent = float(theta.split(':')[1].split()[0])
+    assert sent == pytest.approx(np.radians(0.01), rel=1e-9)
+    corrects_with(running, expected)
+    running.errors = expected
+    # show-errors, from there too, writes the node's robot and units.
+    status, out, err = scrpe('show-errors', cwd=str(tmp_path))
+    assert status == 0, err
+    data = yaml.safe_load(out)
+    assert (data['robot'], data['fingerprint'], data['units']) == (
+        'puma600', robot_fingerprint(running.robot), {'length': 'm', 'angle': 'deg'})
+    assert data['errors'][0]['theta'] == pytest.approx(0.01, rel=1e-9)
 
 
 def test_diagnostics_say_derived_and_markers_are_off(running):
