@@ -33,6 +33,10 @@ reliable, transient local, as robot_state_publisher publishes it), starts correc
 when it comes, and replaces the model when a new one comes (the errors are kept when
 the joint count matches, else zeroed with a warning).
 
+It publishes the robot it runs as a robot file (YAML, its own units) on ``~/robot``
+(std_msgs/String, reliable, transient local), whenever it starts with one: what
+``scrpe update-errors`` and ``scrpe show-errors`` read errors files against.
+
 The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
 ``errors.alpha``, ``errors.beta`` (double arrays of length N, SI) and ``errors.base``,
 ``errors.tool`` (double[6]: x, y, z, rx, ry, rz, SI). They change through
@@ -91,15 +95,16 @@ usage: {NODE_NAME} --ros-args [-p robot:=ROBOT] [-p NAME:=VALUE ...] [--params-f
 Joint states in (joint_states), corrected end-effector poses out (~/corrected_pose,
 ~/nominal_pose, ~/pose_error, ~/error_magnitude); ~/joint_command in,
 ~/compensated_joint_command out; service ~/update_error_parameters; health on
-/diagnostics, RViz markers on ~/markers. The pose outputs and the markers are written
-only while they have subscribers.
+/diagnostics, RViz markers on ~/markers, its robot (a robot file) on ~/robot. The
+pose outputs and the markers are written only while they have subscribers.
 
 parameters (ROS units, m and rad):
   robot               robot YAML path or shipped name
   robot_description   URDF text instead of robot (with base_link, tip_link); with
                       neither, the URDF is awaited on the robot_description topic
   base_link, tip_link the chain of the URDF (default: its root and its single leaf)
-  errors_file         error-parameter YAML (robot file units); seeds errors.*
+  errors_file         error-parameter YAML (robot file units); seeds errors.*; one
+                      made for another robot (its fingerprint) is refused
   order               model order, 1 or 2 (default 2)
   cache_dir           model cache directory (default: the user cache)
   base_frame          frame_id of every output (default base_link)
@@ -107,7 +112,8 @@ parameters (ROS units, m and rad):
   qos_depth           depth of the joint_states subscription (default 10)
   max_error_length    small-error bound on errors.d, errors.a, m (default {MAX_ERROR_LENGTH})
   max_error_angle     small-error bound on errors.theta/alpha/beta, rad (default {MAX_ERROR_ANGLE})
-  persist_errors      write accepted updates back to errors_file (default false)
+  persist_errors      write accepted updates back to errors_file (default false);
+                      updates are refused while it cannot be written
   status_period       seconds between status lines and /diagnostics (default 1.0)
   warn_position_error /diagnostics warns over this position error, m (default 0.005)
   warn_orientation_error
@@ -356,7 +362,8 @@ class ScrpeNode(Node):
             "Tip link of the URDF's chain; empty: the single leaf below base_link."))
         self.declare_parameter('errors_file', '', _descriptor(
             'Error-parameter YAML path or shipped name (robot file units); its values '
-            "seed the errors.* parameters. Empty: the robot file's errors, else zero."))
+            "seed the errors.* parameters. Empty: the robot file's errors, else zero. A "
+            'file made for another robot (its fingerprint) is refused.'))
         self.declare_parameter('order', 2, _descriptor(
             'Order of the error model: 1 (Eq. 15) or 2 (Eq. 15 + 16).',
             **_integer_range(1, 2)))
@@ -376,7 +383,8 @@ class ScrpeNode(Node):
             'Small-error bound for angle errors (errors.theta, alpha, beta), rad.',
             **_float_range(0.0, math.pi)))
         self.declare_parameter('persist_errors', False, _descriptor(
-            'Write accepted error parameters back to errors_file (atomically).'))
+            'Write accepted error parameters back to errors_file (atomically); updates '
+            'are refused while it cannot be written.'))
         self.declare_parameter('status_period', 1.0, _descriptor(
             'Seconds between two status lines.', **_float_range(0.01, 3600.0)))
 
