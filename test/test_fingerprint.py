@@ -71,6 +71,8 @@ def test_a_urdf_imported_again_or_through_its_robot_file_has_the_same_fingerprin
         with open(UR5E_URDF) as stream:
             node = chain_robot(stream.read(), 'robot_description', 'base_link', 'tool0')
         assert robot_fingerprint(node) == robot_fingerprint(first)
+        # As the node publishes it on ~/robot, and the client reads it back.
+        assert robot_fingerprint(reread(node)) == robot_fingerprint(first)
         errors_file = str(tmp_path / 'errors.yaml')
         errors = np.full((6, 5), 1e-4)
         write_yaml_atomic(errors_file, errors_file_data(load_robot(path), errors))

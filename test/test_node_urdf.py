@@ -9,7 +9,7 @@ checked against the exact perturbed kinematics of the imported chain.
 
 import os
 
-from conftest import free_domain, ROOT
+from conftest import errors_path, free_domain, ROOT
 import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
@@ -146,6 +146,29 @@ def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
         client.close()
         if process is not None:
             assert process.stop() == 0
+
+
+def test_an_errors_file_of_another_robot_is_refused_for_the_urdf_that_comes(tmp_path):
+    """errors_file of the PUMA, the ur5e URDF on the topic: one error line, still waiting."""
+    transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    client = Client(TOPIC_DOMAIN)
+    description = client.node.create_publisher(String, '/robot_description', transient)
+    description.publish(String(data=ur5e_text()))
+    process = start(tmp_path, TOPIC_DOMAIN, {'errors_file': errors_path('puma600')})
+    try:
+        assert process.wait_for("made for robot 'puma600'", 60), process.output()
+        line = [x for x in process.lines if "made for robot 'puma600'" in x][0]
+        assert "not for 'ur5e' of robot_description topic" in line
+        assert line.endswith('nominal parameters or units differ; still waiting')
+        # No robot was taken: the node refuses errors as before its first robot.
+        result = client.update({'errors.base': [0.0] * 6})
+        assert not result.successful and 'waiting for the robot description' in result.reason
+    finally:
+        client.close()
+        assert process.stop() == 0, process.output()
 
 
 def test_a_waiting_node_ends_cleanly(tmp_path):

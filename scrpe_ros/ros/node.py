@@ -289,9 +289,12 @@ class ScrpeNode(Node):
         """
         value = self._value
         previous = self._robot
+        # Read before the robot changes: a file that does not fit it leaves none set.
+        starting = None if self._errors_declared \
+            else starting_errors(robot, self._errors_file)
         self._robot = robot
-        if not self._errors_declared:
-            self._declare_errors(starting_errors(robot, self._errors_file))
+        if starting is not None:
+            self._declare_errors(starting)
             self._errors_declared = True
         initial = {name: value(name) for name in ALL_ERROR_PARAMETERS}
         zeroed = previous is not None and previous.dof != robot.dof
