@@ -7,6 +7,7 @@ scrpe_node:
   ros__parameters:
     robot: puma600
     errors_file: puma600        # seeds errors.*; empty: the robot file's errors, else zero
+                                # (another robot's file, by its fingerprint, is refused)
     order: 2                    # 1: Eq. 15, 2: Eq. 15 + 16
     cache_dir: ''               # compiled-model cache; empty: the default
     base_frame: base_link       # frame_id of every output
