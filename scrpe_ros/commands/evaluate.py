@@ -40,7 +40,7 @@ def add_parser(sub) -> None:
     p.add_argument('--order', choices=('1', '2', 'exact'), default='2',
                    help='model order, or exact perturbed kinematics (default 2)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
-    add_force_argument(p)
+    add_force_argument(p, errors=True)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 

@@ -21,7 +21,7 @@ from .common import add_cache_arguments, add_force_argument, add_robot_argument,
 from ..identification import AUTO_LOSS, DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, \
     LOSSES, MODELS, read_measurements, report_document, split_holdout, validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import errors_to_yaml_dict, Frame, write_yaml_atomic
+from ..robot import errors_file_data, Frame, write_yaml_atomic
 
 
 #: The model each fit is compared with (both error models; offsets stand alone).
@@ -169,7 +169,7 @@ def run(args) -> int:
         for path, other in checks]
     doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
-    write_yaml_atomic(args.output, errors_to_yaml_dict(robot, result.errors),
+    write_yaml_atomic(args.output, errors_file_data(robot, result.errors),
                       header=f'Identified by scrpe identify ({args.model}, order '
                              f'{args.order}) from {args.measurements}\nrobot file units '
                              f'({robot.length_unit}, {robot.angle_unit}){relative}')

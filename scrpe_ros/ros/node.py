@@ -33,6 +33,10 @@ reliable, transient local, as robot_state_publisher publishes it), starts correc
 when it comes, and replaces the model when a new one comes (the errors are kept when
 the joint count matches, else zeroed with a warning).
 
+It publishes the robot it runs as a robot file (YAML, its own units) on ``~/robot``
+(std_msgs/String, reliable, transient local), whenever it starts with one: what
+``scrpe update-errors`` and ``scrpe show-errors`` read errors files against.
+
 The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
 ``errors.alpha``, ``errors.beta`` (double arrays of length N, SI) and ``errors.base``,
 ``errors.tool`` (double[6]: x, y, z, rx, ry, rz, SI). They change through
@@ -75,11 +79,12 @@ from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..compensation import compensate, SEARCH_RADIUS
 from ..compiled import PoseRecord
 from ..correction import BadJointState, PoseCorrector
+from ..files import unwritable_reason
 from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
-                     MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic)
+                     MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic, yaml_text)
 from ..topics import OUTPUT_TOPICS
 from ..urdf import chain_robot
 
@@ -90,15 +95,16 @@ usage: {NODE_NAME} --ros-args [-p robot:=ROBOT] [-p NAME:=VALUE ...] [--params-f
 Joint states in (joint_states), corrected end-effector poses out (~/corrected_pose,
 ~/nominal_pose, ~/pose_error, ~/error_magnitude); ~/joint_command in,
 ~/compensated_joint_command out; service ~/update_error_parameters; health on
-/diagnostics, RViz markers on ~/markers. The pose outputs and the markers are written
-only while they have subscribers.
+/diagnostics, RViz markers on ~/markers, its robot (a robot file) on ~/robot. The
+pose outputs and the markers are written only while they have subscribers.
 
 parameters (ROS units, m and rad):
   robot               robot YAML path or shipped name
   robot_description   URDF text instead of robot (with base_link, tip_link); with
                       neither, the URDF is awaited on the robot_description topic
   base_link, tip_link the chain of the URDF (default: its root and its single leaf)
-  errors_file         error-parameter YAML (robot file units); seeds errors.*
+  errors_file         error-parameter YAML (robot file units); seeds errors.*; one
+                      made for another robot (its fingerprint) is refused
   order               model order, 1 or 2 (default 2)
   cache_dir           model cache directory (default: the user cache)
   base_frame          frame_id of every output (default base_link)
@@ -106,7 +112,8 @@ parameters (ROS units, m and rad):
   qos_depth           depth of the joint_states subscription (default 10)
   max_error_length    small-error bound on errors.d, errors.a, m (default {MAX_ERROR_LENGTH})
   max_error_angle     small-error bound on errors.theta/alpha/beta, rad (default {MAX_ERROR_ANGLE})
-  persist_errors      write accepted updates back to errors_file (default false)
+  persist_errors      write accepted updates back to errors_file (default false);
+                      updates are refused while it cannot be written
   status_period       seconds between status lines and /diagnostics (default 1.0)
   warn_position_error /diagnostics warns over this position error, m (default 0.005)
   warn_orientation_error
@@ -182,6 +189,9 @@ class ScrpeNode(Node):
         self._errors_file = (resolve(value('errors_file'), 'errors')
                              if value('errors_file') else '')
         self._persist = value('persist_errors')
+        reason = self._persist_problem()
+        if reason:
+            raise ValueError(reason)
         self._robot = None
         self._corrector = None
         self._jacobian = None
@@ -195,6 +205,9 @@ class ScrpeNode(Node):
         self._health = StreamHealth(HealthLimits(
             value('warn_position_error'), value('warn_orientation_error'),
             value('stale_timeout')), time.monotonic())
+        self._robot_topic = self.create_publisher(
+            String, '~/robot', DESCRIPTION_QOS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         if value('robot'):
             self._start(load_robot(resolve(value('robot'), 'robots')))
         elif value('robot_description'):
@@ -276,9 +289,12 @@ class ScrpeNode(Node):
         """
         value = self._value
         previous = self._robot
+        # Read before the robot changes: a file that does not fit it leaves none set.
+        starting = None if self._errors_declared \
+            else starting_errors(robot, self._errors_file)
         self._robot = robot
-        if not self._errors_declared:
-            self._declare_errors(starting_errors(robot, self._errors_file))
+        if starting is not None:
+            self._declare_errors(starting)
             self._errors_declared = True
         initial = {name: value(name) for name in ALL_ERROR_PARAMETERS}
         zeroed = previous is not None and previous.dof != robot.dof
@@ -294,6 +310,8 @@ class ScrpeNode(Node):
                                     warn=self.get_logger().warning)
         self._corrector = PoseCorrector(robot, model, errors_from_parameters(initial),
                                         prefix=value('joint_prefix'))
+        # What clients read the node's errors files against (scrpe update-errors).
+        self._robot_topic.publish(String(data=yaml_text(robot.to_yaml_dict())))
         self._facts = (('robot', robot.name), ('order', str(model.order)),
                        ('model_source', model.source), ('base_frame', value('base_frame')))
         # The compensation Jacobian is loaded (derived, when it is not cached yet) beside
@@ -347,7 +365,8 @@ class ScrpeNode(Node):
             "Tip link of the URDF's chain; empty: the single leaf below base_link."))
         self.declare_parameter('errors_file', '', _descriptor(
             'Error-parameter YAML path or shipped name (robot file units); its values '
-            "seed the errors.* parameters. Empty: the robot file's errors, else zero."))
+            "seed the errors.* parameters. Empty: the robot file's errors, else zero. A "
+            'file made for another robot (its fingerprint) is refused.'))
         self.declare_parameter('order', 2, _descriptor(
             'Order of the error model: 1 (Eq. 15) or 2 (Eq. 15 + 16).',
             **_integer_range(1, 2)))
@@ -367,7 +386,8 @@ class ScrpeNode(Node):
             'Small-error bound for angle errors (errors.theta, alpha, beta), rad.',
             **_float_range(0.0, math.pi)))
         self.declare_parameter('persist_errors', False, _descriptor(
-            'Write accepted error parameters back to errors_file (atomically).'))
+            'Write accepted error parameters back to errors_file (atomically); updates '
+            'are refused while it cannot be written.'))
         self.declare_parameter('status_period', 1.0, _descriptor(
             'Seconds between two status lines.', **_float_range(0.01, 3600.0)))
 
@@ -412,7 +432,7 @@ class ScrpeNode(Node):
             return SetParametersResult(successful=False, reason='no robot yet (waiting '
                                        'for the robot description)')
         reason = check_error_update(changes, self._robot.dof, self._max_error_length,
-                                    self._max_error_angle)
+                                    self._max_error_angle) or self._persist_problem()
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _apply_parameters(self, parameters) -> None:
@@ -431,6 +451,13 @@ class ScrpeNode(Node):
             except OSError as exc:
                 self._log.error(f'{self._errors_file}: cannot write error parameters: '
                                 f'{exc.strerror or exc}')
+
+    def _persist_problem(self) -> str:
+        """'' unless persist_errors is on and errors_file cannot be written (why then)."""
+        if not self._persist:
+            return ''
+        reason = unwritable_reason(self._errors_file)
+        return f'{reason}: errors could not be persisted (persist_errors)' if reason else ''
 
     def _write_errors(self, errors) -> None:
         robot = self._robot
