@@ -10,7 +10,7 @@ import pinocchio
 import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import errors_file_data, load_errors
+from scrpe_ros.robot import errors_file_data, load_errors, load_robot
 from scrpe_ros.rotations import frame_transforms
 from scrpe_ros.urdf import parse_urdf, robot_from_urdf
 from test_urdf import AWKWARD, PARALLEL
@@ -397,3 +397,35 @@ def test_errors_in_mm_with_units_mm(tmp_path, capsys):
     for q in metres.sample_configurations(20, seed=16):
         pose = chain.pose(dict(zip(metres.joint_names, q)), 'base_link', 'tool0')
         assert np.abs(pose - exact_pose(metres, q, errors)).max() < 1e-9
+
+
+def test_identified_errors_of_an_imported_robot_export_to_its_urdf(tmp_path, capsys):
+    """identify on the imported TIAGo writes errors that export-urdf takes for the URDF."""
+    tiago = os.path.join(ROOT, 'test', 'data', 'tiago')
+    urdf = os.path.join(tiago, 'tiago_arm_chain.urdf')
+    robot_file, errors_file = str(tmp_path / 'tiago.yaml'), str(tmp_path / 'e.yaml')
+    chain = ['--base', 'base_footprint', '--tip', 'wrist_ft_tool_link']
+    assert main(['import-urdf', urdf, *chain, '--output', robot_file]) == 0
+    assert main(['identify', robot_file,
+                 os.path.join(tiago, 'qualisys_2021-11-30_static_postures.csv'),
+                 '--point-columns', 'x1', 'y1', 'z1', '--estimate-base', '--estimate-tool',
+                 '--output', errors_file, '--output-robot', str(tmp_path / 'r.yaml'),
+                 '--cache-dir', str(tmp_path)]) == 0
+    out = tmp_path / 'calibrated.urdf'
+    assert main(['export-urdf', urdf, *chain, '--errors', errors_file, '--output',
+                 str(out)]) == 0
+    robot = load_robot(robot_file)
+    errors = load_errors(errors_file, robot)
+    assert np.abs(errors).max() > 1e-3          # the identified errors are not nothing
+    written = PinocchioChain(out.read_text())
+    for q in robot.sample_configurations(10, seed=4):
+        expected = exact_pose(robot, q, errors)
+        assert np.abs(written.pose(dict(zip(robot.joint_names, q)), 'base_footprint',
+                                   'wrist_ft_tool_link') - expected).max() < 1e-9
+    capsys.readouterr()
+    # The same errors for another chain of the URDF (the torso left out) are refused.
+    status = main(['export-urdf', urdf, '--base', 'torso_lift_link', '--tip',
+                   'wrist_ft_tool_link', '--errors', errors_file, '--output',
+                   str(tmp_path / 'x.urdf')])
+    assert status == 2 and not (tmp_path / 'x.urdf').exists()
+    assert "has 8 rows, the robot 'tiago' has 7 joints" in capsys.readouterr().err

@@ -5,6 +5,7 @@
 # and a, 0.1-0.6 mrad on theta, alpha and beta (beta on links 2 and 3, between the
 # parallel axes 2-3-4), a base 1 mm / 1 mrad off and a tool 0.5 mm off along z.
 robot: ur5e
+fingerprint: ee5577284af73a9c
 units: {length: m, angle: rad}
 errors:
   - {theta: 0.00031, d: 0.00042, a: 0.00015, alpha: -0.00022}
