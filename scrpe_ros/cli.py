@@ -17,6 +17,7 @@ COMMANDS = {
     'interactive': 'interactive',
     'bag': 'bag',
     'replay': 'replay',
+    'capture': 'capture',
     'identify': 'identify',
     'plan-poses': 'plan_poses',
     'compensate': 'compensate',

@@ -10,6 +10,7 @@ from typing import List, Tuple
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 POSE_STAMPED = 'geometry_msgs/msg/PoseStamped'
+POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 

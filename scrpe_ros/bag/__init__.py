@@ -11,8 +11,8 @@ from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, \
     MESSAGE_DEFINITIONS, template_message, typestore
 from .processing import BagSummary, csv_header, process_bag, read_messages
 from .storage import atomic_bag_writer, joint_state_cdr, JointStateSample, \
-    open_joint_state_bag, storage_of, STORAGES, synthetic_joint_states, write_joint_state_bag, \
-    write_many
+    open_joint_state_bag, storage_of, STORAGES, synthetic_joint_states, \
+    write_calibration_cell_bag, write_joint_state_bag, write_many
 from ..topics import FLOAT64_MULTI_ARRAY, JOINT_STATE, OUTPUT_TOPICS, output_topics, \
     POSE_STAMPED, TWIST_STAMPED
 
@@ -22,4 +22,4 @@ __all__ = ['cdr', 'processing', 'storage', 'FLOAT64_MULTI_ARRAY', 'POSE_STAMPED'
            'JointStateSample', 'MESSAGE_DEFINITIONS', 'open_joint_state_bag',
            'OUTPUT_TOPICS', 'output_topics', 'process_bag', 'read_messages', 'storage_of',
            'STORAGES', 'synthetic_joint_states', 'template_message', 'typestore',
-           'write_joint_state_bag', 'write_many']
+           'write_calibration_cell_bag', 'write_joint_state_bag', 'write_many']

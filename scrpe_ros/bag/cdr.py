@@ -12,7 +12,7 @@ from typing import Dict, Sequence, Tuple
 import numpy as np
 
 from ..topics import FLOAT64_MULTI_ARRAY, JOINT_STATE, magnitude_layout_fields, \
-    POSE_STAMPED, TWIST_STAMPED
+    POINT_STAMPED, POSE_STAMPED, TWIST_STAMPED
 
 #: The definitions (ROS 2 Jazzy) of the types read and written here. A typestore of
 #: just these builds in a tenth of the time of the whole Jazzy store, with the same
@@ -26,6 +26,7 @@ MESSAGE_DEFINITIONS = {
     'geometry_msgs/msg/Quaternion': 'float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n',
     'geometry_msgs/msg/Pose': 'Point position\nQuaternion orientation\n',
     POSE_STAMPED: 'std_msgs/Header header\nPose pose\n',
+    POINT_STAMPED: 'std_msgs/Header header\nPoint point\n',
     'geometry_msgs/msg/Vector3': 'float64 x\nfloat64 y\nfloat64 z\n',
     'geometry_msgs/msg/Twist': 'Vector3 linear\nVector3 angular\n',
     TWIST_STAMPED: 'std_msgs/Header header\nTwist twist\n',
@@ -70,12 +71,16 @@ def template_message(msgtype: str, frame_id: str, sec: int, nanosec: int,
     """
     Build a rosbags message of an output type with the given stamp and values.
 
-    ``values``: PoseStamped (x, y, z, qx, qy, qz, qw), TwistStamped (linear xyz,
-    angular xyz), Float64MultiArray the two magnitudes (no header, no frame).
+    ``values``: PoseStamped (x, y, z, qx, qy, qz, qw), PointStamped (x, y, z),
+    TwistStamped (linear xyz, angular xyz), Float64MultiArray the two magnitudes (no
+    header, no frame).
     """
     ts = typestore()
     t = ts.types
     v = [float(x) for x in values]
+    if msgtype == POINT_STAMPED:
+        return t[POINT_STAMPED](header=header(ts, sec, nanosec, frame_id),
+                                point=t['geometry_msgs/msg/Point'](x=v[0], y=v[1], z=v[2]))
     if msgtype == POSE_STAMPED:
         return t[POSE_STAMPED](
             header=header(ts, sec, nanosec, frame_id),

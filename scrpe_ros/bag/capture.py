@@ -1,0 +1,85 @@
+"""
+The bag side of ``scrpe capture``: a recorded cell's joint states and readings, read.
+
+Feeds a :class:`scrpe_ros.capture.CaptureSession` with the JointStates of one topic
+(header stamps, in stamp order) and the geometry_msgs/msg/PointStamped or PoseStamped
+readings of another; the damaged-bag rules are those of ``scrpe bag``
+(:func:`scrpe_ros.bag.processing.process_bag`).
+"""
+
+from .cdr import JointStateDecoder, typestore
+from .processing import _account_damage, _chunks, BagSummary, CHUNK
+from .storage import open_joint_state_bag, storage_of
+from ..topics import POINT_STAMPED, POSE_STAMPED
+
+#: The reading types ``scrpe capture`` takes.
+MEASURED_TYPES = (POINT_STAMPED, POSE_STAMPED)
+
+
+def measured_type(types, where: str, topic: str) -> str:
+    """Check a measured topic's types (one of :data:`MEASURED_TYPES`); return it."""
+    types = sorted(set(types))
+    if len(types) != 1 or types[0] not in MEASURED_TYPES:
+        raise ValueError(f'{where}: topic {topic} has type {", ".join(types)}, expected '
+                         f'{POINT_STAMPED} or {POSE_STAMPED}')
+    return types[0]
+
+
+def decode_reading(message, msgtype: str):
+    """(stamp ns, point, quaternion xyzw or None) of a PointStamped or PoseStamped."""
+    stamp = message.header.stamp
+    stamp_ns = stamp.sec * 10**9 + stamp.nanosec
+    if msgtype == POINT_STAMPED:
+        p = message.point
+        return stamp_ns, (p.x, p.y, p.z), None
+    p, q = message.pose.position, message.pose.orientation
+    return stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
+
+
+def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/joint_states',
+                     allow_damaged: bool = False) -> BagSummary:
+    """
+    Feed ``session`` every joint state of ``joint_topic`` and reading of ``measured_topic``.
+
+    Returns the bag's :class:`BagSummary` (storage, expected and lost messages). A
+    missing or unreadable bag, a missing topic or one of another type is a ValueError;
+    so is a damaged bag (fewer messages readable than its metadata lists, a storage
+    error, messages that do not decode) unless ``allow_damaged``: then what was read is
+    used and :attr:`BagSummary.damaged` says so.
+    """
+    decode = JointStateDecoder()
+    ts = typestore()
+    joint_states = []
+    with open_joint_state_bag(path, joint_topic) as (reader, joint_connections):
+        topics = reader.topics
+        if measured_topic not in topics:
+            names = ', '.join(sorted(topics))
+            raise ValueError(f'{path}: no topic {measured_topic} (topics: {names})')
+        measured_connections = topics[measured_topic].connections
+        msgtype = measured_type([c.msgtype for c in measured_connections], str(path),
+                                measured_topic)
+        connections = list(joint_connections) + list(measured_connections)
+        summary = BagSummary(output='', storage=storage_of(reader),
+                             expected=sum(c.msgcount for c in connections))
+        read_times, done = [], 0
+        for chunk in _chunks(reader.messages(connections), CHUNK, summary):
+            read_times.append([time for _, time, _ in chunk])
+            done += len(chunk)
+            for connection, _, raw in chunk:
+                try:
+                    if connection.topic == joint_topic:
+                        sec, nanosec, names, positions = decode(raw)
+                        joint_states.append((sec * 10**9 + nanosec, names, positions))
+                    else:
+                        session.add_measurement(
+                            *decode_reading(ts.deserialize_cdr(raw, msgtype), msgtype))
+                except Exception:  # noqa: B902 - whatever undecodable bytes raise
+                    summary.skipped['undecodable'] += 1
+        _account_damage(summary, reader, read_times, done)
+        if summary.damaged and not allow_damaged:
+            raise ValueError(f'{path}: {summary.damage_text()}; nothing written '
+                             '(--allow-damaged writes what was read)')
+    joint_states.sort(key=lambda state: state[0])
+    for stamp_ns, names, positions in joint_states:
+        session.add_joint_state(stamp_ns, names, positions)
+    return summary

@@ -1,0 +1,95 @@
+"""
+``scrpe capture ROBOT --measured TOPIC --output M.csv [--bag BAG]``: measurements from ROS.
+
+One row per still segment of the joint states (:mod:`scrpe_ros.capture`): the joints
+averaged over it and the readings of the measured topic (a tracker's PointStamped or a
+mocap PoseStamped) averaged over the same interval shifted by ``--lag``, written as the
+CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture`) or, without
+``--bag``, live over DDS (:mod:`scrpe_ros.ros.capture`, imported only then).
+"""
+
+from .common import add_force_argument, add_robot_argument, check_outputs, \
+    robot_from_args, ros_module, warn
+from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, \
+    DEFAULT_STILL
+from ..identification import write_measurements
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        'capture', help='calibration measurements from a bag or live topics',
+        description='Find the still segments of the joint states (every robot joint '
+                    'within --still for at least --min-still s), average the joints '
+                    'over each and the measured topic (geometry_msgs/msg/PointStamped, '
+                    'or PoseStamped for orientations too) over the same interval '
+                    'shifted by --lag, and write one row per segment as the CSV '
+                    '`scrpe identify` reads (robot file units). From a rosbag2 bag with '
+                    '--bag, else live until --count rows, --timeout or Ctrl-C. Header '
+                    'stamps are used throughout.')
+    add_robot_argument(p)
+    p.add_argument('--measured', required=True, metavar='TOPIC',
+                   help="the measuring system's topic (PointStamped or PoseStamped, "
+                        'in m; the type is read from the bag or the live topic)')
+    p.add_argument('--output', required=True, metavar='M.csv',
+                   help='the measurement CSV (robot file units)')
+    p.add_argument('--bag', metavar='BAG',
+                   help='read a rosbag2 bag (directory, sqlite3 or mcap) instead of '
+                        'subscribing')
+    p.add_argument('--joint-states', default='/joint_states', metavar='TOPIC',
+                   help='sensor_msgs/msg/JointState topic (default /joint_states; '
+                        'names in any order, messages carrying parts of the robot merged '
+                        'by name, other joints ignored)')
+    p.add_argument('--still', type=float, default=DEFAULT_STILL, metavar='RAD',
+                   help='largest motion (max - min) of every joint in a still segment, '
+                        "SI: rad, or m for a prismatic joint, whatever the robot file's "
+                        f'units (default {DEFAULT_STILL:g})')
+    p.add_argument('--min-still', type=float, default=DEFAULT_MIN_STILL, metavar='S',
+                   help=f'shortest still segment, s (default {DEFAULT_MIN_STILL:g}); one '
+                        'still for half of it or more is counted as too short')
+    p.add_argument('--lag', type=float, default=DEFAULT_LAG, metavar='S',
+                   help="the measuring system's stamps are S seconds later than the "
+                        f"robot's (default {DEFAULT_LAG:g})")
+    p.add_argument('--max-spread', type=float, default=DEFAULT_MAX_SPREAD, metavar='M',
+                   help='skip a segment whose readings lie further than M metres from '
+                        f'their median (default {DEFAULT_MAX_SPREAD:g}): not still')
+    p.add_argument('--count', type=int, metavar='N',
+                   help='stop after N rows (live: then write them)')
+    p.add_argument('--timeout', type=float, metavar='S',
+                   help='live: stop after S seconds and write what there is (default: '
+                        'until --count rows or Ctrl-C)')
+    p.add_argument('--allow-damaged', action='store_true',
+                   help='use what a damaged bag still holds (exit status 1; a warning '
+                        'says what was lost) instead of refusing it (status 2)')
+    add_force_argument(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    check_outputs(args, args.output)
+    if args.bag is not None and args.timeout is not None:
+        raise ValueError('--timeout applies to a live capture (without --bag)')
+    if args.timeout is not None and not args.timeout > 0:
+        raise ValueError(f'--timeout must be positive, got {args.timeout}')
+    robot = robot_from_args(args)
+    session = CaptureSession(robot.joint_names, still=args.still, min_still=args.min_still,
+                             lag=args.lag, max_spread=args.max_spread,
+                             source=args.joint_states, max_rows=args.count)
+    summary = None
+    if args.bag is not None:
+        from ..bag.capture import capture_from_bag
+        summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
+                                   allow_damaged=args.allow_damaged)
+    else:
+        ros_module('capture').capture_live(session, args.measured, args.joint_states,
+                                           timeout=args.timeout)
+    result = session.finish()
+    write_measurements(args.output, robot, result.checked_measurements())
+    if result.bad_joint_states or result.bad_measurements:
+        warn(args, f'{result.bad_joint_states} joint states and {result.bad_measurements} '
+                   'readings skipped (unequal lengths or non-finite values)')
+    print(result.summary_line())
+    if summary is not None and summary.damaged:
+        warn(args, f'{args.bag}: {summary.damage_text()}; the rows are from what could '
+                   'be read (exit status 1)')
+        return 1
+    return 0
