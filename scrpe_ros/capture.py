@@ -242,7 +242,7 @@ class CaptureSession:
         if not max_spread > 0 or not math.isfinite(max_spread):
             raise ValueError(f'maximum spread must be positive (m), got {max_spread}')
         if max_rows is not None and max_rows < 1:
-            raise ValueError(f'row count must be at least 1, got {max_rows}')
+            raise ValueError(f'row count (--count) must be at least 1, got {max_rows}')
         self.merger = JointStateMerger(joint_names)
         self.detector = StillDetector(still, min_still)
         self.lag_ns = int(round(lag * 1e9))
@@ -315,7 +315,7 @@ class CaptureSession:
             ready = [s for s in self._pending if latest > s.end_ns + self.lag_ns]
             if ready:
                 self._evaluate(ready)
-                self._pending = [s for s in self._pending if s not in ready]
+                self._pending = [s for s in self._pending if latest <= s.end_ns + self.lag_ns]
         self._drop_old_readings()
         return self.rows
 
