@@ -407,3 +407,14 @@ def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
     assert err == ''
     assert out == '3 rows from 3 still segments (0 skipped)\n'
     check_rows(read_measurements(str(tmp_path / 'm.csv'), robot), recording, [0, 1, 2])
+
+
+def test_live_capture_without_a_tracker_says_so(tmp_path):
+    result = subprocess.run(
+        [os.path.join(BIN, 'scrpe'), 'capture', robot_path('puma600'), '--measured',
+         '/tracker/point', '--timeout', '1', '--output', str(tmp_path / 'm.csv')],
+        capture_output=True, text=True, env=dds_env(free_domain()), timeout=60)
+    assert (result.returncode, result.stdout) == (2, '')
+    assert result.stderr == 'scrpe capture: error: no publisher of /tracker/point appeared ' \
+                            'within 1 s\n'
+    assert os.listdir(tmp_path) == []

@@ -49,7 +49,7 @@ class _Inbox:
         self.samples.put(('reading', decode_reading(message, self.msgtype)))
 
 
-def _wait_for_type(node, topic: str, deadline: Optional[float]) -> str:
+def _wait_for_type(node, topic: str, deadline: Optional[float], timeout) -> str:
     """Return the type a publisher of ``topic`` announces; ValueError after ``deadline``."""
     name = node.resolve_topic_name(topic)
     while True:
@@ -57,7 +57,7 @@ def _wait_for_type(node, topic: str, deadline: Optional[float]) -> str:
         if types:
             return measured_type(types, 'live', name)
         if deadline is not None and time.monotonic() > deadline:
-            raise ValueError(f'no publisher of {name} appeared within the timeout')
+            raise ValueError(f'no publisher of {name} appeared within {timeout:g} s')
         time.sleep(POLL)
 
 
@@ -82,7 +82,7 @@ def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states'
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()
         try:
-            msgtype = _wait_for_type(node, measured_topic, deadline)
+            msgtype = _wait_for_type(node, measured_topic, deadline, timeout)
         except KeyboardInterrupt:
             raise ValueError(f'interrupted before a publisher of {measured_topic} '
                              'appeared') from None
