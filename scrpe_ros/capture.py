@@ -123,7 +123,7 @@ class StillDetector:
     sample, together with the end of a run too short to be a segment that is still
     within ``still`` of it (so a run is not cut short by where the last one began).
     A run that ends after half of ``min_still`` or more but before ``min_still`` looks
-    like a hold cut short: it is counted in :attr:`short_runs`.
+    like a hold cut short: its first stamp is kept in :attr:`short_runs`.
     """
 
     def __init__(self, still: float, min_still: float):
@@ -136,7 +136,7 @@ class StillDetector:
         self._stamps: List[int] = []
         self._rows: List[np.ndarray] = []
         self._low = self._high = None
-        self.short_runs = 0
+        self.short_runs: List[int] = []
 
     def add(self, stamp_ns: int, q: np.ndarray) -> Optional[StillSegment]:
         """Add one joint vector (SI); return the segment it closes, if any."""
@@ -175,7 +175,7 @@ class StillDetector:
     def _count_short(self, dropped: int) -> None:
         """Count the run's first ``dropped`` samples if they were still for long enough."""
         if dropped and 2 * (self._stamps[dropped - 1] - self._stamps[0]) >= self.min_still_ns:
-            self.short_runs += 1
+            self.short_runs.append(self._stamps[0])
 
     def _compatible_tail(self, q: np.ndarray) -> int:
         low, high = q.copy(), q.copy()
@@ -255,6 +255,7 @@ class CaptureSession:
         self._positions: List[np.ndarray] = []
         self._rotations: List[np.ndarray] = []
         self._rows: List[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]] = []
+        self._rows_end_ns = 0
         self.segments = 0
         self.skipped: Counter = Counter()
         self.bad_joint_states = 0
@@ -334,14 +335,17 @@ class CaptureSession:
                 self._pending.append(segment)
         self._evaluate(self._pending)
         self._pending = []
-        if self.detector.short_runs:
-            self.skipped[TOO_SHORT] = self.detector.short_runs
+        # Once full, the runs after the last row's segment were never looked at.
+        short = sum(1 for start in self.detector.short_runs
+                    if not self.full or start < self._rows_end_ns)
+        if short:
+            self.skipped[TOO_SHORT] = short
         data = None
         if self._rows:
             q, position, rotation = zip(*self._rows)
             data = Measurements(q=np.array(q), position=np.array(position),
                                 rotation=np.array(rotation) if self.orientation else None)
-        return CaptureResult(data, self.segments + self.detector.short_runs,
+        return CaptureResult(data, self.segments + short,
                              Counter(self.skipped),
                              self.bad_joint_states, self.bad_measurements)
 
@@ -368,6 +372,7 @@ class CaptureSession:
             rotation = orthonormalize(rotations[inside].mean(axis=0)) \
                 if self.orientation else None
             self._rows.append((segment.q, points.mean(axis=0), rotation))
+            self._rows_end_ns = segment.end_ns
 
     def _drop_old_readings(self) -> None:
         starts = [s.start_ns for s in self._pending]

@@ -115,7 +115,7 @@ def test_still_detector_segments_and_short_holds():
     segments = [s for k, v in enumerate(values)
                 if (s := detector.add(k * 10**7, [v, -v])) is not None]
     assert detector.finish() is None
-    assert len(segments) == 1 and detector.short_runs == 1
+    assert len(segments) == 1 and detector.short_runs == [198 * 10**7]
     assert (segments[0].start_ns, segments[0].end_ns, segments[0].samples) == \
         (0, 149 * 10**7, 150)
     np.testing.assert_array_equal(segments[0].q, [1.0, -1.0])
@@ -182,8 +182,9 @@ def test_short_and_unseen_plateaus_are_skipped_and_counted(tmp_path, capsys, pum
 
 
 def test_count_keeps_the_first_rows(tmp_path, capsys, puma):
+    """The short hold after the second row is not looked at."""
     robot, errors = puma
-    recording = record(robot, errors)
+    recording = record(robot, errors, hold=[1.5, 1.5, 0.7, 1.5])
     bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
     status, out, _ = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
                                           str(LAG), '--count', '2'), capsys)
