@@ -48,6 +48,20 @@ class _Inbox:
     def reading(self, message) -> None:
         self.samples.put(('reading', decode_reading(message, self.msgtype)))
 
+    def feed(self, session, wait: float, most: int = 1000) -> None:
+        """Hand up to ``most`` queued samples to ``session``, waiting ``wait`` s for one."""
+        for _ in range(most):
+            try:
+                kind, sample = self.samples.get(timeout=wait) if wait else \
+                    self.samples.get_nowait()
+            except queue.Empty:
+                return
+            wait = 0.0
+            if kind == 'joints':
+                session.add_joint_state(*sample)
+            else:
+                session.add_measurement(*sample)
+
 
 def _wait_for_type(node, topic: str, deadline: Optional[float], timeout) -> str:
     """Return the type a publisher of ``topic`` announces; ValueError after ``deadline``."""
@@ -102,24 +116,19 @@ def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states'
 
 
 def _collect(session, inbox: _Inbox, deadline, context) -> str:
+    """Feed the session until it is full, the deadline or Ctrl-C; then what is queued."""
+    stop = 'interrupted'
     try:
         while context.ok():
-            try:
-                kind, sample = inbox.samples.get(timeout=POLL)
-            except queue.Empty:
-                pass
-            else:
-                if kind == 'joints':
-                    session.add_joint_state(*sample)
-                else:
-                    session.add_measurement(*sample)
-                if not inbox.samples.empty():
-                    continue
+            inbox.feed(session, wait=POLL)
             session.evaluate_ready()
             if session.full:
                 return 'count'
             if deadline is not None and time.monotonic() > deadline:
-                return 'timeout'
+                stop = 'timeout'
+                break
     except KeyboardInterrupt:
         pass
-    return 'interrupted'
+    # What arrived before the stop belongs to the capture (the last hold's readings).
+    inbox.feed(session, wait=0.0)
+    return stop
