@@ -256,6 +256,9 @@ class CaptureSession:
         self._rotations: List[np.ndarray] = []
         self._rows: List[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]] = []
         self._rows_end_ns = 0
+        # None before the first sample, then whether any had a stamp other than zero.
+        self._stamped_joints: Optional[bool] = None
+        self._stamped_readings: Optional[bool] = None
         self.segments = 0
         self.skipped: Counter = Counter()
         self.bad_joint_states = 0
@@ -278,6 +281,7 @@ class CaptureSession:
         except ValueError:
             self.bad_joint_states += 1
             return
+        self._stamped_joints = bool(self._stamped_joints) or stamp_ns != 0
         if complete:
             segment = self.detector.add(stamp_ns, self.merger.values)
             if segment is not None:
@@ -301,6 +305,7 @@ class CaptureSession:
                 self.bad_measurements += 1
                 return
             self._rotations.append(quaternion_to_rotation(quaternion / norm))
+        self._stamped_readings = bool(self._stamped_readings) or stamp_ns != 0
         self._stamps.append(int(stamp_ns))
         self._positions.append(position)
 
@@ -329,6 +334,11 @@ class CaptureSession:
         if not self.merger.complete:
             raise ValueError(f'robot joint {", ".join(self.merger.missing)} never seen '
                              f'on {self.source}')
+        for what, stamped in (('joint states', self._stamped_joints),
+                              ('measurements', self._stamped_readings)):
+            if stamped is False:
+                raise ValueError(f'the {what} carry no header stamps (all zero); the '
+                                 'segments and their readings are matched by stamp')
         if not self.full:
             segment = self.detector.finish()
             if segment is not None:

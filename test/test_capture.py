@@ -251,8 +251,8 @@ def cell_bag(tmp_path_factory, puma):
 
 
 @pytest.mark.parametrize('case', ['no measured topic', 'measured type', 'no joint topic',
-                                  'joint never seen', 'output exists', 'timeout offline',
-                                  'bad still'])
+                                  'joint never seen', 'no stamps', 'output exists',
+                                  'timeout offline', 'bad still'])
 def test_bad_inputs_are_one_line(tmp_path, capsys, puma, cell_bag, case):
     robot, errors = puma
     source, extra, measured = cell_bag, [], '/tracker/point'
@@ -278,6 +278,14 @@ def test_bad_inputs_are_one_line(tmp_path, capsys, puma, cell_bag, case):
         source = tmp_path / 'cell'
         bag.write_calibration_cell_bag(source, recording)
         expected = 'robot joint joint5 never seen on /joint_states'
+    elif case == 'no stamps':
+        recording = record(robot, errors, plateaus=2)
+        recording.joint_states = [(0, names, positions)
+                                  for _, names, positions in recording.joint_states]
+        source = tmp_path / 'cell'
+        bag.write_calibration_cell_bag(source, recording)
+        expected = 'the joint states carry no header stamps (all zero); the segments and ' \
+                   'their readings are matched by stamp'
     elif case == 'output exists':
         output.write_text('keep\n')
         expected = f'{output}: already exists; not overwriting (--force replaces it)'

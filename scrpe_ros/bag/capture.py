@@ -16,11 +16,11 @@ from ..topics import POINT_STAMPED, POSE_STAMPED
 MEASURED_TYPES = (POINT_STAMPED, POSE_STAMPED)
 
 
-def measured_type(types, where: str, topic: str) -> str:
+def measured_type(types, topic: str, where: str = '') -> str:
     """Check a measured topic's types (one of :data:`MEASURED_TYPES`); return it."""
     types = sorted(set(types))
     if len(types) != 1 or types[0] not in MEASURED_TYPES:
-        raise ValueError(f'{where}: topic {topic} has type {", ".join(types)}, expected '
+        raise ValueError(f'{where}topic {topic} has type {", ".join(types)}, expected '
                          f'{POINT_STAMPED} or {POSE_STAMPED}')
     return types[0]
 
@@ -56,8 +56,8 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
             names = ', '.join(sorted(topics))
             raise ValueError(f'{path}: no topic {measured_topic} (topics: {names})')
         measured_connections = topics[measured_topic].connections
-        msgtype = measured_type([c.msgtype for c in measured_connections], str(path),
-                                measured_topic)
+        msgtype = measured_type([c.msgtype for c in measured_connections], measured_topic,
+                                f'{path}: ')
         connections = list(joint_connections) + list(measured_connections)
         summary = BagSummary(output='', storage=storage_of(reader),
                              expected=sum(c.msgcount for c in connections))

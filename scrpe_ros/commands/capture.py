@@ -10,6 +10,7 @@ CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture`) or, with
 
 from .common import add_force_argument, add_robot_argument, check_outputs, \
     robot_from_args, ros_module, warn
+from ..bag.capture import capture_from_bag
 from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, \
     DEFAULT_STILL
 from ..identification import write_measurements
@@ -76,7 +77,6 @@ def run(args) -> int:
                              source=args.joint_states, max_rows=args.count)
     summary = None
     if args.bag is not None:
-        from ..bag.capture import capture_from_bag
         summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
                                    allow_damaged=args.allow_damaged)
     else:

@@ -69,7 +69,7 @@ def _wait_for_type(node, topic: str, deadline: Optional[float], timeout) -> str:
     while True:
         types = dict(node.get_topic_names_and_types()).get(name)
         if types:
-            return measured_type(types, 'live', name)
+            return measured_type(types, name)
         if deadline is not None and time.monotonic() > deadline:
             raise ValueError(f'no publisher of {name} appeared within {timeout:g} s')
         time.sleep(POLL)
