@@ -73,13 +73,18 @@ class JointStateMerger:
         """
         Take one message's values (SI); return True when every joint has a value.
 
-        A message with unequal name and position lengths, or a non-finite value for one
-        of the joints, is a ValueError and changes nothing.
+        A message with unequal name and position lengths, a robot joint named twice
+        (which value is meant cannot be known) or a non-finite value for one of the
+        joints is a ValueError and changes nothing.
         """
         if len(names) != len(positions):
             raise ValueError(f'{len(names)} names but {len(positions)} positions')
         picked = [(self._index[name], float(value))
                   for name, value in zip(names, positions) if name in self._index]
+        indices = [i for i, _ in picked]
+        if len(set(indices)) != len(indices):
+            twice = sorted({self.joint_names[i] for i in indices if indices.count(i) > 1})
+            raise ValueError('joint named twice: ' + ', '.join(twice))
         bad = [self.joint_names[i] for i, value in picked if not math.isfinite(value)]
         if bad:
             raise ValueError('non-finite position for ' + ', '.join(bad))

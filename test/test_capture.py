@@ -99,7 +99,8 @@ def test_merger_keeps_the_latest_value_of_each_joint_by_name():
     assert merger.update(['b'], [-2.0])
     np.testing.assert_array_equal(merger.values, [1.0, -2.0, 3.0])
     for names, positions, reason in ((['a', 'b'], [1.0], '2 names but 1 positions'),
-                                     (['a', 'c'], [9.0, np.nan], 'non-finite position for c')):
+                                     (['a', 'c'], [9.0, np.nan], 'non-finite position for c'),
+                                     (['b', 'a', 'b'], [7.0, 8.0, 9.0], 'joint named twice: b')):
         with pytest.raises(ValueError, match=reason):
             merger.update(names, positions)
     np.testing.assert_array_equal(merger.values, [1.0, -2.0, 3.0])
@@ -179,6 +180,25 @@ def test_short_and_unseen_plateaus_are_skipped_and_counted(tmp_path, capsys, pum
     assert out == '3 rows from 5 still segments (2 skipped: 1 no measurement in the ' \
                   'interval, 1 too short)\n'
     check_rows(read_measurements(str(tmp_path / 'm.csv'), robot), recording, [0, 3, 4])
+
+
+def test_bad_joint_states_and_readings_are_skipped_and_counted(tmp_path, capsys, puma):
+    robot, errors = puma
+    recording = record(robot, errors)
+    stamp = recording.holds_ns[1][0] + 10**8
+    bad = [(stamp, ['joint1', 'joint2'], [0.1, float('nan')]),
+           (stamp, ['joint1', 'joint2'], [0.1]),
+           (stamp, ['joint4', 'joint4'], [0.1, 0.2])]
+    recording.joint_states += bad
+    recording.measurements.append((stamp, np.array([np.nan, 0.0, 0.0]), None))
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
+                                            str(LAG)), capsys)
+    assert (status, out) == (0, '4 rows from 4 still segments (0 skipped)\n')
+    assert err == 'scrpe capture: warning: 3 joint states and 1 readings skipped (unequal ' \
+                  'lengths, a joint named twice, non-finite values)\n'
+    recording.measurements.pop()
+    check_rows(read_measurements(str(tmp_path / 'm.csv'), robot), recording, [0, 1, 2, 3])
 
 
 def test_count_keeps_the_first_rows(tmp_path, capsys, puma):

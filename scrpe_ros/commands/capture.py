@@ -86,7 +86,8 @@ def run(args) -> int:
     write_measurements(args.output, robot, result.checked_measurements())
     if result.bad_joint_states or result.bad_measurements:
         warn(args, f'{result.bad_joint_states} joint states and {result.bad_measurements} '
-                   'readings skipped (unequal lengths or non-finite values)')
+                   'readings skipped (unequal lengths, a joint named twice, non-finite '
+                   'values)')
     print(result.summary_line())
     if summary is not None and summary.damaged:
         warn(args, f'{args.bag}: {summary.damage_text()}; the rows are from what could '
