@@ -36,7 +36,7 @@ from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .identification import Measurements
+from .measurements import Measurements
 from .kinematics import exact_pose
 from .robot import RobotDescription
 from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \

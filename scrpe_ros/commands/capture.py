@@ -13,7 +13,7 @@ from .common import add_force_argument, add_robot_argument, check_outputs, \
 from ..bag.capture import capture_from_bag
 from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, \
     DEFAULT_STILL
-from ..identification import write_measurements
+from ..measurements import write_measurements
 
 
 def add_parser(sub) -> None:
