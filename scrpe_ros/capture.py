@@ -36,8 +36,8 @@ from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .measurements import Measurements
 from .kinematics import exact_pose
+from .measurements import Measurements
 from .robot import RobotDescription
 from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \
     rotation_to_quaternion

@@ -271,8 +271,8 @@ class RobotDescription:
 
     def frames_entry(self) -> dict:
         """Return ``{'frames': {base: NAME, tool: NAME}}`` for the names given, or {}."""
-        names = {key: name for key, name in (('base', self.base_frame),
-                                              ('tool', self.tool_frame)) if name}
+        given = (('base', self.base_frame), ('tool', self.tool_frame))
+        names = {key: name for key, name in given if name}
         return {'frames': names} if names else {}
 
     def to_yaml_dict(self) -> dict:

@@ -400,7 +400,7 @@ def test_errors_in_mm_with_units_mm(tmp_path, capsys):
 
 
 def test_identified_errors_of_an_imported_robot_export_to_its_urdf(tmp_path, capsys):
-    """identify on the imported TIAGo writes errors that export-urdf takes for the URDF."""
+    """Identify on the imported TIAGo: its errors that export-urdf takes for the URDF."""
     tiago = os.path.join(ROOT, 'test', 'data', 'tiago')
     urdf = os.path.join(tiago, 'tiago_arm_chain.urdf')
     robot_file, errors_file = str(tmp_path / 'tiago.yaml'), str(tmp_path / 'e.yaml')
