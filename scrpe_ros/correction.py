@@ -2,7 +2,8 @@
 Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
 
 No rclpy here. The node and bag processing hand joint names and positions to a
-:class:`PoseCorrector`: the node takes one flat :class:`PoseRecord` per state
+:class:`PoseCorrector`, which merges joint states by name as robot_state_publisher does
+(:meth:`PoseCorrector.merge`: the one rule for both): the node takes one flat :class:`PoseRecord` per state
 (:meth:`PoseCorrector.record`), bag processing a :class:`Correction` per batch
 (:meth:`PoseCorrector.correct_batch`); both are the compiled model's numbers (the tests
 hold them equal to 1e-12).
@@ -20,8 +21,32 @@ from .rotations import rotation_to_quaternion
 from .topics import MAGNITUDE_LABELS  # noqa: F401 (re-exported for the edges)
 
 
+#: Default ``max_joint_age`` (s): a merged state whose oldest joint value is older than
+#: this, relative to the message that completes it, is stale.
+DEFAULT_MAX_JOINT_AGE = 0.5
+
+
 class BadJointState(ValueError):
     """A joint state that cannot be used; the message names the problem."""
+
+
+class SkippedJointState(Exception):
+    """
+    A good joint state that gives no pose (not an error: no warning, no rejection).
+
+    ``reason`` is :data:`NO_ROBOT_JOINT` (the message names none of the robot's joints:
+    a gripper's driver), :data:`INCOMPLETE` (some joint has no value yet) or
+    :data:`STALE` (a joint's latest value is older than ``max_joint_age``).
+    """
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+NO_ROBOT_JOINT = 'no robot joint'
+INCOMPLETE = 'waiting for every joint'
+STALE = 'stale joint'
 
 
 @dataclass
@@ -67,11 +92,19 @@ class PoseCorrector:
     """
 
     def __init__(self, robot: RobotDescription, compiled: CompiledModel,
-                 errors: Optional[np.ndarray] = None, prefix: str = ''):
+                 errors: Optional[np.ndarray] = None, prefix: str = '',
+                 max_joint_age: float = DEFAULT_MAX_JOINT_AGE):
         self.robot = robot
         self.compiled = compiled
         self.names = tuple(prefix + n for n in robot.joint_names)
         self._index_cache: Dict[tuple, list] = {}
+        self._merge_cache: Dict[tuple, tuple] = {}
+        self.max_joint_age = float(max_joint_age)
+        self._max_age_ns = int(round(self.max_joint_age * 1e9))
+        self._merged = [0.0] * len(self.names)
+        self._stamps = [0] * len(self.names)
+        self._unseen = len(self.names)
+        self._seen = [False] * len(self.names)
         self.set_errors(errors)
 
     def set_errors(self, errors: Optional[np.ndarray]) -> None:
@@ -120,6 +153,67 @@ class PoseCorrector:
         if bad:
             raise BadJointState('non-finite position for ' + ', '.join(bad))
         return q
+
+    def merge(self, names: Sequence[str], positions: Sequence[float],
+              stamp_ns: Optional[int] = None) -> list:
+        """
+        Merge one JointState into the latest value of each joint; return the full state.
+
+        The rule (robot_state_publisher's): a message updates the robot joints it names
+        (any order; other joints ignored); once every joint has a value, each message
+        that updates one gives the full state (SI floats, model order, what
+        :meth:`record` takes), as long as no joint's value is older than
+        ``max_joint_age`` s before ``stamp_ns`` (header stamps; no age check without
+        one). A message naming every joint is exactly :meth:`joint_values`. Raises
+        :class:`BadJointState` for unequal lengths, a name given twice or a non-finite
+        value (nothing is merged then), :class:`SkippedJointState` when no state can
+        be given (the reason says why).
+        """
+        key = tuple(names)
+        plan = self._merge_cache.get(key)
+        if plan is None:
+            plan = self._merge_plan(names)
+        full, joints, fields = plan
+        if len(names) != len(positions):
+            raise BadJointState(f'{len(names)} names but {len(positions)} positions')
+        values = [float(positions[i]) for i in fields]
+        bad = [self.names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
+        if bad:
+            raise BadJointState('non-finite position for ' + ', '.join(bad))
+        stamp = 0 if stamp_ns is None else stamp_ns
+        if full:
+            self._merged = values
+            self._stamps = [stamp] * len(values)
+            if self._unseen:
+                self._seen, self._unseen = [True] * len(values), 0
+            return list(values)
+        if not joints:
+            raise SkippedJointState(NO_ROBOT_JOINT)
+        merged, stamps, seen = self._merged, self._stamps, self._seen
+        for k, v in zip(joints, values):
+            merged[k] = v
+            stamps[k] = stamp
+            if not seen[k]:
+                seen[k] = True
+                self._unseen -= 1
+        if self._unseen:
+            raise SkippedJointState(INCOMPLETE)
+        if stamp_ns is not None and min(stamps) < stamp_ns - self._max_age_ns:
+            raise SkippedJointState(STALE)
+        return list(merged)
+
+    def _merge_plan(self, names: Sequence[str]) -> tuple:
+        """(every joint named, robot joint indices, message indices) for a name tuple."""
+        lookup = {n: i for i, n in enumerate(names)}
+        if len(lookup) != len(names):
+            twice = sorted({n for n in names if names.count(n) > 1})
+            raise BadJointState('joint named twice: ' + ', '.join(twice))
+        joints = [k for k, n in enumerate(self.names) if n in lookup]
+        plan = (len(joints) == len(self.names), joints,
+                [lookup[self.names[k]] for k in joints])
+        if len(self._merge_cache) < 64:
+            self._merge_cache[tuple(names)] = plan
+        return plan
 
     def correct_batch(self, Q: np.ndarray) -> Correction:
         """Correct configurations (M, N): a Correction with arrays of leading shape (M,)."""

@@ -59,18 +59,26 @@ def make_input(path, robot, storage, count=120, bad_every=7, seed=1):
     return samples
 
 
-def good_samples(samples, robot):
-    """Keep what a correct matcher keeps, with q in model order (independent of it)."""
-    out = []
+def good_samples(samples, robot, max_age_ns=500_000_000):
+    """
+    The poses a correct merge gives, with q in model order (independent of the package).
+
+    robot_state_publisher's rule: bad messages (unequal lengths, a non-finite robot
+    joint) merge nothing; the others update the robot joints they name; a message that
+    updates one gives the merged state once every joint is known and none is older
+    than ``max_age_ns``.
+    """
+    out, latest = [], {}
     for s in samples:
         if len(s.names) != len(s.positions):
             continue
-        lookup = dict(zip(s.names, s.positions))
-        if any(n not in lookup for n in robot.joint_names):
+        update = {n: v for n, v in zip(s.names, s.positions) if n in robot.joint_names}
+        if not update or not all(np.isfinite(list(update.values()))):
             continue
-        q = np.array([lookup[n] for n in robot.joint_names])
-        if np.all(np.isfinite(q)):
-            out.append((s, q))
+        latest.update({n: (v, s.stamp_ns) for n, v in update.items()})
+        if len(latest) == robot.dof and all(
+                s.stamp_ns - stamp <= max_age_ns for _, stamp in latest.values()):
+            out.append((s, np.array([latest[n][0] for n in robot.joint_names])))
     return out
 
 
@@ -181,8 +189,9 @@ def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, stora
     good = good_samples(samples, robot)
     assert summary.processed == len(good)
     assert summary.skipped_total == len(samples) - len(good)
-    assert set(summary.skipped) == {'missing joint', 'non-finite position',
-                                    'unequal lengths'}
+    # A message without one of the arm's joints is merged, not refused.
+    assert set(summary.skipped) == {'non-finite position', 'unequal lengths'}
+    assert any(not set(robot.joint_names) <= set(s.names) for s, _ in good)
     assert summary.storage == storage
     with open(tmp_path / 'out' / 'metadata.yaml') as stream:
         assert f'storage_identifier: {storage}' in stream.read()
@@ -439,7 +448,8 @@ def test_example_bag_is_what_its_note_says(tmp_path, planar, corrector):
         assert list(message.name) == list(sample.names)
         np.testing.assert_array_equal(message.position, sample.positions)
     summary = bag.process_bag(EXAMPLE_BAG, tmp_path / 'out', corrector)
-    assert summary.processed == len(good_samples(samples, robot)) == 54
+    # 60 messages, 6 bad of which 2 lack a joint: merged with the latest value, used.
+    assert summary.processed == len(good_samples(samples, robot)) == 56
 
 
 def test_cli_bag_with_base_tool_and_their_errors(tmp_path, capsys):

@@ -126,3 +126,38 @@ def test_new_errors_take_effect_from_the_next_record():
     assert corrected.position_error > 1e-4
     corrector.set_errors(np.zeros((3, 5)))
     assert corrector.record(q) == nominal
+
+
+def test_partial_joint_states_merge_by_name(corrector):
+    """Two drivers: arm joints 1-2 in one message, 3 with a gripper in another."""
+    from scrpe_ros.correction import INCOMPLETE, NO_ROBOT_JOINT, SkippedJointState, STALE
+    ms = 10 ** 6
+    with pytest.raises(SkippedJointState) as info:
+        corrector.merge(['arm_joint1', 'arm_joint2'], [0.1, 0.2], 0)
+    assert info.value.reason == INCOMPLETE
+    with pytest.raises(SkippedJointState) as info:
+        corrector.merge(['gripper'], [0.04], 5 * ms)
+    assert info.value.reason == NO_ROBOT_JOINT
+    assert corrector.merge(['gripper', 'arm_joint3'], [0.04, 0.3], 10 * ms) == [0.1, 0.2, 0.3]
+    # Each message that updates a robot joint gives the merged state ...
+    assert corrector.merge(['arm_joint2', 'arm_joint1'], [0.25, 0.15], 20 * ms) == \
+        [0.15, 0.25, 0.3]
+    # ... until a joint's latest value is older than max_joint_age (0.5 s).
+    assert corrector.merge(['arm_joint1', 'arm_joint2'], [0.1, 0.2], 510 * ms) == \
+        [0.1, 0.2, 0.3]
+    with pytest.raises(SkippedJointState) as info:
+        corrector.merge(['arm_joint1', 'arm_joint2'], [0.1, 0.2], 511 * ms)
+    assert info.value.reason == STALE
+    assert corrector.merge(['arm_joint3'], [0.35], 512 * ms) == [0.1, 0.2, 0.35]
+    # A message with every joint is the joint_values of today, and resets the ages.
+    names = ['gripper', 'arm_joint3', 'arm_joint1', 'arm_joint2']
+    assert corrector.merge(names, [9.0, 0.3, 0.1, 0.2], 2000 * ms) == \
+        corrector.joint_values(names, [9.0, 0.3, 0.1, 0.2])
+    # Bad messages are refused as before and merge nothing.
+    with pytest.raises(BadJointState, match='non-finite position for arm_joint1'):
+        corrector.merge(['arm_joint1'], [float('nan')], 2001 * ms)
+    with pytest.raises(BadJointState, match='joint named twice: arm_joint1'):
+        corrector.merge(['arm_joint1', 'arm_joint1'], [0.5, 0.6], 2001 * ms)
+    with pytest.raises(BadJointState, match='2 names but 1 positions'):
+        corrector.merge(['arm_joint1', 'arm_joint2'], [0.5], 2001 * ms)
+    assert corrector.merge(['arm_joint3'], [0.3], 2002 * ms) == [0.1, 0.2, 0.3]

@@ -107,7 +107,8 @@ def test_an_intact_bag_is_not_called_damaged(tmp_path, capsys):
     write_bag(tmp_path / 'in', count=300, storage='sqlite3', bad_every=7)
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
     assert status == 0 and err == '' and 'damaged' not in out
-    assert out.startswith('processed 258; skipped 42 ')
+    # 42 bad messages, 14 of them lacking a joint: merged by name, used (28 skipped).
+    assert out.startswith('processed 272; skipped 28 ')
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
@@ -127,7 +128,7 @@ def test_a_bag_without_one_usable_state_says_so(tmp_path, capsys):
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
     assert (status, out) == (2, '')
     assert err.endswith('no joint states on /joint_states usable for planar3 '
-                        '(5 skipped: 5 missing joint)\n')
+                        '(5 skipped: 5 waiting for every joint)\n')
     assert not (tmp_path / 'out').exists()
 
 

@@ -3,8 +3,8 @@ Offline processing of recorded joint states: rosbag2 in, the node's topics out.
 
 No rclpy here: bags are read and written with ``rosbags`` (sqlite3 or mcap storage,
 found from the bag itself). The numbers come from the same place as the live node's:
-:class:`~scrpe_ros.correction.PoseCorrector` (``joint_vector`` to match each message,
-``correct_batch`` to evaluate a chunk of them) on the model from
+:class:`~scrpe_ros.correction.PoseCorrector` (``merge`` to merge each message by name
+as the node does, ``correct_batch`` to evaluate a chunk of them) on the model from
 :func:`scrpe_ros.pipeline.load_compiled_model`.
 
 Speed comes from doing per chunk what a straightforward script does per message:
@@ -32,7 +32,7 @@ import numpy as np
 from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, typestore
 from .storage import atomic_bag_writer, extra_temporary, open_joint_state_bag, storage_of, \
     write_many
-from ..correction import BadJointState, PoseCorrector
+from ..correction import BadJointState, NO_ROBOT_JOINT, PoseCorrector, SkippedJointState
 from ..files import file_mode
 from ..topics import MAGNITUDE_LABELS, OUTPUT_TOPICS, output_topics
 
@@ -52,6 +52,8 @@ class BagSummary:
     frame: str = 'base_link'
     processed: int = 0
     skipped: Counter = field(default_factory=Counter)
+    #: Messages that name none of the robot's joints (a gripper's): neither used nor bad.
+    ignored: int = 0
     #: Messages the metadata lists on the topic; how many of them could not be read
     #: (missing from the storage, or undecodable); the bag times around what was lost.
     expected: int = 0
@@ -101,6 +103,8 @@ class BagSummary:
         skipped = f'skipped {self.skipped_total}' + (f' ({reasons})' if reasons else '')
         stats = self.statistics()
         parts = [f'processed {self.processed}', skipped]
+        if self.ignored:
+            parts.append(f'ignored {self.ignored} (no robot joint)')
         if self.damaged:
             parts.insert(0, self.damage_text())
         for key, unit in (('position_mm', 'mm'), ('orientation_mrad', 'mrad')):
@@ -225,7 +229,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
         raise ValueError('base frame must not be empty')
     ts = typestore()
     decode = JointStateDecoder()
-    joint_vector = corrector.joint_vector
+    merge = corrector.merge
     encoders = [FixedLayoutEncoder(msgtype, base_frame) for _, msgtype in OUTPUT_TOPICS]
     summary = BagSummary(output=str(output_bag), storage='', frame=base_frame)
     stamps: List[np.ndarray] = []
@@ -257,9 +261,16 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                             summary.skipped['undecodable'] += 1
                             continue
                         try:
-                            rows.append(joint_vector(names, positions))
+                            rows.append(merge(names, positions,
+                                              stamp_sec * 1_000_000_000 + stamp_nanosec))
                         except BadJointState as exc:
                             summary.skipped[_reason(exc)] += 1
+                            continue
+                        except SkippedJointState as exc:
+                            if exc.reason == NO_ROBOT_JOINT:
+                                summary.ignored += 1
+                            else:
+                                summary.skipped[exc.reason] += 1
                             continue
                         times.append(time)
                         sec.append(stamp_sec)

@@ -8,7 +8,7 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
 from .plots import write_plot
 from .progress import ProgressBar
 from ..bag import process_bag
-from ..correction import PoseCorrector
+from ..correction import DEFAULT_MAX_JOINT_AGE, PoseCorrector
 from ..pipeline import load_compiled_model
 
 
@@ -35,6 +35,11 @@ def add_parser(sub) -> None:
                    help="frame_id of the output messages (default: the robot's base "
                         "frame, the robot file's frames.base or a URDF's base link, "
                         'else base_link)')
+    p.add_argument('--max-joint-age', type=float, default=DEFAULT_MAX_JOINT_AGE,
+                   metavar='S',
+                   help='joint states merge by name (a robot whose joints come in several '
+                        'messages); a merged state with a joint value older than S s is '
+                        f'skipped as stale (default {DEFAULT_MAX_JOINT_AGE:g})')
     p.add_argument('--joint-prefix', default='',
                    help="prefix of the joint names in the bag (as the node's joint_prefix)")
     p.add_argument('--node-name', default='scrpe_node',
@@ -57,7 +62,10 @@ def run(args) -> int:
     errors = errors_from_args(args, robot)
     model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
                                 use_cache=not args.no_cache)
-    corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix)
+    if not args.max_joint_age > 0:
+        raise ValueError(f'--max-joint-age must be positive, got {args.max_joint_age:g}')
+    corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix,
+                              max_joint_age=args.max_joint_age)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
                           base_frame=args.base_frame or robot.base_frame or 'base_link',
                           node_name=args.node_name,
