@@ -10,9 +10,11 @@ stays as fast as it was) and asks once per ``status_period`` for a
 The verdict of one period, in the levels of ``diagnostic_msgs/DiagnosticStatus``:
 
 - ``ERROR`` when joint states came in the period and every one was rejected;
-- ``WARN`` when no usable joint state came for ``stale_timeout`` s, or when a state of
+- ``WARN`` when no usable joint state came for ``stale_timeout`` s, when a state of
   the period had a position error over ``warn_position_error`` (m) or an orientation
-  error over ``warn_orientation_error`` (rad); the reasons are in the message;
+  error over ``warn_orientation_error`` (rad), or when merged states of the period were
+  stale (a joint's latest value older than ``max_joint_age``: a driver that stopped);
+  the reasons are in the message;
 - ``OK`` otherwise.
 
 Times are seconds of a monotonic clock, given by the caller.
@@ -40,7 +42,8 @@ class HealthReport:
     """
     One period's verdict and figures (SI; ``None`` before the first usable state).
 
-    ``accepted`` and ``rejected`` count the period's joint states, ``rate_hz`` is
+    ``accepted`` and ``rejected`` count the period's joint states, ``stale`` its merged
+    states held back because a joint's value was too old, ``rate_hz`` is
     ``accepted`` per second of the period; ``position_error`` and
     ``orientation_error`` are the latest state's, the ``max_`` ones the largest since
     start; ``state_age`` is the time since the latest usable state; ``last`` is the
@@ -60,6 +63,8 @@ class HealthReport:
     max_orientation_error: float
     state_age: Optional[float]
     last: object
+    stale: int = 0
+    stale_total: int = 0
 
     def values(self) -> Tuple[Tuple[str, str], ...]:
         """Return the figures as (key, text) pairs, the keys with their units."""
@@ -69,6 +74,8 @@ class HealthReport:
                 ('accepted', str(self.accepted)),
                 ('rejected', str(self.rejected)),
                 ('rejected_total', str(self.rejected_total)),
+                ('stale', str(self.stale)),
+                ('stale_total', str(self.stale_total)),
                 ('position_error_m', number(self.position_error)),
                 ('orientation_error_rad', number(self.orientation_error)),
                 ('max_position_error_m', number(self.max_position_error)),
@@ -86,6 +93,8 @@ class StreamHealth:
         self._accepted = 0
         self._rejected = 0
         self._rejected_total = 0
+        self._stale = 0
+        self._stale_total = 0
         self._last = None
         self._last_time = None
         self._period_position = 0.0
@@ -107,12 +116,17 @@ class StreamHealth:
         """Count a joint state that could not be used."""
         self._rejected += 1
 
+    def stale(self) -> None:
+        """Count a merged state held back: a joint's latest value is too old."""
+        self._stale += 1
+
     def report(self, now: float) -> HealthReport:
         """Return the verdict of the period since the last report and start a new one."""
         limits = self.limits
         period = max(now - self._period_start, 1e-9)
-        accepted, rejected = self._accepted, self._rejected
+        accepted, rejected, stale = self._accepted, self._rejected, self._stale
         self._rejected_total += rejected
+        self._stale_total += stale
         self._max_position = max(self._max_position, self._period_position)
         self._max_orientation = max(self._max_orientation, self._period_orientation)
         since = self._started if self._last_time is None else self._last_time
@@ -126,6 +140,9 @@ class StreamHealth:
             if age > limits.stale_timeout:
                 reasons.append(f'no usable joint state for {age:.1f} s' if self._last
                                is not None else f'no joint state yet ({age:.1f} s)')
+            if stale:
+                reasons.append(f'{stale} joint state{"s" if stale != 1 else ""} with a '
+                               'joint value older than max_joint_age (a driver stopped?)')
             if self._period_position > limits.warn_position_error:
                 reasons.append(f'position error {self._period_position * 1e3:.4g} mm '
                                f'over warn_position_error '
@@ -149,8 +166,9 @@ class StreamHealth:
                                else float(last.orientation_error)),
             max_position_error=self._max_position,
             max_orientation_error=self._max_orientation,
-            state_age=None if self._last_time is None else age, last=last)
+            state_age=None if self._last_time is None else age, last=last,
+            stale=stale, stale_total=self._stale_total)
         self._period_start = now
-        self._accepted = self._rejected = 0
+        self._accepted = self._rejected = self._stale = 0
         self._period_position = self._period_orientation = 0.0
         return report

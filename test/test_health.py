@@ -74,3 +74,18 @@ def test_error_when_every_state_of_the_period_is_rejected():
     health.accept(correction(0.001, 0.001), now=1.2)
     report = health.report(now=1.5)
     assert (report.level, report.rejected, report.rejected_total) == (OK, 1, 5)
+
+
+def test_stale_merged_states_warn_and_are_counted_apart_from_rejections():
+    health = StreamHealth(LIMITS, now=0.0)
+    health.accept(correction(0.001, 0.001), now=0.1)
+    for _ in range(3):
+        health.stale()
+    report = health.report(now=0.5)
+    assert (report.level, report.stale, report.rejected) == (WARN, 3, 0)
+    assert report.message == ('3 joint states with a joint value older than '
+                              'max_joint_age (a driver stopped?)')
+    assert dict(report.values())['stale'] == '3'
+    health.accept(correction(0.001, 0.001), now=0.6)
+    report = health.report(now=1.0)
+    assert (report.level, report.stale, report.stale_total) == (OK, 0, 3)
