@@ -50,6 +50,9 @@ MOVABLE = ('revolute', 'continuous', 'prismatic')
 PARALLEL = 1e-3
 #: The conversion must reproduce the URDF to this (m, and rad times 1 m).
 EXACT = 1e-9
+#: Origins farther than this (m) are refused: float64 rounding alone (2.2e-16 of it)
+#: would approach EXACT, and 1e300 overflows the check to nan.
+MAX_ORIGIN = 1e6
 
 
 class UrdfError(ValueError):
@@ -180,6 +183,9 @@ def _joint(source: str, element) -> UrdfJoint:
     origin = element.find('origin')
     xyz = _numbers(source, where, None if origin is None else origin.get('xyz'),
                    (0, 0, 0), 'origin xyz')
+    if np.abs(xyz).max() > MAX_ORIGIN:
+        raise UrdfError(f'{source}: {where}: origin xyz {origin.get("xyz")!r} is beyond '
+                        f'{MAX_ORIGIN:g} m')
     rpy = _numbers(source, where, None if origin is None else origin.get('rpy'),
                    (0, 0, 0), 'origin rpy')
     axis_node = element.find('axis')
@@ -192,6 +198,11 @@ def _joint(source: str, element) -> UrdfJoint:
             low, high = float(limit.get('lower', 0)), float(limit.get('upper', 0))
         except ValueError:
             raise UrdfError(f'{source}: {where}: limit lower/upper must be numbers') from None
+        if low > high:
+            raise UrdfError(f'{source}: {where}: limit lower {limit.get("lower")!r} is '
+                            f'above upper {limit.get("upper")!r}')
+        # lower = upper (both 0 when not given) is no limit, as in URDFs that give only
+        # effort and velocity.
         if low < high and math.isfinite(low) and math.isfinite(high):
             limits = (low, high)
     norm = float(np.linalg.norm(axis))
@@ -216,8 +227,14 @@ def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
                         '<robot>)')
     links = [link.get('name') for link in root.findall('link') if link.get('name')]
     joints: Dict[str, UrdfJoint] = {}
+    names = set()
     for element in root.findall('joint'):
         joint = _joint(source, element)
+        if joint.name in names:
+            # One JointState value would drive both (they are matched by name).
+            raise UrdfError(f'{source}: joint {joint.name!r}: the name is used by an '
+                            'earlier joint')
+        names.add(joint.name)
         if joint.child in joints:
             raise UrdfError(f'{source}: joint {joint.name!r}: link {joint.child!r} has '
                             f'two parent joints ({joints[joint.child].name!r})')

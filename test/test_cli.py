@@ -94,3 +94,40 @@ def test_console_script_bad_file_no_traceback(tmp_path):
     assert proc.stderr.strip() == (f'scrpe derive: error: {bad}: joint 1 (joint1): type: '
                                    "unknown joint type 'screw' (expected revolute or "
                                    'prismatic)')
+
+
+@pytest.mark.parametrize('command', ['evaluate', 'compensate'])
+def test_negative_numbers_in_exponent_form_are_numbers(capsys, tmp_path, command):
+    joints = ['-1e-05', '-2.5E+1', '-3.', '-.5e1', '0', '0']
+    code, out, err = run_cli(capsys, command, 'puma600', '--joints', *joints, '--json',
+                             '--cache-dir', str(tmp_path))
+    assert (code, err) == (0, '')
+    values = [float(v) for v in joints]
+    if command == 'evaluate':
+        robot = load_robot(robot_path('puma600'))
+        nominal = exact_pose(robot, robot.joints_to_si(values))
+        nominal[:3, 3] /= robot.length_scale  # file units
+        assert np.allclose(json.loads(out)['nominal'], nominal, atol=1e-9)
+    else:
+        # No errors: the compensated command is the command itself.
+        assert np.allclose(json.loads(out)['joints'], [-1e-05, -25, -3, -5, 0, 0],
+                           atol=1e-9)
+
+
+@pytest.mark.parametrize('argv', [
+    ['derive', 'planar3', '--order', '1'],
+    ['evaluate', 'planar3', '--joints', '10', '20', '30'],
+    ['compensate', 'puma600', '--joints', '10', '30', '-40', '20', '50', '-30'],
+])
+def test_a_reader_that_left_is_a_silent_stop(tmp_path, argv):
+    """`scrpe ... | head -c5`: no message, the status SIGPIPE gives (128 + 13)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has left before the first write
+    scrpe = os.path.join(os.path.dirname(sys.executable), 'scrpe')
+    try:
+        proc = subprocess.run([scrpe, *argv, '--cache-dir', str(tmp_path)],
+                              stdout=write_end, stderr=subprocess.PIPE, text=True,
+                              timeout=120)
+    finally:
+        os.close(write_end)
+    assert (proc.returncode, proc.stderr) == (141, '')

@@ -257,6 +257,12 @@ BAD = [
     (AWKWARD.replace('<axis xyz="0 1 1"/>', '<axis xyz="0 0 0"/>'), "joint 'j2': axis is zero"),
     (AWKWARD.replace('xyz="0.4 0 0"', 'xyz="0.4 0"'), "joint 'j3': origin xyz must be three"),
     (AWKWARD.replace('type="prismatic"', 'type="screw"'), "joint 'j4': unknown type 'screw'"),
+    (AWKWARD.replace('name="j3"', 'name="j1"'),
+     "joint 'j1': the name is used by an earlier joint"),
+    (AWKWARD.replace('xyz="0.4 0 0"', 'xyz="1e300 0 0"'),
+     "joint 'j3': origin xyz '1e300 0 0' is beyond 1e+06 m"),
+    (AWKWARD.replace(LIMIT.format(-3, 3), LIMIT.format(3, -3)),
+     "joint 'j5': limit lower '3' is above upper '-3'"),
 ]
 
 
