@@ -7,12 +7,18 @@ be told apart from what a running one is writing: :func:`remove_stale_temporarie
 removes the former on the next run. New files get the mode the umask gives (0666
 minus the umask, as ``open`` and every other tool do); a file that is rewritten
 keeps its mode.
+
+A symbolic link is followed: its target is replaced (atomically, in the target's
+directory) and the link kept. What is not a regular file (a device such as
+/dev/null, a FIFO) cannot be replaced by a rename without destroying it: it is
+written through, as ``>`` in a shell does.
 """
 
 import contextlib
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -54,8 +60,15 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
     old file or the new one; on an exception the temporary file is removed and
     ``path`` is untouched. ``mode`` is 'w' or 'wb'; other arguments go to open().
     The file gets :func:`file_mode` (an existing file's mode, else the umask's).
+    A symbolic link's target is replaced; a device or FIFO is written through
+    (module docstring).
     """
-    directory = os.path.dirname(os.path.abspath(path))
+    path = os.path.realpath(path)
+    if is_special(path):
+        with open(path, mode, **kwargs) as stream:
+            yield stream
+        return
+    directory = os.path.dirname(path)
     remove_stale_temporaries(directory, temporary_pattern(path))
     permissions = file_mode(path)
     handle, tmp = tempfile.mkstemp(prefix=temporary_name(path), suffix='.tmp',
@@ -71,6 +84,15 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def is_special(path: str) -> bool:
+    """Whether ``path`` (links followed) exists and is neither a file nor a directory."""
+    try:
+        kind = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(kind) or stat.S_ISDIR(kind))
 
 
 def temporary_pattern(path: str) -> 're.Pattern':

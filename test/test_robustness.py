@@ -12,6 +12,7 @@ import json
 import os
 import stat
 import subprocess
+import threading
 import time
 
 from conftest import errors_path, robot_path
@@ -233,6 +234,37 @@ def test_every_output_refuses_an_existing_file_unless_forced(tmp_path, capsys):
     status, out, err = run_cli(['derive', 'planar3', '--order', '1', '--show', 'dT',
                                 '--output', str(existing), '--force'], capsys)
     assert status == 0 and existing.read_text().startswith('# planar3: 3 joints, order 1')
+
+
+def test_a_forced_output_follows_a_link_and_writes_a_fifo_or_device_through(tmp_path,
+                                                                            capsys):
+    """A link's target is replaced (the link kept); a FIFO or /dev/null stays what it is."""
+    derive = ['derive', 'planar3', '--order', '1', '--show', 'dT', '--force', '--output']
+    elsewhere = tmp_path / 'elsewhere'
+    elsewhere.mkdir()
+    (elsewhere / 'model.txt').write_text('old\n')
+    os.symlink(elsewhere / 'model.txt', tmp_path / 'link.txt')
+    status, _, err = run_cli(derive + [str(tmp_path / 'link.txt')], capsys)
+    assert (status, err) == (0, '')
+    assert os.readlink(tmp_path / 'link.txt') == str(elsewhere / 'model.txt')
+    text = (elsewhere / 'model.txt').read_text()
+    assert text.startswith('# planar3: 3 joints, order 1')
+    assert sorted(os.listdir(elsewhere)) == ['model.txt']
+    os.symlink(os.devnull, tmp_path / 'null')
+    status, _, err = run_cli(derive + [str(tmp_path / 'null')], capsys)
+    assert (status, err) == (0, '')
+    assert stat.S_ISCHR(os.stat(os.devnull).st_mode) and os.path.islink(tmp_path / 'null')
+    fifo = tmp_path / 'fifo'
+    os.mkfifo(fifo)
+    received = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_text()),
+                              daemon=True)
+    reader.start()
+    status, _, err = run_cli(derive + [str(fifo)], capsys)
+    reader.join(timeout=60)
+    assert (status, err) == (0, '')
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode) and received == [text]
+    assert sorted(os.listdir(tmp_path)) == ['elsewhere', 'fifo', 'link.txt', 'null']
 
 
 def test_bag_checks_every_output_before_any_work(tmp_path, capsys):

@@ -5,7 +5,7 @@ import importlib
 import os
 import sys
 
-from ..files import atomic_open
+from ..files import atomic_open, is_special
 from ..resources import resolve
 from ..robot import describe_violations, load_robot, RobotDescription, \
     small_error_violations, starting_errors
@@ -42,18 +42,23 @@ def check_outputs(args, *paths) -> None:
 
     Each path's directory must exist; a path that exists is refused unless ``--force``
     (``args.force``); two outputs may not be the same file. None entries are skipped.
+    A symbolic link stands for its target (which is replaced, the link kept), a
+    device or FIFO for itself (written through): :func:`scrpe_ros.files.atomic_open`.
     """
     force = getattr(args, 'force', False)
     seen = {}
     for path in paths:
         if not path:
             continue
-        directory = os.path.dirname(os.path.abspath(path))
+        real = os.path.realpath(path)
+        directory = os.path.dirname(real)
         if not os.path.isdir(directory):
             raise ValueError(f'{path}: no such directory {directory}')
-        if not os.access(directory, os.W_OK | os.X_OK):
+        if is_special(real):
+            if not os.access(real, os.W_OK):
+                raise ValueError(f'{path}: cannot write it')
+        elif not os.access(directory, os.W_OK | os.X_OK):
             raise ValueError(f'{path}: cannot write in {directory}')
-        real = os.path.realpath(path)
         if real in seen:
             raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
         seen[real] = path
