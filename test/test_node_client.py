@@ -4,7 +4,7 @@ import os
 import subprocess
 import sys
 
-from conftest import free_domain, robot_path, ROOT
+from conftest import errors_path, free_domain, robot_path, ROOT
 import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
@@ -266,3 +266,26 @@ def test_a_node_from_a_urdf_is_read_from_its_robot_description(tmp_path, how):
         finally:
             client.close()
             assert process.stop() == 0
+
+
+@pytest.mark.parametrize('argv', [
+    ['scrpe', 'show-errors', '--timeout', '1'],
+    ['scrpe', 'update-errors', '--timeout', '1', errors_path('puma600')],
+    ['scrpe', 'replay', os.path.join(ROOT, 'test', 'data', 'planar3_joint_states'),
+     '--record', 'out', '--timeout', '1'],
+    ['scrpe_node', '--ros-args', '-p', 'robot:=planar3'],
+    ['scrpe_demo', '--ros-args', '-p', 'robot:=planar3'],
+])
+def test_no_log_directory_is_one_line_naming_home(tmp_path, argv):
+    """Without HOME (nor ROS_LOG_DIR, ROS_HOME) rcl has nowhere to log: one line, 2."""
+    env = {key: value for key, value in os.environ.items()
+           if key not in ('HOME', 'ROS_LOG_DIR', 'ROS_HOME')}
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', argv[0])] + argv[1:],
+                          capture_output=True, text=True, env=env, timeout=60,
+                          cwd=tmp_path)
+    command = ' '.join(argv[:2]) if argv[0] == 'scrpe' else argv[0]
+    assert (done.returncode, done.stdout, done.stderr) == (
+        2, '', f'{command}: error: HOME is not set, so ROS 2 has no log directory: set '
+               'HOME, or ROS_LOG_DIR to a writable directory\n')
+    assert os.listdir(tmp_path) == []

@@ -25,6 +25,7 @@ from std_msgs.msg import String
 
 from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
                          FRAME_ERROR_PARAMETERS, parameters_from_errors)
+from .spin import check_log_directory
 from ..resources import resolve
 from ..robot import FRAME_ERROR_KEYS, load_robot, RobotDescription
 from ..urdf import chain_robot
@@ -55,6 +56,7 @@ class NodeClient:
         self._context = None
 
     def __enter__(self) -> 'NodeClient':
+        check_log_directory()
         self._deadline = time.monotonic() + self.timeout
         self._context = rclpy.Context()
         rclpy.init(args=[], context=self._context)

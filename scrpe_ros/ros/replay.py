@@ -22,6 +22,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from .spin import check_log_directory
 from ..topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
 
 #: Wait for an answer in fast mode: this many times the median latency so far ...
@@ -111,6 +112,7 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
                FLOAT64_MULTI_ARRAY: Float64MultiArray}
     recorder = _Recorder(len(topics))
 
+    check_log_directory()
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     executor = SingleThreadedExecutor(context=context)

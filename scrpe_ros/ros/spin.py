@@ -1,9 +1,10 @@
 """The one ``main`` of the package's ROS 2 executables (node and demo)."""
 
 import gc
+import os
 import re
 import sys
-from typing import Iterable, Optional, Sequence
+from typing import Iterable, Mapping, Optional, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -28,6 +29,25 @@ def _init_error(exc: Exception) -> str:
         text += ' (write every element of a double array with a decimal point: ' \
                 '[0.1, 0.0, 0.0])'
     return f'bad --ros-args: {text}'
+
+
+def check_log_directory(environ: Mapping[str, str] = os.environ) -> None:
+    """
+    Raise a one-line ValueError where rcl could not find its log directory.
+
+    rcl logs to ROS_LOG_DIR, else ROS_HOME/log, else ~/.ros/log, and without one of
+    them ``rclpy.init`` fails with an rcutils dump (a ``~`` needs HOME too).
+    """
+    for name in ('ROS_LOG_DIR', 'ROS_HOME'):
+        value = environ.get(name, '')
+        if value and not (value.startswith('~') and not environ.get('HOME')):
+            return
+        if value:
+            raise ValueError(f'{name}={value} starts with ~ but HOME is not set: set HOME, '
+                             f'or {name} to a full path')
+    if not environ.get('HOME'):
+        raise ValueError('HOME is not set, so ROS 2 has no log directory: set HOME, or '
+                         'ROS_LOG_DIR to a writable directory')
 
 
 def accept_integers(node, names: Iterable[str]) -> None:
@@ -89,9 +109,13 @@ def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None
     try:
         plain = remove_ros_args(argv)[1:]
         if not ('-h' in plain or '--help' in plain or plain):
+            check_log_directory()
             rclpy.init(args=argv)
     except RuntimeError as exc:  # rclpy's RCLError, UnknownROSArgsError, ...
         print(f'{name}: error: {_init_error(exc)}', file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr)
         return 2
     if '-h' in plain or '--help' in plain:
         print(help_text.strip())
