@@ -239,3 +239,26 @@ def test_markers_have_stable_ids_at_the_limited_rate(monitored):
         q = dict(sent)[stamp]
         dp = exact_pose(robot, q, SMALL)[:3, 3] - exact_pose(robot, q)[:3, 3]
         assert np.abs((tip - tail) / MARKER_SCALE - dp).max() < 1e-9
+
+
+def test_sim_time_without_clock_warns_once_and_keeps_reporting(tmp_path):
+    """use_sim_time with no /clock: a throttled warning; statuses go on (steady timer)."""
+    domain = free_domain()
+    parameters = {'robot': 'planar3', 'cache_dir': str(tmp_path), 'marker_rate': 0.0,
+                  'status_period': PERIOD, 'use_sim_time': 'true'}
+    warning = 'use_sim_time is true: waiting for /clock (nothing has come on it yet)'
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        process = NodeProcess(parameters, domain)
+        client = Monitor(domain)
+        try:
+            assert process.wait_for(warning, 90), process.output()
+            assert client.spin_until(lambda: len(client.statuses) >= 3, 30)
+            # Three periods are well inside the 5 s throttle: one warning line.
+            assert sum(warning in line for line in process.lines) == 1, process.output()
+            status = client.statuses[-1][1].status[0]
+            assert status.hardware_id == 'planar3'
+            assert client.statuses[-1][1].header.stamp.sec == 0  # ROS time, no /clock
+        finally:
+            client.close()
+            process.stop()

@@ -54,6 +54,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rcl_interfaces.srv import SetParametersAtomically
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -245,7 +246,10 @@ class ScrpeNode(Node):
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=quiet)
         self._joint_commands = self.create_subscription(
             JointState, '~/joint_command', self._on_joint_command, OUTPUT_QOS)
-        self._status_timer = self.create_timer(value('status_period'), self._report_status)
+        # On the steady clock: with use_sim_time and no /clock, a ROS-time timer would
+        # never fire, and the status line that says so would never come.
+        self._status_timer = self.create_timer(value('status_period'), self._report_status,
+                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._description = None
         if self._robot is None:
             self._description = self.create_subscription(
@@ -564,6 +568,10 @@ class ScrpeNode(Node):
 
     def _report_status(self) -> None:
         self._on_matched()
+        if self.get_clock().now().nanoseconds == 0:
+            # Only ROS time under use_sim_time starts at zero, until /clock speaks.
+            self._log.warning('use_sim_time is true: waiting for /clock (nothing has come '
+                              'on it yet)', throttle_duration_sec=WARNING_THROTTLE_S)
         report = self._health.report(time.monotonic())
         robot_name = self._robot.name if self._robot is not None else '(no robot yet)'
         self._diagnostics.publish(diagnostic_array(
