@@ -15,7 +15,7 @@ from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_to_yaml_dict, load_errors, load_robot, \
     write_yaml_atomic
 from std_msgs.msg import String
-from test_node import BASE_FRAME, check_outputs, Client, write_errors
+from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
 from test_node_monitoring import node_and_monitor
 from test_node_urdf import connect, imported, start, ur5e_text
 import yaml
@@ -289,3 +289,28 @@ def test_no_log_directory_is_one_line_naming_home(tmp_path, argv):
         2, '', f'{command}: error: HOME is not set, so ROS 2 has no log directory: set '
                'HOME, or ROS_LOG_DIR to a writable directory\n')
     assert os.listdir(tmp_path) == []
+
+
+def test_two_nodes_of_one_name_are_a_warning(tmp_path):
+    domain = free_domain()
+    parameters = {'robot': 'planar3', 'cache_dir': str(tmp_path / 'cache'),
+                  'marker_rate': 0.0}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        first = NodeProcess(parameters, domain)
+        assert first.wait_for('ready:', 90), first.output()
+        second = NodeProcess(parameters, domain)
+        client = Client(domain)
+        try:
+            assert second.wait_for('ready:', 90), second.output()
+            assert client.spin_until(lambda: client.node.count_services(
+                '/scrpe_node/get_parameters') == 2, 30)
+            status, out, err = scrpe('show-errors', domain=domain)
+        finally:
+            client.close()
+            first.stop()
+            second.stop()
+    assert status == 0 and out.startswith('# Error parameters of /scrpe_node (planar3')
+    assert err == ('scrpe show-errors: warning: 2 nodes are named /scrpe_node; this '
+                   'command talks to one of them, and which is not defined: give each its '
+                   'own name (--ros-args -r __node:=NAME) or ROS_DOMAIN_ID\n')

@@ -7,7 +7,7 @@ rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
 """
 
 from .common import add_force_argument, add_node_arguments, check_outputs, ros_module, \
-    write_output
+    warn, write_output
 from ..robot import errors_file_data, yaml_text
 
 
@@ -26,7 +26,8 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     check_outputs(args, args.output)
     client = ros_module('client')
-    with client.NodeClient(args.node, args.timeout) as node:
+    with client.NodeClient(args.node, args.timeout,
+                           lambda message: warn(args, message)) as node:
         robot = client.node_robot(node, args.robot)
         errors = client.node_errors(node, robot)
     header = (f'Error parameters of {node.node} ({robot.name}; {robot.length_unit}, '

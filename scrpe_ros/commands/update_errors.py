@@ -8,7 +8,7 @@ from its ``robot`` parameter or ``--robot``. rclpy is imported only when the com
 runs (:mod:`scrpe_ros.ros.client`).
 """
 
-from .common import add_node_arguments, ros_module
+from .common import add_node_arguments, ros_module, warn
 from ..resources import resolve
 from ..robot import ANGLE_KEYS, FRAMES, load_errors, load_robot
 
@@ -32,7 +32,8 @@ def run(args) -> int:
     robot = load_robot(resolve(args.robot, 'robots')) if args.robot else None
     # With --robot a bad file is reported before the node is looked for.
     errors = load_errors(path, robot) if robot is not None else None
-    with client.NodeClient(args.node, args.timeout) as node:
+    with client.NodeClient(args.node, args.timeout,
+                           lambda message: warn(args, message)) as node:
         robot = client.node_robot(node, args.robot)
         if errors is None:
             errors = load_errors(path, robot)

@@ -11,7 +11,7 @@ that is not there is a ``ValueError`` with one line.
 """
 
 import time
-from typing import Dict, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParametersAtomically
@@ -26,6 +26,7 @@ from std_msgs.msg import String
 from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
                          FRAME_ERROR_PARAMETERS, parameters_from_errors)
 from .spin import check_log_directory
+from ..files import warn_stderr
 from ..resources import resolve
 from ..robot import FRAME_ERROR_KEYS, load_robot, RobotDescription
 from ..urdf import chain_robot
@@ -45,13 +46,21 @@ def absolute_node_name(name: str) -> str:
 
 
 class NodeClient:
-    """A client of the node ``node`` (a context manager); waits at most ``timeout`` s."""
+    """
+    A client of the node ``node`` (a context manager); waits at most ``timeout`` s.
 
-    def __init__(self, node: str, timeout: float):
+    ``warn`` gets one line when more than one node answers to the name (which of them
+    a call reaches is then not defined).
+    """
+
+    def __init__(self, node: str, timeout: float,
+                 warn: Callable[[str], None] = warn_stderr):
         if not timeout > 0:
             raise ValueError(f'--timeout must be positive, got {timeout}')
         self.node = absolute_node_name(node)
         self.timeout = timeout
+        self._warn = warn
+        self._counted = False
         self._deadline = None
         self._context = None
 
@@ -85,9 +94,21 @@ class NodeClient:
             if not future.done():
                 raise ValueError(f'{self.node} did not answer {service} within '
                                  f'{self.timeout:g} s')
+            self._count_servers(f'{self.node}/{service}')
             return future.result()
         finally:
             self._ros.destroy_client(client)
+
+    def _count_servers(self, service: str) -> None:
+        """Warn once when more than one node serves ``service`` (nodes of one name)."""
+        # Asked after every call, not only the first: discovery may find the second
+        # node after the first has answered.
+        count = 0 if self._counted else self._ros.count_services(service)
+        if count > 1:
+            self._counted = True
+            self._warn(f'{count} nodes are named {self.node}; this command talks to one '
+                       'of them, and which is not defined: give each its own name '
+                       '(--ros-args -r __node:=NAME) or ROS_DOMAIN_ID')
 
     def parameters(self, names: Sequence[str]) -> Dict[str, object]:
         """Return the node's values of ``names`` (``None`` for one it does not have)."""
