@@ -101,6 +101,9 @@ class PoseCorrector:
         non-finite value.
         """
         if len(names) != len(positions):
+            if not len(positions):
+                raise BadJointState(f'no positions ({len(names)} names; only velocities '
+                                    'or efforts?)')
             raise BadJointState(f'{len(names)} names but {len(positions)} positions')
         key = tuple(names)
         index = self._index_cache.get(key)

@@ -55,6 +55,8 @@ def test_joint_matching_by_name_with_extras(corrector):
     (['arm_joint1', 'arm_joint2', 'arm_joint3'], [0.1, float('nan'), 0.3],
      'non-finite position for arm_joint2'),
     (['arm_joint1', 'arm_joint2', 'arm_joint3'], [0.1, 0.2], '3 names but 2 positions'),
+    (['arm_joint1', 'arm_joint2', 'arm_joint3'], [],
+     r'^no positions \(3 names; only velocities or efforts\?\)$'),
 ])
 def test_bad_joint_states_name_the_problem(corrector, names, positions, message):
     with pytest.raises(BadJointState, match=message):

@@ -81,14 +81,15 @@ class NodeProcess:
     def output(self) -> str:
         return '\n'.join(self.lines)
 
-    def wait_for(self, text: str, timeout: float = 60.0) -> bool:
+    def wait_for(self, text: str, timeout: float = 60.0, since: int = 0) -> bool:
+        """Wait for a line containing ``text`` (among the lines from index ``since``)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if any(text in line for line in self.lines):
+            if any(text in line for line in self.lines[since:]):
                 return True
             if self.process.poll() is not None:
                 self._reader.join(2.0)
-                return any(text in line for line in self.lines)
+                return any(text in line for line in self.lines[since:])
             time.sleep(0.05)
         return False
 
@@ -315,14 +316,18 @@ def test_joints_in_any_order_with_extra_joints(running):
 
 @pytest.mark.parametrize('names, positions, problem', [
     (Setup.names[:5], [0.1] * 5, 'missing joint ' + PREFIX + 'joint6'),
-    (Setup.names, [0.1, 0.2, math.nan, 0.4, 0.5, 0.6], 'non-finite'),
-    (Setup.names, [0.1, 0.2, 0.3, 0.4, math.inf, 0.6], 'non-finite'),
+    (Setup.names, [0.1, 0.2, math.nan, 0.4, 0.5, 0.6],
+     'non-finite position for ' + PREFIX + 'joint3'),
+    (Setup.names, [0.1, 0.2, 0.3, 0.4, math.inf, 0.6],
+     'non-finite position for ' + PREFIX + 'joint5'),
     (Setup.names, [0.1] * 5, '6 names but 5 positions'),
-    (Setup.names + Setup.names[1:2], [0.1] * 7, 'joint named twice'),
+    (Setup.names, [], 'no positions (6 names; only velocities or efforts?)'),
+    (Setup.names + Setup.names[1:2], [0.1] * 7, 'joint named twice: ' + Setup.names[1]),
 ])
 def test_a_bad_joint_state_publishes_nothing(running, names, positions, problem):
     client = running.client
     counts = dict(client.counts)
+    logged = len(running.process.lines)
     bad, _ = client.publish(names, positions)
     q = np.array([0.2, 0.1, -0.3, 0.5, 0.6, -0.7])
     key, _ = client.publish(running.names, q)
@@ -333,8 +338,9 @@ def test_a_bad_joint_state_publishes_nothing(running, names, positions, problem)
         assert client.counts[topic] == counts[topic] + 1, topic
     check_outputs({t: client.received[t][key] for t in TOPICS}, running.robot, q,
                   running.errors, key)
-    # The warning is throttled: the first bad state of the module is logged.
-    assert running.process.wait_for('joint state ignored: ', 5)
+    # Throttled per problem: each distinct one is logged.
+    assert running.process.wait_for(f'joint state ignored: {problem}', 5, since=logged), \
+        running.process.output()
     assert running.process.process.poll() is None
 
 

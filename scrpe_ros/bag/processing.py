@@ -150,6 +150,8 @@ def _reason(exc: BadJointState) -> str:
         return 'non-finite position'
     if 'names but' in text:
         return 'unequal lengths'
+    if text.startswith('no positions'):
+        return 'no positions'
     if text.startswith('joint named twice'):
         return 'joint named twice'
     return text

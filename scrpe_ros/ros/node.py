@@ -164,6 +164,33 @@ def _integer_range(low: int, high: int) -> dict:
     return {'integer_range': [IntegerRange(from_value=low, to_value=high, step=1)]}
 
 
+class ThrottledWarnings:
+    """
+    Log each distinct warning at most once per ``period`` s (steady time).
+
+    rclpy throttles per call site: a second problem within the period (a missing
+    joint after a NaN) would never be named.
+    """
+
+    #: Distinct messages remembered; beyond, the memory starts again.
+    LIMIT = 64
+
+    def __init__(self, logger, period: float):
+        self._logger = logger
+        self._period = period
+        self._last = {}
+
+    def warn(self, message: str) -> None:
+        now = time.monotonic()
+        last = self._last.get(message)
+        if last is not None and now - last < self._period:
+            return
+        if len(self._last) >= self.LIMIT:
+            self._last.clear()
+        self._last[message] = now
+        self._logger.warning(message)
+
+
 class ScrpeNode(Node):
     """The online pose corrector (see the module docstring for its interface)."""
 
@@ -178,6 +205,7 @@ class ScrpeNode(Node):
         if reason:
             raise ValueError(reason)
         self._log = self.get_logger()
+        self._problems = ThrottledWarnings(self._log, WARNING_THROTTLE_S)
         self._max_error_length = value('max_error_length')
         self._max_error_angle = value('max_error_angle')
         self._errors_file = (resolve(value('errors_file'), 'errors')
@@ -464,8 +492,7 @@ class ScrpeNode(Node):
             q = corrector.joint_values(names, positions)
         except ValueError as exc:  # BadJointState, or bytes that do not decode
             self._health.reject()
-            self._log.warning(f'joint state ignored: {exc}',
-                              throttle_duration_sec=WARNING_THROTTLE_S)
+            self._problems.warn(f'joint state ignored: {exc}')
             return
         record = corrector.record(q)
         for publish, encode, start, stop in self._plan:  # the outputs with subscribers
@@ -489,8 +516,7 @@ class ScrpeNode(Node):
         try:
             q_c = corrector.joint_vector(msg.name, msg.position)
         except BadJointState as exc:
-            self._log.warning(f'joint command ignored: {exc}',
-                              throttle_duration_sec=WARNING_THROTTLE_S)
+            self._problems.warn(f'joint command ignored: {exc}')
             return
         jacobian = self._jacobian
         if jacobian.done() and jacobian.exception() is not None:
