@@ -348,7 +348,9 @@ def test_bad_inputs(tmp_path, capsys, input_bag, string_bag, case):
     elif case == 'empty directory':
         source = str(tmp_path / 'empty')
         os.mkdir(source)
-        expected = 'not a readable rosbag2 bag'
+        expected = (f'{source}: not a rosbag2 bag: no metadata.yaml in it (scrpe bag reads '
+                    'a bag folder as ros2 bag record writes it: metadata.yaml and .db3 or '
+                    '.mcap files)')
     elif case == 'no topic':
         topic = '/arm/joint_states'
         expected = 'no topic /arm/joint_states (topics: /joint_states)'
@@ -362,7 +364,7 @@ def test_bad_inputs(tmp_path, capsys, input_bag, string_bag, case):
     elif case == 'bad robot':
         robot = str(tmp_path / 'robot.yaml')
         (tmp_path / 'robot.yaml').write_text('name: x\njoints: []\n')
-        expected = ''
+        expected = f'{robot}: joints: must be a non-empty list, one entry per joint'
     else:
         source = str(tmp_path / 'damaged')
         make_input(source, load_robot(robot), 'sqlite3', count=400)

@@ -213,6 +213,10 @@ def open_joint_state_bag(path, topic: str = '/joint_states'):
     path = Path(path)
     if not path.exists():
         raise ValueError(f'{path}: no such bag')
+    if path.is_dir() and not (path / 'metadata.yaml').exists():
+        raise ValueError(f'{path}: not a rosbag2 bag: no metadata.yaml in it (scrpe bag '
+                         'reads a bag folder as ros2 bag record writes it: metadata.yaml '
+                         'and .db3 or .mcap files)')
     try:
         reader = Reader(path)
         reader.open()
