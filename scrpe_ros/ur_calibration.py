@@ -82,12 +82,12 @@ def parse_calibration(text: str, path: str = 'calibration.conf') -> Dict[str, np
 
 
 def calibrated_robot(nominal: RobotDescription, deltas: Dict[str, np.ndarray],
-                     name: str = '') -> RobotDescription:
-    """Add the deltas to the nominal DH robot: the calibrated robot, exact, SI."""
+                     name: str = '', path: str = 'calibration.conf') -> RobotDescription:
+    """Add the deltas (read from ``path``) to the nominal DH robot: exact, SI."""
     for key, values in deltas.items():
         if values.shape != (nominal.dof,):
-            raise ValueError(f'{key} has {values.size} values, the {nominal.name} has '
-                             f'{nominal.dof} joints')
+            raise ValueError(f'{path}: {key} has {values.size} values, the {nominal.name} '
+                             f'has {nominal.dof} joints')
     joints = []
     for i, joint in enumerate(nominal.joints):
         values = list(joint.parameters())

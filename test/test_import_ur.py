@@ -123,7 +123,8 @@ def test_import_is_exact_and_the_small_error_fit_reproduces_it(
 @pytest.mark.parametrize('text, message', [
     ('delta_d = [0, 0, 0, 0, 0, 0]\n', 'no [mounting] section'),
     ('[mounting]\njoint_checksum = [1]\n', 'has none of'),
-    ('[mounting]\ndelta_d = [0, 0, 0, 0, 0]\n', 'delta_d has 5 values'),
+    ('[mounting]\ndelta_d = [0, 0, 0, 0, 0]\n', 'delta_d has 5 values, the ur10e has 6 '
+     'joints'),
     ('[mounting]\ndelta_a = [0, 0, x, 0, 0, 0]\n', "'x' is not a number"),
     ('[mounting]\ndelta_a = 0.1\n', 'must be a list'),
 ])
@@ -134,5 +135,5 @@ def test_bad_calibration_exits_2_with_one_line(text, message, tmp_path, capsys):
                    str(tmp_path / 'ur.yaml')])
     err = capsys.readouterr().err
     assert status == 2 and err.count('\n') == 1
-    assert err.startswith('scrpe import-ur: error:') and message in err
+    assert err.startswith(f'scrpe import-ur: error: {conf}: ') and message in err
     assert not (tmp_path / 'ur.yaml').exists()

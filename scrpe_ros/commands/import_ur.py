@@ -58,7 +58,7 @@ def run(args) -> int:
     except UnicodeDecodeError:
         raise ValueError(f'{args.calibration}: not a text file') from None
     deltas = parse_calibration(text, args.calibration)
-    robot = calibrated_robot(nominal, deltas, args.name)
+    robot = calibrated_robot(nominal, deltas, args.name, args.calibration)
     write_yaml_atomic(args.output, exact_yaml_dict(robot),
                       header=f'{robot.name}: {nominal.name} with the DH deltas of '
                              f'{args.calibration}\n(exact calibrated DH, m / rad, full '
