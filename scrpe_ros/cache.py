@@ -32,6 +32,7 @@ import hashlib
 import json
 import os
 import re
+import threading
 from typing import Callable, List, Optional, Tuple
 
 import numpy as np
@@ -150,6 +151,20 @@ def write_entry(path: str, key: str, meta: dict, payload: dict) -> None:
         stream.write(data)
 
 
+#: Cache directories a write failed in, in this process: each costs one warning (the
+#: node loads three entries at start, the last two in a thread of their own).
+_unwritable = set()
+_unwritable_lock = threading.Lock()
+
+
+def _first_failure(directory: str) -> bool:
+    """Whether this is the first failed write in ``directory`` in this process."""
+    with _unwritable_lock:
+        first = directory not in _unwritable
+        _unwritable.add(directory)
+    return first
+
+
 def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[str],
            build: Callable[[], object], to_payload: Callable[[object], dict],
            from_payload: Callable[[dict], object], cache_dir: Optional[str] = None,
@@ -181,8 +196,9 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
     try:
         write_entry(path, key, meta, payload)
     except OSError as exc:
-        warn(f'cannot write the model cache in {directory} '
-             f'({exc.strerror or exc}); using the model from memory')
+        if _first_failure(os.path.abspath(directory)):
+            warn(f'cannot write the model cache in {directory} '
+                 f'({exc.strerror or exc}); using the model from memory')
     return model
 
 

@@ -395,6 +395,12 @@ def test_unwritable_directory_costs_one_warning(planar, tmp_path):
                                          warn=warnings)
     assert len(warnings) == 1 and 'cannot write the model cache' in warnings[0]
     assert_right_model(model, planar)
+    # More entries in the same directory (the node's start: the order-1 model and its
+    # joint Jacobian, in another thread) cost no more warnings.
+    jacobian = pipeline.load_joint_jacobian(planar, 1, cache_dir=str(blocker / 'sub'),
+                                            warn=warnings)
+    assert len(warnings) == 1
+    assert (jacobian.wrt, jacobian.order, jacobian.columns) == ('joints', 1, planar.dof)
 
 
 def test_concurrent_writers_leave_a_good_entry(planar, tmp_path):
