@@ -256,7 +256,7 @@ def read_urdf(path: str) -> Urdf:
         try:
             text = xacro.process_file(path).toxml()
         except Exception as exc:  # noqa: B902 - xacro raises many kinds
-            raise UrdfError(f'{path}: xacro failed: {str(exc).splitlines()[0]}') from None
+            raise UrdfError(f'{path}: xacro failed: {_xacro_reason(exc)}') from None
         return parse_urdf(text, path)
     try:
         with open(path, encoding='utf-8') as stream:
@@ -268,6 +268,14 @@ def read_urdf(path: str) -> Urdf:
     except UnicodeDecodeError:
         raise UrdfError(f'{path}: not a text (URDF) file') from None
     return parse_urdf(text, path)
+
+
+def _xacro_reason(exc: Exception) -> str:
+    """One line for a xacro failure (its wrapper repeats a wrapped OSError)."""
+    wrapped = getattr(exc, 'exc', None)
+    if isinstance(wrapped, OSError) and wrapped.filename:
+        return f'{wrapped.strerror}: {wrapped.filename}'
+    return (str(exc).splitlines() or [type(exc).__name__])[0]
 
 
 # --- the DH construction ---------------------------------------------------------------

@@ -246,6 +246,18 @@ def test_xacro_is_expanded(tmp_path):
     assert_same_kinematics(AWKWARD, robot, 'world', 'tcp')
 
 
+def test_a_xacro_failure_is_said_once(tmp_path, capsys):
+    pytest.importorskip('xacro')
+    path = tmp_path / 'robot.urdf.xacro'
+    path.write_text('<robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+                    '<xacro:include filename="missing.xacro"/><link name="a"/></robot>')
+    status = main(['import-urdf', str(path), '--base', 'a', '--tip', 'a', '--output',
+                   str(tmp_path / 'out.yaml')])
+    assert status == 2
+    assert capsys.readouterr().err == (f'scrpe import-urdf: error: {path}: xacro failed: '
+                                       f'No such file or directory: {tmp_path}/missing.xacro\n')
+
+
 BAD = [
     ('<robot name="x"><link name="a"/>', 'not valid XML (line 1)'),
     ('<model name="x"/>', 'not a URDF (root element <model>'),
