@@ -23,11 +23,13 @@ by 1-2 deg), the tool point 3.0 mm off the drawing, the links with errors of abo
 
 import argparse
 import os
+import sys
 
 import numpy as np
 from scrpe_ros.identification import Measurements, write_measurements
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.resources import resolve
 from scrpe_ros.robot import frame_transforms, load_errors, load_robot
 import yaml
 
@@ -62,7 +64,7 @@ def cad(args) -> None:
 
 
 def measure(args) -> None:
-    robot = load_robot(args.robot)
+    robot = load_robot(resolve(args.robot))
     with open(args.poses, newline='') as stream:
         lines = stream.read().splitlines()
     header, rows = lines[0].split(','), [line.split(',') for line in lines[1:] if line]
@@ -82,8 +84,8 @@ def measure(args) -> None:
 
 
 def check(args) -> None:
-    robot = load_robot(args.robot)
-    errors = load_errors(args.errors, robot)
+    robot = load_robot(resolve(args.robot))
+    errors = load_errors(resolve(args.errors, 'errors'), robot)
     model = load_compiled_model(robot, 2)
     q = robot.sample_configurations(1000, seed=1234)
     T, dT = model.pose_and_delta(q, errors)
@@ -94,7 +96,7 @@ def check(args) -> None:
           f'{miss.max() * 1e6:.1f} um')
 
 
-def main() -> None:
+def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     sub = parser.add_subparsers(dest='step', required=True)
     p = sub.add_parser('cad')
@@ -110,9 +112,14 @@ def main() -> None:
     p.add_argument('robot')
     p.add_argument('errors')
     p.set_defaults(run=check)
-    args = parser.parse_args()
-    args.run(args)
+    args = parser.parse_args(argv)
+    try:
+        args.run(args)
+    except (ValueError, OSError) as exc:
+        print(f'calibration_cell.py {args.step}: error: {exc}', file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

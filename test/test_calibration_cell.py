@@ -1,14 +1,16 @@
 """A calibration cell: tracker frame, tool point, outliers, holdout, refusals, pose planning."""
 
+import importlib.util
 import json
+import os
 
-from conftest import robot_path
+from conftest import robot_path, ROOT
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.identification import FRAME_NAMES, Identifier, Measurements, \
     read_measurements, split_holdout, write_measurements
-from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.kinematics import dh_parameters, exact_pose, link_transforms
 from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian
 from scrpe_ros.pose_planning import plan_poses
 from scrpe_ros.robot import frame_transforms, load_robot
@@ -70,8 +72,15 @@ def test_tracker_cell_base_tool_and_links_to_the_noise(puma):
     # The inliers of both sets are fitted to the noise.
     inliers = [i for i, row in enumerate(result.rows) if row not in OUTLIER_ROWS]
     assert result.rms(result.residual_after[inliers])['position'] < 2 * NOISE
-    # Base and tool as built (the tool point to a few um; the base to what the link
-    # errors that trade off against it leave).
+    # The tool point as built, seen from link 5 (the last link's lengths trade off
+    # against the tool, so only the two together are identifiable): to a few um
+    # (4.3 um measured). The tool offset alone and the base are off by what the
+    # link errors that trade off against them leave (1.2 mm and 1.4 mm measured).
+    q = np.random.default_rng(3).uniform(-np.pi, np.pi, (50, robot.dof))
+    seen_from_link5 = [
+        (link_transforms(*np.moveaxis(dh_parameters(robot, q)[:, 5] + errors[5], -1, 0))
+         @ tool)[:, :3, 3] for errors, tool in ((result.errors, result.tool), (truth, TOOL))]
+    assert np.linalg.norm(seen_from_link5[0] - seen_from_link5[1], axis=1).max() < 1e-5
     predicted_tool = result.tool[:3, 3]
     assert np.linalg.norm(predicted_tool - TOOL[:3, 3]) < 2e-3
     assert np.linalg.norm(result.base[:3, 3] - BASE[:3, 3]) < 5e-3
@@ -300,3 +309,28 @@ def test_pose_data_identify_the_tool_frame(puma):
     trades = {item['parameter'] for item in result.identifiability.trade_offs(FRAME_NAMES)}
     assert {'theta6', 'alpha6', 'beta6'} <= trades
     assert result.outliers == []
+
+
+def test_the_cell_benchmark_takes_shipped_names(tmp_path, capsys):
+    """`benchmarks/calibration_cell.py measure puma600 ...` as the README runs it."""
+    spec = importlib.util.spec_from_file_location(
+        'calibration_cell', os.path.join(ROOT, 'benchmarks', 'calibration_cell.py'))
+    cell = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cell)
+    robot = load_robot(robot_path('puma600'))
+    poses = tmp_path / 'poses.csv'
+    q = np.random.default_rng(8).uniform(-np.pi, np.pi, (20, robot.dof))
+    write_measurements(str(poses), robot, Measurements(q=q, position=np.zeros((20, 3))))
+    assert cell.main(['measure', 'puma600', str(poses), '--output',
+                      str(tmp_path / 'measured.csv')]) == 0
+    measured = read_measurements(str(tmp_path / 'measured.csv'), robot)
+    assert np.allclose(measured.q, q, atol=1e-12)
+    # The tool point of the cell as built, to its 20 um noise (and the bad readings).
+    built = cell.as_built(load_robot(robot_path('puma600')), q)
+    miss = np.linalg.norm(measured.position - built, axis=1)
+    good = [row for row in range(20) if row not in cell.OUTLIER_ROWS]
+    assert miss[good].max() < 6 * NOISE and miss[list(cell.OUTLIER_ROWS[:1])].min() > 2e-3
+    capsys.readouterr()
+    assert cell.main(['check', 'puma600', 'no_such_errors']) == 2
+    assert capsys.readouterr().err == ('calibration_cell.py check: error: no_such_errors: '
+                                       'no such error-parameter file\n')
