@@ -313,6 +313,22 @@ def test_default_chain_is_the_root_and_the_single_leaf():
                                'choose the tip link')
 
 
+def test_import_without_tip_takes_the_single_leaf(tmp_path, capsys):
+    path = tmp_path / 'awkward.urdf'
+    path.write_text(AWKWARD)
+    output = tmp_path / 'robot.yaml'
+    assert main(['import-urdf', str(path), '--base', 'l2', '--output', str(output)]) == 0
+    assert capsys.readouterr().out == f'{output}: awkward, 3 joints (j3, j4, j5)\n'
+    assert_same_kinematics(AWKWARD, load_robot(str(output)), 'l2', 'tcp')
+    path.write_text(AWKWARD.replace('</robot>', '<link name="camera"/><joint name="cam" '
+                                    'type="fixed"><parent link="l2"/><child '
+                                    'link="camera"/></joint></robot>'))
+    assert main(['import-urdf', str(path), '--base', 'l2', '--output', str(output),
+                 '--force']) == 2
+    assert capsys.readouterr().err == (f"scrpe import-urdf: error: {path}: 2 leaf links "
+                                       "below 'l2' (tcp, camera): choose the tip link\n")
+
+
 TIAGO = os.path.join(ROOT, 'test', 'data', 'tiago', 'tiago_arm_chain.urdf')
 
 

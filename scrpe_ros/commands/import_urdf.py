@@ -1,8 +1,8 @@
 """
-``scrpe import-urdf URDF --base LINK --tip LINK --output ROBOT.yaml [--units m|mm]``.
+``scrpe import-urdf URDF --base LINK [--tip LINK] --output ROBOT.yaml [--units m|mm]``.
 
 Writes the robot file whose exact kinematics equal the URDF's from ``--base`` to
-``--tip`` (:mod:`scrpe_ros.urdf`).
+``--tip`` (:mod:`scrpe_ros.urdf`; without ``--tip``, the one leaf below ``--base``).
 """
 
 from .common import add_force_argument, check_outputs
@@ -18,7 +18,9 @@ def add_parser(sub) -> None:
     p.add_argument('urdf', metavar='URDF', help='URDF file (.urdf, or .xacro with the '
                                                 'xacro package installed)')
     p.add_argument('--base', required=True, metavar='LINK', help='base link of the chain')
-    p.add_argument('--tip', required=True, metavar='LINK', help='tip link (tool point)')
+    p.add_argument('--tip', metavar='LINK',
+                   help='tip link (tool point; default: the one leaf link below --base, '
+                        "as the node's tip_link)")
     p.add_argument('--output', required=True, metavar='ROBOT.yaml', help='robot file to write')
     p.add_argument('--units', choices=('m', 'mm'), default='m',
                    help='length unit of the robot file (default m; angles in rad)')
@@ -29,9 +31,10 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     check_outputs(args, args.output)
     urdf = read_urdf(args.urdf)
-    robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
+    tip = args.tip or urdf.default_tip(args.base)
+    robot = robot_from_urdf(urdf, args.base, tip, args.units)
     write_yaml_atomic(args.output, yaml_dict(robot), header=(
-        f'{robot.name}: {args.base} -> {args.tip} of {args.urdf} (scrpe import-urdf)\n'
+        f'{robot.name}: {args.base} -> {tip} of {args.urdf} (scrpe import-urdf)\n'
         "classic DH with base and tool, exact to the URDF; joint values are the URDF's"))
     print(f'{args.output}: {robot.name}, {robot.dof} joints '
           f'({", ".join(robot.joint_names)})')
