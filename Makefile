@@ -30,7 +30,7 @@ run: install
 	$(BIN)/scrpe_node --ros-args -p robot:=$(ROBOT) $(if $(ERRORS),-p errors_file:=$(ERRORS))
 
 test: install
-	$(BIN)/python -m pytest -q test
+	$(BIN)/python -m pytest -q -rs test
 
 lint: install
 	$(BIN)/python -m pytest -q test/test_flake8.py test/test_pep257.py

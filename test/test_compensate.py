@@ -48,8 +48,13 @@ def test_joint_jacobian_matches_finite_differences(puma):
     T, dT = model.pose_and_delta(q, errors)
     J = pose_jacobian(T + dT, jacobian.derivatives(q, errors))
     nominal = pose_jacobian(exact_pose(robot, q), joint_jacobian_exact(robot, q))
-    # The first-order model's J is the exact J to O(errors).
-    assert np.abs(J - nominal).max() < 1e-2
+    # The first-order model's J is the exact J to O(errors): the difference (2.5e-3
+    # measured at these 1e-3 errors) halves with the errors.
+    difference = np.abs(J - nominal).max()
+    assert 1e-4 < difference < 3e-3
+    T_half, dT_half = model.pose_and_delta(q, errors / 2)
+    J_half = pose_jacobian(T_half + dT_half, jacobian.derivatives(q, errors / 2))
+    assert np.abs(J_half - nominal).max() == pytest.approx(difference / 2, rel=1e-3)
     h = 1e-6
     for k in range(6):
         up, down = q.copy(), q.copy()

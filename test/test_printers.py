@@ -156,17 +156,24 @@ def check_latex_balanced(tex: str) -> None:
     assert depth == 0
 
 
-def test_latex_is_balanced_and_has_every_entry(planar2, tmp_path):
-    tex = PRINTERS['latex'](planar2, Selection(show=('A', 'T0N', 'dT1', 'dT2', 'dT'),
-                                               short_trig=True))
+def full_latex(model) -> str:
+    return PRINTERS['latex'](model, Selection(show=('A', 'T0N', 'dT1', 'dT2', 'dT'),
+                                              short_trig=True))
+
+
+def test_latex_is_balanced_and_has_every_entry(planar2):
+    tex = full_latex(planar2)
     check_latex_balanced(tex)
     body = [line for line in tex.splitlines() if not line.startswith('%')]
     assert sum(line == r'\begin{aligned}' for line in body) == 3 + 1 + 3
     for label in ('dn_{x}', 'dp_{z}', 'dn_{x}^{(1)}', 'dp_{z}^{(2)}'):
         assert any(line.startswith(label + ' &= ') for line in body), label
     assert r'\Delta\theta_{1}' in tex and 's_{123}' in tex
-    if LATEX is None:
-        return
+
+
+@pytest.mark.skipif(LATEX is None, reason='pdflatex (or latex) is not on PATH')
+def test_latex_compiles(planar2, tmp_path):
+    tex = full_latex(planar2)
     doc = tmp_path / 'model.tex'
     doc.write_text('\\documentclass{article}\n\\usepackage{amsmath}\n\\begin{document}\n'
                    + tex + '\\end{document}\n')
@@ -437,14 +444,16 @@ def run_cli(argv):
 
 
 def test_code_formats_refuse_what_they_cannot_print(planar):
-    with pytest.raises(ValueError, match='cannot print'):
+    refusal = "code output prints T0N, dT1, dT2, dT; it cannot print 'A'"
+    with pytest.raises(ValueError) as info:
         routines(planar, Selection(show=('A',)), numeric_si=True)
+    assert str(info.value) == refusal
     code, out = run_cli(['derive', robot_path('planar3'), '--order', '1', '--format', 'c',
                          '--show', 'A'])
-    assert code == 2
-    assert out.startswith('scrpe derive: error: ') and out.count('\n') == 1
+    assert (code, out) == (2, f'scrpe derive: error: {refusal}\n')
     code, out = run_cli(['derive', robot_path('planar3'), '--order', '1', '--show', 'dT2'])
-    assert code == 2 and 'second-order' in out
+    assert (code, out) == (2, 'scrpe derive: error: dT2 needs a second-order model '
+                              '(--order 2)\n')
 
 
 # --- The program form: code printed from the compiled model's own program ----------

@@ -49,17 +49,19 @@ def test_a_failing_job_is_reported_and_the_next_one_runs():
 
 def test_stop_drops_waiting_jobs_and_lets_the_running_one_finish():
     worker = BoundedWorker('test', 10, print)
-    started, release = threading.Event(), threading.Event()
+    started = threading.Event()
     done = []
 
     def running():
         started.set()
-        release.wait()
+        # Runs until stop() has been called (and has dropped the waiting job), however
+        # slowly the machine gets there; stop() then waits for it to finish.
+        while not worker.stopping():
+            time.sleep(0.001)
         done.append('running')
 
     worker.submit(running)
     worker.submit(lambda: done.append('waiting'))
     assert started.wait(10)
-    threading.Timer(0.05, release.set).start()
-    worker.stop()
+    worker.stop(timeout=30)
     assert done == ['running']
