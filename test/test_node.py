@@ -19,14 +19,15 @@ from conftest import errors_path, free_domain, robot_path, ROOT
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
-from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental.events_executor import EventsExecutor
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
                              parse_robot, write_yaml_atomic)
 from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
@@ -482,14 +483,37 @@ def test_integer_values_for_double_parameters_are_accepted(tmp_path):
     robot = load_robot(robot_path('planar3'))
     errors = np.zeros((3, 5))
     errors[1, 0] = 0.5  # rad: beyond the default bound 0.1, within max_error_angle:=1
+    errors[0, 2] = 0.002  # m of a1, which the integer errors.a override sets to zero
     write_errors(tmp_path / 'errors.yaml', robot, errors)
     process = NodeProcess({'robot': 'planar3', 'order': 1, 'cache_dir': str(tmp_path),
                            'errors_file': str(tmp_path / 'errors.yaml'),
-                           'max_error_angle': 1, 'status_period': 1,
+                           'max_error_angle': 1, 'status_period': 2,
                            'errors.a': '[0, 0, 0]'}, SIGNAL_DOMAIN)
+    client = Client(SIGNAL_DOMAIN)
     try:
         assert process.wait_for('ready:', 60), process.output()
+        response = client.call(client.node.create_client(
+            GetParameters, '/scrpe_node/get_parameters'), GetParameters.Request(
+                names=['max_error_angle', 'status_period', 'errors.a']))
+        assert [(v.type, parameter_value_to_python(v)) for v in response.values] == [
+            (Parameter.Type.DOUBLE.value, 1.0), (Parameter.Type.DOUBLE.value, 2.0),
+            (Parameter.Type.DOUBLE_ARRAY.value, [0.0, 0.0, 0.0])]
+        # The outputs are those of the file's errors with a1 = 0 (the model's, first
+        # order: 0.5 rad is far outside the small-error range).
+        q = np.array([0.3, -0.6, 0.9])
+        out = client.correct(list(robot.joint_names), q, timeout=30)
+        model = load_compiled_model(robot, 1, cache_dir=str(tmp_path))
+        expected = errors.copy()
+        expected[0, 2] = 0.0
+
+        def corrected(used):
+            T, dT = model.pose_and_delta(q, used)
+            return (T + dT)[:3, 3]
+        got = position(out['corrected_pose'].pose.position)
+        assert np.abs(got - corrected(expected)).max() < 1e-9
+        assert np.abs(got - corrected(errors)).max() > 1e-3  # the file's a1 would show
     finally:
+        client.close()
         assert process.stop(signal.SIGINT) == 0, process.output()
 
 

@@ -325,7 +325,7 @@ def test_import_without_tip_takes_the_single_leaf(tmp_path, capsys):
                                     'link="camera"/></joint></robot>'))
     assert main(['import-urdf', str(path), '--base', 'l2', '--output', str(output),
                  '--force']) == 2
-    assert capsys.readouterr().err == (f"scrpe import-urdf: error: {path}: 2 leaf links "
+    assert capsys.readouterr().err == (f'scrpe import-urdf: error: {path}: 2 leaf links '
                                        "below 'l2' (tcp, camera): choose the tip link\n")
 
 
