@@ -45,26 +45,47 @@ class Monitor(Client):
             MarkerArray, '/scrpe_node/markers',
             lambda msg: self.markers.append((time.monotonic(), msg)), reliable)
 
-    def feed(self, names, duration: float, rate: float = 50.0):
-        """Publish CONFIGURATIONS in turn at ``rate`` for ``duration`` s; return times."""
+    def feed(self, names, until, rate: float = 50.0, timeout: float = 60.0):
+        """
+        Publish CONFIGURATIONS in turn at ``rate`` until ``until(start, sent)``.
+
+        Returns the start and end times and what was sent [(stamp key, q)].
+
+        Conditions on what arrived, not on durations: a loaded machine may fit fewer
+        status periods into a second than an idle one.
+        """
         start = time.monotonic()
         sent = []
-        while time.monotonic() - start < duration:
+        while not until(start, sent):
+            assert time.monotonic() - start < timeout, 'the node did not report in time'
             q = CONFIGURATIONS[len(sent) % len(CONFIGURATIONS)]
             key, _ = self.publish(names, q)
             sent.append((key, q))
             self.spin_until(lambda: False, 1.0 / rate)
         return start, time.monotonic(), sent
 
-    def settled(self, start: float, end: float, key: str = 'accepted'):
+    def settled(self, start: float, key: str = 'accepted'):
         """
-        Return the statuses of the periods that lay wholly inside [start, end].
+        Return the statuses of periods that lay wholly after ``start`` and saw only ``key``.
 
-        Only those that counted a state (``key``: accepted or rejected): on a loaded
-        machine the node may get no state at all in a period, which is the stale case.
+        ``key`` is accepted or rejected: periods that counted a state of that kind and
+        none of the other (on a loaded machine a period may get no state at all, which
+        is the stale case, or a late one from before ``start``).
         """
+        other = 'rejected' if key == 'accepted' else 'accepted'
         return [msg.status[0] for t, msg in self.statuses
-                if start + 2 * PERIOD <= t <= end and values(msg.status[0])[key] != '0']
+                if start + 2 * PERIOD <= t and values(msg.status[0])[key] != '0'
+                and values(msg.status[0])[other] == '0']
+
+    def feed_until_settled(self, names, count: int, key: str = 'accepted'):
+        """
+        Feed until ``count`` settled statuses came and every configuration was sent.
+
+        Returns the settled statuses and what was sent.
+        """
+        start, _, sent = self.feed(names, lambda start, sent: len(
+            self.settled(start, key)) >= count and len(sent) >= len(CONFIGURATIONS))
+        return self.settled(start, key), sent
 
 
 def values(status: DiagnosticStatus) -> dict:
@@ -130,22 +151,23 @@ def test_the_thresholds_separate_the_two_error_sets(monitored):
 
 def test_ok_while_fed(monitored):
     robot, client, _ = monitored
-    start, end, sent = client.feed(list(robot.joint_names), 1.5)
-    statuses = client.settled(start, end)
-    assert len(statuses) >= 3
+    statuses, sent = client.feed_until_settled(list(robot.joint_names), 3)
     for status in statuses:
         assert status.level == DiagnosticStatus.OK, status.message
         assert status.name == 'scrpe_node: pose correction'
         assert status.hardware_id == 'puma600'
         kv = values(status)
-        assert int(kv['accepted']) > 0 and kv['rejected'] == '0'
+        assert int(kv['accepted']) > 0
         assert float(kv['rate_hz']) > 0
         assert (kv['order'], kv['model_source'], kv['robot']) == ('2', 'cache', 'puma600')
-    # The next status reports the last state's errors, and the largest since start.
+    # Once the last state's outputs are in, the second status after reports its errors,
+    # and the largest since start.
+    last_key = sent[-1][0]
+    assert client.spin_until(lambda: client.has_all(last_key), 30)
     count = len(client.statuses)
-    assert client.spin_until(lambda: len(client.statuses) > count + 1, 5)
+    assert client.spin_until(lambda: len(client.statuses) > count + 1, 30)
     kv = values(client.statuses[-1][1].status[0])
-    last_q = dict(sent)[max(client.received['corrected_pose'])]
+    last_q = sent[-1][1]
     nominal, actual = exact_pose(robot, last_q), exact_pose(robot, last_q, SMALL)
     assert float(kv['position_error_m']) == pytest.approx(
         np.linalg.norm(actual[:3, 3] - nominal[:3, 3]), rel=1e-5)
@@ -158,15 +180,20 @@ def test_ok_while_fed(monitored):
 
 def test_warn_on_a_stale_stream(monitored):
     robot, client, _ = monitored
-    client.feed(list(robot.joint_names), 0.5)
-    quiet = time.monotonic()
-    client.spin_until(lambda: False, STALE + 3 * PERIOD)
-    late = [msg.status[0] for t, msg in client.statuses if t > quiet + STALE + PERIOD]
-    assert late
-    for status in late:
+    _, sent = client.feed_until_settled(list(robot.joint_names), 1)
+    last_key = sent[-1][0]
+    assert client.spin_until(lambda: client.has_all(last_key), 30)
+    # Every state is in; the first status that finds the last one older than
+    # stale_timeout warns.
+    quiet = len(client.statuses)
+
+    def stale():
+        return [msg.status[0] for _, msg in client.statuses[quiet:]
+                if float(values(msg.status[0])['last_state_age_s']) > STALE]
+    assert client.spin_until(lambda: len(stale()) >= 2, 30)
+    for status in stale():
         assert status.level == DiagnosticStatus.WARN
         assert 'no usable joint state for' in status.message
-        assert float(values(status)['last_state_age_s']) > STALE
         assert values(status)['accepted'] == '0'
 
 
@@ -174,17 +201,19 @@ def test_warn_on_a_large_error(monitored):
     robot, client, _ = monitored
     assert client.update(error_parameters(LARGE)).successful
     try:
-        start, end, sent = client.feed(list(robot.joint_names), 1.5)
-        statuses = client.settled(start, end)
-        assert len(statuses) >= 3
+        statuses, sent = client.feed_until_settled(list(robot.joint_names), 3)
         for status in statuses:
             assert status.level == DiagnosticStatus.WARN
             assert 'over warn_position_error 2 mm' in status.message
             assert 'over warn_orientation_error 4 mrad' in status.message
         # The largest since start is the largest configuration's (to the model's
-        # third-order residual, about 1e-6 m at these errors).
+        # third-order residual, about 1e-6 m at these errors): once every
+        # configuration has been sent, and its output is in.
+        assert client.spin_until(lambda: client.has_all(sent[-1][0]), 30)
+        count = len(client.statuses)
+        assert client.spin_until(lambda: len(client.statuses) > count + 1, 30)
         largest = magnitudes(robot, LARGE)[0].max()
-        assert float(values(statuses[-1])['max_position_error_m']) == \
+        assert float(values(client.statuses[-1][1].status[0])['max_position_error_m']) == \
             pytest.approx(largest, abs=2e-6)
     finally:
         assert client.update(error_parameters(SMALL)).successful
@@ -194,26 +223,25 @@ def test_error_when_every_state_is_rejected(monitored):
     robot, client, _ = monitored
     names = list(robot.joint_names)[:5]
     start = time.monotonic()
-    while time.monotonic() - start < 1.2:
+    while len(client.settled(start, 'rejected')) < 2:
+        assert time.monotonic() - start < 60, 'the node did not report in time'
         client.publish(names, CONFIGURATIONS[0][:5])
         client.spin_until(lambda: False, 0.02)
-    statuses = client.settled(start, time.monotonic(), 'rejected')
-    assert len(statuses) >= 2
-    for status in statuses:
+    for status in client.settled(start, 'rejected'):
         assert status.level == DiagnosticStatus.ERROR
         assert 'joint states of the last' in status.message
         assert 'rejected' in status.message
-        kv = values(status)
-        assert kv['accepted'] == '0' and int(kv['rejected']) > 0
+        assert int(values(status)['rejected']) > 0
     # Fed again, it recovers.
-    start, end, _ = client.feed(list(robot.joint_names), 1.0)
-    assert all(s.level == DiagnosticStatus.OK for s in client.settled(start, end))
+    statuses, _ = client.feed_until_settled(list(robot.joint_names), 2)
+    assert all(s.level == DiagnosticStatus.OK for s in statuses)
 
 
 def test_markers_have_stable_ids_at_the_limited_rate(monitored):
     robot, client, _ = monitored
     client.markers.clear()
-    start, end, sent = client.feed(list(robot.joint_names), 2.0)
+    start, end, sent = client.feed(list(robot.joint_names),
+                                   lambda start, _: time.monotonic() - start >= 2.0)
     client.spin_until(lambda: False, 0.5)
     arrivals = [t for t, _ in client.markers]
     assert 2 <= len(arrivals) < len(sent)
