@@ -142,6 +142,14 @@ def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
         assert process.wait_for('not valid XML', 60), process.output()
         assert 'keeping the current model' in process.output()
         check_random(client, planar, planar.error_vector(), count=1, seed=3)
+        # Two joints of one name (one JointState value would drive both): refused too.
+        twice = planar_text().replace('name="j3"', 'name="j2"')
+        logged = len(process.lines)
+        description.publish(String(data=twice))
+        assert process.wait_for("robot_description topic: joint 'j2': the name is used by an "
+                                'earlier joint; keeping the current model', 60,
+                                since=logged), process.output()
+        check_random(client, planar, planar.error_vector(), count=1, seed=4)
     finally:
         client.close()
         if process is not None:
