@@ -42,7 +42,8 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 
 from .kinematics import exact_pose, link_transforms
-from .robot import Frame, frame_matrix, Joint, LENGTH_UNITS, RobotDescription
+from .robot import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_FILE_BYTES, \
+    RobotDescription
 
 JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed', 'floating', 'planar')
 MOVABLE = ('revolute', 'continuous', 'prismatic')
@@ -82,17 +83,21 @@ class Urdf:
     links: List[str]
     joints: Dict[str, UrdfJoint]  # by child link
 
-    def chain(self, base: str, tip: str) -> List[UrdfJoint]:
-        """Return the joints from link ``base`` down to link ``tip``, in order."""
-        for link in (base, tip):
-            if link not in self.links:
+    def _check_links(self, *links: str) -> None:
+        known = set(self.links)
+        for link in links:
+            if link not in known:
                 raise UrdfError(f'{self.source}: no link {link!r} (links: '
                                 f'{", ".join(self.links)})')
+
+    def chain(self, base: str, tip: str) -> List[UrdfJoint]:
+        """Return the joints from link ``base`` down to link ``tip``, in order."""
+        self._check_links(base, tip)
         joints = []
         link = tip
         while link != base:
             joint = self.joints.get(link)
-            if joint is None:
+            if joint is None or len(joints) > len(self.joints):  # the root, or a loop
                 raise UrdfError(f'{self.source}: link {tip!r} is not below link {base!r}')
             joints.append(joint)
             link = joint.parent
@@ -108,17 +113,18 @@ class Urdf:
 
     def leaves(self, base: str) -> List[str]:
         """Links below ``base`` (or ``base`` itself) that no joint has as parent."""
-        parents = {j.parent for j in self.joints.values()}
-        out = []
-        for link in self.links:
-            if link in parents:
-                continue
-            try:
-                self.chain(base, link)
-            except UrdfError:
-                continue
-            out.append(link)
-        return out
+        self._check_links(base)
+        children: Dict[str, List[str]] = {}
+        for joint in self.joints.values():
+            children.setdefault(joint.parent, []).append(joint.child)
+        # One walk down the tree: linear in its size (a URDF of 10,000 links).
+        below, waiting = set(), [base]
+        while waiting:
+            link = waiting.pop()
+            if link not in below:
+                below.add(link)
+                waiting.extend(children.get(link, ()))
+        return [link for link in self.links if link in below and link not in children]
 
     def default_tip(self, base: str) -> str:
         """Return the single leaf below ``base``, else raise an error naming the choices."""
@@ -215,7 +221,10 @@ def _joint(source: str, element) -> UrdfJoint:
 
 
 def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
-    """Parse URDF text (``source`` names it in messages)."""
+    """Parse URDF text (``source`` names it in messages), at most MAX_FILE_BYTES."""
+    if len(text) > MAX_FILE_BYTES or len(text.encode('utf-8')) > MAX_FILE_BYTES:
+        raise UrdfError(f'{source}: larger than {MAX_FILE_BYTES >> 20} MB, the limit of '
+                        'robot files')
     try:
         root = ElementTree.fromstring(text)
     except ElementTree.ParseError as exc:

@@ -3,6 +3,7 @@
 import os
 import subprocess
 import sys
+import time
 
 from conftest import errors_path, free_domain, robot_path, ROOT
 import numpy as np
@@ -291,26 +292,36 @@ def test_no_log_directory_is_one_line_naming_home(tmp_path, argv):
     assert os.listdir(tmp_path) == []
 
 
-def test_two_nodes_of_one_name_are_a_warning(tmp_path):
+def test_two_nodes_of_one_name_are_a_warning(tmp_path, monkeypatch):
+    """
+    The client warns once when two nodes answer to the name.
+
+    Discovery finds the second node up to seconds after the first (measured: 0 to
+    2.7 s); the test waits until the client's graph holds both, then reads the errors.
+    """
+    from scrpe_ros.ros import client as client_module
     domain = free_domain()
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     parameters = {'robot': 'planar3', 'cache_dir': str(tmp_path / 'cache'),
                   'marker_rate': 0.0}
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        first = NodeProcess(parameters, domain)
+    first = NodeProcess(parameters, domain)
+    second = NodeProcess(parameters, domain)
+    warnings = []
+    try:
         assert first.wait_for('ready:', 90), first.output()
-        second = NodeProcess(parameters, domain)
-        client = Client(domain)
-        try:
-            assert second.wait_for('ready:', 90), second.output()
-            assert client.spin_until(lambda: client.node.count_services(
-                '/scrpe_node/get_parameters') == 2, 30)
-            status, out, err = scrpe('show-errors', domain=domain)
-        finally:
-            client.close()
-            first.stop()
-            second.stop()
-    assert status == 0 and out.startswith('# Error parameters of /scrpe_node (planar3')
-    assert err == ('scrpe show-errors: warning: 2 nodes are named /scrpe_node; this '
-                   'command talks to one of them, and which is not defined: give each its '
-                   'own name (--ros-args -r __node:=NAME) or ROS_DOMAIN_ID\n')
+        assert second.wait_for('ready:', 90), second.output()
+        with client_module.NodeClient('/scrpe_node', 30, warnings.append) as node:
+            deadline = time.monotonic() + 30
+            while node._ros.count_services('/scrpe_node/list_parameters') < 2:
+                assert time.monotonic() < deadline, 'the client did not find both nodes'
+                time.sleep(0.05)
+            robot = client_module.node_robot(node)
+            errors = client_module.node_errors(node, robot)
+    finally:
+        first.stop()
+        second.stop()
+    assert robot.name == 'planar3' and not errors.any()
+    assert warnings == ['2 nodes are named /scrpe_node; this command talks to one of them, '
+                        'and which is not defined: give each its own name (--ros-args -r '
+                        '__node:=NAME) or ROS_DOMAIN_ID']

@@ -313,6 +313,21 @@ def test_default_chain_is_the_root_and_the_single_leaf():
                                'choose the tip link')
 
 
+def test_leaves_of_a_comb_and_of_an_inner_link():
+    """A chain with a fixed leaf on every link: each leaf found once, in file order."""
+    count = 300
+    joints = []
+    for i in range(count):
+        joints.append((f'j{i}', 'revolute', f'l{i}', f'l{i + 1}', '0 0 0.1', '0 0 0',
+                       '0 0 1', ''))
+        joints.append((f'k{i}', 'fixed', f'l{i}', f'f{i}', '0 0 0', '0 0 0', '', ''))
+    model = parse_urdf(urdf(*joints, name='comb'), 'comb.urdf')
+    leaves = model.leaves('l0')
+    assert sorted(leaves) == sorted([f'f{i}' for i in range(count)] + [f'l{count}'])
+    assert model.leaves(f'l{count - 2}') == [f'f{count - 2}', f'l{count}', f'f{count - 1}']
+    assert model.leaves('f7') == ['f7']
+
+
 def test_import_without_tip_takes_the_single_leaf(tmp_path, capsys):
     path = tmp_path / 'awkward.urdf'
     path.write_text(AWKWARD)

@@ -100,10 +100,13 @@ class NodeClient:
             self._ros.destroy_client(client)
 
     def _count_servers(self, service: str) -> None:
-        """Warn once when more than one node serves ``service`` (nodes of one name)."""
-        # Asked after every call, not only the first: discovery may find the second
-        # node after the first has answered.
-        count = 0 if self._counted else self._ros.count_services(service)
+        """Warn (once) when more than one node serves ``service`` (nodes of one name)."""
+        # After every call, not only the first: discovery finds the nodes one by one,
+        # up to seconds apart. Waiting for it would delay every command, so a second
+        # node found late (or not before the command ends) goes unreported.
+        if self._counted:
+            return
+        count = self._ros.count_services(service)
         if count > 1:
             self._counted = True
             self._warn(f'{count} nodes are named {self.node}; this command talks to one '

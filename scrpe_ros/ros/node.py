@@ -47,6 +47,7 @@ import functools
 import itertools
 import math
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -280,6 +281,18 @@ class ScrpeNode(Node):
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._description = None
         if self._robot is None:
+            # A URDF is parsed, imported and its model loaded (derived, for a new robot)
+            # on a worker of its own, so that the joint states (and Ctrl-C) never wait
+            # for it; the current model corrects meanwhile. The newest URDF waits there,
+            # an older waiting one is dropped. The result is applied on the executor,
+            # by a timer the worker fires (this EventsExecutor has no guard conditions).
+            self._description_worker = BoundedWorker('robot_description', 1,
+                                                     self._description_failed)
+            self._loaded = None
+            self._loaded_lock = threading.Lock()
+            self._apply_timer = self.create_timer(
+                0.0, self._apply_loaded_description, autostart=False,
+                clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._description = self.create_subscription(
                 String, 'robot_description', self._on_robot_description, DESCRIPTION_QOS)
             self._log.info(f'waiting for the robot description (URDF) on '
@@ -298,9 +311,9 @@ class ScrpeNode(Node):
         """Return the chain base_link -> tip_link of URDF text (defaults: root, leaf)."""
         return chain_robot(text, source, self._value('base_link'), self._value('tip_link'))
 
-    def _start(self, robot) -> None:
+    def _start(self, robot, model=None) -> None:
         """
-        Load the model of ``robot`` and start correcting with it.
+        Load the model of ``robot`` (unless given: ``model``) and start correcting with it.
 
         The first time, the errors.* parameters are declared (errors_file, else the
         robot file's errors, else zero; overrides win). Later (a new URDF), the
@@ -322,8 +335,10 @@ class ScrpeNode(Node):
             self._robot = previous
             source = self._errors_file or 'the errors.* parameters'
             raise ValueError(f'{source}: {reason}')
-        model = load_compiled_model(robot, value('order'), cache_dir=value('cache_dir') or None,
-                                    warn=self.get_logger().warning)
+        if model is None:
+            model = load_compiled_model(robot, value('order'),
+                                        cache_dir=value('cache_dir') or None,
+                                        warn=self.get_logger().warning)
         self._corrector = PoseCorrector(robot, model, errors_from_parameters(initial),
                                         prefix=value('joint_prefix'))
         self._facts = (('robot', robot.name), ('order', str(model.order)),
@@ -341,27 +356,58 @@ class ScrpeNode(Node):
                                  for name, values in initial.items()])
 
     def _on_robot_description(self, msg: String) -> None:
-        """Start with a URDF from robot_description, or replace the model with it."""
+        """Hand a URDF from robot_description to the description worker."""
+        text = msg.data
+        self._description_worker.submit(lambda: self._load_description(text))
+
+    def _keeping(self) -> str:
+        return 'still waiting' if self._robot is None else 'keeping the current model'
+
+    def _load_description(self, text: str) -> None:
+        """Import a URDF and load its model (on the description worker)."""
         current = self._robot
-        keeping = 'still waiting' if current is None else 'keeping the current model'
         try:
-            robot = self._robot_from_urdf(msg.data, 'robot_description topic')
+            robot = self._robot_from_urdf(text, 'robot_description topic')
         except ValueError as exc:
-            self._log.error(f'{exc}; {keeping}')
+            self._log.error(f'{exc}; {self._keeping()}')
             return
         if current is not None and robot.structure() == current.structure() \
                 and robot.joint_names == current.joint_names:
             return
+        model = load_compiled_model(robot, self._value('order'),
+                                    cache_dir=self._value('cache_dir') or None,
+                                    warn=self.get_logger().warning)
+        if self._description_worker.stopping():
+            return
+        with self._loaded_lock:
+            self._loaded = (robot, model)
+        self._apply_timer.reset()
+
+    def _apply_loaded_description(self) -> None:
+        """Start with, or replace the model by, what the worker loaded (on the executor)."""
+        self._apply_timer.cancel()
+        with self._loaded_lock:
+            loaded, self._loaded = self._loaded, None
+        if loaded is None:
+            return
+        robot, model = loaded
+        current = self._robot
         try:
-            self._start(robot)
+            self._start(robot, model)
         except ValueError as exc:
-            self._log.error(f'{exc}; {keeping}')
+            self._log.error(f'{exc}; {self._keeping()}')
             return
         if current is None:
             self._log_ready()
         else:
             self._log.info(f'new robot description: robot {robot.name} ({robot.dof} '
                            'joints), model replaced')
+
+    def _description_failed(self, exc: BaseException) -> None:
+        if self._description_worker.stopping() or not self.context.ok():
+            return
+        self._log.error(f'robot description failed: {type(exc).__name__}: {exc}; '
+                        f'{self._keeping()}')
 
     def _value(self, name: str):
         return self.get_parameter(name).value
@@ -572,10 +618,14 @@ class ScrpeNode(Node):
                         throttle_duration_sec=WARNING_THROTTLE_S)
 
     def destroy_node(self):
-        """Stop the command worker (its running compensation ends first), then the node."""
+        """Stop the workers (a running compensation ends first), then the node."""
         worker = getattr(self, '_command_worker', None)
         if worker is not None:
             worker.stop()
+        worker = getattr(self, '_description_worker', None)
+        if worker is not None:
+            # A derivation is not waited for: the worker is a daemon thread.
+            worker.stop(timeout=0.5)
         return super().destroy_node()
 
     def _on_matched(self, _info=None) -> None:
