@@ -121,6 +121,26 @@ def test_calibrate_then_push_to_the_running_node(running, tmp_path, capsys):
     running.errors = identified
 
 
+def test_update_errors_into_a_closed_pipe_is_applied_and_silent(running, tmp_path):
+    """`scrpe update-errors FILE | head -c5`: the update is made, then a quiet stop."""
+    errors = running.errors.copy()
+    errors[2, 1] += 1e-4
+    path = tmp_path / 'errors.yaml'
+    write_errors(path, running.robot, errors)
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    try:
+        done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', 'scrpe'), 'update-errors',
+                               str(path)], stdout=write_end, stderr=subprocess.PIPE,
+                              text=True, env=env, timeout=60)
+    finally:
+        os.close(write_end)
+    assert (done.returncode, done.stderr) == (141, '')
+    assert np.allclose(node_errors(running), errors, rtol=1e-10, atol=1e-15)
+    running.errors = errors
+
+
 def bad_files():
     rows = [{'theta': 0.01}] * 6
     return [
