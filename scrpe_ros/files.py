@@ -7,12 +7,18 @@ be told apart from what a running one is writing: :func:`remove_stale_temporarie
 removes the former on the next run. New files get the mode the umask gives (0666
 minus the umask, as ``open`` and every other tool do); a file that is rewritten
 keeps its mode.
+
+A symbolic link is followed: its target is replaced (atomically, in the target's
+directory) and the link kept. What is not a regular file (a device such as
+/dev/null, a FIFO) cannot be replaced by a rename without destroying it: it is
+written through, as ``>`` in a shell does.
 """
 
 import contextlib
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -49,12 +55,18 @@ def unwritable_reason(path: str) -> str:
     """
     Return '' when :func:`atomic_open` can write ``path``, else why not (one line).
 
-    The temporary sibling and the rename need the directory to exist and be writable.
+    Links are followed (the target is what is replaced). The temporary sibling and the
+    rename need the directory to exist and be writable; a device or FIFO is written
+    through, so it must be writable itself.
     """
-    directory = os.path.dirname(os.path.abspath(path))
+    real = os.path.realpath(path)
+    directory = os.path.dirname(real)
     if not os.path.isdir(directory):
         return f'{path}: no such directory {directory}'
-    if not os.access(directory, os.W_OK | os.X_OK):
+    if is_special(real):
+        if not os.access(real, os.W_OK):
+            return f'{path}: cannot write it'
+    elif not os.access(directory, os.W_OK | os.X_OK):
         return f'{path}: cannot write in {directory}'
     return ''
 
@@ -68,8 +80,15 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
     old file or the new one; on an exception the temporary file is removed and
     ``path`` is untouched. ``mode`` is 'w' or 'wb'; other arguments go to open().
     The file gets :func:`file_mode` (an existing file's mode, else the umask's).
+    A symbolic link's target is replaced; a device or FIFO is written through
+    (module docstring).
     """
-    directory = os.path.dirname(os.path.abspath(path))
+    path = os.path.realpath(path)
+    if is_special(path):
+        with open(path, mode, **kwargs) as stream:
+            yield stream
+        return
+    directory = os.path.dirname(path)
     remove_stale_temporaries(directory, temporary_pattern(path))
     permissions = file_mode(path)
     handle, tmp = tempfile.mkstemp(prefix=temporary_name(path), suffix='.tmp',
@@ -85,6 +104,15 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def is_special(path: str) -> bool:
+    """Whether ``path`` (links followed) exists and is neither a file nor a directory."""
+    try:
+        kind = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(kind) or stat.S_ISDIR(kind))
 
 
 def temporary_pattern(path: str) -> 're.Pattern':

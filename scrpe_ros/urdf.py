@@ -42,7 +42,8 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 
 from .kinematics import exact_pose, link_transforms
-from .robot import Frame, frame_matrix, Joint, LENGTH_UNITS, RobotDescription
+from .robot import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_FILE_BYTES, \
+    RobotDescription
 
 JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed', 'floating', 'planar')
 MOVABLE = ('revolute', 'continuous', 'prismatic')
@@ -50,6 +51,9 @@ MOVABLE = ('revolute', 'continuous', 'prismatic')
 PARALLEL = 1e-3
 #: The conversion must reproduce the URDF to this (m, and rad times 1 m).
 EXACT = 1e-9
+#: Origins farther than this (m) are refused: float64 rounding alone (2.2e-16 of it)
+#: would approach EXACT, and 1e300 overflows the check to nan.
+MAX_ORIGIN = 1e6
 
 
 class UrdfError(ValueError):
@@ -79,17 +83,21 @@ class Urdf:
     links: List[str]
     joints: Dict[str, UrdfJoint]  # by child link
 
-    def chain(self, base: str, tip: str) -> List[UrdfJoint]:
-        """Return the joints from link ``base`` down to link ``tip``, in order."""
-        for link in (base, tip):
-            if link not in self.links:
+    def _check_links(self, *links: str) -> None:
+        known = set(self.links)
+        for link in links:
+            if link not in known:
                 raise UrdfError(f'{self.source}: no link {link!r} (links: '
                                 f'{", ".join(self.links)})')
+
+    def chain(self, base: str, tip: str) -> List[UrdfJoint]:
+        """Return the joints from link ``base`` down to link ``tip``, in order."""
+        self._check_links(base, tip)
         joints = []
         link = tip
         while link != base:
             joint = self.joints.get(link)
-            if joint is None:
+            if joint is None or len(joints) > len(self.joints):  # the root, or a loop
                 raise UrdfError(f'{self.source}: link {tip!r} is not below link {base!r}')
             joints.append(joint)
             link = joint.parent
@@ -105,17 +113,18 @@ class Urdf:
 
     def leaves(self, base: str) -> List[str]:
         """Links below ``base`` (or ``base`` itself) that no joint has as parent."""
-        parents = {j.parent for j in self.joints.values()}
-        out = []
-        for link in self.links:
-            if link in parents:
-                continue
-            try:
-                self.chain(base, link)
-            except UrdfError:
-                continue
-            out.append(link)
-        return out
+        self._check_links(base)
+        children: Dict[str, List[str]] = {}
+        for joint in self.joints.values():
+            children.setdefault(joint.parent, []).append(joint.child)
+        # One walk down the tree: linear in its size (a URDF of 10,000 links).
+        below, waiting = set(), [base]
+        while waiting:
+            link = waiting.pop()
+            if link not in below:
+                below.add(link)
+                waiting.extend(children.get(link, ()))
+        return [link for link in self.links if link in below and link not in children]
 
     def default_tip(self, base: str) -> str:
         """Return the single leaf below ``base``, else raise an error naming the choices."""
@@ -180,6 +189,9 @@ def _joint(source: str, element) -> UrdfJoint:
     origin = element.find('origin')
     xyz = _numbers(source, where, None if origin is None else origin.get('xyz'),
                    (0, 0, 0), 'origin xyz')
+    if np.abs(xyz).max() > MAX_ORIGIN:
+        raise UrdfError(f'{source}: {where}: origin xyz {origin.get("xyz")!r} is beyond '
+                        f'{MAX_ORIGIN:g} m')
     rpy = _numbers(source, where, None if origin is None else origin.get('rpy'),
                    (0, 0, 0), 'origin rpy')
     axis_node = element.find('axis')
@@ -192,6 +204,11 @@ def _joint(source: str, element) -> UrdfJoint:
             low, high = float(limit.get('lower', 0)), float(limit.get('upper', 0))
         except ValueError:
             raise UrdfError(f'{source}: {where}: limit lower/upper must be numbers') from None
+        if low > high:
+            raise UrdfError(f'{source}: {where}: limit lower {limit.get("lower")!r} is '
+                            f'above upper {limit.get("upper")!r}')
+        # lower = upper (both 0 when not given) is no limit, as in URDFs that give only
+        # effort and velocity.
         if low < high and math.isfinite(low) and math.isfinite(high):
             limits = (low, high)
     norm = float(np.linalg.norm(axis))
@@ -204,7 +221,10 @@ def _joint(source: str, element) -> UrdfJoint:
 
 
 def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
-    """Parse URDF text (``source`` names it in messages)."""
+    """Parse URDF text (``source`` names it in messages), at most MAX_FILE_BYTES."""
+    if len(text) > MAX_FILE_BYTES or len(text.encode('utf-8')) > MAX_FILE_BYTES:
+        raise UrdfError(f'{source}: larger than {MAX_FILE_BYTES >> 20} MB, the limit of '
+                        'robot files')
     try:
         root = ElementTree.fromstring(text)
     except ElementTree.ParseError as exc:
@@ -216,8 +236,14 @@ def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
                         '<robot>)')
     links = [link.get('name') for link in root.findall('link') if link.get('name')]
     joints: Dict[str, UrdfJoint] = {}
+    names = set()
     for element in root.findall('joint'):
         joint = _joint(source, element)
+        if joint.name in names:
+            # One JointState value would drive both (they are matched by name).
+            raise UrdfError(f'{source}: joint {joint.name!r}: the name is used by an '
+                            'earlier joint')
+        names.add(joint.name)
         if joint.child in joints:
             raise UrdfError(f'{source}: joint {joint.name!r}: link {joint.child!r} has '
                             f'two parent joints ({joints[joint.child].name!r})')
@@ -244,7 +270,7 @@ def read_urdf_text(path: str) -> str:
         try:
             return xacro.process_file(path).toxml()
         except Exception as exc:  # noqa: B902 - xacro raises many kinds
-            raise UrdfError(f'{path}: xacro failed: {str(exc).splitlines()[0]}') from None
+            raise UrdfError(f'{path}: xacro failed: {_xacro_reason(exc)}') from None
     try:
         with open(path, encoding='utf-8') as stream:
             return stream.read()
@@ -254,6 +280,14 @@ def read_urdf_text(path: str) -> str:
         raise UrdfError(f'{path}: is a directory, not a URDF') from None
     except UnicodeDecodeError:
         raise UrdfError(f'{path}: not a text (URDF) file') from None
+
+
+def _xacro_reason(exc: Exception) -> str:
+    """One line for a xacro failure (its wrapper repeats a wrapped OSError)."""
+    wrapped = getattr(exc, 'exc', None)
+    if isinstance(wrapped, OSError) and wrapped.filename:
+        return f'{wrapped.strerror}: {wrapped.filename}'
+    return (str(exc).splitlines() or [type(exc).__name__])[0]
 
 
 # --- the DH construction ---------------------------------------------------------------

@@ -4,8 +4,9 @@ from dataclasses import replace
 import os
 import subprocess
 import sys
+import time
 
-from conftest import free_domain, robot_path, ROOT
+from conftest import errors_path, free_domain, robot_path, ROOT
 import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
@@ -16,7 +17,7 @@ from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_file_data, errors_to_yaml_dict, load_errors, load_robot, \
     robot_fingerprint, write_yaml_atomic
 from std_msgs.msg import String
-from test_node import BASE_FRAME, check_outputs, Client, write_errors
+from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
 from test_node_monitoring import node_and_monitor
 from test_node_urdf import connect, imported, start, ur5e_text
 import yaml
@@ -119,6 +120,26 @@ def test_calibrate_then_push_to_the_running_node(running, tmp_path, capsys):
                        exact_pose(robot, Q, truth)[:3, 3], atol=1e-5)
     assert np.allclose(node_errors(running), identified, rtol=1e-9, atol=1e-15)
     running.errors = identified
+
+
+def test_update_errors_into_a_closed_pipe_is_applied_and_silent(running, tmp_path):
+    """`scrpe update-errors FILE | head -c5`: the update is made, then a quiet stop."""
+    errors = running.errors.copy()
+    errors[2, 1] += 1e-4
+    path = tmp_path / 'errors.yaml'
+    write_errors(path, running.robot, errors)
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    try:
+        done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', 'scrpe'), 'update-errors',
+                               str(path)], stdout=write_end, stderr=subprocess.PIPE,
+                              text=True, env=env, timeout=60)
+    finally:
+        os.close(write_end)
+    assert (done.returncode, done.stderr) == (141, '')
+    assert np.allclose(node_errors(running), errors, rtol=1e-10, atol=1e-15)
+    running.errors = errors
 
 
 def bad_files():
@@ -322,3 +343,61 @@ def test_a_node_from_a_urdf_is_read_from_its_robot_description(tmp_path, how):
         finally:
             client.close()
             assert process.stop() == 0
+
+
+@pytest.mark.parametrize('argv', [
+    ['scrpe', 'show-errors', '--timeout', '1'],
+    ['scrpe', 'update-errors', '--timeout', '1', errors_path('puma600')],
+    ['scrpe', 'replay', os.path.join(ROOT, 'test', 'data', 'planar3_joint_states'),
+     '--record', 'out', '--timeout', '1'],
+    ['scrpe_node', '--ros-args', '-p', 'robot:=planar3'],
+    ['scrpe_demo', '--ros-args', '-p', 'robot:=planar3'],
+])
+def test_no_log_directory_is_one_line_naming_home(tmp_path, argv):
+    """Without HOME (nor ROS_LOG_DIR, ROS_HOME) rcl has nowhere to log: one line, 2."""
+    env = {key: value for key, value in os.environ.items()
+           if key not in ('HOME', 'ROS_LOG_DIR', 'ROS_HOME')}
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', argv[0])] + argv[1:],
+                          capture_output=True, text=True, env=env, timeout=60,
+                          cwd=tmp_path)
+    command = ' '.join(argv[:2]) if argv[0] == 'scrpe' else argv[0]
+    assert (done.returncode, done.stdout, done.stderr) == (
+        2, '', f'{command}: error: HOME is not set, so ROS 2 has no log directory: set '
+               'HOME, or ROS_LOG_DIR to a writable directory\n')
+    assert os.listdir(tmp_path) == []
+
+
+def test_two_nodes_of_one_name_are_a_warning(tmp_path, monkeypatch):
+    """
+    The client warns once when two nodes answer to the name.
+
+    Discovery finds the second node up to seconds after the first (measured: 0 to
+    2.7 s); the test waits until the client's graph holds both, then reads the errors.
+    """
+    from scrpe_ros.ros import client as client_module
+    domain = free_domain()
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
+    parameters = {'robot': 'planar3', 'cache_dir': str(tmp_path / 'cache'),
+                  'marker_rate': 0.0}
+    first = NodeProcess(parameters, domain)
+    second = NodeProcess(parameters, domain)
+    warnings = []
+    try:
+        assert first.wait_for('ready:', 90), first.output()
+        assert second.wait_for('ready:', 90), second.output()
+        with client_module.NodeClient('/scrpe_node', 30, warnings.append) as node:
+            deadline = time.monotonic() + 30
+            while node._ros.count_services('/scrpe_node/list_parameters') < 2:
+                assert time.monotonic() < deadline, 'the client did not find both nodes'
+                time.sleep(0.05)
+            robot = client_module.node_robot(node)
+            errors = client_module.node_errors(node, robot)
+    finally:
+        first.stop()
+        second.stop()
+    assert robot.name == 'planar3' and not errors.any()
+    assert warnings == ['2 nodes are named /scrpe_node; this command talks to one of them, '
+                        'and which is not defined: give each its own name (--ros-args -r '
+                        '__node:=NAME) or ROS_DOMAIN_ID']

@@ -246,6 +246,18 @@ def test_xacro_is_expanded(tmp_path):
     assert_same_kinematics(AWKWARD, robot, 'world', 'tcp')
 
 
+def test_a_xacro_failure_is_said_once(tmp_path, capsys):
+    pytest.importorskip('xacro')
+    path = tmp_path / 'robot.urdf.xacro'
+    path.write_text('<robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+                    '<xacro:include filename="missing.xacro"/><link name="a"/></robot>')
+    status = main(['import-urdf', str(path), '--base', 'a', '--tip', 'a', '--output',
+                   str(tmp_path / 'out.yaml')])
+    assert status == 2
+    assert capsys.readouterr().err == (f'scrpe import-urdf: error: {path}: xacro failed: '
+                                       f'No such file or directory: {tmp_path}/missing.xacro\n')
+
+
 BAD = [
     ('<robot name="x"><link name="a"/>', 'not valid XML (line 1)'),
     ('<model name="x"/>', 'not a URDF (root element <model>'),
@@ -257,6 +269,12 @@ BAD = [
     (AWKWARD.replace('<axis xyz="0 1 1"/>', '<axis xyz="0 0 0"/>'), "joint 'j2': axis is zero"),
     (AWKWARD.replace('xyz="0.4 0 0"', 'xyz="0.4 0"'), "joint 'j3': origin xyz must be three"),
     (AWKWARD.replace('type="prismatic"', 'type="screw"'), "joint 'j4': unknown type 'screw'"),
+    (AWKWARD.replace('name="j3"', 'name="j1"'),
+     "joint 'j1': the name is used by an earlier joint"),
+    (AWKWARD.replace('xyz="0.4 0 0"', 'xyz="1e300 0 0"'),
+     "joint 'j3': origin xyz '1e300 0 0' is beyond 1e+06 m"),
+    (AWKWARD.replace(LIMIT.format(-3, 3), LIMIT.format(3, -3)),
+     "joint 'j5': limit lower '3' is above upper '-3'"),
 ]
 
 
@@ -293,6 +311,37 @@ def test_default_chain_is_the_root_and_the_single_leaf():
         parse_urdf(branched, 'branched.urdf').default_tip('world')
     assert str(info.value) == ("branched.urdf: 2 leaf links below 'world' (tcp, camera): "
                                'choose the tip link')
+
+
+def test_leaves_of_a_comb_and_of_an_inner_link():
+    """A chain with a fixed leaf on every link: each leaf found once, in file order."""
+    count = 300
+    joints = []
+    for i in range(count):
+        joints.append((f'j{i}', 'revolute', f'l{i}', f'l{i + 1}', '0 0 0.1', '0 0 0',
+                       '0 0 1', ''))
+        joints.append((f'k{i}', 'fixed', f'l{i}', f'f{i}', '0 0 0', '0 0 0', '', ''))
+    model = parse_urdf(urdf(*joints, name='comb'), 'comb.urdf')
+    leaves = model.leaves('l0')
+    assert sorted(leaves) == sorted([f'f{i}' for i in range(count)] + [f'l{count}'])
+    assert model.leaves(f'l{count - 2}') == [f'f{count - 2}', f'l{count}', f'f{count - 1}']
+    assert model.leaves('f7') == ['f7']
+
+
+def test_import_without_tip_takes_the_single_leaf(tmp_path, capsys):
+    path = tmp_path / 'awkward.urdf'
+    path.write_text(AWKWARD)
+    output = tmp_path / 'robot.yaml'
+    assert main(['import-urdf', str(path), '--base', 'l2', '--output', str(output)]) == 0
+    assert capsys.readouterr().out == f'{output}: awkward, 3 joints (j3, j4, j5)\n'
+    assert_same_kinematics(AWKWARD, load_robot(str(output)), 'l2', 'tcp')
+    path.write_text(AWKWARD.replace('</robot>', '<link name="camera"/><joint name="cam" '
+                                    'type="fixed"><parent link="l2"/><child '
+                                    'link="camera"/></joint></robot>'))
+    assert main(['import-urdf', str(path), '--base', 'l2', '--output', str(output),
+                 '--force']) == 2
+    assert capsys.readouterr().err == (f'scrpe import-urdf: error: {path}: 2 leaf links '
+                                       "below 'l2' (tcp, camera): choose the tip link\n")
 
 
 TIAGO = os.path.join(ROOT, 'test', 'data', 'tiago', 'tiago_arm_chain.urdf')

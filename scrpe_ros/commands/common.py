@@ -49,6 +49,8 @@ def check_outputs(args, *paths) -> None:
 
     Each path's directory must exist; a path that exists is refused unless ``--force``
     (``args.force``); two outputs may not be the same file. None entries are skipped.
+    A symbolic link stands for its target (which is replaced, the link kept), a
+    device or FIFO for itself (written through): :func:`scrpe_ros.files.atomic_open`.
     """
     force = getattr(args, 'force', False)
     seen = {}

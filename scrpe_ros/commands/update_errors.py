@@ -9,7 +9,7 @@ robot is refused unless ``--force``. rclpy is imported only when the command run
 (:mod:`scrpe_ros.ros.client`).
 """
 
-from .common import add_force_argument, add_node_arguments, errors_file, ros_module
+from .common import add_force_argument, add_node_arguments, errors_file, ros_module, warn
 from ..resources import resolve
 from ..robot import ANGLE_KEYS, FRAMES, load_robot
 
@@ -34,7 +34,8 @@ def run(args) -> int:
     robot = load_robot(resolve(args.robot, 'robots')) if args.robot else None
     # With --robot a bad file is reported before the node is looked for.
     errors = errors_file(args, path, robot) if robot is not None else None
-    with client.NodeClient(args.node, args.timeout) as node:
+    with client.NodeClient(args.node, args.timeout,
+                           lambda message: warn(args, message)) as node:
         robot = client.node_robot(node, args.robot)
         if errors is None:
             errors = errors_file(args, path, robot)
