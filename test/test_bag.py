@@ -61,7 +61,7 @@ def make_input(path, robot, storage, count=120, bad_every=7, seed=1):
 
 def good_samples(samples, robot, max_age_ns=500_000_000):
     """
-    The poses a correct merge gives, with q in model order (independent of the package).
+    Return the poses a correct merge gives, with q in model order (independent of the package).
 
     robot_state_publisher's rule: bad messages (unequal lengths, a non-finite robot
     joint) merge nothing; the others update the robot joints they name; a message that
