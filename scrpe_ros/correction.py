@@ -2,11 +2,11 @@
 Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
 
 No rclpy here. The node and bag processing hand joint names and positions to a
-:class:`PoseCorrector`, which merges joint states by name as robot_state_publisher does
-(:meth:`PoseCorrector.merge`: the one rule for both): the node takes one flat
+:class:`PoseCorrector`, which merges joint states by name as robot_state_publisher
+does (:meth:`PoseCorrector.merge`: the one rule for both): the node takes one flat
 :class:`PoseRecord` per state (:meth:`PoseCorrector.record`), bag processing a
-:class:`Correction` per batch (:meth:`PoseCorrector.correct_batch`); both are the compiled model's numbers (the tests
-hold them equal to 1e-12).
+:class:`Correction` per batch (:meth:`PoseCorrector.correct_batch`); both are the
+compiled model's numbers (the tests hold them equal to 1e-12).
 """
 
 from dataclasses import dataclass
