@@ -2,21 +2,26 @@
 Offline processing of rosbag2 bags with rosbags: no rclpy, no ROS message packages.
 
 ``cdr`` (encoding and decoding of the few message types), ``storage`` (opening and
-writing sqlite3 and mcap bags), ``processing`` (:func:`process_bag`: joint states in,
-the node's topics out).
+writing sqlite3 and mcap bags), ``parts`` (compression and splitting of output bags),
+``recovery`` (reading truncated mcap files and split bags short of a part),
+``processing`` (:func:`process_bag`: joint states in, the node's topics out).
 """
 
-from . import cdr, processing, storage
+from . import cdr, parts, processing, recovery, storage
 from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, \
     MESSAGE_DEFINITIONS, template_message, typestore
+from .parts import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE
 from .processing import BagSummary, csv_header, process_bag, read_messages
-from .storage import atomic_bag_writer, joint_state_cdr, JointStateSample, \
+from .recovery import damage_of
+from .storage import atomic_bag_writer, bag_files, joint_state_cdr, JointStateSample, \
     open_joint_state_bag, storage_of, STORAGES, synthetic_joint_states, write_joint_state_bag, \
     write_many
 from ..topics import FLOAT64_MULTI_ARRAY, JOINT_STATE, OUTPUT_TOPICS, output_topics, \
     POSE_STAMPED, TWIST_STAMPED
 
-__all__ = ['cdr', 'processing', 'storage', 'FLOAT64_MULTI_ARRAY', 'POSE_STAMPED', 'TWIST_STAMPED',
+__all__ = ['cdr', 'parts', 'processing', 'recovery', 'storage', 'BagOptions', 'bag_files',
+           'COMPRESSION_FORMATS', 'COMPRESSION_MODES', 'damage_of', 'MIN_SPLIT_SIZE',
+           'FLOAT64_MULTI_ARRAY', 'POSE_STAMPED', 'TWIST_STAMPED',
            'atomic_bag_writer', 'BagSummary', 'csv_header', 'FixedLayoutEncoder',
            'full_typestore', 'JOINT_STATE', 'joint_state_cdr', 'JointStateDecoder',
            'JointStateSample', 'MESSAGE_DEFINITIONS', 'open_joint_state_bag',

@@ -30,8 +30,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, typestore
-from .storage import atomic_bag_writer, extra_temporary, open_joint_state_bag, storage_of, \
-    write_many
+from .parts import BagOptions
+from .recovery import damage_of
+from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_state_bag, \
+    storage_of, write_many
 from ..correction import BadJointState, PoseCorrector
 from ..files import file_mode
 from ..topics import MAGNITUDE_LABELS, OUTPUT_TOPICS, output_topics
@@ -48,6 +50,8 @@ class BagSummary:
 
     output: str
     storage: str
+    #: How the output was written beyond its storage: compression, number of parts.
+    layout: str = ''
     processed: int = 0
     skipped: Counter = field(default_factory=Counter)
     #: Messages the metadata lists on the topic; how many of them could not be read
@@ -105,7 +109,8 @@ class BagSummary:
             name = key.split('_')[0]
             peak, mean, p95 = stats[key]
             parts.append(f'{name} error {unit} max {peak:.6g} mean {mean:.6g} p95 {p95:.6g}')
-        return '; '.join(parts) + f' -> {self.output} ({self.storage})'
+        form = ', '.join(p for p in (self.storage, self.layout) if p)
+        return '; '.join(parts) + f' -> {self.output} ({form})'
 
 
 def _seconds(ns: int) -> str:
@@ -203,7 +208,8 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                 topic: str = '/joint_states', base_frame: str = 'base_link',
                 node_name: str = 'scrpe_node', csv_path: Optional[str] = None,
                 progress=None, replace: bool = False,
-                allow_damaged: bool = False) -> BagSummary:
+                allow_damaged: bool = False,
+                options: Optional[BagOptions] = None) -> BagSummary:
     """
     Correct every JointState of ``topic`` and write what the node would publish.
 
@@ -211,12 +217,13 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     :func:`output_topics`; each message carries the input's header stamp and is written
     at the input's bag time. Bad joint states are skipped and counted. ``progress``
     has ``update(done, total)`` and ``close()`` (the command line's progress bar).
-    ``replace`` lets an existing output bag (and CSV) be replaced.
+    ``replace`` lets an existing output bag (and CSV) be replaced. ``options`` set the
+    output's compression and splitting (:class:`~scrpe_ros.bag.parts.BagOptions`).
 
     A topic without messages, or without one usable joint state, is a ValueError
     ('no joint states') and writes nothing. A damaged bag (fewer messages readable than
-    its metadata lists, or messages that do not decode) is a ValueError naming what was
-    lost, unless ``allow_damaged``: then the output holds what could be read and the
+    its metadata lists, messages that do not decode, an mcap file cut short, a missing
+    part of a split bag) is a ValueError naming what was lost, unless ``allow_damaged``: then the output holds what could be read and the
     summary says what was lost (:attr:`BagSummary.damaged`).
     """
     if not base_frame:
@@ -230,14 +237,14 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     magnitudes: List[np.ndarray] = []
     extra = [csv_path] if csv_path else []
     read_times: List[np.ndarray] = []
-    with open_joint_state_bag(input_bag, topic) as (reader, connections):
+    with open_joint_state_bag(input_bag, topic, recover=True) as (reader, connections):
         summary.storage = storage_of(reader)
         total = sum(c.msgcount for c in connections)
         summary.expected = total
         csv_stream = None
         try:
-            with atomic_bag_writer(output_bag, summary.storage, extra,
-                                   replace=replace) as writer:
+            with atomic_bag_writer(output_bag, summary.storage, extra, replace=replace,
+                                   options=options) as writer:
                 outputs = [writer.add_connection(name, msgtype, typestore=ts)
                            for name, msgtype in output_topics(node_name)]
                 if csv_path:
@@ -272,6 +279,8 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                         progress.update(done, total)
                 if csv_stream is not None:
                     csv_stream.close()
+                summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage)
+                                           if d)
                 if done == 0 and not summary.damage:
                     raise ValueError(f'{input_bag}: no joint states on {topic} '
                                      '(0 messages)')
@@ -287,6 +296,10 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                 csv_stream.close()
             if progress is not None:
                 progress.close()
+    options = options or BagOptions()
+    files = len(bag_files(output_bag))
+    summary.layout = ', '.join(p for p in (options.describe(),
+                                           f'{files} parts' if files > 1 else '') if p)
     if stamps:
         summary.stamps_ns = np.concatenate(stamps)
         summary.magnitudes = np.concatenate(magnitudes)

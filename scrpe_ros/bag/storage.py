@@ -10,8 +10,10 @@ import shutil
 from typing import Iterable, List, Optional, Sequence
 
 import numpy as np
+import yaml
 
 from .cdr import header, typestore
+from .parts import BagOptions, set_compression, SplitBagWriter
 from ..files import remove_stale_temporaries, temporary_name, temporary_pattern
 from ..topics import JOINT_STATE
 
@@ -30,9 +32,13 @@ def _storage_plugin(storage: str):
 
 @contextlib.contextmanager
 def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str] = (),
-                      replace: bool = False):
+                      replace: bool = False, options: Optional[BagOptions] = None):
     """
     Open a rosbags Writer on a temporary sibling, renamed to ``path`` on success.
+
+    ``options`` (:class:`~scrpe_ros.bag.parts.BagOptions`) set compression and
+    splitting as ros2 bag record does; split bags are written by a
+    :class:`~scrpe_ros.bag.parts.SplitBagWriter`, which has the same interface.
 
     On any exception the temporary directory is removed, so nothing that looks like a
     finished bag is left at ``path``. ``extra_files`` are files written alongside (e.g.
@@ -56,7 +62,12 @@ def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str]
     if tmp.exists():
         shutil.rmtree(tmp)
     tmp.mkdir()
-    writer = Writer(tmp / path.name, version=9, storage_plugin=_storage_plugin(storage))
+    options = options or BagOptions()
+    if options.split:
+        writer = SplitBagWriter(tmp / path.name, _storage_plugin(storage), options)
+    else:
+        writer = Writer(tmp / path.name, version=9, storage_plugin=_storage_plugin(storage))
+        set_compression(writer, options)
     try:
         writer.open()
         yield writer
@@ -95,40 +106,57 @@ def write_many(writer, connections: Sequence, times: Sequence[int],
     Write ``columns[k][i]`` on ``connections[k]`` at ``times[i]``, for i, then k.
 
     The result is what the same ``Writer.write`` calls produce, but without their
-    per-message cost (a third of the run time of ``scrpe bag`` otherwise): for
-    uncompressed sqlite3 one ``executemany`` of the statement rosbags' Sqlite3Writer
-    executes per message; for uncompressed mcap the message records built as one
+    per-message cost (a third of the run time of ``scrpe bag`` otherwise): for sqlite3
+    one ``executemany`` of the statement rosbags' Sqlite3Writer executes per message;
+    for mcap with messages of one size per topic the message records built as one
     array and written a chunk at a time, with the same chunk boundaries and index
-    (the files are byte-identical, see the tests). Both keep the Writer's counts and
-    time range as ``Writer.write`` does (rosbags 0.11.9, pinned in requirements.txt).
-    Anything else goes through ``Writer.write``.
+    (the files are byte-identical, see the tests). With message compression each
+    message is compressed first as ``Writer.write`` does; file and chunk compression
+    happen when the Writer closes, on what these paths wrote. Both keep the Writer's
+    counts and time range as ``Writer.write`` does (rosbags 0.11.9, pinned in
+    requirements.txt). A :class:`~scrpe_ros.bag.parts.SplitBagWriter` splits the rows
+    into its parts and writes each part's share this way.
     """
     from rosbags.rosbag2 import CompressionMode
     from rosbags.rosbag2.storage_mcap import McapWriter
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
     if not len(times):
         return
+    if isinstance(writer, SplitBagWriter):
+        writer.write_many(connections, times, columns)
+        return
+    unknown = [c.topic for c in connections if c not in writer.connections]
+    if unknown:
+        raise ValueError(f'write_many: {unknown[0]} is not a connection of {writer.path}')
+    if writer.compression_mode == CompressionMode.MESSAGE:
+        columns = [[_zstd().compress(data) for data in column] for column in columns]
     storage = writer.storage
-    plain = writer.compression_mode == CompressionMode.NONE and \
-        all(c in writer.connections for c in connections)
-    if plain and isinstance(storage, Sqlite3Writer):
+    if isinstance(storage, Sqlite3Writer):
         per_topic = [zip(itertools.repeat(c.id), times, column)
                      for c, column in zip(connections, columns)]
         storage.cursor.executemany(_SQLITE_INSERT,
                                    itertools.chain.from_iterable(zip(*per_topic)))
-    elif plain and isinstance(storage, McapWriter) and \
+    elif isinstance(storage, McapWriter) and \
             all(len({len(d) for d in column}) == 1 for column in columns):
         _mcap_write_many(storage, connections, times, columns)
     else:
-        write = writer.write
+        write = storage.write
         for time, *row in zip(times, *columns):
             for connection, data in zip(connections, row):
                 write(connection, time, data)
-        return
     for connection in connections:
         writer.counts[connection.id] += len(times)
     writer.min_timestamp = min(writer.min_timestamp, min(times))
     writer.max_timestamp = max(writer.max_timestamp, max(times))
+
+
+def _zstd():
+    """The zstd module rosbags compresses messages with (Python 3.14's, or the backport)."""
+    try:
+        from compression import zstd
+    except ImportError:
+        from backports import zstd
+    return zstd
 
 
 #: McapWriter closes a chunk after the write that takes it past this many bytes.
@@ -193,6 +221,13 @@ def _mcap_write_many(storage, connections, times, columns) -> None:
         storage.channel_stats[connection.id] += n
 
 
+def bag_files(path) -> List[str]:
+    """The storage files a bag directory's metadata.yaml lists, in order."""
+    with open(Path(path) / 'metadata.yaml', encoding='utf-8') as stream:
+        return list(yaml.safe_load(stream)['rosbag2_bagfile_information']
+                    ['relative_file_paths'])
+
+
 def storage_of(reader) -> str:
     """'sqlite3' or 'mcap': the storage of an open rosbags Reader."""
     from rosbags.rosbag2.storage_mcap import McapReader
@@ -202,19 +237,32 @@ def storage_of(reader) -> str:
 
 
 @contextlib.contextmanager
-def open_joint_state_bag(path, topic: str = '/joint_states'):
+def open_joint_state_bag(path, topic: str = '/joint_states', recover: bool = False):
     """
     Open a bag and check ``topic`` holds JointStates: yields (reader, connections).
 
     Raises ValueError with a one-line reason for a missing path, something that is not
-    a rosbag2 bag, a missing topic or a topic of another type.
+    a rosbag2 bag, a missing topic or a topic of another type. A directory without
+    metadata.yaml that holds one storage file (a recording that never closed) is read
+    from that file. With ``recover``, a truncated mcap file and a split bag with parts
+    missing are read as far as they go, and :func:`~scrpe_ros.bag.recovery.damage_of`
+    the reader says what could not be read.
     """
     from rosbags.rosbag2 import Reader
+    from .recovery import directory_reader, mcap_reader
     path = Path(path)
     if not path.exists():
         raise ValueError(f'{path}: no such bag')
+    if path.is_dir() and not (path / 'metadata.yaml').exists():
+        files = [name for name in sorted(path.iterdir()) if name.suffix in ('.mcap', '.db3')]
+        if len(files) == 1:
+            path = files[0]
     try:
         reader = Reader(path)
+        if recover and path.is_dir():
+            reader.storage = directory_reader(path)
+        elif recover and path.suffix == '.mcap':
+            reader.storage = mcap_reader(path)
         reader.open()
     except Exception as exc:  # rosbags, sqlite3 and mcap raise many different types
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -7,7 +7,8 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     check_outputs, errors_from_args, robot_from_args
 from .plots import write_plot
 from .progress import ProgressBar
-from ..bag import process_bag
+from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
+    process_bag
 from ..correction import PoseCorrector
 from ..pipeline import load_compiled_model
 
@@ -42,14 +43,28 @@ def add_parser(sub) -> None:
     p.add_argument('--plot', metavar='FILE.png',
                    help='also plot both error magnitudes over time')
     p.add_argument('--allow-damaged', action='store_true',
-                   help='process what a damaged bag still holds (exit status 1; the '
-                        'summary says what was lost) instead of refusing it (status 2)')
+                   help='process what a damaged bag still holds (an mcap file cut short, '
+                        'a split bag short of a part, ...; exit status 1, the summary says '
+                        'what was lost) instead of refusing it (status 2)')
+    p.add_argument('--compression-mode', choices=COMPRESSION_MODES, default='none',
+                   help='compress each message or each storage file of the output, as '
+                        'ros2 bag record does (default none)')
+    p.add_argument('--compression-format', choices=COMPRESSION_FORMATS, default='zstd',
+                   help='compressor for --compression-mode (default zstd)')
+    p.add_argument('--max-bag-size', type=int, default=0, metavar='BYTES',
+                   help='start a new part of the output when one reaches this size, '
+                        f'at least {MIN_SPLIT_SIZE} (default 0: no splitting)')
+    p.add_argument('--max-bag-duration', type=float, default=0.0, metavar='S',
+                   help='start a new part of the output before one would span more than '
+                        'S seconds of bag time (default 0: no splitting)')
     add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    options = BagOptions(args.compression_mode, args.compression_format,
+                         args.max_bag_size, args.max_bag_duration)
     check_outputs(args, args.output, args.csv, args.plot)
     robot = robot_from_args(args)
     errors = errors_from_args(args, robot)
@@ -59,7 +74,7 @@ def run(args) -> int:
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
                           base_frame=args.base_frame, node_name=args.node_name,
                           csv_path=args.csv, progress=ProgressBar(), replace=args.force,
-                          allow_damaged=args.allow_damaged)
+                          allow_damaged=args.allow_damaged, options=options)
     if args.plot:
         write_plot(args.plot, summary, title=f'{robot.name}, order {args.order}: '
                                              f'{os.path.basename(args.input)}')
