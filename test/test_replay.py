@@ -157,3 +157,60 @@ def test_replay_bad_input(tmp_path, capsys, case):
     assert len(lines) == 1 and lines[0].startswith('scrpe replay: error: ')
     assert expected in lines[0]
     assert sorted(os.listdir(tmp_path)) == before
+
+
+def publisher_qos_while_replaying(argv):
+    """Run ``scrpe replay argv`` and read its joint-state publisher's QoS over DDS."""
+    import time
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(NODE_DOMAIN))
+    observer = rclpy.create_node('qos_observer', context=context)
+    process = subprocess.Popen([os.path.join(BIN, 'scrpe'), 'replay'] + argv,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=dds_env(NODE_DOMAIN))
+    try:
+        seen = []
+        deadline = time.monotonic() + 60
+        while not seen and process.poll() is None and time.monotonic() < deadline:
+            seen = [info.qos_profile for info in
+                    observer.get_publishers_info_by_topic('/joint_states')
+                    if info.node_name == 'scrpe_replay']
+            time.sleep(0.02)
+        out, err = process.communicate(timeout=60)
+    finally:
+        observer.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return process.returncode, out, err, seen
+
+
+@pytest.mark.parametrize('profile, reliability', [('sensor_data', 'BEST_EFFORT'),
+                                                  (None, 'RELIABLE')])
+def test_replay_publishes_with_the_qos_asked_for(tmp_path, monkeypatch, node, profile,
+                                                 reliability):
+    # The node's joint_states subscription is sensor-data QoS (best effort): it must
+    # receive every message from a best-effort publisher too (no message lost at 50 Hz
+    # on the local host), and the publisher's endpoint says which profile it has.
+    samples = bag.synthetic_joint_states(['joint1', 'joint2', 'joint3'], 40, rate_hz=50.0,
+                                         shuffle=False, seed=3)
+    bag.write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
+    argv = [str(tmp_path / 'in'), '--record', str(tmp_path / 'live'), '--timeout', '40',
+            '--rate', '2'] + (['--qos-profile', profile] if profile else [])
+    status, out, err, seen = publisher_qos_while_replaying(argv)
+    assert status == 0, err
+    assert seen and {q.reliability.name for q in seen} == {reliability}
+    assert {q.durability.name for q in seen} == {'VOLATILE'}
+    recorded = bag.read_messages(tmp_path / 'live', ['/scrpe_node/corrected_pose'])
+    stamps = sorted(stamp_of(m, 0) for _, m in recorded['/scrpe_node/corrected_pose'])
+    assert stamps == [s.stamp_ns for s in samples]
+
+
+def test_replay_qos_depth_must_be_positive(tmp_path, capsys):
+    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(['joint1'], 3))
+    assert cli_main(['replay', str(tmp_path / 'in'), '--record', str(tmp_path / 'rec'),
+                     '--qos-profile', 'sensor_data', '--qos-depth', '0']) == 2
+    assert capsys.readouterr().err == \
+        'scrpe replay: error: --qos-depth must be at least 1, got 0\n'
+    assert sorted(os.listdir(tmp_path)) == ['in']

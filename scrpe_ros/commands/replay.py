@@ -13,6 +13,9 @@ from .common import add_force_argument, check_outputs, ros_module
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
 from ..topics import JOINT_STATE, output_topics
 
+#: --qos-profile names and their history depths (rmw's default and sensor-data profiles).
+QOS_DEPTHS = {'default': 10, 'sensor_data': 5}
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
@@ -37,6 +40,13 @@ def add_parser(sub) -> None:
                    help="topic to publish on (default joint_states, the node's input)")
     p.add_argument('--node-name', default='scrpe_node',
                    help='name of the node whose outputs are recorded (default scrpe_node)')
+    p.add_argument('--qos-profile', choices=tuple(QOS_DEPTHS), default='default',
+                   help='QoS of the joint-state publisher: default (reliable, volatile) '
+                        'or sensor_data (best effort, as drivers publish); default default')
+    p.add_argument('--qos-depth', type=int, metavar='N',
+                   help="history depth of the publisher (default: the profile's, "
+                        f'{QOS_DEPTHS["default"]} for default, {QOS_DEPTHS["sensor_data"]} '
+                        'for sensor_data)')
     add_force_argument(p)
     p.set_defaults(run=run)
 
@@ -54,12 +64,16 @@ def run(args) -> int:
         raise ValueError(f'--rate must be positive, got {args.rate}')
     if not args.timeout > 0:
         raise ValueError(f'--timeout must be positive, got {args.timeout}')
+    depth = QOS_DEPTHS[args.qos_profile] if args.qos_depth is None else args.qos_depth
+    if depth < 1:
+        raise ValueError(f'--qos-depth must be at least 1, got {depth}')
     storage, messages = _read_input(args.input, args.topic)
 
     replay = ros_module('replay').replay
     topics = output_topics(args.node_name)
     received, counts = replay(messages, topics, args.publish_topic, args.node_name,
-                              fast=args.fast, rate=args.rate, timeout=args.timeout)
+                              fast=args.fast, rate=args.rate, timeout=args.timeout,
+                              qos_profile=args.qos_profile, qos_depth=depth)
     store = typestore()
     with atomic_bag_writer(args.record, storage, replace=args.force) as writer:
         connections = [writer.add_connection(topic, msgtype, typestore=store)

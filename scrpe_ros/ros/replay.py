@@ -18,7 +18,7 @@ import time
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import HistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -98,10 +98,25 @@ def _probe(publisher, recorder, messages, node_name: str, deadline: float) -> No
         time.sleep(0.02)
 
 
+def publisher_qos(profile: str, depth: int) -> QoSProfile:
+    """
+    The joint-state publisher's QoS: 'default' (reliable) or 'sensor_data' (best effort).
+
+    Both keep the last ``depth`` messages and are volatile, as rmw's default and
+    sensor-data profiles are.
+    """
+    reliability = {'default': QoSReliabilityPolicy.RELIABLE,
+                   'sensor_data': QoSReliabilityPolicy.BEST_EFFORT}[profile]
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+                      durability=QoSDurabilityPolicy.VOLATILE)
+
+
 def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
-           rate: float, timeout: float):
+           rate: float, timeout: float, qos_profile: str = 'default', qos_depth: int = 10):
     """
     Publish ``messages`` [(bag time ns, CDR bytes)] and record ``topics`` [(name, type)].
+
+    The joint states go out with :func:`publisher_qos` of ``qos_profile``, ``qos_depth``.
 
     Returns (received [(receive time ns, topic index, CDR bytes)] in receive order,
     message count per topic). Raises ValueError when no node answers within
@@ -117,9 +132,8 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
     node = rclpy.create_node('scrpe_replay', context=context)
     spinner = None
     try:
-        publisher = node.create_publisher(
-            JointState, publish_topic,
-            QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE))
+        publisher = node.create_publisher(JointState, publish_topic,
+                                          publisher_qos(qos_profile, qos_depth))
         record_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                 reliability=QoSReliabilityPolicy.RELIABLE)
         subscriptions = [node.create_subscription(classes[msgtype], topic,
