@@ -61,7 +61,7 @@ class BagOptions:
         return bool(self.max_bag_size or self.max_bag_duration)
 
     def describe(self) -> str:
-        """What the options change, for the summary line ('' for the defaults)."""
+        """Describe the compression for the summary line ('' for the defaults)."""
         parts = []
         if self.compression_mode != 'none':
             parts.append(f'{self.compression_format} {self.compression_mode} compression')
@@ -106,7 +106,7 @@ class SplitBagWriter:
 
     # -- the Writer's interface (as atomic_bag_writer and the commands use it)
 
-    def open(self) -> None:
+    def open(self) -> None:  # noqa: A003 (rosbags Writer's name)
         self.path.mkdir()
         self._work.mkdir()
 

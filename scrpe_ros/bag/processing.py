@@ -223,8 +223,9 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     A topic without messages, or without one usable joint state, is a ValueError
     ('no joint states') and writes nothing. A damaged bag (fewer messages readable than
     its metadata lists, messages that do not decode, an mcap file cut short, a missing
-    part of a split bag) is a ValueError naming what was lost, unless ``allow_damaged``: then the output holds what could be read and the
-    summary says what was lost (:attr:`BagSummary.damaged`).
+    part of a split bag) is a ValueError naming what was lost, unless ``allow_damaged``:
+    then the output holds what could be read and the summary says what was lost
+    (:attr:`BagSummary.damaged`).
     """
     if not base_frame:
         raise ValueError('base frame must not be empty')
@@ -289,8 +290,10 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                     raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
                                      'written (--allow-damaged writes what was read)')
                 if not stamps:
-                    raise ValueError(f'{input_bag}: no joint states on {topic} usable '
-                                     f'for {corrector.robot.name} ({_skipped(summary)})')
+                    damage = f'{summary.damage_text()}; ' if summary.damaged else ''
+                    raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
+                                     f'usable for {corrector.robot.name} '
+                                     f'({_skipped(summary)})')
         finally:
             if csv_stream is not None and not csv_stream.closed:
                 csv_stream.close()

@@ -30,7 +30,7 @@ def _mcap_reader_class():
 
         damage = ''
 
-        def open(self) -> None:
+        def open(self) -> None:  # noqa: A003 (McapReader's name)
             try:
                 super().open()
                 return
@@ -43,7 +43,7 @@ def _mcap_reader_class():
             self.bio = self.path.open('rb')
 
         def _records(self):
-            """The records in file order, up to the end or the first cut record."""
+            """Yield the records in file order, up to the end or the first cut record."""
             from mcap.stream_reader import StreamReader
             with open(self.path, 'rb') as stream:
                 size = stream.seek(0, 2)
@@ -99,12 +99,12 @@ def _mcap_reader_class():
 
 
 def mcap_reader(path):
-    """A :class:`TruncatedMcapReader` on one mcap file (open it as a McapReader)."""
+    """Return a TruncatedMcapReader on one mcap file (open it as a McapReader)."""
     return _mcap_reader_class()(Path(path))
 
 
 def directory_reader(path):
-    """A :class:`PartialDirectoryReader` on a bag directory (open it as DirectoryReader)."""
+    """Return a PartialDirectoryReader on a bag directory (open it as DirectoryReader)."""
     from rosbags.rosbag2.reader import DirectoryReader
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
@@ -118,7 +118,7 @@ def directory_reader(path):
             self.missing: List[str] = []
             self._shadow = None
 
-        def open(self) -> None:
+        def open(self) -> None:  # noqa: A003 (DirectoryReader's name)
             original = self.path
             self.missing = _missing_parts(original)
             if self.missing:
@@ -183,5 +183,5 @@ def _shadow_bag(original: Path, shadow: Path, missing: List[str]) -> None:
 
 
 def damage_of(reader) -> str:
-    """What an open rosbags Reader could not read ('' for an intact bag)."""
+    """Say what an open rosbags Reader could not read ('' for an intact bag)."""
     return getattr(reader.storage, 'damage', '')

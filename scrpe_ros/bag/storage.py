@@ -151,7 +151,7 @@ def write_many(writer, connections: Sequence, times: Sequence[int],
 
 
 def _zstd():
-    """The zstd module rosbags compresses messages with (Python 3.14's, or the backport)."""
+    """Return the zstd module rosbags compresses with (Python 3.14's, or the backport)."""
     try:
         from compression import zstd
     except ImportError:
@@ -222,7 +222,7 @@ def _mcap_write_many(storage, connections, times, columns) -> None:
 
 
 def bag_files(path) -> List[str]:
-    """The storage files a bag directory's metadata.yaml lists, in order."""
+    """Return the storage files a bag directory's metadata.yaml lists, in order."""
     with open(Path(path) / 'metadata.yaml', encoding='utf-8') as stream:
         return list(yaml.safe_load(stream)['rosbag2_bagfile_information']
                     ['relative_file_paths'])
@@ -305,10 +305,11 @@ def joint_state_cdr(sample: JointStateSample, frame_id: str = '') -> bytes:
 
 
 def write_joint_state_bag(path, samples: Iterable[JointStateSample],
-                          topic: str = '/joint_states', storage: str = 'sqlite3') -> int:
+                          topic: str = '/joint_states', storage: str = 'sqlite3',
+                          options: Optional[BagOptions] = None) -> int:
     """Write JointStates to a new rosbag2 (atomically); returns the message count."""
     count = 0
-    with atomic_bag_writer(path, storage) as writer:
+    with atomic_bag_writer(path, storage, options=options) as writer:
         connection = writer.add_connection(topic, JOINT_STATE, typestore=typestore())
         for sample in samples:
             time = sample.stamp_ns if sample.bag_time_ns is None else sample.bag_time_ns

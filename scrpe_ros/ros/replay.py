@@ -100,7 +100,7 @@ def _probe(publisher, recorder, messages, node_name: str, deadline: float) -> No
 
 def publisher_qos(profile: str, depth: int) -> QoSProfile:
     """
-    The joint-state publisher's QoS: 'default' (reliable) or 'sensor_data' (best effort).
+    Return the joint-state publisher's QoS: 'default' (reliable), 'sensor_data' (best effort).
 
     Both keep the last ``depth`` messages and are volatile, as rmw's default and
     sensor-data profiles are.
