@@ -137,14 +137,33 @@ def test_joint_state_decoder_matches_rosbags():
         decode(b'\x07\x07\x00\x00' + raws[1][0][4:])
 
 
+def parts_by_duration(times, duration_ns) -> int:
+    """Count the parts ros2 bag record's rule makes: a new one before passing the span."""
+    parts, low, high = 0, None, None
+    for time in times:
+        if low is None or max(high, time) - min(low, time) > duration_ns:
+            parts, low, high = parts + 1, time, time
+        low, high = min(low, time), max(high, time)
+    return parts
+
+
+WRITE_OPTIONS = {'plain': bag.BagOptions(), 'file': bag.BagOptions(compression_mode='file'),
+                 'message': bag.BagOptions(compression_mode='message'),
+                 'split': bag.BagOptions(max_bag_duration=300.0)}
+
+
+@pytest.mark.parametrize('form', sorted(WRITE_OPTIONS))
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
-def test_write_many_equals_message_by_message(tmp_path, storage):
+def test_write_many_equals_message_by_message(tmp_path, storage, form):
     """The bulk writer gives the bag Writer.write gives (mcap: the same bytes)."""
     from rosbags.rosbag2 import Reader
     ts = bag.full_typestore()
     rng = np.random.default_rng(2)
     batches = []
-    for n in (3, 9000, 1, 14000):  # crosses 1 MiB chunk ends inside and between calls
+    # Crosses 1 MiB chunk ends inside and between calls; fewer messages where the
+    # message-by-message side is slow (a compression or a part check per message).
+    sizes = (3, 9000, 1, 14000) if form in ('plain', 'file') else (3, 4000, 1, 5000)
+    for n in sizes:
         times = sorted(rng.integers(0, 10**12, n).tolist())
         columns = [[rng.bytes(size) for _ in range(n)] for size in (60, 84, 12)]
         batches.append((times, columns))
@@ -152,7 +171,7 @@ def test_write_many_equals_message_by_message(tmp_path, storage):
     for name, bulk in (('bulk', True), ('single', False)):
         (tmp_path / name).mkdir()
         path = tmp_path / name / 'out'  # same name: the name is inside the mcap file
-        with bag.atomic_bag_writer(path, storage) as writer:
+        with bag.atomic_bag_writer(path, storage, options=WRITE_OPTIONS[form]) as writer:
             connections = [writer.add_connection(f'/t{k}', 'std_msgs/msg/Empty',
                                                  typestore=ts) for k in range(3)]
             for times, columns in batches:
@@ -166,10 +185,16 @@ def test_write_many_equals_message_by_message(tmp_path, storage):
             contents.append(([(c.topic, t, bytes(d)) for c, t, d in reader.messages()],
                              reader.message_count, reader.start_time, reader.end_time))
     assert contents[0] == contents[1]
-    assert contents[0][1] == 3 * (3 + 9000 + 1 + 14000)
+    assert contents[0][1] == 3 * sum(sizes)
+    files = bag.bag_files(tmp_path / 'bulk' / 'out')
+    assert files == bag.bag_files(tmp_path / 'single' / 'out')
+    assert len(files) == (parts_by_duration(sum((t for t, _ in batches), []), 300e9)
+                          if form == 'split' else 1)
+    assert form != 'split' or len(files) > 4
     if storage == 'mcap':
-        assert (tmp_path / 'bulk' / 'out' / 'out.mcap').read_bytes() == \
-            (tmp_path / 'single' / 'out' / 'out.mcap').read_bytes()
+        for name in files:
+            assert (tmp_path / 'bulk' / 'out' / name).read_bytes() == \
+                (tmp_path / 'single' / 'out' / name).read_bytes()
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])

@@ -2,6 +2,7 @@
 
 import contextlib
 from dataclasses import dataclass
+import functools
 import itertools
 import math
 import os
@@ -129,7 +130,12 @@ def write_many(writer, connections: Sequence, times: Sequence[int],
     if unknown:
         raise ValueError(f'write_many: {unknown[0]} is not a connection of {writer.path}')
     if writer.compression_mode == CompressionMode.MESSAGE:
-        columns = [[_zstd().compress(data) for data in column] for column in columns]
+        # One compressor for all (zstd.compress makes one per call, 30x slower): each
+        # message is still its own frame, the bytes Writer.write stores.
+        zstd = _zstd()
+        compress = functools.partial(zstd.ZstdCompressor().compress,
+                                     mode=zstd.ZstdCompressor.FLUSH_FRAME)
+        columns = [[compress(data) for data in column] for column in columns]
     storage = writer.storage
     if isinstance(storage, Sqlite3Writer):
         per_topic = [zip(itertools.repeat(c.id), times, column)
