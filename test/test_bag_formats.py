@@ -418,3 +418,18 @@ def test_a_split_bag_with_a_part_missing(tmp_path, capsys, storage):
     assert status == 1 and out.startswith(line + '; processed ')
     assert corrected_times(tmp_path / 'out') == \
         [s.bag_time_ns for s in states if s not in missing]
+
+
+def test_a_truncated_mcap_without_metadata(tmp_path, capsys, recordings):
+    source, _, states = recordings['lz4']
+    shutil.copytree(source, tmp_path / 'in')
+    os.unlink(tmp_path / 'in' / 'metadata.yaml')
+    os.truncate(tmp_path / 'in' / 'lz4.mcap', os.path.getsize(tmp_path / 'in' / 'lz4.mcap') // 2)
+    status, out, err = run(capsys, tmp_path / 'in', tmp_path / 'out', '--allow-damaged')
+    assert status == 1
+    kept = len(corrected_times(tmp_path / 'out'))
+    assert 0 < kept < len(states)
+    assert corrected_times(tmp_path / 'out') == [s.bag_time_ns for s in states[:kept]]
+    assert out.startswith(f'damaged bag: 0 of {kept} messages lost (lz4.mcap truncated: no '
+                          'mcap footer; the messages after the cut are not counted (no '
+                          'metadata.yaml)); processed ')

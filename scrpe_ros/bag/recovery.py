@@ -29,6 +29,8 @@ def _mcap_reader_class():
         """McapReader that streams a file without its footer up to the damage."""
 
         damage = ''
+        #: Read without a metadata.yaml: nothing says how many messages the cut took.
+        standalone = False
 
         def open(self) -> None:  # noqa: A003 (McapReader's name)
             try:
@@ -38,7 +40,9 @@ def _mcap_reader_class():
                 with open(self.path, 'rb') as stream:
                     if stream.read(8) != b'\x89MCAP0\r\n':
                         raise
-            self.damage = f'{self.path.name} truncated: no mcap footer'
+            self.damage = f'{self.path.name} truncated: no mcap footer' + \
+                ('; the messages after the cut are not counted (no metadata.yaml)'
+                 if self.standalone else '')
             self._scan()
             self.bio = self.path.open('rb')
 
@@ -100,7 +104,9 @@ def _mcap_reader_class():
 
 def mcap_reader(path):
     """Return a TruncatedMcapReader on one mcap file (open it as a McapReader)."""
-    return _mcap_reader_class()(Path(path))
+    reader = _mcap_reader_class()(Path(path))
+    reader.standalone = True
+    return reader
 
 
 def directory_reader(path):
