@@ -30,7 +30,7 @@ setup(
     # The Python packages the code imports (pins in requirements.txt); the ROS ones
     # (rclpy, the message packages, ament_index_python, xacro) come from package.xml.
     install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'scipy',
-                      'matplotlib', 'rosbags'],
+                      'matplotlib', 'rosbags', 'mcap'],
     zip_safe=True,
     maintainer='scrpe_ros maintainers',
     maintainer_email='maintainers@scrpe-ros.invalid',

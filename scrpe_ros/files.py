@@ -59,12 +59,12 @@ def unwritable_reason(path: str) -> str:
     rename need the directory to exist and be writable; a device or FIFO is written
     through, so it must be writable itself.
     """
-    real = os.path.realpath(path)
-    directory = os.path.dirname(real)
+    target = os.path.realpath(path) if os.path.islink(path) else os.path.abspath(path)
+    directory = os.path.dirname(target)
     if not os.path.isdir(directory):
         return f'{path}: no such directory {directory}'
-    if is_special(real):
-        if not os.access(real, os.W_OK):
+    if is_special(target):
+        if not os.access(target, os.W_OK):
             return f'{path}: cannot write it'
     elif not os.access(directory, os.W_OK | os.X_OK):
         return f'{path}: cannot write in {directory}'

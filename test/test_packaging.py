@@ -24,6 +24,8 @@ DECLARED = {
     'scipy': ('python3-scipy', 'scipy'),
     'matplotlib': ('python3-matplotlib', 'matplotlib'),
     'rosbags': ('python3-rosbags-pip', 'rosbags'),
+    # backports.zstd comes with rosbags (its dependency), for Pythons before 3.14.
+    'backports': ('python3-rosbags-pip', 'rosbags'),
     'mcap': (None, 'mcap'),
     'xacro': ('xacro', None),
     'rclpy': ('rclpy', None),
@@ -39,6 +41,10 @@ DECLARED = {
 }
 
 
+#: Standard library modules of later Pythons than this one (tried first, then a backport).
+LATER_STDLIB = {'compression'}
+
+
 def imported_modules():
     found = set()
     for directory, _, files in os.walk(os.path.join(ROOT, 'scrpe_ros')):
@@ -52,7 +58,8 @@ def imported_modules():
                     found |= {alias.name.split('.')[0] for alias in node.names}
                 elif isinstance(node, ast.ImportFrom) and node.level == 0:
                     found.add(node.module.split('.')[0])
-    return {m for m in found if m not in sys.stdlib_module_names and m != 'scrpe_ros'}
+    return {m for m in found if m not in sys.stdlib_module_names | LATER_STDLIB
+            and m != 'scrpe_ros'}
 
 
 def package_xml_keys():
