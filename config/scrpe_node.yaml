@@ -10,7 +10,9 @@ scrpe_node:
                                 # (another robot's file, by its fingerprint, is refused)
     order: 2                    # 1: Eq. 15, 2: Eq. 15 + 16
     cache_dir: ''               # compiled-model cache; empty: the default
-    base_frame: base_link       # frame_id of every output
+    base_frame: ''              # frame_id of every output; empty: the robot's base frame
+                                # (frames.base of the robot file), else base_link
+    max_joint_age: 0.5          # s: joint states merge by name; older joint values are stale
     joint_prefix: ''            # joint_states names = joint_prefix + robot joint names
     qos_depth: 10               # joint_states subscription (best effort, keep last)
     max_error_length: 0.05      # m, bound on errors.d and errors.a

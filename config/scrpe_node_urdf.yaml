@@ -8,7 +8,7 @@ scrpe_node:
     base_link: base_link        # chain start; empty: the URDF's root link
     tip_link: tool0             # chain end (tool point); empty: the single leaf
     order: 2
-    base_frame: base_link       # frame_id of every output
+    base_frame: ''              # frame_id of every output; empty: the chain's base link
     # Base and tool errors (x, y, z m, rx, ry, rz rad), like errors.theta ... errors.beta:
     errors.base: [0.0005, -0.0003, 0.0, 0.0, 0.0, 0.0004]
     errors.tool: [0.0, 0.0, 0.0008, 0.0002, 0.0, 0.0]

@@ -81,6 +81,15 @@ def correction_from_result(result: EvaluationResult) -> Correction:
         result=result)
 
 
+def _check_lengths(names: Sequence[str], positions: Sequence[float]) -> None:
+    """Refuse a JointState whose names and positions differ in number."""
+    if len(names) != len(positions):
+        if not len(positions):
+            raise BadJointState(f'no positions ({len(names)} names; only velocities '
+                                'or efforts?)')
+        raise BadJointState(f'{len(names)} names but {len(positions)} positions')
+
+
 class PoseCorrector:
     """
     Matches joint states to the robot's joints and evaluates the compiled model.
@@ -101,8 +110,11 @@ class PoseCorrector:
         self._merge_cache: Dict[tuple, tuple] = {}
         self.max_joint_age = float(max_joint_age)
         self._max_age_ns = int(round(self.max_joint_age * 1e9))
+        # The latest value of each joint, and when it came (per joint only once a partial
+        # message came: a stream of whole messages keeps one stamp, the last one's).
         self._merged = [0.0] * len(self.names)
-        self._stamps = [0] * len(self.names)
+        self._stamps: Optional[list] = None
+        self._whole_stamp = 0
         self._unseen = len(self.names)
         self._seen = [False] * len(self.names)
         self.set_errors(errors)
@@ -133,11 +145,7 @@ class PoseCorrector:
         joint, a name given twice (which of its values is meant cannot be known) or a
         non-finite value.
         """
-        if len(names) != len(positions):
-            if not len(positions):
-                raise BadJointState(f'no positions ({len(names)} names; only velocities '
-                                    'or efforts?)')
-            raise BadJointState(f'{len(names)} names but {len(positions)} positions')
+        _check_lengths(names, positions)
         key = tuple(names)
         index = self._index_cache.get(key)
         if index is None:
@@ -177,33 +185,34 @@ class PoseCorrector:
         if plan is None:
             plan = self._merge_plan(names)
         full, joints, fields = plan
-        if len(names) != len(positions):
-            raise BadJointState(f'{len(names)} names but {len(positions)} positions')
+        _check_lengths(names, positions)
         values = [float(positions[i]) for i in fields]
         bad = [self.names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
         if bad:
             raise BadJointState('non-finite position for ' + ', '.join(bad))
         stamp = 0 if stamp_ns is None else stamp_ns
         if full:
-            self._merged = values
-            self._stamps = [stamp] * len(values)
+            # Every returned list is new: callers may keep it (a bag chunk's rows).
+            self._merged, self._stamps, self._whole_stamp = values, None, stamp
             if self._unseen:
                 self._seen, self._unseen = [True] * len(values), 0
-            return list(values)
+            return values
         if not joints:
             raise SkippedJointState(NO_ROBOT_JOINT)
-        merged, stamps, seen = self._merged, self._stamps, self._seen
+        merged, seen = list(self._merged), self._seen
+        stamps = self._stamps or [self._whole_stamp] * len(merged)
         for k, v in zip(joints, values):
             merged[k] = v
             stamps[k] = stamp
             if not seen[k]:
                 seen[k] = True
                 self._unseen -= 1
+        self._merged, self._stamps = merged, stamps
         if self._unseen:
             raise SkippedJointState(INCOMPLETE)
         if stamp_ns is not None and min(stamps) < stamp_ns - self._max_age_ns:
             raise SkippedJointState(STALE)
-        return list(merged)
+        return merged
 
     def _merge_plan(self, names: Sequence[str]) -> tuple:
         """(every joint named, robot joint indices, message indices) for a name tuple."""

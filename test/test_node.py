@@ -155,9 +155,9 @@ class Client:
         self._next_stamp += 1
         return Time(sec=self._next_stamp, nanosec=123)
 
-    def publish(self, names, positions) -> tuple:
+    def publish(self, names, positions, stamp=None) -> tuple:
         msg = JointState(name=list(names), position=[float(p) for p in positions])
-        msg.header.stamp = self.stamp()
+        msg.header.stamp = self.stamp() if stamp is None else stamp
         msg.header.frame_id = 'ignored'
         self._in_flight = (msg.header.stamp.sec, msg.header.stamp.nanosec)
         self.publisher.publish(msg)
@@ -315,8 +315,43 @@ def test_joints_in_any_order_with_extra_joints(running):
     check_outputs(out, running.robot, q, running.errors)
 
 
+def test_partial_joint_states_merge_by_name(running):
+    """An arm whose joints come in two messages, a gripper's own JointState, a stale joint."""
+    client, names = running.client, running.names
+    logged = len(running.process.lines)
+    sec = client.stamp().sec
+
+    def at(ms):
+        return Time(sec=sec, nanosec=ms * 1_000_000)
+
+    q = np.array([0.3, -0.2, 0.5, 0.1, -0.4, 0.6])
+    gripper, _ = client.publish(['gripper'], [0.04], stamp=at(1))
+    # Joints 4-6 were last set a second ago (the previous test's stamp): stale.
+    stale, _ = client.publish(names[:3], q[:3], stamp=at(2))
+    whole, _ = client.publish(names[3:] + ['gripper'], list(q[3:]) + [0.05], stamp=at(3))
+    assert client.spin_until(lambda: client.has_all(whole))
+    check_outputs({t: client.received[t][whole] for t in TOPICS}, running.robot, q,
+                  running.errors, whole)
+    # Each message that updates a robot joint gives the merged state ...
+    q2 = q.copy()
+    q2[1] = 0.25
+    one, _ = client.publish(names[1:2], q2[1:2], stamp=at(400))
+    assert client.spin_until(lambda: client.has_all(one))
+    check_outputs({t: client.received[t][one] for t in TOPICS}, running.robot, q2,
+                  running.errors, one)
+    # ... until a joint's value is older than max_joint_age (0.5 s): joint 6 is from 3 ms.
+    late, _ = client.publish(names[:5], q2[:5], stamp=at(600))
+    after, _ = client.publish(names, q, stamp=at(610))
+    assert client.spin_until(lambda: client.has_all(after))
+    client.spin_until(lambda: False, 0.2)
+    for topic in TOPICS:
+        assert gripper not in client.received[topic] and stale not in client.received[topic]
+        assert late not in client.received[topic]
+    # None of these is a bad joint state: nothing is logged about them.
+    assert 'joint state ignored' not in ''.join(running.process.lines[logged:])
+
+
 @pytest.mark.parametrize('names, positions, problem', [
-    (Setup.names[:5], [0.1] * 5, 'missing joint ' + PREFIX + 'joint6'),
     (Setup.names, [0.1, 0.2, math.nan, 0.4, 0.5, 0.6],
      'non-finite position for ' + PREFIX + 'joint3'),
     (Setup.names, [0.1, 0.2, 0.3, 0.4, math.inf, 0.6],
@@ -689,3 +724,24 @@ def test_only_outputs_with_subscribers_are_written(tmp_path, monkeypatch):
         other.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('parameters, frame', [
+    ({'robot': 'ur5e'}, 'base'),                     # the robot file's frames.base
+    ({'robot': 'ur5e', 'base_frame': 'world'}, 'world'),
+    ({'robot': 'puma600'}, 'base_link')])            # no frames: as before
+def test_outputs_are_labelled_with_the_robots_base_frame(tmp_path, parameters, frame):
+    domain = free_domain()
+    process = NodeProcess(dict(parameters, cache_dir=str(tmp_path)), domain)
+    client = None
+    try:
+        assert process.wait_for(f'outputs in frame {frame}', 90), process.output()
+        client = Client(domain)
+        robot = load_robot(robot_path(parameters['robot']))
+        out = client.correct(robot.joint_names, [0.1] * robot.dof)
+        assert {out[topic].header.frame_id for topic in TOPICS
+                if topic != 'error_magnitude'} == {frame}
+    finally:
+        if client is not None:
+            client.close()
+        process.stop()

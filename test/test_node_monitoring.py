@@ -221,11 +221,12 @@ def test_warn_on_a_large_error(monitored):
 
 def test_error_when_every_state_is_rejected(monitored):
     robot, client, _ = monitored
-    names = list(robot.joint_names)[:5]
+    names = list(robot.joint_names)
+    bad = list(CONFIGURATIONS[0][:5]) + [float('nan')]
     start = time.monotonic()
     while len(client.settled(start, 'rejected')) < 2:
         assert time.monotonic() - start < 60, 'the node did not report in time'
-        client.publish(names, CONFIGURATIONS[0][:5])
+        client.publish(names, bad)
         client.spin_until(lambda: False, 0.02)
     for status in client.settled(start, 'rejected'):
         assert status.level == DiagnosticStatus.ERROR

@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
+from scrpe_ros.robot import load_robot
+from test_bag import good_samples
 
 BIN = os.path.dirname(sys.executable)
 NODE_DOMAIN = str(free_domain())
@@ -92,11 +94,9 @@ def test_live_node_agrees_with_bag(tmp_path, capsys, node, storage, timing):
     samples = bag.synthetic_joint_states(['joint1', 'joint2', 'joint3'], 48, rate_hz=50.0,
                                          amplitude=1.5, bad_every=8, seed=11)
     bag.write_joint_state_bag(tmp_path / 'in', samples, storage=storage)
-    good = {s.stamp_ns for s in samples
-            if len(s.names) == len(s.positions)
-            and {'joint1', 'joint2', 'joint3'} <= set(s.names)
-            and np.all(np.isfinite(s.positions))}
-    assert len(good) == 42
+    # 6 bad of 48; the 2 that lack a joint are merged by name (test_bag's reference).
+    good = {s.stamp_ns for s, _ in good_samples(samples, load_robot(robot_path('planar3')))}
+    assert len(good) == 44
 
     result = replay([str(tmp_path / 'in'), '--record', str(tmp_path / 'live'),
                      '--timeout', '40'] + timing)

@@ -80,7 +80,8 @@ from .worker import BoundedWorker
 from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..compensation import compensate, SEARCH_RADIUS
 from ..compiled import PoseRecord
-from ..correction import BadJointState, PoseCorrector
+from ..correction import BadJointState, DEFAULT_MAX_JOINT_AGE, PoseCorrector, \
+    SkippedJointState, STALE
 from ..files import unwritable_reason
 from ..health import HealthLimits, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
@@ -109,8 +110,12 @@ parameters (ROS units, m and rad):
                       made for another robot (its fingerprint) is refused
   order               model order, 1 or 2 (default 2)
   cache_dir           model cache directory (default: the user cache)
-  base_frame          frame_id of every output (default base_link)
+  base_frame          frame_id of every output (default: the robot's base frame, the
+                      robot file's frames.base or the URDF's base link, else base_link)
   joint_prefix        prepended to the robot's joint names when matching
+  max_joint_age       joint states merge by name (robot_state_publisher's rule); a
+                      merged state with a joint value older than this is stale, s
+                      (default {DEFAULT_MAX_JOINT_AGE:g})
   qos_depth           depth of the joint_states subscription (default 10)
   max_error_length    small-error bound on errors.d, errors.a, m (default {MAX_ERROR_LENGTH})
   max_error_angle     small-error bound on errors.theta/alpha/beta, rad (default {MAX_ERROR_ANGLE})
@@ -129,7 +134,7 @@ parameters (ROS units, m and rad):
                       base and tool errors x, y, z, rx, ry, rz, SI
 """
 #: The double (and double array) parameters, which integer values may set.
-DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period',
+DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period', 'max_joint_age',
                      'warn_position_error', 'warn_orientation_error', 'stale_timeout',
                      'marker_rate', 'marker_scale') + ALL_ERROR_PARAMETERS
 #: Seconds between two warnings about unusable joint states.
@@ -227,10 +232,10 @@ class ScrpeNode(Node):
         self._jacobian = None
         self._facts = ()
         self._errors_declared = False
-        # The outputs go out as CDR bytes made by the encoders scrpe bag writes with:
-        # the same bytes, without building and converting four messages a state.
-        self._encoders = tuple(FixedLayoutEncoder(msgtype, value('base_frame'))
-                               for _, msgtype in OUTPUT_TOPICS)
+        self._outputs = ()
+        self._steps = ()
+        self._marker_stream = None
+        self._frame = ''
         self._decode = JointStateDecoder()
         self._health = StreamHealth(HealthLimits(
             value('warn_position_error'), value('warn_orientation_error'),
@@ -254,25 +259,15 @@ class ScrpeNode(Node):
         self._outputs = tuple(
             self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=matched)
             for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES))
-        # Which slice of the pose record each output carries, from the encoders' counts.
-        ends = list(itertools.accumulate(encoder.count for encoder in self._encoders))
-        if ends[-1] != len(PoseRecord._fields):
-            raise RuntimeError('the output messages do not carry the pose record')
-        self._steps = tuple((publisher, encoder.encode_one, end - encoder.count, end)
-                            for publisher, encoder, end
-                            in zip(self._outputs, self._encoders, ends))
         self._plan = ()
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                   OUTPUT_QOS, event_callbacks=quiet)
         self._markers = None
-        self._marker_stream = None
+        self._marker_publisher = None
         if value('marker_rate') > 0:
-            self._marker_stream = MarkerStream(
-                self.create_publisher(MarkerArray, '~/markers', OUTPUT_QOS,
-                                      event_callbacks=matched),
-                value('base_frame'), self.get_name(), value('marker_rate'),
-                value('marker_scale'))
-        self._on_matched()
+            self._marker_publisher = self.create_publisher(
+                MarkerArray, '~/markers', OUTPUT_QOS, event_callbacks=matched)
+        self._label_outputs(self._robot)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._update_service = self.create_service(
@@ -313,12 +308,43 @@ class ScrpeNode(Node):
             return
         self._log_ready()
 
+    def _output_frame(self, robot) -> str:
+        """The outputs' frame_id: base_frame, else the robot's base frame, else base_link."""
+        return (self._value('base_frame') or (robot.base_frame if robot is not None else '')
+                or 'base_link')
+
+    def _label_outputs(self, robot) -> None:
+        """
+        Build the output encoders (and markers) for the frame of ``robot``.
+
+        The outputs go out as CDR bytes made by the encoders scrpe bag writes with: the
+        same bytes, without building and converting four messages a state. Their
+        frame_id is fixed in the bytes, so a new robot (URDF) with another base frame
+        gets new encoders.
+        """
+        frame = self._output_frame(robot)
+        if frame == self._frame or not self._outputs:
+            return
+        self._frame = frame
+        encoders = tuple(FixedLayoutEncoder(msgtype, frame) for _, msgtype in OUTPUT_TOPICS)
+        # Which slice of the pose record each output carries, from the encoders' counts.
+        ends = list(itertools.accumulate(encoder.count for encoder in encoders))
+        if ends[-1] != len(PoseRecord._fields):
+            raise RuntimeError('the output messages do not carry the pose record')
+        self._steps = tuple((publisher, encoder.encode_one, end - encoder.count, end)
+                            for publisher, encoder, end in zip(self._outputs, encoders, ends))
+        if self._marker_publisher is not None:
+            self._marker_stream = MarkerStream(
+                self._marker_publisher, frame, self.get_name(), self._value('marker_rate'),
+                self._value('marker_scale'))
+        self._on_matched()
+
     def _log_ready(self) -> None:
         robot = self._robot
         self._log.info(
             f'ready: robot {robot.name} ({robot.dof} joints), order '
             f'{self._value("order")}, errors from {self._errors_file or "parameters"}, '
-            f'listening on {self._joint_states.topic_name}')
+            f'listening on {self._joint_states.topic_name}, outputs in frame {self._frame}')
 
     def _robot_from_urdf(self, text: str, source: str):
         """Return the chain base_link -> tip_link of URDF text (defaults: root, leaf)."""
@@ -356,11 +382,14 @@ class ScrpeNode(Node):
                                         cache_dir=value('cache_dir') or None,
                                         warn=self.get_logger().warning)
         self._corrector = PoseCorrector(robot, model, errors_from_parameters(initial),
-                                        prefix=value('joint_prefix'))
+                                        prefix=value('joint_prefix'),
+                                        max_joint_age=value('max_joint_age'))
+        self._label_outputs(robot)
         # What clients read the node's errors files against (scrpe update-errors).
         self._robot_topic.publish(String(data=yaml_text(robot.to_yaml_dict())))
         self._facts = (('robot', robot.name), ('order', str(model.order)),
-                       ('model_source', model.source), ('base_frame', value('base_frame')))
+                       ('model_source', model.source),
+                       ('base_frame', self._output_frame(robot)))
         # The compensation Jacobian is loaded (derived, when it is not cached yet) beside
         # the executor, so that neither start-up nor the joint_states stream waits for
         # it; the first joint command does if it comes early.
@@ -450,10 +479,15 @@ class ScrpeNode(Node):
             **_integer_range(1, 2)))
         self.declare_parameter('cache_dir', '', _descriptor(
             'Directory of the compiled-model cache; empty: the default.'))
-        self.declare_parameter('base_frame', 'base_link', _descriptor(
-            'frame_id of every output (the robot base, frame 0).'))
+        self.declare_parameter('base_frame', '', _descriptor(
+            "frame_id of every output; empty: the robot's base frame (the robot file's "
+            "frames.base, the URDF's base link), else base_link."))
         self.declare_parameter('joint_prefix', '', _descriptor(
             "Prepended to the robot file's joint names when matching joint states."))
+        self.declare_parameter('max_joint_age', DEFAULT_MAX_JOINT_AGE, _descriptor(
+            'Joint states merge by name (several publishers, e.g. an arm and a gripper); '
+            'a merged state with a joint value older than this (s, header stamps) is '
+            'stale: no pose, counted in /diagnostics.', **_float_range(1e-6, 3600.0)))
         self.declare_parameter('qos_depth', 10, _descriptor(
             'History depth of the best-effort joint_states subscription.',
             **_integer_range(1, 1000)))
@@ -562,7 +596,12 @@ class ScrpeNode(Node):
             return
         try:
             sec, nanosec, names, positions = self._decode(raw)
-            q = corrector.joint_values(names, positions)
+            q = corrector.merge(names, positions, sec * 1_000_000_000 + nanosec)
+        except SkippedJointState as skipped:
+            # A gripper's message, or a state that waits for a joint: not an error.
+            if skipped.reason == STALE:
+                self._health.stale()
+            return
         except ValueError as exc:  # BadJointState, or bytes that do not decode
             self._health.reject()
             self._problems.warn(f'joint state ignored: {exc}')
