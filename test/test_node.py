@@ -61,8 +61,8 @@ def node_command():
 class NodeProcess:
     """scrpe_node in a subprocess, its merged stdout/stderr collected by a thread."""
 
-    def __init__(self, parameters: dict, domain: int, extra=()):
-        command = node_command() + ['--ros-args']
+    def __init__(self, parameters: dict, domain: int, extra=(), command=None):
+        command = list(command or node_command()) + ['--ros-args']
         for name, value in parameters.items():
             command += ['-p', f'{name}:={value}']
         command += list(extra)

@@ -291,3 +291,53 @@ def test_sim_time_without_clock_warns_once_and_keeps_reporting(tmp_path):
         finally:
             client.close()
             process.stop()
+
+
+@pytest.mark.parametrize('use_fqn, name', [(False, 'scrpe_node: pose correction'),
+                                           (True, '/arm/scrpe_node: pose correction')])
+def test_diagnostics_name_follows_diagnostic_updater_use_fqn(tmp_path, use_fqn, name):
+    """Two nodes in different namespaces report apart with use_fqn, as diagnostic_updater."""
+    domain = free_domain()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path),
+                               'status_period': PERIOD,
+                               'diagnostic_updater.use_fqn': str(use_fqn).lower()},
+                              domain, extra=['-r', '__ns:=/arm'])
+        client = Monitor(domain)
+        try:
+            assert process.wait_for('ready:', 90), process.output()
+            assert client.spin_until(lambda: len(client.statuses) >= 2, 30)
+            assert {msg.status[0].name for _, msg in client.statuses} == {name}
+        finally:
+            client.close()
+            process.stop()
+
+
+def test_qos_overrides_of_the_input_and_an_output(tmp_path):
+    """qos_overrides.<topic>.<subscription|publisher>.<policy>, as robot_state_publisher."""
+    from rclpy.qos import QoSDurabilityPolicy
+    domain = free_domain()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        process = NodeProcess({
+            'robot': 'puma600', 'cache_dir': str(tmp_path),
+            'qos_overrides./joint_states.subscription.reliability': 'reliable',
+            'qos_overrides./scrpe_node/corrected_pose.publisher.durability':
+                'transient_local'}, domain)
+        client = Monitor(domain)
+        try:
+            assert process.wait_for('ready:', 90), process.output()
+            node = client.node
+            assert client.spin_until(
+                lambda: node.get_subscriptions_info_by_topic('/joint_states')
+                and node.get_publishers_info_by_topic('/scrpe_node/corrected_pose'), 30)
+            (joint_states,) = node.get_subscriptions_info_by_topic('/joint_states')
+            assert joint_states.qos_profile.reliability == QoSReliabilityPolicy.RELIABLE
+            (pose,) = node.get_publishers_info_by_topic('/scrpe_node/corrected_pose')
+            assert pose.qos_profile.durability == QoSDurabilityPolicy.TRANSIENT_LOCAL
+            (nominal,) = node.get_publishers_info_by_topic('/scrpe_node/nominal_pose')
+            assert nominal.qos_profile.durability == QoSDurabilityPolicy.VOLATILE
+        finally:
+            client.close()
+            process.stop()

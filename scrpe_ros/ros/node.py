@@ -47,6 +47,8 @@ The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
 """
 
 import concurrent.futures
+import copy
+import dataclasses
 import functools
 import itertools
 import math
@@ -61,10 +63,13 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
+from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSPolicyKind, QoSProfile,
                        QoSReliabilityPolicy)
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from visualization_msgs.msg import MarkerArray
@@ -83,7 +88,7 @@ from ..compiled import PoseRecord
 from ..correction import BadJointState, DEFAULT_MAX_JOINT_AGE, PoseCorrector, \
     SkippedJointState, STALE
 from ..files import unwritable_reason
-from ..health import HealthLimits, StreamHealth
+from ..health import HealthLimits, OK, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
@@ -128,11 +133,31 @@ parameters (ROS units, m and rad):
   stale_timeout       /diagnostics warns after this long without a usable state, s (default 1.0)
   marker_rate         most ~/markers messages per second, 0: none (default 10)
   marker_scale        ~/markers error arrow length per metre of error (default 100)
+  diagnostic_updater.use_fqn
+                      name the /diagnostics status /namespace/node (default false)
+  qos_overrides./joint_states.subscription.depth|reliability|history|durability
+  qos_overrides./NODE/corrected_pose.publisher....
+                      QoS overrides of the input and each pose output, as
+                      robot_state_publisher takes them (default: qos_depth, and
+                      reliable depth 10)
   errors.theta, errors.d, errors.a, errors.alpha, errors.beta
                       the error parameters, N values each, SI
   errors.base, errors.tool
                       base and tool errors x, y, z, rx, ry, rz, SI
 """
+LIFECYCLE_HELP = """
+scrpe_lifecycle_node: scrpe_node as a managed node (node name scrpe_node). It starts
+unconfigured; configure (lifecycle_msgs/srv/ChangeState on ~/change_state) checks the
+parameters and loads the model, activate starts correcting, deactivate stops it,
+cleanup releases the model. Everything else is scrpe_node's:
+"""
+#: QoS of the joint_states subscription and the pose outputs can be overridden as
+#: robot_state_publisher's: qos_overrides./joint_states.subscription.depth:=50,
+#: qos_overrides./scrpe_node/corrected_pose.publisher.reliability:=best_effort, ...:
+#: rclpy's default policies (history, depth, reliability) and durability.
+OVERRIDABLE = QoSOverridingOptions(policy_kinds=(
+    QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
+    QoSPolicyKind.DURABILITY))
 #: The double (and double array) parameters, which integer values may set.
 DOUBLE_PARAMETERS = ('max_error_length', 'max_error_angle', 'status_period', 'max_joint_age',
                      'warn_position_error', 'warn_orientation_error', 'stale_timeout',
@@ -207,17 +232,35 @@ class ThrottledWarnings:
 class ScrpeNode(Node):
     """The online pose corrector (see the module docstring for its interface)."""
 
+    #: Whether the constructor brings everything up (the lifecycle node: on_configure).
+    BRING_UP_AT_START = True
+
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._declare_settings()
         self._declare_monitoring()
+        self._log = self.get_logger()
+        self._active = self.BRING_UP_AT_START
+        # errors.* are declared once (the first robot's) and outlive a lifecycle cleanup.
+        self._errors_declared = False
+        if self.BRING_UP_AT_START:
+            self._bring_up()
+
+    def _bring_up(self) -> None:
+        """
+        Check the parameters, load the robot and its model, create every ROS entity.
+
+        A ValueError (a bad parameter, robot or errors file) leaves nothing running.
+        """
+        # What is there before (the lifecycle node's own services) outlives a cleanup.
+        self._kept = {id(e) for e in (*self.publishers, *self.subscriptions,
+                                      *self.services, *self.timers)}
         value = self._value
         reason = check_settings(value('robot'), value('errors_file'),
                                 value('persist_errors'), value('max_error_length'),
                                 value('max_error_angle'), value('robot_description'))
         if reason:
             raise ValueError(reason)
-        self._log = self.get_logger()
         self._problems = ThrottledWarnings(self._log, WARNING_THROTTLE_S)
         self._max_error_length = value('max_error_length')
         self._max_error_angle = value('max_error_angle')
@@ -231,7 +274,6 @@ class ScrpeNode(Node):
         self._corrector = None
         self._jacobian = None
         self._facts = ()
-        self._errors_declared = False
         self._outputs = ()
         self._steps = ()
         self._marker_stream = None
@@ -257,7 +299,9 @@ class ScrpeNode(Node):
                                           use_default_callbacks=False)
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = tuple(
-            self.create_publisher(kind, '~/' + field, OUTPUT_QOS, event_callbacks=matched)
+            # A copy each: rclpy writes the overrides into the profile it is given.
+            self.create_publisher(kind, '~/' + field, copy.copy(OUTPUT_QOS),
+                                  event_callbacks=matched, qos_overriding_options=OVERRIDABLE)
             for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES))
         self._plan = ()
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
@@ -270,12 +314,14 @@ class ScrpeNode(Node):
         self._label_outputs(self._robot)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        self._callbacks_added = True
         self._update_service = self.create_service(
             SetParametersAtomically, '~/update_error_parameters',
             self._update_error_parameters)
         self._joint_states = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state,
             joint_state_qos(value('qos_depth')), raw=True,
+            qos_overriding_options=OVERRIDABLE,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._command_worker = BoundedWorker('joint_command', COMMAND_DEPTH,
                                              self._command_failed)
@@ -309,7 +355,7 @@ class ScrpeNode(Node):
         self._log_ready()
 
     def _output_frame(self, robot) -> str:
-        """The outputs' frame_id: base_frame, else the robot's base frame, else base_link."""
+        """Return the outputs' frame_id: base_frame, the robot's base frame or base_link."""
         return (self._value('base_frame') or (robot.base_frame if robot is not None else '')
                 or 'base_link')
 
@@ -338,6 +384,28 @@ class ScrpeNode(Node):
                 self._marker_publisher, frame, self.get_name(), self._value('marker_rate'),
                 self._value('marker_scale'))
         self._on_matched()
+
+    def _tear_down(self) -> None:
+        """Destroy what :meth:`_bring_up` made and release the model (lifecycle cleanup)."""
+        for worker in (getattr(self, '_command_worker', None),
+                       getattr(self, '_description_worker', None)):
+            if worker is not None:
+                worker.stop(timeout=0.5)
+        self._command_worker = self._description_worker = None
+        kept = getattr(self, '_kept', set())
+        for entities, destroy in ((self.publishers, self.destroy_publisher),
+                                  (self.subscriptions, self.destroy_subscription),
+                                  (self.services, self.destroy_service),
+                                  (self.timers, self.destroy_timer)):
+            for entity in [e for e in entities if id(e) not in kept]:
+                destroy(entity)
+        if getattr(self, '_callbacks_added', False):
+            self.remove_on_set_parameters_callback(self._validate_parameters)
+            self.remove_post_set_parameters_callback(self._apply_parameters)
+            self._callbacks_added = False
+        self._robot = self._corrector = self._jacobian = None
+        self._outputs, self._steps, self._plan, self._frame = (), (), (), ''
+        self._marker_stream = self._markers = None
 
     def _log_ready(self) -> None:
         robot = self._robot
@@ -520,6 +588,9 @@ class ScrpeNode(Node):
         self.declare_parameter('marker_scale', 100.0, _descriptor(
             'Length of the ~/markers error arrow per metre of position error.',
             **_float_range(0.0, 1e6)))
+        self.declare_parameter('diagnostic_updater.use_fqn', False, _descriptor(
+            "Name the /diagnostics status with the node's fully qualified name "
+            '(/namespace/name: pose correction), as diagnostic_updater does.'))
 
     def _declare_errors(self, errors) -> None:
         """errors.* from the file (or zero); parameter overrides take precedence."""
@@ -592,7 +663,7 @@ class ScrpeNode(Node):
     def _on_joint_state(self, raw: bytes) -> None:
         """One serialised JointState in, the four outputs out as CDR bytes."""
         corrector = self._corrector
-        if corrector is None:
+        if corrector is None or not self._active:
             return
         try:
             sec, nanosec, names, positions = self._decode(raw)
@@ -715,9 +786,13 @@ class ScrpeNode(Node):
             self._log.warning('use_sim_time is true: waiting for /clock (nothing has come '
                               'on it yet)', throttle_duration_sec=WARNING_THROTTLE_S)
         report = self._health.report(time.monotonic())
+        if not self._active:
+            report = dataclasses.replace(report, level=OK, message='inactive (lifecycle)')
         robot_name = self._robot.name if self._robot is not None else '(no robot yet)'
+        name = self.get_fully_qualified_name() if self._value('diagnostic_updater.use_fqn') \
+            else self.get_name()
         self._diagnostics.publish(diagnostic_array(
-            report, self.get_name(), robot_name, self._facts,
+            report, name, robot_name, self._facts,
             self.get_clock().now().to_msg()))
         if self._robot is None:
             self._log.info(f'waiting for the robot description on '
@@ -741,12 +816,64 @@ class ScrpeNode(Node):
             f'{orientation_error * 1e3:.3f} mrad, {rate:.0f} states/s{rejected}')
 
 
+class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
+    """
+    scrpe_node as a managed (lifecycle) node: same parameters, topics and service.
+
+    configure checks every parameter and loads (or derives) the model, creating the
+    topics and the service (a failure leaves it unconfigured, the reason logged);
+    activate starts correcting; deactivate stops it (joint states ignored,
+    /diagnostics says inactive); cleanup releases the model and the topics.
+    """
+
+    BRING_UP_AT_START = False
+
+    def __init__(self, **kwargs):
+        ScrpeNode.__init__(self, **kwargs)
+        LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        try:
+            self._bring_up()
+        except (ValueError, OSError, ParameterException) as exc:
+            self._log.error(f'configure failed: {exc}')
+            self._tear_down()
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        self._active = True
+        self._log.info('active: correcting joint states')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        self._active = False
+        self._log.info('inactive: joint states ignored')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self._tear_down()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        self._active = False
+        self._tear_down()
+        return TransitionCallbackReturn.SUCCESS
+
+
 def main(args=None) -> int:
     """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
     # A compensation on the command worker holds the GIL in its Python parts; a short
     # switch interval (default 5 ms) hands it to the joint-state stream within 0.5 ms.
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     return spin_until_shutdown(ScrpeNode, NODE_NAME, args, HELP)
+
+
+def lifecycle_main(args=None) -> int:
+    """Run the lifecycle node (unconfigured until configure) until Ctrl-C or SIGTERM."""
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    return spin_until_shutdown(ScrpeLifecycleNode, 'scrpe_lifecycle_node', args,
+                               LIFECYCLE_HELP + HELP)
 
 
 if __name__ == '__main__':

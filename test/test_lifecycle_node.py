@@ -1,0 +1,90 @@
+"""
+scrpe_lifecycle_node driven through the lifecycle_msgs services over real DDS.
+
+configure loads the model (a bad parameter leaves it unconfigured with the reason),
+activate starts correcting, deactivate stops it (joint states ignored, /diagnostics
+says inactive), cleanup releases the model and its topics; activated again it corrects
+as scrpe_node does (checked against the exact perturbed kinematics).
+"""
+
+import os
+
+from conftest import free_domain, robot_path, ROOT
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+import numpy as np
+import pytest
+from scrpe_ros.robot import load_errors, load_robot
+from test_node import BASE_FRAME, check_outputs, NodeProcess, TOPICS
+from test_node_monitoring import Monitor
+
+pytestmark = pytest.mark.slow
+
+LIFECYCLE = os.path.join(ROOT, '.venv', 'bin', 'scrpe_lifecycle_node')
+
+
+class Manager(Monitor):
+    """The test client, also a lifecycle manager of /scrpe_node."""
+
+    def __init__(self, domain):
+        super().__init__(domain)
+        self.change = self.node.create_client(ChangeState, '/scrpe_node/change_state')
+        self.get = self.node.create_client(GetState, '/scrpe_node/get_state')
+
+    def state(self) -> int:
+        return self.call(self.get, GetState.Request()).current_state.id
+
+    def transition(self, transition: int) -> bool:
+        request = ChangeState.Request()
+        request.transition.id = transition
+        return self.call(self.change, request).success
+
+
+def test_lifecycle_states_over_dds(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = free_domain()
+    errors = tmp_path / 'none.yaml'
+    process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path),
+                           'errors_file': str(errors), 'status_period': 0.2,
+                           'base_frame': BASE_FRAME}, domain,
+                          command=[LIFECYCLE])
+    manager = Manager(domain)
+    try:
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        # A missing errors file: configure fails, the reason logged, still unconfigured.
+        assert not manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert process.wait_for(f'configure failed: {errors}', 30), process.output()
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        errors.write_text('errors:\n' + '  - {theta: 0.05, d: 0.0004, a: -0.0003}\n' * 6)
+        assert manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert manager.state() == State.PRIMARY_STATE_INACTIVE
+        # Inactive: joint states are ignored and /diagnostics says so.
+        names = [f'joint{i}' for i in range(1, 7)]
+        key, _ = manager.publish(names, [0.1] * 6)
+        assert manager.spin_until(lambda: any(
+            msg.status[0].message == 'inactive (lifecycle)' for _, msg in manager.statuses))
+        assert not any(key in manager.received[topic] for topic in TOPICS)
+        assert manager.transition(Transition.TRANSITION_ACTIVATE)
+        assert manager.state() == State.PRIMARY_STATE_ACTIVE
+        q = np.array([0.4, -0.3, 0.2, 0.1, 0.5, -0.6])
+        out = manager.correct(names, q)
+        robot = load_robot(robot_path('puma600'))
+        check_outputs(out, robot, q, load_errors(str(errors), robot))
+        assert manager.transition(Transition.TRANSITION_DEACTIVATE)
+        key, _ = manager.publish(names, q)
+        manager.spin_until(lambda: False, 0.5)
+        assert not any(key in manager.received[topic] for topic in TOPICS)
+        # cleanup releases the topics: the outputs have no publisher any more.
+        assert manager.transition(Transition.TRANSITION_CLEANUP)
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert manager.spin_until(lambda: all(
+            s.get_publisher_count() == 0 for s in manager.subscriptions), 10)
+        # ... and configure + activate bring it back.
+        assert manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert manager.transition(Transition.TRANSITION_ACTIVATE)
+        check_outputs(manager.correct(names, q, timeout=30), robot, q,
+                      load_errors(str(errors), robot))
+        assert process.process.poll() is None
+    finally:
+        manager.close()
+        process.stop()
