@@ -359,6 +359,12 @@ MAX_FILE_BYTES = 1 << 20
 #: Most joints of a robot: the second-order model grows with N^2 terms of growing
 #: chains (a 100-joint robot took 9 GB before it was refused); real arms have <= 9.
 MAX_JOINTS = 12
+
+
+def too_many_joints(count: int) -> str:
+    """The one message for a robot over :data:`MAX_JOINTS` (robot files and URDFs)."""
+    return (f'{count} joints; at most {MAX_JOINTS} are supported (the model grows with '
+            'the square of the joint count)')
 #: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).
 _LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 #: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).
@@ -573,8 +579,7 @@ def parse_robot(path: str, data) -> RobotDescription:
     if not isinstance(joints_data, list) or not joints_data:
         raise _fail(path, 'joints', 'must be a non-empty list, one entry per joint')
     if len(joints_data) > MAX_JOINTS:
-        raise _fail(path, 'joints', f'{len(joints_data)} joints; at most {MAX_JOINTS} are '
-                    'supported (the model grows with the square of the joint count)')
+        raise _fail(path, 'joints', too_many_joints(len(joints_data)))
     names: set = set()
     joints = tuple(_joint(path, i, entry, length_scale, angle_scale, names)
                    for i, entry in enumerate(joints_data))

@@ -42,8 +42,8 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 
 from .kinematics import exact_pose, link_transforms
-from .robot import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_FILE_BYTES, \
-    RobotDescription
+from .robot import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_FILE_BYTES, MAX_JOINTS, \
+    RobotDescription, too_many_joints
 
 JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed', 'floating', 'planar')
 MOVABLE = ('revolute', 'continuous', 'prismatic')
@@ -359,6 +359,10 @@ def robot_from_urdf(urdf: Urdf, base: str, tip: str, units: str = 'm',
     movable = [j for j in chain if j.type in MOVABLE]
     if not movable:
         raise UrdfError(f'{urdf.source}: no movable joint between {base!r} and {tip!r}')
+    if len(movable) > MAX_JOINTS:
+        # The rule of robot files, so that import-urdf writes nothing the others refuse.
+        raise UrdfError(f'{urdf.source}: the chain {base!r} -> {tip!r} has '
+                        f'{too_many_joints(len(movable))}')
     # The axes at q = 0, in the base link's frame.
     axes = []
     T = np.eye(4)

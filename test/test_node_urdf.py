@@ -28,7 +28,7 @@ from scrpe_ros.urdf import chain_robot, parse_urdf, robot_from_urdf
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from test_node import BASE_FRAME, check_outputs, Client, NodeProcess
-from test_urdf import LIMIT, urdf
+from test_urdf import LIMIT, long_chain, urdf
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -161,6 +161,14 @@ def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
                                 'earlier joint; keeping the current model', 60,
                                 since=logged), process.output()
         check_random(client, planar, planar.error_vector(), count=1, seed=4)
+        # A chain of 13 joints (robot files allow 12): refused, the model left whole.
+        logged = len(process.lines)
+        description.publish(String(data=long_chain(13)))
+        assert process.wait_for('has 13 joints; at most 12 are supported', 60,
+                                since=logged), process.output()
+        assert any('has 13 joints' in line and 'keeping the current model' in line
+                   for line in process.lines[logged:]), process.output()
+        check_random(client, planar, planar.error_vector(), count=1, seed=5)
     finally:
         client.close()
         if process is not None:

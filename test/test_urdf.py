@@ -278,6 +278,19 @@ BAD = [
 ]
 
 
+def long_chain(count: int) -> str:
+    """A URDF chain world -> tcp of ``count`` revolute joints (alternating axes)."""
+    links = ['world'] + [f'l{k}' for k in range(1, count)] + ['tcp']
+    return urdf(*[(f'j{k + 1}', 'revolute', links[k], links[k + 1], '0 0 0.1', '0 0 0',
+                   '0 0 1' if k % 2 else '0 1 0', '') for k in range(count)],
+                name='long')
+
+
+#: One rule with robot files: import-urdf writes nothing the other commands refuse.
+BAD.append((long_chain(13), "the chain 'world' -> 'tcp' has 13 joints; at most 12 are "
+                            'supported'))
+
+
 @pytest.mark.parametrize('text,message', BAD)
 def test_bad_urdf_gets_one_line_and_status_2(tmp_path, capsys, text, message):
     path = tmp_path / 'bad.urdf'
