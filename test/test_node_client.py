@@ -401,3 +401,56 @@ def test_two_nodes_of_one_name_are_a_warning(tmp_path, monkeypatch):
     assert warnings == ['2 nodes are named /scrpe_node; this command talks to one of them, '
                         'and which is not defined: give each its own name (--ros-args -r '
                         '__node:=NAME) or ROS_DOMAIN_ID']
+
+
+def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
+    """A node slower than --timeout: exit 1 'unknown' (it did apply it), not 'failed'."""
+    import threading
+    import rclpy
+    from rcl_interfaces.msg import SetParametersResult
+    from rcl_interfaces.srv import SetParametersAtomically
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.executors import MultiThreadedExecutor
+    domain = free_domain()
+    robot = load_robot(robot_path('puma600'))
+    errors_file = tmp_path / 'e.yaml'
+    write_errors(errors_file, robot, np.full((6, 5), 1e-4))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('slow', context=context)
+    applied = []
+
+    def update(request, response):
+        time.sleep(2.5)                     # longer than the client's --timeout 1
+        applied.append([p.name for p in request.parameters])
+        response.result = SetParametersResult(successful=True)
+        return response
+
+    transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    robot_topic = node.create_publisher(String, '~/robot', transient)
+    robot_topic.publish(String(data=yaml.safe_dump(robot.to_yaml_dict())))
+    node.create_service(SetParametersAtomically, '~/update_error_parameters', update,
+                        callback_group=ReentrantCallbackGroup())
+    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        status, out, err = scrpe('update-errors', str(errors_file), '--node', '/slow',
+                                 '--timeout', '1', domain=domain)
+        assert status == 1, err
+        assert err.startswith('scrpe update-errors: unknown: /slow did not answer '
+                              'update_error_parameters within 1 s of the request: it may '
+                              'have applied it') and err.count('\n') == 1
+        assert 'refused' not in err and 'accepted' not in out
+        deadline = time.monotonic() + 10
+        while not applied and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert applied and 'errors.theta' in applied[0]   # it was applied after all
+    finally:
+        executor.shutdown(timeout_sec=2.0)
+        spinner.join(timeout=5.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -9,6 +9,8 @@ robot is refused unless ``--force``. rclpy is imported only when the command run
 (:mod:`scrpe_ros.ros.client`).
 """
 
+import sys
+
 from .common import add_force_argument, add_node_arguments, errors_file, ros_module, warn
 from ..resources import resolve
 from ..robot import ANGLE_KEYS, FRAMES, load_robot
@@ -39,7 +41,12 @@ def run(args) -> int:
         robot = client.node_robot(node, args.robot)
         if errors is None:
             errors = errors_file(args, path, robot)
-        accepted, reason, sent = client.push_errors(node, robot, errors)
+        try:
+            accepted, reason, sent = client.push_errors(node, robot, errors)
+        except client.UnknownOutcome as exc:
+            # Not a failure: never say an update failed that may have been applied.
+            print(f'scrpe update-errors: unknown: {exc}', file=sys.stderr)
+            return 1
     if not accepted:
         raise ValueError(f'{node.node} refused the update: {reason}')
     print(f'{node.node} accepted the errors of {args.errors} ({robot.name}, '

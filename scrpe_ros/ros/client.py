@@ -83,15 +83,28 @@ class NodeClient:
     def _left(self) -> float:
         return max(self._deadline - time.monotonic(), 0.0)
 
-    def _call(self, kind, service: str, request):
+    def _call(self, kind, service: str, request, changes: bool = False):
+        """
+        Call ``service`` of the node; ValueError when it is not there or does not answer.
+
+        A request that ``changes`` the node gets a whole ``timeout`` of its own once it
+        is sent, and when no answer comes even then, :class:`UnknownOutcome`: the node
+        may have applied it.
+        """
         client = self._ros.create_client(kind, f'{self.node}/{service}')
         try:
             if not client.wait_for_service(timeout_sec=self._left()):
                 raise ValueError(f'no node {self.node}: its {service} service did not '
                                  f'appear within {self.timeout:g} s')
             future = client.call_async(request)
-            self._executor.spin_until_future_complete(future, timeout_sec=self._left())
+            wait = self.timeout if changes else self._left()
+            self._executor.spin_until_future_complete(future, timeout_sec=wait)
             if not future.done():
+                if changes:
+                    raise UnknownOutcome(
+                        f'{self.node} did not answer {service} within {self.timeout:g} s '
+                        'of the request: it may have applied it or not (check with scrpe '
+                        f'show-errors --node {self.node}, or send it again)')
                 raise ValueError(f'{self.node} did not answer {service} within '
                                  f'{self.timeout:g} s')
             self._count_servers(f'{self.node}/{service}')
@@ -160,7 +173,7 @@ class NodeClient:
                       [float(v) for v in array]).to_parameter_msg()
             for name, array in values.items()])
         result = self._call(SetParametersAtomically, 'update_error_parameters',
-                            request).result
+                            request, changes=True).result
         return result.successful, result.reason
 
 
@@ -208,6 +221,10 @@ def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
     return robot.error_vector(errors_from_parameters(values))
+
+
+class UnknownOutcome(Exception):
+    """A change was sent and no answer came: whether the node applied it is unknown."""
 
 
 def push_errors(client: NodeClient, robot: RobotDescription,
