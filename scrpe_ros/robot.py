@@ -362,9 +362,11 @@ MAX_JOINTS = 12
 
 
 def too_many_joints(count: int) -> str:
-    """The one message for a robot over :data:`MAX_JOINTS` (robot files and URDFs)."""
+    """Return the one message for a robot over :data:`MAX_JOINTS` (files and URDFs)."""
     return (f'{count} joints; at most {MAX_JOINTS} are supported (the model grows with '
             'the square of the joint count)')
+
+
 #: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).
 _LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 #: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).

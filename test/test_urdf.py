@@ -279,7 +279,7 @@ BAD = [
 
 
 def long_chain(count: int) -> str:
-    """A URDF chain world -> tcp of ``count`` revolute joints (alternating axes)."""
+    """Return a URDF chain world -> tcp of ``count`` revolute joints (alternating axes)."""
     links = ['world'] + [f'l{k}' for k in range(1, count)] + ['tcp']
     return urdf(*[(f'j{k + 1}', 'revolute', links[k], links[k + 1], '0 0 0.1', '0 0 0',
                    '0 0 1' if k % 2 else '0 1 0', '') for k in range(count)],
