@@ -49,6 +49,20 @@ def write_yaml(tmp_path):
     return write
 
 
+@pytest.fixture
+def figures(monkeypatch):
+    """Collect the matplotlib figures the code closes (after saving them), for their data."""
+    from matplotlib import pyplot as plt
+    kept = []
+    close = plt.close
+
+    def keep(figure=None):
+        kept.append(figure)
+        return close(figure)
+    monkeypatch.setattr(plt, 'close', keep)
+    return kept
+
+
 #: Domain IDs that are safe for Fast DDS on Linux (ports stay below 32768); 0 is left to
 #: whatever else runs on the machine (``make run``).
 DOMAIN_IDS = range(1, 102)

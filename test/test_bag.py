@@ -433,7 +433,7 @@ def test_storage_error_while_reading_is_one_line():
     assert summary.damaged
 
 
-def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag):
+def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag, figures):
     from matplotlib import image
     status, out, err = run_cli(
         ['bag', input_bag, '--robot', robot_path('planar3'), '--errors',
@@ -445,6 +445,13 @@ def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag):
     assert out.rstrip().endswith(f'{tmp_path / "out"} (mcap, frame base_link)')
     assert len((tmp_path / 'out.csv').read_text().splitlines()) == processed + 1
     assert image.imread(str(tmp_path / 'out.png')).shape == (500, 800, 4)
+    # The plot's curves are the CSV's magnitudes (mm, mrad) over the stamps (s).
+    table = np.loadtxt(tmp_path / 'out.csv', delimiter=',', skiprows=1, ndmin=2)
+    top, bottom = figures[-1].axes
+    np.testing.assert_allclose(top.lines[0].get_xdata(), table[:, 0] - table[0, 0],
+                               atol=1e-6)
+    np.testing.assert_allclose(top.lines[0].get_ydata(), table[:, -2] * 1e3, rtol=1e-12)
+    np.testing.assert_allclose(bottom.lines[0].get_ydata(), table[:, -1] * 1e3, rtol=1e-12)
 
 
 def test_progress_bar_only_on_terminals():

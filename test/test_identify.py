@@ -66,7 +66,7 @@ def test_error_jacobian_matches_finite_differences_of_the_model():
         assert np.allclose(J[:3, k], numeric, atol=1e-8)
 
 
-def test_puma600_identification_meets_the_accuracy_target(tmp_path, capsys):
+def test_puma600_identification_meets_the_accuracy_target(tmp_path, capsys, figures):
     """60 configurations, 20 um noise: validation within 3x noise, error down >= 10x."""
     robot = load_robot(robot_path('puma600'))
     truth = true_errors(1)
@@ -93,6 +93,15 @@ def test_puma600_identification_meets_the_accuracy_target(tmp_path, capsys):
     assert after == pytest.approx(expected, rel=0.2)
     assert doc['residual_rms']['before']['position'] > 20 * after
     assert open(plot, 'rb').read(8) == b'\x89PNG\r\n\x1a\n'
+    # The plot shows the report's residuals: per data row, before and after, the
+    # outlier threshold as a line.
+    (axes,) = figures[-1].axes
+    before, after, threshold = axes.lines
+    assert list(before.get_xdata()) == list(range(1, 61))
+    for line, key in ((before, 'before'), (after, 'after')):
+        rms = np.sqrt(np.mean(np.asarray(line.get_ydata()) ** 2))
+        assert rms == pytest.approx(doc['residual_rms'][key]['position'], rel=1e-12)
+    assert threshold.get_ydata()[0] == pytest.approx(doc['outlier_threshold'], rel=1e-12)
     assert 'hayati5' in stdout
 
 

@@ -45,7 +45,7 @@ def run(argv, capsys):
     return status, captured.out, captured.err
 
 
-def test_figure_10_curves_are_the_papers_first_order_model(tmp_path, capsys):
+def test_figure_10_curves_are_the_papers_first_order_model(tmp_path, capsys, figures):
     plot = str(tmp_path / 'fig10.svg')
     status, out, _ = run(FIGURE_10 + ['--plot', plot, '--cache-dir', str(tmp_path)],
                          capsys)
@@ -82,9 +82,18 @@ def test_figure_10_curves_are_the_papers_first_order_model(tmp_path, capsys):
     assert np.ptp(a2[:, 2]) < 1e-12
     assert theta2[-1, 2] > theta2[0, 2]
     assert open(plot).read(200).lstrip().startswith('<?xml')
+    # The plotted curves are the table's: x the ratio, y both error magnitudes.
+    position, orientation = figures[-1].axes
+    for line, other in zip(position.lines, orientation.lines):
+        curve = curves[line.get_label()[1:]]
+        np.testing.assert_allclose(line.get_xdata(), np.array(curve)[:, 0], rtol=1e-9)
+        np.testing.assert_allclose(line.get_ydata(), np.array(curve)[:, 1], rtol=1e-9)
+        np.testing.assert_allclose(other.get_ydata(), np.array(curve)[:, 2], rtol=1e-9,
+                                   atol=1e-15)
+    assert sorted(line.get_label() for line in position.lines) == ['Da2', 'Dtheta2']
 
 
-def test_workspace_contributions_equal_single_error_kinematics(tmp_path, capsys):
+def test_workspace_contributions_equal_single_error_kinematics(tmp_path, capsys, figures):
     """Each contribution is the RMS position error that error alone causes."""
     csv_path = str(tmp_path / 'ranked.csv')
     status, _, _ = run(['sensitivity', 'puma600', '--errors', 'puma600', '--workspace',
@@ -108,6 +117,13 @@ def test_workspace_contributions_equal_single_error_kinematics(tmp_path, capsys)
         expected = np.sqrt(np.mean(np.sum(moved ** 2, axis=1)))
         assert float(row['position_rms']) == pytest.approx(expected, rel=1e-3)
         assert int(row['rank']) == rows.index(row) + 1
+    # The bars are the ranked contributions, in order.
+    (axes,) = figures[-1].axes
+    shown = [r for r in rows if float(r['position_rms']) > 0 or float(r['orientation_rms']) > 0]
+    assert [t.get_text() for t in axes.get_xticklabels()] == [
+        'D' + r['parameter'] for r in shown]
+    np.testing.assert_allclose([bar.get_height() for bar in axes.patches],
+                               [float(r['position_rms']) for r in shown], rtol=1e-9)
 
 
 @pytest.mark.parametrize('extra, message', [

@@ -18,6 +18,7 @@ import numpy as np
 
 from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
     check_outputs, robot_from_args, write_output
+from .plots import save_figure
 from ..identification import AUTO_LOSS, DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, \
     LOSSES, MODELS, read_measurements, report_document, split_holdout, validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
@@ -117,8 +118,7 @@ def plot_residuals(path: str, robot, result) -> None:
     axes.grid(True, which='both', alpha=0.3)
     axes.legend()
     figure.tight_layout()
-    figure.savefig(path)
-    plt.close(figure)
+    save_figure(figure, path)
 
 
 def robot_document(robot, result) -> dict:
