@@ -13,12 +13,12 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from .derive import render_model
 from ..resources import resolve
 from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
     RobotDescription, write_yaml_atomic
 from ..symbolic.options import default_show, Selection, self_contained, SHOW_CHOICES, \
     SIMPLIFY_LEVELS
+from ..symbolic.render import render
 
 #: The error models on offer; the menu is where future models go.
 MODELS = ('five-parameter DH model (Hayati beta)',)
@@ -225,7 +225,7 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
                                  ' '.join(default_show(fmt)))
     # Code is printed from the compiled model's own program, in SI: no lengths to ask.
     numeric = not si and session.ask("Substitute the robot's lengths (y/n)", _yes_no, 'n')
-    text = render_model(robot, order, fmt, selection, simplify, numeric=numeric)
+    text = render(robot, order, fmt, selection, simplify, numeric=numeric)
     path = ask_path(session, 'Write to file (path; Enter prints here)',
                     lambda p: write_output(text, p))
     if path:

@@ -60,3 +60,8 @@ def self_contained(fmt: str, selection: Selection) -> bool:
 def default_show(fmt: str) -> Tuple[str, ...]:
     """Return what a format prints when ``--show`` is not given."""
     return DEFAULT_CODE_SHOW if fmt in CODE_FORMATS else DEFAULT_SHOW
+
+
+#: The options only some formats use: option -> those formats.
+FORMAT_OPTIONS = {'short_trig': ('text', 'latex'), 'subroutine': ('fortran',),
+                  'form': ('text', 'latex')}
