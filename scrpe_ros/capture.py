@@ -7,9 +7,9 @@ postures and holds each for a while. :class:`CaptureSession` turns the two strea
 fed as time-stamped samples (header stamps, ns), into the :class:`Measurements`
 ``scrpe identify`` fits:
 
-- joint states go through a :class:`JointStateMerger` (the latest value of each joint
-  by name, across messages, as robot_state_publisher merges them; other joints such as
-  a gripper are ignored) and a :class:`StillDetector`: a *still segment* is a run of
+- joint states go through :class:`~scrpe_ros.correction.JointMerger` (the node's rule:
+  the latest value of each joint by name, across messages, as robot_state_publisher
+  merges them; other joints such as a gripper are ignored) and a :class:`StillDetector`: a *still segment* is a run of
   merged states in which every joint stays within ``still`` (SI: rad, or m for a
   prismatic joint; max minus min over the run) for at least ``min_still`` s;
 - the segment's joints are the mean of its states; its measurement is the mean of the
@@ -36,6 +36,7 @@ from typing import List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from .correction import BadJointState, INCOMPLETE, JointMerger, SkippedJointState
 from .kinematics import exact_pose
 from .measurements import Measurements
 from .robot import RobotDescription
@@ -52,60 +53,6 @@ DEFAULT_MAX_SPREAD = 1e-3
 NO_MEASUREMENT = 'no measurement in the interval'
 NOT_STILL = 'measurements not still'
 TOO_SHORT = 'too short'
-
-
-class JointStateMerger:
-    """
-    The latest value of each of ``joint_names`` by name, across JointState messages.
-
-    As robot_state_publisher does: a message may carry any subset of the joints, in any
-    order, with joints of other parts (a gripper) that are ignored; the merged state is
-    complete once every joint has been seen.
-    """
-
-    def __init__(self, joint_names: Sequence[str]):
-        self.joint_names = tuple(joint_names)
-        self._index = {name: i for i, name in enumerate(self.joint_names)}
-        self._values = np.zeros(len(self.joint_names))
-        self._seen = np.zeros(len(self.joint_names), dtype=bool)
-
-    def update(self, names: Sequence[str], positions: Sequence[float]) -> bool:
-        """
-        Take one message's values (SI); return True when every joint has a value.
-
-        A message with unequal name and position lengths, a robot joint named twice
-        (which value is meant cannot be known) or a non-finite value for one of the
-        joints is a ValueError and changes nothing.
-        """
-        if len(names) != len(positions):
-            raise ValueError(f'{len(names)} names but {len(positions)} positions')
-        picked = [(self._index[name], float(value))
-                  for name, value in zip(names, positions) if name in self._index]
-        indices = [i for i, _ in picked]
-        if len(set(indices)) != len(indices):
-            twice = sorted({self.joint_names[i] for i in indices if indices.count(i) > 1})
-            raise ValueError('joint named twice: ' + ', '.join(twice))
-        bad = [self.joint_names[i] for i, value in picked if not math.isfinite(value)]
-        if bad:
-            raise ValueError('non-finite position for ' + ', '.join(bad))
-        for i, value in picked:
-            self._values[i] = value
-            self._seen[i] = True
-        return self.complete
-
-    @property
-    def complete(self) -> bool:
-        return bool(self._seen.all())
-
-    @property
-    def missing(self) -> List[str]:
-        """List the joints no message has named yet."""
-        return [name for name, seen in zip(self.joint_names, self._seen) if not seen]
-
-    @property
-    def values(self) -> np.ndarray:
-        """Return a copy of the merged state (SI, in robot joint order)."""
-        return self._values.copy()
 
 
 @dataclass
@@ -248,7 +195,9 @@ class CaptureSession:
             raise ValueError(f'maximum spread must be positive (m), got {max_spread}')
         if max_rows is not None and max_rows < 1:
             raise ValueError(f'row count (--count) must be at least 1, got {max_rows}')
-        self.merger = JointStateMerger(joint_names)
+        # The node's merge rule, without its age limit: a still segment is judged on
+        # the merged states' stamps anyway.
+        self.merger = JointMerger(joint_names, max_joint_age=None)
         self.detector = StillDetector(still, min_still)
         self.lag_ns = int(round(lag * 1e9))
         self.max_spread = float(max_spread)
@@ -282,15 +231,18 @@ class CaptureSession:
                         positions: Sequence[float]) -> None:
         """One JointState's header stamp (ns), names and positions (SI)."""
         try:
-            complete = self.merger.update(names, positions)
-        except ValueError:
+            values = self.merger.merge(names, positions, stamp_ns)
+        except BadJointState:
             self.bad_joint_states += 1
             return
+        except SkippedJointState as skipped:
+            if skipped.reason == INCOMPLETE:
+                self._stamped_joints = bool(self._stamped_joints) or stamp_ns != 0
+            return
         self._stamped_joints = bool(self._stamped_joints) or stamp_ns != 0
-        if complete:
-            segment = self.detector.add(stamp_ns, self.merger.values)
-            if segment is not None:
-                self._pending.append(segment)
+        segment = self.detector.add(stamp_ns, np.array(values))
+        if segment is not None:
+            self._pending.append(segment)
 
     def add_measurement(self, stamp_ns: int, position: Sequence[float],
                         quaternion: Optional[Sequence[float]] = None) -> None:

@@ -90,6 +90,107 @@ def _check_lengths(names: Sequence[str], positions: Sequence[float]) -> None:
         raise BadJointState(f'{len(names)} names but {len(positions)} positions')
 
 
+class JointMerger:
+    """
+    The latest value of each of ``joint_names`` by name, across JointState messages.
+
+    robot_state_publisher's rule, the one the node, ``scrpe bag`` and ``scrpe capture``
+    follow: a message updates the joints it names (any order; other joints ignored);
+    once every joint has a value, each message that updates one gives the full state,
+    as long as no joint's value is older than ``max_joint_age`` s before the message's
+    stamp (None: no age limit; stamps of 0 are unknown and not aged).
+    """
+
+    def __init__(self, joint_names: Sequence[str],
+                 max_joint_age: Optional[float] = DEFAULT_MAX_JOINT_AGE):
+        self.joint_names = tuple(joint_names)
+        if max_joint_age is not None and not (math.isfinite(max_joint_age)
+                                              and max_joint_age > 0):
+            raise ValueError(f'max_joint_age must be positive and finite, got '
+                             f'{max_joint_age:g}')
+        self.max_joint_age = max_joint_age
+        self._max_age_ns = None if max_joint_age is None else int(round(max_joint_age * 1e9))
+        self._plans: Dict[tuple, tuple] = {}
+        # The latest value of each joint, and when it came (per joint only once a partial
+        # message came: a stream of whole messages keeps one stamp, the last one's).
+        self._merged = [0.0] * len(self.joint_names)
+        self._stamps: Optional[list] = None
+        self._whole_stamp = 0
+        self._unseen = len(self.joint_names)
+        self._seen = [False] * len(self.joint_names)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every joint has a value."""
+        return not self._unseen
+
+    @property
+    def missing(self) -> list:
+        """List the joints no message has named yet."""
+        return [n for n, seen in zip(self.joint_names, self._seen) if not seen]
+
+    def merge(self, names: Sequence[str], positions: Sequence[float],
+              stamp_ns: Optional[int] = None) -> list:
+        """
+        Merge one JointState; return the full state (floats, in ``joint_names`` order).
+
+        A message with every joint is exactly :meth:`PoseCorrector.joint_values`.
+        Raises :class:`SkippedJointState` when no state can be given (a message naming
+        none of the joints, before anything else is checked; a joint without a value
+        yet; a stale joint), :class:`BadJointState` for unequal lengths, a name given
+        twice or a non-finite value (nothing is merged then). Every returned list is
+        new: callers may keep it (a bag chunk's rows).
+        """
+        key = tuple(names)
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plan(names)
+        full, joints, fields, twice = plan
+        if not joints:
+            raise SkippedJointState(NO_ROBOT_JOINT)
+        if twice:
+            raise BadJointState('joint named twice: ' + ', '.join(twice))
+        _check_lengths(names, positions)
+        values = [float(positions[i]) for i in fields]
+        bad = [self.joint_names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
+        if bad:
+            raise BadJointState('non-finite position for ' + ', '.join(bad))
+        stamp = stamp_ns or 0
+        if full:
+            self._merged, self._stamps, self._whole_stamp = values, None, stamp
+            if self._unseen:
+                self._seen, self._unseen = [True] * len(values), 0
+            return values
+        merged, seen = list(self._merged), self._seen
+        stamps = self._stamps or [self._whole_stamp] * len(merged)
+        for k, v in zip(joints, values):
+            merged[k] = v
+            stamps[k] = stamp
+            if not seen[k]:
+                seen[k] = True
+                self._unseen -= 1
+        self._merged, self._stamps = merged, stamps
+        if self._unseen:
+            raise SkippedJointState(INCOMPLETE)
+        if stamp and self._max_age_ns is not None:
+            known = [s for s in stamps if s]
+            if known and min(known) < stamp - self._max_age_ns:
+                raise SkippedJointState(STALE)
+        return merged
+
+    def _plan(self, names: Sequence[str]) -> tuple:
+        """(every joint named, joint indices, message indices, names given twice)."""
+        lookup = {n: i for i, n in enumerate(names)}
+        joints = [k for k, n in enumerate(self.joint_names) if n in lookup]
+        twice = sorted({n for n in names if names.count(n) > 1}) \
+            if len(lookup) != len(names) else []
+        plan = (len(joints) == len(self.joint_names), joints,
+                [lookup[self.joint_names[k]] for k in joints], twice)
+        if len(self._plans) < 64:
+            self._plans[tuple(names)] = plan
+        return plan
+
+
 class PoseCorrector:
     """
     Matches joint states to the robot's joints and evaluates the compiled model.
@@ -107,16 +208,8 @@ class PoseCorrector:
         self.compiled = compiled
         self.names = tuple(prefix + n for n in robot.joint_names)
         self._index_cache: Dict[tuple, list] = {}
-        self._merge_cache: Dict[tuple, tuple] = {}
-        self.max_joint_age = float(max_joint_age)
-        self._max_age_ns = int(round(self.max_joint_age * 1e9))
-        # The latest value of each joint, and when it came (per joint only once a partial
-        # message came: a stream of whole messages keeps one stamp, the last one's).
-        self._merged = [0.0] * len(self.names)
-        self._stamps: Optional[list] = None
-        self._whole_stamp = 0
-        self._unseen = len(self.names)
-        self._seen = [False] * len(self.names)
+        self._merger = JointMerger(self.names, max_joint_age)
+        self.max_joint_age = self._merger.max_joint_age
         self.set_errors(errors)
 
     def set_errors(self, errors: Optional[np.ndarray]) -> None:
@@ -167,65 +260,8 @@ class PoseCorrector:
 
     def merge(self, names: Sequence[str], positions: Sequence[float],
               stamp_ns: Optional[int] = None) -> list:
-        """
-        Merge one JointState into the latest value of each joint; return the full state.
-
-        The rule (robot_state_publisher's): a message updates the robot joints it names
-        (any order; other joints ignored); once every joint has a value, each message
-        that updates one gives the full state (SI floats, model order, what
-        :meth:`record` takes), as long as no joint's value is older than
-        ``max_joint_age`` s before ``stamp_ns`` (header stamps; no age check without
-        one). A message naming every joint is exactly :meth:`joint_values`. Raises
-        :class:`BadJointState` for unequal lengths, a name given twice or a non-finite
-        value (nothing is merged then), :class:`SkippedJointState` when no state can
-        be given (the reason says why).
-        """
-        key = tuple(names)
-        plan = self._merge_cache.get(key)
-        if plan is None:
-            plan = self._merge_plan(names)
-        full, joints, fields = plan
-        _check_lengths(names, positions)
-        values = [float(positions[i]) for i in fields]
-        bad = [self.names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
-        if bad:
-            raise BadJointState('non-finite position for ' + ', '.join(bad))
-        stamp = 0 if stamp_ns is None else stamp_ns
-        if full:
-            # Every returned list is new: callers may keep it (a bag chunk's rows).
-            self._merged, self._stamps, self._whole_stamp = values, None, stamp
-            if self._unseen:
-                self._seen, self._unseen = [True] * len(values), 0
-            return values
-        if not joints:
-            raise SkippedJointState(NO_ROBOT_JOINT)
-        merged, seen = list(self._merged), self._seen
-        stamps = self._stamps or [self._whole_stamp] * len(merged)
-        for k, v in zip(joints, values):
-            merged[k] = v
-            stamps[k] = stamp
-            if not seen[k]:
-                seen[k] = True
-                self._unseen -= 1
-        self._merged, self._stamps = merged, stamps
-        if self._unseen:
-            raise SkippedJointState(INCOMPLETE)
-        if stamp_ns is not None and min(stamps) < stamp_ns - self._max_age_ns:
-            raise SkippedJointState(STALE)
-        return merged
-
-    def _merge_plan(self, names: Sequence[str]) -> tuple:
-        """(every joint named, robot joint indices, message indices) for a name tuple."""
-        lookup = {n: i for i, n in enumerate(names)}
-        if len(lookup) != len(names):
-            twice = sorted({n for n in names if names.count(n) > 1})
-            raise BadJointState('joint named twice: ' + ', '.join(twice))
-        joints = [k for k, n in enumerate(self.names) if n in lookup]
-        plan = (len(joints) == len(self.names), joints,
-                [lookup[self.names[k]] for k in joints])
-        if len(self._merge_cache) < 64:
-            self._merge_cache[tuple(names)] = plan
-        return plan
+        """Merge one JointState by name: :meth:`JointMerger.merge` (the one rule)."""
+        return self._merger.merge(names, positions, stamp_ns)
 
     def correct_batch(self, Q: np.ndarray) -> Correction:
         """Correct configurations (M, N): a Correction with arrays of leading shape (M,)."""

@@ -19,7 +19,7 @@ from conftest import errors_path, free_domain, robot_path
 import numpy as np
 import pytest
 from scrpe_ros import bag
-from scrpe_ros.capture import JointStateMerger, simulate_cell_recording, StillDetector
+from scrpe_ros.capture import simulate_cell_recording, StillDetector
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.identification import read_measurements
 from scrpe_ros.robot import frame_transforms, load_errors, load_robot
@@ -91,19 +91,20 @@ def check_rows(data, recording, plateaus, exact=True):
 # --------------------------------------------------------------------------- the core
 
 def test_merger_keeps_the_latest_value_of_each_joint_by_name():
-    merger = JointStateMerger(['a', 'b', 'c'])
-    assert not merger.update(['gripper', 'b'], [0.5, 2.0])
+    # Capture merges with the node's JointMerger (no age limit).
+    from scrpe_ros.correction import JointMerger, SkippedJointState
+    merger = JointMerger(['a', 'b', 'c'], max_joint_age=None)
+    with pytest.raises(SkippedJointState):
+        merger.merge(['gripper', 'b'], [0.5, 2.0])
     assert merger.missing == ['a', 'c']
-    assert merger.update(['c', 'a'], [3.0, 1.0])
-    np.testing.assert_array_equal(merger.values, [1.0, 2.0, 3.0])
-    assert merger.update(['b'], [-2.0])
-    np.testing.assert_array_equal(merger.values, [1.0, -2.0, 3.0])
+    assert merger.merge(['c', 'a'], [3.0, 1.0]) == [1.0, 2.0, 3.0]
+    assert merger.merge(['b'], [-2.0]) == [1.0, -2.0, 3.0]
     for names, positions, reason in ((['a', 'b'], [1.0], '2 names but 1 positions'),
                                      (['a', 'c'], [9.0, np.nan], 'non-finite position for c'),
                                      (['b', 'a', 'b'], [7.0, 8.0, 9.0], 'joint named twice: b')):
         with pytest.raises(ValueError, match=reason):
-            merger.update(names, positions)
-    np.testing.assert_array_equal(merger.values, [1.0, -2.0, 3.0])
+            merger.merge(names, positions)
+    assert merger.merge(['a'], [1.0]) == [1.0, -2.0, 3.0]
 
 
 def test_still_detector_segments_and_short_holds():

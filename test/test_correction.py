@@ -163,3 +163,21 @@ def test_partial_joint_states_merge_by_name(corrector):
     with pytest.raises(BadJointState, match='2 names but 1 positions'):
         corrector.merge(['arm_joint1', 'arm_joint2'], [0.5], 2001 * ms)
     assert corrector.merge(['arm_joint3'], [0.3], 2002 * ms) == [0.1, 0.2, 0.3]
+
+
+def test_merge_ignores_a_gripper_message_whatever_it_holds_and_unstamped_joints(corrector):
+    """No robot joint: ignored before any check; a stamp of 0 is unknown, never stale."""
+    from scrpe_ros.correction import JointMerger, NO_ROBOT_JOINT, SkippedJointState
+    merger = JointMerger(['a', 'b', 'c'])
+    for names, positions in ((['gripper'], []), (['gripper', 'gripper'], [0.1, 0.2]),
+                             (['gripper'], [float('nan')])):
+        with pytest.raises(SkippedJointState) as info:
+            merger.merge(names, positions, 10)
+        assert info.value.reason == NO_ROBOT_JOINT
+    # One driver leaves its stamps at 0 (unknown), the other stamps: never stale.
+    with pytest.raises(SkippedJointState):
+        merger.merge(['a', 'b'], [1.0, 2.0], 0)
+    assert merger.merge(['c'], [3.0], 10 ** 9) == [1.0, 2.0, 3.0]
+    assert merger.merge(['c'], [3.5], 5 * 10 ** 9) == [1.0, 2.0, 3.5]
+    with pytest.raises(ValueError, match='max_joint_age must be positive and finite'):
+        JointMerger(['a'], float('inf'))

@@ -79,12 +79,32 @@ def test_lifecycle_states_over_dds(tmp_path, monkeypatch):
         assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
         assert manager.spin_until(lambda: all(
             s.get_publisher_count() == 0 for s in manager.subscriptions), 10)
-        # ... and configure + activate bring it back.
+        # ... and configure + activate bring it back, with errors_file read again.
+        errors.write_text('errors:\n' + '  - {theta: -0.02, d: 0.0002, a: 0.0001}\n' * 6)
         assert manager.transition(Transition.TRANSITION_CONFIGURE)
         assert manager.transition(Transition.TRANSITION_ACTIVATE)
         check_outputs(manager.correct(names, q, timeout=30), robot, q,
                       load_errors(str(errors), robot))
+        # shutdown from active ends it cleanly.
+        assert manager.transition(Transition.TRANSITION_ACTIVE_SHUTDOWN)
         assert process.process.poll() is None
+    finally:
+        manager.close()
+        process.stop()
+
+
+def test_shutdown_before_configure_keeps_the_lifecycle_services(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = free_domain()
+    process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path)}, domain,
+                          command=[LIFECYCLE])
+    manager = Manager(domain)
+    try:
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert manager.transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+        # The node's own services answer still: nothing of the lifecycle was destroyed.
+        assert manager.state() == State.PRIMARY_STATE_FINALIZED
+        assert 'Traceback' not in process.output()
     finally:
         manager.close()
         process.stop()

@@ -241,8 +241,10 @@ class ScrpeNode(Node):
         self._declare_monitoring()
         self._log = self.get_logger()
         self._active = self.BRING_UP_AT_START
+        self._kept = self._entity_ids()
         # errors.* are declared once (the first robot's) and outlive a lifecycle cleanup.
         self._errors_declared = False
+        self._reread_errors = False
         if self.BRING_UP_AT_START:
             self._bring_up()
 
@@ -252,9 +254,6 @@ class ScrpeNode(Node):
 
         A ValueError (a bad parameter, robot or errors file) leaves nothing running.
         """
-        # What is there before (the lifecycle node's own services) outlives a cleanup.
-        self._kept = {id(e) for e in (*self.publishers, *self.subscriptions,
-                                      *self.services, *self.timers)}
         value = self._value
         reason = check_settings(value('robot'), value('errors_file'),
                                 value('persist_errors'), value('max_error_length'),
@@ -385,6 +384,11 @@ class ScrpeNode(Node):
                 self._value('marker_scale'))
         self._on_matched()
 
+    def _entity_ids(self) -> set:
+        """Return the ids of the node's publishers, subscriptions, services and timers."""
+        return {id(e) for e in (*self.publishers, *self.subscriptions, *self.services,
+                                *self.timers)}
+
     def _tear_down(self) -> None:
         """Destroy what :meth:`_bring_up` made and release the model (lifecycle cleanup)."""
         for worker in (getattr(self, '_command_worker', None),
@@ -392,7 +396,7 @@ class ScrpeNode(Node):
             if worker is not None:
                 worker.stop(timeout=0.5)
         self._command_worker = self._description_worker = None
-        kept = getattr(self, '_kept', set())
+        kept = self._kept
         for entities, destroy in ((self.publishers, self.destroy_publisher),
                                   (self.subscriptions, self.destroy_subscription),
                                   (self.services, self.destroy_service),
@@ -429,10 +433,17 @@ class ScrpeNode(Node):
         value = self._value
         previous = self._robot
         # Read before the robot changes: a file that does not fit it leaves none set.
-        starting = None if self._errors_declared \
-            else starting_errors(robot, self._errors_file)
+        # A lifecycle configure after a cleanup reads errors_file again.
+        reread = self._errors_declared and self._reread_errors
+        starting = starting_errors(robot, self._errors_file) \
+            if not self._errors_declared or reread else None
+        self._reread_errors = False
         self._robot = robot
-        if starting is not None:
+        if starting is not None and reread:
+            self.set_parameters([
+                Parameter(name, Parameter.Type.DOUBLE_ARRAY, values) for name, values
+                in parameters_from_errors(robot.error_vector(starting)).items()])
+        elif starting is not None:
             self._declare_errors(starting)
             self._errors_declared = True
         initial = {name: value(name) for name in ALL_ERROR_PARAMETERS}
@@ -473,13 +484,15 @@ class ScrpeNode(Node):
     def _on_robot_description(self, msg: String) -> None:
         """Hand a URDF from robot_description to the description worker."""
         text = msg.data
-        self._description_worker.submit(lambda: self._load_description(text))
+        # The job keeps the worker it runs on: a lifecycle cleanup may replace it.
+        worker = self._description_worker
+        worker.submit(lambda: self._load_description(text, worker))
 
     def _keeping(self) -> str:
         return 'still waiting' if self._robot is None else 'keeping the current model'
 
-    def _load_description(self, text: str) -> None:
-        """Import a URDF and load its model (on the description worker)."""
+    def _load_description(self, text: str, worker: BoundedWorker) -> None:
+        """Import a URDF and load its model (on the description worker ``worker``)."""
         current = self._robot
         try:
             robot = self._robot_from_urdf(text, 'robot_description topic')
@@ -492,7 +505,7 @@ class ScrpeNode(Node):
         model = load_compiled_model(robot, self._value('order'),
                                     cache_dir=self._value('cache_dir') or None,
                                     warn=self.get_logger().warning)
-        if self._description_worker.stopping():
+        if worker.stopping():
             return
         with self._loaded_lock:
             self._loaded = (robot, model)
@@ -519,7 +532,8 @@ class ScrpeNode(Node):
                            'joints), model replaced')
 
     def _description_failed(self, exc: BaseException) -> None:
-        if self._description_worker.stopping() or not self.context.ok():
+        worker = self._description_worker
+        if worker is None or worker.stopping() or not self.context.ok():
             return
         self._log.error(f'robot description failed: {type(exc).__name__}: {exc}; '
                         f'{self._keeping()}')
@@ -694,7 +708,7 @@ class ScrpeNode(Node):
         second), and the joint_states stream must not wait for it.
         """
         corrector = self._corrector
-        if corrector is None:
+        if corrector is None or not self._active:
             return
         try:
             q_c = corrector.joint_vector(msg.name, msg.position)
@@ -831,8 +845,11 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
     def __init__(self, **kwargs):
         ScrpeNode.__init__(self, **kwargs)
         LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+        # The lifecycle services (and the parameter ones) outlive every cleanup.
+        self._kept = self._entity_ids()
 
     def on_configure(self, state) -> TransitionCallbackReturn:
+        self._reread_errors = True
         try:
             self._bring_up()
         except (ValueError, OSError, ParameterException) as exc:
