@@ -9,8 +9,9 @@ fed as time-stamped samples (header stamps, ns), into the :class:`Measurements`
 
 - joint states go through :class:`~scrpe_ros.correction.JointMerger` (the node's rule:
   the latest value of each joint by name, across messages, as robot_state_publisher
-  merges them; other joints such as a gripper are ignored) and a :class:`StillDetector`: a *still segment* is a run of
-  merged states in which every joint stays within ``still`` (SI: rad, or m for a
+  merges them; other joints such as a gripper are ignored) and a
+  :class:`StillDetector`: a *still segment* is a run of merged states in which every
+  joint stays within ``still`` (SI: rad, or m for a
   prismatic joint; max minus min over the run) for at least ``min_still`` s;
 - the segment's joints are the mean of its states; its measurement is the mean of the
   readings stamped within the segment's interval shifted by ``lag`` s (the measuring
