@@ -845,7 +845,8 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                 'max': in_units(IdentificationResult.maximum(residual))}
 
     def summary(res):
-        return {'model': res.model, 'identified': res.identifiability.rank,
+        return {'model': res.model,
+                'identified': res.identifiability.rank - len(res.unsupported),
                 'residual_rms': in_units(res.rms(res.residual_after))}
 
     before, after = stats(result.residual_before), stats(result.residual_after)

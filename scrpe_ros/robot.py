@@ -304,6 +304,17 @@ class RobotDescription:
         return out
 
 
+def output_frame(robot: Optional['RobotDescription'], override: str = '') -> str:
+    """
+    Return the frame the outputs are in: the one rule of the node and ``scrpe bag``.
+
+    ``override`` (the node's ``base_frame``, ``--base-frame``) when given, else the
+    robot's base frame (a robot file's ``frames.base``, a URDF's base link), else
+    ``base_link``.
+    """
+    return override or (robot.base_frame if robot is not None else '') or 'base_link'
+
+
 def error_parameter_names(robot: 'RobotDescription') -> list:
     """
     Names of the full error vector's entries, in order (see the module docstring).
@@ -553,9 +564,10 @@ def _frame_names(path: str, data) -> dict:
         raise _fail(path, 'frames', f'unknown key {sorted(map(str, unknown))[0]!r} '
                     '(expected base, tool)')
     for key, name in data.items():
-        if not isinstance(name, str) or not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_/]*', name):
-            raise _fail(path, f'frames.{key}', f'must be a frame name (letters, digits, _ '
-                        f'and /, not starting with a digit), got {name!r}')
+        # tf2 frame ids (and URDF link names) are free text: no spaces, not empty.
+        if not isinstance(name, str) or not re.fullmatch(r'\S+', name):
+            raise _fail(path, f'frames.{key}', f'must be a frame name (no spaces), got '
+                        f'{name!r}')
     return dict(data)
 
 

@@ -450,3 +450,22 @@ def test_live_capture_without_a_tracker_says_so(tmp_path):
     assert result.stderr == 'scrpe capture: error: no publisher of /tracker/point appeared ' \
                             'within 1 s\n'
     assert os.listdir(tmp_path) == []
+
+
+def test_a_truncated_mcap_is_read_as_scrpe_bag_reads_it(tmp_path, capsys, puma):
+    """A recording killed mid-way (no mcap footer): its damage named, as scrpe bag's."""
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=6)
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording, storage='mcap')
+    storage = [tmp_path / 'cell' / n for n in os.listdir(tmp_path / 'cell')
+               if n.endswith('.mcap')][0]
+    data = storage.read_bytes()
+    storage.write_bytes(data[:len(data) * 6 // 10])
+    argv = capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag', str(LAG))
+    status, _, refused = run_cli(argv, capsys)
+    assert status == 2 and not (tmp_path / 'm.csv').exists()
+    # Not "not a readable bag": the mcap is read up to the cut (here its one chunk is
+    # cut, so nothing is left) and the loss is counted from the metadata.
+    total = len(recording.joint_states) + len(recording.measurements)
+    assert f'damaged bag: {total} of {total} messages lost' in refused
+    assert 'truncated: no mcap footer' in refused

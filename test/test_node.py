@@ -509,6 +509,8 @@ def run_failing(parameters: dict, timeout: float = 60.0, extra=()):
     ({'robot': 'puma600', 'errors_file': '/proc/self/errors.yaml', 'persist_errors': 'true'},
      ['/proc/self/errors.yaml: cannot write in /proc/self', 'persist_errors']),
     ({'robot': 'puma600', 'order': 3}, ['order']),
+    ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.reliability': 'bogus'},
+     ['Unexpected QoS override for policy `reliability`: `bogus`']),
 ])
 def test_a_bad_start_exits_with_one_line(parameters, words):
     rc, lines = run_failing(parameters)

@@ -147,8 +147,7 @@ def test_frames_are_named_in_the_robot_file_and_round_trip(write_yaml):
     ('[base]', 'frames: must be a mapping'),
     ('{world: w}', "frames: unknown key 'world'"),
     ('{base: 3}', 'frames.base: must be a frame name'),
-    ("{tool: 'a b'}", 'frames.tool: must be a frame name (letters, digits, _ and /, not '
-                      "starting with a digit), got 'a b'")])
+    ("{tool: 'a b'}", "frames.tool: must be a frame name (no spaces), got 'a b'")])
 def test_bad_frame_names_are_one_line(write_yaml, frames, message):
     path = write_yaml(f'frames: {frames}\njoints:\n'
                       '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n')

@@ -380,3 +380,11 @@ def test_rpy_is_exact_at_and_near_gimbal_lock(pitch):
         R = _rpy(roll, pitch, yaw)
         back = frame_matrix([0, 0, 0], rpy_from_rotation(R))[:3, :3]
         assert np.abs(back - R).max() < 1e-14
+
+
+def test_link_names_with_dashes_and_dots_import_and_load(tmp_path):
+    """URDF link names are free text: the frames a robot file names round-trip."""
+    text = AWKWARD.replace('"world"', '"my-world"').replace('"tcp"', '"tool.0"')
+    robot = import_file(tmp_path, text, 'my-world', 'tool.0')
+    assert (robot.base_frame, robot.tool_frame) == ('my-world', 'tool.0')
+    assert_same_kinematics(text, robot, 'my-world', 'tool.0')

@@ -9,6 +9,7 @@ readings of another; the damaged-bag rules are those of ``scrpe bag``
 
 from .cdr import JointStateDecoder, typestore
 from .processing import _account_damage, _chunks, BagSummary, CHUNK
+from .recovery import damage_of
 from .storage import open_joint_state_bag, storage_of
 from ..topics import POINT_STAMPED, POSE_STAMPED
 
@@ -50,7 +51,8 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
     decode = JointStateDecoder()
     ts = typestore()
     joint_states = []
-    with open_joint_state_bag(path, joint_topic) as (reader, joint_connections):
+    with open_joint_state_bag(path, joint_topic, recover=True) as (reader,
+                                                                   joint_connections):
         topics = reader.topics
         if measured_topic not in topics:
             names = ', '.join(sorted(topics))
@@ -75,6 +77,7 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
                             *decode_reading(ts.deserialize_cdr(raw, msgtype), msgtype))
                 except Exception:  # noqa: B902 - whatever undecodable bytes raise
                     summary.skipped['undecodable'] += 1
+        summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage) if d)
         _account_damage(summary, reader, read_times, done)
         if summary.damaged and not allow_damaged:
             raise ValueError(f'{path}: {summary.damage_text()}; nothing written '

@@ -10,6 +10,7 @@ and message count.
 """
 
 from dataclasses import dataclass
+import math
 import os
 from pathlib import Path
 import shutil
@@ -52,7 +53,7 @@ class BagOptions:
         if self.max_bag_size < 0 or 0 < self.max_bag_size < MIN_SPLIT_SIZE:
             raise ValueError(f'--max-bag-size must be 0 (no splitting) or at least '
                              f'{MIN_SPLIT_SIZE} bytes, got {self.max_bag_size}')
-        if not self.max_bag_duration >= 0:
+        if not (self.max_bag_duration >= 0 and math.isfinite(self.max_bag_duration)):
             raise ValueError(f'--max-bag-duration must be 0 (no splitting) or positive, '
                              f'got {self.max_bag_duration:g}')
 

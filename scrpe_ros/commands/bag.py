@@ -1,5 +1,6 @@
 """``scrpe bag INPUT_BAG --robot ROBOT.yaml --output OUTPUT_BAG``: offline correction."""
 
+import math
 import os
 import sys
 
@@ -11,6 +12,7 @@ from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_
     process_bag
 from ..correction import DEFAULT_MAX_JOINT_AGE, PoseCorrector
 from ..pipeline import load_compiled_model
+from ..robot import output_frame
 
 
 def add_parser(sub) -> None:
@@ -73,16 +75,17 @@ def run(args) -> int:
     options = BagOptions(args.compression_mode, args.compression_format,
                          args.max_bag_size, args.max_bag_duration)
     check_outputs(args, args.output, args.csv, args.plot)
+    if not (args.max_joint_age > 0 and math.isfinite(args.max_joint_age)):
+        raise ValueError(f'--max-joint-age must be positive and finite, got '
+                         f'{args.max_joint_age:g}')
     robot = robot_from_args(args)
     errors = errors_from_args(args, robot)
     model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
                                 use_cache=not args.no_cache)
-    if not args.max_joint_age > 0:
-        raise ValueError(f'--max-joint-age must be positive, got {args.max_joint_age:g}')
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix,
                               max_joint_age=args.max_joint_age)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,
-                          base_frame=args.base_frame or robot.base_frame or 'base_link',
+                          base_frame=output_frame(robot, args.base_frame),
                           node_name=args.node_name,
                           csv_path=args.csv, progress=ProgressBar(), replace=args.force,
                           allow_damaged=args.allow_damaged, options=options)

@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
     p.add_argument('--format', choices=('urdf', 'yaml'), default='urdf',
                    help='urdf: the whole URDF (default); yaml: the origins of the chain '
                         "joints only, in ur_description's default_kinematics.yaml shape")
-    add_force_argument(p)
+    add_force_argument(p, errors=True)
     p.set_defaults(run=run)
 
 

@@ -158,7 +158,13 @@ def run(args) -> int:
                'loss': args.loss, 'estimate_base': args.estimate_base,
                'estimate_tool': args.estimate_tool, 'holdout': held}
     result = identifier.fit(args.model, **options)
-    others = [identifier.fit(m, **options) for m in COMPARED.get(args.model, ())]
+    others = []
+    for other in COMPARED.get(args.model, ()):
+        try:
+            others.append(identifier.fit(other, **options))
+        except ValueError as exc:
+            # The comparison is a comparison: a refused one does not undo the fit.
+            print(f'  {other}: not fitted ({exc})')
     estimated = [name for name, on in (('base', args.estimate_base),
                                        ('tool', args.estimate_tool)) if on]
     zero = np.zeros_like(result.errors)

@@ -92,7 +92,8 @@ from ..health import HealthLimits, OK, StreamHealth
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
-                     MAX_ERROR_LENGTH, starting_errors, write_yaml_atomic, yaml_text)
+                     MAX_ERROR_LENGTH, output_frame, starting_errors, write_yaml_atomic,
+                     yaml_text)
 from ..topics import OUTPUT_TOPICS
 from ..urdf import chain_robot
 
@@ -354,9 +355,8 @@ class ScrpeNode(Node):
         self._log_ready()
 
     def _output_frame(self, robot) -> str:
-        """Return the outputs' frame_id: base_frame, the robot's base frame or base_link."""
-        return (self._value('base_frame') or (robot.base_frame if robot is not None else '')
-                or 'base_link')
+        """Return the outputs' frame_id (:func:`scrpe_ros.robot.output_frame`)."""
+        return output_frame(robot, self._value('base_frame'))
 
     def _label_outputs(self, robot) -> None:
         """
@@ -852,7 +852,8 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
         self._reread_errors = True
         try:
             self._bring_up()
-        except (ValueError, OSError, ParameterException) as exc:
+        except (ValueError, OSError, ParameterException, RuntimeError) as exc:
+            # RuntimeError: rclpy's word for a bad qos_overrides value.
             self._log.error(f'configure failed: {exc}')
             self._tear_down()
             return TransitionCallbackReturn.FAILURE

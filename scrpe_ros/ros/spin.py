@@ -141,7 +141,9 @@ def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None
         # that is the same clean stop as ExternalShutdownException.
         if rclpy.ok():
             raise
-    except (ValueError, OSError, ParameterException) as exc:
+    except (ValueError, OSError, ParameterException, RuntimeError) as exc:
+        # While constructing: a bad parameter (rclpy says a bad QoS override with a
+        # plain RuntimeError). Once running, a RuntimeError is a fault: raised.
         if node is not None:
             raise
         print(f'{name}: error: {exc}', file=sys.stderr)
