@@ -13,8 +13,7 @@ columns are found by name, in any order:
 Every other column (a second marker, time stamps, a row index) is ignored and named in
 :attr:`Table.ignored`, so a session file can be read as the measuring system wrote it.
 Data rows are numbered from 1, the first non-empty row after the header (blank lines
-are skipped, not counted), whatever columns are
-used.
+are skipped, not counted), whatever columns are used.
 """
 
 import csv
