@@ -19,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from .spin import stop_spinning
 from ..bag.capture import decode_reading, measured_type
 from ..topics import POINT_STAMPED, POSE_STAMPED
 
@@ -107,12 +108,7 @@ def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states'
                                  CAPTURE_QOS)
         return _collect(session, inbox, deadline, context)
     finally:
-        # The spinning thread must leave the executor before rclpy goes away.
-        executor.shutdown(timeout_sec=2.0)
-        if spinner is not None:
-            spinner.join(timeout=2.0)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        stop_spinning(executor, spinner, node, context)
 
 
 def _collect(session, inbox: _Inbox, deadline, context) -> str:

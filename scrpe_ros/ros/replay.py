@@ -22,7 +22,7 @@ from rclpy.qos import HistoryPolicy, QoSDurabilityPolicy, QoSProfile, QoSReliabi
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .spin import check_log_directory
+from .spin import check_log_directory, stop_spinning
 from ..topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
 
 #: Wait for an answer in fast mode: this many times the median latency so far ...
@@ -186,13 +186,7 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
                 break
             time.sleep(0.02)
     finally:
-        # The spinning thread must have left the executor before rclpy goes away, or
-        # the process aborts at exit.
-        executor.shutdown(timeout_sec=2.0)
-        if spinner is not None:
-            spinner.join(timeout=2.0)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        stop_spinning(executor, spinner, node, context)
 
     with recorder.lock:
         received = sorted(recorder.received, key=lambda item: item[0])

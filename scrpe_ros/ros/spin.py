@@ -153,3 +153,17 @@ def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None
             node.destroy_node()
         rclpy.try_shutdown()
     return status
+
+
+def stop_spinning(executor, spinner, node, context) -> None:
+    """
+    End a node spun by ``executor`` on the thread ``spinner`` (or None), then ``context``.
+
+    The spinning thread must have left the executor before rclpy goes away, or the
+    process aborts at exit.
+    """
+    executor.shutdown(timeout_sec=2.0)
+    if spinner is not None:
+        spinner.join(timeout=2.0)
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
