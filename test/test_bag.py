@@ -428,7 +428,7 @@ def test_storage_error_while_reading_is_one_line():
         raise sqlite3.DatabaseError('database disk image is malformed\nmore')
 
     summary = bag.BagSummary(output='out', storage='sqlite3', expected=3)
-    assert list(bag.processing._chunks(messages(), 8, summary)) == [[1]]
+    assert list(bag.processing.read_chunks(messages(), 8, summary)) == [[1]]
     assert summary.damage == 'reading stopped: database disk image is malformed'
     assert summary.damaged
 

@@ -8,7 +8,7 @@ readings of another; the damaged-bag rules are those of ``scrpe bag``
 """
 
 from .cdr import JointStateDecoder, typestore
-from .processing import _account_damage, _chunks, BagSummary, CHUNK
+from .processing import account_damage, BagSummary, CHUNK, read_chunks
 from .recovery import damage_of
 from .storage import open_joint_state_bag, storage_of
 from ..topics import POINT_STAMPED, POSE_STAMPED
@@ -64,21 +64,24 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
         summary = BagSummary(output='', storage=storage_of(reader),
                              expected=sum(c.msgcount for c in connections))
         read_times, done = [], 0
-        for chunk in _chunks(reader.messages(connections), CHUNK, summary):
+        for chunk in read_chunks(reader.messages(connections), CHUNK, summary):
             read_times.append([time for _, time, _ in chunk])
             done += len(chunk)
             for connection, _, raw in chunk:
                 try:
                     if connection.topic == joint_topic:
                         sec, nanosec, names, positions = decode(raw)
-                        joint_states.append((sec * 10**9 + nanosec, names, positions))
                     else:
-                        session.add_measurement(
-                            *decode_reading(ts.deserialize_cdr(raw, msgtype), msgtype))
+                        reading = decode_reading(ts.deserialize_cdr(raw, msgtype), msgtype)
                 except Exception:  # noqa: B902 - whatever undecodable bytes raise
                     summary.skipped['undecodable'] += 1
+                    continue
+                if connection.topic == joint_topic:
+                    joint_states.append((sec * 10**9 + nanosec, names, positions))
+                else:
+                    session.add_measurement(*reading)
         summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage) if d)
-        _account_damage(summary, reader, read_times, done)
+        account_damage(summary, reader, read_times, done)
         if summary.damaged and not allow_damaged:
             raise ValueError(f'{path}: {summary.damage_text()}; nothing written '
                              '(--allow-damaged writes what was read)')

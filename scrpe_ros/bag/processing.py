@@ -186,7 +186,7 @@ def _csv_rows(sec, nanosec, Q, nominal, corrected, magnitudes) -> str:
                                             table.tolist()))
 
 
-def _chunks(iterable, size: int, summary: 'BagSummary'):
+def read_chunks(iterable, size: int, summary: 'BagSummary'):
     """
     Yield lists of ``size`` items; a storage error while reading ends the iteration.
 
@@ -261,7 +261,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                     os.chmod(csv_stream.fileno(), file_mode(csv_path))
                     csv_stream.write(csv_header(corrector.robot.joint_names))
                 done = 0
-                for chunk in _chunks(reader.messages(connections), CHUNK, summary):
+                for chunk in read_chunks(reader.messages(connections), CHUNK, summary):
                     times, sec, nanosec, rows = [], [], [], []
                     read_times.append(np.array([t for _, t, _ in chunk], dtype=np.int64))
                     for _, time, raw in chunk:
@@ -300,7 +300,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                 if done == 0 and not summary.damage:
                     raise ValueError(f'{input_bag}: no joint states on {topic} '
                                      '(0 messages)')
-                _account_damage(summary, reader, read_times, done)
+                account_damage(summary, reader, read_times, done)
                 if summary.damaged and not allow_damaged:
                     raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
                                      'written (--allow-damaged writes what was read)')
@@ -330,7 +330,7 @@ def _skipped(summary: BagSummary) -> str:
     return f'{summary.skipped_total} skipped: {reasons}' if reasons else 'none read'
 
 
-def _account_damage(summary: BagSummary, reader, read_times, done: int) -> None:
+def account_damage(summary: BagSummary, reader, read_times, done: int) -> None:
     """Compare what was read with the metadata's count; say what was lost, and when."""
     undecodable = summary.skipped.get('undecodable', 0)
     summary.lost = max(summary.expected - done, 0) + undecodable
