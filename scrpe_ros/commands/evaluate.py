@@ -97,7 +97,8 @@ def run_table(args, robot) -> int:
     text = table_text(robot, q, result)
     write_output(text, args.output)
     if args.output:
-        print(f'{args.output}: {q.shape[0]} configurations, order {args.order} '
+        print(f'{args.output}: {q.shape[0]} configuration{"s" if q.shape[0] != 1 else ""}, '
+              f'order {args.order} '
               f'({robot.length_unit}, {robot.angle_unit})'
               + (f'; ignored columns {" ".join(table.ignored)}' if table.ignored else ''))
     return 0
