@@ -405,9 +405,14 @@ class Cell:
         rclpy.try_shutdown(context=self.context)
 
 
-@pytest.mark.parametrize('stop', ['count', 'interrupt'])
+@pytest.mark.parametrize('stop', ['count', 'interrupt', 'short'])
 def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
-    """Three 1.2 s holds published at real time; scrpe capture stops at 3 rows or Ctrl-C."""
+    """
+    Three 1.2 s holds published at real time; scrpe capture stops at 3 rows or Ctrl-C.
+
+    ``short``: --count 5 and a --timeout that ends it at 3: the rows are written, the
+    shortfall is said and the status is 1.
+    """
     robot, errors = puma
     domain = free_domain()
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -415,9 +420,9 @@ def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
     recording = record(robot, errors, plateaus=3, hold=1.2, seed=7)
     argv = [os.path.join(BIN, 'scrpe'), 'capture', robot_path('puma600'), '--measured',
             '/tracker/point', '--lag', str(LAG), '--output', str(tmp_path / 'm.csv'),
-            '--timeout', '120']
-    if stop == 'count':
-        argv += ['--count', '3']
+            '--timeout', '120' if stop != 'short' else '15']
+    if stop in ('count', 'short'):
+        argv += ['--count', '3' if stop == 'count' else '5']
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env=dds_env(domain))
     cell = Cell(domain)
@@ -433,8 +438,13 @@ def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
             process.kill()
             process.communicate()
         cell.close()
-    assert process.returncode == 0, err
-    assert err == ''
+    if stop == 'short':
+        assert process.returncode == 1, err
+        assert err == ('scrpe capture: warning: stopped (timeout) with 3 of the 5 rows '
+                       '--count asked for (exit status 1)\n')
+    else:
+        assert process.returncode == 0, err
+        assert err == ''
     assert out == '3 rows from 3 still segments (0 skipped)\n'
     # Best effort: a reading lost on a loaded machine would change a mean a little.
     check_rows(read_measurements(str(tmp_path / 'm.csv'), robot), recording, [0, 1, 2],

@@ -75,13 +75,13 @@ def run(args) -> int:
     session = CaptureSession(robot.joint_names, still=args.still, min_still=args.min_still,
                              lag=args.lag, max_spread=args.max_spread,
                              source=args.joint_states, max_rows=args.count)
-    summary = None
+    summary, stopped = None, ''
     if args.bag is not None:
         summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
                                    allow_damaged=args.allow_damaged)
     else:
-        ros_module('capture').capture_live(session, args.measured, args.joint_states,
-                                           timeout=args.timeout)
+        stopped = ros_module('capture').capture_live(session, args.measured,
+                                                     args.joint_states, timeout=args.timeout)
     result = session.finish()
     write_measurements(args.output, robot, result.checked_measurements())
     if result.bad_joint_states or result.bad_measurements:
@@ -92,5 +92,10 @@ def run(args) -> int:
     if summary is not None and summary.damaged:
         warn(args, f'{args.bag}: {summary.damage_text()}; the rows are from what could '
                    'be read (exit status 1)')
+        return 1
+    if args.count and stopped in ('timeout', 'interrupted') and result.rows < args.count:
+        # The rows are good; what was asked for was not had: said, and not status 0.
+        warn(args, f'stopped ({stopped}) with {result.rows} of the {args.count} rows '
+                   '--count asked for (exit status 1)')
         return 1
     return 0
