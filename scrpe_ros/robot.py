@@ -618,7 +618,7 @@ def parse_robot(path: str, data) -> RobotDescription:
 
 
 def load_robot(path: str) -> RobotDescription:
-    """Read and validate a robot YAML file (schema in README)."""
+    """Read and validate a robot YAML file (schema in docs/model.md)."""
     return parse_robot(path, _read_yaml(path, 'robot'))
 
 

@@ -100,8 +100,10 @@ def test_no_version_pins_in_package_xml_or_setup_py():
 
 
 def test_packages_without_a_rosdep_key_are_explained_in_the_readme():
-    with open(os.path.join(ROOT, 'README.md')) as stream:
-        readme = stream.read()
+    readme = ''
+    for name in ('README.md', os.path.join('docs', 'development.md')):
+        with open(os.path.join(ROOT, name)) as stream:
+            readme += stream.read()
     modules = imported_modules()
     for module, (key, distribution) in DECLARED.items():
         if key is None and module in modules:

@@ -1,15 +1,16 @@
 """
-The README's ROS calibration walk-through runs as written and prints what it shows.
+The README's tour and the ROS calibration walk-through run as written.
 
-Its code blocks are taken from README.md (the section "Walk-through: calibrating a ROS
-robot"), run in order in a temporary directory that sees the checkout's config/ and
-.venv/, and every output line the README shows (all but ``...``) must be printed. The
-last step needs a running node; test/test_node_client.py covers update-errors.
+They print what they show, and every link of README.md and docs/ leads to a file and
+a heading that exist.
+
+The code blocks of a section are run in order in a temporary directory that sees the
+checkout's config/, test/ and .venv/, and every output line shown (all but ``...``)
+must be printed. Blocks that need a running node are left to test/test_node*.py.
 """
 
 import os
 import re
-import shlex
 import subprocess
 
 from conftest import ROOT
@@ -17,14 +18,18 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-SECTION = '#### Walk-through: calibrating a ROS robot'
+DOCUMENTS = ['README.md'] + [os.path.join('docs', n) for n in
+                             sorted(os.listdir(os.path.join(ROOT, 'docs')))]
 
 
-def walkthrough_blocks():
-    with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
+def section(path, heading):
+    with open(os.path.join(ROOT, path), encoding='utf-8') as stream:
         text = stream.read()
-    start = text.index(SECTION)
-    end = text.index('\n#### ', start + len(SECTION))
+    start = text.index(heading)
+    level = heading.split()[0]
+    end = min([text.index(f'\n{h} ', start + len(heading))
+               for h in ('#' * k for k in range(1, len(level) + 1))
+               if f'\n{h} ' in text[start + len(heading):]] or [len(text)])
     return [re.sub(r'^ {3}', '', block, flags=re.M)
             for block in re.findall(r'```\n(.*?)```', text[start:end], flags=re.S)]
 
@@ -43,23 +48,62 @@ def steps(block):
     return out
 
 
-def test_the_ros_calibration_walkthrough_runs_as_written(tmp_path):
-    for name in ('config', '.venv'):
-        os.symlink(os.path.join(ROOT, name), tmp_path / name)
+def run_blocks(blocks, directory):
+    for name in ('config', 'test', '.venv'):
+        os.symlink(os.path.join(ROOT, name), directory / name)
     env = dict(os.environ, PATH=os.path.join(ROOT, '.venv', 'bin') + os.pathsep
-               + os.environ['PATH'], XDG_CACHE_HOME=str(tmp_path / 'cache'))
+               + os.environ['PATH'], XDG_CACHE_HOME=str(directory / 'cache'))
     ran = 0
-    for block in walkthrough_blocks():
+    for block in blocks:
         for command, shown in steps(block):
-            if 'scrpe_node' in command:
-                continue        # needs a running node: test_node_client.py
-            result = subprocess.run(command, shell=True, cwd=tmp_path, env=env,
+            if 'scrpe_node' in command or command.startswith('make '):
+                continue        # a running node: test_node*.py; make run: the node
+            result = subprocess.run(command, shell=True, cwd=directory, env=env,
                                     capture_output=True, text=True, timeout=300)
             assert result.returncode == 0, f'{command}\n{result.stderr}'
             printed = result.stdout.splitlines()
             for line in shown:
-                assert line in printed, f'{shlex.split(command)[:2]}: {line!r} not in\n' \
-                    + result.stdout
+                assert line in printed, f'{command[:60]}: {line!r} not in\n{result.stdout}'
             ran += 1
-    assert ran == 7
+    return ran
+
+
+def test_the_readme_tour_runs_as_written(tmp_path):
+    ran = run_blocks(section('README.md', '## A five-minute tour'), tmp_path)
+    assert ran == 5
+    assert (tmp_path / 'tiago_calibrated.urdf').exists()
+
+
+def test_the_ros_calibration_walkthrough_runs_as_written(tmp_path):
+    blocks = section(os.path.join('docs', 'calibration.md'),
+                     '#### Walk-through: calibrating a ROS robot')
+    assert run_blocks(blocks, tmp_path) == 7
     assert (tmp_path / 'ur5e_calibrated.urdf').exists()
+
+
+def anchor(heading: str) -> str:
+    """Return GitHub's anchor of a heading: lower case, punctuation out, spaces to dashes."""
+    return re.sub(r'[^\w\- ]', '', heading.strip('# ').strip().lower()).replace(' ', '-')
+
+
+def test_every_link_of_the_documents_resolves():
+    headings = {}
+    for path in DOCUMENTS:
+        with open(os.path.join(ROOT, path), encoding='utf-8') as stream:
+            headings[path] = {anchor(line) for line in stream.read().splitlines()
+                              if line.startswith('#')}
+    checked = 0
+    for path in DOCUMENTS:
+        with open(os.path.join(ROOT, path), encoding='utf-8') as stream:
+            text = stream.read()
+        for target in re.findall(r'\]\(([^)\s]+)\)', text):
+            if '://' in target:
+                continue
+            file, _, fragment = target.partition('#')
+            resolved = os.path.normpath(os.path.join(os.path.dirname(path), file)) \
+                if file else path
+            assert os.path.exists(os.path.join(ROOT, resolved)), f'{path}: {target}'
+            if fragment:
+                assert fragment in headings.get(resolved, set()), f'{path}: {target}'
+            checked += 1
+    assert checked > 30

@@ -192,7 +192,7 @@ def run(args) -> int:
 
 
 def print_summary(robot, data, args, doc, result) -> None:
-    """Print the lines the README quotes: rank, RMS before -> after, holdout, outliers."""
+    """Print the lines the docs quote: rank, RMS before -> after, holdout, outliers."""
     length, angle = robot.length_unit, robot.angle_unit
     ident = doc['identifiability']
     identified = ident['rank'] - len(doc['unsupported'])

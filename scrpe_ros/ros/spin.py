@@ -81,7 +81,7 @@ def spin_events(node) -> None:
     The events executor hands each DDS event straight to its callback, where the
     default executor rebuilds a wait set of every entity (a dozen services, the
     subscriptions, the timer) on every wake: for ``scrpe_node`` at 1 kHz that is about
-    a third of its CPU per joint state (README, Performance). It is spun in steps with a
+    a third of its CPU per joint state (docs/performance.md). It is spun in steps with a
     timeout: its ``spin()`` without one holds the GIL in a busy wait (rclpy 7.1.5),
     which starves the node's other threads and timers.
     """
