@@ -26,7 +26,7 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <!-- Python packages (rosdep keys; versions are pinned in requirements.txt, not here).
-       symengine has no rosdep key: pip install it (README, "Using the package in a
+       symengine has no rosdep key: pip install it (docs/development.md, "Using the package in a
        colcon workspace"). -->
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
