@@ -6,7 +6,7 @@ a heading that exist.
 
 The code blocks of a section are run in order in a temporary directory that sees the
 checkout's config/, test/ and .venv/, and every output line shown (all but ``...``)
-must be printed. Blocks that need a running node are left to test/test_node*.py.
+must be printed. Blocks that need a running node are left to test/ros/test_node*.py.
 """
 
 import os

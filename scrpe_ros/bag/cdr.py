@@ -2,7 +2,7 @@
 CDR encoding and decoding of the few message types scrpe_ros reads and writes.
 
 Each shortcut here is checked against rosbags' own serialiser and deserialiser in
-the tests (test/test_bag.py). No ROS packages: the types come from a rosbags
+the tests (test/bag/test_bag.py). No ROS packages: the types come from a rosbags
 typestore of :data:`MESSAGE_DEFINITIONS`.
 """
 

@@ -17,7 +17,7 @@ Speed comes from doing per chunk what a straightforward script does per message:
 - writing: :func:`write_many` stores a chunk with one call per storage.
 
 Each shortcut is checked against rosbags' own serialiser, deserialiser and Writer in
-the tests (test/test_bag.py).
+the tests (test/bag/test_bag.py).
 """
 
 from collections import Counter

@@ -1,19 +1,17 @@
 """``scrpe interactive``, fed from strings: what it builds, prints and saves."""
 
 import io
-import os
 import re
 import subprocess
 import sys
 
-from conftest import robot_path
+from conftest import robot_path, ROOT
 import numpy as np
 from scrpe_ros.commands.interactive import session_main
 from scrpe_ros.robot import load_robot
 from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.printers import PRINTERS, Selection
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: Table 1 of the paper typed in, with a few wrong answers on the way.
 PLANAR_TYPED = [

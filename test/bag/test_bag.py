@@ -4,7 +4,7 @@ import io
 import math
 import os
 
-from conftest import errors_path, robot_path
+from conftest import errors_path, robot_path, ROOT
 import numpy as np
 import pytest
 from scrpe_ros import bag
@@ -15,7 +15,7 @@ from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_errors, load_robot
 
-DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'data')
+DATA = os.path.join(ROOT, 'test', 'data')
 EXAMPLE_BAG = os.path.join(DATA, 'planar3_joint_states')
 #: The recipe of test/data/planar3_joint_states (see test/data/README.md).
 EXAMPLE_RECIPE = {'count': 60, 'rate_hz': 50.0, 'bad_every': 10, 'seed': 3}
