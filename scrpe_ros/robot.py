@@ -19,7 +19,8 @@ of length 5N + 12, SI,
      base x, y, z, rx, ry, rz, tool x, y, z, rx, ry, rz]
 
 (:func:`error_parameter_names`); an (N, 5) array is the same with zero base and tool
-errors, and is accepted everywhere. The perturbed pose is
+errors, and is accepted everywhere. :class:`scrpe_ros.errors.ErrorLayout` owns this
+layout (:attr:`RobotDescription.layout`): every module reads it from there. The perturbed pose is
 
     T = base . D(e_base) . A_1(m_1 + Dm_1) ... A_N(m_N + Dm_N) . tool . D(e_tool),
     D(x, y, z, rx, ry, rz) = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx),
@@ -29,6 +30,7 @@ in the same {xyz, rpy} form as the frames themselves.
 """
 
 from dataclasses import dataclass, field, replace
+import functools
 import hashlib
 import json
 import math
@@ -39,19 +41,14 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 import yaml
 
+from .errors import ANGLE_KEYS, ERROR_KEYS, ErrorLayout, FRAME_ERROR_KEYS, FRAMES, \
+    MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
 from .files import atomic_open
 from .rotations import frame_transforms, rpy_from_rotation
 
 LENGTH_UNITS = {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'inch': 0.0254}
 ANGLE_UNITS = {'rad': 1.0, 'deg': math.pi / 180.0}
 JOINT_TYPES = ('revolute', 'prismatic')
-#: The five error parameters of a link (Hayati / Veitschegger-Wu model), in this order.
-ERROR_KEYS = ('theta', 'd', 'a', 'alpha', 'beta')
-ANGLE_KEYS = frozenset(('theta', 'alpha', 'beta'))
-#: The six error parameters of the base and of the tool, in this order.
-FRAME_ERROR_KEYS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
-#: The two fixed frames that can carry errors, in error-vector order.
-FRAMES = ('base', 'tool')
 CONVENTIONS = ('dh', 'mdh')
 _JOINT_KEYS = frozenset(('name', 'type', 'limits') + ERROR_KEYS)
 _ROBOT_KEYS = frozenset(('name', 'units', 'convention', 'base', 'tool', 'frames', 'joints',
@@ -179,21 +176,23 @@ class RobotDescription:
         """Return the tool transform, 4x4 (identity when there is none)."""
         return np.eye(4) if self.tool is None else self.tool.matrix()
 
+    @functools.cached_property
+    def layout(self) -> ErrorLayout:
+        """Return the layout of this robot's error vector (:mod:`scrpe_ros.errors`)."""
+        return ErrorLayout(self.joint_names, self.length_scale, self.angle_scale)
+
     @property
     def error_count(self) -> int:
         """Length of the full error vector: 5N + 12."""
-        return 5 * self.dof + 2 * len(FRAME_ERROR_KEYS)
+        return self.layout.size
 
     def error_scales(self) -> np.ndarray:
         """SI per file unit for each link error parameter, shape (N, 5)."""
-        row = [self.angle_scale if k in ANGLE_KEYS else self.length_scale
-               for k in ERROR_KEYS]
-        return np.tile(row, (self.dof, 1))
+        return self.layout.link_scales()
 
     def error_vector_scales(self) -> np.ndarray:
         """SI per file unit for each entry of the full error vector, shape (5N + 12,)."""
-        frame = [self.length_scale] * 3 + [self.angle_scale] * 3
-        return np.concatenate([self.error_scales().ravel(), frame, frame])
+        return self.layout.scales()
 
     def error_vector(self, errors=None) -> np.ndarray:
         """
@@ -201,24 +200,11 @@ class RobotDescription:
 
         An (N, 5) array gets zero base and tool errors (see the module docstring).
         """
-        out = np.zeros(self.error_count)
-        if errors is None:
-            return out
-        errors = np.asarray(errors, dtype=float)
-        if errors.shape == (self.dof, 5):
-            out[:5 * self.dof] = errors.ravel()
-        elif errors.shape == (self.error_count,):
-            out[:] = errors
-        else:
-            raise ValueError(f'errors must have shape ({self.dof}, 5) or '
-                             f'({self.error_count},), got {errors.shape}')
-        return out
+        return self.layout.vector(errors)
 
     def split_errors(self, errors) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(link errors (N, 5), base error (6,), tool error (6,)) of any error form."""
-        vector = self.error_vector(errors)
-        n = 5 * self.dof
-        return vector[:n].reshape(self.dof, 5), vector[n:n + 6], vector[n + 6:]
+        return self.layout.split(self.layout.vector(errors))
 
     @property
     def reach(self) -> float:
@@ -312,8 +298,7 @@ def error_parameter_names(robot: 'RobotDescription') -> list:
     base_ry, base_rz, tool_x, ..., tool_rz; the model's symbols are these with a D
     in front (Dtheta1, Dbase_x).
     """
-    return ([f'{key}{i}' for i in range(1, robot.dof + 1) for key in ERROR_KEYS]
-            + [f'{frame}_{key}' for frame in FRAMES for key in FRAME_ERROR_KEYS])
+    return list(robot.layout.names)
 
 
 def mdh_to_dh(joints: Sequence[Joint]) -> Tuple[Joint, ...]:
@@ -507,8 +492,7 @@ def _named_numbers(path: str, where: str, data, keys: Sequence[str]) -> np.ndarr
 
 def _frame_error(path: str, key: str, data, robot: 'RobotDescription') -> np.ndarray:
     """Read a base_error: or tool_error: mapping {x, y, z, rx, ry, rz} (file units) -> SI."""
-    scales = [robot.length_scale] * 3 + [robot.angle_scale] * 3
-    return _named_numbers(path, key, data, FRAME_ERROR_KEYS) * scales
+    return _named_numbers(path, key, data, FRAME_ERROR_KEYS) * robot.layout.frame_scales()
 
 
 def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
@@ -520,7 +504,7 @@ def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
                     f'{robot.name!r} has {robot.dof} joints')
     out = np.array([_named_numbers(path, f'errors row {i + 1} ({robot.joints[i].name})',
                                    row, ERROR_KEYS) for i, row in enumerate(rows)])
-    return out.reshape(robot.dof, 5) * robot.error_scales()
+    return out.reshape(robot.layout.link_shape) * robot.layout.link_scales()
 
 
 def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
@@ -534,12 +518,12 @@ def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
     if 'errors' in data:
         links = parse_link_errors(path, data['errors'], robot)
     else:
-        links = np.zeros((robot.dof, 5))
+        links = robot.layout.zero_links()
     if 'base_error' not in data and 'tool_error' not in data:
         return links
-    return np.concatenate([links.ravel(), _frame_error(path, 'base_error',
-                                                       data.get('base_error'), robot),
-                           _frame_error(path, 'tool_error', data.get('tool_error'), robot)])
+    return robot.layout.join(links, _frame_error(path, 'base_error', data.get('base_error'),
+                                                 robot),
+                             _frame_error(path, 'tool_error', data.get('tool_error'), robot))
 
 
 def _frame_names(path: str, data) -> dict:
@@ -689,8 +673,7 @@ def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
 
 def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
     """SI errors ((N, 5) or (5N + 12,)) -> an error-file mapping in the robot's units."""
-    vector = robot.error_vector(errors) / robot.error_vector_scales()
-    links, base, tool = robot.split_errors(vector)
+    links, base, tool = robot.layout.split(robot.layout.to_file_units(errors))
     rows = []
     for row in links:
         rows.append({k: float(f'{v:.12g}') for k, v in zip(ERROR_KEYS, row) if v != 0})
@@ -729,7 +712,7 @@ def write_yaml_atomic(path: str, data: dict, header: str = '') -> None:
 
 def zero_errors(robot: RobotDescription) -> np.ndarray:
     """All-zero error parameters, shape (N, 5)."""
-    return np.zeros((robot.dof, 5))
+    return robot.layout.zero_links()
 
 
 def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
@@ -747,13 +730,6 @@ def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
     return zero_errors(robot)
 
 
-#: The small-error bounds (the node's ``max_error_length`` m, ``max_error_angle`` rad
-#: defaults): beyond them the first- and second-order models (Eqs. 15, 16) stop being
-#: good approximations of the perturbed pose.
-MAX_ERROR_LENGTH = 0.05
-MAX_ERROR_ANGLE = 0.1
-
-
 @dataclass(frozen=True)
 class BoundViolation:
     """An error parameter beyond its small-error bound (SI values)."""
@@ -763,6 +739,9 @@ class BoundViolation:
     value: float
     bound: float
     bound_name: str  # max_error_length or max_error_angle
+    #: Its place in its node parameter array: the joint (errors.theta ...), or 0..5
+    #: (x ... rz) in errors.base / errors.tool.
+    position: int = 0
 
     @property
     def angle(self) -> bool:
@@ -779,30 +758,28 @@ class BoundViolation:
 
 
 def small_error_violations(errors: np.ndarray, max_error_length: float = MAX_ERROR_LENGTH,
-                           max_error_angle: float = MAX_ERROR_ANGLE) -> list:
+                           max_error_angle: float = MAX_ERROR_ANGLE,
+                           layout: Optional[ErrorLayout] = None) -> list:
     """
     Return the entries of SI errors ((N, 5) or (5N + 12,)) beyond the small-error bound.
 
     The bound is ``max_error_length`` (m) for d, a and the base/tool x, y, z, and
-    ``max_error_angle`` (rad) for theta, alpha, beta and the base/tool rx, ry, rz. The
-    one check of the bound: the node refuses such values, the command line warns
-    about them. Base to tip, then base and tool.
+    ``max_error_angle`` (rad) for theta, alpha, beta and the base/tool rx, ry, rz
+    (:meth:`ErrorLayout.bounds`). The one check of the bound: the node refuses such
+    values, the command line warns about them. Base to tip, then base and tool.
+    ``layout``: the robot's (:attr:`RobotDescription.layout`); without it the errors'
+    shape says the joint count (:meth:`ErrorLayout.of_errors`).
     """
-    errors = np.asarray(errors, dtype=float)
-    frames = np.zeros(0)
-    if errors.ndim == 1:
-        dof = (errors.size - 2 * len(FRAME_ERROR_KEYS)) // 5
-        errors, frames = errors[:5 * dof].reshape(dof, 5), errors[5 * dof:]
-    entries = [(joint, key, value, key in ANGLE_KEYS) for joint, row in enumerate(errors)
-               for key, value in zip(ERROR_KEYS, row.tolist())]
-    entries += [(-1, f'{FRAMES[k // 6]}_{FRAME_ERROR_KEYS[k % 6]}', value, k % 6 >= 3)
-                for k, value in enumerate(frames.tolist())]
+    layout = ErrorLayout.of_errors(errors) if layout is None else layout
+    vector = layout.vector(errors)
+    bounds = layout.bounds(max_error_length, max_error_angle)
     out = []
-    for joint, key, value, angle in entries:
-        bound = max_error_angle if angle else max_error_length
-        if abs(value) > bound:
-            out.append(BoundViolation(joint, key, value, bound,
-                                      'max_error_angle' if angle else 'max_error_length'))
+    for k in np.flatnonzero(np.abs(vector) > bounds):
+        entry = layout.entries[k]
+        out.append(BoundViolation(
+            entry.joint, entry.name if entry.frame else entry.key, float(vector[k]),
+            float(bounds[k]), 'max_error_angle' if entry.angle else 'max_error_length',
+            entry.position if entry.frame else entry.joint))
     return out
 
 
