@@ -214,9 +214,9 @@ def _sample(robot: RobotDescription, rng, frames: bool = True
     """
     q = np.array([rng.uniform(-1.5, 1.5) if j.revolute else rng.uniform(0.0, 1.0)
                   for j in robot.joints])
-    direction = rng.uniform(-1.0, 1.0, size=robot.error_count)
+    direction = rng.uniform(-1.0, 1.0, size=robot.layout.size)
     if not frames:
-        direction[5 * robot.dof:] = 0.0
+        direction[robot.layout.frames] = 0.0
     offsets = [robot.base_matrix()[:3, 3], robot.tool_matrix()[:3, 3]]
     size = (1.0 + sum(abs(j.a) + abs(j.d) for j in robot.joints)
             + float(sum(np.abs(x).sum() for x in offsets)) + float(np.abs(q).sum()))

@@ -266,21 +266,13 @@ class CompiledModel:
         self._vector = functions['vector']
         self._last_errors = None
         self._last_stage = None
-        self._zero = (0.0,) * robot.error_count
-        self._links_only = (0.0,) * (robot.error_count - 5 * robot.dof)
+        self._zero = tuple(robot.layout.zero_vector().tolist())
 
     def _error_key(self, errors) -> tuple:
         """Return ``errors`` (None, (N, 5) or (5N + 12,)) as the tape's flat tuple."""
         if errors is None:
             return self._zero
-        if not isinstance(errors, np.ndarray):
-            errors = np.asarray(errors, dtype=float)
-        if errors.shape == (self.robot.dof, 5):
-            return tuple(errors.ravel().tolist()) + self._links_only
-        if errors.shape == (self.robot.error_count,):
-            return tuple(errors.tolist())
-        raise ValueError(f'errors must have shape ({self.robot.dof}, 5) or '
-                         f'({self.robot.error_count},), got {errors.shape}')
+        return tuple(self.robot.layout.vector(errors).tolist())
 
     def _stage(self, errors):
         """Return the error-only part of the tape for ``errors`` (validated, cached)."""

@@ -33,6 +33,8 @@ FRAMES = ('base', 'tool')
 #: good approximations of the perturbed pose.
 MAX_ERROR_LENGTH = 0.05
 MAX_ERROR_ANGLE = 0.1
+#: The names of the 12 base and tool errors, in vector order: base_x ... tool_rz.
+FRAME_ERROR_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_ERROR_KEYS)
 
 
 @dataclass(frozen=True)
@@ -146,8 +148,9 @@ class ErrorLayout:
         """Every entry, in vector order."""
         out = [(f'{key}{joint + 1}', joint, '', key, key in ANGLE_KEYS)
                for joint in range(self.dof) for key in ERROR_KEYS]
-        out += [(f'{frame}_{key}', -1, frame, key, key in FRAME_ANGLE_KEYS)
-                for frame in FRAMES for key in FRAME_ERROR_KEYS]
+        for name in FRAME_ERROR_NAMES:
+            frame, key = name.split('_')
+            out.append((name, -1, frame, key, key in FRAME_ANGLE_KEYS))
         return tuple(ErrorEntry(index, *fields) for index, fields in enumerate(out))
 
     @functools.cached_property

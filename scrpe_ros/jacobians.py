@@ -30,7 +30,7 @@ from typing import List, Sequence
 import numpy as np
 
 from .compiled import joint_prologue
-from .robot import ERROR_KEYS, error_parameter_names, FRAME_ERROR_KEYS, RobotDescription
+from .robot import RobotDescription
 from .rotations import orthonormalize
 from .tape import compile_functions, python_source
 
@@ -43,9 +43,9 @@ def parameter_names(robot: RobotDescription) -> List[str]:
     Names of the 5N + 12 error parameters in Jacobian column order.
 
     theta1, d1, ... betaN, base_x, ..., base_rz, tool_x, ..., tool_rz
-    (:func:`scrpe_ros.robot.error_parameter_names`).
+    (:attr:`scrpe_ros.errors.ErrorLayout.names`).
     """
-    return error_parameter_names(robot)
+    return list(robot.layout.names)
 
 
 def parameter_index(name: str, robot: RobotDescription) -> int:
@@ -53,29 +53,14 @@ def parameter_index(name: str, robot: RobotDescription) -> int:
     Column of the error parameter ``name``; ValueError if unknown.
 
     ``theta3``, ``Da2``, ``base_z``, or ``JOINT.PARAM`` with the robot's joint name
-    (``arm_5_joint.alpha``: the alpha error of that joint).
+    (``arm_5_joint.alpha``: the alpha error of that joint); :meth:`ErrorLayout.index`.
     """
-    names = parameter_names(robot)
-    joint, dot, key = name.rpartition('.')
-    if dot and joint in robot.joint_names and key in ERROR_KEYS:
-        return names.index(f'{key}{robot.joint_names.index(joint) + 1}')
-    key = name[1:] if name.startswith('D') and name[1:] in names else name
-    if key not in names:
-        raise ValueError(f'unknown error parameter {name!r} (expected one of '
-                         f'{", ".join(ERROR_KEYS)} followed by a joint number '
-                         f'1..{robot.dof}, e.g. theta2, a{robot.dof}, or JOINT.PARAM with a '
-                         f'joint name, e.g. {robot.joint_names[-1]}.alpha, or base_/tool_ '
-                         f'followed by one of {", ".join(FRAME_ERROR_KEYS)})')
-    return names.index(key)
+    return robot.layout.index(name)
 
 
 def parameter_label(index: int, robot: RobotDescription) -> str:
     """``alpha7 (arm_6_joint.alpha)`` for a link error, the plain name for base/tool."""
-    name = parameter_names(robot)[index]
-    if index >= 5 * robot.dof:
-        return name
-    joint, key = divmod(index, 5)
-    return f'{name} ({robot.joint_names[joint]}.{ERROR_KEYS[key]})'
+    return robot.layout.label(index)
 
 
 class CompiledJacobian:

@@ -52,20 +52,15 @@ def exact_pose(robot: RobotDescription, q, errors=None) -> np.ndarray:
 
     q: joint values in SI, shape (..., N); errors: SI, link errors (N, 5) or
     (..., N, 5), or full error vectors (5N + 12,) or (..., 5N + 12) (the layout of
-    :mod:`scrpe_ros.robot`).
+    :mod:`scrpe_ros.errors`; link errors alone leave base and tool as they are).
     """
     params = dh_parameters(robot, q)
     base, tool = robot.base_matrix(), robot.tool_matrix()
     if errors is not None:
-        errors = np.asarray(errors, dtype=float)
-        if errors.shape[-1:] == (robot.error_count,):
-            n = 5 * robot.dof
-            links = errors[..., :n].reshape(errors.shape[:-1] + (robot.dof, 5))
-            base = base @ frame_transforms(errors[..., n:n + 6])
-            tool = tool @ frame_transforms(errors[..., n + 6:])
-        else:
-            links = errors
+        links, base_error, tool_error = robot.layout.split(errors)
         params = params + links
+        base = base @ frame_transforms(base_error)
+        tool = tool @ frame_transforms(tool_error)
     links = link_transforms(*np.moveaxis(params, -1, 0))
     pose = base @ links[..., 0, :, :]
     for i in range(1, robot.dof):

@@ -21,7 +21,7 @@ import numpy as np
 from .compiled import CompiledModel
 from .jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
-from .robot import ANGLE_KEYS, ERROR_KEYS, RobotDescription
+from .robot import RobotDescription
 
 
 @dataclass
@@ -55,10 +55,7 @@ def parse_sweep(text: str, robot: RobotDescription) -> Tuple[str, float, float]:
 
 def is_angle(robot: RobotDescription, name: str) -> bool:
     """Tell whether error parameter ``name`` is an angle (else a length)."""
-    index = parameter_index(name, robot)
-    if index < 5 * robot.dof:
-        return ERROR_KEYS[index % 5] in ANGLE_KEYS
-    return (index - 5 * robot.dof) % 6 >= 3
+    return robot.layout.entry(name).angle
 
 
 def nominal_value(robot: RobotDescription, name: str, q) -> float:
@@ -69,18 +66,16 @@ def nominal_value(robot: RobotDescription, name: str, q) -> float:
     q_i + offset, as in the paper's Dtheta2/theta2. A base or tool error belongs to
     the frame's xyz or rpy entry (zero where the file has no such frame).
     """
-    index = parameter_index(name, robot)
-    if index >= 5 * robot.dof:
-        frame_number, key = divmod(index - 5 * robot.dof, 6)
-        frame = (robot.base, robot.tool)[frame_number]
+    entry = robot.layout.entry(name)
+    if entry.frame:
+        frame = robot.base if entry.frame == 'base' else robot.tool
         if frame is None:
             return 0.0
-        return float((frame.xyz + frame.rpy)[key])
-    joint_number, key = divmod(index, 5)
-    joint = robot.joints[joint_number]
-    value = joint.parameters()[key]
-    if (key == 0 and joint.revolute) or (key == 1 and not joint.revolute):
-        value += float(q[joint_number])
+        return float((frame.xyz + frame.rpy)[entry.position])
+    joint = robot.joints[entry.joint]
+    value = joint.parameters()[entry.position]
+    if entry.key == ('theta' if joint.revolute else 'd'):
+        value += float(q[entry.joint])
     return value
 
 

@@ -14,7 +14,8 @@ from typing import Dict
 
 import symengine as se
 
-from ..robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, RobotDescription
+from ..errors import FRAME_ERROR_NAMES
+from ..robot import ERROR_KEYS, RobotDescription
 
 ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
 
@@ -85,7 +86,7 @@ def delta_transforms(a, alpha, beta, errors):
 
 def frame_error_symbols(lib=se) -> tuple:
     """Dbase_x ... Dbase_rz, Dtool_x ... Dtool_rz: the 12 frame errors, in vector order."""
-    return tuple(lib.Symbol(f'D{frame}_{key}') for frame in FRAMES for key in FRAME_ERROR_KEYS)
+    return tuple(lib.Symbol('D' + name) for name in FRAME_ERROR_NAMES)
 
 
 def frame_transform(x, y, z, roll, pitch, yaw, lib=se):

@@ -146,7 +146,7 @@ def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_sy
 
     check_against_exact(robot, order, parts, rng, samples=2, frames=bool(frame_errors))
     q, direction, size = _sample(robot, rng, bool(frame_errors))
-    direction = direction[:5 * robot.dof].reshape(robot.dof, 5)
+    direction = robot.layout.split(direction)[0]
     s = SELF_CHECK_SCALE
     params = dh_parameters(robot, q)
     v = values(q, s * direction)
