@@ -23,13 +23,13 @@ from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSProfile,
 from std_msgs.msg import String
 import yaml
 
-from .parameters import (error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
-                         FRAME_ERROR_PARAMETERS, parameters_from_errors)
+from .parameters import (ALL_ERROR_PARAMETERS, error_parameter_key, ERROR_PARAMETERS,
+                         errors_from_parameters, FRAME_ERROR_PARAMETERS, parameter_slice,
+                         parameters_from_errors)
 from .spin import check_log_directory
 from ..files import warn_stderr
 from ..resources import resolve
-from ..robot import FRAME_ERROR_KEYS, load_robot, parse_robot, robot_fingerprint, \
-    RobotDescription
+from ..robot import load_robot, parse_robot, robot_fingerprint, RobotDescription
 
 #: How robot_state_publisher publishes the URDF (and the node reads it): transient local.
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -211,16 +211,16 @@ def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
     The base and tool errors are those of ``errors.base`` / ``errors.tool``; a node
     without these parameters has none (zero).
     """
-    values = client.parameters(list(ERROR_PARAMETERS) + list(FRAME_ERROR_PARAMETERS))
-    for name, size in [(n, robot.dof) for n in ERROR_PARAMETERS] + \
-            [(n, len(FRAME_ERROR_KEYS)) for n in FRAME_ERROR_PARAMETERS]:
+    values = client.parameters(list(ALL_ERROR_PARAMETERS))
+    for name in ALL_ERROR_PARAMETERS:
+        size = len(robot.layout.names[parameter_slice(name, robot.layout)])
         array = values[name]
         if array is None and name in FRAME_ERROR_PARAMETERS:
             values[name] = [0.0] * size
         elif array is None or len(array) != size:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
-    return robot.error_vector(errors_from_parameters(values))
+    return robot.layout.vector(errors_from_parameters(values))
 
 
 class UnknownOutcome(Exception):
@@ -236,8 +236,8 @@ def push_errors(client: NodeClient, robot: RobotDescription,
     the node has them (so that it then holds exactly the file's errors, zero where the
     file has none). Base or tool errors for a node without them are refused here.
     """
-    links, *frames = robot.split_errors(errors)
-    values = parameters_from_errors(links)
+    links, *frames = robot.layout.split(robot.layout.vector(errors))
+    values = parameters_from_errors(links, robot.layout)
     present = client.parameters(list(FRAME_ERROR_PARAMETERS))
     for name, frame in zip(FRAME_ERROR_PARAMETERS, frames):
         if present[name] is not None:

@@ -438,7 +438,7 @@ class ScrpeNode(Node):
         initial = {name: value(name) for name in ALL_ERROR_PARAMETERS}
         zeroed = previous is not None and previous.dof != robot.dof
         if zeroed:
-            initial = parameters_from_errors(robot.error_vector())
+            initial = parameters_from_errors(robot.layout.zero_vector(), robot.layout)
         reason = check_error_update(initial, robot.dof, self._max_error_length,
                                     self._max_error_angle)
         if reason:
@@ -595,7 +595,7 @@ class ScrpeNode(Node):
     def _declare_errors(self, errors) -> None:
         """errors.* from the file (or zero); parameter overrides take precedence."""
         dof = self._robot.dof
-        defaults = parameters_from_errors(self._robot.error_vector(errors))
+        defaults = parameters_from_errors(self._robot.layout.vector(errors), self._robot.layout)
         for name in ERROR_PARAMETERS:
             key = error_parameter_key(name)
             unit = 'rad' if key in ANGLE_KEYS else 'm'

@@ -19,11 +19,12 @@ with them the errors are the full vector (5N + 12,) of :mod:`scrpe_ros.robot`.
 """
 
 import math
-from typing import Dict, Mapping, Sequence
+from typing import Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, small_error_violations
+from ..errors import ERROR_KEYS, ErrorLayout, FRAMES
+from ..robot import small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)
@@ -36,6 +37,12 @@ ALL_ERROR_PARAMETERS = ERROR_PARAMETERS + FRAME_ERROR_PARAMETERS
 def error_parameter_key(name: str) -> str:
     """``errors.theta`` -> ``theta``."""
     return name[len('errors.'):]
+
+
+def parameter_slice(name: str, layout: ErrorLayout) -> slice:
+    """Return the entries of the error vector the node parameter ``name`` holds."""
+    key = error_parameter_key(name)
+    return layout.frame(key) if key in FRAMES else layout.column(key)
 
 
 def check_error_names(names: Sequence[str]) -> str:
@@ -67,7 +74,9 @@ def check_error_values(name: str, values: Sequence[float], dof: int,
     if name not in ALL_ERROR_PARAMETERS:
         return check_error_names([name])
     frame = name in FRAME_ERROR_PARAMETERS
-    count = len(FRAME_ERROR_KEYS) if frame else dof
+    layout = ErrorLayout.of_joints(dof)
+    part = parameter_slice(name, layout)
+    count = len(layout.names[part])
     if isinstance(values, (str, bytes)) or not hasattr(values, '__len__'):
         return f'{name} must be an array of {count} numbers, got {values!r}'
     if len(values) != count:
@@ -78,17 +87,12 @@ def check_error_values(name: str, values: Sequence[float], dof: int,
             return f'{name}[{index}] must be a number, got {value!r}'
         if not math.isfinite(value):
             return f'{name}[{index}] must be finite, got {value}'
-    vector = np.zeros(5 * dof + 2 * len(FRAME_ERROR_KEYS))
-    if frame:
-        start = 5 * dof + len(FRAME_ERROR_KEYS) * FRAME_ERROR_PARAMETERS.index(name)
-        vector[start:start + len(FRAME_ERROR_KEYS)] = values
-    else:
-        vector[ERROR_KEYS.index(error_parameter_key(name)):5 * dof:5] = values
-    violations = small_error_violations(vector, max_error_length, max_error_angle)
+    vector = layout.zero_vector()
+    vector[part] = values
+    violations = small_error_violations(vector, max_error_length, max_error_angle, layout)
     if violations:
         v = violations[0]
-        index = v.joint if v.joint >= 0 else FRAME_ERROR_KEYS.index(v.key.split('_')[1])
-        return (f'{name}[{index}] = {v.value:g} {v.unit} is beyond the small-error '
+        return (f'{name}[{v.position}] = {v.value:g} {v.unit} is beyond the small-error '
                 f'bound {v.bound:g} {v.unit} ({v.bound_name})')
     return ''
 
@@ -127,23 +131,19 @@ def check_settings(robot: str, errors_file: str, persist_errors: bool,
     return ''
 
 
-def parameters_from_errors(errors: np.ndarray) -> Dict[str, list]:
+def parameters_from_errors(errors: np.ndarray,
+                           layout: Optional[ErrorLayout] = None) -> Dict[str, list]:
     """
     SI errors -> {``errors.theta``: [N floats], ...}.
 
     (N, 5) gives the five link arrays; the full vector (5N + 12,) also
-    ``errors.base`` and ``errors.tool``.
+    ``errors.base`` and ``errors.tool``. ``layout``: the robot's; without it the
+    errors' shape says the joint count (:meth:`ErrorLayout.of_errors`).
     """
-    errors = np.asarray(errors, dtype=float)
-    frames = None
-    if errors.ndim == 1:
-        dof = (errors.size - 2 * len(FRAME_ERROR_KEYS)) // 5
-        errors, frames = errors[:5 * dof].reshape(dof, 5), errors[5 * dof:]
-    out = {name: errors[:, k].tolist() for k, name in enumerate(ERROR_PARAMETERS)}
-    if frames is not None:
-        out.update({name: frames[6 * k:6 * k + 6].tolist()
-                    for k, name in enumerate(FRAME_ERROR_PARAMETERS)})
-    return out
+    layout = ErrorLayout.of_errors(errors) if layout is None else layout
+    vector = layout.vector(errors)
+    names = ALL_ERROR_PARAMETERS if np.ndim(errors) == 1 else ERROR_PARAMETERS
+    return {name: vector[parameter_slice(name, layout)].tolist() for name in names}
 
 
 def errors_from_parameters(values: Mapping[str, Sequence[float]]) -> np.ndarray:
@@ -155,8 +155,7 @@ def errors_from_parameters(values: Mapping[str, Sequence[float]]) -> np.ndarray:
     """
     links = np.column_stack([np.asarray(values[name], dtype=float)
                              for name in ERROR_PARAMETERS])
-    frames = [np.asarray(values.get(name, [0.0] * 6), dtype=float)
-              for name in FRAME_ERROR_PARAMETERS]
-    if not any(np.any(f) for f in frames):
+    frames = [values.get(name) for name in FRAME_ERROR_PARAMETERS]
+    if not any(frame is not None and np.any(frame) for frame in frames):
         return links
-    return np.concatenate([links.ravel()] + frames)
+    return ErrorLayout.of_errors(links).join(links, *frames)
