@@ -68,12 +68,11 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from .compiled import CompiledModel
-from .jacobians import CompiledJacobian, parameter_index, parameter_label, parameter_names, \
-    pose_jacobian
+from .errors import ErrorLayout, FRAME_ERROR_KEYS, FRAME_ERROR_NAMES, FRAMES
+from .jacobians import CompiledJacobian, pose_jacobian
 from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
     read_measurements, write_measurements
-from .robot import ERROR_KEYS, FRAME_ERROR_KEYS, FRAMES, LENGTH_UNITS, MAX_ERROR_ANGLE, \
-    MAX_ERROR_LENGTH, RobotDescription, small_error_violations
+from .robot import LENGTH_UNITS, RobotDescription, small_error_violations
 from .rotations import frame_transforms, orthonormalize, rotation_log, rpy_from_rotation
 
 __all__ = ['Identifier', 'IdentificationResult', 'Measurements', 'POSITION_COLUMNS',
@@ -96,7 +95,7 @@ SUPPORT = 0.5
 DETERMINED = 0.1
 #: The small corrections of the base and the tool, after the 5N link errors.
 FRAME_KEYS = FRAME_ERROR_KEYS
-FRAME_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_KEYS)
+FRAME_NAMES = FRAME_ERROR_NAMES
 #: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution).
 OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
 #: Rows evaluated at once for residuals and Jacobians (bounds the temporaries).
@@ -327,7 +326,11 @@ class Identifier:
             else float(orientation_weight)
         self.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
         self.tool = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
-        self.names = parameter_names(self.robot)
+        self.layout = self.robot.layout
+        self.names = list(self.layout.names)
+        #: Column numbers of the link errors and of the base and tool corrections.
+        self.link_columns = range(self.layout.size)[self.layout.links]
+        self.frame_columns = range(self.layout.size)[self.layout.frames]
 
     def _poses(self, data, errors, base, tool):
         T, dT = self.compiled.pose_and_delta(data.q, errors)
@@ -372,8 +375,7 @@ class Identifier:
         if data.count > CHUNK_ROWS:
             # Row blocks: the temporaries (derivatives, pose Jacobians) stay the size of
             # one block, only the result grows with the data.
-            out = np.empty((data.count * data.rows_per_measurement,
-                            5 * self.robot.dof + 12))
+            out = np.empty((data.count * data.rows_per_measurement, self.layout.size))
             row = 0
             for part in _chunks(data):
                 block = self._jacobian(part, errors, base, tool)
@@ -381,8 +383,8 @@ class Identifier:
                 row += block.shape[0]
             return out
         P, W = self._poses(data, errors, base, tool)
-        n = 5 * self.robot.dof
-        D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., :n])
+        layout = self.layout
+        D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., layout.links])
         R_B = base[:3, :3]
         arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
         tip = P[:, :3, 3] + arm
@@ -391,17 +393,17 @@ class Identifier:
         link = np.concatenate([np.einsum('ij,mjk->mik', R_B, dp),
                                np.einsum('ij,mjk->mik', R_B, D[:, 3:, :])], axis=1)
         m = data.count
-        frames = np.zeros((m, 6, 12))
         skew = np.zeros((m, 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -tip[:, 2], tip[:, 1], -tip[:, 0]
         skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = tip[:, 2], -tip[:, 1], tip[:, 0]
-        frames[:, :3, 0:3] = R_B
-        frames[:, :3, 3:6] = -R_B @ skew
-        frames[:, 3:, 3:6] = R_B
         R_W = orthonormalize(W[:, :3, :3])
-        frames[:, :3, 6:9] = R_W
-        frames[:, 3:, 9:12] = R_W
-        J = np.concatenate([link, frames], axis=2)
+        J = np.zeros((m, 6, layout.size))
+        J[:, :, layout.links] = link
+        # A frame correction (v, w) = (x, y, z, rx, ry, rz): rows (position, rotation).
+        zero = np.zeros((m, 3, 3))
+        rows_B = np.broadcast_to(R_B, (m, 3, 3))
+        J[:, :, layout.base] = np.block([[rows_B, -R_B @ skew], [zero, rows_B]])
+        J[:, :, layout.tool] = np.block([[R_W, zero], [zero, R_W]])
         if data.rotation is None:
             J = J[:, :3, :]
         else:
@@ -425,11 +427,10 @@ class Identifier:
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)))
-        J = self._jacobian(rich, np.zeros((self.robot.dof, 5)),
+        J = self._jacobian(rich, self.layout.zero_links(),
                            self.base if base is None else base,
                            self.tool if tool is None else tool)
-        n = 5 * self.robot.dof
-        return analyse(J, self.names, pinned, tolerance, first=range(n, n + 12))
+        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
     def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
                estimate_tool: bool, free: Sequence[str] = ()) -> List[int]:
@@ -442,20 +443,20 @@ class Identifier:
         if model not in MODELS:
             raise ValueError(f'unknown error model {model!r} (expected '
                              f'{", ".join(MODELS)})')
-        n = 5 * self.robot.dof
+        columns = range(self.layout.size)
         pinned = set()
         if model == 'dh4':
-            pinned |= {i * 5 + ERROR_KEYS.index('beta') for i in range(self.robot.dof)}
+            pinned |= set(columns[self.layout.column('beta')])
         if model == 'offsets':
-            pinned |= {i * 5 + k for i, joint in enumerate(self.robot.joints)
-                       for k in range(5)
-                       if k != ERROR_KEYS.index('theta' if joint.revolute else 'd')}
+            joints = self.robot.joints
+            pinned |= {e.index for e in self.layout.entries if not e.frame
+                       and e.key != ('theta' if joints[e.joint].revolute else 'd')}
         if not estimate_base:
-            pinned |= set(range(n, n + 6))
+            pinned |= set(columns[self.layout.base])
         if not estimate_tool:
-            pinned |= set(range(n + 6, n + 12))
-        pinned -= {parameter_index(name, self.robot) for name in free}
-        pinned |= {parameter_index(name, self.robot) for name in fixed}
+            pinned |= set(columns[self.layout.tool])
+        pinned -= {self.layout.index(name) for name in free}
+        pinned |= {self.layout.index(name) for name in fixed}
         return sorted(pinned)
 
     def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
@@ -474,7 +475,7 @@ class Identifier:
         if loss not in LOSSES and loss != AUTO_LOSS:
             raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
                              f'{", ".join(LOSSES)})')
-        n = 5 * self.robot.dof
+        layout = self.layout
         pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
         held = np.unique(np.asarray(holdout, dtype=int))
         rows = np.setdiff1d(np.arange(self.data.count), held)
@@ -491,7 +492,7 @@ class Identifier:
                 f'equations, fewer than the {needed + 1} that {needed} identifiable '
                 f'parameters need: measure at least {needed // per_row + 1} distinct '
                 'configurations')
-        zero = np.zeros((self.robot.dof, 5))
+        zero = layout.zero_links()
         base, tool = self.base.copy(), self.tool.copy()
         if estimate_base:
             _, W = self._poses(data, zero, np.eye(4), tool)
@@ -501,10 +502,10 @@ class Identifier:
         if estimate_base or estimate_tool:
             # "Before" is the nominal robot registered to the data: the base and tool
             # fitted with the links as drawn.
-            frames_only = sorted(set(pinned) | set(range(n)))
+            frames_only = sorted(set(pinned) | set(self.link_columns))
             nominal = self._analyse(data, frames_only, base, tool, tolerance)
             if nominal.free:
-                start = self._solve(data, nominal.free, np.zeros(n + 12), base, tool,
+                start = self._solve(data, nominal.free, layout.zero_vector(), base, tool,
                                     'linear', max_rounds)
                 base, tool = start.base, start.tool
         nominal_frames = (base.copy(), tool.copy())
@@ -522,7 +523,7 @@ class Identifier:
         holdout_before = self._norms(self._residual(check, zero, base, tool))
         free = list(ident.free)
         used = 'linear' if loss == AUTO_LOSS else loss
-        solution = self._solve(data, free, np.zeros(n + 12), base, tool, used, max_rounds)
+        solution = self._solve(data, free, layout.zero_vector(), base, tool, used, max_rounds)
         if (estimate_base or estimate_tool) and free:
             # The rule again at the estimated base and tool: a tool point off the
             # drawing's axis can make a parameter (weakly) identifiable that the
@@ -544,7 +545,7 @@ class Identifier:
                 index, reason = weak
                 free.remove(index)
                 unsupported.append({'parameter': self.names[index],
-                                    'label': parameter_label(index, self.robot),
+                                    'label': layout.label(index),
                                     'reason': reason})
             solution = self._solve(data, free, solution.x, solution.base, solution.tool,
                                    used, max_rounds)
@@ -572,8 +573,8 @@ class Identifier:
                               > threshold * np.sqrt(1 + leverage))])
         ident.free = sorted(free)
         return IdentificationResult(
-            model=model, errors=errors.copy(), std=std[:n].reshape(-1, 5), base=base,
-            tool=tool, frame_std=std[n:], identifiability=ident,
+            model=model, errors=errors.copy(), std=layout.split(std)[0], base=base,
+            tool=tool, frame_std=std[layout.frames], identifiability=ident,
             residual_before=start_norms, residual_after=after, rows=rows, holdout=held,
             holdout_before=holdout_before, holdout_after=self._norms(holdout_r),
             iterations=iterations, converged=solution.converged,
@@ -589,9 +590,8 @@ class Identifier:
 
     def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
         """Apply the identifiability rule at zero errors and the given base and tool."""
-        n = 5 * self.robot.dof
-        J = self._jacobian(data, np.zeros((self.robot.dof, 5)), base, tool)
-        return analyse(J, self.names, pinned, tolerance, first=range(n, n + 12))
+        J = self._jacobian(data, self.layout.zero_links(), base, tool)
+        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
     def _solve(self, data, free, x, base, tool, loss, max_rounds) -> 'Solution':
         """
@@ -603,10 +603,11 @@ class Identifier:
         (the first round is linear).
         """
         from scipy.optimize import least_squares
-        n = 5 * self.robot.dof
-        x = np.where(np.arange(n + 12) < n, x, 0.0)
-        x[[k for k in range(n) if k not in set(free)]] = 0.0
-        free_links = [k for k in free if k < n]
+        layout, links = self.layout, self.link_columns
+        x = np.array(x, dtype=float)
+        x[layout.frames] = 0.0
+        x[[k for k in links if k not in set(free)]] = 0.0
+        free_links = [k for k in free if k in links]
         scale = None
         iterations, history, converged = 0, [], False
         k_loss = LOSSES[loss]
@@ -614,8 +615,9 @@ class Identifier:
             def unpack(values, base=base, tool=tool):
                 full = x.copy()
                 full[free] = values
-                return (full[:n].reshape(-1, 5), base @ frame_transforms(full[n:n + 6]),
-                        tool @ frame_transforms(full[n + 6:]))
+                errors, base_step, tool_step = layout.split(full)
+                return (errors, base @ frame_transforms(base_step),
+                        tool @ frame_transforms(tool_step))
 
             def fun(values):
                 return self._residual(data, *unpack(values)).ravel()
@@ -631,13 +633,13 @@ class Identifier:
             iterations += solution.nfev
             converged = solution.status > 0
             _, new_base, new_tool = unpack(solution.x)
-            step = np.zeros(n + 12)
+            step = layout.zero_vector()
             step[free] = solution.x
-            moved = float(np.abs(step[n:]).max()) if free else 0.0
-            x = np.zeros(n + 12)
+            moved = float(np.abs(step[layout.frames]).max()) if free else 0.0
+            x = layout.zero_vector()
             x[free_links] = step[free_links]
             base, tool = new_base, new_tool
-            r = self._residual(data, x[:n].reshape(-1, 5), base, tool)
+            r = self._residual(data, layout.split(x)[0], base, tool)
             history.append(float(np.sum(r ** 2)))
             sigma = max(robust_sigma(r), 1e-12 * self.robot.reach)
             new_scale = None if k_loss is None else k_loss * sigma
@@ -647,7 +649,7 @@ class Identifier:
             if moved < FRAME_TOLERANCE and settled:
                 break
         return Solution(x=x, base=base, tool=tool, iterations=iterations,
-                        converged=converged, history=history)
+                        converged=converged, history=history, layout=layout)
 
     def _outlier_rows(self, data, solution: 'Solution') -> bool:
         """
@@ -666,7 +668,7 @@ class Identifier:
 
     def _uncertainty(self, data, errors, base, tool, free, r, threshold):
         """(std (5N + 12,), NaN where not fitted; covariance of ``free`` or None)."""
-        std = np.full(5 * self.robot.dof + 12, np.nan)
+        std = np.full(self.layout.size, np.nan)
         if not free or r.size <= len(free):
             return std, None
         per_row = data.rows_per_measurement
@@ -689,16 +691,14 @@ class Identifier:
         reach, nothing is dropped: the data do not describe this robot, and
         :meth:`_check_result` says so.
         """
-        n = 5 * self.robot.dof
         if float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) > self.robot.reach:
             return None
         r = self._residual(data, solution.errors, solution.base, solution.tool)
         threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
         std, _ = self._uncertainty(data, solution.errors, solution.base, solution.tool,
                                    free, r, threshold)
-        bounds = np.tile([MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, MAX_ERROR_LENGTH,
-                          MAX_ERROR_ANGLE, MAX_ERROR_ANGLE], self.robot.dof)
-        links = [k for k in free if k < n]
+        bounds = self.layout.bounds()
+        links = [k for k in free if k in self.link_columns]
         if not links:
             return None
         values = np.abs(solution.x[links]) / bounds[links]
@@ -707,7 +707,7 @@ class Identifier:
         if max(values[worst], spread[worst]) <= 1.0:
             return None
         k = links[worst]
-        angle = bounds[k] == MAX_ERROR_ANGLE
+        angle = self.layout.entries[k].angle
         scale = self.robot.angle_scale if angle else self.robot.length_scale
         unit = self.robot.angle_unit if angle else self.robot.length_unit
         if values[worst] >= spread[worst]:
@@ -715,7 +715,7 @@ class Identifier:
                 # Not a weak parameter: the data pin a large error down. The nominal
                 # robot is wrong there; dropping the parameter would hide it.
                 raise ValueError(
-                    f'the data determine {parameter_label(k, self.robot)} = '
+                    f'the data determine {self.layout.label(k)} = '
                     f'{solution.x[k] / scale:.4g} {unit} (standard deviation '
                     f'{std[k] / scale:.2g} {unit}), beyond the small-error bound '
                     f'{bounds[k] / scale:.4g} {unit}: the robot file is off there (a '
@@ -742,7 +742,7 @@ class Identifier:
                     'determine the parameters (smallest scaled singular value '
                     f'{singular[-1] / singular[0]:.2g} of the largest): measure more '
                     'varied configurations or --fix some parameters')
-        violations = small_error_violations(errors)
+        violations = small_error_violations(errors, layout=self.layout)
         if not violations:
             return
         robot = self.robot
@@ -750,7 +750,7 @@ class Identifier:
         angle = worst.bound_name == 'max_error_angle'
         scale = robot.angle_scale if angle else robot.length_scale
         unit = robot.angle_unit if angle else robot.length_unit
-        message = (f'identified {worst.key}{worst.joint + 1} = {worst.value / scale:.4g} '
+        message = (f'identified {worst.name} = {worst.value / scale:.4g} '
                    f'{unit} is beyond the small-error bound {worst.bound / scale:g} {unit} '
                    f'({worst.bound_name})')
         before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2)))
@@ -778,17 +778,18 @@ class Solution:
     iterations: int
     converged: bool
     history: List[float]
+    layout: ErrorLayout
 
     @property
     def errors(self) -> np.ndarray:
         """Return the link errors, (N, 5)."""
-        return self.x[:self.x.size - 12].reshape(-1, 5)
+        return self.layout.split(self.x)[0]
 
 
 def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
               identifier: Identifier) -> str:
     """Suggest the length unit the measured positions seem to be in, or ''."""
-    _, W = identifier._poses(data, np.zeros((robot.dof, 5)), base, tool)
+    _, W = identifier._poses(data, robot.layout.zero_links(), base, tool)
     model = np.linalg.norm(W[:, :3, 3] - W[:, :3, 3].mean(axis=0), axis=1).mean()
     measured = np.linalg.norm(data.position - data.position.mean(axis=0), axis=1).mean()
     if not model > 0 or not measured > 0:
@@ -830,11 +831,14 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
     names the frames estimated ('base', 'tool'); ``validation``: entries of
     :func:`validation_entry` for other measurement files.
     """
-    names = parameter_names(robot)[:5 * robot.dof]
-    scales = robot.error_scales().ravel()
+    layout = robot.layout
+    names = layout.names[layout.links]
+    scales = layout.scales()[layout.links]
     ident = result.identifiability
     units = {'length': robot.length_unit, 'angle': robot.angle_unit}
-    frame_scales = [robot.length_scale] * 3 + [robot.angle_scale] * 3
+    frame_scales = layout.frame_scales()
+    #: The parameters of this fit: the link errors and those of the estimated frames.
+    counted = [e for e in layout.entries if not e.frame or e.frame in estimated]
 
     def in_units(values):
         return {'position': values['position'] / robot.length_scale,
@@ -865,13 +869,10 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                     'columns first; parameters whose pivot is below '
                     f'{ident.tolerance:g} times the first are kept at zero',
             'tolerance': ident.tolerance, 'rank': ident.rank,
-            'parameters': len(names) + 6 * len(estimated),
+            'parameters': len(counted),
             'condition_number': (ident.condition_number
                                  if math.isfinite(ident.condition_number) else None),
-            'fixed': [FRAME_NAMES[k - len(names)] if k >= len(names) else names[k]
-                      for k in ident.pinned
-                      if k < len(names) or FRAME_NAMES[k - len(names)].split('_')[0]
-                      in estimated],
+            'fixed': [e.name for e in counted if e.index in set(ident.pinned)],
             'unidentifiable': [{'parameter': item['parameter'], 'reason': item['reason']}
                                for item in ident.unidentifiable],
             'trade_offs': [{'parameter': item['parameter'],
@@ -908,10 +909,11 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
                           'rms': {'before': h_before['rms'], 'after': h_after['rms']},
                           'max': {'before': h_before['max'], 'after': h_after['max']},
                           'without_outliers': stats(result.holdout_after[clean])}
-    for frame, T, offset in (('base', result.base @ robot.base_matrix(), 0),
-                             ('tool', robot.tool_matrix() @ result.tool, 6)):
+    frame_std = dict(zip(FRAMES, np.split(result.frame_std, len(FRAMES))))
+    for frame, T in (('base', result.base @ robot.base_matrix()),
+                     ('tool', robot.tool_matrix() @ result.tool)):
         if frame in estimated:
-            std = result.frame_std[offset:offset + 6]
+            std = frame_std[frame]
             doc[frame] = dict(frame_document(robot, T), std={
                 key: (None if math.isnan(v) else float(v / s))
                 for key, v, s in zip(FRAME_KEYS, std, frame_scales)})

@@ -88,7 +88,7 @@ def plan_poses(compiled: CompiledModel, jacobian: CompiledJacobian, count: int,
     identifier = Identifier(compiled, jacobian, data, base=base, tool=tool)
     pinned = identifier.pinned('hayati5', (), estimate_base, estimate_tool)
     free = identifier.rich_analysis(pinned, 1e-6).free
-    J = identifier.jacobian_matrix(np.zeros((robot.dof, 5)))[:, free]
+    J = identifier.jacobian_matrix(robot.layout.zero_links())[:, free]
     J = J / np.sqrt(np.mean(J ** 2, axis=0) * rows)
     blocks = J.reshape(candidates, rows, len(free))
     p = len(free)

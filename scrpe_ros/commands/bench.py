@@ -104,7 +104,7 @@ def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
     start = time.perf_counter()
     model = load_compiled_model(robot, order, cache_dir=cache_dir)
     load = time.perf_counter() - start
-    errors = rng.uniform(-1, 1, size=(robot.dof, 5)) * 1e-3
+    errors = rng.uniform(-1, 1, size=robot.layout.link_shape) * 1e-3
     q = rng.uniform(-1.5, 1.5, size=robot.dof)
     model.evaluate(q, errors)
     best = float('inf')
