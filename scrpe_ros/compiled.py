@@ -26,7 +26,7 @@ from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from .kinematics import exact_pose
-from .robot import error_parameter_names, RobotDescription
+from .robot import RobotDescription
 from .rotations import orthonormalize, quaternion_from_entries, rotation_log
 from .tape import compile_functions, function_source, reuse_names, split_stages
 
@@ -381,4 +381,4 @@ def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
     """
     joints = [f'theta{i}' if j.revolute else f'd{i}'
               for i, j in enumerate(robot.joints, start=1)]
-    return joints, ['D' + name for name in error_parameter_names(robot)]
+    return joints, ['D' + name for name in robot.layout.names]

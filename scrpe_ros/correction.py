@@ -126,7 +126,7 @@ class PoseCorrector:
         They are pushed to the model here (:meth:`CompiledModel.recorder`), so that the
         states that follow do not compare error vectors.
         """
-        self.errors = self.robot.error_vector(errors)
+        self.errors = self.robot.layout.vector(errors)
         self._record = self.compiled.recorder(self.errors)
 
     def record(self, q: Sequence[float]) -> PoseRecord:

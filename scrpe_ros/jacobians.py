@@ -86,7 +86,7 @@ class CompiledJacobian:
         if q.shape[-1:] != (dof,) or q.ndim > 2:
             raise ValueError(f'joint values must have shape (N,) or (M, N) with '
                              f'N = {dof}, got {q.shape}')
-        e = self.robot.error_vector(errors)
+        e = self.robot.layout.vector(errors)
         block = np.atleast_2d(q)
         out = np.empty((block.shape[0], 12 * self.columns))
         for k, column in enumerate(self._vector(np.ascontiguousarray(block.T),

@@ -87,7 +87,7 @@ def sweep(compiled: CompiledModel, q, errors, name: str, values) -> Sweep:
     position = np.empty(values.shape)
     orientation = np.empty(values.shape)
     for k, value in enumerate(values):
-        e = robot.error_vector(errors)
+        e = robot.layout.vector(errors)
         e[index] = value
         result = compiled.evaluate(q, e)
         position[k] = result.position_error
@@ -115,7 +115,7 @@ def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
     All 5N + 12 parameters (links, base, tool) are ranked; ``errors`` in either
     form of :mod:`scrpe_ros.robot`.
     """
-    errors = compiled.robot.error_vector(errors)
+    errors = compiled.robot.layout.vector(errors)
     T, dT = compiled.pose_and_delta(Q, errors)
     J = pose_jacobian(T + dT, jacobian.derivatives(Q, errors))
     flat = np.abs(errors.ravel())
@@ -129,4 +129,4 @@ def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
 
 def unit_errors(robot: RobotDescription) -> np.ndarray:
     """One robot-file unit of every error parameter, SI, the full vector (5N + 12,)."""
-    return robot.error_vector_scales()
+    return robot.layout.scales()

@@ -103,7 +103,7 @@ def calibrated_origins(urdf: Urdf, base: str, tip: str, robot: RobotDescription,
     if tuple(chain[k].name for k in movable) != robot.joint_names:
         raise ValueError(f'{urdf.source}: the robot ({", ".join(robot.joint_names)}) is '
                          f'not the chain {base!r} -> {tip!r}')
-    links, base_error, tool_error = robot.split_errors(errors)
+    links, base_error, tool_error = robot.layout.split(robot.layout.vector(errors))
     nominal = _dh_frames(robot, np.zeros_like(links), robot.base_matrix())
     calibrated = _dh_frames(robot, links, robot.base_matrix() @ frame_transforms(base_error))
     tool = robot.tool_matrix()
