@@ -6,7 +6,8 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.errors import ErrorLayout, MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
-from scrpe_ros.robot import load_robot
+from scrpe_ros.robot import load_robot, small_error_violations
+from test_layout import loaded_after
 
 #: Two joints, inch and degrees: small enough to write every entry down.
 LAYOUT = ErrorLayout(('shoulder', 'elbow'), 0.0254, math.pi / 180)
@@ -121,3 +122,23 @@ def test_errors_given_alone_say_their_joint_count():
             ErrorLayout.of_errors(np.zeros(shape))
     assert ErrorLayout.of_joints(3).names[5:7] == ('theta2', 'd2')
     assert ErrorLayout.of_joints(3).index('joint3.beta') == 14
+
+
+def test_the_owner_is_core():
+    modules = loaded_after(['scrpe_ros.errors'])
+    assert 'numpy' in modules
+    for heavy in ('rclpy', 'sympy', 'symengine', 'yaml', 'matplotlib'):
+        assert heavy not in modules, heavy
+
+
+def test_the_bound_check_reads_the_owner_bounds():
+    vector = np.zeros(22)
+    vector[LAYOUT.index('elbow.alpha')] = 0.1000001
+    vector[LAYOUT.index('d1')] = -0.05  # on the bound: not beyond it
+    vector[LAYOUT.index('tool_ry')] = -0.2
+    found = small_error_violations(vector, layout=LAYOUT)
+    assert [(v.name, v.joint, v.position, v.value, v.bound_name) for v in found] == [
+        ('alpha2', 1, 1, 0.1000001, 'max_error_angle'),
+        ('tool_ry', -1, 4, -0.2, 'max_error_angle')]
+    with pytest.raises(ValueError, match=r'got \(21,\)'):
+        small_error_violations(vector[:21], layout=LAYOUT)
