@@ -69,7 +69,7 @@ class ErrorLayout:
 
     @staticmethod
     def of_joints(count: int) -> 'ErrorLayout':
-        """Return the layout of ``count`` joints named joint1 ... jointN, SI files."""
+        """Return the layout of ``count`` joints named joint1 ... jointN, in SI units."""
         return ErrorLayout(tuple(f'joint{i}' for i in range(1, count + 1)))
 
     @staticmethod

@@ -837,8 +837,9 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
     ident = result.identifiability
     units = {'length': robot.length_unit, 'angle': robot.angle_unit}
     frame_scales = layout.frame_scales()
-    #: The parameters of this fit: the link errors and those of the estimated frames.
+    # The parameters of this fit: the link errors and those of the estimated frames.
     counted = [e for e in layout.entries if not e.frame or e.frame in estimated]
+    pinned = set(ident.pinned)
 
     def in_units(values):
         return {'position': values['position'] / robot.length_scale,
@@ -872,7 +873,7 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
             'parameters': len(counted),
             'condition_number': (ident.condition_number
                                  if math.isfinite(ident.condition_number) else None),
-            'fixed': [e.name for e in counted if e.index in set(ident.pinned)],
+            'fixed': [e.name for e in counted if e.index in pinned],
             'unidentifiable': [{'parameter': item['parameter'], 'reason': item['reason']}
                                for item in ident.unidentifiable],
             'trade_offs': [{'parameter': item['parameter'],

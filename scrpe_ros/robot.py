@@ -20,7 +20,9 @@ of length 5N + 12, SI,
 
 (:func:`error_parameter_names`); an (N, 5) array is the same with zero base and tool
 errors, and is accepted everywhere. :class:`scrpe_ros.errors.ErrorLayout` owns this
-layout (:attr:`RobotDescription.layout`): every module reads it from there. The perturbed pose is
+layout (:attr:`RobotDescription.layout`): every module reads it from there.
+
+The perturbed pose is
 
     T = base . D(e_base) . A_1(m_1 + Dm_1) ... A_N(m_N + Dm_N) . tool . D(e_tool),
     D(x, y, z, rx, ry, rz) = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx),

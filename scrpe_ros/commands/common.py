@@ -106,7 +106,7 @@ def errors_from_args(args, robot: RobotDescription):
     """
     path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
     errors = errors_file(args, path, robot) if path else starting_errors(robot)
-    violations = small_error_violations(errors)
+    violations = small_error_violations(errors, layout=robot.layout)
     if violations:
         warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')
     return errors
