@@ -105,6 +105,12 @@ def test_robot_description_parameter_with_base_and_tool_errors(tmp_path):
         assert process.stop() == 0
 
 
+#: robot_state_publisher's QoS for /robot_description: a late joiner gets the URDF.
+TRANSIENT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def planar_text():
     return urdf(('j1', 'revolute', 'root', 'l1', '0 0 0.1', '0 0 0', '0 0 1', LIMIT.format(-3, 3)),
                 ('j2', 'revolute', 'l1', 'l2', '0.3 0 0', '0 0 0', '0 0 1', ''),
@@ -114,12 +120,9 @@ def planar_text():
 
 
 def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
-    transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     client = Client(TOPIC_DOMAIN)
-    description = client.node.create_publisher(String, '/robot_description', transient)
+    description = client.node.create_publisher(String, '/robot_description', TRANSIENT)
     # Published before the node exists: transient local delivers it when it joins.
     description.publish(String(data=ur5e_text()))
     d_errors = [0.001, -0.0005, 0.0002, 0.0, 0.0007, -0.001]
@@ -177,12 +180,9 @@ def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
 
 def test_an_errors_file_of_another_robot_is_refused_for_the_urdf_that_comes(tmp_path):
     """errors_file of the PUMA, the ur5e URDF on the topic: one error line, still waiting."""
-    transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     client = Client(TOPIC_DOMAIN)
-    description = client.node.create_publisher(String, '/robot_description', transient)
+    description = client.node.create_publisher(String, '/robot_description', TRANSIENT)
     description.publish(String(data=ur5e_text()))
     process = start(tmp_path, TOPIC_DOMAIN, {'errors_file': errors_path('puma600')})
     try:
@@ -240,11 +240,8 @@ def test_a_new_description_is_loaded_while_the_old_model_corrects(tmp_path, monk
     executor = EventsExecutor(context=context)
     executor.add_node(node)
     executor.add_node(other)
-    transient = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
     reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    description = other.create_publisher(String, '/robot_description', transient)
+    description = other.create_publisher(String, '/robot_description', TRANSIENT)
     states = other.create_publisher(JointState, 'joint_states', reliable)
     poses = []
     other.create_subscription(PoseStamped, '/scrpe_node/corrected_pose', poses.append,
