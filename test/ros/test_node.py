@@ -6,6 +6,7 @@ module publishes joint states from its own rclpy node and checks every output
 against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`).
 """
 
+import contextlib
 import math
 import os
 import signal
@@ -675,34 +676,61 @@ def test_the_module_node_exits_cleanly_under_traffic(running):
     assert 'Traceback' not in running.process.output()
 
 
-def test_only_outputs_with_subscribers_are_written(tmp_path, monkeypatch):
-    """A subscriber that comes later is served from then on; one that leaves is not."""
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+class InProcess:
+    """ScrpeNode and a test node (``other``) in one context, on one EventsExecutor."""
+
+    def __init__(self, node, other, executor):
+        self.node, self.other, self.executor = node, other, executor
+
+    def spin_until(self, predicate, timeout: float = 60.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+
+@contextlib.contextmanager
+def in_process_node(tmp_path, listener: str = 'scrpe_node_test', **parameters):
+    """
+    Yield an :class:`InProcess` ScrpeNode (order 1, no markers, no status report).
+
+    ``parameters`` are more node parameters (``robot='puma600'``); everything is torn
+    down in order afterwards.
+    """
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=free_domain(),
                signal_handler_options=SignalHandlerOptions.NO)
+    values = dict({'order': 1, 'cache_dir': str(tmp_path / 'cache'), 'marker_rate': 0.0,
+                   'status_period': 3600.0}, **parameters)
     node = ScrpeNode(context=context, parameter_overrides=[
-        Parameter('robot', value='puma600'), Parameter('order', value=1),
-        Parameter('cache_dir', value=str(tmp_path / 'cache')),
-        Parameter('marker_rate', value=0.0),
-        # No status report within the test: the plan changes on the matched events.
-        Parameter('status_period', value=3600.0)])
-    other = rclpy.create_node('scrpe_node_listener', context=context)
+        Parameter(name, value=value) for name, value in values.items()])
+    other = rclpy.create_node(listener, context=context)
     executor = EventsExecutor(context=context)
     executor.add_node(node)
     executor.add_node(other)
-    reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
-
-    def spin_until(predicate, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-        return predicate()
-
-    def written():
-        return sorted(stop for _, _, _, stop in node._plan)
-
     try:
+        yield InProcess(node, other, executor)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        other.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_only_outputs_with_subscribers_are_written(tmp_path, monkeypatch):
+    """A subscriber that comes later is served from then on; one that leaves is not."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
+    # No status report within the test: the plan changes on the matched events.
+    with in_process_node(tmp_path, 'scrpe_node_listener', robot='puma600') as running:
+        node, other = running.node, running.other
+
+        def spin_until(predicate, timeout=10.0):
+            return running.spin_until(predicate, timeout)
+
+        def written():
+            return sorted(stop for _, _, _, stop in node._plan)
+
         assert written() == []  # nobody listens yet: nothing is written
         poses = []
         subscription = other.create_subscription(
@@ -721,11 +749,6 @@ def test_only_outputs_with_subscribers_are_written(tmp_path, monkeypatch):
         assert np.abs(position(poses[-1].pose.position) - nominal[:3, 3]).max() < 1e-12
         other.destroy_subscription(subscription)
         assert spin_until(lambda: written() == [])
-    finally:
-        executor.shutdown()
-        other.destroy_node()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 @pytest.mark.parametrize('parameters, frame', [

@@ -2,26 +2,20 @@
 
 import os
 import threading
-import time
 
 from builtin_interfaces.msg import Time
 from conftest import free_domain, robot_path
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-import rclpy
-from rclpy.experimental.events_executor import EventsExecutor
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.compensation import compensate
 from scrpe_ros.compiled import rotation_log
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_robot
 import scrpe_ros.ros.node as node_module
-from scrpe_ros.ros.node import ScrpeNode
 from sensor_msgs.msg import JointState
-from test_node import Client, NodeProcess, write_errors
+from test_node import Client, in_process_node, NodeProcess, write_errors
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -144,31 +138,6 @@ def test_joint_states_do_not_wait_for_a_slow_compensation(tmp_path, monkeypatch)
 
     monkeypatch.setattr(node_module, 'compensate', held)
     robot = load_robot(robot_path('puma600'))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=free_domain(),
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = ScrpeNode(context=context, parameter_overrides=[
-        Parameter('robot', value='puma600'), Parameter('order', value=1),
-        Parameter('cache_dir', value=str(tmp_path / 'cache')),
-        Parameter('marker_rate', value=0.0), Parameter('status_period', value=3600.0)])
-    other = rclpy.create_node('scrpe_node_test', context=context)
-    executor = EventsExecutor(context=context)
-    executor.add_node(node)
-    executor.add_node(other)
-    reliable = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
-    poses, answers = [], []
-    other.create_subscription(PoseStamped, '/scrpe_node/corrected_pose', poses.append,
-                              reliable)
-    other.create_subscription(JointState, '/scrpe_node/compensated_joint_command',
-                              answers.append, reliable)
-    commands = other.create_publisher(JointState, '/scrpe_node/joint_command', reliable)
-    states = other.create_publisher(JointState, 'joint_states', reliable)
-
-    def spin_until(predicate, timeout=60.0):
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-        return predicate()
 
     def joint_state(sec, positions):
         msg = JointState(name=list(robot.joint_names), position=list(positions))
@@ -176,23 +145,30 @@ def test_joint_states_do_not_wait_for_a_slow_compensation(tmp_path, monkeypatch)
         return msg
 
     q_c = [0.3, -0.6, 0.4, 0.9, 0.0, 0.2]  # the wrist singularity
-    try:
-        assert spin_until(lambda: commands.get_subscription_count() > 0
-                          and states.get_subscription_count() > 0
-                          and len(node._plan) > 0)
-        commands.publish(joint_state(27, q_c))
-        assert spin_until(started.is_set)  # the compensation runs, and is held
-        states.publish(joint_state(28, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]))
-        assert spin_until(lambda: poses)
-        assert poses[0].header.stamp.sec == 28 and answers == []
-        release.set()
-        assert spin_until(lambda: answers)
-        # No errors: the compensated command is the command.
-        assert answers[0].header.stamp.sec == 27
-        assert np.allclose(answers[0].position, q_c, atol=1e-9)
-    finally:
-        release.set()
-        executor.shutdown()
-        node.destroy_node()
-        other.destroy_node()
-        rclpy.try_shutdown(context=context)
+    reliable = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+    with in_process_node(tmp_path, robot='puma600') as running:
+        node, other, spin_until = running.node, running.other, running.spin_until
+        poses, answers = [], []
+        other.create_subscription(PoseStamped, '/scrpe_node/corrected_pose', poses.append,
+                                  reliable)
+        other.create_subscription(JointState, '/scrpe_node/compensated_joint_command',
+                                  answers.append, reliable)
+        commands = other.create_publisher(JointState, '/scrpe_node/joint_command',
+                                          reliable)
+        states = other.create_publisher(JointState, 'joint_states', reliable)
+        try:
+            assert spin_until(lambda: commands.get_subscription_count() > 0
+                              and states.get_subscription_count() > 0
+                              and len(node._plan) > 0)
+            commands.publish(joint_state(27, q_c))
+            assert spin_until(started.is_set)  # the compensation runs, and is held
+            states.publish(joint_state(28, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]))
+            assert spin_until(lambda: poses)
+            assert poses[0].header.stamp.sec == 28 and answers == []
+            release.set()
+            assert spin_until(lambda: answers)
+            # No errors: the compensated command is the command.
+            assert answers[0].header.stamp.sec == 27
+            assert np.allclose(answers[0].position, q_c, atol=1e-9)
+        finally:
+            release.set()

@@ -9,25 +9,19 @@ checked against the exact perturbed kinematics of the imported chain.
 
 import os
 import threading
-import time
 
 from conftest import errors_path, free_domain, ROOT
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-import rclpy
-from rclpy.experimental.events_executor import EventsExecutor
-from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
-from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.kinematics import exact_pose
 import scrpe_ros.ros.node as node_module
-from scrpe_ros.ros.node import ScrpeNode
 from scrpe_ros.urdf import chain_robot, parse_urdf, robot_from_urdf
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from test_node import BASE_FRAME, check_outputs, Client, NodeProcess
+from test_node import BASE_FRAME, check_outputs, Client, in_process_node, NodeProcess
 from test_urdf import LIMIT, long_chain, urdf
 import yaml
 
@@ -230,58 +224,40 @@ def test_a_new_description_is_loaded_while_the_old_model_corrects(tmp_path, monk
         return chain_robot(*args, **kwargs)
 
     monkeypatch.setattr(node_module, 'chain_robot', held)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=free_domain(),
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = ScrpeNode(context=context, parameter_overrides=[
-        Parameter('order', value=1), Parameter('cache_dir', value=str(tmp_path / 'cache')),
-        Parameter('marker_rate', value=0.0), Parameter('status_period', value=3600.0)])
-    other = rclpy.create_node('scrpe_node_test', context=context)
-    executor = EventsExecutor(context=context)
-    executor.add_node(node)
-    executor.add_node(other)
     reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    description = other.create_publisher(String, '/robot_description', TRANSIENT)
-    states = other.create_publisher(JointState, 'joint_states', reliable)
-    poses = []
-    other.create_subscription(PoseStamped, '/scrpe_node/corrected_pose', poses.append,
-                              reliable)
+    with in_process_node(tmp_path) as running:
+        node, other, spin_until = running.node, running.other, running.spin_until
+        description = other.create_publisher(String, '/robot_description', TRANSIENT)
+        states = other.create_publisher(JointState, 'joint_states', reliable)
+        poses = []
+        other.create_subscription(PoseStamped, '/scrpe_node/corrected_pose', poses.append,
+                                  reliable)
 
-    def spin_until(predicate, timeout=60.0):
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-        return predicate()
+        def corrected(robot, q, sec):
+            msg = JointState(name=list(robot.joint_names), position=list(q))
+            msg.header.stamp.sec = sec
+            states.publish(msg)
+            assert spin_until(lambda: poses and poses[-1].header.stamp.sec == sec)
+            return np.array([getattr(poses[-1].pose.position, a) for a in 'xyz'])
 
-    def corrected(robot, q, sec):
-        msg = JointState(name=list(robot.joint_names), position=list(q))
-        msg.header.stamp.sec = sec
-        states.publish(msg)
-        assert spin_until(lambda: poses and poses[-1].header.stamp.sec == sec)
-        return np.array([getattr(poses[-1].pose.position, a) for a in 'xyz'])
-
-    planar = imported(planar_text(), 'root', 'tip')
-    ur5e = imported(ur5e_text())
-    try:
-        description.publish(String(data=planar_text()))
-        assert spin_until(lambda: node._robot is not None)
-        assert spin_until(lambda: len(node._plan) > 0 and states.get_subscription_count())
-        hold.set()
-        description.publish(String(data=ur5e_text()))
-        assert spin_until(started.is_set)  # the second import runs, and is held
-        q = [0.3, -0.4, 0.1]
-        assert np.allclose(corrected(planar, q, 1), exact_pose(planar, q)[:3, 3],
-                           atol=1e-12)
-        release.set()
-        assert spin_until(lambda: node._robot.name == ur5e.name)
-        q = [0.1, -0.9, 0.4, 0.7, -0.3, 0.2]
-        assert np.allclose(corrected(ur5e, q, 2), exact_pose(ur5e, q)[:3, 3], atol=1e-12)
-    finally:
-        release.set()
-        executor.shutdown()
-        node.destroy_node()
-        other.destroy_node()
-        rclpy.try_shutdown(context=context)
+        planar = imported(planar_text(), 'root', 'tip')
+        ur5e = imported(ur5e_text())
+        try:
+            description.publish(String(data=planar_text()))
+            assert spin_until(lambda: node._robot is not None)
+            assert spin_until(lambda: len(node._plan) > 0 and states.get_subscription_count())
+            hold.set()
+            description.publish(String(data=ur5e_text()))
+            assert spin_until(started.is_set)  # the second import runs, and is held
+            q = [0.3, -0.4, 0.1]
+            assert np.allclose(corrected(planar, q, 1), exact_pose(planar, q)[:3, 3],
+                               atol=1e-12)
+            release.set()
+            assert spin_until(lambda: node._robot.name == ur5e.name)
+            q = [0.1, -0.9, 0.4, 0.7, -0.3, 0.2]
+            assert np.allclose(corrected(ur5e, q, 2), exact_pose(ur5e, q)[:3, 3], atol=1e-12)
+        finally:
+            release.set()
 
 
 def test_a_description_over_the_robot_file_limit_is_refused():
