@@ -17,8 +17,9 @@ import rclpy
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.serialization import serialize_message
-from scrpe_ros.ros.node import joint_state_qos, NODE_NAME, OUTPUT_QOS, OUTPUT_TYPES
-from scrpe_ros.topics import OUTPUT_TOPICS
+from scrpe_ros.outputs import OUTPUTS
+from scrpe_ros.ros.messages import message_class
+from scrpe_ros.ros.node import joint_state_qos, NODE_NAME, OUTPUT_QOS
 from sensor_msgs.msg import JointState
 
 
@@ -36,17 +37,18 @@ def main() -> int:
                    for publisher, template, stamped in steps
                    if publisher.get_subscription_count()]
 
-    for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES):
+    for output in OUTPUTS:
+        kind = message_class(output.msgtype)
         publisher = node.create_publisher(
-            kind, '~/' + field, OUTPUT_QOS,
+            kind, '~/' + output.name, OUTPUT_QOS,
             event_callbacks=PublisherEventCallbacks(matched=on_matched,
                                                     use_default_callbacks=False))
         message = kind()
         stamped = hasattr(message, 'header')
         if stamped:
             message.header.frame_id = 'base_link'
-        else:  # the error magnitudes: two numbers
-            message.data = [0.0, 0.0]
+        else:  # the error magnitudes: one number per field
+            message.data = [0.0] * len(output.fields)
         steps.append((publisher, bytearray(serialize_message(message)), stamped))
     on_matched()
 

@@ -20,14 +20,14 @@ the derived model with the robot's lengths substituted:
 """
 
 from dataclasses import dataclass
-import math
-from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .kinematics import exact_pose
+from .outputs import finish_components, pose_record, PoseRecord, record_values
 from .robot import RobotDescription
-from .rotations import orthonormalize, quaternion_from_entries, rotation_log
+from .rotations import ARRAYS, orthonormalize, rotation_log
 from .tape import compile_functions, function_source, reuse_names, split_stages
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,
@@ -87,149 +87,6 @@ def joint_prologue(robot: RobotDescription, joint_names) -> List[str]:
         offset = joint.theta if joint.revolute else joint.d
         lines.append(f'{name} = q[{i}] + {float(offset)!r}')
     return lines
-
-
-class _Lib:
-    """The few functions :func:`finish_components` needs, for floats or arrays."""
-
-    def __init__(self, vector: bool):
-        self.sqrt = np.sqrt if vector else math.sqrt
-        self.atan2 = np.arctan2 if vector else math.atan2
-        self.vector = vector
-
-    def ratio(self, angle, s):
-        """Return angle / s, and 1 where s is 0 (the rotation vector's factor)."""
-        if self.vector:
-            with np.errstate(invalid='ignore', divide='ignore'):
-                return np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
-        return angle / s if s > 1e-300 else 1.0
-
-
-_SCALAR, _VECTOR = _Lib(False), _Lib(True)
-
-
-def finish_components(T, D, lib: _Lib = _SCALAR, steps: int = 3):
-    """
-    Finish an evaluation: corrected pose and magnitudes from T and dT top rows.
-
-    The same arithmetic as :func:`finish` (``steps`` Newton-Schulz polar steps, then
-    the rotation vector of corrected R times nominal R^T), written on components so
-    that one configuration runs on floats and a batch on 1-D arrays, with the same
-    numbers. Returns (corrected top rows (12), rotation vector (3), position error,
-    orientation error).
-    """
-    T0, T1, T2, T3, T4, T5, T6, T7, T8, T9, T10, T11 = T
-    D0, D1, D2, D3, D4, D5, D6, D7, D8, D9, D10, D11 = D
-    sqrt = lib.sqrt
-    x00, x01, x02 = T0 + D0, T1 + D1, T2 + D2
-    x10, x11, x12 = T4 + D4, T5 + D5, T6 + D6
-    x20, x21, x22 = T8 + D8, T9 + D9, T10 + D10
-    for _ in range(steps):
-        y00 = 1.5 - 0.5 * (x00 * x00 + x10 * x10 + x20 * x20)
-        y11 = 1.5 - 0.5 * (x01 * x01 + x11 * x11 + x21 * x21)
-        y22 = 1.5 - 0.5 * (x02 * x02 + x12 * x12 + x22 * x22)
-        y01 = -0.5 * (x00 * x01 + x10 * x11 + x20 * x21)
-        y02 = -0.5 * (x00 * x02 + x10 * x12 + x20 * x22)
-        y12 = -0.5 * (x01 * x02 + x11 * x12 + x21 * x22)
-        x00, x01, x02, x10, x11, x12, x20, x21, x22 = (
-            x00 * y00 + x01 * y01 + x02 * y02, x00 * y01 + x01 * y11 + x02 * y12,
-            x00 * y02 + x01 * y12 + x02 * y22,
-            x10 * y00 + x11 * y01 + x12 * y02, x10 * y01 + x11 * y11 + x12 * y12,
-            x10 * y02 + x11 * y12 + x12 * y22,
-            x20 * y00 + x21 * y01 + x22 * y02, x20 * y01 + x21 * y11 + x22 * y12,
-            x20 * y02 + x21 * y12 + x22 * y22)
-    # relative = corrected R @ nominal R^T: rel[i][j] = row i of C . row j of R.
-    rel01 = x00 * T4 + x01 * T5 + x02 * T6
-    rel02 = x00 * T8 + x01 * T9 + x02 * T10
-    rel10 = x10 * T0 + x11 * T1 + x12 * T2
-    rel12 = x10 * T8 + x11 * T9 + x12 * T10
-    rel20 = x20 * T0 + x21 * T1 + x22 * T2
-    rel21 = x20 * T4 + x21 * T5 + x22 * T6
-    trace = ((x00 * T0 + x01 * T1 + x02 * T2) + (x10 * T4 + x11 * T5 + x12 * T6)
-             + (x20 * T8 + x21 * T9 + x22 * T10))
-    v0, v1, v2 = 0.5 * (rel21 - rel12), 0.5 * (rel02 - rel20), 0.5 * (rel10 - rel01)
-    s = sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    factor = lib.ratio(lib.atan2(s, 0.5 * (trace - 1.0)), s)
-    w0, w1, w2 = v0 * factor, v1 * factor, v2 * factor
-    corrected = (x00, x01, x02, T3 + D3, x10, x11, x12, T7 + D7, x20, x21, x22, T11 + D11)
-    return (corrected, (w0, w1, w2), sqrt(D3 * D3 + D7 * D7 + D11 * D11),
-            sqrt(w0 * w0 + w1 * w1 + w2 * w2))
-
-
-class PoseRecord(NamedTuple):
-    """
-    What the node publishes for one joint state, as 22 floats (SI, base frame).
-
-    In the order of the node's messages: corrected pose (position m, quaternion
-    x y z w, w >= 0), nominal pose (the same), pose error (dp m, rotation vector rad),
-    error magnitudes (m, rad). Made by :meth:`CompiledModel.recorder` from the same
-    arithmetic as :meth:`CompiledModel.evaluate`, with no arrays in between.
-    """
-
-    corrected_x: float
-    corrected_y: float
-    corrected_z: float
-    corrected_qx: float
-    corrected_qy: float
-    corrected_qz: float
-    corrected_qw: float
-    nominal_x: float
-    nominal_y: float
-    nominal_z: float
-    nominal_qx: float
-    nominal_qy: float
-    nominal_qz: float
-    nominal_qw: float
-    dx: float
-    dy: float
-    dz: float
-    rx: float
-    ry: float
-    rz: float
-    position_error: float
-    orientation_error: float
-
-    @property
-    def corrected_position(self) -> Tuple[float, float, float]:
-        return self[0:3]
-
-    @property
-    def corrected_quaternion(self) -> Tuple[float, float, float, float]:
-        return self[3:7]
-
-    @property
-    def nominal_position(self) -> Tuple[float, float, float]:
-        return self[7:10]
-
-    @property
-    def nominal_quaternion(self) -> Tuple[float, float, float, float]:
-        return self[10:14]
-
-    @property
-    def position_delta(self) -> Tuple[float, float, float]:
-        return self[14:17]
-
-    @property
-    def rotation_vector(self) -> Tuple[float, float, float]:
-        return self[17:20]
-
-    @property
-    def magnitudes(self) -> Tuple[float, float]:
-        return self[20:22]
-
-
-_new_record = tuple.__new__
-
-
-def pose_record(T: Sequence[float], D: Sequence[float]) -> PoseRecord:
-    """Return the PoseRecord of T and dT top rows (12 floats each, row-major)."""
-    c, (w0, w1, w2), position, orientation = finish_components(T, D)
-    return _new_record(PoseRecord, (
-        c[3], c[7], c[11],
-        *quaternion_from_entries(c[0], c[1], c[2], c[4], c[5], c[6], c[8], c[9], c[10]),
-        T[3], T[7], T[11],
-        *quaternion_from_entries(T[0], T[1], T[2], T[4], T[5], T[6], T[8], T[9], T[10]),
-        D[3], D[7], D[11], w0, w1, w2, position, orientation))
 
 
 class CompiledModel:
@@ -305,26 +162,19 @@ class CompiledModel:
                              f'N = {self.robot.dof}, got {q.shape}')
         return q
 
-    def _rows(self, q: np.ndarray, stage, finished: bool) -> np.ndarray:
+    def _rows(self, q: np.ndarray, stage, columns: Callable, width: int) -> np.ndarray:
         """
-        Batch (M, N) -> (M, 32) T and dT as flat 4x4s, + (M, 21) finish columns.
+        Batch (M, N) -> (M, width): ``columns(T, D, zero, one)``, ``width`` rows of (m,).
 
         Chunks of CHUNK configurations go through the vectorised tape (arrays of
         CHUNK values, a working set that stays in cache), then one cheap transpose.
         """
         zero, one = np.zeros(q.shape[0]), np.ones(q.shape[0])
-        out = np.empty((q.shape[0], 53 if finished else 32))
+        out = np.empty((q.shape[0], width))
         for start in range(0, q.shape[0], CHUNK):
             stop = min(start + CHUNK, q.shape[0])
-            z, o = zero[start:stop], one[start:stop]
-            columns = self._vector(np.ascontiguousarray(q[start:stop].T), stage)
-            T, D = columns[:12], columns[12:]
-            rows = list(T) + [z, z, z, o] + list(D) + [z, z, z, z]
-            if finished:
-                corrected, rotvec, position, orientation = finish_components(T, D,
-                                                                             _VECTOR)
-                rows += list(corrected) + [z, z, z, o] + list(rotvec)
-                rows += [position, orientation]
+            values = self._vector(np.ascontiguousarray(q[start:stop].T), stage)
+            rows = columns(values[:12], values[12:], zero[start:stop], one[start:stop])
             block = np.empty((len(rows), stop - start))
             for k, row in enumerate(rows):
                 block[k] = row
@@ -339,8 +189,21 @@ class CompiledModel:
             out = self._scalar(q.tolist(), stage)
             return (np.array(out[:12] + (0.0, 0.0, 0.0, 1.0)).reshape(4, 4),
                     np.array(out[12:] + (0.0, 0.0, 0.0, 0.0)).reshape(4, 4))
-        out = self._rows(q, stage, False)
+        out = self._rows(q, stage, _matrices, 32)
         return out[:, :16].reshape(-1, 4, 4), out[:, 16:].reshape(-1, 4, 4)
+
+    def records(self, q, errors=None) -> np.ndarray:
+        """
+        Return the :class:`PoseRecord` of each configuration, as an array (M, 22).
+
+        ``q``: (M, N) joint values (SI). The columns are PoseRecord's fields, made by
+        the arithmetic :meth:`recorder` runs on floats (:func:`record_values`).
+        """
+        q = self._joints(q)
+        if q.ndim != 2:
+            raise ValueError(f'records takes joint values of shape (M, N), got {q.shape}')
+        return self._rows(q, self._stage(errors), _record_columns,
+                          len(PoseRecord._fields))
 
     def evaluate(self, q, errors=None) -> EvaluationResult:
         """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
@@ -357,11 +220,28 @@ class CompiledModel:
                 position_error=np.float64(position),
                 orientation_error=np.float64(orientation),
                 rotation_vector=np.array(rotvec))
-        out = self._rows(q, stage, True)
+        out = self._rows(q, stage, _finished, 53)
         return EvaluationResult(
             nominal=out[:, :16].reshape(-1, 4, 4), dT=out[:, 16:32].reshape(-1, 4, 4),
             corrected=out[:, 32:48].reshape(-1, 4, 4), rotation_vector=out[:, 48:51],
             position_error=out[:, 51], orientation_error=out[:, 52])
+
+
+def _matrices(T, D, zero, one) -> list:
+    """Return T and dT as flat 4x4s (32 rows)."""
+    return list(T) + [zero, zero, zero, one] + list(D) + [zero, zero, zero, zero]
+
+
+def _finished(T, D, zero, one) -> list:
+    """Return :func:`_matrices`, the corrected pose (16), rotation vector, magnitudes."""
+    corrected, rotvec, position, orientation = finish_components(T, D, ARRAYS)
+    return (_matrices(T, D, zero, one) + list(corrected) + [zero, zero, zero, one]
+            + list(rotvec) + [position, orientation])
+
+
+def _record_columns(T, D, zero, one) -> tuple:
+    """Return the 22 PoseRecord columns."""
+    return record_values(T, D, ARRAYS)
 
 
 def evaluate_exact(robot: RobotDescription, q, errors: Optional[np.ndarray] = None

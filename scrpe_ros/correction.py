@@ -3,22 +3,20 @@ Joint states in, corrected poses out: the core shared by the node and ``scrpe ba
 
 No rclpy here. The node and bag processing hand joint names and positions to a
 :class:`PoseCorrector`, which merges joint states by name as robot_state_publisher
-does (:meth:`PoseCorrector.merge`: the one rule for both): the node takes one flat
-:class:`PoseRecord` per state (:meth:`PoseCorrector.record`), bag processing a
-:class:`Correction` per batch (:meth:`PoseCorrector.correct_batch`); both are the
-compiled model's numbers (the tests hold them equal to 1e-12).
+does (:meth:`PoseCorrector.merge`: the one rule for both): the node takes one
+:class:`~scrpe_ros.outputs.PoseRecord` per state (:meth:`PoseCorrector.record`), bag
+processing an array of them per batch (:meth:`PoseCorrector.correct_batch`); both are
+made by the one output stage, :mod:`scrpe_ros.outputs`.
 """
 
-from dataclasses import dataclass
 import math
 from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from .compiled import CompiledModel, EvaluationResult, PoseRecord
+from .compiled import CompiledModel
+from .outputs import PoseRecord
 from .robot import RobotDescription
-from .rotations import rotation_to_quaternion
-from .topics import MAGNITUDE_LABELS  # noqa: F401 (re-exported for the edges)
 
 
 #: Default ``max_joint_age`` (s): a merged state whose oldest joint value is older than
@@ -47,38 +45,6 @@ class SkippedJointState(Exception):
 NO_ROBOT_JOINT = 'no robot joint'
 INCOMPLETE = 'waiting for every joint'
 STALE = 'stale joint'
-
-
-@dataclass
-class Correction:
-    """
-    What the node publishes for one joint state (SI, base frame).
-
-    ``nominal_quaternion`` / ``corrected_quaternion`` are (x, y, z, w);
-    ``magnitudes`` is [position error m, orientation error rad].
-    """
-
-    nominal_position: np.ndarray
-    nominal_quaternion: np.ndarray
-    corrected_position: np.ndarray
-    corrected_quaternion: np.ndarray
-    position_delta: np.ndarray
-    rotation_vector: np.ndarray
-    magnitudes: np.ndarray
-    result: EvaluationResult
-
-
-def correction_from_result(result: EvaluationResult) -> Correction:
-    """Turn an EvaluationResult (single or batch) into a Correction of the same shape."""
-    return Correction(
-        nominal_position=result.nominal[..., :3, 3],
-        nominal_quaternion=rotation_to_quaternion(result.nominal[..., :3, :3]),
-        corrected_position=result.corrected[..., :3, 3],
-        corrected_quaternion=rotation_to_quaternion(result.corrected[..., :3, :3]),
-        position_delta=result.dT[..., :3, 3],
-        rotation_vector=result.rotation_vector,
-        magnitudes=np.stack([result.position_error, result.orientation_error], axis=-1),
-        result=result)
 
 
 def _check_lengths(names: Sequence[str], positions: Sequence[float]) -> None:
@@ -263,7 +229,6 @@ class PoseCorrector:
         """Merge one JointState by name: :meth:`JointMerger.merge` (the one rule)."""
         return self._merger.merge(names, positions, stamp_ns)
 
-    def correct_batch(self, Q: np.ndarray) -> Correction:
-        """Correct configurations (M, N): a Correction with arrays of leading shape (M,)."""
-        return correction_from_result(self.compiled.evaluate(np.asarray(Q, float),
-                                                             self.errors))
+    def correct_batch(self, Q: np.ndarray) -> np.ndarray:
+        """Correct configurations (M, N): their PoseRecords as an array (M, 22)."""
+        return self.compiled.records(np.asarray(Q, float), self.errors)

@@ -33,61 +33,110 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
     return v * factor[..., None]
 
 
-def quaternion_from_entries(m00, m01, m02, m10, m11, m12, m20, m21, m22):
-    """Quaternion (x, y, z, w), w >= 0, of one rotation matrix given as nine floats."""
+class Arithmetic:
+    """
+    The few functions component-wise formulas need, for floats or for NumPy arrays.
+
+    :data:`FLOATS` runs one rotation in plain floats (the node's case, where NumPy's
+    per-call cost would be thirty times the arithmetic), :data:`ARRAYS` a batch on 1-D
+    arrays; the formulas written once on components give the same numbers with either.
+    """
+
+    def __init__(self, arrays: bool):
+        self.arrays = arrays
+        self.sqrt = np.sqrt if arrays else math.sqrt
+        self.atan2 = np.arctan2 if arrays else math.atan2
+        self.maximum = np.maximum if arrays else max
+
+    def ratio(self, angle, s):
+        """Return angle / s, and 1 where s is 0 (the rotation vector's factor)."""
+        if self.arrays:
+            with np.errstate(invalid='ignore', divide='ignore'):
+                return np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
+        return angle / s if s > 1e-300 else 1.0
+
+    def signed(self, n, w):
+        """Return ``n`` with the sign flipped where ``w`` < 0."""
+        if self.arrays:
+            return np.where(w < 0, -n, n)
+        return -n if w < 0 else n
+
+
+FLOATS, ARRAYS = Arithmetic(False), Arithmetic(True)
+
+
+def _shepperd(branch: int, m00, m01, m02, m10, m11, m12, m20, m21, m22, lib: Arithmetic):
+    """
+    Unnormalised quaternion (x, y, z, w) by one branch of Shepperd's method.
+
+    ``branch`` names the largest of the four squared components, taken from the
+    diagonal: 0 w (the trace), 1 x, 2 y, 3 z; the others come from off-diagonal sums, so
+    no component loses precision.
+    """
+    sqrt, maximum = lib.sqrt, lib.maximum
+    if branch == 0:
+        r = 2.0 * sqrt(maximum(1.0 + (m00 + m11 + m22), 0.0))
+        return (m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r, 0.25 * r
+    if branch == 1:
+        r = 2.0 * sqrt(maximum(1.0 + m00 - m11 - m22, 0.0))
+        return 0.25 * r, (m01 + m10) / r, (m02 + m20) / r, (m21 - m12) / r
+    if branch == 2:
+        r = 2.0 * sqrt(maximum(1.0 - m00 + m11 - m22, 0.0))
+        return (m01 + m10) / r, 0.25 * r, (m12 + m21) / r, (m02 - m20) / r
+    r = 2.0 * sqrt(maximum(1.0 - m00 - m11 + m22, 0.0))
+    return (m02 + m20) / r, (m12 + m21) / r, 0.25 * r, (m10 - m01) / r
+
+
+def quaternion_from_entries(m00, m01, m02, m10, m11, m12, m20, m21, m22,
+                            lib: Arithmetic = FLOATS):
+    """
+    Quaternion (x, y, z, w), w >= 0, of rotation matrices given by their nine entries.
+
+    The entries are floats, or with ``lib`` = :data:`ARRAYS` 1-D arrays (one rotation
+    per element; floats among them stand for constant entries); both run the same
+    formulas (:func:`_shepperd`, then a division by the norm), so one rotation gives
+    the same bits either way.
+    """
+    if lib.arrays:  # entries a model holds constant come as floats
+        m00, m01, m02, m10, m11, m12, m20, m21, m22 = entries = np.broadcast_arrays(
+            m00, m01, m02, m10, m11, m12, m20, m21, m22)
     trace = m00 + m11 + m22
-    if trace >= m00 and trace >= m11 and trace >= m22:
-        r = 2.0 * math.sqrt(max(1.0 + trace, 0.0))
-        x, y, z, w = (m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r, 0.25 * r
-    elif m00 >= m11 and m00 >= m22:
-        r = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
-        x, y, z, w = 0.25 * r, (m01 + m10) / r, (m02 + m20) / r, (m21 - m12) / r
-    elif m11 >= m22:
-        r = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
-        x, y, z, w = (m01 + m10) / r, 0.25 * r, (m12 + m21) / r, (m02 - m20) / r
+    if lib.arrays:
+        pick = np.argmax(np.stack([trace, m00, m11, m22]), axis=0)
+        x, y, z, w = (np.empty(trace.shape) for _ in range(4))
+        with np.errstate(invalid='ignore', divide='ignore'):
+            for branch in range(4):
+                mask = pick == branch
+                parts = _shepperd(branch, *(m[mask] for m in entries), lib)
+                for out, part in zip((x, y, z, w), parts):
+                    out[mask] = part
     else:
-        r = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
-        x, y, z, w = (m02 + m20) / r, (m12 + m21) / r, 0.25 * r, (m10 - m01) / r
-    scale = math.copysign(1.0 / math.sqrt(x * x + y * y + z * z + w * w), w)
-    return x * scale, y * scale, z * scale, w * scale
-
-
-def _quaternions(R: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`quaternion_from_entries` for (M, 3, 3) -> (M, 4)."""
-    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
-    trace = m00 + m11 + m22
-    pick = np.argmax(np.stack([trace, m00, m11, m22], axis=-1), axis=-1)
-    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
-    s01, s02, s12 = R[:, 0, 1] + R[:, 1, 0], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 2] + R[:, 2, 1]
-    q = np.empty((R.shape[0], 4))
-    with np.errstate(invalid='ignore', divide='ignore'):
-        r = [2.0 * np.sqrt(np.maximum(x, 0.0)) for x in (
-            1.0 + trace, 1.0 + m00 - m11 - m22, 1.0 - m00 + m11 - m22, 1.0 - m00 - m11 + m22)]
-        options = [(d21 / r[0], d02 / r[0], d10 / r[0], 0.25 * r[0]),
-                   (0.25 * r[1], s01 / r[1], s02 / r[1], d21 / r[1]),
-                   (s01 / r[2], 0.25 * r[2], s12 / r[2], d02 / r[2]),
-                   (s02 / r[3], s12 / r[3], 0.25 * r[3], d10 / r[3])]
-    for k, option in enumerate(options):
-        mask = pick == k
-        q[mask] = np.stack(option, axis=-1)[mask]
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[:, 3:4] < 0, -q, q)
+        # The first of the largest, as np.argmax takes it.
+        if trace >= m00 and trace >= m11 and trace >= m22:
+            branch = 0
+        elif m00 >= m11 and m00 >= m22:
+            branch = 1
+        else:
+            branch = 2 if m11 >= m22 else 3
+        x, y, z, w = _shepperd(branch, m00, m01, m02, m10, m11, m12, m20, m21, m22, lib)
+    n = lib.signed(lib.sqrt(x * x + y * y + z * z + w * w), w)
+    return x / n, y / n, z / n, w / n
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
     """
     Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) as (x, y, z, w), w >= 0.
 
-    Shepperd's method: the largest of the four squared components is taken from the
-    diagonal, the others from off-diagonal sums, so no component loses precision. A
-    single matrix runs in plain floats (:func:`quaternion_from_entries`, the node's
-    case, where NumPy's per-call cost would be thirty times the arithmetic); batches
-    run vectorised. Both agree to rounding (tested).
+    :func:`quaternion_from_entries`: a single matrix in plain floats, batches on arrays,
+    with the same numbers.
     """
     R = np.asarray(R, dtype=float)
     if R.ndim == 2:
         return np.array(quaternion_from_entries(*R.ravel().tolist()))
-    return _quaternions(R.reshape(-1, 3, 3)).reshape(R.shape[:-2] + (4,))
+    flat = R.reshape(-1, 3, 3)
+    entries = [flat[:, i, j] for i in range(3) for j in range(3)]
+    q = np.stack(quaternion_from_entries(*entries, lib=ARRAYS), axis=-1)
+    return q.reshape(R.shape[:-2] + (4,))
 
 
 def quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:

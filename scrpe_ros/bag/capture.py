@@ -7,10 +7,11 @@ readings of another; the damaged-bag rules are those of ``scrpe bag``
 (:func:`scrpe_ros.bag.processing.process_bag`).
 """
 
-from .cdr import JointStateDecoder, typestore
+from .cdr import typestore
 from .processing import account_damage, BagSummary, CHUNK, read_chunks
 from .recovery import damage_of
 from .storage import open_joint_state_bag, storage_of
+from ..cdr import JointStateDecoder
 from ..topics import POINT_STAMPED, POSE_STAMPED
 
 #: The reading types ``scrpe capture`` takes.

@@ -1,13 +1,14 @@
 """
-CDR encoding and decoding of the few message types scrpe_ros reads and writes.
+The rosbags side of the message types: a typestore of them, and rosbags messages.
 
-Each shortcut here is checked against rosbags' own serialiser and deserialiser in
-the tests (test/bag/test_bag.py). No ROS packages: the types come from a rosbags
+The bytes the node and ``scrpe bag`` write and read are :mod:`scrpe_ros.cdr`'s, with
+no rosbags; bags need the types' definitions (:func:`typestore`, for the connections),
+and the tests build reference messages with :func:`template_message` to check those
+bytes against rosbags' serialiser. No ROS packages: the types come from a rosbags
 typestore of :data:`MESSAGE_DEFINITIONS`.
 """
 
-import struct
-from typing import Dict, Sequence, Tuple
+from typing import Sequence
 
 import numpy as np
 
@@ -102,152 +103,3 @@ def template_message(msgtype: str, frame_id: str, sec: int, nanosec: int,
                  for label, size, stride in dims], data_offset=offset)
         return t[FLOAT64_MULTI_ARRAY](layout=layout, data=np.array(v, dtype=np.float64))
     raise ValueError(f'no fixed layout for {msgtype}')
-
-
-#: Number of float64 values at the end of each output type.
-TAIL_VALUES = {POSE_STAMPED: 7, TWIST_STAMPED: 6, FLOAT64_MULTI_ARRAY: 2}
-
-
-class FixedLayoutEncoder:
-    """
-    CDR bytes of many messages of one type that differ only in stamp and values.
-
-    The bytes of such a message are: 4-byte encapsulation, (for stamped types) sec
-    int32 and nanosec uint32, a prefix that is the same for every message (frame_id,
-    padding, layout), then ``count`` little-endian float64 values. The template is
-    serialised once by rosbags; :meth:`encode` fills a record array.
-    """
-
-    def __init__(self, msgtype: str, frame_id: str = 'base_link'):
-        ts = typestore()
-        self.msgtype = msgtype
-        self.count = TAIL_VALUES[msgtype]
-        self.stamped = msgtype != FLOAT64_MULTI_ARRAY
-        probe_values = [1.0 + k / 8 for k in range(self.count)]
-        raw = bytes(ts.serialize_cdr(template_message(msgtype, frame_id, 12345, 678,
-                                                      probe_values), msgtype))
-        if raw[:2] != b'\x00\x01':
-            raise ValueError('expected little-endian CDR from the typestore')
-        self.size = len(raw)
-        tail = self.size - 8 * self.count
-        self.template = np.frombuffer(raw, dtype=np.uint8).copy()
-        if self.stamped:
-            self.dtype = np.dtype({'names': ['sec', 'nanosec', 'values'],
-                                   'formats': ['<i4', '<u4', ('<f8', (self.count,))],
-                                   'offsets': [4, 8, tail], 'itemsize': self.size})
-        else:
-            self.dtype = np.dtype({'names': ['values'],
-                                   'formats': [('<f8', (self.count,))],
-                                   'offsets': [tail], 'itemsize': self.size})
-        # One message is one struct: encapsulation, stamp, the fixed middle, the values.
-        if self.stamped:
-            self._head, self._middle = raw[:4], raw[12:tail]
-            self._one = struct.Struct(f'<4siI{len(self._middle)}s{self.count}d').pack
-        else:
-            self._head = raw[:tail]
-            self._one = struct.Struct(f'<{tail}s{self.count}d').pack
-        check = self.encode(np.array([12345]), np.array([678]), np.array([probe_values]))
-        if check[0] != raw or self.encode_one(12345, 678, probe_values) != raw:
-            raise ValueError(f'{msgtype} does not have a fixed layout')
-
-    def encode_one(self, sec: int, nanosec: int, values: Sequence[float]) -> bytes:
-        """Serialise one message (the node's hot path): the same bytes as :meth:`encode`."""
-        if self.stamped:
-            return self._one(self._head, sec, nanosec, self._middle, *values)
-        return self._one(self._head, *values)
-
-    def encode(self, sec: np.ndarray, nanosec: np.ndarray, values: np.ndarray) -> list:
-        """Serialise messages (list of bytes) for stamps (M,), (M,) and values (M, count)."""
-        m = len(values)
-        buffer = np.empty((m, self.size), dtype=np.uint8)
-        buffer[:] = self.template
-        records = buffer.view(self.dtype).reshape(m)
-        if self.stamped:
-            records['sec'] = sec
-            records['nanosec'] = nanosec
-        records['values'] = values
-        blob = buffer.tobytes()
-        n = self.size
-        return [blob[k:k + n] for k in range(0, m * n, n)]
-
-
-# --------------------------------------------------------------------------- decoding
-
-_STAMP_AND_FRAME = struct.Struct('<iII')
-_UINT32 = struct.Struct('<I')
-
-
-class JointStateDecoder:
-    """
-    Header stamp, names and positions of serialised JointStates, without the rest.
-
-    A field reader for little-endian CDR that stops after ``position``; rosbags'
-    ``deserialize_cdr`` builds the whole message (header, three arrays) and costs
-    several times as much. Name blocks already seen are kept (a driver sends the same
-    names every time, and equal bytes parse to equal names), so most messages cost
-    one slice and one dictionary look-up before the positions. Big-endian data goes to
-    rosbags. Malformed data raises ValueError.
-    """
-
-    #: Name blocks kept (a recorder has one; shuffled test data has more).
-    MAX_BLOCKS = 1024
-
-    def __init__(self):
-        self._blocks: Dict[int, Dict[bytes, Tuple[str, ...]]] = {}
-        self._kept = 0
-        self._doubles: Dict[int, struct.Struct] = {}
-
-    def __call__(self, raw) -> Tuple[int, int, Tuple[str, ...], Sequence[float]]:
-        try:
-            if raw[0] != 0 or raw[1] != 1:
-                return self._rosbags(raw)
-            sec, nanosec, frame_length = _STAMP_AND_FRAME.unpack_from(raw, 4)
-            # CDR aligns relative to the end of the 4-byte encapsulation header.
-            start = 16 + frame_length
-            start += -start & 3
-            names = None
-            for length, blocks in self._blocks.items():
-                names = blocks.get(raw[start:start + length])
-                if names is not None:
-                    end = start + length
-                    break
-            if names is None:
-                names, end = self._read_names(raw, start)
-            end += -end & 3
-            (count,) = _UINT32.unpack_from(raw, end)
-            end += 4
-            if count:
-                end += -(end - 4) & 7
-            doubles = self._doubles.get(count)
-            if doubles is None:
-                doubles = self._doubles.setdefault(count, struct.Struct(f'<{count}d'))
-            return sec, nanosec, names, doubles.unpack_from(raw, end)
-        except (struct.error, IndexError, UnicodeDecodeError) as exc:
-            raise ValueError(f'undecodable JointState ({exc})') from None
-
-    def _read_names(self, raw, start: int):
-        (count,) = _UINT32.unpack_from(raw, start)
-        position = start + 4
-        names = []
-        for _ in range(count):
-            position += -position & 3
-            (length,) = _UINT32.unpack_from(raw, position)
-            if length == 0 or position + 4 + length > len(raw):
-                raise struct.error('string past the end of the message')
-            names.append(bytes(raw[position + 4:position + 3 + length]).decode())
-            position += 4 + length
-        names = tuple(names)
-        if self._kept < self.MAX_BLOCKS:
-            block = bytes(raw[start:position])
-            self._blocks.setdefault(len(block), {})[block] = names
-            self._kept += 1
-        return names, position
-
-    @staticmethod
-    def _rosbags(raw):
-        try:
-            message = typestore().deserialize_cdr(raw, JOINT_STATE)
-        except Exception as exc:
-            raise ValueError(f'undecodable JointState ({exc})') from None
-        stamp = message.header.stamp
-        return stamp.sec, stamp.nanosec, tuple(message.name), message.position

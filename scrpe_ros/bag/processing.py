@@ -9,11 +9,15 @@ as the node does, ``correct_batch`` to evaluate a chunk of them) on the model fr
 
 Speed comes from doing per chunk what a straightforward script does per message:
 
-- input: :class:`JointStateDecoder` reads only the stamp, names and positions;
-- output: each output type is a stamp, a prefix that never changes (frame_id, layout)
-  and a tail of float64 values, so one template serialised by rosbags plus a NumPy
-  record array gives the bytes of thousands of messages at once
-  (:class:`FixedLayoutEncoder`);
+- input: :class:`~scrpe_ros.cdr.JointStateDecoder` reads only the stamp, names and
+  positions;
+- output: one array of pose records per chunk (the node's
+  :class:`~scrpe_ros.outputs.PoseRecord`, in rows); each row of the output table
+  :data:`~scrpe_ros.outputs.OUTPUTS` is a stamp, a prefix that never changes
+  (frame_id, layout) and a tail of float64 values (its record columns), so one
+  prefix plus a NumPy record array gives the bytes of thousands of messages at once
+  (:class:`~scrpe_ros.cdr.FixedLayoutEncoder`), and the CSV takes the table's CSV
+  columns;
 - writing: :func:`write_many` stores a chunk with one call per storage.
 
 Each shortcut is checked against rosbags' own serialiser, deserialiser and Writer in
@@ -29,14 +33,15 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, typestore
+from .cdr import full_typestore, typestore
 from .parts import BagOptions
 from .recovery import damage_of
 from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_state_bag, \
     storage_of, write_many
+from ..cdr import JointStateDecoder, output_encoders
 from ..correction import BadJointState, NO_ROBOT_JOINT, PoseCorrector, SkippedJointState
 from ..files import file_mode
-from ..topics import MAGNITUDE_LABELS, OUTPUT_TOPICS, output_topics
+from ..outputs import MAGNITUDES, output_topics, OUTPUTS
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
 CHUNK = 4096
@@ -169,16 +174,12 @@ def _reason(exc: BadJointState) -> str:
 
 
 def csv_header(joint_names: Sequence[str]) -> str:
-    """Return the CSV header: stamp, joints (SI), poses (m, quaternion xyzw), magnitudes."""
-    columns = ['stamp'] + list(joint_names)
-    for pose in ('nominal', 'corrected'):
-        columns += [f'{pose}_{c}' for c in ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')]
-    columns += list(MAGNITUDE_LABELS)
-    return ','.join(columns) + '\n'
+    """Return the CSV header: stamp, joints (SI), the output table's CSV columns."""
+    return ','.join(['stamp', *joint_names, *OUTPUTS.csv_columns]) + '\n'
 
 
-def _csv_rows(sec, nanosec, Q, nominal, corrected, magnitudes) -> str:
-    table = np.hstack([Q, nominal, corrected, magnitudes])
+def _csv_rows(sec, nanosec, Q, records) -> str:
+    table = np.hstack([Q, records[:, OUTPUTS.csv_indices]])
     width = table.shape[1]
     row = ','.join(['%.17g'] * width)
     return ''.join(f'{s}.{ns:09d},' + row % tuple(values) + '\n'
@@ -240,7 +241,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     ts = typestore()
     decode = JointStateDecoder()
     merge = corrector.merge
-    encoders = [FixedLayoutEncoder(msgtype, base_frame) for _, msgtype in OUTPUT_TOPICS]
+    encoders = output_encoders(base_frame)
     summary = BagSummary(output=str(output_bag), storage='', frame=base_frame)
     stamps: List[np.ndarray] = []
     magnitudes: List[np.ndarray] = []
@@ -345,20 +346,14 @@ def account_damage(summary: BagSummary, reader, read_times, done: int) -> None:
 
 def _write_chunk(writer, outputs, encoders, corrector, times, sec, nanosec, Q,
                  stamps, magnitudes, csv_stream) -> None:
-    correction = corrector.correct_batch(Q)
-    nominal = np.hstack([correction.nominal_position, correction.nominal_quaternion])
-    corrected = np.hstack([correction.corrected_position,
-                           correction.corrected_quaternion])
-    values = (corrected, nominal,
-              np.hstack([correction.position_delta, correction.rotation_vector]),
-              correction.magnitudes)
-    encoded = [encoder.encode(sec, nanosec, v) for encoder, v in zip(encoders, values)]
+    records = corrector.correct_batch(Q)
+    encoded = [encoder.encode(sec, nanosec, records[:, output.start:output.stop])
+               for output, encoder in zip(OUTPUTS, encoders)]
     write_many(writer, outputs, times, encoded)
     stamps.append(sec * 10**9 + nanosec)
-    magnitudes.append(correction.magnitudes)
+    magnitudes.append(records[:, MAGNITUDES])
     if csv_stream is not None:
-        csv_stream.write(_csv_rows(sec, nanosec, Q, nominal, corrected,
-                                   correction.magnitudes))
+        csv_stream.write(_csv_rows(sec, nanosec, Q, records))
 
 
 def read_messages(path, topics: Optional[Sequence[str]] = None) -> Dict[str, list]:

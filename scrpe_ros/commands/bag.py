@@ -11,6 +11,7 @@ from .progress import ProgressBar
 from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
     process_bag
 from ..correction import DEFAULT_MAX_JOINT_AGE, PoseCorrector
+from ..outputs import OUTPUTS
 from ..pipeline import load_compiled_model
 from ..robot import output_frame
 
@@ -20,8 +21,9 @@ def add_parser(sub) -> None:
         'bag', help='correct every joint state of a rosbag2 into a new bag',
         description='Read the sensor_msgs/msg/JointState messages of a rosbag2 bag '
                     '(sqlite3 or mcap) and write a new bag, in the same storage, with '
-                    'the topics the live node publishes (corrected_pose, nominal_pose, '
-                    'pose_error, error_magnitude under /scrpe_node), each message with '
+                    'the topics the live node publishes ('
+                    f'{", ".join(output.name for output in OUTPUTS)} under /scrpe_node), '
+                    'each message with '
                     "the input's header stamp at the input's bag time. Bad joint "
                     'states are skipped and counted.')
     p.add_argument('input', metavar='INPUT_BAG', help='rosbag2 directory (or .db3/.mcap)')

@@ -5,13 +5,15 @@ Publishes the bag's JointStates (their serialised bytes, unchanged) on ``joint_s
 into a running ``scrpe_node``, with their original timing scaled by ``--rate`` or, with
 ``--fast``, one after the other as soon as the node has answered the previous one (a
 message the node skips gets no answer; replay moves on after a short wait), and
-records the node's four output topics into a new bag (same storage as the input).
+records the node's output topics (:data:`scrpe_ros.outputs.OUTPUTS`) into a new bag
+(same storage as the input).
 rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 """
 
 from .common import add_force_argument, check_outputs, ros_module
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
-from ..topics import JOINT_STATE, output_topics
+from ..outputs import output_topics, OUTPUTS
+from ..topics import JOINT_STATE
 
 #: --qos-profile names and their history depths (rmw's default and sensor-data profiles).
 QOS_DEPTHS = {'default': 10, 'sensor_data': 5}
@@ -21,8 +23,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         'replay', help='replay a bag into a running scrpe_node and record its outputs',
         description='Publish the JointStates of a rosbag2 bag into a running scrpe_node '
-                    'and record what it publishes (corrected_pose, nominal_pose, '
-                    'pose_error, error_magnitude) into a new bag.')
+                    'and record what it publishes '
+                    f'({", ".join(output.name for output in OUTPUTS)}) into a new bag.')
     p.add_argument('input', metavar='INPUT_BAG', help='rosbag2 directory (or .db3/.mcap)')
     p.add_argument('--topic', default='/joint_states',
                    help='joint-state topic in the input bag (default /joint_states)')

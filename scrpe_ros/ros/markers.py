@@ -19,6 +19,8 @@ from geometry_msgs.msg import Point, Vector3
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..outputs import OUTPUTS
+
 #: Diameter of the two spheres (m).
 SPHERE_DIAMETER = 0.02
 #: Shaft and head diameters and head length of the arrow (m).
@@ -26,43 +28,52 @@ ARROW_SIZE = Vector3(x=0.004, y=0.008, z=0.012)
 NOMINAL_COLOR = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.8)
 CORRECTED_COLOR = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9)
 ERROR_COLOR = ColorRGBA(r=0.9, g=0.3, b=0.1, a=1.0)
+#: The markers, in the array's order: namespace suffix, shape, colour, and the output
+#: (:data:`scrpe_ros.outputs.OUTPUTS`) whose first three values place it: a sphere at
+#: that position, the arrow from the nominal point along them (dp), scaled.
+MARKERS = (('nominal', Marker.SPHERE, NOMINAL_COLOR, 'nominal_pose'),
+           ('corrected', Marker.SPHERE, CORRECTED_COLOR, 'corrected_pose'),
+           ('error', Marker.ARROW, ERROR_COLOR, 'pose_error'))
+#: Where the arrow starts: the position of this output.
+ARROW_ORIGIN = 'nominal_pose'
 #: Namespace suffixes, in the array's order.
-NAMESPACES = ('nominal', 'corrected', 'error')
+NAMESPACES = tuple(suffix for suffix, _, _, _ in MARKERS)
 
 
 def empty_markers(frame_id: str, node_name: str) -> MarkerArray:
-    """Return the three markers in ``frame_id``, to refill with :func:`fill_markers`."""
+    """Return the markers of :data:`MARKERS` in ``frame_id``, for :func:`fill_markers`."""
     diameter = Vector3(x=SPHERE_DIAMETER, y=SPHERE_DIAMETER, z=SPHERE_DIAMETER)
-    shapes = ((Marker.SPHERE, diameter, NOMINAL_COLOR),
-              (Marker.SPHERE, diameter, CORRECTED_COLOR),
-              (Marker.ARROW, ARROW_SIZE, ERROR_COLOR))
     markers = []
-    for suffix, (kind, scale, color) in zip(NAMESPACES, shapes):
+    for suffix, kind, color, _ in MARKERS:
         marker = Marker(header=Header(frame_id=frame_id), ns=f'{node_name}/{suffix}', id=0,
-                        type=kind, action=Marker.ADD, scale=scale, color=color,
-                        lifetime=Duration())
+                        type=kind, action=Marker.ADD,
+                        scale=ARROW_SIZE if kind == Marker.ARROW else diameter,
+                        color=color, lifetime=Duration())
         marker.pose.orientation.w = 1.0
+        if kind == Marker.ARROW:
+            marker.points = [Point(), Point()]
         markers.append(marker)
-    markers[2].points = [Point(), Point()]
     return MarkerArray(markers=markers)
 
 
+#: Record index of the first of the three values that place each marker, and the arrow's.
+_STARTS = tuple(OUTPUTS[output].start for _, _, _, output in MARKERS)
+_ORIGIN = OUTPUTS[ARROW_ORIGIN].start
+
+
 def fill_markers(array: MarkerArray, record, stamp, scale: float) -> MarkerArray:
-    """Write one :class:`~scrpe_ros.compiled.PoseRecord` into ``array`` (m); return it."""
-    nominal_sphere, corrected_sphere, arrow = array.markers
-    nx, ny, nz = record.nominal_position
-    cx, cy, cz = record.corrected_position
-    for marker in array.markers:
+    """Write one :class:`~scrpe_ros.outputs.PoseRecord` into ``array`` (m); return it."""
+    ox, oy, oz = record[_ORIGIN:_ORIGIN + 3]
+    for marker, start in zip(array.markers, _STARTS):
         marker.header.stamp = stamp
-    point = nominal_sphere.pose.position
-    point.x, point.y, point.z = nx, ny, nz
-    point = corrected_sphere.pose.position
-    point.x, point.y, point.z = cx, cy, cz
-    start, end = arrow.points
-    start.x, start.y, start.z = nx, ny, nz
-    end.x = nx + scale * (cx - nx)
-    end.y = ny + scale * (cy - ny)
-    end.z = nz + scale * (cz - nz)
+        x, y, z = record[start:start + 3]
+        if marker.type == Marker.ARROW:
+            tail, tip = marker.points
+            tail.x, tail.y, tail.z = ox, oy, oz
+            tip.x, tip.y, tip.z = ox + scale * x, oy + scale * y, oz + scale * z
+        else:
+            point = marker.pose.position
+            point.x, point.y, point.z = x, y, z
     return array
 
 

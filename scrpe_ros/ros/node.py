@@ -50,14 +50,12 @@ import concurrent.futures
 import copy
 import dataclasses
 import functools
-import itertools
 import math
 import sys
 import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TwistStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rcl_interfaces.srv import SetParametersAtomically
@@ -71,30 +69,30 @@ from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSPolicyKind, QoSPro
                        QoSReliabilityPolicy)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from .diagnostics import diagnostic_array, DIAGNOSTICS_TOPIC
 from .markers import MarkerStream
+from .messages import message_class
 from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_update,
                          check_settings, error_parameter_key, ERROR_PARAMETERS,
                          errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from .spin import accept_integers, spin_until_shutdown
 from .worker import BoundedWorker
-from ..bag.cdr import FixedLayoutEncoder, JointStateDecoder
+from ..cdr import JointStateDecoder, output_encoders
 from ..compensation import compensate, SEARCH_RADIUS
-from ..compiled import PoseRecord
 from ..correction import BadJointState, DEFAULT_MAX_JOINT_AGE, PoseCorrector, \
     SkippedJointState, STALE
 from ..files import unwritable_reason
 from ..health import HealthLimits, OK, StreamHealth
+from ..outputs import OUTPUTS
 from ..pipeline import load_compiled_model, load_joint_jacobian
 from ..resources import resolve
 from ..robot import (ANGLE_KEYS, errors_file_data, load_robot, MAX_ERROR_ANGLE,
                      MAX_ERROR_LENGTH, output_frame, starting_errors, write_yaml_atomic,
                      yaml_text)
-from ..topics import OUTPUT_TOPICS
 from ..urdf import chain_robot
 
 NODE_NAME = 'scrpe_node'
@@ -178,8 +176,6 @@ def joint_state_qos(depth: int) -> QoSProfile:
                       durability=QoSDurabilityPolicy.VOLATILE)
 
 
-#: Message type of each output topic ``~/<field>``, in topics.OUTPUT_TOPICS order.
-OUTPUT_TYPES = (PoseStamped, PoseStamped, TwistStamped, Float64MultiArray)
 #: The URDF topic, as robot_state_publisher publishes it: reliable, transient local.
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=QoSReliabilityPolicy.RELIABLE,
@@ -300,9 +296,10 @@ class ScrpeNode(Node):
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._outputs = tuple(
             # A copy each: rclpy writes the overrides into the profile it is given.
-            self.create_publisher(kind, '~/' + field, copy.copy(OUTPUT_QOS),
-                                  event_callbacks=matched, qos_overriding_options=OVERRIDABLE)
-            for (field, _), kind in zip(OUTPUT_TOPICS, OUTPUT_TYPES))
+            self.create_publisher(message_class(output.msgtype), '~/' + output.name,
+                                  copy.copy(OUTPUT_QOS), event_callbacks=matched,
+                                  qos_overriding_options=OVERRIDABLE)
+            for output in OUTPUTS)
         self._plan = ()
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                   OUTPUT_QOS, event_callbacks=quiet)
@@ -371,13 +368,10 @@ class ScrpeNode(Node):
         if frame == self._frame or not self._outputs:
             return
         self._frame = frame
-        encoders = tuple(FixedLayoutEncoder(msgtype, frame) for _, msgtype in OUTPUT_TOPICS)
-        # Which slice of the pose record each output carries, from the encoders' counts.
-        ends = list(itertools.accumulate(encoder.count for encoder in encoders))
-        if ends[-1] != len(PoseRecord._fields):
-            raise RuntimeError('the output messages do not carry the pose record')
-        self._steps = tuple((publisher, encoder.encode_one, end - encoder.count, end)
-                            for publisher, encoder, end in zip(self._outputs, encoders, ends))
+        # Each output carries its row's slice of the pose record (the table's fields).
+        self._steps = tuple((publisher, encoder.encode_one, output.start, output.stop)
+                            for publisher, encoder, output in zip(
+                                self._outputs, output_encoders(frame), OUTPUTS))
         if self._marker_publisher is not None:
             self._marker_stream = MarkerStream(
                 self._marker_publisher, frame, self.get_name(), self._value('marker_rate'),

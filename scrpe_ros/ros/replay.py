@@ -15,15 +15,13 @@ import struct
 import threading
 import time
 
-from geometry_msgs.msg import PoseStamped, TwistStamped
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
+from .messages import message_class
 from .spin import check_log_directory, stop_spinning
-from ..topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
 
 #: Wait for an answer in fast mode: this many times the median latency so far ...
 ANSWER_FACTOR = 20
@@ -123,8 +121,6 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
     message count per topic). Raises ValueError when no node answers within
     ``timeout`` s.
     """
-    classes = {POSE_STAMPED: PoseStamped, TWIST_STAMPED: TwistStamped,
-               FLOAT64_MULTI_ARRAY: Float64MultiArray}
     recorder = _Recorder(len(topics))
 
     check_log_directory()
@@ -138,7 +134,7 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
                                           publisher_qos(qos_profile, qos_depth))
         record_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                 reliability=QoSReliabilityPolicy.RELIABLE)
-        subscriptions = [node.create_subscription(classes[msgtype], topic,
+        subscriptions = [node.create_subscription(message_class(msgtype), topic,
                                                   recorder.callback(k), record_qos, raw=True)
                          for k, (topic, msgtype) in enumerate(topics)]
         executor.add_node(node)

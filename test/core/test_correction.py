@@ -4,11 +4,11 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.compiled import evaluate_exact
-from scrpe_ros.correction import (BadJointState, correction_from_result, PoseCorrector,
-                                  rotation_to_quaternion)
+from scrpe_ros.correction import BadJointState, PoseCorrector
 from scrpe_ros.kinematics import link_transforms
 from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.rotations import rotation_to_quaternion
 
 
 def quaternion_matrix(q):
@@ -30,7 +30,7 @@ def test_quaternions_single_and_batch_agree_and_invert():
                             np.diag([-1., -1, 1])]])
     batch = rotation_to_quaternion(R)
     single = np.array([rotation_to_quaternion(r) for r in R])
-    assert np.abs(batch - single).max() < 1e-15
+    assert np.array_equal(batch, single)  # one formula for floats and arrays
     assert np.abs(quaternion_matrix(batch) - R).max() < 1e-14
     assert (batch[:, 3] >= 0).all()
     assert np.allclose(np.linalg.norm(batch, axis=1), 1, atol=1e-15)
@@ -67,32 +67,30 @@ def test_batch_equals_single_and_exact(corrector):
     rng = np.random.default_rng(5)
     Q = rng.uniform(-2, 2, size=(50, 3))
     batch = corrector.correct_batch(Q)
+    assert batch.shape == (50, 22)
     for k in (0, 17, 49):
-        one = one_correction(corrector, Q[k])
-        assert np.abs(one.corrected_position - batch.corrected_position[k]).max() < 1e-15
-        assert np.abs(one.corrected_quaternion - batch.corrected_quaternion[k]).max() < 1e-12
-        assert np.abs(one.magnitudes - batch.magnitudes[k]).max() < 1e-15
+        one = np.array(corrector.record(Q[k].tolist()))
+        assert np.abs(one[0:3] - batch[k, 0:3]).max() < 1e-15  # corrected position
+        assert np.abs(one[3:7] - batch[k, 3:7]).max() < 1e-12  # corrected quaternion
+        assert np.abs(one[20:22] - batch[k, 20:22]).max() < 1e-15  # magnitudes
     exact = evaluate_exact(corrector.robot, Q, corrector.errors)
-    assert np.abs(batch.corrected_position - exact.corrected[:, :3, 3]).max() < 1e-7
-    assert np.abs(quaternion_matrix(batch.corrected_quaternion)
-                  - exact.corrected[:, :3, :3]).max() < 1e-6
+    assert np.abs(batch[:, 0:3] - exact.corrected[:, :3, 3]).max() < 1e-7
+    assert np.abs(quaternion_matrix(batch[:, 3:7]) - exact.corrected[:, :3, :3]).max() < 1e-6
+    # The batch records are the batch evaluation's matrices, through rotation_to_quaternion.
+    assert np.array_equal(batch, record_fields(corrector.compiled.evaluate(Q, corrector.errors)))
 
 
-def one_correction(corrector, q):
-    """Return the Correction of one configuration (correct_batch of one row)."""
-    return correction_from_result(corrector.compiled.evaluate(q, corrector.errors))
-
-
-def record_fields(correction, k=None):
-    """Return the 22 numbers of a Correction (row ``k`` of a batch), PoseRecord order."""
-    parts = [correction.corrected_position, correction.corrected_quaternion,
-             correction.nominal_position, correction.nominal_quaternion,
-             correction.position_delta, correction.rotation_vector, correction.magnitudes]
-    return np.concatenate([p if k is None else p[k] for p in parts])
+def record_fields(result):
+    """Return an EvaluationResult's 22 numbers (..., 22), PoseRecord order, from matrices."""
+    parts = [result.corrected[..., :3, 3], rotation_to_quaternion(result.corrected[..., :3, :3]),
+             result.nominal[..., :3, 3], rotation_to_quaternion(result.nominal[..., :3, :3]),
+             result.dT[..., :3, 3], result.rotation_vector,
+             np.stack([result.position_error, result.orientation_error], axis=-1)]
+    return np.concatenate(parts, axis=-1)
 
 
 def test_the_node_record_is_the_evaluation_of_the_model():
-    """The flat record equals the Correction of evaluate(), single and batch, and exact."""
+    """The flat record equals the matrices of evaluate(), single and batch, and exact."""
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
     corrector = PoseCorrector(robot, load_compiled_model(robot, 2, use_cache=False), errors)
@@ -103,8 +101,9 @@ def test_the_node_record_is_the_evaluation_of_the_model():
     for k in range(20):
         record = corrector.record(Q[k].tolist())
         assert len(record) == 22 and all(type(v) is float for v in record)
-        assert np.array_equal(np.array(record), record_fields(one_correction(corrector, Q[k])))
-        assert np.abs(np.array(record) - record_fields(batch, k)).max() < 1e-12
+        assert np.array_equal(np.array(record), record_fields(
+            corrector.compiled.evaluate(Q[k], corrector.errors)))
+        assert np.abs(np.array(record) - batch[k]).max() < 1e-12
         assert record.corrected_position == tuple(record[:3])
         assert np.abs(np.array(record.corrected_position)
                       - exact.corrected[k, :3, 3]).max() < 1e-7

@@ -12,9 +12,11 @@ unsimplified model; the tape printer's renaming and the error-stage reuse.
 from conftest import build_model_from_expressions, robot_path
 import numpy as np
 import pytest
-from scrpe_ros.compiled import _VECTOR, finish, finish_components
+from scrpe_ros.compiled import finish
 from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.outputs import finish_components
 from scrpe_ros.robot import load_robot, parse_robot
+from scrpe_ros.rotations import ARRAYS
 from scrpe_ros.symbolic.build import build_compiled_model
 from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.trig import concise_entries
@@ -94,7 +96,7 @@ def test_component_finish_equals_the_matrix_finish():
     assert np.abs(ours.position_error - reference.position_error).max() < 1e-15
     flat_T = [T[:, i // 4, i % 4] for i in range(12)]
     flat_D = [dT[:, i // 4, i % 4] for i in range(12)]
-    corrected, rotvec, _, angle = finish_components(flat_T, flat_D, _VECTOR)
+    corrected, rotvec, _, angle = finish_components(flat_T, flat_D, ARRAYS)
     assert np.abs(np.array(rotvec).T - reference.rotation_vector).max() < 1e-12
     assert np.abs(angle - reference.orientation_error).max() < 1e-12
     # The corrected rotation is orthonormal.
