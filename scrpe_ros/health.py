@@ -47,7 +47,7 @@ class HealthReport:
     ``accepted`` per second of the period; ``position_error`` and
     ``orientation_error`` are the latest state's, the ``max_`` ones the largest since
     start; ``state_age`` is the time since the latest usable state; ``last`` is the
-    latest :class:`~scrpe_ros.compiled.PoseRecord` itself.
+    latest :class:`~scrpe_ros.outputs.PoseRecord` itself.
     """
 
     level: int
@@ -103,7 +103,7 @@ class StreamHealth:
         self._max_orientation = 0.0
 
     def accept(self, record, now: float) -> None:
-        """Count a usable state and its :class:`~scrpe_ros.compiled.PoseRecord`."""
+        """Count a usable state and its :class:`~scrpe_ros.outputs.PoseRecord`."""
         self._accepted += 1
         self._last = record
         self._last_time = now

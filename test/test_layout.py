@@ -1,5 +1,6 @@
 """The seams of the house: what each sub-package may import, checked in fresh processes."""
 
+import json
 import os
 import subprocess
 import sys
@@ -137,3 +138,59 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
         assert warm == cold and cold
         assert 'scrpe_ros' in modules
         assert 'sympy' not in modules and 'symengine' not in modules, lines[-1]
+
+
+def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
+    """Without rosbags the node publishes the table's outputs, in order, and corrects."""
+    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.outputs import OUTPUTS
+    from scrpe_ros.pipeline import load_compiled_model
+    from scrpe_ros.robot import load_errors, load_robot
+    robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
+    errors = load_errors(os.path.join(ROOT, 'config', 'errors', 'planar3.yaml'), robot)
+    cache_dir = str(tmp_path / 'cache')
+    load_compiled_model(robot, 2, cache_dir=cache_dir)  # the node need not derive
+    q = [0.4, -0.7, 1.1]
+    code = blocking(['rosbags']) + [
+        'import json', 'import rclpy', 'from rclpy.parameter import Parameter',
+        'from rclpy.serialization import deserialize_message, serialize_message',
+        'from sensor_msgs.msg import JointState',
+        'from scrpe_ros.ros.messages import message_class',
+        'from scrpe_ros.ros.node import ScrpeNode',
+        'from scrpe_ros.outputs import OUTPUTS',
+        'rclpy.init()',
+        'node = ScrpeNode(parameter_overrides=[Parameter("robot", value="planar3"), '
+        'Parameter("errors_file", value="planar3"), Parameter("marker_rate", value=0.0), '
+        f'Parameter("cache_dir", value={cache_dir!r})])',
+        'published = [(p.topic_name, p.msg_type.__module__.split(".")[0] + "/msg/" + '
+        'p.msg_type.__name__) for p in node.publishers]',
+        'sent = {k: [] for k in range(len(OUTPUTS))}',
+        # Every output written (as if each had a subscriber), into lists.
+        'node._plan = tuple((sent[k].append, encode, start, stop) for k, (_, encode, '
+        'start, stop) in enumerate(node._steps))',
+        f'node._on_joint_state(serialize_message(JointState(name=["joint1", "joint2", '
+        f'"joint3", "gripper"], position={q + [0.02]!r})))',
+        'messages = [deserialize_message(sent[k][0], message_class(o.msgtype)) '
+        'for k, o in enumerate(OUTPUTS)]',
+        'pose = messages[0].pose',
+        'print(json.dumps({"published": published, "corrected": [pose.position.x, '
+        'pose.position.y, pose.position.z], "nominal": [messages[1].pose.position.x, '
+        'messages[1].pose.position.y], "magnitude": list(messages[3].data), '
+        '"frames": [m.header.frame_id for m in messages[:3]], '
+        '"rosbags": any(m.split(".")[0] == "rosbags" for m in sys.modules)}))',
+        'node.destroy_node()', 'rclpy.shutdown()']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    done = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout.splitlines()[-1])
+    assert out['rosbags'] is False
+    outputs = [[topic, msgtype] for topic, msgtype in OUTPUTS.topics()]
+    assert [p for p in out['published'] if p in outputs] == outputs
+    exact = exact_pose(robot, np.array(q), errors)
+    nominal = exact_pose(robot, np.array(q))
+    assert np.abs(np.array(out['corrected']) - exact[:3, 3]).max() < 1e-7
+    assert np.abs(np.array(out['nominal']) - nominal[:2, 3]).max() < 1e-12
+    assert abs(out['magnitude'][0] - np.linalg.norm(exact[:3, 3] - nominal[:3, 3])) < 1e-7
+    assert out['frames'] == ['base_link'] * 3
