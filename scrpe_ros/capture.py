@@ -43,6 +43,7 @@ from .measurements import Measurements
 from .robot import RobotDescription
 from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \
     rotation_to_quaternion
+from .topics import POINT_STAMPED, POSE_STAMPED
 
 #: Defaults of ``scrpe capture``: joint stillness (rad or m), its duration (s), the lag
 #: of the measuring system (s) and the largest distance of a reading from the median (m).
@@ -51,9 +52,32 @@ DEFAULT_MIN_STILL = 1.0
 DEFAULT_LAG = 0.0
 DEFAULT_MAX_SPREAD = 1e-3
 
+#: The reading types ``scrpe capture`` takes (from a bag or live).
+MEASURED_TYPES = (POINT_STAMPED, POSE_STAMPED)
+
 NO_MEASUREMENT = 'no measurement in the interval'
 NOT_STILL = 'measurements not still'
 TOO_SHORT = 'too short'
+
+
+def measured_type(types, topic: str, where: str = '') -> str:
+    """Check a measured topic's types (one of :data:`MEASURED_TYPES`); return it."""
+    types = sorted(set(types))
+    if len(types) != 1 or types[0] not in MEASURED_TYPES:
+        raise ValueError(f'{where}topic {topic} has type {", ".join(types)}, expected '
+                         f'{POINT_STAMPED} or {POSE_STAMPED}')
+    return types[0]
+
+
+def decode_reading(message, msgtype: str):
+    """(stamp ns, point, quaternion xyzw or None) of a PointStamped or PoseStamped."""
+    stamp = message.header.stamp
+    stamp_ns = stamp.sec * 10**9 + stamp.nanosec
+    if msgtype == POINT_STAMPED:
+        p = message.point
+        return stamp_ns, (p.x, p.y, p.z), None
+    p, q = message.pose.position, message.pose.orientation
+    return stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
 
 
 @dataclass

@@ -53,6 +53,18 @@ def test_only_symbolic_imports_sympy_and_only_ros_imports_rclpy():
     assert 'rclpy' in ros and 'sensor_msgs' in ros
 
 
+def test_the_ros_edge_needs_neither_bag_nor_rosbags():
+    """Every module of scrpe_ros/ros imports with rosbags blocked, and none of bag/."""
+    folder = os.path.join(ROOT, 'scrpe_ros', 'ros')
+    names = sorted(f[:-3] for f in os.listdir(folder) if f.endswith('.py'))
+    code = blocking(['rosbags']) + [f'import scrpe_ros.ros.{name}' for name in names] + [
+        'print(" ".join(sorted(m for m in sys.modules if m.startswith("scrpe_ros."))))']
+    out = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT, check=True,
+                         capture_output=True, text=True).stdout.split()
+    assert 'scrpe_ros.ros.node' in out and 'scrpe_ros.cdr' in out
+    assert [m for m in out if m.startswith('scrpe_ros.bag')] == []
+
+
 def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
     """``scrpe bag`` end to end with rclpy and every message package unimportable."""
     from scrpe_ros import bag

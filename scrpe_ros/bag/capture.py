@@ -11,31 +11,8 @@ from .cdr import typestore
 from .processing import account_damage, BagSummary, CHUNK, read_chunks
 from .recovery import damage_of
 from .storage import open_joint_state_bag, storage_of
+from ..capture import decode_reading, measured_type
 from ..cdr import JointStateDecoder
-from ..topics import POINT_STAMPED, POSE_STAMPED
-
-#: The reading types ``scrpe capture`` takes.
-MEASURED_TYPES = (POINT_STAMPED, POSE_STAMPED)
-
-
-def measured_type(types, topic: str, where: str = '') -> str:
-    """Check a measured topic's types (one of :data:`MEASURED_TYPES`); return it."""
-    types = sorted(set(types))
-    if len(types) != 1 or types[0] not in MEASURED_TYPES:
-        raise ValueError(f'{where}topic {topic} has type {", ".join(types)}, expected '
-                         f'{POINT_STAMPED} or {POSE_STAMPED}')
-    return types[0]
-
-
-def decode_reading(message, msgtype: str):
-    """(stamp ns, point, quaternion xyzw or None) of a PointStamped or PoseStamped."""
-    stamp = message.header.stamp
-    stamp_ns = stamp.sec * 10**9 + stamp.nanosec
-    if msgtype == POINT_STAMPED:
-        p = message.point
-        return stamp_ns, (p.x, p.y, p.z), None
-    p, q = message.pose.position, message.pose.orientation
-    return stamp_ns, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w)
 
 
 def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/joint_states',

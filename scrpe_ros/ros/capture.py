@@ -13,15 +13,14 @@ import threading
 import time
 from typing import Optional
 
-from geometry_msgs.msg import PointStamped, PoseStamped
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from .messages import message_class
 from .spin import stop_spinning
-from ..bag.capture import decode_reading, measured_type
-from ..topics import POINT_STAMPED, POSE_STAMPED
+from ..capture import decode_reading, measured_type
 
 #: Sensor streams: best effort (matches reliable and best-effort publishers), deep
 #: enough that a burst while the main thread evaluates a segment is not dropped.
@@ -102,9 +101,8 @@ def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states'
             raise ValueError(f'interrupted before a publisher of {measured_topic} '
                              'appeared') from None
         inbox = _Inbox(msgtype)
-        classes = {POINT_STAMPED: PointStamped, POSE_STAMPED: PoseStamped}
         node.create_subscription(JointState, joint_topic, inbox.joint_state, CAPTURE_QOS)
-        node.create_subscription(classes[msgtype], measured_topic, inbox.reading,
+        node.create_subscription(message_class(msgtype), measured_topic, inbox.reading,
                                  CAPTURE_QOS)
         return _collect(session, inbox, deadline, context)
     finally:
