@@ -46,7 +46,7 @@ import tempfile
 import threading
 import time
 
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import rclpy
 from rclpy.experimental.events_executor import EventsExecutor
@@ -54,10 +54,11 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile, QoSReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from scrpe_ros.outputs import OUTPUTS
 from scrpe_ros.resources import resolve
 from scrpe_ros.robot import load_robot
+from scrpe_ros.ros.messages import message_class
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: Warm starts measured before the first driven run.
@@ -66,8 +67,8 @@ WARM_STARTS = 3
 SETTLE_S = 2.0
 _STAMP = struct.Struct('<iI')
 RELIABLE = QoSReliabilityPolicy.RELIABLE
-OTHER_OUTPUTS = (('nominal_pose', PoseStamped), ('pose_error', TwistStamped),
-                 ('error_magnitude', Float64MultiArray))
+OTHER_OUTPUTS = tuple((output.name, message_class(output.msgtype)) for output in OUTPUTS
+                      if output.name != 'corrected_pose')
 
 
 class Driver:

@@ -158,6 +158,7 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
     from scrpe_ros.outputs import OUTPUTS
     from scrpe_ros.pipeline import load_compiled_model
     from scrpe_ros.robot import load_errors, load_robot
+    from scrpe_ros.topics import FLOAT64_MULTI_ARRAY
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     errors = load_errors(os.path.join(ROOT, 'config', 'errors', 'planar3.yaml'), robot)
     cache_dir = str(tmp_path / 'cache')
@@ -182,13 +183,13 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
         'start, stop) in enumerate(node._steps))',
         f'node._on_joint_state(serialize_message(JointState(name=["joint1", "joint2", '
         f'"joint3", "gripper"], position={q + [0.02]!r})))',
-        'messages = [deserialize_message(sent[k][0], message_class(o.msgtype)) '
-        'for k, o in enumerate(OUTPUTS)]',
-        'pose = messages[0].pose',
+        'messages = {o.name: deserialize_message(sent[k][0], message_class(o.msgtype)) '
+        'for k, o in enumerate(OUTPUTS)}',
+        'pose, nominal = messages["corrected_pose"].pose, messages["nominal_pose"].pose',
         'print(json.dumps({"published": published, "corrected": [pose.position.x, '
-        'pose.position.y, pose.position.z], "nominal": [messages[1].pose.position.x, '
-        'messages[1].pose.position.y], "magnitude": list(messages[3].data), '
-        '"frames": [m.header.frame_id for m in messages[:3]], '
+        'pose.position.y, pose.position.z], "nominal": [nominal.position.x, '
+        'nominal.position.y], "magnitude": list(messages["error_magnitude"].data), '
+        '"frames": [m.header.frame_id for m in messages.values() if hasattr(m, "header")], '
         '"rosbags": any(m.split(".")[0] == "rosbags" for m in sys.modules)}))',
         'node.destroy_node()', 'rclpy.shutdown()']
     env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
@@ -205,4 +206,5 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
     assert np.abs(np.array(out['corrected']) - exact[:3, 3]).max() < 1e-7
     assert np.abs(np.array(out['nominal']) - nominal[:2, 3]).max() < 1e-12
     assert abs(out['magnitude'][0] - np.linalg.norm(exact[:3, 3] - nominal[:3, 3])) < 1e-7
-    assert out['frames'] == ['base_link'] * 3
+    stamped = [o for o in OUTPUTS if o.msgtype != FLOAT64_MULTI_ARRAY]
+    assert out['frames'] == ['base_link'] * len(stamped)
