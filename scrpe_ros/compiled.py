@@ -12,7 +12,9 @@ columns (Dtheta, Dd, Da, Dalpha, Dbeta). ``T`` is the nominal pose
 base . 0T_N . tool and ``dT`` the model's change of it (first or second order),
 each the top three rows of the 4x4 matrix, shape (..., 3, 4).
 :meth:`CompiledModel.evaluate` adds the corrected pose and the
-error magnitudes (:class:`EvaluationResult`).
+error magnitudes (:class:`EvaluationResult`); :meth:`CompiledModel.recorder` (one
+state) and :meth:`CompiledModel.records` (a batch) give what the node and
+``scrpe bag`` publish, the pose records of :mod:`scrpe_ros.outputs`.
 
 The functions are printed from the tape of the symbolic expressions (0T_N and dT of
 the derived model with the robot's lengths substituted:
