@@ -5,10 +5,11 @@ For one robot (default puma600, order 2, its errors file): the pose record of on
 state, the record and the four outputs' CDR bytes, the node's whole callback work
 (decode the JointState bytes, merge by name, record, encode), and the records of a
 batch of 20,000 states per state. Median of ``--repeat`` timings (process CPU time,
-steadier than wall-clock time on a shared host) of ``--number`` calls each. Runs unchanged in older checkouts (for before/after comparisons), so it
-uses only names every version has.
+steadier than wall-clock time on a shared host) of ``--number`` calls each.
+``--checkout`` measures another checkout's package (it uses only names every version
+has), for before/after comparisons in one session:
 
-    .venv/bin/python benchmarks/output_stage.py [--robot puma600] [--repeat 7]
+    .venv/bin/python benchmarks/output_stage.py [--robot puma600] [--checkout ../main]
 """
 
 import argparse
@@ -30,8 +31,9 @@ def main(argv=None) -> int:
     parser.add_argument('--order', type=int, default=2)
     parser.add_argument('--repeat', type=int, default=7)
     parser.add_argument('--number', type=int, default=2000)
+    parser.add_argument('--checkout', default=ROOT, help='the checkout to measure')
     args = parser.parse_args(argv)
-    sys.path.insert(0, ROOT)
+    sys.path.insert(0, os.path.abspath(args.checkout))
     from scrpe_ros import bag
     from scrpe_ros.correction import PoseCorrector
     from scrpe_ros.pipeline import load_compiled_model
@@ -72,8 +74,8 @@ def main(argv=None) -> int:
     def batch():
         corrector.correct_batch(Q)
 
-    print(f'{robot.name} order {args.order}, median of {args.repeat} '
-          f'(host may be shared)')
+    print(f'{os.path.abspath(args.checkout)}: {robot.name} order {args.order}, median of '
+          f'{args.repeat} (host may be shared)')
     print(f'{"what (CPU time)":52s} {"us/state":>9s}')
     for label, function, per in (
             ('pose record of one state', record, 1),
