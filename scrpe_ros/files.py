@@ -11,10 +11,16 @@ keeps its mode.
 A symbolic link is followed: its target is replaced (atomically, in the target's
 directory) and the link kept. What is not a regular file (a device such as
 /dev/null, a FIFO) cannot be replaced by a rename without destroying it: it is
-written through, as ``>`` in a shell does.
+written through, as ``>`` in a shell does. A path that names one of this process's
+open descriptors (``/dev/stdout``, ``/dev/fd/N``, ``/proc/self/fd/N``, or a link to
+one) is written through that descriptor, whatever it is open on: ``--output
+/dev/stdout > out.txt`` writes where standard output goes, at its position, as if
+printed (a rename would replace ``out.txt`` behind the shell's back and lose what
+else goes to standard output).
 """
 
 import contextlib
+import fcntl
 import os
 import re
 import shutil
@@ -51,14 +57,51 @@ def temporary_name(path: str) -> str:
     return f'.{os.path.basename(path)}.{os.getpid()}.'
 
 
+#: A path naming an open descriptor of a process: /dev/fd/N, /proc/PID/fd/N.
+_DESCRIPTOR = re.compile(r'/(?:dev|proc/(?P<pid>self|thread-self|\d+))/fd/(?P<fd>\d+)')
+#: Links followed at most in one path, as Linux does (MAXSYMLINKS).
+_MAX_LINKS = 40
+
+
+def own_descriptor(path: str) -> Optional[int]:
+    """
+    Return N when ``path`` names this process's open descriptor N, else None.
+
+    ``/dev/stdout`` (a link to /proc/self/fd/1), ``/dev/fd/N``, ``/proc/self/fd/N``
+    and links to them: the links are followed one at a time, because resolving the
+    whole path would go on to the file the descriptor is open on.
+    """
+    current = os.path.abspath(path)
+    for _ in range(_MAX_LINKS):
+        match = _DESCRIPTOR.fullmatch(current)
+        if match and match.group('pid') in (None, 'self', 'thread-self', str(os.getpid())):
+            return int(match.group('fd'))
+        try:
+            target = os.readlink(current)
+        except OSError:
+            return None
+        current = os.path.normpath(os.path.join(os.path.dirname(current), target))
+    return None
+
+
 def unwritable_reason(path: str) -> str:
     """
     Return '' when :func:`atomic_open` can write ``path``, else why not (one line).
 
     Links are followed (the target is what is replaced). The temporary sibling and the
     rename need the directory to exist and be writable; a device or FIFO is written
-    through, so it must be writable itself.
+    through, so it must be writable itself, and so must a descriptor of this process
+    (:func:`own_descriptor`).
     """
+    descriptor = own_descriptor(path)
+    if descriptor is not None:
+        try:
+            flags = fcntl.fcntl(descriptor, fcntl.F_GETFL)
+        except OSError:
+            return f'{path}: descriptor {descriptor} is not open'
+        if flags & os.O_ACCMODE == os.O_RDONLY:
+            return f'{path}: descriptor {descriptor} is not open for writing'
+        return ''
     target = os.path.realpath(path) if os.path.islink(path) else os.path.abspath(path)
     directory = os.path.dirname(target)
     if not os.path.isdir(directory):
@@ -80,9 +123,19 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
     old file or the new one; on an exception the temporary file is removed and
     ``path`` is untouched. ``mode`` is 'w' or 'wb'; other arguments go to open().
     The file gets :func:`file_mode` (an existing file's mode, else the umask's).
-    A symbolic link's target is replaced; a device or FIFO is written through
-    (module docstring).
+    A symbolic link's target is replaced; a device, a FIFO or a descriptor of this
+    process (``/dev/stdout``) is written through (module docstring).
     """
+    descriptor = own_descriptor(path)
+    if descriptor is not None:
+        # What Python has buffered for the descriptor goes first, as it was printed first.
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(AttributeError, OSError, ValueError):
+                if stream.fileno() == descriptor:
+                    stream.flush()
+        with open(os.dup(descriptor), mode, **kwargs) as stream:
+            yield stream
+        return
     path = os.path.realpath(path)
     if is_special(path):
         with open(path, mode, **kwargs) as stream:

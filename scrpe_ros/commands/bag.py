@@ -1,11 +1,16 @@
-"""``scrpe bag INPUT_BAG --robot ROBOT.yaml --output OUTPUT_BAG``: offline correction."""
+"""
+``scrpe bag ROBOT.yaml INPUT_BAG --output OUTPUT_BAG``: offline correction.
+
+``scrpe bag INPUT_BAG --robot ROBOT.yaml ...`` (the first spelling) is the same.
+"""
 
 import math
 import os
 import sys
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
-    check_outputs, errors_from_args, robot_from_args
+    add_order_argument, add_output_argument, add_robot_argument, check_outputs, \
+    errors_from_args, robot_from_args, robot_option_or_positional
 from .plots import write_plot
 from .progress import ProgressBar
 from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
@@ -24,16 +29,14 @@ def add_parser(sub) -> None:
                     'pose_error, error_magnitude under /scrpe_node), each message with '
                     "the input's header stamp at the input's bag time. Bad joint "
                     'states are skipped and counted.')
+    add_robot_argument(p, option=True)
     p.add_argument('input', metavar='INPUT_BAG', help='rosbag2 directory (or .db3/.mcap)')
-    p.add_argument('--robot', required=True, metavar='ROBOT.yaml',
-                   help='robot description (a path, or a shipped name: puma600)')
     add_errors_argument(p)
-    p.add_argument('--order', choices=('1', '2'), default='2',
-                   help='model order (default 2)')
+    add_order_argument(p)
     p.add_argument('--topic', default='/joint_states',
                    help='joint-state topic in the input (default /joint_states)')
-    p.add_argument('--output', required=True, metavar='OUTPUT_BAG',
-                   help='new bag directory (must not exist unless --force)')
+    add_output_argument(p, 'OUTPUT_BAG', 'new bag directory (must not exist unless --force)',
+                        required=True)
     p.add_argument('--base-frame', default='',
                    help="frame_id of the output messages (default: the robot's base "
                         "frame, the robot file's frames.base or a URDF's base link, "
@@ -72,6 +75,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    robot_option_or_positional(args, 'INPUT_BAG')
     options = BagOptions(args.compression_mode, args.compression_format,
                          args.max_bag_size, args.max_bag_duration)
     check_outputs(args, args.output, args.csv, args.plot)
@@ -80,7 +84,7 @@ def run(args) -> int:
                          f'{args.max_joint_age:g}')
     robot = robot_from_args(args)
     errors = errors_from_args(args, robot)
-    model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+    model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                 use_cache=not args.no_cache)
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix,
                               max_joint_age=args.max_joint_age)

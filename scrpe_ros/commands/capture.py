@@ -8,8 +8,8 @@ CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture`) or, with
 ``--bag``, live over DDS (:mod:`scrpe_ros.ros.capture`, imported only then).
 """
 
-from .common import add_force_argument, add_robot_argument, check_outputs, \
-    robot_from_args, ros_module, warn
+from .common import add_force_argument, add_output_argument, add_robot_argument, \
+    check_outputs, robot_from_args, ros_module, warn
 from ..bag.capture import capture_from_bag
 from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, \
     DEFAULT_STILL
@@ -31,8 +31,8 @@ def add_parser(sub) -> None:
     p.add_argument('--measured', required=True, metavar='TOPIC',
                    help="the measuring system's topic (PointStamped or PoseStamped, "
                         'in m; the type is read from the bag or the live topic)')
-    p.add_argument('--output', required=True, metavar='M.csv',
-                   help='the measurement CSV (robot file units)')
+    add_output_argument(p, 'M.csv', required=True,
+                        text='the measurement CSV (robot file units)')
     p.add_argument('--bag', metavar='BAG',
                    help='read a rosbag2 bag (directory, sqlite3 or mcap) instead of '
                         'subscribing')

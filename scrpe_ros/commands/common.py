@@ -11,15 +11,104 @@ from ..robot import describe_violations, ErrorsForAnotherRobot, load_errors, \
     load_robot, RobotDescription, small_error_violations, starting_errors
 
 
-def add_robot_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('robot', metavar='ROBOT.yaml',
-                        help='robot description (a path, or a shipped name: puma600)')
+#: The model orders; ``scrpe evaluate --order`` also takes :data:`EXACT`.
+ORDERS = (1, 2)
+#: ``--order exact``: the exact perturbed kinematics instead of a model.
+EXACT = 'exact'
+#: ``--order``'s default: the second-order model, the one the node runs.
+DEFAULT_ORDER = 2
+#: ... except in ``scrpe sensitivity``, whose sweeps reproduce the paper's Figure 10,
+#: computed with the first-order model.
+SENSITIVITY_ORDER = 1
+ROBOT_HELP = 'robot description (a path, or a shipped name: puma600)'
 
 
-def add_errors_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--errors', metavar='ERRORS.yaml',
-                        help="error parameters in the robot file's units "
-                             "(default: the robot file's errors: key, else zero)")
+def add_robot_argument(parser: argparse.ArgumentParser, option: bool = False) -> None:
+    """
+    Add the robot: a positional ``ROBOT.yaml`` (a path, or a shipped name).
+
+    ``option``: ``--robot ROBOT.yaml`` is accepted as well and the positional may then
+    be left out (``scrpe bag``'s first spelling, ``scrpe bag INPUT_BAG --robot R``);
+    :func:`robot_option_or_positional` sorts the two out after parsing.
+    """
+    if not option:
+        parser.add_argument('robot', metavar='ROBOT.yaml', help=ROBOT_HELP)
+        return
+    parser.add_argument('robot', metavar='ROBOT.yaml', nargs='?', help=ROBOT_HELP)
+    parser.add_argument('--robot', dest='robot_option', metavar='ROBOT.yaml',
+                        help='the robot, as an option (then the positional ROBOT.yaml is '
+                             'left out)')
+
+
+def robot_option_or_positional(args, then: str) -> None:
+    """
+    Sort out ``ROBOT.yaml THEN`` and ``THEN --robot ROBOT.yaml`` (add_robot_argument).
+
+    Sets ``args.robot``, or raises ValueError: the robot given twice, or missing
+    (``then`` names the other positional in the message).
+    """
+    if args.robot_option is not None:
+        if args.robot is not None:
+            raise ValueError(f'the robot is given twice ({args.robot} and --robot '
+                             f'{args.robot_option})')
+        args.robot = args.robot_option
+    elif args.robot is None:
+        raise ValueError(f'the robot is missing: ROBOT.yaml {then} (or {then} --robot '
+                         'ROBOT.yaml)')
+
+
+def add_errors_argument(parser: argparse.ArgumentParser, required: bool = False,
+                        text: str = '') -> None:
+    """--errors ERRORS.yaml: the error parameters, in the robot file's units."""
+    parser.add_argument('--errors', metavar='ERRORS.yaml', required=required,
+                        help=text or "error parameters in the robot file's units "
+                                     "(default: the robot file's errors: key, else zero)")
+
+
+def order_value(choices):
+    """Return the ``type`` of --order: '1' -> 1, '2' -> 2, 'exact' -> 'exact'."""
+    def value(text: str):
+        for choice in choices:
+            if text == str(choice):
+                return choice
+        raise argparse.ArgumentTypeError(
+            f'invalid choice: {text!r} (choose from {", ".join(map(str, choices))})')
+    return value
+
+
+def add_order_argument(parser: argparse.ArgumentParser, default: int = DEFAULT_ORDER,
+                       exact: bool = False, note: str = '') -> None:
+    """
+    --order 1|2 (``exact``: also 'exact'), read as the int 1 or 2 (or 'exact').
+
+    ``default`` is :data:`DEFAULT_ORDER` but for ``scrpe sensitivity``
+    (:data:`SENSITIVITY_ORDER`); ``note`` says more in the help.
+    """
+    choices = ORDERS + ((EXACT,) if exact else ())
+    what = 'model order, or exact perturbed kinematics' if exact else 'model order'
+    parser.add_argument('--order', type=order_value(choices), default=default,
+                        metavar='{' + ','.join(map(str, choices)) + '}',
+                        help=f'{what} (default {default}{", " + note if note else ""})')
+
+
+def add_joints_argument(parser, required: bool = False,
+                        text: str = 'the N joint values (robot file units)') -> None:
+    """--joints V1 ... VN: one configuration, robot file units (read by parse_joints)."""
+    parser.add_argument('--joints', nargs='+', required=required, metavar='V', help=text)
+
+
+def parse_joints(args, robot: RobotDescription) -> list:
+    """Return --joints as N floats in file units, or raise ValueError naming the problem."""
+    if len(args.joints) != robot.dof:
+        raise ValueError(f'--joints: {robot.name} has {robot.dof} joints, '
+                         f'got {len(args.joints)} values')
+    return [parse_number(v, f'--joints value {i + 1}') for i, v in enumerate(args.joints)]
+
+
+def add_output_argument(parser: argparse.ArgumentParser, metavar: str, text: str,
+                        required: bool = False) -> None:
+    """--output FILE: one rule for all (check_outputs, then write_output or atomic_open)."""
+    parser.add_argument('--output', metavar=metavar, required=required, help=text)
 
 
 def add_cache_arguments(parser: argparse.ArgumentParser) -> None:

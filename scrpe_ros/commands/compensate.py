@@ -9,7 +9,8 @@ import json
 import sys
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
-    add_robot_argument, errors_from_args, parse_number, robot_from_args
+    add_joints_argument, add_order_argument, add_robot_argument, errors_from_args, \
+    parse_joints, robot_from_args
 from ..compensation import compensate, SEARCH_RADIUS, SINGULAR_THRESHOLD
 from ..pipeline import load_compiled_model, load_joint_jacobian
 
@@ -21,10 +22,9 @@ def add_parser(sub) -> None:
                                    'nominal pose of the commanded joint values.')
     add_robot_argument(p)
     add_errors_argument(p)
-    p.add_argument('--joints', nargs='+', required=True, metavar='V',
-                   help='the N commanded joint values (robot file units)')
-    p.add_argument('--order', type=int, choices=(1, 2), default=2,
-                   help='model order of the actual robot (default 2)')
+    add_joints_argument(p, required=True,
+                        text='the N commanded joint values (robot file units)')
+    add_order_argument(p, note='of the actual robot')
     p.add_argument('--singular-threshold', type=float, default=SINGULAR_THRESHOLD,
                    help='weighted smallest singular value of J below which the '
                         'command is near-singular: only solutions within '
@@ -37,12 +37,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     robot = robot_from_args(args)
-    if len(args.joints) != robot.dof:
-        raise ValueError(f'--joints: {robot.name} has {robot.dof} joints, '
-                         f'got {len(args.joints)} values')
+    values = parse_joints(args, robot)
     if not args.singular_threshold > 0:
         raise ValueError('--singular-threshold must be positive')
-    values = [parse_number(v, f'--joints value {i + 1}') for i, v in enumerate(args.joints)]
     errors = errors_from_args(args, robot)
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)

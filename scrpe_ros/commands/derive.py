@@ -6,8 +6,8 @@ json. The code formats (c, python, fortran --subroutine) take SI inputs and carr
 robot's lengths in metres; the call convention is in :mod:`scrpe_ros.printers`.
 """
 
-from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
-    check_outputs, robot_from_args, warn, write_output
+from .common import add_cache_arguments, add_force_argument, add_order_argument, \
+    add_output_argument, add_robot_argument, check_outputs, robot_from_args, warn, write_output
 from ..symbolic.options import DEFAULT_FORM, default_show, DEFAULT_SIMPLIFY, \
     FORMAT_OPTIONS, FORMATS, FORMS, Selection, SHOW_CHOICES, SIMPLIFY_LEVELS
 from ..symbolic.render import render
@@ -18,8 +18,7 @@ def add_parser(sub) -> None:
                        description='Derive A_i, 0T_N and dT = [dn do da dp] '
                                    '(Eqs. 4-16) and print them.')
     add_robot_argument(p)
-    p.add_argument('--order', type=int, choices=(1, 2), default=2,
-                   help='first- or second-order model (default 2)')
+    add_order_argument(p)
     p.add_argument('--format', choices=FORMATS, default='text',
                    help='output format (default text)')
     p.add_argument('--form', choices=FORMS, default=DEFAULT_FORM,
@@ -43,7 +42,7 @@ def add_parser(sub) -> None:
     p.add_argument('--subroutine', action='store_true',
                    help='fortran: a SUBROUTINE per matrix (Q, E and the outputs as '
                         'DOUBLE PRECISION arguments) instead of bare assignments')
-    p.add_argument('--output', metavar='FILE', help='write to FILE instead of stdout')
+    add_output_argument(p, 'FILE', 'write to FILE instead of stdout')
     add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)

@@ -11,8 +11,8 @@ import math
 import numpy as np
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
-    add_robot_argument, check_outputs, errors_from_args, parse_number, robot_from_args, \
-    write_output
+    add_joints_argument, add_order_argument, add_output_argument, add_robot_argument, \
+    check_outputs, errors_from_args, EXACT, parse_joints, robot_from_args, write_output
 from ..compiled import evaluate_exact
 from ..measurements import read_configurations
 from ..pipeline import load_compiled_model
@@ -29,16 +29,14 @@ def add_parser(sub) -> None:
                                    "joint values and results in the robot file's units.")
     add_robot_argument(p)
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument('--joints', nargs='+', metavar='V',
-                       help='the N joint values (robot file units)')
+    add_joints_argument(where)
     where.add_argument('--csv', metavar='Q.csv',
                        help='a table of configurations (joint columns by name or q1..qN, '
                             'robot file units; other columns ignored): one output row each')
-    p.add_argument('--output', metavar='P.csv',
-                   help='with --csv: write the table here (default standard output)')
+    add_output_argument(p, 'P.csv', 'with --csv: write the table here (default standard '
+                        'output)')
     add_errors_argument(p)
-    p.add_argument('--order', choices=('1', '2', 'exact'), default='2',
-                   help='model order, or exact perturbed kinematics (default 2)')
+    add_order_argument(p, exact=True)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     add_force_argument(p, errors=True)
     add_cache_arguments(p)
@@ -88,10 +86,10 @@ def run_table(args, robot) -> int:
     check_outputs(args, args.output)
     q, table = read_configurations(args.csv, robot)
     errors = errors_from_args(args, robot)
-    if args.order == 'exact':
+    if args.order == EXACT:
         result = evaluate_exact(robot, q, errors)
     else:
-        model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+        model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                     use_cache=not args.no_cache)
         result = model.evaluate(q, errors)
     text = table_text(robot, q, result)
@@ -113,20 +111,16 @@ def run(args) -> int:
         return run_table(args, robot)
     if args.output:
         raise ValueError('--output is for --csv tables')
-    if len(args.joints) != robot.dof:
-        raise ValueError(f'--joints: {robot.name} has {robot.dof} joints, '
-                         f'got {len(args.joints)} values')
-    values = [parse_number(v, f'--joints value {i + 1}') for i, v in enumerate(args.joints)]
+    values = parse_joints(args, robot)
     q = robot.joints_to_si(values)
     errors = errors_from_args(args, robot)
-    if args.order == 'exact':
+    order = args.order
+    if order == EXACT:
         result = evaluate_exact(robot, q, errors)
-        order = 'exact'
     else:
-        model = load_compiled_model(robot, int(args.order), cache_dir=args.cache_dir,
+        model = load_compiled_model(robot, order, cache_dir=args.cache_dir,
                                     use_cache=not args.no_cache)
         result = model.evaluate(q, errors)
-        order = int(args.order)
     doc = result_document(robot, result, order)
     if not np.all(np.isfinite(np.array([doc['nominal'], doc['dT'], doc['corrected']]))) \
             or not all(map(math.isfinite, (doc['position_error'],

@@ -5,7 +5,8 @@ Writes the URDF with the chain's joint origins calibrated, or those origins as a
 kinematics YAML (:mod:`scrpe_ros.urdf_export`).
 """
 
-from .common import add_force_argument, check_outputs, errors_from_args, write_output
+from .common import add_errors_argument, add_force_argument, add_output_argument, \
+    check_outputs, errors_from_args, write_output
 from ..robot import write_yaml_atomic
 from ..urdf import parse_urdf, read_urdf_text, robot_from_urdf
 from ..urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
@@ -24,14 +25,13 @@ def add_parser(sub) -> None:
                                                 'xacro package installed: written expanded)')
     p.add_argument('--base', required=True, metavar='LINK', help='base link of the chain')
     p.add_argument('--tip', required=True, metavar='LINK', help='tip link (tool point)')
-    p.add_argument('--errors', required=True, metavar='ERRORS.yaml',
-                   help='error parameters of the chain as import-urdf imports it (a path, '
-                        'or a shipped name: ur5e_urdf)')
+    add_errors_argument(p, required=True,
+                        text='error parameters of the chain as import-urdf imports it '
+                             '(a path, or a shipped name: ur5e_urdf)')
     p.add_argument('--units', choices=('m', 'mm'), default='m',
                    help='length unit of the errors, as import-urdf --units (default m; '
                         'angles in rad)')
-    p.add_argument('--output', required=True, metavar='CALIBRATED.urdf',
-                   help='file to write')
+    add_output_argument(p, 'CALIBRATED.urdf', 'file to write', required=True)
     p.add_argument('--format', choices=('urdf', 'yaml'), default='urdf',
                    help='urdf: the whole URDF (default); yaml: the origins of the chain '
                         "joints only, in ur_description's default_kinematics.yaml shape")

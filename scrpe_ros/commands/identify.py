@@ -16,8 +16,8 @@ import json
 
 import numpy as np
 
-from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
-    check_outputs, robot_from_args, write_output
+from .common import add_cache_arguments, add_force_argument, add_order_argument, \
+    add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
 from .plots import save_figure
 from ..identification import AUTO_LOSS, DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, \
     LOSSES, MODELS, read_measurements, report_document, split_holdout, validation_entry
@@ -48,11 +48,10 @@ def add_parser(sub) -> None:
     p.add_argument('--validate', nargs='+', default=[], metavar='FILE',
                    help='score other measurement files (same columns) in the fitted '
                         'measurement frame, without registering them again')
-    p.add_argument('--order', type=int, choices=(1, 2), default=2,
-                   help='model order (default 2, the order the node uses: a first-order '
-                        'fit applied at second order leaves an O(eps^2) model error, '
-                        'about 1e-6 m for mm/mrad errors and up to 1.6x the noise-limited '
-                        'accuracy)')
+    add_order_argument(p, note='the order the node uses: a first-order fit applied at '
+                               'second order leaves an O(eps^2) model error, about 1e-6 m '
+                               'for mm/mrad errors and up to 1.6x the noise-limited '
+                               'accuracy')
     p.add_argument('--model', choices=MODELS, default='hayati5',
                    help='hayati5: five errors per link; dh4: classic DH, beta fixed at 0; '
                         'offsets: joint offsets only (theta of revolute, d of prismatic '
@@ -83,9 +82,10 @@ def add_parser(sub) -> None:
     p.add_argument('--orientation-weight', type=float, default=None, metavar='L',
                    help='length units per radian for orientation residuals '
                         "(default: the robot's reach, sum of |a| + |d|)")
-    p.add_argument('--output', required=True, metavar='ERRORS.yaml',
-                   help='identified errors (robot file units), relative to the robot '
-                        'file written by --output-robot when base or tool are estimated')
+    add_output_argument(p, 'ERRORS.yaml', required=True,
+                        text='identified errors (robot file units), relative to the '
+                             'robot file written by --output-robot when base or tool are '
+                             'estimated')
     p.add_argument('--output-robot', metavar='ROBOT_OUT.yaml',
                    help='the robot file with the estimated base and tool')
     p.add_argument('--report', metavar='REPORT.json', help='write the JSON report')

@@ -8,7 +8,8 @@ Reads a Universal Robots calibration.conf and writes the calibrated robot exactl
 
 import json
 
-from .common import add_cache_arguments, add_force_argument, check_outputs, write_output
+from .common import add_cache_arguments, add_force_argument, add_order_argument, \
+    add_output_argument, check_outputs, write_output
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..resources import resolve
 from ..robot import errors_file_data, load_robot, write_yaml_atomic
@@ -26,14 +27,13 @@ def add_parser(sub) -> None:
                    help='calibration.conf from the controller')
     p.add_argument('--model', required=True, metavar='ROBOT',
                    help='nominal robot the deltas apply to (ur5e, ur10e or a path)')
-    p.add_argument('--output', required=True, metavar='ROBOT.yaml',
-                   help='calibrated robot (m / rad, full precision)')
+    add_output_argument(p, 'ROBOT.yaml', required=True,
+                        text='calibrated robot (m / rad, full precision)')
     p.add_argument('--name', default='', help='robot name (default MODEL_calibrated)')
     p.add_argument('--fit-errors', metavar='ERRORS.yaml',
                    help='also fit nominal + small five-parameter errors to the '
                         'calibrated robot and write them (nominal robot file units)')
-    p.add_argument('--order', type=int, choices=(1, 2), default=2,
-                   help='model order of the fit (default 2)')
+    add_order_argument(p, note='of the fit')
     p.add_argument('--samples', type=int, default=200,
                    help='configurations of the fit, and as many to validate it '
                         '(default 200)')

@@ -5,7 +5,7 @@ Writes the robot file whose exact kinematics equal the URDF's from ``--base`` to
 ``--tip`` (:mod:`scrpe_ros.urdf`; without ``--tip``, the one leaf below ``--base``).
 """
 
-from .common import add_force_argument, check_outputs
+from .common import add_force_argument, add_output_argument, check_outputs
 from ..robot import write_yaml_atomic
 from ..urdf import read_urdf, robot_from_urdf, yaml_dict
 
@@ -21,7 +21,7 @@ def add_parser(sub) -> None:
     p.add_argument('--tip', metavar='LINK',
                    help='tip link (tool point; default: the one leaf link below --base, '
                         "as the node's tip_link)")
-    p.add_argument('--output', required=True, metavar='ROBOT.yaml', help='robot file to write')
+    add_output_argument(p, 'ROBOT.yaml', 'robot file to write', required=True)
     p.add_argument('--units', choices=('m', 'mm'), default='m',
                    help='length unit of the robot file (default m; angles in rad)')
     add_force_argument(p)

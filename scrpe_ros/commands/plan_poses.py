@@ -10,8 +10,8 @@ unless ``--position-only``) columns to fill in with the measurements.
 import csv
 import json
 
-from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
-    check_outputs, robot_from_args, write_output
+from .common import add_cache_arguments, add_force_argument, add_output_argument, \
+    add_robot_argument, check_outputs, robot_from_args, write_output
 from ..files import atomic_open
 from ..identification import POSITION_COLUMNS, QUATERNION_COLUMNS
 from ..pipeline import load_compiled_model, load_error_jacobian
@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
     add_robot_argument(p)
     p.add_argument('--count', type=int, required=True, metavar='N',
                    help='number of configurations to plan')
-    p.add_argument('--output', required=True, metavar='POSES.csv',
-                   help='the planned configurations (robot file units)')
+    add_output_argument(p, 'POSES.csv', required=True,
+                        text='the planned configurations (robot file units)')
     p.add_argument('--candidates', type=int, default=DEFAULT_CANDIDATES, metavar='M',
                    help=f'random candidate configurations (default {DEFAULT_CANDIDATES})')
     p.add_argument('--seed', type=int, default=0, metavar='S',

@@ -19,7 +19,8 @@ import sys
 import numpy as np
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
-    add_robot_argument, check_outputs, errors_from_args, parse_number, robot_from_args, \
+    add_joints_argument, add_order_argument, add_robot_argument, check_outputs, \
+    errors_from_args, parse_joints, robot_from_args, SENSITIVITY_ORDER, \
     write_output
 from .plots import save_figure
 from ..pipeline import load_compiled_model, load_error_jacobian
@@ -35,8 +36,7 @@ def add_parser(sub) -> None:
                                    'workspace. Robot file units throughout.')
     add_robot_argument(p)
     add_errors_argument(p)
-    p.add_argument('--joints', nargs='+', metavar='V',
-                   help='configuration of the sweeps (robot file units)')
+    add_joints_argument(p, text='configuration of the sweeps (robot file units)')
     p.add_argument('--sweep', action='append', default=[], metavar='PARAM:START:STOP',
                    help='sweep one error, e.g. a2:0:1 (repeat for more curves)')
     p.add_argument('--relative', action='store_true',
@@ -52,8 +52,7 @@ def add_parser(sub) -> None:
     p.add_argument('--per-unit', action='store_true',
                    help='workspace map per one file unit of each error instead of '
                         'the given errors')
-    p.add_argument('--order', type=int, choices=(1, 2), default=1,
-                   help='model order (default 1, as in the paper)')
+    add_order_argument(p, default=SENSITIVITY_ORDER, note='as in the paper')
     p.add_argument('--plot', metavar='FILE', help='plot file (PNG, SVG, PDF by extension)')
     p.add_argument('--csv', metavar='FILE', help='data as CSV (default: standard output)')
     add_force_argument(p, errors=True)
@@ -83,12 +82,9 @@ def _unit(robot, name: str) -> str:
 def run_sweeps(args, robot, compiled, errors) -> str:
     if not args.joints:
         raise ValueError('--sweep needs --joints (the configuration)')
-    if len(args.joints) != robot.dof:
-        raise ValueError(f'--joints: {robot.name} has {robot.dof} joints, '
-                         f'got {len(args.joints)} values')
+    values = parse_joints(args, robot)
     if args.points < 2:
         raise ValueError('--points must be at least 2')
-    values = [parse_number(v, f'--joints value {i + 1}') for i, v in enumerate(args.joints)]
     q = robot.joints_to_si(values)
     sweeps = []
     for text in args.sweep:

@@ -6,8 +6,8 @@ units, the format ``scrpe identify`` writes and ``scrpe update-errors`` reads.
 rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
 """
 
-from .common import add_force_argument, add_node_arguments, check_outputs, ros_module, \
-    warn, write_output
+from .common import add_force_argument, add_node_arguments, add_output_argument, \
+    check_outputs, ros_module, warn, write_output
 from ..robot import errors_file_data, yaml_text
 
 
@@ -17,8 +17,8 @@ def add_parser(sub) -> None:
         description='Print the current errors.* parameters of a running scrpe_node as '
                     "an errors file in its robot file's units.")
     add_node_arguments(p)
-    p.add_argument('--output', metavar='ERRORS.yaml',
-                   help='write the file here instead of printing it')
+    add_output_argument(p, 'ERRORS.yaml',
+                        text='write the file here instead of printing it')
     add_force_argument(p)
     p.set_defaults(run=run)
 

@@ -12,6 +12,7 @@ import json
 import os
 import stat
 import subprocess
+import sys
 import threading
 import time
 
@@ -266,6 +267,44 @@ def test_a_forced_output_follows_a_link_and_writes_a_fifo_or_device_through(tmp_
     assert (status, err) == (0, '')
     assert stat.S_ISFIFO(os.stat(fifo).st_mode) and received == [text]
     assert sorted(os.listdir(tmp_path)) == ['elsewhere', 'fifo', 'link.txt', 'null']
+
+
+def test_an_output_naming_standard_output_writes_through_it(tmp_path):
+    """
+    Write `--output /dev/stdout --force > FILE` where standard output goes.
+
+    The same for a link to /dev/stdout: FILE keeps its inode and what the shell wrote
+    before and after, at its position; a pipe gets the text; /dev/stdin is refused.
+    """
+    scrpe = os.path.join(os.path.dirname(sys.executable), 'scrpe')
+    derive = [scrpe, 'derive', 'planar3', '--order', '1', '--show', 'dT',
+              '--cache-dir', str(tmp_path / 'cache')]
+    printed = subprocess.run(derive, capture_output=True, text=True, timeout=120,
+                             check=True).stdout
+    assert printed.startswith('# planar3: 3 joints, order 1')
+    os.symlink('/dev/stdout', tmp_path / 'link')
+    for output in ('/dev/stdout', str(tmp_path / 'link'), '/proc/self/fd/1'):
+        out = tmp_path / 'out.txt'
+        out.write_text('')
+        inode = os.stat(out).st_ino
+        script = f'echo before; {" ".join(derive)} --output {output} --force; echo after'
+        with open(out, 'a', encoding='utf-8') as stream:
+            done = subprocess.run(['sh', '-c', script], stdout=stream,
+                                  stderr=subprocess.PIPE, text=True, timeout=120)
+        assert (done.returncode, done.stderr) == (0, '')
+        assert out.read_text() == f'before\n{printed}after\n', output
+        assert os.stat(out).st_ino == inode
+        piped = subprocess.run(derive + ['--output', output, '--force'],
+                               capture_output=True, text=True, timeout=120)
+        assert (piped.returncode, piped.stdout, piped.stderr) == (0, printed, '')
+    assert os.readlink(tmp_path / 'link') == '/dev/stdout'
+    assert sorted(os.listdir(tmp_path)) == ['cache', 'link', 'out.txt']
+    with open(out, encoding='utf-8') as stream:
+        refused = subprocess.run(derive + ['--output', '/dev/stdin', '--force'],
+                                 stdin=stream, capture_output=True, text=True, timeout=120)
+    assert (refused.returncode, refused.stdout) == (2, '')
+    assert refused.stderr == 'scrpe derive: error: /dev/stdin: descriptor 0 is not open ' \
+                             'for writing\n'
 
 
 def test_bag_checks_every_output_before_any_work(tmp_path, capsys):
