@@ -36,8 +36,9 @@ test: install
 lint: install
 	$(BIN)/python -m pytest -q test/test_flake8.py test/test_pep257.py
 
+# Every figure beside its peer, measured in one run; writes docs/performance.md.
 bench: install
-	$(BIN)/scrpe bench
+	$(BIN)/scrpe bench --markdown docs/performance.md --force
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -6,6 +6,7 @@ import sys
 
 from conftest import free_domain
 import numpy as np
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -137,3 +138,32 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
         assert warm == cold and cold
         assert 'scrpe_ros' in modules
         assert 'sympy' not in modules and 'symengine' not in modules, lines[-1]
+
+
+#: What git holds at the repository root: the package's own files, nothing a command wrote.
+ROOT_FILES = {'.gitignore', 'Makefile', 'README.md', 'package.xml', 'pytest.ini',
+              'requirements.txt', 'setup.cfg', 'setup.py'}
+
+
+def git(*argv):
+    return subprocess.run(['git', '-C', ROOT, *argv], capture_output=True, text=True,
+                          check=False)
+
+
+def test_no_output_sits_at_the_root_and_outputs_are_ignored():
+    listed = git('ls-files')
+    if listed.returncode != 0:
+        pytest.skip('not a git checkout')
+    assert {path for path in listed.stdout.splitlines() if '/' not in path} == ROOT_FILES
+    # What the README tour, the docs' examples, scrpe bench and the plots write when
+    # run in the checkout stays out of git ...
+    outputs = ['planar3_corrected/metadata.yaml', 'planar3_live/x.mcap', 'tiago.yaml',
+               'measured.csv', 'fit.json', 'fig10.png', 'ranked.svg', 'puma600_model.c',
+               'puma600_model.f', 'puma600_nested.tex', 'planar3_model.py',
+               'tiago_calibrated.urdf', 'bench.txt', 'n']
+    ignored = git('check-ignore', '--no-index', *outputs).stdout.split()
+    assert ignored == outputs
+    # ... and sources anywhere, or new ones at the root, do not.
+    sources = ['scrpe_ros/new.py', 'config/robots/new.yaml', 'docs/new.md',
+               'test/data/new.csv', 'benchmarks/new.py', 'LICENSE', 'new.py']
+    assert git('check-ignore', '--no-index', *sources).stdout.split() == []
