@@ -1,12 +1,17 @@
 """
-The README's tour and the ROS calibration walk-through run as written.
+Every shell example of README.md and docs/ runs as written and prints what it shows.
 
-They print what they show, and every link of README.md and docs/ leads to a file and
+Shell examples are the ```sh blocks (commands) and the ```console blocks (``$ ``
+lines, each followed by the output it shows); synopses and other text are ```text,
+and an untagged block is an error, so that no example escapes. The examples of a
+document run in order in one temporary directory that sees the checkout's config/,
+test/, benchmarks/ and .venv/; every output line shown must be printed (on standard
+output or, for an example that shows an ``error:`` line and exits 2, standard error),
+``...`` standing for any text. The README's tour and the ROS calibration walk-through
+have their own tests; examples that need a running node or a file nobody has are
+skipped with the reason (``pytest -rs`` lists them), the node's being
+test/ros/test_node*.py's. And every link of README.md and docs/ leads to a file and
 a heading that exist.
-
-The code blocks of a section are run in order in a temporary directory that sees the
-checkout's config/, test/ and .venv/, and every output line shown (all but ``...``)
-must be printed. Blocks that need a running node are left to test/ros/test_node*.py.
 """
 
 import os
@@ -20,22 +25,59 @@ pytestmark = pytest.mark.slow
 
 DOCUMENTS = ['README.md'] + [os.path.join('docs', n) for n in
                              sorted(os.listdir(os.path.join(ROOT, 'docs')))]
+#: A fenced block: indent, language, body.
+BLOCK = re.compile(r'^( *)```(\w*)\n(.*?)^ *```', flags=re.S | re.M)
+#: The languages of shell examples, run by the tests.
+SHELL = ('sh', 'console')
+#: Sections whose examples have a test of their own (below).
+OWN_TESTS = {('README.md', '## A five-minute tour'): 'test_the_readme_tour_runs_as_written',
+             (os.path.join('docs', 'calibration.md'),
+              '#### Walk-through: calibrating a ROS robot'):
+             'test_the_ros_calibration_walkthrough_runs_as_written'}
+#: Examples not run here: (pattern of a command, why).
+NOT_RUN = [
+    (r'scrpe_node|scrpe_lifecycle_node|^make run|^ros2 |scrpe (update-errors|show-errors|'
+     r'replay)\b', 'needs a running node (test/ros/ runs one)'),
+    (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),
+    (r'git clone|colcon build|rosdep', 'builds a colcon workspace from a clone'),
+    (r'calibration\.conf', "needs a UR controller's calibration.conf "
+                           '(test/commands/test_import_ur.py makes one)'),
+    (r'^make bench|^scrpe bench', 'a benchmark (test/commands/test_bench.py runs --quick)'),
+]
 
 
-def section(path, heading):
+def read(path):
     with open(os.path.join(ROOT, path), encoding='utf-8') as stream:
-        text = stream.read()
+        return stream.read()
+
+
+def section_span(text, heading):
+    """Return (start, end) of the section under ``heading`` in ``text``."""
     start = text.index(heading)
     level = heading.split()[0]
     end = min([text.index(f'\n{h} ', start + len(heading))
                for h in ('#' * k for k in range(1, len(level) + 1))
                if f'\n{h} ' in text[start + len(heading):]] or [len(text)])
-    return [re.sub(r'^ {3}', '', block, flags=re.M)
-            for block in re.findall(r'```\n(.*?)```', text[start:end], flags=re.S)]
+    return start, end
+
+
+def blocks_of(text):
+    """Return (offset, language, body without its indent) of each fenced block."""
+    return [(m.start(), m.group(2), re.sub(rf'^ {{{len(m.group(1))}}}', '', m.group(3),
+                                           flags=re.M))
+            for m in BLOCK.finditer(text)]
+
+
+def section(path, heading):
+    """Return the shell examples of one section of a document."""
+    text = read(path)
+    start, end = section_span(text, heading)
+    return [body for offset, language, body in blocks_of(text)
+            if start <= offset < end and language in SHELL]
 
 
 def steps(block):
-    """(command, shown output lines) pairs of a block: `$ ` lines or plain commands."""
+    """(command, shown output lines) pairs of a block: `$ ` lines or one script."""
     lines = block.splitlines()
     if not any(line.startswith('$ ') for line in lines):
         return [(block, [])]
@@ -48,22 +90,56 @@ def steps(block):
     return out
 
 
+def prepare(directory):
+    """Let ``directory`` see the checkout's config/, test/, benchmarks/ and .venv/."""
+    for name in ('config', 'test', 'benchmarks', '.venv'):
+        if not os.path.lexists(directory / name):
+            os.symlink(os.path.join(ROOT, name), directory / name)
+
+
+def environment(directory, cache=None):
+    return dict(os.environ, PATH=os.path.join(ROOT, '.venv', 'bin') + os.pathsep
+                + os.environ['PATH'], XDG_CACHE_HOME=str(cache or directory / 'cache'))
+
+
+def printed_as_shown(line, printed):
+    """Whether the shown ``line`` is one of the ``printed`` lines (``...``: any text)."""
+    if '...' not in line:
+        return line in printed
+    pattern = re.compile('.*'.join(re.escape(part) for part in line.split('...')))
+    return any(pattern.fullmatch(candidate) for candidate in printed)
+
+
+def run_step(command, shown, directory, env):
+    """Run one example; check its status and that it printed every line shown."""
+    result = subprocess.run(command, shell=True, cwd=directory, env=env,
+                            capture_output=True, text=True, timeout=300)
+    fails = any(': error: ' in line for line in shown)
+    assert result.returncode == (2 if fails else 0), f'{command}\n{result.stderr}'
+    printed = (result.stdout + result.stderr).splitlines() if fails \
+        else result.stdout.splitlines()
+    for line in shown:
+        assert printed_as_shown(line, printed), \
+            f'{command[:60]}: {line!r} not in\n{result.stdout}{result.stderr}'
+
+
+def not_run(command):
+    """Return why an example is not run here, or ''."""
+    for pattern, reason in NOT_RUN:
+        if any(re.search(pattern, line) for line in command.splitlines()):
+            return reason
+    return ''
+
+
 def run_blocks(blocks, directory):
-    for name in ('config', 'test', '.venv'):
-        os.symlink(os.path.join(ROOT, name), directory / name)
-    env = dict(os.environ, PATH=os.path.join(ROOT, '.venv', 'bin') + os.pathsep
-               + os.environ['PATH'], XDG_CACHE_HOME=str(directory / 'cache'))
+    prepare(directory)
+    env = environment(directory)
     ran = 0
     for block in blocks:
         for command, shown in steps(block):
-            if 'scrpe_node' in command or command.startswith('make '):
-                continue        # a running node: test_node*.py; make run: the node
-            result = subprocess.run(command, shell=True, cwd=directory, env=env,
-                                    capture_output=True, text=True, timeout=300)
-            assert result.returncode == 0, f'{command}\n{result.stderr}'
-            printed = result.stdout.splitlines()
-            for line in shown:
-                assert line in printed, f'{command[:60]}: {line!r} not in\n{result.stdout}'
+            if not_run(command):
+                continue
+            run_step(command, shown, directory, env)
             ran += 1
     return ran
 
@@ -79,6 +155,57 @@ def test_the_ros_calibration_walkthrough_runs_as_written(tmp_path):
                      '#### Walk-through: calibrating a ROS robot')
     assert run_blocks(blocks, tmp_path) == 7
     assert (tmp_path / 'ur5e_calibrated.urdf').exists()
+
+
+def examples():
+    """Return a pytest param per shell example: (document, line, block) with its marks."""
+    out = []
+    for path in DOCUMENTS:
+        text = read(path)
+        own = {span: test for (document, heading), test in OWN_TESTS.items()
+               if document == path for span in [section_span(text, heading)]}
+        for offset, language, body in blocks_of(text):
+            if language not in SHELL:
+                continue
+            line = text.count('\n', 0, offset) + 1
+            reason = next((f'run by {test}' for (start, end), test in own.items()
+                           if start <= offset < end), '') or not_run(body)
+            marks = [pytest.mark.skip(reason=reason)] if reason else []
+            out.append(pytest.param(path, line, body, id=f'{path}:{line}', marks=marks))
+    return out
+
+
+@pytest.fixture(scope='module')
+def document_directories(tmp_path_factory):
+    """One directory per document (its examples build on each other), one cache."""
+    cache = tmp_path_factory.mktemp('cache')
+    made = {}
+
+    def directory(path):
+        if path not in made:
+            made[path] = tmp_path_factory.mktemp(os.path.basename(path).replace('.', '_'))
+            prepare(made[path])
+        return made[path], environment(made[path], cache)
+    return directory
+
+
+@pytest.mark.parametrize('path,line,block', examples())
+def test_every_shell_example_runs_as_shown(path, line, block, document_directories):
+    directory, env = document_directories(path)
+    for command, shown in steps(block):
+        run_step(command, shown, directory, env)
+
+
+def test_every_block_says_what_it_is():
+    """An untagged block could be an example nobody runs: each is sh, console or text."""
+    for path in DOCUMENTS:
+        text = read(path)
+        for offset, language, body in blocks_of(text):
+            line = text.count('\n', 0, offset) + 1
+            assert language, f'{path}:{line}: a ``` block without a language'
+            if language == 'console':
+                assert body.startswith('$ '), f'{path}:{line}: a console block starts ' \
+                                              'with a $ line'
 
 
 def anchor(heading: str) -> str:
