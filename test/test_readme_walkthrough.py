@@ -1,9 +1,9 @@
 """
 Every shell example of README.md and docs/ runs as written and prints what it shows.
 
-Shell examples are the ```sh blocks (commands) and the ```console blocks (``$ ``
-lines, each followed by the output it shows); synopses and other text are ```text,
-and an untagged block is an error, so that no example escapes. The examples of a
+Shell examples are the blocks tagged ``sh`` (commands) and ``console`` (``$ `` lines,
+each followed by the output it shows); synopses and other text are ``text``, and an
+untagged block is an error, so that no example escapes. The examples of a
 document run in order in one temporary directory that sees the checkout's config/,
 test/, benchmarks/ and .venv/; every output line shown must be printed (on standard
 output or, for an example that shows an ``error:`` line and exits 2, standard error),
