@@ -77,15 +77,16 @@ def order_value(choices):
 
 
 def add_order_argument(parser: argparse.ArgumentParser, default: int = DEFAULT_ORDER,
-                       exact: bool = False, note: str = '') -> None:
+                       exact: bool = False, what: str = 'model order',
+                       note: str = '') -> None:
     """
     --order 1|2 (``exact``: also 'exact'), read as the int 1 or 2 (or 'exact').
 
     ``default`` is :data:`DEFAULT_ORDER` but for ``scrpe sensitivity``
-    (:data:`SENSITIVITY_ORDER`); ``note`` says more in the help.
+    (:data:`SENSITIVITY_ORDER`); ``what`` and ``note`` make the help.
     """
     choices = ORDERS + ((EXACT,) if exact else ())
-    what = 'model order, or exact perturbed kinematics' if exact else 'model order'
+    what = f'{what}, or exact perturbed kinematics' if exact else what
     parser.add_argument('--order', type=order_value(choices), default=default,
                         metavar='{' + ','.join(map(str, choices)) + '}',
                         help=f'{what} (default {default}{", " + note if note else ""})')

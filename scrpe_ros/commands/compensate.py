@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
     add_errors_argument(p)
     add_joints_argument(p, required=True,
                         text='the N commanded joint values (robot file units)')
-    add_order_argument(p, note='of the actual robot')
+    add_order_argument(p, what='model order of the actual robot')
     p.add_argument('--singular-threshold', type=float, default=SINGULAR_THRESHOLD,
                    help='weighted smallest singular value of J below which the '
                         'command is near-singular: only solutions within '

@@ -33,7 +33,7 @@ def add_parser(sub) -> None:
     p.add_argument('--fit-errors', metavar='ERRORS.yaml',
                    help='also fit nominal + small five-parameter errors to the '
                         'calibrated robot and write them (nominal robot file units)')
-    add_order_argument(p, note='of the fit')
+    add_order_argument(p, what='model order of the fit')
     p.add_argument('--samples', type=int, default=200,
                    help='configurations of the fit, and as many to validate it '
                         '(default 200)')
