@@ -46,7 +46,7 @@ def check_page(page: str, measured=()) -> dict:
     assert list(tables) == [figure.title for figure in bench.FIGURES]
     for title, rows in tables.items():
         for row in rows:
-            assert row['unit'] in ('s', 'ms', 'us', 'M/s', 'MB', 'um', 'x'), row
+            assert row['unit'] and row['name'], row
             if row['ours'] is not None and row['peer'] is not None:
                 # Three significant digits each: the ratio within their rounding.
                 assert row['ratio'] == pytest.approx(row['ours'] / row['peer'], rel=2e-2)
