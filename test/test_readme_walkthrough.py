@@ -36,10 +36,10 @@ OWN_TESTS = {('README.md', '## A five-minute tour'): 'test_the_readme_tour_runs_
              'test_the_ros_calibration_walkthrough_runs_as_written'}
 #: Examples not run here: (pattern of a command, why).
 NOT_RUN = [
+    (r'git clone|colcon build|rosdep', 'builds a colcon workspace from a clone'),
     (r'scrpe_node|scrpe_lifecycle_node|^make run|^ros2 |scrpe (update-errors|show-errors|'
      r'replay)\b', 'needs a running node (test/ros/ runs one)'),
     (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),
-    (r'git clone|colcon build|rosdep', 'builds a colcon workspace from a clone'),
     (r'calibration\.conf', "needs a UR controller's calibration.conf "
                            '(test/commands/test_import_ur.py makes one)'),
     (r'^make bench|^scrpe bench', 'a benchmark (test/commands/test_bench.py runs --quick)'),
@@ -157,8 +157,8 @@ def test_the_ros_calibration_walkthrough_runs_as_written(tmp_path):
     assert (tmp_path / 'ur5e_calibrated.urdf').exists()
 
 
-def examples():
-    """Return a pytest param per shell example: (document, line, block) with its marks."""
+def document_examples():
+    """Return (document, line, block, why not run or '') of every shell example."""
     out = []
     for path in DOCUMENTS:
         text = read(path)
@@ -170,30 +170,45 @@ def examples():
             line = text.count('\n', 0, offset) + 1
             reason = next((f'run by {test}' for (start, end), test in own.items()
                            if start <= offset < end), '') or not_run(body)
-            marks = [pytest.mark.skip(reason=reason)] if reason else []
-            out.append(pytest.param(path, line, body, id=f'{path}:{line}', marks=marks))
+            out.append((path, line, body, reason))
     return out
 
 
+EXAMPLES = document_examples()
+
+
 @pytest.fixture(scope='module')
-def document_directories(tmp_path_factory):
-    """One directory per document (its examples build on each other), one cache."""
+def document_runner(tmp_path_factory):
+    """
+    Run a document's examples in order, in one directory per document, one cache.
+
+    The examples of a document build on each other: asked for one, the runner first
+    runs the earlier ones not run yet (so that ``-k`` can pick any example).
+    """
     cache = tmp_path_factory.mktemp('cache')
-    made = {}
+    directories, done = {}, set()
 
-    def directory(path):
-        if path not in made:
-            made[path] = tmp_path_factory.mktemp(os.path.basename(path).replace('.', '_'))
-            prepare(made[path])
-        return made[path], environment(made[path], cache)
-    return directory
+    def run(path, line):
+        if path not in directories:
+            directories[path] = tmp_path_factory.mktemp(
+                os.path.basename(path).replace('.', '_'))
+            prepare(directories[path])
+        env = environment(directories[path], cache)
+        for document, at, block, reason in EXAMPLES:
+            if document != path or at > line or reason or (path, at) in done:
+                continue
+            done.add((path, at))
+            for command, shown in steps(block):
+                run_step(command, shown, directories[path], env)
+    return run
 
 
-@pytest.mark.parametrize('path,line,block', examples())
-def test_every_shell_example_runs_as_shown(path, line, block, document_directories):
-    directory, env = document_directories(path)
-    for command, shown in steps(block):
-        run_step(command, shown, directory, env)
+@pytest.mark.parametrize('path,line', [
+    pytest.param(path, line, id=f'{path}:{line}',
+                 marks=[pytest.mark.skip(reason=f'{path}:{line}: {reason}')] if reason else [])
+    for path, line, _, reason in EXAMPLES])
+def test_every_shell_example_runs_as_shown(path, line, document_runner):
+    document_runner(path, line)
 
 
 def test_every_block_says_what_it_is():
