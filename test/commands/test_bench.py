@@ -6,14 +6,19 @@ the registry, the machine, and tables whose numbers parse and whose ratios are t
 ratios of their numbers; the committed docs/performance.md is such a page.
 """
 
+import importlib.util
 import os
 import platform
 import re
 
 from conftest import ROOT
+import numpy as np
 import pytest
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands import bench
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.resources import resolve
+from scrpe_ros.robot import load_robot
 
 ROW = re.compile(r'^\| (?P<name>[^|]+) \| (?P<ours>[^|]+) \| (?P<peer>[^|]+) \| '
                  r'(?P<unit>[^|]+) \| (?P<ratio>[^|]+) \|$')
@@ -113,3 +118,25 @@ def test_the_committed_page_is_a_generated_one():
     for paragraph in template.split('\n\n'):
         if '{{' not in paragraph:
             assert paragraph.strip() in page
+
+
+@pytest.mark.parametrize('name', ['puma600', 'stanford'])
+def test_the_kinematics_peers_compute_the_exact_perturbed_pose(name):
+    """The NumPy loop and the Pinocchio model of fk_peers equal exact_pose, errors in."""
+    spec = importlib.util.spec_from_file_location(
+        'fk_peers', os.path.join(bench.BENCHMARKS, 'fk_peers.py'))
+    peers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(peers)
+    robot = load_robot(resolve(name))
+    rng = np.random.default_rng(4)
+    errors = rng.uniform(-1e-2, 1e-2, robot.layout.size)
+    loop = peers.numpy_loop(robot, errors)
+    pinocchio = peers.pinocchio_model(robot, errors)
+    for q in robot.sample_configurations(5, seed=2):
+        exact = exact_pose(robot, q, errors)
+        assert np.allclose(loop(q), exact, atol=1e-12)
+        if pinocchio is not None:
+            import pinocchio as pin
+            model, data, tool = pinocchio
+            pin.forwardKinematics(model, data, q)
+            assert np.allclose(data.oMi[robot.dof].homogeneous @ tool, exact, atol=1e-12)
