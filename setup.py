@@ -3,9 +3,26 @@
 from glob import glob
 import os
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = 'scrpe_ros'
+
+
+def native_extensions():
+    """
+    Return the optional C register machine of the compiled model (scrpe_ros/_native.c).
+
+    Optional: where it cannot be built (no C compiler, no NumPy headers) the package
+    installs without it and the Python path runs (docs/performance.md). No FMA
+    contraction and no fast-math: the native path must give the Python path's numbers.
+    """
+    try:
+        import numpy
+    except ImportError:
+        return []
+    return [Extension(PACKAGE + '._native', [os.path.join(PACKAGE, '_native.c')],
+                      include_dirs=[numpy.get_include()], optional=True,
+                      extra_compile_args=['-ffp-contract=off', '-fno-math-errno'])]
 
 
 def config_files():
@@ -22,6 +39,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'benchmarks']),
+    ext_modules=native_extensions(),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -31,7 +49,7 @@ setup(
     # (rclpy, the message packages, ament_index_python, xacro) come from package.xml.
     install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'scipy',
                       'matplotlib', 'rosbags', 'mcap'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='scrpe_ros maintainers',
     maintainer_email='maintainers@scrpe-ros.invalid',
     description='Symbolic robot pose-error models, online correction for ROS 2.',

@@ -17,6 +17,11 @@ error magnitudes (:class:`EvaluationResult`).
 The functions are printed from the tape of the symbolic expressions (0T_N and dT of
 the derived model with the robot's lengths substituted:
 :func:`scrpe_ros.symbolic.build.build_compiled_model`), never written by hand.
+
+Two paths compute them, with the same numbers (``model.backend`` says which one runs):
+``'native'``, the tape lowered to a flat program for the C register machine of
+:mod:`scrpe_ros.native` (built with the package), and ``'python'``, Python source
+printed from the tape (where the extension is not built, or ``SCRPE_NATIVE=0``).
 """
 
 from dataclasses import dataclass
@@ -26,6 +31,7 @@ from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from .kinematics import exact_pose
+from .native import native_module, stage_programs
 from .robot import RobotDescription
 from .rotations import orthonormalize, quaternion_from_entries, rotation_log
 from .tape import compile_functions, function_source, reuse_names, split_stages
@@ -80,13 +86,37 @@ def finish(nominal: np.ndarray, actual: np.ndarray,
                             rotation_vector=rotvec)
 
 
+def joint_offsets(robot: RobotDescription) -> List[float]:
+    """Return the offset of each joint's DH variable (theta or d) from its joint value, SI."""
+    return [float(joint.theta if joint.revolute else joint.d) for joint in robot.joints]
+
+
 def joint_prologue(robot: RobotDescription, joint_names) -> List[str]:
     """Bind the joint inputs of a tape: DH variable = q[i] + offset."""
-    lines = []
-    for i, (joint, name) in enumerate(zip(robot.joints, joint_names)):
-        offset = joint.theta if joint.revolute else joint.d
-        lines.append(f'{name} = q[{i}] + {float(offset)!r}')
-    return lines
+    return [f'{name} = q[{i}] + {offset!r}'
+            for i, (name, offset) in enumerate(zip(joint_names, joint_offsets(robot)))]
+
+
+#: The backends of :class:`CompiledModel` and :class:`scrpe_ros.jacobians.CompiledJacobian`.
+BACKENDS = ('native', 'python')
+
+
+def native_backend(backend: Optional[str]):
+    """
+    Return the native module a model of ``backend`` uses, or None for the Python path.
+
+    ``None``: native where the extension is built and ``SCRPE_NATIVE`` is not 0;
+    ``'python'``: the Python path; ``'native'``: the extension or a ValueError.
+    """
+    if backend not in (None,) + BACKENDS:
+        raise ValueError(f'backend must be one of {", ".join(BACKENDS)}, got {backend!r}')
+    if backend == 'python':
+        return None
+    native = native_module()
+    if native is None and backend == 'native':
+        raise ValueError('the native path is not available (scrpe_ros._native is not '
+                         'built, or SCRPE_NATIVE=0)')
+    return native
 
 
 class _Lib:
@@ -239,18 +269,30 @@ class CompiledModel:
     The tape's temporaries that depend on the error parameters only are computed
     once per error vector and reused while the errors stay the same. ``source`` says
     where the model came from: ``'derived'`` (built in this process) or ``'cache'``
-    (loaded from a checked cache entry).
+    (loaded from a checked cache entry). ``backend`` (None for the best available,
+    ``'native'`` or ``'python'``) chooses the path; the attribute says which runs.
     """
 
     def __init__(self, robot: RobotDescription, order: int, tape: dict,
-                 joint_names, error_names, source: str = 'derived'):
+                 joint_names, error_names, source: str = 'derived',
+                 backend: Optional[str] = None):
         self.robot = robot
         self.order = order
         self.source = source
         self.tape = tape
         self.joint_names = tuple(joint_names)
         self.error_names = tuple(error_names)
+        self._zero = tuple(robot.layout.zero_vector().tolist())
         early, late, exported = split_stages(tape, self.error_names)
+        native = native_backend(backend)
+        self.backend = 'python' if native is None else 'native'
+        self._native = None
+        if native is not None:
+            self._native = native.Model(
+                *stage_programs(native, self.joint_names, joint_offsets(robot),
+                                self.error_names, early, late, exported, tape['outputs']),
+                pose=True, joints=self._joints, errors=robot.layout.vector)
+            return
         unpack = [', '.join(exported) + ', = s'] if exported else []
         error_lines = [f'{name} = e[{k}]' for k, name in enumerate(self.error_names)]
         prologue = joint_prologue(robot, joint_names) + unpack
@@ -266,7 +308,6 @@ class CompiledModel:
         self._vector = functions['vector']
         self._last_errors = None
         self._last_stage = None
-        self._zero = tuple(robot.layout.zero_vector().tolist())
 
     def _error_key(self, errors) -> tuple:
         """Return ``errors`` (None, (N, 5) or (5N + 12,)) as the tape's flat tuple."""
@@ -290,6 +331,8 @@ class CompiledModel:
         change rarely (the node) makes a new recorder when they do and calls it for
         every state. ``q``: the N joint values (SI, model order) as floats, unchecked.
         """
+        if self._native is not None:
+            return self._native.recorder(errors, PoseRecord)
         stage = self._early(self._error_key(errors))
         scalar = self._scalar
 
@@ -333,6 +376,8 @@ class CompiledModel:
 
     def pose_and_delta(self, q, errors=None):
         """(T, dT) with shape (..., 4, 4) for q of shape (N,) or (M, N)."""
+        if self._native is not None:
+            return self._native.pose_and_delta(q, errors)
         q = self._joints(q)
         stage = self._stage(errors)
         if q.ndim == 1:
@@ -344,6 +389,14 @@ class CompiledModel:
 
     def evaluate(self, q, errors=None) -> EvaluationResult:
         """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
+        if self._native is not None:
+            nominal, dT, corrected, rotvec, position, orientation = self._native.evaluate(
+                q, errors)
+            if nominal.ndim == 2:  # one configuration: NumPy scalars, as below
+                position, orientation = position[()], orientation[()]
+            return EvaluationResult(nominal=nominal, dT=dT, corrected=corrected,
+                                    position_error=position, orientation_error=orientation,
+                                    rotation_vector=rotvec)
         q = self._joints(q)
         stage = self._stage(errors)
         if q.ndim == 1:

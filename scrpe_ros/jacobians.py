@@ -25,14 +25,15 @@ For the first-order model the error Jacobian does not depend on the errors; for 
 second-order model it does, which is why it takes them.
 """
 
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 
-from .compiled import joint_prologue
+from .compiled import joint_offsets, joint_prologue, native_backend
+from .native import stage_programs
 from .robot import RobotDescription
 from .rotations import orthonormalize
-from .tape import compile_functions, python_source
+from .tape import compile_functions, python_source, split_stages
 
 #: Which variables a Jacobian is taken with respect to.
 VARIABLES = ('errors', 'joints')
@@ -64,10 +65,17 @@ def parameter_label(index: int, robot: RobotDescription) -> str:
 
 
 class CompiledJacobian:
-    """Derivatives of the model pose 0T_N + dT (see the module docstring)."""
+    """
+    Derivatives of the model pose 0T_N + dT (see the module docstring).
+
+    ``backend`` as for :class:`scrpe_ros.compiled.CompiledModel`: the native path
+    computes the error-only part of the tape once per error vector, the Python path
+    prints the whole tape as NumPy code; the attribute says which runs.
+    """
 
     def __init__(self, robot: RobotDescription, order: int, wrt: str, tape: dict,
-                 joint_names: Sequence[str], error_names: Sequence[str]):
+                 joint_names: Sequence[str], error_names: Sequence[str],
+                 backend: Optional[str] = None):
         self.robot = robot
         self.order = order
         self.wrt = wrt
@@ -75,23 +83,40 @@ class CompiledJacobian:
         self.joint_names = tuple(joint_names)
         self.error_names = tuple(error_names)
         self.columns = len(error_names) if wrt == 'errors' else len(joint_names)
+        native = native_backend(backend)
+        self.backend = 'python' if native is None else 'native'
+        self._native = None
+        if native is not None:
+            early, late, exported = split_stages(tape, self.error_names)
+            self._native = native.Model(
+                *stage_programs(native, self.joint_names, joint_offsets(robot),
+                                self.error_names, early, late, exported, tape['outputs']),
+                pose=False, joints=self._joints, errors=robot.layout.vector)
+            return
         self._vector = compile_functions({'jacobian': python_source(
             tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),
             vector=True)})['jacobian']
 
-    def derivatives(self, q, errors=None) -> np.ndarray:
-        """dP/dx for the top rows of the pose, shape (..., 3, 4, K)."""
+    def _joints(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         dof = self.robot.dof
         if q.shape[-1:] != (dof,) or q.ndim > 2:
             raise ValueError(f'joint values must have shape (N,) or (M, N) with '
                              f'N = {dof}, got {q.shape}')
-        e = self.robot.layout.vector(errors)
+        return q
+
+    def derivatives(self, q, errors=None) -> np.ndarray:
+        """dP/dx for the top rows of the pose, shape (..., 3, 4, K)."""
+        q = self._joints(q)
         block = np.atleast_2d(q)
-        out = np.empty((block.shape[0], 12 * self.columns))
-        for k, column in enumerate(self._vector(np.ascontiguousarray(block.T),
-                                                e.tolist())):
-            out[:, k] = column
+        if self._native is not None:
+            out = self._native.outputs(block, errors)
+        else:
+            e = self.robot.layout.vector(errors)
+            out = np.empty((block.shape[0], 12 * self.columns))
+            for k, column in enumerate(self._vector(np.ascontiguousarray(block.T),
+                                                    e.tolist())):
+                out[:, k] = column
         out = out.reshape(block.shape[0], self.columns, 3, 4).transpose(0, 2, 3, 1)
         return out[0] if q.ndim == 1 else out
 
