@@ -43,6 +43,16 @@ static const char *const OP_NAMES[OP_COUNT] = {
 /* Integers per instruction: opcode, destination, three operands. */
 #define WIDE 5
 
+/*
+ * Loops over blocks are compiled for AVX2 as well where the compiler can (chosen at
+ * load time): the same IEEE operations on wider vectors, no FMA, so the same numbers.
+ */
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
+#define WIDE_VECTORS __attribute__((target_clones("avx2", "default")))
+#else
+#define WIDE_VECTORS
+#endif
+
 /* Refuse programs whose register file alone would be unreasonable. */
 #define MAX_SLOTS (1 << 24)
 /* Doubles per batch register file: a block of rows stays in the L2 cache. */
@@ -266,6 +276,12 @@ execute_block(const Program *p, double *r, const Py_ssize_t width)
     }
 }
 
+/* A full block (MAX_WIDTH rows), vectorised. */
+WIDE_VECTORS static void execute_full_block(const Program *p, double *r)
+{
+    execute_block(p, r, MAX_WIDTH);
+}
+
 /* One configuration: threaded dispatch (each instruction jumps to the next). */
 static void execute_one(const Program *p, double *r)
 {
@@ -320,8 +336,8 @@ typedef struct {
     double w[3][MAX_WIDTH], position[MAX_WIDTH], orientation[MAX_WIDTH];
 } Finished;
 
-static void finish(const double *const *T, const double *const *D, Py_ssize_t n,
-                   Finished *restrict f)
+WIDE_VECTORS static void finish(const double *const *T, const double *const *D,
+                                Py_ssize_t n, Finished *restrict f)
 {
     const double *T0 = T[0], *T1 = T[1], *T2 = T[2], *T4 = T[4], *T5 = T[5];
     const double *T6 = T[6], *T8 = T[8], *T9 = T[9], *T10 = T[10];
@@ -641,7 +657,7 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
             for (Py_ssize_t i = 0; i < count; i++)
                 r[(first + j) * width + i] = q[(start + i) * n + j];
         if (width == MAX_WIDTH)
-            execute_block(p, r, MAX_WIDTH);
+            execute_full_block(p, r);
         else
             execute_block(p, r, width);
         write(out, count, start, context);

@@ -415,7 +415,8 @@ class ScrpeNode(Node):
         robot = self._robot
         self._log.info(
             f'ready: robot {robot.name} ({robot.dof} joints), order '
-            f'{self._value("order")}, errors from {self._errors_file or "parameters"}, '
+            f'{self._value("order")} ({self._corrector.compiled.backend} evaluation), '
+            f'errors from {self._errors_file or "parameters"}, '
             f'listening on {self._joint_states.topic_name}, outputs in frame {self._frame}')
 
     def _robot_from_urdf(self, text: str, source: str):
