@@ -60,7 +60,7 @@ def per_call(function, calls: int) -> float:
 
 def pinocchio_chain(robot):
     """
-    The robot's DH chain as a Pinocchio model, and its forward kinematics.
+    Return the forward kinematics of the robot's DH chain as a Pinocchio model.
 
     Joint i turns (or slides) about z after the fixed part of link i - 1,
     Tz(d) Tx(a) Rx(alpha) Ry(beta), and the offset Rz(theta) (or Tz(d)); returns

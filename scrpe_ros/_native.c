@@ -580,16 +580,33 @@ static PyArrayObject *joint_array(Model *m, PyObject *q)
     return NULL;
 }
 
-/* Prepare a call: stage for `errors`, joints as an array; 0 or -1. */
-static int model_prepare(Model *m, PyObject *q, PyObject *errors, PyArrayObject **joints)
+/*
+ * The arrays of one call.  Converting them may run Python code (and so another
+ * thread); the stage is set from `e` in model_run, right before the program runs,
+ * with no Python code in between.
+ */
+typedef struct {
+    PyArrayObject *q, *e;
+} Call;
+
+static int model_prepare(Model *m, PyObject *q, PyObject *errors, Call *call)
 {
-    PyArrayObject *e = error_array(m, errors);
-    if (e == NULL)
+    call->e = NULL;
+    call->q = joint_array(m, q);
+    if (call->q == NULL)
         return -1;
-    model_stage(m, (const double *)PyArray_DATA(e));
-    Py_DECREF(e);
-    *joints = joint_array(m, q);
-    return *joints == NULL ? -1 : 0;
+    call->e = error_array(m, errors);
+    if (call->e == NULL) {
+        Py_CLEAR(call->q);
+        return -1;
+    }
+    return 0;
+}
+
+static void call_done(Call *call)
+{
+    Py_XDECREF(call->q);
+    Py_XDECREF(call->e);
 }
 
 /*
@@ -667,9 +684,11 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
     return 0;
 }
 
-/* Run on q (N,) or (M, N), whichever it is. */
-static int model_run(Model *m, PyArrayObject *q, BlockWriter write, void *context)
+/* Set the stage of the call's errors and run on its q, (N,) or (M, N). */
+static int model_run(Model *m, Call *call, BlockWriter write, void *context)
 {
+    PyArrayObject *q = call->q;
+    model_stage(m, (const double *)PyArray_DATA(call->e));
     if (PyArray_NDIM(q) == 1)
         return model_one(m, PyArray_DATA(q), write, context);
     return model_rows(m, PyArray_DATA(q), PyArray_DIM(q, 0), write, context);
@@ -715,25 +734,25 @@ static int lead(PyArrayObject *q, npy_intp *dims)
 
 static PyObject *model_pose_and_delta(Model *m, PyObject *const *args, Py_ssize_t nargs)
 {
-    PyArrayObject *q;
+    Call call;
     if (nargs != 2 || m->kind != KIND_POSE) {
         PyErr_SetString(PyExc_TypeError, "pose_and_delta(q, errors) of a pose model");
         return NULL;
     }
-    if (model_prepare(m, args[0], args[1], &q) < 0)
+    if (model_prepare(m, args[0], args[1], &call) < 0)
         return NULL;
     npy_intp dims[3];
-    int nd = lead(q, dims);
+    int nd = lead(call.q, dims);
     dims[nd] = 4;
     dims[nd + 1] = 4;
     PyObject *T = new_array(nd + 2, dims), *D = new_array(nd + 2, dims);
     PyObject *result = NULL;
     if (T != NULL && D != NULL) {
         PoseOut o = {PyArray_DATA((PyArrayObject *)T), PyArray_DATA((PyArrayObject *)D)};
-        if (model_run(m, q, write_pose, &o) == 0)
+        if (model_run(m, &call, write_pose, &o) == 0)
             result = PyTuple_Pack(2, T, D);
     }
-    Py_DECREF(q);
+    call_done(&call);
     Py_XDECREF(T);
     Py_XDECREF(D);
     return result;
@@ -765,15 +784,15 @@ static void write_evaluation(const double *const *out, Py_ssize_t count,
 
 static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t nargs)
 {
-    PyArrayObject *q;
+    Call call;
     if (nargs != 2 || m->kind != KIND_POSE) {
         PyErr_SetString(PyExc_TypeError, "evaluate(q, errors) of a pose model");
         return NULL;
     }
-    if (model_prepare(m, args[0], args[1], &q) < 0)
+    if (model_prepare(m, args[0], args[1], &call) < 0)
         return NULL;
     npy_intp dims[3];
-    int nd = lead(q, dims);
+    int nd = lead(call.q, dims);
     PyObject *arrays[6] = {NULL};
     PyObject *result = NULL;
     dims[nd] = 4;
@@ -791,7 +810,7 @@ static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t narg
     double **fields[6] = {&o.T, &o.D, &o.C, &o.w, &o.position, &o.orientation};
     for (int k = 0; k < 6; k++)
         *fields[k] = PyArray_DATA((PyArrayObject *)arrays[k]);
-    if (model_run(m, q, write_evaluation, &o) < 0)
+    if (model_run(m, &call, write_evaluation, &o) < 0)
         goto done;
     result = PyTuple_New(6);
     if (result == NULL)
@@ -801,7 +820,7 @@ static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t narg
         arrays[k] = NULL;
     }
 done:
-    Py_DECREF(q);
+    call_done(&call);
     for (int k = 0; k < 6; k++)
         Py_XDECREF(arrays[k]);
     return result;
@@ -825,21 +844,22 @@ static void write_flat(const double *const *out, Py_ssize_t count, Py_ssize_t fi
 
 static PyObject *model_outputs(Model *m, PyObject *const *args, Py_ssize_t nargs)
 {
-    PyArrayObject *q;
+    Call call;
     if (nargs != 2) {
         PyErr_SetString(PyExc_TypeError, "outputs(q, errors)");
         return NULL;
     }
-    if (model_prepare(m, args[0], args[1], &q) < 0)
+    if (model_prepare(m, args[0], args[1], &call) < 0)
         return NULL;
-    npy_intp dims[2] = {PyArray_NDIM(q) == 2 ? PyArray_DIM(q, 0) : 1, m->late->n_outputs};
+    npy_intp dims[2] = {PyArray_NDIM(call.q) == 2 ? PyArray_DIM(call.q, 0) : 1,
+                        m->late->n_outputs};
     PyObject *out = new_array(2, dims);
     if (out != NULL) {
         FlatOut o = {PyArray_DATA((PyArrayObject *)out), m->late->n_outputs};
-        if (model_run(m, q, write_flat, &o) < 0)
+        if (model_run(m, &call, write_flat, &o) < 0)
             Py_CLEAR(out);
     }
-    Py_DECREF(q);
+    call_done(&call);
     return out;
 }
 
@@ -899,8 +919,17 @@ static PyObject *recorder_call(Recorder *self, PyObject *const *args, size_t nar
         return NULL;
     }
     const Program *p = self->model->late;
-    double *r = self->regs;
-    if (read_joints(args[0], p->n_inputs, r + p->n_const + p->n_uniform) < 0)
+    double *r = self->regs, local[64];
+    /* Read first (it may run Python code, another thread), then run untouched. */
+    double *q = p->n_inputs <= 64 ? local : PyMem_Malloc(p->n_inputs * sizeof(double));
+    if (q == NULL)
+        return PyErr_NoMemory();
+    int bad = read_joints(args[0], p->n_inputs, q);
+    if (!bad)
+        memcpy(r + p->n_const + p->n_uniform, q, p->n_inputs * sizeof(double));
+    if (q != local)
+        PyMem_Free(q);
+    if (bad)
         return NULL;
     execute_one(p, r);
     double T[12], D[12], C[12], values[22];

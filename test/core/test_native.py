@@ -139,6 +139,44 @@ def test_shape_errors_are_the_python_paths():
         assert messages[0] == messages[1] and 'shape' in messages[0]
 
 
+@needs_native
+def test_any_array_like_input_is_taken_as_the_python_path_takes_it():
+    native = build_compiled_model(load_robot(os.path.join(ROBOTS, 'stanford.yaml')), 2)
+    python = python_twin(native)
+    q, error_sets = sample(native.robot, count=12)
+    wide = np.repeat(q, 2, axis=1)[:, ::2]        # a strided view
+    inputs = [(q.tolist(), error_sets[1].tolist()), (np.asfortranarray(q), error_sets[2]),
+              (wide, error_sets[1][::-1].copy()[::-1]), (np.round(q).astype(int), None),
+              (q[5].tolist(), error_sets[2].tolist())]
+    for rows, errors in inputs:
+        for ours, theirs in zip(native.pose_and_delta(rows, errors),
+                                python.pose_and_delta(rows, errors)):
+            assert_close(ours, theirs)
+
+
+@needs_native
+def test_threads_with_different_errors_get_their_own_numbers():
+    """The error stage is set right before the program runs: no thread sees another's."""
+    import threading
+    native = build_compiled_model(load_robot(os.path.join(ROBOTS, 'puma600.yaml')), 2)
+    q, error_sets = sample(native.robot, count=16)
+    expected = [python_twin(native).pose_and_delta(q, e)[1] for e in error_sets]
+    wrong = []
+
+    def work(k):
+        for step in range(300):
+            pick = step % 16 if step % 2 else slice(None)
+            dT = native.pose_and_delta(q[pick], error_sets[k])[1]
+            if np.abs(dT - expected[k][pick]).max() > TOLERANCE:
+                wrong.append((k, step))
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(3)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert not wrong
+
+
 def program(code, constants=(1.0,), uniforms=0, inputs=1, slots=4, outputs=(3,)):
     return _native.Program(code=list(code), constants=list(constants), uniforms=uniforms,
                            inputs=inputs, slots=slots, outputs=list(outputs))
