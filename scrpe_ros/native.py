@@ -21,13 +21,16 @@ Python path's numbers: bit-equal for one configuration (the same libm), to round
 for batches (NumPy's vectorised sin and cos may differ in the last bit).
 
 :func:`native_module` says which path runs: the extension, or None where it was not
-built or ``SCRPE_NATIVE=0`` is set; then the Python path runs and says so once on
-standard error.
+built or ``SCRPE_NATIVE=0`` is set; then the Python path runs and says so once, in one
+warning on the ``scrpe_ros.native`` logger. Like any library's log it is shown where
+the application configures logging (``logging.basicConfig()``), not on standard error
+by itself: the command line's contract is one line on bad input and nothing else. The
+node names the path in its start-up line, ``benchmarks/native_eval.py`` in its table.
 """
 
+import logging
 import os
 import struct
-import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from .trees import tree_names
@@ -38,6 +41,8 @@ OPCODES = {'copy': 0, 'neg': 1, 'add': 2, 'mul': 3, 'div': 4, 'pow': 5, 'sin': 6
 #: Set to 0 to force the Python path.
 ENVIRONMENT = 'SCRPE_NATIVE'
 
+_log = logging.getLogger(__name__)
+_log.addHandler(logging.NullHandler())
 _said = False
 
 
@@ -45,7 +50,7 @@ def _say_once(message: str) -> None:
     global _said
     if not _said:
         _said = True
-        print(f'scrpe_ros: {message}', file=sys.stderr)
+        _log.warning(message)
 
 
 def native_module():
@@ -54,7 +59,7 @@ def native_module():
 
     None when the environment sets ``SCRPE_NATIVE=0`` or the extension cannot be
     imported (a machine without a C compiler installs without it); the first time,
-    one line on standard error says so and why.
+    one warning on the ``scrpe_ros.native`` logger says so and why.
     """
     if os.environ.get(ENVIRONMENT, '1').strip() == '0':
         _say_once(f'{ENVIRONMENT}=0: the model is evaluated by the Python path')
@@ -62,8 +67,8 @@ def native_module():
     try:
         from . import _native
     except ImportError as exc:
-        _say_once(f'warning: no native evaluation ({exc}); the model is evaluated by '
-                  'the Python path')
+        _say_once(f'no native evaluation ({exc}); the model is evaluated by the Python '
+                  'path')
         return None
     return _native
 

@@ -10,8 +10,10 @@ the native path skips; the fallback test runs either way.
 """
 
 import glob
+import logging
 import os
 import random
+import subprocess
 import sys
 
 from conftest import ROBOTS
@@ -31,8 +33,9 @@ try:
 except ImportError:
     _native = None
 
-needs_native = pytest.mark.skipif(_native is None,
-                                  reason='scrpe_ros._native is not built (no C compiler)')
+needs_native = pytest.mark.skipif(
+    _native is None or os.environ.get(native_path.ENVIRONMENT, '').strip() == '0',
+    reason='scrpe_ros._native is not built (no C compiler), or SCRPE_NATIVE=0')
 NAMES = sorted(os.path.basename(p)[:-5] for p in glob.glob(os.path.join(ROBOTS, '*.yaml')))
 TOLERANCE = 1e-12
 
@@ -271,8 +274,8 @@ def test_no_program_reads_or_writes_outside_its_registers():
     assert ran > 1000 and refused > 300
 
 
-def test_the_python_path_runs_and_says_so_once(monkeypatch, capsys):
-    """SCRPE_NATIVE=0 or an extension that cannot be imported: the Python path, one line."""
+def test_the_python_path_runs_and_says_so_once(monkeypatch, caplog):
+    """SCRPE_NATIVE=0 or an extension that cannot be imported: the Python path, one warning."""
     robot = load_robot(os.path.join(ROBOTS, 'puma600.yaml'))
     q, error_sets = sample(robot, count=8)
     reference = build_compiled_model(robot, 2)
@@ -286,19 +289,30 @@ def test_the_python_path_runs_and_says_so_once(monkeypatch, capsys):
         with monkeypatch.context() as patch:
             patch.setattr(native_path, '_said', False)
             arrange(patch)
-            capsys.readouterr()
-            models = [python_twin(reference)] + [CompiledModel(
-                robot, 2, reference.tape, reference.joint_names, reference.error_names)
-                for _ in range(2)]
-            jacobian = build_error_jacobian(robot, 1)
-            assert {m.backend for m in models[1:] + [jacobian]} == {'python'}
-            for model in models[1:]:
-                for errors in error_sets:
-                    for ours, theirs in zip(model.pose_and_delta(q, errors),
-                                            reference.pose_and_delta(q, errors)):
-                        assert_close(ours, theirs)
-            lines = capsys.readouterr().err.splitlines()
-            assert len(lines) == 1 and cause in lines[0] and 'Python path' in lines[0]
+            caplog.clear()
+            with caplog.at_level(logging.WARNING, logger='scrpe_ros.native'):
+                models = [python_twin(reference)] + [CompiledModel(
+                    robot, 2, reference.tape, reference.joint_names,
+                    reference.error_names) for _ in range(2)]
+                jacobian = build_error_jacobian(robot, 1)
+                assert {m.backend for m in models[1:] + [jacobian]} == {'python'}
+                for model in models[1:]:
+                    for errors in error_sets:
+                        for ours, theirs in zip(model.pose_and_delta(q, errors),
+                                                reference.pose_and_delta(q, errors)):
+                            assert_close(ours, theirs)
+            said = [r.getMessage() for r in caplog.records if r.name == 'scrpe_ros.native']
+            assert len(said) == 1 and cause in said[0] and 'Python path' in said[0]
+
+
+def test_the_note_stays_off_standard_error(tmp_path):
+    """Without logging configured the command line prints only what it did (contract)."""
+    env = dict(os.environ, SCRPE_NATIVE='0')
+    done = subprocess.run([sys.executable, '-m', 'scrpe_ros.cli', 'evaluate', 'planar3',
+                           '--joints', '40', '20', '-70', '--no-cache'],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0 and done.stderr == '', done.stderr
+    assert 'nominal:' in done.stdout
 
 
 def test_backend_python_is_the_python_path_and_native_needs_the_extension(monkeypatch):
