@@ -25,6 +25,7 @@ printed from the tape (where the extension is not built, or ``SCRPE_NATIVE=0``).
 """
 
 from dataclasses import dataclass
+from functools import partial
 import math
 from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
 
@@ -95,6 +96,15 @@ def joint_prologue(robot: RobotDescription, joint_names) -> List[str]:
     """Bind the joint inputs of a tape: DH variable = q[i] + offset."""
     return [f'{name} = q[{i}] + {offset!r}'
             for i, (name, offset) in enumerate(zip(joint_names, joint_offsets(robot)))]
+
+
+def joint_array(q, dof: int) -> np.ndarray:
+    """Return joint values as floats of shape (N,) or (M, N), N = ``dof``; else ValueError."""
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (dof,) or q.ndim > 2:
+        raise ValueError(f'joint values must have shape (N,) or (M, N) with '
+                         f'N = {dof}, got {q.shape}')
+    return q
 
 
 #: The backends of :class:`CompiledModel` and :class:`scrpe_ros.jacobians.CompiledJacobian`.
@@ -291,7 +301,8 @@ class CompiledModel:
             self._native = native.Model(
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
-                pose=True, joints=self._joints, errors=robot.layout.vector)
+                pose=True, joints=partial(joint_array, dof=robot.dof),
+                errors=robot.layout.vector)
             return
         unpack = [', '.join(exported) + ', = s'] if exported else []
         error_lines = [f'{name} = e[{k}]' for k, name in enumerate(self.error_names)]
@@ -342,11 +353,7 @@ class CompiledModel:
         return record
 
     def _joints(self, q) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        if q.shape[-1:] != (self.robot.dof,) or q.ndim > 2:
-            raise ValueError(f'joint values must have shape (N,) or (M, N) with '
-                             f'N = {self.robot.dof}, got {q.shape}')
-        return q
+        return joint_array(q, self.robot.dof)
 
     def _rows(self, q: np.ndarray, stage, finished: bool) -> np.ndarray:
         """

@@ -25,11 +25,12 @@ For the first-order model the error Jacobian does not depend on the errors; for 
 second-order model it does, which is why it takes them.
 """
 
+from functools import partial
 from typing import List, Optional, Sequence
 
 import numpy as np
 
-from .compiled import joint_offsets, joint_prologue, native_backend
+from .compiled import joint_array, joint_offsets, joint_prologue, native_backend
 from .native import stage_programs
 from .robot import RobotDescription
 from .rotations import orthonormalize
@@ -91,23 +92,16 @@ class CompiledJacobian:
             self._native = native.Model(
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
-                pose=False, joints=self._joints, errors=robot.layout.vector)
+                pose=False, joints=partial(joint_array, dof=robot.dof),
+                errors=robot.layout.vector)
             return
         self._vector = compile_functions({'jacobian': python_source(
             tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),
             vector=True)})['jacobian']
 
-    def _joints(self, q) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        dof = self.robot.dof
-        if q.shape[-1:] != (dof,) or q.ndim > 2:
-            raise ValueError(f'joint values must have shape (N,) or (M, N) with '
-                             f'N = {dof}, got {q.shape}')
-        return q
-
     def derivatives(self, q, errors=None) -> np.ndarray:
         """dP/dx for the top rows of the pose, shape (..., 3, 4, K)."""
-        q = self._joints(q)
+        q = joint_array(q, self.robot.dof)
         block = np.atleast_2d(q)
         if self._native is not None:
             out = self._native.outputs(block, errors)

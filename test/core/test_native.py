@@ -281,6 +281,7 @@ def test_the_python_path_runs_and_says_so_once(monkeypatch, caplog):
     reference = build_compiled_model(robot, 2)
 
     def unimportable(patch):
+        patch.delenv('SCRPE_NATIVE', raising=False)
         patch.setitem(sys.modules, 'scrpe_ros._native', None)
         patch.delattr(scrpe_ros, '_native', raising=False)
 
