@@ -111,11 +111,16 @@ def test_recorders_record_alike(models):
     assert_close(fixed(q[0].tolist()), python.recorder(error_sets[1])(q[0].tolist()))
 
 
+#: Every robot's error Jacobian at order 2 (it depends on the errors) and joint Jacobian
+#: at order 1, and the PUMA's the other way round (building all 28 takes 20 s).
+JACOBIANS = ([(name, 2, build_error_jacobian) for name in NAMES]
+             + [(name, 1, build_joint_jacobian) for name in NAMES]
+             + [('puma600', 1, build_error_jacobian), ('puma600', 2, build_joint_jacobian)])
+
+
 @needs_native
-@pytest.mark.parametrize('name, order', [('puma600', 2), ('stanford', 1), ('ur5e', 2),
-                                         ('planar3', 1)])
-@pytest.mark.parametrize('build', [build_error_jacobian, build_joint_jacobian],
-                         ids=['errors', 'joints'])
+@pytest.mark.parametrize('name, order, build', JACOBIANS,
+                         ids=[f'{n}-order{o}-{b.__name__[6:]}' for n, o, b in JACOBIANS])
 def test_jacobians_agree(name, order, build):
     native = build(load_robot(os.path.join(ROBOTS, name + '.yaml')), order)
     python = python_twin(native)
