@@ -24,9 +24,11 @@ from scrpe_ros import native as native_path
 from scrpe_ros.compiled import CompiledModel, PoseRecord
 from scrpe_ros.jacobians import CompiledJacobian
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import load_robot
+from scrpe_ros.commands.bench import sweep_robot
+from scrpe_ros.robot import load_robot, parse_robot
 from scrpe_ros.symbolic.build import (build_compiled_model, build_error_jacobian,
                                       build_joint_jacobian)
+import yaml
 
 try:
     from scrpe_ros import _native
@@ -131,6 +133,19 @@ def test_jacobians_agree(name, order, build):
         assert_close(ours, python.derivatives(q, errors))
         assert_close(native.derivatives(q[4], errors), python.derivatives(q[4], errors))
         assert np.abs(ours).max() > 1e-3
+
+
+@needs_native
+def test_a_long_chain_sizes_its_registers_from_the_program():
+    """The 12-joint arm of the size sweep: no fixed register file, the same numbers."""
+    robot = parse_robot('arm12', yaml.safe_load(sweep_robot(12)))
+    native = build_compiled_model(robot, 2)
+    python = python_twin(native)
+    q, error_sets = sample(robot, count=70)      # more rows than one block
+    for ours, theirs in zip(native.pose_and_delta(q, error_sets[1]),
+                            python.pose_and_delta(q, error_sets[1])):
+        assert_close(ours, theirs)
+    assert np.abs(native.pose_and_delta(q)[0] - exact_pose(robot, q)).max() < 1e-12
 
 
 @needs_native
