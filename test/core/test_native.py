@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 import scrpe_ros
 from scrpe_ros import native as native_path
+from scrpe_ros.commands.bench import sweep_robot
 from scrpe_ros.compiled import CompiledModel, PoseRecord
 from scrpe_ros.jacobians import CompiledJacobian
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.commands.bench import sweep_robot
 from scrpe_ros.robot import load_robot, parse_robot
 from scrpe_ros.symbolic.build import (build_compiled_model, build_error_jacobian,
                                       build_joint_jacobian)
