@@ -447,6 +447,7 @@ typedef struct {
     PyObject *joints;       /* Python: q -> checked array, or raise (one message) */
     PyObject *errors;       /* Python: errors -> full vector, or raise */
     PyObject *zero;         /* errors(None): the zero error vector */
+    Py_ssize_t link_rows, link_columns;  /* errors of this shape: the first entries */
     double *early_regs;     /* scalar register file of the early program */
     double *regs;           /* scalar register file of the late program */
     double *last_errors;
@@ -470,13 +471,21 @@ static PyArrayObject *error_array(Model *m, PyObject *errors);
 
 static PyObject *model_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
 {
-    static char *names[] = {"early", "late", "pose", "joints", "errors", NULL};
+    static char *names[] = {"early", "late", "pose", "joints", "errors", "link_shape",
+                            NULL};
     Program *early, *late;
     int pose;
     PyObject *joints, *errors;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!O!pOO", names, &ProgramType, &early,
-                                     &ProgramType, &late, &pose, &joints, &errors))
+    Py_ssize_t link_rows = 0, link_columns = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!O!pOO|(nn)", names, &ProgramType,
+                                     &early, &ProgramType, &late, &pose, &joints, &errors,
+                                     &link_rows, &link_columns))
         return NULL;
+    if (link_rows < 0 || link_columns < 0
+            || link_rows * link_columns > early->n_inputs) {
+        PyErr_SetString(PyExc_ValueError, "model: link_shape larger than the error vector");
+        return NULL;
+    }
     if (early->n_uniform != 0 || late->n_uniform != early->n_outputs) {
         PyErr_SetString(PyExc_ValueError,
                         "model: the late program's uniforms must be the early outputs");
@@ -500,6 +509,8 @@ static PyObject *model_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
     m->errors = errors;
     m->n_joints = late->n_inputs;
     m->n_errors = early->n_inputs;
+    m->link_rows = link_rows;
+    m->link_columns = link_columns;
     m->early_regs = registers(early, NULL, 1);
     m->regs = registers(late, NULL, 1);
     m->last_errors = PyMem_Calloc(m->n_errors ? m->n_errors : 1, sizeof(double));
@@ -534,15 +545,19 @@ static void model_stage(Model *m, const double *e)
 }
 
 /* The full error vector of `errors` as a new reference to a C-contiguous array. */
+static int plain_doubles(PyArrayObject *a)
+{
+    return PyArray_TYPE(a) == NPY_DOUBLE && PyArray_IS_C_CONTIGUOUS(a)
+           && PyArray_ISALIGNED(a) && PyArray_ISNOTSWAPPED(a);
+}
+
 static PyArrayObject *error_array(Model *m, PyObject *errors)
 {
     if (errors == Py_None && m->zero != Py_None)
         errors = m->zero;
     if (PyArray_CheckExact(errors)) {
         PyArrayObject *a = (PyArrayObject *)errors;
-        if (PyArray_TYPE(a) == NPY_DOUBLE && PyArray_NDIM(a) == 1
-                && PyArray_DIM(a, 0) == m->n_errors && PyArray_IS_C_CONTIGUOUS(a)
-                && PyArray_ISALIGNED(a) && PyArray_ISNOTSWAPPED(a)) {
+        if (plain_doubles(a) && PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == m->n_errors) {
             Py_INCREF(a);
             return a;
         }
@@ -587,26 +602,49 @@ static PyArrayObject *joint_array(Model *m, PyObject *q)
  */
 typedef struct {
     PyArrayObject *q, *e;
+    double *links;      /* or the full vector of link errors (N, 5), zero base and tool */
 } Call;
 
-static int model_prepare(Model *m, PyObject *q, PyObject *errors, Call *call)
+/* Link errors alone, (N, 5): the full vector as the layout's vector() makes it. */
+static int link_errors(Model *m, PyObject *errors, Call *call)
 {
-    call->e = NULL;
-    call->q = joint_array(m, q);
-    if (call->q == NULL)
-        return -1;
-    call->e = error_array(m, errors);
-    if (call->e == NULL) {
-        Py_CLEAR(call->q);
+    PyArrayObject *a = (PyArrayObject *)errors;
+    if (!PyArray_CheckExact(errors) || m->link_rows == 0 || !plain_doubles(a)
+            || PyArray_NDIM(a) != 2 || PyArray_DIM(a, 0) != m->link_rows
+            || PyArray_DIM(a, 1) != m->link_columns)
+        return 0;
+    Py_ssize_t n = m->link_rows * m->link_columns;
+    call->links = PyMem_Calloc(m->n_errors, sizeof(double));
+    if (call->links == NULL) {
+        PyErr_NoMemory();
         return -1;
     }
-    return 0;
+    memcpy(call->links, PyArray_DATA(a), n * sizeof(double));
+    return 1;
 }
 
 static void call_done(Call *call)
 {
     Py_XDECREF(call->q);
     Py_XDECREF(call->e);
+    PyMem_Free(call->links);
+}
+
+static int model_prepare(Model *m, PyObject *q, PyObject *errors, Call *call)
+{
+    call->e = NULL;
+    call->links = NULL;
+    call->q = joint_array(m, q);
+    if (call->q == NULL)
+        return -1;
+    int links = link_errors(m, errors, call);
+    if (links == 0)
+        call->e = error_array(m, errors);
+    if (links < 0 || (links == 0 && call->e == NULL)) {
+        call_done(call);
+        return -1;
+    }
+    return 0;
 }
 
 /*
@@ -688,7 +726,7 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
 static int model_run(Model *m, Call *call, BlockWriter write, void *context)
 {
     PyArrayObject *q = call->q;
-    model_stage(m, (const double *)PyArray_DATA(call->e));
+    model_stage(m, call->links ? call->links : (const double *)PyArray_DATA(call->e));
     if (PyArray_NDIM(q) == 1)
         return model_one(m, PyArray_DATA(q), write, context);
     return model_rows(m, PyArray_DATA(q), PyArray_DIM(q, 0), write, context);
@@ -1038,7 +1076,8 @@ static PyTypeObject ModelType = {
     .tp_basicsize = sizeof(Model),
     .tp_dealloc = (destructor)model_dealloc,
     .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "Model(early, late, pose, joints, errors): a two-stage compiled model.",
+    .tp_doc = "Model(early, late, pose, joints, errors, link_shape=(0, 0)): a two-stage "
+              "compiled model.",
     .tp_new = model_new,
     .tp_methods = model_methods,
     .tp_getset = model_getset,

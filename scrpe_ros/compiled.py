@@ -302,7 +302,7 @@ class CompiledModel:
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
                 pose=True, joints=partial(joint_array, dof=robot.dof),
-                errors=robot.layout.vector)
+                errors=robot.layout.vector, link_shape=robot.layout.link_shape)
             return
         unpack = [', '.join(exported) + ', = s'] if exported else []
         error_lines = [f'{name} = e[{k}]' for k, name in enumerate(self.error_names)]

@@ -93,7 +93,7 @@ class CompiledJacobian:
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
                 pose=False, joints=partial(joint_array, dof=robot.dof),
-                errors=robot.layout.vector)
+                errors=robot.layout.vector, link_shape=robot.layout.link_shape)
             return
         self._vector = compile_functions({'jacobian': python_source(
             tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),
