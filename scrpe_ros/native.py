@@ -175,12 +175,12 @@ class Lowering:
         head = product[:-1] if len(product) > 3 else product[1]
         left, left_scratch = self._value(head)
         right, right_scratch = self._value(product[-1])
-        if not scratch:
-            total = self._emit('copy', total)
+        # Each element is read before it is written, so the result may take the
+        # register of any scratch operand.
         for slot, is_scratch in ((left, left_scratch), (right, right_scratch)):
             if is_scratch and slot != total:
                 self._release(slot)
-        return self._emit('muladd', total, left, into=total, c=right)
+        return self._emit('muladd', total, left, into=total if scratch else None, c=right)
 
     def _unary(self, op: str, slot: int, scratch: bool) -> int:
         if scratch:
