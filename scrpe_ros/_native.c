@@ -30,16 +30,16 @@
 
 enum {
     OP_COPY, OP_NEG, OP_ADD, OP_MUL, OP_DIV, OP_POW, OP_SIN, OP_COS, OP_SINCOS,
-    OP_MULADD, OP_COUNT
+    OP_MULADD, OP_MUL3, OP_COUNT
 };
 /* What each operand after the destination is: unused (-1), read, or written. */
 enum { NONE, READ, WRITE };
 static const char ROLES[OP_COUNT][3] = {
     {READ, NONE, NONE}, {READ, NONE, NONE}, {READ, READ, NONE}, {READ, READ, NONE},
     {READ, READ, NONE}, {READ, READ, NONE}, {READ, NONE, NONE}, {READ, NONE, NONE},
-    {READ, NONE, WRITE}, {READ, READ, READ}};
+    {READ, NONE, WRITE}, {READ, READ, READ}, {READ, READ, READ}};
 static const char *const OP_NAMES[OP_COUNT] = {
-    "copy", "neg", "add", "mul", "div", "pow", "sin", "cos", "sincos", "muladd"};
+    "copy", "neg", "add", "mul", "div", "pow", "sin", "cos", "sincos", "muladd", "mul3"};
 /* Integers per instruction: opcode, destination, three operands. */
 #define WIDE 5
 
@@ -272,6 +272,7 @@ execute_block(const Program *p, double *r, const Py_ssize_t width)
         case OP_COS: for (i = 0; i < width; i++) d[i] = cos(x[i]); break;
         case OP_SINCOS: for (i = 0; i < width; i++) sincos(x[i], d + i, z + i); break;
         case OP_MULADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i] * z[i]; break;
+        case OP_MUL3: for (i = 0; i < width; i++) d[i] = (x[i] * y[i]) * z[i]; break;
         }
     }
 }
@@ -287,7 +288,7 @@ static void execute_one(const Program *p, double *r)
 {
     static const void *const labels[OP_COUNT + 1] = {
         &&copy, &&neg, &&add, &&mul, &&div, &&pow_, &&sin_, &&cos_, &&sincos_,
-        &&muladd, &&end};
+        &&muladd, &&mul3, &&end};
     const int32_t *c = p->code;
 #define NEXT c += WIDE; goto *labels[c[0]]
     goto *labels[c[0]];
@@ -301,6 +302,7 @@ sin_: r[c[1]] = sin(r[c[2]]); NEXT;
 cos_: r[c[1]] = cos(r[c[2]]); NEXT;
 sincos_: sincos(r[c[2]], r + c[1], r + c[4]); NEXT;
 muladd: r[c[1]] = r[c[2]] + r[c[3]] * r[c[4]]; NEXT;
+mul3: r[c[1]] = (r[c[2]] * r[c[3]]) * r[c[4]]; NEXT;
 end:
     return;
 #undef NEXT

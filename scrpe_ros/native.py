@@ -37,7 +37,7 @@ from .trees import tree_names
 
 #: Opcodes of the C register machine (scrpe_ros/_native.c lists the same).
 OPCODES = {'copy': 0, 'neg': 1, 'add': 2, 'mul': 3, 'div': 4, 'pow': 5, 'sin': 6,
-           'cos': 7, 'sincos': 8, 'muladd': 9}
+           'cos': 7, 'sincos': 8, 'muladd': 9, 'mul3': 10}
 #: Set to 0 to force the Python path.
 ENVIRONMENT = 'SCRPE_NATIVE'
 
@@ -159,14 +159,34 @@ class Lowering:
                 return self._binary('div', self._constant(1.0), False, slot, scratch), True
             return self._binary('pow', slot, scratch, self._constant(float(power)),
                                 False), True
-        op = 'add' if kind == '+' else 'mul'
+        if kind == '*':
+            return self._product(tree[1:])
         slot, scratch = self._value(tree[1])
+        op = 'add'
         for argument in tree[2:]:
             if op == 'add' and argument[0] == '*':
                 slot = self._multiply_add(slot, scratch, argument)
             else:
                 other, other_scratch = self._value(argument)
                 slot = self._binary(op, slot, scratch, other, other_scratch)
+            scratch = True
+        return slot, scratch
+
+    def _product(self, factors) -> Tuple[int, bool]:
+        """Emit ((f1*f2)*f3)*... in that order, two factors an instruction where it can."""
+        slot, scratch = self._value(factors[0])
+        rest = list(factors[1:])
+        while rest:
+            if len(rest) == 1:
+                other, other_scratch = self._value(rest.pop())
+                return self._binary('mul', slot, scratch, other, other_scratch), True
+            pair = [self._value(rest.pop(0)), self._value(rest.pop(0))]
+            for other, other_scratch in pair:
+                if other_scratch:
+                    self._release(other)
+            if scratch:
+                self._release(slot)
+            slot = self._emit('mul3', slot, pair[0][0], c=pair[1][0])
             scratch = True
         return slot, scratch
 

@@ -259,7 +259,8 @@ def test_bad_layouts_are_refused():
 
 #: Operand roles per opcode (unused, read, written), as the C checker has them.
 ROLES = {'copy': 'r--', 'neg': 'r--', 'add': 'rr-', 'mul': 'rr-', 'div': 'rr-',
-         'pow': 'rr-', 'sin': 'r--', 'cos': 'r--', 'sincos': 'r-w', 'muladd': 'rrr'}
+         'pow': 'rr-', 'sin': 'r--', 'cos': 'r--', 'sincos': 'r-w', 'muladd': 'rrr',
+         'mul3': 'rrr'}
 
 
 def random_program(rng):
