@@ -9,7 +9,7 @@ states at 100 Hz and counts the corrected poses that come back, then starts
 ``--updates`` ``scrpe update-errors`` processes at once, alternating two errors files,
 and watches for ``--watch`` s: per interval the poses received, whether the node is
 in the graph (``get_node_names``) and whether its ``~/update_error_parameters`` service
-is there. ``--transports`` sets FASTDDS_BUILTIN_TRANSPORTS for every process (empty:
+is there. ``--kill S`` kills the callers after S s instead. ``--transports`` sets FASTDDS_BUILTIN_TRANSPORTS for every process (empty:
 Fast DDS's default, shared memory and UDPv4).
 """
 
@@ -43,6 +43,9 @@ def main(argv=None) -> int:
     parser.add_argument('--interval', type=float, default=5.0, help='s per table row')
     parser.add_argument('--timeout', type=float, default=5.0, help='update-errors --timeout')
     parser.add_argument('--transports', default='', help='FASTDDS_BUILTIN_TRANSPORTS')
+    parser.add_argument('--kill', type=float, default=0.0, metavar='S',
+                        help='SIGKILL the update-errors processes S s after they start '
+                             '(0: let them end), as a crashed or killed caller')
     parser.add_argument('--domain', type=int, default=53)
     args = parser.parse_args(argv)
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain),
@@ -107,10 +110,17 @@ def main(argv=None) -> int:
              '/scrpe_node', '--timeout', str(args.timeout)], env=env,
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             for k in range(args.updates)]
+        if args.kill > 0:
+            time.sleep(args.kill)
+            for client in clients:
+                client.kill()
         codes = collections.Counter()
+        reasons = collections.Counter()
         for client in clients:
-            client.wait()
+            _, err = client.communicate()
             codes[client.returncode] += 1
+            if client.returncode:
+                reasons[(err.strip().splitlines() or ['(killed)'])[-1][:100]] += 1
         burst = time.monotonic() - start
         end = time.monotonic() + args.watch
         while time.monotonic() < end:
@@ -135,6 +145,8 @@ def main(argv=None) -> int:
           f'{args.transports or "(default)"}; burst {burst:.1f} s; exit statuses '
           f'{dict(sorted(codes.items()))} (0 accepted, 1 unknown, 2 refused/failed); '
           f'{log.count("error parameters updated")} updates logged by the node')
+    for reason, count in reasons.most_common():
+        print(f'  {count} x {reason}')
     print(f'{"t s":>6} {"poses":>6} {"in graph":>9} {"service":>8}')
     for t, count, present, service in rows:
         print(f'{t:6.0f} {count:6d} {str(present):>9} {str(service):>8}')

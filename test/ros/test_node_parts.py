@@ -1,0 +1,215 @@
+"""
+The node's parts without DDS: the hot path, the errors writer, later answers, the model.
+
+The hot path gets serialised JointStates and writes CDR bytes to stand-in publishers;
+they are decoded with rclpy and checked against the exact perturbed kinematics. The
+model-holder test builds a ScrpeNode in this process (no traffic) and breaks a
+replacement half way.
+"""
+
+import threading
+import time
+
+from conftest import free_domain, robot_path
+from geometry_msgs.msg import PoseStamped, TwistStamped
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
+from scrpe_ros.correction import PoseCorrector
+from scrpe_ros.health import HealthLimits, StreamHealth
+from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.robot import load_robot
+from scrpe_ros.ros.error_parameters import ErrorsWriter
+from scrpe_ros.ros.joint_state_path import JointStatePath
+from scrpe_ros.ros.later_answer import answer_later, LaterAnswer
+from scrpe_ros.ros.node import ScrpeNode
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+
+class StandInPublisher:
+    """What the hot path needs of a publisher: publish(bytes), a subscription count."""
+
+    def __init__(self, subscribers: int):
+        self.subscribers = subscribers
+        self.written = []
+
+    def publish(self, raw: bytes) -> None:
+        self.written.append(raw)
+
+    def get_subscription_count(self) -> int:
+        return self.subscribers
+
+
+@pytest.fixture(scope='module')
+def planar3(tmp_path_factory):
+    robot = load_robot(robot_path('planar3'))
+    compiled = load_compiled_model(robot, 2, cache_dir=str(tmp_path_factory.mktemp('c')))
+    return robot, compiled
+
+
+def joint_state(names, q, sec=7, nanosec=9) -> bytes:
+    msg = JointState(name=list(names), position=list(q))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return serialize_message(msg)
+
+
+def test_the_hot_path_writes_the_corrected_pose_of_each_state(planar3):
+    robot, compiled = planar3
+    errors = np.zeros((3, 5))
+    errors[:, 0] = [1e-3, -2e-3, 1.5e-3]
+    errors[:, 2] = [5e-4, -4e-4, 3e-4]
+    corrector = PoseCorrector(robot, compiled, errors)
+    outputs = [StandInPublisher(1), StandInPublisher(0), StandInPublisher(1),
+               StandInPublisher(1)]
+    health = StreamHealth(HealthLimits(0.005, 0.01, 1.0), time.monotonic())
+    warnings = []
+    path = JointStatePath(outputs, health, warnings.append)
+    path.use(corrector, 'cell')
+    assert [stop for _, _, _, stop in path.plan] == [7, 20, 22]  # nominal_pose unheard
+    q = np.array([0.4, -0.7, 1.1])
+    # Extra joints, any order: matched by name.
+    path.on_joint_state(joint_state(['gripper', *reversed(robot.joint_names)],
+                                    [9.0, *reversed(q)], 12, 345))
+    corrected = deserialize_message(outputs[0].written[-1], PoseStamped)
+    error = deserialize_message(outputs[2].written[-1], TwistStamped)
+    magnitude = deserialize_message(outputs[3].written[-1], Float64MultiArray)
+    assert outputs[1].written == []
+    assert corrected.header.frame_id == 'cell'
+    assert (corrected.header.stamp.sec, corrected.header.stamp.nanosec) == (12, 345)
+    exact = exact_pose(robot, q, errors)
+    nominal = exact_pose(robot, q)
+    p = corrected.pose.position
+    assert np.abs(np.array([p.x, p.y, p.z]) - exact[:3, 3]).max() < 1e-7
+    dp = np.array([error.twist.linear.x, error.twist.linear.y, error.twist.linear.z])
+    assert np.abs(dp - (exact[:3, 3] - nominal[:3, 3])).max() < 1e-7
+    assert magnitude.data[0] == pytest.approx(np.linalg.norm(dp), rel=1e-12)
+    # A subscriber comes to nominal_pose: written from the next state on.
+    outputs[1].subscribers = 1
+    path.refresh()
+    path.on_joint_state(joint_state(robot.joint_names, q))
+    nominal_msg = deserialize_message(outputs[1].written[-1], PoseStamped)
+    n = nominal_msg.pose.position
+    assert np.abs(np.array([n.x, n.y, n.z]) - nominal[:3, 3]).max() < 1e-12
+    # A bad state: nothing written, counted, named once.
+    before = [len(o.written) for o in outputs]
+    path.on_joint_state(joint_state(robot.joint_names, [0.1, float('nan'), 0.2]))
+    assert [len(o.written) for o in outputs] == before
+    assert warnings == ['joint state ignored: non-finite position for ' + robot.joint_names[1]]
+    assert health.report(time.monotonic()).rejected == 1
+    # Inactive (lifecycle): nothing.
+    path.active = False
+    path.on_joint_state(joint_state(robot.joint_names, q))
+    assert [len(o.written) for o in outputs] == before
+
+
+def test_the_writer_writes_the_newest_and_answers_after_the_write():
+    written, answers = [], []
+    release = threading.Event()
+
+    def write(robot, errors):
+        release.wait(5.0)
+        written.append(errors)
+
+    writer = ErrorsWriter(write, lambda exc: f'failed: {exc}')
+    try:
+        writer.submit('robot', 1)
+        deadline = time.monotonic() + 5
+        while not writer._busy and time.monotonic() < deadline:  # the first write runs
+            time.sleep(0.001)
+        writer.after_written(lambda problem: answers.append((1, problem, list(written))))
+        for k in (2, 3, 4):  # come during the first write: only the newest is written
+            writer.submit('robot', k)
+            writer.after_written(lambda problem, k=k: answers.append((k, problem,
+                                                                      list(written))))
+        assert answers == []
+        release.set()
+        assert writer.drain(5.0)
+        deadline = time.monotonic() + 5
+        while len(answers) < 4 and time.monotonic() < deadline:
+            time.sleep(0.001)
+        assert written == [1, 4]
+        # Each answer came after a write that holds its update.
+        assert answers == [(1, '', [1]), (2, '', [1, 4]), (3, '', [1, 4]), (4, '', [1, 4])]
+        # Nothing waiting: answered at once.
+        writer.after_written(lambda problem: answers.append(('now', problem)))
+        assert answers[-1] == ('now', '')
+    finally:
+        release.set()
+        writer.stop()
+
+
+def test_a_failed_write_is_answered_with_its_reason():
+    def write(robot, errors):
+        raise PermissionError(13, 'Permission denied')
+
+    writer = ErrorsWriter(write, lambda exc: f'errors.yaml: cannot write: {exc.strerror}')
+    answers = []
+    try:
+        writer.submit('robot', 1)
+        writer.after_written(answers.append)
+        deadline = time.monotonic() + 5
+        while not answers and time.monotonic() < deadline:
+            time.sleep(0.001)
+        assert answers == ['errors.yaml: cannot write: Permission denied']
+    finally:
+        writer.stop()
+
+
+class StandInService:
+    def __init__(self):
+        self.sent = []
+
+    def send_response(self, response, header):
+        self.sent.append((response, header))
+
+
+@pytest.mark.parametrize('answer_first', [False, True])
+def test_a_later_answer_is_sent_once_both_sides_are_ready(answer_first):
+    service = StandInService()
+    answer_later(service)
+    service.send_response('now', 'h0')  # a plain response goes out as before
+    later = LaterAnswer('filled')
+    if answer_first:
+        later.send()
+        assert service.sent == [('now', 'h0')]
+    service.send_response(later, 'h1')  # what the executor does after the callback
+    if not answer_first:
+        assert service.sent == [('now', 'h0')]
+        later.send()
+    assert service.sent == [('now', 'h0'), ('filled', 'h1')]
+
+
+@pytest.mark.ros
+def test_a_failed_replacement_leaves_the_old_model_whole(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=free_domain(),
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = ScrpeNode(context=context, parameter_overrides=[
+        Parameter('robot', value='planar3'), Parameter('order', value=1),
+        Parameter('cache_dir', value=str(tmp_path)), Parameter('marker_rate', value=0.0)])
+    try:
+        robot, corrector, plan = node._robot, node._corrector, node._plan
+        other = load_robot(robot_path('puma600'))
+
+        def broken(_robot):
+            raise ValueError('cannot derive this one')
+
+        monkeypatch.setattr(node._holder, 'load', broken)
+        with pytest.raises(ValueError, match='cannot derive this one'):
+            node._install(other)
+        assert node._robot is robot and node._corrector is corrector
+        assert node._plan == plan and node._holder.model.robot is robot
+        # Errors are still checked against the old robot: three values each.
+        result = node.set_parameters([Parameter('errors.d', Parameter.Type.DOUBLE_ARRAY,
+                                                [1e-4, 0.0, 0.0])])[0]
+        assert result.successful, result.reason
+        assert node._corrector.errors[robot.layout.column('d')].tolist() == [1e-4, 0.0, 0.0]
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
