@@ -152,9 +152,12 @@ class JointMerger:
             raise BadJointState('joint named twice: ' + ', '.join(twice))
         _check_lengths(names, positions)
         values = [float(positions[i]) for i in fields]
-        bad = [self.joint_names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
-        if bad:
-            raise BadJointState('non-finite position for ' + ', '.join(bad))
+        # One test for the usual all-finite state (a NaN or infinity makes the sum so);
+        # the joints are named only when it fails (or the sum overflowed).
+        if not math.isfinite(sum(values)):
+            bad = [self.joint_names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
+            if bad:
+                raise BadJointState('non-finite position for ' + ', '.join(bad))
         stamp = stamp_ns or 0
         if full:
             self._merged, self._stamps, self._whole_stamp = values, None, stamp
