@@ -9,8 +9,9 @@ states at 100 Hz and counts the corrected poses that come back, then starts
 ``--updates`` ``scrpe update-errors`` processes at once, alternating two errors files,
 and watches for ``--watch`` s: per interval the poses received, whether the node is
 in the graph (``get_node_names``) and whether its ``~/update_error_parameters`` service
-is there. ``--kill S`` kills the callers after S s instead. ``--transports`` sets FASTDDS_BUILTIN_TRANSPORTS for every process (empty:
-Fast DDS's default, shared memory and UDPv4).
+is there. ``--kill S`` kills the callers after S s instead. ``--transports`` sets
+FASTDDS_BUILTIN_TRANSPORTS for every process (empty: Fast DDS's default, shared memory
+and UDPv4).
 """
 
 import argparse

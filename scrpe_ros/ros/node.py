@@ -82,7 +82,7 @@ from visualization_msgs.msg import MarkerArray
 from .diagnostics import DIAGNOSTICS_TOPIC
 from .error_parameters import ErrorParameters, NO_ROBOT_YET
 from .joint_state_path import JointStatePath
-from .later_answer import answer_later, LaterAnswer
+from .later_answer import answer_later, LaterAnswer, Resender
 from .markers import MarkerStream
 from .model_holder import DescriptionLoader, ModelHolder, ModelSettings
 from .parameter_table import help_text, NODE_NAME
@@ -177,6 +177,9 @@ class ScrpeNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         declare_settings(self, ALL_ERROR_PARAMETERS)
         self._log = self.get_logger()
+        # Every service's answers are sent again while rmw drops them (later_answer.py).
+        self._resender = Resender(self._log)
+        self._answer_later_all()
         self._active = self.BRING_UP_AT_START
         self._kept = self._entity_ids()
         # A lifecycle configure after a cleanup reads errors_file again.
@@ -258,7 +261,7 @@ class ScrpeNode(Node):
             self._update_error_parameters, qos_profile=UPDATE_QOS)
         # An accepted update is answered once it is persisted (persist_errors), by the
         # errors file's writer thread; the executor goes on meanwhile.
-        answer_later(self._update_service)
+        answer_later(self._update_service, self._resender)
         self._joint_states = self.create_subscription(
             JointState, 'joint_states', self._path.on_joint_state,
             joint_state_qos(value('qos_depth')), raw=True,
@@ -544,7 +547,13 @@ class ScrpeNode(Node):
     def destroy_node(self):
         """Stop the workers, then the node."""
         self._stop_workers()
+        self._resender.stop()
         return super().destroy_node()
+
+    def _answer_later_all(self) -> None:
+        """Send the answers of every service of the node through the resender."""
+        for service in self.services:
+            answer_later(service, self._resender)
 
     def _entity_ids(self) -> set:
         """Return the ids of the node's publishers, subscriptions, services and timers."""
@@ -586,6 +595,7 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
     def __init__(self, **kwargs):
         ScrpeNode.__init__(self, **kwargs)
         LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+        self._answer_later_all()
         # The lifecycle services (and the parameter ones) outlive every cleanup.
         self._kept = self._entity_ids()
 

@@ -9,6 +9,7 @@ replacement half way.
 
 import threading
 import time
+import warnings
 
 from conftest import free_domain, robot_path
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -23,9 +24,10 @@ from scrpe_ros.health import HealthLimits, StreamHealth
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.pipeline import load_compiled_model
 from scrpe_ros.robot import load_robot
+from scrpe_ros.ros import later_answer
 from scrpe_ros.ros.error_parameters import ErrorsWriter
 from scrpe_ros.ros.joint_state_path import JointStatePath
-from scrpe_ros.ros.later_answer import answer_later, LaterAnswer
+from scrpe_ros.ros.later_answer import answer_later, LaterAnswer, Resender
 from scrpe_ros.ros.node import ScrpeNode
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -161,17 +163,42 @@ def test_a_failed_write_is_answered_with_its_reason():
 
 
 class StandInService:
-    def __init__(self):
+    """send_response as rmw_fastrtps does it: dropped, with a warning, ``drops`` times."""
+
+    def __init__(self, drops: int = 0):
         self.sent = []
+        self.drops = drops
 
     def send_response(self, response, header):
+        if self.drops:
+            self.drops -= 1
+            warnings.warn('failed to send response (timeout): client will not receive '
+                          'response, at /project/src/rmw_response.cpp:153', RuntimeWarning)
+            return
         self.sent.append((response, header))
 
 
+class StandInLog:
+    def __init__(self):
+        self.warnings = []
+
+    def warning(self, text):
+        self.warnings.append(text)
+
+
+@pytest.fixture
+def resender():
+    log = StandInLog()
+    resender = Resender(log)
+    resender.log = log
+    yield resender
+    resender.stop()
+
+
 @pytest.mark.parametrize('answer_first', [False, True])
-def test_a_later_answer_is_sent_once_both_sides_are_ready(answer_first):
+def test_a_later_answer_is_sent_once_both_sides_are_ready(answer_first, resender):
     service = StandInService()
-    answer_later(service)
+    answer_later(service, resender)
     service.send_response('now', 'h0')  # a plain response goes out as before
     later = LaterAnswer('filled')
     if answer_first:
@@ -182,6 +209,28 @@ def test_a_later_answer_is_sent_once_both_sides_are_ready(answer_first):
         assert service.sent == [('now', 'h0')]
         later.send()
     assert service.sent == [('now', 'h0'), ('filled', 'h1')]
+
+
+def test_a_dropped_answer_is_sent_again_until_it_goes(resender, monkeypatch):
+    """An answer rmw drops (its caller is not matched yet) is sent again."""
+    monkeypatch.setattr(later_answer, 'RESEND_PERIOD_S', 0.001)
+    service = StandInService(drops=3)
+    answer_later(service, resender)
+    answer_later(service, resender)  # twice: still one wrapper
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        service.send_response('answer', 'h1')
+        deadline = time.monotonic() + 5
+        while not service.sent and time.monotonic() < deadline:
+            time.sleep(0.001)
+    assert service.sent == [('answer', 'h1')] and service.drops == 0
+    assert [str(w.message) for w in caught] == []  # the drops were handled, not shown
+    assert resender.log.warnings == []
+    # Another warning of the send is shown as it was.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        later_answer.try_send(lambda r, h: warnings.warn('other', UserWarning), 'x', 'h')
+    assert [str(w.message) for w in caught] == ['other']
 
 
 @pytest.mark.ros
