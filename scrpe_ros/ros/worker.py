@@ -31,7 +31,7 @@ class BoundedWorker:
             if not kept:
                 self._jobs.popleft()
             self._jobs.append(job)
-            self._condition.notify_all()
+            self._condition.notify()
         return kept
 
     def stopping(self) -> bool:
@@ -43,25 +43,18 @@ class BoundedWorker:
         with self._condition:
             return self._idle and not self._jobs
 
-    def drain(self, timeout: float) -> bool:
-        """Wait (at most ``timeout`` s) until no job runs or waits; whether that is so."""
-        with self._condition:
-            return self._condition.wait_for(
-                lambda: (self._idle and not self._jobs) or self._stopping, timeout)
-
     def stop(self, timeout: float = 5.0) -> None:
         """Drop the waiting jobs, let the running one finish (up to ``timeout`` s)."""
         with self._condition:
             self._stopping = True
             self._jobs.clear()
-            self._condition.notify_all()
+            self._condition.notify()
         self._thread.join(timeout)
 
     def _run(self) -> None:
         while True:
             with self._condition:
                 self._idle = True
-                self._condition.notify_all()  # for drain()
                 while not self._jobs and not self._stopping:
                     self._condition.wait()
                 if self._stopping:
