@@ -2,13 +2,16 @@
 ``scrpe_node`` beside the bare rclpy relay, in one session (not a test: prints a table).
 
     .venv/bin/python benchmarks/node_vs_relay.py [--runs 3] [--duration 8] [--rate 1000]
+                                                 [--baseline DIR]
 
 Each round drives the relay (benchmarks/rclpy_relay.py) and then the node with the same
 joint states (:mod:`node_latency`'s driver: best effort, ``--rate`` Hz for
 ``--duration`` s, only ``~/corrected_pose`` subscribed), each on a fresh warm start, so
 that both see the same load on the machine. It prints the CPU per state and the latency
 to delivery of each run and the medians, and the node's CPU as a multiple of the
-relay's (issue #20's target: at most 1.25, p99 at most 1 ms).
+relay's (issue #20's target: at most 1.25, p99 at most 1 ms). ``--baseline DIR`` runs,
+in each round, the node of another checkout too (``DIR/scrpe_ros`` first on
+PYTHONPATH): before and after in one session.
 """
 
 import argparse
@@ -22,10 +25,19 @@ import node_latency  # noqa: E402, I100 (the benchmark beside this one)
 import numpy as np  # noqa: E402, I100
 
 
-def measure(args, driver, relay: bool, cache_dir: str) -> dict:
-    """One warm start and one driven run of the node (or the relay)."""
+def measure(args, driver, relay: bool, cache_dir: str, pythonpath: str = '') -> dict:
+    """Return one warm start's driven run of the node (or the relay); its code: pythonpath."""
     options = node_latency_args(args, relay)
-    process, _ = node_latency.start_and_wait(options, driver, cache_dir)
+    saved = os.environ.get('PYTHONPATH')
+    if pythonpath:
+        os.environ['PYTHONPATH'] = pythonpath
+    try:
+        process, _ = node_latency.start_and_wait(options, driver, cache_dir)
+    finally:
+        if saved is None:
+            os.environ.pop('PYTHONPATH', None)
+        else:
+            os.environ['PYTHONPATH'] = saved
     try:
         run = node_latency.drive_once(options, driver, process)
     finally:
@@ -57,11 +69,16 @@ def main(argv=None) -> int:
     parser.add_argument('--duration', type=float, default=8.0, help='s')
     parser.add_argument('--runs', type=int, default=3, help='rounds (default 3)')
     parser.add_argument('--domain', type=int, default=51)
+    parser.add_argument('--baseline', metavar='DIR', default='',
+                        help="also run the node of another checkout's scrpe_ros (e.g. "
+                             'git worktree of main), in the same rounds')
     args = parser.parse_args(argv)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     robot = node_latency.load_robot(node_latency.resolve(args.robot, 'robots'))
     driver = node_latency.Driver(robot.joint_names, args.domain)
     rows = {'relay': [], 'node': []}
+    if args.baseline:
+        rows['base'] = []
     try:
         with tempfile.TemporaryDirectory(prefix='scrpe_cache_') as cache_dir:
             # The first start fills the model cache: not measured.
@@ -69,8 +86,9 @@ def main(argv=None) -> int:
                                                      driver, cache_dir)
             node_latency.stop_node(process)
             for _ in range(args.runs):
-                for name in ('relay', 'node'):
-                    rows[name].append(measure(args, driver, name == 'relay', cache_dir))
+                for name in rows:
+                    rows[name].append(measure(args, driver, name == 'relay', cache_dir,
+                                              args.baseline if name == 'base' else ''))
     finally:
         driver.close()
     print(f'{robot.name} order {args.order}, {args.rate:g} Hz for {args.duration:g} s, '
@@ -86,6 +104,10 @@ def main(argv=None) -> int:
     ratio = np.median([r['cpu_us'] for r in rows['node']]) / np.median(
         [r['cpu_us'] for r in rows['relay']])
     print(f'node / relay CPU per state: {ratio:.2f} (target <= 1.25)')
+    if args.baseline:
+        ratio = np.median([r['cpu_us'] for r in rows['base']]) / np.median(
+            [r['cpu_us'] for r in rows['relay']])
+        print(f'base / relay CPU per state: {ratio:.2f}')
     return 0
 
 
