@@ -180,9 +180,9 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
         'p.msg_type.__name__) for p in node.publishers]',
         'sent = {k: [] for k in range(len(OUTPUTS))}',
         # Every output written (as if each had a subscriber), into lists.
-        'node._plan = tuple((sent[k].append, encode, start, stop) for k, (_, encode, '
-        'start, stop) in enumerate(node._steps))',
-        f'node._on_joint_state(serialize_message(JointState(name=["joint1", "joint2", '
+        'node._path.plan = tuple((sent[k].append, encode, start, stop) for k, (_, encode, '
+        'start, stop) in enumerate(node._path._steps))',
+        f'node._path.on_joint_state(serialize_message(JointState(name=["joint1", "joint2", '
         f'"joint3", "gripper"], position={q + [0.02]!r})))',
         'messages = {o.name: deserialize_message(sent[k][0], message_class(o.msgtype)) '
         'for k, o in enumerate(OUTPUTS)}',
