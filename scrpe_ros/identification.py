@@ -61,7 +61,7 @@ were measured, the rotation vector of R_measured R_model^T (rad) times
 displacement at the end of the arm.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Dict, List, Optional, Sequence
 
@@ -100,6 +100,10 @@ FRAME_NAMES = FRAME_ERROR_NAMES
 OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
 #: Rows evaluated at once for residuals and Jacobians (bounds the temporaries).
 CHUNK_ROWS = 2048
+#: Jacobians an Identifier keeps for repeated requests (each rows x (5N + 12)).
+KEPT_JACOBIANS = 2
+#: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
+COMPARISON_ROWS = 500
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
 FRAME_TOLERANCE = 1e-10
 
@@ -121,7 +125,10 @@ def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float 
     while remaining and len(order) < min(A.shape):
         pool = preferred or remaining
         norms = np.linalg.norm(work[:, pool], axis=0)
-        best = int(np.argmax(norms))
+        # Columns of equal norm (a parameter that duplicates another, e.g. d5 and
+        # alpha5 of the PUMA's nominal geometry) go in the pool's order, not the
+        # order rounding gives them.
+        best = int(np.flatnonzero(norms >= norms.max() * (1 - 1e-9))[0])
         if preferred and norms[best] <= first_threshold:
             preferred = []
             continue
@@ -162,7 +169,14 @@ class Identifiability:
 def analyse(J: np.ndarray, names: Sequence[str], pinned: Sequence[int],
             tolerance: float = DEFAULT_TOLERANCE, first: Sequence[int] = ()
             ) -> Identifiability:
-    """Apply the identifiability rule to the weighted Jacobian J (rows, columns)."""
+    """
+    Apply the identifiability rule to the weighted Jacobian J (rows, columns).
+
+    Every step (column norms, pivoted QR, singular values) depends on J only through
+    J^T J, so J may be any matrix with the same Gram matrix, such as the R factor of
+    its QR (:func:`gram_factor`); a tall J is reduced to it first.
+    """
+    J = gram_factor(J)
     candidates = [k for k in range(J.shape[1]) if k not in set(pinned)]
     norms = np.linalg.norm(J[:, candidates], axis=0)
     scale = norms.max() if norms.size and norms.max() > 0 else 1.0
@@ -199,6 +213,20 @@ def analyse(J: np.ndarray, names: Sequence[str], pinned: Sequence[int],
     return Identifiability(free=free, rank=rank, condition_number=condition,
                            tolerance=tolerance, pinned=sorted(pinned),
                            unidentifiable=unidentifiable)
+
+
+def gram_factor(J: np.ndarray) -> np.ndarray:
+    """
+    Return a square matrix with the Gram matrix of ``J`` (rows, columns): R of J = QR.
+
+    J itself when it has no more rows than columns. R (columns x columns) keeps every
+    column norm and inner product of J (Householder QR is backward stable column by
+    column), at the size of the parameters instead of the data.
+    """
+    J = np.asarray(J, dtype=float)
+    if J.shape[0] <= J.shape[1]:
+        return J
+    return np.linalg.qr(J, mode='r')
 
 
 def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
@@ -331,6 +359,9 @@ class Identifier:
         #: Column numbers of the link errors and of the base and tool corrections.
         self.link_columns = range(self.layout.size)[self.layout.links]
         self.frame_columns = range(self.layout.size)[self.layout.frames]
+        self._factors: Dict[tuple, np.ndarray] = {}
+        self._frames: Dict[tuple, tuple] = {}
+        self._jacobians: List[tuple] = []
 
     def _poses(self, data, errors, base, tool):
         T, dT = self.compiled.pose_and_delta(data.q, errors)
@@ -363,9 +394,12 @@ class Identifier:
         """Per measurement (position m, orientation rad) residual norms, (M, 2)."""
         return self._norms(self.residual(errors, base, tool))
 
-    def _jacobian(self, data, errors, base, tool) -> np.ndarray:
+    def _jacobian(self, data, errors, base, tool, links: bool = True) -> np.ndarray:
         """
         d(model rows)/d(5N errors, base and tool corrections), weighted, (M * rows, 5N + 12).
+
+        With ``links`` False the link columns are left at zero (not evaluated): a fit
+        of the base and tool alone needs only theirs.
 
         World position p = R_B (p_P + R_P t_T) + t_B: a link error moves it by
         R_B (dp_P + w_P x R_P t_T) and turns it by R_B w_P; a base correction
@@ -378,27 +412,27 @@ class Identifier:
             out = np.empty((data.count * data.rows_per_measurement, self.layout.size))
             row = 0
             for part in _chunks(data):
-                block = self._jacobian(part, errors, base, tool)
+                block = self._jacobian(part, errors, base, tool, links)
                 out[row:row + block.shape[0]] = block
                 row += block.shape[0]
             return out
         P, W = self._poses(data, errors, base, tool)
         layout = self.layout
-        D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., layout.links])
         R_B = base[:3, :3]
         arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
         tip = P[:, :3, 3] + arm
-        dp = D[:, :3, :] + np.cross(D[:, 3:, :], arm[:, :, None], axisa=1, axisb=1,
-                                    axisc=1)
-        link = np.concatenate([np.einsum('ij,mjk->mik', R_B, dp),
-                               np.einsum('ij,mjk->mik', R_B, D[:, 3:, :])], axis=1)
         m = data.count
         skew = np.zeros((m, 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -tip[:, 2], tip[:, 1], -tip[:, 0]
         skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = tip[:, 2], -tip[:, 1], tip[:, 0]
         R_W = orthonormalize(W[:, :3, :3])
         J = np.zeros((m, 6, layout.size))
-        J[:, :, layout.links] = link
+        if links:
+            D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., layout.links])
+            dp = D[:, :3, :] + np.cross(D[:, 3:, :], arm[:, :, None], axisa=1, axisb=1,
+                                        axisc=1)
+            J[:, :3, layout.links] = np.einsum('ij,mjk->mik', R_B, dp)
+            J[:, 3:, layout.links] = np.einsum('ij,mjk->mik', R_B, D[:, 3:, :])
         # A frame correction (v, w) = (x, y, z, rx, ry, rz): rows (position, rotation).
         zero = np.zeros((m, 3, 3))
         rows_B = np.broadcast_to(R_B, (m, 3, 3))
@@ -427,9 +461,8 @@ class Identifier:
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)))
-        J = self._jacobian(rich, self.layout.zero_links(),
-                           self.base if base is None else base,
-                           self.tool if tool is None else tool)
+        J = self._zero_error_factor(rich, self.base if base is None else base,
+                                    self.tool if tool is None else tool)
         return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
     def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
@@ -505,9 +538,8 @@ class Identifier:
             frames_only = sorted(set(pinned) | set(self.link_columns))
             nominal = self._analyse(data, frames_only, base, tool, tolerance)
             if nominal.free:
-                start = self._solve(data, nominal.free, layout.zero_vector(), base, tool,
-                                    'linear', max_rounds)
-                base, tool = start.base, start.tool
+                base, tool = self._nominal_frames(data, nominal.free, base, tool,
+                                                  max_rounds)
         nominal_frames = (base.copy(), tool.copy())
         ident = self._analyse(data, pinned, base, tool, tolerance)
         if ident.rank < needed:
@@ -590,8 +622,63 @@ class Identifier:
 
     def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
         """Apply the identifiability rule at zero errors and the given base and tool."""
-        J = self._jacobian(data, self.layout.zero_links(), base, tool)
+        links = not set(self.link_columns) <= set(pinned)
+        J = self._zero_error_factor(data, base, tool, links)
         return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
+
+    def _nominal_frames(self, data, free, base, tool, max_rounds):
+        """
+        Return base and tool fitted with the links as drawn (the "before" of a fit).
+
+        The same for every error model (it fits no link error), so it is kept for the
+        Identifier's life, as :meth:`_zero_error_factor` is.
+        """
+        key = (data.q.tobytes(), data.position.tobytes(),
+               None if data.rotation is None else data.rotation.tobytes(), self.weight,
+               tuple(free), base.tobytes(), tool.tobytes(), max_rounds)
+        if key not in self._frames:
+            start = self._solve(data, free, self.layout.zero_vector(), base, tool,
+                                'linear', max_rounds)
+            self._frames[key] = (start.base, start.tool)
+        base, tool = self._frames[key]
+        return base.copy(), tool.copy()
+
+    def _zero_error_factor(self, data, base, tool, links: bool = True) -> np.ndarray:
+        """
+        Return :func:`gram_factor` of the Jacobian at zero errors, base and tool.
+
+        Kept for the Identifier's life: the fits of several models on the same rows
+        (the comparison of ``scrpe identify``) analyse the same Jacobians, and each
+        factor is columns x columns, whatever the number of rows.
+        """
+        key = (data.q.tobytes(), data.rotation is None, self.weight,
+               np.asarray(base).tobytes(), np.asarray(tool).tobytes(), links)
+        factor = self._factors.get(key)
+        if factor is None:
+            factor = gram_factor(self._fit_jacobian(data, self.layout.zero_links(), base,
+                                                    tool, links))
+            self._factors[key] = factor
+        return factor
+
+    def _fit_jacobian(self, data, errors, base, tool, links: bool = True) -> np.ndarray:
+        """
+        Return :meth:`_jacobian`, kept for the next calls with the same arguments.
+
+        A fit asks for the same Jacobian several times: the identifiability rule and
+        the solver's first step (zero errors), the support rule, the uncertainty and
+        the rank check (the result). The last :data:`KEPT_JACOBIANS` are kept (read
+        only: callers take columns, which copies).
+        """
+        key = (id(data), np.asarray(errors).tobytes(), np.asarray(base).tobytes(),
+               np.asarray(tool).tobytes(), links, self.weight)
+        for k, (kept_key, _, J) in enumerate(self._jacobians):
+            if kept_key == key:
+                self._jacobians.append(self._jacobians.pop(k))
+                return J
+        J = self._jacobian(data, errors, base, tool, links)
+        # The data object is kept with its key so that its id cannot be reused.
+        self._jacobians = self._jacobians[-(KEPT_JACOBIANS - 1):] + [(key, data, J)]
+        return J
 
     def _solve(self, data, free, x, base, tool, loss, max_rounds) -> 'Solution':
         """
@@ -623,7 +710,7 @@ class Identifier:
                 return self._residual(data, *unpack(values)).ravel()
 
             def jac(values):
-                return -self._jacobian(data, *unpack(values))[:, free]
+                return -self._fit_jacobian(data, *unpack(values), bool(free_links))[:, free]
 
             robust = scale is not None and k_loss is not None
             solution = least_squares(fun, x[free], jac=jac, method='trf', x_scale='jac',
@@ -660,10 +747,13 @@ class Identifier:
         Bonferroni over the rows), so that a large clean data set does not switch to
         the robust loss for the 0.1 % of its rows the per-row threshold lists.
         """
-        from scipy.stats import chi
+        # chdtri: the chi-square quantile, the square of the chi one (scipy.stats'
+        # chi.isf gives the same number but costs its 0.9 s import).
+        from scipy.special import chdtri
         r = self._residual(data, solution.errors, solution.base, solution.tool)
         per_row = data.rows_per_measurement
-        threshold = chi.isf(1e-3 / max(data.count, 1), per_row) * robust_sigma(r)
+        threshold = math.sqrt(chdtri(per_row, 1e-3 / max(data.count, 1))) \
+            * robust_sigma(r)
         return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
 
     def _uncertainty(self, data, errors, base, tool, free, r, threshold):
@@ -672,7 +762,7 @@ class Identifier:
         if not free or r.size <= len(free):
             return std, None
         per_row = data.rows_per_measurement
-        Jf = self._jacobian(data, errors, base, tool)[:, free]
+        Jf = self._fit_jacobian(data, errors, base, tool)[:, free]
         inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, per_row)
         Jf = Jf[inlier] if inlier.sum() > len(free) else Jf
         col = np.linalg.norm(Jf, axis=0)
@@ -734,7 +824,7 @@ class Identifier:
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""
         if free:
-            Jf = self._jacobian(data, errors, base, tool)[:, free]
+            Jf = self._fit_jacobian(data, errors, base, tool)[:, free]
             singular = np.linalg.svd(Jf / np.linalg.norm(Jf, axis=0), compute_uv=False)
             if singular[-1] <= tolerance * singular[0]:
                 raise ValueError(
@@ -760,6 +850,30 @@ class Identifier:
                     f'({arm / robot.length_scale:.4g} {robot.length_unit})'
                     + unit_hint(robot, data, base, tool, self))
         raise ValueError(message)
+
+
+def comparison_fit(identifier: Identifier, model: str, result: IdentificationResult,
+                   limit: int = COMPARISON_ROWS, **options) -> IdentificationResult:
+    """
+    Fit ``model`` to compare it with ``result`` (another model fitted by ``identifier``).
+
+    ``options`` are those of :meth:`Identifier.fit`. With more than ``limit`` fitted
+    rows the comparison model is fitted on ``limit`` of them, evenly spaced, so that
+    it adds a fraction of a large fit's time instead of doubling it; its
+    ``residual_after`` is then that of all of ``result``'s fitted rows, so both models'
+    RMS are over the same rows (the rest of the result describes the subsample).
+    """
+    rows = result.rows
+    if rows.size <= limit:
+        return identifier.fit(model, **options)
+    sample = rows[np.linspace(0, rows.size - 1, limit).round().astype(int)]
+    subsample = Identifier(identifier.compiled, identifier.jacobian,
+                           identifier.data.subset(sample), identifier.weight,
+                           identifier.base, identifier.tool)
+    fitted = subsample.fit(model, **dict(options, holdout=()))
+    after = identifier._norms(identifier._residual(identifier.data.subset(rows),
+                                                   fitted.errors, fitted.base, fitted.tool))
+    return replace(fitted, residual_after=after)
 
 
 def _chunks(data: Measurements):

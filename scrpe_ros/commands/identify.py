@@ -19,8 +19,9 @@ import numpy as np
 from .common import add_cache_arguments, add_force_argument, add_robot_argument, \
     check_outputs, robot_from_args, write_output
 from .plots import save_figure
-from ..identification import AUTO_LOSS, DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, \
-    LOSSES, MODELS, read_measurements, report_document, split_holdout, validation_entry
+from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
+    Identifier, LOSSES, MODELS, read_measurements, report_document, split_holdout, \
+    validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_file_data, Frame, write_yaml_atomic
 
@@ -161,7 +162,7 @@ def run(args) -> int:
     others = []
     for other in COMPARED.get(args.model, ()):
         try:
-            others.append(identifier.fit(other, **options))
+            others.append(comparison_fit(identifier, other, result, **options))
         except ValueError as exc:
             # The comparison is a comparison: a refused one does not undo the fit.
             print(f'  {other}: not fitted ({exc})')
