@@ -22,7 +22,6 @@ the tests (test/bag/test_bag.py).
 
 from collections import Counter
 from dataclasses import dataclass, field
-import math
 import os
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -32,6 +31,7 @@ import numpy as np
 from .cdr import FixedLayoutEncoder, full_typestore, JointStateDecoder, typestore
 from .parts import BagOptions
 from .recovery import damage_of
+from .series import MessageSeries, Spool
 from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_state_bag, \
     storage_of, write_many
 from ..correction import BadJointState, NO_ROBOT_JOINT, PoseCorrector, SkippedJointState
@@ -64,8 +64,19 @@ class BagSummary:
     lost: int = 0
     lost_ranges_ns: List[Tuple[int, int]] = field(default_factory=list)
     damage: str = ''
-    stamps_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    magnitudes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    #: Stamps and error magnitudes of the processed messages, kept on disk (a bag's
+    #: length does not show in memory).
+    series: MessageSeries = field(default_factory=MessageSeries)
+
+    @property
+    def stamps_ns(self) -> np.ndarray:
+        """Return the header stamps (ns) of the processed messages, (M,), all at once."""
+        return self.series.stamps_ns
+
+    @property
+    def magnitudes(self) -> np.ndarray:
+        """Return the error magnitudes (m, rad) of the processed messages, (M, 2)."""
+        return self.series.magnitudes
 
     @property
     def skipped_total(self) -> int:
@@ -73,15 +84,8 @@ class BagSummary:
 
     def statistics(self) -> Dict[str, Tuple[float, float, float]]:
         """{'position_mm': (max, mean, p95), 'orientation_mrad': (...)}; NaN if empty."""
-        out = {}
-        for k, key in enumerate(('position_mm', 'orientation_mrad')):
-            column = self.magnitudes[:, k] * 1e3
-            if len(column) == 0:
-                out[key] = (math.nan, math.nan, math.nan)
-            else:
-                out[key] = (float(column.max()), float(column.mean()),
-                            float(np.percentile(column, 95)))
-        return out
+        values = self.series.statistics(scale=1e3)
+        return {'position_mm': values[0], 'orientation_mrad': values[1]}
 
     @property
     def damaged(self) -> bool:
@@ -242,10 +246,9 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     merge = corrector.merge
     encoders = [FixedLayoutEncoder(msgtype, base_frame) for _, msgtype in OUTPUT_TOPICS]
     summary = BagSummary(output=str(output_bag), storage='', frame=base_frame)
-    stamps: List[np.ndarray] = []
-    magnitudes: List[np.ndarray] = []
     extra = [csv_path] if csv_path else []
-    read_times: List[np.ndarray] = []
+    # Bag times of every message read: only a damaged bag needs them (lost_ranges).
+    read_times = Spool(np.int64)
     with open_joint_state_bag(input_bag, topic, recover=True) as (reader, connections):
         summary.storage = storage_of(reader)
         total = sum(c.msgcount for c in connections)
@@ -290,7 +293,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                         _write_chunk(writer, outputs, encoders, corrector, times,
                                      np.array(sec, dtype=np.int64),
                                      np.array(nanosec, dtype=np.int64),
-                                     np.array(rows), stamps, magnitudes, csv_stream)
+                                     np.array(rows), summary.series, csv_stream)
                     if progress is not None:
                         progress.update(done, total)
                 if csv_stream is not None:
@@ -304,7 +307,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                 if summary.damaged and not allow_damaged:
                     raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
                                      'written (--allow-damaged writes what was read)')
-                if not stamps:
+                if not len(summary.series):
                     damage = f'{summary.damage_text()}; ' if summary.damaged else ''
                     raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
                                      f'usable for {corrector.robot.name} '
@@ -318,10 +321,8 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     files = len(bag_files(output_bag))
     summary.layout = ', '.join(p for p in (options.describe(),
                                            f'{files} parts' if files > 1 else '') if p)
-    if stamps:
-        summary.stamps_ns = np.concatenate(stamps)
-        summary.magnitudes = np.concatenate(magnitudes)
-    summary.processed = len(summary.stamps_ns)
+    read_times.close()
+    summary.processed = len(summary.series)
     return summary
 
 
@@ -336,7 +337,9 @@ def account_damage(summary: BagSummary, reader, read_times, done: int) -> None:
     summary.lost = max(summary.expected - done, 0) + undecodable
     if not summary.lost:
         return
-    times = np.sort(np.concatenate(read_times)) if read_times else np.zeros(0, np.int64)
+    # ``read_times``: arrays (or lists) of bag times, or a Spool of them.
+    parts = [np.asarray(part, dtype=np.int64) for part in read_times]
+    times = np.sort(np.concatenate(parts)) if parts else np.zeros(0, np.int64)
     start = int(reader.start_time)
     end = max(int(reader.end_time), start)
     summary.lost_ranges_ns = lost_ranges(times, start, end, summary.expected - done) \
@@ -344,7 +347,7 @@ def account_damage(summary: BagSummary, reader, read_times, done: int) -> None:
 
 
 def _write_chunk(writer, outputs, encoders, corrector, times, sec, nanosec, Q,
-                 stamps, magnitudes, csv_stream) -> None:
+                 series: MessageSeries, csv_stream) -> None:
     correction = corrector.correct_batch(Q)
     nominal = np.hstack([correction.nominal_position, correction.nominal_quaternion])
     corrected = np.hstack([correction.corrected_position,
@@ -354,8 +357,7 @@ def _write_chunk(writer, outputs, encoders, corrector, times, sec, nanosec, Q,
               correction.magnitudes)
     encoded = [encoder.encode(sec, nanosec, v) for encoder, v in zip(encoders, values)]
     write_many(writer, outputs, times, encoded)
-    stamps.append(sec * 10**9 + nanosec)
-    magnitudes.append(correction.magnitudes)
+    series.append(sec * 10**9 + nanosec, correction.magnitudes)
     if csv_stream is not None:
         csv_stream.write(_csv_rows(sec, nanosec, Q, nominal, corrected,
                                    correction.magnitudes))

@@ -2,7 +2,6 @@
 
 import os
 
-import numpy as np
 
 from ..bag.processing import BagSummary
 from ..files import atomic_open
@@ -13,14 +12,13 @@ def write_plot(path: str, summary: BagSummary, title: str = '') -> None:
     import matplotlib
     matplotlib.use('Agg')
     from matplotlib import pyplot as plt
-    if summary.processed:
-        t = (summary.stamps_ns - summary.stamps_ns[0]) * 1e-9
-    else:
-        t = np.zeros(0)
+    # A long bag is drawn by its min/max envelope (MessageSeries.plot_points): the same
+    # picture, without millions of points in memory.
+    (t_position, position), (t_orientation, orientation) = summary.series.plot_points()
     figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
-    top.plot(t, summary.magnitudes[:, 0] * 1e3, lw=0.8)
+    top.plot(t_position, position * 1e3, lw=0.8)
     top.set_ylabel('position error [mm]')
-    bottom.plot(t, summary.magnitudes[:, 1] * 1e3, lw=0.8, color='tab:red')
+    bottom.plot(t_orientation, orientation * 1e3, lw=0.8, color='tab:red')
     bottom.set_ylabel('orientation error [mrad]')
     bottom.set_xlabel('time since first stamp [s]')
     top.set_title(title)
