@@ -107,7 +107,7 @@ def peer(args) -> int:
     errors = load_errors(resolve(args.errors, 'errors'), robot)
     ts = get_typestore(Stores.ROS2_JAZZY)
     t = ts.types
-    Header, Time = t['std_msgs/msg/Header'], t['builtin_interfaces/msg/Time']
+    Header = t['std_msgs/msg/Header']
     Point, Quaternion = t['geometry_msgs/msg/Point'], t['geometry_msgs/msg/Quaternion']
     Vector3 = t['geometry_msgs/msg/Vector3']
     pose_type, twist_type = 'geometry_msgs/msg/PoseStamped', 'geometry_msgs/msg/TwistStamped'

@@ -152,8 +152,10 @@ class JointMerger:
             raise BadJointState('joint named twice: ' + ', '.join(twice))
         _check_lengths(names, positions)
         values = [float(positions[i]) for i in fields]
-        bad = [self.joint_names[k] for k, v in zip(joints, values) if not math.isfinite(v)]
-        if bad:
+        # One pass over the values in C for the usual message, names only for a bad one.
+        if not all(map(math.isfinite, values)):
+            bad = [self.joint_names[k] for k, v in zip(joints, values)
+                   if not math.isfinite(v)]
             raise BadJointState('non-finite position for ' + ', '.join(bad))
         stamp = stamp_ns or 0
         if full:
