@@ -75,7 +75,7 @@ class BagSummary:
 
     @property
     def magnitudes(self) -> np.ndarray:
-        """Return the error magnitudes (m, rad) of the processed messages, (M, 2)."""
+        """Return each processed message's error magnitudes, (M, 2), in m and rad."""
         return self.series.magnitudes
 
     @property
