@@ -169,7 +169,7 @@ def peer(args) -> int:
 
 
 def measured(command):
-    """Return (wall s, peak RSS MB) of ``command`` run as a child (os.wait4)."""
+    """Return (wall s, peak RSS MB, CPU s) of ``command`` run as a child (os.wait4)."""
     start = time.perf_counter()
     child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                              cwd=ROOT)
@@ -179,7 +179,7 @@ def measured(command):
     child.stderr.close()
     if os.waitstatus_to_exitcode(status) != 0:
         raise RuntimeError(f'{" ".join(command[:3])} failed: {error[-400:]}')
-    return wall, usage.ru_maxrss / 1024.0
+    return wall, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime
 
 
 def scrpe_command(source, output, work, extra=()):
@@ -221,6 +221,10 @@ def measure(quick: bool = False, sizes=None, repeat: int = 3, forms=FORMS) -> li
                             'ours': n / statistics.median(r[0] for r in ours),
                             'peer': n / statistics.median(r[0] for r in theirs),
                             'unit': 'msg/s'})
+            figures.append({'name': f'scrpe bag {n} msgs, {storage}: CPU throughput',
+                            'ours': n / statistics.median(r[2] for r in ours),
+                            'peer': n / statistics.median(r[2] for r in theirs),
+                            'unit': 'msg/CPU s'})
             figures.append({'name': f'scrpe bag {n} msgs, {storage}: peak RSS',
                             'ours': statistics.median(r[1] for r in ours),
                             'peer': statistics.median(r[1] for r in theirs), 'unit': 'MB'})

@@ -41,7 +41,7 @@ VALIDATION_ROWS = 1000
 
 
 def measured(command):
-    """Return (wall s, peak RSS MB, stdout) of ``command`` run as a child."""
+    """Return (wall s, peak RSS MB, stdout, CPU s) of ``command`` run as a child."""
     start = time.perf_counter()
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                              cwd=ROOT)
@@ -51,7 +51,7 @@ def measured(command):
     child.returncode = os.waitstatus_to_exitcode(status)
     if child.returncode != 0:
         raise RuntimeError(f'{" ".join(command[:3])} failed with status {child.returncode}')
-    return wall, usage.ru_maxrss / 1024.0, out.decode()
+    return wall, usage.ru_maxrss / 1024.0, out.decode(), usage.ru_utime + usage.ru_stime
 
 
 def make_case(work: str, rows: int) -> dict:
@@ -140,7 +140,8 @@ def measure(quick: bool = False, rows=None, repeat: int = 3) -> list:
     """
     Time both sides per row count; return a list of dicts {name, ours, peer, unit}.
 
-    Figures: whole-process wall time (s), peak RSS (MB), validation RMS (um); medians of
+    Figures: whole-process wall time (s), peak RSS (MB), CPU time (user + system, s:
+    the steadier figure on a shared machine), validation RMS (um); medians of
     ``repeat`` runs (one warm-up scrpe run first fills the model cache).
     """
     rows = rows or (QUICK_ROWS if quick else ROWS)
@@ -156,13 +157,17 @@ def measure(quick: bool = False, rows=None, repeat: int = 3) -> list:
             peer_command = [sys.executable, os.path.abspath(__file__), 'peer',
                             paths['robot'], paths['measured'], paths['check'],
                             '--free'] + free_parameters(report)
-            ours = [measured(command)[:2] for _ in range(repeat)]
+            ours = []
+            for _ in range(repeat):
+                wall, rss, _, cpu = measured(command)
+                ours.append((wall, rss, cpu))
             theirs = []
             for _ in range(repeat):
-                wall, rss, out = measured(peer_command)
-                theirs.append((wall, rss))
+                wall, rss, out, cpu = measured(peer_command)
+                theirs.append((wall, rss, cpu))
             peer_rms = json.loads(out.strip().splitlines()[-1])['validation_rms']
-            for k, (label, unit) in enumerate((('time', 's'), ('peak RSS', 'MB'))):
+            for k, (label, unit) in enumerate((('time', 's'), ('peak RSS', 'MB'),
+                                               ('CPU time', 's'))):
                 figures.append({'name': f'scrpe identify, {count} rows: {label}',
                                 'ours': statistics.median(run[k] for run in ours),
                                 'peer': statistics.median(run[k] for run in theirs),
