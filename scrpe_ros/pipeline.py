@@ -94,8 +94,14 @@ def load_compiled_model(robot: RobotDescription, order: int = 2,
 
 def _load_jacobian(robot: RobotDescription, order: int, wrt: str,
                    cache_dir: Optional[str], use_cache: bool,
-                   warn: Optional[Callable[[str], None]]) -> CompiledJacobian:
-    """Load the Jacobian ``wrt`` errors or joints, through the cache like the model."""
+                   warn: Optional[Callable[[str], None]],
+                   compiled: Optional[CompiledModel] = None) -> CompiledJacobian:
+    """
+    Load the Jacobian ``wrt`` errors or joints, through the cache like the model.
+
+    ``compiled``: the caller's compiled model of the same robot and order, if it has
+    loaded one (it is not loaded a second time to check the Jacobian against).
+    """
     if order not in (1, 2):
         raise ValueError(f'order must be 1 or 2, got {order!r}')
 
@@ -110,7 +116,8 @@ def _load_jacobian(robot: RobotDescription, order: int, wrt: str,
     # A cached Jacobian is checked against the compiled model of the same order, so
     # that one is loaded (and cached) first, also when the Jacobian is built: a warm
     # start then finds both.
-    compiled = load_compiled_model(robot, order, cache_dir=cache_dir, warn=warn)
+    if compiled is None or compiled.robot is not robot or compiled.order != order:
+        compiled = load_compiled_model(robot, order, cache_dir=cache_dir, warn=warn)
     return cached(robot, f'{wrt}-jacobian', order, None, build, jacobian_payload,
                   lambda payload: jacobian_from_payload(compiled, wrt, payload),
                   cache_dir, warn)
@@ -118,9 +125,14 @@ def _load_jacobian(robot: RobotDescription, order: int, wrt: str,
 
 def load_error_jacobian(robot: RobotDescription, order: int = 2,
                         cache_dir: Optional[str] = None, use_cache: bool = True,
-                        warn: Optional[Callable[[str], None]] = None) -> CompiledJacobian:
-    """Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``, cached."""
-    return _load_jacobian(robot, order, 'errors', cache_dir, use_cache, warn)
+                        warn: Optional[Callable[[str], None]] = None,
+                        compiled: Optional[CompiledModel] = None) -> CompiledJacobian:
+    """
+    Compiled d(0T_N + dT)/d(errors) of the derived model of ``robot``, cached.
+
+    ``compiled``: the model of ``robot`` at ``order`` already loaded, if any.
+    """
+    return _load_jacobian(robot, order, 'errors', cache_dir, use_cache, warn, compiled)
 
 
 def load_joint_jacobian(robot: RobotDescription, order: int = 2,

@@ -153,7 +153,7 @@ def run(args) -> int:
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
     jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
-                                   use_cache=not args.no_cache)
+                                   use_cache=not args.no_cache, compiled=compiled)
     identifier = Identifier(compiled, jacobian, data, weight)
     options = {'fixed': args.fix, 'free': args.free, 'tolerance': args.tolerance,
                'loss': args.loss, 'estimate_base': args.estimate_base,
