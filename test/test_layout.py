@@ -1,11 +1,13 @@
 """The seams of the house: what each sub-package may import, checked in fresh processes."""
 
+import json
 import os
 import subprocess
 import sys
 
 from conftest import free_domain
 import numpy as np
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -50,6 +52,18 @@ def test_only_symbolic_imports_sympy_and_only_ros_imports_rclpy():
     assert {'sympy', 'symengine'} <= symbolic and 'rclpy' not in symbolic
     ros = loaded_after(['scrpe_ros.ros.node'])
     assert 'rclpy' in ros and 'sensor_msgs' in ros
+
+
+def test_the_ros_edge_needs_neither_bag_nor_rosbags():
+    """Every module of scrpe_ros/ros imports with rosbags blocked, and none of bag/."""
+    folder = os.path.join(ROOT, 'scrpe_ros', 'ros')
+    names = sorted(f[:-3] for f in os.listdir(folder) if f.endswith('.py'))
+    code = blocking(['rosbags']) + [f'import scrpe_ros.ros.{name}' for name in names] + [
+        'print(" ".join(sorted(m for m in sys.modules if m.startswith("scrpe_ros."))))']
+    out = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT, check=True,
+                         capture_output=True, text=True).stdout.split()
+    assert 'scrpe_ros.ros.node' in out and 'scrpe_ros.cdr' in out
+    assert [m for m in out if m.startswith('scrpe_ros.bag')] == []
 
 
 def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
@@ -137,3 +151,90 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
         assert warm == cold and cold
         assert 'scrpe_ros' in modules
         assert 'sympy' not in modules and 'symengine' not in modules, lines[-1]
+
+
+def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
+    """Without rosbags the node publishes the table's outputs, in order, and corrects."""
+    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.outputs import OUTPUTS
+    from scrpe_ros.pipeline import load_compiled_model
+    from scrpe_ros.robot import load_errors, load_robot
+    from scrpe_ros.topics import FLOAT64_MULTI_ARRAY
+    robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
+    errors = load_errors(os.path.join(ROOT, 'config', 'errors', 'planar3.yaml'), robot)
+    cache_dir = str(tmp_path / 'cache')
+    load_compiled_model(robot, 2, cache_dir=cache_dir)  # the node need not derive
+    q = [0.4, -0.7, 1.1]
+    code = blocking(['rosbags']) + [
+        'import json', 'import rclpy', 'from rclpy.parameter import Parameter',
+        'from rclpy.serialization import deserialize_message, serialize_message',
+        'from sensor_msgs.msg import JointState',
+        'from scrpe_ros.ros.messages import message_class',
+        'from scrpe_ros.ros.node import ScrpeNode',
+        'from scrpe_ros.outputs import OUTPUTS',
+        'rclpy.init()',
+        'node = ScrpeNode(parameter_overrides=[Parameter("robot", value="planar3"), '
+        'Parameter("errors_file", value="planar3"), Parameter("marker_rate", value=0.0), '
+        f'Parameter("cache_dir", value={cache_dir!r})])',
+        'published = [(p.topic_name, p.msg_type.__module__.split(".")[0] + "/msg/" + '
+        'p.msg_type.__name__) for p in node.publishers]',
+        'sent = {k: [] for k in range(len(OUTPUTS))}',
+        # Every output written (as if each had a subscriber), into lists.
+        'node._plan = tuple((sent[k].append, encode, start, stop) for k, (_, encode, '
+        'start, stop) in enumerate(node._steps))',
+        f'node._on_joint_state(serialize_message(JointState(name=["joint1", "joint2", '
+        f'"joint3", "gripper"], position={q + [0.02]!r})))',
+        'messages = {o.name: deserialize_message(sent[k][0], message_class(o.msgtype)) '
+        'for k, o in enumerate(OUTPUTS)}',
+        'pose, nominal = messages["corrected_pose"].pose, messages["nominal_pose"].pose',
+        'print(json.dumps({"published": published, "corrected": [pose.position.x, '
+        'pose.position.y, pose.position.z], "nominal": [nominal.position.x, '
+        'nominal.position.y], "magnitude": list(messages["error_magnitude"].data), '
+        '"frames": [m.header.frame_id for m in messages.values() if hasattr(m, "header")], '
+        '"rosbags": any(m.split(".")[0] == "rosbags" for m in sys.modules)}))',
+        'node.destroy_node()', 'rclpy.shutdown()']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    done = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout.splitlines()[-1])
+    assert out['rosbags'] is False
+    outputs = [[topic, msgtype] for topic, msgtype in OUTPUTS.topics()]
+    assert [p for p in out['published'] if p in outputs] == outputs
+    exact = exact_pose(robot, np.array(q), errors)
+    nominal = exact_pose(robot, np.array(q))
+    assert np.abs(np.array(out['corrected']) - exact[:3, 3]).max() < 1e-7
+    assert np.abs(np.array(out['nominal']) - nominal[:2, 3]).max() < 1e-12
+    assert abs(out['magnitude'][0] - np.linalg.norm(exact[:3, 3] - nominal[:3, 3])) < 1e-7
+    stamped = [o for o in OUTPUTS if o.msgtype != FLOAT64_MULTI_ARRAY]
+    assert out['frames'] == ['base_link'] * len(stamped)
+
+
+#: What git holds at the repository root: the package's own files, nothing a command wrote.
+ROOT_FILES = {'.gitignore', 'Makefile', 'README.md', 'package.xml', 'pytest.ini',
+              'requirements.txt', 'setup.cfg', 'setup.py'}
+
+
+def git(*argv):
+    return subprocess.run(['git', '-C', ROOT, *argv], capture_output=True, text=True,
+                          check=False)
+
+
+def test_no_output_sits_at_the_root_and_outputs_are_ignored():
+    listed = git('ls-files')
+    if listed.returncode != 0:
+        pytest.skip('not a git checkout')
+    assert {path for path in listed.stdout.splitlines() if '/' not in path} == ROOT_FILES
+    # What the README tour, the docs' examples, scrpe bench and the plots write when
+    # run in the checkout stays out of git ...
+    outputs = ['planar3_corrected/metadata.yaml', 'planar3_live/x.mcap', 'tiago.yaml',
+               'measured.csv', 'fit.json', 'fig10.png', 'ranked.svg', 'puma600_model.c',
+               'puma600_model.f', 'puma600_nested.tex', 'planar3_model.py',
+               'tiago_calibrated.urdf', 'bench.txt', 'n']
+    ignored = git('check-ignore', '--no-index', *outputs).stdout.split()
+    assert ignored == outputs
+    # ... and sources anywhere, or new ones at the root, do not.
+    sources = ['scrpe_ros/new.py', 'config/robots/new.yaml', 'docs/new.md',
+               'test/data/new.csv', 'benchmarks/new.py', 'LICENSE', 'new.py']
+    assert git('check-ignore', '--no-index', *sources).stdout.split() == []
