@@ -233,7 +233,7 @@ def measure(quick: bool = False, sizes=None, repeat: int = 3, forms=FORMS) -> li
                      for n in sizes]
             figures.append({'name': f'scrpe bag peak RSS {sizes[-1]} vs {sizes[0]} msgs, '
                                     f'{label}', 'ours': peaks[-1], 'peer': peaks[0],
-                            'unit': 'MB'})
+                            'unit': 'MB', 'note': 'peer column: scrpe at the shorter bag'})
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return figures
