@@ -103,7 +103,7 @@ CHUNK_ROWS = 2048
 #: Jacobians an Identifier keeps for repeated requests (each rows x (5N + 12)).
 KEPT_JACOBIANS = 2
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
-COMPARISON_ROWS = 500
+COMPARISON_ROWS = 250
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
 FRAME_TOLERANCE = 1e-10
 
