@@ -19,8 +19,9 @@ import numpy as np
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
 from .plots import save_figure
-from ..identification import AUTO_LOSS, DEFAULT_LOSS, DEFAULT_TOLERANCE, Identifier, \
-    LOSSES, MODELS, read_measurements, report_document, split_holdout, validation_entry
+from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
+    Identifier, LOSSES, MODELS, read_measurements, report_document, split_holdout, \
+    validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_file_data, Frame, write_yaml_atomic
 
@@ -152,7 +153,7 @@ def run(args) -> int:
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
                                    use_cache=not args.no_cache)
     jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
-                                   use_cache=not args.no_cache)
+                                   use_cache=not args.no_cache, compiled=compiled)
     identifier = Identifier(compiled, jacobian, data, weight)
     options = {'fixed': args.fix, 'free': args.free, 'tolerance': args.tolerance,
                'loss': args.loss, 'estimate_base': args.estimate_base,
@@ -161,7 +162,7 @@ def run(args) -> int:
     others = []
     for other in COMPARED.get(args.model, ()):
         try:
-            others.append(identifier.fit(other, **options))
+            others.append(comparison_fit(identifier, other, result, **options))
         except ValueError as exc:
             # The comparison is a comparison: a refused one does not undo the fit.
             print(f'  {other}: not fitted ({exc})')
