@@ -9,7 +9,7 @@ needs SymEngine; :mod:`scrpe_ros.pipeline` loads the results through the cache.
 import symengine as se
 
 from .motion import derive_motion_outputs, derive_motion_parts
-from .tapes import build_tape
+from .tapes import build_tape, gradient_tape
 from ..compiled import CompiledModel
 from ..jacobians import CompiledJacobian, VARIABLES
 from ..robot import RobotDescription
@@ -47,7 +47,7 @@ def build_programs(robot: RobotDescription, order: int, items, subs=None) -> dic
 
 
 def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:
-    """Differentiate the compiled model's expressions (SymEngine) and compile that."""
+    """Differentiate the compiled model's program (reverse mode) and compile that."""
     if wrt not in VARIABLES:
         raise ValueError(f'wrt must be one of {", ".join(VARIABLES)}, got {wrt!r}')
     outputs, joint_names, error_names = derive_motion_outputs(robot, order)
@@ -57,8 +57,7 @@ def _compile(robot: RobotDescription, order: int, wrt: str) -> CompiledJacobian:
         entries, variables = delta, error_names
     else:
         entries, variables = [p + d for p, d in zip(pose, delta)], joint_names
-    derivatives = [se.diff(entry, se.Symbol(x)) for x in variables for entry in entries]
-    tape = build_tape(derivatives, joint_names + error_names)
+    tape = gradient_tape(entries, joint_names + error_names, variables)
     return CompiledJacobian(robot, order, wrt, tape, joint_names, error_names)
 
 

@@ -4,7 +4,7 @@ from typing import Sequence
 
 import symengine as se
 
-from ..tape import rename_tree, TapeError
+from ..tape import prune_tape, rename_tree, TapeError
 
 
 def tree_from_sympy(expr) -> list:
@@ -62,6 +62,62 @@ def build_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
     values = {se.Symbol(s.name): se.sympify(v) for s, v in (subs or {}).items()}
     replacements, reduced = se.cse([se.sympify(e).xreplace(values) if values
                                     else se.sympify(e) for e in outputs])
+    return _tape(replacements, reduced, inputs)
+
+
+def gradient_tape(outputs: Sequence, inputs: Sequence[str], variables: Sequence[str]) -> dict:
+    """
+    Tape of d(output)/d(x) for x in ``variables``, for each of ``outputs`` (that order).
+
+    Reverse-mode differentiation of the eliminated program of ``outputs`` (SymEngine
+    expressions over ``inputs``): each temporary's adjoint, one per output, is the sum
+    over its uses of the user's adjoint times the partial derivative, and the adjoints
+    and partials are temporaries themselves. The program grows with the model's
+    program (x 7 for a 30-joint chain, second order), where differentiating the
+    expressions and eliminating again grew with a high power of the joint count
+    (PUMA 600: 1.0 s, a 20-joint chain: 68 s; now 0.06 s and 0.25 s).
+    """
+    replacements, reduced = se.cse([se.sympify(e) for e in outputs])
+    wanted = {se.Symbol(x) for x in variables}
+    live = set(wanted)
+    for target, expression in replacements:
+        if not live.isdisjoint(expression.free_symbols):
+            live.add(target)
+    adjoints: dict = {}
+    temps: list = []
+
+    def bound(value):
+        """Return ``value`` if it is a symbol or a number, else a new temporary for it."""
+        if isinstance(value, (se.Symbol, se.Number)):
+            return value
+        temps.append((se.Symbol(f'g{len(temps)}'), value))
+        return temps[-1][0]
+
+    def propagate(expression, seeds) -> None:
+        """Add ``seeds`` ({output: adjoint}) times d expression / d s to each live s."""
+        for symbol in sorted(expression.free_symbols & live, key=str):
+            partial = bound(expression.diff(symbol))
+            row = adjoints.setdefault(symbol, {})
+            for k, seed in seeds.items():
+                term = seed * partial
+                row[k] = row[k] + term if k in row else term
+
+    for k, expression in enumerate(reduced):
+        propagate(expression, {k: se.Integer(1)})
+    for target, expression in reversed(replacements):
+        seeds = adjoints.pop(target, None)
+        if seeds:
+            propagate(expression, {k: bound(value) for k, value in seeds.items()})
+    zero = se.Integer(0)
+    derivatives = [adjoints.get(x, {}).get(k, zero) for x in map(se.Symbol, variables)
+                   for k in range(len(reduced))]
+    # Temporaries that only the values of dead ends needed are left out.
+    tape = _tape(list(replacements) + temps, derivatives, inputs)
+    return prune_tape(tape, range(len(derivatives)))
+
+
+def _tape(replacements, reduced, inputs: Sequence[str]) -> dict:
+    """Make the tape of SymEngine temporaries (symbol, expression) and outputs."""
     taken = set(inputs)
     names = {}
     for sym, _ in replacements:
