@@ -354,15 +354,17 @@ def _fail(path: str, where: str, message: str) -> RobotFileError:
 #: Largest robot or error file read, bytes: a robot file is a few KB; this keeps a
 #: mistaken path (a bag, a log) from taking minutes and gigabytes to be refused.
 MAX_FILE_BYTES = 1 << 20
-#: Most joints of a robot: the second-order model grows with N^2 terms of growing
-#: chains (a 100-joint robot took 9 GB before it was refused); real arms have <= 9.
-MAX_JOINTS = 12
+#: Most joints of a robot, for every command, the node and URDF import alike: the
+#: compiled model, its Jacobians, the code formats and the nested form grow with the
+#: chain (a 40-joint chain's model builds in a fraction of a second, its Jacobians in
+#: a few seconds); the expanded text and LaTeX, which grow exponentially, have a limit
+#: of their own on their estimated size (:mod:`scrpe_ros.symbolic.render`).
+MAX_JOINTS = 40
 
 
 def too_many_joints(count: int) -> str:
     """Return the one message for a robot over :data:`MAX_JOINTS` (files and URDFs)."""
-    return (f'{count} joints; at most {MAX_JOINTS} are supported (the model grows with '
-            'the square of the joint count)')
+    return f'{count} joints; at most {MAX_JOINTS} are supported'
 
 
 #: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).

@@ -137,3 +137,19 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
         assert warm == cold and cold
         assert 'scrpe_ros' in modules
         assert 'sympy' not in modules and 'symengine' not in modules, lines[-1]
+
+
+def test_the_python_api_is_light(tmp_path):
+    """``import scrpe_ros`` loads nothing else; a model from a warm cache needs no SymPy."""
+    assert loaded_after(['scrpe_ros']) & {'numpy', 'yaml', 'sympy', 'symengine', 'rclpy'} \
+        == set()
+    lines = ['import scrpe_ros',
+             'robot = scrpe_ros.load_robot("puma600")',
+             f'model = scrpe_ros.load_model(robot, 2, cache_dir={str(tmp_path)!r})',
+             'T, dT = model.pose_and_delta([0.1] * 6, [[1e-3] * 5] * 6)',
+             'print(repr(float(dT[0, 3])))']
+    cold, _ = run_fresh(lines)
+    warm, modules = run_fresh(lines)
+    assert warm == cold and cold
+    for heavy in ('sympy', 'symengine', 'rclpy', 'matplotlib', 'scipy'):
+        assert heavy not in modules, heavy

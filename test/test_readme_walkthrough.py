@@ -81,6 +81,31 @@ def test_the_ros_calibration_walkthrough_runs_as_written(tmp_path):
     assert (tmp_path / 'ur5e_calibrated.urdf').exists()
 
 
+def test_the_readme_python_api_runs_as_written(tmp_path):
+    """The example prints what the README shows, and that is the exact perturbed pose."""
+    import numpy as np
+    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.robot import load_robot
+    with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
+        text = stream.read()
+    text = text[text.index('## Python API'):]
+    code, shown = re.search(r'```python\n(.*?)```\n\nprints\n\n```\n(.*?)```', text,
+                            re.S).groups()
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / 'cache'))
+    done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', 'python'), '-c', code],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == shown
+    # An independent reference: the exact pose with those errors, to the printed digits.
+    robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'puma600.yaml'))
+    q, errors = np.radians([10, 20, 30, 40, 50, 60]), np.full((6, 5), 1e-3)
+    change = exact_pose(robot, q, errors) - exact_pose(robot, q)
+    printed = [float(x) for x in shown.splitlines()[0].split('[')[1].rstrip(']').split()]
+    assert np.abs(np.array(printed) - change[:3, 3] * 1e3).max() < 2e-4
+    assert float(shown.splitlines()[1].split()[0]) == pytest.approx(
+        np.linalg.norm(change[:3, 3]) * 1e3, abs=2e-4)
+
+
 def anchor(heading: str) -> str:
     """Return GitHub's anchor of a heading: lower case, punctuation out, spaces to dashes."""
     return re.sub(r'[^\w\- ]', '', heading.strip('# ').strip().lower()).replace(' ', '-')

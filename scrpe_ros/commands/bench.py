@@ -17,6 +17,7 @@ import tempfile
 import time
 
 import numpy as np
+import yaml
 
 from ..resources import resolve
 from ..robot import load_robot
@@ -168,13 +169,18 @@ def size_sweep_lines(folder: str, sizes=SWEEP_SIZES, timeout: float = 120.0):
 
     Second order, cold (``--no-cache``), best of 3 (of 1 for the expanded text): C,
     Python and FORTRAN ``--subroutine`` (the compiled model's program), the nested
-    text form and the expanded one (the paper's).
+    text form and the expanded one (the paper's), with the estimate of its size that
+    ``scrpe derive`` refuses it by (``refused`` over the limit).
     """
     formats = [('c', ['--format', 'c']), ('python', ['--format', 'python']),
                ('fortran', ['--format', 'fortran', '--subroutine']),
                ('nested', ['--form', 'nested'])]
+    from ..robot import parse_robot
+    from ..symbolic.expanded import expanded_size, TermModel
+    from ..symbolic.options import DEFAULT_SHOW
+    from ..symbolic.render import EXPANDED_TERMS_LIMIT
     header = (f'{"joints":>6} ' + ' '.join(f'{name + " s":>9} {"KB":>6}' for name, _ in formats)
-              + f' {"text s":>8} {"text MB":>8}')
+              + f' {"text s":>8} {"text MB":>8} {"est MB":>7}')
     yield header
     yield '-' * len(header)
     for n in sizes:
@@ -186,10 +192,16 @@ def size_sweep_lines(folder: str, sizes=SWEEP_SIZES, timeout: float = 120.0):
         for _, extra in formats:
             seconds, size = whole_process_output(base + extra)
             cells.append(f'{_seconds(seconds):>9} {size / 1e3:>6.0f}')
-        seconds, size = whole_process_output(base, 1, timeout=timeout)
-        text = f'{_seconds(seconds):>8} {size / 1e6:>8.2f}' if seconds else \
-            f'{">" + str(int(timeout)):>8} {"-":>8}'
-        yield f'{n:>6} ' + ' '.join(cells) + ' ' + text
+        # The estimate the expanded text is refused by, beside the size it has.
+        terms, characters, _ = expanded_size(TermModel(parse_robot(path, yaml.safe_load(
+            sweep_robot(n))), 2), DEFAULT_SHOW, EXPANDED_TERMS_LIMIT)
+        if terms > EXPANDED_TERMS_LIMIT:
+            text = f'{"refused":>8} {"-":>8}'
+        else:
+            seconds, size = whole_process_output(base, 1, timeout=timeout)
+            text = f'{_seconds(seconds):>8} {size / 1e6:>8.2f}' if seconds else \
+                f'{">" + str(int(timeout)):>8} {"-":>8}'
+        yield f'{n:>6} ' + ' '.join(cells) + f' {text} {characters / 1e6:>7.2f}'
 
 
 def whole_process_lines(cache_dir: str):

@@ -225,7 +225,12 @@ def derive_once(session: Session, robot: RobotDescription) -> None:
                                  ' '.join(default_show(fmt)))
     # Code is printed from the compiled model's own program, in SI: no lengths to ask.
     numeric = not si and session.ask("Substitute the robot's lengths (y/n)", _yes_no, 'n')
-    text = render(robot, order, fmt, selection, simplify, numeric=numeric)
+    try:
+        text = render(robot, order, fmt, selection, simplify, numeric=numeric)
+    except ValueError as exc:
+        # Too large to expand: the session goes on (another output, e.g. the nested one).
+        session.say(f'  {exc}')
+        return
     path = ask_path(session, 'Write to file (path; Enter prints here)',
                     lambda p: write_output(text, p))
     if path:

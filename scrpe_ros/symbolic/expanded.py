@@ -334,6 +334,58 @@ class TermModel:
         return [[printer.entry(terms[4 * r + c]) for c in range(4)] for r in range(4)]
 
 
+#: Terms per member and per product term in the expanded dT: dT has about
+#: TERMS_PER_PRODUCT_TERM * m * R terms at order 1 and that times (m + 1) at order 2, for
+#: m members (links, base, tool) and R terms in the top rows of the expanded product of
+#: the chain (before compound angles are combined). Measured on 4..12-joint chains
+#: (alternating, generic and parallel twists): 1.2-2.2 at first order, 0.4-2.4 at
+#: second, so the estimate is an upper bound, within 2x for twisted chains and up to 7x
+#: for planar ones, whose compound angles combine most (and cost the most per term).
+TERMS_PER_PRODUCT_TERM = 2.5
+#: Printed characters per term of an N-joint robot's expanded text: about 15 + 8N.
+CHARACTERS_PER_TERM = (15, 8)
+
+
+def _product_terms(matrix) -> int:
+    """Count the terms of the top three rows of an expanded SymEngine matrix."""
+    return sum(len(se.Add.make_args(matrix[r, c])) for r in range(3) for c in range(4)
+               if matrix[r, c] != 0)
+
+
+def _shown_terms(model: TermModel, show: Sequence[str], chain_terms: int,
+                 link_terms: int) -> float:
+    """Estimate the terms of the expanded matrices ``show`` from the chain's terms."""
+    members = len(model._members)
+    first = TERMS_PER_PRODUCT_TERM * members * chain_terms
+    second = first * members if model.order == 2 else 0.0
+    per_item = {'A': link_terms, 'T0N': chain_terms, 'iTN': (members - 1) * chain_terms,
+                'dT1': first, 'dT2': second, 'dT': first + second}
+    return sum(per_item[item] for item in show)
+
+
+def expanded_size(model: TermModel, show: Sequence[str], limit: float
+                  ) -> Tuple[float, float, bool]:
+    """
+    Estimate the terms and characters of the expanded matrices ``show``, cheaply.
+
+    From the terms R of the expanded product of the chain (Eq. 2) and the number of
+    members (:data:`TERMS_PER_PRODUCT_TERM`), before any dT is formed. The product
+    is formed member by member (and kept in ``model`` for the text); it stops once the
+    part of the chain formed so far gives ten times ``limit``, since a longer chain's
+    product has at least the terms of its start: a 40-joint chain is refused in a
+    fraction of a second. Returns (terms, characters, complete), ``complete`` False
+    when the estimate stopped early (the real size is larger still).
+    """
+    members = len(model._members)
+    link_terms = sum(_product_terms(M) for M in model._members)
+    for k in range(1, members + 1):
+        terms = _shown_terms(model, show, _product_terms(model.product(0, k)), link_terms)
+        if terms > 10 * limit:
+            break
+    base, per_joint = CHARACTERS_PER_TERM
+    return terms, terms * (base + per_joint * model.dof), k == members
+
+
 def _header(model: TermModel, form: str) -> str:
     return (f'{model.robot.name}: {model.dof} joints, order {model.order}, '
             f'simplify fast, form {form}')

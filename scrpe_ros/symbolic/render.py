@@ -12,10 +12,24 @@ and which options they take is in :mod:`scrpe_ros.symbolic.options`.
 import math
 import os
 
-from .options import DEFAULT_FORM, DEFAULT_SIMPLIFY, Selection, self_contained
+from .options import DEFAULT_FORM, DEFAULT_SHOW, DEFAULT_SIMPLIFY, Selection, \
+    self_contained
 from ..pipeline import load_compiled_model, load_symbolic_model
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
+#: Most terms of an expanded form printed from the SymEngine terms (the default text),
+#: as :func:`scrpe_ros.symbolic.expanded.expanded_size` estimates them: about 20 MB of
+#: text, made in seconds and a few hundred MB (a 10-joint arm, second order), where an
+#: unlimited one ran for minutes in gigabytes (a 12-joint hyper-redundant arm: 460 s,
+#: 12 GB). The nested form and the code formats have no such limit.
+EXPANDED_TERMS_LIMIT = 200_000
+#: Most terms of an expanded form SymPy prints (LaTeX, JSON, plain FORTRAN, text at the
+#: levels none and full) or the cache keeps for them: SymPy takes some 20 times the
+#: time and memory per term (a 7-joint arm's LaTeX: 17 000 terms, 10 s).
+SYMPY_TERMS_LIMIT = 20_000
+#: What to use instead, by format.
+_SMALLER = {'text': '--form nested', 'latex': '--form nested', 'fortran': '--subroutine',
+            'json': '--format c or python (the compiled program)'}
 
 
 def parse_subs(items, robot, length_scale: float = 1.0) -> dict:
@@ -60,6 +74,24 @@ def parse_subs(items, robot, length_scale: float = 1.0) -> dict:
     return out
 
 
+def check_expanded_size(model, fmt: str, show, limit: float) -> None:
+    """
+    Refuse an expanded form estimated over ``limit`` terms, before any of it is formed.
+
+    ``model`` is a :class:`~scrpe_ros.symbolic.expanded.TermModel` (its products are
+    kept for the text); ValueError names the estimate and what to use instead.
+    """
+    from .expanded import expanded_size
+    terms, characters, complete = expanded_size(model, show, limit)
+    if terms > limit:
+        robot = model.robot
+        size = 'about' if complete else 'more than'
+        raise ValueError(f'the expanded {fmt} of {robot.name} ({robot.dof} joints, order '
+                         f'{model.order}) would have {size} {terms:,.0f} terms '
+                         f'(~{characters / 1e6:,.0f} MB), over the limit of {limit:,}: '
+                         f'use {_SMALLER[fmt]}')
+
+
 def _keep_symbolic_entry(robot, order: int, cache_dir=None) -> None:
     """Derive and store the symbolic model (for the other formats) if the cache has none."""
     from ..cache import default_cache_dir, entry_key, entry_path
@@ -91,19 +123,25 @@ def render(robot, order: int, fmt: str, selection: Selection,
         from .codegen import program_code
         model = load_compiled_model(robot, order, cache_dir=cache_dir, use_cache=use_cache)
         return program_code(fmt, model, selection.show, selection.si_subs)
+    from .expanded import expanded_size, expanded_text, nested_text, TermModel
     if selection.form == 'nested' and fmt in ('text', 'latex') or fast_text:
-        from .expanded import expanded_text, nested_text, TermModel
-        if fast_text and use_cache:
-            _keep_symbolic_entry(robot, order, cache_dir)
         values = {s.name: v for s, v in parse_subs(subs, robot).items()}
         if numeric:
             values = dict(((name, v / robot.length_scale) for name, v in
                            TermModel(robot, order).length_values.items()), **values)
         model = TermModel(robot, order, values)
+        if fast_text:
+            check_expanded_size(model, fmt, selection.show, EXPANDED_TERMS_LIMIT)
+            # The other formats' SymPy model is kept in the cache where they take it.
+            plain = TermModel(robot, order) if values else model
+            if use_cache and expanded_size(plain, DEFAULT_SHOW, SYMPY_TERMS_LIMIT)[0] \
+                    <= SYMPY_TERMS_LIMIT:
+                _keep_symbolic_entry(robot, order, cache_dir)
         if fmt == 'text':
             return (nested_text if selection.form == 'nested' else expanded_text)(
                 model, selection)
     else:
+        check_expanded_size(TermModel(robot, order), fmt, selection.show, SYMPY_TERMS_LIMIT)
         model = load_symbolic_model(robot, order, simplify, cache_dir=cache_dir,
                                     use_cache=use_cache)
         values = model.numeric_subs(robot.length_scale) if numeric else {}

@@ -35,20 +35,21 @@ def tree_from_symengine(expr) -> list:
 
     The same node kinds as :func:`tree_from_sympy`.
     """
-    if not expr.free_symbols:
-        return ['n', float(expr)]
     if isinstance(expr, se.Symbol):
         return ['s', str(expr)]
+    args = [tree_from_symengine(a) for a in expr.args]
+    if all(a[0] == 'n' for a in args):
+        # No symbol below (a number, pi, sqrt(2)/2, sin(pi/12)): one float. Found from
+        # the leaves up; asking each node for its free symbols made this quadratic.
+        return ['n', float(expr)]
     if isinstance(expr, (se.Add, se.Mul)):
-        kind = '+' if isinstance(expr, se.Add) else '*'
-        return [kind] + [tree_from_symengine(a) for a in expr.args]
+        return ['+' if isinstance(expr, se.Add) else '*'] + args
     if isinstance(expr, se.Pow):
-        base, exp = expr.args
-        if isinstance(exp, se.Integer):
-            return ['^', tree_from_symengine(base), int(exp)]
+        if isinstance(expr.args[1], se.Integer):
+            return ['^', args[0], int(expr.args[1])]
         raise TapeError('only integer powers are supported in tapes')
     if isinstance(expr, (se.sin, se.cos)):
-        return [type(expr).__name__, tree_from_symengine(expr.args[0])]
+        return [type(expr).__name__, args[0]]
     raise TapeError(f'cannot put {type(expr).__name__} on a tape')
 
 

@@ -1,5 +1,6 @@
 """scrpe import-urdf against an independent URDF forward kinematics, on awkward URDFs."""
 
+import json
 import math
 import os
 import xml.etree.ElementTree as ElementTree
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import load_robot, rpy_from_rotation
+from scrpe_ros.robot import load_robot, MAX_JOINTS, rpy_from_rotation
 from scrpe_ros.urdf import parse_urdf, robot_from_urdf
 
 SHIPPED_UR5E = os.path.join(ROOT, 'config', 'urdf', 'ur5e.urdf')
@@ -287,8 +288,8 @@ def long_chain(count: int) -> str:
 
 
 #: One rule with robot files: import-urdf writes nothing the other commands refuse.
-BAD.append((long_chain(13), "the chain 'world' -> 'tcp' has 13 joints; at most 12 are "
-                            'supported'))
+BAD.append((long_chain(MAX_JOINTS + 1), f"the chain 'world' -> 'tcp' has {MAX_JOINTS + 1} "
+                                        f'joints; at most {MAX_JOINTS} are supported'))
 
 
 @pytest.mark.parametrize('text,message', BAD)
@@ -303,6 +304,21 @@ def test_bad_urdf_gets_one_line_and_status_2(tmp_path, capsys, text, message):
     assert err.startswith(f'scrpe import-urdf: error: {path}: ') and err.count('\n') == 1
     assert message in err
     assert not (tmp_path / 'out.yaml').exists()
+
+
+def test_the_longest_chain_accepted_is_imported_exactly_and_evaluated(tmp_path, capsys):
+    """MAX_JOINTS joints: import-urdf writes what evaluate takes, with the URDF's pose."""
+    text = long_chain(MAX_JOINTS)
+    robot = import_file(tmp_path, text, 'world', 'tcp')
+    assert robot.dof == MAX_JOINTS
+    assert_same_kinematics(text, robot, 'world', 'tcp')
+    q = np.linspace(-1.5, 1.5, MAX_JOINTS)
+    capsys.readouterr()
+    assert main(['evaluate', str(tmp_path / 'robot.yaml'), '--json', '--no-cache',
+                 '--joints'] + [repr(float(v)) for v in q]) == 0
+    nominal = np.array(json.loads(capsys.readouterr().out)['nominal'])
+    expected = reference_pose(text, 'world', 'tcp', dict(zip(robot.joint_names, q)))
+    assert np.abs(nominal - expected).max() < 1e-9
 
 
 def test_tip_not_below_base(tmp_path, capsys):

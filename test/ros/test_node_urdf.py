@@ -17,6 +17,7 @@ import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.robot import MAX_JOINTS
 import scrpe_ros.ros.node as node_module
 from scrpe_ros.urdf import chain_robot, parse_urdf, robot_from_urdf
 from sensor_msgs.msg import JointState
@@ -158,13 +159,13 @@ def test_the_node_waits_for_robot_description_and_follows_it(tmp_path):
                                 'earlier joint; keeping the current model', 60,
                                 since=logged), process.output()
         check_random(client, planar, planar.error_vector(), count=1, seed=4)
-        # A chain of 13 joints (robot files allow 12): refused, the model left whole.
+        # One joint more than robot files allow: refused, the model left whole.
         logged = len(process.lines)
-        description.publish(String(data=long_chain(13)))
-        assert process.wait_for('has 13 joints; at most 12 are supported', 60,
-                                since=logged), process.output()
-        assert any('has 13 joints' in line and 'keeping the current model' in line
-                   for line in process.lines[logged:]), process.output()
+        description.publish(String(data=long_chain(MAX_JOINTS + 1)))
+        assert process.wait_for(f'has {MAX_JOINTS + 1} joints; at most {MAX_JOINTS} are '
+                                'supported', 60, since=logged), process.output()
+        assert any(f'has {MAX_JOINTS + 1} joints' in line and 'keeping the current model'
+                   in line for line in process.lines[logged:]), process.output()
         check_random(client, planar, planar.error_vector(), count=1, seed=5)
     finally:
         client.close()
