@@ -17,7 +17,7 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ONE = '''
+ONE = """
 import resource, sys, time
 import yaml
 from scrpe_ros.commands.bench import sweep_robot
@@ -42,7 +42,7 @@ text = expanded_text(model, Selection(show=('dT',)))
 terms = sum(len(model.matrix('dT')[k]) for k in range(12))
 print(terms, len(text), time.perf_counter() - start,
       resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
-'''
+"""
 
 
 def main() -> int:
