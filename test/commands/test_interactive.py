@@ -144,3 +144,19 @@ def test_nested_text_is_what_derive_prints():
     assert result.returncode == 0, result.stderr
     assert 'dT(2) =\n  0T1 deltaA1(2) 1T3\n' in result.stdout
     assert result.stdout in out
+
+
+def test_an_output_too_large_to_expand_is_refused_and_the_session_goes_on(tmp_path):
+    """The expanded text of a 12-joint hyper arm: the estimate in one line, then nested."""
+    from test_expanded_size import hyper
+    path = tmp_path / 'hyper12.yaml'
+    path.write_text(hyper(12))
+    answers = ['2', str(path), '1', '2', 'fast', '1', 'n', 'dT', 'n', 'y',
+               '1', '2', 'fast', '7', 'n', 'dT', 'n', '', 'n']
+    code, out, err = run_session(answers)
+    assert code == 0, err
+    assert re.search(r'  the expanded text of hyper12 \(12 joints, order 2\) would have '
+                     r'about [\d,]+ terms \(~\d+ MB\), over the limit of 200,000: use '
+                     r'--form nested\n', out), out
+    assert 'dn_x = ' not in out
+    assert 'dT(2) =\n  0T1 deltaA1(2) 1T12\n' in out
