@@ -76,8 +76,14 @@ def gradient_tape(outputs: Sequence, inputs: Sequence[str], variables: Sequence[
     and partials are temporaries themselves. The program grows with the model's
     program (x 7 for a 30-joint chain, second order), where differentiating the
     expressions and eliminating again grew with a high power of the joint count
-    (PUMA 600: 1.0 s, a 20-joint chain: 68 s; now 0.06 s and 0.25 s).
+    (the error Jacobian of a 20-joint chain: 68 s, now under a second). With fewer
+    variables than outputs (the joints of a chain of up to 11) forward differentiation
+    gives the shorter program, as the textbook rule has it: each output is
+    differentiated and eliminated again.
     """
+    if len(variables) < len(outputs):
+        return build_tape([se.diff(e, se.Symbol(x)) for x in variables for e in outputs],
+                          inputs)
     replacements, reduced = se.cse([se.sympify(e) for e in outputs])
     wanted = {se.Symbol(x) for x in variables}
     live = set(wanted)
@@ -86,13 +92,17 @@ def gradient_tape(outputs: Sequence, inputs: Sequence[str], variables: Sequence[
             live.add(target)
     adjoints: dict = {}
     temps: list = []
+    # A partial or adjoint the program computes already (cos(theta1)) is not made again.
+    named: dict = {expression: target for target, expression in replacements}
 
     def bound(value):
-        """Return ``value`` if it is a symbol or a number, else a new temporary for it."""
+        """Return ``value`` if it is a symbol or a number, else its temporary (one each)."""
         if isinstance(value, (se.Symbol, se.Number)):
             return value
-        temps.append((se.Symbol(f'g{len(temps)}'), value))
-        return temps[-1][0]
+        if value not in named:
+            named[value] = se.Symbol(f'g{len(temps)}')
+            temps.append((named[value], value))
+        return named[value]
 
     def propagate(expression, seeds) -> None:
         """Add ``seeds`` ({output: adjoint}) times d expression / d s to each live s."""
