@@ -25,7 +25,8 @@ _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
 EXPANDED_TERMS_LIMIT = 200_000
 #: Most terms of an expanded form SymPy prints (LaTeX, JSON, plain FORTRAN, text at the
 #: levels none and full) or the cache keeps for them: SymPy takes some 20 times the
-#: time and memory per term (a 7-joint arm's LaTeX: 17 000 terms, 10 s).
+#: time and memory per term (a 7-joint arm's LaTeX, 17 000 terms estimated: 31 s on the
+#: loaded development machine, where its text took 1.6 s).
 SYMPY_TERMS_LIMIT = 20_000
 #: What to use instead, by format.
 _SMALLER = {'text': '--form nested', 'latex': '--form nested', 'fortran': '--subroutine',
