@@ -27,6 +27,7 @@ import time
 from typing import Callable, NamedTuple, Optional
 
 import numpy as np
+import yaml
 
 from .common import add_force_argument, check_outputs
 from ..files import atomic_open
@@ -201,23 +202,37 @@ def size_sweep(folder: str, sizes=SWEEP_SIZES, timeout: float = 120.0):
 
     Second order, cold (``--no-cache``), 6..12 joints, median of 3 (one run for the
     expanded text): C, Python and FORTRAN ``--subroutine`` (the compiled model's
-    program), the nested text form and the expanded one (the paper's).
+    program), the nested text form and the expanded one (the paper's), with the
+    estimate of its size that ``scrpe derive`` refuses it by (``refused`` over the limit).
     """
     formats = [('C', ['--format', 'c']), ('Python', ['--format', 'python']),
                ('FORTRAN --subroutine', ['--format', 'fortran', '--subroutine']),
-               ('nested text', ['--form', 'nested']), ('expanded text', [])]
+               ('nested text', ['--form', 'nested'])]
+    from ..robot import parse_robot
+    from ..symbolic.expanded import expanded_size, TermModel
+    from ..symbolic.options import DEFAULT_SHOW
+    from ..symbolic.render import EXPANDED_TERMS_LIMIT
     for n in sizes:
         path = os.path.join(folder, f'arm{n}.yaml')
         with open(path, 'w', encoding='utf-8') as stream:
             stream.write(sweep_robot(n))
         base = ['derive', path, '--order', '2', '--no-cache']
         for name, extra in formats:
-            expanded = not extra
-            seconds, size = whole_process_output(base + extra, 1 if expanded else REPEATS,
-                                                 timeout=timeout if expanded else None)
-            note = f'{size / 1e3:.0f} KB' if seconds else f'over {timeout:g} s'
+            seconds, size = whole_process_output(base + extra, REPEATS)
             yield {'name': f'arm{n}, {name}', 'ours': seconds, 'peer': None, 'unit': 's',
-                   'note': note}
+                   'note': f'{size / 1e3:.0f} KB'}
+        # The estimate the expanded text is refused by, beside the size it has.
+        terms, characters, _ = expanded_size(TermModel(parse_robot(path, yaml.safe_load(
+            sweep_robot(n))), 2), DEFAULT_SHOW, EXPANDED_TERMS_LIMIT)
+        estimate = f'estimated {characters / 1e6:.2f} MB'
+        if terms > EXPANDED_TERMS_LIMIT:
+            yield {'name': f'arm{n}, expanded text', 'ours': None, 'peer': None, 'unit': 's',
+                   'note': f'refused: {estimate}, over the limit'}
+            continue
+        seconds, size = whole_process_output(base, 1, timeout=timeout)
+        note = f'{size / 1e6:.2f} MB, {estimate}' if seconds else f'over {timeout:g} s'
+        yield {'name': f'arm{n}, expanded text', 'ours': seconds, 'peer': None, 'unit': 's',
+               'note': note}
 
 
 def whole_process_times(cache_dir: str):
@@ -335,6 +350,8 @@ FIGURES = (
     Figure('node', 'The node beside a bare rclpy relay', script='node_peer.py'),
     Figure('whole-process', 'Whole processes (PUMA 600, second order)',
            whole_process_figures),
+    Figure('large', 'Chains of 20 to 40 joints', script='large_chains.py',
+           function='figures'),
     Figure('sweep', 'Size sweep: `scrpe derive armN.yaml --order 2 --no-cache`',
            sweep_figures),
 )

@@ -4,7 +4,7 @@ from typing import Sequence
 
 import symengine as se
 
-from ..tape import rename_tree, TapeError
+from ..tape import prune_tape, rename_tree, TapeError
 
 
 def tree_from_sympy(expr) -> list:
@@ -35,20 +35,21 @@ def tree_from_symengine(expr) -> list:
 
     The same node kinds as :func:`tree_from_sympy`.
     """
-    if not expr.free_symbols:
-        return ['n', float(expr)]
     if isinstance(expr, se.Symbol):
         return ['s', str(expr)]
+    args = [tree_from_symengine(a) for a in expr.args]
+    if all(a[0] == 'n' for a in args):
+        # No symbol below (a number, pi, sqrt(2)/2, sin(pi/12)): one float. Found from
+        # the leaves up; asking each node for its free symbols made this quadratic.
+        return ['n', float(expr)]
     if isinstance(expr, (se.Add, se.Mul)):
-        kind = '+' if isinstance(expr, se.Add) else '*'
-        return [kind] + [tree_from_symengine(a) for a in expr.args]
+        return ['+' if isinstance(expr, se.Add) else '*'] + args
     if isinstance(expr, se.Pow):
-        base, exp = expr.args
-        if isinstance(exp, se.Integer):
-            return ['^', tree_from_symengine(base), int(exp)]
+        if isinstance(expr.args[1], se.Integer):
+            return ['^', args[0], int(expr.args[1])]
         raise TapeError('only integer powers are supported in tapes')
     if isinstance(expr, (se.sin, se.cos)):
-        return [type(expr).__name__, tree_from_symengine(expr.args[0])]
+        return [type(expr).__name__, args[0]]
     raise TapeError(f'cannot put {type(expr).__name__} on a tape')
 
 
@@ -62,6 +63,72 @@ def build_tape(outputs: Sequence, inputs: Sequence[str], subs=None) -> dict:
     values = {se.Symbol(s.name): se.sympify(v) for s, v in (subs or {}).items()}
     replacements, reduced = se.cse([se.sympify(e).xreplace(values) if values
                                     else se.sympify(e) for e in outputs])
+    return _tape(replacements, reduced, inputs)
+
+
+def gradient_tape(outputs: Sequence, inputs: Sequence[str], variables: Sequence[str]) -> dict:
+    """
+    Tape of d(output)/d(x) for x in ``variables``, for each of ``outputs`` (that order).
+
+    Reverse-mode differentiation of the eliminated program of ``outputs`` (SymEngine
+    expressions over ``inputs``): each temporary's adjoint, one per output, is the sum
+    over its uses of the user's adjoint times the partial derivative, and the adjoints
+    and partials are temporaries themselves. The program grows with the model's
+    program (x 7 for a 30-joint chain, second order), where differentiating the
+    expressions and eliminating again grew with a high power of the joint count
+    (the error Jacobian of a 20-joint chain: 68 s, now under a second). With fewer
+    variables than outputs (the joints of a chain of up to 11) forward differentiation
+    gives the shorter program, as the textbook rule has it: each output is
+    differentiated and eliminated again.
+    """
+    if len(variables) < len(outputs):
+        return build_tape([se.diff(e, se.Symbol(x)) for x in variables for e in outputs],
+                          inputs)
+    replacements, reduced = se.cse([se.sympify(e) for e in outputs])
+    wanted = {se.Symbol(x) for x in variables}
+    live = set(wanted)
+    for target, expression in replacements:
+        if not live.isdisjoint(expression.free_symbols):
+            live.add(target)
+    adjoints: dict = {}
+    temps: list = []
+    # A partial or adjoint the program computes already (cos(theta1)) is not made again.
+    named: dict = {expression: target for target, expression in replacements}
+
+    def bound(value):
+        """Return ``value`` if it is a symbol or a number, else its temporary (one each)."""
+        if isinstance(value, (se.Symbol, se.Number)):
+            return value
+        if value not in named:
+            named[value] = se.Symbol(f'g{len(temps)}')
+            temps.append((named[value], value))
+        return named[value]
+
+    def propagate(expression, seeds) -> None:
+        """Add ``seeds`` ({output: adjoint}) times d expression / d s to each live s."""
+        for symbol in sorted(expression.free_symbols & live, key=str):
+            partial = bound(expression.diff(symbol))
+            row = adjoints.setdefault(symbol, {})
+            for k, seed in seeds.items():
+                term = seed * partial
+                row[k] = row[k] + term if k in row else term
+
+    for k, expression in enumerate(reduced):
+        propagate(expression, {k: se.Integer(1)})
+    for target, expression in reversed(replacements):
+        seeds = adjoints.pop(target, None)
+        if seeds:
+            propagate(expression, {k: bound(value) for k, value in seeds.items()})
+    zero = se.Integer(0)
+    derivatives = [adjoints.get(x, {}).get(k, zero) for x in map(se.Symbol, variables)
+                   for k in range(len(reduced))]
+    # Temporaries that only the values of dead ends needed are left out.
+    tape = _tape(list(replacements) + temps, derivatives, inputs)
+    return prune_tape(tape, range(len(derivatives)))
+
+
+def _tape(replacements, reduced, inputs: Sequence[str]) -> dict:
+    """Make the tape of SymEngine temporaries (symbol, expression) and outputs."""
     taken = set(inputs)
     names = {}
     for sym, _ in replacements:
