@@ -2,10 +2,18 @@
 
 from glob import glob
 import os
+import re
 
 from setuptools import Extension, find_packages, setup
 
 PACKAGE = 'scrpe_ros'
+
+
+def package_version() -> str:
+    """Return scrpe_ros.__version__, read from the source (the one place it is written)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    with open(os.path.join(here, PACKAGE, '__init__.py'), encoding='utf-8') as stream:
+        return re.search(r"^__version__ = '([^']+)'", stream.read(), re.M).group(1)
 
 
 def native_extensions():
@@ -37,7 +45,7 @@ def config_files():
 
 setup(
     name=PACKAGE,
-    version='0.1.0',
+    version=package_version(),
     packages=find_packages(exclude=['test', 'benchmarks']),
     ext_modules=native_extensions(),
     data_files=[

@@ -80,12 +80,9 @@ def default_cache_dir() -> str:
 
 
 def package_version() -> str:
-    """Return the installed scrpe_ros version (part of every key)."""
-    try:
-        from importlib.metadata import version
-        return version('scrpe_ros')
-    except Exception:  # noqa: B902 - not installed (source tree): still a stable key
-        return '0+unknown'
+    """Return the scrpe_ros version (part of every key): :data:`scrpe_ros.__version__`."""
+    from . import __version__
+    return __version__
 
 
 def _canonical(data) -> bytes:

@@ -108,3 +108,13 @@ def test_packages_without_a_rosdep_key_are_explained_in_the_readme():
     for module, (key, distribution) in DECLARED.items():
         if key is None and module in modules:
             assert f'pip install {distribution}' in readme, module
+
+
+def test_one_version_everywhere():
+    """scrpe_ros.__version__ is what is installed, what package.xml says and cache keys use."""
+    from importlib.metadata import version
+    import scrpe_ros
+    from scrpe_ros.cache import package_version
+    root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
+    assert root.find('version').text == scrpe_ros.__version__ == package_version()
+    assert version('scrpe_ros') == scrpe_ros.__version__
