@@ -33,21 +33,10 @@ prediction, sigma sqrt(1 + h) with h its leverage, the mean variance the paramet
 uncertainty adds to its components): reported, down-weighted by the loss, never
 dropped.
 
-Identifiability rule (stated once, reported with every result): the Jacobian over the
-fitted rows at the initial estimate, rows weighted as in the fit, columns scaled to
-unit norm, is factorised by QR with column pivoting (Businger-Golub; the base and tool
-columns pivoted before the link errors, so that a link parameter that trades off
-against the base or tool is the one reported); a parameter whose pivot |R_kk| falls
-below ``tolerance * |R_11|`` (default 1e-6), or whose column is zero, cannot be told
-apart from the parameters pivoted before it and is kept at zero. Parameters pinned
-with ``fixed`` are left out before the factorisation.
-
-Support rule: a fitted link error whose estimate is beyond the node's small-error
-bound (:data:`scrpe_ros.robot.MAX_ERROR_LENGTH`, :data:`~scrpe_ros.robot.MAX_ERROR_ANGLE`)
-or whose standard deviation exceeds :data:`SUPPORT` times it is not supported by the
-data: the worst is kept at zero (listed in ``unsupported`` with the reason) and the fit
-done again, until none is left; one beyond the bound whose standard deviation is below
-:data:`DETERMINED` times it is a real error of the robot file, refused.
+The identifiability rule (which parameters the rows can tell apart, reported with every
+result) and the support rule (which fitted link errors the data do not pin down within
+the small-error model: kept at zero and the fit done again) are stated in
+:mod:`scrpe_ros.identifiability`.
 
 Data that cannot identify what the robot's structure allows is refused
 (``ValueError``): too few distinct configurations, a rank below that of a rich random
@@ -59,174 +48,60 @@ were measured, the rotation vector of R_measured R_model^T (rad) times
 ``orientation_weight`` (m per rad; default the robot's reach,
 :attr:`~scrpe_ros.robot.RobotDescription.reach`), so a radian weighs as much as a
 displacement at the end of the arm.
+
+The parts: :class:`MeasurementModel` (residuals and their Jacobian), the identifiability
+and support rules (:mod:`scrpe_ros.identifiability`), the re-linearising solver
+(:mod:`scrpe_ros.relinearisation`), residual statistics
+(:mod:`scrpe_ros.residual_statistics`), the result
+(:mod:`scrpe_ros.identification_result`) and its report
+(:mod:`scrpe_ros.identification_report`); :class:`Identifier` wires them into the fit.
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
+from functools import partial
 import math
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
 from .compiled import CompiledModel
-from .errors import ErrorLayout, FRAME_ERROR_KEYS, FRAME_ERROR_NAMES, FRAMES
+from .errors import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
+from .identifiability import analyse, check_enough_configurations, check_rank_at_fit, \
+    check_small_errors, check_structural_rank, DEFAULT_TOLERANCE, DETERMINED, gram_factor, \
+    Identifiability, least_supported, MODELS, pinned_columns, pivoted_qr, SUPPORT
+from .identification_report import frame_document, report_document, validation_entry
+from .identification_result import IdentificationResult
 from .jacobians import CompiledJacobian, pose_jacobian
 from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
     read_measurements, write_measurements
-from .robot import LENGTH_UNITS, RobotDescription, small_error_violations
-from .rotations import frame_transforms, orthonormalize, rotation_log, rpy_from_rotation
+from .relinearisation import FRAME_TOLERANCE, LOSSES, relinearised_fit, Solution
+from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
+    parameter_uncertainty, prediction_leverage, robust_sigma
+from .robot import LENGTH_UNITS, RobotDescription
+from .rotations import frame_transforms, orthonormalize, rotation_log
 
-__all__ = ['Identifier', 'IdentificationResult', 'Measurements', 'POSITION_COLUMNS',
-           'QUATERNION_COLUMNS', 'read_measurements', 'write_measurements']
+# Every name other modules, tests and benchmarks import from here, wherever it lives.
+__all__ = ['analyse', 'AUTO_LOSS', 'comparison_fit', 'DEFAULT_LOSS', 'DEFAULT_TOLERANCE',
+           'DETERMINED', 'FRAME_KEYS', 'FRAME_NAMES', 'FRAME_TOLERANCE', 'frame_document',
+           'frame_transforms', 'gram_factor', 'Identifiability', 'IdentificationResult',
+           'Identifier', 'LOSSES', 'MeasurementModel', 'Measurements', 'MODELS',
+           'OUTLIER_QUANTILE', 'pivoted_qr', 'POSITION_COLUMNS', 'QUATERNION_COLUMNS',
+           'read_measurements', 'registration', 'report_document', 'robust_sigma',
+           'Solution', 'split_holdout', 'SUPPORT', 'unit_hint', 'validation_entry',
+           'write_measurements']
 
-#: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0),
-#: offsets (joint offsets only: theta of revolute, d of prismatic joints).
-MODELS = ('hayati5', 'dh4', 'offsets')
-#: Robust losses (scipy.optimize.least_squares) and their tuning constants k.
-LOSSES = {'linear': None, 'huber': 1.345, 'cauchy': 2.385}
 #: The default: least squares, refitted with huber only when outliers are found.
 AUTO_LOSS = 'auto'
 DEFAULT_LOSS = AUTO_LOSS
-DEFAULT_TOLERANCE = 1e-6
-#: A link error whose standard deviation exceeds this fraction of its small-error
-#: bound is not determined by the data: it is kept at zero.
-SUPPORT = 0.5
-#: A link error beyond its bound whose standard deviation is below this fraction of
-#: the bound is a real, large error of the robot file: refused, not dropped.
-DETERMINED = 0.1
 #: The small corrections of the base and the tool, after the 5N link errors.
 FRAME_KEYS = FRAME_ERROR_KEYS
 FRAME_NAMES = FRAME_ERROR_NAMES
-#: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution).
-OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
 #: Rows evaluated at once for residuals and Jacobians (bounds the temporaries).
 CHUNK_ROWS = 2048
 #: Jacobians an Identifier keeps for repeated requests (each rows x (5N + 12)).
 KEPT_JACOBIANS = 2
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
 COMPARISON_ROWS = 250
-#: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
-FRAME_TOLERANCE = 1e-10
-
-
-def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float = 0.0):
-    """
-    QR with column pivoting (Businger-Golub): the largest remaining column first.
-
-    Columns in ``first`` are pivoted before all others, as long as the largest of
-    them left keeps a norm above ``first_threshold``. Returns (order, diagonal, R):
-    the column order, |R_kk| in that order (zero-padded to the number of columns) and
-    R of the columns in ``order``.
-    """
-    A = np.asarray(A, dtype=float)
-    work = A.copy()
-    remaining = list(range(A.shape[1]))
-    preferred = [j for j in first if j in remaining]
-    order = []
-    while remaining and len(order) < min(A.shape):
-        pool = preferred or remaining
-        norms = np.linalg.norm(work[:, pool], axis=0)
-        # Columns of equal norm (a parameter that duplicates another, e.g. d5 and
-        # alpha5 of the PUMA's nominal geometry) go in the pool's order, not the
-        # order rounding gives them.
-        best = int(np.flatnonzero(norms >= norms.max() * (1 - 1e-9))[0])
-        if preferred and norms[best] <= first_threshold:
-            preferred = []
-            continue
-        if norms[best] == 0:
-            break
-        j = pool[best]
-        remaining.remove(j)
-        if preferred:
-            preferred.remove(j)
-        order.append(j)
-        q = work[:, j] / norms[best]
-        for _ in range(2):
-            work[:, remaining] -= np.outer(q, q @ work[:, remaining])
-    order += remaining
-    R = np.linalg.qr(A[:, order], mode='r')
-    diagonal = np.zeros(A.shape[1])
-    diagonal[:min(R.shape)] = np.abs(np.diag(R))
-    return order, diagonal, R
-
-
-@dataclass
-class Identifiability:
-    """Which parameters the measured set determines (see the module docstring)."""
-
-    free: List[int]
-    rank: int
-    condition_number: float
-    tolerance: float
-    pinned: List[int]
-    unidentifiable: List[dict]
-
-    def trade_offs(self, against: Sequence[str]) -> List[dict]:
-        """Return the unidentifiable parameters that combine with one of ``against``."""
-        return [item for item in self.unidentifiable
-                if any(name in against for name in item.get('combination', ()))]
-
-
-def analyse(J: np.ndarray, names: Sequence[str], pinned: Sequence[int],
-            tolerance: float = DEFAULT_TOLERANCE, first: Sequence[int] = ()
-            ) -> Identifiability:
-    """
-    Apply the identifiability rule to the weighted Jacobian J (rows, columns).
-
-    Every step (column norms, pivoted QR, singular values) depends on J only through
-    J^T J, so J may be any matrix with the same Gram matrix, such as the R factor of
-    its QR (:func:`gram_factor`); a tall J is reduced to it first.
-    """
-    J = gram_factor(J)
-    candidates = [k for k in range(J.shape[1]) if k not in set(pinned)]
-    norms = np.linalg.norm(J[:, candidates], axis=0)
-    scale = norms.max() if norms.size and norms.max() > 0 else 1.0
-    unidentifiable = [{'parameter': names[k], 'reason': 'no effect on the measured pose'}
-                      for k, nrm in zip(candidates, norms) if nrm <= 1e-12 * scale]
-    active = [k for k, nrm in zip(candidates, norms) if nrm > 1e-12 * scale]
-    free: List[int] = []
-    if active:
-        scaled = J[:, active] / np.linalg.norm(J[:, active], axis=0)
-        preferred = [i for i, k in enumerate(active) if k in set(first)]
-        order, diagonal, R = pivoted_qr(scaled, preferred, 10 * tolerance)
-        kept = diagonal > tolerance * diagonal[0]
-        rank = int(np.argmin(kept)) if not kept.all() else len(kept)
-        free = sorted(active[i] for i in order[:rank])
-        for pos in range(rank, len(order)):
-            k = active[order[pos]]
-            # The dropped column in terms of the kept ones: R11^-1 R12.
-            coefficients = np.linalg.lstsq(R[:rank, :rank], R[:rank, pos], rcond=None)[0]
-            terms = sorted(((c, names[active[order[i]]]) for i, c in enumerate(coefficients)
-                            if abs(c) > 0.05), key=lambda t: -abs(t[0]))[:4]
-            combo = ' '.join(f'{c:+.3g}*{n}' for c, n in terms) or '0'
-            unidentifiable.append({
-                'parameter': names[k],
-                'reason': 'cannot be told apart from the parameters before it '
-                          f'(pivot {diagonal[pos] / diagonal[0]:.2e} of the first; '
-                          f'scaled column ~ {combo})',
-                'combination': [n for _, n in terms]})
-        singular = np.linalg.svd(J[:, free] / np.linalg.norm(J[:, free], axis=0),
-                                 compute_uv=False)
-        condition = float(singular[0] / singular[-1])
-    else:
-        rank, condition = 0, float('inf')
-    unidentifiable.sort(key=lambda item: list(names).index(item['parameter']))
-    return Identifiability(free=free, rank=rank, condition_number=condition,
-                           tolerance=tolerance, pinned=sorted(pinned),
-                           unidentifiable=unidentifiable)
-
-
-def gram_factor(J: np.ndarray) -> np.ndarray:
-    """
-    Return a square matrix with the Gram matrix of ``J`` (rows, columns): R of J = QR.
-
-    J itself when it has no more rows than columns. R (columns x columns) keeps every
-    column norm and inner product of J (Householder QR is backward stable column by
-    column), at the size of the parameters instead of the data.
-    """
-    J = np.asarray(J, dtype=float)
-    if J.shape[0] <= J.shape[1]:
-        return J
-    return np.linalg.qr(J, mode='r')
 
 
 def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
@@ -250,12 +125,6 @@ def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
     return out
 
 
-def robust_sigma(residual: np.ndarray) -> float:
-    """1.4826 x the median absolute deviation of the residual components."""
-    values = np.asarray(residual, dtype=float).ravel()
-    return float(1.4826 * np.median(np.abs(values - np.median(values))))
-
-
 def split_holdout(count: int, fraction: float, seed: int = 0):
     """(fitted rows, held-out rows), 0-based and sorted: a random ``fraction`` held out."""
     if not 0 <= fraction < 1:
@@ -267,75 +136,13 @@ def split_holdout(count: int, fraction: float, seed: int = 0):
     return np.sort(order[held:]), np.sort(order[:held])
 
 
-@dataclass
-class IdentificationResult:
+class MeasurementModel:
     """
-    Identified errors (SI, (N, 5)), base and tool (4x4), with their statistics.
+    The measured poses W_i = B . P(q_i, errors) . T of a measurement set, one compiled model.
 
-    ``std`` (N, 5) is NaN for parameters kept at zero, ``frame_std`` (12,) likewise
-    for the base and tool corrections (:data:`FRAME_NAMES`, about the result);
-    ``residual_before`` / ``residual_after`` are per fitted row (position m,
-    orientation rad) norms, (M, 2), ``holdout_before`` / ``holdout_after`` the same
-    for the held-out rows: "before" is the nominal robot registered to the data (the
-    base and tool fitted with the links as drawn, when they are estimated);
-    ``given_before`` / ``given_holdout`` are the robot file as given (after the rigid
-    registration of ``estimate_base``). ``outliers``: (0-based data row, position m,
-    orientation rad, held out) for the rows beyond the robust threshold.
-    ``nominal_base`` / ``nominal_tool``: the base and tool of "before".
-    ``unsupported``: the link errors the data do not support, kept at zero
-    ({parameter, label, reason}). ``loss`` is the loss of the final fit, ``loss_rule``
-    the one asked for (``auto`` chooses).
-    """
-
-    model: str
-    errors: np.ndarray
-    std: np.ndarray
-    base: np.ndarray
-    tool: np.ndarray
-    frame_std: np.ndarray
-    identifiability: Identifiability
-    residual_before: np.ndarray
-    residual_after: np.ndarray
-    rows: np.ndarray
-    holdout: np.ndarray
-    holdout_before: np.ndarray
-    holdout_after: np.ndarray
-    iterations: int
-    converged: bool
-    orientation_weight: float
-    loss: str
-    sigma: float
-    threshold: float
-    outliers: List[tuple] = field(default_factory=list)
-    history: List[float] = field(default_factory=list)
-    unsupported: List[dict] = field(default_factory=list)
-    loss_rule: str = ''
-    given_before: Optional[np.ndarray] = None
-    given_holdout: Optional[np.ndarray] = None
-    nominal_base: Optional[np.ndarray] = None
-    nominal_tool: Optional[np.ndarray] = None
-
-    @staticmethod
-    def rms(residual: np.ndarray) -> Dict[str, float]:
-        """RMS over measurements of the position and orientation residual norms."""
-        if residual.shape[0] == 0:
-            return {'position': float('nan'), 'orientation': float('nan')}
-        values = np.sqrt(np.mean(residual ** 2, axis=0))
-        return {'position': float(values[0]), 'orientation': float(values[1])}
-
-    @staticmethod
-    def maximum(residual: np.ndarray) -> Dict[str, float]:
-        """Largest position and orientation residual norm."""
-        if residual.shape[0] == 0:
-            return {'position': float('nan'), 'orientation': float('nan')}
-        values = residual.max(axis=0)
-        return {'position': float(values[0]), 'orientation': float(values[1])}
-
-
-class Identifier:
-    """
-    Fits errors (and base and tool) to measurements with one compiled model.
-
+    Residuals (measured minus model, weighted rows) and their Jacobian with respect to
+    the errors and the base and tool corrections, in blocks of :data:`CHUNK_ROWS`
+    rows, with the Jacobians and Gram factors a fit asks for again kept.
     ``base`` and ``tool`` (4x4, SI; default identity) are the starting measurement
     frame -> model base and model tip -> measured point transforms, applied around
     the compiled model's pose.
@@ -360,7 +167,6 @@ class Identifier:
         self.link_columns = range(self.layout.size)[self.layout.links]
         self.frame_columns = range(self.layout.size)[self.layout.frames]
         self._factors: Dict[tuple, np.ndarray] = {}
-        self._frames: Dict[tuple, tuple] = {}
         self._jacobians: List[tuple] = []
 
     def _poses(self, data, errors, base, tool):
@@ -449,205 +255,16 @@ class Identifier:
         return self._jacobian(self.data, errors, self.base if base is None else base,
                               self.tool if tool is None else tool)
 
-    def rich_analysis(self, pinned: Sequence[int], tolerance: float, base=None,
-                      tool=None) -> Identifiability:
-        """
-        Analyse what a rich measurement set identifies on this robot.
-
-        The identifiability rule applied to 10 x 5N random configurations measured
-        like the data (position only, or position and orientation).
-        """
-        q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
-        rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
-                            rotation=None if self.data.rotation is None
-                            else np.tile(np.eye(3), (q.shape[0], 1, 1)))
-        J = self._zero_error_factor(rich, self.base if base is None else base,
-                                    self.tool if tool is None else tool)
-        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
-
-    def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
-               estimate_tool: bool, free: Sequence[str] = ()) -> List[int]:
-        """
-        Columns kept at zero: the model's, base and tool unless estimated, ``fixed``.
-
-        dh4 pins the betas, offsets every link error but theta of a revolute and d of a
-        prismatic joint; ``free`` takes parameters out of that set (``fixed`` wins).
-        """
-        if model not in MODELS:
-            raise ValueError(f'unknown error model {model!r} (expected '
-                             f'{", ".join(MODELS)})')
-        columns = range(self.layout.size)
-        pinned = set()
-        if model == 'dh4':
-            pinned |= set(columns[self.layout.column('beta')])
-        if model == 'offsets':
-            joints = self.robot.joints
-            pinned |= {e.index for e in self.layout.entries if not e.frame
-                       and e.key != ('theta' if joints[e.joint].revolute else 'd')}
-        if not estimate_base:
-            pinned |= set(columns[self.layout.base])
-        if not estimate_tool:
-            pinned |= set(columns[self.layout.tool])
-        pinned -= {self.layout.index(name) for name in free}
-        pinned |= {self.layout.index(name) for name in fixed}
-        return sorted(pinned)
-
-    def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
-            tolerance: float = DEFAULT_TOLERANCE, loss: str = DEFAULT_LOSS,
-            estimate_base: bool = False, estimate_tool: bool = False,
-            holdout: Sequence[int] = (), max_rounds: int = 12,
-            free: Sequence[str] = ()) -> IdentificationResult:
-        """
-        Identify the errors with ``model`` (see MODELS), ``fixed`` pinned at zero.
-
-        ``free``: parameters the model pins that are fitted all the same. ``holdout``:
-        0-based rows left out of the fit and evaluated before and after. ``loss``
-        ``auto``: least squares, refitted with the huber loss when the outlier test
-        finds outliers among the fitted rows.
-        """
-        if loss not in LOSSES and loss != AUTO_LOSS:
-            raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
-                             f'{", ".join(LOSSES)})')
-        layout = self.layout
-        pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
-        held = np.unique(np.asarray(holdout, dtype=int))
-        rows = np.setdiff1d(np.arange(self.data.count), held)
-        data = self.data.subset(rows)
-        check = self.data.subset(held)
-        per_row = data.rows_per_measurement
-        structure = self.rich_analysis(pinned, tolerance)
-        needed = structure.rank
-        distinct = data.distinct_configurations()
-        if distinct * per_row <= needed:
-            raise ValueError(
-                f'{data.count} measurements at {distinct} distinct configuration'
-                f'{"s" if distinct != 1 else ""} give {distinct * per_row} independent '
-                f'equations, fewer than the {needed + 1} that {needed} identifiable '
-                f'parameters need: measure at least {needed // per_row + 1} distinct '
-                'configurations')
-        zero = layout.zero_links()
-        base, tool = self.base.copy(), self.tool.copy()
-        if estimate_base:
-            _, W = self._poses(data, zero, np.eye(4), tool)
-            base = registration(W[:, :3, 3], data.position)
-        given = (self._norms(self._residual(data, zero, base, tool)),
-                 self._norms(self._residual(check, zero, base, tool)))
-        if estimate_base or estimate_tool:
-            # "Before" is the nominal robot registered to the data: the base and tool
-            # fitted with the links as drawn.
-            frames_only = sorted(set(pinned) | set(self.link_columns))
-            nominal = self._analyse(data, frames_only, base, tool, tolerance)
-            if nominal.free:
-                base, tool = self._nominal_frames(data, nominal.free, base, tool,
-                                                  max_rounds)
-        nominal_frames = (base.copy(), tool.copy())
-        ident = self._analyse(data, pinned, base, tool, tolerance)
-        if ident.rank < needed:
-            lost = {item['parameter'] for item in structure.unidentifiable}
-            missing = [item['parameter'] for item in ident.unidentifiable
-                       if item['parameter'] not in lost]
-            raise ValueError(
-                f'the measured configurations determine {ident.rank} of the {needed} '
-                "parameters the robot's structure allows (not determined: "
-                f'{", ".join(missing[:6]) or "?"}): measure more varied configurations '
-                'or --fix them')
-        start_norms = self._norms(self._residual(data, zero, base, tool))
-        holdout_before = self._norms(self._residual(check, zero, base, tool))
-        free = list(ident.free)
-        used = 'linear' if loss == AUTO_LOSS else loss
-        solution = self._solve(data, free, layout.zero_vector(), base, tool, used, max_rounds)
-        if (estimate_base or estimate_tool) and free:
-            # The rule again at the estimated base and tool: a tool point off the
-            # drawing's axis can make a parameter (weakly) identifiable that the
-            # drawing's symmetry hid, or the other way round.
-            again = self._analyse(data, pinned, solution.base, solution.tool, tolerance)
-            if again.free != ident.free:
-                ident, free = again, list(again.free)
-                solution = self._solve(data, free, solution.x, solution.base,
-                                       solution.tool, used, max_rounds)
-        unsupported: List[dict] = []
-        iterations = solution.iterations
-        while True:
-            if loss == AUTO_LOSS and used == 'linear' and self._outlier_rows(data, solution):
-                used = 'huber'
-            else:
-                weak = self._least_supported(data, solution, free, start_norms)
-                if weak is None:
-                    break
-                index, reason = weak
-                free.remove(index)
-                unsupported.append({'parameter': self.names[index],
-                                    'label': layout.label(index),
-                                    'reason': reason})
-            solution = self._solve(data, free, solution.x, solution.base, solution.tool,
-                                   used, max_rounds)
-            iterations += solution.iterations
-        errors, base, tool = solution.errors, solution.base, solution.tool
-        self._check_result(data, errors, base, tool, free, tolerance, start_norms)
-        r = self._residual(data, errors, base, tool)
-        sigma = robust_sigma(r)
-        threshold = OUTLIER_QUANTILE[per_row] * sigma
-        after = self._norms(r)
-        holdout_r = self._residual(check, errors, base, tool)
-        std, covariance = self._uncertainty(data, errors, base, tool, free, r, threshold)
-        leverage = np.zeros(check.count)
-        if covariance is not None and check.count:
-            # A held-out row is a prediction: its residual also carries the
-            # uncertainty of the fitted parameters (its leverage).
-            Jh = self._jacobian(check, errors, base, tool)[:, free].reshape(
-                check.count, per_row, len(free))
-            leverage = np.einsum('mrp,pq,mrq->m', Jh, covariance, Jh) / per_row
-        outliers = sorted(
-            [(int(rows[i]), *after[i], False) for i in
-             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
-            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
-               np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
-                              > threshold * np.sqrt(1 + leverage))])
-        ident.free = sorted(free)
-        return IdentificationResult(
-            model=model, errors=errors.copy(), std=layout.split(std)[0], base=base,
-            tool=tool, frame_std=std[layout.frames], identifiability=ident,
-            residual_before=start_norms, residual_after=after, rows=rows, holdout=held,
-            holdout_before=holdout_before, holdout_after=self._norms(holdout_r),
-            iterations=iterations, converged=solution.converged,
-            orientation_weight=self.weight, loss=used, sigma=sigma, threshold=threshold,
-            outliers=outliers, history=solution.history, unsupported=unsupported,
-            loss_rule=loss, given_before=given[0], given_holdout=given[1],
-            nominal_base=nominal_frames[0], nominal_tool=nominal_frames[1])
-
     def prediction_norms(self, data: Measurements, errors: np.ndarray, base: np.ndarray,
                          tool: np.ndarray) -> np.ndarray:
         """Per row (position m, orientation rad) residual norms of other measurements."""
         return self._norms(self._residual(data, errors, base, tool))
 
-    def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
-        """Apply the identifiability rule at zero errors and the given base and tool."""
-        links = not set(self.link_columns) <= set(pinned)
-        J = self._zero_error_factor(data, base, tool, links)
-        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
-
-    def _nominal_frames(self, data, free, base, tool, max_rounds):
-        """
-        Return base and tool fitted with the links as drawn (the "before" of a fit).
-
-        The same for every error model (it fits no link error), so it is kept for the
-        Identifier's life, as :meth:`_zero_error_factor` is.
-        """
-        key = (data.q.tobytes(), data.position.tobytes(),
-               None if data.rotation is None else data.rotation.tobytes(), self.weight,
-               tuple(free), base.tobytes(), tool.tobytes(), max_rounds)
-        if key not in self._frames:
-            start = self._solve(data, free, self.layout.zero_vector(), base, tool,
-                                'linear', max_rounds)
-            self._frames[key] = (start.base, start.tool)
-        base, tool = self._frames[key]
-        return base.copy(), tool.copy()
-
     def _zero_error_factor(self, data, base, tool, links: bool = True) -> np.ndarray:
         """
         Return :func:`gram_factor` of the Jacobian at zero errors, base and tool.
 
-        Kept for the Identifier's life: the fits of several models on the same rows
+        Kept for the model's life: the fits of several models on the same rows
         (the comparison of ``scrpe identify``) analyse the same Jacobians, and each
         factor is columns x columns, whatever the number of rows.
         """
@@ -680,104 +297,241 @@ class Identifier:
         self._jacobians = self._jacobians[-(KEPT_JACOBIANS - 1):] + [(key, data, J)]
         return J
 
-    def _solve(self, data, free, x, base, tool, loss, max_rounds) -> 'Solution':
+
+class Identifier(MeasurementModel):
+    """
+    Fits errors (and base and tool) to measurements with one compiled model.
+
+    :meth:`fit` wires named steps: the starting base and tool, the identifiability
+    rule, the solver (:meth:`_solve`), the refits of ``auto`` and of the support rule
+    (:meth:`_refine`), the refusals and the statistics of the result.
+    """
+
+    def __init__(self, compiled: CompiledModel, jacobian: CompiledJacobian,
+                 data: Measurements, orientation_weight: Optional[float] = None,
+                 base: Optional[np.ndarray] = None, tool: Optional[np.ndarray] = None):
+        super().__init__(compiled, jacobian, data, orientation_weight, base, tool)
+        self._frames: Dict[tuple, tuple] = {}
+
+    def rich_analysis(self, pinned: Sequence[int], tolerance: float, base=None,
+                      tool=None) -> Identifiability:
         """
-        Fit the ``free`` columns from ``x`` (5N + 12, link part used) by re-linearising.
+        Analyse what a rich measurement set identifies on this robot.
 
-        Each round fits the link errors and small base and tool corrections, folds the
-        corrections into ``base`` and ``tool`` and starts again from zero corrections,
-        until they vanish; a robust ``loss`` is scaled by the previous round's sigma
-        (the first round is linear).
+        The identifiability rule applied to 10 x 5N random configurations measured
+        like the data (position only, or position and orientation).
         """
-        from scipy.optimize import least_squares
-        layout, links = self.layout, self.link_columns
-        x = np.array(x, dtype=float)
-        x[layout.frames] = 0.0
-        x[[k for k in links if k not in set(free)]] = 0.0
-        free_links = [k for k in free if k in links]
-        scale = None
-        iterations, history, converged = 0, [], False
-        k_loss = LOSSES[loss]
-        for _ in range(max_rounds):
-            def unpack(values, base=base, tool=tool):
-                full = x.copy()
-                full[free] = values
-                errors, base_step, tool_step = layout.split(full)
-                return (errors, base @ frame_transforms(base_step),
-                        tool @ frame_transforms(tool_step))
+        q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
+        rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
+                            rotation=None if self.data.rotation is None
+                            else np.tile(np.eye(3), (q.shape[0], 1, 1)))
+        J = self._zero_error_factor(rich, self.base if base is None else base,
+                                    self.tool if tool is None else tool)
+        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
-            def fun(values):
-                return self._residual(data, *unpack(values)).ravel()
+    def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
+               estimate_tool: bool, free: Sequence[str] = ()) -> List[int]:
+        """Columns kept at zero: :func:`~scrpe_ros.identifiability.pinned_columns`."""
+        return pinned_columns(self.robot, model, fixed, estimate_base, estimate_tool, free)
 
-            def jac(values):
-                return -self._fit_jacobian(data, *unpack(values), bool(free_links))[:, free]
-
-            robust = scale is not None and k_loss is not None
-            solution = least_squares(fun, x[free], jac=jac, method='trf', x_scale='jac',
-                                     loss=loss if robust else 'linear',
-                                     f_scale=scale if robust else 1.0,
-                                     ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=200)
-            iterations += solution.nfev
-            converged = solution.status > 0
-            _, new_base, new_tool = unpack(solution.x)
-            step = layout.zero_vector()
-            step[free] = solution.x
-            moved = float(np.abs(step[layout.frames]).max()) if free else 0.0
-            x = layout.zero_vector()
-            x[free_links] = step[free_links]
-            base, tool = new_base, new_tool
-            r = self._residual(data, layout.split(x)[0], base, tool)
-            history.append(float(np.sum(r ** 2)))
-            sigma = max(robust_sigma(r), 1e-12 * self.robot.reach)
-            new_scale = None if k_loss is None else k_loss * sigma
-            settled = (new_scale is None or scale is not None
-                       and abs(new_scale - scale) <= 0.05 * scale)
-            scale = new_scale
-            if moved < FRAME_TOLERANCE and settled:
-                break
-        return Solution(x=x, base=base, tool=tool, iterations=iterations,
-                        converged=converged, history=history, layout=layout)
-
-    def _outlier_rows(self, data, solution: 'Solution') -> bool:
+    def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
+            tolerance: float = DEFAULT_TOLERANCE, loss: str = DEFAULT_LOSS,
+            estimate_base: bool = False, estimate_tool: bool = False,
+            holdout: Sequence[int] = (), max_rounds: int = 12,
+            free: Sequence[str] = ()) -> IdentificationResult:
         """
-        Return True when the fitted rows hold more outliers than chance gives.
+        Identify the errors with ``model`` (see MODELS), ``fixed`` pinned at zero.
 
-        The test of ``auto``: a row beyond the quantile that Gaussian noise exceeds
-        in one data set of this size with probability 0.1 % (chi distribution,
-        Bonferroni over the rows), so that a large clean data set does not switch to
-        the robust loss for the 0.1 % of its rows the per-row threshold lists.
+        ``free``: parameters the model pins that are fitted all the same. ``holdout``:
+        0-based rows left out of the fit and evaluated before and after. ``loss``
+        ``auto``: least squares, refitted with the huber loss when the outlier test
+        finds outliers among the fitted rows.
         """
-        # chdtri: the chi-square quantile, the square of the chi one (scipy.stats'
-        # chi.isf gives the same number but costs its 0.9 s import).
-        from scipy.special import chdtri
+        if loss not in LOSSES and loss != AUTO_LOSS:
+            raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
+                             f'{", ".join(LOSSES)})')
+        pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
+        held = np.unique(np.asarray(holdout, dtype=int))
+        rows = np.setdiff1d(np.arange(self.data.count), held)
+        data = self.data.subset(rows)
+        check = self.data.subset(held)
+        structure = self.rich_analysis(pinned, tolerance)
+        check_enough_configurations(data, structure.rank)
+        base, tool, given = self._starting_frames(data, check, pinned, tolerance,
+                                                  estimate_base, estimate_tool, max_rounds)
+        nominal_frames = (base.copy(), tool.copy())
+        ident = self._analyse(data, pinned, base, tool, tolerance)
+        check_structural_rank(ident, structure)
+        zero = self.layout.zero_links()
+        start_norms = self._norms(self._residual(data, zero, base, tool))
+        holdout_before = self._norms(self._residual(check, zero, base, tool))
+        used = 'linear' if loss == AUTO_LOSS else loss
+        ident, solution = self._first_solution(data, pinned, ident, base, tool, tolerance,
+                                               used, max_rounds,
+                                               estimate_base or estimate_tool)
+        free, solution, used, unsupported, iterations = self._refine(
+            data, list(ident.free), solution, loss, used, start_norms, max_rounds)
+        errors, base, tool = solution.errors, solution.base, solution.tool
+        self._check_result(data, errors, base, tool, free, tolerance, start_norms)
+        r = self._residual(data, errors, base, tool)
+        sigma = robust_sigma(r)
+        threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * sigma
+        holdout_r = self._residual(check, errors, base, tool)
+        std, covariance = self._uncertainty(data, errors, base, tool, free, r, threshold)
+        outliers = self._outliers(rows, held, check, solution, free, r, holdout_r,
+                                  threshold, covariance)
+        ident.free = sorted(free)
+        layout = self.layout
+        return IdentificationResult(
+            model=model, errors=errors.copy(), std=layout.split(std)[0], base=base,
+            tool=tool, frame_std=std[layout.frames], identifiability=ident,
+            residual_before=start_norms, residual_after=self._norms(r), rows=rows,
+            holdout=held, holdout_before=holdout_before,
+            holdout_after=self._norms(holdout_r), iterations=iterations,
+            converged=solution.converged, orientation_weight=self.weight, loss=used,
+            sigma=sigma, threshold=threshold, outliers=outliers,
+            history=solution.history, unsupported=unsupported, loss_rule=loss,
+            given_before=given[0], given_holdout=given[1],
+            nominal_base=nominal_frames[0], nominal_tool=nominal_frames[1])
+
+    def _starting_frames(self, data, check, pinned, tolerance, estimate_base,
+                         estimate_tool, max_rounds):
+        """
+        Return the base and tool the fit starts from, and the "as given" residual norms.
+
+        ``estimate_base`` starts from the rigid registration of the nominal points; when
+        the base or tool is estimated, they are then fitted with the links as drawn.
+        ``given``: (fitted rows, held-out rows) norms of the robot file as given.
+        """
+        zero = self.layout.zero_links()
+        base, tool = self.base.copy(), self.tool.copy()
+        if estimate_base:
+            _, W = self._poses(data, zero, np.eye(4), tool)
+            base = registration(W[:, :3, 3], data.position)
+        given = (self._norms(self._residual(data, zero, base, tool)),
+                 self._norms(self._residual(check, zero, base, tool)))
+        if estimate_base or estimate_tool:
+            # "Before" is the nominal robot registered to the data: the base and tool
+            # fitted with the links as drawn.
+            frames_only = sorted(set(pinned) | set(self.link_columns))
+            nominal = self._analyse(data, frames_only, base, tool, tolerance)
+            if nominal.free:
+                base, tool = self._nominal_frames(data, nominal.free, base, tool,
+                                                  max_rounds)
+        return base, tool, given
+
+    def _first_solution(self, data, pinned, ident, base, tool, tolerance, loss,
+                        max_rounds, frames_estimated):
+        """Return (identifiability, solution) of the first fit of ``ident.free``."""
+        free = list(ident.free)
+        solution = self._solve(data, free, self.layout.zero_vector(), base, tool, loss,
+                               max_rounds)
+        if frames_estimated and free:
+            # The rule again at the estimated base and tool: a tool point off the
+            # drawing's axis can make a parameter (weakly) identifiable that the
+            # drawing's symmetry hid, or the other way round.
+            again = self._analyse(data, pinned, solution.base, solution.tool, tolerance)
+            if again.free != ident.free:
+                ident, free = again, list(again.free)
+                solution = self._solve(data, free, solution.x, solution.base,
+                                       solution.tool, loss, max_rounds)
+        return ident, solution
+
+    def _refine(self, data, free, solution, loss, used, start_norms, max_rounds):
+        """
+        Refit until settled: with huber when ``auto`` finds outliers, without weak errors.
+
+        Returns (free, solution, loss used, unsupported, solver iterations): the link
+        errors the support rule drops are taken out of ``free`` and listed in
+        ``unsupported`` ({parameter, label, reason}).
+        """
+        unsupported: List[dict] = []
+        iterations = solution.iterations
+        while True:
+            if loss == AUTO_LOSS and used == 'linear' and self._outlier_rows(data, solution):
+                used = 'huber'
+            else:
+                weak = self._least_supported(data, solution, free, start_norms)
+                if weak is None:
+                    break
+                index, reason = weak
+                free.remove(index)
+                unsupported.append({'parameter': self.names[index],
+                                    'label': self.layout.label(index),
+                                    'reason': reason})
+            solution = self._solve(data, free, solution.x, solution.base, solution.tool,
+                                   used, max_rounds)
+            iterations += solution.iterations
+        return free, solution, used, unsupported, iterations
+
+    def _outliers(self, rows, held, check, solution, free, r, holdout_r, threshold,
+                  covariance) -> List[tuple]:
+        """
+        Return the rows beyond the robust threshold: (data row, position, orientation, held).
+
+        A held-out row is a prediction: its threshold is scaled by sqrt(1 + h), h its
+        leverage (:func:`~scrpe_ros.residual_statistics.prediction_leverage`).
+        """
+        leverage = np.zeros(check.count)
+        if covariance is not None and check.count:
+            J = self._jacobian(check, solution.errors, solution.base, solution.tool)
+            leverage = prediction_leverage(J[:, free], covariance,
+                                           check.rows_per_measurement)
+        after = self._norms(r)
+        return sorted(
+            [(int(rows[i]), *after[i], False) for i in
+             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
+            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
+               np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
+                              > threshold * np.sqrt(1 + leverage))])
+
+    def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
+        """Apply the identifiability rule at zero errors and the given base and tool."""
+        links = not set(self.link_columns) <= set(pinned)
+        J = self._zero_error_factor(data, base, tool, links)
+        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
+
+    def _nominal_frames(self, data, free, base, tool, max_rounds):
+        """
+        Return base and tool fitted with the links as drawn (the "before" of a fit).
+
+        The same for every error model (it fits no link error), so it is kept for the
+        Identifier's life, as :meth:`_zero_error_factor` is.
+        """
+        key = (data.q.tobytes(), data.position.tobytes(),
+               None if data.rotation is None else data.rotation.tobytes(), self.weight,
+               tuple(free), base.tobytes(), tool.tobytes(), max_rounds)
+        if key not in self._frames:
+            start = self._solve(data, free, self.layout.zero_vector(), base, tool,
+                                'linear', max_rounds)
+            self._frames[key] = (start.base, start.tool)
+        base, tool = self._frames[key]
+        return base.copy(), tool.copy()
+
+    def _solve(self, data, free, x, base, tool, loss, max_rounds) -> Solution:
+        """Fit the ``free`` columns from ``x`` on ``data``: :func:`relinearised_fit`."""
+        return relinearised_fit(partial(self._residual, data), partial(self._fit_jacobian, data),
+                                self.layout, self.robot.reach, free, x, base, tool, loss,
+                                max_rounds)
+
+    def _outlier_rows(self, data, solution: Solution) -> bool:
+        """Return True when the fitted rows hold more outliers than chance gives."""
         r = self._residual(data, solution.errors, solution.base, solution.tool)
-        per_row = data.rows_per_measurement
-        threshold = math.sqrt(chdtri(per_row, 1e-3 / max(data.count, 1))) \
-            * robust_sigma(r)
-        return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
+        return more_outliers_than_chance(r)
 
     def _uncertainty(self, data, errors, base, tool, free, r, threshold):
         """(std (5N + 12,), NaN where not fitted; covariance of ``free`` or None)."""
-        std = np.full(self.layout.size, np.nan)
         if not free or r.size <= len(free):
-            return std, None
-        per_row = data.rows_per_measurement
+            return np.full(self.layout.size, np.nan), None
         Jf = self._fit_jacobian(data, errors, base, tool)[:, free]
-        inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, per_row)
-        Jf = Jf[inlier] if inlier.sum() > len(free) else Jf
-        col = np.linalg.norm(Jf, axis=0)
-        covariance = np.linalg.pinv((Jf / col).T @ (Jf / col)) / np.outer(col, col)
-        std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * robust_sigma(r)
-        return std, covariance
+        return parameter_uncertainty(Jf, r, threshold, free, self.layout.size)
 
-    def _least_supported(self, data, solution: 'Solution', free, start_norms):
+    def _least_supported(self, data, solution: Solution, free, start_norms):
         """
         Return the fitted link error the data support least, with the reason, or None.
 
-        A link error is unsupported when its estimate leaves the small-error model
-        (beyond :data:`~scrpe_ros.robot.MAX_ERROR_LENGTH` / ``MAX_ERROR_ANGLE``) or its
-        standard deviation exceeds :data:`SUPPORT` times that bound; the worst (largest
-        ratio) is returned. When the residual before the fit is beyond the robot's
+        The support rule (:func:`~scrpe_ros.identifiability.least_supported`) at the
+        solution's uncertainty. When the residual before the fit is beyond the robot's
         reach, nothing is dropped: the data do not describe this robot, and
         :meth:`_check_result` says so.
         """
@@ -787,69 +541,14 @@ class Identifier:
         threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
         std, _ = self._uncertainty(data, solution.errors, solution.base, solution.tool,
                                    free, r, threshold)
-        bounds = self.layout.bounds()
-        links = [k for k in free if k in self.link_columns]
-        if not links:
-            return None
-        values = np.abs(solution.x[links]) / bounds[links]
-        spread = np.nan_to_num(std[links]) / (SUPPORT * bounds[links])
-        worst = int(np.argmax(np.maximum(values, spread)))
-        if max(values[worst], spread[worst]) <= 1.0:
-            return None
-        k = links[worst]
-        angle = self.layout.entries[k].angle
-        scale = self.robot.angle_scale if angle else self.robot.length_scale
-        unit = self.robot.angle_unit if angle else self.robot.length_unit
-        if values[worst] >= spread[worst]:
-            if std[k] < DETERMINED * bounds[k]:
-                # Not a weak parameter: the data pin a large error down. The nominal
-                # robot is wrong there; dropping the parameter would hide it.
-                raise ValueError(
-                    f'the data determine {self.layout.label(k)} = '
-                    f'{solution.x[k] / scale:.4g} {unit} (standard deviation '
-                    f'{std[k] / scale:.2g} {unit}), beyond the small-error bound '
-                    f'{bounds[k] / scale:.4g} {unit}: the robot file is off there (a '
-                    "joint's zero position or a nominal length or angle); correct it "
-                    'and identify again')
-            reason = (f'its estimate {solution.x[k] / scale:.4g} {unit} would leave the '
-                      f'small-error model (bound {bounds[k] / scale:.4g} {unit}) and the '
-                      f'data do not pin it down (standard deviation {std[k] / scale:.2g} '
-                      f'{unit})')
-        else:
-            reason = (f'its uncertainty {std[k] / scale:.3g} {unit} is of the order of the '
-                      f'small-error bound {bounds[k] / scale:.4g} {unit}: the data do not '
-                      'determine it')
-        return k, reason
+        return least_supported(self.robot, solution.x, std, free)
 
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""
         if free:
-            Jf = self._fit_jacobian(data, errors, base, tool)[:, free]
-            singular = np.linalg.svd(Jf / np.linalg.norm(Jf, axis=0), compute_uv=False)
-            if singular[-1] <= tolerance * singular[0]:
-                raise ValueError(
-                    'at the fitted errors the measured configurations no longer '
-                    'determine the parameters (smallest scaled singular value '
-                    f'{singular[-1] / singular[0]:.2g} of the largest): measure more '
-                    'varied configurations or --fix some parameters')
-        violations = small_error_violations(errors, layout=self.layout)
-        if not violations:
-            return
-        robot = self.robot
-        worst = max(violations, key=lambda v: abs(v.value) / v.bound)
-        angle = worst.bound_name == 'max_error_angle'
-        scale = robot.angle_scale if angle else robot.length_scale
-        unit = robot.angle_unit if angle else robot.length_unit
-        message = (f'identified {worst.name} = {worst.value / scale:.4g} '
-                   f'{unit} is beyond the small-error bound {worst.bound / scale:g} {unit} '
-                   f'({worst.bound_name})')
-        before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2)))
-        arm = robot.reach
-        message += (f'; the residual before the fit ({before / robot.length_scale:.4g} '
-                    f"{robot.length_unit} RMS) is beyond the robot's reach "
-                    f'({arm / robot.length_scale:.4g} {robot.length_unit})'
-                    + unit_hint(robot, data, base, tool, self))
-        raise ValueError(message)
+            check_rank_at_fit(self._fit_jacobian(data, errors, base, tool)[:, free], tolerance)
+        check_small_errors(self.robot, errors, start_norms,
+                           lambda: unit_hint(self.robot, data, base, tool, self))
 
 
 def comparison_fit(identifier: Identifier, model: str, result: IdentificationResult,
@@ -882,24 +581,6 @@ def _chunks(data: Measurements):
         yield data.subset(np.arange(start, min(start + CHUNK_ROWS, data.count)))
 
 
-@dataclass
-class Solution:
-    """One re-linearised fit: ``x`` (5N + 12; link errors, zero frame part), base, tool."""
-
-    x: np.ndarray
-    base: np.ndarray
-    tool: np.ndarray
-    iterations: int
-    converged: bool
-    history: List[float]
-    layout: ErrorLayout
-
-    @property
-    def errors(self) -> np.ndarray:
-        """Return the link errors, (N, 5)."""
-        return self.layout.split(self.x)[0]
-
-
 def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
               identifier: Identifier) -> str:
     """Suggest the length unit the measured positions seem to be in, or ''."""
@@ -916,130 +597,3 @@ def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
                     f'positions in {unit} rather than {robot.length_unit}?')
     return (f": the measured points spread {ratio:.4g}x the model's; are the positions "
             f"in the robot file's units ({robot.length_unit})?")
-
-
-def frame_document(robot: RobotDescription, T: np.ndarray) -> dict:
-    """Return a 4x4 (SI) as {xyz, rpy} in the robot file's units."""
-    return {'xyz': [float(v / robot.length_scale) for v in T[:3, 3]],
-            'rpy': [float(v / robot.angle_scale) for v in rpy_from_rotation(T[:3, :3])]}
-
-
-def validation_entry(robot: RobotDescription, path: str, before: np.ndarray,
-                     after: np.ndarray) -> dict:
-    """One ``validation`` entry: the file, its rows and position {rms, max} (file units)."""
-    def stats(norms):
-        return {'rms': IdentificationResult.rms(norms)['position'] / robot.length_scale,
-                'max': IdentificationResult.maximum(norms)['position'] / robot.length_scale}
-    return {'file': path, 'rows': int(before.shape[0]), 'before': stats(before),
-            'after': stats(after)}
-
-
-def report_document(robot: RobotDescription, result: IdentificationResult,
-                    data: Measurements, order: int,
-                    others: Sequence[IdentificationResult] = (),
-                    estimated: Sequence[str] = (), validation: Sequence[dict] = ()) -> dict:
-    """
-    Build the identify --report JSON object (values in robot file units).
-
-    Data rows are numbered from 1, the first row after the header. ``estimated``
-    names the frames estimated ('base', 'tool'); ``validation``: entries of
-    :func:`validation_entry` for other measurement files.
-    """
-    layout = robot.layout
-    names = layout.names[layout.links]
-    scales = layout.scales()[layout.links]
-    ident = result.identifiability
-    units = {'length': robot.length_unit, 'angle': robot.angle_unit}
-    frame_scales = layout.frame_scales()
-    # The parameters of this fit: the link errors and those of the estimated frames.
-    counted = [e for e in layout.entries if not e.frame or e.frame in estimated]
-    pinned = set(ident.pinned)
-
-    def in_units(values):
-        return {'position': values['position'] / robot.length_scale,
-                'orientation': values['orientation'] / robot.angle_scale}
-
-    def stats(residual):
-        return {'rms': in_units(IdentificationResult.rms(residual)),
-                'max': in_units(IdentificationResult.maximum(residual))}
-
-    def summary(res):
-        return {'model': res.model,
-                'identified': res.identifiability.rank - len(res.unsupported),
-                'residual_rms': in_units(res.rms(res.residual_after))}
-
-    before, after = stats(result.residual_before), stats(result.residual_after)
-    flagged = {row for row, *_ in result.outliers}
-    inliers = [i for i, row in enumerate(result.rows) if row not in flagged]
-    doc = {
-        'robot': robot.name, 'model': result.model, 'order': order, 'units': units,
-        'measurements': data.count, 'fitted': int(result.rows.size),
-        'orientation_measured': data.rotation is not None,
-        'equations': int(result.rows.size) * data.rows_per_measurement,
-        'orientation_weight_per_rad': result.orientation_weight / robot.length_scale,
-        'loss': result.loss,
-        'robust_sigma': result.sigma / robot.length_scale,
-        'identifiability': {
-            'rule': 'QR with column pivoting of the column-scaled, row-weighted '
-                    'Jacobian at the initial estimate (zero errors), base and tool '
-                    'columns first; parameters whose pivot is below '
-                    f'{ident.tolerance:g} times the first are kept at zero',
-            'tolerance': ident.tolerance, 'rank': ident.rank,
-            'parameters': len(counted),
-            'condition_number': (ident.condition_number
-                                 if math.isfinite(ident.condition_number) else None),
-            'fixed': [e.name for e in counted if e.index in pinned],
-            'unidentifiable': [{'parameter': item['parameter'], 'reason': item['reason']}
-                               for item in ident.unidentifiable],
-            'trade_offs': [{'parameter': item['parameter'],
-                            'with': item['combination']}
-                           for item in ident.trade_offs(FRAME_NAMES)]},
-        'parameters': [
-            {'name': name, 'value': float(result.errors.ravel()[k] / scales[k]),
-             'std': (None if math.isnan(result.std.ravel()[k])
-                     else float(result.std.ravel()[k] / scales[k])),
-             'identified': k in ident.free}
-            for k, name in enumerate(names)],
-        'before': 'the nominal robot registered to the data' if estimated
-                  else 'the robot file as given',
-        'residual_rms': {'before': before['rms'], 'after': after['rms']},
-        'residual_max': {'before': before['max'], 'after': after['max']},
-        'residual_without_outliers': stats(result.residual_after[inliers]),
-        'outlier_threshold': result.threshold / robot.length_scale,
-        'outliers': [{'row': row + 1, 'position': position / robot.length_scale,
-                      'orientation': orientation / robot.angle_scale,
-                      'held_out': bool(held)}
-                     for row, position, orientation, held in result.outliers],
-        'unsupported': [{'parameter': item['parameter'], 'reason': item['reason']}
-                        for item in result.unsupported],
-        'loss_rule': result.loss_rule or result.loss,
-        'iterations': result.iterations, 'converged': result.converged}
-    if estimated and result.given_before is not None:
-        doc['robot_file_as_given'] = stats(result.given_before)
-    if validation:
-        doc['validation'] = list(validation)
-    if result.holdout.size:
-        h_before, h_after = stats(result.holdout_before), stats(result.holdout_after)
-        clean = [i for i, row in enumerate(result.holdout) if row not in flagged]
-        doc['holdout'] = {'rows': [int(r) + 1 for r in result.holdout],
-                          'rms': {'before': h_before['rms'], 'after': h_after['rms']},
-                          'max': {'before': h_before['max'], 'after': h_after['max']},
-                          'without_outliers': stats(result.holdout_after[clean])}
-    frame_std = dict(zip(FRAMES, np.split(result.frame_std, len(FRAMES))))
-    for frame, T in (('base', result.base @ robot.base_matrix()),
-                     ('tool', robot.tool_matrix() @ result.tool)):
-        if frame in estimated:
-            std = frame_std[frame]
-            doc[frame] = dict(frame_document(robot, T), std={
-                key: (None if math.isnan(v) else float(v / s))
-                for key, v, s in zip(FRAME_KEYS, std, frame_scales)})
-    if others:
-        models = [summary(result)] + [summary(o) for o in others]
-        best = min(models, key=lambda m: m['residual_rms']['position'])
-        worst = max(models, key=lambda m: m['residual_rms']['position'])
-        best_rms = best['residual_rms']['position']
-        doc['comparison'] = {
-            'models': models, 'better': best['model'],
-            'position_rms_ratio': (worst['residual_rms']['position'] / best_rms
-                                   if best_rms > 0 else None)}
-    return doc

@@ -20,8 +20,8 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
 from .plots import save_figure
 from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
-    Identifier, LOSSES, MODELS, read_measurements, report_document, split_holdout, \
-    validation_entry
+    Identifier, LOSSES, MODELS, read_measurements, split_holdout
+from ..identification_report import report_document, validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_file_data, Frame, write_yaml_atomic
 
