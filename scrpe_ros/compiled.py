@@ -323,7 +323,7 @@ def model_names(robot: RobotDescription) -> Tuple[List[str], List[str]]:
     """
     Return the tape's input names, as the symbolic model spells them (theta1, Dd2).
 
-    The same names as :func:`scrpe_ros.model.robot_symbols` gives its symbols, spelt
+    The same names as :func:`scrpe_ros.symbolic.model.robot_symbols` gives its symbols, spelt
     here without SymPy so that loading a cached model does not import it.
     """
     joints = [f'theta{i}' if j.revolute else f'd{i}'

@@ -3,7 +3,7 @@
 
 Formats: text (readable algebra), latex, fortran (FORTRAN 77 fixed form), c, python,
 json. The code formats (c, python, fortran --subroutine) take SI inputs and carry the
-robot's lengths in metres; the call convention is in :mod:`scrpe_ros.printers`.
+robot's lengths in metres; the call convention is in :mod:`scrpe_ros.symbolic.printers`.
 """
 
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \

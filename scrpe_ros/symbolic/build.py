@@ -19,7 +19,7 @@ def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledMod
     """
     Compile the derived model of ``robot``: the one the node, bags and CLI evaluate.
 
-    The expressions are those of :func:`scrpe_ros.model.derive_motion_outputs` (the
+    The expressions are those of :func:`scrpe_ros.symbolic.motion.derive_motion_outputs` (the
     symbolic model in differential-motion form, lengths in SI); SymEngine's
     common-subexpression elimination makes the tape (205 temporaries for PUMA 600,
     second order).
