@@ -1,13 +1,15 @@
 """Plots of the command line (matplotlib, Agg backend), written atomically."""
 
 import os
+from typing import TYPE_CHECKING
 
-
-from ..bag.processing import BagSummary
 from ..files import atomic_open
 
+if TYPE_CHECKING:  # a type only: importing bag/ would cost every command 40 ms
+    from ..bag.processing import BagSummary
 
-def write_plot(path: str, summary: BagSummary, title: str = '') -> None:
+
+def write_plot(path: str, summary: 'BagSummary', title: str = '') -> None:
     """Both error magnitudes (mm, mrad) over time (s from the first stamp) as a PNG."""
     import matplotlib
     matplotlib.use('Agg')
