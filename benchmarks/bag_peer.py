@@ -18,12 +18,14 @@ import argparse
 import os
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from children import print_table, run_child  # noqa: E402, I100 (beside this file)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.path.dirname(sys.executable)
@@ -169,17 +171,9 @@ def peer(args) -> int:
 
 
 def measured(command):
-    """Return (wall s, peak RSS MB, CPU s) of ``command`` run as a child (os.wait4)."""
-    start = time.perf_counter()
-    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                             cwd=ROOT)
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - start
-    error = child.stderr.read().decode()
-    child.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise RuntimeError(f'{" ".join(command[:3])} failed: {error[-400:]}')
-    return wall, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime
+    """Return (wall s, peak RSS MB, CPU s) of ``command`` run as a child."""
+    child = run_child(command, keep='stderr')
+    return child.wall, child.peak_mb, child.cpu
 
 
 def scrpe_command(source, output, work, extra=()):
@@ -256,11 +250,7 @@ def main(argv=None) -> int:
     figures = measure(args.quick, args.messages, args.repeat)
     print(f'scrpe bag vs rosbags + chunked NumPy exact FK: medians of {args.repeat} '
           'whole-process runs (peak RSS rows: ours = longer bag, peer column = shorter)')
-    width = max(len(f['name']) for f in figures)
-    print(f'{"":{width}s} {"scrpe":>10s} {"peer":>10s} {"ratio":>7s}')
-    for f in figures:
-        print(f'{f["name"]:{width}s} {f["ours"]:10.4g} {f["peer"]:10.4g} '
-              f'{f["ours"] / f["peer"]:7.2f}  {f["unit"]}')
+    print_table(figures)
     return 0
 
 

@@ -25,12 +25,14 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from children import print_table, run_child  # noqa: E402, I100 (beside this file)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -42,16 +44,8 @@ VALIDATION_ROWS = 1000
 
 def measured(command):
     """Return (wall s, peak RSS MB, stdout, CPU s) of ``command`` run as a child."""
-    start = time.perf_counter()
-    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             cwd=ROOT)
-    out = child.stdout.read()
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - start
-    child.returncode = os.waitstatus_to_exitcode(status)
-    if child.returncode != 0:
-        raise RuntimeError(f'{" ".join(command[:3])} failed with status {child.returncode}')
-    return wall, usage.ru_maxrss / 1024.0, out.decode(), usage.ru_utime + usage.ru_stime
+    child = run_child(command)
+    return child.wall, child.peak_mb, child.output, child.cpu
 
 
 def make_case(work: str, rows: int) -> dict:
@@ -175,16 +169,6 @@ def measure(quick: bool = False, rows=None, repeat: int = 3) -> list:
             figures.append({'name': f'scrpe identify, {count} rows: validation RMS',
                             'ours': ours_rms * 1e6, 'peer': peer_rms * 1e6, 'unit': 'um'})
     return figures
-
-
-def print_table(figures, peer_name: str) -> None:
-    """Print figures as a table: name, ours, peer, ratio."""
-    width = max(len(f['name']) for f in figures)
-    print(f'{"":{width}s} {"scrpe":>10s} {peer_name:>10s} {"ratio":>7s}')
-    for f in figures:
-        ratio = f['ours'] / f['peer'] if f['peer'] else float('nan')
-        print(f'{f["name"]:{width}s} {f["ours"]:10.4g} {f["peer"]:10.4g} {ratio:7.2f}'
-              f'  {f["unit"]}')
 
 
 def main(argv=None) -> int:

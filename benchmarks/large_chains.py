@@ -17,7 +17,10 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from children import run_child  # noqa: E402, I100 (beside this file)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(ROOT, 'test', 'data')
@@ -49,17 +52,12 @@ def measure(argv, runs: int, before=None, status: int = 0):
     for _ in range(runs):
         if before is not None:
             before()
-        start = time.perf_counter()
-        child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                 cwd=ROOT)
-        err = child.stderr.read()
-        _, raw, usage = os.wait4(child.pid, 0)
-        walls.append(time.perf_counter() - start)
-        child.returncode = os.waitstatus_to_exitcode(raw)
-        child.stderr.close()
-        if child.returncode != status:
-            raise SystemExit(f'{" ".join(argv[3:])}: exit {child.returncode}: {err.decode()}')
-        peaks.append(usage.ru_maxrss / 1024)
+        try:
+            child = run_child(argv, keep='stderr', status=status)
+        except RuntimeError as exc:
+            raise SystemExit(str(exc)) from None
+        walls.append(child.wall)
+        peaks.append(child.peak_mb)
     return statistics.median(walls), statistics.median(peaks)
 
 
