@@ -55,14 +55,14 @@ setup(
     ] + config_files(),
     # The Python packages the code imports (pins in requirements.txt); the ROS ones
     # (rclpy, the message packages, ament_index_python, xacro) come from package.xml.
-    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'scipy',
-                      'matplotlib', 'rosbags', 'mcap'],
+    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'matplotlib',
+                      'rosbags', 'mcap'],
     zip_safe=False,
     maintainer='scrpe_ros maintainers',
     maintainer_email='maintainers@scrpe-ros.invalid',
     description='Symbolic robot pose-error models, online correction for ROS 2.',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    tests_require=['pytest', 'scipy'],
     entry_points={
         'console_scripts': [
             'scrpe = scrpe_ros.cli:main',

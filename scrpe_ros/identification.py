@@ -17,16 +17,16 @@ from a rigid registration (Kabsch) of the nominal model's points to the measured
 When B or T is estimated, they are first fitted with the links as drawn: that nominal
 robot registered to the data is "before", and the start of the full fit.
 
-Solver: :func:`scipy.optimize.least_squares` (trust-region reflective, the variant of
-Levenberg-Marquardt that takes robust losses; steps scaled by the Jacobian's column
-norms), on the analytic Jacobian of the derived model (:mod:`scrpe_ros.jacobians`),
-re-evaluated at every step, so the second-order model is re-linearised too. The loss
-``auto`` (the default) is least squares, refitted with huber only when the outlier test
-below finds outliers among the fitted rows; ``huber`` and ``cauchy`` work on each
-residual component
-scaled by ``k * sigma``, sigma = 1.4826 x the median absolute deviation of the
-residual components of the previous pass (k = 1.345 for huber, 2.385 for cauchy); the
-first pass is linear. A row is an *outlier* when the norm of its (weighted) residual
+Solver: :func:`scrpe_ros.least_squares.solve` (scipy.optimize.least_squares'
+trust-region reflective method, the variant of Levenberg-Marquardt that takes robust
+losses; steps scaled by the Jacobian's column norms), on the analytic Jacobian of the
+derived model (:mod:`scrpe_ros.jacobians`), re-evaluated at every step, so the
+second-order model is re-linearised too. The loss ``auto`` (the default) is least
+squares, refitted with huber only when the outlier test below finds outliers among the
+fitted rows; ``huber`` and ``cauchy`` work on each residual component scaled by
+``k * sigma``, sigma = 1.4826 x the median absolute deviation of the residual
+components of the previous pass (k = 1.345 for huber, 2.385 for cauchy); the first
+pass is linear. A row is an *outlier* when the norm of its (weighted) residual
 exceeds the 99.9 % quantile of that norm under Gaussian noise of deviation sigma
 (4.03 sigma for positions, 4.74 sigma with orientations; for a held-out row, a
 prediction, sigma sqrt(1 + h) with h its leverage, the mean variance the parameters'

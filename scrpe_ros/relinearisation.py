@@ -12,10 +12,11 @@ from typing import Callable, List, Sequence
 import numpy as np
 
 from .errors import ErrorLayout
+from .least_squares import solve
 from .residual_statistics import robust_sigma
 from .rotations import frame_transforms
 
-#: Robust losses (scipy.optimize.least_squares) and their tuning constants k.
+#: Robust losses (:mod:`scrpe_ros.least_squares`) and their tuning constants k.
 LOSSES = {'linear': None, 'huber': 1.345, 'cauchy': 2.385}
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
 FRAME_TOLERANCE = 1e-10
@@ -53,7 +54,6 @@ def relinearised_fit(residual: Callable, jacobian: Callable, layout: ErrorLayout
     its Jacobian (:meth:`~scrpe_ros.identification.MeasurementModel.jacobian_matrix`);
     ``reach`` (m) floors the robust scale.
     """
-    from scipy.optimize import least_squares
     links = range(layout.size)[layout.links]
     x = np.array(x, dtype=float)
     x[layout.frames] = 0.0
@@ -77,10 +77,9 @@ def relinearised_fit(residual: Callable, jacobian: Callable, layout: ErrorLayout
             return -jacobian(*unpack(values), bool(free_links))[:, free]
 
         robust = scale is not None and k_loss is not None
-        solution = least_squares(fun, x[free], jac=jac, method='trf', x_scale='jac',
-                                 loss=loss if robust else 'linear',
-                                 f_scale=scale if robust else 1.0,
-                                 ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=200)
+        solution = solve(fun, jac, x[free], loss=loss if robust else 'linear',
+                         f_scale=scale if robust else 1.0,
+                         ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=200)
         iterations += solution.nfev
         converged = solution.status > 0
         _, new_base, new_tool = unpack(solution.x)

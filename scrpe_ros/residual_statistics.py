@@ -9,8 +9,11 @@ import math
 
 import numpy as np
 
-#: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution).
-OUTLIER_QUANTILE = {3: 4.0331, 6: 4.7392}
+from .least_squares import chi_square_isf
+
+#: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution:
+#: 4.0331 and 4.7390; the square root of the chi-square quantile).
+OUTLIER_QUANTILE = {k: math.sqrt(chi_square_isf(k, 1e-3)) for k in (3, 6)}
 
 
 def robust_sigma(residual: np.ndarray) -> float:
@@ -28,11 +31,9 @@ def more_outliers_than_chance(r: np.ndarray) -> bool:
     Bonferroni over the rows), so that a large clean data set does not switch to
     the robust loss for the 0.1 % of its rows the per-row threshold lists.
     """
-    # chdtri: the chi-square quantile, the square of the chi one (scipy.stats'
-    # chi.isf gives the same number but costs its 0.9 s import).
-    from scipy.special import chdtri
+    # The chi-square quantile is the square of the chi one.
     per_row = r.shape[1]
-    threshold = math.sqrt(chdtri(per_row, 1e-3 / max(r.shape[0], 1))) \
+    threshold = math.sqrt(chi_square_isf(per_row, 1e-3 / max(r.shape[0], 1))) \
         * robust_sigma(r)
     return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
 

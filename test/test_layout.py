@@ -112,8 +112,11 @@ def run_fresh(lines, env=None):
     return output, set(modules.split()[1:])
 
 
-def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tmp_path):
-    """With the models and Jacobians cached, the same numbers come without SymPy."""
+def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_path):
+    """With the models and Jacobians cached, the same numbers come without SymPy or scipy.
+
+    (scipy.optimize's import alone takes 0.3 s, more than a small identification.)
+    """
     from scrpe_ros.identification import Measurements, write_measurements
     from scrpe_ros.kinematics import exact_pose
     from scrpe_ros.robot import load_robot
@@ -151,6 +154,7 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_symengine(tm
         assert warm == cold and cold
         assert 'scrpe_ros' in modules
         assert 'sympy' not in modules and 'symengine' not in modules, lines[-1]
+        assert 'scipy' not in modules, lines[-1]
 
 
 def test_the_node_starts_and_corrects_without_rosbags(tmp_path):

@@ -79,7 +79,7 @@ def setup_requires():
 def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
     modules = imported_modules()
     # The scan sees what it should (a module that moved would otherwise pass unseen).
-    assert {'numpy', 'sympy', 'symengine', 'rclpy', 'rosbags', 'scipy'} <= modules
+    assert {'numpy', 'sympy', 'symengine', 'rclpy', 'rosbags'} <= modules
     unknown = sorted(modules - set(DECLARED))
     assert not unknown, f'imported but not in this table: {unknown}'
     keys = package_xml_keys().get('exec_depend', set())
