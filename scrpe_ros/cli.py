@@ -7,6 +7,7 @@ on standard error and exit status 2.
 """
 
 import argparse
+import copy
 import importlib
 import os
 import re
@@ -42,12 +43,67 @@ NEGATIVE_NUMBER = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infini
 BROKEN_PIPE = 128 + 13
 
 
+class ParseFailure(Exception):
+    """A parse :class:`Parser` tried failed: the message argparse would have shown."""
+
+
 class Parser(argparse.ArgumentParser):
-    """An ArgumentParser (and subcommand parsers) that reads -1e-05 as a number."""
+    """
+    An ArgumentParser (and subcommand parsers) that reads -1e-05 as a number.
+
+    A subcommand's options may also come between its positionals, as in ROS tools:
+    ``scrpe bag ROBOT.yaml --output OUT IN.bag``, which argparse alone refuses (the one
+    word before ``--output`` is taken for INPUT_BAG, the optional ROBOT.yaml left
+    empty, and IN.bag is left over). So a subcommand parser parses as argparse does
+    and, only if that fails, again with argparse's intermixed parsing (every option
+    first, then the words left as the positionals), which it takes when that reads the
+    whole command line or leaves fewer words over. What argparse reads is read as
+    before; what neither reads gets argparse's message. (``parse_intermixed_args``
+    refuses a parser with subcommands, so ``scrpe`` itself parses as argparse does.)
+    """
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
+        #: Set while a parse is tried: error() raises ParseFailure instead of exiting.
+        self._trying = False
+
+    def error(self, message):
+        """Print the usage and ``message``, exit 2; raise ParseFailure in a trial."""
+        if self._trying:
+            raise ParseFailure(message)
+        super().error(message)
+
+    def parse_known_args(self, args=None, namespace=None):
+        """Parse as argparse does, or else with options and positionals intermixed."""
+        if self._subparsers is not None or self._trying:
+            return super().parse_known_args(args, namespace)
+        args = sys.argv[1:] if args is None else list(args)
+        plain = self._try(super().parse_known_args, args, namespace)
+        if isinstance(plain, tuple) and not plain[1]:
+            return plain
+        try:
+            mixed = self._try(self.parse_known_intermixed_args, args, namespace)
+        except TypeError:
+            # A parser argparse cannot intermix (a positional taking the rest of the
+            # line, or one in a mutually exclusive group): argparse's answer stands.
+            mixed = None
+        if isinstance(mixed, tuple) and (not mixed[1] or isinstance(plain, tuple)
+                                         and len(mixed[1]) < len(plain[1])):
+            return mixed  # all read, or fewer words left over (the ones named)
+        if isinstance(plain, ParseFailure):
+            self.error(str(plain))
+        return plain
+
+    def _try(self, parse, args, namespace):
+        """Return ``parse``'s (namespace, extras), or the ParseFailure it raised."""
+        self._trying = True
+        try:
+            return parse(args, copy.copy(namespace))
+        except ParseFailure as failure:
+            return failure
+        finally:
+            self._trying = False
 
 
 def build_parser(command=None) -> argparse.ArgumentParser:
