@@ -9,6 +9,9 @@ with the same joint states (benchmarks/node_latency.py's driver: PUMA 600, secon
 order, shipped errors, 1 kHz, only ``~/corrected_pose`` subscribed), so that both see
 the same machine. Figures: CPU per state and p99 latency to delivery, medians of the
 rounds. Over real DDS on this machine (localhost only, a domain ID from the PID).
+
+The rounds (:func:`rounds`) are benchmarks/node_vs_relay.py's too, which prints every
+run, takes other settings and runs another checkout's node beside this one's.
 """
 
 import argparse
@@ -23,55 +26,98 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import node_latency  # noqa: E402, I100 (the benchmark beside this one)
 
 ROUNDS = 3
+#: The shipped errors of the PUMA 600, the node's (and scrpe bench's) robot.
+PUMA_ERRORS = os.path.join(node_latency.ROOT, 'config', 'errors', 'puma600.yaml')
 
 
-def options(relay: bool, duration: float, domain: int) -> argparse.Namespace:
-    """Return the options node_latency's functions take, for the node or the relay."""
+def node_options(settings, relay: bool) -> argparse.Namespace:
+    """
+    Return the options node_latency's functions take, for the node or the relay.
+
+    ``settings``: robot, errors, order, rate (Hz), duration (s) and domain (the ROS
+    domain ID), as :func:`rounds` takes them.
+    """
     return argparse.Namespace(
-        relay=relay, robot='puma600', order=2, param=[], qos_depth=10, quiet=True,
-        errors=os.path.join(node_latency.ROOT, 'config', 'errors', 'puma600.yaml'),
-        rate=1000.0, duration=duration, domain=domain)
+        relay=relay, robot=settings.robot, order=settings.order, errors=settings.errors,
+        param=[], qos_depth=10, quiet=True, rate=settings.rate,
+        duration=settings.duration, domain=settings.domain)
 
 
-def one_run(args, driver, cache_dir: str) -> dict:
-    """Start, drive once, stop; return CPU us per state and p99 to delivery in ms."""
-    process, _ = node_latency.start_and_wait(args, driver, cache_dir)
+def one_run(settings, driver, cache_dir: str, relay: bool, pythonpath: str = '') -> dict:
+    """
+    Start the node (or the relay) warm, drive it once, stop it; return what it cost.
+
+    ``pythonpath``: the node's code comes from there (another checkout) instead.
+    Returns CPU us per state, p50 and p99 to delivery in ms (NaN when nothing came
+    back), and the states sent and received.
+    """
+    options = node_options(settings, relay)
+    saved = os.environ.get('PYTHONPATH')
+    if pythonpath:
+        os.environ['PYTHONPATH'] = pythonpath
     try:
-        run = node_latency.drive_once(args, driver, process)
+        process, _ = node_latency.start_and_wait(options, driver, cache_dir)
+    finally:
+        if saved is None:
+            os.environ.pop('PYTHONPATH', None)
+        else:
+            os.environ['PYTHONPATH'] = saved
+    try:
+        run = node_latency.drive_once(options, driver, process)
     finally:
         node_latency.stop_node(process)
-    if not run['received']:
-        raise RuntimeError('nothing came back')
-    return {'cpu': run['cpu'] / run['received'] * 1e6,
-            'p99': float(np.percentile(run['delivery'], 99))}
+    p50, p99 = (np.percentile(run['delivery'], [50, 99]) if run['received'] else
+                (float('nan'), float('nan')))
+    return {'cpu_us': run['cpu'] / max(run['received'], 1) * 1e6, 'p50_ms': float(p50),
+            'p99_ms': float(p99), 'sent': run['sent'], 'received': run['received']}
+
+
+def rounds(settings, count: int, baseline: str = '') -> dict:
+    """
+    Run ``count`` rounds of the relay, then the node; return {name: [run, ...]}.
+
+    Names 'relay' and 'node', and 'base' with ``baseline``: the node of that checkout
+    (its directory first on PYTHONPATH) in each round after this one's. One driver
+    for all, one model cache, filled by a first start that is not measured.
+    """
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    robot = node_latency.load_robot(node_latency.resolve(settings.robot, 'robots'))
+    driver = node_latency.Driver(robot.joint_names, settings.domain)
+    runs = {'relay': [], 'node': []}
+    if baseline:
+        runs['base'] = []
+    try:
+        with tempfile.TemporaryDirectory(prefix='scrpe_cache_') as cache_dir:
+            process, _ = node_latency.start_and_wait(node_options(settings, False),
+                                                     driver, cache_dir)
+            node_latency.stop_node(process)  # the first start fills the cache
+            for _ in range(count):
+                for name in runs:
+                    runs[name].append(one_run(settings, driver, cache_dir, name == 'relay',
+                                              baseline if name == 'base' else ''))
+    finally:
+        driver.close()
+    return runs
 
 
 def measure(quick: bool = False) -> list:
     """Run rounds of relay then node; return figures {name, ours, peer, unit}."""
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    domain = 150 + os.getpid() % 60
-    duration, rounds = (2.0, 1) if quick else (8.0, ROUNDS)
-    robot = node_latency.load_robot(node_latency.resolve('puma600', 'robots'))
-    driver = node_latency.Driver(robot.joint_names, domain)
-    runs = {True: [], False: []}
-    try:
-        with tempfile.TemporaryDirectory(prefix='scrpe_cache_') as cache_dir:
-            process, _ = node_latency.start_and_wait(options(False, duration, domain),
-                                                     driver, cache_dir)
-            node_latency.stop_node(process)  # the first start fills the cache
-            for _ in range(rounds):
-                for relay in (True, False):
-                    runs[relay].append(one_run(options(relay, duration, domain), driver,
-                                               cache_dir))
-    finally:
-        driver.close()
+    duration, count = (2.0, 1) if quick else (8.0, ROUNDS)
+    settings = argparse.Namespace(robot='puma600', errors=PUMA_ERRORS, order=2,
+                                  rate=1000.0, duration=duration,
+                                  domain=150 + os.getpid() % 60)
+    runs = rounds(settings, count)
+    if not all(run['received'] for name in runs for run in runs[name]):
+        raise RuntimeError('nothing came back')
 
-    def median(relay, key):
-        return float(np.median([run[key] for run in runs[relay]]))
+    def median(name, key):
+        return float(np.median([run[key] for run in runs[name]]))
     return [{'name': 'node, 1 kHz, CPU per state vs a bare rclpy relay',
-             'ours': median(False, 'cpu'), 'peer': median(True, 'cpu'), 'unit': 'us'},
+             'ours': median('node', 'cpu_us'), 'peer': median('relay', 'cpu_us'),
+             'unit': 'us'},
             {'name': 'node, 1 kHz, p99 latency to delivery vs a bare rclpy relay',
-             'ours': median(False, 'p99'), 'peer': median(True, 'p99'), 'unit': 'ms'}]
+             'ours': median('node', 'p99_ms'), 'peer': median('relay', 'p99_ms'),
+             'unit': 'ms'}]
 
 
 def main(argv=None) -> int:

@@ -11,59 +11,25 @@ that both see the same load on the machine. It prints the CPU per state and the 
 to delivery of each run and the medians, and the node's CPU as a multiple of the
 relay's (issue #20's target: at most 1.25, p99 at most 1 ms). ``--baseline DIR`` runs,
 in each round, the node of another checkout too (``DIR/scrpe_ros`` first on
-PYTHONPATH): before and after in one session.
+PYTHONPATH): before and after in one session. The rounds are ``scrpe bench``'s
+(:func:`node_peer.rounds`), with the settings given here.
 """
 
 import argparse
 import os
 import sys
-import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import node_latency  # noqa: E402, I100 (the benchmark beside this one)
+import node_latency  # noqa: E402, I100 (the benchmarks beside this one)
+import node_peer  # noqa: E402, I100
 import numpy as np  # noqa: E402, I100
-
-
-def measure(args, driver, relay: bool, cache_dir: str, pythonpath: str = '') -> dict:
-    """Return one warm start's driven run of the node (or the relay); its code: pythonpath."""
-    options = node_latency_args(args, relay)
-    saved = os.environ.get('PYTHONPATH')
-    if pythonpath:
-        os.environ['PYTHONPATH'] = pythonpath
-    try:
-        process, _ = node_latency.start_and_wait(options, driver, cache_dir)
-    finally:
-        if saved is None:
-            os.environ.pop('PYTHONPATH', None)
-        else:
-            os.environ['PYTHONPATH'] = saved
-    try:
-        run = node_latency.drive_once(options, driver, process)
-    finally:
-        node_latency.stop_node(process)
-    received = max(run['received'], 1)
-    return {'cpu_us': run['cpu'] / received * 1e6,
-            'p50_ms': float(np.percentile(run['delivery'], 50)) if run['received'] else
-            float('nan'),
-            'p99_ms': float(np.percentile(run['delivery'], 99)) if run['received'] else
-            float('nan'),
-            'dropped': run['sent'] - run['received']}
-
-
-def node_latency_args(args, relay: bool):
-    """Return the options :mod:`node_latency` takes, for the node or the relay."""
-    return argparse.Namespace(
-        relay=relay, robot=args.robot, order=args.order, errors=args.errors, param=[],
-        qos_depth=10, quiet=True, rate=args.rate, duration=args.duration,
-        domain=args.domain)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--robot', default='puma600')
-    parser.add_argument('--errors', default=os.path.join(node_latency.ROOT, 'config',
-                                                         'errors', 'puma600.yaml'))
+    parser.add_argument('--errors', default=node_peer.PUMA_ERRORS)
     parser.add_argument('--order', type=int, default=2)
     parser.add_argument('--rate', type=float, default=1000.0, help='Hz')
     parser.add_argument('--duration', type=float, default=8.0, help='s')
@@ -73,24 +39,8 @@ def main(argv=None) -> int:
                         help="also run the node of another checkout's scrpe_ros (e.g. "
                              'git worktree of main), in the same rounds')
     args = parser.parse_args(argv)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     robot = node_latency.load_robot(node_latency.resolve(args.robot, 'robots'))
-    driver = node_latency.Driver(robot.joint_names, args.domain)
-    rows = {'relay': [], 'node': []}
-    if args.baseline:
-        rows['base'] = []
-    try:
-        with tempfile.TemporaryDirectory(prefix='scrpe_cache_') as cache_dir:
-            # The first start fills the model cache: not measured.
-            process, _ = node_latency.start_and_wait(node_latency_args(args, False),
-                                                     driver, cache_dir)
-            node_latency.stop_node(process)
-            for _ in range(args.runs):
-                for name in rows:
-                    rows[name].append(measure(args, driver, name == 'relay', cache_dir,
-                                              args.baseline if name == 'base' else ''))
-    finally:
-        driver.close()
+    rows = node_peer.rounds(args, args.runs, args.baseline)
     print(f'{robot.name} order {args.order}, {args.rate:g} Hz for {args.duration:g} s, '
           f'{args.runs} rounds, corrected_pose subscribed')
     print(f'{"":6} {"CPU us/state (runs)":<26} {"median":>7} {"p50 ms":>7} {"p99 ms":>7} '
@@ -100,13 +50,12 @@ def main(argv=None) -> int:
         print(f'{name:6} {" ".join(f"{c:.0f}" for c in cpu):<26} {np.median(cpu):7.0f} '
               f'{np.median([r["p50_ms"] for r in runs]):7.3f} '
               f'{np.median([r["p99_ms"] for r in runs]):7.3f} '
-              f'{sum(r["dropped"] for r in runs):8d}')
-    ratio = np.median([r['cpu_us'] for r in rows['node']]) / np.median(
-        [r['cpu_us'] for r in rows['relay']])
+              f'{sum(r["sent"] - r["received"] for r in runs):8d}')
+    relay = np.median([r['cpu_us'] for r in rows['relay']])
+    ratio = np.median([r['cpu_us'] for r in rows['node']]) / relay
     print(f'node / relay CPU per state: {ratio:.2f} (target <= 1.25)')
     if args.baseline:
-        ratio = np.median([r['cpu_us'] for r in rows['base']]) / np.median(
-            [r['cpu_us'] for r in rows['relay']])
+        ratio = np.median([r['cpu_us'] for r in rows['base']]) / relay
         print(f'base / relay CPU per state: {ratio:.2f}')
     return 0
 
