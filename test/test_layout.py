@@ -113,7 +113,8 @@ def run_fresh(lines, env=None):
 
 
 def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_path):
-    """With the models and Jacobians cached, the same numbers come without SymPy or scipy.
+    """
+    With the models and Jacobians cached, the same numbers come without SymPy or scipy.
 
     (scipy.optimize's import alone takes 0.3 s, more than a small identification.)
     """
