@@ -48,15 +48,15 @@ The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
 The node is wired from parts, each in a module of its own: the parameter table
 (:mod:`.parameter_table`, declared by :mod:`.settings`), the model holder and the URDF
 loader (:mod:`.model_holder`), the error parameters (:mod:`.error_parameters`), the
-hot path (:mod:`.joint_state_path`) and the status (:mod:`.status`). Everything but
-the hot path and the compensation of a joint command runs on the executor's one
-thread, in the order the events come; the slow parts (a URDF's import and model, the
-compensation, writing the errors file) run on worker threads of their own
-(:class:`~scrpe_ros.ros.worker.BoundedWorker`), so that the joint states never wait
-for them.
+hot path (:mod:`.joint_state_path`), the compensation of joint commands
+(:mod:`.command_compensation`) and the status (:mod:`.status`). Everything but the hot
+path and the compensation of a joint command runs on the executor's one thread, in the
+order the events come; the slow parts (a URDF's import and model, the compensation,
+writing the errors file) run on worker threads of their own
+(:class:`~scrpe_ros.ros.worker.BoundedWorker`), so that the joint states never wait for
+them.
 """
 
-import concurrent.futures
 import copy
 import functools
 import sys
@@ -78,6 +78,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from .command_compensation import CommandCompensator
 from .diagnostics import DIAGNOSTICS_TOPIC
 from .error_parameters import ErrorParameters, NO_ROBOT_YET
 from .joint_state_path import JointStatePath
@@ -91,9 +92,6 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_up
 from .settings import declare_settings
 from .spin import spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
-from .worker import BoundedWorker
-from ..compensation import compensate, SEARCH_RADIUS
-from ..correction import BadJointState
 from ..health import HealthLimits, StreamHealth
 from ..outputs import OUTPUTS
 from ..resources import resolve
@@ -114,8 +112,6 @@ cleanup releases the model. Everything else is scrpe_node's:
 OVERRIDABLE = QoSOverridingOptions(policy_kinds=(
     QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
     QoSPolicyKind.DURABILITY))
-#: Joint commands that wait for the command worker at most (as the topic's QoS depth).
-COMMAND_DEPTH = 10
 #: Seconds a thread holding the GIL keeps it while another waits (the node sets it).
 GIL_SWITCH_INTERVAL_S = 0.0005
 
@@ -163,9 +159,9 @@ class ScrpeNode(Node):
     The online pose corrector (see the module docstring for its interface).
 
     It wires its parts: ``_holder`` (the model), ``_errors`` (errors.*), ``_path``
-    (the joint-state hot path), ``_status`` (the status report), the command worker
-    (compensation) and, without a robot parameter, ``_descriptions`` (URDFs from the
-    topic).
+    (the joint-state hot path), ``_status`` (the status report), ``_compensator``
+    (joint commands, compensated on a worker) and, without a robot parameter,
+    ``_descriptions`` (URDFs from the topic).
     """
 
     #: Whether the constructor brings everything up (the lifecycle node: on_configure).
@@ -183,7 +179,7 @@ class ScrpeNode(Node):
         # A lifecycle configure after a cleanup reads errors_file again.
         self._reread_errors = False
         self._holder = self._errors = self._path = None
-        self._command_worker = self._descriptions = None
+        self._compensator = self._descriptions = None
         self._callbacks_added = False
         if self.BRING_UP_AT_START:
             self._bring_up()
@@ -265,12 +261,12 @@ class ScrpeNode(Node):
             joint_state_qos(value('qos_depth')), raw=True,
             qos_overriding_options=OVERRIDABLE,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-        self._command_worker = BoundedWorker('joint_command', COMMAND_DEPTH,
-                                             self._command_failed)
-        self._compensated = self.create_publisher(
-            JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=QUIET)
+        self._compensator = CommandCompensator(self, self._holder, self.create_publisher(
+            JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=QUIET),
+            self._problems.warn)
+        self._compensator.active = self._active
         self._joint_commands = self.create_subscription(
-            JointState, '~/joint_command', self._on_joint_command, OUTPUT_QOS)
+            JointState, '~/joint_command', self._compensator.on_joint_command, OUTPUT_QOS)
         # On the steady clock: with use_sim_time and no /clock, a ROS-time timer would
         # never fire, and the status line that says so would never come.
         self._status_timer = self.create_timer(value('status_period'), self._report_status,
@@ -449,76 +445,6 @@ class ScrpeNode(Node):
         self._errors.after_written(functools.partial(answer_persisted, answer))
         return answer
 
-    def _on_joint_command(self, msg: JointState) -> None:
-        """
-        ~/joint_command -> ~/compensated_joint_command (same names and stamp).
-
-        The command is checked here and compensated on the command worker: a
-        compensation takes milliseconds (near a singularity, with restarts, up to a
-        second), and the joint_states stream must not wait for it.
-        """
-        model = self._holder.model
-        if model is None or not self._active:
-            return
-        corrector = model.corrector
-        try:
-            q_c = corrector.joint_vector(msg.name, msg.position)
-        except BadJointState as exc:
-            self._problems.warn(f'joint command ignored: {exc}')
-            return
-        jacobian = model.jacobian
-        if jacobian.done() and jacobian.exception() is not None:
-            self._log.warning(f'joint command ignored: the compensation Jacobian could not '
-                              f'be loaded ({jacobian.exception()})',
-                              throttle_duration_sec=WARNING_THROTTLE_S)
-            return
-        job = functools.partial(self._compensate, msg, q_c, corrector, corrector.errors,
-                                jacobian)
-        if not self._command_worker.submit(job):
-            waiting = '' if jacobian.done() else ' (the compensation Jacobian is still loading)'
-            self._log.warning(
-                f'joint commands come faster than they are compensated{waiting}: the '
-                f'oldest waiting one was dropped ({COMMAND_DEPTH} wait at most)',
-                throttle_duration_sec=WARNING_THROTTLE_S)
-
-    def _compensate(self, msg: JointState, q_c, corrector, errors, jacobian) -> None:
-        """Compensate one checked command and publish it (on the command worker)."""
-        worker = self._command_worker
-        while True:  # the Jacobian of a new robot may still be loading
-            try:
-                joint_jacobian = jacobian.result(timeout=0.2)
-                break
-            except concurrent.futures.TimeoutError:
-                if worker.stopping():
-                    return
-        result = compensate(corrector.compiled, joint_jacobian, q_c, errors)
-        if worker.stopping() or not self.context.ok():
-            return  # shutting down: nobody to answer
-        if not result.converged and corrector.compiled.robot.dof >= 6:
-            self._log.warning(
-                f'joint command: no joint values within {SEARCH_RADIUS:g} rad reach its pose '
-                f'(smallest weighted singular value {result.smallest_singular_value:.2g}): '
-                f'best joint values sent, {result.residual_position * 1e3:.3g} mm and '
-                f'{result.residual_orientation * 1e3:.3g} mrad left over',
-                throttle_duration_sec=WARNING_THROTTLE_S)
-        out = JointState()
-        out.header = msg.header
-        out.name = list(msg.name)
-        positions = list(msg.position)
-        index = {name: k for k, name in enumerate(msg.name)}
-        for name, value in zip(corrector.names, result.q):
-            positions[index[name]] = float(value)
-        out.position = positions
-        out.velocity = list(msg.velocity)
-        out.effort = list(msg.effort)
-        self._compensated.publish(out)
-
-    def _command_failed(self, exc: BaseException) -> None:
-        if self._command_worker.stopping() or not self.context.ok():
-            return  # the context went down under a running compensation
-        self._log.error(f'joint command failed: {type(exc).__name__}: {exc}',
-                        throttle_duration_sec=WARNING_THROTTLE_S)
-
     def _report_status(self) -> None:
         """Report the status (once per status_period): /diagnostics and the status line."""
         self._path.refresh()  # as a safety net for a missed "matched" event
@@ -533,11 +459,13 @@ class ScrpeNode(Node):
         self._active = active
         if self._path is not None:
             self._path.active = active
+        if self._compensator is not None:
+            self._compensator.active = active
 
     def _stop_workers(self) -> None:
         """Stop the threads: the running compensation and the errors file's write end first."""
-        if self._command_worker is not None:
-            self._command_worker.stop()
+        if self._compensator is not None:
+            self._compensator.stop()
         if self._errors is not None:
             self._errors.stop()
         if self._descriptions is not None:
@@ -562,7 +490,7 @@ class ScrpeNode(Node):
     def _tear_down(self) -> None:
         """Destroy what :meth:`_bring_up` made and release the model (lifecycle cleanup)."""
         self._stop_workers()
-        self._command_worker = self._descriptions = None
+        self._compensator = self._descriptions = None
         kept = self._kept
         for entities, destroy in ((self.publishers, self.destroy_publisher),
                                   (self.subscriptions, self.destroy_subscription),

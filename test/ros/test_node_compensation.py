@@ -13,7 +13,7 @@ from scrpe_ros.compensation import compensate
 from scrpe_ros.compiled import rotation_log
 from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import load_robot
-import scrpe_ros.ros.node as node_module
+import scrpe_ros.ros.command_compensation as compensation_module
 from sensor_msgs.msg import JointState
 from test_node import Client, in_process_node, NodeProcess, write_errors
 
@@ -136,7 +136,7 @@ def test_joint_states_do_not_wait_for_a_slow_compensation(tmp_path, monkeypatch)
         assert release.wait(60)
         return compensate(*args, **kwargs)
 
-    monkeypatch.setattr(node_module, 'compensate', held)
+    monkeypatch.setattr(compensation_module, 'compensate', held)
     robot = load_robot(robot_path('puma600'))
 
     def joint_state(sec, positions):
