@@ -107,33 +107,34 @@ class PoseRecord(NamedTuple):
     position_error: float
     orientation_error: float
 
+    # The groups by field name, not index: they stay right if the fields move.
     @property
     def corrected_position(self) -> Tuple[float, float, float]:
-        return self[0:3]
+        return self.corrected_x, self.corrected_y, self.corrected_z
 
     @property
     def corrected_quaternion(self) -> Tuple[float, float, float, float]:
-        return self[3:7]
+        return self.corrected_qx, self.corrected_qy, self.corrected_qz, self.corrected_qw
 
     @property
     def nominal_position(self) -> Tuple[float, float, float]:
-        return self[7:10]
+        return self.nominal_x, self.nominal_y, self.nominal_z
 
     @property
     def nominal_quaternion(self) -> Tuple[float, float, float, float]:
-        return self[10:14]
+        return self.nominal_qx, self.nominal_qy, self.nominal_qz, self.nominal_qw
 
     @property
     def position_delta(self) -> Tuple[float, float, float]:
-        return self[14:17]
+        return self.dx, self.dy, self.dz
 
     @property
     def rotation_vector(self) -> Tuple[float, float, float]:
-        return self[17:20]
+        return self.rx, self.ry, self.rz
 
     @property
     def magnitudes(self) -> Tuple[float, float]:
-        return self[20:22]
+        return self.position_error, self.orientation_error
 
 
 def record_values(T: Sequence, D: Sequence, lib: Arithmetic = FLOATS) -> tuple:

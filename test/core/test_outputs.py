@@ -24,3 +24,32 @@ def test_the_rows_carry_the_whole_record_in_its_order():
     assert record.nominal_position == record[OUTPUTS['nominal_pose'].start:][:3]
     assert [record[k] for k in OUTPUTS.csv_indices] == [
         getattr(record, f) for name in OUTPUTS.csv_order for f in OUTPUTS[name].fields]
+
+
+#: The record's groups and the fields each one names, in the order the record holds them.
+GROUPS = (
+    ('corrected_position', ('corrected_x', 'corrected_y', 'corrected_z')),
+    ('corrected_quaternion', ('corrected_qx', 'corrected_qy', 'corrected_qz', 'corrected_qw')),
+    ('nominal_position', ('nominal_x', 'nominal_y', 'nominal_z')),
+    ('nominal_quaternion', ('nominal_qx', 'nominal_qy', 'nominal_qz', 'nominal_qw')),
+    ('position_delta', ('dx', 'dy', 'dz')),
+    ('rotation_vector', ('rx', 'ry', 'rz')),
+    ('magnitudes', ('position_error', 'orientation_error')),
+)
+
+
+def test_each_group_of_the_record_is_the_fields_it_names():
+    """Every group property is a plain tuple of its named fields; the groups tile the rows."""
+    record = PoseRecord(*map(float, range(22)))  # a different value in every field
+    for name, fields in GROUPS:
+        value = getattr(record, name)
+        assert type(value) is tuple, name
+        assert value == tuple(getattr(record, f) for f in fields), name
+    assert sum((fields for _, fields in GROUPS), ()) == PoseRecord._fields
+    rows = {'corrected_pose': ('corrected_position', 'corrected_quaternion'),
+            'nominal_pose': ('nominal_position', 'nominal_quaternion'),
+            'pose_error': ('position_delta', 'rotation_vector'),
+            'error_magnitude': ('magnitudes',)}
+    for row, names in rows.items():
+        output = OUTPUTS[row]
+        assert sum((getattr(record, n) for n in names), ()) == record[output.start:output.stop]
