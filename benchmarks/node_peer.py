@@ -102,7 +102,9 @@ def rounds(settings, count: int, baseline: str = '') -> dict:
 
 def measure(quick: bool = False) -> list:
     """Run rounds of relay then node; return figures {name, ours, peer, unit}."""
-    duration, count = (2.0, 1) if quick else (8.0, ROUNDS)
+    # Quick: three short rounds, not one: a single 2 s round on a 2-core machine
+    # moved the CPU ratio by 0.1 between runs.
+    duration, count = (2.0, ROUNDS) if quick else (8.0, ROUNDS)
     settings = argparse.Namespace(robot='puma600', errors=PUMA_ERRORS, order=2,
                                   rate=1000.0, duration=duration,
                                   domain=150 + os.getpid() % 60)
@@ -122,7 +124,7 @@ def measure(quick: bool = False) -> list:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    parser.add_argument('--quick', action='store_true', help='one short round')
+    parser.add_argument('--quick', action='store_true', help=f'{ROUNDS} short rounds (2 s)')
     args = parser.parse_args(argv)
     for row in measure(args.quick):
         print(f'{row["name"]:<62} {row["ours"]:>8.3g} {row["peer"]:>8.3g} {row["unit"]}')

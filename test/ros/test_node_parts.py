@@ -1,5 +1,5 @@
 """
-The node's parts without DDS: the hot path, the errors writer, later answers, the model.
+The node's parts without DDS: hot path, errors writer, later answers, model, commands.
 
 The hot path gets serialised JointStates and writes CDR bytes to stand-in publishers;
 they are decoded with rclpy and checked against the exact perturbed kinematics. The
@@ -7,8 +7,10 @@ model-holder test builds a ScrpeNode in this process (no traffic) and breaks a
 replacement half way.
 """
 
+import concurrent.futures
 import threading
 import time
+import types
 import warnings
 
 from conftest import free_domain, robot_path
@@ -22,12 +24,14 @@ from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.correction import PoseCorrector
 from scrpe_ros.health import HealthLimits, StreamHealth
 from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
 from scrpe_ros.robot import load_robot
 from scrpe_ros.ros import later_answer
+from scrpe_ros.ros.command_compensation import CommandCompensator
 from scrpe_ros.ros.error_parameters import ErrorsWriter
 from scrpe_ros.ros.joint_state_path import JointStatePath
 from scrpe_ros.ros.later_answer import answer_later, LaterAnswer, Resender
+from scrpe_ros.ros.model_holder import Model
 from scrpe_ros.ros.node import ScrpeNode
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -181,9 +185,13 @@ class StandInService:
 class StandInLog:
     def __init__(self):
         self.warnings = []
+        self.errors = []
 
-    def warning(self, text):
+    def warning(self, text, **throttle):
         self.warnings.append(text)
+
+    def error(self, text, **throttle):
+        self.errors.append(text)
 
 
 @pytest.fixture
@@ -262,3 +270,102 @@ def test_a_failed_replacement_leaves_the_old_model_whole(tmp_path, monkeypatch):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+class StandInNode:
+    """What the command compensator needs of a node: a logger and a context."""
+
+    def __init__(self):
+        self.log = StandInLog()
+        self.context = types.SimpleNamespace(ok=lambda: True)
+
+    def get_logger(self):
+        return self.log
+
+
+class Answers:
+    """A stand-in publisher of JointStates that can be waited on."""
+
+    def __init__(self):
+        self.sent = []
+        self._condition = threading.Condition()
+
+    def publish(self, msg: JointState) -> None:
+        with self._condition:
+            self.sent.append(msg)
+            self._condition.notify_all()
+
+    def wait_for(self, count: int, timeout: float = 30.0) -> bool:
+        with self._condition:
+            return self._condition.wait_for(lambda: len(self.sent) >= count, timeout)
+
+
+@pytest.fixture(scope='module')
+def puma(tmp_path_factory):
+    robot = load_robot(robot_path('puma600'))
+    cache = str(tmp_path_factory.mktemp('c'))
+    compiled = load_compiled_model(robot, 2, cache_dir=cache)
+    return robot, compiled, load_joint_jacobian(robot, 1, cache_dir=cache)
+
+
+def command(names, q, sec) -> JointState:
+    msg = JointState(name=list(names), position=[float(v) for v in q],
+                     velocity=[0.25] * len(names), effort=[1.5] * len(names))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, 3
+    return msg
+
+
+def test_a_joint_command_is_answered_with_the_compensated_joints(puma):
+    robot, compiled, joint_jacobian = puma
+    errors = 1e-3 * np.random.default_rng(5).choice([-1.0, 1.0], size=(6, 5))
+    corrector = PoseCorrector(robot, compiled, errors)
+    jacobian = concurrent.futures.Future()  # still loading when the command comes
+    holder = types.SimpleNamespace(model=Model(robot, corrector, jacobian))
+    node, answers, rejected = StandInNode(), Answers(), []
+    compensator = CommandCompensator(node, holder, answers, rejected.append)
+    try:
+        q_c = np.array([0.3, -0.6, 0.4, 0.9, -0.7, 0.2])
+        order = [2, 5, 0, 4, 1, 3]
+        names = ['finger'] + [robot.joint_names[k] for k in order]
+        compensator.on_joint_command(command(names, [0.02, *q_c[order]], 31))
+        assert not answers.wait_for(1, 0.3)  # waits for the Jacobian
+        jacobian.set_result(joint_jacobian)
+        assert answers.wait_for(1)
+        answer = answers.sent[0]
+        assert list(answer.name) == names
+        assert (answer.header.stamp.sec, answer.header.stamp.nanosec) == (31, 3)
+        assert answer.position[0] == 0.02  # a joint the model does not have: as sent
+        assert list(answer.velocity) == [0.25] * 7 and list(answer.effort) == [1.5] * 7
+        q = np.empty(6)
+        q[order] = answer.position[1:]
+        target = exact_pose(robot, q_c)
+        reached = exact_pose(robot, q, errors)
+        assert np.linalg.norm(exact_pose(robot, q_c, errors)[:3, 3] - target[:3, 3]) > 1e-3
+        assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 1e-6
+        assert np.abs(reached[:3, :3] - target[:3, :3]).max() < 1e-6
+        # A bad command: named, not answered; an inactive compensator answers nothing.
+        compensator.on_joint_command(command(robot.joint_names[:5], q_c[:5], 32))
+        assert rejected == ['joint command ignored: missing joint joint6']
+        compensator.active = False
+        compensator.on_joint_command(command(robot.joint_names, q_c, 33))
+        assert not answers.wait_for(2, 0.3)
+        assert node.log.warnings == [] and node.log.errors == []
+    finally:
+        compensator.stop()
+
+
+def test_a_command_is_not_compensated_when_the_jacobian_failed(puma):
+    robot, compiled, _ = puma
+    jacobian = concurrent.futures.Future()
+    jacobian.set_exception(OSError('cache unreadable'))
+    corrector = PoseCorrector(robot, compiled, np.zeros((6, 5)))
+    holder = types.SimpleNamespace(model=Model(robot, corrector, jacobian))
+    node, answers = StandInNode(), Answers()
+    compensator = CommandCompensator(node, holder, answers, node.log.warning)
+    try:
+        compensator.on_joint_command(command(robot.joint_names, [0.1] * 6, 34))
+        assert not answers.wait_for(1, 0.3)
+        assert node.log.warnings == ['joint command ignored: the compensation Jacobian '
+                                     'could not be loaded (cache unreadable)']
+    finally:
+        compensator.stop()
