@@ -857,8 +857,14 @@ static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t narg
     if (result == NULL)
         goto done;
     for (int k = 0; k < 6; k++) {
-        PyTuple_SET_ITEM(result, k, arrays[k]);
+        /* The magnitudes of one configuration as NumPy scalars (0-d arrays else). */
+        PyObject *item = k < 4 ? arrays[k] : PyArray_Return((PyArrayObject *)arrays[k]);
         arrays[k] = NULL;
+        if (item == NULL) {
+            Py_CLEAR(result);
+            goto done;
+        }
+        PyTuple_SET_ITEM(result, k, item);
     }
 done:
     call_done(&call);

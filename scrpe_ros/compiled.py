@@ -44,7 +44,7 @@ from .tape import compile_functions, function_source, reuse_names, split_stages
 CHUNK = 4096
 
 
-@dataclass
+@dataclass(slots=True)
 class EvaluationResult:
     """
     One evaluation (arrays carry a leading batch axis when evaluated in batch).
@@ -267,13 +267,11 @@ class CompiledModel:
     def evaluate(self, q, errors=None) -> EvaluationResult:
         """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
         if self._native is not None:
+            # (nominal, dT, corrected, rotation vector, magnitudes: NumPy scalars for
+            # one configuration, as below)
             nominal, dT, corrected, rotvec, position, orientation = self._native.evaluate(
                 q, errors)
-            if nominal.ndim == 2:  # one configuration: NumPy scalars, as below
-                position, orientation = position[()], orientation[()]
-            return EvaluationResult(nominal=nominal, dT=dT, corrected=corrected,
-                                    position_error=position, orientation_error=orientation,
-                                    rotation_vector=rotvec)
+            return EvaluationResult(nominal, dT, corrected, position, orientation, rotvec)
         q = self._joints(q)
         stage = self._stage(errors)
         if q.ndim == 1:

@@ -93,7 +93,8 @@ def test_models_evaluate_alike(models):
             for field in ('nominal', 'dT', 'corrected', 'rotation_vector',
                           'position_error', 'orientation_error'):
                 assert_close(getattr(ours, field), getattr(theirs, field))
-            assert type(ours.position_error) is type(theirs.position_error)
+            for field in ('position_error', 'orientation_error'):  # np.float64 for one
+                assert type(getattr(ours, field)) is type(getattr(theirs, field))
 
 
 @needs_native
