@@ -267,8 +267,7 @@ class CompiledModel:
     def evaluate(self, q, errors=None) -> EvaluationResult:
         """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
         if self._native is not None:
-            # (nominal, dT, corrected, rotation vector, magnitudes: NumPy scalars for
-            # one configuration, as below)
+            # The magnitudes of one configuration come back as NumPy scalars, as below.
             nominal, dT, corrected, rotvec, position, orientation = self._native.evaluate(
                 q, errors)
             return EvaluationResult(nominal, dT, corrected, position, orientation, rotvec)
