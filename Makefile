@@ -11,7 +11,7 @@ DEMO ?= 1
 
 install: $(STAMP)
 
-$(STAMP): requirements.txt setup.py package.xml scrpe_ros/_native.c
+$(STAMP): requirements.txt setup.py package.xml scrpe_ros/evaluation/_native.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -r requirements.txt

@@ -18,7 +18,7 @@ def package_version() -> str:
 
 def native_extensions():
     """
-    Return the optional C register machine of the compiled model (scrpe_ros/_native.c).
+    Return the optional C register machine of the compiled model (scrpe_ros/evaluation/_native.c).
 
     Optional: where it cannot be built (no C compiler, no NumPy headers) the package
     installs without it and the Python path runs (docs/performance.md). No FMA
@@ -28,7 +28,8 @@ def native_extensions():
         import numpy
     except ImportError:
         return []
-    return [Extension(PACKAGE + '._native', [os.path.join(PACKAGE, '_native.c')],
+    return [Extension(PACKAGE + '.evaluation._native',
+                      [os.path.join(PACKAGE, 'evaluation', '_native.c')],
                       include_dirs=[numpy.get_include()], optional=True,
                       extra_compile_args=['-ffp-contract=off', '-fno-math-errno'])]
 

@@ -2,7 +2,7 @@
 The straightforward script that ``scrpe bag`` is measured against.
 
 Reads each JointState with rosbags, matches the joints by name, computes the exact
-perturbed forward kinematics in NumPy (scrpe_ros.kinematics.exact_pose) for that one
+perturbed forward kinematics in NumPy (scrpe_ros.model.kinematics.exact_pose) for that one
 message and writes one PoseStamped per message. No batching, no templates.
 
     .venv/bin/python benchmarks/bag_naive.py INPUT_BAG OUTPUT_BAG --robot puma600 \
@@ -16,9 +16,9 @@ import sys
 import numpy as np
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import get_typestore, Stores
-from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_errors, load_robot
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import load_errors, load_robot
 
 
 def rotation_to_quaternion(R):

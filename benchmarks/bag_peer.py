@@ -4,7 +4,7 @@
 The bags are made with rosbags itself (Writer, serialize_cdr): puma600 joint states at
 500 Hz, one driver's name order plus a gripper joint. The peer reads each message with
 rosbags' deserialiser, evaluates the exact perturbed and nominal kinematics
-(:func:`scrpe_ros.kinematics.exact_pose`) a chunk of 4096 at a time in NumPy and writes
+(:func:`scrpe_ros.model.kinematics.exact_pose`) a chunk of 4096 at a time in NumPy and writes
 the same four topics as ``scrpe bag`` with rosbags' serialiser and Writer. Both run as
 whole processes; wall time and peak RSS (os.wait4 of the child) per run, median of
 ``--repeat``. Memory is measured at two bag lengths for every output ``scrpe bag``
@@ -102,9 +102,9 @@ def peer(args) -> int:
     """Correct a bag with rosbags and NumPy exact kinematics, chunk by chunk."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores
-    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot import load_errors, load_robot
     from scrpe_ros.resources import resolve
-    from scrpe_ros.robot import load_errors, load_robot
     robot = load_robot(resolve(args.robot))
     errors = load_errors(resolve(args.errors, 'errors'), robot)
     ts = get_typestore(Stores.ROS2_JAZZY)

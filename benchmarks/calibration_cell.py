@@ -26,11 +26,11 @@ import os
 import sys
 
 import numpy as np
-from scrpe_ros.identification import Measurements, write_measurements
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.calibration.identification import Measurements, write_measurements
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import frame_transforms, load_errors, load_robot
+from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import frame_transforms, load_errors, load_robot
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -33,9 +33,9 @@ ROBOT = 'puma600'
 
 def puma_case(order: int = 2):
     """Return (robot, compiled model, SI errors (5N + 12,), q (N,)) of the benchmark."""
-    from scrpe_ros.pipeline import load_compiled_model
+    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model_loading import load_compiled_model
     from scrpe_ros.resources import resolve
-    from scrpe_ros.robot import load_errors, load_robot
     robot = load_robot(resolve(ROBOT))
     errors = robot.error_vector(load_errors(resolve(ROBOT, 'errors'), robot))
     model = load_compiled_model(robot, order)
@@ -52,8 +52,8 @@ def placements(robot, errors):
     constant part (the base for the first) times Rz(theta_i) (revolute: its offset),
     and the last link's constant part times the tool is the tool placement.
     """
-    from scrpe_ros.kinematics import link_transforms
-    from scrpe_ros.rotations import frame_transforms
+    from scrpe_ros.model.kinematics import link_transforms
+    from scrpe_ros.model.rotations import frame_transforms
     links, base_error, tool_error = robot.layout.split(errors)
     params = np.array([j.parameters() for j in robot.joints]) + links
     previous, out = robot.base_matrix() @ frame_transforms(base_error), []
@@ -118,7 +118,7 @@ def _median_of_best(call, loops: int, inner: int) -> float:
 
 def measure_single(quick: bool = False) -> list:
     """One evaluation: ours (two calls) beside the NumPy loop and Pinocchio, in us."""
-    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.model.kinematics import exact_pose
     robot, model, errors, q = puma_case()
     exact = exact_pose(robot, q, errors)
     loop = numpy_loop(robot, errors)
@@ -156,7 +156,7 @@ def measure_single(quick: bool = False) -> list:
 
 def measure_batch(quick: bool = False, size=None) -> list:
     """Batches: ours (two calls) beside exact_pose vectorised, million configurations/s."""
-    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.model.kinematics import exact_pose
     robot, model, errors, _ = puma_case()
     size = size or (20_000 if quick else 100_000)
     Q = robot.sample_configurations(size, seed=1)

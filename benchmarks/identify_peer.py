@@ -11,7 +11,7 @@ included), model and Jacobian from a warm cache for scrpe:
   --validate check.csv ...`` (both error models fitted, report written);
 - peer: this file's ``peer`` step: Kabsch registration of the nominal points, then
   one ``scipy.optimize.least_squares`` (trust-region reflective, finite-difference
-  Jacobian, x_scale='jac') on :func:`scrpe_ros.kinematics.exact_pose` over the
+  Jacobian, x_scale='jac') on :func:`scrpe_ros.model.kinematics.exact_pose` over the
   parameters scrpe's report identified (link errors, base, tool point).
 
 Wall time and peak RSS (os.wait4 of each child) per run, median of ``--repeat``;
@@ -52,8 +52,8 @@ def make_case(work: str, rows: int) -> dict:
     """Write cell.yaml, measured.csv (``rows``) and check.csv into ``work``."""
     sys.path.insert(0, HERE)
     import calibration_cell
-    from scrpe_ros.identification import Measurements, write_measurements
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.calibration.identification import Measurements, write_measurements
+    from scrpe_ros.model.robot import load_robot
     cell = os.path.join(work, 'cell.yaml')
     calibration_cell.cad(argparse.Namespace(output=cell))
     robot = load_robot(cell)
@@ -92,8 +92,8 @@ def free_parameters(report: dict) -> list:
 def peer(args) -> int:
     """Fit with scipy least_squares on exact_pose; print JSON: validation RMS (m)."""
     from scipy.optimize import least_squares
-    from scrpe_ros.kinematics import exact_pose
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot import load_robot
     robot = load_robot(args.robot)
     names = list(robot.layout.names)
     free = [names.index(name) for name in args.free]

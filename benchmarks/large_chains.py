@@ -27,7 +27,7 @@ DATA = os.path.join(ROOT, 'test', 'data')
 SCRPE = [sys.executable, '-m', 'scrpe_ros.cli']
 JACOBIAN = ('import sys\n'
             'import scrpe_ros\n'
-            'from scrpe_ros.pipeline import load_error_jacobian, load_joint_jacobian\n'
+            'from scrpe_ros.model_loading import load_error_jacobian, load_joint_jacobian\n'
             'robot = scrpe_ros.load_robot(sys.argv[1])\n'
             'load = load_error_jacobian if sys.argv[2] == "errors" else load_joint_jacobian\n'
             'load(robot, 2, use_cache=False)\n')

@@ -12,7 +12,7 @@ PUMA 600 (or ``--robot``), second-order model with errors, in one process:
 - the node's hot path, ``recorder(errors)(q)`` (PoseRecord, finish and quaternions);
 - 10^5 configurations, ``pose_and_delta`` and ``evaluate`` on (M, N), native and
   Python, beside NumPy's vectorised exact kinematics
-  (:func:`scrpe_ros.kinematics.exact_pose` on (M, N)).
+  (:func:`scrpe_ros.model.kinematics.exact_pose` on (M, N)).
 
 Each figure is the median of three runs (a run: the best of a few timing loops).
 Targets (issue #20): one evaluation <= 2 us and >= 10x the NumPy loop; batches >= 3x
@@ -27,11 +27,11 @@ import statistics
 import timeit
 
 import numpy as np
-from scrpe_ros.compiled import CompiledModel
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.evaluation.compiled import CompiledModel
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import load_robot
 
 RUNS = 3
 

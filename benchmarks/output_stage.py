@@ -35,11 +35,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.abspath(args.checkout))
     from scrpe_ros import bag
-    from scrpe_ros.correction import PoseCorrector
-    from scrpe_ros.pipeline import load_compiled_model
+    from scrpe_ros.correction.pose_corrector import PoseCorrector
+    from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
+    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model_loading import load_compiled_model
     from scrpe_ros.resources import resolve
-    from scrpe_ros.robot import load_errors, load_robot
-    from scrpe_ros.topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
     robot = load_robot(resolve(args.robot, 'robots'))
     errors = load_errors(resolve(args.robot, 'errors'), robot)
     with tempfile.TemporaryDirectory() as cache:

@@ -17,7 +17,7 @@ import rclpy
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.serialization import serialize_message
-from scrpe_ros.outputs import OUTPUTS
+from scrpe_ros.correction.outputs import OUTPUTS
 from scrpe_ros.ros.messages import message_class
 from scrpe_ros.ros.node import joint_state_qos, NODE_NAME, OUTPUT_QOS
 from sensor_msgs.msg import JointState

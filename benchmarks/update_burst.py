@@ -29,8 +29,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from scrpe_ros.model.robot import errors_file_data, load_errors, load_robot, write_yaml_atomic
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import errors_file_data, load_errors, load_robot, write_yaml_atomic
 from sensor_msgs.msg import JointState
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -1,7 +1,7 @@
 """
 Symbolic pose-error models of Denavit-Hartenberg robots (SCRPE, 1990) for ROS 2.
 
-The Python API, named and kept (the call convention is :mod:`scrpe_ros.compiled`'s)::
+The Python API, named and kept (the call convention is :mod:`scrpe_ros.evaluation.compiled`'s)::
 
     import scrpe_ros
     robot = scrpe_ros.load_robot('puma600')      # a robot file, or a shipped robot's name
@@ -24,29 +24,29 @@ __version__ = '0.1.0'
 
 def load_robot(path: str):
     """
-    Return the validated :class:`~scrpe_ros.robot.RobotDescription` of a robot file.
+    Return the validated :class:`~scrpe_ros.model.robot.RobotDescription` of a robot file.
 
     ``path`` is a robot file (YAML) or the name of a shipped robot (``'puma600'``), read
     as the command line reads its ROBOT.yaml argument; lengths and angles are SI inside.
     Bad input raises ValueError with a one-line reason.
     """
+    from .model.robot import load_robot as load
     from .resources import resolve
-    from .robot import load_robot as load
     return load(resolve(path))
 
 
 def load_model(robot, order: int = 2, cache_dir=None):
     """
-    Return the compiled model (:class:`~scrpe_ros.compiled.CompiledModel`) of ``robot``.
+    Return the compiled model (:class:`~scrpe_ros.evaluation.compiled.CompiledModel`) of ``robot``.
 
     ``robot`` is a RobotDescription (or a path or name for :func:`load_robot`),
     ``order`` 1 or 2; the model comes from the cache in ``cache_dir`` (default
     ``$XDG_CACHE_HOME/scrpe_ros``) or is derived and stored there
-    (:func:`scrpe_ros.pipeline.load_compiled_model`). Its ``pose_and_delta(q, errors)``
+    (:func:`scrpe_ros.model_loading.load_compiled_model`). Its ``pose_and_delta(q, errors)``
     gives the nominal pose T and the model's dT, ``evaluate(q, errors)`` adds the
     corrected pose and the error magnitudes.
     """
-    from .pipeline import load_compiled_model
+    from .model_loading import load_compiled_model
     if isinstance(robot, str):
         robot = load_robot(robot)
     return load_compiled_model(robot, order, cache_dir=cache_dir)

@@ -125,7 +125,7 @@ def build_parser(command=None) -> argparse.ArgumentParser:
 
 def version() -> str:
     """Return the installed package's version."""
-    from .cache import package_version
+    from .evaluation.cache import package_version
     return package_version()
 
 
@@ -134,7 +134,7 @@ def main(argv=None) -> int:
     parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     from .commands.progress import Elapsed
-    from .pipeline import set_derivation_progress
+    from .model_loading import set_derivation_progress
     set_derivation_progress(Elapsed)
     try:
         status = args.run(args) or 0

@@ -27,7 +27,7 @@ def build_model_from_expressions(model):
     A second route to a CompiledModel, for the tests to compare with the pipeline's
     :func:`scrpe_ros.symbolic.build.build_compiled_model`.
     """
-    from scrpe_ros.compiled import CompiledModel, model_names
+    from scrpe_ros.evaluation.compiled import CompiledModel, model_names
     from scrpe_ros.symbolic.tapes import build_tape
     outputs = [model.T0N[r, c] for r in range(3) for c in range(4)]
     outputs += [model.dT[r, c] for r in range(3) for c in range(4)]

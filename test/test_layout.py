@@ -11,13 +11,14 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-CORE = ['scrpe_ros.robot', 'scrpe_ros.kinematics', 'scrpe_ros.compiled', 'scrpe_ros.tape',
-        'scrpe_ros.cache', 'scrpe_ros.pipeline', 'scrpe_ros.correction',
-        'scrpe_ros.identification', 'scrpe_ros.compensation', 'scrpe_ros.sensitivity',
-        'scrpe_ros.jacobians', 'scrpe_ros.topics', 'scrpe_ros.health', 'scrpe_ros.bag',
-        'scrpe_ros.cli', 'scrpe_ros.commands.update_errors',
-        'scrpe_ros.commands.show_errors', 'scrpe_ros.urdf_export',
-        'scrpe_ros.commands.export_urdf']
+CORE = ['scrpe_ros.model.robot', 'scrpe_ros.model.kinematics', 'scrpe_ros.evaluation.compiled',
+        'scrpe_ros.evaluation.tape', 'scrpe_ros.evaluation.cache', 'scrpe_ros.model_loading',
+        'scrpe_ros.correction.pose_corrector', 'scrpe_ros.calibration.identification',
+        'scrpe_ros.calibration.compensation', 'scrpe_ros.calibration.sensitivity',
+        'scrpe_ros.evaluation.jacobians', 'scrpe_ros.correction.topics',
+        'scrpe_ros.correction.health', 'scrpe_ros.bag', 'scrpe_ros.cli',
+        'scrpe_ros.commands.update_errors', 'scrpe_ros.commands.show_errors',
+        'scrpe_ros.urdf.urdf_export', 'scrpe_ros.commands.export_urdf']
 
 
 def blocking(blocked):
@@ -62,14 +63,14 @@ def test_the_ros_edge_needs_neither_bag_nor_rosbags():
         'print(" ".join(sorted(m for m in sys.modules if m.startswith("scrpe_ros."))))']
     out = subprocess.run([sys.executable, '-c', '\n'.join(code)], cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout.split()
-    assert 'scrpe_ros.ros.node' in out and 'scrpe_ros.cdr' in out
+    assert 'scrpe_ros.ros.node' in out and 'scrpe_ros.correction.cdr' in out
     assert [m for m in out if m.startswith('scrpe_ros.bag')] == []
 
 
 def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
     """``scrpe bag`` end to end with rclpy and every message package unimportable."""
     from scrpe_ros import bag
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.model.robot import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(
         robot.joint_names, 50))
@@ -118,9 +119,9 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_pa
 
     (scipy.optimize's import alone takes 0.3 s, more than a small identification.)
     """
-    from scrpe_ros.identification import Measurements, write_measurements
-    from scrpe_ros.kinematics import exact_pose
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.calibration.identification import Measurements, write_measurements
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     rng = np.random.default_rng(5)
     q = rng.uniform(-2.0, 2.0, (12, 3))
@@ -140,7 +141,7 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_pa
                       f'{str(tmp_path / "identified.yaml")!r}, "--force", "--cache-dir", '
                       f'{cache_dir!r}])']
     node = ['import rclpy', 'from rclpy.parameter import Parameter',
-            'from scrpe_ros.compensation import compensate',
+            'from scrpe_ros.calibration.compensation import compensate',
             'from scrpe_ros.ros.node import ScrpeNode', 'rclpy.init()',
             'node = ScrpeNode(parameter_overrides=[Parameter("robot", value="planar3"), '
             f'Parameter("errors_file", value="planar3"), Parameter("cache_dir", '
@@ -160,11 +161,11 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_pa
 
 def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
     """Without rosbags the node publishes the table's outputs, in order, and corrects."""
-    from scrpe_ros.kinematics import exact_pose
-    from scrpe_ros.outputs import OUTPUTS
-    from scrpe_ros.pipeline import load_compiled_model
-    from scrpe_ros.robot import load_errors, load_robot
-    from scrpe_ros.topics import FLOAT64_MULTI_ARRAY
+    from scrpe_ros.correction.outputs import OUTPUTS
+    from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model_loading import load_compiled_model
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     errors = load_errors(os.path.join(ROOT, 'config', 'errors', 'planar3.yaml'), robot)
     cache_dir = str(tmp_path / 'cache')
@@ -176,7 +177,7 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
         'from sensor_msgs.msg import JointState',
         'from scrpe_ros.ros.messages import message_class',
         'from scrpe_ros.ros.node import ScrpeNode',
-        'from scrpe_ros.outputs import OUTPUTS',
+        'from scrpe_ros.correction.outputs import OUTPUTS',
         'rclpy.init()',
         'node = ScrpeNode(parameter_overrides=[Parameter("robot", value="planar3"), '
         'Parameter("errors_file", value="planar3"), Parameter("marker_rate", value=0.0), '

@@ -114,7 +114,7 @@ def test_one_version_everywhere():
     """scrpe_ros.__version__ is what is installed, what package.xml says and cache keys use."""
     from importlib.metadata import version
     import scrpe_ros
-    from scrpe_ros.cache import package_version
+    from scrpe_ros.evaluation.cache import package_version
     root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
     assert root.find('version').text == scrpe_ros.__version__ == package_version()
     assert version('scrpe_ros') == scrpe_ros.__version__

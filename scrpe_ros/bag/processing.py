@@ -3,20 +3,21 @@ Offline processing of recorded joint states: rosbag2 in, the node's topics out.
 
 No rclpy here: bags are read and written with ``rosbags`` (sqlite3 or mcap storage,
 found from the bag itself). The numbers come from the same place as the live node's:
-:class:`~scrpe_ros.correction.PoseCorrector` (``merge`` to merge each message by name
+:class:`~scrpe_ros.correction.pose_corrector.PoseCorrector` (``merge`` to merge each message by
+name
 as the node does, ``correct_batch`` to evaluate a chunk of them) on the model from
-:func:`scrpe_ros.pipeline.load_compiled_model`.
+:func:`scrpe_ros.model_loading.load_compiled_model`.
 
 Speed comes from doing per chunk what a straightforward script does per message:
 
-- input: :class:`~scrpe_ros.cdr.JointStateDecoder` reads only the stamp, names and
+- input: :class:`~scrpe_ros.correction.cdr.JointStateDecoder` reads only the stamp, names and
   positions;
 - output: one array of pose records per chunk (the node's
-  :class:`~scrpe_ros.outputs.PoseRecord`, in rows); each row of the output table
-  :data:`~scrpe_ros.outputs.OUTPUTS` is a stamp, a prefix that never changes
+  :class:`~scrpe_ros.correction.outputs.PoseRecord`, in rows); each row of the output table
+  :data:`~scrpe_ros.correction.outputs.OUTPUTS` is a stamp, a prefix that never changes
   (frame_id, layout) and a tail of float64 values (its record columns), so one
   prefix plus a NumPy record array gives the bytes of thousands of messages at once
-  (:class:`~scrpe_ros.cdr.FixedLayoutEncoder`), and the CSV takes the table's CSV
+  (:class:`~scrpe_ros.correction.cdr.FixedLayoutEncoder`), and the CSV takes the table's CSV
   columns;
 - writing: :func:`write_many` stores a chunk with one call per storage.
 
@@ -32,16 +33,17 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .cdr import full_typestore, typestore
+from .message_types import full_typestore, typestore
 from .parts import BagOptions
 from .recovery import damage_of
 from .series import MessageSeries, Spool
 from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_state_bag, \
     storage_of, write_many
-from ..cdr import JointStateDecoder, output_encoders
-from ..correction import BadJointState, NO_ROBOT_JOINT, PoseCorrector, SkippedJointState
+from ..correction.cdr import JointStateDecoder, output_encoders
+from ..correction.outputs import MAGNITUDES, output_topics, OUTPUTS
+from ..correction.pose_corrector import BadJointState, NO_ROBOT_JOINT, PoseCorrector, \
+    SkippedJointState
 from ..files import file_mode
-from ..outputs import MAGNITUDES, output_topics, OUTPUTS
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
 CHUNK = 4096

@@ -13,10 +13,10 @@ from typing import Iterable, List, Optional, Sequence
 import numpy as np
 import yaml
 
-from .cdr import header, template_message, typestore
+from .message_types import header, template_message, typestore
 from .parts import BagOptions, set_compression, SplitBagWriter
+from ..correction.topics import JOINT_STATE, POINT_STAMPED, POSE_STAMPED
 from ..files import remove_stale_temporaries, temporary_name, temporary_pattern
-from ..topics import JOINT_STATE, POINT_STAMPED, POSE_STAMPED
 
 #: Storage names as rosbag2 writes them in metadata.yaml.
 STORAGES = ('sqlite3', 'mcap')
@@ -376,8 +376,9 @@ def write_calibration_cell_bag(path, recording, joint_topic: str = '/joint_state
     """
     Write a calibration-cell recording into a new bag (atomically); returns the count.
 
-    ``recording``: a :class:`scrpe_ros.capture.CellRecording`
-    (:func:`scrpe_ros.capture.simulate_cell_recording`). JointStates on ``joint_topic``;
+    ``recording``: a :class:`scrpe_ros.calibration.capture_session.CellRecording`
+    (:func:`scrpe_ros.calibration.capture_session.simulate_cell_recording`). JointStates on
+    ``joint_topic``;
     on ``measured_topic`` a geometry_msgs/msg/PointStamped per reading, or a PoseStamped
     when the recording has orientations (frame ``tracker``). Each message is written at
     its header stamp plus ``delay_ns`` (the recorder receives it a little later).

@@ -15,10 +15,10 @@ from .plots import write_plot
 from .progress import ProgressBar
 from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
     process_bag
-from ..correction import DEFAULT_MAX_JOINT_AGE, PoseCorrector
-from ..outputs import OUTPUTS
-from ..pipeline import load_compiled_model
-from ..robot import output_frame
+from ..correction.outputs import OUTPUTS
+from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
+from ..model.robot import output_frame
+from ..model_loading import load_compiled_model
 
 
 def add_parser(sub) -> None:

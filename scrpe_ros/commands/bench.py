@@ -31,8 +31,8 @@ import yaml
 
 from .common import add_force_argument, check_outputs
 from ..files import atomic_open
+from ..model.robot import load_robot
 from ..resources import resolve
-from ..robot import load_robot
 
 #: Table 2 of the paper (VAX 11/750, MACSYMA), seconds: robot -> (first, second).
 PAPER_TABLE_2 = {
@@ -52,7 +52,7 @@ TEMPLATE = os.path.join(BENCHMARKS, 'performance.md.in')
 REPEATS = 3
 _DERIVE = ('import sys, time\n'
            'from scrpe_ros.resources import resolve\n'
-           'from scrpe_ros.robot import load_robot\n'
+           'from scrpe_ros.model.robot import load_robot\n'
            'from scrpe_ros.symbolic.expanded import expanded_text, TermModel\n'
            'from scrpe_ros.symbolic.options import Selection\n'
            'robot = load_robot(resolve(sys.argv[1]))\n'
@@ -128,8 +128,8 @@ def evaluation_times(robot, order: int, batch: int, cache_dir: str) -> dict:
 
     One evaluation: the median of 5 loops of 2000; the batch: the median of 3.
     """
+    from ..model_loading import load_compiled_model
     from ..symbolic.build import build_compiled_model
-    from ..pipeline import load_compiled_model
     rng = np.random.default_rng(1)
     start = time.perf_counter()
     build_compiled_model(robot, order)
@@ -208,7 +208,7 @@ def size_sweep(folder: str, sizes=SWEEP_SIZES, timeout: float = 120.0):
     formats = [('C', ['--format', 'c']), ('Python', ['--format', 'python']),
                ('FORTRAN --subroutine', ['--format', 'fortran', '--subroutine']),
                ('nested text', ['--form', 'nested'])]
-    from ..robot import parse_robot
+    from ..model.robot import parse_robot
     from ..symbolic.expanded import expanded_size, TermModel
     from ..symbolic.options import DEFAULT_SHOW
     from ..symbolic.render import EXPANDED_TERMS_LIMIT

@@ -1,19 +1,20 @@
 """
 ``scrpe capture ROBOT --measured TOPIC --output M.csv [--bag BAG]``: measurements from ROS.
 
-One row per still segment of the joint states (:mod:`scrpe_ros.capture`): the joints
+One row per still segment of the joint states (:mod:`scrpe_ros.calibration.capture_session`): the
+joints
 averaged over it and the readings of the measured topic (a tracker's PointStamped or a
 mocap PoseStamped) averaged over the same interval shifted by ``--lag``, written as the
-CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture`) or, without
-``--bag``, live over DDS (:mod:`scrpe_ros.ros.capture`, imported only then).
+CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture_reader`) or, without
+``--bag``, live over DDS (:mod:`scrpe_ros.ros.live_capture`, imported only then).
 """
 
 from .common import add_force_argument, add_output_argument, add_robot_argument, \
     check_outputs, robot_from_args, ros_module, warn
-from ..bag.capture import capture_from_bag
-from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, \
-    DEFAULT_STILL
-from ..measurements import write_measurements
+from ..bag.capture_reader import capture_from_bag
+from ..calibration.capture_session import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, \
+    DEFAULT_MIN_STILL, DEFAULT_STILL
+from ..calibration.measurements import write_measurements
 
 
 def add_parser(sub) -> None:

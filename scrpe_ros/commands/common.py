@@ -6,9 +6,9 @@ import os
 import sys
 
 from ..files import atomic_open, unwritable_reason
-from ..resources import resolve
-from ..robot import describe_violations, ErrorsForAnotherRobot, load_errors, \
+from ..model.robot import describe_violations, ErrorsForAnotherRobot, load_errors, \
     load_robot, RobotDescription, small_error_violations, starting_errors
+from ..resources import resolve
 
 
 #: The model orders; ``scrpe evaluate --order`` also takes :data:`EXACT`.

@@ -2,7 +2,7 @@
 ``scrpe compensate ROBOT.yaml --errors E.yaml --joints V...``: compensated command.
 
 Prints the joint values at which the actual robot (nominal + errors) reaches the pose
-the nominal robot reaches at the commanded values; see :mod:`scrpe_ros.compensation`.
+the nominal robot reaches at the commanded values; see :mod:`scrpe_ros.calibration.compensation`.
 """
 
 import json
@@ -11,8 +11,8 @@ import sys
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_joints_argument, add_order_argument, add_robot_argument, errors_from_args, \
     parse_joints, robot_from_args
-from ..compensation import compensate, SEARCH_RADIUS, SINGULAR_THRESHOLD
-from ..pipeline import load_compiled_model, load_joint_jacobian
+from ..calibration.compensation import compensate, SEARCH_RADIUS, SINGULAR_THRESHOLD
+from ..model_loading import load_compiled_model, load_joint_jacobian
 
 
 def add_parser(sub) -> None:

@@ -2,7 +2,7 @@
 ``scrpe evaluate ROBOT.yaml --joints ...``: the model's numbers at one configuration.
 
 ``--csv Q.csv [--output P.csv]``: every configuration of a table (joint columns by name,
-:mod:`scrpe_ros.measurements`), nominal and corrected pose per row, in one process.
+:mod:`scrpe_ros.calibration.measurements`), nominal and corrected pose per row, in one process.
 """
 
 import json
@@ -13,10 +13,10 @@ import numpy as np
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_joints_argument, add_order_argument, add_output_argument, add_robot_argument, \
     check_outputs, errors_from_args, EXACT, parse_joints, robot_from_args, write_output
-from ..compiled import evaluate_exact
-from ..measurements import read_configurations
-from ..pipeline import load_compiled_model
-from ..rotations import rotation_to_quaternion
+from ..calibration.measurements import read_configurations
+from ..evaluation.compiled import evaluate_exact
+from ..model.rotations import rotation_to_quaternion
+from ..model_loading import load_compiled_model
 
 #: Pose columns of ``--csv`` output, after the joints: nominal_x ... corrected_qw.
 POSE_COLUMNS = tuple(f'{pose}_{c}' for pose in ('nominal', 'corrected')

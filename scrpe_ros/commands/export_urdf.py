@@ -2,15 +2,15 @@
 ``scrpe export-urdf URDF --base LINK --tip LINK --errors E.yaml --output OUT``.
 
 Writes the URDF with the chain's joint origins calibrated, or those origins as a
-kinematics YAML (:mod:`scrpe_ros.urdf_export`).
+kinematics YAML (:mod:`scrpe_ros.urdf.urdf_export`).
 """
 
 from .common import add_errors_argument, add_force_argument, add_output_argument, \
     check_outputs, errors_from_args, write_output
-from ..robot import write_yaml_atomic
-from ..urdf import parse_urdf, read_urdf_text, robot_from_urdf
-from ..urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
+from ..model.robot import write_yaml_atomic
+from ..urdf.urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
     largest_change
+from ..urdf.urdf_import import parse_urdf, read_urdf_text, robot_from_urdf
 
 
 def add_parser(sub) -> None:

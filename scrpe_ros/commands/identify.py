@@ -2,13 +2,14 @@
 ``scrpe identify ROBOT.yaml MEASUREMENTS.csv``: calibrate the error parameters.
 
 MEASUREMENTS.csv (robot file units): a header row, then one row per measured
-configuration; columns by name in any order (:mod:`scrpe_ros.measurements`): the N joint
+configuration; columns by name in any order (:mod:`scrpe_ros.calibration.measurements`): the N
+joint
 values (joint names or q1..qN), x, y, z of the measured point (the tool point, in the
 measurement frame; or the columns of ``--point-columns``) and optionally qx, qy, qz, qw
 (orientation; ``--orientation-columns``); other columns are ignored. Writes an errors
 YAML like config/errors/*.yaml and, with
 ``--output-robot``, the robot file with the estimated base and tool; the rules (solver,
-loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification`.
+loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.calibration.identification`.
 """
 
 from dataclasses import replace
@@ -19,11 +20,11 @@ import numpy as np
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
 from .plots import save_figure
-from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
-    Identifier, LOSSES, MODELS, read_measurements, split_holdout
-from ..identification_report import report_document, validation_entry
-from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import errors_file_data, Frame, write_yaml_atomic
+from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
+    DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_measurements, split_holdout
+from ..calibration.identification_report import report_document, validation_entry
+from ..model.robot import errors_file_data, Frame, write_yaml_atomic
+from ..model_loading import load_compiled_model, load_error_jacobian
 
 
 #: The model each fit is compared with (both error models; offsets stand alone).

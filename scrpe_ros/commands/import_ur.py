@@ -3,17 +3,17 @@
 
 Reads a Universal Robots calibration.conf and writes the calibrated robot exactly;
 ``--fit-errors`` also writes the nominal model's small errors that reproduce it (see
-:mod:`scrpe_ros.ur_calibration`).
+:mod:`scrpe_ros.urdf.ur_calibration`).
 """
 
 import json
 
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
     add_output_argument, check_outputs, write_output
-from ..pipeline import load_compiled_model, load_error_jacobian
+from ..model.robot import errors_file_data, load_robot, write_yaml_atomic
+from ..model_loading import load_compiled_model, load_error_jacobian
 from ..resources import resolve
-from ..robot import errors_file_data, load_robot, write_yaml_atomic
-from ..ur_calibration import calibrated_robot, exact_yaml_dict, fit_small_errors, \
+from ..urdf.ur_calibration import calibrated_robot, exact_yaml_dict, fit_small_errors, \
     parse_calibration
 
 

@@ -2,12 +2,12 @@
 ``scrpe import-urdf URDF --base LINK [--tip LINK] --output ROBOT.yaml [--units m|mm]``.
 
 Writes the robot file whose exact kinematics equal the URDF's from ``--base`` to
-``--tip`` (:mod:`scrpe_ros.urdf`; without ``--tip``, the one leaf below ``--base``).
+``--tip`` (:mod:`scrpe_ros.urdf.urdf_import`; without ``--tip``, the one leaf below ``--base``).
 """
 
 from .common import add_force_argument, add_output_argument, check_outputs
-from ..robot import write_yaml_atomic
-from ..urdf import read_urdf, robot_from_urdf, yaml_dict
+from ..model.robot import write_yaml_atomic
+from ..urdf.urdf_import import read_urdf, robot_from_urdf, yaml_dict
 
 
 def add_parser(sub) -> None:

@@ -13,9 +13,9 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from ..resources import resolve
-from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
+from ..model.robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
     RobotDescription, write_yaml_atomic
+from ..resources import resolve
 from ..symbolic.options import default_show, Selection, self_contained, SHOW_CHOICES, \
     SIMPLIFY_LEVELS
 from ..symbolic.render import render

@@ -2,7 +2,7 @@
 ``scrpe plan-poses ROBOT.yaml --count N --output POSES.csv``: configurations to measure.
 
 Writes N configurations chosen from M random candidates (within the joint limits) so
-that the identification is well conditioned (:mod:`scrpe_ros.pose_planning`), as a CSV
+that the identification is well conditioned (:mod:`scrpe_ros.calibration.pose_planning`), as a CSV
 with the joint columns ``scrpe identify`` reads and empty x, y, z (and qx, qy, qz, qw
 unless ``--position-only``) columns to fill in with the measurements.
 """
@@ -12,10 +12,10 @@ import json
 
 from .common import add_cache_arguments, add_force_argument, add_output_argument, \
     add_robot_argument, check_outputs, robot_from_args, write_output
+from ..calibration.identification import POSITION_COLUMNS, QUATERNION_COLUMNS
+from ..calibration.pose_planning import DEFAULT_CANDIDATES, plan_poses
 from ..files import atomic_open
-from ..identification import POSITION_COLUMNS, QUATERNION_COLUMNS
-from ..pipeline import load_compiled_model, load_error_jacobian
-from ..pose_planning import DEFAULT_CANDIDATES, plan_poses
+from ..model_loading import load_compiled_model, load_error_jacobian
 
 
 def add_parser(sub) -> None:

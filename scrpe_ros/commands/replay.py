@@ -5,15 +5,15 @@ Publishes the bag's JointStates (their serialised bytes, unchanged) on ``joint_s
 into a running ``scrpe_node``, with their original timing scaled by ``--rate`` or, with
 ``--fast``, one after the other as soon as the node has answered the previous one (a
 message the node skips gets no answer; replay moves on after a short wait), and
-records the node's output topics (:data:`scrpe_ros.outputs.OUTPUTS`) into a new bag
+records the node's output topics (:data:`scrpe_ros.correction.outputs.OUTPUTS`) into a new bag
 (same storage as the input).
 rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 """
 
 from .common import add_force_argument, check_outputs, ros_module
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
-from ..outputs import output_topics, OUTPUTS
-from ..topics import JOINT_STATE
+from ..correction.outputs import output_topics, OUTPUTS
+from ..correction.topics import JOINT_STATE
 
 #: --qos-profile names and their history depths (rmw's default and sensor-data profiles).
 QOS_DEPTHS = {'default': 10, 'sensor_data': 5}

@@ -23,9 +23,9 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     errors_from_args, parse_joints, robot_from_args, SENSITIVITY_ORDER, \
     write_output
 from .plots import save_figure
-from ..pipeline import load_compiled_model, load_error_jacobian
-from ..sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
+from ..calibration.sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
+from ..model_loading import load_compiled_model, load_error_jacobian
 
 
 def add_parser(sub) -> None:

@@ -8,7 +8,7 @@ rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
 
 from .common import add_force_argument, add_node_arguments, add_output_argument, \
     check_outputs, ros_module, warn, write_output
-from ..robot import errors_file_data, yaml_text
+from ..model.robot import errors_file_data, yaml_text
 
 
 def add_parser(sub) -> None:

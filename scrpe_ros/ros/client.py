@@ -28,8 +28,8 @@ from .parameters import (ALL_ERROR_PARAMETERS, error_parameter_key, ERROR_PARAME
                          parameters_from_errors)
 from .spin import check_log_directory
 from ..files import warn_stderr
+from ..model.robot import load_robot, parse_robot, robot_fingerprint, RobotDescription
 from ..resources import resolve
-from ..robot import load_robot, parse_robot, robot_fingerprint, RobotDescription
 
 #: How robot_state_publisher publishes the URDF (and the node reads it): transient local.
 DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

@@ -3,7 +3,7 @@ The node's joint commands: ``~/joint_command`` in, ``~/compensated_joint_command
 
 A command q_c is checked on the executor (matched by name against the model in use) and
 compensated on a worker thread of its own (:class:`~scrpe_ros.ros.worker.BoundedWorker`,
-:func:`scrpe_ros.compensation.compensate` on the model's compensation Jacobian): a
+:func:`scrpe_ros.calibration.compensation.compensate` on the model's compensation Jacobian): a
 compensation takes milliseconds, and near a singularity, with restarts, up to a second,
 which the joint_states stream must not wait for. At most :data:`COMMAND_DEPTH` commands
 wait; a newer one drops the oldest, with a throttled warning.
@@ -18,8 +18,8 @@ from sensor_msgs.msg import JointState
 from .model_holder import ModelHolder
 from .status import WARNING_THROTTLE_S
 from .worker import BoundedWorker
-from ..compensation import compensate, SEARCH_RADIUS
-from ..correction import BadJointState
+from ..calibration.compensation import compensate, SEARCH_RADIUS
+from ..correction.pose_corrector import BadJointState
 
 #: Joint commands that wait for the command worker at most (as the topic's QoS depth).
 COMMAND_DEPTH = 10

@@ -17,8 +17,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .spin import accept_integers, spin_until_shutdown
+from ..model.robot import load_robot, RobotDescription
 from ..resources import resolve
-from ..robot import load_robot, RobotDescription
 
 #: Swing of a revolute joint about its zero, rad.
 REVOLUTE_AMPLITUDE = 0.8

@@ -3,7 +3,7 @@ The node's health on ``/diagnostics`` (diagnostic_msgs/DiagnosticArray).
 
 One ``DiagnosticStatus`` per report, named ``<node name>: pose correction``, with
 ``hardware_id`` the robot's name, the level and message of the
-:class:`~scrpe_ros.health.HealthReport` and its figures as key/values (SI units in the
+:class:`~scrpe_ros.correction.health.HealthReport` and its figures as key/values (SI units in the
 key names: ``rate_hz``, ``rejected``, ``position_error_m``, ``max_position_error_m``,
 ...), followed by the node's fixed facts (``order``, ``model_source``, ...).
 """
@@ -12,7 +12,7 @@ from typing import Sequence, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from ..health import HealthReport
+from ..correction.health import HealthReport
 
 #: Topic of every diagnostic aggregator (rqt_robot_monitor, diagnostic_aggregator):
 #: absolute by ROS convention, so that a node in a namespace still reports there.

@@ -17,7 +17,7 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, error_paramet
                          ERROR_PARAMETERS, errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from ..files import unwritable_reason
-from ..robot import ANGLE_KEYS, errors_file_data, RobotDescription, write_yaml_atomic
+from ..model.robot import ANGLE_KEYS, errors_file_data, RobotDescription, write_yaml_atomic
 
 #: Why an update is refused before the node has a robot.
 NO_ROBOT_YET = 'no robot yet (waiting for the robot description)'

@@ -1,21 +1,22 @@
 """
 The node's hot path: one serialised JointState in, the outputs with subscribers out.
 
-decode (:class:`~scrpe_ros.cdr.JointStateDecoder`) -> merge by name and record
-(:class:`~scrpe_ros.correction.PoseCorrector`) -> encode (:func:`output_encoders`) and
+decode (:class:`~scrpe_ros.correction.cdr.JointStateDecoder`) -> merge by name and record
+(:class:`~scrpe_ros.correction.pose_corrector.PoseCorrector`) -> encode (:func:`output_encoders`)
+and
 publish, bytes in and bytes out. Nothing here logs per state or builds a message: a
-problem is counted (:class:`~scrpe_ros.health.StreamHealth`) and named by a throttled
+problem is counted (:class:`~scrpe_ros.correction.health.StreamHealth`) and named by a throttled
 warning; only the outputs somebody subscribes to are encoded and written.
 """
 
 import time
 from typing import Callable, Optional, Sequence, Tuple
 
-from .. import cdr
-from ..cdr import JointStateDecoder
-from ..correction import PoseCorrector, SkippedJointState, STALE
-from ..health import StreamHealth
-from ..outputs import OUTPUTS
+from ..correction import cdr
+from ..correction.cdr import JointStateDecoder
+from ..correction.health import StreamHealth
+from ..correction.outputs import OUTPUTS
+from ..correction.pose_corrector import PoseCorrector, SkippedJointState, STALE
 
 #: encode(sec, nanosec, values) -> CDR bytes, and the slice of the pose record it carries.
 OutputEncoder = Tuple[Callable[[int, int, Sequence[float]], bytes], int, int]
@@ -23,7 +24,9 @@ OutputEncoder = Tuple[Callable[[int, int, Sequence[float]], bytes], int, int]
 
 def output_encoders(frame: str) -> Tuple[OutputEncoder, ...]:
     """
-    Return the encoder of each output (:data:`scrpe_ros.outputs.OUTPUTS` order) for ``frame``.
+    Return the encoder of each output for ``frame`` (``OUTPUTS`` order).
+
+    ``OUTPUTS`` is :data:`scrpe_ros.correction.outputs.OUTPUTS`.
 
     The outputs go out as the CDR bytes scrpe bag writes: the same bytes, without
     building and converting four messages a state. The frame_id is fixed in them; each
@@ -37,7 +40,8 @@ class JointStatePath:
     """
     decode -> merge -> record -> encode/publish, for the node's ``joint_states``.
 
-    ``outputs`` are the publishers of the outputs (:data:`scrpe_ros.outputs.OUTPUTS` order);
+    ``outputs`` are the publishers of the outputs (:data:`scrpe_ros.correction.outputs.OUTPUTS`
+    order);
     ``warn(text)`` names a rejected state (throttled by the caller);
     ``make_markers(frame)`` returns the ~/markers stream of a frame (None: no markers).
     :meth:`use` sets the corrector and the frame, :meth:`refresh` which outputs are

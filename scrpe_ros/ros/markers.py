@@ -19,7 +19,7 @@ from geometry_msgs.msg import Point, Vector3
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..outputs import OUTPUTS
+from ..correction.outputs import OUTPUTS
 
 #: Diameter of the two spheres (m).
 SPHERE_DIAMETER = 0.02
@@ -29,7 +29,7 @@ NOMINAL_COLOR = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.8)
 CORRECTED_COLOR = ColorRGBA(r=0.1, g=0.8, b=0.2, a=0.9)
 ERROR_COLOR = ColorRGBA(r=0.9, g=0.3, b=0.1, a=1.0)
 #: The markers, in the array's order: namespace suffix, shape, colour, and the output
-#: (:data:`scrpe_ros.outputs.OUTPUTS`) whose first three values place it: a sphere at
+#: (:data:`scrpe_ros.correction.outputs.OUTPUTS`) whose first three values place it: a sphere at
 #: that position, the arrow from the nominal point along them (dp), scaled.
 MARKERS = (('nominal', Marker.SPHERE, NOMINAL_COLOR, 'nominal_pose'),
            ('corrected', Marker.SPHERE, CORRECTED_COLOR, 'corrected_pose'),
@@ -62,7 +62,7 @@ _ORIGIN = OUTPUTS[ARROW_ORIGIN].start
 
 
 def fill_markers(array: MarkerArray, record, stamp, scale: float) -> MarkerArray:
-    """Write one :class:`~scrpe_ros.outputs.PoseRecord` into ``array`` (m); return it."""
+    """Write one :class:`~scrpe_ros.correction.outputs.PoseRecord` into ``array``; return it."""
     ox, oy, oz = record[_ORIGIN:_ORIGIN + 3]
     for marker, start in zip(array.markers, _STARTS):
         marker.header.stamp = stamp

@@ -1,7 +1,8 @@
 """
 The model the node corrects with, and its replacement from a new robot_description.
 
-:class:`ModelHolder` holds the robot, its :class:`~scrpe_ros.correction.PoseCorrector`
+:class:`ModelHolder` holds the robot, its
+:class:`~scrpe_ros.correction.pose_corrector.PoseCorrector`
 (the compiled model and the errors) and the compensation Jacobian (loaded beside the
 executor); :class:`DescriptionLoader` imports a URDF from the ``robot_description``
 topic and loads (or derives) its model on a worker thread, so that the joint states
@@ -20,10 +21,10 @@ from rclpy.clock import Clock, ClockType
 from std_msgs.msg import String
 
 from .worker import BoundedWorker
-from ..compiled import CompiledModel
-from ..correction import PoseCorrector
-from ..pipeline import load_compiled_model, load_joint_jacobian
-from ..robot import RobotDescription
+from ..correction.pose_corrector import PoseCorrector
+from ..evaluation.compiled import CompiledModel
+from ..model.robot import RobotDescription
+from ..model_loading import load_compiled_model, load_joint_jacobian
 
 
 @dataclass(frozen=True)

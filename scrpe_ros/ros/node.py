@@ -16,18 +16,18 @@ subscribers):
 It also subscribes ``~/joint_command`` (sensor_msgs/JointState): commanded joint values
 q_c, which the nominal model takes to a pose P; it publishes
 ``~/compensated_joint_command`` (same type, names and stamp) with the values at which
-the robot with its errors reaches P (:func:`scrpe_ros.compensation.compensate`, on the
+the robot with its errors reaches P (:func:`scrpe_ros.calibration.compensation.compensate`, on the
 derived model, damped least squares). A command whose pose no joint values within
 0.2 rad reach is still answered, with the best q found, and a warning giving the
 residual.
 
 Once per ``status_period`` it publishes its health on ``/diagnostics``
 (diagnostic_msgs/DiagnosticArray, one status ``<node name>: pose correction``; the
-verdict is :mod:`scrpe_ros.health`'s) and, at most ``marker_rate`` times a second,
+verdict is :mod:`scrpe_ros.correction.health`'s) and, at most ``marker_rate`` times a second,
 ``~/markers`` (visualization_msgs/MarkerArray: :mod:`scrpe_ros.ros.markers`).
 
 The robot comes from ``robot`` (a robot YAML), or from ``robot_description`` (URDF
-text, the chain from ``base_link`` to ``tip_link``: :mod:`scrpe_ros.urdf`); with
+text, the chain from ``base_link`` to ``tip_link``: :mod:`scrpe_ros.urdf.urdf_import`); with
 neither, the node waits for the URDF on ``robot_description`` (std_msgs/String,
 reliable, transient local, as robot_state_publisher publishes it), starts correcting
 when it comes, and replaces the model when a new one comes (the errors are kept when
@@ -42,8 +42,8 @@ The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors
 ``errors.tool`` (double[6]: x, y, z, rx, ry, rz, SI). They change through
 ``~/update_error_parameters`` (rcl_interfaces/SetParametersAtomically) or the standard
 parameter services, all-or-nothing, validated by :mod:`scrpe_ros.ros.parameters`.
-The numbers come from :func:`scrpe_ros.pipeline.load_compiled_model` and
-:class:`scrpe_ros.correction.PoseCorrector`, the same path as ``scrpe bag``.
+The numbers come from :func:`scrpe_ros.model_loading.load_compiled_model` and
+:class:`scrpe_ros.correction.pose_corrector.PoseCorrector`, the same path as ``scrpe bag``.
 
 The node is wired from parts, each in a module of its own: the parameter table
 (:mod:`.parameter_table`, declared by :mod:`.settings`), the model holder and the URDF
@@ -92,11 +92,11 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_up
 from .settings import declare_settings
 from .spin import spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
-from ..health import HealthLimits, StreamHealth
-from ..outputs import OUTPUTS
+from ..correction.health import HealthLimits, StreamHealth
+from ..correction.outputs import OUTPUTS
+from ..model.robot import load_robot, output_frame, starting_errors, yaml_text
 from ..resources import resolve
-from ..robot import load_robot, output_frame, starting_errors, yaml_text
-from ..urdf import chain_robot
+from ..urdf.urdf_import import chain_robot
 
 HELP = '\n' + help_text()
 LIFECYCLE_HELP = """
@@ -285,7 +285,9 @@ class ScrpeNode(Node):
 
     def _create_outputs(self) -> tuple:
         """
-        Create the publishers of the pose outputs (:data:`scrpe_ros.outputs.OUTPUTS` order).
+        Create the publishers of the pose outputs, in ``OUTPUTS`` order.
+
+        ``OUTPUTS`` is :data:`scrpe_ros.correction.outputs.OUTPUTS`.
 
         Their only QoS-event handler is "matched": an output nobody subscribes to is
         not written (a write costs 10-20 us per state here even with no reader). No

@@ -20,8 +20,8 @@ import sys
 import textwrap
 from typing import Optional, Tuple
 
-from ..correction import DEFAULT_MAX_JOINT_AGE
-from ..robot import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
+from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE
+from ..model.robot import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
 
 NODE_NAME = 'scrpe_node'
 

@@ -1,7 +1,8 @@
 """
 The node's status: throttled warnings, the status line and ``/diagnostics``.
 
-The verdict is :mod:`scrpe_ros.health`'s (:class:`~scrpe_ros.health.StreamHealth`,
+The verdict is :mod:`scrpe_ros.correction.health`'s
+(:class:`~scrpe_ros.correction.health.StreamHealth`,
 fed by the hot path); this part turns one report into a DiagnosticArray
 (:mod:`.diagnostics`) and one log line, once per ``status_period``.
 """
@@ -11,7 +12,7 @@ import time
 from typing import Optional, Sequence, Tuple
 
 from .diagnostics import diagnostic_array
-from ..health import OK, StreamHealth
+from ..correction.health import OK, StreamHealth
 
 #: Seconds between two warnings about unusable joint states.
 WARNING_THROTTLE_S = 5.0

@@ -3,16 +3,16 @@ Build the compiled programs (tapes) from the derived symbolic model.
 
 :func:`build_compiled_model` is the model the node, bags and the command line evaluate;
 :func:`build_error_jacobian` and :func:`build_joint_jacobian` its derivatives. Everything here
-needs SymEngine; :mod:`scrpe_ros.pipeline` loads the results through the cache.
+needs SymEngine; :mod:`scrpe_ros.model_loading` loads the results through the cache.
 """
 
 import symengine as se
 
 from .motion import derive_motion_outputs, derive_motion_parts
 from .tapes import build_tape, gradient_tape
-from ..compiled import CompiledModel
-from ..jacobians import CompiledJacobian, VARIABLES
-from ..robot import RobotDescription
+from ..evaluation.compiled import CompiledModel
+from ..evaluation.jacobians import CompiledJacobian, VARIABLES
+from ..model.robot import RobotDescription
 
 
 def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledModel:

@@ -2,7 +2,7 @@
 The code backends (C, Python, FORTRAN ``--subroutine``): the compiled model's program.
 
 They print the straight-line program the compiled model evaluates
-(:attr:`scrpe_ros.compiled.CompiledModel.tape`, or one derived with it by
+(:attr:`scrpe_ros.evaluation.compiled.CompiledModel.tape`, or one derived with it by
 :func:`scrpe_ros.symbolic.build.build_programs` for dT1, dT2 and ``--subs``), so the
 generated code computes the node's numbers and is as quick to make as the compiled
 model. Like ``sympy.utilities.codegen``, the program is first turned into plain
@@ -22,7 +22,7 @@ import re
 from typing import Dict, List, Tuple
 
 from .options import CODE_SHOW
-from ..tape import Dialect, print_tree, prune_tape, rename_tree, tree_names, zero_inputs
+from ..evaluation.tape import Dialect, print_tree, prune_tape, rename_tree, tree_names, zero_inputs
 
 #: The paper's names of the columns of 0T_N: normal, orientation, approach, position.
 POSE_COLUMNS = ('n', 'o', 'a', 'p')
@@ -42,7 +42,7 @@ class Routine:
     labels are the paper's names (dn_x, ..., or n_x ... p_z for 0T_N). ``joints`` are
     (name, index into q, offset in SI) and ``errors`` (name, index into e) for the
     inputs the program uses; ``temps`` (name, tree) its temporaries x0, x1, ... in
-    order. Trees are those of :mod:`scrpe_ros.tape`.
+    order. Trees are those of :mod:`scrpe_ros.evaluation.tape`.
     """
 
     name: str
@@ -85,7 +85,7 @@ def routines(model, show, subs=None) -> List[Routine]:
     """
     One :class:`Routine` per matrix in ``show`` (T0N, dT1, dT2, dT).
 
-    ``model`` has ``robot`` and ``order``; a :class:`~scrpe_ros.compiled.CompiledModel`
+    ``model`` has ``robot`` and ``order``; a :class:`~scrpe_ros.evaluation.compiled.CompiledModel`
     prints its own program. ``subs`` ({name: SI number}) substitutes lengths (a2, d4),
     joint variables or errors first.
     """

@@ -14,8 +14,8 @@ from typing import Dict
 
 import symengine as se
 
-from ..errors import FRAME_ERROR_NAMES
-from ..robot import ERROR_KEYS, RobotDescription
+from ..model.error_layout import FRAME_ERROR_NAMES
+from ..model.robot import ERROR_KEYS, RobotDescription
 
 ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
 

@@ -7,7 +7,7 @@ expressions print the symbolic :class:`~scrpe_ros.symbolic.model.ErrorModel`. Th
 backends (C, Python, FORTRAN ``--subroutine``, JSON's ``program``) print the
 straight-line program the compiled model evaluates (:mod:`scrpe_ros.symbolic.code`):
 they need only the model's ``robot`` and ``order``, and print a
-:class:`~scrpe_ros.compiled.CompiledModel`'s own program when given one.
+:class:`~scrpe_ros.evaluation.compiled.CompiledModel`'s own program when given one.
 
 Call convention of the generated code (C, Python, FORTRAN ``--subroutine``),
 written down once:
@@ -15,11 +15,11 @@ written down once:
 ``q``
     The N joint values in SI (rad for revolute, m for prismatic joints), *without*
     the robot file's offsets: the code adds them (theta_i = q_i + theta_offset_i,
-    d_i = q_i + d_offset_i), as :mod:`scrpe_ros.compiled` does.
+    d_i = q_i + d_offset_i), as :mod:`scrpe_ros.evaluation.compiled` does.
 ``e``
     The 5N error parameters in SI, row-major (N, 5): e[5*i + k] is parameter k
     (Dtheta, Dd, Da, Dalpha, Dbeta) of joint i+1. FORTRAN: E(5, N), E(k, i). A model
-    with a base or a tool (:mod:`scrpe_ros.robot`) takes the full vector of 5N + 12:
+    with a base or a tool (:mod:`scrpe_ros.model.robot`) takes the full vector of 5N + 12:
     e[5N .. 5N+5] the base's (x, y, z, rx, ry, rz) errors, e[5N+6 .. 5N+11] the
     tool's; FORTRAN: a second argument F(12) after E.
 outputs
@@ -381,7 +381,7 @@ def as_json(model: ErrorModel, selection: Selection) -> str:
     """
     Print the expressions machine-readable: SymPy strings and expression trees.
 
-    ``trees`` holds each matrix entry as the tree of :mod:`scrpe_ros.tape`
+    ``trees`` holds each matrix entry as the tree of :mod:`scrpe_ros.evaluation.tape`
     (``["+", ...]``, ``["*", ...]``, ``["^", x, n]``, ``["sin", x]``, ``["s", name]``,
     ``["n", value]``). ``program`` holds, for each of T0N, dT1, dT2 and dT shown, the
     straight-line program the compiled model evaluates (SI, the C code's call

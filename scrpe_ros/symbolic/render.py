@@ -14,7 +14,7 @@ import os
 
 from .options import DEFAULT_FORM, DEFAULT_SHOW, DEFAULT_SIMPLIFY, Selection, \
     self_contained
-from ..pipeline import load_compiled_model, load_symbolic_model
+from ..model_loading import load_compiled_model, load_symbolic_model
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
 #: Most terms of an expanded form printed from the SymEngine terms (the default text),
@@ -95,7 +95,7 @@ def check_expanded_size(model, fmt: str, show, limit: float) -> None:
 
 def _keep_symbolic_entry(robot, order: int, cache_dir=None) -> None:
     """Derive and store the symbolic model (for the other formats) if the cache has none."""
-    from ..cache import default_cache_dir, entry_key, entry_path
+    from ..evaluation.cache import default_cache_dir, entry_key, entry_path
     key, _ = entry_key(robot, 'symbolic', order, DEFAULT_SIMPLIFY)
     if not os.path.exists(entry_path(cache_dir or default_cache_dir(), 'symbolic', key)):
         load_symbolic_model(robot, order, DEFAULT_SIMPLIFY, cache_dir=cache_dir)

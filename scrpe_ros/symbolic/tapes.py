@@ -1,10 +1,10 @@
-"""Tapes (:mod:`scrpe_ros.tape`) made from SymPy and SymEngine expressions."""
+"""Tapes (:mod:`scrpe_ros.evaluation.tape`) made from SymPy and SymEngine expressions."""
 
 from typing import Sequence
 
 import symengine as se
 
-from ..tape import prune_tape, rename_tree, TapeError
+from ..evaluation.tape import prune_tape, rename_tree, TapeError
 
 
 def tree_from_sympy(expr) -> list:

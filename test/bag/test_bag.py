@@ -10,10 +10,10 @@ import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands.progress import ProgressBar
-from scrpe_ros.correction import PoseCorrector
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.correction.pose_corrector import PoseCorrector
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model_loading import load_compiled_model
 
 DATA = os.path.join(ROOT, 'test', 'data')
 EXAMPLE_BAG = os.path.join(DATA, 'planar3_joint_states')
@@ -126,8 +126,9 @@ def test_joint_state_decoder_matches_rosbags():
         count = int(rng.integers(0, 5))
         names = [f'j{"x" * int(rng.integers(0, 6))}{i}' for i in range(count)]
         message = JointState(
-            header=bag.cdr.header(ts, int(rng.integers(0, 2**31 - 1)),
-                                  int(rng.integers(0, 10**9)), 'f' * int(rng.integers(0, 7))),
+            header=bag.message_types.header(
+                ts, int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9)),
+                'f' * int(rng.integers(0, 7))),
             name=names if k % 5 else names[::-1],
             position=rng.normal(size=count + (k % 3 == 0)),
             velocity=rng.normal(size=int(rng.integers(0, 3))), effort=np.zeros(0))

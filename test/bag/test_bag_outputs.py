@@ -6,14 +6,14 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros import bag
-from scrpe_ros.cdr import FixedLayoutEncoder, output_encoder, output_encoders
-from scrpe_ros.correction import PoseCorrector
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.outputs import Output, OUTPUTS, PoseRecord
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import load_errors, load_robot
-from scrpe_ros.topics import FLOAT64_MULTI_ARRAY, POINT_STAMPED, POSE_STAMPED, \
+from scrpe_ros.correction.cdr import FixedLayoutEncoder, output_encoder, output_encoders
+from scrpe_ros.correction.outputs import Output, OUTPUTS, PoseRecord
+from scrpe_ros.correction.pose_corrector import PoseCorrector
+from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POINT_STAMPED, POSE_STAMPED, \
     TWIST_STAMPED
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model_loading import load_compiled_model
 
 
 def values_of(message, msgtype):

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands import bench
-from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_robot
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import load_robot
 
 ROW = re.compile(r'^\| (?P<name>[^|]+) \| (?P<ours>[^|]+) \| (?P<peer>[^|]+) \| '
                  r'(?P<unit>[^|]+) \| (?P<ratio>[^|]+) \|$')

@@ -9,8 +9,8 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_errors, load_robot
 import sympy
 
 

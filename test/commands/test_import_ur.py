@@ -13,9 +13,9 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.compiled import rotation_log
-from scrpe_ros.kinematics import dh_parameters, exact_pose, link_transforms
-from scrpe_ros.robot import load_errors, load_robot, robot_fingerprint
+from scrpe_ros.evaluation.compiled import rotation_log
+from scrpe_ros.model.kinematics import dh_parameters, exact_pose, link_transforms
+from scrpe_ros.model.robot import load_errors, load_robot, robot_fingerprint
 import yaml
 
 

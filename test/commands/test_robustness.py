@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
-from scrpe_ros.correction import BadJointState, PoseCorrector
+from scrpe_ros.correction.pose_corrector import BadJointState, PoseCorrector
 from scrpe_ros.files import atomic_open
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import load_robot, MAX_ERROR_ANGLE, small_error_violations
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_robot, MAX_ERROR_ANGLE, small_error_violations
+from scrpe_ros.model_loading import load_compiled_model
 
 PLANAR_NAMES = ['joint1', 'joint2', 'joint3']
 
@@ -474,7 +474,7 @@ def test_derive_says_which_options_its_format_ignores(capsys):
 
 
 def test_scrpe_version(capsys):
-    from scrpe_ros.cache import package_version
+    from scrpe_ros.evaluation.cache import package_version
     with pytest.raises(SystemExit) as info:
         cli_main(['--version'])
     assert info.value.code == 0
@@ -499,7 +499,7 @@ def test_numbers_as_users_write_them(tmp_path):
         load_robot(str(path))
     errors = tmp_path / 'e.yaml'
     errors.write_text('errors:\n  - {theta: 1E-4}\n  - {d: -5e-4}\n')
-    from scrpe_ros.robot import load_errors
+    from scrpe_ros.model.robot import load_errors
     assert load_errors(str(errors), robot).tolist() == [[1e-4, 0, 0, 0, 0],
                                                         [0, -5e-4, 0, 0, 0]]
 
@@ -514,7 +514,7 @@ def test_a_non_utf8_robot_file_is_named(tmp_path, capsys):
 
 
 def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
-    from scrpe_ros import robot as robot_module
+    from scrpe_ros.model import robot as robot_module
     assert robot_module._LOADER is getattr(__import__('yaml'), 'CSafeLoader')
     big = tmp_path / 'big.yaml'
     big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (robot_module.MAX_FILE_BYTES))
@@ -531,7 +531,7 @@ def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
 
 
 def test_a_csv_with_a_bom_reads_and_shows_no_invisible_character(tmp_path, capsys):
-    from scrpe_ros.identification import read_measurements
+    from scrpe_ros.calibration.identification import read_measurements
     robot = load_robot(robot_path('planar3'))
     path = tmp_path / 'm.csv'
     path.write_text('\ufeffq1,q2,q3,x,y,z\n10,20,30,1,2,3\n', encoding='utf-8')
@@ -551,8 +551,8 @@ class Terminal(io.StringIO):
 
 
 def test_long_derivations_show_progress_on_a_terminal_only(planar):
+    from scrpe_ros import model_loading
     from scrpe_ros.commands.progress import Elapsed
-    from scrpe_ros import pipeline
     stream = Terminal()
     with Elapsed('deriving', delay=0.01, stream=stream, period=0.01):
         time.sleep(0.3)
@@ -574,12 +574,12 @@ def test_long_derivations_show_progress_on_a_terminal_only(planar):
         yield
 
     robot, _ = planar
-    pipeline.set_derivation_progress(record)
+    model_loading.set_derivation_progress(record)
     try:
-        pipeline.load_compiled_model(robot, 1, use_cache=False)
-        pipeline.load_joint_jacobian(robot, 1, use_cache=False)
+        model_loading.load_compiled_model(robot, 1, use_cache=False)
+        model_loading.load_joint_jacobian(robot, 1, use_cache=False)
     finally:
-        pipeline.set_derivation_progress(pipeline._no_progress)
+        model_loading.set_derivation_progress(model_loading._no_progress)
     assert seen == ['deriving the order-1 compiled model of planar3 (3 joints)',
                     'deriving the order-1 joint Jacobian of planar3 (3 joints)']
 

@@ -3,7 +3,7 @@
 
 The node runs puma600 with the second-order model and 1 mm / 1 mrad errors; this
 module publishes joint states from its own rclpy node and checks every output
-against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`).
+against the exact perturbed kinematics (:func:`scrpe_ros.model.kinematics.exact_pose`).
 """
 
 import contextlib
@@ -27,13 +27,13 @@ from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
-                             parse_robot, robot_fingerprint, write_yaml_atomic)
+from scrpe_ros.correction.topics import MAGNITUDE_LAYOUT_LABEL
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import (errors_to_yaml_dict, load_errors, load_robot,
+                                   parse_robot, robot_fingerprint, write_yaml_atomic)
+from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
 from scrpe_ros.ros.node import ScrpeNode
-from scrpe_ros.topics import MAGNITUDE_LAYOUT_LABEL
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 import yaml

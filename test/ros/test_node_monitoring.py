@@ -8,9 +8,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
-from scrpe_ros.robot import load_robot
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
 from test_node import BASE_FRAME, Client, error_parameters, NodeProcess, position, \
     write_errors
 from visualization_msgs.msg import MarkerArray

@@ -21,11 +21,11 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
-from scrpe_ros.correction import PoseCorrector
-from scrpe_ros.health import HealthLimits, StreamHealth
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
-from scrpe_ros.robot import load_robot
+from scrpe_ros.correction.health import HealthLimits, StreamHealth
+from scrpe_ros.correction.pose_corrector import PoseCorrector
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
 from scrpe_ros.ros import later_answer
 from scrpe_ros.ros.command_compensation import CommandCompensator
 from scrpe_ros.ros.error_parameters import ErrorsWriter

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import MAX_JOINTS
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import MAX_JOINTS
 import scrpe_ros.ros.node as node_module
-from scrpe_ros.urdf import chain_robot, parse_urdf, robot_from_urdf
+from scrpe_ros.urdf.urdf_import import chain_robot, parse_urdf, robot_from_urdf
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from test_node import BASE_FRAME, check_outputs, Client, in_process_node, NodeProcess

@@ -3,7 +3,7 @@
 
 The compiled model, its Jacobians, the code formats and the nested form at sizes the
 expanded text cannot reach; every number is checked against the exact perturbed
-forward kinematics (scrpe_ros.kinematics.exact_pose) or central differences of it.
+forward kinematics (scrpe_ros.model.kinematics.exact_pose) or central differences of it.
 """
 
 import ctypes
@@ -16,8 +16,8 @@ from conftest import ROOT
 import numpy as np
 import pytest
 import scrpe_ros
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_error_jacobian, load_joint_jacobian
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model_loading import load_error_jacobian, load_joint_jacobian
 from scrpe_ros.symbolic.expanded import nested_text, TermModel
 from scrpe_ros.symbolic.options import Selection
 from scrpe_ros.symbolic.printers import PRINTERS

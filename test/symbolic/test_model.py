@@ -3,9 +3,9 @@
 from conftest import build_model_from_expressions, errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros.compiled import evaluate_exact
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import load_errors, load_robot, parse_robot
+from scrpe_ros.evaluation.compiled import evaluate_exact
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot import load_errors, load_robot, parse_robot
 from scrpe_ros.symbolic.model import derive_error_model, differential_transforms, exact_angle
 import sympy as sp
 

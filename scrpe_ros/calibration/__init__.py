@@ -1,0 +1,1 @@
+"""Calibration: measurements, capture, pose planning, identification, compensation, sensitivity."""

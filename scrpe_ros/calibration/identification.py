@@ -1,0 +1,600 @@
+"""
+Identification of the error parameters (and the cell's base and tool) from measurements.
+
+The measured pose of row i is modelled as
+
+    W_i = B . P(q_i, errors) . T,
+
+P = base . 0T_N . tool + dT the derived model of the robot file
+(:mod:`scrpe_ros.evaluation.compiled`,
+at the chosen order), B the measurement frame -> robot file's base and T the tool
+correction (robot file's tool -> measured point or frame), identity at the start.
+B and T are large transforms: they are estimated by re-linearising, i.e. small
+corrections (x, y, z, rx, ry, rz: B <- B . D, T <- T . D with D = Trans(x, y, z)
+Rz(rz) Ry(ry) Rx(rx), the frame errors of :mod:`scrpe_ros.model.robot`) are fitted with the
+link errors, folded into B and T, and fitted again from zero until they vanish; the
+robot file's base and tool become B . base and tool . T. ``--estimate-base`` starts B
+from a rigid registration (Kabsch) of the nominal model's points to the measured ones.
+When B or T is estimated, they are first fitted with the links as drawn: that nominal
+robot registered to the data is "before", and the start of the full fit.
+
+Solver: :func:`scrpe_ros.calibration.least_squares.solve` (scipy.optimize.least_squares'
+trust-region reflective method, the variant of Levenberg-Marquardt that takes robust
+losses; steps scaled by the Jacobian's column norms), on the analytic Jacobian of the
+derived model (:mod:`scrpe_ros.evaluation.jacobians`), re-evaluated at every step, so the
+second-order model is re-linearised too. The loss ``auto`` (the default) is least
+squares, refitted with huber only when the outlier test below finds outliers among the
+fitted rows; ``huber`` and ``cauchy`` work on each residual component scaled by
+``k * sigma``, sigma = 1.4826 x the median absolute deviation of the residual
+components of the previous pass (k = 1.345 for huber, 2.385 for cauchy); the first
+pass is linear. A row is an *outlier* when the norm of its (weighted) residual
+exceeds the 99.9 % quantile of that norm under Gaussian noise of deviation sigma
+(4.03 sigma for positions, 4.74 sigma with orientations; for a held-out row, a
+prediction, sigma sqrt(1 + h) with h its leverage, the mean variance the parameters'
+uncertainty adds to its components): reported, down-weighted by the loss, never
+dropped.
+
+The identifiability rule (which parameters the rows can tell apart, reported with every
+result) and the support rule (which fitted link errors the data do not pin down within
+the small-error model: kept at zero and the fit done again) are stated in
+:mod:`scrpe_ros.calibration.identifiability`.
+
+Data that cannot identify what the robot's structure allows is refused
+(``ValueError``): too few distinct configurations, a rank below that of a rich random
+set, a rank lost at the fitted errors, a link error determined beyond the bound (above),
+or a residual before the fit beyond the robot's reach (with a unit hint).
+
+Residual rows per measurement: the position difference (m) and, when orientations
+were measured, the rotation vector of R_measured R_model^T (rad) times
+``orientation_weight`` (m per rad; default the robot's reach,
+:attr:`~scrpe_ros.model.robot.RobotDescription.reach`), so a radian weighs as much as a
+displacement at the end of the arm.
+
+The parts: :class:`MeasurementModel` (residuals and their Jacobian), the identifiability
+and support rules (:mod:`scrpe_ros.calibration.identifiability`), the re-linearising solver
+(:mod:`scrpe_ros.calibration.relinearisation`), residual statistics
+(:mod:`scrpe_ros.calibration.residual_statistics`), the result
+(:mod:`scrpe_ros.calibration.identification_result`) and its report
+(:mod:`scrpe_ros.calibration.identification_report`); :class:`Identifier` wires them into the fit.
+"""
+
+from dataclasses import replace
+from functools import partial
+import math
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .identifiability import analyse, check_enough_configurations, check_rank_at_fit, \
+    check_small_errors, check_structural_rank, DEFAULT_TOLERANCE, DETERMINED, gram_factor, \
+    Identifiability, least_supported, MODELS, pinned_columns, pivoted_qr, SUPPORT
+from .identification_report import frame_document, report_document, validation_entry
+from .identification_result import IdentificationResult
+from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
+    read_measurements, write_measurements
+from .relinearisation import FRAME_TOLERANCE, LOSSES, relinearised_fit, Solution
+from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
+    parameter_uncertainty, prediction_leverage, robust_sigma
+from ..evaluation.compiled import CompiledModel
+from ..evaluation.jacobians import CompiledJacobian, pose_jacobian
+from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
+from ..model.robot import LENGTH_UNITS, RobotDescription
+from ..model.rotations import frame_transforms, orthonormalize, rotation_log
+
+# Every name other modules, tests and benchmarks import from here, wherever it lives.
+__all__ = ['analyse', 'AUTO_LOSS', 'comparison_fit', 'DEFAULT_LOSS', 'DEFAULT_TOLERANCE',
+           'DETERMINED', 'FRAME_KEYS', 'FRAME_NAMES', 'FRAME_TOLERANCE', 'frame_document',
+           'frame_transforms', 'gram_factor', 'Identifiability', 'IdentificationResult',
+           'Identifier', 'LOSSES', 'MeasurementModel', 'Measurements', 'MODELS',
+           'OUTLIER_QUANTILE', 'pivoted_qr', 'POSITION_COLUMNS', 'QUATERNION_COLUMNS',
+           'read_measurements', 'registration', 'report_document', 'robust_sigma',
+           'Solution', 'split_holdout', 'SUPPORT', 'unit_hint', 'validation_entry',
+           'write_measurements']
+
+#: The default: least squares, refitted with huber only when outliers are found.
+AUTO_LOSS = 'auto'
+DEFAULT_LOSS = AUTO_LOSS
+#: The small corrections of the base and the tool, after the 5N link errors.
+FRAME_KEYS = FRAME_ERROR_KEYS
+FRAME_NAMES = FRAME_ERROR_NAMES
+#: Rows evaluated at once for residuals and Jacobians (bounds the temporaries).
+CHUNK_ROWS = 2048
+#: Jacobians an Identifier keeps for repeated requests (each rows x (5N + 12)).
+KEPT_JACOBIANS = 2
+#: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
+COMPARISON_ROWS = 250
+
+
+def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
+    """
+    Rigid transform B (4x4) minimising sum |measured - B model_points|^2 (Kabsch).
+
+    ``model_points``, ``measured``: (M, 3). ValueError when the points do not span a
+    plane (the rotation is then undetermined).
+    """
+    p_mean, m_mean = model_points.mean(axis=0), measured.mean(axis=0)
+    H = (model_points - p_mean).T @ (measured - m_mean)
+    U, s, Vt = np.linalg.svd(H)
+    if s[1] <= 1e-9 * max(s[0], 1e-300):
+        raise ValueError('the measured points lie on a line: the measurement frame '
+                         'cannot be registered; measure configurations that span '
+                         'the workspace')
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0])
+    out = np.eye(4)
+    out[:3, :3] = Vt.T @ D @ U.T
+    out[:3, 3] = m_mean - out[:3, :3] @ p_mean
+    return out
+
+
+def split_holdout(count: int, fraction: float, seed: int = 0):
+    """(fitted rows, held-out rows), 0-based and sorted: a random ``fraction`` held out."""
+    if not 0 <= fraction < 1:
+        raise ValueError(f'--holdout must be at least 0 and below 1, got {fraction:g}')
+    held = int(round(fraction * count))
+    if fraction > 0 and held == 0:
+        held = 1
+    order = np.random.default_rng(seed).permutation(count)
+    return np.sort(order[held:]), np.sort(order[:held])
+
+
+class MeasurementModel:
+    """
+    The measured poses W_i = B . P(q_i, errors) . T of a measurement set, one compiled model.
+
+    Residuals (measured minus model, weighted rows) and their Jacobian with respect to
+    the errors and the base and tool corrections, in blocks of :data:`CHUNK_ROWS`
+    rows, with the Jacobians and Gram factors a fit asks for again kept.
+    ``base`` and ``tool`` (4x4, SI; default identity) are the starting measurement
+    frame -> model base and model tip -> measured point transforms, applied around
+    the compiled model's pose.
+    """
+
+    def __init__(self, compiled: CompiledModel, jacobian: CompiledJacobian,
+                 data: Measurements, orientation_weight: Optional[float] = None,
+                 base: Optional[np.ndarray] = None, tool: Optional[np.ndarray] = None):
+        if jacobian.wrt != 'errors' or jacobian.order != compiled.order:
+            raise ValueError('identification needs the error Jacobian of the same model')
+        self.robot = compiled.robot
+        self.compiled = compiled
+        self.jacobian = jacobian
+        self.data = data
+        self.weight = self.robot.reach if orientation_weight is None \
+            else float(orientation_weight)
+        self.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        self.tool = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
+        self.layout = self.robot.layout
+        self.names = list(self.layout.names)
+        #: Column numbers of the link errors and of the base and tool corrections.
+        self.link_columns = range(self.layout.size)[self.layout.links]
+        self.frame_columns = range(self.layout.size)[self.layout.frames]
+        self._factors: Dict[tuple, np.ndarray] = {}
+        self._jacobians: List[tuple] = []
+
+    def _poses(self, data, errors, base, tool):
+        T, dT = self.compiled.pose_and_delta(data.q, errors)
+        P = T + dT
+        return P, base @ P @ tool
+
+    def _residual(self, data, errors, base, tool) -> np.ndarray:
+        if data.count > CHUNK_ROWS:
+            return np.concatenate([self._residual(part, errors, base, tool)
+                                   for part in _chunks(data)])
+        _, W = self._poses(data, errors, base, tool)
+        r = data.position - W[:, :3, 3]
+        if data.rotation is None:
+            return r
+        R = orthonormalize(W[:, :3, :3])
+        rotvec = rotation_log(data.rotation @ np.swapaxes(R, -1, -2))
+        return np.hstack([r, self.weight * rotvec])
+
+    def residual(self, errors, base=None, tool=None) -> np.ndarray:
+        """Measured minus model, weighted rows, shape (M, 3 or 6)."""
+        return self._residual(self.data, errors, self.base if base is None else base,
+                              self.tool if tool is None else tool)
+
+    def _norms(self, r: np.ndarray) -> np.ndarray:
+        rot = np.linalg.norm(r[:, 3:], axis=1) / self.weight if r.shape[1] == 6 \
+            else np.zeros(r.shape[0])
+        return np.stack([np.linalg.norm(r[:, :3], axis=1), rot], axis=1)
+
+    def residual_norms(self, errors, base=None, tool=None) -> np.ndarray:
+        """Per measurement (position m, orientation rad) residual norms, (M, 2)."""
+        return self._norms(self.residual(errors, base, tool))
+
+    def _jacobian(self, data, errors, base, tool, links: bool = True) -> np.ndarray:
+        """
+        d(model rows)/d(5N errors, base and tool corrections), weighted, (M * rows, 5N + 12).
+
+        With ``links`` False the link columns are left at zero (not evaluated): a fit
+        of the base and tool alone needs only theirs.
+
+        World position p = R_B (p_P + R_P t_T) + t_B: a link error moves it by
+        R_B (dp_P + w_P x R_P t_T) and turns it by R_B w_P; a base correction
+        (v, w) by R_B (v + w x (p_P + R_P t_T)) and R_B w; a tool correction by R_W v
+        and R_W w.
+        """
+        if data.count > CHUNK_ROWS:
+            # Row blocks: the temporaries (derivatives, pose Jacobians) stay the size of
+            # one block, only the result grows with the data.
+            out = np.empty((data.count * data.rows_per_measurement, self.layout.size))
+            row = 0
+            for part in _chunks(data):
+                block = self._jacobian(part, errors, base, tool, links)
+                out[row:row + block.shape[0]] = block
+                row += block.shape[0]
+            return out
+        P, W = self._poses(data, errors, base, tool)
+        layout = self.layout
+        R_B = base[:3, :3]
+        arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
+        tip = P[:, :3, 3] + arm
+        m = data.count
+        skew = np.zeros((m, 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -tip[:, 2], tip[:, 1], -tip[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = tip[:, 2], -tip[:, 1], tip[:, 0]
+        R_W = orthonormalize(W[:, :3, :3])
+        J = np.zeros((m, 6, layout.size))
+        if links:
+            D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., layout.links])
+            dp = D[:, :3, :] + np.cross(D[:, 3:, :], arm[:, :, None], axisa=1, axisb=1,
+                                        axisc=1)
+            J[:, :3, layout.links] = np.einsum('ij,mjk->mik', R_B, dp)
+            J[:, 3:, layout.links] = np.einsum('ij,mjk->mik', R_B, D[:, 3:, :])
+        # A frame correction (v, w) = (x, y, z, rx, ry, rz): rows (position, rotation).
+        zero = np.zeros((m, 3, 3))
+        rows_B = np.broadcast_to(R_B, (m, 3, 3))
+        J[:, :, layout.base] = np.block([[rows_B, -R_B @ skew], [zero, rows_B]])
+        J[:, :, layout.tool] = np.block([[R_W, zero], [zero, R_W]])
+        if data.rotation is None:
+            J = J[:, :3, :]
+        else:
+            J[:, 3:, :] *= self.weight
+        return J.reshape(-1, J.shape[-1])
+
+    def jacobian_matrix(self, errors, base=None, tool=None) -> np.ndarray:
+        """d(model rows)/d(errors, base, tool corrections), weighted, (M * rows, 5N + 12)."""
+        return self._jacobian(self.data, errors, self.base if base is None else base,
+                              self.tool if tool is None else tool)
+
+    def prediction_norms(self, data: Measurements, errors: np.ndarray, base: np.ndarray,
+                         tool: np.ndarray) -> np.ndarray:
+        """Per row (position m, orientation rad) residual norms of other measurements."""
+        return self._norms(self._residual(data, errors, base, tool))
+
+    def _zero_error_factor(self, data, base, tool, links: bool = True) -> np.ndarray:
+        """
+        Return :func:`gram_factor` of the Jacobian at zero errors, base and tool.
+
+        Kept for the model's life: the fits of several models on the same rows
+        (the comparison of ``scrpe identify``) analyse the same Jacobians, and each
+        factor is columns x columns, whatever the number of rows.
+        """
+        key = (data.q.tobytes(), data.rotation is None, self.weight,
+               np.asarray(base).tobytes(), np.asarray(tool).tobytes(), links)
+        factor = self._factors.get(key)
+        if factor is None:
+            factor = gram_factor(self._fit_jacobian(data, self.layout.zero_links(), base,
+                                                    tool, links))
+            self._factors[key] = factor
+        return factor
+
+    def _fit_jacobian(self, data, errors, base, tool, links: bool = True) -> np.ndarray:
+        """
+        Return :meth:`_jacobian`, kept for the next calls with the same arguments.
+
+        A fit asks for the same Jacobian several times: the identifiability rule and
+        the solver's first step (zero errors), the support rule, the uncertainty and
+        the rank check (the result). The last :data:`KEPT_JACOBIANS` are kept (read
+        only: callers take columns, which copies).
+        """
+        key = (id(data), np.asarray(errors).tobytes(), np.asarray(base).tobytes(),
+               np.asarray(tool).tobytes(), links, self.weight)
+        for k, (kept_key, _, J) in enumerate(self._jacobians):
+            if kept_key == key:
+                self._jacobians.append(self._jacobians.pop(k))
+                return J
+        J = self._jacobian(data, errors, base, tool, links)
+        # The data object is kept with its key so that its id cannot be reused.
+        self._jacobians = self._jacobians[-(KEPT_JACOBIANS - 1):] + [(key, data, J)]
+        return J
+
+
+class Identifier(MeasurementModel):
+    """
+    Fits errors (and base and tool) to measurements with one compiled model.
+
+    :meth:`fit` wires named steps: the starting base and tool, the identifiability
+    rule, the solver (:meth:`_solve`), the refits of ``auto`` and of the support rule
+    (:meth:`_refine`), the refusals and the statistics of the result.
+    """
+
+    def __init__(self, compiled: CompiledModel, jacobian: CompiledJacobian,
+                 data: Measurements, orientation_weight: Optional[float] = None,
+                 base: Optional[np.ndarray] = None, tool: Optional[np.ndarray] = None):
+        super().__init__(compiled, jacobian, data, orientation_weight, base, tool)
+        self._frames: Dict[tuple, tuple] = {}
+
+    def rich_analysis(self, pinned: Sequence[int], tolerance: float, base=None,
+                      tool=None) -> Identifiability:
+        """
+        Analyse what a rich measurement set identifies on this robot.
+
+        The identifiability rule applied to 10 x 5N random configurations measured
+        like the data (position only, or position and orientation).
+        """
+        q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
+        rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
+                            rotation=None if self.data.rotation is None
+                            else np.tile(np.eye(3), (q.shape[0], 1, 1)))
+        J = self._zero_error_factor(rich, self.base if base is None else base,
+                                    self.tool if tool is None else tool)
+        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
+
+    def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
+               estimate_tool: bool, free: Sequence[str] = ()) -> List[int]:
+        """Columns kept at zero: :func:`~scrpe_ros.calibration.identifiability.pinned_columns`."""
+        return pinned_columns(self.robot, model, fixed, estimate_base, estimate_tool, free)
+
+    def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
+            tolerance: float = DEFAULT_TOLERANCE, loss: str = DEFAULT_LOSS,
+            estimate_base: bool = False, estimate_tool: bool = False,
+            holdout: Sequence[int] = (), max_rounds: int = 12,
+            free: Sequence[str] = ()) -> IdentificationResult:
+        """
+        Identify the errors with ``model`` (see MODELS), ``fixed`` pinned at zero.
+
+        ``free``: parameters the model pins that are fitted all the same. ``holdout``:
+        0-based rows left out of the fit and evaluated before and after. ``loss``
+        ``auto``: least squares, refitted with the huber loss when the outlier test
+        finds outliers among the fitted rows.
+        """
+        if loss not in LOSSES and loss != AUTO_LOSS:
+            raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
+                             f'{", ".join(LOSSES)})')
+        pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
+        held = np.unique(np.asarray(holdout, dtype=int))
+        rows = np.setdiff1d(np.arange(self.data.count), held)
+        data = self.data.subset(rows)
+        check = self.data.subset(held)
+        structure = self.rich_analysis(pinned, tolerance)
+        check_enough_configurations(data, structure.rank)
+        base, tool, given = self._starting_frames(data, check, pinned, tolerance,
+                                                  estimate_base, estimate_tool, max_rounds)
+        nominal_frames = (base.copy(), tool.copy())
+        ident = self._analyse(data, pinned, base, tool, tolerance)
+        check_structural_rank(ident, structure)
+        zero = self.layout.zero_links()
+        start_norms = self._norms(self._residual(data, zero, base, tool))
+        holdout_before = self._norms(self._residual(check, zero, base, tool))
+        used = 'linear' if loss == AUTO_LOSS else loss
+        ident, solution = self._first_solution(data, pinned, ident, base, tool, tolerance,
+                                               used, max_rounds,
+                                               estimate_base or estimate_tool)
+        free, solution, used, unsupported, iterations = self._refine(
+            data, list(ident.free), solution, loss, used, start_norms, max_rounds)
+        errors, base, tool = solution.errors, solution.base, solution.tool
+        self._check_result(data, errors, base, tool, free, tolerance, start_norms)
+        r = self._residual(data, errors, base, tool)
+        sigma = robust_sigma(r)
+        threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * sigma
+        holdout_r = self._residual(check, errors, base, tool)
+        std, covariance = self._uncertainty(data, errors, base, tool, free, r, threshold)
+        outliers = self._outliers(rows, held, check, solution, free, r, holdout_r,
+                                  threshold, covariance)
+        ident.free = sorted(free)
+        layout = self.layout
+        return IdentificationResult(
+            model=model, errors=errors.copy(), std=layout.split(std)[0], base=base,
+            tool=tool, frame_std=std[layout.frames], identifiability=ident,
+            residual_before=start_norms, residual_after=self._norms(r), rows=rows,
+            holdout=held, holdout_before=holdout_before,
+            holdout_after=self._norms(holdout_r), iterations=iterations,
+            converged=solution.converged, orientation_weight=self.weight, loss=used,
+            sigma=sigma, threshold=threshold, outliers=outliers,
+            history=solution.history, unsupported=unsupported, loss_rule=loss,
+            given_before=given[0], given_holdout=given[1],
+            nominal_base=nominal_frames[0], nominal_tool=nominal_frames[1])
+
+    def _starting_frames(self, data, check, pinned, tolerance, estimate_base,
+                         estimate_tool, max_rounds):
+        """
+        Return the base and tool the fit starts from, and the "as given" residual norms.
+
+        ``estimate_base`` starts from the rigid registration of the nominal points; when
+        the base or tool is estimated, they are then fitted with the links as drawn.
+        ``given``: (fitted rows, held-out rows) norms of the robot file as given.
+        """
+        zero = self.layout.zero_links()
+        base, tool = self.base.copy(), self.tool.copy()
+        if estimate_base:
+            _, W = self._poses(data, zero, np.eye(4), tool)
+            base = registration(W[:, :3, 3], data.position)
+        given = (self._norms(self._residual(data, zero, base, tool)),
+                 self._norms(self._residual(check, zero, base, tool)))
+        if estimate_base or estimate_tool:
+            # "Before" is the nominal robot registered to the data: the base and tool
+            # fitted with the links as drawn.
+            frames_only = sorted(set(pinned) | set(self.link_columns))
+            nominal = self._analyse(data, frames_only, base, tool, tolerance)
+            if nominal.free:
+                base, tool = self._nominal_frames(data, nominal.free, base, tool,
+                                                  max_rounds)
+        return base, tool, given
+
+    def _first_solution(self, data, pinned, ident, base, tool, tolerance, loss,
+                        max_rounds, frames_estimated):
+        """Return (identifiability, solution) of the first fit of ``ident.free``."""
+        free = list(ident.free)
+        solution = self._solve(data, free, self.layout.zero_vector(), base, tool, loss,
+                               max_rounds)
+        if frames_estimated and free:
+            # The rule again at the estimated base and tool: a tool point off the
+            # drawing's axis can make a parameter (weakly) identifiable that the
+            # drawing's symmetry hid, or the other way round.
+            again = self._analyse(data, pinned, solution.base, solution.tool, tolerance)
+            if again.free != ident.free:
+                ident, free = again, list(again.free)
+                solution = self._solve(data, free, solution.x, solution.base,
+                                       solution.tool, loss, max_rounds)
+        return ident, solution
+
+    def _refine(self, data, free, solution, loss, used, start_norms, max_rounds):
+        """
+        Refit until settled: with huber when ``auto`` finds outliers, without weak errors.
+
+        Returns (free, solution, loss used, unsupported, solver iterations): the link
+        errors the support rule drops are taken out of ``free`` and listed in
+        ``unsupported`` ({parameter, label, reason}).
+        """
+        unsupported: List[dict] = []
+        iterations = solution.iterations
+        while True:
+            if loss == AUTO_LOSS and used == 'linear' and self._outlier_rows(data, solution):
+                used = 'huber'
+            else:
+                weak = self._least_supported(data, solution, free, start_norms)
+                if weak is None:
+                    break
+                index, reason = weak
+                free.remove(index)
+                unsupported.append({'parameter': self.names[index],
+                                    'label': self.layout.label(index),
+                                    'reason': reason})
+            solution = self._solve(data, free, solution.x, solution.base, solution.tool,
+                                   used, max_rounds)
+            iterations += solution.iterations
+        return free, solution, used, unsupported, iterations
+
+    def _outliers(self, rows, held, check, solution, free, r, holdout_r, threshold,
+                  covariance) -> List[tuple]:
+        """
+        Return the rows beyond the robust threshold: (data row, position, orientation, held).
+
+        A held-out row is a prediction: its threshold is scaled by sqrt(1 + h), h its
+        leverage (:func:`~scrpe_ros.calibration.residual_statistics.prediction_leverage`).
+        """
+        leverage = np.zeros(check.count)
+        if covariance is not None and check.count:
+            J = self._jacobian(check, solution.errors, solution.base, solution.tool)
+            leverage = prediction_leverage(J[:, free], covariance,
+                                           check.rows_per_measurement)
+        after = self._norms(r)
+        return sorted(
+            [(int(rows[i]), *after[i], False) for i in
+             np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
+            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
+               np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
+                              > threshold * np.sqrt(1 + leverage))])
+
+    def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
+        """Apply the identifiability rule at zero errors and the given base and tool."""
+        links = not set(self.link_columns) <= set(pinned)
+        J = self._zero_error_factor(data, base, tool, links)
+        return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
+
+    def _nominal_frames(self, data, free, base, tool, max_rounds):
+        """
+        Return base and tool fitted with the links as drawn (the "before" of a fit).
+
+        The same for every error model (it fits no link error), so it is kept for the
+        Identifier's life, as :meth:`_zero_error_factor` is.
+        """
+        key = (data.q.tobytes(), data.position.tobytes(),
+               None if data.rotation is None else data.rotation.tobytes(), self.weight,
+               tuple(free), base.tobytes(), tool.tobytes(), max_rounds)
+        if key not in self._frames:
+            start = self._solve(data, free, self.layout.zero_vector(), base, tool,
+                                'linear', max_rounds)
+            self._frames[key] = (start.base, start.tool)
+        base, tool = self._frames[key]
+        return base.copy(), tool.copy()
+
+    def _solve(self, data, free, x, base, tool, loss, max_rounds) -> Solution:
+        """Fit the ``free`` columns from ``x`` on ``data``: :func:`relinearised_fit`."""
+        return relinearised_fit(partial(self._residual, data), partial(self._fit_jacobian, data),
+                                self.layout, self.robot.reach, free, x, base, tool, loss,
+                                max_rounds)
+
+    def _outlier_rows(self, data, solution: Solution) -> bool:
+        """Return True when the fitted rows hold more outliers than chance gives."""
+        r = self._residual(data, solution.errors, solution.base, solution.tool)
+        return more_outliers_than_chance(r)
+
+    def _uncertainty(self, data, errors, base, tool, free, r, threshold):
+        """(std (5N + 12,), NaN where not fitted; covariance of ``free`` or None)."""
+        if not free or r.size <= len(free):
+            return np.full(self.layout.size, np.nan), None
+        Jf = self._fit_jacobian(data, errors, base, tool)[:, free]
+        return parameter_uncertainty(Jf, r, threshold, free, self.layout.size)
+
+    def _least_supported(self, data, solution: Solution, free, start_norms):
+        """
+        Return the fitted link error the data support least, with the reason, or None.
+
+        The support rule (:func:`~scrpe_ros.calibration.identifiability.least_supported`) at the
+        solution's uncertainty. When the residual before the fit is beyond the robot's
+        reach, nothing is dropped: the data do not describe this robot, and
+        :meth:`_check_result` says so.
+        """
+        if float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) > self.robot.reach:
+            return None
+        r = self._residual(data, solution.errors, solution.base, solution.tool)
+        threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
+        std, _ = self._uncertainty(data, solution.errors, solution.base, solution.tool,
+                                   free, r, threshold)
+        return least_supported(self.robot, solution.x, std, free)
+
+    def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
+        """Refuse a fit that lost rank or left the small-error model (see module doc)."""
+        if free:
+            check_rank_at_fit(self._fit_jacobian(data, errors, base, tool)[:, free], tolerance)
+        check_small_errors(self.robot, errors, start_norms,
+                           lambda: unit_hint(self.robot, data, base, tool, self))
+
+
+def comparison_fit(identifier: Identifier, model: str, result: IdentificationResult,
+                   limit: int = COMPARISON_ROWS, **options) -> IdentificationResult:
+    """
+    Fit ``model`` to compare it with ``result`` (another model fitted by ``identifier``).
+
+    ``options`` are those of :meth:`Identifier.fit`. With more than ``limit`` fitted
+    rows the comparison model is fitted on ``limit`` of them, evenly spaced, so that
+    it adds a fraction of a large fit's time instead of doubling it; its
+    ``residual_after`` is then that of all of ``result``'s fitted rows, so both models'
+    RMS are over the same rows (the rest of the result describes the subsample).
+    """
+    rows = result.rows
+    if rows.size <= limit:
+        return identifier.fit(model, **options)
+    sample = rows[np.linspace(0, rows.size - 1, limit).round().astype(int)]
+    subsample = Identifier(identifier.compiled, identifier.jacobian,
+                           identifier.data.subset(sample), identifier.weight,
+                           identifier.base, identifier.tool)
+    fitted = subsample.fit(model, **dict(options, holdout=()))
+    after = identifier._norms(identifier._residual(identifier.data.subset(rows),
+                                                   fitted.errors, fitted.base, fitted.tool))
+    return replace(fitted, residual_after=after)
+
+
+def _chunks(data: Measurements):
+    """Yield ``data`` in blocks of :data:`CHUNK_ROWS` rows."""
+    for start in range(0, data.count, CHUNK_ROWS):
+        yield data.subset(np.arange(start, min(start + CHUNK_ROWS, data.count)))
+
+
+def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
+              identifier: Identifier) -> str:
+    """Suggest the length unit the measured positions seem to be in, or ''."""
+    _, W = identifier._poses(data, robot.layout.zero_links(), base, tool)
+    model = np.linalg.norm(W[:, :3, 3] - W[:, :3, 3].mean(axis=0), axis=1).mean()
+    measured = np.linalg.norm(data.position - data.position.mean(axis=0), axis=1).mean()
+    if not model > 0 or not measured > 0:
+        return ": are the positions in the robot file's units?"
+    ratio = measured / model
+    for unit, factor in LENGTH_UNITS.items():
+        if abs(math.log(ratio * factor / robot.length_scale)) < math.log(1.5) \
+                and unit != robot.length_unit:
+            return (f": the measured points spread {ratio:.4g}x the model's; are the "
+                    f'positions in {unit} rather than {robot.length_unit}?')
+    return (f": the measured points spread {ratio:.4g}x the model's; are the positions "
+            f"in the robot file's units ({robot.length_unit})?")

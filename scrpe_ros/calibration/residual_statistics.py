@@ -1,0 +1,67 @@
+"""
+Statistics of identification residuals: robust sigma, outlier tests, uncertainties.
+
+A residual ``r`` is (M, 3 or 6): per measured row the position difference (m) and,
+with orientations, the weighted rotation vector (:mod:`scrpe_ros.calibration.identification`).
+"""
+
+import math
+
+import numpy as np
+
+from .least_squares import chi_square_isf
+
+#: 99.9 % quantile of the norm of 3 and 6 standard normal components (chi distribution:
+#: 4.0331 and 4.7390; the square root of the chi-square quantile).
+OUTLIER_QUANTILE = {k: math.sqrt(chi_square_isf(k, 1e-3)) for k in (3, 6)}
+
+
+def robust_sigma(residual: np.ndarray) -> float:
+    """1.4826 x the median absolute deviation of the residual components."""
+    values = np.asarray(residual, dtype=float).ravel()
+    return float(1.4826 * np.median(np.abs(values - np.median(values))))
+
+
+def more_outliers_than_chance(r: np.ndarray) -> bool:
+    """
+    Return True when the rows of ``r`` hold more outliers than chance gives.
+
+    The test of the ``auto`` loss: a row beyond the quantile that Gaussian noise
+    exceeds in one data set of this size with probability 0.1 % (chi distribution,
+    Bonferroni over the rows), so that a large clean data set does not switch to
+    the robust loss for the 0.1 % of its rows the per-row threshold lists.
+    """
+    # The chi-square quantile is the square of the chi one.
+    per_row = r.shape[1]
+    threshold = math.sqrt(chi_square_isf(per_row, 1e-3 / max(r.shape[0], 1))) \
+        * robust_sigma(r)
+    return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
+
+
+def parameter_uncertainty(J_free: np.ndarray, r: np.ndarray, threshold: float,
+                          free, size: int):
+    """
+    Return (std (``size``,), NaN where not fitted; covariance of ``free``).
+
+    ``J_free``: the weighted Jacobian's ``free`` columns at the fit, (M * rows, F);
+    rows of ``r`` beyond ``threshold`` are left out when enough remain.
+    """
+    std = np.full(size, np.nan)
+    inlier = np.repeat(np.linalg.norm(r, axis=1) <= threshold, r.shape[1])
+    Jf = J_free[inlier] if inlier.sum() > len(free) else J_free
+    col = np.linalg.norm(Jf, axis=0)
+    covariance = np.linalg.pinv((Jf / col).T @ (Jf / col)) / np.outer(col, col)
+    std[free] = np.sqrt(np.maximum(np.diag(covariance), 0.0)) * robust_sigma(r)
+    return std, covariance
+
+
+def prediction_leverage(J_free: np.ndarray, covariance: np.ndarray,
+                        per_row: int) -> np.ndarray:
+    """
+    Return each held-out row's leverage h: the mean variance the parameters add.
+
+    A held-out row is a prediction: its residual also carries the uncertainty of the
+    fitted parameters. ``J_free``: (M * per_row, F) at the fit.
+    """
+    Jh = J_free.reshape(-1, per_row, J_free.shape[1])
+    return np.einsum('mrp,pq,mrq->m', Jh, covariance, Jh) / per_row

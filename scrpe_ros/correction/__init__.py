@@ -1,0 +1,1 @@
+"""The output stage: joint states in, corrected pose records, CDR bytes and health out."""

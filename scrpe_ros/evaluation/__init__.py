@@ -1,0 +1,1 @@
+"""Numeric evaluation of a derived model: expression trees, tapes, compiled model, cache."""

@@ -1,0 +1,1176 @@
+/*
+ * scrpe_ros.evaluation._native: the native path of the compiled model (scrpe_ros/evaluation/native.py).
+ *
+ * A register machine over an array of doubles that runs the flat programs Python
+ * lowers from the validated tape (scrpe_ros.evaluation.native.lower), plus the finish of an
+ * evaluation (Newton-Schulz polar steps, rotation log, quaternions) in the same
+ * operation order as scrpe_ros.evaluation.compiled.finish_components.  The programs are data:
+ * Program() checks every instruction (opcode known, operands in range for its arity,
+ * results written only to working slots) before anything runs, so no input can make
+ * it read or write outside its register file; a bad program is a ValueError.
+ *
+ * Slots of a program: [0, C) constants, [C, C + U) uniforms (values fixed per call,
+ * the error-only stage), [C + U, C + U + I) inputs, then working registers up to
+ * n_slots.  A batch runs the program on blocks of rows at once (each slot holds
+ * `width` doubles), so the dispatch is paid once per block and the loops vectorise.
+ *
+ * Compile without FMA contraction and without -ffast-math: the results must be those
+ * of the Python path, operation by operation.
+ */
+#define _GNU_SOURCE  /* sincos */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+enum {
+    OP_COPY, OP_NEG, OP_ADD, OP_MUL, OP_DIV, OP_POW, OP_SIN, OP_COS, OP_SINCOS,
+    OP_MULADD, OP_MUL3, OP_COUNT
+};
+/* What each operand after the destination is: unused (-1), read, or written. */
+enum { NONE, READ, WRITE };
+static const char ROLES[OP_COUNT][3] = {
+    {READ, NONE, NONE}, {READ, NONE, NONE}, {READ, READ, NONE}, {READ, READ, NONE},
+    {READ, READ, NONE}, {READ, READ, NONE}, {READ, NONE, NONE}, {READ, NONE, NONE},
+    {READ, NONE, WRITE}, {READ, READ, READ}, {READ, READ, READ}};
+static const char *const OP_NAMES[OP_COUNT] = {
+    "copy", "neg", "add", "mul", "div", "pow", "sin", "cos", "sincos", "muladd", "mul3"};
+/* Integers per instruction: opcode, destination, three operands. */
+#define WIDE 5
+
+/*
+ * Loops over blocks are compiled for AVX2 as well where the compiler can (chosen at
+ * load time): the same IEEE operations on wider vectors, no FMA, so the same numbers.
+ */
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__)
+#define WIDE_VECTORS __attribute__((target_clones("avx2", "default")))
+#else
+#define WIDE_VECTORS
+#endif
+
+/* Refuse programs whose register file alone would be unreasonable. */
+#define MAX_SLOTS (1 << 24)
+/* Doubles per batch register file: a block of rows stays in the L2 cache. */
+#define BLOCK_DOUBLES (1 << 15)
+#define MAX_WIDTH 32
+
+/* ------------------------------------------------------------------ Program */
+
+typedef struct {
+    PyObject_HEAD
+    int32_t *code;          /* WIDE per instruction, then one OP_COUNT (the end) */
+    Py_ssize_t n_code;
+    double *constants;
+    Py_ssize_t n_const, n_uniform, n_inputs, n_slots;
+    int32_t *outputs;
+    Py_ssize_t n_outputs;
+} Program;
+
+static void program_dealloc(Program *self)
+{
+    PyMem_Free(self->code);
+    PyMem_Free(self->constants);
+    PyMem_Free(self->outputs);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* A sequence of Python ints as int32 (ValueError on anything else). */
+static int32_t *int_array(PyObject *obj, Py_ssize_t *count, const char *what)
+{
+    PyObject *seq = PySequence_Fast(obj, what);
+    if (seq == NULL)
+        return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    int32_t *out = PyMem_Malloc((n ? n : 1) * sizeof(int32_t));
+    if (out == NULL) {
+        Py_DECREF(seq);
+        PyErr_NoMemory();
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        long v = PyLong_AsLong(PySequence_Fast_GET_ITEM(seq, i));
+        if (v == -1 && PyErr_Occurred()) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_ValueError, "%s: item %zd is no integer", what, i);
+            goto fail;
+        }
+        if (v < INT32_MIN || v > INT32_MAX) {
+            PyErr_Format(PyExc_ValueError, "%s: item %zd out of range", what, i);
+            goto fail;
+        }
+        out[i] = (int32_t)v;
+    }
+    Py_DECREF(seq);
+    *count = n;
+    return out;
+fail:
+    Py_DECREF(seq);
+    PyMem_Free(out);
+    return NULL;
+}
+
+/* Check the whole program; ValueError naming the first thing wrong. */
+static int program_check(Program *p)
+{
+    Py_ssize_t fixed = p->n_const + p->n_uniform;
+    if (p->n_const < 0 || p->n_uniform < 0 || p->n_inputs < 0
+            || p->n_slots > MAX_SLOTS || fixed + p->n_inputs > p->n_slots) {
+        PyErr_SetString(PyExc_ValueError, "program: bad slot counts");
+        return -1;
+    }
+    for (Py_ssize_t k = 0; k < p->n_code; k++) {
+        const int32_t *c = p->code + WIDE * k;
+        if (c[0] < 0 || c[0] >= OP_COUNT) {
+            PyErr_Format(PyExc_ValueError, "program: unknown opcode %d at instruction %zd",
+                         (int)c[0], k);
+            return -1;
+        }
+        if (c[1] < fixed || c[1] >= p->n_slots) {
+            PyErr_Format(PyExc_ValueError,
+                         "program: %s at instruction %zd writes slot %d, outside [%zd, %zd)",
+                         OP_NAMES[c[0]], k, (int)c[1], fixed, p->n_slots);
+            return -1;
+        }
+        for (int j = 0; j < 3; j++) {
+            int role = ROLES[c[0]][j], v = c[2 + j];
+            if (role == NONE ? v != -1
+                    : (v < (role == WRITE ? fixed : 0) || v >= p->n_slots)) {
+                PyErr_Format(PyExc_ValueError,
+                             "program: %s at instruction %zd has a bad operand %d (%d) "
+                             "for %zd slots", OP_NAMES[c[0]], k, j + 1, v, p->n_slots);
+                return -1;
+            }
+        }
+    }
+    for (Py_ssize_t k = 0; k < p->n_outputs; k++) {
+        if (p->outputs[k] < 0 || p->outputs[k] >= p->n_slots) {
+            PyErr_Format(PyExc_ValueError, "program: output %zd reads slot %d of %zd",
+                         k, (int)p->outputs[k], p->n_slots);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
+{
+    static char *names[] = {"code", "constants", "uniforms", "inputs", "slots",
+                            "outputs", NULL};
+    PyObject *code, *constants, *outputs;
+    Py_ssize_t n_uniform, n_inputs, n_slots;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOnnnO", names, &code, &constants,
+                                     &n_uniform, &n_inputs, &n_slots, &outputs))
+        return NULL;
+    Program *p = (Program *)type->tp_alloc(type, 0);
+    if (p == NULL)
+        return NULL;
+    p->n_uniform = n_uniform;
+    p->n_inputs = n_inputs;
+    p->n_slots = n_slots;
+    Py_ssize_t n_code;
+    p->code = int_array(code, &n_code, "program code");
+    if (p->code == NULL)
+        goto fail;
+    if (n_code % WIDE) {
+        PyErr_SetString(PyExc_ValueError, "program code: 5 integers per instruction");
+        goto fail;
+    }
+    p->n_code = n_code / WIDE;
+    /* The end marker the threaded interpreter stops at (room for it below). */
+    int32_t *ended = PyMem_Realloc(p->code, (n_code + 1) * sizeof(int32_t));
+    if (ended == NULL) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    p->code = ended;
+    p->code[n_code] = OP_COUNT;
+    p->outputs = int_array(outputs, &p->n_outputs, "program outputs");
+    if (p->outputs == NULL)
+        goto fail;
+    PyObject *seq = PySequence_Fast(constants, "program constants");
+    if (seq == NULL)
+        goto fail;
+    p->n_const = PySequence_Fast_GET_SIZE(seq);
+    p->constants = PyMem_Malloc((p->n_const ? p->n_const : 1) * sizeof(double));
+    if (p->constants == NULL) {
+        Py_DECREF(seq);
+        PyErr_NoMemory();
+        goto fail;
+    }
+    for (Py_ssize_t i = 0; i < p->n_const; i++) {
+        PyObject *item = PySequence_Fast_GET_ITEM(seq, i);
+        if (!PyFloat_Check(item)) {
+            Py_DECREF(seq);
+            PyErr_Format(PyExc_ValueError, "program constants: item %zd is no float", i);
+            goto fail;
+        }
+        p->constants[i] = PyFloat_AS_DOUBLE(item);
+    }
+    Py_DECREF(seq);
+    if (program_check(p) < 0)
+        goto fail;
+    return (PyObject *)p;
+fail:
+    Py_DECREF(p);
+    return NULL;
+}
+
+static PyObject *program_get_slots(Program *self, void *closure)
+{
+    return PyLong_FromSsize_t(self->n_slots);
+}
+
+static PyObject *program_get_length(Program *self, void *closure)
+{
+    return PyLong_FromSsize_t(self->n_code);
+}
+
+static PyGetSetDef program_getset[] = {
+    {"slots", (getter)program_get_slots, NULL, "Size of the register file.", NULL},
+    {"length", (getter)program_get_length, NULL, "Count of instructions.", NULL},
+    {NULL}
+};
+
+static PyTypeObject ProgramType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "scrpe_ros.evaluation._native.Program",
+    .tp_basicsize = sizeof(Program),
+    .tp_dealloc = (destructor)program_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "Program(code, constants, uniforms, inputs, slots, outputs): a checked "
+              "flat program.",
+    .tp_new = program_new,
+    .tp_getset = program_getset,
+};
+
+/* ---------------------------------------------------------------- execution */
+
+/* One instruction per element of a block of `width` rows (slot k at r + k * width). */
+static inline __attribute__((always_inline)) void
+execute_block(const Program *p, double *r, const Py_ssize_t width)
+{
+    const int32_t *c = p->code, *end = p->code + WIDE * p->n_code;
+    for (; c < end; c += WIDE) {
+        double *d = r + c[1] * width;
+        const double *x = r + c[2] * width;
+        const double *y = r + (c[3] < 0 ? 0 : c[3]) * width;
+        double *z = r + (c[4] < 0 ? 0 : c[4]) * width;
+        Py_ssize_t i;
+        switch (c[0]) {
+        case OP_COPY: for (i = 0; i < width; i++) d[i] = x[i]; break;
+        case OP_NEG: for (i = 0; i < width; i++) d[i] = -x[i]; break;
+        case OP_ADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i]; break;
+        case OP_MUL: for (i = 0; i < width; i++) d[i] = x[i] * y[i]; break;
+        case OP_DIV: for (i = 0; i < width; i++) d[i] = x[i] / y[i]; break;
+        case OP_POW: for (i = 0; i < width; i++) d[i] = pow(x[i], y[i]); break;
+        case OP_SIN: for (i = 0; i < width; i++) d[i] = sin(x[i]); break;
+        case OP_COS: for (i = 0; i < width; i++) d[i] = cos(x[i]); break;
+        case OP_SINCOS: for (i = 0; i < width; i++) sincos(x[i], d + i, z + i); break;
+        case OP_MULADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i] * z[i]; break;
+        case OP_MUL3: for (i = 0; i < width; i++) d[i] = (x[i] * y[i]) * z[i]; break;
+        }
+    }
+}
+
+/* A full block (MAX_WIDTH rows), vectorised. */
+WIDE_VECTORS static void execute_full_block(const Program *p, double *r)
+{
+    execute_block(p, r, MAX_WIDTH);
+}
+
+/* One configuration: threaded dispatch (each instruction jumps to the next). */
+static void execute_one(const Program *p, double *r)
+{
+    static const void *const labels[OP_COUNT + 1] = {
+        &&copy, &&neg, &&add, &&mul, &&div, &&pow_, &&sin_, &&cos_, &&sincos_,
+        &&muladd, &&mul3, &&end};
+    const int32_t *c = p->code;
+#define NEXT c += WIDE; goto *labels[c[0]]
+    goto *labels[c[0]];
+copy: r[c[1]] = r[c[2]]; NEXT;
+neg: r[c[1]] = -r[c[2]]; NEXT;
+add: r[c[1]] = r[c[2]] + r[c[3]]; NEXT;
+mul: r[c[1]] = r[c[2]] * r[c[3]]; NEXT;
+div: r[c[1]] = r[c[2]] / r[c[3]]; NEXT;
+pow_: r[c[1]] = pow(r[c[2]], r[c[3]]); NEXT;
+sin_: r[c[1]] = sin(r[c[2]]); NEXT;
+cos_: r[c[1]] = cos(r[c[2]]); NEXT;
+sincos_: sincos(r[c[2]], r + c[1], r + c[4]); NEXT;
+muladd: r[c[1]] = r[c[2]] + r[c[3]] * r[c[4]]; NEXT;
+mul3: r[c[1]] = (r[c[2]] * r[c[3]]) * r[c[4]]; NEXT;
+end:
+    return;
+#undef NEXT
+}
+
+/* A register file of `width` doubles per slot, constants and uniforms filled. */
+static double *registers(const Program *p, const double *uniforms, Py_ssize_t width)
+{
+    double *r = PyMem_Calloc(p->n_slots * width, sizeof(double));
+    if (r == NULL) {
+        PyErr_NoMemory();
+        return NULL;
+    }
+    for (Py_ssize_t k = 0; k < p->n_const + p->n_uniform; k++) {
+        double v = k < p->n_const ? p->constants[k]
+                   : uniforms != NULL ? uniforms[k - p->n_const] : 0.0;
+        for (Py_ssize_t i = 0; i < width; i++)
+            r[k * width + i] = v;
+    }
+    return r;
+}
+
+/* ------------------------------------------------------------------- finish */
+
+/*
+ * scrpe_ros.evaluation.compiled.finish_components, the same operations in order, on `n` rows at
+ * once: T[k] and D[k] point to the n values of top-row entry k of the nominal pose and
+ * of dT.  Three loops, so that the two without atan2 vectorise.
+ */
+typedef struct {
+    double x[9][MAX_WIDTH];     /* corrected rotation, row-major */
+    double v[3][MAX_WIDTH], s[MAX_WIDTH], c[MAX_WIDTH];
+    double w[3][MAX_WIDTH], position[MAX_WIDTH], orientation[MAX_WIDTH];
+} Finished;
+
+WIDE_VECTORS static void finish(const double *const *T, const double *const *D,
+                                Py_ssize_t n, Finished *restrict f)
+{
+    const double *T0 = T[0], *T1 = T[1], *T2 = T[2], *T4 = T[4], *T5 = T[5];
+    const double *T6 = T[6], *T8 = T[8], *T9 = T[9], *T10 = T[10];
+    const double *D0 = D[0], *D1 = D[1], *D2 = D[2], *D4 = D[4], *D5 = D[5];
+    const double *D6 = D[6], *D8 = D[8], *D9 = D[9], *D10 = D[10];
+    const double *D3 = D[3], *D7 = D[7], *D11 = D[11];
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double x00 = T0[i] + D0[i], x01 = T1[i] + D1[i], x02 = T2[i] + D2[i];
+        double x10 = T4[i] + D4[i], x11 = T5[i] + D5[i], x12 = T6[i] + D6[i];
+        double x20 = T8[i] + D8[i], x21 = T9[i] + D9[i], x22 = T10[i] + D10[i];
+        for (int step = 0; step < 3; step++) {
+            double y00 = 1.5 - 0.5 * (x00 * x00 + x10 * x10 + x20 * x20);
+            double y11 = 1.5 - 0.5 * (x01 * x01 + x11 * x11 + x21 * x21);
+            double y22 = 1.5 - 0.5 * (x02 * x02 + x12 * x12 + x22 * x22);
+            double y01 = -0.5 * (x00 * x01 + x10 * x11 + x20 * x21);
+            double y02 = -0.5 * (x00 * x02 + x10 * x12 + x20 * x22);
+            double y12 = -0.5 * (x01 * x02 + x11 * x12 + x21 * x22);
+            double n00 = x00 * y00 + x01 * y01 + x02 * y02;
+            double n01 = x00 * y01 + x01 * y11 + x02 * y12;
+            double n02 = x00 * y02 + x01 * y12 + x02 * y22;
+            double n10 = x10 * y00 + x11 * y01 + x12 * y02;
+            double n11 = x10 * y01 + x11 * y11 + x12 * y12;
+            double n12 = x10 * y02 + x11 * y12 + x12 * y22;
+            double n20 = x20 * y00 + x21 * y01 + x22 * y02;
+            double n21 = x20 * y01 + x21 * y11 + x22 * y12;
+            double n22 = x20 * y02 + x21 * y12 + x22 * y22;
+            x00 = n00; x01 = n01; x02 = n02;
+            x10 = n10; x11 = n11; x12 = n12;
+            x20 = n20; x21 = n21; x22 = n22;
+        }
+        /* relative = corrected R @ nominal R^T: rel[i][j] = row i of C . row j of R */
+        double rel01 = x00 * T4[i] + x01 * T5[i] + x02 * T6[i];
+        double rel02 = x00 * T8[i] + x01 * T9[i] + x02 * T10[i];
+        double rel10 = x10 * T0[i] + x11 * T1[i] + x12 * T2[i];
+        double rel12 = x10 * T8[i] + x11 * T9[i] + x12 * T10[i];
+        double rel20 = x20 * T0[i] + x21 * T1[i] + x22 * T2[i];
+        double rel21 = x20 * T4[i] + x21 * T5[i] + x22 * T6[i];
+        double trace = ((x00 * T0[i] + x01 * T1[i] + x02 * T2[i])
+                        + (x10 * T4[i] + x11 * T5[i] + x12 * T6[i]))
+                       + (x20 * T8[i] + x21 * T9[i] + x22 * T10[i]);
+        double v0 = 0.5 * (rel21 - rel12), v1 = 0.5 * (rel02 - rel20);
+        double v2 = 0.5 * (rel10 - rel01);
+        f->x[0][i] = x00; f->x[1][i] = x01; f->x[2][i] = x02;
+        f->x[3][i] = x10; f->x[4][i] = x11; f->x[5][i] = x12;
+        f->x[6][i] = x20; f->x[7][i] = x21; f->x[8][i] = x22;
+        f->v[0][i] = v0; f->v[1][i] = v1; f->v[2][i] = v2;
+        f->s[i] = sqrt(v0 * v0 + v1 * v1 + v2 * v2);
+        f->c[i] = 0.5 * (trace - 1.0);
+    }
+    for (Py_ssize_t i = 0; i < n; i++)
+        f->c[i] = atan2(f->s[i], f->c[i]);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double factor = f->s[i] > 1e-300 ? f->c[i] / f->s[i] : 1.0;
+        double w0 = f->v[0][i] * factor, w1 = f->v[1][i] * factor;
+        double w2 = f->v[2][i] * factor;
+        f->w[0][i] = w0; f->w[1][i] = w1; f->w[2][i] = w2;
+        f->position[i] = sqrt(D3[i] * D3[i] + D7[i] * D7[i] + D11[i] * D11[i]);
+        f->orientation[i] = sqrt(w0 * w0 + w1 * w1 + w2 * w2);
+    }
+}
+
+/* The corrected top rows (12) of row i of a finish. */
+static void corrected_rows(const Finished *f, const double *const *T,
+                           const double *const *D, Py_ssize_t i, double *to)
+{
+    for (int row = 0; row < 3; row++) {
+        for (int col = 0; col < 3; col++)
+            to[4 * row + col] = f->x[3 * row + col][i];
+        to[4 * row + 3] = T[4 * row + 3][i] + D[4 * row + 3][i];
+    }
+}
+
+static double clamp0(double v) { return 0.0 > v ? 0.0 : v; }  /* Python's max(v, 0.0) */
+
+/* scrpe_ros.model.rotations.quaternion_from_entries of the top rows M (12, row-major). */
+static void quaternion(const double *M, double *q)
+{
+    double m00 = M[0], m01 = M[1], m02 = M[2], m10 = M[4], m11 = M[5], m12 = M[6];
+    double m20 = M[8], m21 = M[9], m22 = M[10];
+    double trace = m00 + m11 + m22, r, x, y, z, w;
+    if (trace >= m00 && trace >= m11 && trace >= m22) {
+        r = 2.0 * sqrt(clamp0(1.0 + trace));
+        x = (m21 - m12) / r; y = (m02 - m20) / r; z = (m10 - m01) / r; w = 0.25 * r;
+    } else if (m00 >= m11 && m00 >= m22) {
+        r = 2.0 * sqrt(clamp0(1.0 + m00 - m11 - m22));
+        x = 0.25 * r; y = (m01 + m10) / r; z = (m02 + m20) / r; w = (m21 - m12) / r;
+    } else if (m11 >= m22) {
+        r = 2.0 * sqrt(clamp0(1.0 - m00 + m11 - m22));
+        x = (m01 + m10) / r; y = 0.25 * r; z = (m12 + m21) / r; w = (m02 - m20) / r;
+    } else {
+        r = 2.0 * sqrt(clamp0(1.0 - m00 - m11 + m22));
+        x = (m02 + m20) / r; y = (m12 + m21) / r; z = 0.25 * r; w = (m10 - m01) / r;
+    }
+    double n = sqrt(x * x + y * y + z * z + w * w);
+    if (w < 0) n = -n;  /* rotations.Arithmetic.signed */
+    q[0] = x / n; q[1] = y / n; q[2] = z / n; q[3] = w / n;
+}
+
+/* -------------------------------------------------------------------- Model */
+
+enum { KIND_OUTPUTS, KIND_POSE };
+
+typedef struct {
+    PyObject_HEAD
+    Program *early, *late;
+    int kind;
+    Py_ssize_t n_joints, n_errors;
+    PyObject *joints;       /* Python: q -> checked array, or raise (one message) */
+    PyObject *errors;       /* Python: errors -> full vector, or raise */
+    PyObject *zero;         /* errors(None): the zero error vector */
+    Py_ssize_t link_rows, link_columns;  /* errors of this shape: the first entries */
+    double *early_regs;     /* scalar register file of the early program */
+    double *regs;           /* scalar register file of the late program */
+    double *last_errors;
+    int have_errors;
+} Model;
+
+static void model_dealloc(Model *self)
+{
+    Py_XDECREF(self->early);
+    Py_XDECREF(self->late);
+    Py_XDECREF(self->joints);
+    Py_XDECREF(self->errors);
+    Py_XDECREF(self->zero);
+    PyMem_Free(self->early_regs);
+    PyMem_Free(self->regs);
+    PyMem_Free(self->last_errors);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyArrayObject *error_array(Model *m, PyObject *errors);
+
+static PyObject *model_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
+{
+    static char *names[] = {"early", "late", "pose", "joints", "errors", "link_shape",
+                            NULL};
+    Program *early, *late;
+    int pose;
+    PyObject *joints, *errors;
+    Py_ssize_t link_rows = 0, link_columns = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!O!pOO|(nn)", names, &ProgramType,
+                                     &early, &ProgramType, &late, &pose, &joints, &errors,
+                                     &link_rows, &link_columns))
+        return NULL;
+    if (link_rows < 0 || link_columns < 0
+            || link_rows * link_columns > early->n_inputs) {
+        PyErr_SetString(PyExc_ValueError, "model: link_shape larger than the error vector");
+        return NULL;
+    }
+    if (early->n_uniform != 0 || late->n_uniform != early->n_outputs) {
+        PyErr_SetString(PyExc_ValueError,
+                        "model: the late program's uniforms must be the early outputs");
+        return NULL;
+    }
+    if (pose && late->n_outputs != 24) {
+        PyErr_SetString(PyExc_ValueError, "model: a pose program has 24 outputs");
+        return NULL;
+    }
+    Model *m = (Model *)type->tp_alloc(type, 0);
+    if (m == NULL)
+        return NULL;
+    Py_INCREF(early);
+    Py_INCREF(late);
+    Py_INCREF(joints);
+    Py_INCREF(errors);
+    m->early = early;
+    m->late = late;
+    m->kind = pose ? KIND_POSE : KIND_OUTPUTS;
+    m->joints = joints;
+    m->errors = errors;
+    m->n_joints = late->n_inputs;
+    m->n_errors = early->n_inputs;
+    m->link_rows = link_rows;
+    m->link_columns = link_columns;
+    m->early_regs = registers(early, NULL, 1);
+    m->regs = registers(late, NULL, 1);
+    m->last_errors = PyMem_Calloc(m->n_errors ? m->n_errors : 1, sizeof(double));
+    if (m->early_regs == NULL || m->regs == NULL || m->last_errors == NULL) {
+        Py_DECREF(m);
+        return PyErr_NoMemory();
+    }
+    m->zero = Py_None;  /* error_array() calls errors(None) once, the first time */
+    Py_INCREF(Py_None);
+    PyObject *zero = (PyObject *)error_array(m, Py_None);
+    Py_SETREF(m->zero, zero);
+    if (zero == NULL) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return (PyObject *)m;
+}
+
+/* Make the uniforms of the late program those of `e` (n_errors doubles). */
+static void model_stage(Model *m, const double *e)
+{
+    size_t bytes = m->n_errors * sizeof(double);
+    if (m->have_errors && memcmp(e, m->last_errors, bytes) == 0)
+        return;
+    const Program *p = m->early;
+    memcpy(m->early_regs + p->n_const, e, bytes);
+    execute_one(p, m->early_regs);
+    for (Py_ssize_t k = 0; k < p->n_outputs; k++)
+        m->regs[m->late->n_const + k] = m->early_regs[p->outputs[k]];
+    memcpy(m->last_errors, e, bytes);
+    m->have_errors = 1;
+}
+
+/* The full error vector of `errors` as a new reference to a C-contiguous array. */
+static int plain_doubles(PyArrayObject *a)
+{
+    return PyArray_TYPE(a) == NPY_DOUBLE && PyArray_IS_C_CONTIGUOUS(a)
+           && PyArray_ISALIGNED(a) && PyArray_ISNOTSWAPPED(a);
+}
+
+static PyArrayObject *error_array(Model *m, PyObject *errors)
+{
+    if (errors == Py_None && m->zero != Py_None)
+        errors = m->zero;
+    if (PyArray_CheckExact(errors)) {
+        PyArrayObject *a = (PyArrayObject *)errors;
+        if (plain_doubles(a) && PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == m->n_errors) {
+            Py_INCREF(a);
+            return a;
+        }
+    }
+    PyObject *full = PyObject_CallOneArg(m->errors, errors);
+    if (full == NULL)
+        return NULL;
+    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(full, NPY_DOUBLE,
+                                                         NPY_ARRAY_IN_ARRAY);
+    Py_DECREF(full);
+    if (a != NULL && (PyArray_NDIM(a) != 1 || PyArray_DIM(a, 0) != m->n_errors)) {
+        Py_DECREF(a);
+        PyErr_SetString(PyExc_ValueError, "model: the error vector has the wrong size");
+        return NULL;
+    }
+    return a;
+}
+
+/* The joint values as a new reference to a C-contiguous (N,) or (M, N) array. */
+static PyArrayObject *joint_array(Model *m, PyObject *q)
+{
+    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(q, NPY_DOUBLE, NPY_ARRAY_IN_ARRAY);
+    if (a == NULL)
+        return NULL;
+    int nd = PyArray_NDIM(a);
+    if ((nd == 1 || nd == 2) && PyArray_DIM(a, nd - 1) == m->n_joints)
+        return a;
+    Py_DECREF(a);
+    /* Python says what is wrong, in its one message. */
+    PyObject *checked = PyObject_CallOneArg(m->joints, q);
+    if (checked == NULL)
+        return NULL;
+    Py_DECREF(checked);
+    PyErr_SetString(PyExc_ValueError, "model: joint values of the wrong shape");
+    return NULL;
+}
+
+/*
+ * The arrays of one call.  Converting them may run Python code (and so another
+ * thread); the stage is set from `e` in model_run, right before the program runs,
+ * with no Python code in between.
+ */
+typedef struct {
+    PyArrayObject *q, *e;
+    double *links;      /* or the full vector of link errors (N, 5), zero base and tool */
+} Call;
+
+/* Link errors alone, (N, 5): the full vector as the layout's vector() makes it. */
+static int link_errors(Model *m, PyObject *errors, Call *call)
+{
+    PyArrayObject *a = (PyArrayObject *)errors;
+    if (!PyArray_CheckExact(errors) || m->link_rows == 0 || !plain_doubles(a)
+            || PyArray_NDIM(a) != 2 || PyArray_DIM(a, 0) != m->link_rows
+            || PyArray_DIM(a, 1) != m->link_columns)
+        return 0;
+    Py_ssize_t n = m->link_rows * m->link_columns;
+    call->links = PyMem_Calloc(m->n_errors, sizeof(double));
+    if (call->links == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    memcpy(call->links, PyArray_DATA(a), n * sizeof(double));
+    return 1;
+}
+
+static void call_done(Call *call)
+{
+    Py_XDECREF(call->q);
+    Py_XDECREF(call->e);
+    PyMem_Free(call->links);
+}
+
+static int model_prepare(Model *m, PyObject *q, PyObject *errors, Call *call)
+{
+    call->e = NULL;
+    call->links = NULL;
+    call->q = joint_array(m, q);
+    if (call->q == NULL)
+        return -1;
+    int links = link_errors(m, errors, call);
+    if (links == 0)
+        call->e = error_array(m, errors);
+    if (links < 0 || (links == 0 && call->e == NULL)) {
+        call_done(call);
+        return -1;
+    }
+    return 0;
+}
+
+/*
+ * What a call writes for a block of `count` rows from `first`: out[k] points to the
+ * count values of output k (n_outputs pointers).
+ */
+typedef void (*BlockWriter)(const double *const *out, Py_ssize_t count, Py_ssize_t first,
+                            void *context);
+
+/* Pointers to the outputs of a register file of `width` doubles per slot. */
+static int output_pointers(const Program *p, const double *r, Py_ssize_t width,
+                           const double ***out)
+{
+    *out = PyMem_Malloc((p->n_outputs ? p->n_outputs : 1) * sizeof(double *));
+    if (*out == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    for (Py_ssize_t k = 0; k < p->n_outputs; k++)
+        (*out)[k] = r + p->outputs[k] * width;
+    return 0;
+}
+
+/* The late program on one configuration, in the model's own register file. */
+static int model_one(Model *m, const double *q, BlockWriter write, void *context)
+{
+    const Program *p = m->late;
+    const double **out;
+    if (output_pointers(p, m->regs, 1, &out) < 0)
+        return -1;
+    memcpy(m->regs + p->n_const + p->n_uniform, q, m->n_joints * sizeof(double));
+    execute_one(p, m->regs);
+    write(out, 1, 0, context);
+    PyMem_Free(out);
+    return 0;
+}
+
+/* Rows per block of a batch for a program of `slots` slots. */
+static Py_ssize_t block_width(Py_ssize_t slots)
+{
+    Py_ssize_t width = BLOCK_DOUBLES / (slots ? slots : 1);
+    return width < 1 ? 1 : width > MAX_WIDTH ? MAX_WIDTH : width;
+}
+
+/* Run the late program on the rows of q (M, N), block by block. */
+static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter write,
+                      void *context)
+{
+    const Program *p = m->late;
+    Py_ssize_t width = block_width(p->n_slots);
+    if (rows < width)
+        width = rows;
+    if (width == 0)
+        return 0;
+    const double **out = NULL;
+    double *r = registers(p, m->regs + p->n_const, width);
+    if (r == NULL || output_pointers(p, r, width, &out) < 0) {
+        PyMem_Free(r);
+        return -1;
+    }
+    Py_ssize_t first = p->n_const + p->n_uniform, n = m->n_joints;
+    for (Py_ssize_t start = 0; start < rows; start += width) {
+        Py_ssize_t count = rows - start < width ? rows - start : width;
+        for (Py_ssize_t j = 0; j < n; j++)
+            for (Py_ssize_t i = 0; i < count; i++)
+                r[(first + j) * width + i] = q[(start + i) * n + j];
+        if (width == MAX_WIDTH)
+            execute_full_block(p, r);
+        else
+            execute_block(p, r, width);
+        write(out, count, start, context);
+    }
+    PyMem_Free(r);
+    PyMem_Free(out);
+    return 0;
+}
+
+/* Set the stage of the call's errors and run on its q, (N,) or (M, N). */
+static int model_run(Model *m, Call *call, BlockWriter write, void *context)
+{
+    PyArrayObject *q = call->q;
+    model_stage(m, call->links ? call->links : (const double *)PyArray_DATA(call->e));
+    if (PyArray_NDIM(q) == 1)
+        return model_one(m, PyArray_DATA(q), write, context);
+    return model_rows(m, PyArray_DATA(q), PyArray_DIM(q, 0), write, context);
+}
+
+/* Top rows (12 pointers to `count` values) -> 4x4s at `to`, bottom row 0 0 0 last. */
+static void homogeneous(const double *const *top, Py_ssize_t count, double last,
+                        double *to)
+{
+    for (Py_ssize_t i = 0; i < count; i++, to += 16) {
+        for (int k = 0; k < 12; k++)
+            to[k] = top[k][i];
+        to[12] = 0.0; to[13] = 0.0; to[14] = 0.0; to[15] = last;
+    }
+}
+
+static PyObject *new_array(int nd, npy_intp *dims)
+{
+    return PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+}
+
+typedef struct {
+    double *T, *D;
+} PoseOut;
+
+static void write_pose(const double *const *out, Py_ssize_t count, Py_ssize_t first,
+                       void *context)
+{
+    PoseOut *o = context;
+    homogeneous(out, count, 1.0, o->T + 16 * first);
+    homogeneous(out + 12, count, 0.0, o->D + 16 * first);
+}
+
+/* The leading shape of results: () for q (N,), (M,) for q (M, N). */
+static int lead(PyArrayObject *q, npy_intp *dims)
+{
+    if (PyArray_NDIM(q) == 2) {
+        dims[0] = PyArray_DIM(q, 0);
+        return 1;
+    }
+    return 0;
+}
+
+static PyObject *model_pose_and_delta(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    Call call;
+    if (nargs != 2 || m->kind != KIND_POSE) {
+        PyErr_SetString(PyExc_TypeError, "pose_and_delta(q, errors) of a pose model");
+        return NULL;
+    }
+    if (model_prepare(m, args[0], args[1], &call) < 0)
+        return NULL;
+    npy_intp dims[3];
+    int nd = lead(call.q, dims);
+    dims[nd] = 4;
+    dims[nd + 1] = 4;
+    PyObject *T = new_array(nd + 2, dims), *D = new_array(nd + 2, dims);
+    PyObject *result = NULL;
+    if (T != NULL && D != NULL) {
+        PoseOut o = {PyArray_DATA((PyArrayObject *)T), PyArray_DATA((PyArrayObject *)D)};
+        if (model_run(m, &call, write_pose, &o) == 0)
+            result = PyTuple_Pack(2, T, D);
+    }
+    call_done(&call);
+    Py_XDECREF(T);
+    Py_XDECREF(D);
+    return result;
+}
+
+typedef struct {
+    double *T, *D, *C, *w, *position, *orientation;
+} EvaluationOut;
+
+static void write_evaluation(const double *const *out, Py_ssize_t count,
+                             Py_ssize_t first, void *context)
+{
+    EvaluationOut *o = context;
+    Finished f;
+    finish(out, out + 12, count, &f);
+    homogeneous(out, count, 1.0, o->T + 16 * first);
+    homogeneous(out + 12, count, 0.0, o->D + 16 * first);
+    for (Py_ssize_t i = 0; i < count; i++) {
+        Py_ssize_t row = first + i;
+        double *C = o->C + 16 * row;
+        corrected_rows(&f, out, out + 12, i, C);
+        C[12] = 0.0; C[13] = 0.0; C[14] = 0.0; C[15] = 1.0;
+        for (int k = 0; k < 3; k++)
+            o->w[3 * row + k] = f.w[k][i];
+        o->position[row] = f.position[i];
+        o->orientation[row] = f.orientation[i];
+    }
+}
+
+static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    Call call;
+    if (nargs != 2 || m->kind != KIND_POSE) {
+        PyErr_SetString(PyExc_TypeError, "evaluate(q, errors) of a pose model");
+        return NULL;
+    }
+    if (model_prepare(m, args[0], args[1], &call) < 0)
+        return NULL;
+    npy_intp dims[3];
+    int nd = lead(call.q, dims);
+    PyObject *arrays[6] = {NULL};
+    PyObject *result = NULL;
+    dims[nd] = 4;
+    dims[nd + 1] = 4;
+    for (int k = 0; k < 3; k++)
+        arrays[k] = new_array(nd + 2, dims);
+    dims[nd] = 3;
+    arrays[3] = new_array(nd + 1, dims);
+    arrays[4] = new_array(nd, dims);
+    arrays[5] = new_array(nd, dims);
+    for (int k = 0; k < 6; k++)
+        if (arrays[k] == NULL)
+            goto done;
+    EvaluationOut o;
+    double **fields[6] = {&o.T, &o.D, &o.C, &o.w, &o.position, &o.orientation};
+    for (int k = 0; k < 6; k++)
+        *fields[k] = PyArray_DATA((PyArrayObject *)arrays[k]);
+    if (model_run(m, &call, write_evaluation, &o) < 0)
+        goto done;
+    result = PyTuple_New(6);
+    if (result == NULL)
+        goto done;
+    for (int k = 0; k < 6; k++) {
+        /* The magnitudes of one configuration as NumPy scalars (0-d arrays else). */
+        PyObject *item = k < 4 ? arrays[k] : PyArray_Return((PyArrayObject *)arrays[k]);
+        arrays[k] = NULL;
+        if (item == NULL) {
+            Py_CLEAR(result);
+            goto done;
+        }
+        PyTuple_SET_ITEM(result, k, item);
+    }
+done:
+    call_done(&call);
+    for (int k = 0; k < 6; k++)
+        Py_XDECREF(arrays[k]);
+    return result;
+}
+
+typedef struct {
+    double *out;
+    Py_ssize_t n;
+} FlatOut;
+
+static void write_flat(const double *const *out, Py_ssize_t count, Py_ssize_t first,
+                       void *context)
+{
+    FlatOut *o = context;
+    for (Py_ssize_t i = 0; i < count; i++) {
+        double *to = o->out + o->n * (first + i);
+        for (Py_ssize_t k = 0; k < o->n; k++)
+            to[k] = out[k][i];
+    }
+}
+
+static PyObject *model_outputs(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    Call call;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "outputs(q, errors)");
+        return NULL;
+    }
+    if (model_prepare(m, args[0], args[1], &call) < 0)
+        return NULL;
+    npy_intp dims[2] = {PyArray_NDIM(call.q) == 2 ? PyArray_DIM(call.q, 0) : 1,
+                        m->late->n_outputs};
+    PyObject *out = new_array(2, dims);
+    if (out != NULL) {
+        FlatOut o = {PyArray_DATA((PyArrayObject *)out), m->late->n_outputs};
+        if (model_run(m, &call, write_flat, &o) < 0)
+            Py_CLEAR(out);
+    }
+    call_done(&call);
+    return out;
+}
+
+/* ----------------------------------------------------------------- Recorder */
+
+typedef struct {
+    PyObject_HEAD
+    Model *model;
+    PyTypeObject *record;   /* PoseRecord: a tuple of 22 floats */
+    double *regs;           /* own register file: constants and this stage */
+    vectorcallfunc vectorcall;
+} Recorder;
+
+static void recorder_dealloc(Recorder *self)
+{
+    Py_XDECREF(self->model);
+    Py_XDECREF(self->record);
+    PyMem_Free(self->regs);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* Read the N joint values of a list, tuple or float buffer into `to`. */
+static int read_joints(PyObject *q, Py_ssize_t n, double *to)
+{
+    if (PyList_CheckExact(q) || PyTuple_CheckExact(q)) {
+        PyObject **items = PySequence_Fast_ITEMS(q);
+        if (PySequence_Fast_GET_SIZE(q) != n)
+            goto size;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            to[i] = PyFloat_CheckExact(items[i]) ? PyFloat_AS_DOUBLE(items[i])
+                                                 : PyFloat_AsDouble(items[i]);
+            if (to[i] == -1.0 && PyErr_Occurred())
+                return -1;
+        }
+        return 0;
+    }
+    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(q, NPY_DOUBLE, NPY_ARRAY_IN_ARRAY);
+    if (a == NULL)
+        return -1;
+    if (PyArray_SIZE(a) != n) {
+        Py_DECREF(a);
+        goto size;
+    }
+    memcpy(to, PyArray_DATA(a), n * sizeof(double));
+    Py_DECREF(a);
+    return 0;
+size:
+    PyErr_Format(PyExc_ValueError, "record(q) takes %zd joint values", n);
+    return -1;
+}
+
+static PyObject *recorder_call(Recorder *self, PyObject *const *args, size_t nargsf,
+                               PyObject *kwnames)
+{
+    if (PyVectorcall_NARGS(nargsf) != 1 || kwnames != NULL) {
+        PyErr_SetString(PyExc_TypeError, "record(q) takes one argument");
+        return NULL;
+    }
+    const Program *p = self->model->late;
+    double *r = self->regs, local[64];
+    /* Read first (it may run Python code, another thread), then run untouched. */
+    double *q = p->n_inputs <= 64 ? local : PyMem_Malloc(p->n_inputs * sizeof(double));
+    if (q == NULL)
+        return PyErr_NoMemory();
+    int bad = read_joints(args[0], p->n_inputs, q);
+    if (!bad)
+        memcpy(r + p->n_const + p->n_uniform, q, p->n_inputs * sizeof(double));
+    if (q != local)
+        PyMem_Free(q);
+    if (bad)
+        return NULL;
+    execute_one(p, r);
+    double T[12], D[12], C[12], values[22];
+    const double *out[24];
+    for (int k = 0; k < 24; k++)
+        out[k] = r + p->outputs[k];
+    for (int k = 0; k < 12; k++) {
+        T[k] = *out[k];
+        D[k] = *out[12 + k];
+    }
+    Finished f;
+    finish(out, out + 12, 1, &f);
+    corrected_rows(&f, out, out + 12, 0, C);
+    values[0] = C[3]; values[1] = C[7]; values[2] = C[11];
+    quaternion(C, values + 3);
+    values[7] = T[3]; values[8] = T[7]; values[9] = T[11];
+    quaternion(T, values + 10);
+    values[14] = D[3]; values[15] = D[7]; values[16] = D[11];
+    for (int k = 0; k < 3; k++)
+        values[17 + k] = f.w[k][0];
+    values[20] = f.position[0];
+    values[21] = f.orientation[0];
+    PyObject *record = self->record->tp_alloc(self->record, 22);
+    if (record == NULL)
+        return NULL;
+    for (int k = 0; k < 22; k++) {
+        PyObject *v = PyFloat_FromDouble(values[k]);
+        if (v == NULL) {
+            Py_DECREF(record);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(record, k, v);
+    }
+    return record;
+}
+
+static PyTypeObject RecorderType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "scrpe_ros.evaluation._native.Recorder",
+    .tp_basicsize = sizeof(Recorder),
+    .tp_dealloc = (destructor)recorder_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_VECTORCALL,
+    .tp_call = PyVectorcall_Call,
+    .tp_vectorcall_offset = offsetof(Recorder, vectorcall),
+    .tp_doc = "record(q): the pose record of one configuration (Model.recorder).",
+};
+
+static PyObject *model_recorder(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 || m->kind != KIND_POSE || !PyType_Check(args[1])
+            || !PyType_IsSubtype((PyTypeObject *)args[1], &PyTuple_Type)) {
+        PyErr_SetString(PyExc_TypeError,
+                        "recorder(errors, record_type) of a pose model, a tuple type");
+        return NULL;
+    }
+    PyArrayObject *e = error_array(m, args[0]);
+    if (e == NULL)
+        return NULL;
+    model_stage(m, (const double *)PyArray_DATA(e));
+    Py_DECREF(e);
+    Recorder *r = PyObject_New(Recorder, &RecorderType);
+    if (r == NULL)
+        return NULL;
+    r->vectorcall = (vectorcallfunc)recorder_call;
+    r->regs = PyMem_Malloc(m->late->n_slots * sizeof(double));
+    if (r->regs == NULL) {
+        r->model = NULL;
+        r->record = NULL;
+        Py_DECREF(r);
+        return PyErr_NoMemory();
+    }
+    memcpy(r->regs, m->regs, m->late->n_slots * sizeof(double));
+    Py_INCREF(m);
+    r->model = m;
+    Py_INCREF(args[1]);
+    r->record = (PyTypeObject *)args[1];
+    return (PyObject *)r;
+}
+
+static PyObject *model_get_width(Model *self, void *closure)
+{
+    return PyLong_FromSsize_t(block_width(self->late->n_slots));
+}
+
+static PyGetSetDef model_getset[] = {
+    {"width", (getter)model_get_width, NULL, "Rows per block of a batch.", NULL},
+    {NULL}
+};
+
+static PyMethodDef model_methods[] = {
+    {"pose_and_delta", (PyCFunction)(void (*)(void))model_pose_and_delta, METH_FASTCALL,
+     "pose_and_delta(q, errors) -> (T, dT), each (..., 4, 4)."},
+    {"evaluate", (PyCFunction)(void (*)(void))model_evaluate, METH_FASTCALL,
+     "evaluate(q, errors) -> (nominal, dT, corrected, rotation vector, position error, "
+     "orientation error)."},
+    {"outputs", (PyCFunction)(void (*)(void))model_outputs, METH_FASTCALL,
+     "outputs(q, errors) -> (M, outputs) array of the late program's outputs."},
+    {"recorder", (PyCFunction)(void (*)(void))model_recorder, METH_FASTCALL,
+     "recorder(errors, record_type) -> record(q), fixed at these errors."},
+    {NULL}
+};
+
+static PyTypeObject ModelType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "scrpe_ros.evaluation._native.Model",
+    .tp_basicsize = sizeof(Model),
+    .tp_dealloc = (destructor)model_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "Model(early, late, pose, joints, errors, link_shape=(0, 0)): a two-stage "
+              "compiled model.",
+    .tp_new = model_new,
+    .tp_methods = model_methods,
+    .tp_getset = model_getset,
+};
+
+/* ------------------------------------------------------------------- module */
+
+static PyObject *native_run(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 3 || !PyObject_TypeCheck(args[0], &ProgramType)) {
+        PyErr_SetString(PyExc_TypeError, "run(program, uniforms, inputs)");
+        return NULL;
+    }
+    Program *p = (Program *)args[0];
+    PyArrayObject *u = (PyArrayObject *)PyArray_FROM_OTF(args[1], NPY_DOUBLE,
+                                                         NPY_ARRAY_IN_ARRAY);
+    PyArrayObject *x = (PyArrayObject *)PyArray_FROM_OTF(args[2], NPY_DOUBLE,
+                                                         NPY_ARRAY_IN_ARRAY);
+    PyObject *result = NULL;
+    double *r = NULL;
+    if (u == NULL || x == NULL)
+        goto done;
+    if (PyArray_SIZE(u) != p->n_uniform || PyArray_SIZE(x) != p->n_inputs) {
+        PyErr_SetString(PyExc_ValueError, "run: wrong count of uniforms or inputs");
+        goto done;
+    }
+    r = registers(p, PyArray_DATA(u), 1);
+    if (r == NULL)
+        goto done;
+    memcpy(r + p->n_const + p->n_uniform, PyArray_DATA(x), p->n_inputs * sizeof(double));
+    execute_one(p, r);
+    result = PyTuple_New(p->n_outputs);
+    for (Py_ssize_t k = 0; result != NULL && k < p->n_outputs; k++) {
+        PyObject *v = PyFloat_FromDouble(r[p->outputs[k]]);
+        if (v == NULL)
+            Py_CLEAR(result);
+        else
+            PyTuple_SET_ITEM(result, k, v);
+    }
+done:
+    PyMem_Free(r);
+    Py_XDECREF(u);
+    Py_XDECREF(x);
+    return result;
+}
+
+static PyMethodDef native_methods[] = {
+    {"run", (PyCFunction)(void (*)(void))native_run, METH_FASTCALL,
+     "run(program, uniforms, inputs) -> tuple of the outputs (one configuration)."},
+    {NULL}
+};
+
+static struct PyModuleDef native_module = {
+    PyModuleDef_HEAD_INIT, "scrpe_ros.evaluation._native",
+    "Register machine for the compiled model's flat programs (scrpe_ros.evaluation.native).",
+    -1, native_methods,
+};
+
+PyMODINIT_FUNC PyInit__native(void)
+{
+    import_array();
+    if (PyType_Ready(&ProgramType) < 0 || PyType_Ready(&ModelType) < 0
+            || PyType_Ready(&RecorderType) < 0)
+        return NULL;
+    PyObject *m = PyModule_Create(&native_module);
+    if (m == NULL)
+        return NULL;
+    if (PyModule_AddObjectRef(m, "Program", (PyObject *)&ProgramType) < 0
+            || PyModule_AddObjectRef(m, "Model", (PyObject *)&ModelType) < 0
+            || PyModule_AddIntConstant(m, "OP_COUNT", OP_COUNT) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    PyObject *ops = PyDict_New();
+    for (int k = 0; ops != NULL && k < OP_COUNT; k++) {
+        PyObject *v = PyLong_FromLong(k);
+        if (v == NULL || PyDict_SetItemString(ops, OP_NAMES[k], v) < 0)
+            Py_CLEAR(ops);
+        Py_XDECREF(v);
+    }
+    if (ops == NULL || PyModule_AddObject(m, "OPCODES", ops) < 0) {
+        Py_XDECREF(ops);
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -1,0 +1,287 @@
+"""
+The layout of the error vector: the one owner every module reads it through.
+
+The full error vector of a robot with N joints has 5N + 12 entries, SI (m, rad):
+
+    [Dtheta1, Dd1, Da1, Dalpha1, Dbeta1, ..., DbetaN,
+     base x, y, z, rx, ry, rz, tool x, y, z, rx, ry, rz]
+
+named theta1, d1, ..., betaN, base_x, ..., tool_rz (the model's symbols put a D in
+front: Dtheta1, Dbase_x); a link error also has the spelling JOINT.PARAM with the
+robot's joint name (``arm_5_joint.alpha``). An (N, 5) array is the link errors alone,
+with zero base and tool errors. :class:`ErrorLayout` is the only place that knows
+where an entry sits, how many there are, what each is called, its unit and its
+small-error bound; :attr:`scrpe_ros.model.robot.RobotDescription.layout` is the robot's.
+"""
+
+from dataclasses import dataclass
+import functools
+from typing import Tuple
+
+import numpy as np
+
+#: The five error parameters of a link (Hayati / Veitschegger-Wu model), in this order.
+ERROR_KEYS = ('theta', 'd', 'a', 'alpha', 'beta')
+ANGLE_KEYS = frozenset(('theta', 'alpha', 'beta'))
+#: The six error parameters of the base and of the tool, in this order.
+FRAME_ERROR_KEYS = ('x', 'y', 'z', 'rx', 'ry', 'rz')
+FRAME_ANGLE_KEYS = frozenset(('rx', 'ry', 'rz'))
+#: The two fixed frames that can carry errors, in error-vector order.
+FRAMES = ('base', 'tool')
+#: The small-error bounds (the node's ``max_error_length`` m, ``max_error_angle`` rad
+#: defaults): beyond them the first- and second-order models (Eqs. 15, 16) stop being
+#: good approximations of the perturbed pose.
+MAX_ERROR_LENGTH = 0.05
+MAX_ERROR_ANGLE = 0.1
+#: The names of the 12 base and tool errors, in vector order: base_x ... tool_rz.
+FRAME_ERROR_NAMES = tuple(f'{frame}_{key}' for frame in FRAMES for key in FRAME_ERROR_KEYS)
+
+
+@dataclass(frozen=True)
+class ErrorEntry:
+    """One entry of the error vector: where it is, what it is called, its kind."""
+
+    index: int
+    name: str   # theta2, base_rz: as the files, the Jacobian and the report name it
+    joint: int  # 0-based; -1 for the base and tool errors
+    frame: str  # '' for a link error, else 'base' or 'tool'
+    key: str    # one of ERROR_KEYS for a link error, of FRAME_ERROR_KEYS for a frame's
+    angle: bool
+
+    @property
+    def position(self) -> int:
+        """Place of ``key`` among its link's five or its frame's six entries."""
+        return (FRAME_ERROR_KEYS if self.frame else ERROR_KEYS).index(self.key)
+
+
+@dataclass(frozen=True)
+class ErrorLayout:
+    """
+    The error vector of a robot with ``joint_names`` (module docstring), SI inside.
+
+    ``length_scale`` / ``angle_scale``: metres and radians per robot-file unit, for
+    converting to and from the units the files are written in.
+    """
+
+    joint_names: Tuple[str, ...]
+    length_scale: float = 1.0
+    angle_scale: float = 1.0
+
+    @staticmethod
+    def of_joints(count: int) -> 'ErrorLayout':
+        """Return the layout of ``count`` joints named joint1 ... jointN, in SI units."""
+        return ErrorLayout(tuple(f'joint{i}' for i in range(1, count + 1)))
+
+    @staticmethod
+    def of_errors(errors) -> 'ErrorLayout':
+        """
+        Return the layout an error array given without its robot has.
+
+        For the few entry points that take errors alone: an (N, 5) array has N joints,
+        a flat one 5N + 12 entries; anything else is refused (ValueError).
+        """
+        shape = np.shape(errors)
+        if len(shape) == 2 and shape[1] == len(ERROR_KEYS):
+            return ErrorLayout.of_joints(shape[0])
+        frames = len(FRAMES) * len(FRAME_ERROR_KEYS)
+        if len(shape) == 1 and shape[0] >= frames and \
+                (shape[0] - frames) % len(ERROR_KEYS) == 0:
+            return ErrorLayout.of_joints((shape[0] - frames) // len(ERROR_KEYS))
+        raise ValueError(f'errors must have shape (N, {len(ERROR_KEYS)}) or '
+                         f'(5N + {frames},), got {shape}')
+
+    # --- sizes and slices ---------------------------------------------------------
+
+    @property
+    def dof(self) -> int:
+        """Return the joint count N."""
+        return len(self.joint_names)
+
+    @property
+    def link_shape(self) -> Tuple[int, int]:
+        """Shape of the link errors alone, (N, 5)."""
+        return (self.dof, len(ERROR_KEYS))
+
+    @property
+    def link_size(self) -> int:
+        """Count the link errors: 5N."""
+        return self.dof * len(ERROR_KEYS)
+
+    @property
+    def size(self) -> int:
+        """Length of the full error vector, 5N + 12."""
+        return self.link_size + len(FRAMES) * len(FRAME_ERROR_KEYS)
+
+    @property
+    def links(self) -> slice:
+        """Return the slice of the link errors in the full vector."""
+        return slice(0, self.link_size)
+
+    @property
+    def frames(self) -> slice:
+        """Return the slice of the base and tool errors (12) in the full vector."""
+        return slice(self.link_size, self.size)
+
+    def frame(self, name: str) -> slice:
+        """Return the slice of the six errors of frame ``name`` ('base' or 'tool')."""
+        start = self.link_size + len(FRAME_ERROR_KEYS) * FRAMES.index(name)
+        return slice(start, start + len(FRAME_ERROR_KEYS))
+
+    @property
+    def base(self) -> slice:
+        """Return the slice of the base errors (x, y, z, rx, ry, rz)."""
+        return self.frame('base')
+
+    @property
+    def tool(self) -> slice:
+        """Return the slice of the tool errors (x, y, z, rx, ry, rz)."""
+        return self.frame('tool')
+
+    def column(self, key: str) -> slice:
+        """Return the slice of the ``key`` errors of every joint, base to tip (N entries)."""
+        return slice(ERROR_KEYS.index(key), self.link_size, len(ERROR_KEYS))
+
+    # --- names and entries --------------------------------------------------------
+
+    @functools.cached_property
+    def entries(self) -> Tuple[ErrorEntry, ...]:
+        """Every entry, in vector order."""
+        out = [(f'{key}{joint + 1}', joint, '', key, key in ANGLE_KEYS)
+               for joint in range(self.dof) for key in ERROR_KEYS]
+        for name in FRAME_ERROR_NAMES:
+            frame, key = name.split('_')
+            out.append((name, -1, frame, key, key in FRAME_ANGLE_KEYS))
+        return tuple(ErrorEntry(index, *fields) for index, fields in enumerate(out))
+
+    @functools.cached_property
+    def names(self) -> Tuple[str, ...]:
+        """theta1, d1, ..., betaN, base_x, ..., base_rz, tool_x, ..., tool_rz."""
+        return tuple(entry.name for entry in self.entries)
+
+    @functools.cached_property
+    def _index(self) -> dict:
+        out = {name: k for k, name in enumerate(self.names)}
+        out.update({self.joint_name(k): k for k in range(self.link_size)})
+        return out
+
+    def joint_name(self, index: int) -> str:
+        """``arm_5_joint.alpha``: the JOINT.PARAM spelling of link error ``index``."""
+        entry = self.entries[index]
+        return f'{self.joint_names[entry.joint]}.{entry.key}'
+
+    def index(self, name: str) -> int:
+        """
+        Place of the error parameter ``name`` in the vector; ValueError if unknown.
+
+        ``theta3``, ``Da2`` (a model symbol), ``base_z``, or ``JOINT.PARAM`` with the
+        robot's joint name (``arm_5_joint.alpha``: the alpha error of that joint).
+        """
+        if name in self._index:
+            return self._index[name]
+        if name.startswith('D') and name[1:] in self.names:
+            return self._index[name[1:]]
+        last = self.joint_names[-1] if self.joint_names else 'JOINT'
+        raise ValueError(f'unknown error parameter {name!r} (expected one of '
+                         f'{", ".join(ERROR_KEYS)} followed by a joint number '
+                         f'1..{self.dof}, e.g. theta2, a{self.dof}, or JOINT.PARAM with a '
+                         f'joint name, e.g. {last}.alpha, or base_/tool_ '
+                         f'followed by one of {", ".join(FRAME_ERROR_KEYS)})')
+
+    def entry(self, name: str) -> ErrorEntry:
+        """Return the entry of the error parameter ``name`` (any spelling of :meth:`index`)."""
+        return self.entries[self.index(name)]
+
+    def label(self, index: int) -> str:
+        """``alpha7 (arm_6_joint.alpha)`` for a link error, the plain name for base/tool."""
+        entry = self.entries[index]
+        return entry.name if entry.frame else f'{entry.name} ({self.joint_name(index)})'
+
+    # --- units and bounds ---------------------------------------------------------
+
+    @functools.cached_property
+    def angles(self) -> np.ndarray:
+        """Tell for each entry whether it is an angle (else a length), bool (5N + 12,)."""
+        return np.array([entry.angle for entry in self.entries], dtype=bool)
+
+    def scales(self) -> np.ndarray:
+        """SI per robot-file unit of each entry, shape (5N + 12,)."""
+        return np.where(self.angles, self.angle_scale, self.length_scale)
+
+    def link_scales(self) -> np.ndarray:
+        """SI per robot-file unit of each link error, shape (N, 5)."""
+        return self.scales()[self.links].reshape(self.link_shape)
+
+    def frame_scales(self) -> np.ndarray:
+        """SI per robot-file unit of a frame's x, y, z, rx, ry, rz, shape (6,)."""
+        return self.scales()[self.base]
+
+    def bounds(self, max_error_length: float = MAX_ERROR_LENGTH,
+               max_error_angle: float = MAX_ERROR_ANGLE) -> np.ndarray:
+        """Return the small-error bound of each entry (SI), shape (5N + 12,)."""
+        return np.where(self.angles, float(max_error_angle), float(max_error_length))
+
+    # --- the two forms ------------------------------------------------------------
+
+    def shape_message(self, shape) -> str:
+        """Say in one line that errors of ``shape`` are not this robot's."""
+        return (f'errors must have shape ({self.dof}, {len(ERROR_KEYS)}) or '
+                f'({self.size},), got {tuple(shape)}')
+
+    def zero_links(self) -> np.ndarray:
+        """Return zero link errors, shape (N, 5)."""
+        return np.zeros(self.link_shape)
+
+    def zero_vector(self) -> np.ndarray:
+        """Return a zero full error vector, shape (5N + 12,)."""
+        return np.zeros(self.size)
+
+    def vector(self, errors=None) -> np.ndarray:
+        """
+        Return ``errors`` (None, (N, 5) or (5N + 12,)) as the full error vector, (5N + 12,).
+
+        A new array; an (N, 5) array gets zero base and tool errors. Any other shape
+        is a ValueError of one line.
+        """
+        out = self.zero_vector()
+        if errors is None:
+            return out
+        errors = np.asarray(errors, dtype=float)
+        if errors.shape == self.link_shape:
+            out[self.links] = errors.ravel()
+        elif errors.shape == (self.size,):
+            out[:] = errors
+        else:
+            raise ValueError(self.shape_message(errors.shape))
+        return out
+
+    def split(self, errors) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        (link errors (..., N, 5), base (..., 6), tool (..., 6)) of errors of any form.
+
+        ``errors``: None, (..., N, 5) (zero base and tool) or (..., 5N + 12); the
+        leading dimensions are kept (one set of errors per row, say).
+        """
+        if errors is None:
+            errors = self.zero_vector()
+        errors = np.asarray(errors, dtype=float)
+        frame = len(FRAME_ERROR_KEYS)
+        if errors.shape[-1:] == (self.size,):
+            lead = errors.shape[:-1]
+            return (errors[..., self.links].reshape(lead + self.link_shape),
+                    errors[..., self.base], errors[..., self.tool])
+        if errors.shape[-2:] == self.link_shape:
+            zero = np.zeros(errors.shape[:-2] + (frame,))
+            return errors, zero, zero.copy()
+        raise ValueError(self.shape_message(errors.shape))
+
+    def join(self, links=None, base=None, tool=None) -> np.ndarray:
+        """Return the full vector (5N + 12,) of link errors (N, 5), base (6,) and tool (6,)."""
+        out = self.vector(links)
+        for part, values in ((self.base, base), (self.tool, tool)):
+            if values is not None:
+                out[part] = values
+        return out
+
+    def to_file_units(self, errors) -> np.ndarray:
+        """SI errors (any form) -> the full vector in robot-file units, (5N + 12,)."""
+        return self.vector(errors) / self.scales()

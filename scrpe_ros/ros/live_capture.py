@@ -1,0 +1,129 @@
+"""
+The live side of ``scrpe capture``: joint states and a tracker's readings over DDS.
+
+Subscribes to the joint states and, once a publisher of the measured topic shows its
+type (geometry_msgs/msg/PointStamped or PoseStamped), to the readings; the callbacks
+only queue the decoded samples, and the calling thread feeds them to the
+:class:`scrpe_ros.calibration.capture_session.CaptureSession` (the detector ``scrpe capture`` runs
+on a
+bag too) until it has its ``max_rows`` rows (``--count``), ``timeout`` s have passed, or Ctrl-C.
+"""
+
+import queue
+import threading
+import time
+from typing import Optional
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from .messages import message_class
+from .spin import stop_spinning
+from ..calibration.capture_session import decode_reading, measured_type
+
+#: Sensor streams: best effort (matches reliable and best-effort publishers), deep
+#: enough that a burst while the main thread evaluates a segment is not dropped.
+CAPTURE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=QoSReliabilityPolicy.BEST_EFFORT)
+#: How often the main thread looks at the clock and the row count (s).
+POLL = 0.05
+
+
+def _stamp_ns(message) -> int:
+    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+
+
+class _Inbox:
+    """What the subscriptions received, in arrival order, for the main thread."""
+
+    def __init__(self, msgtype: str):
+        self.samples = queue.SimpleQueue()
+        self.msgtype = msgtype
+
+    def joint_state(self, message) -> None:
+        self.samples.put(('joints', (_stamp_ns(message), list(message.name),
+                                     list(message.position))))
+
+    def reading(self, message) -> None:
+        self.samples.put(('reading', decode_reading(message, self.msgtype)))
+
+    def feed(self, session, wait: float, most: int = 1000) -> None:
+        """Hand up to ``most`` queued samples to ``session``, waiting ``wait`` s for one."""
+        for _ in range(most):
+            try:
+                kind, sample = self.samples.get(timeout=wait) if wait else \
+                    self.samples.get_nowait()
+            except queue.Empty:
+                return
+            wait = 0.0
+            if kind == 'joints':
+                session.add_joint_state(*sample)
+            else:
+                session.add_measurement(*sample)
+
+
+def _wait_for_type(node, topic: str, deadline: Optional[float], timeout) -> str:
+    """Return the type a publisher of ``topic`` announces; ValueError after ``deadline``."""
+    name = node.resolve_topic_name(topic)
+    while True:
+        types = dict(node.get_topic_names_and_types()).get(name)
+        if types:
+            return measured_type(types, name)
+        if deadline is not None and time.monotonic() > deadline:
+            raise ValueError(f'no publisher of {name} appeared within {timeout:g} s')
+        time.sleep(POLL)
+
+
+def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states',
+                 timeout: Optional[float] = None) -> str:
+    """
+    Feed ``session`` live data until it is full (``max_rows``), ``timeout`` s or Ctrl-C.
+
+    Returns why it stopped ('count', 'timeout' or 'interrupted'). A measured topic that
+    no publisher announces before the timeout (or Ctrl-C), or one of another type than
+    PointStamped / PoseStamped, is a ValueError.
+    """
+    deadline = None if timeout is None else time.monotonic() + timeout
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    node = rclpy.create_node('scrpe_capture', context=context,
+                             start_parameter_services=False)
+    executor = SingleThreadedExecutor(context=context)
+    spinner = None
+    try:
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, daemon=True)
+        spinner.start()
+        try:
+            msgtype = _wait_for_type(node, measured_topic, deadline, timeout)
+        except KeyboardInterrupt:
+            raise ValueError(f'interrupted before a publisher of {measured_topic} '
+                             'appeared') from None
+        inbox = _Inbox(msgtype)
+        node.create_subscription(JointState, joint_topic, inbox.joint_state, CAPTURE_QOS)
+        node.create_subscription(message_class(msgtype), measured_topic, inbox.reading,
+                                 CAPTURE_QOS)
+        return _collect(session, inbox, deadline, context)
+    finally:
+        stop_spinning(executor, spinner, node, context)
+
+
+def _collect(session, inbox: _Inbox, deadline, context) -> str:
+    """Feed the session until it is full, the deadline or Ctrl-C; then what is queued."""
+    stop = 'interrupted'
+    try:
+        while context.ok():
+            inbox.feed(session, wait=POLL)
+            session.evaluate_ready()
+            if session.full:
+                return 'count'
+            if deadline is not None and time.monotonic() > deadline:
+                stop = 'timeout'
+                break
+    except KeyboardInterrupt:
+        pass
+    # What arrived before the stop belongs to the capture (the last hold's readings).
+    inbox.feed(session, wait=0.0)
+    return stop

@@ -1,0 +1,1 @@
+"""URDF in and out: a chain as DH, a calibrated URDF, Universal Robots calibrations."""
