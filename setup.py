@@ -10,9 +10,9 @@ PACKAGE = 'scrpe_ros'
 
 
 def package_version() -> str:
-    """Return scrpe_ros.__version__, read from the source (the one place it is written)."""
+    """Return scrpe_ros.__version__, read from scrpe_ros/_version.py (where it is written)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    with open(os.path.join(here, PACKAGE, '__init__.py'), encoding='utf-8') as stream:
+    with open(os.path.join(here, PACKAGE, '_version.py'), encoding='utf-8') as stream:
         return re.search(r"^__version__ = '([^']+)'", stream.read(), re.M).group(1)
 
 

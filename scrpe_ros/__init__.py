@@ -14,12 +14,9 @@ Nothing heavy is imported here: ``import scrpe_ros`` loads only this module, and
 model from a warm cache needs neither SymPy nor SymEngine.
 """
 
-__all__ = ['__version__', 'load_model', 'load_robot']
+from ._version import __version__
 
-#: The package's version, written once: setup.py reads it (and package.xml says the same,
-#: test/test_packaging.py checks); part of every cache key. A constant, so that no
-#: command pays the 50 ms of looking up the installed distribution.
-__version__ = '0.1.0'
+__all__ = ['__version__', 'load_model', 'load_robot']
 
 
 def load_robot(path: str):

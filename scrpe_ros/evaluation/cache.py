@@ -40,6 +40,7 @@ import numpy as np
 from .compiled import CompiledModel, model_names
 from .jacobians import CompiledJacobian
 from .tape import TapeError, validate_tape
+from .._version import __version__
 from ..files import atomic_open, remove_stale_temporaries, warn_stderr
 from ..model.kinematics import exact_pose
 from ..model.robot import RobotDescription
@@ -81,7 +82,6 @@ def default_cache_dir() -> str:
 
 def package_version() -> str:
     """Return the scrpe_ros version (part of every key): :data:`scrpe_ros.__version__`."""
-    from .. import __version__
     return __version__
 
 
