@@ -21,13 +21,13 @@ import sys
 from conftest import ROBOTS
 import numpy as np
 import pytest
-import scrpe_ros
+import scrpe_ros.evaluation
 from scrpe_ros.commands.bench import sweep_robot
 from scrpe_ros.evaluation import native as native_path
 from scrpe_ros.evaluation.compiled import CompiledModel, PoseRecord
 from scrpe_ros.evaluation.jacobians import CompiledJacobian
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot, parse_robot
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 from scrpe_ros.symbolic.build import (build_compiled_model, build_error_jacobian,
                                       build_joint_jacobian)
 import yaml
@@ -307,7 +307,7 @@ def test_the_python_path_runs_and_says_so_once(monkeypatch, caplog):
     def unimportable(patch):
         patch.delenv('SCRPE_NATIVE', raising=False)
         patch.setitem(sys.modules, 'scrpe_ros.evaluation._native', None)
-        patch.delattr(scrpe_ros, '_native', raising=False)
+        patch.delattr(scrpe_ros.evaluation, '_native', raising=False)
 
     for cause, arrange in (('SCRPE_NATIVE=0', lambda p: p.setenv('SCRPE_NATIVE', '0')),
                            ('no native evaluation', unimportable)):
