@@ -16,8 +16,9 @@ import sys
 import numpy as np
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.typesys import get_typestore, Stores
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.resources import resolve
 
 

@@ -102,8 +102,9 @@ def peer(args) -> int:
     """Correct a bag with rosbags and NumPy exact kinematics, chunk by chunk."""
     from rosbags.rosbag2 import Reader, StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores
+    from scrpe_ros.model.errors_file import load_errors
     from scrpe_ros.model.kinematics import exact_pose
-    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model.robot_file import load_robot
     from scrpe_ros.resources import resolve
     robot = load_robot(resolve(args.robot))
     errors = load_errors(resolve(args.errors, 'errors'), robot)

@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sys.path.insert(0, ROOT)
     from scrpe_ros import bag
-    from scrpe_ros.model.robot import load_robot
+    from scrpe_ros.model.robot_file import load_robot
     from scrpe_ros.resources import resolve
     robot = load_robot(resolve(args.robot))
     work = tempfile.mkdtemp(prefix='scrpe_bag_bench_')

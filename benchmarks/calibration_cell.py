@@ -27,8 +27,10 @@ import sys
 
 import numpy as np
 from scrpe_ros.calibration.identification import Measurements, write_measurements
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import frame_transforms, load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.rotations import frame_transforms
 from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.resources import resolve
 import yaml

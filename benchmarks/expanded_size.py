@@ -21,7 +21,7 @@ ONE = """
 import resource, sys, time
 import yaml
 from scrpe_ros.commands.bench import sweep_robot
-from scrpe_ros.model.robot import parse_robot
+from scrpe_ros.model.robot_file import parse_robot
 from scrpe_ros.symbolic.expanded import expanded_size, expanded_text, TermModel
 from scrpe_ros.symbolic.options import Selection
 kind, n, order = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])

@@ -33,7 +33,8 @@ ROBOT = 'puma600'
 
 def puma_case(order: int = 2):
     """Return (robot, compiled model, SI errors (5N + 12,), q (N,)) of the benchmark."""
-    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model.errors_file import load_errors
+    from scrpe_ros.model.robot_file import load_robot
     from scrpe_ros.model_loading import load_compiled_model
     from scrpe_ros.resources import resolve
     robot = load_robot(resolve(ROBOT))

@@ -53,7 +53,7 @@ def make_case(work: str, rows: int) -> dict:
     sys.path.insert(0, HERE)
     import calibration_cell
     from scrpe_ros.calibration.identification import Measurements, write_measurements
-    from scrpe_ros.model.robot import load_robot
+    from scrpe_ros.model.robot_file import load_robot
     cell = os.path.join(work, 'cell.yaml')
     calibration_cell.cad(argparse.Namespace(output=cell))
     robot = load_robot(cell)
@@ -93,7 +93,7 @@ def peer(args) -> int:
     """Fit with scipy least_squares on exact_pose; print JSON: validation RMS (m)."""
     from scipy.optimize import least_squares
     from scrpe_ros.model.kinematics import exact_pose
-    from scrpe_ros.model.robot import load_robot
+    from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(args.robot)
     names = list(robot.layout.names)
     free = [names.index(name) for name in args.free]

@@ -18,7 +18,7 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
-from scrpe_ros.model.robot import load_robot  # noqa: E402
+from scrpe_ros.model.robot_file import load_robot  # noqa: E402
 from scrpe_ros.resources import resolve  # noqa: E402
 from scrpe_ros.symbolic.model import link_transform, robot_symbols  # noqa: E402
 import sympy as sp  # noqa: E402

@@ -29,7 +29,7 @@ import timeit
 import numpy as np
 from scrpe_ros.evaluation.compiled import CompiledModel
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.resources import resolve
 

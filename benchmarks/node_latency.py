@@ -55,7 +55,7 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from scrpe_ros.correction.outputs import OUTPUTS
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.resources import resolve
 from scrpe_ros.ros.messages import message_class
 from sensor_msgs.msg import JointState

@@ -15,7 +15,7 @@ import sys
 from rosbags.rosbag2 import Reader
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 
 #: Robot, extra arguments: errors from a file, a frame of its own, a robot file's frame.
 CASES = (('planar3', ['--errors', 'planar3']), ('puma600', ['--base-frame', 'world']),

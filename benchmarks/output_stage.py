@@ -37,7 +37,8 @@ def main(argv=None) -> int:
     from scrpe_ros import bag
     from scrpe_ros.correction.pose_corrector import PoseCorrector
     from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
-    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model.errors_file import load_errors
+    from scrpe_ros.model.robot_file import load_robot
     from scrpe_ros.model_loading import load_compiled_model
     from scrpe_ros.resources import resolve
     robot = load_robot(resolve(args.robot, 'robots'))

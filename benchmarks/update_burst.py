@@ -29,7 +29,9 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from scrpe_ros.model.robot import errors_file_data, load_errors, load_robot, write_yaml_atomic
+from scrpe_ros.model.errors_file import errors_file_data, load_errors
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from scrpe_ros.resources import resolve
 from sensor_msgs.msg import JointState
 

@@ -21,13 +21,13 @@ __all__ = ['__version__', 'load_model', 'load_robot']
 
 def load_robot(path: str):
     """
-    Return the validated :class:`~scrpe_ros.model.robot.RobotDescription` of a robot file.
+    Return the validated :class:`~scrpe_ros.model.description.RobotDescription` of a robot file.
 
     ``path`` is a robot file (YAML) or the name of a shipped robot (``'puma600'``), read
     as the command line reads its ROBOT.yaml argument; lengths and angles are SI inside.
     Bad input raises ValueError with a one-line reason.
     """
-    from .model.robot import load_robot as load
+    from .model.robot_file import load_robot as load
     from .resources import resolve
     return load(resolve(path))
 

@@ -20,7 +20,7 @@ from .evaluation.cache import cached, compiled_from_payload, compiled_payload, \
     jacobian_from_payload, jacobian_payload
 from .evaluation.compiled import CompiledModel
 from .evaluation.jacobians import CompiledJacobian
-from .model.robot import RobotDescription
+from .model.description import RobotDescription
 
 
 def _no_progress(what: str) -> ContextManager:

@@ -11,7 +11,9 @@ import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-CORE = ['scrpe_ros.model.robot', 'scrpe_ros.model.kinematics', 'scrpe_ros.evaluation.compiled',
+CORE = ['scrpe_ros.model.description', 'scrpe_ros.model.robot_file',
+        'scrpe_ros.model.errors_file', 'scrpe_ros.model.kinematics',
+        'scrpe_ros.evaluation.compiled',
         'scrpe_ros.evaluation.tape', 'scrpe_ros.evaluation.cache', 'scrpe_ros.model_loading',
         'scrpe_ros.correction.pose_corrector', 'scrpe_ros.calibration.identification',
         'scrpe_ros.calibration.compensation', 'scrpe_ros.calibration.sensitivity',
@@ -70,7 +72,7 @@ def test_the_ros_edge_needs_neither_bag_nor_rosbags():
 def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
     """``scrpe bag`` end to end with rclpy and every message package unimportable."""
     from scrpe_ros import bag
-    from scrpe_ros.model.robot import load_robot
+    from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(
         robot.joint_names, 50))
@@ -121,7 +123,7 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_pa
     """
     from scrpe_ros.calibration.identification import Measurements, write_measurements
     from scrpe_ros.model.kinematics import exact_pose
-    from scrpe_ros.model.robot import load_robot
+    from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     rng = np.random.default_rng(5)
     q = rng.uniform(-2.0, 2.0, (12, 3))
@@ -163,8 +165,9 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
     """Without rosbags the node publishes the table's outputs, in order, and corrects."""
     from scrpe_ros.correction.outputs import OUTPUTS
     from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY
+    from scrpe_ros.model.errors_file import load_errors
     from scrpe_ros.model.kinematics import exact_pose
-    from scrpe_ros.model.robot import load_errors, load_robot
+    from scrpe_ros.model.robot_file import load_robot
     from scrpe_ros.model_loading import load_compiled_model
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
     errors = load_errors(os.path.join(ROOT, 'config', 'errors', 'planar3.yaml'), robot)

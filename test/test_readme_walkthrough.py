@@ -227,7 +227,7 @@ def test_the_readme_python_api_runs_as_written(tmp_path):
     """The example prints what the README shows, and that is the exact perturbed pose."""
     import numpy as np
     from scrpe_ros.model.kinematics import exact_pose
-    from scrpe_ros.model.robot import load_robot
+    from scrpe_ros.model.robot_file import load_robot
     with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
         text = stream.read()
     text = text[text.index('## Python API'):]

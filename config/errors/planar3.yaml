@@ -5,7 +5,7 @@
 # Link 2 is the swept link: Figure 10 sweeps Da2 over 0..1 inch and
 # Dtheta2 over 0..1 deg; Da2 = 0.0625 and Dtheta2 = 0.1 are used here as the
 # example point.
-# robot and fingerprint: the robot these errors belong to (scrpe_ros.model.robot.
+# robot and fingerprint: the robot these errors belong to (scrpe_ros.model.description.
 # robot_fingerprint of config/robots/planar3.yaml); other robots refuse the file.
 robot: planar3
 fingerprint: 1072aa51d08f7b6d

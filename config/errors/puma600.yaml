@@ -4,7 +4,7 @@
 # beta (rotation about y, Hayati) is non-zero only on the second entry, the
 # link from joint 2's axis to joint 3's axis (alpha2 = 0: the two axes are
 # parallel, where classic DH is ill-conditioned); beta is 0 elsewhere.
-# robot and fingerprint: the robot these errors belong to (scrpe_ros.model.robot.
+# robot and fingerprint: the robot these errors belong to (scrpe_ros.model.description.
 # robot_fingerprint of config/robots/puma600.yaml); other robots refuse the file.
 robot: puma600
 fingerprint: fe0b99d0a0cf28ed

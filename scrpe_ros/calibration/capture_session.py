@@ -41,8 +41,8 @@ import numpy as np
 from .measurements import Measurements
 from ..correction.pose_corrector import BadJointState, INCOMPLETE, JointMerger, SkippedJointState
 from ..correction.topics import POINT_STAMPED, POSE_STAMPED
+from ..model.description import RobotDescription
 from ..model.kinematics import exact_pose
-from ..model.robot import RobotDescription
 from ..model.rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \
     rotation_to_quaternion
 

@@ -10,8 +10,8 @@ below ``tolerance * |R_11|`` (default 1e-6), or whose column is zero, cannot be 
 apart from the parameters pivoted before it and is kept at zero (:func:`analyse`).
 
 Support rule: a fitted link error whose estimate is beyond the node's small-error
-bound (:data:`scrpe_ros.model.robot.MAX_ERROR_LENGTH`,
-:data:`~scrpe_ros.model.robot.MAX_ERROR_ANGLE`)
+bound (:data:`scrpe_ros.model.error_layout.MAX_ERROR_LENGTH`,
+:data:`~scrpe_ros.model.error_layout.MAX_ERROR_ANGLE`)
 or whose standard deviation exceeds :data:`SUPPORT` times it is not supported by the
 data: the worst is kept at zero; one beyond the bound whose standard deviation is below
 :data:`DETERMINED` times it is a real error of the robot file, refused
@@ -29,7 +29,8 @@ from typing import Callable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .measurements import Measurements
-from ..model.robot import RobotDescription, small_error_violations
+from ..model.description import RobotDescription
+from ..model.error_layout import small_error_violations
 
 #: Error models: hayati5 (all five per link), dh4 (classic DH, beta pinned to 0),
 #: offsets (joint offsets only: theta of revolute, d of prismatic joints).
@@ -266,7 +267,7 @@ def least_supported(robot: RobotDescription, x: np.ndarray, std: np.ndarray,
 
     ``x``, ``std``: the estimate and its standard deviation (5N + 12, SI); ``free``:
     the fitted columns. A link error is unsupported when its estimate leaves the
-    small-error model (beyond :data:`~scrpe_ros.model.robot.MAX_ERROR_LENGTH` /
+    small-error model (beyond :data:`~scrpe_ros.model.error_layout.MAX_ERROR_LENGTH` /
     ``MAX_ERROR_ANGLE``) or its standard deviation exceeds :data:`SUPPORT` times that
     bound; the worst (largest ratio) is returned. ValueError when the data determine
     it beyond the bound (:data:`DETERMINED`).

@@ -11,7 +11,7 @@ at the chosen order), B the measurement frame -> robot file's base and T the too
 correction (robot file's tool -> measured point or frame), identity at the start.
 B and T are large transforms: they are estimated by re-linearising, i.e. small
 corrections (x, y, z, rx, ry, rz: B <- B . D, T <- T . D with D = Trans(x, y, z)
-Rz(rz) Ry(ry) Rx(rx), the frame errors of :mod:`scrpe_ros.model.robot`) are fitted with the
+Rz(rz) Ry(ry) Rx(rx), the frame errors of :mod:`scrpe_ros.model.description`) are fitted with the
 link errors, folded into B and T, and fitted again from zero until they vanish; the
 robot file's base and tool become B . base and tool . T. ``--estimate-base`` starts B
 from a rigid registration (Kabsch) of the nominal model's points to the measured ones.
@@ -47,7 +47,7 @@ or a residual before the fit beyond the robot's reach (with a unit hint).
 Residual rows per measurement: the position difference (m) and, when orientations
 were measured, the rotation vector of R_measured R_model^T (rad) times
 ``orientation_weight`` (m per rad; default the robot's reach,
-:attr:`~scrpe_ros.model.robot.RobotDescription.reach`), so a radian weighs as much as a
+:attr:`~scrpe_ros.model.description.RobotDescription.reach`), so a radian weighs as much as a
 displacement at the end of the arm.
 
 The parts: :class:`MeasurementModel` (residuals and their Jacobian), the identifiability
@@ -77,8 +77,8 @@ from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
     parameter_uncertainty, prediction_leverage, robust_sigma
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian, pose_jacobian
+from ..model.description import LENGTH_UNITS, RobotDescription
 from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
-from ..model.robot import LENGTH_UNITS, RobotDescription
 from ..model.rotations import frame_transforms, orthonormalize, rotation_log
 
 # Every name other modules, tests and benchmarks import from here, wherever it lives.

@@ -14,8 +14,8 @@ import numpy as np
 from .identifiability import Identifiability
 from .identification_result import IdentificationResult
 from .measurements import Measurements
+from ..model.description import RobotDescription
 from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES, FRAMES
-from ..model.robot import RobotDescription
 from ..model.rotations import rpy_from_rotation
 
 

@@ -24,7 +24,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..files import atomic_open
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 from ..model.rotations import quaternion_to_rotation, rotation_to_quaternion
 
 POSITION_COLUMNS = ('x', 'y', 'z')

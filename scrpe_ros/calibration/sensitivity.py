@@ -21,7 +21,7 @@ import numpy as np
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 
 
 @dataclass
@@ -113,7 +113,7 @@ def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
     Each parameter's RMS |J_k| |error_k| over configurations Q, largest first.
 
     All 5N + 12 parameters (links, base, tool) are ranked; ``errors`` in either
-    form of :mod:`scrpe_ros.model.robot`.
+    form of :mod:`scrpe_ros.model.description`.
     """
     errors = compiled.robot.layout.vector(errors)
     T, dT = compiled.pose_and_delta(Q, errors)

@@ -17,7 +17,7 @@ from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_
     process_bag
 from ..correction.outputs import OUTPUTS
 from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
-from ..model.robot import output_frame
+from ..model.description import output_frame
 from ..model_loading import load_compiled_model
 
 

@@ -31,7 +31,7 @@ import yaml
 
 from .common import add_force_argument, check_outputs
 from ..files import atomic_open
-from ..model.robot import load_robot
+from ..model.robot_file import load_robot
 from ..resources import resolve
 
 #: Table 2 of the paper (VAX 11/750, MACSYMA), seconds: robot -> (first, second).
@@ -52,7 +52,7 @@ TEMPLATE = os.path.join(BENCHMARKS, 'performance.md.in')
 REPEATS = 3
 _DERIVE = ('import sys, time\n'
            'from scrpe_ros.resources import resolve\n'
-           'from scrpe_ros.model.robot import load_robot\n'
+           'from scrpe_ros.model.description import load_robot\n'
            'from scrpe_ros.symbolic.expanded import expanded_text, TermModel\n'
            'from scrpe_ros.symbolic.options import Selection\n'
            'robot = load_robot(resolve(sys.argv[1]))\n'
@@ -208,7 +208,7 @@ def size_sweep(folder: str, sizes=SWEEP_SIZES, timeout: float = 120.0):
     formats = [('C', ['--format', 'c']), ('Python', ['--format', 'python']),
                ('FORTRAN --subroutine', ['--format', 'fortran', '--subroutine']),
                ('nested text', ['--form', 'nested'])]
-    from ..model.robot import parse_robot
+    from ..model.robot_file import parse_robot
     from ..symbolic.expanded import expanded_size, TermModel
     from ..symbolic.options import DEFAULT_SHOW
     from ..symbolic.render import EXPANDED_TERMS_LIMIT

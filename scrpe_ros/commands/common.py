@@ -6,8 +6,10 @@ import os
 import sys
 
 from ..files import atomic_open, unwritable_reason
-from ..model.robot import describe_violations, ErrorsForAnotherRobot, load_errors, \
-    load_robot, RobotDescription, small_error_violations, starting_errors
+from ..model.description import ErrorsForAnotherRobot, RobotDescription
+from ..model.error_layout import describe_violations, small_error_violations
+from ..model.errors_file import load_errors, starting_errors
+from ..model.robot_file import load_robot
 from ..resources import resolve
 
 

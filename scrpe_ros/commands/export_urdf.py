@@ -7,7 +7,7 @@ kinematics YAML (:mod:`scrpe_ros.urdf.urdf_export`).
 
 from .common import add_errors_argument, add_force_argument, add_output_argument, \
     check_outputs, errors_from_args, write_output
-from ..model.robot import write_yaml_atomic
+from ..model.yaml_files import write_yaml_atomic
 from ..urdf.urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
     largest_change
 from ..urdf.urdf_import import parse_urdf, read_urdf_text, robot_from_urdf

@@ -23,7 +23,9 @@ from .plots import save_figure
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
     DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_measurements, split_holdout
 from ..calibration.identification_report import report_document, validation_entry
-from ..model.robot import errors_file_data, Frame, write_yaml_atomic
+from ..model.description import Frame
+from ..model.errors_file import errors_file_data
+from ..model.yaml_files import write_yaml_atomic
 from ..model_loading import load_compiled_model, load_error_jacobian
 
 

@@ -10,7 +10,9 @@ import json
 
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
     add_output_argument, check_outputs, write_output
-from ..model.robot import errors_file_data, load_robot, write_yaml_atomic
+from ..model.errors_file import errors_file_data
+from ..model.robot_file import load_robot
+from ..model.yaml_files import write_yaml_atomic
 from ..model_loading import load_compiled_model, load_error_jacobian
 from ..resources import resolve
 from ..urdf.ur_calibration import calibrated_robot, exact_yaml_dict, fit_small_errors, \

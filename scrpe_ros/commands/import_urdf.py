@@ -6,7 +6,7 @@ Writes the robot file whose exact kinematics equal the URDF's from ``--base`` to
 """
 
 from .common import add_force_argument, add_output_argument, check_outputs
-from ..model.robot import write_yaml_atomic
+from ..model.yaml_files import write_yaml_atomic
 from ..urdf.urdf_import import read_urdf, robot_from_urdf, yaml_dict
 
 

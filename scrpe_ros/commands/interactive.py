@@ -13,8 +13,9 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
-from ..model.robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
-    RobotDescription, write_yaml_atomic
+from ..model.description import ANGLE_UNITS, LENGTH_UNITS, MAX_JOINTS, RobotDescription
+from ..model.robot_file import load_robot, parse_robot
+from ..model.yaml_files import write_yaml_atomic
 from ..resources import resolve
 from ..symbolic.options import default_show, Selection, self_contained, SHOW_CHOICES, \
     SIMPLIFY_LEVELS

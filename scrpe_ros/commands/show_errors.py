@@ -8,7 +8,8 @@ rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
 
 from .common import add_force_argument, add_node_arguments, add_output_argument, \
     check_outputs, ros_module, warn, write_output
-from ..model.robot import errors_file_data, yaml_text
+from ..model.errors_file import errors_file_data
+from ..model.yaml_files import yaml_text
 
 
 def add_parser(sub) -> None:

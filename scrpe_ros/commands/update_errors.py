@@ -12,7 +12,8 @@ robot is refused unless ``--force``. rclpy is imported only when the command run
 import sys
 
 from .common import add_force_argument, add_node_arguments, errors_file, ros_module, warn
-from ..model.robot import ANGLE_KEYS, FRAMES, load_robot
+from ..model.error_layout import ANGLE_KEYS, FRAMES
+from ..model.robot_file import load_robot
 from ..resources import resolve
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from .outputs import PoseRecord
 from ..evaluation.compiled import CompiledModel
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 
 
 #: Default ``max_joint_age`` (s): a merged state whose oldest joint value is older than
@@ -165,7 +165,8 @@ class PoseCorrector:
 
     ``prefix`` is prepended to the robot file's joint names when matching (for a robot
     whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI, (N, 5)
-    or the full vector (5N + 12,) with the base and tool errors (:mod:`scrpe_ros.model.robot`);
+    or the full vector (5N + 12,) with the base and tool errors
+    (:mod:`scrpe_ros.model.description`);
     they are kept as the full vector.
     """
 

@@ -42,8 +42,8 @@ from .jacobians import CompiledJacobian
 from .tape import TapeError, validate_tape
 from .._version import __version__
 from ..files import atomic_open, remove_stale_temporaries, warn_stderr
+from ..model.description import RobotDescription
 from ..model.kinematics import exact_pose
-from ..model.robot import RobotDescription
 
 #: Bump when the layout of an entry or the way models are built changes.
 FORMAT_VERSION = 3  # 3: base and tool, and their 12 errors, in every model

@@ -7,7 +7,7 @@ Call convention (every compiled function, written down once):
 
 ``q``: joint values in SI (rad for revolute, m for prismatic), shape (N,) or (M, N).
 ``errors``: the error parameters in SI, either the full vector (5N + 12,) (links,
-then base and tool, :mod:`scrpe_ros.model.robot`) or the link errors alone, shape (N, 5),
+then base and tool, :mod:`scrpe_ros.model.description`) or the link errors alone, shape (N, 5),
 columns (Dtheta, Dd, Da, Dalpha, Dbeta). ``T`` is the nominal pose
 base . 0T_N . tool and ``dT`` the model's change of it (first or second order),
 each the top three rows of the 4x4 matrix, shape (..., 3, 4).
@@ -35,8 +35,8 @@ import numpy as np
 from .native import native_module, stage_programs
 from .tape import compile_functions, function_source, reuse_names, split_stages
 from ..correction.outputs import finish_components, pose_record, PoseRecord, record_values
+from ..model.description import RobotDescription
 from ..model.kinematics import exact_pose
-from ..model.robot import RobotDescription
 from ..model.rotations import ARRAYS, orthonormalize, rotation_log
 
 #: Configurations per vectorised chunk: big enough to amortise NumPy's per-call cost,

@@ -33,7 +33,7 @@ import numpy as np
 from .compiled import joint_array, joint_offsets, joint_prologue, native_backend
 from .native import stage_programs
 from .tape import compile_functions, python_source, split_stages
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 from ..model.rotations import orthonormalize
 
 #: Which variables a Jacobian is taken with respect to.

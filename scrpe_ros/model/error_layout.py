@@ -11,12 +11,12 @@ front: Dtheta1, Dbase_x); a link error also has the spelling JOINT.PARAM with th
 robot's joint name (``arm_5_joint.alpha``). An (N, 5) array is the link errors alone,
 with zero base and tool errors. :class:`ErrorLayout` is the only place that knows
 where an entry sits, how many there are, what each is called, its unit and its
-small-error bound; :attr:`scrpe_ros.model.robot.RobotDescription.layout` is the robot's.
+small-error bound; :attr:`scrpe_ros.model.description.RobotDescription.layout` is the robot's.
 """
 
 from dataclasses import dataclass
 import functools
-from typing import Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -285,3 +285,67 @@ class ErrorLayout:
     def to_file_units(self, errors) -> np.ndarray:
         """SI errors (any form) -> the full vector in robot-file units, (5N + 12,)."""
         return self.vector(errors) / self.scales()
+
+
+@dataclass(frozen=True)
+class BoundViolation:
+    """An error parameter beyond its small-error bound (SI values)."""
+
+    joint: int  # 0-based; -1 for the base and tool errors
+    key: str    # one of ERROR_KEYS, or base_x ... tool_rz
+    value: float
+    bound: float
+    bound_name: str  # max_error_length or max_error_angle
+    #: Its place in its node parameter array: the joint (errors.theta ...), or 0..5
+    #: (x ... rz) in errors.base / errors.tool.
+    position: int = 0
+
+    @property
+    def angle(self) -> bool:
+        return self.bound_name == 'max_error_angle'
+
+    @property
+    def unit(self) -> str:
+        return 'rad' if self.angle else 'm'
+
+    @property
+    def name(self) -> str:
+        """theta2, base_rz: the parameter as the files and the Jacobian name it."""
+        return self.key if self.joint < 0 else f'{self.key}{self.joint + 1}'
+
+
+def small_error_violations(errors: np.ndarray, max_error_length: float = MAX_ERROR_LENGTH,
+                           max_error_angle: float = MAX_ERROR_ANGLE,
+                           layout: Optional[ErrorLayout] = None) -> list:
+    """
+    Return the entries of SI errors ((N, 5) or (5N + 12,)) beyond the small-error bound.
+
+    The bound is ``max_error_length`` (m) for d, a and the base/tool x, y, z, and
+    ``max_error_angle`` (rad) for theta, alpha, beta and the base/tool rx, ry, rz
+    (:meth:`ErrorLayout.bounds`). The one check of the bound: the node refuses such
+    values, the command line warns about them. Base to tip, then base and tool.
+    ``layout``: the robot's (:attr:`RobotDescription.layout`); without it the errors'
+    shape says the joint count (:meth:`ErrorLayout.of_errors`).
+    """
+    layout = ErrorLayout.of_errors(errors) if layout is None else layout
+    vector = layout.vector(errors)
+    bounds = layout.bounds(max_error_length, max_error_angle)
+    out = []
+    for k in np.flatnonzero(np.abs(vector) > bounds):
+        entry = layout.entries[k]
+        out.append(BoundViolation(
+            entry.joint, entry.name if entry.frame else entry.key, float(vector[k]),
+            float(bounds[k]), 'max_error_angle' if entry.angle else 'max_error_length',
+            entry.position if entry.frame else entry.joint))
+    return out
+
+
+def describe_violations(robot, violations: Sequence[BoundViolation]) -> str:
+    """Say in one line, in ``robot``'s units (a RobotDescription), which errors are too big."""
+    first = violations[0]
+    scale = robot.angle_scale if first.angle else robot.length_scale
+    unit = robot.angle_unit if first.angle else robot.length_unit
+    more = f' (and {len(violations) - 1} more)' if len(violations) > 1 else ''
+    return (f'{first.name} = {first.value / scale:g} {unit} is beyond the '
+            f'small-error bound {first.bound / scale:g} {unit}{more}; the model is not '
+            'valid there')

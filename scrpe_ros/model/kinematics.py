@@ -3,13 +3,13 @@ Exact forward kinematics in NumPy: the reference that needs no trust in algebra.
 
 ``exact_pose`` multiplies the base, the perturbed link transforms A_i(m_i + Delta m_i)
 (Eq. 4) and the tool directly, each frame displaced by its own error
-(:mod:`scrpe_ros.model.robot`); the derived model must agree with it to O(eps^2) (first
+(:mod:`scrpe_ros.model.description`); the derived model must agree with it to O(eps^2) (first
 order) or O(eps^3) (second order) when the errors are scaled by eps.
 """
 
 import numpy as np
 
-from .robot import RobotDescription
+from .description import RobotDescription
 from .rotations import frame_transforms
 
 

@@ -28,7 +28,8 @@ from .parameters import (ALL_ERROR_PARAMETERS, error_parameter_key, ERROR_PARAME
                          parameters_from_errors)
 from .spin import check_log_directory
 from ..files import warn_stderr
-from ..model.robot import load_robot, parse_robot, robot_fingerprint, RobotDescription
+from ..model.description import robot_fingerprint, RobotDescription
+from ..model.robot_file import load_robot, parse_robot
 from ..resources import resolve
 
 #: How robot_state_publisher publishes the URDF (and the node reads it): transient local.

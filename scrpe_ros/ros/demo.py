@@ -17,7 +17,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .spin import accept_integers, spin_until_shutdown
-from ..model.robot import load_robot, RobotDescription
+from ..model.description import RobotDescription
+from ..model.robot_file import load_robot
 from ..resources import resolve
 
 #: Swing of a revolute joint about its zero, rad.

@@ -17,7 +17,10 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, error_paramet
                          ERROR_PARAMETERS, errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from ..files import unwritable_reason
-from ..model.robot import ANGLE_KEYS, errors_file_data, RobotDescription, write_yaml_atomic
+from ..model.description import RobotDescription
+from ..model.error_layout import ANGLE_KEYS
+from ..model.errors_file import errors_file_data
+from ..model.yaml_files import write_yaml_atomic
 
 #: Why an update is refused before the node has a robot.
 NO_ROBOT_YET = 'no robot yet (waiting for the robot description)'

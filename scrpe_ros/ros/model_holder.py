@@ -23,7 +23,7 @@ from std_msgs.msg import String
 from .worker import BoundedWorker
 from ..correction.pose_corrector import PoseCorrector
 from ..evaluation.compiled import CompiledModel
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 from ..model_loading import load_compiled_model, load_joint_jacobian
 
 

@@ -94,7 +94,10 @@ from .spin import spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
 from ..correction.health import HealthLimits, StreamHealth
 from ..correction.outputs import OUTPUTS
-from ..model.robot import load_robot, output_frame, starting_errors, yaml_text
+from ..model.description import output_frame
+from ..model.errors_file import starting_errors
+from ..model.robot_file import load_robot
+from ..model.yaml_files import yaml_text
 from ..resources import resolve
 from ..urdf.urdf_import import chain_robot
 

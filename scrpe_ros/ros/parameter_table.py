@@ -21,7 +21,7 @@ import textwrap
 from typing import Optional, Tuple
 
 from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE
-from ..model.robot import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
+from ..model.error_layout import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
 
 NODE_NAME = 'scrpe_node'
 

@@ -12,10 +12,10 @@ The error parameters are five double arrays, one per error kind, each of length 
 
     errors.theta  errors.d  errors.a  errors.alpha  errors.beta
 
-Together they are the (N, 5) error array of :mod:`scrpe_ros.model.robot` (columns in
+Together they are the (N, 5) error array of :mod:`scrpe_ros.model.description` (columns in
 ``ERROR_KEYS`` order). Beside them, ``errors.base`` and ``errors.tool`` are double
 arrays of six, the base's and the tool's (x, y, z, rx, ry, rz) errors, SI (m, rad);
-with them the errors are the full vector (5N + 12,) of :mod:`scrpe_ros.model.robot`.
+with them the errors are the full vector (5N + 12,) of :mod:`scrpe_ros.model.description`.
 """
 
 import math
@@ -24,7 +24,7 @@ from typing import Dict, Mapping, Optional, Sequence
 import numpy as np
 
 from ..model.error_layout import ERROR_KEYS, ErrorLayout, FRAMES
-from ..model.robot import small_error_violations
+from ..model.error_layout import small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)

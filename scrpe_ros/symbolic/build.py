@@ -12,7 +12,7 @@ from .motion import derive_motion_outputs, derive_motion_parts
 from .tapes import build_tape, gradient_tape
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian, VARIABLES
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 
 
 def build_compiled_model(robot: RobotDescription, order: int = 2) -> CompiledModel:

@@ -16,8 +16,8 @@ from .model import ErrorModel, frame_error_symbols, robot_frames, robot_symbols
 from ..evaluation.cache import _compare, _sample, _TOLERANCE_FIRST, _TOLERANCE_SECOND, \
     CacheError, check_against_exact, self_check_rng, SELF_CHECK_SCALE
 from ..evaluation.trees import check_tree, EXACT, TreeError
+from ..model.description import RobotDescription
 from ..model.kinematics import dh_parameters, link_transforms
-from ..model.robot import RobotDescription
 
 
 def tree_from_sympy(expr) -> list:

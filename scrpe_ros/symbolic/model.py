@@ -18,7 +18,7 @@ Symbols
     numbers, exact for multiples of 15 deg).
 ``Dbase_x Dbase_y Dbase_z Dbase_rx Dbase_ry Dbase_rz``, ``Dtool_x ... Dtool_rz``
     The small displacement of the base and of the tool, each in its own frame:
-    base . D(e) with D = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx) (:mod:`scrpe_ros.model.robot`).
+    base . D(e) with D = Trans(x, y, z) Rz(rz) Ry(ry) Rx(rx) (:mod:`scrpe_ros.model.description`).
     The printed model has them when the robot file has a ``base:`` or a ``tool:``;
     the compiled model (:mod:`scrpe_ros.symbolic.motion`) always has them.
 
@@ -57,7 +57,7 @@ from . import links
 from .links import delta_transforms, error_sums, partial_products, symengine_chain
 from .options import DEFAULT_SIMPLIFY, SIMPLIFY_LEVELS
 from .trig import concise_entries
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 
 #: The paper's names of the entries of dT = [dn do da dp] (rows x, y, z).
 ENTRY_NAMES = tuple(f'{col}_{row}' for col in ('dn', 'do', 'da', 'dp') for row in 'xyz')

@@ -10,7 +10,7 @@ import symengine as se
 
 from .links import delta_transforms, frame_deltas, frame_error_symbols, frame_transform, \
     link_transform, robot_symbols
-from ..model.robot import RobotDescription
+from ..model.description import RobotDescription
 
 
 def _vee(M) -> list:

@@ -19,7 +19,7 @@ written down once:
 ``e``
     The 5N error parameters in SI, row-major (N, 5): e[5*i + k] is parameter k
     (Dtheta, Dd, Da, Dalpha, Dbeta) of joint i+1. FORTRAN: E(5, N), E(k, i). A model
-    with a base or a tool (:mod:`scrpe_ros.model.robot`) takes the full vector of 5N + 12:
+    with a base or a tool (:mod:`scrpe_ros.model.description`) takes the full vector of 5N + 12:
     e[5N .. 5N+5] the base's (x, y, z, rx, ry, rz) errors, e[5N+6 .. 5N+11] the
     tool's; FORTRAN: a second argument F(12) after E.
 outputs

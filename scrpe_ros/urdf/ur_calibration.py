@@ -33,8 +33,8 @@ import numpy as np
 from ..calibration.identification import IdentificationResult, Identifier, Measurements
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian
+from ..model.description import Joint, RobotDescription
 from ..model.kinematics import exact_pose
-from ..model.robot import Joint, RobotDescription
 
 #: calibration.conf key -> index in Joint.parameters() (theta, d, a, alpha, beta).
 DELTA_KEYS = {'delta_theta': 0, 'delta_d': 1, 'delta_a': 2, 'delta_alpha': 3}

@@ -3,7 +3,7 @@ A calibrated URDF: the chain's joint origins moved so that its kinematics are ex
 
 The URDF chain ``base`` -> ``tip`` is the DH robot
 :func:`~scrpe_ros.urdf.urdf_import.robot_from_urdf`
-makes of it; with errors, its exact perturbed pose is (:mod:`scrpe_ros.model.robot`)
+makes of it; with errors, its exact perturbed pose is (:mod:`scrpe_ros.model.description`)
 
     T(q) = base D(e_base) A'_1(q_1) ... A'_N(q_N) tool D(e_tool),
     A'_i(q) = J_i(q) K'_i,   K'_i = A_i(m_i + Dm_i) at zero joint value (Eq. 4),
@@ -49,8 +49,8 @@ import xml.parsers.expat
 import numpy as np
 
 from .urdf_import import EXACT, MOVABLE, Urdf, UrdfError
+from ..model.description import frame_matrix, RobotDescription
 from ..model.kinematics import exact_pose, link_transforms
-from ..model.robot import frame_matrix, RobotDescription
 from ..model.rotations import frame_transforms, rotation_log, rpy_from_rotation
 
 #: The names of one origin in the kinematics YAML (ur_description's order).

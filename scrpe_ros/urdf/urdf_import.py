@@ -13,7 +13,7 @@ The URDF pose of the tip link in the base link's frame is
                                          Trans(axis q) (prismatic), I (fixed),
 
 over the joints from base to tip, axes normalised. :func:`robot_from_urdf` turns
-that into an exact DH chain (:class:`~scrpe_ros.model.robot.RobotDescription`, base and
+that into an exact DH chain (:class:`~scrpe_ros.model.description.RobotDescription`, base and
 tool included, joint values and names the URDF's), constructed at q = 0:
 
 * frame i-1 has z along joint i's axis, in the URDF axis' direction (so that joint
@@ -41,9 +41,10 @@ import xml.etree.ElementTree as ElementTree
 
 import numpy as np
 
-from ..model.kinematics import exact_pose, link_transforms
-from ..model.robot import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_FILE_BYTES, MAX_JOINTS, \
+from ..model.description import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_JOINTS, \
     RobotDescription, too_many_joints
+from ..model.kinematics import exact_pose, link_transforms
+from ..model.yaml_files import MAX_FILE_BYTES
 
 JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed', 'floating', 'planar')
 MOVABLE = ('revolute', 'continuous', 'prismatic')

@@ -11,8 +11,9 @@ from scrpe_ros.correction.outputs import Output, OUTPUTS, PoseRecord
 from scrpe_ros.correction.pose_corrector import PoseCorrector
 from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POINT_STAMPED, POSE_STAMPED, \
     TWIST_STAMPED
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model
 
 

@@ -9,7 +9,8 @@ from scrpe_ros import bag
 from scrpe_ros.bag import processing, series
 from scrpe_ros.bag.series import kth_smallest, MessageSeries
 from scrpe_ros.correction.pose_corrector import PoseCorrector
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model
 
 

@@ -12,7 +12,8 @@ from scrpe_ros.calibration.identification import FRAME_NAMES, Identifier, Measur
 from scrpe_ros.calibration.pose_planning import plan_poses
 from scrpe_ros.cli import main
 from scrpe_ros.model.kinematics import dh_parameters, exact_pose, link_transforms
-from scrpe_ros.model.robot import frame_transforms, load_robot
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.rotations import frame_transforms
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
 from test_identify import NOISE, true_errors
 

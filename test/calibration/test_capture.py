@@ -23,7 +23,9 @@ from scrpe_ros import bag
 from scrpe_ros.calibration.capture_session import simulate_cell_recording, StillDetector
 from scrpe_ros.calibration.identification import read_measurements
 from scrpe_ros.cli import main as cli_main
-from scrpe_ros.model.robot import frame_transforms, load_errors, load_robot
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.rotations import frame_transforms
 from scrpe_ros.model.rotations import rotation_log
 from test_layout import loaded_after
 

@@ -10,8 +10,10 @@ from scrpe_ros.calibration.compensation import compensate
 from scrpe_ros.cli import main
 from scrpe_ros.evaluation.compiled import rotation_log
 from scrpe_ros.evaluation.jacobians import pose_jacobian
+from scrpe_ros.model.errors_file import errors_to_yaml_dict
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import errors_to_yaml_dict, load_robot, write_yaml_atomic
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
 
 
@@ -155,7 +157,7 @@ def test_bad_joints_exit_2_with_one_line(joints, message, tmp_path, capsys):
 def test_seven_joint_arm_near_singular_configurations_reaches_the_pose():
     """q2 = q4 = +-3 deg (shoulder and elbow almost stretched): exact to 1e-6 m, rad."""
     import yaml
-    from scrpe_ros.model.robot import parse_robot
+    from scrpe_ros.model.robot_file import parse_robot
     from test_model import SEVEN
     robot = parse_robot('seven', yaml.safe_load(SEVEN))
     model, jacobian = load_compiled_model(robot, 2, use_cache=False), load_joint_jacobian(robot, 1)

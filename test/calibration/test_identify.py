@@ -9,8 +9,9 @@ from scrpe_ros.calibration.identification import Identifier, Measurements, read_
     write_measurements
 from scrpe_ros.cli import main
 from scrpe_ros.evaluation.jacobians import parameter_index, pose_jacobian
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
 
 NOISE = 20e-6

@@ -6,7 +6,7 @@ import pytest
 from scrpe_ros.calibration.identification import analyse, comparison_fit, gram_factor, \
     Identifier, Measurements
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
 
 

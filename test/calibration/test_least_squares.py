@@ -11,7 +11,7 @@ from scrpe_ros.calibration.identification import Identifier, Measurements
 from scrpe_ros.calibration.least_squares import chi_square_isf, LOSS_FUNCTIONS, solve
 from scrpe_ros.calibration.residual_statistics import OUTLIER_QUANTILE
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model.rotations import frame_transforms
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
 

@@ -13,7 +13,7 @@ from conftest import ROOT
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 
 DATA = os.path.join(ROOT, 'test', 'data', 'tiago')
 URDF = os.path.join(DATA, 'tiago_arm_chain.urdf')

@@ -17,7 +17,7 @@ import pytest
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands import bench
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.resources import resolve
 
 ROW = re.compile(r'^\| (?P<name>[^|]+) \| (?P<ours>[^|]+) \| (?P<peer>[^|]+) \| '

@@ -9,8 +9,9 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 import sympy
 
 

@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 from scrpe_ros.cli import main
 from scrpe_ros.evaluation.compiled import rotation_log
+from scrpe_ros.model.description import robot_fingerprint
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import dh_parameters, exact_pose, link_transforms
-from scrpe_ros.model.robot import load_errors, load_robot, robot_fingerprint
+from scrpe_ros.model.robot_file import load_robot
 import yaml
 
 

@@ -8,7 +8,7 @@ import sys
 from conftest import robot_path, ROOT
 import numpy as np
 from scrpe_ros.commands.interactive import session_main
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.printers import PRINTERS, Selection
 

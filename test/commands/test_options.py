@@ -12,8 +12,9 @@ import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import build_parser, COMMANDS, main as cli_main
 from scrpe_ros.correction.outputs import OUTPUTS
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 
 #: Each command's required arguments other than the shared option under test.
 REQUIRED = {

@@ -23,8 +23,9 @@ from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.correction.pose_corrector import BadJointState, PoseCorrector
 from scrpe_ros.files import atomic_open
+from scrpe_ros.model.error_layout import MAX_ERROR_ANGLE, small_error_violations
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot, MAX_ERROR_ANGLE, small_error_violations
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model
 
 PLANAR_NAMES = ['joint1', 'joint2', 'joint3']
@@ -499,7 +500,7 @@ def test_numbers_as_users_write_them(tmp_path):
         load_robot(str(path))
     errors = tmp_path / 'e.yaml'
     errors.write_text('errors:\n  - {theta: 1E-4}\n  - {d: -5e-4}\n')
-    from scrpe_ros.model.robot import load_errors
+    from scrpe_ros.model.errors_file import load_errors
     assert load_errors(str(errors), robot).tolist() == [[1e-4, 0, 0, 0, 0],
                                                         [0, -5e-4, 0, 0, 0]]
 
@@ -514,20 +515,20 @@ def test_a_non_utf8_robot_file_is_named(tmp_path, capsys):
 
 
 def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
-    from scrpe_ros.model import robot as robot_module
-    assert robot_module._LOADER is getattr(__import__('yaml'), 'CSafeLoader')
+    from scrpe_ros.model import description, yaml_files
+    assert yaml_files.YAML_LOADER is getattr(__import__('yaml'), 'CSafeLoader')
     big = tmp_path / 'big.yaml'
-    big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (robot_module.MAX_FILE_BYTES))
+    big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (yaml_files.MAX_FILE_BYTES))
     with pytest.raises(ValueError, match=r'big.yaml: larger than 1 MB, not a robot file$'):
         load_robot(str(big))
     many = tmp_path / 'many.yaml'
     joint = '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n'
-    many.write_text('joints:\n' + joint * (robot_module.MAX_JOINTS + 1))
-    with pytest.raises(ValueError, match=rf'joints: {robot_module.MAX_JOINTS + 1} joints; at '
-                                         rf'most {robot_module.MAX_JOINTS} are supported'):
+    many.write_text('joints:\n' + joint * (description.MAX_JOINTS + 1))
+    with pytest.raises(ValueError, match=rf'joints: {description.MAX_JOINTS + 1} joints; at '
+                                         rf'most {description.MAX_JOINTS} are supported'):
         load_robot(str(many))
-    many.write_text('joints:\n' + joint * robot_module.MAX_JOINTS)
-    assert load_robot(str(many)).dof == robot_module.MAX_JOINTS
+    many.write_text('joints:\n' + joint * description.MAX_JOINTS)
+    assert load_robot(str(many)).dof == description.MAX_JOINTS
 
 
 def test_a_csv_with_a_bom_reads_and_shows_no_invisible_character(tmp_path, capsys):

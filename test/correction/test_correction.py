@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 from scrpe_ros.correction.pose_corrector import BadJointState, PoseCorrector
 from scrpe_ros.evaluation.compiled import evaluate_exact
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import link_transforms
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model.rotations import rotation_to_quaternion
 from scrpe_ros.model_loading import load_compiled_model
 

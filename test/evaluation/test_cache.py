@@ -10,7 +10,7 @@ import pytest
 from scrpe_ros import model_loading
 from scrpe_ros.evaluation import cache
 from scrpe_ros.evaluation.compiled import evaluate_exact, model_names
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.symbolic import cached_models
 import scrpe_ros.symbolic.build
 from scrpe_ros.symbolic.build import build_compiled_model

@@ -21,8 +21,8 @@ import sys
 from conftest import ROBOTS
 import numpy as np
 import pytest
-import scrpe_ros.evaluation
 from scrpe_ros.commands.bench import sweep_robot
+import scrpe_ros.evaluation
 from scrpe_ros.evaluation import native as native_path
 from scrpe_ros.evaluation.compiled import CompiledModel, PoseRecord
 from scrpe_ros.evaluation.jacobians import CompiledJacobian

@@ -16,7 +16,7 @@ from scrpe_ros.correction.outputs import finish_components
 from scrpe_ros.evaluation.compiled import finish
 from scrpe_ros.evaluation.tape import compile_functions, python_source
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot, parse_robot
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 from scrpe_ros.model.rotations import ARRAYS
 from scrpe_ros.symbolic.build import build_compiled_model
 from scrpe_ros.symbolic.model import derive_error_model

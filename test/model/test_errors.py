@@ -6,7 +6,8 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.model.error_layout import ErrorLayout, MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
-from scrpe_ros.model.robot import load_robot, small_error_violations
+from scrpe_ros.model.error_layout import small_error_violations
+from scrpe_ros.model.robot_file import load_robot
 from test_layout import loaded_after
 
 #: Two joints, inch and degrees: small enough to write every entry down.

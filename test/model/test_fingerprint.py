@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 from scrpe_ros.calibration.identification import Measurements, write_measurements
 from scrpe_ros.cli import main
+from scrpe_ros.model.description import ErrorsForAnotherRobot, Frame, robot_fingerprint, \
+    RobotFileError
+from scrpe_ros.model.errors_file import errors_file_data, load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import errors_file_data, ErrorsForAnotherRobot, \
-    Frame, frame_transforms, load_errors, load_robot, parse_robot, robot_fingerprint, \
-    RobotFileError, write_yaml_atomic
+from scrpe_ros.model.robot_file import load_robot, parse_robot
+from scrpe_ros.model.rotations import frame_transforms
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from scrpe_ros.urdf.urdf_import import chain_robot, read_urdf, robot_from_urdf, yaml_dict
 import yaml
 

@@ -8,9 +8,10 @@ import pytest
 from scrpe_ros import model_loading
 from scrpe_ros.evaluation import cache
 from scrpe_ros.evaluation.jacobians import parameter_index, parameter_names
+from scrpe_ros.model.description import RobotFileError
+from scrpe_ros.model.errors_file import errors_to_yaml_dict, load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import errors_to_yaml_dict, load_errors, load_robot, parse_robot, \
-    RobotFileError
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 from scrpe_ros.symbolic.build import build_compiled_model, build_error_jacobian
 from scrpe_ros.symbolic.model import derive_error_model
 import yaml

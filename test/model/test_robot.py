@@ -5,8 +5,9 @@ import math
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros.model.robot import errors_to_yaml_dict, load_errors, load_robot, parse_robot, \
-    RobotFileError
+from scrpe_ros.model.description import RobotFileError
+from scrpe_ros.model.errors_file import errors_to_yaml_dict, load_errors
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 import yaml
 
 GOOD = """

@@ -14,7 +14,8 @@ from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
 import pytest
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.robot_file import load_robot
 from test_node import BASE_FRAME, check_outputs, NodeProcess, TOPICS
 from test_node_monitoring import Monitor
 

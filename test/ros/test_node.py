@@ -28,9 +28,11 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.correction.topics import MAGNITUDE_LAYOUT_LABEL
+from scrpe_ros.model.description import robot_fingerprint
+from scrpe_ros.model.errors_file import errors_to_yaml_dict, load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import (errors_to_yaml_dict, load_errors, load_robot,
-                                   parse_robot, robot_fingerprint, write_yaml_atomic)
+from scrpe_ros.model.robot_file import load_robot, parse_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
 from scrpe_ros.ros.node import ScrpeNode

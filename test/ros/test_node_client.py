@@ -13,9 +13,11 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 from scrpe_ros.calibration.identification import Measurements, write_measurements
 from scrpe_ros.cli import main
+from scrpe_ros.model.description import robot_fingerprint
+from scrpe_ros.model.errors_file import errors_file_data, errors_to_yaml_dict, load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import errors_file_data, errors_to_yaml_dict, load_errors, load_robot, \
-    robot_fingerprint, write_yaml_atomic
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from std_msgs.msg import String
 from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
 from test_node_monitoring import node_and_monitor

@@ -12,7 +12,7 @@ from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from scrpe_ros.calibration.compensation import compensate
 from scrpe_ros.evaluation.compiled import rotation_log
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 import scrpe_ros.ros.command_compensation as compensation_module
 from sensor_msgs.msg import JointState
 from test_node import Client, in_process_node, NodeProcess, write_errors

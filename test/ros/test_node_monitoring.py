@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
 from test_node import BASE_FRAME, Client, error_parameters, NodeProcess, position, \
     write_errors

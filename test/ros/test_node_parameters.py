@@ -5,7 +5,9 @@ import math
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros.model.robot import ERROR_KEYS, load_errors, load_robot
+from scrpe_ros.model.error_layout import ERROR_KEYS
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.ros.parameters import (check_error_names, check_error_update,
                                       check_error_values, check_settings,
                                       ERROR_PARAMETERS, errors_from_parameters,

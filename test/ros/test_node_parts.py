@@ -24,7 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.correction.health import HealthLimits, StreamHealth
 from scrpe_ros.correction.pose_corrector import PoseCorrector
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
 from scrpe_ros.ros import later_answer
 from scrpe_ros.ros.command_compensation import CommandCompensator

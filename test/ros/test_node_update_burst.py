@@ -24,8 +24,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 from sensor_msgs.msg import JointState
 from test_node import NodeProcess, robot_path, write_errors
 

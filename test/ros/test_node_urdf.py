@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
+from scrpe_ros.model.description import MAX_JOINTS
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import MAX_JOINTS
 import scrpe_ros.ros.node as node_module
 from scrpe_ros.urdf.urdf_import import chain_robot, parse_urdf, robot_from_urdf
 from sensor_msgs.msg import JointState

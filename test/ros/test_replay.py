@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scrpe_ros import bag
 from scrpe_ros.cli import main as cli_main
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from test_bag import good_samples
 
 BIN = os.path.dirname(sys.executable)

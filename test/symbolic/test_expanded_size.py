@@ -14,7 +14,7 @@ import os
 from conftest import robot_path
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.model.robot import load_robot, parse_robot
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 import scrpe_ros.symbolic.expanded as expanded
 from scrpe_ros.symbolic.expanded import expanded_size, expanded_text, TermModel
 from scrpe_ros.symbolic.options import Selection

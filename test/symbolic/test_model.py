@@ -4,8 +4,9 @@ from conftest import build_model_from_expressions, errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.evaluation.compiled import evaluate_exact
+from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_errors, load_robot, parse_robot
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 from scrpe_ros.symbolic.model import derive_error_model, differential_transforms, exact_angle
 import sympy as sp
 

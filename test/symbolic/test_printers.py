@@ -17,7 +17,7 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.model.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.symbolic.model import derive_error_model, ENTRY_NAMES
 from scrpe_ros.symbolic.printers import fixed_form, PRINTERS, routines, Selection

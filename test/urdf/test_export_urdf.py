@@ -9,8 +9,9 @@ import numpy as np
 import pinocchio
 import pytest
 from scrpe_ros.cli import main
+from scrpe_ros.model.errors_file import errors_file_data, load_errors
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import errors_file_data, load_errors, load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model.rotations import frame_transforms
 from scrpe_ros.urdf.urdf_import import parse_urdf, robot_from_urdf
 from test_urdf import AWKWARD, PARALLEL

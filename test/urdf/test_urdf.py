@@ -9,8 +9,10 @@ from conftest import robot_path, ROOT
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
+from scrpe_ros.model.description import MAX_JOINTS
 from scrpe_ros.model.kinematics import exact_pose
-from scrpe_ros.model.robot import load_robot, MAX_JOINTS, rpy_from_rotation
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.rotations import rpy_from_rotation
 from scrpe_ros.urdf.urdf_import import parse_urdf, robot_from_urdf
 
 SHIPPED_UR5E = os.path.join(ROOT, 'config', 'urdf', 'ur5e.urdf')
@@ -390,7 +392,7 @@ def test_tiago_chain_at_gimbal_lock_imports_exactly(tmp_path):
 @pytest.mark.parametrize('pitch', [math.pi / 2, -math.pi / 2, 1.57079632679,
                                    -1.5707963267, math.pi / 2 - 1e-7, 0.4])
 def test_rpy_is_exact_at_and_near_gimbal_lock(pitch):
-    from scrpe_ros.model.robot import frame_matrix
+    from scrpe_ros.model.description import frame_matrix
     rng = np.random.default_rng(5)
     for roll, yaw in rng.uniform(-math.pi, math.pi, size=(100, 2)):
         R = _rpy(roll, pitch, yaw)

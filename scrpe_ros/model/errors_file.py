@@ -1,0 +1,156 @@
+"""
+The errors file: the error parameters of one robot, read, checked and written.
+
+The one module the node, ``scrpe identify`` and ``scrpe update-errors`` read and write
+errors files through. Values are in the robot file's units in the file and SI inside;
+``robot:`` and ``fingerprint:`` (:func:`~scrpe_ros.model.description.robot_fingerprint`)
+say whose errors they are.
+"""
+
+import numpy as np
+
+from .description import ErrorsForAnotherRobot, robot_fingerprint, RobotDescription
+from .error_layout import ERROR_KEYS, FRAME_ERROR_KEYS
+from .yaml_files import file_error, read_named_numbers, read_units, read_yaml
+
+_ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'robot',
+                              'fingerprint', 'units'))
+
+
+def _frame_error(path: str, key: str, data, robot: 'RobotDescription') -> np.ndarray:
+    """Read a base_error: or tool_error: mapping {x, y, z, rx, ry, rz} (file units) -> SI."""
+    return read_named_numbers(path, key, data, FRAME_ERROR_KEYS) * robot.layout.frame_scales()
+
+
+def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
+    """Validate error rows (file units) for ``robot``; return SI array (N, 5)."""
+    if not isinstance(rows, list):
+        raise file_error(path, 'errors', 'must be a list with one mapping per joint')
+    if len(rows) != robot.dof:
+        raise file_error(path, 'errors', f'has {len(rows)} rows, the robot '
+                         f'{robot.name!r} has {robot.dof} joints')
+    out = np.array([read_named_numbers(path, f'errors row {i + 1} ({robot.joints[i].name})',
+                                       row, ERROR_KEYS) for i, row in enumerate(rows)])
+    return out.reshape(robot.layout.link_shape) * robot.layout.link_scales()
+
+
+def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
+    """
+    Read the error keys of a mapping (``errors:``, ``base_error:``, ``tool_error:``), SI.
+
+    Returns the smallest form that holds them: the link errors (N, 5) when there is
+    no ``base_error:`` or ``tool_error:``, else the full vector (5N + 12,) (module
+    docstring). ``errors:`` may be missing when a frame error is given.
+    """
+    if 'errors' in data:
+        links = parse_link_errors(path, data['errors'], robot)
+    else:
+        links = robot.layout.zero_links()
+    if 'base_error' not in data and 'tool_error' not in data:
+        return links
+    return robot.layout.join(links, _frame_error(path, 'base_error', data.get('base_error'),
+                                                 robot),
+                             _frame_error(path, 'tool_error', data.get('tool_error'), robot))
+
+
+def check_errors_robot(path: str, data: dict, robot: RobotDescription, warn=None) -> None:
+    """
+    Refuse the errors mapping ``data`` (read from ``path``) when made for another robot.
+
+    A file with a ``fingerprint:`` (every file this package writes) must have
+    ``robot``'s (:func:`robot_fingerprint`); a file without one (hand-written, or
+    written before fingerprints) is taken as it is. A mismatch is
+    :class:`ErrorsForAnotherRobot`, or, when ``warn`` is given (``--force``), one call
+    ``warn(message)`` and the file is used anyway.
+    """
+    if 'fingerprint' not in data:
+        return
+    fingerprint = data['fingerprint']
+    if not isinstance(fingerprint, str):
+        raise file_error(path, 'fingerprint', f'must be a string, got {fingerprint!r}')
+    expected = robot_fingerprint(robot)
+    if fingerprint == expected:
+        return
+    message = (f'{path}: made for robot {str(data.get("robot", "?"))!r} '
+               f'(fingerprint {fingerprint}), not for {robot.name!r} of '
+               f'{robot.source or "the node"} ({expected}): their joints, nominal '
+               'parameters or units differ')
+    if warn is None:
+        raise ErrorsForAnotherRobot(message)
+    warn(message)
+
+
+def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
+    """
+    Read an error-parameter YAML (``robot``'s units) -> SI errors (see parse_errors).
+
+    Keys: ``errors:`` (one mapping per joint, keys theta d a alpha beta),
+    ``base_error:`` and ``tool_error:`` ({x, y, z, rx, ry, rz}); at least one of them.
+    ``robot:``, ``fingerprint:`` and ``units:`` say whose errors they are: a file made
+    for another robot is refused (:func:`check_errors_robot`; ``warn``: used with a
+    warning). The result is (N, 5) for a file with link errors only, else (5N + 12,).
+    """
+    data = read_yaml(path, 'error-parameter')
+    keys = ('errors', 'base_error', 'tool_error')
+    if not isinstance(data, dict) or not any(k in data for k in keys):
+        raise file_error(path, '', 'must be a mapping with an errors: list '
+                         '(and/or base_error:, tool_error:)')
+    unknown = set(data) - _ERROR_FILE_KEYS
+    if unknown:
+        raise file_error(path, '', f'unknown key {sorted(map(str, unknown))[0]!r} '
+                         '(expected errors, base_error, tool_error)')
+    robot_units = (robot.length_unit, robot.angle_unit)
+    if 'units' in data and read_units(path, data['units']) != robot_units:
+        raise file_error(path, 'units', "differ from the robot file's "
+                         f'({robot.length_unit}, {robot.angle_unit}); errors are '
+                         "written in the robot file's units")
+    errors = parse_errors(path, data, robot)
+    check_errors_robot(path, data, robot, warn)
+    return errors
+
+
+def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
+    """SI errors ((N, 5) or (5N + 12,)) -> an error-file mapping in the robot's units."""
+    links, base, tool = robot.layout.split(robot.layout.to_file_units(errors))
+    rows = []
+    for row in links:
+        rows.append({k: float(f'{v:.12g}') for k, v in zip(ERROR_KEYS, row) if v != 0})
+    out = {'errors': rows}
+    for key, values in (('base_error', base), ('tool_error', tool)):
+        if np.any(values != 0):
+            out[key] = {k: float(f'{v:.12g}') for k, v in zip(FRAME_ERROR_KEYS, values)
+                        if v != 0}
+    return out
+
+
+def errors_file_data(robot: RobotDescription, errors: np.ndarray) -> dict:
+    """
+    SI errors (any form) -> a whole errors file: whose they are, then the errors.
+
+    ``robot`` (the name), ``fingerprint`` (:func:`robot_fingerprint`) and ``units``
+    first: every errors file the package writes is made here.
+    """
+    data = {'robot': robot.name, 'fingerprint': robot_fingerprint(robot),
+            'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
+    data.update(errors_to_yaml_dict(robot, errors))
+    return data
+
+
+def zero_errors(robot: RobotDescription) -> np.ndarray:
+    """All-zero error parameters, shape (N, 5)."""
+    return robot.layout.zero_links()
+
+
+def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
+    """
+    Return the error parameters to start from (SI, as :func:`load_errors`): the one rule.
+
+    The errors file at ``path`` if one is given (refused when made for another robot:
+    :func:`check_errors_robot`), else the robot file's ``errors:`` key, else zero (the
+    node's ``errors_file`` and the commands' ``--errors``).
+    """
+    if path:
+        return load_errors(path, robot)
+    if robot.errors is not None:
+        return robot.errors
+    return zero_errors(robot)
