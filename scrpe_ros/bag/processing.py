@@ -34,11 +34,10 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .message_types import full_typestore, typestore
-from .parts import BagOptions
 from .recovery import damage_of
 from .series import MessageSeries, Spool
-from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_state_bag, \
-    storage_of, write_many
+from .storage import bag_files, open_joint_state_bag, storage_of
+from .writing import atomic_bag_writer, BagOptions, extra_temporary, write_many
 from ..correction.cdr import JointStateDecoder, output_encoders
 from ..correction.outputs import MAGNITUDES, output_topics, OUTPUTS
 from ..correction.pose_corrector import BadJointState, NO_ROBOT_JOINT, PoseCorrector, \
@@ -233,7 +232,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     at the input's bag time. Bad joint states are skipped and counted. ``progress``
     has ``update(done, total)`` and ``close()`` (the command line's progress bar).
     ``replace`` lets an existing output bag (and CSV) be replaced. ``options`` set the
-    output's compression and splitting (:class:`~scrpe_ros.bag.parts.BagOptions`).
+    output's compression and splitting (:class:`~scrpe_ros.bag.writing.BagOptions`).
 
     A topic without messages, or without one usable joint state, is a ValueError
     ('no joint states') and writes nothing. A damaged bag (fewer messages readable than

@@ -1,7 +1,8 @@
 """
-How an output bag is written: ``ros2 bag record``'s compression and splitting options.
+Writing rosbag2 bags: atomically, fast, compressed and split as ``ros2 bag record`` does.
 
-rosbags' Writer compresses (``set_compression``: each message, or the whole file, with
+:func:`atomic_bag_writer` writes a bag into a temporary directory and renames it into
+place; :func:`write_many` stores a batch of rows with one call per storage. rosbags' Writer compresses (``set_compression``: each message, or the whole file, with
 zstd; for mcap also each chunk) but does not split. :class:`SplitBagWriter` writes each
 part with a Writer of its own and then lays them out as rosbag2 does: one directory,
 the parts ``NAME_0.mcap``, ``NAME_1.mcap``, ... (``.zstd`` appended with file
@@ -9,15 +10,20 @@ compression) and one metadata.yaml listing every part with its own start, durati
 and message count.
 """
 
+import contextlib
 from dataclasses import dataclass
+import functools
+import itertools
 import math
 import os
 from pathlib import Path
 import shutil
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 import yaml
+
+from ..files import remove_stale_temporaries, temporary_name, temporary_pattern
 
 #: ``--compression-mode`` values as ros2 bag record spells them.
 COMPRESSION_MODES = ('none', 'file', 'message')
@@ -126,7 +132,6 @@ class SplitBagWriter:
     def write_many(self, connections: Sequence, times: Sequence[int],
                    columns: Sequence[Sequence[bytes]]) -> None:
         """Write rows ``i`` of ``columns`` at ``times[i]``, in parts (see the class)."""
-        from .storage import write_many
         times = np.asarray(times, dtype=np.int64)
         sizes = np.sum([np.fromiter(map(len, column), dtype=np.int64, count=len(times))
                         for column in columns], axis=0) + _MESSAGE_OVERHEAD * len(columns)
@@ -240,3 +245,210 @@ def _storage_bytes(storage) -> int:
             16 * sum(len(entries) for entries in pending.msgs.values())
     pages = storage.cursor.execute('PRAGMA page_count').fetchone()[0]
     return pages * storage.cursor.execute('PRAGMA page_size').fetchone()[0]
+
+
+#: Storage names as rosbag2 writes them in metadata.yaml.
+STORAGES = ('sqlite3', 'mcap')
+
+
+def _storage_plugin(storage: str):
+    from rosbags.rosbag2 import StoragePlugin
+    if storage not in STORAGES:
+        raise ValueError(f'storage must be one of {", ".join(STORAGES)}, got {storage!r}')
+    return StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
+
+
+@contextlib.contextmanager
+def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str] = (),
+                      replace: bool = False, options: Optional[BagOptions] = None):
+    """
+    Open a rosbags Writer on a temporary sibling, renamed to ``path`` on success.
+
+    ``options`` (:class:`~scrpe_ros.bag.writing.BagOptions`) set compression and
+    splitting as ros2 bag record does; split bags are written by a
+    :class:`~scrpe_ros.bag.writing.SplitBagWriter`, which has the same interface.
+
+    On any exception the temporary directory is removed, so nothing that looks like a
+    finished bag is left at ``path``. ``extra_files`` are files written alongside (e.g.
+    a CSV) to their :func:`extra_temporary` names, renamed into place after the bag,
+    or removed on failure. An existing ``path`` is refused unless ``replace``; then it
+    is removed once the new bag is complete. Temporaries that killed runs left beside
+    ``path`` are removed first (one warning line).
+    """
+    from rosbags.rosbag2 import Writer
+    path = Path(path)
+    if path.exists() and not replace:
+        raise ValueError(f'{path}: already exists; not overwriting')
+    if not path.parent.is_dir():
+        raise ValueError(f'{path.parent}: no such directory')
+    for name in [path] + [Path(extra) for extra in extra_files]:
+        remove_stale_temporaries(str(path.parent if name == path else name.parent),
+                                 temporary_pattern(name))
+    # The bag is built as <parent>/.<name>.<pid>.tmp/<name> so that its storage file
+    # is already called <name>.db3 / <name>.mcap when the directory is moved in place.
+    tmp = path.parent / f'.{path.name}.{os.getpid()}.tmp'
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    options = options or BagOptions()
+    if options.split:
+        writer = SplitBagWriter(tmp / path.name, _storage_plugin(storage), options)
+    else:
+        writer = Writer(tmp / path.name, version=9, storage_plugin=_storage_plugin(storage))
+        set_compression(writer, options)
+    try:
+        writer.open()
+        yield writer
+        writer.close()
+        if path.exists():
+            if not replace:
+                raise ValueError(f'{path}: appeared while writing; not overwriting')
+            old = tmp / (path.name + '.old')
+            os.rename(path, old)
+        os.rename(tmp / path.name, path)
+        shutil.rmtree(tmp)
+        for extra in extra_files:
+            os.replace(extra_temporary(extra), extra)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            writer.abort()
+        shutil.rmtree(tmp, ignore_errors=True)
+        for extra in extra_files:
+            with contextlib.suppress(OSError):
+                os.unlink(extra_temporary(extra))
+        raise
+
+
+def extra_temporary(path) -> str:
+    """Return the temporary name of a file written beside a bag: ``.NAME.PID.tmp``."""
+    path = os.fspath(path)
+    return os.path.join(os.path.dirname(path), temporary_name(path) + 'tmp')
+
+
+_SQLITE_INSERT = 'INSERT INTO messages (topic_id, timestamp, data) VALUES(?, ?, ?)'
+
+
+def write_many(writer, connections: Sequence, times: Sequence[int],
+               columns: Sequence[Sequence[bytes]]) -> None:
+    """
+    Write ``columns[k][i]`` on ``connections[k]`` at ``times[i]``, for i, then k.
+
+    The result is what the same ``Writer.write`` calls produce, but without their
+    per-message cost (a third of the run time of ``scrpe bag`` otherwise): for sqlite3
+    one ``executemany`` of the statement rosbags' Sqlite3Writer executes per message;
+    for mcap with messages of one size per topic the message records built as one
+    array and written a chunk at a time, with the same chunk boundaries and index
+    (the files are byte-identical, see the tests). With message compression each
+    message is compressed first as ``Writer.write`` does; file and chunk compression
+    happen when the Writer closes, on what these paths wrote. Both keep the Writer's
+    counts and time range as ``Writer.write`` does (rosbags 0.11.9, pinned in
+    requirements.txt). A :class:`~scrpe_ros.bag.writing.SplitBagWriter` splits the rows
+    into its parts and writes each part's share this way.
+    """
+    from rosbags.rosbag2 import CompressionMode
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+    if not len(times):
+        return
+    if isinstance(writer, SplitBagWriter):
+        writer.write_many(connections, times, columns)
+        return
+    unknown = [c.topic for c in connections if c not in writer.connections]
+    if unknown:
+        raise ValueError(f'write_many: {unknown[0]} is not a connection of {writer.path}')
+    if writer.compression_mode == CompressionMode.MESSAGE:
+        # One compressor for all (zstd.compress makes one per call, 30x slower): each
+        # message is still its own frame, the bytes Writer.write stores.
+        zstd = _zstd()
+        compress = functools.partial(zstd.ZstdCompressor().compress,
+                                     mode=zstd.ZstdCompressor.FLUSH_FRAME)
+        columns = [[compress(data) for data in column] for column in columns]
+    storage = writer.storage
+    if isinstance(storage, Sqlite3Writer):
+        per_topic = [zip(itertools.repeat(c.id), times, column)
+                     for c, column in zip(connections, columns)]
+        storage.cursor.executemany(_SQLITE_INSERT,
+                                   itertools.chain.from_iterable(zip(*per_topic)))
+    elif isinstance(storage, McapWriter) and \
+            all(len({len(d) for d in column}) == 1 for column in columns):
+        _mcap_write_many(storage, connections, times, columns)
+    else:
+        write = storage.write
+        for time, *row in zip(times, *columns):
+            for connection, data in zip(connections, row):
+                write(connection, time, data)
+    for connection in connections:
+        writer.counts[connection.id] += len(times)
+    writer.min_timestamp = min(writer.min_timestamp, min(times))
+    writer.max_timestamp = max(writer.max_timestamp, max(times))
+
+
+def _zstd():
+    """Return the zstd module rosbags compresses with (Python 3.14's, or the backport)."""
+    try:
+        from compression import zstd
+    except ImportError:
+        from backports import zstd
+    return zstd
+
+
+#: McapWriter closes a chunk after the write that takes it past this many bytes.
+_MCAP_CHUNK_BYTES = 2**20
+
+
+def _mcap_write_many(storage, connections, times, columns) -> None:
+    """
+    Append message records (op 0x05) as McapWriter.write does, a chunk at a time.
+
+    The records are laid out in writing order in one array; each pass writes the
+    records up to and including the one that takes the chunk past 1 MiB (where
+    McapWriter closes it), and extends the chunk's message index the same way.
+    """
+    n, width = len(times), len(columns)
+    fields, sizes = [], []
+    for k, column in enumerate(columns):
+        sizes.append(31 + len(column[0]))
+        fields += [(f'op{k}', 'u1'), (f'length{k}', '<u8'), (f'channel{k}', '<u2'),
+                   (f'sequence{k}', '<u4'), (f'log{k}', '<u8'), (f'publish{k}', '<u8'),
+                   (f'data{k}', f'V{len(column[0])}')]
+    records = np.zeros(n, dtype=np.dtype(fields))
+    stamps = np.asarray(times, dtype=np.uint64)
+    for k, (connection, column) in enumerate(zip(connections, columns)):
+        records[f'op{k}'] = 0x05
+        records[f'length{k}'] = sizes[k] - 9
+        records[f'channel{k}'] = connection.id
+        records[f'log{k}'] = stamps
+        records[f'publish{k}'] = stamps
+        records[f'data{k}'] = np.frombuffer(b''.join(column), dtype=f'V{len(column[0])}')
+    blob = records.tobytes()
+    ends = np.cumsum(np.tile(sizes, n))
+    starts = ends - np.tile(sizes, n)
+    flat_times = np.repeat(np.asarray(times, dtype=np.int64), width)
+    kinds = np.tile(np.arange(width), n)
+    total = n * width
+    done = 0
+    while done < total:
+        chunk = storage.chunk
+        here = chunk.bio.tell()
+        origin = int(starts[done])
+        crossing = int(np.searchsorted(ends, _MCAP_CHUNK_BYTES - here + origin, 'right'))
+        stop = min(crossing + 1, total)
+        chunk.bio.write(blob[origin:int(ends[stop - 1])])
+        offsets = starts[done:stop] - origin + here
+        part_times, part_kinds = flat_times[done:stop], kinds[done:stop]
+        first_kind = int(kinds[done])
+        for k in [(first_kind + m) % width for m in range(width)]:
+            mask = part_kinds == k
+            if mask.any():
+                chunk.msgs[connections[k].id].extend(
+                    zip(part_times[mask].tolist(), offsets[mask].tolist()))
+        first, last = int(part_times.min()), int(part_times.max())
+        chunk.message_start_time = min(first, chunk.message_start_time)
+        chunk.message_end_time = max(last, chunk.message_end_time)
+        storage.message_start_time = min(first, storage.message_start_time)
+        storage.message_end_time = max(last, storage.message_end_time)
+        done = stop
+        if chunk.bio.tell() > _MCAP_CHUNK_BYTES:
+            storage.close_chunk()
+    for connection in connections:
+        storage.channel_stats[connection.id] += n
