@@ -119,7 +119,7 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_pa
     """
     With the models and Jacobians cached, the same numbers come without SymPy or scipy.
 
-    (scipy.optimize's import alone takes 0.3 s, more than a small identification.)
+    (scipy.optimize's import alone costs more than a small identification.)
     """
     from scrpe_ros.calibration.identification import Measurements, write_measurements
     from scrpe_ros.model.kinematics import exact_pose

@@ -16,9 +16,9 @@ from .message_types import full_typestore, MESSAGE_DEFINITIONS, template_message
 from .processing import BagSummary, csv_header, process_bag, read_messages
 from .recovery import damage_of
 from .storage import bag_files, joint_state_cdr, JointStateSample, open_joint_state_bag, \
-    storage_of, synthetic_joint_states, write_calibration_cell_bag, write_joint_state_bag
-from .writing import atomic_bag_writer, STORAGES, write_many
-from .writing import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE
+    storage_of, synthetic_joint_states, write_joint_state_bag
+from .writing import atomic_bag_writer, BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, \
+    MIN_SPLIT_SIZE, STORAGES, write_many
 from ..correction.cdr import FixedLayoutEncoder, JointStateDecoder
 from ..correction.outputs import OUTPUT_TOPICS, output_topics
 from ..correction.topics import FLOAT64_MULTI_ARRAY, JOINT_STATE, POSE_STAMPED, TWIST_STAMPED
@@ -32,4 +32,4 @@ __all__ = ['message_types', 'processing', 'recovery', 'storage', 'writing', 'Bag
            'JointStateSample', 'MESSAGE_DEFINITIONS', 'open_joint_state_bag',
            'OUTPUT_TOPICS', 'output_topics', 'process_bag', 'read_messages', 'storage_of',
            'STORAGES', 'synthetic_joint_states', 'template_message', 'typestore',
-           'write_calibration_cell_bag', 'write_joint_state_bag', 'write_many']
+           'write_joint_state_bag', 'write_many']

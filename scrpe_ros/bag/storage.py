@@ -9,9 +9,9 @@ from typing import Iterable, List, Optional, Sequence
 import numpy as np
 import yaml
 
-from .message_types import header, template_message, typestore
+from .message_types import header, typestore
 from .writing import atomic_bag_writer, BagOptions
-from ..correction.topics import JOINT_STATE, POINT_STAMPED, POSE_STAMPED
+from ..correction.topics import JOINT_STATE
 
 
 # --------------------------------------------------------------------------- bag files
@@ -158,35 +158,3 @@ def synthetic_joint_states(joint_names: Sequence[str], count: int, rate_hz: floa
         samples.append(JointStateSample(stamp, sample_names, positions,
                                         stamp + int(rng.integers(50_000, 400_000))))
     return samples
-
-
-def write_calibration_cell_bag(path, recording, joint_topic: str = '/joint_states',
-                               measured_topic: str = '/tracker/point',
-                               storage: str = 'sqlite3', delay_ns: int = 2_000_000) -> int:
-    """
-    Write a calibration-cell recording into a new bag (atomically); returns the count.
-
-    ``recording``: a :class:`scrpe_ros.calibration.capture_session.CellRecording`
-    (:func:`scrpe_ros.calibration.capture_session.simulate_cell_recording`). JointStates on
-    ``joint_topic``;
-    on ``measured_topic`` a geometry_msgs/msg/PointStamped per reading, or a PoseStamped
-    when the recording has orientations (frame ``tracker``). Each message is written at
-    its header stamp plus ``delay_ns`` (the recorder receives it a little later).
-    """
-    poses = any(quaternion is not None for _, _, quaternion in recording.measurements)
-    msgtype = POSE_STAMPED if poses else POINT_STAMPED
-    ts = typestore()
-    events = [(stamp, 0, joint_state_cdr(JointStateSample(stamp, names, positions)))
-              for stamp, names, positions in recording.joint_states]
-    for stamp, point, quaternion in recording.measurements:
-        sec, nanosec = divmod(int(stamp), 10**9)
-        values = list(point) + (list(quaternion) if poses else [])
-        message = template_message(msgtype, 'tracker', sec, nanosec, values)
-        events.append((stamp, 1, bytes(ts.serialize_cdr(message, msgtype))))
-    events.sort(key=lambda event: event[0])
-    with atomic_bag_writer(path, storage) as writer:
-        connections = [writer.add_connection(joint_topic, JOINT_STATE, typestore=ts),
-                       writer.add_connection(measured_topic, msgtype, typestore=ts)]
-        for stamp, kind, data in events:
-            writer.write(connections[kind], int(stamp) + delay_ns, data)
-    return len(events)

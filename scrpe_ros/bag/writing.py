@@ -2,7 +2,9 @@
 Writing rosbag2 bags: atomically, fast, compressed and split as ``ros2 bag record`` does.
 
 :func:`atomic_bag_writer` writes a bag into a temporary directory and renames it into
-place; :func:`write_many` stores a batch of rows with one call per storage. rosbags' Writer compresses (``set_compression``: each message, or the whole file, with
+place; :func:`write_many` stores a batch of rows with one call per storage.
+
+rosbags' Writer compresses (``set_compression``: each message, or the whole file, with
 zstd; for mcap also each chunk) but does not split. :class:`SplitBagWriter` writes each
 part with a Writer of its own and then lays them out as rosbag2 does: one directory,
 the parts ``NAME_0.mcap``, ``NAME_1.mcap``, ... (``.zstd`` appended with file
@@ -357,7 +359,7 @@ def write_many(writer, connections: Sequence, times: Sequence[int],
     if unknown:
         raise ValueError(f'write_many: {unknown[0]} is not a connection of {writer.path}')
     if writer.compression_mode == CompressionMode.MESSAGE:
-        # One compressor for all (zstd.compress makes one per call, 30x slower): each
+        # One compressor for all (zstd.compress makes one per call): each
         # message is still its own frame, the bytes Writer.write stores.
         zstd = _zstd()
         compress = functools.partial(zstd.ZstdCompressor().compress,

@@ -11,7 +11,7 @@ robust losses' rescaling of residuals and Jacobian (Triggs et al., "Bundle
 Adjustment - A Modern Synthesis", 2000). :func:`solve` is that method, on the same
 stopping rules (``ftol``, ``xtol``, ``gtol``, ``max_nfev``), so a fit reaches the same
 minimum as scipy's (test/calibration/test_least_squares.py compares the two). It is written
-here because importing scipy.optimize takes 0.3 s, more than a whole 60-row fit.
+here because importing scipy.optimize takes longer than a whole small fit.
 
 :func:`chi_square_isf` is the chi-square quantile that the outlier test needs, for the
 same reason (scipy.special's import costs as much).

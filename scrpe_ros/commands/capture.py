@@ -81,8 +81,8 @@ def run(args) -> int:
         summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
                                    allow_damaged=args.allow_damaged)
     else:
-        stopped = ros_module('live_capture').capture_live(session, args.measured,
-                                                     args.joint_states, timeout=args.timeout)
+        stopped = ros_module('live_capture').capture_live(
+            session, args.measured, args.joint_states, timeout=args.timeout)
     result = session.finish()
     write_measurements(args.output, robot, result.checked_measurements())
     if result.bad_joint_states or result.bad_measurements:

@@ -5,7 +5,7 @@ from typing import TYPE_CHECKING
 
 from ..files import atomic_open
 
-if TYPE_CHECKING:  # a type only: importing bag/ would cost every command 40 ms
+if TYPE_CHECKING:  # a type only: importing bag/ would slow every command
     from ..bag.processing import BagSummary
 
 

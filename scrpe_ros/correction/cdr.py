@@ -53,10 +53,6 @@ class CdrWriter:
         self.data += struct.pack('<iI', sec, nanosec)
         self.string(frame_id)
 
-    def float64s(self, values: Sequence[float]) -> None:
-        self.align(8)
-        self.data += struct.pack(f'<{len(values)}d', *values)
-
 
 def _stamped(count: int) -> Callable[[CdrWriter, str, Sequence[str]], int]:
     """Return the prefix of a Header, then ``count`` float64 (PoseStamped: 7, ...)."""

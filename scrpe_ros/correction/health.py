@@ -25,7 +25,6 @@ from typing import Optional, Tuple
 
 #: Levels of diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2
-LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR'}
 
 
 @dataclass(frozen=True)

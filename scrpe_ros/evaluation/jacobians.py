@@ -60,11 +60,6 @@ def parameter_index(name: str, robot: RobotDescription) -> int:
     return robot.layout.index(name)
 
 
-def parameter_label(index: int, robot: RobotDescription) -> str:
-    """``alpha7 (arm_6_joint.alpha)`` for a link error, the plain name for base/tool."""
-    return robot.layout.label(index)
-
-
 class CompiledJacobian:
     """
     Derivatives of the model pose 0T_N + dT (see the module docstring).

@@ -182,10 +182,6 @@ class RobotDescription:
         """SI per file unit for each link error parameter, shape (N, 5)."""
         return self.layout.link_scales()
 
-    def error_vector_scales(self) -> np.ndarray:
-        """SI per file unit for each entry of the full error vector, shape (5N + 12,)."""
-        return self.layout.scales()
-
     def error_vector(self, errors=None) -> np.ndarray:
         """
         Return the full error vector (5N + 12,) of ``errors``: None, (N, 5) or (5N + 12,).

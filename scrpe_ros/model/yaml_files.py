@@ -24,7 +24,7 @@ def file_error(path: str, where: str, message: str) -> RobotFileError:
 #: Largest robot or error file read, bytes: a robot file is a few KB; this keeps a
 #: mistaken path (a bag, a log) from taking minutes and gigabytes to be refused.
 MAX_FILE_BYTES = 1 << 20
-#: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).
+#: libyaml's loader when PyYAML was built with it (much faster than the pure-Python one).
 YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 #: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).
 _NUMBER = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')

@@ -11,8 +11,8 @@ file) can finish before the answer without holding up the executor.
 The wrapper also keeps answers that rmw_fastrtps drops: it sends a response only to a
 caller whose response reader it has matched, waits 100 ms for that, then drops the
 response with the warning "failed to send response (timeout): client will not receive
-response". When many callers start at once (issue #21 item 4: fifty ``scrpe
-update-errors``), discovery lags that much and callers wait in vain for answers to
+response". When many callers start at once (fifty ``scrpe update-errors``, say),
+discovery lags that much and callers wait in vain for answers to
 requests that were served (and updates that were applied). :class:`Resender` sends such
 an answer again, every :data:`RESEND_PERIOD_S`, until it goes or :data:`RESEND_S` passed.
 """

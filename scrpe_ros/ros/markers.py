@@ -36,8 +36,6 @@ MARKERS = (('nominal', Marker.SPHERE, NOMINAL_COLOR, 'nominal_pose'),
            ('error', Marker.ARROW, ERROR_COLOR, 'pose_error'))
 #: Where the arrow starts: the position of this output.
 ARROW_ORIGIN = 'nominal_pose'
-#: Namespace suffixes, in the array's order.
-NAMESPACES = tuple(suffix for suffix, _, _, _ in MARKERS)
 
 
 def empty_markers(frame_id: str, node_name: str) -> MarkerArray:

@@ -136,7 +136,7 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         durability=QoSDurabilityPolicy.VOLATILE)
 #: The update service's requests: reliable, and all of them kept until taken. The
 #: services' default (keep last 10) drops requests when more than ten callers send at
-#: once (issue #21 item 4: fifty ``scrpe update-errors``), and a dropped request is a
+#: once (fifty ``scrpe update-errors``, say), and a dropped request is a
 #: caller that times out.
 UPDATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                         reliability=QoSReliabilityPolicy.RELIABLE,
@@ -293,7 +293,7 @@ class ScrpeNode(Node):
         ``OUTPUTS`` is :data:`scrpe_ros.correction.outputs.OUTPUTS`.
 
         Their only QoS-event handler is "matched": an output nobody subscribes to is
-        not written (a write costs 10-20 us per state here even with no reader). No
+        not written (a write costs time per state even with no reader). No
         handlers on the joint_states input: the other side of a QoS mismatch reports
         it anyway.
         """
@@ -565,7 +565,7 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
 def main(args=None) -> int:
     """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
     # A compensation on the command worker holds the GIL in its Python parts; a short
-    # switch interval (default 5 ms) hands it to the joint-state stream within 0.5 ms.
+    # switch interval hands it to the joint-state stream sooner than the default.
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     return spin_until_shutdown(ScrpeNode, NODE_NAME, args, HELP)
 

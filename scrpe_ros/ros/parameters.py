@@ -23,8 +23,7 @@ from typing import Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..model.error_layout import ERROR_KEYS, ErrorLayout, FRAMES
-from ..model.error_layout import small_error_violations
+from ..model.error_layout import ERROR_KEYS, ErrorLayout, FRAMES, small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)

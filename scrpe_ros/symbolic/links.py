@@ -15,8 +15,7 @@ from typing import Dict
 import symengine as se
 
 from ..model.description import RobotDescription
-from ..model.error_layout import ERROR_KEYS
-from ..model.error_layout import FRAME_ERROR_NAMES
+from ..model.error_layout import ERROR_KEYS, FRAME_ERROR_NAMES
 
 ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
 

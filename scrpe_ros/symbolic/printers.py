@@ -5,7 +5,7 @@ Each printer takes a model and a :class:`Selection` of what to show and returns 
 text; they are registered in :data:`PRINTERS`. Text, LaTeX, plain FORTRAN and JSON's
 expressions print the symbolic :class:`~scrpe_ros.symbolic.model.ErrorModel`. The code
 backends (C, Python, FORTRAN ``--subroutine``, JSON's ``program``) print the
-straight-line program the compiled model evaluates (:mod:`scrpe_ros.symbolic.code`):
+straight-line program the compiled model evaluates (:mod:`scrpe_ros.symbolic.codegen`):
 they need only the model's ``robot`` and ``order``, and print a
 :class:`~scrpe_ros.evaluation.compiled.CompiledModel`'s own program when given one.
 
@@ -404,7 +404,7 @@ def as_json(model: ErrorModel, selection: Selection) -> str:
     return json.dumps(doc, indent=1) + '\n'
 
 
-# --- Code: the compiled model's program (scrpe_ros.symbolic.code) ----------------
+# --- Code: the compiled model's program (scrpe_ros.symbolic.codegen) -------------
 
 def exact_float(value: float) -> sp.Float:
     """Make a SymPy Float of ``value`` that prints as its shortest round-trip digits."""

@@ -19,14 +19,13 @@ from ..model_loading import load_compiled_model, load_symbolic_model
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
 #: Most terms of an expanded form printed from the SymEngine terms (the default text),
 #: as :func:`scrpe_ros.symbolic.expanded.expanded_size` estimates them: about 20 MB of
-#: text, made in seconds and a few hundred MB (a 10-joint arm, second order), where an
-#: unlimited one ran for minutes in gigabytes (a 12-joint hyper-redundant arm: 460 s,
-#: 12 GB). The nested form and the code formats have no such limit.
+#: text (a 10-joint arm, second order), where an unlimited one grows exponentially with
+#: the chain (docs/performance.md). The nested form and the code formats have no such
+#: limit.
 EXPANDED_TERMS_LIMIT = 200_000
 #: Most terms of an expanded form SymPy prints (LaTeX, JSON, plain FORTRAN, text at the
-#: levels none and full) or the cache keeps for them: SymPy takes some 20 times the
-#: time and memory per term (a 7-joint arm's LaTeX, 17 000 terms estimated: 31 s on the
-#: loaded development machine, where its text took 1.6 s).
+#: levels none and full) or the cache keeps for them: SymPy takes far more time and
+#: memory per term than the SymEngine text (docs/performance.md).
 SYMPY_TERMS_LIMIT = 20_000
 #: What to use instead, by format.
 _SMALLER = {'text': '--form nested', 'latex': '--form nested', 'fortran': '--subroutine',

@@ -76,7 +76,7 @@ def gradient_tape(outputs: Sequence, inputs: Sequence[str], variables: Sequence[
     and partials are temporaries themselves. The program grows with the model's
     program (x 7 for a 30-joint chain, second order), where differentiating the
     expressions and eliminating again grew with a high power of the joint count
-    (the error Jacobian of a 20-joint chain: 68 s, now under a second). With fewer
+    (docs/performance.md). With fewer
     variables than outputs (the joints of a chain of up to 11) forward differentiation
     gives the shorter program, as the textbook rule has it: each output is
     differentiated and eliminated again.

@@ -1,7 +1,7 @@
 """
 ``scrpe capture``: still segments of a simulated calibration cell, from a bag and live.
 
-The cell (:func:`scrpe_ros.calibration.capture_session.simulate_cell_recording`) is the PUMA
+The cell (:func:`cell_simulation.simulate_cell_recording`) is the PUMA
 moving between
 plateaus, its joint states at 100 Hz in two messages per tick (one with a gripper
 joint), and a tracker reading the tool point of the exact perturbed kinematics in its
@@ -16,17 +16,16 @@ import subprocess
 import sys
 import time
 
+from cell_simulation import simulate_cell_recording, write_calibration_cell_bag
 from conftest import errors_path, free_domain, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
-from scrpe_ros.calibration.capture_session import simulate_cell_recording, StillDetector
+from scrpe_ros.calibration.capture_session import StillDetector
 from scrpe_ros.calibration.identification import read_measurements
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.robot_file import load_robot
-from scrpe_ros.model.rotations import frame_transforms
-from scrpe_ros.model.rotations import rotation_log
+from scrpe_ros.model.rotations import frame_transforms, rotation_log
 from test_layout import loaded_after
 
 BIN = os.path.dirname(sys.executable)
@@ -143,7 +142,7 @@ def test_a_slow_arrival_joins_the_hold_it_ends_in():
 def test_capture_from_a_cell_bag(tmp_path, capsys, puma, storage):
     robot, errors = puma
     recording = record(robot, errors)
-    count = bag.write_calibration_cell_bag(tmp_path / 'cell', recording, storage=storage)
+    count = write_calibration_cell_bag(tmp_path / 'cell', recording, storage=storage)
     assert count == len(recording.joint_states) + len(recording.measurements)
     status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
                                             str(LAG)), capsys)
@@ -160,7 +159,7 @@ def test_pose_stamped_gives_orientations(tmp_path, capsys, puma):
     robot, errors = puma
     angle_noise = 2e-4
     recording = record(robot, errors, orientation=True, angle_noise=angle_noise, seed=5)
-    bag.write_calibration_cell_bag(tmp_path / 'cell', recording, measured_topic='/mocap/pose')
+    write_calibration_cell_bag(tmp_path / 'cell', recording, measured_topic='/mocap/pose')
     status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
                                             str(LAG), measured='/mocap/pose'), capsys)
     assert (status, out) == (0, '4 rows from 4 still segments (0 skipped)\n')
@@ -177,7 +176,7 @@ def test_short_and_unseen_plateaus_are_skipped_and_counted(tmp_path, capsys, pum
     robot, errors = puma
     recording = record(robot, errors, plateaus=5, hold=[1.5, 0.7, 1.5, 1.6, 1.5],
                        blind=[2])
-    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    write_calibration_cell_bag(tmp_path / 'cell', recording)
     status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
                                             str(LAG)), capsys)
     assert (status, err) == (0, '')
@@ -195,7 +194,7 @@ def test_bad_joint_states_and_readings_are_skipped_and_counted(tmp_path, capsys,
            (stamp, ['joint4', 'joint4'], [0.1, 0.2])]
     recording.joint_states += bad
     recording.measurements.append((stamp, np.array([np.nan, 0.0, 0.0]), None))
-    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    write_calibration_cell_bag(tmp_path / 'cell', recording)
     status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
                                             str(LAG)), capsys)
     assert (status, out) == (0, '4 rows from 4 still segments (0 skipped)\n')
@@ -209,7 +208,7 @@ def test_count_keeps_the_first_rows(tmp_path, capsys, puma):
     """The short hold after the second row is not looked at."""
     robot, errors = puma
     recording = record(robot, errors, hold=[1.5, 1.5, 0.7, 1.5])
-    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    write_calibration_cell_bag(tmp_path / 'cell', recording)
     status, out, _ = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
                                           str(LAG), '--count', '2'), capsys)
     assert (status, out) == (0, '2 rows from 2 still segments (0 skipped)\n')
@@ -219,7 +218,7 @@ def test_count_keeps_the_first_rows(tmp_path, capsys, puma):
 def test_a_wrong_lag_is_readings_not_still_and_writes_nothing(tmp_path, capsys, puma):
     """Without --lag every hold's first readings are of the arm still moving."""
     robot, errors = puma
-    bag.write_calibration_cell_bag(tmp_path / 'cell', record(robot, errors))
+    write_calibration_cell_bag(tmp_path / 'cell', record(robot, errors))
     status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv'), capsys)
     assert (status, out) == (2, '')
     assert err == 'scrpe capture: error: 0 rows from 4 still segments (4 skipped: 4 ' \
@@ -240,7 +239,7 @@ def damage(path, size=3000):
 def test_a_damaged_bag_follows_the_rules_of_scrpe_bag(tmp_path, capsys, puma):
     robot, errors = puma
     recording = record(robot, errors, plateaus=6)
-    bag.write_calibration_cell_bag(tmp_path / 'cell', recording, storage='mcap')
+    write_calibration_cell_bag(tmp_path / 'cell', recording, storage='mcap')
     total = len(recording.joint_states) + len(recording.measurements)
     damage(tmp_path / 'cell')
     argv = capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag', str(LAG))
@@ -270,7 +269,7 @@ def test_a_damaged_bag_follows_the_rules_of_scrpe_bag(tmp_path, capsys, puma):
 def cell_bag(tmp_path_factory, puma):
     robot, errors = puma
     path = tmp_path_factory.mktemp('cell') / 'cell'
-    bag.write_calibration_cell_bag(path, record(robot, errors, plateaus=2))
+    write_calibration_cell_bag(path, record(robot, errors, plateaus=2))
     return path
 
 
@@ -300,14 +299,14 @@ def test_bad_inputs_are_one_line(tmp_path, capsys, puma, cell_bag, case):
                 del positions[names.index('joint5')]
                 names.remove('joint5')
         source = tmp_path / 'cell'
-        bag.write_calibration_cell_bag(source, recording)
+        write_calibration_cell_bag(source, recording)
         expected = 'robot joint joint5 never seen on /joint_states'
     elif case == 'no stamps':
         recording = record(robot, errors, plateaus=2)
         recording.joint_states = [(0, names, positions)
                                   for _, names, positions in recording.joint_states]
         source = tmp_path / 'cell'
-        bag.write_calibration_cell_bag(source, recording)
+        write_calibration_cell_bag(source, recording)
         expected = 'the joint states carry no header stamps (all zero); the segments and ' \
                    'their readings are matched by stamp'
     elif case == 'output exists':
@@ -470,7 +469,7 @@ def test_a_truncated_mcap_is_read_as_scrpe_bag_reads_it(tmp_path, capsys, puma):
     """A recording killed mid-way (no mcap footer): its damage named, as scrpe bag's."""
     robot, errors = puma
     recording = record(robot, errors, plateaus=6)
-    bag.write_calibration_cell_bag(tmp_path / 'cell', recording, storage='mcap')
+    write_calibration_cell_bag(tmp_path / 'cell', recording, storage='mcap')
     storage = [tmp_path / 'cell' / n for n in os.listdir(tmp_path / 'cell')
                if n.endswith('.mcap')][0]
     data = storage.read_bytes()

@@ -1,5 +1,5 @@
 """
-Bad input and faults (issue 12): nothing lost, nothing silently wrong.
+Bad input and faults: nothing lost, nothing silently wrong.
 
 Each test here failed before the fix it names: damaged and empty bags, errors beyond
 the small-error bound, non-finite results, joints named twice, outputs that exist or

@@ -5,8 +5,8 @@ import math
 from conftest import robot_path
 import numpy as np
 import pytest
-from scrpe_ros.model.error_layout import ErrorLayout, MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
-from scrpe_ros.model.error_layout import small_error_violations
+from scrpe_ros.model.error_layout import ErrorLayout, MAX_ERROR_ANGLE, MAX_ERROR_LENGTH, \
+    small_error_violations
 from scrpe_ros.model.robot_file import load_robot
 from test_layout import loaded_after
 

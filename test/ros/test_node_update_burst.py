@@ -1,5 +1,5 @@
 """
-Issue #21 item 4, the node's side: a burst of concurrent error updates while joint states flow.
+The node under a burst of concurrent error updates while joint states flow.
 
 ``scrpe_node`` runs in a subprocess with ``persist_errors:=true``; this module sends
 50 ``~/update_error_parameters`` calls at once from 50 threads (alternating two kinds
