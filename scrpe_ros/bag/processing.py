@@ -26,6 +26,7 @@ the tests (test/bag/test_bag.py).
 """
 
 from collections import Counter
+import contextlib
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -243,80 +244,23 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     """
     if not base_frame:
         raise ValueError('base frame must not be empty')
-    ts = typestore()
-    decode = JointStateDecoder()
-    merge = corrector.merge
-    encoders = output_encoders(base_frame)
     summary = BagSummary(output=str(output_bag), storage='', frame=base_frame)
-    extra = [csv_path] if csv_path else []
     # Bag times of every message read: only a damaged bag needs them (lost_ranges).
     read_times = Spool(np.int64)
     with open_joint_state_bag(input_bag, topic, recover=True) as (reader, connections):
         summary.storage = storage_of(reader)
-        total = sum(c.msgcount for c in connections)
-        summary.expected = total
-        csv_stream = None
+        summary.expected = sum(c.msgcount for c in connections)
         try:
-            with atomic_bag_writer(output_bag, summary.storage, extra, replace=replace,
+            with atomic_bag_writer(output_bag, summary.storage,
+                                   [csv_path] if csv_path else [], replace=replace,
                                    options=options) as writer:
-                outputs = [writer.add_connection(name, msgtype, typestore=ts)
-                           for name, msgtype in output_topics(node_name)]
-                if csv_path:
-                    csv_stream = open(extra_temporary(csv_path), 'w', encoding='utf-8')
-                    os.chmod(csv_stream.fileno(), file_mode(csv_path))
-                    csv_stream.write(csv_header(corrector.robot.joint_names))
-                done = 0
-                for chunk in read_chunks(reader.messages(connections), CHUNK, summary):
-                    times, sec, nanosec, rows = [], [], [], []
-                    read_times.append(np.array([t for _, t, _ in chunk], dtype=np.int64))
-                    for _, time, raw in chunk:
-                        try:
-                            stamp_sec, stamp_nanosec, names, positions = decode(raw)
-                        except ValueError:
-                            summary.skipped['undecodable'] += 1
-                            continue
-                        try:
-                            rows.append(merge(names, positions,
-                                              stamp_sec * 1_000_000_000 + stamp_nanosec))
-                        except BadJointState as exc:
-                            summary.skipped[_reason(exc)] += 1
-                            continue
-                        except SkippedJointState as exc:
-                            if exc.reason == NO_ROBOT_JOINT:
-                                summary.ignored += 1
-                            else:
-                                summary.skipped[exc.reason] += 1
-                            continue
-                        times.append(time)
-                        sec.append(stamp_sec)
-                        nanosec.append(stamp_nanosec)
-                    done += len(chunk)
-                    if rows:
-                        _write_chunk(writer, outputs, encoders, corrector, times,
-                                     np.array(sec, dtype=np.int64),
-                                     np.array(nanosec, dtype=np.int64),
-                                     np.array(rows), summary.series, csv_stream)
-                    if progress is not None:
-                        progress.update(done, total)
-                if csv_stream is not None:
-                    csv_stream.close()
-                summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage)
-                                           if d)
-                if done == 0 and not summary.damage:
-                    raise ValueError(f'{input_bag}: no joint states on {topic} '
-                                     '(0 messages)')
-                account_damage(summary, reader, read_times, done)
-                if summary.damaged and not allow_damaged:
-                    raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
-                                     'written (--allow-damaged writes what was read)')
-                if not len(summary.series):
-                    damage = f'{summary.damage_text()}; ' if summary.damaged else ''
-                    raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
-                                     f'usable for {corrector.robot.name} '
-                                     f'({_skipped(summary)})')
+                with _csv_output(csv_path, corrector.robot.joint_names) as csv_stream:
+                    done = _correct_messages(reader.messages(connections), writer, corrector,
+                                             node_name, base_frame, csv_stream, summary,
+                                             read_times, progress)
+                _check_outcome(summary, reader, read_times, done, f'{input_bag}', topic,
+                               corrector.robot.name, allow_damaged)
         finally:
-            if csv_stream is not None and not csv_stream.closed:
-                csv_stream.close()
             if progress is not None:
                 progress.close()
     options = options or BagOptions()
@@ -326,6 +270,83 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     read_times.close()
     summary.processed = len(summary.series)
     return summary
+
+
+@contextlib.contextmanager
+def _csv_output(csv_path: Optional[str], joint_names: Sequence[str]):
+    """Yield the CSV beside the output bag (at the name the bag writer renames), or None."""
+    if not csv_path:
+        yield None
+        return
+    with open(extra_temporary(csv_path), 'w', encoding='utf-8') as stream:
+        os.chmod(stream.fileno(), file_mode(csv_path))
+        stream.write(csv_header(joint_names))
+        yield stream
+
+
+def _correct_messages(messages, writer, corrector: PoseCorrector, node_name: str,
+                      base_frame: str, csv_stream, summary: BagSummary, read_times,
+                      progress) -> int:
+    """Correct the joint states of ``messages`` chunk by chunk; return how many were read."""
+    ts = typestore()
+    outputs = [writer.add_connection(name, msgtype, typestore=ts)
+               for name, msgtype in output_topics(node_name)]
+    encoders = output_encoders(base_frame)
+    decode = JointStateDecoder()
+    done = 0
+    for chunk in read_chunks(messages, CHUNK, summary):
+        read_times.append(np.array([t for _, t, _ in chunk], dtype=np.int64))
+        times, sec, nanosec, rows = _merge_chunk(chunk, decode, corrector.merge, summary)
+        done += len(chunk)
+        if rows:
+            _write_chunk(writer, outputs, encoders, corrector, times,
+                         np.array(sec, dtype=np.int64), np.array(nanosec, dtype=np.int64),
+                         np.array(rows), summary.series, csv_stream)
+        if progress is not None:
+            progress.update(done, summary.expected)
+    return done
+
+
+def _merge_chunk(chunk, decode, merge, summary: BagSummary) -> Tuple[list, list, list, list]:
+    """Decode and merge a chunk's joint states; return the bag times, stamps and joints."""
+    times, sec, nanosec, rows = [], [], [], []
+    for _, time, raw in chunk:
+        try:
+            stamp_sec, stamp_nanosec, names, positions = decode(raw)
+        except ValueError:
+            summary.skipped['undecodable'] += 1
+            continue
+        try:
+            rows.append(merge(names, positions, stamp_sec * 1_000_000_000 + stamp_nanosec))
+        except BadJointState as exc:
+            summary.skipped[_reason(exc)] += 1
+            continue
+        except SkippedJointState as exc:
+            if exc.reason == NO_ROBOT_JOINT:
+                summary.ignored += 1
+            else:
+                summary.skipped[exc.reason] += 1
+            continue
+        times.append(time)
+        sec.append(stamp_sec)
+        nanosec.append(stamp_nanosec)
+    return times, sec, nanosec, rows
+
+
+def _check_outcome(summary: BagSummary, reader, read_times, done: int, input_bag: str,
+                   topic: str, robot_name: str, allow_damaged: bool) -> None:
+    """Refuse an output with no joint states in it, or one cut short (unless allowed)."""
+    summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage) if d)
+    if done == 0 and not summary.damage:
+        raise ValueError(f'{input_bag}: no joint states on {topic} (0 messages)')
+    account_damage(summary, reader, read_times, done)
+    if summary.damaged and not allow_damaged:
+        raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
+                         'written (--allow-damaged writes what was read)')
+    if not len(summary.series):
+        damage = f'{summary.damage_text()}; ' if summary.damaged else ''
+        raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
+                         f'usable for {robot_name} ({_skipped(summary)})')
 
 
 def _skipped(summary: BagSummary) -> str:

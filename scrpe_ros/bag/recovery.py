@@ -19,11 +19,22 @@ from typing import List
 import yaml
 
 
-def _mcap_reader_class():
+def _mcap_connection(record, schemas: dict, reader):
+    """Return the rosbags Connection of an mcap Channel record, as McapReader makes it."""
     from rosbags.interfaces import Connection, ConnectionExtRosbag2
-    from rosbags.rosbag2.errors import ReaderError
     from rosbags.rosbag2.metadata import parse_qos
-    from rosbags.rosbag2.storage_mcap import get_msgdef, McapReader, Schema
+    from rosbags.rosbag2.storage_mcap import get_msgdef
+    return Connection(
+        record.id, record.topic,
+        schemas[record.schema_id].name if record.schema_id in schemas else '__schemaless__',
+        get_msgdef(schemas.get(record.schema_id)), '', 0,
+        ConnectionExtRosbag2(record.message_encoding, parse_qos(
+            record.metadata.get('offered_qos_profiles', ''))), reader)
+
+
+def _mcap_reader_class():
+    from rosbags.rosbag2.errors import ReaderError
+    from rosbags.rosbag2.storage_mcap import McapReader, Schema
 
     class TruncatedMcapReader(McapReader):
         """McapReader that streams a file without its footer up to the damage."""
@@ -70,13 +81,7 @@ def _mcap_reader_class():
                     schemas[record.id] = Schema(record.id, record.name, record.encoding,
                                                 record.data.decode())
                 elif isinstance(record, Channel):
-                    self.connections.append(Connection(
-                        record.id, record.topic,
-                        schemas[record.schema_id].name if record.schema_id in schemas
-                        else '__schemaless__',
-                        get_msgdef(schemas.get(record.schema_id)), '', 0,
-                        ConnectionExtRosbag2(record.message_encoding, parse_qos(
-                            record.metadata.get('offered_qos_profiles', ''))), self))
+                    self.connections.append(_mcap_connection(record, schemas, self))
             self.connections = [c._replace(msgcount=counts.get(c.id, 0))
                                 for c in self.connections]
             total = sum(counts.values())

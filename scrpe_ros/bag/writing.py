@@ -98,7 +98,7 @@ class SplitBagWriter:
     part starts before a message that would take the part's bag-time span past
     ``max_bag_duration``, or once the part's storage has reached ``max_bag_size``
     bytes (measured after each write, so a part passes the size by less than one
-    batch of :func:`~scrpe_ros.bag.storage.write_many` planned to end at the limit).
+    batch of :func:`write_many` planned to end at the limit).
     """
 
     def __init__(self, path, storage_plugin, options: BagOptions):

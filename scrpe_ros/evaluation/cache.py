@@ -52,8 +52,8 @@ FORMAT_VERSION = 3  # 3: base and tool, and their 12 errors, in every model
 SELF_CHECK_SCALE = 1e-4
 #: Tolerances relative to (s * N * size) and its square: a good model stays below
 #: 2e-8 and 2e-9 on every shipped robot, a coefficient changed by 1e-4 does not.
-_TOLERANCE_FIRST = 1e-6
-_TOLERANCE_SECOND = 1e-7
+SELF_CHECK_FIRST = 1e-6
+SELF_CHECK_SECOND = 1e-7
 #: Error scale and tolerance (relative to the robot's size) of the Jacobians' check: a
 #: good Jacobian stays below 1e-11 on the shipped robots, a coefficient changed by 1e-4
 #: does not.
@@ -201,8 +201,8 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
 
 # --- the numeric self-check -------------------------------------------------------
 
-def _sample(robot: RobotDescription, rng, frames: bool = True
-            ) -> Tuple[np.ndarray, np.ndarray, float]:
+def self_check_sample(robot: RobotDescription, rng, frames: bool = True
+                      ) -> Tuple[np.ndarray, np.ndarray, float]:
     """
     Draw a configuration and an error direction; return them and the size.
 
@@ -225,7 +225,9 @@ def self_check_rng():
     return np.random.default_rng()
 
 
-def _compare(what: str, ours: np.ndarray, reference: np.ndarray, tolerance: float):
+def self_check_compare(what: str, ours: np.ndarray, reference: np.ndarray,
+                       tolerance: float) -> None:
+    """Raise CacheError naming ``what`` when ``ours`` is further than ``tolerance`` off."""
     deviation = float(np.abs(np.asarray(ours) - reference).max())
     if not deviation <= tolerance:
         raise CacheError(f'self-check failed: {what} off by {deviation:.3g} '
@@ -248,16 +250,16 @@ def check_against_exact(robot: RobotDescription, order: int,
     rng = rng or self_check_rng()
     s = SELF_CHECK_SCALE
     for _ in range(samples):
-        q, direction, size = _sample(robot, rng, frames)
+        q, direction, size = self_check_sample(robot, rng, frames)
         scale = robot.dof * size
         nominal, first, second = parts(q, s * direction)
         reference = exact_pose(robot, q)
         plus = exact_pose(robot, q, s * direction)
         minus = exact_pose(robot, q, -s * direction)
-        _compare('0T_N', nominal, reference, 1e-9 * size)
-        _compare('dT(1)', first, (plus - minus) / 2, _TOLERANCE_FIRST * s * scale)
+        self_check_compare('0T_N', nominal, reference, 1e-9 * size)
+        self_check_compare('dT(1)', first, (plus - minus) / 2, SELF_CHECK_FIRST * s * scale)
         even = (plus + minus) / 2 - reference if order == 2 else np.zeros((4, 4))
-        _compare('dT(2)', second, even, _TOLERANCE_SECOND * (s * scale) ** 2)
+        self_check_compare('dT(2)', second, even, SELF_CHECK_SECOND * (s * scale) ** 2)
 
 
 def compiled_parts(compiled: CompiledModel):
@@ -284,7 +286,7 @@ def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None
     rng = rng or self_check_rng()
     robot = compiled.robot
     for _ in range(samples):
-        q, direction, size = _sample(robot, rng)
+        q, direction, size = self_check_sample(robot, rng)
         errors = JACOBIAN_CHECK_SCALE * direction
         ours = jacobian.derivatives(q, errors)
         if jacobian.wrt == 'errors':
@@ -304,7 +306,7 @@ def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None
             P = T + dT
             columns = list((P[:robot.dof] - P[robot.dof:]) / (2 * h))
         reference = np.stack([c[:3, :] for c in columns], axis=-1)
-        _compare(f'd(0T_N + dT)/d({jacobian.wrt})', ours, reference,
+        self_check_compare(f'd(0T_N + dT)/d({jacobian.wrt})', ours, reference,
                  _TOLERANCE_JACOBIAN * size)
 
 

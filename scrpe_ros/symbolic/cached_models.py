@@ -13,8 +13,8 @@ import numpy as np
 import sympy as sp
 
 from .model import ErrorModel, frame_error_symbols, robot_frames, robot_symbols
-from ..evaluation.cache import _compare, _sample, _TOLERANCE_FIRST, _TOLERANCE_SECOND, \
-    CacheError, check_against_exact, self_check_rng, SELF_CHECK_SCALE
+from ..evaluation.cache import CacheError, check_against_exact, self_check_compare, \
+    SELF_CHECK_FIRST, self_check_rng, self_check_sample, SELF_CHECK_SCALE, SELF_CHECK_SECOND
 from ..evaluation.trees import check_tree, EXACT, TreeError
 from ..model.description import RobotDescription
 from ..model.kinematics import dh_parameters, link_transforms
@@ -145,22 +145,22 @@ def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_sy
         return _numeric(payload['T0N'], v), _numeric(payload['dT1'], v), second
 
     check_against_exact(robot, order, parts, rng, samples=2, frames=bool(frame_errors))
-    q, direction, size = _sample(robot, rng, bool(frame_errors))
+    q, direction, size = self_check_sample(robot, rng, bool(frame_errors))
     direction = robot.layout.split(direction)[0]
     s = SELF_CHECK_SCALE
     params = dh_parameters(robot, q)
     v = values(q, s * direction)
     for i in range(robot.dof):
         A = link_transforms(*params[i])
-        _compare(f'A{i + 1}', _numeric(payload['A'][i], v), A, 1e-9 * size)
+        self_check_compare(f'A{i + 1}', _numeric(payload['A'][i], v), A, 1e-9 * size)
         plus = link_transforms(*(params[i] + s * direction[i]))
         minus = link_transforms(*(params[i] - s * direction[i]))
         inverse = np.linalg.inv(A)
         first, second = (_numeric(t, v) for t in payload['delta_A'][i])
-        _compare(f'deltaA{i + 1}(1)', first, inverse @ (plus - minus) / 2,
-                 _TOLERANCE_FIRST * s * size)
-        _compare(f'deltaA{i + 1}(2)', second, inverse @ ((plus + minus) / 2 - A),
-                 _TOLERANCE_SECOND * (s * size) ** 2)
+        self_check_compare(f'deltaA{i + 1}(1)', first, inverse @ (plus - minus) / 2,
+                 SELF_CHECK_FIRST * s * size)
+        self_check_compare(f'deltaA{i + 1}(2)', second, inverse @ ((plus + minus) / 2 - A),
+                 SELF_CHECK_SECOND * (s * size) ** 2)
 
 
 def symbolic_from_payload(robot: RobotDescription, order: int, simplify: str,
