@@ -307,7 +307,7 @@ def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None
             columns = list((P[:robot.dof] - P[robot.dof:]) / (2 * h))
         reference = np.stack([c[:3, :] for c in columns], axis=-1)
         self_check_compare(f'd(0T_N + dT)/d({jacobian.wrt})', ours, reference,
-                 _TOLERANCE_JACOBIAN * size)
+                           _TOLERANCE_JACOBIAN * size)
 
 
 # --- compiled entries ---------------------------------------------------------------

@@ -158,9 +158,9 @@ def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_sy
         inverse = np.linalg.inv(A)
         first, second = (_numeric(t, v) for t in payload['delta_A'][i])
         self_check_compare(f'deltaA{i + 1}(1)', first, inverse @ (plus - minus) / 2,
-                 SELF_CHECK_FIRST * s * size)
+                           SELF_CHECK_FIRST * s * size)
         self_check_compare(f'deltaA{i + 1}(2)', second, inverse @ ((plus + minus) / 2 - A),
-                 SELF_CHECK_SECOND * (s * size) ** 2)
+                           SELF_CHECK_SECOND * (s * size) ** 2)
 
 
 def symbolic_from_payload(robot: RobotDescription, order: int, simplify: str,
