@@ -51,7 +51,8 @@ def main(argv=None) -> int:
     parser.add_argument('--order', default='2')
     args = parser.parse_args(argv)
     sys.path.insert(0, ROOT)
-    from scrpe_ros import bag
+    from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
+    from scrpe_ros.bag.writing import STORAGES
     from scrpe_ros.model.robot_file import load_robot
     from scrpe_ros.resources import resolve
     robot = load_robot(resolve(args.robot))
@@ -62,9 +63,9 @@ def main(argv=None) -> int:
               f'best of {args.repeat}')
         print(f'{"storage":8s} {"":6s} {"naive s":>8s} {"msg/s":>8s} {"scrpe s":>8s} '
               f'{"msg/s":>8s} {"speed-up":>8s}')
-        for storage in bag.STORAGES:
+        for storage in STORAGES:
             source = os.path.join(work, f'in_{storage}')
-            bag.write_joint_state_bag(source, bag.synthetic_joint_states(
+            write_joint_state_bag(source, synthetic_joint_states(
                 robot.joint_names, args.messages, rate_hz=500.0, shuffle=False,
                 bad_every=1000, seed=7), storage=storage)
             output = os.path.join(work, 'out')

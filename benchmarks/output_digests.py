@@ -13,7 +13,7 @@ import shutil
 import sys
 
 from rosbags.rosbag2 import Reader
-from scrpe_ros import bag
+from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.model.robot_file import load_robot
 
@@ -30,7 +30,7 @@ def main(out: str) -> None:
         robot = load_robot(os.path.join('config', 'robots', name + '.yaml'))
         for storage in ('sqlite3', 'mcap'):
             source = os.path.join(out, f'{name}_{storage}_in')
-            bag.write_joint_state_bag(source, bag.synthetic_joint_states(
+            write_joint_state_bag(source, synthetic_joint_states(
                 robot.joint_names, 9000, rate_hz=200.0, amplitude=2.5, bad_every=7,
                 seed=4), storage=storage)
             target = os.path.join(out, f'{name}_{storage}_out')

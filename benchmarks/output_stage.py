@@ -34,7 +34,8 @@ def main(argv=None) -> int:
     parser.add_argument('--checkout', default=ROOT, help='the checkout to measure')
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.abspath(args.checkout))
-    from scrpe_ros import bag
+    from scrpe_ros.bag.storage import joint_state_cdr, synthetic_joint_states
+    from scrpe_ros.correction.cdr import FixedLayoutEncoder, JointStateDecoder
     from scrpe_ros.correction.pose_corrector import PoseCorrector
     from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
     from scrpe_ros.model.errors_file import load_errors
@@ -46,13 +47,13 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as cache:
         model = load_compiled_model(robot, args.order, cache_dir=cache)
     corrector = PoseCorrector(robot, model, errors)
-    encoders = [bag.FixedLayoutEncoder(t, 'base_link')
+    encoders = [FixedLayoutEncoder(t, 'base_link')
                 for t in (POSE_STAMPED, POSE_STAMPED, TWIST_STAMPED, FLOAT64_MULTI_ARRAY)]
     steps = [(e.encode_one, start, stop) for e, (start, stop) in
              zip(encoders, ((0, 7), (7, 14), (14, 20), (20, 22)))]
-    samples = bag.synthetic_joint_states(robot.joint_names, 64, shuffle=False)
-    raws = [bag.joint_state_cdr(s) for s in samples]
-    decode = bag.JointStateDecoder()
+    samples = synthetic_joint_states(robot.joint_names, 64, shuffle=False)
+    raws = [joint_state_cdr(s) for s in samples]
+    decode = JointStateDecoder()
     q = corrector.merge(*decode(raws[0])[2:])
     Q = np.random.default_rng(1).uniform(-2, 2, (20000, robot.dof))
 

@@ -1,5 +1,6 @@
 """The seams of the house: what each sub-package may import, checked in fresh processes."""
 
+import ast
 import json
 import os
 import subprocess
@@ -71,10 +72,11 @@ def test_the_ros_edge_needs_neither_bag_nor_rosbags():
 
 def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
     """``scrpe bag`` end to end with rclpy and every message package unimportable."""
-    from scrpe_ros import bag
+    from scrpe_ros.bag.processing import read_messages
+    from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
     from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))
-    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(
+    write_joint_state_bag(tmp_path / 'in', synthetic_joint_states(
         robot.joint_names, 50))
     blocked = ['rclpy', 'geometry_msgs', 'sensor_msgs', 'std_msgs', 'builtin_interfaces',
                'rcl_interfaces', 'rosidl_runtime_py']
@@ -86,7 +88,7 @@ def test_scrpe_bag_runs_without_any_ros_package(tmp_path):
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith('processed 50;')
-    messages = bag.read_messages(tmp_path / 'out')
+    messages = read_messages(tmp_path / 'out')
     assert sorted(len(v) for v in messages.values()) == [50, 50, 50, 50]
 
 
@@ -263,3 +265,124 @@ def test_the_python_api_is_light(tmp_path):
     assert warm == cold and cold
     for heavy in ('sympy', 'symengine', 'rclpy', 'matplotlib', 'scipy'):
         assert heavy not in modules, heavy
+
+
+# ------------------------------------------------------------------ the shape of the house
+
+PACKAGE = os.path.join(ROOT, 'scrpe_ros')
+#: The size limits: a part longer than these is cut along its joints.
+MAX_FUNCTION_LINES, MAX_CLASS_LINES, MAX_MODULE_LINES = 80, 400, 600
+
+
+def package_modules():
+    """Return {dotted name: (path, parsed tree)} of every module under scrpe_ros/."""
+    modules = {}
+    for directory, _, files in os.walk(PACKAGE):
+        for name in sorted(files):
+            if name.endswith('.py'):
+                path = os.path.join(directory, name)
+                dotted = os.path.relpath(path, ROOT)[:-3].replace(os.sep, '.')
+                dotted = dotted[:-len('.__init__')] if dotted.endswith('.__init__') else dotted
+                with open(path, encoding='utf-8') as stream:
+                    modules[dotted] = (path, ast.parse(stream.read()))
+    return modules
+
+
+def imported_modules(dotted, path, tree, known):
+    """Return the package modules ``dotted`` imports anywhere, function-local ones too."""
+    package = dotted.split('.') if path.endswith('__init__.py') else dotted.split('.')[:-1]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name in known)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[:len(package) - node.level + 1] if node.level else []
+            target = '.'.join(base + ([node.module] if node.module else []))
+            for alias in node.names:
+                full = f'{target}.{alias.name}'
+                found.add(full if full in known else target)
+    return {name for name in found if name in known and name != dotted}
+
+
+def test_no_import_circle_function_local_imports_included():
+    modules = package_modules()
+    graph = {name: imported_modules(name, path, tree, modules)
+             for name, (path, tree) in modules.items()}
+    done, circles = set(), []
+
+    def visit(name, stack):
+        if name in stack:
+            circles.append(stack[stack.index(name):] + [name])
+            return
+        if name in done:
+            return
+        for target in sorted(graph[name]):
+            visit(target, stack + [name])
+        done.add(name)
+
+    for name in sorted(graph):
+        visit(name, [])
+    assert circles == []
+
+
+def test_at_most_six_modules_at_the_top():
+    top = sorted(f for f in os.listdir(PACKAGE) if f.endswith(('.py', '.c')))
+    assert len(top) <= 6, top
+    assert 'cli.py' in top and '__init__.py' in top
+
+
+def test_no_two_modules_share_a_basename_outside_commands():
+    seen = {}
+    for name, (path, _) in package_modules().items():
+        if '.commands' not in name and not path.endswith('__init__.py'):
+            seen.setdefault(name.rsplit('.', 1)[1], []).append(name)
+    assert {base: names for base, names in seen.items() if len(names) > 1} == {}
+
+
+def test_functions_classes_and_modules_keep_their_size_limits():
+    too_long = []
+    for name, (path, tree) in package_modules().items():
+        with open(path, encoding='utf-8') as stream:
+            lines = stream.read().count('\n')
+        if lines > MAX_MODULE_LINES:
+            too_long.append((name, lines))
+        for node in ast.walk(tree):
+            size = getattr(node, 'end_lineno', 0) - getattr(node, 'lineno', 0) + 1
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) \
+                    and size > MAX_FUNCTION_LINES:
+                too_long.append((f'{name}.{node.name}()', size))
+            elif isinstance(node, ast.ClassDef) and size > MAX_CLASS_LINES:
+                too_long.append((f'{name}.{node.name}', size))
+    assert too_long == []
+
+
+def test_nothing_outside_a_module_uses_its_underscore_names():
+    """``from x import _y`` or ``x._y`` across modules: a private name made public."""
+    namedtuple_api = {'_fields', '_replace', '_asdict', '_make'}
+    modules = package_modules()
+    found = []
+    for name, (path, tree) in modules.items():
+        aliases = {}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                found += [(name, a.name) for a in node.names
+                          if a.name.startswith('_') and not a.name.startswith('__')
+                          and a.name != '_native']
+                aliases.update({a.asname or a.name: a.name for a in node.names})
+            elif isinstance(node, ast.Import):
+                aliases.update({a.asname or a.name: a.name for a in node.names})
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
+                    and node.value.id in aliases and node.attr.startswith('_') \
+                    and not node.attr.startswith('__') and node.attr not in namedtuple_api:
+                found.append((name, f'{node.value.id}.{node.attr}'))
+    assert found == []
+
+
+def test_no_facade_re_exports_many_names():
+    for name, (path, tree) in package_modules().items():
+        if not path.endswith('__init__.py'):
+            continue
+        names = [a.name for node in tree.body if isinstance(node, ast.ImportFrom)
+                 for a in node.names]
+        assert len(names) <= 10, (name, names)

@@ -13,7 +13,7 @@ Speed comes from doing per chunk what a straightforward script does per message:
 - input: :class:`~scrpe_ros.correction.cdr.JointStateDecoder` reads only the stamp, names and
   positions;
 - output: one array of pose records per chunk (the node's
-  :class:`~scrpe_ros.correction.outputs.PoseRecord`, in rows); each row of the output table
+  :class:`~scrpe_ros.evaluation.pose_record.PoseRecord`, in rows); each row of the output table
   :data:`~scrpe_ros.correction.outputs.OUTPUTS` is a stamp, a prefix that never changes
   (frame_id, layout) and a tail of float64 values (its record columns), so one
   prefix plus a NumPy record array gives the bytes of thousands of messages at once
@@ -40,9 +40,10 @@ from .series import MessageSeries, Spool
 from .storage import bag_files, open_joint_state_bag, storage_of
 from .writing import atomic_bag_writer, BagOptions, extra_temporary, write_many
 from ..correction.cdr import JointStateDecoder, output_encoders
-from ..correction.outputs import MAGNITUDES, output_topics, OUTPUTS
+from ..correction.outputs import output_topics, OUTPUTS
 from ..correction.pose_corrector import BadJointState, NO_ROBOT_JOINT, PoseCorrector, \
     SkippedJointState
+from ..evaluation.pose_record import MAGNITUDES
 from ..files import file_mode
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.

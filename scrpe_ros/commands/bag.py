@@ -13,8 +13,8 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     errors_from_args, robot_from_args, robot_option_or_positional
 from .plots import write_plot
 from .progress import ProgressBar
-from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
-    process_bag
+from ..bag.processing import process_bag
+from ..bag.writing import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE
 from ..correction.outputs import OUTPUTS
 from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
 from ..model.description import output_frame

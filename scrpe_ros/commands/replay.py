@@ -11,7 +11,9 @@ rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 """
 
 from .common import add_force_argument, check_outputs, ros_module
-from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
+from ..bag.message_types import typestore
+from ..bag.storage import open_joint_state_bag, storage_of
+from ..bag.writing import atomic_bag_writer
 from ..correction.outputs import output_topics, OUTPUTS
 from ..correction.topics import JOINT_STATE
 

@@ -46,7 +46,7 @@ class HealthReport:
     ``accepted`` per second of the period; ``position_error`` and
     ``orientation_error`` are the latest state's, the ``max_`` ones the largest since
     start; ``state_age`` is the time since the latest usable state; ``last`` is the
-    latest :class:`~scrpe_ros.correction.outputs.PoseRecord` itself.
+    latest :class:`~scrpe_ros.evaluation.pose_record.PoseRecord` itself.
     """
 
     level: int
@@ -102,7 +102,7 @@ class StreamHealth:
         self._max_orientation = 0.0
 
     def accept(self, record, now: float) -> None:
-        """Count a usable state and its :class:`~scrpe_ros.correction.outputs.PoseRecord`."""
+        """Count a usable state and its :class:`~scrpe_ros.evaluation.pose_record.PoseRecord`."""
         self._accepted += 1
         self._last = record
         self._last_time = now

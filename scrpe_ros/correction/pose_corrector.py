@@ -4,7 +4,7 @@ Joint states in, corrected poses out: the core shared by the node and ``scrpe ba
 No rclpy here. The node and bag processing hand joint names and positions to a
 :class:`PoseCorrector`, which merges joint states by name as robot_state_publisher
 does (:meth:`PoseCorrector.merge`: the one rule for both): the node takes one
-:class:`~scrpe_ros.correction.outputs.PoseRecord` per state (:meth:`PoseCorrector.record`), bag
+:class:`~scrpe_ros.evaluation.pose_record.PoseRecord` per state (:meth:`PoseCorrector.record`), bag
 processing an array of them per batch (:meth:`PoseCorrector.correct_batch`); both are
 made by the one output stage, :mod:`scrpe_ros.correction.outputs`.
 """
@@ -14,8 +14,8 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from .outputs import PoseRecord
 from ..evaluation.compiled import CompiledModel
+from ..evaluation.pose_record import PoseRecord
 from ..model.description import RobotDescription
 
 

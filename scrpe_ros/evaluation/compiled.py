@@ -33,8 +33,8 @@ from typing import Callable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .native import native_module, stage_programs
+from .pose_record import finish_components, pose_record, PoseRecord, record_values
 from .tape import compile_functions, function_source, reuse_names, split_stages
-from ..correction.outputs import finish_components, pose_record, PoseRecord, record_values
 from ..model.description import RobotDescription
 from ..model.kinematics import exact_pose
 from ..model.rotations import ARRAYS, orthonormalize, rotation_log

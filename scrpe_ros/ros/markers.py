@@ -60,7 +60,11 @@ _ORIGIN = OUTPUTS[ARROW_ORIGIN].start
 
 
 def fill_markers(array: MarkerArray, record, stamp, scale: float) -> MarkerArray:
-    """Write one :class:`~scrpe_ros.correction.outputs.PoseRecord` into ``array``; return it."""
+    """
+    Write one pose record into ``array`` (m); return it.
+
+    ``record`` is a :class:`~scrpe_ros.evaluation.pose_record.PoseRecord`.
+    """
     ox, oy, oz = record[_ORIGIN:_ORIGIN + 3]
     for marker, start in zip(array.markers, _STARTS):
         marker.header.stamp = stamp

@@ -7,10 +7,19 @@ import os
 from conftest import errors_path, robot_path, ROOT
 import numpy as np
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag import message_types, processing
+from scrpe_ros.bag.message_types import full_typestore, MESSAGE_DEFINITIONS, template_message, \
+    typestore
+from scrpe_ros.bag.processing import BagSummary, process_bag, read_messages
+from scrpe_ros.bag.storage import bag_files, synthetic_joint_states, write_joint_state_bag
+from scrpe_ros.bag.writing import atomic_bag_writer, BagOptions, write_many
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands.progress import ProgressBar
+from scrpe_ros.correction.cdr import FixedLayoutEncoder, JointStateDecoder
+from scrpe_ros.correction.outputs import output_topics
 from scrpe_ros.correction.pose_corrector import PoseCorrector
+from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, JOINT_STATE, POSE_STAMPED, \
+    TWIST_STAMPED
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
@@ -54,9 +63,9 @@ def stamp_ns(message):
 
 
 def make_input(path, robot, storage, count=120, bad_every=7, seed=1):
-    samples = bag.synthetic_joint_states(robot.joint_names, count, rate_hz=200.0,
-                                         amplitude=1.2, bad_every=bad_every, seed=seed)
-    bag.write_joint_state_bag(path, samples, storage=storage)
+    samples = synthetic_joint_states(robot.joint_names, count, rate_hz=200.0,
+                                     amplitude=1.2, bad_every=bad_every, seed=seed)
+    write_joint_state_bag(path, samples, storage=storage)
     return samples
 
 
@@ -84,57 +93,57 @@ def good_samples(samples, robot, max_age_ns=500_000_000):
 
 
 def test_encoder_matches_rosbags_serializer():
-    ts = bag.typestore()
+    ts = typestore()
     rng = np.random.default_rng(5)
     for frame in ('base_link', 'w', 'a_much_longer_frame_name'):
-        for msgtype in (bag.POSE_STAMPED, bag.TWIST_STAMPED, bag.FLOAT64_MULTI_ARRAY):
-            encoder = bag.FixedLayoutEncoder(msgtype, frame)
+        for msgtype in (POSE_STAMPED, TWIST_STAMPED, FLOAT64_MULTI_ARRAY):
+            encoder = FixedLayoutEncoder(msgtype, frame)
             values = rng.normal(size=(9, encoder.count))
             sec = rng.integers(0, 2**31 - 1, 9)
             nanosec = rng.integers(0, 10**9, 9)
             encoded = encoder.encode(sec, nanosec, values)
             for k in range(9):
-                message = bag.template_message(msgtype, frame, int(sec[k]), int(nanosec[k]),
-                                               values[k])
+                message = template_message(msgtype, frame, int(sec[k]), int(nanosec[k]),
+                                           values[k])
                 assert encoded[k] == bytes(ts.serialize_cdr(message, msgtype))
 
 
 def test_small_typestore_equals_jazzy():
-    small, full = bag.typestore(), bag.full_typestore()
-    for name in bag.MESSAGE_DEFINITIONS:
+    small, full = typestore(), full_typestore()
+    for name in MESSAGE_DEFINITIONS:
         assert small.generate_msgdef(name, ros_version=2) == \
             full.generate_msgdef(name, ros_version=2)
         assert small.hash_rihs01(name) == full.hash_rihs01(name)
-    message = bag.template_message(bag.POSE_STAMPED, 'base_link', 3, 4, range(7))
-    assert bytes(small.serialize_cdr(message, bag.POSE_STAMPED)) == \
-        bytes(full.serialize_cdr(full.types[bag.POSE_STAMPED](
+    message = template_message(POSE_STAMPED, 'base_link', 3, 4, range(7))
+    assert bytes(small.serialize_cdr(message, POSE_STAMPED)) == \
+        bytes(full.serialize_cdr(full.types[POSE_STAMPED](
             header=full.types['std_msgs/msg/Header'](
                 stamp=full.types['builtin_interfaces/msg/Time'](sec=3, nanosec=4),
                 frame_id='base_link'),
             pose=full.types['geometry_msgs/msg/Pose'](
                 position=full.types['geometry_msgs/msg/Point'](x=0.0, y=1.0, z=2.0),
                 orientation=full.types['geometry_msgs/msg/Quaternion'](
-                    x=3.0, y=4.0, z=5.0, w=6.0))), bag.POSE_STAMPED))
+                    x=3.0, y=4.0, z=5.0, w=6.0))), POSE_STAMPED))
 
 
 def test_joint_state_decoder_matches_rosbags():
-    ts = bag.typestore()
-    JointState = ts.types[bag.JOINT_STATE]
+    ts = typestore()
+    JointState = ts.types[JOINT_STATE]
     rng = np.random.default_rng(8)
-    decode = bag.JointStateDecoder()
+    decode = JointStateDecoder()
     raws = []
     for k in range(60):
         count = int(rng.integers(0, 5))
         names = [f'j{"x" * int(rng.integers(0, 6))}{i}' for i in range(count)]
         message = JointState(
-            header=bag.message_types.header(
+            header=message_types.header(
                 ts, int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9)),
                 'f' * int(rng.integers(0, 7))),
             name=names if k % 5 else names[::-1],
             position=rng.normal(size=count + (k % 3 == 0)),
             velocity=rng.normal(size=int(rng.integers(0, 3))), effort=np.zeros(0))
         little = k % 7 != 3
-        raws.append((bytes(ts.serialize_cdr(message, bag.JOINT_STATE,
+        raws.append((bytes(ts.serialize_cdr(message, JOINT_STATE,
                                             little_endian=little)), message))
     for raw, message in raws + raws:  # the second pass hits the kept name blocks
         sec, nanosec, names, positions = decode(raw)
@@ -157,9 +166,9 @@ def parts_by_duration(times, duration_ns) -> int:
     return parts
 
 
-WRITE_OPTIONS = {'plain': bag.BagOptions(), 'file': bag.BagOptions(compression_mode='file'),
-                 'message': bag.BagOptions(compression_mode='message'),
-                 'split': bag.BagOptions(max_bag_duration=300.0)}
+WRITE_OPTIONS = {'plain': BagOptions(), 'file': BagOptions(compression_mode='file'),
+                 'message': BagOptions(compression_mode='message'),
+                 'split': BagOptions(max_bag_duration=300.0)}
 
 
 @pytest.mark.parametrize('form', sorted(WRITE_OPTIONS))
@@ -167,7 +176,7 @@ WRITE_OPTIONS = {'plain': bag.BagOptions(), 'file': bag.BagOptions(compression_m
 def test_write_many_equals_message_by_message(tmp_path, storage, form):
     """The bulk writer gives the bag Writer.write gives (mcap: the same bytes)."""
     from rosbags.rosbag2 import Reader
-    ts = bag.full_typestore()
+    ts = full_typestore()
     rng = np.random.default_rng(2)
     batches = []
     # Crosses 1 MiB chunk ends inside and between calls; fewer messages where the
@@ -181,12 +190,12 @@ def test_write_many_equals_message_by_message(tmp_path, storage, form):
     for name, bulk in (('bulk', True), ('single', False)):
         (tmp_path / name).mkdir()
         path = tmp_path / name / 'out'  # same name: the name is inside the mcap file
-        with bag.atomic_bag_writer(path, storage, options=WRITE_OPTIONS[form]) as writer:
+        with atomic_bag_writer(path, storage, options=WRITE_OPTIONS[form]) as writer:
             connections = [writer.add_connection(f'/t{k}', 'std_msgs/msg/Empty',
                                                  typestore=ts) for k in range(3)]
             for times, columns in batches:
                 if bulk:
-                    bag.write_many(writer, connections, times, columns)
+                    write_many(writer, connections, times, columns)
                 else:
                     for i, time in enumerate(times):
                         for k in range(3):
@@ -196,8 +205,8 @@ def test_write_many_equals_message_by_message(tmp_path, storage, form):
                              reader.message_count, reader.start_time, reader.end_time))
     assert contents[0] == contents[1]
     assert contents[0][1] == 3 * sum(sizes)
-    files = bag.bag_files(tmp_path / 'bulk' / 'out')
-    assert files == bag.bag_files(tmp_path / 'single' / 'out')
+    files = bag_files(tmp_path / 'bulk' / 'out')
+    assert files == bag_files(tmp_path / 'single' / 'out')
     assert len(files) == (parts_by_duration(sum((t for t, _ in batches), []), 300e9)
                           if form == 'split' else 1)
     assert form != 'split' or len(files) > 4
@@ -211,8 +220,8 @@ def test_write_many_equals_message_by_message(tmp_path, storage, form):
 def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, storage):
     robot, errors, _ = planar
     samples = make_input(tmp_path / 'in', robot, storage)
-    summary = bag.process_bag(tmp_path / 'in', tmp_path / 'out', corrector,
-                              csv_path=str(tmp_path / 'out.csv'))
+    summary = process_bag(tmp_path / 'in', tmp_path / 'out', corrector,
+                          csv_path=str(tmp_path / 'out.csv'))
     good = good_samples(samples, robot)
     assert summary.processed == len(good)
     assert summary.skipped_total == len(samples) - len(good)
@@ -223,9 +232,9 @@ def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, stora
     with open(tmp_path / 'out' / 'metadata.yaml') as stream:
         assert f'storage_identifier: {storage}' in stream.read()
 
-    out = bag.read_messages(tmp_path / 'out')
-    assert sorted(out) == sorted(t for t, _ in bag.output_topics())
-    for topic, msgtype in bag.output_topics():
+    out = read_messages(tmp_path / 'out')
+    assert sorted(out) == sorted(t for t, _ in output_topics())
+    for topic, msgtype in output_topics():
         assert len(out[topic]) == len(good)
         assert all(type(m).__msgtype__ == msgtype for _, m in out[topic])
     corrected = out['/scrpe_node/corrected_pose']
@@ -289,9 +298,9 @@ def test_bag_outputs_against_exact_kinematics(tmp_path, planar, corrector, stora
 def test_summary_statistics(tmp_path, planar, corrector):
     robot = planar[0]
     make_input(tmp_path / 'in', robot, 'sqlite3', count=50)
-    summary = bag.process_bag(tmp_path / 'in', tmp_path / 'out', corrector)
+    summary = process_bag(tmp_path / 'in', tmp_path / 'out', corrector)
     values = np.array([m.data for _, m in
-                       bag.read_messages(tmp_path / 'out')['/scrpe_node/error_magnitude']])
+                       read_messages(tmp_path / 'out')['/scrpe_node/error_magnitude']])
     stats = summary.statistics()
     for k, key in enumerate(('position_mm', 'orientation_mrad')):
         column = values[:, k] * 1e3
@@ -305,16 +314,16 @@ def test_summary_statistics(tmp_path, planar, corrector):
 
 def test_joint_prefix_and_node_name(tmp_path, planar):
     robot, errors, model = planar
-    samples = bag.synthetic_joint_states(['ur_' + n for n in robot.joint_names], 10,
-                                         bad_every=0)
-    bag.write_joint_state_bag(tmp_path / 'in', samples, topic='/robot/joint_states')
+    samples = synthetic_joint_states(['ur_' + n for n in robot.joint_names], 10,
+                                     bad_every=0)
+    write_joint_state_bag(tmp_path / 'in', samples, topic='/robot/joint_states')
     corrector = PoseCorrector(robot, model, errors, prefix='ur_')
-    summary = bag.process_bag(tmp_path / 'in', tmp_path / 'out', corrector,
-                              topic='/robot/joint_states', base_frame='world',
-                              node_name='arm_corrector')
-    out = bag.read_messages(tmp_path / 'out')
+    summary = process_bag(tmp_path / 'in', tmp_path / 'out', corrector,
+                          topic='/robot/joint_states', base_frame='world',
+                          node_name='arm_corrector')
+    out = read_messages(tmp_path / 'out')
     assert summary.processed == 10
-    assert sorted(out) == sorted(t for t, _ in bag.output_topics('arm_corrector'))
+    assert sorted(out) == sorted(t for t, _ in output_topics('arm_corrector'))
     pose = out['/arm_corrector/nominal_pose'][3][1]
     assert pose.header.frame_id == 'world'
     lookup = dict(zip(samples[3].names, samples[3].positions))
@@ -336,10 +345,10 @@ def test_failure_midway_leaves_nothing(tmp_path, planar, monkeypatch):
                 raise OSError('disk full')
             return super().correct_batch(Q)
 
-    monkeypatch.setattr(bag.processing, 'CHUNK', 8)
+    monkeypatch.setattr(processing, 'CHUNK', 8)
     with pytest.raises(OSError):
-        bag.process_bag(tmp_path / 'in', tmp_path / 'out', Failing(robot, model, errors),
-                        csv_path=str(tmp_path / 'out.csv'))
+        process_bag(tmp_path / 'in', tmp_path / 'out', Failing(robot, model, errors),
+                    csv_path=str(tmp_path / 'out.csv'))
     assert sorted(os.listdir(tmp_path)) == ['in']
 
 
@@ -360,8 +369,8 @@ def input_bag(tmp_path_factory, planar):
 def string_bag(tmp_path_factory):
     """Write a bag whose /joint_states carries std_msgs/msg/String."""
     path = tmp_path_factory.mktemp('string') / 'in'
-    ts = bag.full_typestore()
-    with bag.atomic_bag_writer(path) as writer:
+    ts = full_typestore()
+    with atomic_bag_writer(path) as writer:
         connection = writer.add_connection('/joint_states', 'std_msgs/msg/String',
                                            typestore=ts)
         message = ts.types['std_msgs/msg/String'](data='hello')
@@ -429,8 +438,8 @@ def test_storage_error_while_reading_is_one_line():
         yield 1
         raise sqlite3.DatabaseError('database disk image is malformed\nmore')
 
-    summary = bag.BagSummary(output='out', storage='sqlite3', expected=3)
-    assert list(bag.processing.read_chunks(messages(), 8, summary)) == [[1]]
+    summary = BagSummary(output='out', storage='sqlite3', expected=3)
+    assert list(processing.read_chunks(messages(), 8, summary)) == [[1]]
     assert summary.damage == 'reading stopped: database disk image is malformed'
     assert summary.damaged
 
@@ -442,7 +451,7 @@ def test_cli_summary_csv_and_plot(tmp_path, capsys, input_bag, figures):
          errors_path('planar3'), '--order', '1', '--output', str(tmp_path / 'out'),
          '--csv', str(tmp_path / 'out.csv'), '--plot', str(tmp_path / 'out.png')], capsys)
     assert status == 0 and err == ''
-    processed = len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose'])
+    processed = len(read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose'])
     assert out.startswith(f'processed {processed}; skipped {30 - processed} ')
     assert out.rstrip().endswith(f'{tmp_path / "out"} (mcap, frame base_link)')
     assert len((tmp_path / 'out.csv').read_text().splitlines()) == processed + 1
@@ -476,14 +485,14 @@ def test_progress_bar_only_on_terminals():
 def test_example_bag_is_what_its_note_says(tmp_path, planar, corrector):
     """test/data/planar3_joint_states is the recipe of test/data/README.md, exactly."""
     robot = planar[0]
-    samples = bag.synthetic_joint_states(robot.joint_names, **EXAMPLE_RECIPE)
-    stored = bag.read_messages(EXAMPLE_BAG)['/joint_states']
+    samples = synthetic_joint_states(robot.joint_names, **EXAMPLE_RECIPE)
+    stored = read_messages(EXAMPLE_BAG)['/joint_states']
     assert len(stored) == len(samples)
     for (time, message), sample in zip(stored, samples):
         assert time == sample.bag_time_ns and stamp_ns(message) == sample.stamp_ns
         assert list(message.name) == list(sample.names)
         np.testing.assert_array_equal(message.position, sample.positions)
-    summary = bag.process_bag(EXAMPLE_BAG, tmp_path / 'out', corrector)
+    summary = process_bag(EXAMPLE_BAG, tmp_path / 'out', corrector)
     # 60 messages, 6 bad of which 2 lack a joint: merged with the latest value, used.
     assert summary.processed == len(good_samples(samples, robot)) == 56
 
@@ -506,7 +515,7 @@ def test_cli_bag_with_base_tool_and_their_errors(tmp_path, capsys):
                               '--errors', str(errors_file), '--output',
                               str(tmp_path / 'out'), '--no-cache'], capsys)
     assert status == 0, err
-    out = bag.read_messages(tmp_path / 'out')
+    out = read_messages(tmp_path / 'out')
     corrected = out['/scrpe_node/corrected_pose']
     nominal = out['/scrpe_node/nominal_pose']
     good = good_samples(samples, robot)
@@ -531,5 +540,5 @@ def test_outputs_are_in_the_robot_files_base_frame(tmp_path, planar, write_yaml,
                                      '--output', str(out), '--cache-dir', str(tmp_path)]
                                     + option, capsys)
         assert status == 0 and stdout.rstrip().endswith(f'(sqlite3, frame {expected})')
-        messages = bag.read_messages(out)['/scrpe_node/corrected_pose']
+        messages = read_messages(out)['/scrpe_node/corrected_pose']
         assert {m.header.frame_id for _, m in messages} == {expected}

@@ -19,8 +19,11 @@ from conftest import errors_path, robot_path
 import pytest
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v8, parse_qos
-from scrpe_ros import bag
+from scrpe_ros.bag.message_types import typestore
+from scrpe_ros.bag.storage import joint_state_cdr, synthetic_joint_states, write_joint_state_bag
+from scrpe_ros.bag.writing import BagOptions, MIN_SPLIT_SIZE, STORAGES
 from scrpe_ros.cli import main as cli_main
+from scrpe_ros.correction.topics import JOINT_STATE
 import yaml
 
 NAMES = ['joint1', 'joint2', 'joint3']
@@ -33,7 +36,7 @@ ZSTD_MAGIC = b'\x28\xb5\x2f\xfd'
 
 
 def samples(count=COUNT, seed=5):
-    return bag.synthetic_joint_states(NAMES, count, rate_hz=100.0, seed=seed)
+    return synthetic_joint_states(NAMES, count, rate_hz=100.0, seed=seed)
 
 
 def bag_args(input_bag, output, *extra):
@@ -64,26 +67,26 @@ def write_with_rosbags(path, states, storage, mode=None, qos=()):
     if mode is not None:
         writer.set_compression(mode, CompressionFormat.ZSTD)
     with writer:
-        connection = writer.add_connection('/joint_states', bag.JOINT_STATE,
-                                           typestore=bag.typestore(),
+        connection = writer.add_connection('/joint_states', JOINT_STATE,
+                                           typestore=typestore(),
                                            offered_qos_profiles=list(qos))
         for state in states:
-            writer.write(connection, state.bag_time_ns, bag.joint_state_cdr(state))
+            writer.write(connection, state.bag_time_ns, joint_state_cdr(state))
 
 
 def write_with_mcap_library(path, states, compression, chunk_size=16384):
     """Write an mcap file as rosbag2's mcap plugin does: ros2 profile, small chunks."""
     from mcap.writer import CompressionType, Writer as McapWriter
-    msgdef, _ = bag.typestore().generate_msgdef(bag.JOINT_STATE, ros_version=2)
+    msgdef, _ = typestore().generate_msgdef(JOINT_STATE, ros_version=2)
     with open(path, 'wb') as stream:
         writer = McapWriter(stream, chunk_size=chunk_size,
                             compression=CompressionType[compression.upper()])
         writer.start(profile='ros2', library='test')
-        schema = writer.register_schema(bag.JOINT_STATE, 'ros2msg', msgdef.encode())
+        schema = writer.register_schema(JOINT_STATE, 'ros2msg', msgdef.encode())
         channel = writer.register_channel('/joint_states', 'cdr', schema,
                                           {'offered_qos_profiles': ''})
         for k, state in enumerate(states):
-            writer.add_message(channel, state.bag_time_ns, bag.joint_state_cdr(state),
+            writer.add_message(channel, state.bag_time_ns, joint_state_cdr(state),
                                state.bag_time_ns, k)
         writer.finish()
 
@@ -92,9 +95,9 @@ def write_with_mcap_library(path, states, compression, chunk_size=16384):
 def plain(tmp_path_factory):
     """Write an uncompressed input and its output for each storage: the reference."""
     out = {}
-    for storage in bag.STORAGES:
+    for storage in STORAGES:
         work = tmp_path_factory.mktemp(f'plain_{storage}')
-        bag.write_joint_state_bag(work / 'in', samples(), storage=storage)
+        write_joint_state_bag(work / 'in', samples(), storage=storage)
         assert cli_main(bag_args(work / 'in', work / 'out')) == 0
         out[storage] = (work / 'in', work / 'out')
     return out
@@ -133,10 +136,10 @@ def test_mcap_chunks_of_the_mcap_library(tmp_path, capsys, plain, compression):
         assert raw_messages(tmp_path / 'out') == raw_messages(plain['mcap'][1])
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_split_bags_read_as_the_plain_one(tmp_path, capsys, plain, storage):
-    bag.write_joint_state_bag(tmp_path / 'in', samples(), storage=storage,
-                              options=bag.BagOptions(max_bag_duration=1.0))
+    write_joint_state_bag(tmp_path / 'in', samples(), storage=storage,
+                          options=BagOptions(max_bag_duration=1.0))
     assert len(metadata(tmp_path / 'in')['relative_file_paths']) == 6
     status, out, err = run(capsys, tmp_path / 'in', tmp_path / 'out')
     assert status == 0 and err == ''
@@ -162,7 +165,7 @@ def as_version(path, version: int) -> None:
 
 
 @pytest.mark.parametrize('version', range(4, 10))
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_metadata_versions_4_to_9(tmp_path, capsys, plain, storage, version):
     from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                     QosReliability, QosTime)
@@ -177,7 +180,7 @@ def test_metadata_versions_4_to_9(tmp_path, capsys, plain, storage, version):
     assert raw_messages(tmp_path / 'out') == raw_messages(plain[storage][1])
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_a_bag_without_metadata_yaml(tmp_path, capsys, plain, storage):
     shutil.copytree(plain[storage][0], tmp_path / 'in')
     os.unlink(tmp_path / 'in' / 'metadata.yaml')
@@ -216,7 +219,7 @@ def check_parts(path) -> list:
 
 
 @pytest.mark.parametrize('mode', ['file', 'message'])
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_compression_options(tmp_path, capsys, plain, storage, mode):
     status, out, err = run(capsys, plain[storage][0], tmp_path / 'out',
                            '--compression-mode', mode, '--compression-format', 'zstd')
@@ -243,17 +246,17 @@ def test_compression_options(tmp_path, capsys, plain, storage, mode):
 def long_input(tmp_path_factory):
     """Map storage to (input, plain output) of 2000 states (about 1 MB of output)."""
     out = {}
-    for storage in bag.STORAGES:
+    for storage in STORAGES:
         work = tmp_path_factory.mktemp(f'long_{storage}')
-        bag.write_joint_state_bag(work / 'in', samples(2000, seed=8), storage=storage)
+        write_joint_state_bag(work / 'in', samples(2000, seed=8), storage=storage)
         assert cli_main(bag_args(work / 'in', work / 'out')) == 0
         out[storage] = (work / 'in', work / 'out')
     return out
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_max_bag_size(tmp_path, capsys, long_input, storage):
-    limit = 2 * bag.MIN_SPLIT_SIZE
+    limit = 2 * MIN_SPLIT_SIZE
     status, out, err = run(capsys, long_input[storage][0], tmp_path / 'out',
                            '--max-bag-size', str(limit))
     assert status == 0 and err == ''
@@ -269,7 +272,7 @@ def test_max_bag_size(tmp_path, capsys, long_input, storage):
     assert sizes[-1] <= limit + CLOSING_SLACK
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_max_bag_duration(tmp_path, capsys, long_input, storage):
     status, out, err = run(capsys, long_input[storage][0], tmp_path / 'out',
                            '--max-bag-duration', '1.5')
@@ -286,7 +289,7 @@ def test_max_bag_duration(tmp_path, capsys, long_input, storage):
 
 def test_split_and_file_compression(tmp_path, capsys, long_input):
     status, out, err = run(capsys, long_input['mcap'][0], tmp_path / 'out',
-                           '--max-bag-size', str(bag.MIN_SPLIT_SIZE * 3),
+                           '--max-bag-size', str(MIN_SPLIT_SIZE * 3),
                            '--compression-mode', 'file')
     assert status == 0 and err == ''
     assert raw_messages(tmp_path / 'out') == raw_messages(long_input['mcap'][1])
@@ -393,11 +396,11 @@ def test_a_truncated_mcap_with_no_message_left(tmp_path, capsys, recordings):
     assert not (tmp_path / 'out').exists()
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_a_split_bag_with_a_part_missing(tmp_path, capsys, storage):
     states = samples(1000, seed=12)
-    bag.write_joint_state_bag(tmp_path / 'in', states, storage=storage,
-                              options=bag.BagOptions(max_bag_duration=1.0))
+    write_joint_state_bag(tmp_path / 'in', states, storage=storage,
+                          options=BagOptions(max_bag_duration=1.0))
     files = metadata(tmp_path / 'in')['files']
     assert len(files) == 10
     gone = files[3]

@@ -5,12 +5,15 @@ import csv
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag.message_types import template_message, typestore
+from scrpe_ros.bag.processing import process_bag, read_messages
+from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
 from scrpe_ros.correction.cdr import FixedLayoutEncoder, output_encoder, output_encoders
-from scrpe_ros.correction.outputs import Output, OUTPUTS, PoseRecord
+from scrpe_ros.correction.outputs import Output, OUTPUTS
 from scrpe_ros.correction.pose_corrector import PoseCorrector
 from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POINT_STAMPED, POSE_STAMPED, \
     TWIST_STAMPED
+from scrpe_ros.evaluation.pose_record import PoseRecord
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
@@ -38,16 +41,16 @@ def processed(tmp_path_factory):
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
     corrector = PoseCorrector(robot, load_compiled_model(robot, 2, use_cache=False), errors)
-    samples = bag.synthetic_joint_states(robot.joint_names, 40, bad_every=0, seed=9)
-    bag.write_joint_state_bag(path / 'in', samples)
-    bag.process_bag(path / 'in', path / 'out', corrector, base_frame='world',
-                    csv_path=str(path / 'out.csv'))
+    samples = synthetic_joint_states(robot.joint_names, 40, bad_every=0, seed=9)
+    write_joint_state_bag(path / 'in', samples)
+    process_bag(path / 'in', path / 'out', corrector, base_frame='world',
+                csv_path=str(path / 'out.csv'))
     from rosbags.rosbag2 import Reader
     with Reader(path / 'out') as reader:
         connections = [(c.topic, c.msgtype) for c in reader.connections]
     with open(path / 'out.csv', newline='') as stream:
         rows = list(csv.reader(stream))
-    return robot, errors, samples, connections, bag.read_messages(path / 'out'), rows
+    return robot, errors, samples, connections, read_messages(path / 'out'), rows
 
 
 def test_every_row_is_a_bag_topic_and_its_csv_columns_in_table_order(processed):
@@ -98,7 +101,7 @@ def test_every_row_carries_its_record_fields(processed):
 @pytest.mark.parametrize('frame', ['base_link', '', 'a_much_longer_frame_name'])
 def test_our_bytes_are_rosbags_bytes_both_ways(frame):
     """Encode with ours, decode with rosbags, and rosbags' serialiser gives our bytes."""
-    ts = bag.typestore()
+    ts = typestore()
     rng = np.random.default_rng(len(frame))
     outputs = list(OUTPUTS) + [
         Output('corrected_point', POINT_STAMPED, PoseRecord._fields[0:3]),
@@ -120,8 +123,8 @@ def test_our_bytes_are_rosbags_bytes_both_ways(frame):
             stamp = message.header.stamp
             assert (stamp.sec, stamp.nanosec, message.header.frame_id) == \
                 (sec[k], nanosec[k], frame)
-            reference = bag.template_message(output.msgtype, frame, int(sec[k]),
-                                             int(nanosec[k]), values[k])
+            reference = template_message(output.msgtype, frame, int(sec[k]),
+                                         int(nanosec[k]), values[k])
             assert bytes(ts.serialize_cdr(reference, output.msgtype)) == raw
 
 

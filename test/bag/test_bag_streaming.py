@@ -5,9 +5,11 @@ import math
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
 from scrpe_ros.bag import processing, series
+from scrpe_ros.bag.processing import process_bag, read_messages
 from scrpe_ros.bag.series import kth_smallest, MessageSeries
+from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
+from scrpe_ros.bag.writing import STORAGES
 from scrpe_ros.correction.pose_corrector import PoseCorrector
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.robot_file import load_robot
@@ -28,26 +30,26 @@ def messages(path):
         return [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 def test_small_chunks_and_spools_give_the_same_bag_csv_and_statistics(
         tmp_path, corrector, monkeypatch, storage):
     """Chunks of 7 messages, spools read 5 records at a time: byte-equal outputs."""
     robot = corrector.robot
-    samples = bag.synthetic_joint_states(robot.joint_names, 300, rate_hz=200.0,
-                                         amplitude=1.2, bad_every=9, seed=4)
-    bag.write_joint_state_bag(tmp_path / 'in', samples, storage=storage)
-    whole = bag.process_bag(tmp_path / 'in', tmp_path / 'whole', corrector,
-                            csv_path=str(tmp_path / 'whole.csv'))
+    samples = synthetic_joint_states(robot.joint_names, 300, rate_hz=200.0,
+                                     amplitude=1.2, bad_every=9, seed=4)
+    write_joint_state_bag(tmp_path / 'in', samples, storage=storage)
+    whole = process_bag(tmp_path / 'in', tmp_path / 'whole', corrector,
+                        csv_path=str(tmp_path / 'whole.csv'))
     monkeypatch.setattr(processing, 'CHUNK', 7)
     monkeypatch.setattr(series, 'READ_CHUNK', 5)
     monkeypatch.setattr(series, 'SELECT_LIMIT', 3)
-    chunked = bag.process_bag(tmp_path / 'in', tmp_path / 'chunked', corrector,
-                              csv_path=str(tmp_path / 'chunked.csv'))
+    chunked = process_bag(tmp_path / 'in', tmp_path / 'chunked', corrector,
+                          csv_path=str(tmp_path / 'chunked.csv'))
     assert messages(tmp_path / 'chunked') == messages(tmp_path / 'whole')
     assert (tmp_path / 'chunked.csv').read_bytes() == (tmp_path / 'whole.csv').read_bytes()
     assert chunked.processed == whole.processed == len(chunked.stamps_ns)
     # The figures against NumPy on what the bag holds (an independent reading).
-    values = np.array([m.data for _, m in bag.read_messages(tmp_path / 'chunked')[
+    values = np.array([m.data for _, m in read_messages(tmp_path / 'chunked')[
         '/scrpe_node/error_magnitude']]) * 1e3
     for k, key in enumerate(('position_mm', 'orientation_mrad')):
         expected = (values[:, k].max(), values[:, k].mean(),

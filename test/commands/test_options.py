@@ -9,7 +9,8 @@ command that takes one is parsed with it and the parsed value checked.
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag.processing import read_messages
+from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
 from scrpe_ros.cli import build_parser, COMMANDS, main as cli_main
 from scrpe_ros.correction.outputs import OUTPUTS
 from scrpe_ros.model.errors_file import load_errors
@@ -78,16 +79,16 @@ def test_the_robot_positional_and_output_mean_the_same_in_every_command():
 def test_bag_takes_the_robot_first_or_as_robot(tmp_path, capsys):
     """`scrpe bag ROBOT IN` and `scrpe bag IN --robot ROBOT` write the same bag."""
     names = ['joint1', 'joint2', 'joint3']
-    samples = bag.synthetic_joint_states(names, 30, seed=3)
-    bag.write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
+    samples = synthetic_joint_states(names, 30, seed=3)
+    write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
     common = ['--errors', 'planar3', '--order', '2']
     assert cli_main(['bag', 'planar3', str(tmp_path / 'in'), '--output',
                      str(tmp_path / 'first')] + common) == 0
     assert cli_main(['bag', str(tmp_path / 'in'), '--robot', 'planar3', '--output',
                      str(tmp_path / 'second')] + common) == 0
     topic = '/scrpe_node/corrected_pose'
-    first = bag.read_messages(tmp_path / 'first', [topic])[topic]
-    second = bag.read_messages(tmp_path / 'second', [topic])[topic]
+    first = read_messages(tmp_path / 'first', [topic])[topic]
+    second = read_messages(tmp_path / 'second', [topic])[topic]
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
     assert len(first) == len(second) == 30
@@ -119,8 +120,8 @@ def raw_messages(path) -> list:
 def test_bag_takes_options_between_its_positionals(tmp_path, capsys):
     """`scrpe bag ROBOT --output OUT IN` is `scrpe bag ROBOT IN --output OUT`."""
     names = ['joint1', 'joint2', 'joint3']
-    samples = bag.synthetic_joint_states(names, 30, seed=4)
-    bag.write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
+    samples = synthetic_joint_states(names, 30, seed=4)
+    write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
     source = str(tmp_path / 'in')
     common = ['--errors', 'planar3', '--order', '2']
     spellings = {
@@ -145,7 +146,7 @@ def test_bag_takes_options_between_its_positionals(tmp_path, capsys):
     topic = '/scrpe_node/corrected_pose'
     robot = load_robot(robot_path('planar3'))
     errors = load_errors(errors_path('planar3'), robot)
-    corrected = bag.read_messages(tmp_path / 'between', [topic])[topic]
+    corrected = read_messages(tmp_path / 'between', [topic])[topic]
     assert len(corrected) == 30
     for (_, message), sample in zip(corrected, samples):
         q = np.array([sample.positions[sample.names.index(n)] for n in names])

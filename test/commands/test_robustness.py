@@ -19,7 +19,8 @@ import time
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag.processing import read_messages
+from scrpe_ros.bag.storage import JointStateSample, synthetic_joint_states, write_joint_state_bag
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.correction.pose_corrector import BadJointState, PoseCorrector
 from scrpe_ros.files import atomic_open
@@ -58,8 +59,8 @@ def planar():
 
 
 def write_bag(path, count=200, storage='mcap', **kwargs):
-    samples = bag.synthetic_joint_states(PLANAR_NAMES, count, **kwargs)
-    bag.write_joint_state_bag(path, samples, storage=storage)
+    samples = synthetic_joint_states(PLANAR_NAMES, count, **kwargs)
+    write_joint_state_bag(path, samples, storage=storage)
     return samples
 
 
@@ -99,7 +100,7 @@ def test_a_damaged_bag_is_refused_naming_what_was_lost(tmp_path, capsys):
     assert out.startswith(f'damaged bag: {lost} of 2000 messages lost')
     assert 'warning' in err and 'exit status 1' in err
     written = {bag_time for bag_time, _ in
-               bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']}
+               read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']}
     missing = [s.bag_time_ns for s in samples if s.bag_time_ns not in written]
     assert len(written) == int(out.split('processed ')[1].split(';')[0])
     assert len(missing) == lost
@@ -125,9 +126,9 @@ def test_an_empty_bag_says_no_joint_states(tmp_path, capsys, storage):
 
 
 def test_a_bag_without_one_usable_state_says_so(tmp_path, capsys):
-    samples = [bag.JointStateSample(10**18 + k, ['joint1', 'joint2'], [0.0, 0.1])
+    samples = [JointStateSample(10**18 + k, ['joint1', 'joint2'], [0.0, 0.1])
                for k in range(5)]
-    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    write_joint_state_bag(tmp_path / 'in', samples)
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
     assert (status, out) == (2, '')
     assert err.endswith('no joint states on /joint_states usable for planar3 '
@@ -148,16 +149,16 @@ def test_a_joint_named_twice_is_rejected(planar):
 
 
 def test_the_bag_counts_joints_named_twice(tmp_path, capsys):
-    samples = [bag.JointStateSample(10**18 + k * 10**7,
-                                    PLANAR_NAMES + (['joint1'] if k % 2 else []),
-                                    [0.1, 0.2, 0.3, 0.4][:4 if k % 2 else 3])
+    samples = [JointStateSample(10**18 + k * 10**7,
+                                PLANAR_NAMES + (['joint1'] if k % 2 else []),
+                                [0.1, 0.2, 0.3, 0.4][:4 if k % 2 else 3])
                for k in range(10)]
-    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    write_joint_state_bag(tmp_path / 'in', samples)
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
     assert status == 0, err
     assert out.startswith('processed 5; skipped 5 (5 joint named twice); ')
     stamps = [bag_time for bag_time, _ in
-              bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']]
+              read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']]
     assert stamps == [10**18 + k * 10**7 for k in range(0, 10, 2)]
 
 
@@ -331,7 +332,7 @@ def test_bag_checks_every_output_before_any_work(tmp_path, capsys):
     status, out, err = run_cli(bag_args(tmp_path / 'in2', tmp_path / 'out', '--force'),
                                capsys)
     assert status == 0
-    assert len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 7
+    assert len(read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 7
     assert sorted(os.listdir(tmp_path)) == ['in', 'in2', 'out', 'out.csv']
 
 

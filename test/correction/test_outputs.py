@@ -1,7 +1,8 @@
 """The output table: today's topic names and CSV columns (contracts), the whole record."""
 
-from scrpe_ros.correction.outputs import OUTPUT_TOPICS, output_topics, OUTPUTS, PoseRecord
+from scrpe_ros.correction.outputs import OUTPUT_TOPICS, output_topics, OUTPUTS
 from scrpe_ros.correction.topics import FLOAT64_MULTI_ARRAY, POSE_STAMPED, TWIST_STAMPED
+from scrpe_ros.evaluation.pose_record import PoseRecord
 
 
 def test_the_table_names_the_topics_and_csv_columns_users_rely_on():

@@ -12,8 +12,8 @@ unsimplified model; the tape printer's renaming and the error-stage reuse.
 from conftest import build_model_from_expressions, robot_path
 import numpy as np
 import pytest
-from scrpe_ros.correction.outputs import finish_components
 from scrpe_ros.evaluation.compiled import finish
+from scrpe_ros.evaluation.pose_record import finish_components
 from scrpe_ros.evaluation.tape import compile_functions, python_source
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot, parse_robot

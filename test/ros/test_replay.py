@@ -15,8 +15,10 @@ import sys
 from conftest import errors_path, free_domain, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag.processing import read_messages
+from scrpe_ros.bag.storage import synthetic_joint_states, write_joint_state_bag
 from scrpe_ros.cli import main as cli_main
+from scrpe_ros.correction.outputs import output_topics
 from scrpe_ros.model.robot_file import load_robot
 from test_bag import good_samples
 
@@ -77,8 +79,8 @@ def stamp_of(message, fallback):
 def by_stamp(path) -> dict:
     """Map topic -> [(stamp ns, frame, values)] in stamp order (magnitudes by order)."""
     out = {}
-    messages = bag.read_messages(path)
-    for topic, _ in bag.output_topics():
+    messages = read_messages(path)
+    for topic, _ in output_topics():
         rows = messages.get(topic, [])
         out[topic] = [(stamp_of(m, k), getattr(getattr(m, 'header', None), 'frame_id', ''),
                        values_of(m)) for k, (_, m) in enumerate(rows)]
@@ -91,9 +93,9 @@ def by_stamp(path) -> dict:
 @pytest.mark.parametrize('storage, timing', [('sqlite3', ['--fast']),
                                              ('mcap', ['--rate', '4'])])
 def test_live_node_agrees_with_bag(tmp_path, capsys, node, storage, timing):
-    samples = bag.synthetic_joint_states(['joint1', 'joint2', 'joint3'], 48, rate_hz=50.0,
-                                         amplitude=1.5, bad_every=8, seed=11)
-    bag.write_joint_state_bag(tmp_path / 'in', samples, storage=storage)
+    samples = synthetic_joint_states(['joint1', 'joint2', 'joint3'], 48, rate_hz=50.0,
+                                     amplitude=1.5, bad_every=8, seed=11)
+    write_joint_state_bag(tmp_path / 'in', samples, storage=storage)
     # 6 bad of 48; the 2 that lack a joint are merged by name (test_bag's reference).
     good = {s.stamp_ns for s, _ in good_samples(samples, load_robot(robot_path('planar3')))}
     assert len(good) == 44
@@ -109,7 +111,7 @@ def test_live_node_agrees_with_bag(tmp_path, capsys, node, storage, timing):
     live, offline = by_stamp(tmp_path / 'live'), by_stamp(tmp_path / 'offline')
     with open(tmp_path / 'live' / 'metadata.yaml') as stream:
         assert f'storage_identifier: {storage}' in stream.read()
-    for topic, _ in bag.output_topics():
+    for topic, _ in output_topics():
         assert len(live[topic]) == len(offline[topic]) == len(good), topic
         if not topic.endswith('error_magnitude'):
             assert {row[0] for row in live[topic]} == good
@@ -126,7 +128,7 @@ def test_live_node_agrees_with_bag(tmp_path, capsys, node, storage, timing):
 
 
 def test_replay_without_node_fails_cleanly(tmp_path):
-    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(
+    write_joint_state_bag(tmp_path / 'in', synthetic_joint_states(
         ['joint1', 'joint2', 'joint3'], 5))
     result = replay([str(tmp_path / 'in'), '--fast', '--record', str(tmp_path / 'rec'),
                      '--timeout', '1'], domain=EMPTY_DOMAIN)
@@ -140,7 +142,7 @@ def test_replay_without_node_fails_cleanly(tmp_path):
 
 @pytest.mark.parametrize('case', ['no topic', 'record exists', 'bad rate'])
 def test_replay_bad_input(tmp_path, capsys, case):
-    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(['joint1'], 3))
+    write_joint_state_bag(tmp_path / 'in', synthetic_joint_states(['joint1'], 3))
     argv = ['replay', str(tmp_path / 'in'), '--record', str(tmp_path / 'rec')]
     expected = {'no topic': 'no topic /arm/joint_states (topics: /joint_states)',
                 'record exists': 'already exists; not overwriting',
@@ -191,9 +193,9 @@ def test_replay_publishes_with_the_qos_asked_for(tmp_path, monkeypatch, node, pr
     # The node's joint_states subscription is sensor-data QoS (best effort): it must
     # receive every message from a best-effort publisher too (no message lost at 50 Hz
     # on the local host), and the publisher's endpoint says which profile it has.
-    samples = bag.synthetic_joint_states(['joint1', 'joint2', 'joint3'], 40, rate_hz=50.0,
-                                         shuffle=False, seed=3)
-    bag.write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
+    samples = synthetic_joint_states(['joint1', 'joint2', 'joint3'], 40, rate_hz=50.0,
+                                     shuffle=False, seed=3)
+    write_joint_state_bag(tmp_path / 'in', samples, storage='mcap')
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
     argv = [str(tmp_path / 'in'), '--record', str(tmp_path / 'live'), '--timeout', '40',
@@ -202,13 +204,13 @@ def test_replay_publishes_with_the_qos_asked_for(tmp_path, monkeypatch, node, pr
     assert status == 0, err
     assert seen and {q.reliability.name for q in seen} == {reliability}
     assert {q.durability.name for q in seen} == {'VOLATILE'}
-    recorded = bag.read_messages(tmp_path / 'live', ['/scrpe_node/corrected_pose'])
+    recorded = read_messages(tmp_path / 'live', ['/scrpe_node/corrected_pose'])
     stamps = sorted(stamp_of(m, 0) for _, m in recorded['/scrpe_node/corrected_pose'])
     assert stamps == [s.stamp_ns for s in samples]
 
 
 def test_replay_qos_depth_must_be_positive(tmp_path, capsys):
-    bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(['joint1'], 3))
+    write_joint_state_bag(tmp_path / 'in', synthetic_joint_states(['joint1'], 3))
     assert cli_main(['replay', str(tmp_path / 'in'), '--record', str(tmp_path / 'rec'),
                      '--qos-profile', 'sensor_data', '--qos-depth', '0']) == 2
     assert capsys.readouterr().err == \
