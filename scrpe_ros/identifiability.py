@@ -106,7 +106,8 @@ def pinned_columns(robot: RobotDescription, model: str, fixed: Sequence[str],
     Columns kept at zero: the model's, base and tool unless estimated, ``fixed``.
 
     dh4 pins the betas, offsets every link error but theta of a revolute and d of a
-    prismatic joint; ``free`` takes parameters out of that set (``fixed`` wins).
+    prismatic joint; ``free`` takes parameters out of that set. ValueError when a
+    parameter is both fixed and freed, or when every parameter is pinned.
     """
     if model not in MODELS:
         raise ValueError(f'unknown error model {model!r} (expected '
@@ -124,8 +125,15 @@ def pinned_columns(robot: RobotDescription, model: str, fixed: Sequence[str],
         pinned |= set(columns[layout.base])
     if not estimate_tool:
         pinned |= set(columns[layout.tool])
-    pinned -= {layout.index(name) for name in free}
+    freed = {layout.index(name): name for name in free}
+    both = [name for name in fixed if layout.index(name) in freed]
+    if both:
+        raise ValueError(f'{both[0]} is given to both --fix and --free: pin it or fit it')
+    pinned -= set(freed)
     pinned |= {layout.index(name) for name in fixed}
+    if len(pinned) == layout.size:
+        raise ValueError('every error parameter is fixed (--fix, the model and the base '
+                         'and tool not estimated): nothing to identify')
     return sorted(pinned)
 
 

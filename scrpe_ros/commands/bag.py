@@ -11,7 +11,7 @@ import sys
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_order_argument, add_output_argument, add_robot_argument, check_outputs, \
     errors_from_args, robot_from_args, robot_option_or_positional
-from .plots import write_plot
+from .plots import check_plot_path, write_plot
 from .progress import ProgressBar
 from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
     process_bag
@@ -81,6 +81,7 @@ def run(args) -> int:
     options = BagOptions(args.compression_mode, args.compression_format,
                          args.max_bag_size, args.max_bag_duration)
     check_outputs(args, args.output, args.csv, args.plot)
+    check_plot_path(args.plot)
     if not (args.max_joint_age > 0 and math.isfinite(args.max_joint_age)):
         raise ValueError(f'--max-joint-age must be positive and finite, got '
                          f'{args.max_joint_age:g}')

@@ -1,6 +1,7 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
@@ -73,6 +74,18 @@ def order_value(choices):
                 return choice
         raise argparse.ArgumentTypeError(
             f'invalid choice: {text!r} (choose from {", ".join(map(str, choices))})')
+    return value
+
+
+def seed_value(text: str) -> int:
+    """Argparse type of a random seed: a non-negative integer (argparse names the option)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a non-negative integer, got {text!r}') \
+            from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'expected a non-negative integer, got {text!r}')
     return value
 
 
@@ -209,6 +222,19 @@ def write_output(text: str, path) -> None:
         return
     with atomic_open(path, encoding='utf-8') as stream:
         stream.write(text)
+
+
+def write_outputs(outputs) -> None:
+    """
+    Write every output or none: each (path, str or bytes) to its temporary, renamed at the end.
+
+    An exception while writing any of them removes every temporary: no output is
+    replaced. (A device or descriptor is written through, as by :func:`atomic_open`.)
+    """
+    with contextlib.ExitStack() as stack:
+        for path, data in outputs:
+            stream = stack.enter_context(atomic_open(path, 'wb'))
+            stream.write(data.encode('utf-8') if isinstance(data, str) else data)
 
 
 def parse_number(text: str, what: str) -> float:

@@ -13,17 +13,19 @@ loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification
 
 from dataclasses import replace
 import json
+import os
 
 import numpy as np
 
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
-    add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
-from .plots import save_figure
+    add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
+    write_outputs
+from .plots import check_plot_path, figure_bytes
 from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
     Identifier, LOSSES, MODELS, read_measurements, split_holdout
 from ..identification_report import report_document, validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import errors_file_data, Frame, write_yaml_atomic
+from ..robot import errors_file_data, Frame, yaml_text
 
 
 #: The model each fit is compared with (both error models; offsets stand alone).
@@ -67,7 +69,8 @@ def add_parser(sub) -> None:
                    help='pin parameters at zero (theta3 beta2 d1 base_z tool_rx, or '
                         'JOINT.PARAM with a joint name: arm_5_joint.alpha)')
     p.add_argument('--free', nargs='+', default=[], metavar='PARAM',
-                   help='fit parameters the model pins (names as --fix; --fix wins)')
+                   help='fit parameters the model pins (names as --fix; a parameter '
+                        'in both is refused)')
     p.add_argument('--loss', choices=(AUTO_LOSS,) + tuple(LOSSES), default=DEFAULT_LOSS,
                    help='auto: least squares, refitted with huber when the outlier test '
                         'finds outliers; or a robust loss scaled by the median absolute '
@@ -75,7 +78,7 @@ def add_parser(sub) -> None:
     p.add_argument('--holdout', type=float, default=0.0, metavar='FRACTION',
                    help='keep this random fraction of the rows out of the fit and report '
                         'RMS/max on them before and after (default 0)')
-    p.add_argument('--holdout-seed', type=int, default=0, metavar='N',
+    p.add_argument('--holdout-seed', type=seed_value, default=0, metavar='N',
                    help='seed of the random holdout (default 0)')
     p.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
                    help='pivot tolerance of the identifiability rule '
@@ -97,8 +100,8 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def plot_residuals(path: str, robot, result) -> None:
-    """Position residual per fitted row before and after, log scale; outliers marked."""
+def plot_residuals(path: str, robot, result) -> bytes:
+    """Position residual per fitted row before and after, log scale: the file's bytes."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -119,7 +122,7 @@ def plot_residuals(path: str, robot, result) -> None:
     axes.grid(True, which='both', alpha=0.3)
     axes.legend()
     figure.tight_layout()
-    save_figure(figure, path)
+    return figure_bytes(figure, path)
 
 
 def robot_document(robot, result) -> dict:
@@ -132,6 +135,10 @@ def robot_document(robot, result) -> dict:
 
 def run(args) -> int:
     check_outputs(args, args.output, args.output_robot, args.report, args.plot)
+    check_plot_path(args.plot)
+    for path in (args.output, args.output_robot, args.report, args.plot):
+        if path and os.path.isdir(path):
+            raise ValueError(f'{path}: a directory; not replacing it')
     if args.output_robot is None and (args.estimate_base or args.estimate_tool):
         raise ValueError('--estimate-base and --estimate-tool need --output-robot: the '
                          'errors are relative to the estimated base and tool')
@@ -176,18 +183,23 @@ def run(args) -> int:
         for path, other in checks]
     doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
-    write_yaml_atomic(args.output, errors_file_data(robot, result.errors),
-                      header=f'Identified by scrpe identify ({args.model}, order '
-                             f'{args.order}) from {args.measurements}\nrobot file units '
-                             f'({robot.length_unit}, {robot.angle_unit}){relative}')
+    # Every output or none (a plot that cannot be drawn or a file that cannot be
+    # written leaves none of them): all rendered first, then written together.
+    outputs = [(args.output, yaml_text(
+        errors_file_data(robot, result.errors),
+        header=f'Identified by scrpe identify ({args.model}, order {args.order}) from '
+               f'{args.measurements}\nrobot file units ({robot.length_unit}, '
+               f'{robot.angle_unit}){relative}'))]
     if args.output_robot:
-        write_yaml_atomic(args.output_robot, robot_document(robot, result),
-                          header=f'{robot.source} with the base and tool identified by '
-                                 f'scrpe identify from {args.measurements}')
+        outputs.append((args.output_robot, yaml_text(
+            robot_document(robot, result),
+            header=f'{robot.source} with the base and tool identified by scrpe identify '
+                   f'from {args.measurements}')))
     if args.report:
-        write_output(json.dumps(doc, indent=2) + '\n', args.report)
+        outputs.append((args.report, json.dumps(doc, indent=2) + '\n'))
     if args.plot:
-        plot_residuals(args.plot, robot, result)
+        outputs.append((args.plot, plot_residuals(args.plot, robot, result)))
+    write_outputs(outputs)
     print_summary(robot, data, args, doc, result)
     return 0
 

@@ -11,7 +11,7 @@ import csv
 import json
 
 from .common import add_cache_arguments, add_force_argument, add_output_argument, \
-    add_robot_argument, check_outputs, robot_from_args, write_output
+    add_robot_argument, check_outputs, robot_from_args, seed_value, write_output
 from ..files import atomic_open
 from ..identification import POSITION_COLUMNS, QUATERNION_COLUMNS
 from ..pipeline import load_compiled_model, load_error_jacobian
@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
                         text='the planned configurations (robot file units)')
     p.add_argument('--candidates', type=int, default=DEFAULT_CANDIDATES, metavar='M',
                    help=f'random candidate configurations (default {DEFAULT_CANDIDATES})')
-    p.add_argument('--seed', type=int, default=0, metavar='S',
+    p.add_argument('--seed', type=seed_value, default=0, metavar='S',
                    help='seed of the candidate draw (default 0)')
     p.add_argument('--estimate-base', action='store_true',
                    help='plan for identify --estimate-base')

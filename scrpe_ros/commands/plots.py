@@ -1,5 +1,6 @@
 """Plots of the command line (matplotlib, Agg backend), written atomically."""
 
+import io
 import os
 from typing import TYPE_CHECKING
 
@@ -30,13 +31,50 @@ def write_plot(path: str, summary: 'BagSummary', title: str = '') -> None:
     save_figure(figure, path, dpi=100, default_format='png')
 
 
+def plot_formats() -> dict:
+    """Return the formats matplotlib writes, {extension: description}."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    return FigureCanvasBase.get_supported_filetypes()
+
+
+def check_plot_path(path, option: str = '--plot') -> None:
+    """
+    Refuse a plot path whose extension names no format matplotlib writes (before any work).
+
+    A path without an extension is written as PNG.
+    """
+    if not path:
+        return
+    extension = os.path.splitext(path)[1].lower().lstrip('.')
+    if extension and extension not in plot_formats():
+        raise ValueError(f'{option} {path}: unknown plot format {extension!r} (the '
+                         f'extension names it: {", ".join(sorted(plot_formats()))})')
+
+
+def figure_bytes(figure, path: str, default_format: str = 'png', **kwargs) -> bytes:
+    """Render a figure in the format ``path``'s extension names (as save_figure); close it."""
+    from matplotlib import pyplot as plt
+    check_plot_path(path)
+    extension = os.path.splitext(path)[1].lower().lstrip('.')
+    buffer = io.BytesIO()
+    try:
+        figure.savefig(buffer, format=extension or default_format, **kwargs)
+    finally:
+        plt.close(figure)
+    return buffer.getvalue()
+
+
 def save_figure(figure, path: str, default_format: str = 'png', **kwargs) -> None:
-    """Write a matplotlib figure atomically, in the format its extension names; close it."""
+    """
+    Write a matplotlib figure atomically, in the format its extension names; close it.
+
+    No extension: ``default_format``; an unknown one is refused (:func:`check_plot_path`).
+    """
     from matplotlib import pyplot as plt
     extension = os.path.splitext(path)[1].lower().lstrip('.')
-    supported = figure.canvas.get_supported_filetypes()
-    fmt = extension if extension in supported else default_format
+    fmt = extension or default_format
     try:
+        check_plot_path(path)
         with atomic_open(path, 'wb') as stream:
             figure.savefig(stream, format=fmt, **kwargs)
     finally:

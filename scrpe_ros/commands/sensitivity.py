@@ -20,9 +20,9 @@ import numpy as np
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_joints_argument, add_order_argument, add_robot_argument, check_outputs, \
-    errors_from_args, parse_joints, robot_from_args, SENSITIVITY_ORDER, \
+    errors_from_args, parse_joints, robot_from_args, seed_value, SENSITIVITY_ORDER, \
     write_output
-from .plots import save_figure
+from .plots import check_plot_path, save_figure
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
@@ -48,7 +48,7 @@ def add_parser(sub) -> None:
                         'configurations instead of sweeping')
     p.add_argument('--samples', type=int, default=1000,
                    help='configurations of the workspace map (default 1000)')
-    p.add_argument('--seed', type=int, default=0, help='random seed (default 0)')
+    p.add_argument('--seed', type=seed_value, default=0, help='random seed (default 0)')
     p.add_argument('--per-unit', action='store_true',
                    help='workspace map per one file unit of each error instead of '
                         'the given errors')
@@ -182,6 +182,7 @@ def run_workspace(args, robot, compiled, errors) -> str:
 
 def run(args) -> int:
     check_outputs(args, args.plot, args.csv)
+    check_plot_path(args.plot)
     robot = robot_from_args(args)
     if args.workspace == bool(args.sweep):
         raise ValueError('give either --sweep PARAM:START:STOP (with --joints) or '

@@ -287,3 +287,80 @@ def test_auto_loss_stays_least_squares_on_a_large_clean_set(puma):
     data.position[100] += [0.0, 2e-3, 0.0]         # one gross error (100 sigma)
     result = Identifier(model, jacobian, data).fit()
     assert result.loss == 'huber' and 100 in [row for row, *_ in result.outliers]
+
+
+@pytest.fixture(scope='module')
+def planar_csv(tmp_path_factory):
+    """20 exact measurements of planar3 with 1e-3 errors (robot file units)."""
+    robot = load_robot(robot_path('planar3'))
+    path = str(tmp_path_factory.mktemp('planar') / 'm.csv')
+    write_measurements(path, robot, simulate(robot, np.full((3, 5), 1e-3), 20, seed=12,
+                                             noise=0.0))
+    return path
+
+
+def identify_cli(tmp_path, capsys, csv_path, *options, robot='planar3'):
+    return run_cli(['identify', robot_path(robot), csv_path, '--output',
+                    str(tmp_path / 'e.yaml'), '--cache-dir', str(tmp_path), *options],
+                   capsys)
+
+
+def test_a_failing_plot_leaves_no_output(tmp_path, capsys, planar_csv):
+    """All outputs or none: a plot that cannot be written leaves no errors or report file."""
+    report = tmp_path / 'r.json'
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv, '--report', str(report),
+                                  '--plot', '/dev/full')
+    assert status == 2 and err.count('\n') == 1, err
+    assert not (tmp_path / 'e.yaml').exists() and not report.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith('.tmp')]
+    # A report path that is a directory: refused before the work, nothing written.
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv, '--report', str(tmp_path),
+                                  '--force')
+    assert status == 2 and 'a directory' in err
+    assert not (tmp_path / 'e.yaml').exists()
+
+
+@pytest.mark.parametrize('options, message', [
+    (['--fix', 'a2', '--free', 'joint2.a'], 'a2 is given to both --fix and --free'),
+    (['--model', 'offsets', '--fix', 'theta1', 'theta2', 'theta3'],
+     'every error parameter is fixed'),
+    (['--plot', 'p.xyz'], "--plot p.xyz: unknown plot format 'xyz'"),
+])
+def test_contradictory_or_empty_options_exit_2(options, message, tmp_path, capsys,
+                                               planar_csv, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv, *options)
+    assert status == 2 and err.count('\n') == 1 and message in err, err
+    assert not (tmp_path / 'e.yaml').exists() and not (tmp_path / 'p.xyz').exists()
+
+
+@pytest.mark.parametrize('argv, option', [
+    (['identify', 'planar3', 'm.csv', '--output', 'e.yaml', '--holdout-seed', '-1'],
+     '--holdout-seed'),
+    (['plan-poses', 'planar3', '--count', '5', '--output', 'p.csv', '--seed', '-1'],
+     '--seed'),
+    (['sensitivity', 'planar3', '--workspace', '--per-unit', '--seed', '-2'], '--seed'),
+])
+def test_a_negative_seed_is_refused_naming_the_option(argv, option, tmp_path, capsys,
+                                                      monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert f"argument {option}: expected a non-negative integer, got '-" in err
+
+
+@pytest.mark.parametrize('argv', [
+    ['sensitivity', 'planar3', '--workspace', '--per-unit', '--samples', '20'],
+    ['bag', 'planar3', 'test/data/planar3_joint_states', '--output', 'out'],
+])
+def test_an_unknown_plot_format_is_refused_before_the_work(argv, tmp_path, capsys,
+                                                           monkeypatch):
+    import os
+    argv = [os.path.abspath(a) if a.startswith('test/') else a for a in argv]
+    monkeypatch.chdir(tmp_path)
+    status, _, err = run_cli(argv + ['--plot', 'p.xyz', '--cache-dir', str(tmp_path)],
+                             capsys)
+    assert status == 2 and "unknown plot format 'xyz'" in err and 'png' in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
