@@ -77,7 +77,7 @@ from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
 from .relinearisation import FRAME_TOLERANCE, LOSSES, relinearised_fit, Solution
 from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
     parameter_uncertainty, prediction_leverage, robust_sigma
-from .robot import LENGTH_UNITS, RobotDescription
+from .robot import ANGLE_UNITS, LENGTH_UNITS, RobotDescription
 from .rotations import frame_transforms, orthonormalize, rotation_log
 
 # Every name other modules, tests and benchmarks import from here, wherever it lives.
@@ -362,6 +362,11 @@ class Identifier(MeasurementModel):
         nominal_frames = (base.copy(), tool.copy())
         ident = self._analyse(data, pinned, base, tool, tolerance)
         check_structural_rank(ident, structure)
+        hint = joint_unit_hint(self.robot, data, base, tool, self, register=estimate_base)
+        if hint:
+            # Conclusive and cheap: refused before the fit (which would drop every
+            # error one refit at a time and explain nothing).
+            raise ValueError(f'the joint columns do not match the robot file{hint}')
         zero = self.layout.zero_links()
         start_norms = self._norms(self._residual(data, zero, base, tool))
         holdout_before = self._norms(self._residual(check, zero, base, tool))
@@ -372,6 +377,7 @@ class Identifier(MeasurementModel):
         free, solution, used, unsupported, iterations = self._refine(
             data, list(ident.free), solution, loss, used, start_norms, max_rounds)
         errors, base, tool = solution.errors, solution.base, solution.tool
+        self._check_explained(data, ident.free, free, solution, start_norms, estimate_base)
         self._check_result(data, errors, base, tool, free, tolerance, start_norms)
         r = self._residual(data, errors, base, tool)
         sigma = robust_sigma(r)
@@ -543,6 +549,33 @@ class Identifier(MeasurementModel):
                                    free, r, threshold)
         return least_supported(self.robot, solution.x, std, free)
 
+    def _check_explained(self, data, identifiable, free, solution, start_norms,
+                         estimate_base):
+        """
+        Refuse a fit that explains nothing: every identifiable link error dropped.
+
+        The support rule kept each link error the rows identify at zero (the data do
+        not determine any of them): the errors file would be all zero, the residual
+        that of the robot file. Such data do not describe this robot as measured (joint
+        columns in another unit, another robot): refused with the unit hint.
+        """
+        links = set(self.link_columns)
+        fitted = [k for k in identifiable if k in links]
+        if not fitted or any(k in links for k in free):
+            return
+        before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) / self.robot.length_scale
+        after = self._norms(self._residual(data, solution.errors, solution.base,
+                                           solution.tool))
+        after = float(np.sqrt(np.mean(after[:, 0] ** 2))) / self.robot.length_scale
+        unit = self.robot.length_unit
+        raise ValueError(
+            f'the fit explains nothing: the data determine none of the {len(fitted)} '
+            f'identifiable link errors (each kept at zero; position RMS {before:.4g} '
+            f'{unit} before, {after:.4g} {unit} after)'
+            + (unit_hint(self.robot, data, solution.base, solution.tool, self,
+                         register=estimate_base)
+               or '; do the data come from this robot, in the robot file\'s units?'))
+
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""
         if free:
@@ -581,9 +614,59 @@ def _chunks(data: Measurements):
         yield data.subset(np.arange(start, min(start + CHUNK_ROWS, data.count)))
 
 
+#: The joint columns are taken to be in another angle unit when reading them so
+#: leaves a position residual (before the fit) this many times smaller.
+JOINT_UNIT_GAIN = 10.0
+
+
+def _position_rms(identifier: 'Identifier', data: Measurements, base, tool,
+                  register: bool) -> float:
+    """RMS position residual at zero errors; ``register``: after a rigid registration."""
+    _, W = identifier._poses(data, identifier.layout.zero_links(), base, tool)
+    points = W[:, :3, 3]
+    if register:
+        try:
+            B = registration(points, data.position)
+        except ValueError:
+            return float('inf')
+        points = points @ B[:3, :3].T + B[:3, 3]
+    return float(np.sqrt(np.mean(np.sum((data.position - points) ** 2, axis=1))))
+
+
+def joint_unit_hint(robot: RobotDescription, data: Measurements, base, tool,
+                    identifier: 'Identifier', register: bool = False) -> str:
+    """
+    Suggest the angle unit the joint columns seem to be in, or ''.
+
+    The revolute joint columns are read again in each other angle unit; one that
+    leaves a position residual (zero errors; after a rigid registration when
+    ``register``, i.e. the base is estimated) :data:`JOINT_UNIT_GAIN` times smaller
+    than the robot file's unit is named.
+    """
+    revolute = np.array([joint.revolute for joint in robot.joints])
+    if not revolute.any():
+        return ''
+    given = _position_rms(identifier, data, base, tool, register)
+    for unit, scale in ANGLE_UNITS.items():
+        if unit == robot.angle_unit:
+            continue
+        q = data.q.copy()
+        q[:, revolute] *= scale / robot.angle_scale
+        rms = _position_rms(identifier, replace(data, q=q), base, tool, register)
+        if rms * JOINT_UNIT_GAIN < given:
+            return (f': read in {unit}, the joint columns leave a position residual '
+                    f'of {rms / robot.length_scale:.4g} {robot.length_unit} RMS instead of '
+                    f'{given / robot.length_scale:.4g}; are the joint columns in {unit} '
+                    f'rather than {robot.angle_unit}?')
+    return ''
+
+
 def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
-              identifier: Identifier) -> str:
-    """Suggest the length unit the measured positions seem to be in, or ''."""
+              identifier: Identifier, register: bool = False) -> str:
+    """Suggest the joint angle or length unit the measurements seem to be in, or ''."""
+    joints = joint_unit_hint(robot, data, base, tool, identifier, register)
+    if joints:
+        return joints
     _, W = identifier._poses(data, robot.layout.zero_links(), base, tool)
     model = np.linalg.norm(W[:, :3, 3] - W[:, :3, 3].mean(axis=0), axis=1).mean()
     measured = np.linalg.norm(data.position - data.position.mean(axis=0), axis=1).mean()

@@ -364,3 +364,33 @@ def test_an_unknown_plot_format_is_refused_before_the_work(argv, tmp_path, capsy
                              capsys)
     assert status == 2 and "unknown plot format 'xyz'" in err and 'png' in err
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_joint_columns_in_rad_for_a_deg_robot_file_are_refused_with_a_hint(tmp_path, capsys):
+    """A fit that explains nothing exits 2, writes nothing and names the joint unit."""
+    robot = load_robot(robot_path('puma600'))
+    data = simulate(robot, true_errors(1), 60, seed=2)
+    # The joint columns hold radians, the robot file says degrees.
+    wrong = Measurements(q=np.radians(data.q), position=data.position)
+    csv_path = str(tmp_path / 'rad.csv')
+    write_measurements(csv_path, robot, wrong)
+    assert np.allclose(read_measurements(csv_path, robot).q, np.radians(data.q))
+    for options in ([], ['--estimate-base', '--output-robot', str(tmp_path / 'r.yaml')]):
+        status, out, err = identify_cli(tmp_path, capsys, csv_path, *options,
+                                        robot='puma600')
+        assert status == 2 and err.count('\n') == 1, err
+        assert 'are the joint columns in rad rather than deg?' in err
+        assert not (tmp_path / 'e.yaml').exists() and not (tmp_path / 'r.yaml').exists()
+    # The same rows in degrees fit.
+    write_measurements(csv_path, robot, data)
+    status, _, _ = identify_cli(tmp_path, capsys, csv_path, robot='puma600')
+    assert status == 0 and (tmp_path / 'e.yaml').exists()
+
+
+def test_data_of_another_robot_are_refused(puma):
+    """Positions unrelated to the joints: nothing is determined, the fit is refused."""
+    robot, model, jacobian = puma
+    data = simulate(robot, true_errors(1), 60, seed=2)
+    data.position = np.random.default_rng(3).uniform(-0.5, 0.5, data.position.shape)
+    with pytest.raises(ValueError, match='the fit explains nothing'):
+        Identifier(model, jacobian, data).fit()
