@@ -16,7 +16,9 @@ included), model and Jacobian from a warm cache for scrpe:
 
 Wall time and peak RSS (os.wait4 of each child) per run, median of ``--repeat``;
 validation RMS (position, um) of both on check.csv. The data are clean, so both fit
-plain least squares.
+plain least squares. The bounded-memory check (:func:`row_limit_figures`): the peak
+RSS extrapolated to identify's row limit beside the documented 1 GB, and a file one
+row above the limit refused in one line (exit 2) without being read whole.
 
     .venv/bin/python benchmarks/identify_peer.py [--rows 60 1000 10000] [--repeat 3]
 """
@@ -140,6 +142,7 @@ def measure(quick: bool = False, rows=None, repeat: int = 3) -> list:
     """
     rows = rows or (QUICK_ROWS if quick else ROWS)
     figures = []
+    peaks = {}
     with tempfile.TemporaryDirectory(prefix='scrpe_identify_bench_') as work:
         for count in rows:
             paths = make_case(work, count)
@@ -168,6 +171,49 @@ def measure(quick: bool = False, rows=None, repeat: int = 3) -> list:
                                 'unit': unit})
             figures.append({'name': f'scrpe identify, {count} rows: validation RMS',
                             'ours': ours_rms * 1e6, 'peer': peer_rms * 1e6, 'unit': 'um'})
+            peaks[count] = statistics.median(run[1] for run in ours)
+        figures += row_limit_figures(work, peaks)
+    return figures
+
+
+#: The memory (MB) the row limit is documented to keep a fit near (docs/calibration.md).
+LIMIT_MB = 1024.0
+
+
+def row_limit_figures(work: str, peaks: dict) -> list:
+    """
+    The bounded-memory check: memory at the row limit, and a file above it refused.
+
+    ``peaks``: {rows: peak RSS MB} of the timed runs; the growth per row between the
+    two largest counts, extrapolated to :func:`~scrpe_ros.identification.row_limit`,
+    is set beside :data:`LIMIT_MB`. A file of one row more than the limit must exit 2
+    (one line), its reading stopped at the limit (its peak RSS is reported).
+    """
+    from scrpe_ros.identification import row_limit
+    from scrpe_ros.robot import load_robot
+    limit = row_limit(3)
+    figures = []
+    if len(peaks) >= 2:
+        (small, low), (large, high) = sorted(peaks.items())[-2:]
+        at_limit = high + (high - low) / (large - small) * (limit - large)
+        figures.append({'name': f'scrpe identify, {limit} rows (the limit): peak RSS '
+                                'extrapolated, against the documented bound',
+                        'ours': at_limit, 'peer': LIMIT_MB, 'unit': 'MB'})
+    robot_path = os.path.join(ROOT, 'config', 'robots', 'puma600.yaml')
+    robot = load_robot(robot_path)
+    big = os.path.join(work, 'above_limit.csv')
+    values = np.random.default_rng(0).uniform(-1, 1, (limit + 1, robot.dof + 3))
+    np.savetxt(big, values, delimiter=',', fmt='%.6f', comments='',
+               header=','.join(list(robot.joint_names) + ['x', 'y', 'z']))
+    child = run_child([os.path.join(BIN, 'scrpe'), 'identify', robot_path, big,
+                       '--output', os.path.join(work, 'refused.yaml'),
+                       '--cache-dir', os.path.join(work, 'cache')], keep='stderr', status=2)
+    if 'identification takes at most' not in child.output \
+            or child.output.count('\n') != 1:
+        raise RuntimeError(f'{limit + 1} rows: not the one-line refusal: {child.output!r}')
+    figures.append({'name': f'scrpe identify, {limit + 1} rows (refused): peak RSS, '
+                             'against the documented bound',
+                    'ours': child.peak_mb, 'peer': LIMIT_MB, 'unit': 'MB'})
     return figures
 
 

@@ -84,7 +84,8 @@ from .rotations import frame_transforms, orthonormalize, rotation_log
 __all__ = ['analyse', 'AUTO_LOSS', 'comparison_fit', 'DEFAULT_LOSS', 'DEFAULT_TOLERANCE',
            'DETERMINED', 'FRAME_KEYS', 'FRAME_NAMES', 'FRAME_TOLERANCE', 'frame_document',
            'frame_transforms', 'gram_factor', 'Identifiability', 'IdentificationResult',
-           'Identifier', 'LOSSES', 'MeasurementModel', 'Measurements', 'MODELS',
+           'Identifier', 'LOSSES', 'MAX_RESIDUAL_ROWS', 'MeasurementModel', 'Measurements',
+           'MODELS', 'read_identification_data', 'row_limit',
            'OUTLIER_QUANTILE', 'pivoted_qr', 'POSITION_COLUMNS', 'QUATERNION_COLUMNS',
            'read_measurements', 'registration', 'report_document', 'robust_sigma',
            'Solution', 'split_holdout', 'SUPPORT', 'unit_hint', 'validation_entry',
@@ -102,6 +103,45 @@ CHUNK_ROWS = 2048
 KEPT_JACOBIANS = 2
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
 COMPARISON_ROWS = 250
+#: Most residual rows (3 per position-only measurement, 6 with orientations) a fit
+#: takes: its memory grows with the rows (the Jacobians, about 1.5 KB a residual row:
+#: 4.5 KB a position measurement, 14 KB with orientations), so 600 000 (200 000 position
+#: or 100 000 pose measurements) keep it near 1 GB. More are refused
+#: (:func:`check_row_limit`).
+MAX_RESIDUAL_ROWS = 600_000
+
+
+def row_limit(rows_per_measurement: int) -> int:
+    """Return the most measurements a fit takes (:data:`MAX_RESIDUAL_ROWS`)."""
+    return MAX_RESIDUAL_ROWS // rows_per_measurement
+
+
+def _limit_note(limit: int, kind: str) -> str:
+    return (f'; identification takes at most {limit} {kind} measurements (its memory '
+            'grows with the rows, about 1 GB at the limit): fit a subset')
+
+
+def check_row_limit(data: Measurements, path: str = 'the data') -> None:
+    """Refuse more measurements than :func:`row_limit` allows, in one line."""
+    limit = row_limit(data.rows_per_measurement)
+    if data.count > limit:
+        kind = 'position-only' if data.rotation is None else 'pose'
+        raise ValueError(f'{path}: {data.count} rows' + _limit_note(limit, kind))
+
+
+def read_identification_data(path: str, robot: RobotDescription, **columns) -> Measurements:
+    """
+    Read measurements for a fit (:func:`read_measurements`), refusing too many rows.
+
+    The reading stops past the position-only limit, so that a huge file is refused
+    without being read whole; :func:`check_row_limit` then applies the limit of the
+    data's kind.
+    """
+    limit = row_limit(3)
+    data = read_measurements(path, robot, max_rows=limit,
+                             limit_note=_limit_note(limit, 'position-only'), **columns)
+    check_row_limit(data, path)
+    return data
 
 
 def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
@@ -350,6 +390,7 @@ class Identifier(MeasurementModel):
         if loss not in LOSSES and loss != AUTO_LOSS:
             raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
                              f'{", ".join(LOSSES)})')
+        check_row_limit(self.data)
         pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
         held = np.unique(np.asarray(holdout, dtype=int))
         rows = np.setdiff1d(np.arange(self.data.count), held)

@@ -95,11 +95,23 @@ class Table:
         return values
 
 
-def read_table(path: str, what: str = 'measurement') -> Table:
-    """Read a CSV with a header; refuse what cannot be a table, naming the reason."""
+def read_table(path: str, what: str = 'measurement', max_rows: Optional[int] = None,
+               limit_note: str = '') -> Table:
+    """
+    Read a CSV with a header; refuse what cannot be a table, naming the reason.
+
+    ``max_rows``: refuse a table of more data rows (without reading the rest), the
+    message ending in ``limit_note``.
+    """
     try:
         with open(path, newline='', encoding='utf-8-sig') as stream:
-            rows = [row for row in csv.reader(stream) if row and any(c.strip() for c in row)]
+            rows = []
+            for row in csv.reader(stream):
+                if row and any(c.strip() for c in row):
+                    rows.append(row)
+                    if max_rows is not None and len(rows) > max_rows + 1:
+                        raise ValueError(f'{path}: more than {max_rows} data rows'
+                                         + limit_note)
     except FileNotFoundError:
         raise ValueError(f'{path}: no such {what} file') from None
     except IsADirectoryError:
@@ -173,15 +185,17 @@ def read_configurations(path: str, robot: RobotDescription) -> Tuple[np.ndarray,
 def read_measurements(path: str, robot: RobotDescription,
                       point_columns: Optional[Sequence[str]] = None,
                       orientation_columns: Optional[Sequence[str]] = None,
-                      table: Optional[Table] = None) -> Measurements:
+                      table: Optional[Table] = None, max_rows: Optional[int] = None,
+                      limit_note: str = '') -> Measurements:
     """
     Read a measurement CSV (robot file units; columns by name, module docstring).
 
     ``point_columns`` (3 names, default x y z) and ``orientation_columns`` (4 names
     qx qy qz qw; default those when all four are present, else position only).
-    The columns not used are named in the result's ``ignored``.
+    The columns not used are named in the result's ``ignored``. ``max_rows``,
+    ``limit_note``: as :func:`read_table`.
     """
-    table = table or read_table(path)
+    table = table or read_table(path, max_rows=max_rows, limit_note=limit_note)
     joints = joint_columns(table, robot)
     point = _named(table, point_columns or POSITION_COLUMNS, 'measured point',
                    '--point-columns X Y Z')

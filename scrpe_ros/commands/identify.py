@@ -22,7 +22,7 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     write_outputs
 from .plots import check_plot_path, figure_bytes
 from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
-    Identifier, LOSSES, MODELS, read_measurements, split_holdout
+    Identifier, LOSSES, MODELS, read_identification_data, split_holdout
 from ..identification_report import report_document, validation_entry
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import errors_file_data, Frame, yaml_text
@@ -145,8 +145,9 @@ def run(args) -> int:
     robot = robot_from_args(args)
     columns = {'point_columns': args.point_columns,
                'orientation_columns': args.orientation_columns}
-    data = read_measurements(args.measurements, robot, **columns)
-    checks = [(path, read_measurements(path, robot, **columns)) for path in args.validate]
+    data = read_identification_data(args.measurements, robot, **columns)
+    checks = [(path, read_identification_data(path, robot, **columns))
+              for path in args.validate]
     if args.orientation_weight is not None and not args.orientation_weight > 0:
         raise ValueError('--orientation-weight must be positive')
     if not 0 < args.tolerance < 1:

@@ -394,3 +394,32 @@ def test_data_of_another_robot_are_refused(puma):
     data.position = np.random.default_rng(3).uniform(-0.5, 0.5, data.position.shape)
     with pytest.raises(ValueError, match='the fit explains nothing'):
         Identifier(model, jacobian, data).fit()
+
+
+def test_more_rows_than_the_limit_are_refused_in_one_line(tmp_path, capsys, planar_csv,
+                                                          monkeypatch, puma):
+    """The memory limit (MAX_RESIDUAL_ROWS, lowered here): one line, exit 2, no output."""
+    import scrpe_ros.identification as identification
+    monkeypatch.setattr(identification, 'MAX_RESIDUAL_ROWS', 30)  # 10 position rows
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv)
+    assert status == 2 and err.count('\n') == 1, err
+    # The reading stops at the limit: the file is not read whole.
+    assert f'{planar_csv}: more than 10 data rows; identification takes at most 10 ' \
+           'position-only measurements' in err
+    assert not (tmp_path / 'e.yaml').exists()
+    # Pose rows count twice: 8 rows with orientations are above a limit of 5.
+    robot = load_robot(robot_path('planar3'))
+    poses = str(tmp_path / 'poses.csv')
+    write_measurements(poses, robot, simulate(robot, np.zeros((3, 5)), 8, seed=1,
+                                              orientation=True))
+    status, _, err = identify_cli(tmp_path, capsys, poses)
+    assert status == 2 and err.count('\n') == 1
+    assert f'{poses}: 8 rows; identification takes at most 5 pose measurements' in err
+    # The core refuses too.
+    robot, model, jacobian = puma
+    with pytest.raises(ValueError, match='at most 10 position-only measurements'):
+        Identifier(model, jacobian, simulate(robot, true_errors(1), 11, seed=2)).fit()
+    # At the limit, the fit goes on.
+    monkeypatch.setattr(identification, 'MAX_RESIDUAL_ROWS', 48)
+    status, _, err = identify_cli(tmp_path, capsys, poses)
+    assert status == 0, err
