@@ -78,7 +78,8 @@ from .relinearisation import FRAME_TOLERANCE, LOSSES, relinearised_fit, Solution
 from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
     parameter_uncertainty, prediction_leverage, robust_sigma
 from .robot import ANGLE_UNITS, LENGTH_UNITS, RobotDescription
-from .rotations import frame_transforms, orthonormalize, rotation_log
+from .rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \
+    rotation_log, rotation_to_quaternion
 
 # Every name other modules, tests and benchmarks import from here, wherever it lives.
 __all__ = ['analyse', 'AUTO_LOSS', 'comparison_fit', 'DEFAULT_LOSS', 'DEFAULT_TOLERANCE',
@@ -408,6 +409,9 @@ class Identifier(MeasurementModel):
             # Conclusive and cheap: refused before the fit (which would drop every
             # error one refit at a time and explain nothing).
             raise ValueError(f'the joint columns do not match the robot file{hint}')
+        hint = quaternion_order_hint(data, base, tool, self)
+        if hint:
+            raise ValueError(f'the measured orientations do not match the robot{hint}')
         zero = self.layout.zero_links()
         start_norms = self._norms(self._residual(data, zero, base, tool))
         holdout_before = self._norms(self._residual(check, zero, base, tool))
@@ -699,6 +703,32 @@ def joint_unit_hint(robot: RobotDescription, data: Measurements, base, tool,
                     f'of {rms / robot.length_scale:.4g} {robot.length_unit} RMS instead of '
                     f'{given / robot.length_scale:.4g}; are the joint columns in {unit} '
                     f'rather than {robot.angle_unit}?')
+    return ''
+
+
+def quaternion_order_hint(data: Measurements, base, tool, identifier: 'Identifier') -> str:
+    """
+    Suggest that the quaternion columns are in w x y z order, or ''.
+
+    The measured quaternions are read again w first; when that leaves an orientation
+    residual (zero errors) :data:`JOINT_UNIT_GAIN` times smaller, the order is named.
+    """
+    if data.rotation is None:
+        return ''
+    zero = identifier.layout.zero_links()
+
+    def rms(rows):
+        norms = identifier._norms(identifier._residual(rows, zero, base, tool))
+        return float(np.sqrt(np.mean(norms[:, 1] ** 2)))
+
+    read = rotation_to_quaternion(data.rotation)         # the file's columns, in order
+    swapped = replace(data, rotation=quaternion_to_rotation(np.roll(read, -1, axis=1)))
+    given, other = rms(data), rms(swapped)
+    if other * JOINT_UNIT_GAIN < given:
+        return (f': read w first (w x y z), the quaternion columns leave an orientation '
+                f'residual of {other:.4g} rad RMS instead of {given:.4g}; the columns are '
+                'expected in x y z w order (qx qy qz qw, or --orientation-columns QX QY '
+                'QZ QW naming them so): are the quaternions w-first?')
     return ''
 
 

@@ -423,3 +423,20 @@ def test_more_rows_than_the_limit_are_refused_in_one_line(tmp_path, capsys, plan
     monkeypatch.setattr(identification, 'MAX_RESIDUAL_ROWS', 48)
     status, _, err = identify_cli(tmp_path, capsys, poses)
     assert status == 0, err
+
+
+def test_quaternions_in_w_x_y_z_order_are_refused_naming_the_order(tmp_path, capsys):
+    robot = load_robot(robot_path('puma600'))
+    csv_path = tmp_path / 'poses.csv'
+    write_measurements(str(csv_path), robot, simulate(robot, true_errors(1), 60, seed=2,
+                                                      orientation=True))
+    lines = csv_path.read_text().splitlines()
+    # The same header (qx qy qz qw), the values w first.
+    swapped = [lines[0]] + [','.join(v[:9] + [v[12]] + v[9:12])
+                            for v in (line.split(',') for line in lines[1:])]
+    csv_path.write_text('\n'.join(swapped) + '\n')
+    status, _, err = identify_cli(tmp_path, capsys, str(csv_path), robot='puma600')
+    assert status == 2 and err.count('\n') == 1, err
+    assert 'expected in x y z w order' in err and 'are the quaternions w-first?' in err
+    assert 'robot file' not in err
+    assert not (tmp_path / 'e.yaml').exists()
