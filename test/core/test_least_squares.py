@@ -149,18 +149,43 @@ def test_identification_fits_equal_scipys(monkeypatch):
     position[[7, 30]] += 3e-3
     data = Measurements(q=q, position=position)
 
+    calls = {'ours': [], 'scipy': []}
+
+    def counted(name, solver):
+        def run(*args, **options):
+            result = solver(*args, **options)
+            calls[name].append((result.nfev, result.status > 0))
+            return result
+        return run
+
     def fit():
         return Identifier(model, jacobian, data).fit(estimate_base=True)
+    monkeypatch.setattr(relinearisation, 'solve', counted('ours', relinearisation.solve))
     ours = fit()
 
     def with_scipy(fun, jac, x0, loss, f_scale, **options):
         return scipy_fit(fun, jac, x0, loss=loss, f_scale=f_scale, **options)
-    monkeypatch.setattr(relinearisation, 'solve', with_scipy)
+    monkeypatch.setattr(relinearisation, 'solve', counted('scipy', with_scipy))
     theirs = fit()
     assert ours.loss == theirs.loss == 'huber'
-    # At identification's tolerances (1e-12) the last steps are rounding: the two may
-    # stop a few evaluations apart, at the same minimum.
-    assert abs(ours.iterations - theirs.iterations) <= 0.5 * theirs.iterations
+    # What the two methods share: the same solves (re-linearisation rounds, the huber
+    # refit, the support rule's refits), each converged, and the same evaluations
+    # while the steps are far from rounding (the first fits, from zero). At
+    # identification's tolerances (1e-12) the last steps of a converged fit are
+    # rounding: there the two stop a few evaluations apart, at the same minimum.
+    assert len(calls['ours']) == len(calls['scipy']) > 2
+    assert all(done for _, done in calls['ours'] + calls['scipy'])
+    assert calls['ours'][:2] == calls['scipy'][:2]
     assert np.abs(ours.errors - theirs.errors).max() < 1e-10
     assert np.abs(ours.base - theirs.base).max() < 1e-10
-    assert np.abs(ours.errors - truth)[np.isfinite(ours.std)].max() < 2e-3
+    # Against the truth, a check an all-zero answer fails: the fitted model predicts
+    # new configurations within 3x the noise (zero errors miss them by millimetres).
+    check = rng.uniform(-np.pi, np.pi, (200, 6))
+    actual = (cell @ exact_pose(robot, check, truth))[:, :3, 3]
+
+    def miss(errors, base):
+        T, dT = model.pose_and_delta(check, errors)
+        points = (base @ (T + dT))[:, :3, 3]
+        return float(np.sqrt(np.mean(np.sum((points - actual) ** 2, axis=1))))
+    assert miss(ours.errors, ours.base) < 3 * 20e-6
+    assert miss(np.zeros_like(truth), ours.base) > 100 * 20e-6

@@ -77,10 +77,15 @@ def test_default_loss_costs_nothing_against_least_squares(tiago, capsys):
     default, _ = identify(tiago, capsys)
     linear, _ = identify(tiago, capsys, '--loss', 'linear')
     huber, _ = identify(tiago, capsys, '--loss', 'huber')
-    for ours, plain, robust in zip(rms_mm(default, 'after')[1:], rms_mm(linear, 'after')[1:],
-                                   rms_mm(huber, 'after')[1:]):
+    for ours, plain, robust, offsets in zip(rms_mm(default, 'after')[1:],
+                                            rms_mm(linear, 'after')[1:],
+                                            rms_mm(huber, 'after')[1:], JOINT_OFFSETS[1:]):
         assert ours <= 1.01 * plain
-        assert robust > 1.02 * plain        # what huber cost on this clean data
+        # Robustness is cheap on clean data: huber (k = 1.345, 95 % efficient under
+        # Gaussian noise) predicts the held-out sessions within 10 % of least squares,
+        # and better than FIGAROH's joint-offset model.
+        assert robust <= 1.10 * plain
+        assert robust < offsets
 
 
 def test_joint_offsets_by_name_reproduce_figaroh(tiago, capsys):
@@ -100,7 +105,59 @@ def test_joint_offsets_by_name_reproduce_figaroh(tiago, capsys):
     assert by_name['unsupported'] == []
 
 
-def test_evaluate_csv_is_the_one_configuration_evaluate_per_row(tiago, tmp_path, capsys):
+def urdf_chain_poses(urdf: str, base: str, tip: str, joints: dict) -> np.ndarray:
+    """
+    The tip's pose in the base frame composed straight from the URDF, (M, 4, 4).
+
+    An independent reference: each joint's origin (xyz, then rpy as Rz Ry Rx) and its
+    motion about or along its axis, multiplied along the chain; ``joints``: {name:
+    values (M,)} in rad and m.
+    """
+    import xml.etree.ElementTree as ET
+
+    def rotation(axis, angle):
+        axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
+                      [-axis[1], axis[0], 0]])
+        return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+    by_child = {j.find('child').get('link'): j for j in ET.parse(urdf).getroot()
+                .iter('joint')}
+    chain = []
+    link = tip
+    while link != base:
+        joint = by_child[link]
+        chain.insert(0, joint)
+        link = joint.find('parent').get('link')
+    count = len(next(iter(joints.values())))
+    T = np.tile(np.eye(4), (count, 1, 1))
+    for joint in chain:
+        origin = joint.find('origin')
+        xyz = [float(v) for v in origin.get('xyz', '0 0 0').split()]
+        r, p, y = (float(v) for v in origin.get('rpy', '0 0 0').split())
+        fixed = np.eye(4)
+        fixed[:3, :3] = rotation([0, 0, 1], y) @ rotation([0, 1, 0], p) \
+            @ rotation([1, 0, 0], r)
+        fixed[:3, 3] = xyz
+        T = T @ fixed
+        kind = joint.get('type')
+        if kind == 'fixed':
+            continue
+        axis = [float(v) for v in joint.find('axis').get('xyz').split()]
+        motion = np.tile(np.eye(4), (count, 1, 1))
+        for m, value in enumerate(joints[joint.get('name')]):
+            if kind == 'prismatic':
+                motion[m, :3, 3] = value * np.asarray(axis) / np.linalg.norm(axis)
+            else:
+                motion[m, :3, :3] = rotation(axis, value)
+        T = T @ motion
+    return T
+
+
+def test_evaluate_csv_matches_the_urdf_chain_composed_independently(tiago, tmp_path,
+                                                                     capsys):
+    """Every row of evaluate --csv against the URDF's own transforms (not our model)."""
+    from scrpe_ros.rotations import quaternion_to_rotation
     robot_file, _ = tiago
     out = tmp_path / 'poses.csv'
     assert main(['evaluate', robot_file, '--csv', OTHERS[0], '--order', 'exact',
@@ -108,13 +165,15 @@ def test_evaluate_csv_is_the_one_configuration_evaluate_per_row(tiago, tmp_path,
     assert 'ignored columns x1 y1 z1' in capsys.readouterr().out
     lines = out.read_text().splitlines()
     robot = load_robot(robot_file)
-    assert lines[0].split(',')[:9] == list(robot.joint_names) + ['nominal_x']
+    header = lines[0].split(',')
+    assert header[:9] == list(robot.joint_names) + ['nominal_x']
     assert len(lines) == 63
     table = np.array([[float(v) for v in line.split(',')] for line in lines[1:]])
-    for row in (0, 30, 61):
-        joints = [repr(float(v)) for v in table[row, :8]]
-        assert main(['evaluate', robot_file, '--order', 'exact', '--json', '--joints',
-                     *joints]) == 0
-        one = json.loads(capsys.readouterr().out)
-        assert np.allclose(table[row, 8:11], np.array(one['nominal'])[:3, 3], atol=1e-12)
-        assert np.allclose(table[row, 15:18], np.array(one['corrected'])[:3, 3], atol=1e-12)
+    column = {name: k for k, name in enumerate(header)}
+    reference = urdf_chain_poses(URDF, 'base_footprint', 'wrist_ft_tool_link',
+                                 {name: table[:, column[name]] for name in robot.joint_names})
+    for kind in ('nominal', 'corrected'):   # no errors given: the two are the same pose
+        xyz = table[:, [column[f'{kind}_{a}'] for a in 'xyz']]
+        quaternion = table[:, [column[f'{kind}_q{a}'] for a in 'xyzw']]
+        assert np.abs(xyz - reference[:, :3, 3]).max() < 1e-9
+        assert np.abs(quaternion_to_rotation(quaternion) - reference[:, :3, :3]).max() < 1e-9
