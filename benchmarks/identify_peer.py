@@ -182,7 +182,7 @@ LIMIT_MB = 1024.0
 
 def row_limit_figures(work: str, peaks: dict) -> list:
     """
-    The bounded-memory check: memory at the row limit, and a file above it refused.
+    Check memory is bounded: the peak RSS at the row limit, and a file above it refused.
 
     ``peaks``: {rows: peak RSS MB} of the timed runs; the growth per row between the
     two largest counts, extrapolated to :func:`~scrpe_ros.identification.row_limit`,
@@ -212,7 +212,7 @@ def row_limit_figures(work: str, peaks: dict) -> list:
             or child.output.count('\n') != 1:
         raise RuntimeError(f'{limit + 1} rows: not the one-line refusal: {child.output!r}')
     figures.append({'name': f'scrpe identify, {limit + 1} rows (refused): peak RSS, '
-                             'against the documented bound',
+                            'against the documented bound',
                     'ours': child.peak_mb, 'peer': LIMIT_MB, 'unit': 'MB'})
     return figures
 

@@ -619,7 +619,7 @@ class Identifier(MeasurementModel):
             f'{unit} before, {after:.4g} {unit} after)'
             + (unit_hint(self.robot, data, solution.base, solution.tool, self,
                          register=estimate_base)
-               or '; do the data come from this robot, in the robot file\'s units?'))
+               or "; do the data come from this robot, in the robot file's units?"))
 
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""

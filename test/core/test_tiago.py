@@ -107,7 +107,7 @@ def test_joint_offsets_by_name_reproduce_figaroh(tiago, capsys):
 
 def urdf_chain_poses(urdf: str, base: str, tip: str, joints: dict) -> np.ndarray:
     """
-    The tip's pose in the base frame composed straight from the URDF, (M, 4, 4).
+    Compose the tip's pose in the base frame straight from the URDF, (M, 4, 4).
 
     An independent reference: each joint's origin (xyz, then rpy as Rz Ry Rx) and its
     motion about or along its axis, multiplied along the chain; ``joints``: {name:
@@ -154,8 +154,8 @@ def urdf_chain_poses(urdf: str, base: str, tip: str, joints: dict) -> np.ndarray
     return T
 
 
-def test_evaluate_csv_matches_the_urdf_chain_composed_independently(tiago, tmp_path,
-                                                                     capsys):
+def test_evaluate_csv_matches_the_urdf_chain_composed_independently(
+        tiago, tmp_path, capsys):
     """Every row of evaluate --csv against the URDF's own transforms (not our model)."""
     from scrpe_ros.rotations import quaternion_to_rotation
     robot_file, _ = tiago
