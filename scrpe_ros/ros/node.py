@@ -68,6 +68,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
+from lifecycle_msgs.msg import Transition
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -112,6 +113,10 @@ cleanup releases the model. Everything else is scrpe_node's:
 OVERRIDABLE = QoSOverridingOptions(policy_kinds=(
     QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
     QoSPolicyKind.DURABILITY))
+#: The lifecycle transitions by id, for messages (lifecycle_msgs/Transition's constants).
+TRANSITION_LABELS = {getattr(Transition, name): name[len('TRANSITION_'):].lower()
+                     for name in dir(Transition)
+                     if name.startswith('TRANSITION_') and name.isupper()}
 #: Seconds a thread holding the GIL keeps it while another waits (the node sets it).
 GIL_SWITCH_INTERVAL_S = 0.0005
 
@@ -522,9 +527,30 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
     def __init__(self, **kwargs):
         ScrpeNode.__init__(self, **kwargs)
         LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+        change_state = self._service_change_state
+        change_state.callback = functools.partial(self._refuse_unavailable,
+                                                  change_state.callback)
         self._answer_later_all()
         # The lifecycle services (and the parameter ones) outlive every cleanup.
         self._kept = self._entity_ids()
+
+    def _refuse_unavailable(self, change_state, request, response):
+        """
+        ~/change_state: answer ``success: false`` to a transition the state has not.
+
+        rclpy triggers a transition asked for by id without looking whether the current
+        state has it, and rcl's "Transition is not registered" ends the process; rclcpp
+        nodes (and rclpy by label) answer false and stay in the state.
+        """
+        transition = request.transition
+        state = self._state_machine.current_state[1]
+        available = {t[0] for t in self._state_machine.available_transitions}
+        if not transition.label and transition.id not in available:
+            self._log.warning(f'transition {TRANSITION_LABELS.get(transition.id, "?")} '
+                              f'({transition.id}) refused: not available in state {state}')
+            response.success = False
+            return response
+        return change_state(request, response)
 
     def on_configure(self, state) -> TransitionCallbackReturn:
         self._reread_errors = True

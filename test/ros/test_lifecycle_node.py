@@ -7,20 +7,19 @@ says inactive), cleanup releases the model and its topics; activated again it co
 as scrpe_node does (checked against the exact perturbed kinematics).
 """
 
-import os
-
-from conftest import free_domain, robot_path, ROOT
+from conftest import free_domain, robot_path
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
 import pytest
-from scrpe_ros.robot import load_errors, load_robot
-from test_node import BASE_FRAME, check_outputs, NodeProcess, TOPICS
+from scrpe_ros.robot import load_errors, load_robot, starting_errors
+from test_node import BASE_FRAME, check_outputs, executable, NodeProcess, TOPICS
 from test_node_monitoring import Monitor
 
 pytestmark = pytest.mark.slow
 
-LIFECYCLE = os.path.join(ROOT, '.venv', 'bin', 'scrpe_lifecycle_node')
+LIFECYCLE = executable('scrpe_lifecycle_node', '-c', 'import sys; from scrpe_ros.ros.node '
+                       'import lifecycle_main; sys.exit(lifecycle_main())')
 
 
 class Manager(Monitor):
@@ -47,7 +46,7 @@ def test_lifecycle_states_over_dds(tmp_path, monkeypatch):
     process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path),
                            'errors_file': str(errors), 'status_period': 0.2,
                            'base_frame': BASE_FRAME}, domain,
-                          command=[LIFECYCLE])
+                          command=LIFECYCLE)
     manager = Manager(domain)
     try:
         assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
@@ -97,13 +96,50 @@ def test_shutdown_before_configure_keeps_the_lifecycle_services(tmp_path, monkey
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     domain = free_domain()
     process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path)}, domain,
-                          command=[LIFECYCLE])
+                          command=LIFECYCLE)
     manager = Manager(domain)
     try:
         assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
         assert manager.transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
         # The node's own services answer still: nothing of the lifecycle was destroyed.
         assert manager.state() == State.PRIMARY_STATE_FINALIZED
+        assert 'Traceback' not in process.output()
+    finally:
+        manager.close()
+        process.stop()
+
+
+def test_an_invalid_transition_is_refused_and_the_node_stays(tmp_path, monkeypatch):
+    """
+    ChangeState by id for a transition the state has not: success false, state kept.
+
+    As a lifecycle manager sends it (by id, no label): activate while unconfigured,
+    configure twice, cleanup while active. rclcpp nodes answer false; the node must
+    neither die nor leave the caller waiting, and it still corrects afterwards.
+    """
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = free_domain()
+    process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path),
+                           'base_frame': BASE_FRAME}, domain, command=LIFECYCLE)
+    manager = Manager(domain)
+    try:
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert not manager.transition(Transition.TRANSITION_ACTIVATE)
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert process.wait_for('transition activate (3) refused: not available in state '
+                                'unconfigured', 30), process.output()
+        assert manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert not manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert manager.state() == State.PRIMARY_STATE_INACTIVE
+        assert manager.transition(Transition.TRANSITION_ACTIVATE)
+        assert not manager.transition(Transition.TRANSITION_CLEANUP)
+        assert not manager.transition(77)  # no such transition at all
+        assert manager.state() == State.PRIMARY_STATE_ACTIVE
+        names = [f'joint{i}' for i in range(1, 7)]
+        q = np.array([0.4, -0.3, 0.2, 0.1, 0.5, -0.6])
+        robot = load_robot(robot_path('puma600'))
+        check_outputs(manager.correct(names, q, timeout=30), robot, q, starting_errors(robot))
+        assert process.process.poll() is None
         assert 'Traceback' not in process.output()
     finally:
         manager.close()

@@ -9,6 +9,7 @@ against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`)
 import contextlib
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -52,11 +53,26 @@ MAX_LENGTH = 0.01
 MAX_ANGLE = 0.02
 
 
+def executable(name: str, *fallback: str) -> list:
+    """
+    Return the command that runs the installed executable ``name``.
+
+    It is looked for beside the running interpreter (any venv), then on PATH; else
+    (a colcon install keeps it in lib/scrpe_ros) it is ``python *fallback``.
+    """
+    for script in (os.path.join(os.path.dirname(sys.executable), name), shutil.which(name)):
+        if script and os.access(script, os.X_OK):
+            return [script]
+    return [sys.executable, *fallback]
+
+
+def module_command(name: str) -> list:
+    """The command of ``scrpe_node`` or ``scrpe_demo`` (else ``python -m`` its module)."""
+    return executable(name, '-m', f'scrpe_ros.ros.{name[len("scrpe_"):]}')
+
+
 def node_command():
-    script = os.path.join(ROOT, '.venv', 'bin', 'scrpe_node')
-    if os.access(script, os.X_OK):
-        return [script]
-    return [sys.executable, '-m', 'scrpe_ros.ros.node']
+    return module_command('scrpe_node')
 
 
 class NodeProcess:
@@ -535,9 +551,7 @@ def test_malformed_ros_args_are_one_line(extra, message):
 
 @pytest.mark.parametrize('command', ['scrpe_node', 'scrpe_demo'])
 def test_the_executables_print_help(command):
-    script = [os.path.join(ROOT, '.venv', 'bin', command)]
-    if not os.access(script[0], os.X_OK):
-        script = [sys.executable, '-m', f'scrpe_ros.ros.{command[len("scrpe_"):]}']
+    script = module_command(command)
     result = subprocess.run(script + ['--help'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and result.stderr == ''
     assert result.stdout.startswith(f'usage: {command} --ros-args ')
@@ -627,9 +641,7 @@ def test_the_demo_trajectory_stays_in_range_and_is_smooth():
 
 def test_the_demo_publishes_the_trajectory_with_stamps():
     """scrpe_demo's states: prefixed names, and stamps that agree with the motion."""
-    command = [os.path.join(ROOT, '.venv', 'bin', 'scrpe_demo')]
-    if not os.access(command[0], os.X_OK):
-        command = [sys.executable, '-m', 'scrpe_ros.ros.demo']
+    command = module_command('scrpe_demo')
     env = dict(os.environ, ROS_DOMAIN_ID=str(DEMO_DOMAIN),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     demo = subprocess.Popen(command + ['--ros-args', '-p', 'robot:=puma600', '-p',
