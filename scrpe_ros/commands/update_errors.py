@@ -22,7 +22,9 @@ def add_parser(sub) -> None:
         description='Read an errors file (robot file units, as scrpe identify writes '
                     "it), convert it to the node's SI errors.* parameters and send "
                     'them to <node>/update_error_parameters, all or nothing. Exit '
-                    'status 0 when the node accepted them, 2 otherwise.')
+                    'status 0 when the node accepted them (and, with persist_errors, '
+                    'wrote them to its errors file), 1 when it applied them but could '
+                    'not write them or did not answer in time, 2 when it refused them.')
     p.add_argument('errors', metavar='ERRORS.yaml',
                    help="error parameters in the robot file's units (or a shipped name)")
     add_node_arguments(p)
@@ -49,11 +51,23 @@ def run(args) -> int:
             return 1
     if not accepted:
         raise ValueError(f'{node.node} refused the update: {reason}')
-    print(f'{node.node} accepted the errors of {args.errors} ({robot.name}, '
-          f'{robot.dof} joints), in SI:')
+    # Accepted with a reason: applied, but its errors file could not be written
+    # (persist_errors and a full disk): lost when the node restarts.
+    if reason:
+        print(f'{node.node} applied the errors of {args.errors} ({robot.name}, '
+              f'{robot.dof} joints), not persisted, in SI:')
+    else:
+        print(f'{node.node} accepted the errors of {args.errors} ({robot.name}, '
+              f'{robot.dof} joints), in SI:')
     for name, values in sent.items():
         key = name.split('.', 1)[1]
         unit = ('x y z m, rx ry rz rad' if key in FRAMES
                 else 'rad' if key in ANGLE_KEYS else 'm')
         print(f'  {name} [{unit}]: ' + ' '.join(f'{v:.9g}' for v in values))
+    if reason:
+        sys.stdout.flush()
+        print(f'scrpe update-errors: not persisted: {node.node} {reason} (the node '
+              'corrects with them until it restarts, then with what its errors file holds: '
+              'send them again once it can be written)', file=sys.stderr)
+        return 1
     return 0

@@ -2,6 +2,7 @@
 
 from dataclasses import replace
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -166,6 +167,45 @@ def test_a_bad_file_exits_2_and_the_errors_stay(running, tmp_path, text, words):
     assert words in lines[0]
     assert out == ''
     corrects_with(running, running.errors)
+
+
+def test_an_update_applied_but_not_persisted_exits_1_with_the_node_reason(running,
+                                                                            tmp_path):
+    """
+    persist_errors and a write that fails (a full disk): not "accepted", status 1.
+
+    The disk fills up after the start (the start checks that the file can be written):
+    here the node's file-size limit is lowered under the file's size, so that its
+    write fails half-way as on a full disk (EFBIG, where a full disk says ENOSPC).
+    """
+    domain = free_domain()
+    kept = tmp_path / 'persisted.yaml'
+    write_errors(kept, running.robot, running.errors)
+    parameters = {
+        'robot': 'puma600', 'errors_file': str(kept), 'persist_errors': 'true',
+        'cache_dir': str(running.directory / 'cache'), 'marker_rate': 0.0,
+        'base_frame': BASE_FRAME, 'max_error_length': MAX_LENGTH,
+        'max_error_angle': MAX_ANGLE}
+    with node_and_monitor(parameters, domain, running.names) as (process, client):
+        before = kept.read_text()
+        pid = process.process.pid
+        resource.prlimit(pid, resource.RLIMIT_FSIZE,
+                         (64, resource.prlimit(pid, resource.RLIMIT_FSIZE)[1]))
+        errors = running.errors.copy()
+        errors[1, 1] += 1e-4
+        path = tmp_path / 'update.yaml'
+        write_errors(path, running.robot, errors)
+        status, out, err = scrpe('update-errors', str(path), domain=domain)
+        assert (status, err.splitlines()) == (1, [
+            f'scrpe update-errors: not persisted: /scrpe_node applied, but not persisted: '
+            f'{kept}: cannot write error parameters: File too large (the node corrects '
+            'with them until it restarts, then with what its errors file holds: send them '
+            'again once it can be written)'])
+        assert 'accepted' not in out
+        assert out.startswith(f'/scrpe_node applied the errors of {path} (puma600, 6 '
+                              'joints), not persisted, in SI:')
+        assert kept.read_text() == before
+        check_outputs(client.correct(running.names, Q), running.robot, Q, errors)
 
 
 def test_a_refused_update_exits_2_with_the_node_reason(running, tmp_path):
