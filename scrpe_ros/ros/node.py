@@ -61,14 +61,15 @@ import copy
 import functools
 import sys
 import time
+import warnings
 
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from lifecycle_msgs.msg import Transition
 from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -110,9 +111,26 @@ cleanup releases the model. Everything else is scrpe_node's:
 #: robot_state_publisher's: qos_overrides./joint_states.subscription.depth:=50,
 #: qos_overrides./scrpe_node/corrected_pose.publisher.reliability:=best_effort, ...:
 #: rclpy's default policies (history, depth, reliability) and durability.
-OVERRIDABLE = QoSOverridingOptions(policy_kinds=(
-    QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
-    QoSPolicyKind.DURABILITY))
+OVERRIDDEN_POLICIES = (QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
+                       QoSPolicyKind.DURABILITY)
+#: The depths an override may give (rmw takes others with a traceback, or not at all).
+MAX_QOS_DEPTH = 1_000_000
+
+
+def overridable(parameter_prefix: str) -> QoSOverridingOptions:
+    """
+    Return the QoS overriding options of one topic (``qos_overrides.<topic>.<kind>``).
+
+    The overridden depth is checked (a ValueError naming the parameter): rmw refuses
+    -1 or 1e11 with an RCLError, an OverflowError or a TypeError.
+    """
+    def check(qos: QoSProfile):
+        depth = qos.depth
+        if not (isinstance(depth, int) and 1 <= depth <= MAX_QOS_DEPTH):
+            raise ValueError(f'{parameter_prefix}.depth is {depth}: a depth is an integer '
+                             f'from 1 to {MAX_QOS_DEPTH}')
+        return SetParametersResult(successful=True)
+    return QoSOverridingOptions(policy_kinds=OVERRIDDEN_POLICIES, callback=check)
 #: The lifecycle transitions by id, for messages (lifecycle_msgs/Transition's constants).
 TRANSITION_LABELS = {getattr(Transition, name): name[len('TRANSITION_'):].lower()
                      for name in dir(Transition)
@@ -264,7 +282,8 @@ class ScrpeNode(Node):
         self._joint_states = self.create_subscription(
             JointState, 'joint_states', self._path.on_joint_state,
             joint_state_qos(value('qos_depth')), raw=True,
-            qos_overriding_options=OVERRIDABLE,
+            qos_overriding_options=overridable(
+                f'qos_overrides.{self.resolve_topic_name("joint_states")}.subscription'),
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         self._compensator = CommandCompensator(self, self._holder, self.create_publisher(
             JointState, '~/compensated_joint_command', OUTPUT_QOS, event_callbacks=QUIET),
@@ -272,6 +291,7 @@ class ScrpeNode(Node):
         self._compensator.active = self._active
         self._joint_commands = self.create_subscription(
             JointState, '~/joint_command', self._compensator.on_joint_command, OUTPUT_QOS)
+        self._warn_unknown_qos_overrides()
         # On the steady clock: with use_sim_time and no /clock, a ROS-time timer would
         # never fire, and the status line that says so would never come.
         self._status_timer = self.create_timer(value('status_period'), self._report_status,
@@ -287,6 +307,20 @@ class ScrpeNode(Node):
                            f'{self._descriptions.subscription.topic_name}')
             return
         self._log_ready()
+
+    def _warn_unknown_qos_overrides(self) -> None:
+        """
+        Warn, naming them, of ``qos_overrides.*`` that no QoS of the node took.
+
+        rclpy declares only the overrides of the topics and policies the node offers
+        (:func:`overridable`); the others (a misspelt topic, ``deadline``) would be
+        ignored without a word.
+        """
+        unknown = sorted(name for name in self._parameter_overrides
+                         if name.startswith('qos_overrides.') and not self.has_parameter(name))
+        if unknown:
+            self._log.warning('unknown qos_overrides ignored (no such topic, or a policy the '
+                              f'node does not override): {", ".join(unknown)}')
 
     def _create_outputs(self) -> tuple:
         """
@@ -304,10 +338,11 @@ class ScrpeNode(Node):
             self._marker_publisher = self.create_publisher(
                 MarkerArray, '~/markers', OUTPUT_QOS, event_callbacks=matched)
         # A copy of the profile each: rclpy writes the overrides into the one it is given.
-        return tuple(self.create_publisher(message_class(output.msgtype), '~/' + output.name,
-                                           copy.copy(OUTPUT_QOS), event_callbacks=matched,
-                                           qos_overriding_options=OVERRIDABLE)
-                     for output in OUTPUTS)
+        return tuple(self.create_publisher(
+            message_class(output.msgtype), '~/' + output.name, copy.copy(OUTPUT_QOS),
+            event_callbacks=matched, qos_overriding_options=overridable(
+                f'qos_overrides.{self.resolve_topic_name("~/" + output.name)}.publisher'))
+            for output in OUTPUTS)
 
     def _marker_stream_factory(self):
         """Return frame -> the ~/markers stream of that frame (None without markers)."""
@@ -561,6 +596,10 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
             self._log.error(f'configure failed: {exc}')
             self._tear_down()
             return TransitionCallbackReturn.FAILURE
+        except Exception as exc:  # noqa: B902 (rclpy would turn it into ERROR, unlogged)
+            self._log.error(f'configure failed: {type(exc).__name__}: {exc}')
+            self._tear_down()
+            return TransitionCallbackReturn.FAILURE
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -583,17 +622,26 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
         return TransitionCallbackReturn.SUCCESS
 
 
-def main(args=None) -> int:
-    """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
+def _prepare_process() -> None:
+    """Set what the node's process runs with (both executables)."""
     # A compensation on the command worker holds the GIL in its Python parts; a short
     # switch interval (default 5 ms) hands it to the joint-state stream within 0.5 ms.
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    # An override depth of 0 is refused in one line (overridable); rclpy's warning
+    # before it would be a second.
+    warnings.filterwarnings('ignore', message='A zero depth with KEEP_LAST',
+                            category=UserWarning)
+
+
+def main(args=None) -> int:
+    """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
+    _prepare_process()
     return spin_until_shutdown(ScrpeNode, NODE_NAME, args, HELP)
 
 
 def lifecycle_main(args=None) -> int:
     """Run the lifecycle node (unconfigured until configure) until Ctrl-C or SIGTERM."""
-    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    _prepare_process()
     return spin_until_shutdown(ScrpeLifecycleNode, 'scrpe_lifecycle_node', args,
                                LIFECYCLE_HELP + HELP)
 

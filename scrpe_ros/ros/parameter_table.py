@@ -132,7 +132,8 @@ SETTINGS = (
     Setting('qos_overrides./joint_states.subscription.{depth,history,reliability,durability}',
             '', None, "the input's QoS, as robot_state_publisher takes it (rclpy's "
             'QoSOverridingOptions; the topic is the resolved one, `/ns/joint_states` in a '
-            'namespace)', in_params_file=False,
+            'namespace); a depth from 1 to 1000000; an override of another topic or policy is '
+            'ignored with a warning naming it', in_params_file=False,
             default_text='`qos_depth`, keep last, best effort, volatile'),
     Setting('qos_overrides./scrpe_node/<output>.publisher.{depth,history,reliability,'
             'durability}', '', None, "each pose output's QoS (`<output>`: `corrected_pose`, "

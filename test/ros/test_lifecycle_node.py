@@ -111,7 +111,7 @@ def test_shutdown_before_configure_keeps_the_lifecycle_services(tmp_path, monkey
 
 def test_an_invalid_transition_is_refused_and_the_node_stays(tmp_path, monkeypatch):
     """
-    ChangeState by id for a transition the state has not: success false, state kept.
+    A ChangeState by id for a transition the state has not: success false, state kept.
 
     As a lifecycle manager sends it (by id, no label): activate while unconfigured,
     configure twice, cleanup while active. rclcpp nodes answer false; the node must
@@ -141,6 +141,27 @@ def test_an_invalid_transition_is_refused_and_the_node_stays(tmp_path, monkeypat
         check_outputs(manager.correct(names, q, timeout=30), robot, q, starting_errors(robot))
         assert process.process.poll() is None
         assert 'Traceback' not in process.output()
+    finally:
+        manager.close()
+        process.stop()
+
+
+def test_a_configure_that_fails_on_a_qos_depth_logs_why(tmp_path, monkeypatch):
+    """A QoS override depth rmw cannot take: configure fails, one line says why."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = free_domain()
+    process = NodeProcess({'robot': 'puma600', 'cache_dir': str(tmp_path),
+                           'qos_overrides./joint_states.subscription.depth': 100000000000},
+                          domain, command=LIFECYCLE)
+    manager = Manager(domain)
+    try:
+        assert not manager.transition(Transition.TRANSITION_CONFIGURE)
+        assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
+        assert process.wait_for('configure failed: qos_overrides./joint_states.subscription.'
+                                'depth is 100000000000: a depth is an integer from 1 to '
+                                '1000000', 30), process.output()
+        assert 'Traceback' not in process.output()
+        assert process.process.poll() is None
     finally:
         manager.close()
         process.stop()

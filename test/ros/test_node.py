@@ -17,7 +17,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from conftest import errors_path, free_domain, robot_path, ROOT
+from conftest import errors_path, free_domain, robot_path
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
@@ -67,7 +67,7 @@ def executable(name: str, *fallback: str) -> list:
 
 
 def module_command(name: str) -> list:
-    """The command of ``scrpe_node`` or ``scrpe_demo`` (else ``python -m`` its module)."""
+    """Return the command of ``scrpe_node`` or ``scrpe_demo`` (else ``python -m`` its module)."""
     return executable(name, '-m', f'scrpe_ros.ros.{name[len("scrpe_"):]}')
 
 
@@ -528,6 +528,14 @@ def run_failing(parameters: dict, timeout: float = 60.0, extra=()):
     ({'robot': 'puma600', 'order': 3}, ['order']),
     ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.reliability': 'bogus'},
      ['Unexpected QoS override for policy `reliability`: `bogus`']),
+    # Depths rmw cannot take (an OverflowError, a TypeError, an RCLError traceback).
+    ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.depth': -1},
+     ['qos_overrides./joint_states.subscription.depth is -1: a depth is an integer '
+      'from 1 to 1000000']),
+    ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.depth': 100000000000},
+     ['qos_overrides./joint_states.subscription.depth is 100000000000: a depth']),
+    ({'robot': 'puma600', 'qos_overrides./scrpe_node/nominal_pose.publisher.depth': 0},
+     ['qos_overrides./scrpe_node/nominal_pose.publisher.depth is 0: a depth']),
 ])
 def test_a_bad_start_exits_with_one_line(parameters, words):
     rc, lines = run_failing(parameters)

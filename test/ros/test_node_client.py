@@ -4,7 +4,6 @@ from dataclasses import replace
 import os
 import resource
 import subprocess
-import sys
 import time
 
 from conftest import errors_path, free_domain, robot_path, ROOT
@@ -18,7 +17,8 @@ from scrpe_ros.kinematics import exact_pose
 from scrpe_ros.robot import errors_file_data, errors_to_yaml_dict, load_errors, load_robot, \
     robot_fingerprint, write_yaml_atomic
 from std_msgs.msg import String
-from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
+from test_node import (BASE_FRAME, check_outputs, Client, executable, module_command,
+                       NodeProcess, write_errors)
 from test_node_monitoring import node_and_monitor
 from test_node_urdf import connect, imported, start, ur5e_text
 import yaml
@@ -33,10 +33,7 @@ Q = np.array([0.4, -0.9, 0.3, 1.2, -0.6, 0.8])
 
 def scrpe(*argv, timeout: float = 60.0, domain: int = DOMAIN, cwd=None):
     """Run the ``scrpe`` command line in ``domain`` (in ``cwd``); return (status, out, err)."""
-    script = os.path.join(ROOT, '.venv', 'bin', 'scrpe')
-    command = [script]
-    if not os.access(script, os.X_OK):
-        command = [sys.executable, '-m', 'scrpe_ros.cli']
+    command = executable('scrpe', '-m', 'scrpe_ros.cli')
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     done = subprocess.run(command + list(argv), capture_output=True, text=True, env=env,
@@ -133,9 +130,9 @@ def test_update_errors_into_a_closed_pipe_is_applied_and_silent(running, tmp_pat
     os.close(read_end)
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     try:
-        done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', 'scrpe'), 'update-errors',
-                               str(path)], stdout=write_end, stderr=subprocess.PIPE,
-                              text=True, env=env, timeout=60)
+        done = subprocess.run(executable('scrpe', '-m', 'scrpe_ros.cli') + [
+            'update-errors', str(path)], stdout=write_end, stderr=subprocess.PIPE,
+            text=True, env=env, timeout=60)
     finally:
         os.close(write_end)
     assert (done.returncode, done.stderr) == (141, '')
@@ -169,8 +166,8 @@ def test_a_bad_file_exits_2_and_the_errors_stay(running, tmp_path, text, words):
     corrects_with(running, running.errors)
 
 
-def test_an_update_applied_but_not_persisted_exits_1_with_the_node_reason(running,
-                                                                            tmp_path):
+def test_an_update_applied_but_not_persisted_exits_1_with_the_node_reason(
+        running, tmp_path):
     """
     persist_errors and a write that fails (a full disk): not "accepted", status 1.
 
@@ -398,9 +395,10 @@ def test_no_log_directory_is_one_line_naming_home(tmp_path, argv):
     env = {key: value for key, value in os.environ.items()
            if key not in ('HOME', 'ROS_LOG_DIR', 'ROS_HOME')}
     env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', argv[0])] + argv[1:],
-                          capture_output=True, text=True, env=env, timeout=60,
-                          cwd=tmp_path)
+    command = executable('scrpe', '-m', 'scrpe_ros.cli') if argv[0] == 'scrpe' \
+        else module_command(argv[0])
+    done = subprocess.run(command + argv[1:], capture_output=True, text=True, env=env,
+                          timeout=60, cwd=tmp_path)
     command = ' '.join(argv[:2]) if argv[0] == 'scrpe' else argv[0]
     assert (done.returncode, done.stdout, done.stderr) == (
         2, '', f'{command}: error: HOME is not set, so ROS 2 has no log directory: set '

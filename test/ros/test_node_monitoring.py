@@ -324,10 +324,20 @@ def test_qos_overrides_of_the_input_and_an_output(tmp_path):
             'robot': 'puma600', 'cache_dir': str(tmp_path),
             'qos_overrides./joint_states.subscription.reliability': 'reliable',
             'qos_overrides./scrpe_node/corrected_pose.publisher.durability':
-                'transient_local'}, domain)
+                'transient_local',
+            # Misspelt: a topic the node has not, a policy it does not override.
+            'qos_overrides./joint_state.subscription.depth': 50,
+            'qos_overrides./scrpe_node/corrected_pose.publisher.deadline': 5}, domain)
         client = Monitor(domain)
         try:
             assert process.wait_for('ready:', 90), process.output()
+            # The unknown overrides are named, once, before the node is ready.
+            (warning,) = [line for line in process.lines if 'qos_overrides' in line]
+            assert warning.endswith(
+                'unknown qos_overrides ignored (no such topic, or a policy the node does '
+                'not override): qos_overrides./joint_state.subscription.depth, '
+                'qos_overrides./scrpe_node/corrected_pose.publisher.deadline'), warning
+            assert warning.startswith('[WARN]')
             node = client.node
             assert client.spin_until(
                 lambda: node.get_subscriptions_info_by_topic('/joint_states')
