@@ -14,6 +14,10 @@ POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 
+#: The largest QoS history depth the node's qos_overrides and ``scrpe replay --qos-depth``
+#: take (rmw fails on larger ones with a traceback, from 2**31 on).
+MAX_QOS_DEPTH = 1_000_000
+
 #: Entries of the error-magnitude message: [position m, orientation rad].
 MAGNITUDE_LABELS = ('position_error_m', 'orientation_error_rad')
 #: Label of the error-magnitude array's one dimension: its two entries, in order.

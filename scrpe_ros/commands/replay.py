@@ -13,7 +13,7 @@ rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 from .common import add_force_argument, check_outputs, ros_module
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
 from ..outputs import output_topics, OUTPUTS
-from ..topics import JOINT_STATE
+from ..topics import JOINT_STATE, MAX_QOS_DEPTH
 
 #: --qos-profile names and their history depths (rmw's default and sensor-data profiles).
 QOS_DEPTHS = {'default': 10, 'sensor_data': 5}
@@ -67,8 +67,8 @@ def run(args) -> int:
     if not args.timeout > 0:
         raise ValueError(f'--timeout must be positive, got {args.timeout}')
     depth = QOS_DEPTHS[args.qos_profile] if args.qos_depth is None else args.qos_depth
-    if depth < 1:
-        raise ValueError(f'--qos-depth must be at least 1, got {depth}')
+    if not 1 <= depth <= MAX_QOS_DEPTH:
+        raise ValueError(f'--qos-depth must be from 1 to {MAX_QOS_DEPTH}, got {depth}')
     storage, messages = _read_input(args.input, args.topic)
 
     replay = ros_module('replay').replay

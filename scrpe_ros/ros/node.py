@@ -98,6 +98,7 @@ from ..health import HealthLimits, StreamHealth
 from ..outputs import OUTPUTS
 from ..resources import resolve
 from ..robot import load_robot, output_frame, starting_errors, yaml_text
+from ..topics import MAX_QOS_DEPTH
 from ..urdf import chain_robot
 
 HELP = '\n' + help_text()
@@ -113,8 +114,6 @@ cleanup releases the model. Everything else is scrpe_node's:
 #: rclpy's default policies (history, depth, reliability) and durability.
 OVERRIDDEN_POLICIES = (QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
                        QoSPolicyKind.DURABILITY)
-#: The depths an override may give (rmw takes others with a traceback, or not at all).
-MAX_QOS_DEPTH = 1_000_000
 
 
 def overridable(parameter_prefix: str) -> QoSOverridingOptions:

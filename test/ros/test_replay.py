@@ -207,10 +207,12 @@ def test_replay_publishes_with_the_qos_asked_for(tmp_path, monkeypatch, node, pr
     assert stamps == [s.stamp_ns for s in samples]
 
 
-def test_replay_qos_depth_must_be_positive(tmp_path, capsys):
+@pytest.mark.parametrize('depth', ['0', '100000000000'])
+def test_replay_qos_depth_must_be_in_range(tmp_path, capsys, depth):
+    """0, or beyond what rmw takes (a TypeError traceback): one line, status 2."""
     bag.write_joint_state_bag(tmp_path / 'in', bag.synthetic_joint_states(['joint1'], 3))
     assert cli_main(['replay', str(tmp_path / 'in'), '--record', str(tmp_path / 'rec'),
-                     '--qos-profile', 'sensor_data', '--qos-depth', '0']) == 2
+                     '--qos-profile', 'sensor_data', '--qos-depth', depth]) == 2
     assert capsys.readouterr().err == \
-        'scrpe replay: error: --qos-depth must be at least 1, got 0\n'
+        f'scrpe replay: error: --qos-depth must be from 1 to 1000000, got {depth}\n'
     assert sorted(os.listdir(tmp_path)) == ['in']
