@@ -9,7 +9,8 @@ states at 100 Hz and counts the corrected poses that come back, then starts
 ``--updates`` ``scrpe update-errors`` processes at once, alternating two errors files,
 and watches for ``--watch`` s: per interval the poses received, whether the node is
 in the graph (``get_node_names``) and whether its ``~/update_error_parameters`` service
-is there. ``--kill S`` kills the callers after S s instead. ``--transports`` sets
+is there; it prints the rate of the corrected poses during the burst and their longest
+gap (which test/ros/test_node_update_burst.py does not time). ``--kill S`` kills the callers after S s instead. ``--transports`` sets
 FASTDDS_BUILTIN_TRANSPORTS for every process (empty: Fast DDS's default, shared memory
 and UDPv4).
 """
@@ -123,6 +124,9 @@ def main(argv=None) -> int:
             if client.returncode:
                 reasons[(err.strip().splitlines() or ['(killed)'])[-1][:100]] += 1
         burst = time.monotonic() - start
+        # The corrected poses while the updates came: their rate and longest gap.
+        during = [t for t in list(received) if start <= t <= start + burst]
+        gaps = np.diff([start] + during + [start + burst])
         end = time.monotonic() + args.watch
         while time.monotonic() < end:
             t0 = time.monotonic()
@@ -146,6 +150,8 @@ def main(argv=None) -> int:
           f'{args.transports or "(default)"}; burst {burst:.1f} s; exit statuses '
           f'{dict(sorted(codes.items()))} (0 accepted, 1 unknown, 2 refused/failed); '
           f'{log.count("error parameters updated")} updates logged by the node')
+    print(f'during the burst: {len(during)} corrected poses ({len(during) / burst:.0f}/s of '
+          f'100/s published), longest gap {gaps.max() * 1e3:.0f} ms')
     for reason, count in reasons.most_common():
         print(f'  {count} x {reason}')
     print(f'{"t s":>6} {"poses":>6} {"in graph":>9} {"service":>8}')

@@ -9,6 +9,7 @@ against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`)
 import contextlib
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -18,6 +19,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from conftest import errors_path, free_domain, robot_path
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
@@ -360,7 +362,8 @@ def test_partial_joint_states_merge_by_name(running):
     late, _ = client.publish(names[:5], q2[:5], stamp=at(600))
     after, _ = client.publish(names, q, stamp=at(610))
     assert client.spin_until(lambda: client.has_all(after))
-    client.spin_until(lambda: False, 0.2)
+    # Outputs of the earlier states would have come before those of ``after``: one
+    # publisher per topic, in the order the node took the states.
     for topic in TOPICS:
         assert gripper not in client.received[topic] and stale not in client.received[topic]
         assert late not in client.received[topic]
@@ -604,16 +607,27 @@ def test_integer_values_for_double_parameters_are_accepted(tmp_path):
         assert process.stop(signal.SIGINT) == 0, process.output()
 
 
-def test_waiting_for_joint_states_is_throttled(tmp_path):
+def test_waiting_for_joint_states_is_throttled(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = free_domain()
     process = NodeProcess({'robot': 'planar3', 'order': 1, 'status_period': 0.1,
-                           'cache_dir': str(tmp_path)}, SIGNAL_DOMAIN)
+                           'cache_dir': str(tmp_path)}, domain)
+    client = Client(domain)
+    reports = []
+    client.node.create_subscription(DiagnosticArray, '/diagnostics', reports.append,
+                                    QoSProfile(depth=100))
     try:
         assert process.wait_for('waiting for joint states', 60), process.output()
-        time.sleep(2.0)
+        # Twenty status periods (each one a /diagnostics report) after the first line.
+        first = len(reports)
+        assert client.spin_until(lambda: len(reports) >= first + 20, 60), len(reports)
     finally:
+        client.close()
         process.stop(signal.SIGINT)
-    # Twenty status periods passed: one line (the throttle is 5 s), as for the warnings.
-    assert sum('waiting for joint states' in line for line in process.lines) == 1, \
+    # One line per throttle period (5 s) of the node's clock, however slow the machine.
+    stamps = [float(re.search(r'\[(\d+\.\d+)\]', line).group(1))
+              for line in process.lines if 'waiting for joint states' in line]
+    assert stamps and all(b - a > 4.9 for a, b in zip(stamps, stamps[1:])), \
         process.output()
 
 
