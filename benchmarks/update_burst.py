@@ -10,7 +10,8 @@ states at 100 Hz and counts the corrected poses that come back, then starts
 and watches for ``--watch`` s: per interval the poses received, whether the node is
 in the graph (``get_node_names``) and whether its ``~/update_error_parameters`` service
 is there; it prints the rate of the corrected poses during the burst and their longest
-gap (which test/ros/test_node_update_burst.py does not time). ``--kill S`` kills the callers after S s instead. ``--transports`` sets
+gap (which test/ros/test_node_update_burst.py does not time). ``--kill S`` kills the
+callers after S s instead. ``--transports`` sets
 FASTDDS_BUILTIN_TRANSPORTS for every process (empty: Fast DDS's default, shared memory
 and UDPv4).
 """

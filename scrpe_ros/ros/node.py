@@ -130,6 +130,8 @@ def overridable(parameter_prefix: str) -> QoSOverridingOptions:
                              f'from 1 to {MAX_QOS_DEPTH}')
         return SetParametersResult(successful=True)
     return QoSOverridingOptions(policy_kinds=OVERRIDDEN_POLICIES, callback=check)
+
+
 #: The lifecycle transitions by id, for messages (lifecycle_msgs/Transition's constants).
 TRANSITION_LABELS = {getattr(Transition, name): name[len('TRANSITION_'):].lower()
                      for name in dir(Transition)

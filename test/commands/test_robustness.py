@@ -10,6 +10,7 @@ import contextlib
 import io
 import json
 import os
+import re
 import stat
 import subprocess
 import sys
@@ -546,8 +547,26 @@ def test_a_csv_with_a_bom_reads_and_shows_no_invisible_character(tmp_path, capsy
 # --------------------------------------------------------------------------- progress
 
 class Terminal(io.StringIO):
+    """A terminal stand-in that counts what is written to it (from any thread)."""
+
+    def __init__(self):
+        super().__init__()
+        self.writes = 0
+        self._condition = threading.Condition()
+
     def isatty(self):
         return True
+
+    def write(self, text):
+        with self._condition:
+            written = super().write(text)
+            self.writes += 1
+            self._condition.notify_all()
+        return written
+
+    def wait_for_writes(self, count: int, timeout: float = 30.0) -> bool:
+        with self._condition:
+            return self._condition.wait_for(lambda: self.writes >= count, timeout)
 
 
 def test_long_derivations_show_progress_on_a_terminal_only(planar):
@@ -555,15 +574,16 @@ def test_long_derivations_show_progress_on_a_terminal_only(planar):
     from scrpe_ros import pipeline
     stream = Terminal()
     with Elapsed('deriving', delay=0.01, stream=stream, period=0.01):
-        time.sleep(0.3)
-    assert stream.getvalue().startswith('\rderiving... 0 s')
-    assert stream.getvalue().endswith(' s\n') and '\rderiving: 0.' in stream.getvalue()
+        # Two lines of progress: shown after the delay, then again every period.
+        assert stream.wait_for_writes(2)
+    assert re.match(r'\rderiving\.\.\. \d+ s\rderiving\.\.\. \d+ s', stream.getvalue())
+    assert re.search(r'\rderiving: \d+\.\d s\n$', stream.getvalue())
     quiet = Terminal()
     with Elapsed('deriving', delay=60, stream=quiet):
         pass
     pipe = io.StringIO()
-    with Elapsed('deriving', delay=0.0, stream=pipe, period=0.01):
-        time.sleep(0.05)
+    with Elapsed('deriving', delay=0.0, stream=pipe, period=0.01) as elapsed:
+        assert not elapsed.enabled  # not a terminal: no progress thread at all
     assert quiet.getvalue() == '' and pipe.getvalue() == ''
     # Every derivation runs inside the command line's progress.
     seen = []

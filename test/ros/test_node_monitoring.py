@@ -243,7 +243,8 @@ def test_markers_have_stable_ids_at_the_limited_rate(monitored):
     client.markers.clear()
     start, end, sent = client.feed(list(robot.joint_names),
                                    lambda start, _: time.monotonic() - start >= 2.0)
-    client.spin_until(lambda: False, 0.5)
+    # Markers still on their way are waited for, not slept for.
+    assert client.spin_until(lambda: len(client.markers) >= 2, 30)
     arrivals = [t for t, _ in client.markers]
     assert 2 <= len(arrivals) < len(sent)
     # Published at most MARKER_RATE per second between the first state and the last

@@ -300,6 +300,37 @@ class Answers:
             return self._condition.wait_for(lambda: len(self.sent) >= count, timeout)
 
 
+class Counter:
+    """A count that can be waited on (from any thread)."""
+
+    def __init__(self):
+        self.count = 0
+        self._condition = threading.Condition()
+
+    def add(self) -> None:
+        with self._condition:
+            self.count += 1
+            self._condition.notify_all()
+
+    def wait(self, count: int, timeout: float) -> bool:
+        with self._condition:
+            return self._condition.wait_for(lambda: self.count >= count, timeout)
+
+
+class Loading(concurrent.futures.Future):
+    """A Jacobian still loading: counts the times it was asked for (``asked``)."""
+
+    def __init__(self):
+        super().__init__()
+        self.asked = Counter()
+
+    def result(self, timeout=None):
+        try:
+            return super().result(timeout)
+        finally:
+            self.asked.add()
+
+
 @pytest.fixture(scope='module')
 def puma(tmp_path_factory):
     robot = load_robot(robot_path('puma600'))
@@ -319,7 +350,7 @@ def test_a_joint_command_is_answered_with_the_compensated_joints(puma):
     robot, compiled, joint_jacobian = puma
     errors = 1e-3 * np.random.default_rng(5).choice([-1.0, 1.0], size=(6, 5))
     corrector = PoseCorrector(robot, compiled, errors)
-    jacobian = concurrent.futures.Future()  # still loading when the command comes
+    jacobian = Loading()  # still loading when the command comes
     holder = types.SimpleNamespace(model=Model(robot, corrector, jacobian))
     node, answers, rejected = StandInNode(), Answers(), []
     compensator = CommandCompensator(node, holder, answers, rejected.append)
@@ -328,7 +359,9 @@ def test_a_joint_command_is_answered_with_the_compensated_joints(puma):
         order = [2, 5, 0, 4, 1, 3]
         names = ['finger'] + [robot.joint_names[k] for k in order]
         compensator.on_joint_command(command(names, [0.02, *q_c[order]], 31))
-        assert not answers.wait_for(1, 0.3)  # waits for the Jacobian
+        # It waits for the Jacobian: the worker has asked for it twice, and no answer.
+        assert jacobian.asked.wait(2, 30.0)
+        assert answers.sent == []
         jacobian.set_result(joint_jacobian)
         assert answers.wait_for(1)
         answer = answers.sent[0]
@@ -348,7 +381,11 @@ def test_a_joint_command_is_answered_with_the_compensated_joints(puma):
         assert rejected == ['joint command ignored: missing joint joint6']
         compensator.active = False
         compensator.on_joint_command(command(robot.joint_names, q_c, 33))
-        assert not answers.wait_for(2, 0.3)
+        # Neither was handed to the worker (it runs in order: the next answer is 34's).
+        compensator.active = True
+        compensator.on_joint_command(command(robot.joint_names, q_c, 34))
+        assert answers.wait_for(2)
+        assert [m.header.stamp.sec for m in answers.sent] == [31, 34]
         assert node.log.warnings == [] and node.log.errors == []
     finally:
         compensator.stop()
@@ -364,7 +401,8 @@ def test_a_command_is_not_compensated_when_the_jacobian_failed(puma):
     compensator = CommandCompensator(node, holder, answers, node.log.warning)
     try:
         compensator.on_joint_command(command(robot.joint_names, [0.1] * 6, 34))
-        assert not answers.wait_for(1, 0.3)
+        # Refused before the worker: nothing runs or waits there, nothing was answered.
+        assert compensator._worker.idle() and answers.sent == []
         assert node.log.warnings == ['joint command ignored: the compensation Jacobian '
                                      'could not be loaded (cache unreadable)']
     finally:
