@@ -9,6 +9,8 @@ against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`)
 import contextlib
 import math
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,7 +18,8 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from conftest import errors_path, free_domain, robot_path, ROOT
+from conftest import errors_path, free_domain, robot_path
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
@@ -52,11 +55,26 @@ MAX_LENGTH = 0.01
 MAX_ANGLE = 0.02
 
 
+def executable(name: str, *fallback: str) -> list:
+    """
+    Return the command that runs the installed executable ``name``.
+
+    It is looked for beside the running interpreter (any venv), then on PATH; else
+    (a colcon install keeps it in lib/scrpe_ros) it is ``python *fallback``.
+    """
+    for script in (os.path.join(os.path.dirname(sys.executable), name), shutil.which(name)):
+        if script and os.access(script, os.X_OK):
+            return [script]
+    return [sys.executable, *fallback]
+
+
+def module_command(name: str) -> list:
+    """Return the command of ``scrpe_node`` or ``scrpe_demo`` (else ``python -m`` its module)."""
+    return executable(name, '-m', f'scrpe_ros.ros.{name[len("scrpe_"):]}')
+
+
 def node_command():
-    script = os.path.join(ROOT, '.venv', 'bin', 'scrpe_node')
-    if os.access(script, os.X_OK):
-        return [script]
-    return [sys.executable, '-m', 'scrpe_ros.ros.node']
+    return module_command('scrpe_node')
 
 
 class NodeProcess:
@@ -344,7 +362,8 @@ def test_partial_joint_states_merge_by_name(running):
     late, _ = client.publish(names[:5], q2[:5], stamp=at(600))
     after, _ = client.publish(names, q, stamp=at(610))
     assert client.spin_until(lambda: client.has_all(after))
-    client.spin_until(lambda: False, 0.2)
+    # Outputs of the earlier states would have come before those of ``after``: one
+    # publisher per topic, in the order the node took the states.
     for topic in TOPICS:
         assert gripper not in client.received[topic] and stale not in client.received[topic]
         assert late not in client.received[topic]
@@ -512,6 +531,14 @@ def run_failing(parameters: dict, timeout: float = 60.0, extra=()):
     ({'robot': 'puma600', 'order': 3}, ['order']),
     ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.reliability': 'bogus'},
      ['Unexpected QoS override for policy `reliability`: `bogus`']),
+    # Depths rmw cannot take (an OverflowError, a TypeError, an RCLError traceback).
+    ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.depth': -1},
+     ['qos_overrides./joint_states.subscription.depth is -1: a depth is an integer '
+      'from 1 to 1000000']),
+    ({'robot': 'puma600', 'qos_overrides./joint_states.subscription.depth': 100000000000},
+     ['qos_overrides./joint_states.subscription.depth is 100000000000: a depth']),
+    ({'robot': 'puma600', 'qos_overrides./scrpe_node/nominal_pose.publisher.depth': 0},
+     ['qos_overrides./scrpe_node/nominal_pose.publisher.depth is 0: a depth']),
 ])
 def test_a_bad_start_exits_with_one_line(parameters, words):
     rc, lines = run_failing(parameters)
@@ -535,9 +562,7 @@ def test_malformed_ros_args_are_one_line(extra, message):
 
 @pytest.mark.parametrize('command', ['scrpe_node', 'scrpe_demo'])
 def test_the_executables_print_help(command):
-    script = [os.path.join(ROOT, '.venv', 'bin', command)]
-    if not os.access(script[0], os.X_OK):
-        script = [sys.executable, '-m', f'scrpe_ros.ros.{command[len("scrpe_"):]}']
+    script = module_command(command)
     result = subprocess.run(script + ['--help'], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and result.stderr == ''
     assert result.stdout.startswith(f'usage: {command} --ros-args ')
@@ -582,16 +607,27 @@ def test_integer_values_for_double_parameters_are_accepted(tmp_path):
         assert process.stop(signal.SIGINT) == 0, process.output()
 
 
-def test_waiting_for_joint_states_is_throttled(tmp_path):
+def test_waiting_for_joint_states_is_throttled(tmp_path, monkeypatch):
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = free_domain()
     process = NodeProcess({'robot': 'planar3', 'order': 1, 'status_period': 0.1,
-                           'cache_dir': str(tmp_path)}, SIGNAL_DOMAIN)
+                           'cache_dir': str(tmp_path)}, domain)
+    client = Client(domain)
+    reports = []
+    client.node.create_subscription(DiagnosticArray, '/diagnostics', reports.append,
+                                    QoSProfile(depth=100))
     try:
         assert process.wait_for('waiting for joint states', 60), process.output()
-        time.sleep(2.0)
+        # Twenty status periods (each one a /diagnostics report) after the first line.
+        first = len(reports)
+        assert client.spin_until(lambda: len(reports) >= first + 20, 60), len(reports)
     finally:
+        client.close()
         process.stop(signal.SIGINT)
-    # Twenty status periods passed: one line (the throttle is 5 s), as for the warnings.
-    assert sum('waiting for joint states' in line for line in process.lines) == 1, \
+    # One line per throttle period (5 s) of the node's clock, however slow the machine.
+    stamps = [float(re.search(r'\[(\d+\.\d+)\]', line).group(1))
+              for line in process.lines if 'waiting for joint states' in line]
+    assert stamps and all(b - a > 4.9 for a, b in zip(stamps, stamps[1:])), \
         process.output()
 
 
@@ -627,9 +663,7 @@ def test_the_demo_trajectory_stays_in_range_and_is_smooth():
 
 def test_the_demo_publishes_the_trajectory_with_stamps():
     """scrpe_demo's states: prefixed names, and stamps that agree with the motion."""
-    command = [os.path.join(ROOT, '.venv', 'bin', 'scrpe_demo')]
-    if not os.access(command[0], os.X_OK):
-        command = [sys.executable, '-m', 'scrpe_ros.ros.demo']
+    command = module_command('scrpe_demo')
     env = dict(os.environ, ROS_DOMAIN_ID=str(DEMO_DOMAIN),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     demo = subprocess.Popen(command + ['--ros-args', '-p', 'robot:=puma600', '-p',
