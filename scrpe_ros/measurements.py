@@ -16,10 +16,11 @@ Data rows are numbered from 1, the first non-empty row after the header (blank l
 are skipped, not counted), whatever columns are used.
 """
 
+from contextlib import contextmanager
 import csv
 from dataclasses import dataclass
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -72,6 +73,8 @@ class Table:
     header: List[str]
     rows: List[List[str]]
     ignored: Tuple[str, ...] = ()
+    #: The number of the first of :attr:`rows` among the file's data rows (from 1).
+    first_row: int = 1
 
     def column(self, name: str) -> int:
         return self.header.index(name)
@@ -85,49 +88,85 @@ class Table:
                 try:
                     value = float(text)
                 except ValueError:
-                    raise ValueError(f'{self.path}: data row {r + 1}, column '
+                    raise ValueError(f'{self.path}: data row {r + self.first_row}, column '
                                      f'{self.header[c]}: {text.strip()!r} is not a '
                                      'number') from None
                 if not math.isfinite(value):
-                    raise ValueError(f'{self.path}: data row {r + 1}, column '
+                    raise ValueError(f'{self.path}: data row {r + self.first_row}, column '
                                      f'{self.header[c]}: {text.strip()!r} is not finite')
                 values[r, k] = value
         return values
 
 
-def read_table(path: str, what: str = 'measurement') -> Table:
-    """Read a CSV with a header; refuse what cannot be a table, naming the reason."""
+def _table_rows(path: str, stream) -> Iterator[List[str]]:
+    """Yield the non-empty rows of an open CSV; refuse what cannot be read, naming why."""
     try:
-        with open(path, newline='', encoding='utf-8-sig') as stream:
-            rows = [row for row in csv.reader(stream) if row and any(c.strip() for c in row)]
-    except FileNotFoundError:
-        raise ValueError(f'{path}: no such {what} file') from None
-    except IsADirectoryError:
-        raise ValueError(f'{path}: a directory, not a {what} file') from None
+        for row in csv.reader(stream):
+            if row and any(c.strip() for c in row):
+                yield row
     except UnicodeDecodeError:
         raise ValueError(f'{path}: not a text (CSV) file') from None
     except csv.Error as exc:
         raise ValueError(f'{path}: not a CSV file ({exc})') from None
-    if not rows:
-        raise ValueError(f'{path}: empty; expected a header row and one row per '
-                         'configuration')
-    header = [h.strip() for h in rows[0]]
-    if len(header) == 1:
-        for delimiter, name in ((';', 'semicolons'), ('\t', 'tabs'), (' ', 'spaces')):
-            if delimiter in rows[0][0].strip():
-                raise ValueError(f'{path}: the header is one column separated by {name}; '
-                                 'the columns must be separated by commas')
-    for name in header:
-        if header.count(name) > 1:
-            raise ValueError(f'{path}: column {name!r} appears twice in the header')
-    data = rows[1:]
-    for r, row in enumerate(data, start=1):
-        if len(row) != len(header):
-            raise ValueError(f'{path}: data row {r}: {len(row)} columns, the header has '
-                             f'{len(header)}')
-    if not data:
-        raise ValueError(f'{path}: no data rows after the header')
-    return Table(path, header, data)
+
+
+@contextmanager
+def table_chunks(path: str, what: str = 'measurement',
+                 chunk_rows: Optional[int] = None) -> Iterator[Tuple[Table, Iterator[Table]]]:
+    """
+    Open a CSV with a header as (header, chunks): memory bounded by ``chunk_rows``.
+
+    The header is read and checked at once (the ``Table`` yielded first has no rows);
+    the chunks are Tables of at most ``chunk_rows`` data rows each (all of them when
+    None) whose :attr:`Table.first_row` numbers their first row in the file, checked as
+    they are read (:func:`read_table` gives the same messages on the whole file).
+    """
+    try:
+        stream = open(path, newline='', encoding='utf-8-sig')
+    except FileNotFoundError:
+        raise ValueError(f'{path}: no such {what} file') from None
+    except IsADirectoryError:
+        raise ValueError(f'{path}: a directory, not a {what} file') from None
+    with stream:
+        rows = _table_rows(path, stream)
+        first = next(rows, None)
+        if first is None:
+            raise ValueError(f'{path}: empty; expected a header row and one row per '
+                             'configuration')
+        header = [h.strip() for h in first]
+        if len(header) == 1:
+            for delimiter, name in ((';', 'semicolons'), ('\t', 'tabs'), (' ', 'spaces')):
+                if delimiter in first[0].strip():
+                    raise ValueError(f'{path}: the header is one column separated by '
+                                     f'{name}; the columns must be separated by commas')
+        for name in header:
+            if header.count(name) > 1:
+                raise ValueError(f'{path}: column {name!r} appears twice in the header')
+        head = Table(path, header, [])
+
+        def chunks() -> Iterator[Table]:
+            count = 0
+            chunk = []
+            for row in rows:
+                count += 1
+                if len(row) != len(header):
+                    raise ValueError(f'{path}: data row {count}: {len(row)} columns, the '
+                                     f'header has {len(header)}')
+                chunk.append(row)
+                if chunk_rows is not None and len(chunk) == chunk_rows:
+                    yield Table(path, header, chunk, head.ignored, count - len(chunk) + 1)
+                    chunk = []
+            if not count:
+                raise ValueError(f'{path}: no data rows after the header')
+            if chunk:
+                yield Table(path, header, chunk, head.ignored, count - len(chunk) + 1)
+        yield head, chunks()
+
+
+def read_table(path: str, what: str = 'measurement') -> Table:
+    """Read a CSV with a header; refuse what cannot be a table, naming the reason."""
+    with table_chunks(path, what) as (head, chunks):
+        return next(chunks)
 
 
 def joint_columns(table: Table, robot: RobotDescription) -> List[int]:
@@ -168,6 +207,22 @@ def read_configurations(path: str, robot: RobotDescription) -> Tuple[np.ndarray,
     columns = joint_columns(table, robot)
     table.ignored = _ignored(table, columns)
     return robot.joints_to_si(table.numbers(columns)), table
+
+
+@contextmanager
+def configuration_chunks(path: str, robot: RobotDescription, chunk_rows: int
+                         ) -> Iterator[Tuple[Table, Iterator[Tuple[int, np.ndarray]]]]:
+    """
+    :func:`read_configurations` in chunks: (header Table, iterator of (first row, q SI)).
+
+    The header (joint columns, ignored ones) is checked on entry; each chunk holds at
+    most ``chunk_rows`` configurations, checked as it is read.
+    """
+    with table_chunks(path, 'configuration', chunk_rows) as (head, chunks):
+        columns = joint_columns(head, robot)
+        head.ignored = _ignored(head, columns)
+        yield head, ((chunk.first_row, robot.joints_to_si(chunk.numbers(columns)))
+                     for chunk in chunks)
 
 
 def read_measurements(path: str, robot: RobotDescription,

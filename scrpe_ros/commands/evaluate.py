@@ -5,16 +5,21 @@
 :mod:`scrpe_ros.measurements`), nominal and corrected pose per row, in one process.
 """
 
+from functools import partial
 import json
 import math
+import shutil
+import sys
+import tempfile
 
 import numpy as np
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_joints_argument, add_order_argument, add_output_argument, add_robot_argument, \
-    check_outputs, errors_from_args, EXACT, parse_joints, robot_from_args, write_output
+    check_outputs, errors_from_args, EXACT, parse_joints, robot_from_args
 from ..compiled import evaluate_exact
-from ..measurements import read_configurations
+from ..files import atomic_open
+from ..measurements import configuration_chunks
 from ..pipeline import load_compiled_model
 from ..rotations import rotation_to_quaternion
 
@@ -61,8 +66,14 @@ def result_document(robot, result, order) -> dict:
             'orientation_error': float(result.orientation_error) / robot.angle_scale}
 
 
-def table_text(robot, q: np.ndarray, result) -> str:
-    """Return the --csv table: joints, nominal and corrected pose, magnitudes (file units)."""
+def table_header(robot) -> str:
+    """Return the header line of the --csv table."""
+    return ','.join(list(robot.joint_names) + list(POSE_COLUMNS) + [
+        'position_error', 'orientation_error']) + '\n'
+
+
+def table_rows(robot, q: np.ndarray, result, first_row: int = 1) -> str:
+    """Return rows of the --csv table: joints, nominal and corrected pose, magnitudes."""
     joints = robot.joints_from_si(q)
     poses = [np.hstack([T[:, :3, 3] / robot.length_scale,
                         rotation_to_quaternion(T[:, :3, :3])])
@@ -71,31 +82,48 @@ def table_text(robot, q: np.ndarray, result) -> str:
         np.asarray(result.position_error).reshape(-1, 1) / robot.length_scale,
         np.asarray(result.orientation_error).reshape(-1, 1) / robot.angle_scale])
     if not np.all(np.isfinite(table)):
-        row = int(np.flatnonzero(~np.all(np.isfinite(table), axis=1))[0]) + 1
+        row = int(np.flatnonzero(~np.all(np.isfinite(table), axis=1))[0]) + first_row
         raise ValueError(f'data row {row}: the result is not finite (a joint value or '
                          'error too large for floating point?)')
-    header = list(robot.joint_names) + list(POSE_COLUMNS) + [
-        'position_error', 'orientation_error']
     # Joints as read (15 digits undo the unit round trip), results to full precision.
     line = ','.join(['%.15g'] * robot.dof + ['%.17g'] * (table.shape[1] - robot.dof))
-    return ','.join(header) + '\n' + ''.join(line % tuple(r) + '\n' for r in table.tolist())
+    return ''.join(line % tuple(r) + '\n' for r in table.tolist())
+
+
+def table_text(robot, q: np.ndarray, result) -> str:
+    """Return the --csv table: joints, nominal and corrected pose, magnitudes (file units)."""
+    return table_header(robot) + table_rows(robot, q, result)
+
+
+#: Configurations ``scrpe evaluate --csv`` reads, evaluates and writes at a time: its
+#: memory is bounded by this, not by the table's length.
+TABLE_CHUNK = 20_000
 
 
 def run_table(args, robot) -> int:
-    """Evaluate --csv: every row of the table in one batch."""
+    """Evaluate --csv: the table in chunks of TABLE_CHUNK rows (bounded memory)."""
     check_outputs(args, args.output)
-    q, table = read_configurations(args.csv, robot)
-    errors = errors_from_args(args, robot)
-    if args.order == EXACT:
-        result = evaluate_exact(robot, q, errors)
-    else:
-        model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                    use_cache=not args.no_cache)
-        result = model.evaluate(q, errors)
-    text = table_text(robot, q, result)
-    write_output(text, args.output)
+    with configuration_chunks(args.csv, robot, TABLE_CHUNK) as (table, chunks):
+        errors = errors_from_args(args, robot)
+        if args.order == EXACT:
+            evaluate = partial(evaluate_exact, robot)
+        else:
+            evaluate = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                           use_cache=not args.no_cache).evaluate
+        # Standard output gets the table only once it is whole (nothing half-written):
+        # it is spooled to an unnamed temporary file, not held in memory.
+        with (atomic_open(args.output, encoding='utf-8') if args.output
+              else tempfile.TemporaryFile('w+', encoding='utf-8')) as stream:
+            stream.write(table_header(robot))
+            count = 0
+            for first_row, q in chunks:
+                stream.write(table_rows(robot, q, evaluate(q, errors), first_row))
+                count += q.shape[0]
+            if not args.output:
+                stream.seek(0)
+                shutil.copyfileobj(stream, sys.stdout)
     if args.output:
-        print(f'{args.output}: {q.shape[0]} configuration{"s" if q.shape[0] != 1 else ""}, '
+        print(f'{args.output}: {count} configuration{"s" if count != 1 else ""}, '
               f'order {args.order} '
               f'({robot.length_unit}, {robot.angle_unit})'
               + (f'; ignored columns {" ".join(table.ignored)}' if table.ignored else ''))
