@@ -31,6 +31,10 @@ from .jacobians import CompiledJacobian
 
 #: Default number of random candidate configurations.
 DEFAULT_CANDIDATES = 2000
+#: The most candidates (``scrpe plan-poses --candidates``): the planning holds a
+#: Jacobian block and its p x p Gram matrix per candidate (about 8 KB a candidate for a
+#: 6-joint arm, 0.8 GB at the limit; more for longer chains).
+MAX_CANDIDATES = 100_000
 #: Candidates tried exactly per member and exchange sweep.
 TRIED = 40
 
@@ -78,6 +82,9 @@ def plan_poses(compiled: CompiledModel, jacobian: CompiledJacobian, count: int,
                max_sweeps: int = 10) -> PosePlan:
     """Choose ``count`` of ``candidates`` random configurations (see module docstring)."""
     robot = compiled.robot
+    if candidates > MAX_CANDIDATES:
+        raise ValueError(f'--candidates {candidates}: at most {MAX_CANDIDATES} (the planning '
+                         'holds a Gram matrix per candidate in memory)')
     if candidates < count:
         raise ValueError(f'--candidates ({candidates}) must be at least --count ({count})')
     q = robot.sample_configurations(candidates, seed)

@@ -107,20 +107,36 @@ class Contribution:
     orientation: float
 
 
+#: The most configurations of a workspace map (``scrpe sensitivity --samples``): their
+#: joint values are drawn at once (8 bytes a joint each), the rest goes in chunks.
+MAX_SAMPLES = 1_000_000
+#: Configurations of :func:`workspace_contributions` evaluated at a time: the memory of
+#: the workspace map is bounded by this (about 10 KB a configuration for a 6-joint
+#: arm), not by the number of samples.
+WORKSPACE_CHUNK = 10_000
+
+
 def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
                             errors, Q) -> List[Contribution]:
     """
     Each parameter's RMS |J_k| |error_k| over configurations Q, largest first.
 
     All 5N + 12 parameters (links, base, tool) are ranked; ``errors`` in either
-    form of :mod:`scrpe_ros.robot`.
+    form of :mod:`scrpe_ros.robot`. Q is taken in chunks of :data:`WORKSPACE_CHUNK`.
     """
     errors = compiled.robot.layout.vector(errors)
-    T, dT = compiled.pose_and_delta(Q, errors)
-    J = pose_jacobian(T + dT, jacobian.derivatives(Q, errors))
+    Q = np.asarray(Q, dtype=float)
+    position = np.zeros(errors.size)
+    orientation = np.zeros(errors.size)
+    for start in range(0, Q.shape[0], WORKSPACE_CHUNK):
+        chunk = Q[start:start + WORKSPACE_CHUNK]
+        T, dT = compiled.pose_and_delta(chunk, errors)
+        J = pose_jacobian(T + dT, jacobian.derivatives(chunk, errors))
+        position += np.sum(J[:, :3, :] ** 2, axis=(0, 1))
+        orientation += np.sum(J[:, 3:, :] ** 2, axis=(0, 1))
     flat = np.abs(errors.ravel())
-    position = np.sqrt(np.mean(np.sum(J[:, :3, :] ** 2, axis=1), axis=0)) * flat
-    orientation = np.sqrt(np.mean(np.sum(J[:, 3:, :] ** 2, axis=1), axis=0)) * flat
+    position = np.sqrt(position / Q.shape[0]) * flat
+    orientation = np.sqrt(orientation / Q.shape[0]) * flat
     names = parameter_names(compiled.robot)
     out = [Contribution(n, float(e), float(p), float(o))
            for n, e, p, o in zip(names, errors.ravel(), position, orientation)]

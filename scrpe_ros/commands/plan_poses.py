@@ -15,7 +15,7 @@ from .common import add_cache_arguments, add_force_argument, add_output_argument
 from ..files import atomic_open
 from ..identification import POSITION_COLUMNS, QUATERNION_COLUMNS
 from ..pipeline import load_compiled_model, load_error_jacobian
-from ..pose_planning import DEFAULT_CANDIDATES, plan_poses
+from ..pose_planning import DEFAULT_CANDIDATES, MAX_CANDIDATES, plan_poses
 
 
 def add_parser(sub) -> None:
@@ -30,7 +30,8 @@ def add_parser(sub) -> None:
     add_output_argument(p, 'POSES.csv', required=True,
                         text='the planned configurations (robot file units)')
     p.add_argument('--candidates', type=int, default=DEFAULT_CANDIDATES, metavar='M',
-                   help=f'random candidate configurations (default {DEFAULT_CANDIDATES})')
+                   help=f'random candidate configurations (default {DEFAULT_CANDIDATES}, at '
+                        f'most {MAX_CANDIDATES})')
     p.add_argument('--seed', type=int, default=0, metavar='S',
                    help='seed of the candidate draw (default 0)')
     p.add_argument('--estimate-base', action='store_true',

@@ -20,10 +20,13 @@ import numpy as np
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_joints_argument, add_order_argument, add_robot_argument, check_outputs, \
-    errors_from_args, parse_joints, robot_from_args, SENSITIVITY_ORDER, \
+    errors_from_args, parse_joints, robot_from_args, SENSITIVITY_ORDER, warn, \
     write_output
 from .plots import save_figure
+from ..jacobians import parameter_index
 from ..pipeline import load_compiled_model, load_error_jacobian
+from ..robot import describe_violations, small_error_violations
+from .. import sensitivity
 from ..sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
 
@@ -47,7 +50,8 @@ def add_parser(sub) -> None:
                    help='rank the errors by their RMS contribution over random '
                         'configurations instead of sweeping')
     p.add_argument('--samples', type=int, default=1000,
-                   help='configurations of the workspace map (default 1000)')
+                   help='configurations of the workspace map (default 1000, at most '
+                        f'{sensitivity.MAX_SAMPLES})')
     p.add_argument('--seed', type=int, default=0, help='random seed (default 0)')
     p.add_argument('--per-unit', action='store_true',
                    help='workspace map per one file unit of each error instead of '
@@ -94,8 +98,20 @@ def run_sweeps(args, robot, compiled, errors) -> str:
         if args.relative and nominal_value(robot, name, q) == 0:
             raise ValueError(f'--relative: the nominal {name} is 0 at this '
                              'configuration; sweep it without --relative')
-        sweeps.append((sweep(compiled, q, errors, name,
-                             np.linspace(start, stop, args.points) * scale), scale))
+        result = sweep(compiled, q, errors, name, np.linspace(start, stop, args.points) * scale)
+        bad = np.flatnonzero(~(np.isfinite(result.position_error)
+                               & np.isfinite(result.orientation_error)))
+        if bad.size:
+            raise ValueError(f'--sweep {text}: the result is not finite at D{name} = '
+                             f'{result.values[bad[0]] / scale:g} {_unit(robot, name)} (an '
+                             'error too large for floating point?)')
+        sweeps.append((result, scale))
+        # The farther end beyond the small-error bound: one warning line, as for --errors.
+        end = robot.layout.zero_vector()
+        end[parameter_index(name, robot)] = (start if abs(start) > abs(stop) else stop) * scale
+        violations = small_error_violations(end, layout=robot.layout)
+        if violations:
+            warn(args, f'--sweep {text}: {describe_violations(robot, violations)}')
     rows = []
     for result, scale in sweeps:
         for k in range(result.values.size):
@@ -144,6 +160,9 @@ def run_sweeps(args, robot, compiled, errors) -> str:
 def run_workspace(args, robot, compiled, errors) -> str:
     if args.samples < 1:
         raise ValueError('--samples must be at least 1')
+    if args.samples > sensitivity.MAX_SAMPLES:
+        raise ValueError(f'--samples {args.samples}: at most {sensitivity.MAX_SAMPLES} '
+                         'configurations (the RMS over more changes little)')
     if args.per_unit:
         errors = unit_errors(robot)
     elif not np.any(errors):
