@@ -14,9 +14,9 @@ and a load checks, in turn, the JSON, the format and key, the SHA-256 checksum o
 the payload, every node of every expression tree against the one grammar of
 :mod:`scrpe_ros.trees` (symbols of this robot or tape, numbers, +, *, ^, sin, cos, and
 pi in symbolic entries; nothing else), and finally the numbers: the loaded model
-against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at a
-random configuration with small errors, its first- and second-order parts separately,
-and a Jacobian against central differences of the compiled model of the same order
+against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at the
+home pose (all joints 0) and three random configurations with small errors, its first-
+and second-order parts separately, and a Jacobian against central differences of the compiled model of the same order
 (:func:`check_jacobian`), so that a tampered coefficient is caught even when the
 checksum was recomputed. Any failure is one warning line and a fresh derivation,
 which then replaces the entry; the result is always the right model.
@@ -201,16 +201,17 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
 
 # --- the numeric self-check -------------------------------------------------------
 
-def _sample(robot: RobotDescription, rng, frames: bool = True
+def _sample(robot: RobotDescription, rng, frames: bool = True, home: bool = False
             ) -> Tuple[np.ndarray, np.ndarray, float]:
     """
     Draw a configuration and an error direction; return them and the size.
 
     The direction is a full error vector (5N + 12,); its base and tool part is zero
-    unless ``frames``.
+    unless ``frames``. ``home``: the configuration is the home pose, all joints 0.
     """
-    q = np.array([rng.uniform(-1.5, 1.5) if j.revolute else rng.uniform(0.0, 1.0)
-                  for j in robot.joints])
+    q = np.zeros(robot.dof) if home else np.array(
+        [rng.uniform(-1.5, 1.5) if j.revolute else rng.uniform(0.0, 1.0)
+         for j in robot.joints])
     direction = rng.uniform(-1.0, 1.0, size=robot.layout.size)
     if not frames:
         direction[robot.layout.frames] = 0.0
@@ -239,16 +240,17 @@ def check_against_exact(robot: RobotDescription, order: int,
     Check a model's 0T_N, first- and second-order dT against exact kinematics.
 
     ``parts(q, errors)`` returns (0T_N, dT(1), dT(2)) as 4x4 arrays (dT(2) zero for a
-    first-order model), ``errors`` a full error vector (5N + 12,). At ``samples``
-    random configurations and error directions, with errors s * direction, the exact
-    pose's odd part in s is s dT(1) + O(s^3) and its even part s^2 dT(2) + O(s^4).
+    first-order model), ``errors`` a full error vector (5N + 12,). At the home pose
+    (all joints 0: a forged term peaked there hides from random draws) and ``samples``
+    random configurations, with random error directions and errors s * direction, the
+    exact pose's odd part in s is s dT(1) + O(s^3) and its even part s^2 dT(2) + O(s^4).
     The base and tool errors are part of the directions when ``frames`` (a model
     without frame errors is checked with them zero).
     """
     rng = rng or self_check_rng()
     s = SELF_CHECK_SCALE
-    for _ in range(samples):
-        q, direction, size = _sample(robot, rng, frames)
+    for k in range(samples + 1):
+        q, direction, size = _sample(robot, rng, frames, home=k == 0)
         scale = robot.dof * size
         nominal, first, second = parts(q, s * direction)
         reference = exact_pose(robot, q)
@@ -278,13 +280,13 @@ def check_jacobian(jacobian: CompiledJacobian, compiled: CompiledModel, rng=None
     P(q, errors) = 0T_N + dT. Its dependence on the errors is a polynomial of degree
     ``order``, so central differences in the errors are exact but for rounding; in the
     joints they are O(h^2). At random configurations and error vectors (errors of
-    size :data:`JACOBIAN_CHECK_SCALE`, so that the second-order terms count), every
-    column must match.
+    size :data:`JACOBIAN_CHECK_SCALE`, so that the second-order terms count), and at
+    the home pose (all joints 0), every column must match.
     """
     rng = rng or self_check_rng()
     robot = compiled.robot
-    for _ in range(samples):
-        q, direction, size = _sample(robot, rng)
+    for k in range(samples + 1):
+        q, direction, size = _sample(robot, rng, home=k == 0)
         errors = JACOBIAN_CHECK_SCALE * direction
         ours = jacobian.derivatives(q, errors)
         if jacobian.wrt == 'errors':

@@ -8,7 +8,7 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros import cache, pipeline
-from scrpe_ros.compiled import evaluate_exact, model_names
+from scrpe_ros.compiled import CompiledModel, evaluate_exact, model_names
 from scrpe_ros.robot import load_robot
 from scrpe_ros.symbolic import storage
 import scrpe_ros.symbolic.build
@@ -493,3 +493,65 @@ def test_one_grammar_two_forms(tree, form):
     with pytest.raises(trees.TreeError):
         trees.check_tree(['cos', tree], {'x'}, getattr(trees, form))
     assert trees.tree_names(['+', ['s', 'x'], ['^', ['s', 'y'], 3]], set()) == {'x', 'y'}
+
+
+def peaked_at_home(symbol):
+    """A tape tree, 0.01 * cos(symbol)^(64^4): 10 mm at 0, below 1e-30 m beyond 0.005 rad."""
+    tree = ['cos', ['s', symbol]]
+    for _ in range(4):
+        tree = ['^', tree, 64]
+    return ['*', ['n', 0.01], tree]
+
+
+@pytest.mark.parametrize('output', [3, 15], ids=['0T_N', 'dT'])
+def test_a_forged_term_peaked_at_the_home_pose_is_caught(planar, tmp_path, output):
+    """An attacker with write access to the cache (not code) moves x at home by 10 mm."""
+    path = stored(planar, tmp_path, 2)
+
+    def forge(entry):
+        outputs = entry['payload']['tape']['outputs']
+        outputs[output] = ['+', outputs[output], peaked_at_home('theta1')]
+
+    rewrite(path, forge)
+    # The forgery is real: the checksum holds, the tape validates, and the model it
+    # compiles is 10 mm off at home and right elsewhere.
+    with open(path, encoding='utf-8') as stream:
+        payload = cache.read_entry(path, json.load(stream)['key'])
+    joint_names, error_names = model_names(planar)
+    bad = CompiledModel(planar, 2, payload['tape'], joint_names, error_names)
+    home = np.zeros(3)
+    assert np.abs(bad.evaluate(home).corrected[0, 3]
+                  - evaluate_exact(planar, home).corrected[0, 3]) == pytest.approx(0.01)
+    assert np.abs(bad.evaluate(Q, ERRORS).corrected
+                  - evaluate_exact(planar, Q, ERRORS).corrected).max() < 1e-6
+    warnings = Warnings()
+    model = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    assert len(warnings) == 1 and 'rejected (self-check failed' in warnings[0]
+    assert 'deriving the model afresh' in warnings[0]
+    assert model.source == 'derived'
+    assert np.abs(model.evaluate(home).nominal - evaluate_exact(planar, home).nominal).max() \
+        < 1e-12
+    # ... and the fresh derivation replaced the entry: the next load is a clean hit.
+    warnings = Warnings()
+    again = pipeline.load_compiled_model(planar, 2, cache_dir=str(tmp_path), warn=warnings)
+    assert warnings == [] and again.source == 'cache'
+
+
+def test_a_forged_jacobian_peaked_at_the_home_pose_is_caught(planar, tmp_path):
+    pipeline.load_error_jacobian(planar, 2, cache_dir=str(tmp_path))
+    (name,) = entries(tmp_path, 'errors-jacobian')
+
+    def forge(entry):
+        outputs = entry['payload']['tape']['outputs']
+        outputs[3] = ['+', outputs[3], peaked_at_home('theta1')]
+
+    rewrite(os.path.join(tmp_path, name), forge)
+    warnings = Warnings()
+    jacobian = pipeline.load_error_jacobian(planar, 2, cache_dir=str(tmp_path),
+                                            warn=warnings)
+    assert len(warnings) == 1 and 'self-check failed' in warnings[0]
+    assert_right_jacobian(jacobian, planar, 2, 'errors')
+    fresh = scrpe_ros.symbolic.build.build_error_jacobian(planar, 2)
+    home = np.zeros(3)
+    assert np.abs(jacobian.derivatives(home, ERRORS) - fresh.derivatives(home, ERRORS)).max() \
+        < 1e-14
