@@ -579,21 +579,46 @@ static PyArrayObject *error_array(Model *m, PyObject *errors)
     return a;
 }
 
-/* The joint values as a new reference to a C-contiguous (N,) or (M, N) array. */
+/* Whether the n doubles at v are all finite. */
+static int all_finite(const double *v, Py_ssize_t n)
+{
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+/*
+ * The joint values as a new reference to a C-contiguous (N,) or (M, N) array.
+ * Float arrays of that shape with finite values are taken as they are; anything
+ * else goes through Python (compiled.joint_array: the one rule and its messages).
+ */
 static PyArrayObject *joint_array(Model *m, PyObject *q)
 {
-    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(q, NPY_DOUBLE, NPY_ARRAY_IN_ARRAY);
-    if (a == NULL)
-        return NULL;
-    int nd = PyArray_NDIM(a);
-    if ((nd == 1 || nd == 2) && PyArray_DIM(a, nd - 1) == m->n_joints)
-        return a;
-    Py_DECREF(a);
-    /* Python says what is wrong, in its one message. */
+    if (PyArray_CheckExact(q) && PyArray_TYPE((PyArrayObject *)q) == NPY_DOUBLE) {
+        PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(q, NPY_DOUBLE,
+                                                             NPY_ARRAY_IN_ARRAY);
+        if (a == NULL)
+            return NULL;
+        int nd = PyArray_NDIM(a);
+        if ((nd == 1 || nd == 2) && PyArray_DIM(a, nd - 1) == m->n_joints
+                && all_finite(PyArray_DATA(a), PyArray_SIZE(a)))
+            return a;
+        Py_DECREF(a);
+    }
     PyObject *checked = PyObject_CallOneArg(m->joints, q);
     if (checked == NULL)
         return NULL;
+    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(checked, NPY_DOUBLE,
+                                                         NPY_ARRAY_IN_ARRAY);
     Py_DECREF(checked);
+    if (a == NULL)
+        return NULL;
+    int nd = PyArray_NDIM(a);
+    if ((nd == 1 || nd == 2) && PyArray_DIM(a, nd - 1) == m->n_joints
+            && all_finite(PyArray_DATA(a), PyArray_SIZE(a)))
+        return a;
+    Py_DECREF(a);
     PyErr_SetString(PyExc_ValueError, "model: joint values of the wrong shape");
     return NULL;
 }
@@ -928,34 +953,47 @@ static void recorder_dealloc(Recorder *self)
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-/* Read the N joint values of a list, tuple or float buffer into `to`. */
-static int read_joints(PyObject *q, Py_ssize_t n, double *to)
+/* Read n exact floats of a list or tuple into `to`; 0 if q is not that. */
+static int exact_floats(PyObject *q, Py_ssize_t n, double *to)
 {
-    if (PyList_CheckExact(q) || PyTuple_CheckExact(q)) {
-        PyObject **items = PySequence_Fast_ITEMS(q);
-        if (PySequence_Fast_GET_SIZE(q) != n)
-            goto size;
-        for (Py_ssize_t i = 0; i < n; i++) {
-            to[i] = PyFloat_CheckExact(items[i]) ? PyFloat_AS_DOUBLE(items[i])
-                                                 : PyFloat_AsDouble(items[i]);
-            if (to[i] == -1.0 && PyErr_Occurred())
-                return -1;
-        }
+    if (!(PyList_CheckExact(q) || PyTuple_CheckExact(q)) || PySequence_Fast_GET_SIZE(q) != n)
         return 0;
+    PyObject **items = PySequence_Fast_ITEMS(q);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!PyFloat_CheckExact(items[i]))
+            return 0;
+        to[i] = PyFloat_AS_DOUBLE(items[i]);
     }
-    PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(q, NPY_DOUBLE, NPY_ARRAY_IN_ARRAY);
-    if (a == NULL)
+    return 1;
+}
+
+/*
+ * Read the N joint values of one state into `to`: a list or tuple of floats, or a
+ * float array of N, finite; anything else goes through Python (called with True:
+ * compiled.recorder_joints, the recorders' rule and its messages on both paths).
+ */
+static int read_joints(Model *m, PyObject *q, Py_ssize_t n, double *to)
+{
+    if (exact_floats(q, n, to) && all_finite(to, n))
+        return 0;
+    if (PyArray_CheckExact(q)) {
+        PyArrayObject *a = (PyArrayObject *)q;
+        if (plain_doubles(a) && PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == n
+                && all_finite(PyArray_DATA(a), n)) {
+            memcpy(to, PyArray_DATA(a), n * sizeof(double));
+            return 0;
+        }
+    }
+    PyObject *checked = PyObject_CallFunctionObjArgs(m->joints, q, Py_True, NULL);
+    if (checked == NULL)
         return -1;
-    if (PyArray_SIZE(a) != n) {
-        Py_DECREF(a);
-        goto size;
+    int good = exact_floats(checked, n, to) && all_finite(to, n);
+    Py_DECREF(checked);
+    if (!good) {
+        PyErr_Format(PyExc_ValueError, "record(q) takes %zd finite joint values", n);
+        return -1;
     }
-    memcpy(to, PyArray_DATA(a), n * sizeof(double));
-    Py_DECREF(a);
     return 0;
-size:
-    PyErr_Format(PyExc_ValueError, "record(q) takes %zd joint values", n);
-    return -1;
 }
 
 static PyObject *recorder_call(Recorder *self, PyObject *const *args, size_t nargsf,
@@ -971,7 +1009,7 @@ static PyObject *recorder_call(Recorder *self, PyObject *const *args, size_t nar
     double *q = p->n_inputs <= 64 ? local : PyMem_Malloc(p->n_inputs * sizeof(double));
     if (q == NULL)
         return PyErr_NoMemory();
-    int bad = read_joints(args[0], p->n_inputs, q);
+    int bad = read_joints(self->model, args[0], p->n_inputs, q);
     if (!bad)
         memcpy(r + p->n_const + p->n_uniform, q, p->n_inputs * sizeof(double));
     if (q != local)

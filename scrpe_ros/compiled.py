@@ -28,6 +28,7 @@ printed from the tape (where the extension is not built, or ``SCRPE_NATIVE=0``).
 
 from dataclasses import dataclass
 from functools import partial
+import math
 from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -100,13 +101,51 @@ def joint_prologue(robot: RobotDescription, joint_names) -> List[str]:
             for i, (name, offset) in enumerate(zip(joint_names, joint_offsets(robot)))]
 
 
+#: What joint values of another kind are, in the refusal (NumPy dtype kinds).
+_NOT_REAL = {'c': 'complex numbers', 'U': 'text', 'S': 'bytes', 'O': 'Python objects',
+             'M': 'dates', 'm': 'time spans', 'V': 'records'}
+
+
 def joint_array(q, dof: int) -> np.ndarray:
-    """Return joint values as floats of shape (N,) or (M, N), N = ``dof``; else ValueError."""
-    q = np.asarray(q, dtype=float)
-    if q.shape[-1:] != (dof,) or q.ndim > 2:
+    """
+    Return joint values as floats of shape (N,) or (M, N), N = ``dof``; else ValueError.
+
+    The one rule of both paths (the native one calls this for anything but a float
+    array, and for its message): real numbers (float, int, bool), finite, that shape.
+    """
+    a = np.asarray(q)
+    if a.dtype.kind not in 'fiub':
+        raise ValueError('joint values must be real numbers, not '
+                         f'{_NOT_REAL.get(a.dtype.kind, str(a.dtype))}')
+    a = a.astype(float, copy=False)
+    if a.shape[-1:] != (dof,) or a.ndim > 2:
         raise ValueError(f'joint values must have shape (N,) or (M, N) with '
-                         f'N = {dof}, got {q.shape}')
-    return q
+                         f'N = {dof}, got {a.shape}')
+    if not np.isfinite(a).all():
+        raise ValueError(f'joint values must be finite, got {float(a[~np.isfinite(a)][0])!r}')
+    return a
+
+
+def recorder_joints(q, dof: int) -> list:
+    """
+    Return the N joint values of one state as floats (the recorders' rule), else ValueError.
+
+    :func:`joint_array`'s rule, one configuration: ``record(q) takes N joint values``.
+    """
+    if type(q) in (list, tuple) and len(q) == dof and all(
+            type(v) is float and math.isfinite(v) for v in q):
+        return q
+    a = joint_array(q, dof) if np.ndim(q) == 1 and np.shape(q) == (dof,) else None
+    if a is None:
+        if np.asarray(q).dtype.kind in 'fiub':
+            raise ValueError(f'record(q) takes {dof} joint values')
+        joint_array(q, dof)
+    return a.tolist()
+
+
+def checked_joints(q, one: bool = False, *, dof: int):
+    """The native path's way to the rule: :func:`recorder_joints` if ``one``, else joint_array."""
+    return recorder_joints(q, dof) if one else joint_array(q, dof)
 
 
 #: The backends of :class:`CompiledModel` and :class:`scrpe_ros.jacobians.CompiledJacobian`.
@@ -160,7 +199,7 @@ class CompiledModel:
             self._native = native.Model(
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
-                pose=True, joints=partial(joint_array, dof=robot.dof),
+                pose=True, joints=partial(checked_joints, dof=robot.dof),
                 errors=robot.layout.vector, link_shape=robot.layout.link_shape)
             return
         unpack = [', '.join(exported) + ', = s'] if exported else []
@@ -199,15 +238,17 @@ class CompiledModel:
 
         The error-only part of the tape is computed here, once: a caller whose errors
         change rarely (the node) makes a new recorder when they do and calls it for
-        every state. ``q``: the N joint values (SI, model order) as floats, unchecked.
+        every state. ``q``: the N joint values (SI, model order), real and finite
+        (:func:`recorder_joints`, on both paths).
         """
         if self._native is not None:
             return self._native.recorder(errors, PoseRecord)
         stage = self._early(self._error_key(errors))
         scalar = self._scalar
+        dof = self.robot.dof
 
         def record(q) -> PoseRecord:
-            out = scalar(q, stage)
+            out = scalar(recorder_joints(q, dof), stage)
             return pose_record(out[:12], out[12:])
         return record
 

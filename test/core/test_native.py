@@ -351,3 +351,47 @@ def test_backend_python_is_the_python_path_and_native_needs_the_extension(monkey
     with pytest.raises(ValueError, match='native path is not available'):
         CompiledModel(robot, 1, reference.tape, reference.joint_names,
                       reference.error_names, backend='native')
+
+
+HOSTILE = {
+    'inf': ([np.inf, 0.0, 0.0], 'joint values must be finite, got inf'),
+    '-inf': ([0.0, -np.inf, 0.0], 'joint values must be finite, got -inf'),
+    'nan': (np.array([0.0, 0.0, np.nan]), 'joint values must be finite, got nan'),
+    'object': (np.array([0.1, 0.2, 0.3], dtype=object),
+               'joint values must be real numbers, not Python objects'),
+    'str': (['0.1', '0.2', '0.3'], 'joint values must be real numbers, not text'),
+    'complex': (np.array([0.1 + 1j, 0.2, 0.3]),
+                'joint values must be real numbers, not complex numbers'),
+    'None': ([None, 0.0, 0.0], 'joint values must be real numbers, not Python objects'),
+}
+
+
+@needs_native
+@pytest.mark.parametrize('case', sorted(HOSTILE))
+def test_hostile_joint_values_get_one_refusal_on_both_paths(case):
+    native = build_compiled_model(load_robot(os.path.join(ROBOTS, 'planar3.yaml')), 2)
+    python = python_twin(native)
+    q, message = HOSTILE[case]
+    calls = {'evaluate': lambda m: m.evaluate(q), 'pose_and_delta': lambda m: m.pose_and_delta(q),
+             'batch': lambda m: m.evaluate(np.array([q] * 3) if case != 'str' else [q] * 3),
+             'records': lambda m: m.records([q, q]), 'recorder': lambda m: m.recorder()(q)}
+    for name, call in calls.items():
+        for model in (native, python):
+            with pytest.raises(ValueError) as caught:
+                call(model)
+            assert str(caught.value) == message, (name, model.backend)
+
+
+@needs_native
+@pytest.mark.parametrize('q', [[0.1, 0.2, 0.3, 0.4], [0.1, 0.2], [[0.1, 0.2, 0.3]],
+                               np.zeros(4)], ids=['N+1', 'N-1', 'nested', 'array N+1'])
+def test_a_recorder_takes_n_joint_values_on_both_paths(q):
+    native = build_compiled_model(load_robot(os.path.join(ROBOTS, 'planar3.yaml')), 2)
+    for model in (native, python_twin(native)):
+        with pytest.raises(ValueError, match=r'^record\(q\) takes 3 joint values$'):
+            model.recorder()(q)
+    # Ints, bools and NumPy scalars are real numbers: the same record as floats.
+    record = native.recorder()([0.0, 0.5, 1.0])
+    for model in (native, python_twin(native)):
+        for same in ([0, np.float32(0.5), True], (0.0, 0.5, 1.0), np.array([0, 0.5, 1])):
+            assert_close(model.recorder()(same), record)
