@@ -41,6 +41,7 @@ BOUNDED = 1.2
 
 
 def scrpe(*argv) -> list:
+    """Return the command line of ``scrpe ARGV`` in this Python."""
     return [sys.executable, '-m', 'scrpe_ros.cli'] + list(argv)
 
 
@@ -51,8 +52,8 @@ def write_table(path: str, rows: int) -> None:
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(','.join(robot.joint_names) + '\n')
         for start in range(0, rows, 100_000):
-            q = robot.joints_from_si(rng.uniform(-1.5, 1.5, (min(100_000, rows - start),
-                                                              robot.dof)))
+            count = min(100_000, rows - start)
+            q = robot.joints_from_si(rng.uniform(-1.5, 1.5, (count, robot.dof)))
             np.savetxt(stream, q, delimiter=',', fmt='%.15g')
 
 
@@ -97,6 +98,7 @@ def measure(quick: bool = False) -> list:
 
 
 def main(argv=None) -> int:
+    """Print the figures; exit 1 when a peak grew more than BOUNDED with its input."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--quick', action='store_true',
                         help=f'sizes {QUICK_TABLE_SIZES} rows, {QUICK_SAMPLES} samples')

@@ -16,10 +16,11 @@ the payload, every node of every expression tree against the one grammar of
 pi in symbolic entries; nothing else), and finally the numbers: the loaded model
 against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`) at the
 home pose (all joints 0) and three random configurations with small errors, its first-
-and second-order parts separately, and a Jacobian against central differences of the compiled model of the same order
-(:func:`check_jacobian`), so that a tampered coefficient is caught even when the
-checksum was recomputed. Any failure is one warning line and a fresh derivation,
-which then replaces the entry; the result is always the right model.
+and second-order parts separately, and a Jacobian against central differences of the
+compiled model of the same order (:func:`check_jacobian`), so that a tampered
+coefficient is caught even when the checksum was recomputed. Any failure is one
+warning line and a fresh derivation, which then replaces the entry; the result is
+always the right model.
 
 Writes go through :func:`scrpe_ros.files.atomic_open` (a temporary file in the cache
 directory, ``.ENTRY.json.PID.RANDOM.tmp``, renamed into place), so concurrent writers

@@ -144,7 +144,7 @@ def recorder_joints(q, dof: int) -> list:
 
 
 def checked_joints(q, one: bool = False, *, dof: int):
-    """The native path's way to the rule: :func:`recorder_joints` if ``one``, else joint_array."""
+    """Apply the rule for the native path: :func:`recorder_joints` if ``one``, else joint_array."""
     return recorder_joints(q, dof) if one else joint_array(q, dof)
 
 

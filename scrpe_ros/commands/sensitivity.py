@@ -23,10 +23,10 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     errors_from_args, parse_joints, robot_from_args, SENSITIVITY_ORDER, warn, \
     write_output
 from .plots import save_figure
+from .. import sensitivity
 from ..jacobians import parameter_index
 from ..pipeline import load_compiled_model, load_error_jacobian
 from ..robot import describe_violations, small_error_violations
-from .. import sensitivity
 from ..sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
 

@@ -11,9 +11,9 @@ test). A sweep whose result overflows is refused, one beyond the model's validit
 from conftest import errors_path
 import numpy as np
 import pytest
+from scrpe_ros import pose_planning, sensitivity
 from scrpe_ros.cli import main
 from scrpe_ros.commands import evaluate as evaluate_command
-from scrpe_ros import pose_planning, sensitivity
 from scrpe_ros.compiled import CompiledModel
 from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian
 from scrpe_ros.resources import resolve
@@ -69,8 +69,8 @@ def test_evaluate_csv_in_small_chunks_writes_the_bytes_of_one_batch(tmp_path, ca
         assert sizes == [3] * 6 + [2] + [3] * 6 + [2]
 
 
-def test_evaluate_csv_names_a_bad_row_of_a_later_chunk_and_writes_nothing(tmp_path, capsys,
-                                                                         monkeypatch):
+def test_evaluate_csv_names_a_bad_row_of_a_later_chunk_and_writes_nothing(
+        tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(evaluate_command, 'TABLE_CHUNK', 3)
     robot = load_robot(resolve('planar3'))
     path = tmp_path / 'q.csv'

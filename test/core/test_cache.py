@@ -496,7 +496,7 @@ def test_one_grammar_two_forms(tree, form):
 
 
 def peaked_at_home(symbol):
-    """A tape tree, 0.01 * cos(symbol)^(64^4): 10 mm at 0, below 1e-30 m beyond 0.005 rad."""
+    """Return a tape tree, 0.01 * cos(symbol)^(64^4): 10 mm at 0, nothing beyond 0.005 rad."""
     tree = ['cos', ['s', symbol]]
     for _ in range(4):
         tree = ['^', tree, 64]

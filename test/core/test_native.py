@@ -5,16 +5,20 @@ Every shipped robot, orders 1 and 2, with and without errors: one configuration 
 batches, recorder records and both Jacobians, native against the Python path of the
 same tape to 1e-12 (the Python path is the reference; both are checked against exact
 kinematics elsewhere, test_speed_paths). The C checker refuses bad programs with a
-ValueError, whatever the integers. Without the extension (no C compiler) every test of
-the native path skips; the fallback test runs either way.
+ValueError, whatever the integers. Without a C compiler (``CC=/bin/false make test``)
+every test of the native path skips; where one runs, a missing or stale extension is a
+failure (test_the_extension_is_built_and_current_where_a_compiler_exists). The fallback
+test runs either way.
 """
 
 import glob
 import logging
 import os
 import random
+import shutil
 import subprocess
 import sys
+import sysconfig
 
 from conftest import ROBOTS
 import numpy as np
@@ -32,14 +36,49 @@ import yaml
 
 try:
     from scrpe_ros import _native
-except ImportError:
+    NATIVE_IMPORT_ERROR = ''
+except ImportError as exc:
     _native = None
+    NATIVE_IMPORT_ERROR = str(exc)
 
 needs_native = pytest.mark.skipif(
     _native is None or os.environ.get(native_path.ENVIRONMENT, '').strip() == '0',
     reason='scrpe_ros._native is not built (no C compiler), or SCRPE_NATIVE=0')
 NAMES = sorted(os.path.basename(p)[:-5] for p in glob.glob(os.path.join(ROBOTS, '*.yaml')))
 TOLERANCE = 1e-12
+
+
+def c_compiler():
+    """
+    Return the C compiler setup.py builds with ($CC, else Python's), or None if none runs.
+
+    ``CC=/bin/false make test`` is the documented run without one (docs/development.md).
+    """
+    command = (os.environ.get('CC') or sysconfig.get_config_var('CC') or 'cc').split()
+    path = shutil.which(command[0]) if command else None
+    if path is None:
+        return None
+    try:
+        done = subprocess.run([path, '--version'], capture_output=True, timeout=60,
+                              check=False)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return path if done.returncode == 0 else None
+
+
+def test_the_extension_is_built_and_current_where_a_compiler_exists():
+    """Where the extension can be built, its absence is a failure, not 60 silent skips."""
+    compiler = c_compiler()
+    if compiler is None:
+        pytest.skip('no C compiler runs ($CC, or the one Python was built with): the '
+                    'Python path alone')
+    assert _native is not None, (
+        f'scrpe_ros._native cannot be imported ({NATIVE_IMPORT_ERROR}) though {compiler} '
+        'is here: rebuild it (make install, or python setup.py build_ext --inplace)')
+    source = os.path.join(os.path.dirname(scrpe_ros.__file__), '_native.c')
+    assert os.path.getmtime(_native.__file__) >= os.path.getmtime(source), (
+        f'{_native.__file__} is older than {source}: rebuild it (make install, or '
+        'python setup.py build_ext --inplace)')
 
 
 def python_twin(model):
@@ -95,6 +134,27 @@ def test_models_evaluate_alike(models):
                 assert_close(getattr(ours, field), getattr(theirs, field))
             for field in ('position_error', 'orientation_error'):  # np.float64 for one
                 assert type(getattr(ours, field)) is type(getattr(theirs, field))
+
+
+@needs_native
+def test_native_dT_is_the_exact_perturbed_kinematics_to_its_order(models):
+    """Not only the Python twin: T + dT against exact_pose, residual ~eps^2 / ~eps^3."""
+    native, _ = models
+    robot = native.robot
+    rng = np.random.default_rng(9)
+    q = rng.uniform(-2.5, 2.5, size=(12, robot.dof))
+    direction = rng.uniform(-1, 1, size=robot.layout.size)   # links, base and tool
+    residuals = []
+    for eps in (1e-2, 1e-3, 1e-4):
+        T, dT = native.pose_and_delta(q, eps * direction)
+        assert np.abs(T - exact_pose(robot, q)).max() < 1e-12
+        exact = exact_pose(robot, q, eps * direction)
+        residuals.append(np.abs(T + dT - exact).max())
+        one = native.evaluate(q[5], eps * direction)
+        assert np.abs(one.nominal + one.dT - exact[5]).max() <= residuals[-1] + 1e-15
+    ratio = 10.0 ** (native.order + 1)
+    for big, small in zip(residuals, residuals[1:]):
+        assert big / small == pytest.approx(ratio, rel=0.2), (native.order, residuals)
 
 
 @needs_native
