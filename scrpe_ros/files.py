@@ -20,6 +20,7 @@ else goes to standard output).
 """
 
 import contextlib
+import errno
 import fcntl
 import os
 import re
@@ -136,22 +137,27 @@ def atomic_open(path: str, mode: str = 'w', **kwargs):
         with open(os.dup(descriptor), mode, **kwargs) as stream:
             yield stream
         return
-    path = os.path.realpath(path)
+    shown, path = path, os.path.realpath(path)
     if is_special(path):
         with open(path, mode, **kwargs) as stream:
             yield stream
         return
+    if os.path.isdir(path):
+        raise IsADirectoryError(errno.EISDIR, 'is a directory; not overwriting it', shown)
     directory = os.path.dirname(path)
-    remove_stale_temporaries(directory, temporary_pattern(path))
+    sweep_temporaries(directory, path)
     permissions = file_mode(path)
     handle, tmp = tempfile.mkstemp(prefix=temporary_name(path), suffix='.tmp',
                                    dir=directory)
     try:
         os.fchmod(handle, permissions)
-        with os.fdopen(handle, mode, **kwargs) as stream:
-            yield stream
-            stream.flush()
-            os.fsync(stream.fileno())
+        try:
+            with os.fdopen(handle, mode, **kwargs) as stream:
+                yield stream
+                stream.flush()
+                os.fsync(stream.fileno())
+        except OSError as exc:
+            raise named_write_error(exc, shown) from None
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -172,6 +178,64 @@ def temporary_pattern(path: str) -> 're.Pattern':
     """Match the temporaries of ``path`` (``.NAME.PID.tmp``, ``.NAME.PID.RANDOM.tmp``)."""
     name = re.escape(os.path.basename(os.fspath(path)))
     return re.compile(rf'^\.{name}\.(?P<pid>\d+)(?:\.[^.]+)?\.tmp$')
+
+
+class WriteError(OSError):
+    """An OSError while writing an output (disk full, ...), said with the file it hit."""
+
+    def __str__(self) -> str:
+        return f'{self.filename}: {self.strerror}'
+
+
+def named_write_error(exc: OSError, path) -> OSError:
+    """
+    Return ``exc`` as a :class:`WriteError` naming ``path``, the output being written.
+
+    A write that fails for want of space (``No space left on device``) raises an
+    OSError without a file name; the user needs the name of the output, not of its
+    hidden temporary. An OSError that names a file already is returned as it is.
+    """
+    if exc.filename is not None or isinstance(exc, WriteError):
+        return exc
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return WriteError(exc.errno, f'cannot write it: {reason}', os.fspath(path))
+
+
+#: Any temporary this package writes beside an output: ``.NAME.PID.tmp`` (a bag's
+#: directory, a CSV beside a bag) or ``.NAME.PID.XXXXXXXX.tmp`` (:func:`atomic_open`'s,
+#: with mkstemp's 8 random characters).
+ANY_TEMPORARY = re.compile(r'^\.(?P<name>.+)\.(?P<pid>\d+)(?:\.[a-z0-9_]{8})?\.tmp$')
+#: What a bag's temporary directory holds: ``NAME`` (the bag being written) and what
+#: :func:`scrpe_ros.bag.storage.atomic_bag_writer` and its split writer put beside it.
+_BAG_TEMPORARY_ENTRIES = ('', '.old', '.parts')
+
+
+def _ours(path: str, match: 're.Match') -> bool:
+    """Whether a temporary ``path`` matched by :data:`ANY_TEMPORARY` is laid out as ours."""
+    if not os.path.isdir(path) or os.path.islink(path):
+        return True
+    name = match.group('name')
+    try:
+        entries = os.listdir(path)
+    except OSError:
+        return False
+    return all(entry in [name + end for end in _BAG_TEMPORARY_ENTRIES] for entry in entries)
+
+
+def sweep_temporaries(directory: str, path,
+                      warn: Optional[Callable[[str], None]] = None) -> List[str]:
+    """
+    Remove the stale temporaries in ``directory`` before writing ``path`` there.
+
+    First those of ``path`` itself (:func:`temporary_pattern`), then those a killed run
+    left for any other output in that directory (:data:`ANY_TEMPORARY`; a directory
+    only when laid out as a bag's temporary), as docs/commands.md promises: "removed
+    by the next write into that directory". Returns the paths removed.
+    """
+    warn = warn_stderr if warn is None else warn
+    removed = remove_stale_temporaries(directory, temporary_pattern(path), warn=warn)
+    return removed + remove_stale_temporaries(directory, ANY_TEMPORARY, warn=warn,
+                                              check=_ours)
 
 
 def warn_stderr(message: str) -> None:
@@ -209,14 +273,17 @@ STALE_AFTER_S = 60.0
 
 
 def remove_stale_temporaries(directory: str, pattern: 're.Pattern',
-                             warn: Optional[Callable[[str], None]] = warn_stderr) -> List[str]:
+                             warn: Optional[Callable[[str], None]] = warn_stderr,
+                             check: Optional[Callable[[str, 're.Match'], bool]] = None
+                             ) -> List[str]:
     """
     Remove the temporaries in ``directory`` of processes that are no longer running.
 
     ``pattern`` matches the names of the temporaries looked at (:func:`temporary_pattern`)
     and captures the PID of their writer as ``pid``; one whose PID is not a running
     process and that has not changed for :data:`STALE_AFTER_S` was left by a killed
-    run. ``warn`` gets one line saying what was removed. Returns the paths removed.
+    run. ``check(path, match)``, if given, must also accept it. ``warn`` gets one line
+    saying what was removed. Returns the paths removed.
     """
     try:
         entries = os.listdir(directory or '.')
@@ -232,6 +299,8 @@ def remove_stale_temporaries(directory: str, pattern: 're.Pattern',
             continue
         path = os.path.join(directory, entry)
         try:
+            if check is not None and not check(path, match):
+                continue
             entry_size, age = _size_and_age(path)
             if age < STALE_AFTER_S:
                 continue

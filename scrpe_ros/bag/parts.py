@@ -25,6 +25,13 @@ COMPRESSION_MODES = ('none', 'file', 'message')
 COMPRESSION_FORMATS = ('zstd',)
 #: The smallest ``--max-bag-size`` rosbag2 accepts (bytes): below it ros2 bag record refuses.
 MIN_SPLIT_SIZE = 86016
+#: The largest ``--max-bag-size``: a file size the OS and rosbag2 can hold (int64).
+MAX_SPLIT_SIZE = 2**63 - 1
+#: ``--max-bag-duration`` range (s): rosbag2 splits by whole seconds, at least one (a
+#: shorter part holds a message or two: a part per message is no recording), and a
+#: part's span must fit rosbag2's int64 nanoseconds (292 years; a century here).
+MIN_SPLIT_DURATION = 1.0
+MAX_SPLIT_DURATION = 3.15e9
 
 
 @dataclass(frozen=True)
@@ -53,9 +60,17 @@ class BagOptions:
         if self.max_bag_size < 0 or 0 < self.max_bag_size < MIN_SPLIT_SIZE:
             raise ValueError(f'--max-bag-size must be 0 (no splitting) or at least '
                              f'{MIN_SPLIT_SIZE} bytes, got {self.max_bag_size}')
+        if self.max_bag_size > MAX_SPLIT_SIZE:
+            raise ValueError(f'--max-bag-size must be at most {MAX_SPLIT_SIZE} bytes, got '
+                             f'{self.max_bag_size}')
         if not (self.max_bag_duration >= 0 and math.isfinite(self.max_bag_duration)):
             raise ValueError(f'--max-bag-duration must be 0 (no splitting) or positive, '
                              f'got {self.max_bag_duration:g}')
+        if self.max_bag_duration and not \
+                MIN_SPLIT_DURATION <= self.max_bag_duration <= MAX_SPLIT_DURATION:
+            raise ValueError(f'--max-bag-duration must be 0 (no splitting) or from '
+                             f'{MIN_SPLIT_DURATION:g} to {MAX_SPLIT_DURATION:g} s (a '
+                             f'century), got {self.max_bag_duration:g}')
 
     @property
     def split(self) -> bool:

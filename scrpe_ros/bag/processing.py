@@ -25,6 +25,7 @@ the tests (test/bag/test_bag.py).
 """
 
 from collections import Counter
+import contextlib
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -40,7 +41,7 @@ from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_s
     storage_of, write_many
 from ..cdr import JointStateDecoder, output_encoders
 from ..correction import BadJointState, NO_ROBOT_JOINT, PoseCorrector, SkippedJointState
-from ..files import file_mode
+from ..files import file_mode, named_write_error
 from ..outputs import MAGNITUDES, output_topics, OUTPUTS
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
@@ -257,12 +258,11 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
         csv_stream = None
         try:
             with atomic_bag_writer(output_bag, summary.storage, extra, replace=replace,
-                                   options=options) as writer:
+                                   options=options, protect=[input_bag]) as writer:
                 outputs = [writer.add_connection(name, msgtype, typestore=ts)
                            for name, msgtype in output_topics(node_name)]
                 if csv_path:
-                    csv_stream = open(extra_temporary(csv_path), 'w', encoding='utf-8')
-                    os.chmod(csv_stream.fileno(), file_mode(csv_path))
+                    csv_stream = _NamedStream(csv_path)
                     csv_stream.write(csv_header(corrector.robot.joint_names))
                 done = 0
                 for chunk in read_chunks(reader.messages(connections), CHUNK, summary):
@@ -315,7 +315,8 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
                                      f'({_skipped(summary)})')
         finally:
             if csv_stream is not None and not csv_stream.closed:
-                csv_stream.close()
+                with contextlib.suppress(OSError):  # the error on its way says it
+                    csv_stream.close()
             if progress is not None:
                 progress.close()
     options = options or BagOptions()
@@ -325,6 +326,31 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     read_times.close()
     summary.processed = len(summary.series)
     return summary
+
+
+class _NamedStream:
+    """The CSV beside a bag, at its temporary name: a full disk names ``path``."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self._stream = open(extra_temporary(path), 'w', encoding='utf-8')
+        os.chmod(self._stream.fileno(), file_mode(path))
+
+    @property
+    def closed(self) -> bool:
+        return self._stream.closed
+
+    def write(self, text: str) -> None:
+        try:
+            self._stream.write(text)
+        except OSError as exc:
+            raise named_write_error(exc, self.path) from None
+
+    def close(self) -> None:
+        try:
+            self._stream.close()
+        except OSError as exc:
+            raise named_write_error(exc, self.path) from None
 
 
 def _skipped(summary: BagSummary) -> str:

@@ -2,6 +2,7 @@
 
 import contextlib
 from dataclasses import dataclass
+import errno
 import functools
 import itertools
 import math
@@ -15,7 +16,7 @@ import yaml
 
 from .cdr import header, template_message, typestore
 from .parts import BagOptions, set_compression, SplitBagWriter
-from ..files import remove_stale_temporaries, temporary_name, temporary_pattern
+from ..files import named_write_error, sweep_temporaries, temporary_name, WriteError
 from ..topics import JOINT_STATE, POINT_STAMPED, POSE_STAMPED
 
 #: Storage names as rosbag2 writes them in metadata.yaml.
@@ -31,9 +32,74 @@ def _storage_plugin(storage: str):
     return StoragePlugin.SQLITE3 if storage == 'sqlite3' else StoragePlugin.MCAP
 
 
+#: What --force may replace as a bag beside its storage files.
+_METADATA = 'metadata.yaml'
+FORCE_RULE = '--force replaces only a bag: metadata.yaml and its storage files'
+
+
+def _listed_files(path: str) -> Optional[List[str]]:
+    """The storage files a bag directory's metadata.yaml lists, or None (not a bag)."""
+    try:
+        with open(os.path.join(path, _METADATA), encoding='utf-8') as stream:
+            files = yaml.safe_load(stream)['rosbag2_bagfile_information'][
+                'relative_file_paths']
+        return [str(name) for name in files]
+    except Exception:  # noqa: B902 - unreadable, not YAML, not rosbag2's layout
+        return None
+
+
+def replace_refusal(path, protect: Sequence = ()) -> str:
+    """
+    Return '' when an output bag may be written at ``path`` (replacing it), else why not.
+
+    Nothing there, or a bag: a directory with a readable metadata.yaml holding nothing
+    but it and the storage files it lists. Anything else (a file, a directory of other
+    things, the current directory or one that holds it, a path that is, holds or lies in
+    one of ``protect``, the input bags) is refused with a one-line reason; it is never
+    deleted.
+    """
+    shown = os.fspath(path)
+    real = os.path.realpath(shown)
+    if not os.path.lexists(shown):
+        return ''
+    for other in protect:
+        other_real = os.path.realpath(os.fspath(other))
+        if other_real == real or other_real.startswith(real + os.sep):
+            return f'{shown}: is or holds the input bag {os.fspath(other)}; not replacing it'
+    here = os.path.realpath(os.getcwd())
+    if here == real or here.startswith(real + os.sep):
+        return f'{shown}: is the current directory or holds it; not replacing it'
+    if not os.path.isdir(shown):
+        return f'{shown}: not a bag (not a directory); {FORCE_RULE}'
+    files = _listed_files(shown)
+    if files is None:
+        return f'{shown}: not a bag (no readable {_METADATA} in it); {FORCE_RULE}'
+    allowed = set(files) | {_METADATA}
+    for entry in sorted(os.listdir(shown)):
+        if entry not in allowed or os.path.isdir(os.path.join(shown, entry)):
+            return (f'{shown}: not a bag (it holds {entry}, which its {_METADATA} does not '
+                    f'list); {FORCE_RULE}')
+    return ''
+
+
+def _write_error(exc: BaseException, path) -> BaseException:
+    """A storage error while writing (a full disk) as one line naming the output bag."""
+    import sqlite3
+    if isinstance(exc, sqlite3.Error):
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return WriteError(errno.EIO, f'cannot write it: {reason}', os.fspath(path))
+    if isinstance(exc, OSError):
+        return named_write_error(exc, path)
+    cause = exc.__cause__ or exc.__context__
+    if isinstance(cause, (OSError, sqlite3.Error)) and type(exc).__name__ == 'WriterError':
+        return _write_error(cause, path)
+    return exc
+
+
 @contextlib.contextmanager
 def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str] = (),
-                      replace: bool = False, options: Optional[BagOptions] = None):
+                      replace: bool = False, options: Optional[BagOptions] = None,
+                      protect: Sequence = ()):
     """
     Open a rosbags Writer on a temporary sibling, renamed to ``path`` on success.
 
@@ -45,18 +111,25 @@ def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str]
     finished bag is left at ``path``. ``extra_files`` are files written alongside (e.g.
     a CSV) to their :func:`extra_temporary` names, renamed into place after the bag,
     or removed on failure. An existing ``path`` is refused unless ``replace``; then it
-    is removed once the new bag is complete. Temporaries that killed runs left beside
-    ``path`` are removed first (one warning line).
+    must be a bag (:func:`replace_refusal`; never one of ``protect``, the inputs) and is
+    removed once the new bag is complete. Temporaries that killed runs left beside
+    ``path`` are removed first (one warning line). A storage error while writing (a
+    full disk: an OSError, sqlite3's ``database or disk is full``) is an OSError
+    naming ``path``.
     """
     from rosbags.rosbag2 import Writer
-    path = Path(path)
-    if path.exists() and not replace:
-        raise ValueError(f'{path}: already exists; not overwriting')
+    shown = os.fspath(path)
+    path = Path(os.path.abspath(shown))
+    if os.path.lexists(path) and not replace:
+        raise ValueError(f'{shown}: already exists; not overwriting')
+    refusal = replace_refusal(shown, protect)
+    if refusal:
+        raise ValueError(refusal)
     if not path.parent.is_dir():
         raise ValueError(f'{path.parent}: no such directory')
-    for name in [path] + [Path(extra) for extra in extra_files]:
-        remove_stale_temporaries(str(path.parent if name == path else name.parent),
-                                 temporary_pattern(name))
+    sweep_temporaries(str(path.parent), path)
+    for extra in extra_files:
+        sweep_temporaries(os.path.dirname(os.path.abspath(extra)), extra)
     # The bag is built as <parent>/.<name>.<pid>.tmp/<name> so that its storage file
     # is already called <name>.db3 / <name>.mcap when the directory is moved in place.
     tmp = path.parent / f'.{path.name}.{os.getpid()}.tmp'
@@ -70,12 +143,20 @@ def atomic_bag_writer(path, storage: str = 'sqlite3', extra_files: Sequence[str]
         writer = Writer(tmp / path.name, version=9, storage_plugin=_storage_plugin(storage))
         set_compression(writer, options)
     try:
-        writer.open()
-        yield writer
-        writer.close()
-        if path.exists():
-            if not replace:
-                raise ValueError(f'{path}: appeared while writing; not overwriting')
+        try:
+            writer.open()
+            yield writer
+            writer.close()
+        except Exception as exc:  # noqa: B902 - rosbags, sqlite3 and the OS raise many
+            error = _write_error(exc, shown)
+            if error is exc:
+                raise
+            raise error from None
+        if os.path.lexists(path):
+            refusal = replace_refusal(shown, protect) if replace else \
+                f'{shown}: appeared while writing; not overwriting'
+            if refusal:
+                raise ValueError(refusal)
             old = tmp / (path.name + '.old')
             os.rename(path, old)
         os.rename(tmp / path.name, path)

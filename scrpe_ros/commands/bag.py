@@ -4,17 +4,20 @@
 ``scrpe bag INPUT_BAG --robot ROBOT.yaml ...`` (the first spelling) is the same.
 """
 
+import argparse
 import math
 import os
 import sys
 
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_order_argument, add_output_argument, add_robot_argument, check_outputs, \
-    errors_from_args, robot_from_args, robot_option_or_positional
+    errors_from_args, robot_from_args, robot_option_or_positional, terminate_as_interrupt, \
+    Terminated
 from .plots import write_plot
 from .progress import ProgressBar
 from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
     process_bag
+from ..bag.parts import MAX_SPLIT_DURATION, MIN_SPLIT_DURATION
 from ..correction import DEFAULT_MAX_JOINT_AGE, PoseCorrector
 from ..outputs import OUTPUTS
 from ..pipeline import load_compiled_model
@@ -65,22 +68,47 @@ def add_parser(sub) -> None:
                         'ros2 bag record does (default none)')
     p.add_argument('--compression-format', choices=COMPRESSION_FORMATS, default='zstd',
                    help='compressor for --compression-mode (default zstd)')
-    p.add_argument('--max-bag-size', type=int, default=0, metavar='BYTES',
+    p.add_argument('--max-bag-size', type=byte_count, default=0, metavar='BYTES',
                    help='start a new part of the output when one reaches this size, '
-                        f'at least {MIN_SPLIT_SIZE} (default 0: no splitting)')
+                        f'at least {MIN_SPLIT_SIZE}; 1e9 is read as 1000000000 '
+                        '(default 0: no splitting)')
     p.add_argument('--max-bag-duration', type=float, default=0.0, metavar='S',
                    help='start a new part of the output before one would span more than '
-                        'S seconds of bag time (default 0: no splitting)')
+                        f'S seconds of bag time, from {MIN_SPLIT_DURATION:g} to '
+                        f'{MAX_SPLIT_DURATION:g} (default 0: no splitting)')
     add_force_argument(p, errors=True)
     add_cache_arguments(p)
     p.set_defaults(run=run)
 
 
+def byte_count(text: str) -> int:
+    """Return ``--max-bag-size``: a whole number of bytes, also as 1e9 or 2.5e6."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number of bytes') from None
+    if not (math.isfinite(value) and value == int(value)):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a whole number of bytes')
+    return int(value)
+
+
 def run(args) -> int:
+    with terminate_as_interrupt():
+        try:
+            return _run(args)
+        except Terminated as signalled:
+            return signalled.status
+
+
+def _run(args) -> int:
     robot_option_or_positional(args, 'INPUT_BAG')
     options = BagOptions(args.compression_mode, args.compression_format,
                          args.max_bag_size, args.max_bag_duration)
-    check_outputs(args, args.output, args.csv, args.plot)
+    check_outputs(args, args.csv, args.plot, bags=[args.output], inputs=[args.input])
     if not (args.max_joint_age > 0 and math.isfinite(args.max_joint_age)):
         raise ValueError(f'--max-joint-age must be positive and finite, got '
                          f'{args.max_joint_age:g}')

@@ -1,9 +1,13 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
+import contextlib
 import importlib
 import os
+import signal
 import sys
+import threading
+from typing import Sequence
 
 from ..files import atomic_open, unwritable_reason
 from ..resources import resolve
@@ -133,7 +137,7 @@ def add_force_argument(parser: argparse.ArgumentParser, outputs: bool = True,
     parser.add_argument('--force', action='store_true', help='; '.join(what))
 
 
-def check_outputs(args, *paths) -> None:
+def check_outputs(args, *paths, bags: Sequence = (), inputs: Sequence = ()) -> None:
     """
     Check every output path before any work: the one rule for all commands.
 
@@ -141,10 +145,14 @@ def check_outputs(args, *paths) -> None:
     (``args.force``); two outputs may not be the same file. None entries are skipped.
     A symbolic link stands for its target (which is replaced, the link kept), a
     device or FIFO for itself (written through): :func:`scrpe_ros.files.atomic_open`.
+    A file output (``paths``) that is a directory is refused, ``--force`` or not.
+    ``bags`` are output bags (directories): ``--force`` replaces only a bag, never
+    anything else nor one of ``inputs`` (:func:`scrpe_ros.bag.storage.replace_refusal`).
     """
     force = getattr(args, 'force', False)
     seen = {}
-    for path in paths:
+    bags = [path for path in bags if path]
+    for path in bags + list(paths):
         if not path:
             continue
         reason = unwritable_reason(path)
@@ -154,8 +162,15 @@ def check_outputs(args, *paths) -> None:
         if real in seen:
             raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
         seen[real] = path
+        if path not in bags and os.path.isdir(path):
+            raise ValueError(f'{path}: is a directory; not overwriting it')
         if os.path.lexists(path) and not force:
             raise ValueError(f'{path}: already exists; not overwriting (--force replaces it)')
+        if path in bags:
+            from ..bag.storage import replace_refusal
+            reason = replace_refusal(path, inputs)
+            if reason:
+                raise ValueError(reason)
 
 
 def robot_from_args(args) -> RobotDescription:
@@ -241,3 +256,45 @@ def ros_module(name: str):
         raise ValueError(f'this command needs rclpy and the ROS 2 message packages '
                          f'({exc}); source a ROS 2 Jazzy setup or use the package '
                          'venv') from None
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where Ctrl-C raises KeyboardInterrupt (its cleanup runs)."""
+
+    def __init__(self, number: int):
+        super().__init__(signal.Signals(number).name)
+        #: The exit status a shell gives a process killed by this signal.
+        self.status = 128 + number
+
+
+#: Ctrl-C's exit status (128 + SIGINT), as the command line returns it.
+INTERRUPTED = 130
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt(signals=(signal.SIGTERM, signal.SIGHUP)):
+    """
+    Within the block, ``signals`` raise :class:`Terminated` in the main thread.
+
+    So a command killed by SIGTERM (a service manager, ``timeout``, ``kill``) or SIGHUP
+    (its terminal closed) cleans up as on Ctrl-C: temporaries removed, nothing
+    half-written left. After the first, the signals are ignored until the block ends,
+    so that the cleanup is not cut short. Outside the main thread it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(number, frame):
+        for name in previous:
+            signal.signal(name, signal.SIG_IGN)
+        raise Terminated(number)
+
+    # A signal ignored already (SIGHUP under nohup) stays ignored.
+    previous = {name: signal.signal(name, handler) for name in signals
+                if signal.getsignal(name) is not signal.SIG_IGN}
+    try:
+        yield
+    finally:
+        for name, action in previous.items():
+            signal.signal(name, action)

@@ -10,13 +10,19 @@ records the node's output topics (:data:`scrpe_ros.outputs.OUTPUTS`) into a new 
 rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 """
 
-from .common import add_force_argument, check_outputs, ros_module
+import math
+import sys
+
+from .common import add_force_argument, check_outputs, INTERRUPTED, ros_module, \
+    terminate_as_interrupt, Terminated
 from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
 from ..outputs import output_topics, OUTPUTS
 from ..topics import JOINT_STATE
 
 #: --qos-profile names and their history depths (rmw's default and sensor-data profiles).
 QOS_DEPTHS = {'default': 10, 'sensor_data': 5}
+#: The longest replay --rate may ask for (s of wall time for the bag's span): 115 days.
+MAX_REPLAY_S = 1e7
 
 
 def add_parser(sub) -> None:
@@ -49,6 +55,10 @@ def add_parser(sub) -> None:
                    help="history depth of the publisher (default: the profile's, "
                         f'{QOS_DEPTHS["default"]} for default, {QOS_DEPTHS["sensor_data"]} '
                         'for sensor_data)')
+    p.add_argument('--wait-for-subscribers', type=int, default=1, metavar='N',
+                   help='start once N subscriptions have matched the joint-state '
+                        "publisher: the node's and N-1 others (an observer, a recorder; "
+                        'default 1)')
     add_force_argument(p)
     p.set_defaults(run=run)
 
@@ -61,29 +71,55 @@ def _read_input(path, topic):
 
 
 def run(args) -> int:
-    check_outputs(args, args.record)
-    if not args.fast and not args.rate > 0:
+    with terminate_as_interrupt():
+        try:
+            return _run(args)
+        except Terminated as signalled:
+            return signalled.status
+
+
+def _run(args) -> int:
+    check_outputs(args, bags=[args.record], inputs=[args.input])
+    if not args.fast and not (args.rate > 0 and math.isfinite(args.rate)):
         raise ValueError(f'--rate must be positive, got {args.rate}')
     if not args.timeout > 0:
         raise ValueError(f'--timeout must be positive, got {args.timeout}')
+    if args.wait_for_subscribers < 1:
+        raise ValueError(f'--wait-for-subscribers must be at least 1, got '
+                         f'{args.wait_for_subscribers}')
     depth = QOS_DEPTHS[args.qos_profile] if args.qos_depth is None else args.qos_depth
     if depth < 1:
         raise ValueError(f'--qos-depth must be at least 1, got {depth}')
     storage, messages = _read_input(args.input, args.topic)
+    if not args.fast and messages:
+        span = (max(t for t, _ in messages) - messages[0][0]) * 1e-9
+        if span / args.rate > MAX_REPLAY_S:
+            raise ValueError(f'--rate {args.rate:g}: the replay of {span:.3g} s of bag time '
+                             f'would take {span / args.rate:.3g} s (at most '
+                             f'{MAX_REPLAY_S:g} s)')
 
     replay = ros_module('replay').replay
     topics = output_topics(args.node_name)
-    received, counts = replay(messages, topics, args.publish_topic, args.node_name,
-                              fast=args.fast, rate=args.rate, timeout=args.timeout,
-                              qos_profile=args.qos_profile, qos_depth=depth)
+    received, counts, published, interrupted = replay(
+        messages, topics, args.publish_topic, args.node_name, fast=args.fast,
+        rate=args.rate, timeout=args.timeout, qos_profile=args.qos_profile,
+        qos_depth=depth, subscribers=args.wait_for_subscribers)
+    # Interrupted, the record bag is written whole of what was recorded so far.
     store = typestore()
-    with atomic_bag_writer(args.record, storage, replace=args.force) as writer:
+    with atomic_bag_writer(args.record, storage, replace=args.force,
+                           protect=[args.input]) as writer:
         connections = [writer.add_connection(topic, msgtype, typestore=store)
                        for topic, msgtype in topics]
         for receive_time, index, data in received:
             writer.write(connections[index], receive_time, data)
     per_topic = ', '.join(f'{topic.rsplit("/", 1)[-1]} {n}'
                           for (topic, _), n in zip(topics, counts))
-    print(f'published {len(messages)} {JOINT_STATE} on {args.publish_topic}; '
+    of = '' if published == len(messages) else f' of {len(messages)}'
+    print(f'published {published}{of} {JOINT_STATE} on {args.publish_topic}; '
           f'recorded {per_topic} -> {args.record} ({storage})')
+    if interrupted is not None:
+        print(f'scrpe replay: interrupted ({interrupted or "SIGINT"}) after {published} of '
+              f'{len(messages)} joint states; {args.record} holds what was recorded',
+              file=sys.stderr)
+        return getattr(interrupted, 'status', INTERRUPTED)
     return 0

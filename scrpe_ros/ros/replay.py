@@ -35,6 +35,8 @@ PROBE_WAIT = 0.5
 PROBE_QUIET = 0.3
 #: Header stamp of the probes (sec, nanosec): far from any recording's stamps.
 PROBE_STAMP = (1, 234567890)
+#: Interrupted (Ctrl-C, SIGTERM): wait at most this long for the answers on their way (s).
+INTERRUPT_DRAIN = 2.0
 
 
 def with_stamp(raw: bytes, sec: int, nanosec: int) -> bytes:
@@ -97,6 +99,21 @@ def _probe(publisher, recorder, messages, node_name: str, deadline: float) -> No
         time.sleep(0.02)
 
 
+def _drain(recorder, limit: float = INTERRUPT_DRAIN) -> None:
+    """After an interrupt: let answers on their way arrive (quiet, or ``limit`` s)."""
+    end = time.monotonic() + limit
+    try:
+        while time.monotonic() < end:
+            with recorder.lock:
+                quiet = time.monotonic() - recorder.last > PROBE_QUIET
+                even = len(set(recorder.counts)) == 1
+            if quiet and even:
+                return
+            time.sleep(0.02)
+    except KeyboardInterrupt:
+        return  # a second Ctrl-C: stop waiting, keep what came
+
+
 def publisher_qos(profile: str, depth: int) -> QoSProfile:
     """
     Return the joint-state publisher's QoS: 'default' (reliable), 'sensor_data' (best effort).
@@ -111,17 +128,25 @@ def publisher_qos(profile: str, depth: int) -> QoSProfile:
 
 
 def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
-           rate: float, timeout: float, qos_profile: str = 'default', qos_depth: int = 10):
+           rate: float, timeout: float, qos_profile: str = 'default', qos_depth: int = 10,
+           subscribers: int = 1):
     """
     Publish ``messages`` [(bag time ns, CDR bytes)] and record ``topics`` [(name, type)].
 
-    The joint states go out with :func:`publisher_qos` of ``qos_profile``, ``qos_depth``.
+    The joint states go out with :func:`publisher_qos` of ``qos_profile``, ``qos_depth``,
+    once ``subscribers`` subscriptions (the node's, and any others asked for: an
+    observer, a recorder) have matched the publisher.
 
     Returns (received [(receive time ns, topic index, CDR bytes)] in receive order,
-    message count per topic). Raises ValueError when no node answers within
-    ``timeout`` s.
+    message count per topic, joint states published, the KeyboardInterrupt that
+    stopped the replay or None). Interrupted (Ctrl-C, or SIGTERM turned into one)
+    while publishing or waiting for the last answers, it waits up to
+    :data:`INTERRUPT_DRAIN` for the answers on their way and returns what was
+    received; interrupted before the first message, it raises. Raises ValueError when
+    no node answers within ``timeout`` s.
     """
     recorder = _Recorder(len(topics))
+    published, interrupted = 0, None
 
     check_log_directory()
     context = rclpy.Context()
@@ -142,49 +167,57 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
         spinner.start()
 
         deadline = time.monotonic() + timeout
-        while publisher.get_subscription_count() < 1 or \
+        while publisher.get_subscription_count() < subscribers or \
                 any(s.get_publisher_count() < 1 for s in subscriptions):
             if time.monotonic() > deadline:
-                raise ValueError(f'no {node_name} subscribed to '
+                others = f' (and {subscribers - 1} other subscriptions)' \
+                    if subscribers > 1 else ''
+                raise ValueError(f'no {node_name}{others} subscribed to '
                                  f'{publisher.topic_name} and publishing within '
                                  f'{timeout:g} s')
             time.sleep(0.02)
         _probe(publisher, recorder, messages, node_name, deadline)
 
-        latencies = collections.deque(maxlen=64)
-        start_wall = time.monotonic()
-        first_time = messages[0][0] if messages else 0
-        for bag_time, raw in messages:
-            if fast:
-                with recorder.lock:
-                    before = recorder.counts[0]
-                sent = time.monotonic()
-                publisher.publish(raw)
-                wait = max(MIN_ANSWER_WAIT, ANSWER_FACTOR * statistics.median(latencies)
-                           if latencies else 1.0)
-                with recorder.lock:
-                    if recorder.answered.wait_for(lambda: recorder.counts[0] > before,
-                                                  timeout=wait):
-                        latencies.append(time.monotonic() - sent)
-            else:
-                due = start_wall + (bag_time - first_time) * 1e-9 / rate
-                pause = due - time.monotonic()
-                if pause > 0:
-                    time.sleep(pause)
-                publisher.publish(raw)
+        try:
+            latencies = collections.deque(maxlen=64)
+            start_wall = time.monotonic()
+            first_time = messages[0][0] if messages else 0
+            for bag_time, raw in messages:
+                if fast:
+                    with recorder.lock:
+                        before = recorder.counts[0]
+                    sent = time.monotonic()
+                    publisher.publish(raw)
+                    published += 1
+                    wait = max(MIN_ANSWER_WAIT, ANSWER_FACTOR * statistics.median(latencies)
+                               if latencies else 1.0)
+                    with recorder.lock:
+                        if recorder.answered.wait_for(lambda: recorder.counts[0] > before,
+                                                      timeout=wait):
+                            latencies.append(time.monotonic() - sent)
+                else:
+                    due = start_wall + (bag_time - first_time) * 1e-9 / rate
+                    pause = due - time.monotonic()
+                    if pause > 0:
+                        time.sleep(pause)
+                    publisher.publish(raw)
+                    published += 1
 
-        finish = time.monotonic() + timeout
-        while time.monotonic() < finish:
-            with recorder.lock:
-                quiet = time.monotonic() - recorder.last > QUIET
-                even = len(set(recorder.counts)) == 1
-            if quiet and even:
-                break
-            time.sleep(0.02)
+            finish = time.monotonic() + timeout
+            while time.monotonic() < finish:
+                with recorder.lock:
+                    quiet = time.monotonic() - recorder.last > QUIET
+                    even = len(set(recorder.counts)) == 1
+                if quiet and even:
+                    break
+                time.sleep(0.02)
+        except KeyboardInterrupt as exc:
+            interrupted = exc
+            _drain(recorder)
     finally:
         stop_spinning(executor, spinner, node, context)
 
     with recorder.lock:
         received = sorted(recorder.received, key=lambda item: item[0])
         counts = list(recorder.counts)
-    return received, counts
+    return received, counts, published, interrupted
