@@ -118,7 +118,7 @@ def _run(args) -> int:
     print(f'published {published}{of} {JOINT_STATE} on {args.publish_topic}; '
           f'recorded {per_topic} -> {args.record} ({storage})')
     if interrupted is not None:
-        print(f'scrpe replay: interrupted ({interrupted or "SIGINT"}) after {published} of '
+        print(f'scrpe replay: interrupted ({str(interrupted) or "SIGINT"}) after {published} of '
               f'{len(messages)} joint states; {args.record} holds what was recorded',
               file=sys.stderr)
         return getattr(interrupted, 'status', INTERRUPTED)

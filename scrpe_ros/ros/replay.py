@@ -37,6 +37,8 @@ PROBE_QUIET = 0.3
 PROBE_STAMP = (1, 234567890)
 #: Interrupted (Ctrl-C, SIGTERM): wait at most this long for the answers on their way (s).
 INTERRUPT_DRAIN = 2.0
+#: ... and stop once nothing has arrived for this long after the interrupt (s).
+INTERRUPT_QUIET = 0.5
 
 
 def with_stamp(raw: bytes, sec: int, nanosec: int) -> bytes:
@@ -100,12 +102,18 @@ def _probe(publisher, recorder, messages, node_name: str, deadline: float) -> No
 
 
 def _drain(recorder, limit: float = INTERRUPT_DRAIN) -> None:
-    """After an interrupt: let answers on their way arrive (quiet, or ``limit`` s)."""
-    end = time.monotonic() + limit
+    """
+    After an interrupt: let answers on their way arrive (``limit`` s at most).
+
+    Done when all topics have as many answers and nothing has arrived for
+    :data:`INTERRUPT_QUIET` since the interrupt.
+    """
+    start = time.monotonic()
+    end = start + limit
     try:
         while time.monotonic() < end:
             with recorder.lock:
-                quiet = time.monotonic() - recorder.last > PROBE_QUIET
+                quiet = time.monotonic() - max(recorder.last, start) > INTERRUPT_QUIET
                 even = len(set(recorder.counts)) == 1
             if quiet and even:
                 return

@@ -160,13 +160,24 @@ def test_replay_bad_input(tmp_path, capsys, case):
 
 
 def publisher_qos_while_replaying(argv):
-    """Run ``scrpe replay argv`` and read its joint-state publisher's QoS over DDS."""
+    """
+    Run ``scrpe replay argv`` and read its joint-state publisher's QoS over DDS.
+
+    The observer is up first with a subscription of its own on /joint_states, and the
+    replay waits for it (``--wait-for-subscribers 2``: the node's and the observer's)
+    before it publishes: the replay cannot be over before the two have met.
+    """
     import time
     import rclpy
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(NODE_DOMAIN))
     observer = rclpy.create_node('qos_observer', context=context)
-    process = subprocess.Popen([os.path.join(BIN, 'scrpe'), 'replay'] + argv,
+    observer.create_subscription(JointState, '/joint_states', lambda _: None,
+                                 qos_profile_sensor_data)
+    process = subprocess.Popen([os.path.join(BIN, 'scrpe'), 'replay'] + argv
+                               + ['--wait-for-subscribers', '2'],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env=dds_env(NODE_DOMAIN))
     try:
@@ -214,3 +225,60 @@ def test_replay_qos_depth_must_be_positive(tmp_path, capsys):
     assert capsys.readouterr().err == \
         'scrpe replay: error: --qos-depth must be at least 1, got 0\n'
     assert sorted(os.listdir(tmp_path)) == ['in']
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_replay_keeps_what_was_recorded(tmp_path, node, sig):
+    """Ctrl-C or SIGTERM mid-replay: the record bag holds every answer so far, whole."""
+    import re
+    import time
+    from geometry_msgs.msg import PoseStamped
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    samples = bag.synthetic_joint_states(['joint1', 'joint2', 'joint3'], 40, rate_hz=50.0,
+                                         shuffle=False, seed=3)
+    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    stamps = [s.stamp_ns for s in samples]
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(NODE_DOMAIN))
+    observer = rclpy.create_node('answer_observer', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
+    answers = []
+    observer.create_subscription(
+        PoseStamped, '/scrpe_node/corrected_pose',
+        lambda m: answers.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), 100)
+    # 0.4 s between messages: the 40 would take 16 s; the signal comes after 3 answers.
+    process = subprocess.Popen([os.path.join(BIN, 'scrpe'), 'replay', str(tmp_path / 'in'),
+                                '--record', str(tmp_path / 'live'), '--timeout', '40',
+                                '--rate', '0.05'],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=dds_env(NODE_DOMAIN))
+    try:
+        deadline = time.monotonic() + 60
+        while len(set(answers) & set(stamps)) < 3 and process.poll() is None \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert len(set(answers) & set(stamps)) >= 3, process.communicate()
+        process.send_signal(sig)
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        executor.shutdown()
+        observer.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert process.returncode == 128 + sig, err
+    recorded = bag.read_messages(tmp_path / 'live', ['/scrpe_node/corrected_pose'])
+    got = sorted(stamp_of(m, 0) for _, m in recorded['/scrpe_node/corrected_pose'])
+    # The third answer may still be on its way to the replay when the signal comes; the
+    # two before it came 0.4 s and 0.8 s earlier (without the fix: none, no bag at all).
+    assert 2 <= len(got) < len(stamps)
+    assert got == stamps[:len(got)]  # the answers so far, in order, none lost
+    published = int(re.match(r'published (\d+) of 40 ', out).group(1))
+    assert len(got) <= published <= len(got) + 1, out
+    assert err.splitlines() == [f'scrpe replay: interrupted ({signal.Signals(sig).name}) '
+                                f'after {published} of 40 joint states; '
+                                f'{tmp_path / "live"} holds what was recorded']
+    assert sorted(os.listdir(tmp_path)) == ['in', 'live']
