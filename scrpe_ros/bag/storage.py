@@ -38,7 +38,7 @@ FORCE_RULE = '--force replaces only a bag: metadata.yaml and its storage files'
 
 
 def _listed_files(path: str) -> Optional[List[str]]:
-    """The storage files a bag directory's metadata.yaml lists, or None (not a bag)."""
+    """Return the storage files a bag directory's metadata.yaml lists, or None (no bag)."""
     try:
         with open(os.path.join(path, _METADATA), encoding='utf-8') as stream:
             files = yaml.safe_load(stream)['rosbag2_bagfile_information'][
@@ -83,7 +83,7 @@ def replace_refusal(path, protect: Sequence = ()) -> str:
 
 
 def _write_error(exc: BaseException, path) -> BaseException:
-    """A storage error while writing (a full disk) as one line naming the output bag."""
+    """Return a storage error while writing (a full disk) as one line naming the bag."""
     import sqlite3
     if isinstance(exc, sqlite3.Error):
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

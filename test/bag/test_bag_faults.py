@@ -161,7 +161,7 @@ def test_atomic_open_onto_a_directory_names_it(tmp_path):
     with pytest.raises(IsADirectoryError) as raised:
         with atomic_open(str(tmp_path / 'D')) as stream:
             stream.write('x')
-    assert str(raised.value) == f"[Errno 21] is a directory; not overwriting it: " \
+    assert str(raised.value) == '[Errno 21] is a directory; not overwriting it: ' \
                                 f"'{tmp_path / 'D'}'"
     assert os.listdir(tmp_path) == ['D']
 
@@ -227,7 +227,7 @@ def test_atomic_open_on_a_full_disk_names_the_file(tmp_path):
 
 # --------------------------------------------------------------------------- signals
 
-SLOW_BAG = '''
+SLOW_BAG = """
 import pathlib, sys, time
 from scrpe_ros.bag import processing
 from scrpe_ros.cli import main
@@ -240,7 +240,7 @@ def write_and_wait(*args):
 
 processing._write_chunk = write_and_wait
 sys.exit(main(sys.argv[2:]))
-'''
+"""
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGHUP])
