@@ -11,8 +11,8 @@ CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture`) or, with
 from .common import add_force_argument, add_output_argument, add_robot_argument, \
     check_outputs, robot_from_args, ros_module, warn
 from ..bag.capture import capture_from_bag
-from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, \
-    DEFAULT_STILL
+from ..capture import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_ANGLE_SPREAD, \
+    DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, DEFAULT_STILL
 from ..measurements import write_measurements
 
 
@@ -53,6 +53,10 @@ def add_parser(sub) -> None:
     p.add_argument('--max-spread', type=float, default=DEFAULT_MAX_SPREAD, metavar='M',
                    help='skip a segment whose readings lie further than M metres from '
                         f'their median (default {DEFAULT_MAX_SPREAD:g}): not still')
+    p.add_argument('--max-angle-spread', type=float, default=DEFAULT_MAX_ANGLE_SPREAD,
+                   metavar='RAD',
+                   help='PoseStamped: skip a segment with a reading turned more than RAD '
+                        f'from their mean orientation (default {DEFAULT_MAX_ANGLE_SPREAD:g})')
     p.add_argument('--count', type=int, metavar='N',
                    help='stop after N rows (live: then write them)')
     p.add_argument('--timeout', type=float, metavar='S',
@@ -74,7 +78,9 @@ def run(args) -> int:
     robot = robot_from_args(args)
     session = CaptureSession(robot.joint_names, still=args.still, min_still=args.min_still,
                              lag=args.lag, max_spread=args.max_spread,
-                             source=args.joint_states, max_rows=args.count)
+                             max_angle_spread=args.max_angle_spread,
+                             source=args.joint_states, measured=args.measured,
+                             max_rows=args.count)
     summary, stopped = None, ''
     if args.bag is not None:
         summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
@@ -82,12 +88,14 @@ def run(args) -> int:
     else:
         stopped = ros_module('capture').capture_live(session, args.measured,
                                                      args.joint_states, timeout=args.timeout)
-    result = session.finish()
-    write_measurements(args.output, robot, result.checked_measurements())
-    if result.bad_joint_states or result.bad_measurements:
-        warn(args, f'{result.bad_joint_states} joint states and {result.bad_measurements} '
-                   'readings skipped (unequal lengths, a joint named twice, non-finite '
-                   'values)')
+    try:
+        result = session.finish()
+        measurements = result.checked_measurements()
+    except ValueError:
+        _warn_skipped(args, session)  # before the error line: it may be the cause
+        raise
+    write_measurements(args.output, robot, measurements)
+    _warn_skipped(args, session)
     print(result.summary_line())
     if summary is not None and summary.damaged:
         warn(args, f'{args.bag}: {summary.damage_text()}; the rows are from what could '
@@ -99,3 +107,11 @@ def run(args) -> int:
                    '--count asked for (exit status 1)')
         return 1
     return 0
+
+
+def _warn_skipped(args, session) -> None:
+    """Say how many joint states and readings were skipped as bad, if any were."""
+    if session.bad_joint_states or session.bad_measurements:
+        warn(args, f'{session.bad_joint_states} joint states and '
+                   f'{session.bad_measurements} readings skipped (unequal lengths, a joint '
+                   'named twice, non-finite values)')

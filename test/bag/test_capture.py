@@ -23,7 +23,7 @@ from scrpe_ros.capture import simulate_cell_recording, StillDetector
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.identification import read_measurements
 from scrpe_ros.robot import frame_transforms, load_errors, load_robot
-from scrpe_ros.rotations import rotation_log
+from scrpe_ros.rotations import quaternion_to_rotation, rotation_log, rotation_to_quaternion
 from test_layout import loaded_after
 
 BIN = os.path.dirname(sys.executable)
@@ -479,3 +479,159 @@ def test_a_truncated_mcap_is_read_as_scrpe_bag_reads_it(tmp_path, capsys, puma):
     total = len(recording.joint_states) + len(recording.measurements)
     assert f'damaged bag: {total} of {total} messages lost' in refused
     assert 'truncated: no mcap footer' in refused
+
+
+# --------------------------------------------------------------------------- issue 32
+
+def test_a_hold_whose_orientations_flip_is_skipped(tmp_path, capsys, puma):
+    """Every other reading of hold 1 turned 163 deg: the mean would be ~80 deg off both."""
+    robot, errors = puma
+    recording = record(robot, errors, orientation=True, angle_noise=2e-4, seed=5)
+    first, last = recording.holds_ns[1]
+    flip = frame_transforms(np.array([0.0, 0.0, 0.0, np.radians(163.0), 0.0, 0.0]))[:3, :3]
+    inside = [k for k, (t, _, _) in enumerate(recording.measurements)
+              if first + LAG * 1e9 <= t <= last + LAG * 1e9]
+    for k in inside[::2]:
+        t, point, quaternion = recording.measurements[k]
+        turned = quaternion_to_rotation(quaternion) @ flip
+        recording.measurements[k] = (t, point, rotation_to_quaternion(turned))
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording, measured_topic='/mocap/pose')
+    status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
+                                            str(LAG), measured='/mocap/pose'), capsys)
+    assert (status, err) == (0, '')
+    assert out == '3 rows from 4 still segments (1 skipped: 1 orientations not still)\n'
+    data = read_measurements(str(tmp_path / 'm.csv'), robot)
+    check_rows(data, recording, [0, 2, 3])
+    angles = np.linalg.norm(rotation_log(data.rotation @ np.swapaxes(
+        recording.truth.rotation[[0, 2, 3]], 1, 2)), axis=1)
+    assert angles.max() < 1e-3
+    # A wider --max-angle-spread takes the hold, with its mean between the two.
+    status, out, _ = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm2.csv', '--lag',
+                                          str(LAG), '--max-angle-spread', '3',
+                                          measured='/mocap/pose'), capsys)
+    assert (status, out) == (0, '4 rows from 4 still segments (0 skipped)\n')
+
+
+@pytest.mark.parametrize('option,value,expected', [
+    ('--lag', '1e300', 'lag must be finite and within +-9.22e+09 s (int64 ns stamps), '
+                       'got 1e+300'),
+    ('--lag', '-1e300', 'lag must be finite and within +-9.22e+09 s (int64 ns stamps), '
+                        'got -1e+300'),
+    ('--min-still', '1e300', 'minimum still time must be positive and at most 9.22e+09 s '
+                             '(int64 ns stamps), got 1e+300'),
+    ('--max-angle-spread', '0', 'maximum angle spread must be positive (rad), got 0.0'),
+])
+def test_extreme_numbers_are_one_line(tmp_path, capsys, cell_bag, option, value, expected):
+    status, out, err = run_cli(capture_args(cell_bag, tmp_path / 'm.csv', option, value),
+                               capsys)
+    assert (status, out, err) == (2, '', f'scrpe capture: error: {expected}\n')
+    assert os.listdir(tmp_path) == []
+
+
+def test_every_joint_state_skipped_is_named_as_the_cause(tmp_path, capsys, puma):
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=2)
+    for _, names, positions in recording.joint_states:
+        positions[0] = float('nan')
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv'), capsys)
+    n = len(recording.joint_states)
+    assert (status, out) == (2, '')
+    assert err.splitlines() == [
+        f'scrpe capture: warning: {n} joint states and 0 readings skipped (unequal lengths, '
+        'a joint named twice, non-finite values)',
+        'scrpe capture: error: robot joint joint1, joint2, joint3, joint4, joint5, joint6 '
+        f'never seen on /joint_states in a usable joint state ({n} skipped, the last: '
+        'non-finite position for joint4)']
+    assert os.listdir(tmp_path) == ['cell']
+
+
+def test_every_reading_skipped_is_named_as_the_cause(tmp_path, capsys, puma):
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=2)
+    recording.measurements = [(t, np.array([np.nan, 0.0, 0.0]), q)
+                              for t, _, q in recording.measurements]
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv'), capsys)
+    n = len(recording.measurements)
+    assert (status, out) == (2, '')
+    assert err.splitlines() == [
+        f'scrpe capture: warning: 0 joint states and {n} readings skipped (unequal lengths, '
+        'a joint named twice, non-finite values)',
+        f'scrpe capture: error: no usable reading on /tracker/point ({n} skipped, the '
+        'last: non-finite position)']
+
+
+def test_the_skipped_counts_are_said_when_there_are_no_rows(tmp_path, capsys, puma):
+    """A wrong lag (no rows) with a bad reading: the count is still said."""
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=2)
+    recording.measurements.append((recording.holds_ns[0][0], np.array([np.inf, 0, 0]), None))
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    status, _, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv'), capsys)
+    assert status == 2
+    assert err.splitlines() == [
+        'scrpe capture: warning: 0 joint states and 1 readings skipped (unequal lengths, '
+        'a joint named twice, non-finite values)',
+        'scrpe capture: error: 0 rows from 2 still segments (2 skipped: 2 measurements not '
+        'still); nothing written']
+
+
+def test_joint_states_all_of_one_stamp_say_why_there_is_no_segment(tmp_path, capsys, puma):
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=2)
+    stamp = recording.joint_states[0][0]
+    recording.joint_states = [(stamp, names, positions)
+                              for _, names, positions in recording.joint_states]
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv'), capsys)
+    # Two messages a tick: every tick but the first gives one merged state per message.
+    merged = len(recording.joint_states) - 1
+    assert (status, out) == (2, '')
+    assert err == f'scrpe capture: error: the {merged} joint states all carry one header ' \
+                  f'stamp ({stamp / 1e9:.3f} s): still segments are timed by stamp\n'
+
+
+def test_disjoint_stamp_ranges_are_named(tmp_path, capsys, puma):
+    """The joint states in sim time (from 5 s), the tracker on the wall clock."""
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=2)
+    shift = recording.joint_states[0][0] - 5 * 10**9
+    recording.joint_states = [(t - shift, names, positions)
+                              for t, names, positions in recording.joint_states]
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    status, out, err = run_cli(capture_args(tmp_path / 'cell', tmp_path / 'm.csv', '--lag',
+                                            str(LAG)), capsys)
+    joints = [t for t, _, _ in recording.joint_states]
+    readings = [t - int(LAG * 1e9) for t, _, _ in recording.measurements]
+    assert (status, out) == (2, '')
+    assert err == (
+        'scrpe capture: error: 0 rows from 2 still segments (2 skipped: 2 no measurement '
+        'in the interval); nothing written: the joint states are stamped '
+        f'{min(joints) / 1e9:.3f} to {max(joints) / 1e9:.3f} s and the readings minus '
+        f'--lag {min(readings) / 1e9:.3f} to {max(readings) / 1e9:.3f} s, which do not '
+        'overlap (another clock, or sim time?)\n')
+    assert min(joints) == 5 * 10**9
+
+
+def test_the_detector_keeps_only_the_samples_of_a_run_shorter_than_min_still():
+    """
+    Memory: a 200 s hold and 100 s of creep (breaks every few samples) at 100 Hz.
+
+    The detector keeps at most the samples of one min_still window (101 at 100 Hz),
+    not the run's; its segments are those of the stream all the same.
+    """
+    detector = StillDetector(1e-4, 1.0)
+    hold = np.full(20000, 0.5)
+    creep = 0.5 + 3e-5 * np.arange(1, 10001) + 4e-5 * (np.arange(10000) % 4 == 0)
+    values = np.concatenate([hold, creep, np.full(300, creep[-1] + 1.0)])
+    most, segments = 0, []
+    for k, v in enumerate(values):
+        segment = detector.add(k * 10**7, [v, 2 * v, -v])
+        if segment is not None:
+            segments.append(segment)
+        most = max(most, detector.retained)
+    segments.append(detector.finish())
+    assert most <= 101
+    assert [(s.start_ns, s.samples) for s in segments] == [(0, 20000), (30000 * 10**7, 300)]
+    np.testing.assert_array_equal(segments[0].q, [0.5, 1.0, -0.5])
