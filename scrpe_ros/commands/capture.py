@@ -8,6 +8,8 @@ CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture`) or, with
 ``--bag``, live over DDS (:mod:`scrpe_ros.ros.capture`, imported only then).
 """
 
+import sys
+
 from .common import add_force_argument, add_output_argument, add_robot_argument, \
     check_outputs, robot_from_args, ros_module, warn
 from ..bag.capture import capture_from_bag
@@ -86,8 +88,10 @@ def run(args) -> int:
         summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
                                    allow_damaged=args.allow_damaged)
     else:
-        stopped = ros_module('capture').capture_live(session, args.measured,
-                                                     args.joint_states, timeout=args.timeout)
+        stopped = ros_module('capture').capture_live(
+            session, args.measured, args.joint_states, timeout=args.timeout,
+            on_row=lambda rows: print(f'scrpe capture: row {rows} recorded', file=sys.stderr,
+                                      flush=True))
     try:
         result = session.finish()
         measurements = result.checked_measurements()

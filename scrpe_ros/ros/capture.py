@@ -6,12 +6,15 @@ type (geometry_msgs/msg/PointStamped or PoseStamped), to the readings; the callb
 only queue the decoded samples, and the calling thread feeds them to the
 :class:`scrpe_ros.capture.CaptureSession` (the detector ``scrpe capture`` runs on a
 bag too) until it has its ``max_rows`` rows (``--count``), ``timeout`` s have passed, or Ctrl-C.
+SIGTERM and SIGHUP (a service manager stopping it, the terminal closed) stop it as Ctrl-C
+does: the rows so far are kept.
 """
 
 import queue
+import signal
 import threading
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -75,15 +78,57 @@ def _wait_for_type(node, topic: str, deadline: Optional[float], timeout) -> str:
         time.sleep(POLL)
 
 
+class _StopSignals:
+    """
+    SIGINT, SIGTERM and SIGHUP as Ctrl-C, while in a ``with`` block (main thread only).
+
+    Until :attr:`collecting` is set, a signal raises KeyboardInterrupt (nothing is
+    captured yet); after, it only sets :attr:`received`, which the collecting loop
+    looks at, so a sample is never half fed to the session.
+    """
+
+    NAMES = ('SIGINT', 'SIGTERM', 'SIGHUP')
+
+    def __init__(self):
+        self.received: Optional[int] = None
+        self.collecting = False
+        self._previous = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for name in self.NAMES:
+                number = getattr(signal, name, None)
+                if number is not None:
+                    self._previous[number] = signal.signal(number, self._handle)
+        return self
+
+    def __exit__(self, *exc_info):
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous = {}
+
+    def _handle(self, number, frame) -> None:
+        self.received = number
+        if not self.collecting:
+            raise KeyboardInterrupt
+
+
 def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states',
-                 timeout: Optional[float] = None) -> str:
+                 timeout: Optional[float] = None,
+                 on_row: Optional[Callable[[int], None]] = None) -> str:
     """
     Feed ``session`` live data until it is full (``max_rows``), ``timeout`` s or Ctrl-C.
 
-    Returns why it stopped ('count', 'timeout' or 'interrupted'). A measured topic that
-    no publisher announces before the timeout (or Ctrl-C), or one of another type than
-    PointStamped / PoseStamped, is a ValueError.
+    Returns why it stopped ('count', 'timeout' or 'interrupted': Ctrl-C, SIGTERM or
+    SIGHUP). ``on_row(rows)`` is called each time rows are added. A measured topic
+    that no publisher announces before the timeout (or a signal), or one of another
+    type than PointStamped / PoseStamped, is a ValueError.
     """
+    with _StopSignals() as stop:
+        return _capture(session, measured_topic, joint_topic, timeout, on_row, stop)
+
+
+def _capture(session, measured_topic, joint_topic, timeout, on_row, stop) -> str:
     deadline = None if timeout is None else time.monotonic() + timeout
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
@@ -104,25 +149,27 @@ def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states'
         node.create_subscription(JointState, joint_topic, inbox.joint_state, CAPTURE_QOS)
         node.create_subscription(message_class(msgtype), measured_topic, inbox.reading,
                                  CAPTURE_QOS)
-        return _collect(session, inbox, deadline, context)
+        stop.collecting = True
+        return _collect(session, inbox, deadline, context, stop, on_row)
     finally:
         stop_spinning(executor, spinner, node, context)
 
 
-def _collect(session, inbox: _Inbox, deadline, context) -> str:
-    """Feed the session until it is full, the deadline or Ctrl-C; then what is queued."""
-    stop = 'interrupted'
-    try:
-        while context.ok():
-            inbox.feed(session, wait=POLL)
-            session.evaluate_ready()
-            if session.full:
-                return 'count'
-            if deadline is not None and time.monotonic() > deadline:
-                stop = 'timeout'
-                break
-    except KeyboardInterrupt:
-        pass
+def _collect(session, inbox: _Inbox, deadline, context, stop: _StopSignals,
+             on_row=None) -> str:
+    """Feed the session until it is full, the deadline or a signal; then what is queued."""
+    reason, rows = 'interrupted', session.rows
+    while context.ok() and stop.received is None:
+        inbox.feed(session, wait=POLL)
+        now = session.evaluate_ready()
+        for row in range(rows + 1, now + 1) if on_row is not None else ():
+            on_row(row)
+        rows = now
+        if session.full:
+            return 'count'
+        if deadline is not None and time.monotonic() > deadline:
+            reason = 'timeout'
+            break
     # What arrived before the stop belongs to the capture (the last hold's readings).
     inbox.feed(session, wait=0.0)
-    return stop
+    return reason

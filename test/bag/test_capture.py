@@ -405,13 +405,57 @@ class Cell:
         rclpy.try_shutdown(context=self.context)
 
 
-@pytest.mark.parametrize('stop', ['count', 'interrupt', 'short'])
+class Lines:
+    """The lines a process writes to a pipe, read by a thread, waited for with a timeout."""
+
+    def __init__(self, stream):
+        import queue
+        import threading
+        self.lines, self._queue = [], queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream):
+        for line in stream:
+            self._queue.put(line)
+        self._queue.put(None)
+
+    def wait_for(self, line, timeout=60.0):
+        """Read until ``line`` (without its newline) comes; False at the end or timeout."""
+        import queue
+        deadline = time.monotonic() + timeout
+        while line + '\n' not in self.lines:
+            try:
+                got = self._queue.get(timeout=max(deadline - time.monotonic(), 0.0))
+            except queue.Empty:
+                return False
+            if got is None:
+                return False
+            self.lines.append(got)
+        return True
+
+    def text(self):
+        """Return every line, once the pipe is closed."""
+        self._thread.join(timeout=60)
+        while not self._queue.empty():
+            got = self._queue.get()
+            if got is not None:
+                self.lines.append(got)
+        return ''.join(self.lines)
+
+
+ROWS = ''.join(f'scrpe capture: row {n} recorded\n' for n in (1, 2, 3))
+
+
+@pytest.mark.parametrize('stop', ['count', 'interrupt', 'terminate', 'hangup', 'short'])
 def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
     """
-    Three 1.2 s holds published at real time; scrpe capture stops at 3 rows or Ctrl-C.
+    Three 1.2 s holds published at real time; scrpe capture stops at 3 rows or a signal.
 
-    ``short``: --count 5 and a --timeout that ends it at 3: the rows are written, the
-    shortfall is said and the status is 1.
+    ``interrupt``, ``terminate``, ``hangup``: SIGINT (Ctrl-C), SIGTERM or SIGHUP once the
+    third row is said to be recorded: the rows are written, status 0. ``short``:
+    --count 5 and a --timeout that ends it at 3: the rows are written, the shortfall is
+    said and the status is 1.
     """
     robot, errors = puma
     domain = free_domain()
@@ -425,14 +469,19 @@ def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
         argv += ['--count', '3' if stop == 'count' else '5']
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, env=dds_env(domain))
+    errors_out = Lines(process.stderr)
     cell = Cell(domain)
     try:
         cell.wait_for_subscriber(process)
         cell.publish(recording, time.time_ns() + 10**8)
-        if stop == 'interrupt':
-            time.sleep(0.5)
-            process.send_signal(signal.SIGINT)
-        out, err = process.communicate(timeout=60)
+        signals = {'interrupt': signal.SIGINT, 'terminate': signal.SIGTERM,
+                   'hangup': signal.SIGHUP}
+        if stop in signals:
+            assert errors_out.wait_for('scrpe capture: row 3 recorded'), errors_out.lines
+            process.send_signal(signals[stop])
+        out = process.stdout.read()
+        process.wait(timeout=60)
+        err = errors_out.text()
     finally:
         if process.poll() is None:
             process.kill()
@@ -440,11 +489,11 @@ def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
         cell.close()
     if stop == 'short':
         assert process.returncode == 1, err
-        assert err == ('scrpe capture: warning: stopped (timeout) with 3 of the 5 rows '
-                       '--count asked for (exit status 1)\n')
+        assert err == ROWS + ('scrpe capture: warning: stopped (timeout) with 3 of the 5 '
+                              'rows --count asked for (exit status 1)\n')
     else:
         assert process.returncode == 0, err
-        assert err == ''
+        assert err == ROWS
     assert out == '3 rows from 3 still segments (0 skipped)\n'
     # Best effort: a reading lost on a loaded machine would change a mean a little.
     check_rows(read_measurements(str(tmp_path / 'm.csv'), robot), recording, [0, 1, 2],
