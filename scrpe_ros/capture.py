@@ -371,6 +371,11 @@ class CaptureSession:
         return len(self._rows)
 
     @property
+    def retained_readings(self) -> int:
+        """Return how many readings are kept (those a pending or future segment can use)."""
+        return len(self._stamps)
+
+    @property
     def full(self) -> bool:
         """Say whether ``max_rows`` rows are there."""
         return self.max_rows is not None and self.rows >= self.max_rows

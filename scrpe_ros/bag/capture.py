@@ -2,17 +2,54 @@
 The bag side of ``scrpe capture``: a recorded cell's joint states and readings, read.
 
 Feeds a :class:`scrpe_ros.capture.CaptureSession` with the JointStates of one topic
-(header stamps, in stamp order) and the geometry_msgs/msg/PointStamped or PoseStamped
-readings of another; the damaged-bag rules are those of ``scrpe bag``
-(:func:`scrpe_ros.bag.processing.process_bag`).
+and the geometry_msgs/msg/PointStamped or PoseStamped readings of another, in header
+stamp order (a bag holds them in arrival order: they pass through a window of
+:data:`REORDER` messages), and has it evaluate the segments as the readings pass them,
+as live: memory does not grow with the bag. The damaged-bag rules are those of
+``scrpe bag`` (:func:`scrpe_ros.bag.processing.process_bag`).
 """
+
+import heapq
+
+import numpy as np
 
 from .cdr import typestore
 from .processing import account_damage, BagSummary, CHUNK, read_chunks
 from .recovery import damage_of
+from .series import Spool
 from .storage import open_joint_state_bag, storage_of
 from ..capture import decode_reading, measured_type
 from ..cdr import JointStateDecoder
+
+#: Messages held to put them in header-stamp order. One that comes later than this
+#: many messages after its place counts as stamped at the latest stamp (as live).
+REORDER = 4 * CHUNK
+
+
+class _StampOrder:
+    """Joint states and readings to the session in stamp order, within a window."""
+
+    def __init__(self, session, size: int):
+        self.session, self.size = session, size
+        self._heap, self._count = [], 0
+
+    def put(self, stamp_ns: int, kind: int, sample) -> None:
+        # The count keeps the bag's order among equal stamps (and never compares samples).
+        heapq.heappush(self._heap, (stamp_ns, self._count, kind, sample))
+        self._count += 1
+        if len(self._heap) > self.size:
+            self._give(heapq.heappop(self._heap))
+
+    def flush(self) -> None:
+        while self._heap:
+            self._give(heapq.heappop(self._heap))
+
+    def _give(self, item) -> None:
+        _, _, kind, sample = item
+        if kind == 0:
+            self.session.add_joint_state(*sample)
+        else:
+            self.session.add_measurement(*sample)
 
 
 def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/joint_states',
@@ -28,7 +65,9 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
     """
     decode = JointStateDecoder()
     ts = typestore()
-    joint_states = []
+    order = _StampOrder(session, REORDER)
+    # Bag times of every message read: only a damaged bag needs them (lost_ranges).
+    read_times = Spool(np.int64)
     with open_joint_state_bag(path, joint_topic, recover=True) as (reader,
                                                                    joint_connections):
         topics = reader.topics
@@ -41,9 +80,9 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
         connections = list(joint_connections) + list(measured_connections)
         summary = BagSummary(output='', storage=storage_of(reader),
                              expected=sum(c.msgcount for c in connections))
-        read_times, done = [], 0
+        done = 0
         for chunk in read_chunks(reader.messages(connections), CHUNK, summary):
-            read_times.append([time for _, time, _ in chunk])
+            read_times.append(np.array([time for _, time, _ in chunk], dtype=np.int64))
             done += len(chunk)
             for connection, _, raw in chunk:
                 try:
@@ -55,15 +94,16 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
                     summary.skipped['undecodable'] += 1
                     continue
                 if connection.topic == joint_topic:
-                    joint_states.append((sec * 10**9 + nanosec, names, positions))
+                    stamp_ns = sec * 10**9 + nanosec
+                    order.put(stamp_ns, 0, (stamp_ns, names, positions))
                 else:
-                    session.add_measurement(*reading)
+                    order.put(reading[0], 1, reading)
+            session.evaluate_ready()
         summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage) if d)
         account_damage(summary, reader, read_times, done)
         if summary.damaged and not allow_damaged:
             raise ValueError(f'{path}: {summary.damage_text()}; nothing written '
                              '(--allow-damaged writes what was read)')
-    joint_states.sort(key=lambda state: state[0])
-    for stamp_ns, names, positions in joint_states:
-        session.add_joint_state(stamp_ns, names, positions)
+    read_times.close()
+    order.flush()
     return summary

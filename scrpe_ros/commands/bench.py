@@ -345,6 +345,8 @@ FIGURES = (
            script='fk_peers.py', function='measure_batch'),
     Figure('native', 'The native path', script='native_eval.py'),
     Figure('bag', '`scrpe bag` beside rosbags and NumPy', script='bag_peer.py'),
+    Figure('capture', '`scrpe capture`: the still detector as the stream grows',
+           script='capture_scaling.py'),
     Figure('identify', '`scrpe identify` beside scipy least_squares',
            script='identify_peer.py'),
     Figure('node', 'The node beside a bare rclpy relay', script='node_peer.py'),

@@ -684,3 +684,58 @@ def test_the_detector_keeps_only_the_samples_of_a_run_shorter_than_min_still():
     assert most <= 101
     assert [(s.start_ns, s.samples) for s in segments] == [(0, 20000), (30000 * 10**7, 300)]
     np.testing.assert_array_equal(segments[0].q, [0.5, 1.0, -0.5])
+
+
+def test_the_bag_reader_keeps_the_readings_of_one_hold(tmp_path, puma, monkeypatch):
+    """Memory: twelve holds read, the session holds no more readings than one hold's."""
+    from scrpe_ros.bag import capture as bag_capture
+    from scrpe_ros.capture import CaptureSession
+    robot, errors = puma
+    recording = record(robot, errors, plateaus=12, hold=1.5)
+    bag.write_calibration_cell_bag(tmp_path / 'cell', recording)
+    most = []
+    monkeypatch.setattr(bag_capture, 'CHUNK', 64)
+    monkeypatch.setattr(bag_capture, 'REORDER', 40)
+    original = CaptureSession.evaluate_ready
+
+    def watched(session):
+        most.append(session.retained_readings)
+        return original(session)
+
+    monkeypatch.setattr(CaptureSession, 'evaluate_ready', watched)
+    session = CaptureSession(robot.joint_names, lag=LAG)
+    bag_capture.capture_from_bag(tmp_path / 'cell', session, '/tracker/point')
+    result = session.finish()
+    check_rows(result.measurements, recording, list(range(12)))
+    # 50 Hz readings: 75 in a 1.5 s hold and a chunk's worth around it; 12 holds are 900.
+    assert len(most) > 50 and 0 < max(most) <= 75 + 64
+
+
+def test_the_bag_reader_puts_samples_in_stamp_order_within_its_window():
+    """Displaced by up to the window: given in stamp order (ties in bag order)."""
+    from scrpe_ros.bag.capture import _StampOrder
+
+    class Session:
+        def __init__(self):
+            self.given = []
+
+        def add_joint_state(self, stamp, name, value):
+            self.given.append((stamp, name))
+
+        def add_measurement(self, stamp, value):
+            self.given.append((stamp, 'reading'))
+
+    rng = np.random.default_rng(1)
+    stamps = np.repeat(np.arange(500), 2) * 10**7
+    displaced = np.argsort(np.arange(1000) + rng.uniform(0, 30, 1000), kind='stable')
+    session = Session()
+    order = _StampOrder(session, 32)
+    for k in displaced:
+        if k % 2:
+            order.put(int(stamps[k]), 1, (int(stamps[k]), k))
+        else:
+            order.put(int(stamps[k]), 0, (int(stamps[k]), k, None))
+        assert len(order._heap) <= 32
+    order.flush()
+    assert [s for s, _ in session.given] == sorted(stamps.tolist())
+    assert len(session.given) == 1000
