@@ -8,8 +8,14 @@
     SymPy, cached, and used online to correct end-effector poses, offline on rosbags,
     and for calibration, compensation and sensitivity studies.
   </description>
-  <maintainer email="maintainers@scrpe-ros.invalid">scrpe_ros maintainers</maintainer>
+  <maintainer email="scrpe-ros@users.noreply.github.com">scrpe_ros maintainers</maintainer>
   <license>Apache-2.0</license>
+
+  <url type="website">https://github.com/scrpe-ros/scrpe_ros</url>
+  <url type="repository">https://github.com/scrpe-ros/scrpe_ros</url>
+  <url type="bugtracker">https://github.com/scrpe-ros/scrpe_ros/issues</url>
+
+  <author>scrpe_ros developers</author>
 
   <!-- ROS packages the code imports (scrpe_ros/ros/, the message types it encodes). -->
   <exec_depend>rclpy</exec_depend>

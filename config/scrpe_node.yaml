@@ -1,9 +1,10 @@
 # Example parameters for scrpe_node (ROS units: metres, radians), made from the node's
 # parameter table (scrpe_ros/ros/parameter_table.py: python -m scrpe_ros.ros.parameter_table
-# --write); docs/node.md lists every parameter.
+# --write); docs/node.md lists every parameter. Keyed /** (every node), so that a
+# renamed or namespaced node reads it too.
 #   scrpe_node --ros-args --params-file config/scrpe_node.yaml
 #   ros2 launch scrpe_ros scrpe.launch.py
-scrpe_node:
+/**:
   ros__parameters:
     # robot YAML path, or a shipped name (puma600) found in
     # share/scrpe_ros/config/robots (installed) or config/robots (checkout)

@@ -3,7 +3,8 @@
 # robot_description is what robot_state_publisher holds (here the ur5e URDF of
 # config/urdf/ur5e.urdf); leave it and robot empty to take the URDF from the
 # robot_description topic instead. Joint states are matched by URDF joint names.
-scrpe_node:
+# Keyed /** (every node), so that a renamed or namespaced node reads it too.
+/**:
   ros__parameters:
     base_link: base_link        # chain start; empty: the URDF's root link
     tip_link: tool0             # chain end (tool point); empty: the single leaf

@@ -199,7 +199,8 @@ def markdown_table() -> str:
 PARAMS_FILE_HEADER = """\
 # Example parameters for scrpe_node (ROS units: metres, radians), made from the node's
 # parameter table (scrpe_ros/ros/parameter_table.py: python -m scrpe_ros.ros.parameter_table
-# --write); docs/node.md lists every parameter.
+# --write); docs/node.md lists every parameter. Keyed /** (every node), so that a
+# renamed or namespaced node reads it too.
 #   scrpe_node --ros-args --params-file config/scrpe_node.yaml
 #   ros2 launch scrpe_ros scrpe.launch.py
 """
@@ -213,7 +214,7 @@ PARAMS_FILE_FOOTER = """\
 
 def params_file() -> str:
     """``config/scrpe_node.yaml``: each row's description as a comment, then its value."""
-    lines = [PARAMS_FILE_HEADER.rstrip('\n'), f'{NODE_NAME}:', '  ros__parameters:']
+    lines = [PARAMS_FILE_HEADER.rstrip('\n'), '/**:', '  ros__parameters:']
     for setting in SETTINGS:
         if not setting.in_params_file:
             continue

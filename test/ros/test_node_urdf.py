@@ -72,7 +72,7 @@ def check_random(client, robot, errors, count=3, seed=0):
 
 def test_robot_description_parameter_with_base_and_tool_errors(tmp_path):
     with open(EXAMPLE, encoding='utf-8') as stream:
-        example = yaml.safe_load(stream)['scrpe_node']['ros__parameters']
+        example = yaml.safe_load(stream)['/**']['ros__parameters']
     assert example['robot_description'] == ur5e_text()
     robot = imported(ur5e_text())
     process = start(tmp_path, PARAMETER_DOMAIN, example)

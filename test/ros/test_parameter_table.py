@@ -44,7 +44,7 @@ def test_the_params_file_is_made_from_the_table():
     text = read('config', 'scrpe_node.yaml')
     assert text == parameter_table.params_file(), \
         'config/scrpe_node.yaml drifted: python -m scrpe_ros.ros.parameter_table --write'
-    values = yaml.safe_load(text)['scrpe_node']['ros__parameters']
+    values = yaml.safe_load(text)['/**']['ros__parameters']
     rows = {s.name: s for s in parameter_table.SETTINGS if s.in_params_file}
     assert set(values) == set(rows)
     for name, value in values.items():
