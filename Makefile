@@ -2,6 +2,7 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+RUNTIME := $(VENV)/.runtime
 STAMP := $(VENV)/.installed
 ROBOT ?= puma600
 ERRORS ?= $(wildcard config/errors/$(ROBOT).yaml)
@@ -9,19 +10,25 @@ DEMO ?= 1
 
 .PHONY: install run test lint bench clean
 
+# What running needs (requirements.txt and the package, its C extension built in place),
+# then the test tools (requirements-test.txt).
 install: $(STAMP)
 
-$(STAMP): requirements.txt setup.py package.xml scrpe_ros/_native.c
+$(RUNTIME): requirements.txt pyproject.toml setup.py package.xml scrpe_ros/_native.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -r requirements.txt
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation -e .
-	touch $(STAMP)
+	touch $@
+
+$(STAMP): $(RUNTIME) requirements-test.txt
+	$(BIN)/pip install --quiet -r requirements-test.txt
+	touch $@
 
 # scrpe_node for $(ROBOT) with $(ERRORS) (default: the shipped config/errors/$(ROBOT).yaml
 # if there is one; ERRORS= for none), fed by scrpe_demo unless
 # DEMO=0; the node logs a status line a second. Ctrl-C stops both.
-run: install
+run: $(RUNTIME)
 	@export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; demo=; \
 	if [ "$(DEMO)" != 0 ]; then \
 		$(BIN)/scrpe_demo --ros-args -p robot:=$(ROBOT) & demo=$$!; \

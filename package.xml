@@ -32,8 +32,10 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <!-- Python packages (rosdep keys; versions are pinned in requirements.txt, not here).
-       symengine has no rosdep key: pip install it (docs/development.md, "Using the package in a
-       colcon workspace"). -->
+       Three have no rosdep key and are pip installed (docs/development.md, "Using the
+       package in a colcon workspace"; pyproject.toml names them): symengine (the
+       derivation), mcap (reading a truncated mcap bag) and backports.zstd (zstd bag
+       compression before Python 3.14; rosbags brings it). -->
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

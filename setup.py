@@ -1,10 +1,16 @@
-"""Build script for the scrpe_ros ament_python package."""
+"""
+Build script for the scrpe_ros ament_python package (the metadata is in pyproject.toml).
+
+colcon (ament_python) and pip both run it: it adds the optional C extension, the files
+ROS tools find under share/scrpe_ros (also what a plain pip install finds the shipped
+robots by), and the version written once in scrpe_ros/__init__.py.
+"""
 
 from glob import glob
 import os
 import re
 
-from setuptools import Extension, find_packages, setup
+from setuptools import Extension, setup
 
 PACKAGE = 'scrpe_ros'
 
@@ -44,31 +50,12 @@ def config_files():
 
 
 setup(
-    name=PACKAGE,
     version=package_version(),
-    packages=find_packages(exclude=['test', 'benchmarks']),
     ext_modules=native_extensions(),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ] + config_files(),
-    # The Python packages the code imports (pins in requirements.txt); the ROS ones
-    # (rclpy, the message packages, ament_index_python, xacro) come from package.xml.
-    install_requires=['setuptools', 'sympy', 'symengine', 'numpy', 'pyyaml', 'matplotlib',
-                      'rosbags', 'mcap'],
     zip_safe=False,
-    maintainer='scrpe_ros maintainers',
-    maintainer_email='maintainers@scrpe-ros.invalid',
-    description='Symbolic robot pose-error models, online correction for ROS 2.',
-    license='Apache-2.0',
-    tests_require=['pytest', 'scipy'],
-    entry_points={
-        'console_scripts': [
-            'scrpe = scrpe_ros.cli:main',
-            'scrpe_demo = scrpe_ros.ros.demo:main',
-            'scrpe_node = scrpe_ros.ros.node:main',
-            'scrpe_lifecycle_node = scrpe_ros.ros.node:lifecycle_main',
-        ],
-    },
 )

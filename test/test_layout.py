@@ -219,7 +219,8 @@ def test_the_node_starts_and_corrects_without_rosbags(tmp_path):
 #: What git holds at the repository root: the package's own files, nothing a command wrote.
 ROOT_FILES = {'.gitignore', 'CHANGELOG.rst', 'CONTRIBUTING.md', 'LICENSE', 'Makefile',
               'README.md', 'package.xml', 'pytest.ini',
-              'requirements.txt', 'setup.cfg', 'setup.py'}
+              'pyproject.toml', 'requirements.txt', 'requirements-test.txt', 'setup.cfg',
+              'setup.py'}
 
 
 def git(*argv):

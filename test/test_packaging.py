@@ -1,18 +1,23 @@
 """
-package.xml and setup.py declare every third-party module the code imports.
+package.xml and pyproject.toml declare every third-party module the code imports.
 
 The modules are found by parsing every file of scrpe_ros/ (imports anywhere, also
 inside functions); the standard library is ``sys.stdlib_module_names``. Each module
 maps to its rosdep key (package.xml) and, for Python packages, its distribution name
-(setup.py); ROS packages come from the ROS distribution, so setup.py cannot name them.
+(pyproject.toml's dependencies); ROS packages come from the ROS distribution, so the
+Python metadata cannot name them. Every rosdep key must resolve: they are checked
+against the keys of ros/rosdistro (test/data/rosdep_keys.yaml).
 """
 
 import ast
 import os
+import re
 import sys
+import tomllib
 import xml.etree.ElementTree as ElementTree
 
 from conftest import ROOT
+import yaml
 
 #: Module -> (rosdep key, setup.py name or None for ROS packages). A key of None is a
 #: package with no rosdep key (README says how it is installed).
@@ -24,8 +29,8 @@ DECLARED = {
     'scipy': ('python3-scipy', 'scipy'),
     'matplotlib': ('python3-matplotlib', 'matplotlib'),
     'rosbags': ('python3-rosbags-pip', 'rosbags'),
-    # backports.zstd comes with rosbags (its dependency), for Pythons before 3.14.
-    'backports': ('python3-rosbags-pip', 'rosbags'),
+    # backports.zstd (zstd bag compression before Python 3.14) has no rosdep key.
+    'backports': (None, 'backports.zstd'),
     'mcap': (None, 'mcap'),
     'xacro': ('xacro', None),
     'rclpy': ('rclpy', None),
@@ -67,13 +72,18 @@ def package_xml_keys():
     return {e.tag: {x.text for x in root.findall(e.tag)} for e in root}
 
 
+def pyproject():
+    with open(os.path.join(ROOT, 'pyproject.toml'), 'rb') as stream:
+        return tomllib.load(stream)
+
+
+def requirement_name(requirement: str) -> str:
+    """``'backports.zstd; python_version < "3.14"'`` -> ``'backports.zstd'``."""
+    return re.match(r'[A-Za-z0-9._-]+', requirement).group(0)
+
+
 def setup_requires():
-    with open(os.path.join(ROOT, 'setup.py')) as stream:
-        tree = ast.parse(stream.read())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.keyword) and node.arg == 'install_requires':
-            return {ast.literal_eval(e) for e in node.value.elts}
-    raise AssertionError('setup.py has no install_requires')
+    return {requirement_name(r) for r in pyproject()['project']['dependencies']}
 
 
 def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
@@ -88,15 +98,48 @@ def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
         key, distribution = DECLARED[module]
         assert key is None or key in keys, f'{module}: package.xml lacks {key}'
         assert distribution is None or distribution in requires, \
-            f'{module}: setup.py lacks {distribution}'
+            f'{module}: pyproject.toml lacks {distribution}'
 
 
-def test_no_version_pins_in_package_xml_or_setup_py():
+def test_every_rosdep_key_in_package_xml_resolves_for_jazzy():
+    with open(os.path.join(ROOT, 'test', 'data', 'rosdep_keys.yaml')) as stream:
+        known = yaml.safe_load(stream)
+    resolvable = set(known['python']) | set(known['base']) | set(known['jazzy'])
+    # The copy is the real list (a stale or emptied copy would let anything pass).
+    assert {'python3-numpy', 'rclpy', 'sensor_msgs', 'pinocchio'} <= resolvable
+    assert 'python3-not-a-package' not in resolvable and len(resolvable) > 3000
+    keys = {k for tag, values in package_xml_keys().items() if tag.endswith('depend')
+            for k in values}
+    assert keys and not sorted(keys - resolvable), 'no rosdep key: ' + str(
+        sorted(keys - resolvable))
+
+
+def test_modules_without_a_rosdep_key_are_named_in_a_package_xml_comment():
+    with open(os.path.join(ROOT, 'package.xml'), encoding='utf-8') as stream:
+        text = stream.read()
+    comments = ' '.join(re.findall(r'<!--(.*?)-->', text, re.S))
+    modules = imported_modules()
+    for module, (key, distribution) in DECLARED.items():
+        if key is None and module in modules:
+            assert distribution in comments, f'{distribution}: no package.xml comment'
+
+
+def test_no_version_pins_in_package_xml_or_pyproject():
     """Pins live in requirements.txt: a distribution cannot satisfy version_eq=1.17.1."""
     root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
     pinned = [e.text for e in root if any(a.startswith('version_') for a in e.attrib)]
     assert pinned == []
-    assert all(not any(c in r for c in '=<>') for r in setup_requires())
+    metadata = pyproject()['project']
+    requirements = metadata['dependencies'] + metadata['optional-dependencies']['test']
+    assert all(not any(c in r.split(';')[0] for c in '=<>') for r in requirements)
+
+
+def test_the_test_extra_names_pytest_for_colcon_and_setup_py_has_no_tests_require():
+    assert 'pytest' in pyproject()['project']['optional-dependencies']['test']
+    with open(os.path.join(ROOT, 'setup.py')) as stream:
+        tree = ast.parse(stream.read())
+    keywords = {n.arg for n in ast.walk(tree) if isinstance(n, ast.keyword)}
+    assert 'tests_require' not in keywords and 'install_requires' not in keywords
 
 
 def test_packages_without_a_rosdep_key_are_explained_in_the_readme():
