@@ -1,16 +1,16 @@
 """
-Build script for the scrpe_ros ament_python package (the metadata is in pyproject.toml).
+Build script and metadata of the scrpe_ros ament_python package.
 
-colcon (ament_python) and pip both run it: it adds the optional C extension, the files
-ROS tools find under share/scrpe_ros (also what a plain pip install finds the shipped
-robots by), and the version written once in scrpe_ros/__init__.py.
+colcon (ament_python) and pip (through pyproject.toml's [build-system]) both run it: the
+optional C extension, the files ROS tools find under share/scrpe_ros (which a plain pip
+install finds the shipped robots by too), and the version written once in the package.
 """
 
 from glob import glob
 import os
 import re
 
-from setuptools import Extension, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = 'scrpe_ros'
 
@@ -20,6 +20,15 @@ def package_version() -> str:
     here = os.path.dirname(os.path.abspath(__file__))
     with open(os.path.join(here, PACKAGE, '__init__.py'), encoding='utf-8') as stream:
         return re.search(r"^__version__ = '([^']+)'", stream.read(), re.M).group(1)
+
+
+def long_description() -> str:
+    """README.md, the wheel's description (absent in colcon's build directory: empty)."""
+    path = os.path.join(os.path.dirname(os.path.realpath(__file__)), 'README.md')
+    if not os.path.exists(path):
+        return ''
+    with open(path, encoding='utf-8') as stream:
+        return stream.read()
 
 
 def native_extensions():
@@ -50,12 +59,39 @@ def config_files():
 
 
 setup(
+    name=PACKAGE,
     version=package_version(),
+    packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
     ext_modules=native_extensions(),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ] + config_files(),
+    # The Python packages the code imports (pins in requirements.txt); the ROS ones
+    # (rclpy, the message packages, ament_index_python, xacro) come from package.xml,
+    # and every offline command runs without them.
+    install_requires=['sympy', 'symengine', 'numpy', 'pyyaml', 'matplotlib', 'rosbags',
+                      'mcap', "backports.zstd; python_version < '3.14'"],
+    # What the tests need beyond running; colcon test finds pytest here.
+    extras_require={'test': ['pytest', 'scipy', 'pin']},
     zip_safe=False,
+    author='scrpe_ros developers',
+    maintainer='scrpe_ros maintainers',
+    maintainer_email='scrpe-ros@users.noreply.github.com',
+    url='https://github.com/scrpe-ros/scrpe_ros',
+    project_urls={'Bug Tracker': 'https://github.com/scrpe-ros/scrpe_ros/issues',
+                  'Changelog': 'https://github.com/scrpe-ros/scrpe_ros/blob/main/CHANGELOG.rst'},
+    description='Symbolic robot pose-error models, online correction for ROS 2.',
+    long_description=long_description(),
+    long_description_content_type='text/markdown',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'scrpe = scrpe_ros.cli:main',
+            'scrpe_demo = scrpe_ros.ros.demo:main',
+            'scrpe_node = scrpe_ros.ros.node:main',
+            'scrpe_lifecycle_node = scrpe_ros.ros.node:lifecycle_main',
+        ],
+    },
 )

@@ -3,7 +3,9 @@ The package builds with colcon and installs where ROS 2 tools look for it.
 
 A copy of the checkout goes into a temporary workspace's src/; ``colcon build`` (the
 venv's colcon, so the venv's Python) installs it, and the installed ``scrpe_node``
-runs against the installed share/ files.
+runs against the installed share/ files. ``colcon build --symlink-install`` links the
+sources instead, and ``colcon test`` runs the package's tests (a few files: the whole
+suite runs in ``make test``), which ``colcon test-result`` then counts.
 """
 
 import os
@@ -22,21 +24,62 @@ SKIPPED = ('.venv', '.git', 'build', 'install', 'log', '__pycache__', '*.egg-inf
            '.pytest_cache', '*.tmp')
 
 
-@pytest.fixture(scope='module')
-def installed(tmp_path_factory):
+def colcon(workspace, *argv, timeout=300):
+    """Run colcon in ``workspace``; return (status, stdout + stderr)."""
+    env = dict(os.environ, PATH=VENV_BIN + os.pathsep + os.environ.get('PATH', ''))
+    env.pop('PYTHONPATH', None)
+    done = subprocess.run([COLCON] + list(argv), cwd=workspace, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    return done.returncode, done.stdout + done.stderr
+
+
+def workspace_with_a_copy(tmp_path_factory, name):
     if COLCON is None:
         pytest.skip('colcon is not installed (pip install colcon-common-extensions)')
-    workspace = tmp_path_factory.mktemp('colcon_ws')
+    workspace = tmp_path_factory.mktemp(name)
     shutil.copytree(ROOT, workspace / 'src' / 'scrpe_ros',
                     ignore=shutil.ignore_patterns(*SKIPPED))
-    env = dict(os.environ, PATH=VENV_BIN + os.pathsep + os.environ.get('PATH', ''))
-    build = subprocess.run(
-        [COLCON, 'build', '--base-paths', str(workspace / 'src'),
-         '--build-base', str(workspace / 'build'),
-         '--install-base', str(workspace / 'install')],
-        cwd=workspace, env=env, capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stdout + build.stderr
+    return workspace
+
+
+@pytest.fixture(scope='module')
+def installed(tmp_path_factory):
+    workspace = workspace_with_a_copy(tmp_path_factory, 'colcon_ws')
+    status, output = colcon(workspace, 'build', '--base-paths', str(workspace / 'src'),
+                            '--build-base', str(workspace / 'build'),
+                            '--install-base', str(workspace / 'install'))
+    assert status == 0, output
     return workspace / 'install' / 'scrpe_ros'
+
+
+def test_symlink_install_links_the_sources_and_colcon_test_runs_the_tests(
+        tmp_path_factory):
+    workspace = workspace_with_a_copy(tmp_path_factory, 'colcon_symlink_ws')
+    status, output = colcon(workspace, 'build', '--symlink-install')
+    assert status == 0, output
+    install = workspace / 'install' / 'scrpe_ros'
+    source = workspace / 'src' / 'scrpe_ros'
+    # The package and the share/ files are the sources themselves, not copies.
+    link = install / 'share' / 'scrpe_ros' / 'config' / 'robots' / 'puma600.yaml'
+    assert link.is_symlink() and link.resolve() == (source / 'config' / 'robots' /
+                                                    'puma600.yaml').resolve()
+    (egg_link,) = (install / 'lib').glob('python*/site-packages/scrpe*ros.egg-link')
+    assert egg_link.read_text().splitlines()[0] == str(workspace / 'build' / 'scrpe_ros')
+    assert (workspace / 'build' / 'scrpe_ros' / 'scrpe_ros').resolve() == \
+        (source / 'scrpe_ros').resolve()
+    for name in ('scrpe', 'scrpe_node', 'scrpe_lifecycle_node', 'scrpe_demo'):
+        assert os.access(install / 'lib' / 'scrpe_ros' / name, os.X_OK), name
+    status, output = colcon(workspace, 'test', '--packages-select', 'scrpe_ros',
+                            '--pytest-args', 'test/test_release.py',
+                            'test/core/test_robot.py', timeout=600)
+    assert status == 0, output
+    status, output = colcon(workspace, 'test-result', '--all', '--verbose')
+    assert status == 0, output
+    summary = output.strip().splitlines()[-1]
+    counts = dict(reversed(part.split()) for part in
+                  summary.removeprefix('Summary: ').split(', '))
+    assert int(counts['tests']) >= 10 and counts['errors'] == '0' and \
+        counts['failures'] == '0', output
 
 
 def site_packages(prefix) -> str:

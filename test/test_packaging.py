@@ -1,10 +1,10 @@
 """
-package.xml and pyproject.toml declare every third-party module the code imports.
+package.xml and setup.py declare every third-party module the code imports.
 
 The modules are found by parsing every file of scrpe_ros/ (imports anywhere, also
 inside functions); the standard library is ``sys.stdlib_module_names``. Each module
 maps to its rosdep key (package.xml) and, for Python packages, its distribution name
-(pyproject.toml's dependencies); ROS packages come from the ROS distribution, so the
+(setup.py's install_requires); ROS packages come from the ROS distribution, so the
 Python metadata cannot name them. Every rosdep key must resolve: they are checked
 against the keys of ros/rosdistro (test/data/rosdep_keys.yaml).
 """
@@ -72,18 +72,23 @@ def package_xml_keys():
     return {e.tag: {x.text for x in root.findall(e.tag)} for e in root}
 
 
-def pyproject():
-    with open(os.path.join(ROOT, 'pyproject.toml'), 'rb') as stream:
-        return tomllib.load(stream)
+def setup_keywords():
+    """setup()'s literal keyword arguments in setup.py."""
+    with open(os.path.join(ROOT, 'setup.py')) as stream:
+        tree = ast.parse(stream.read())
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                and getattr(n.func, 'id', '') == 'setup')
+    return {k.arg: ast.literal_eval(k.value) for k in call.keywords
+            if isinstance(k.value, (ast.List, ast.Dict, ast.Constant))}
 
 
 def requirement_name(requirement: str) -> str:
-    """``'backports.zstd; python_version < "3.14"'`` -> ``'backports.zstd'``."""
+    """``"backports.zstd; python_version < '3.14'"`` -> ``'backports.zstd'``."""
     return re.match(r'[A-Za-z0-9._-]+', requirement).group(0)
 
 
 def setup_requires():
-    return {requirement_name(r) for r in pyproject()['project']['dependencies']}
+    return {requirement_name(r) for r in setup_keywords()['install_requires']}
 
 
 def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
@@ -98,7 +103,7 @@ def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
         key, distribution = DECLARED[module]
         assert key is None or key in keys, f'{module}: package.xml lacks {key}'
         assert distribution is None or distribution in requires, \
-            f'{module}: pyproject.toml lacks {distribution}'
+            f'{module}: setup.py lacks {distribution}'
 
 
 def test_every_rosdep_key_in_package_xml_resolves_for_jazzy():
@@ -129,17 +134,20 @@ def test_no_version_pins_in_package_xml_or_pyproject():
     root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
     pinned = [e.text for e in root if any(a.startswith('version_') for a in e.attrib)]
     assert pinned == []
-    metadata = pyproject()['project']
-    requirements = metadata['dependencies'] + metadata['optional-dependencies']['test']
+    keywords = setup_keywords()
+    requirements = keywords['install_requires'] + keywords['extras_require']['test']
     assert all(not any(c in r.split(';')[0] for c in '=<>') for r in requirements)
 
 
-def test_the_test_extra_names_pytest_for_colcon_and_setup_py_has_no_tests_require():
-    assert 'pytest' in pyproject()['project']['optional-dependencies']['test']
-    with open(os.path.join(ROOT, 'setup.py')) as stream:
-        tree = ast.parse(stream.read())
-    keywords = {n.arg for n in ast.walk(tree) if isinstance(n, ast.keyword)}
-    assert 'tests_require' not in keywords and 'install_requires' not in keywords
+def test_the_test_extra_names_pytest_for_colcon_and_the_build_needs_numpy():
+    keywords = setup_keywords()
+    assert 'pytest' in keywords['extras_require']['test']
+    assert 'tests_require' not in keywords
+    with open(os.path.join(ROOT, 'pyproject.toml'), 'rb') as stream:
+        build = tomllib.load(stream)['build-system']
+    names = {requirement_name(r) for r in build['requires']}
+    assert names == {'setuptools', 'numpy'} and build['build-backend'] == \
+        'setuptools.build_meta'
 
 
 def test_packages_without_a_rosdep_key_are_explained_in_the_readme():
