@@ -28,7 +28,7 @@ def config_dir() -> str:
 
 
 def _ament_share():
-    """share/scrpe_ros/config as the ament index finds it, or None (no index, no ROS)."""
+    """Return share/scrpe_ros/config as the ament index finds it, or None (no ROS)."""
     try:
         from ament_index_python.packages import (get_package_share_directory,
                                                  PackageNotFoundError)
@@ -41,7 +41,7 @@ def _ament_share():
 
 
 def _data_paths():
-    """The data paths a pip install may have used: the environment's, then the user's."""
+    """Return the data paths a pip install may have used: the environment's, the user's."""
     paths = [sysconfig.get_path('data')]
     try:
         paths.append(sysconfig.get_path('data', f'{os.name}_user'))

@@ -36,7 +36,8 @@ OWN_TESTS = {('README.md', '## A five-minute tour'): 'test_the_readme_tour_runs_
              'test_the_ros_calibration_walkthrough_runs_as_written'}
 #: Examples not run here: (pattern of a command, why).
 NOT_RUN = [
-    (r'git clone|colcon build|rosdep', 'builds a colcon workspace from a clone'),
+    (r'git clone|colcon (build|test)|rosdep', 'builds a colcon workspace from a clone'),
+    (r'pip wheel|~/scrpe/bin/', 'a wheel in a fresh venv (test/test_wheel.py builds one)'),
     (r'scrpe_node|scrpe_lifecycle_node|^make run|^ros2 |scrpe (update-errors|show-errors|'
      r'replay)\b', 'needs a running node (test/ros/ runs one)'),
     (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),

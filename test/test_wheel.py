@@ -72,8 +72,8 @@ def test_the_wheel_is_a_platform_wheel_with_the_native_path_and_the_shipped_file
 
 
 def run(bin_dir, argv, cwd, cache):
-    env = {k: v for k, v in os.environ.items() if not k.startswith(('PYTHON', 'AMENT',
-                                                                      'ROS_'))}
+    hidden = ('PYTHON', 'AMENT', 'ROS_')
+    env = {k: v for k, v in os.environ.items() if not k.startswith(hidden)}
     env.update(XDG_CACHE_HOME=str(cache), PATH=str(bin_dir) + os.pathsep + env['PATH'])
     done = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=600)
@@ -82,7 +82,7 @@ def run(bin_dir, argv, cwd, cache):
 
 @pytest.fixture
 def elsewhere(tmp_path):
-    """A directory outside the checkout holding only the data the examples read."""
+    """Return a directory outside the checkout holding only the data the examples read."""
     work = tmp_path / 'work'
     for name in ('planar3_joint_states', 'tiago'):
         shutil.copytree(os.path.join(ROOT, 'test', 'data', name), work / 'data' / name)
