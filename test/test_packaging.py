@@ -4,15 +4,20 @@ package.xml and setup.py declare every third-party module the code imports.
 The modules are found by parsing every file of scrpe_ros/ (imports anywhere, also
 inside functions); the standard library is ``sys.stdlib_module_names``. Each module
 maps to its rosdep key (package.xml) and, for Python packages, its distribution name
-(setup.py); ROS packages come from the ROS distribution, so setup.py cannot name them.
+(setup.py's install_requires); ROS packages come from the ROS distribution, so the
+Python metadata cannot name them. Every rosdep key must resolve: they are checked
+against the keys of ros/rosdistro (test/data/rosdep_keys.yaml).
 """
 
 import ast
 import os
+import re
 import sys
+import tomllib
 import xml.etree.ElementTree as ElementTree
 
 from conftest import ROOT
+import yaml
 
 #: Module -> (rosdep key, setup.py name or None for ROS packages). A key of None is a
 #: package with no rosdep key (README says how it is installed).
@@ -24,8 +29,8 @@ DECLARED = {
     'scipy': ('python3-scipy', 'scipy'),
     'matplotlib': ('python3-matplotlib', 'matplotlib'),
     'rosbags': ('python3-rosbags-pip', 'rosbags'),
-    # backports.zstd comes with rosbags (its dependency), for Pythons before 3.14.
-    'backports': ('python3-rosbags-pip', 'rosbags'),
+    # backports.zstd (zstd bag compression before Python 3.14) has no rosdep key.
+    'backports': (None, 'backports.zstd'),
     'mcap': (None, 'mcap'),
     'xacro': ('xacro', None),
     'rclpy': ('rclpy', None),
@@ -67,13 +72,23 @@ def package_xml_keys():
     return {e.tag: {x.text for x in root.findall(e.tag)} for e in root}
 
 
-def setup_requires():
+def setup_keywords():
+    """setup()'s literal keyword arguments in setup.py."""
     with open(os.path.join(ROOT, 'setup.py')) as stream:
         tree = ast.parse(stream.read())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.keyword) and node.arg == 'install_requires':
-            return {ast.literal_eval(e) for e in node.value.elts}
-    raise AssertionError('setup.py has no install_requires')
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                and getattr(n.func, 'id', '') == 'setup')
+    return {k.arg: ast.literal_eval(k.value) for k in call.keywords
+            if isinstance(k.value, (ast.List, ast.Dict, ast.Constant))}
+
+
+def requirement_name(requirement: str) -> str:
+    """``"backports.zstd; python_version < '3.14'"`` -> ``'backports.zstd'``."""
+    return re.match(r'[A-Za-z0-9._-]+', requirement).group(0)
+
+
+def setup_requires():
+    return {requirement_name(r) for r in setup_keywords()['install_requires']}
 
 
 def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
@@ -91,12 +106,48 @@ def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
             f'{module}: setup.py lacks {distribution}'
 
 
-def test_no_version_pins_in_package_xml_or_setup_py():
+def test_every_rosdep_key_in_package_xml_resolves_for_jazzy():
+    with open(os.path.join(ROOT, 'test', 'data', 'rosdep_keys.yaml')) as stream:
+        known = yaml.safe_load(stream)
+    resolvable = set(known['python']) | set(known['base']) | set(known['jazzy'])
+    # The copy is the real list (a stale or emptied copy would let anything pass).
+    assert {'python3-numpy', 'rclpy', 'sensor_msgs', 'pinocchio'} <= resolvable
+    assert 'python3-not-a-package' not in resolvable and len(resolvable) > 3000
+    keys = {k for tag, values in package_xml_keys().items() if tag.endswith('depend')
+            for k in values}
+    assert keys and not sorted(keys - resolvable), 'no rosdep key: ' + str(
+        sorted(keys - resolvable))
+
+
+def test_modules_without_a_rosdep_key_are_named_in_a_package_xml_comment():
+    with open(os.path.join(ROOT, 'package.xml'), encoding='utf-8') as stream:
+        text = stream.read()
+    comments = ' '.join(re.findall(r'<!--(.*?)-->', text, re.S))
+    modules = imported_modules()
+    for module, (key, distribution) in DECLARED.items():
+        if key is None and module in modules:
+            assert distribution in comments, f'{distribution}: no package.xml comment'
+
+
+def test_no_version_pins_in_package_xml_or_pyproject():
     """Pins live in requirements.txt: a distribution cannot satisfy version_eq=1.17.1."""
     root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
     pinned = [e.text for e in root if any(a.startswith('version_') for a in e.attrib)]
     assert pinned == []
-    assert all(not any(c in r for c in '=<>') for r in setup_requires())
+    keywords = setup_keywords()
+    requirements = keywords['install_requires'] + keywords['extras_require']['test']
+    assert all(not any(c in r.split(';')[0] for c in '=<>') for r in requirements)
+
+
+def test_the_test_extra_names_pytest_for_colcon_and_the_build_needs_numpy():
+    keywords = setup_keywords()
+    assert 'pytest' in keywords['extras_require']['test']
+    assert 'tests_require' not in keywords
+    with open(os.path.join(ROOT, 'pyproject.toml'), 'rb') as stream:
+        build = tomllib.load(stream)['build-system']
+    names = {requirement_name(r) for r in build['requires']}
+    assert names == {'setuptools', 'numpy'} and build['build-backend'] == \
+        'setuptools.build_meta'
 
 
 def test_packages_without_a_rosdep_key_are_explained_in_the_readme():
