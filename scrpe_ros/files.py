@@ -181,10 +181,15 @@ def temporary_pattern(path: str) -> 're.Pattern':
 
 
 class WriteError(OSError):
-    """An OSError while writing an output (disk full, ...), said with the file it hit."""
+    """
+    An OSError while writing an output (disk full, ...), said with the file it hit.
+
+    ``strerror`` is the reason alone (``File too large``), for callers that say what
+    they were writing themselves; ``str()`` is the whole line.
+    """
 
     def __str__(self) -> str:
-        return f'{self.filename}: {self.strerror}'
+        return f'{self.filename}: cannot write it: {self.strerror}'
 
 
 def named_write_error(exc: OSError, path) -> OSError:
@@ -198,7 +203,7 @@ def named_write_error(exc: OSError, path) -> OSError:
     if exc.filename is not None or isinstance(exc, WriteError):
         return exc
     reason = exc.strerror or str(exc) or type(exc).__name__
-    return WriteError(exc.errno, f'cannot write it: {reason}', os.fspath(path))
+    return WriteError(exc.errno, reason, os.fspath(path))
 
 
 #: Any temporary this package writes beside an output: ``.NAME.PID.tmp`` (a bag's

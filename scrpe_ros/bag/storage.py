@@ -87,7 +87,7 @@ def _write_error(exc: BaseException, path) -> BaseException:
     import sqlite3
     if isinstance(exc, sqlite3.Error):
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        return WriteError(errno.EIO, f'cannot write it: {reason}', os.fspath(path))
+        return WriteError(errno.EIO, reason, os.fspath(path))
     if isinstance(exc, OSError):
         return named_write_error(exc, path)
     cause = exc.__cause__ or exc.__context__
