@@ -21,7 +21,7 @@ scrpe_node:
     base_frame: ''
     # joint states merge by name (several publishers, e.g. an arm and a gripper); a
     # merged state with a joint value older than this (s, header stamps) is stale: no
-    # pose, counted in /diagnostics
+    # pose, counted in /diagnostics; settable at run time (ros2 param set)
     max_joint_age: 0.5
     # prepended to the robot file's joint names when matching joint states
     joint_prefix: ''
@@ -40,18 +40,22 @@ scrpe_node:
     persist_errors: false
     # seconds (steady time) between status lines and /diagnostics messages; under
     # use_sim_time with nothing on /clock they go on, with a warning every 5 s: waiting
-    # for /clock
+    # for /clock; settable at run time (ros2 param set)
     status_period: 1.0
-    # /diagnostics warns when a position error is over this (m)
+    # /diagnostics warns when a position error is over this (m); settable at run time
+    # (ros2 param set)
     warn_position_error: 0.005
-    # /diagnostics warns when an orientation error is over this (rad)
+    # /diagnostics warns when an orientation error is over this (rad); settable at run
+    # time (ros2 param set)
     warn_orientation_error: 0.01
-    # /diagnostics warns when no usable joint state came for this long (s)
+    # /diagnostics warns when no usable joint state came for this long (s); settable at
+    # run time (ros2 param set)
     stale_timeout: 1.0
-    # most ~/markers messages per second (Hz); 0: no markers
+    # most ~/markers messages per second (Hz); 0: no markers; settable at run time (ros2
+    # param set)
     marker_rate: 10.0
     # length of the ~/markers error arrow per metre of position error (1 mm shows as 10
-    # cm)
+    # cm); settable at run time (ros2 param set)
     marker_scale: 100.0
     # The current error parameters (SI, one value per joint) are the parameters
     # errors.theta, errors.d, errors.a, errors.alpha, errors.beta (and errors.base,

@@ -70,12 +70,7 @@ class JointMerger:
     def __init__(self, joint_names: Sequence[str],
                  max_joint_age: Optional[float] = DEFAULT_MAX_JOINT_AGE):
         self.joint_names = tuple(joint_names)
-        if max_joint_age is not None and not (math.isfinite(max_joint_age)
-                                              and max_joint_age > 0):
-            raise ValueError(f'max_joint_age must be positive and finite, got '
-                             f'{max_joint_age:g}')
-        self.max_joint_age = max_joint_age
-        self._max_age_ns = None if max_joint_age is None else int(round(max_joint_age * 1e9))
+        self.set_max_joint_age(max_joint_age)
         self._plans: Dict[tuple, tuple] = {}
         # The latest value of each joint, and when it came (per joint only once a partial
         # message came: a stream of whole messages keeps one stamp, the last one's).
@@ -84,6 +79,15 @@ class JointMerger:
         self._whole_stamp = 0
         self._unseen = len(self.joint_names)
         self._seen = [False] * len(self.joint_names)
+
+    def set_max_joint_age(self, max_joint_age: Optional[float]) -> None:
+        """Age merged states by ``max_joint_age`` (s; None: no limit) from the next one on."""
+        if max_joint_age is not None and not (math.isfinite(max_joint_age)
+                                              and max_joint_age > 0):
+            raise ValueError(f'max_joint_age must be positive and finite, got '
+                             f'{max_joint_age:g}')
+        self.max_joint_age = max_joint_age
+        self._max_age_ns = None if max_joint_age is None else int(round(max_joint_age * 1e9))
 
     @property
     def complete(self) -> bool:
@@ -179,6 +183,11 @@ class PoseCorrector:
         self._merger = JointMerger(self.names, max_joint_age)
         self.max_joint_age = self._merger.max_joint_age
         self.set_errors(errors)
+
+    def set_max_joint_age(self, max_joint_age: float) -> None:
+        """Replace ``max_joint_age`` (s): :meth:`JointMerger.set_max_joint_age`."""
+        self._merger.set_max_joint_age(max_joint_age)
+        self.max_joint_age = self._merger.max_joint_age
 
     def set_errors(self, errors: Optional[np.ndarray]) -> None:
         """

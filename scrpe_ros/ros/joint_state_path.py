@@ -61,6 +61,8 @@ class JointStatePath:
         self.markers = None
         #: Whether states are corrected (a lifecycle node's activate / deactivate).
         self.active = True
+        #: Joint states that came while not :attr:`active` (the node resets it).
+        self.ignored = 0
 
     def use(self, corrector: PoseCorrector, frame: str) -> None:
         """Correct with ``corrector`` from the next state on, outputs labelled ``frame``."""
@@ -74,6 +76,13 @@ class JointStatePath:
         self._corrector = corrector
         self.refresh()
 
+    def use_markers(self, make_markers: Optional[Callable[[str], object]]) -> None:
+        """Make the ~/markers stream with ``make_markers`` (None: no markers) from now on."""
+        self._make_markers = make_markers
+        self._markers_stream = make_markers(self.frame) \
+            if make_markers is not None and self.frame else None
+        self.refresh()
+
     def refresh(self) -> None:
         """Write only the outputs (and markers) that have subscribers from now on."""
         self.plan = tuple((publisher.publish, encode, start, stop)
@@ -84,8 +93,11 @@ class JointStatePath:
 
     def on_joint_state(self, raw: bytes) -> None:
         """One serialised JointState in, the outputs with subscribers out as CDR bytes."""
+        if not self.active:
+            self.ignored += 1
+            return
         corrector = self._corrector
-        if corrector is None or not self.active:
+        if corrector is None:
             return
         try:
             sec, nanosec, names, positions = self._decode(raw)

@@ -58,6 +58,7 @@ them.
 """
 
 import copy
+import dataclasses
 import functools
 import sys
 import time
@@ -88,11 +89,12 @@ from .later_answer import answer_later, LaterAnswer, Resender
 from .markers import MarkerStream
 from .messages import message_class
 from .model_holder import DescriptionLoader, ModelHolder, ModelSettings
-from .parameter_table import help_text, NODE_NAME
+from .parameter_table import DOUBLE_SETTINGS, help_text, LIVE, NODE_NAME
 from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_update,
-                         check_settings, errors_from_parameters, parameters_from_errors)
+                         check_live_settings, check_settings, errors_from_parameters,
+                         fixed_reason, parameters_from_errors)
 from .settings import declare_settings
-from .spin import spin_until_shutdown
+from .spin import as_double, spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
 from ..health import HealthLimits, StreamHealth
 from ..outputs import OUTPUTS
@@ -138,6 +140,12 @@ TRANSITION_LABELS = {getattr(Transition, name): name[len('TRANSITION_'):].lower(
                      if name.startswith('TRANSITION_') and name.isupper()}
 #: Seconds a thread holding the GIL keeps it while another waits (the node sets it).
 GIL_SWITCH_INTERVAL_S = 0.0005
+#: The parameters an integer may set (``ros2 param set ... marker_rate 5``), as at start-up.
+DOUBLE_PARAMETERS = frozenset(DOUBLE_SETTINGS + ALL_ERROR_PARAMETERS)
+#: The settings of the health verdict (:class:`~scrpe_ros.health.HealthLimits`' fields).
+HEALTH_SETTINGS = tuple(field.name for field in dataclasses.fields(HealthLimits))
+#: The settings of ~/markers.
+MARKER_SETTINGS = ('marker_rate', 'marker_scale')
 
 
 def joint_state_qos(depth: int) -> QoSProfile:
@@ -194,6 +202,7 @@ class ScrpeNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         declare_settings(self, ALL_ERROR_PARAMETERS)
+        self.add_pre_set_parameters_callback(self._as_doubles)
         self._log = self.get_logger()
         # Every service's answers are sent again while rmw drops them (later_answer.py).
         self._resender = Resender(self._log)
@@ -238,7 +247,8 @@ class ScrpeNode(Node):
         value = self._value
         reason = check_settings(value('robot'), value('errors_file'),
                                 value('persist_errors'), value('max_error_length'),
-                                value('max_error_angle'), value('robot_description'))
+                                value('max_error_angle'), value('robot_description')) \
+            or check_live_settings({name: value(name) for name in LIVE})
         if reason:
             raise ValueError(reason)
         self._problems = ThrottledWarnings(self._log, WARNING_THROTTLE_S)
@@ -254,9 +264,8 @@ class ScrpeNode(Node):
             value('order'), value('cache_dir'), value('joint_prefix'), value('max_joint_age')),
             self._log.warning)
         self._facts = ()
-        self._health = StreamHealth(HealthLimits(
-            value('warn_position_error'), value('warn_orientation_error'),
-            value('stale_timeout')), time.monotonic())
+        self._health = StreamHealth(self._health_limits(), time.monotonic())
+        self._marker_publisher = None
         self._robot_topic = self.create_publisher(String, '~/robot', DESCRIPTION_QOS,
                                                   event_callbacks=QUIET)
         self._path = JointStatePath(self._create_outputs(), self._health, self._problems.warn,
@@ -293,10 +302,7 @@ class ScrpeNode(Node):
         self._joint_commands = self.create_subscription(
             JointState, '~/joint_command', self._compensator.on_joint_command, OUTPUT_QOS)
         self._warn_unknown_qos_overrides()
-        # On the steady clock: with use_sim_time and no /clock, a ROS-time timer would
-        # never fire, and the status line that says so would never come.
-        self._status_timer = self.create_timer(value('status_period'), self._report_status,
-                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._status_timer = self._create_status_timer()
         if self._holder.robot is None:
             # The URDF comes on the topic; it is imported and its model loaded beside
             # the executor, the current model correcting meanwhile.
@@ -332,12 +338,7 @@ class ScrpeNode(Node):
         handlers on the joint_states input: the other side of a QoS mismatch reports
         it anyway.
         """
-        matched = PublisherEventCallbacks(matched=self._on_output_matched,
-                                          use_default_callbacks=False)
-        self._marker_publisher = None
-        if self._value('marker_rate') > 0:
-            self._marker_publisher = self.create_publisher(
-                MarkerArray, '~/markers', OUTPUT_QOS, event_callbacks=matched)
+        matched = self._matched_events()
         # A copy of the profile each: rclpy writes the overrides into the one it is given.
         return tuple(self.create_publisher(
             message_class(output.msgtype), '~/' + output.name, copy.copy(OUTPUT_QOS),
@@ -345,13 +346,39 @@ class ScrpeNode(Node):
                 f'qos_overrides.{self.resolve_topic_name("~/" + output.name)}.publisher'))
             for output in OUTPUTS)
 
+    def _matched_events(self) -> PublisherEventCallbacks:
+        """Return the event handlers of an output: "matched" only (:meth:`_create_outputs`)."""
+        return PublisherEventCallbacks(matched=self._on_output_matched,
+                                       use_default_callbacks=False)
+
     def _marker_stream_factory(self):
-        """Return frame -> the ~/markers stream of that frame (None without markers)."""
+        """
+        Return frame -> the ~/markers stream of that frame (None without markers).
+
+        The ~/markers publisher is made when marker_rate is over 0, and destroyed at 0.
+        """
+        rate, scale = self._value('marker_rate'), self._value('marker_scale')
+        if rate > 0 and self._marker_publisher is None:
+            self._marker_publisher = self.create_publisher(
+                MarkerArray, '~/markers', OUTPUT_QOS, event_callbacks=self._matched_events())
+        elif rate == 0 and self._marker_publisher is not None:
+            self.destroy_publisher(self._marker_publisher)
+            self._marker_publisher = None
         publisher = self._marker_publisher
         if publisher is None:
             return None
-        rate, scale = self._value('marker_rate'), self._value('marker_scale')
         return lambda frame: MarkerStream(publisher, frame, self.get_name(), rate, scale)
+
+    def _health_limits(self) -> HealthLimits:
+        """Return the thresholds of the verdict, as the parameters say now."""
+        return HealthLimits(*(self._value(name) for name in HEALTH_SETTINGS))
+
+    def _create_status_timer(self):
+        """Return the status timer, once per status_period (as the parameter says now)."""
+        # On the steady clock: with use_sim_time and no /clock, a ROS-time timer would
+        # never fire, and the status line that says so would never come.
+        return self.create_timer(self._value('status_period'), self._report_status,
+                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_output_matched(self, _info=None) -> None:
         """Refresh what the hot path writes: a subscriber came or went on an output."""
@@ -440,8 +467,34 @@ class ScrpeNode(Node):
             f'{self._errors.errors_file or "parameters"}, listening on '
             f'{self._joint_states.topic_name}, outputs in frame {self._path.frame}')
 
+    def _as_doubles(self, parameters) -> list:
+        """Pre-set callback: integers for double parameters, as at start-up (accept_integers)."""
+        return [as_double(p) if p.name in DOUBLE_PARAMETERS else p for p in parameters]
+
+    def set_parameters_atomically(self, parameter_list) -> SetParametersResult:
+        """Set parameters all at once; a read-only one is refused saying why it is fixed."""
+        reasons = [fixed_reason(p.name) for p in parameter_list if fixed_reason(p.name)]
+        if reasons:
+            return SetParametersResult(successful=False, reason=reasons[0])
+        return super().set_parameters_atomically(parameter_list)
+
+    def set_parameters(self, parameter_list) -> list:
+        """Set parameters one by one; a read-only one is refused saying why it is fixed."""
+        return [SetParametersResult(successful=False, reason=fixed_reason(p.name))
+                if fixed_reason(p.name) else super(ScrpeNode, self).set_parameters([p])[0]
+                for p in parameter_list]
+
     def _validate_parameters(self, parameters) -> SetParametersResult:
-        """On-set callback: validation only (:meth:`ErrorParameters.check`), no side effects."""
+        """
+        On-set callback: validation only, no side effects.
+
+        The settings of :data:`~.parameter_table.LIVE` are checked as at start-up
+        (:func:`~.parameters.check_live_settings`), errors.* by
+        :meth:`ErrorParameters.check`.
+        """
+        reason = check_live_settings({p.name: p.value for p in parameters if p.name in LIVE})
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         changes = {p.name: p.value for p in parameters if p.name in ALL_ERROR_PARAMETERS}
         if not changes:
             return SetParametersResult(successful=True)
@@ -449,13 +502,44 @@ class ScrpeNode(Node):
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _apply_parameters(self, parameters) -> None:
+        """Post-set callback: the validated settings and errors.* take effect at once."""
+        settings = [p.name for p in parameters if p.name in LIVE]
+        if settings:
+            self._apply_settings(settings)
+        self._apply_errors([p.name for p in parameters if p.name in ALL_ERROR_PARAMETERS])
+
+    def _apply_settings(self, names) -> None:
         """
-        Post-set callback: the validated errors.* take effect, all at once.
+        Use the live settings ``names`` (validated) from now on.
+
+        status_period: the status timer is made again with it; the thresholds: from
+        the next report on; max_joint_age: from the next joint state on (and for the
+        models of later URDFs); the markers: a new stream (the publisher made or
+        destroyed as marker_rate leaves or reaches 0).
+        """
+        value = self._value
+        if 'status_period' in names:
+            self.destroy_timer(self._status_timer)
+            self._status_timer = self._create_status_timer()
+        if set(names) & set(HEALTH_SETTINGS):
+            self._health.limits = self._health_limits()
+        if 'max_joint_age' in names:
+            holder = self._holder
+            holder.settings = dataclasses.replace(holder.settings,
+                                                  max_joint_age=value('max_joint_age'))
+            if holder.corrector is not None:
+                holder.corrector.set_max_joint_age(value('max_joint_age'))
+        if set(names) & set(MARKER_SETTINGS):
+            self._path.use_markers(self._marker_stream_factory())
+        self._log.info('set ' + ', '.join(f'{name} = {value(name):g}' for name in names))
+
+    def _apply_errors(self, changed) -> None:
+        """
+        The validated errors.* take effect, all at once.
 
         The model's errors change from the next joint state on; the errors file is
         written beside the executor (persist_errors).
         """
-        changed = [p.name for p in parameters if p.name in ALL_ERROR_PARAMETERS]
         model = self._holder.model
         if not changed or model is None or model.robot is not self._holder.robot:
             return  # no errors changed, or a model is being installed
@@ -493,15 +577,23 @@ class ScrpeNode(Node):
         self._status.report(
             None if robot is None else robot.name, self._facts, self._active,
             '' if self._descriptions is None else self._descriptions.subscription.topic_name,
-            self._joint_states.topic_name)
+            self._joint_states.topic_name, self._path.ignored)
 
-    def _set_active(self, active: bool) -> None:
-        """Correct joint states (and commands) or ignore them (lifecycle)."""
+    def _set_active(self, active: bool) -> int:
+        """
+        Correct joint states (and commands) or ignore them (lifecycle).
+
+        Returns how many joint states were ignored since the last change (the count
+        starts again at 0).
+        """
         self._active = active
+        ignored = 0
         if self._path is not None:
+            ignored, self._path.ignored = self._path.ignored, 0
             self._path.active = active
         if self._compensator is not None:
             self._compensator.active = active
+        return ignored
 
     def _stop_workers(self) -> None:
         """Stop the threads: the running compensation and the errors file's write end first."""
@@ -604,8 +696,9 @@ class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
-        self._set_active(True)
-        self._log.info('active: correcting joint states')
+        ignored = self._set_active(True)
+        self._log.info(f'active: correcting joint states ({ignored} joint state'
+                       f'{"" if ignored == 1 else "s"} ignored while inactive)')
         return super().on_activate(state)
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:

@@ -37,6 +37,11 @@ class Setting:
     the descriptor's range (low, high), inclusive. ``example`` is the value the example
     params file gives (None: the default; rows with ``in_params_file`` False are left
     out of it). ``default_text`` replaces the default in the docs and ``--help``.
+
+    ``live`` rows are settable at run time (``ros2 param set``): validated as at
+    start-up (:func:`scrpe_ros.ros.parameters.check_live_settings`) and applied at once.
+    The others are read-only, and ``fixed`` says why (their descriptor's
+    ``additional_constraints``, the docs, the refusal of a set).
     """
 
     name: str
@@ -44,10 +49,24 @@ class Setting:
     default: object
     description: str
     bounds: Optional[Tuple[float, float]] = None
-    read_only: bool = True
+    live: bool = False
+    fixed: str = ''
     in_params_file: bool = True
     example: object = None
     default_text: str = ''
+
+    @property
+    def read_only(self) -> bool:
+        """Tell whether the parameter is read-only (not :attr:`live`)."""
+        return not self.live
+
+    def constraint(self) -> str:
+        """Return what a read-only row's descriptor says of it (``fixed at start-up: ...``)."""
+        return f'fixed at start-up: {self.fixed}' if self.read_only else ''
+
+    def run_time_markdown(self) -> str:
+        """Return what the docs say of a change at run time."""
+        return 'settable' if self.live else f'read-only: {self.fixed}'
 
     @property
     def declared(self) -> bool:
@@ -79,76 +98,93 @@ def yaml_value(value) -> str:
 SETTINGS = (
     Setting('robot', 'string', '', 'robot YAML path, or a shipped name (`puma600`) found in '
             '`share/scrpe_ros/config/robots` (installed) or `config/robots` (checkout)',
-            example='puma600'),
+            example='puma600', fixed='the model is derived for it'),
     Setting('robot_description', 'string', '', 'URDF text instead of `robot` (not both); '
-            'with neither, the URDF comes on `/robot_description`', in_params_file=False),
+            'with neither, the URDF comes on `/robot_description`', in_params_file=False,
+            fixed='the model is derived for it (a new URDF comes on `robot_description`)'),
     Setting('base_link', 'string', '', "base link of the URDF's chain; empty: the URDF's "
-            'root link', in_params_file=False),
+            'root link', in_params_file=False,
+            fixed='the chain and its model are made from it'),
     Setting('tip_link', 'string', '', "tip link of the URDF's chain; empty: the single leaf "
-            'below `base_link` (else an error naming the leaves)', in_params_file=False),
+            'below `base_link` (else an error naming the leaves)', in_params_file=False,
+            fixed='the chain and its model are made from it'),
     Setting('errors_file', 'string', '', 'error-parameter YAML (robot file units); seeds '
             "`errors.*`; empty: the robot file's `errors:`, else zero; a file made for "
-            'another robot (its `fingerprint:`) stops start-up', example='puma600'),
-    Setting('order', 'int', 2, 'model order, 1 (Eq. 15) or 2 (Eq. 15 + 16)', bounds=(1, 2)),
-    Setting('cache_dir', 'string', '', 'model cache directory; empty: the default'),
+            'another robot (its `fingerprint:`) stops start-up', example='puma600',
+            fixed='read once (and written by `persist_errors`); the errors change through '
+            '`errors.*`'),
+    Setting('order', 'int', 2, 'model order, 1 (Eq. 15) or 2 (Eq. 15 + 16)', bounds=(1, 2),
+            fixed='the model is derived for it'),
+    Setting('cache_dir', 'string', '', 'model cache directory; empty: the default',
+            fixed='the model is loaded from it'),
     Setting('base_frame', 'string', '', "`frame_id` of every output; empty: the robot's "
             "base frame (the robot file's `frames.base`, the URDF's base link), else "
-            '`base_link`'),
+            '`base_link`', fixed='the outputs are encoded with it'),
     Setting('max_joint_age', 'double', DEFAULT_MAX_JOINT_AGE, 'joint states merge by name '
             '(several publishers, e.g. an arm and a gripper); a merged state with a joint '
             'value older than this (s, header stamps) is stale: no pose, counted in '
-            '`/diagnostics`', bounds=(1e-6, 3600.0)),
+            '`/diagnostics`', bounds=(1e-6, 3600.0), live=True),
     Setting('joint_prefix', 'string', '', "prepended to the robot file's joint names when "
-            'matching joint states'),
+            'matching joint states',
+            fixed='the joint states are matched by it from the first one on'),
     Setting('qos_depth', 'int', 10, 'depth of the best-effort (sensor data) `joint_states` '
-            'subscription', bounds=(1, 1000)),
+            'subscription', bounds=(1, 1000),
+            fixed='the subscription is created with it'),
     Setting('max_error_length', 'double', MAX_ERROR_LENGTH, 'small-error bound on '
-            "`errors.d`, `errors.a` and the frames' x, y, z (m)", bounds=(0.0, 1.0)),
+            "`errors.d`, `errors.a` and the frames' x, y, z (m)", bounds=(0.0, 1.0),
+            fixed='the errors were checked against it'),
     Setting('max_error_angle', 'double', MAX_ERROR_ANGLE, 'small-error bound on '
             "`errors.theta`, `errors.alpha`, `errors.beta` and the frames' rx, ry, rz "
-            '(rad)', bounds=(0.0, math.pi)),
+            '(rad)', bounds=(0.0, math.pi),
+            fixed='the errors were checked against it'),
     Setting('persist_errors', 'bool', False, 'write accepted updates back to `errors_file` '
             '(atomically, robot file units, with `robot:` and `fingerprint:`, beside the '
             'joint-state stream: the newest update is written last); an `errors_file` whose '
             'directory cannot be written stops start-up, and an update while it cannot be '
-            'is refused (`...: errors could not be persisted (persist_errors)`)'),
+            'is refused (`...: errors could not be persisted (persist_errors)`)',
+            fixed="the errors file's directory is checked for it"),
     Setting('status_period', 'double', 1.0, 'seconds (steady time) between status lines and '
             '`/diagnostics` messages; under `use_sim_time` with nothing on `/clock` they go '
-            'on, with a warning every 5 s: `waiting for /clock`', bounds=(0.01, 3600.0)),
+            'on, with a warning every 5 s: `waiting for /clock`', bounds=(0.01, 3600.0),
+            live=True),
     Setting('warn_position_error', 'double', 0.005, '`/diagnostics` warns when a position '
-            'error is over this (m)', bounds=(0.0, 1.0)),
+            'error is over this (m)', bounds=(0.0, 1.0), live=True),
     Setting('warn_orientation_error', 'double', 0.01, '`/diagnostics` warns when an '
-            'orientation error is over this (rad)', bounds=(0.0, math.pi)),
+            'orientation error is over this (rad)', bounds=(0.0, math.pi), live=True),
     Setting('stale_timeout', 'double', 1.0, '`/diagnostics` warns when no usable joint '
-            'state came for this long (s)', bounds=(0.0, 3600.0)),
+            'state came for this long (s)', bounds=(0.0, 3600.0), live=True),
     Setting('marker_rate', 'double', 10.0, 'most `~/markers` messages per second (Hz); 0: '
-            'no markers', bounds=(0.0, 1000.0)),
+            'no markers', bounds=(0.0, 1000.0), live=True),
     Setting('marker_scale', 'double', 100.0, 'length of the `~/markers` error arrow per '
-            'metre of position error (1 mm shows as 10 cm)', bounds=(0.0, 1e6)),
+            'metre of position error (1 mm shows as 10 cm)', bounds=(0.0, 1e6), live=True),
     Setting('diagnostic_updater.use_fqn', 'bool', False, 'name the `/diagnostics` status '
             "with the node's fully qualified name (`/arm/scrpe_node: pose correction`), as "
             'diagnostic_updater does, so that nodes in two namespaces report apart',
-            in_params_file=False),
+            in_params_file=False, fixed='aggregators know the status by its name'),
     Setting('qos_overrides./joint_states.subscription.{depth,history,reliability,durability}',
             '', None, "the input's QoS, as robot_state_publisher takes it (rclpy's "
             'QoSOverridingOptions; the topic is the resolved one, `/ns/joint_states` in a '
             'namespace); a depth from 1 to 1000000; an override of another topic or policy is '
             'ignored with a warning naming it', in_params_file=False,
+            fixed='the subscription is created with it',
             default_text='`qos_depth`, keep last, best effort, volatile'),
     Setting('qos_overrides./scrpe_node/<output>.publisher.{depth,history,reliability,'
             'durability}', '', None, "each pose output's QoS (`<output>`: `corrected_pose`, "
             '`nominal_pose`, `pose_error`, `error_magnitude`)', in_params_file=False,
+            fixed='the publishers are created with it',
             default_text='10, keep last, reliable, volatile'),
     Setting('errors.theta, errors.d, errors.a, errors.alpha, errors.beta', 'double[N]', None,
-            'the current error parameters (SI), settable at run time', read_only=False,
+            'the current error parameters (SI), settable at run time', live=True,
             in_params_file=False, default_text='from `errors_file`'),
     Setting('errors.base, errors.tool', 'double[6]', None, "the base's and the tool's errors "
             'x, y, z (m), rx, ry, rz (rad), as in the errors files; bounded by '
-            '`max_error_length` / `max_error_angle`', read_only=False, in_params_file=False,
+            '`max_error_length` / `max_error_angle`', live=True, in_params_file=False,
             default_text='from `errors_file` (`base_error:`, `tool_error:`), else zero'),
 )
 #: The rows the node declares from the table, by name.
 DECLARED = {setting.name: setting for setting in SETTINGS if setting.declared}
+#: The declared rows settable at run time (``ros2 param set``), by name.
+LIVE = {name: setting for name, setting in DECLARED.items() if setting.live}
 #: The double parameters, which integer values (``-p rate:=50``) may set.
 DOUBLE_SETTINGS = tuple(name for name, setting in DECLARED.items()
                         if setting.kind == 'double')
@@ -175,7 +211,8 @@ def help_text() -> str:
     indent = ' ' * HELP_INDENT
     for setting in SETTINGS:
         default = setting.default_text.replace('`', '') or yaml_value(setting.default)
-        text = f'{setting.plain_description()} (default {default})'
+        live = ', settable at run time' if setting.live else ''
+        text = f'{setting.plain_description()} (default {default}{live})'
         head = f'  {setting.name}'
         if len(head) + 2 > HELP_INDENT:
             lines.append(head)
@@ -189,11 +226,12 @@ def help_text() -> str:
 
 def markdown_table() -> str:
     """Return the parameter table of ``docs/node.md``."""
-    lines = ['| parameter | type | default | meaning |', '|---|---|---|---|']
+    lines = ['| parameter | type | default | meaning | at run time |',
+             '|---|---|---|---|---|']
     for setting in SETTINGS:
         names = ', '.join(f'`{name}`' for name in setting.name.split(', '))
         lines.append(f'| {names} | {setting.kind} | {setting.default_markdown()} | '
-                     f'{setting.description} |')
+                     f'{setting.description} | {setting.run_time_markdown()} |')
     return '\n'.join(lines) + '\n'
 
 
@@ -218,7 +256,8 @@ def params_file() -> str:
     for setting in SETTINGS:
         if not setting.in_params_file:
             continue
-        lines.extend(textwrap.wrap(setting.plain_description(), HELP_WIDTH,
+        live = '; settable at run time (ros2 param set)' if setting.live else ''
+        lines.extend(textwrap.wrap(setting.plain_description() + live, HELP_WIDTH,
                                    initial_indent='    # ', subsequent_indent='    # ',
                                    break_on_hyphens=False))
         value = setting.default if setting.example is None else setting.example

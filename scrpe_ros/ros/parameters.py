@@ -23,6 +23,7 @@ from typing import Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
+from .parameter_table import DECLARED, LIVE
 from ..errors import ERROR_KEYS, ErrorLayout, FRAMES
 from ..robot import small_error_violations
 
@@ -159,3 +160,42 @@ def errors_from_parameters(values: Mapping[str, Sequence[float]]) -> np.ndarray:
     if not any(frame is not None and np.any(frame) for frame in frames):
         return links
     return ErrorLayout.of_errors(links).join(links, *frames)
+
+
+def check_live_setting(name: str, value) -> str:
+    """
+    One setting changed at run time (or read at start-up): a row of :data:`LIVE`.
+
+    A double row takes a finite number (not a bool) within the row's bounds, inclusive,
+    as its descriptor states them.
+    """
+    setting = LIVE.get(name)
+    if setting is None:
+        return f'{name} is not a setting that changes at run time'
+    if setting.kind == 'double':
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{name} must be a number, got {value!r}'
+        if not math.isfinite(value):
+            return f'{name} must be finite, got {value}'
+        if setting.bounds is not None:
+            low, high = setting.bounds
+            if not low <= value <= high:
+                return f'{name} must be from {low:g} to {high:g}, got {value:g}'
+    return ''
+
+
+def check_live_settings(values: Mapping[str, object]) -> str:
+    """Check settings to apply together (:func:`check_live_setting`): every one must be valid."""
+    for name, value in values.items():
+        reason = check_live_setting(name, value)
+        if reason:
+            return reason
+    return ''
+
+
+def fixed_reason(name: str) -> str:
+    """Return why the declared setting ``name`` is read-only ('' if it is not one)."""
+    setting = DECLARED.get(name)
+    if setting is None or setting.live:
+        return ''
+    return f'{name} is read-only: {setting.constraint()}'

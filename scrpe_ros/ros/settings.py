@@ -7,7 +7,11 @@ from .spin import accept_integers
 
 
 def descriptor(setting: Setting) -> ParameterDescriptor:
-    """Return the ParameterDescriptor of one row: its text, range and read_only."""
+    """
+    Return the ParameterDescriptor of one row: its text, range and read_only.
+
+    A read-only row says why in ``additional_constraints`` (``fixed at start-up: ...``).
+    """
     ranges = {}
     if setting.bounds is not None and setting.kind == 'double':
         low, high = setting.bounds
@@ -17,7 +21,8 @@ def descriptor(setting: Setting) -> ParameterDescriptor:
         low, high = setting.bounds
         ranges['integer_range'] = [IntegerRange(from_value=low, to_value=high, step=1)]
     return ParameterDescriptor(description=setting.plain_description(),
-                               read_only=setting.read_only, **ranges)
+                               read_only=setting.read_only,
+                               additional_constraints=setting.constraint(), **ranges)
 
 
 def declare_settings(node, extra_doubles=()) -> None:

@@ -61,13 +61,18 @@ def accept_integers(node, names: Iterable[str]) -> None:
     overrides = node._parameter_overrides  # rclpy keeps the -p / params-file values here
     for name in names:
         parameter = overrides.get(name)
-        if parameter is None:
-            continue
-        if parameter.type_ == Parameter.Type.INTEGER:
-            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(parameter.value))
-        elif parameter.type_ == Parameter.Type.INTEGER_ARRAY:
-            overrides[name] = Parameter(name, Parameter.Type.DOUBLE_ARRAY,
-                                        [float(v) for v in parameter.value])
+        if parameter is not None:
+            overrides[name] = as_double(parameter)
+
+
+def as_double(parameter: Parameter) -> Parameter:
+    """Return an integer (array) parameter as the double (array) of its values; else itself."""
+    if parameter.type_ == Parameter.Type.INTEGER:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+    if parameter.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY,
+                         [float(v) for v in parameter.value])
+    return parameter
 
 
 #: Seconds one wait of the events executor may take before the loop looks at the context.

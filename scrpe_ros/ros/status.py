@@ -60,12 +60,14 @@ class StatusReporter:
         self._log = node.get_logger()
 
     def report(self, robot_name: Optional[str], facts: Sequence[Tuple[str, str]],
-               active: bool, waiting_on: str, joint_states: str) -> None:
+               active: bool, waiting_on: str, joint_states: str, ignored: int = 0) -> None:
         """
         Publish the health of the period since the last report and log the status line.
 
         ``robot_name`` None: no robot yet (the node waits for the URDF on the topic
-        ``waiting_on``); ``joint_states`` is the resolved input topic.
+        ``waiting_on``); ``joint_states`` is the resolved input topic. While not
+        ``active`` (lifecycle) the status says so, with ``ignored_while_inactive``: the
+        joint states ``ignored`` since the node became inactive.
         """
         node, log = self._node, self._log
         if node.get_clock().now().nanoseconds == 0:
@@ -75,6 +77,7 @@ class StatusReporter:
         report = self._health.report(time.monotonic())
         if not active:
             report = dataclasses.replace(report, level=OK, message='inactive (lifecycle)')
+            facts = tuple(facts) + (('ignored_while_inactive', str(ignored)),)
         name = node.get_fully_qualified_name() if self._use_fqn else node.get_name()
         self._publisher.publish(diagnostic_array(
             report, name, robot_name or '(no robot yet)', facts,
