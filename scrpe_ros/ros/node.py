@@ -472,17 +472,36 @@ class ScrpeNode(Node):
         return [as_double(p) if p.name in DOUBLE_PARAMETERS else p for p in parameters]
 
     def set_parameters_atomically(self, parameter_list) -> SetParametersResult:
-        """Set parameters all at once; a read-only one is refused saying why it is fixed."""
-        reasons = [fixed_reason(p.name) for p in parameter_list if fixed_reason(p.name)]
-        if reasons:
-            return SetParametersResult(successful=False, reason=reasons[0])
+        """Set parameters all at once; refused as a whole, with the reason, by :meth:`_refusal`."""
+        reason = self._refusal(parameter_list)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         return super().set_parameters_atomically(parameter_list)
 
     def set_parameters(self, parameter_list) -> list:
-        """Set parameters one by one; a read-only one is refused saying why it is fixed."""
-        return [SetParametersResult(successful=False, reason=fixed_reason(p.name))
-                if fixed_reason(p.name) else super(ScrpeNode, self).set_parameters([p])[0]
-                for p in parameter_list]
+        """Set parameters one by one, each refused, with the reason, by :meth:`_refusal`."""
+        results = []
+        for parameter in parameter_list:
+            reason = self._refusal([parameter])
+            results.append(SetParametersResult(successful=False, reason=reason) if reason
+                           else super().set_parameters([parameter])[0])
+        return results
+
+    @staticmethod
+    def _refusal(parameters) -> str:
+        """
+        Say why a set is refused before rclpy looks at it ('' if it is not).
+
+        A read-only setting is named with why it is fixed; a live one is checked as at
+        start-up (:func:`~.parameters.check_live_settings`; integers as doubles), in the
+        node's words rather than rclpy's ("Wrong parameter type", no name).
+        """
+        for parameter in parameters:
+            reason = fixed_reason(parameter.name)
+            if reason:
+                return reason
+        return check_live_settings({p.name: as_double(p).value for p in parameters
+                                    if p.name in LIVE})
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
         """

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 from scrpe_ros.robot import ERROR_KEYS, load_errors, load_robot
 from scrpe_ros.ros.parameters import (check_error_names, check_error_update,
-                                      check_error_values, check_settings,
-                                      ERROR_PARAMETERS, errors_from_parameters,
+                                      check_error_values, check_live_settings,
+                                      check_settings, ERROR_PARAMETERS,
+                                      errors_from_parameters, fixed_reason,
                                       parameters_from_errors)
 
 BOUND_LENGTH = 0.05
@@ -133,3 +134,26 @@ def test_parameters_of_the_full_error_vector_round_trip():
     assert parameters['errors.d'] == vector[1:30:5].tolist()
     assert np.array_equal(errors_from_parameters(parameters), vector)
     assert check_error_update(parameters, robot.dof, BOUND_LENGTH, BOUND_ANGLE) == ''
+
+
+@pytest.mark.parametrize('values, reason', [
+    ({'status_period': 0.1, 'marker_rate': 0.0, 'warn_position_error': 1}, ''),
+    ({'status_period': 0.01, 'max_joint_age': 3600.0}, ''),
+    ({'status_period': 0.005}, 'status_period must be from 0.01 to 3600, got 0.005'),
+    ({'marker_rate': -1.0}, 'marker_rate must be from 0 to 1000, got -1'),
+    ({'stale_timeout': math.inf}, 'stale_timeout must be finite, got inf'),
+    ({'warn_orientation_error': math.nan}, 'warn_orientation_error must be finite, got nan'),
+    ({'marker_scale': True}, 'marker_scale must be a number, got True'),
+    ({'max_joint_age': '1'}, "max_joint_age must be a number, got '1'"),
+    ({'status_period': 1.0, 'order': 1}, 'order is not a setting that changes at run time'),
+])
+def test_live_settings_are_checked_as_at_start_up(values, reason):
+    assert check_live_settings(values) == reason
+
+
+def test_a_fixed_setting_says_why():
+    assert fixed_reason('robot') == ('robot is read-only: fixed at start-up: the model is '
+                                     'derived for it')
+    assert 'read-only: fixed at start-up:' in fixed_reason('qos_depth')
+    assert fixed_reason('status_period') == ''
+    assert fixed_reason('errors.theta') == ''

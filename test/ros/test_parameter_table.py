@@ -72,6 +72,7 @@ def test_the_node_declares_the_table(monkeypatch):
             assert node.get_parameter(row.name).value == row.default, row.name
             assert descriptor.description == row.plain_description(), row.name
             assert descriptor.read_only == row.read_only, row.name
+            assert descriptor.additional_constraints == row.constraint(), row.name
             ranges = list(descriptor.floating_point_range) + list(descriptor.integer_range)
             bounds = [(r.from_value, r.to_value) for r in ranges]
             assert bounds == ([row.bounds] if row.bounds else []), row.name
@@ -88,3 +89,18 @@ def test_help_lists_every_row():
     for setting in parameter_table.SETTINGS:
         assert f'\n  {setting.name} ' in result.stdout or \
             f'\n  {setting.name}\n' in result.stdout, setting.name
+
+
+def test_every_row_is_live_or_says_why_it_is_fixed():
+    """The thresholds and rates change at run time; every other row names why not."""
+    live = {s.name for s in parameter_table.SETTINGS if s.live}
+    assert set(parameter_table.LIVE) == {
+        'max_joint_age', 'status_period', 'warn_position_error', 'warn_orientation_error',
+        'stale_timeout', 'marker_rate', 'marker_scale'}
+    assert set(parameter_table.LIVE) < live
+    for row in parameter_table.SETTINGS:
+        assert row.live != bool(row.fixed), row.name
+        if not row.live:
+            assert row.constraint() == f'fixed at start-up: {row.fixed}'
+    assert parameter_table.DECLARED['order'].constraint() == \
+        'fixed at start-up: the model is derived for it'
