@@ -7,6 +7,9 @@ says inactive), cleanup releases the model and its topics; activated again it co
 as scrpe_node does (checked against the exact perturbed kinematics).
 """
 
+import re
+import time
+
 from conftest import free_domain, robot_path
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -14,7 +17,7 @@ import numpy as np
 import pytest
 from scrpe_ros.robot import load_errors, load_robot, starting_errors
 from test_node import BASE_FRAME, check_outputs, executable, NodeProcess, TOPICS
-from test_node_monitoring import Monitor
+from test_node_monitoring import Monitor, values
 
 pytestmark = pytest.mark.slow
 
@@ -39,6 +42,38 @@ class Manager(Monitor):
         return self.call(self.change, request).success
 
 
+def ignored_count(manager) -> int:
+    """The newest ``ignored_while_inactive`` of /diagnostics (-1 before any)."""
+    counts = [int(values(m.status[0])['ignored_while_inactive'])
+              for _, m in manager.statuses if m.status[0].message == 'inactive (lifecycle)']
+    return counts[-1] if counts else -1
+
+
+def ignored_while_inactive(manager, names, q, count: int) -> list:
+    """
+    Publish ``count`` states to the inactive node; return their keys once it ignored them.
+
+    The node counts each state it ignores (/diagnostics: ``ignored_while_inactive``);
+    a state the best-effort input lost is sent again (and counted again) until the
+    count has reached the states sent.
+    """
+    start = len(manager.statuses)
+    keys = []
+    for sent in range(1, count + 1):
+        key, msg = manager.publish(names, q)
+        keys.append(key)
+
+        def counted():
+            return any(m.status[0].message == 'inactive (lifecycle)'
+                       and int(values(m.status[0])['ignored_while_inactive']) >= sent
+                       for _, m in manager.statuses[start:])
+        deadline = time.monotonic() + 60
+        while not manager.spin_until(counted, 2.0):
+            assert time.monotonic() < deadline, 'the inactive node counted nothing'
+            manager.publisher.publish(msg)
+    return keys
+
+
 def test_lifecycle_states_over_dds(tmp_path, monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     domain = free_domain()
@@ -57,22 +92,26 @@ def test_lifecycle_states_over_dds(tmp_path, monkeypatch):
         errors.write_text('errors:\n' + '  - {theta: 0.05, d: 0.0004, a: -0.0003}\n' * 6)
         assert manager.transition(Transition.TRANSITION_CONFIGURE)
         assert manager.state() == State.PRIMARY_STATE_INACTIVE
-        # Inactive: joint states are ignored and /diagnostics says so.
+        # Inactive: joint states are ignored, counted, and /diagnostics says so.
         names = [f'joint{i}' for i in range(1, 7)]
-        key, _ = manager.publish(names, [0.1] * 6)
-        assert manager.spin_until(lambda: any(
-            msg.status[0].message == 'inactive (lifecycle)' for _, msg in manager.statuses))
-        assert not any(key in manager.received[topic] for topic in TOPICS)
+        keys = ignored_while_inactive(manager, names, [0.1] * 6, 3)
+        since = len(process.lines)
         assert manager.transition(Transition.TRANSITION_ACTIVATE)
         assert manager.state() == State.PRIMARY_STATE_ACTIVE
+        assert process.wait_for('active: correcting joint states (', 30, since)
+        activated = [line for line in process.lines[since:] if 'active: correcting' in line]
+        logged = re.search(r'\((\d+) joint states ignored while inactive\)$', activated[0])
+        assert logged and int(logged[1]) >= max(len(keys), ignored_count(manager)), activated
         q = np.array([0.4, -0.3, 0.2, 0.1, 0.5, -0.6])
         out = manager.correct(names, q)
         robot = load_robot(robot_path('puma600'))
         check_outputs(out, robot, q, load_errors(str(errors), robot))
+        # The ignored states' outputs would have come before this one's on each topic.
+        assert not any(key in manager.received[topic] for topic in TOPICS for key in keys)
         assert manager.transition(Transition.TRANSITION_DEACTIVATE)
-        key, _ = manager.publish(names, q)
-        manager.spin_until(lambda: False, 0.5)
-        assert not any(key in manager.received[topic] for topic in TOPICS)
+        # The count starts again at each deactivation.
+        keys = ignored_while_inactive(manager, names, q, 2)
+        assert not any(key in manager.received[topic] for topic in TOPICS for key in keys)
         # cleanup releases the topics: the outputs have no publisher any more.
         assert manager.transition(Transition.TRANSITION_CLEANUP)
         assert manager.state() == State.PRIMARY_STATE_UNCONFIGURED
