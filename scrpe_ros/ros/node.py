@@ -554,7 +554,7 @@ class ScrpeNode(Node):
 
     def _apply_errors(self, changed) -> None:
         """
-        The validated errors.* take effect, all at once.
+        Let the validated errors.* take effect, all at once.
 
         The model's errors change from the next joint state on; the errors file is
         written beside the executor (persist_errors).

@@ -43,7 +43,7 @@ class Manager(Monitor):
 
 
 def ignored_count(manager) -> int:
-    """The newest ``ignored_while_inactive`` of /diagnostics (-1 before any)."""
+    """Return the newest ``ignored_while_inactive`` of /diagnostics (-1 before any)."""
     counts = [int(values(m.status[0])['ignored_while_inactive'])
               for _, m in manager.statuses if m.status[0].message == 'inactive (lifecycle)']
     return counts[-1] if counts else -1

@@ -442,13 +442,21 @@ def test_two_nodes_of_one_name_are_a_warning(tmp_path, monkeypatch):
 
 
 def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
-    """A node slower than --timeout: exit 1 'unknown' (it did apply it), not 'failed'."""
+    """
+    A node that takes the update and never answers: exit 1 'unknown', not 'failed'.
+
+    The stand-in takes the request and never answers it (its callback awaits a future
+    nobody completes), so that no --timeout is too short for what this proves; the
+    timeout is long enough for discovery on a loaded machine (it also bounds finding
+    the node and its robot).
+    """
     import threading
     import rclpy
     from rcl_interfaces.msg import SetParametersResult
     from rcl_interfaces.srv import SetParametersAtomically
     from rclpy.callback_groups import ReentrantCallbackGroup
     from rclpy.executors import MultiThreadedExecutor
+    from rclpy.task import Future
     domain = free_domain()
     robot = load_robot(robot_path('puma600'))
     errors_file = tmp_path / 'e.yaml'
@@ -456,11 +464,12 @@ def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('slow', context=context)
-    applied = []
+    taken = []
+    never = Future()
 
-    def update(request, response):
-        time.sleep(2.5)                     # longer than the client's --timeout 1
-        applied.append([p.name for p in request.parameters])
+    async def update(request, response):
+        taken.append([p.name for p in request.parameters])
+        await never                         # taken, applied perhaps, never answered
         response.result = SetParametersResult(successful=True)
         return response
 
@@ -477,16 +486,14 @@ def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
     spinner.start()
     try:
         status, out, err = scrpe('update-errors', str(errors_file), '--node', '/slow',
-                                 '--timeout', '1', domain=domain)
+                                 '--timeout', '8', domain=domain)
         assert status == 1, err
         assert err.startswith('scrpe update-errors: unknown: /slow did not answer '
-                              'update_error_parameters within 1 s of the request: it may '
+                              'update_error_parameters within 8 s of the request: it may '
                               'have applied it') and err.count('\n') == 1
         assert 'refused' not in err and 'accepted' not in out
-        deadline = time.monotonic() + 10
-        while not applied and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert applied and 'errors.theta' in applied[0]   # it was applied after all
+        # The node had the request (it may have applied it): what 'unknown' says.
+        assert taken and 'errors.theta' in taken[0]
     finally:
         executor.shutdown(timeout_sec=2.0)
         spinner.join(timeout=5.0)

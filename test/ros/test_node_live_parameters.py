@@ -19,7 +19,7 @@ from lifecycle_msgs.msg import Transition
 import numpy as np
 import pytest
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
-                                  SetParametersAtomically)
+                                SetParametersAtomically)
 from rclpy.parameter import Parameter, parameter_value_to_python
 from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
 from scrpe_ros.robot import load_robot
@@ -72,7 +72,7 @@ def live(request, tmp_path_factory):
 
 
 def set_parameters(client, **settings) -> list:
-    """SetParameters (as ``ros2 param set``): one result per parameter."""
+    """Send a SetParameters request (as ``ros2 param set``): one result per parameter."""
     request = SetParameters.Request(parameters=[
         Parameter(name, value=value).to_parameter_msg() for name, value in settings.items()])
     return client.call(client.set_client, request).results
@@ -117,7 +117,7 @@ def test_a_lower_warning_threshold_warns_from_the_next_states(live):
 
 
 def status_gaps(client, count: int) -> list:
-    """The gaps (s, the node's stamps) between ``count`` statuses after the next one."""
+    """Return the gaps (s, the node's stamps) between ``count`` statuses after the next one."""
     start = len(client.statuses)
     assert client.spin_until(lambda: len(client.statuses) >= start + count + 1, 60)
     stamps = [msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
