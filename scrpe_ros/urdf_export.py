@@ -48,10 +48,14 @@ import xml.parsers.expat
 import numpy as np
 
 from .kinematics import exact_pose, link_transforms
-from .robot import frame_matrix, RobotDescription
+from .robot import frame_matrix, RobotDescription, small_error_violations
 from .rotations import frame_transforms, rotation_log, rpy_from_rotation
 from .urdf import EXACT, MOVABLE, Urdf, UrdfError
 
+#: Errors larger than this (m, rad) are refused: the calibrated URDF is checked to EXACT,
+#: which float64 rounding alone breaks from about 1e6 (a 1e300 angle swallows the joint
+#: value added to it, a 1e300 length overflows the pose); 1e3 leaves a margin of 1000.
+MAX_EXPORT_ERROR = 1e3
 #: The names of one origin in the kinematics YAML (ur_description's order).
 YAML_KEYS = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 
@@ -89,15 +93,32 @@ def _dh_frames(robot: RobotDescription, links: np.ndarray, base: np.ndarray) -> 
     return np.array(frames)
 
 
+def check_error_range(robot: RobotDescription, errors, source: str = 'errors') -> None:
+    """Refuse SI ``errors`` beyond :data:`MAX_EXPORT_ERROR`, naming the first one."""
+    violations = small_error_violations(errors, MAX_EXPORT_ERROR, MAX_EXPORT_ERROR,
+                                        robot.layout)
+    if violations:
+        first = violations[0]
+        scale = robot.angle_scale if first.angle else robot.length_scale
+        unit = robot.angle_unit if first.angle else robot.length_unit
+        more = f' (and {len(violations) - 1} more)' if len(violations) > 1 else ''
+        raise ValueError(f'{source}: {first.name} = {first.value / scale:g} {unit} is out of '
+                         f'range{more}: a calibrated URDF takes errors up to '
+                         f'{first.bound / scale:g} {unit} (float64 cannot hold the joint '
+                         'origins exactly beyond)')
+
+
 def calibrated_origins(urdf: Urdf, base: str, tip: str, robot: RobotDescription,
-                       errors) -> List[JointOrigin]:
+                       errors, errors_source: str = 'errors') -> List[JointOrigin]:
     """
     Return the origin of every joint of the chain ``base`` -> ``tip``, calibrated.
 
     ``robot`` is ``robot_from_urdf(urdf, base, tip)``; ``errors`` its SI errors, (N, 5)
-    or (5N + 12,). The joints come in chain order; ``changed`` marks those whose
-    origin moved (module docstring), the others keep the URDF's.
+    or (5N + 12,), at most :data:`MAX_EXPORT_ERROR` (:func:`check_error_range`, the
+    message naming ``errors_source``). The joints come in chain order; ``changed``
+    marks those whose origin moved (module docstring), the others keep the URDF's.
     """
+    check_error_range(robot, errors, errors_source)
     chain = urdf.chain(base, tip)
     movable = [k for k, joint in enumerate(chain) if joint.type in MOVABLE]
     if tuple(chain[k].name for k in movable) != robot.joint_names:

@@ -185,17 +185,20 @@ def errors_file(args, path: str, robot: RobotDescription):
         raise ValueError(f'{exc} (--force uses it anyway)') from None
 
 
-def errors_from_args(args, robot: RobotDescription):
+def errors_from_args(args, robot: RobotDescription, check=None):
     """
     SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
 
     --errors goes through :func:`errors_file` (another robot's file is refused unless
-    --force). Errors beyond the small-error bound (the node's defaults, which it
-    refuses) are one warning line: the numbers are computed, but the model is not
-    valid there.
+    --force). ``check(errors, source)``, if given, may refuse them (a ValueError)
+    before anything is said. Errors beyond the small-error bound (the node's
+    defaults, which it refuses) are one warning line: the numbers are computed, but
+    the model is not valid there.
     """
     path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
     errors = errors_file(args, path, robot) if path else starting_errors(robot)
+    if check is not None:
+        check(errors, path or robot.source)
     violations = small_error_violations(errors, layout=robot.layout)
     if violations:
         warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')

@@ -9,8 +9,8 @@ from .common import add_errors_argument, add_force_argument, add_output_argument
     check_outputs, errors_from_args, write_output
 from ..robot import write_yaml_atomic
 from ..urdf import parse_urdf, read_urdf_text, robot_from_urdf
-from ..urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
-    largest_change
+from ..urdf_export import calibrated_origins, calibrated_urdf_text, check_error_range, \
+    kinematics_yaml, largest_change
 
 
 def add_parser(sub) -> None:
@@ -44,8 +44,9 @@ def run(args) -> int:
     text = read_urdf_text(args.urdf)
     urdf = parse_urdf(text, args.urdf)
     robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
-    errors = errors_from_args(args, robot)
-    origins = calibrated_origins(urdf, args.base, args.tip, robot, errors)
+    errors = errors_from_args(args, robot, lambda errors, source: check_error_range(
+        robot, errors, source))
+    origins = calibrated_origins(urdf, args.base, args.tip, robot, errors, args.errors)
     if args.format == 'yaml':
         write_yaml_atomic(args.output, kinematics_yaml(origins), header=(
             f'joint origins of {args.base} -> {args.tip} of {args.urdf}, calibrated with '

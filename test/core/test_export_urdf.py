@@ -314,6 +314,43 @@ def test_errors_beyond_the_bound_warn_and_are_still_exact(tmp_path, capsys):
         assert np.abs(pose - exact_pose(robot, q, errors)).max() < 1e-9
 
 
+@pytest.mark.parametrize('index,name,unit', [(0, 'theta1', 'rad'), (6, 'd2', 'm'),
+                                              (-1, 'tool_rz', 'rad')])
+def test_errors_out_of_range_are_refused_naming_the_parameter(tmp_path, capsys, index, name,
+                                                              unit):
+    """1e300 is not the URDF's fault: one line naming the parameter, no file."""
+    _, base, tip = CHAINS['ur5e']
+    robot = robot_from_urdf(parse_urdf(chain_text('ur5e'), UR5E), base, tip)
+    errors = random_errors(robot, 21)
+    errors[index] = -1e300
+    write_errors(tmp_path / 'huge.yaml', robot, errors)
+    status, out, err = run_cli(['export-urdf', UR5E, '--base', base, '--tip', tip, '--errors',
+                                str(tmp_path / 'huge.yaml'), '--output',
+                                str(tmp_path / 'out.urdf')], capsys)
+    assert (status, out) == (2, '')
+    assert err == (f'scrpe export-urdf: error: {tmp_path / "huge.yaml"}: {name} = -1e+300 '
+                   f'{unit} is out of range: a calibrated URDF takes errors up to 1000 {unit} '
+                   '(float64 cannot hold the joint origins exactly beyond)\n')
+    assert not (tmp_path / 'out.urdf').exists()
+
+
+def test_errors_at_the_range_limit_are_still_exact(tmp_path, capsys):
+    """The limit is not too tight: 1000 rad and 1000 m errors export exactly (a warning)."""
+    _, base, tip = CHAINS['ur5e']
+    robot = robot_from_urdf(parse_urdf(chain_text('ur5e'), UR5E), base, tip)
+    big = random_errors(robot, 22)
+    big[0], big[6] = 1e3, -1e3  # theta1 (rad), d2 (m)
+    errors = write_errors(tmp_path / 'big.yaml', robot, big)
+    status, out, err = run_cli(['export-urdf', UR5E, '--base', base, '--tip', tip, '--errors',
+                                str(tmp_path / 'big.yaml'), '--output',
+                                str(tmp_path / 'out.urdf')], capsys)
+    assert status == 0 and err.startswith('scrpe export-urdf: warning: ')
+    chain = PinocchioChain((tmp_path / 'out.urdf').read_text())
+    for q in robot.sample_configurations(20, seed=23):
+        pose = chain.pose(dict(zip(robot.joint_names, q)), base, tip)
+        assert np.abs(pose - exact_pose(robot, q, errors)).max() < 1e-9
+
+
 def test_a_tip_on_a_movable_joint_takes_no_tool_error(tmp_path, capsys):
     """Tip = child of the last movable joint: fine without last-link and tool errors."""
     text = chain_text('ur5e')
