@@ -5,7 +5,10 @@ Read with the standard library's XML parser (:mod:`xml.etree.ElementTree`): the
 kinematics need only ``<link>`` and ``<joint>`` (type, origin, axis, parent, child,
 limit, mimic), and a parser of our own keeps every bad input a one-line message
 naming the file and the joint. A ``.xacro`` file is expanded first with the
-``xacro`` package when it is installed.
+``xacro`` package when it is installed. A file is decoded as its XML declaration
+says (``encoding="ISO-8859-1"``; UTF-8 without one, UTF-16 by its byte order mark),
+line endings kept as they are (:func:`read_urdf_source`), so that export-urdf writes
+it back in the same encoding and line-ending style.
 
 The URDF pose of the tip link in the base link's frame is
 
@@ -34,8 +37,10 @@ configurations (to 1e-9 m and rad) before it is returned.
 """
 
 from dataclasses import dataclass
+import codecs
 import math
 import os
+import re
 from typing import Dict, List, Optional, Sequence, Tuple
 import xml.etree.ElementTree as ElementTree
 
@@ -54,6 +59,13 @@ EXACT = 1e-9
 #: Origins farther than this (m) are refused: float64 rounding alone (2.2e-16 of it)
 #: would approach EXACT, and 1e300 overflows the check to nan.
 MAX_ORIGIN = 1e6
+
+
+#: The encoding named by an XML declaration at the start of an ASCII-compatible file.
+_DECLARED = re.compile(rb'<\?xml\s[^>]*?\bencoding\s*=\s*(["\'])([A-Za-z][A-Za-z0-9._-]*)\1')
+#: Byte order marks and the codec that reads (and writes back) each, the mark kept.
+_BOMS = ((codecs.BOM_UTF8, 'utf-8-sig'), (codecs.BOM_UTF16_LE, 'utf-16'),
+         (codecs.BOM_UTF16_BE, 'utf-16'))
 
 
 class UrdfError(ValueError):
@@ -257,8 +269,26 @@ def read_urdf(path: str) -> Urdf:
     return parse_urdf(read_urdf_text(path), path)
 
 
+@dataclass(frozen=True)
+class UrdfSource:
+    """The text of a URDF file and the codec that writes it back as it was encoded."""
+
+    text: str
+    encoding: str = 'utf-8'
+
+
 def read_urdf_text(path: str) -> str:
     """Return the XML text of a URDF file (a ``.xacro`` expanded with the xacro package)."""
+    return read_urdf_source(path).text
+
+
+def read_urdf_source(path: str) -> UrdfSource:
+    """
+    Read a URDF file: its text, line endings as they are, and its encoding.
+
+    The encoding is the byte order mark's, else the XML declaration's, else UTF-8
+    (XML's default); a ``.xacro`` is expanded with the xacro package (UTF-8).
+    """
     if path.endswith('.xacro'):
         try:
             import xacro
@@ -268,18 +298,50 @@ def read_urdf_text(path: str) -> str:
         if not os.path.exists(path):
             raise UrdfError(f'{path}: no such file')
         try:
-            return xacro.process_file(path).toxml()
+            return UrdfSource(xacro.process_file(path).toxml())
         except Exception as exc:  # noqa: B902 - xacro raises many kinds
             raise UrdfError(f'{path}: xacro failed: {_xacro_reason(exc)}') from None
     try:
-        with open(path, encoding='utf-8') as stream:
-            return stream.read()
+        with open(path, 'rb') as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise UrdfError(f'{path}: no such file') from None
     except IsADirectoryError:
         raise UrdfError(f'{path}: is a directory, not a URDF') from None
-    except UnicodeDecodeError:
-        raise UrdfError(f'{path}: not a text (URDF) file') from None
+    except OSError as exc:
+        raise UrdfError(f'{path}: cannot read: {exc.strerror}') from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise UrdfError(f'{path}: larger than {MAX_FILE_BYTES >> 20} MB, the limit of '
+                        'robot files')
+    encoding = _encoding(raw, path)
+    return UrdfSource(_decode(raw, path, encoding), encoding)
+
+
+def _encoding(raw: bytes, path: str) -> str:
+    """The codec of a URDF file's bytes: its byte order mark's, declaration's, or UTF-8."""
+    for mark, codec in _BOMS:
+        if raw.startswith(mark):
+            return codec
+    declared = _DECLARED.match(raw)
+    if not declared:
+        return 'utf-8'
+    name = declared.group(2).decode('ascii')
+    try:
+        codec = codecs.lookup(name).name
+    except LookupError:
+        raise UrdfError(f'{path}: unknown encoding {name!r} in the XML declaration') from None
+    return codec
+
+
+def _decode(raw: bytes, path: str, encoding: str) -> str:
+    """Decode a URDF file's bytes (``encoding`` from :func:`_encoding`), line ends kept."""
+    try:
+        return raw.decode(encoding)
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b'\n') + 1
+        raise UrdfError(f'{path}: not {encoding.upper()} text (line {line}: byte '
+                        f'0x{raw[exc.start]:02x}); a URDF in another encoding says so in '
+                        'its XML declaration') from None
 
 
 def _xacro_reason(exc: Exception) -> str:

@@ -205,12 +205,17 @@ def errors_from_args(args, robot: RobotDescription, check=None):
     return errors
 
 
-def write_output(text: str, path) -> None:
-    """Print, or write ``path`` through a temporary file and a rename."""
+def write_output(text: str, path, encoding: str = 'utf-8', newline=None) -> None:
+    """
+    Print, or write ``path`` through a temporary file and a rename.
+
+    ``encoding`` and ``newline`` go to open() (``newline=''`` writes the text's line
+    endings as they are).
+    """
     if not path:
         print(text, end='')
         return
-    with atomic_open(path, encoding='utf-8') as stream:
+    with atomic_open(path, encoding=encoding, newline=newline) as stream:
         stream.write(text)
 
 

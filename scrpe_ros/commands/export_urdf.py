@@ -8,7 +8,7 @@ kinematics YAML (:mod:`scrpe_ros.urdf_export`).
 from .common import add_errors_argument, add_force_argument, add_output_argument, \
     check_outputs, errors_from_args, write_output
 from ..robot import write_yaml_atomic
-from ..urdf import parse_urdf, read_urdf_text, robot_from_urdf
+from ..urdf import parse_urdf, read_urdf_source, robot_from_urdf
 from ..urdf_export import calibrated_origins, calibrated_urdf_text, check_error_range, \
     kinematics_yaml, largest_change
 
@@ -41,8 +41,8 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     check_outputs(args, args.output)
-    text = read_urdf_text(args.urdf)
-    urdf = parse_urdf(text, args.urdf)
+    source = read_urdf_source(args.urdf)
+    urdf = parse_urdf(source.text, args.urdf)
     robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
     errors = errors_from_args(args, robot, lambda errors, source: check_error_range(
         robot, errors, source))
@@ -53,7 +53,9 @@ def run(args) -> int:
             f'{args.errors} (scrpe export-urdf)\n'
             'per URDF joint: origin xyz (m) and rpy (rad) relative to its parent link'))
     else:
-        write_output(calibrated_urdf_text(text, args.urdf, origins), args.output)
+        # In the URDF's encoding and line-ending style (CRLF, CR or LF), as it was.
+        write_output(calibrated_urdf_text(source.text, args.urdf, origins), args.output,
+                     source.encoding, newline='')
     changed = [o.joint for o in origins if o.changed]
     length, angle = largest_change(urdf, origins)
     print(f'{args.output}: {len(changed)} of {len(origins)} joint origins of '

@@ -228,6 +228,90 @@ def test_only_the_chain_origins_change_and_links_keep_their_place(tmp_path, caps
         assert np.abs(relative[0] - relative[1]).max() < 1e-12
 
 
+def export_bytes(tmp_path, capsys, data, seed=24):
+    """Export the full TIAGo chain from a file of ``data``; return (errors, bytes written)."""
+    _, base, tip = CHAINS['tiago']
+    source = tmp_path / 'in.urdf'
+    source.write_bytes(data)
+    robot = robot_from_urdf(parse_urdf(full_tiago(), str(source)), base, tip)
+    errors = write_errors(tmp_path / 'errors.yaml', robot, random_errors(robot, seed))
+    status, out, err = run_cli(['export-urdf', str(source), '--base', base, '--tip', tip,
+                                '--errors', str(tmp_path / 'errors.yaml'), '--output',
+                                str(tmp_path / 'out.urdf')], capsys)
+    assert (status, err) == (0, ''), err
+    return robot, errors, (tmp_path / 'out.urdf').read_bytes()
+
+
+def assert_only_origins_changed(data, written, newline, codec='utf-8', changed=9):
+    """The same lines, split at ``newline``, but the changed joints' origin lines."""
+    before, after = (d.decode(codec).split(newline) for d in (data, written))
+    assert len(before) == len(after)
+    differ = [(old, new) for old, new in zip(before, after) if old != new]
+    assert len(differ) == changed
+    assert all(old.strip().startswith('<origin ') and new.strip().startswith('<origin ')
+               for old, new in differ)
+
+
+@pytest.mark.parametrize('newline', [b'\r\n', b'\r'])
+def test_the_line_ending_style_is_kept(tmp_path, capsys, newline):
+    """CRLF and CR files come back with their line endings: only the origin lines change."""
+    data = full_tiago().encode('utf-8').replace(b'\n', newline)
+    robot, errors, written = export_bytes(tmp_path, capsys, data)
+    assert written.count(newline) == data.count(newline)
+    if newline == b'\r\n':
+        assert written.count(b'\n') == written.count(b'\r\n')
+    else:
+        assert b'\n' not in written
+    assert_only_origins_changed(data, written, newline.decode())
+    chain = PinocchioChain(written.decode('utf-8'))
+    for q in robot.sample_configurations(10, seed=25):
+        pose = chain.pose(dict(zip(robot.joint_names, q)), *CHAINS['tiago'][1:])
+        assert np.abs(pose - exact_pose(robot, q, errors)).max() < 1e-9
+
+
+@pytest.mark.parametrize('declaration,codec', [
+    ('<?xml version="1.0" encoding="ISO-8859-1"?>', 'latin-1'),
+    ("<?xml version='1.0' encoding='windows-1252' standalone='yes'?>", 'cp1252'),
+    ('<?xml version="1.0" encoding="UTF-16"?>', 'utf-16'),
+    ('<?xml version="1.0" encoding="utf-8"?>', 'utf-8-sig'),
+])
+def test_a_urdf_in_its_declared_encoding_is_read_and_written_back_in_it(
+        tmp_path, capsys, declaration, codec):
+    """A Latin-1 URDF (déjà vu as bytes 0xe9 0xe0) imports and exports, in Latin-1."""
+    text = full_tiago().replace('<?xml version="1.0"?>', declaration)
+    assert declaration in text and 'déjà vu' in text
+    data = text.encode(codec)
+    (tmp_path / 'in.urdf').write_bytes(data)
+    status, out, err = run_cli(['import-urdf', str(tmp_path / 'in.urdf'), '--base',
+                                'base_footprint', '--tip', 'wrist_ft_tool_link', '--output',
+                                str(tmp_path / 'r.yaml')], capsys)
+    assert (status, err) == (0, ''), err
+    assert load_robot(str(tmp_path / 'r.yaml')).dof == 8  # the torso and the arm
+    robot, errors, written = export_bytes(tmp_path, capsys, data)
+    assert written.startswith(data[:len(declaration)])  # the mark and the declaration
+    assert written.decode(codec).count('déjà vu') == 1
+    assert_only_origins_changed(data, written, '\n', codec)
+    chain = PinocchioChain(written.decode(codec).replace(declaration, ''))
+    for q in robot.sample_configurations(10, seed=26):
+        pose = chain.pose(dict(zip(robot.joint_names, q)), *CHAINS['tiago'][1:])
+        assert np.abs(pose - exact_pose(robot, q, errors)).max() < 1e-9
+
+
+@pytest.mark.parametrize('data,message', [
+    (b'<?xml version="1.0"?>\n<robot name="r">\xe9</robot>\n',
+     'not UTF-8 text (line 2: byte 0xe9); a URDF in another encoding says so in its XML '
+     'declaration'),
+    (b'<?xml version="1.0" encoding="klingon"?>\n<robot name="r"/>\n',
+     "unknown encoding 'klingon' in the XML declaration"),
+])
+def test_undecodable_urdfs_get_one_line(tmp_path, capsys, data, message):
+    (tmp_path / 'in.urdf').write_bytes(data)
+    status, out, err = run_cli(['import-urdf', str(tmp_path / 'in.urdf'), '--base', 'r',
+                                '--output', str(tmp_path / 'r.yaml')], capsys)
+    assert (status, out) == (2, '')
+    assert err == f'scrpe import-urdf: error: {tmp_path / "in.urdf"}: {message}\n'
+
+
 def numbers(element, name):
     return [float(v) for v in element.get(name).split()]
 
