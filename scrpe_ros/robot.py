@@ -367,8 +367,40 @@ def too_many_joints(count: int) -> str:
     return f'{count} joints; at most {MAX_JOINTS} are supported'
 
 
-#: libyaml's loader when PyYAML was built with it (50x faster than the pure-Python one).
-_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+class DuplicateKeyError(yaml.YAMLError):
+    """A mapping with a key twice (YAML says keys are unique; PyYAML keeps the last)."""
+
+    def __init__(self, key, mark):
+        super().__init__(f'the key {key!r} appears twice (line {mark.line + 1})')
+        self.problem, self.problem_mark = str(self), None
+
+
+class _UniqueKeyLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """
+    The safe loader (libyaml's when PyYAML was built with it, 50x faster than the
+    pure-Python one) that refuses a key given twice in one mapping.
+
+    ``<<`` merge keys are left to the loader: a key given beside a merge overrides it.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == 'tag:yaml.org,2002:merge':
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                except TypeError:  # an unhashable key: the loader says so
+                    break
+                if duplicate:
+                    raise DuplicateKeyError(key, key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+_LOADER = _UniqueKeyLoader
 #: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).
 _NUMBER = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 
@@ -394,6 +426,8 @@ def _read_yaml(path: str, what: str):
                              f'0x{raw[exc.start]:02x})') from None
     try:
         return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+    except DuplicateKeyError as exc:
+        raise RobotFileError(f'{path}: not valid YAML: {exc}') from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         line = f' (line {mark.line + 1})' if mark is not None else ''

@@ -79,6 +79,11 @@ BAD_ROBOTS = [
     ('joints:\n  - {type: revolute, theta: .nan, d: 0, a: 1, alpha: 0}\n',
      'joint 1 (joint1): theta must be finite'),
     ('joints: [\n', 'not valid YAML'),
+    # YAML keys are unique: PyYAML alone would keep the last one silently.
+    ('name: a\njoints:\n  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\nname: b\n',
+     "not valid YAML: the key 'name' appears twice (line 4)"),
+    ('joints:\n  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0,\n     d: 0.5}\n',
+     "not valid YAML: the key 'd' appears twice (line 3)"),
     ('joints:\n  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\nerrors:\n  - {}\n'
      '  - {}\n', 'errors: has 2 rows, the robot'),
 ]
@@ -102,6 +107,10 @@ BAD_ERRORS = [
     ('errors:\n  - {theta: .inf}\n  - {}\n', 'errors row 1 (base): theta must be finite'),
     ('something: else\n', 'must be a mapping with an errors: list'),
     ('units: {length: m, angle: rad}\nerrors:\n  - {}\n  - {}\n', 'units: differ'),
+    ('errors:\n  - {theta: 1e-3}\n  - {d: 1e-3}\nerrors:\n  - {}\n  - {}\n',
+     "not valid YAML: the key 'errors' appears twice (line 4)"),
+    ('errors:\n  - theta: 1e-3\n    d: 2e-3\n    theta: -1e-3\n  - {}\n',
+     "not valid YAML: the key 'theta' appears twice (line 4)"),
 ]
 
 
@@ -113,6 +122,17 @@ def test_bad_error_files_get_one_line(write_yaml, text, message):
         load_errors(path, robot)
     assert str(info.value).startswith(path + ': ')
     assert message in str(info.value)
+
+
+def test_a_key_beside_a_merge_overrides_it(write_yaml):
+    """Not a duplicate: ``<<`` merges a mapping whose keys the ones beside it override."""
+    robot = load_robot(write_yaml(GOOD))
+    merged = load_errors(write_yaml('errors:\n  - &row {theta: 1, d: 2}\n  - <<: *row\n'
+                                    '    d: 5\n', 'merged.yaml'), robot)
+    plain = load_errors(write_yaml('errors:\n  - {theta: 1, d: 2}\n  - {theta: 1, d: 5}\n',
+                                   'plain.yaml'), robot)
+    assert merged.tolist() == plain.tolist()
+    assert merged[1, 1] == pytest.approx(5e-3)  # mm
 
 
 def test_missing_file_is_named():
