@@ -377,9 +377,10 @@ class DuplicateKeyError(yaml.YAMLError):
 
 class _UniqueKeyLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
     """
-    The safe loader (libyaml's when PyYAML was built with it, 50x faster than the
-    pure-Python one) that refuses a key given twice in one mapping.
+    Load safely, refusing a key given twice in one mapping.
 
+    The safe loader is libyaml's when PyYAML was built with it (50x faster than the
+    pure-Python one).
     ``<<`` merge keys are left to the loader: a key given beside a merge overrides it.
     """
 

@@ -36,8 +36,8 @@ The result is checked against the URDF's own forward kinematics at random
 configurations (to 1e-9 m and rad) before it is returned.
 """
 
-from dataclasses import dataclass
 import codecs
+from dataclasses import dataclass
 import math
 import os
 import re
@@ -318,7 +318,7 @@ def read_urdf_source(path: str) -> UrdfSource:
 
 
 def _encoding(raw: bytes, path: str) -> str:
-    """The codec of a URDF file's bytes: its byte order mark's, declaration's, or UTF-8."""
+    """Return the codec of a URDF file's bytes: its BOM's, declaration's, or UTF-8."""
     for mark, codec in _BOMS:
         if raw.startswith(mark):
             return codec

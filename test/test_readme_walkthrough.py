@@ -8,17 +8,29 @@ document run in order in one temporary directory that sees the checkout's config
 test/, benchmarks/ and .venv/; every output line shown must be printed (on standard
 output or, for an example that shows an ``error:`` line and exits 2, standard error),
 ``...`` standing for any text. The README's tour and the ROS calibration walk-through
-have their own tests; examples that need a running node or a file nobody has are
-skipped with the reason (``pytest -rs`` lists them), the node's being
-test/ros/test_node*.py's. And every link of README.md and docs/ leads to a file and
-a heading that exist.
+have their own tests. A line that starts ``scrpe_node`` or ``scrpe_lifecycle_node``
+is run by the test as a process of its own in a ROS domain of this run (localhost
+only), which waits for the node's log line that it is up (``ready: ...``, or that it
+waits for the URDF): one in the background (``&``) runs until the end of its block,
+one in the foreground is stopped (Ctrl-C) once up; ``ros2 lifecycle set`` lines are
+sent as lifecycle_msgs ChangeState calls (the ros2 command line is not installed
+here). A line that truly cannot run here (``ros2 ...``, ``make run``, a colcon
+build, live topics of a cell) is left out alone, the rest of its block run; a block
+with nothing left is skipped with the reason (``pytest -rs`` lists them). The files
+an example takes as the reader's own (node.md's ``measured.csv``) are simulated. The
+executables are the running interpreter's (its ``bin/``, which ``.venv`` stands for
+in the examples). And every link of README.md and docs/ leads to a file and a
+heading that exist.
 """
 
 import os
 import re
+import signal
 import subprocess
+import sys
+import threading
 
-from conftest import ROOT
+from conftest import free_domain, ROOT
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -34,16 +46,27 @@ OWN_TESTS = {('README.md', '## A five-minute tour'): 'test_the_readme_tour_runs_
              (os.path.join('docs', 'calibration.md'),
               '#### Walk-through: calibrating a ROS robot'):
              'test_the_ros_calibration_walkthrough_runs_as_written'}
-#: Examples not run here: (pattern of a command, why).
+#: Lines not run here, each alone: (pattern of a line, why).
 NOT_RUN = [
     (r'git clone|colcon build|rosdep', 'builds a colcon workspace from a clone'),
-    (r'scrpe_node|scrpe_lifecycle_node|^make run|^ros2 |scrpe (update-errors|show-errors|'
-     r'replay)\b', 'needs a running node (test/ros/ runs one)'),
+    (r'^make (run|test)\b', 'make run and make test set up .venv (a shared one here) and '
+                            'run until stopped, or the whole suite'),
+    (r'^ros2 (?!lifecycle set )', 'the ros2 command line is not installed here'),
     (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),
     (r'calibration\.conf', "needs a UR controller's calibration.conf "
                            '(test/commands/test_import_ur.py makes one)'),
     (r'^make bench|^scrpe bench', 'a benchmark (test/commands/test_bench.py runs --quick)'),
 ]
+#: A line that starts a node (run by the test, which waits for it to be up).
+NODE = re.compile(r'^\.venv/bin/(scrpe_node|scrpe_lifecycle_node)\b')
+#: The node's log lines that say it is up: correcting, or waiting for the URDF.
+UP = (']: ready: ', ']: waiting for the robot description (URDF) on ')
+#: ``ros2 lifecycle set NODE TRANSITION`` (and more of them after ``&&``).
+LIFECYCLE = re.compile(r'ros2 lifecycle set (\S+) (\w+)')
+#: The ROS domain of the nodes of this run.
+DOMAIN = free_domain()
+#: The executables of the running interpreter's environment (``.venv/bin``).
+BIN = os.path.dirname(sys.executable)
 
 
 def read(path):
@@ -91,15 +114,19 @@ def steps(block):
 
 
 def prepare(directory):
-    """Let ``directory`` see the checkout's config/, test/, benchmarks/ and .venv/."""
-    for name in ('config', 'test', 'benchmarks', '.venv'):
+    """Let ``directory`` see config/, test/, benchmarks/ and the interpreter's .venv/."""
+    for name in ('config', 'test', 'benchmarks'):
         if not os.path.lexists(directory / name):
             os.symlink(os.path.join(ROOT, name), directory / name)
+    if not os.path.lexists(directory / '.venv'):
+        os.symlink(os.path.dirname(BIN), directory / '.venv')
 
 
 def environment(directory, cache=None):
-    return dict(os.environ, PATH=os.path.join(ROOT, '.venv', 'bin') + os.pathsep
-                + os.environ['PATH'], XDG_CACHE_HOME=str(cache or directory / 'cache'))
+    return dict(os.environ, PATH=BIN + os.pathsep + os.environ['PATH'],
+                XDG_CACHE_HOME=str(cache or directory / 'cache'), ROS_DOMAIN_ID=str(DOMAIN),
+                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', RCUTILS_COLORIZED_OUTPUT='0',
+                PYTHONUNBUFFERED='1')
 
 
 def printed_as_shown(line, printed):
@@ -112,7 +139,8 @@ def printed_as_shown(line, printed):
 
 def run_step(command, shown, directory, env):
     """Run one example; check its status and that it printed every line shown."""
-    result = subprocess.run(command, shell=True, cwd=directory, env=env,
+    # A script stops at its first failing line (whose status is then the script's).
+    result = subprocess.run('set -e\n' + command, shell=True, cwd=directory, env=env,
                             capture_output=True, text=True, timeout=300)
     fails = any(': error: ' in line for line in shown)
     assert result.returncode == (2 if fails else 0), f'{command}\n{result.stderr}'
@@ -124,36 +152,160 @@ def run_step(command, shown, directory, env):
 
 
 def not_run(command):
-    """Return why an example is not run here, or ''."""
-    for pattern, reason in NOT_RUN:
-        if any(re.search(pattern, line) for line in command.splitlines()):
-            return reason
-    return ''
+    """Return why a line (or every line of a command) is not run here, or ''."""
+    lines = [line for line in command.splitlines() if line.strip()]
+    reasons = [next((why for pattern, why in NOT_RUN if re.search(pattern, line)), '')
+               for line in lines]
+    return '; '.join(dict.fromkeys(reasons)) if lines and all(reasons) else ''
+
+
+def parts(block):
+    """
+    Return the parts of a block, in order, each (kind, line) or ('run', ...).
+
+    Kinds: ('node', line), ('lifecycle', line), ('skip', line) or ('run', command,
+    shown output lines). The lines of a script block between node, lifecycle and
+    skipped lines run as one script; each ``$ `` command of a console block is a part
+    of its own.
+    """
+    if any(line.startswith('$ ') for line in block.splitlines()):
+        return [('skip', command) if not_run(command) else ('run', command, shown)
+                for command, shown in steps(block)]
+    out, script = [], []
+
+    def flush():
+        if any(line.strip() for line in script):
+            out.append(('run', '\n'.join(script) + '\n', []))
+        script.clear()
+    for line in block.splitlines():
+        kind = 'node' if NODE.match(line) else 'lifecycle' if LIFECYCLE.match(line) \
+            else 'skip' if not_run(line) else ''
+        if kind:
+            flush()
+            out.append((kind, line))
+        else:
+            script.append(line)
+    flush()
+    return out
+
+
+class Node:
+    """A node an example starts, its merged output read by a thread."""
+
+    def __init__(self, line, directory, env):
+        command = line.split('#')[0].strip()
+        self.background = command.endswith('&')
+        self.line, self.lifecycle = line, 'scrpe_lifecycle_node' in command
+        self.process = subprocess.Popen('exec ' + command.rstrip('&').strip(), shell=True,
+                                        cwd=directory, env=env, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True)
+        self.lines = []
+        self.changed = threading.Condition()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.process.stdout:
+            with self.changed:
+                self.lines.append(line.rstrip('\n'))
+                self.changed.notify_all()
+        with self.changed:
+            self.lines.append(None)  # the end of its output
+            self.changed.notify_all()
+
+    def wait_for(self, texts, timeout=240.0):
+        """Wait for a line holding one of ``texts``; False when the output ends first."""
+        def seen():
+            return any(t in line for line in self.lines if line for t in texts) \
+                or None in self.lines
+        with self.changed:
+            self.changed.wait_for(seen, timeout)
+            return any(t in line for line in self.lines if line for t in texts)
+
+    def output(self):
+        return '\n'.join(line for line in self.lines if line is not None)
+
+    def stop(self, check=True):
+        """Ctrl-C, as a user stops it: the node ends with exit status 0."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+        try:
+            status = self.process.wait(60)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            status = self.process.wait()
+        self._reader.join(10)
+        assert status == 0 or not check, f'{self.line}: status {status}\n{self.output()}'
+
+
+def lifecycle_set(line, node):
+    """Send the transitions of ``ros2 lifecycle set`` lines as ChangeState calls."""
+    import rclpy
+    from lifecycle_msgs.srv import ChangeState
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN,
+               signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        client_node = rclpy.create_node('readme_lifecycle_manager', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(client_node)
+        for name, transition in LIFECYCLE.findall(line):
+            client = client_node.create_client(ChangeState, f'{name}/change_state')
+            assert client.wait_for_service(timeout_sec=120), f'{line}\n{node.output()}'
+            request = ChangeState.Request()
+            request.transition.label = transition
+            future = client.call_async(request)
+            executor.spin_until_future_complete(future, timeout_sec=240)
+            assert future.done() and future.result().success, f'{line}\n{node.output()}'
+    finally:
+        rclpy.shutdown(context=context)
+    if 'activate' in dict(LIFECYCLE.findall(line)).values():
+        assert node.wait_for([']: active: correcting joint states']), node.output()
+
+
+def run_parts(block, directory, env):
+    """Run the parts of a block; return how many ran."""
+    nodes, ran = [], 0
+    try:
+        for kind, *rest in parts(block):
+            if kind == 'run':
+                run_step(rest[0], rest[1], directory, env)
+            elif kind == 'node':
+                node = Node(rest[0], directory, env)
+                nodes.append(node)
+                if not node.lifecycle:
+                    assert node.wait_for(UP), f'{rest[0]}\n{node.output()}'
+                if not node.background:
+                    nodes.pop().stop()
+            elif kind == 'lifecycle':
+                lifecycle_set(rest[0], nodes[-1])
+            ran += kind != 'skip'
+        while nodes:
+            nodes.pop().stop()
+    finally:
+        while nodes:
+            nodes.pop().stop(check=False)
+    return ran
 
 
 def run_blocks(blocks, directory):
     prepare(directory)
     env = environment(directory)
-    ran = 0
-    for block in blocks:
-        for command, shown in steps(block):
-            if not_run(command):
-                continue
-            run_step(command, shown, directory, env)
-            ran += 1
-    return ran
+    return sum(run_parts(block, directory, env) for block in blocks)
 
 
 def test_the_readme_tour_runs_as_written(tmp_path):
     ran = run_blocks(section('README.md', '## A five-minute tour'), tmp_path)
-    assert ran == 5
+    assert ran == 6  # five commands and the node
     assert (tmp_path / 'tiago_calibrated.urdf').exists()
 
 
 def test_the_ros_calibration_walkthrough_runs_as_written(tmp_path):
     blocks = section(os.path.join('docs', 'calibration.md'),
                      '#### Walk-through: calibrating a ROS robot')
-    assert run_blocks(blocks, tmp_path) == 7
+    assert run_blocks(blocks, tmp_path) == 9  # seven commands, the node and update-errors
     assert (tmp_path / 'ur5e_calibrated.urdf').exists()
 
 
@@ -177,6 +329,24 @@ def document_examples():
 EXAMPLES = document_examples()
 
 
+def puma600_measurements(path):
+    """node.md's ``measured.csv``, "your measurements": exact poses with 0.8 mm/mrad errors."""
+    import numpy as np
+    from scrpe_ros.kinematics import exact_pose
+    from scrpe_ros.identification import Measurements, write_measurements
+    from scrpe_ros.robot import load_robot
+    robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'puma600.yaml'))
+    truth = 8e-4 * np.random.default_rng(4).choice([-1.0, 1.0], (6, 5))
+    q = np.random.default_rng(6).uniform(-np.pi, np.pi, (40, 6))
+    pose = exact_pose(robot, q, truth)
+    write_measurements(str(path), robot, Measurements(q=q, position=pose[:, :3, 3],
+                                                      rotation=pose[:, :3, :3]))
+
+
+#: Files an example takes as the reader's own, made before a document runs.
+GIVEN = {os.path.join('docs', 'node.md'): {'measured.csv': puma600_measurements}}
+
+
 @pytest.fixture(scope='module')
 def document_runner(tmp_path_factory):
     """
@@ -193,13 +363,14 @@ def document_runner(tmp_path_factory):
             directories[path] = tmp_path_factory.mktemp(
                 os.path.basename(path).replace('.', '_'))
             prepare(directories[path])
+            for name, make in GIVEN.get(path, {}).items():
+                make(directories[path] / name)
         env = environment(directories[path], cache)
         for document, at, block, reason in EXAMPLES:
             if document != path or at > line or reason or (path, at) in done:
                 continue
             done.add((path, at))
-            for command, shown in steps(block):
-                run_step(command, shown, directories[path], env)
+            run_parts(block, directories[path], env)
     return run
 
 
@@ -209,6 +380,24 @@ def document_runner(tmp_path_factory):
     for path, line, _, reason in EXAMPLES])
 def test_every_shell_example_runs_as_shown(path, line, document_runner):
     document_runner(path, line)
+
+
+def test_every_node_example_runs_and_only_lines_that_cannot_are_left_out():
+    """A block with a node line runs (the node started here); skipped lines say why."""
+    started = [(path, line) for path, line, block, reason in EXAMPLES
+               if any(NODE.match(text) for text in block.splitlines())]
+    assert len(started) == 8
+    for path, line, block, reason in EXAMPLES:
+        if (path, line) in started:
+            assert not reason or reason.startswith('run by'), f'{path}:{line}: {reason}'
+        for kind, *rest in parts(block):
+            if kind == 'skip':
+                assert not_run(rest[0]) and not NODE.match(rest[0])
+    assert not_run('ros2 param set /scrpe_node errors.theta "[0.0]"')
+    assert not not_run('scrpe update-errors puma600_identified.yaml')
+    assert [kind for kind, *_ in parts('.venv/bin/scrpe_lifecycle_node &\nros2 lifecycle set '
+                                       '/scrpe_node configure\nmake run\nscrpe show-errors\n')
+            ] == ['node', 'lifecycle', 'skip', 'run']
 
 
 def test_every_block_says_what_it_is():
@@ -234,7 +423,7 @@ def test_the_readme_python_api_runs_as_written(tmp_path):
     code, shown = re.search(r'```python\n(.*?)```\n\nprints\n\n```text\n(.*?)```', text,
                             re.S).groups()
     env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / 'cache'))
-    done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', 'python'), '-c', code],
+    done = subprocess.run([sys.executable, '-c', code],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout == shown

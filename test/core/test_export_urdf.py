@@ -243,7 +243,7 @@ def export_bytes(tmp_path, capsys, data, seed=24):
 
 
 def assert_only_origins_changed(data, written, newline, codec='utf-8', changed=9):
-    """The same lines, split at ``newline``, but the changed joints' origin lines."""
+    """Check that the lines split at ``newline`` are the same but the changed origins."""
     before, after = (d.decode(codec).split(newline) for d in (data, written))
     assert len(before) == len(after)
     differ = [(old, new) for old, new in zip(before, after) if old != new]
@@ -398,8 +398,8 @@ def test_errors_beyond_the_bound_warn_and_are_still_exact(tmp_path, capsys):
         assert np.abs(pose - exact_pose(robot, q, errors)).max() < 1e-9
 
 
-@pytest.mark.parametrize('index,name,unit', [(0, 'theta1', 'rad'), (6, 'd2', 'm'),
-                                              (-1, 'tool_rz', 'rad')])
+@pytest.mark.parametrize('index,name,unit', [
+    (0, 'theta1', 'rad'), (6, 'd2', 'm'), (-1, 'tool_rz', 'rad')])
 def test_errors_out_of_range_are_refused_naming_the_parameter(tmp_path, capsys, index, name,
                                                               unit):
     """1e300 is not the URDF's fault: one line naming the parameter, no file."""
