@@ -8,8 +8,14 @@
     SymPy, cached, and used online to correct end-effector poses, offline on rosbags,
     and for calibration, compensation and sensitivity studies.
   </description>
-  <maintainer email="maintainers@scrpe-ros.invalid">scrpe_ros maintainers</maintainer>
+  <maintainer email="scrpe-ros@users.noreply.github.com">scrpe_ros maintainers</maintainer>
   <license>Apache-2.0</license>
+
+  <url type="website">https://github.com/scrpe-ros/scrpe_ros</url>
+  <url type="repository">https://github.com/scrpe-ros/scrpe_ros</url>
+  <url type="bugtracker">https://github.com/scrpe-ros/scrpe_ros/issues</url>
+
+  <author>scrpe_ros developers</author>
 
   <!-- ROS packages the code imports (scrpe_ros/ros/, the message types it encodes). -->
   <exec_depend>rclpy</exec_depend>
@@ -18,6 +24,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
@@ -26,8 +33,10 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <!-- Python packages (rosdep keys; versions are pinned in requirements.txt, not here).
-       symengine has no rosdep key: pip install it (docs/development.md, "Using the package in a
-       colcon workspace"). -->
+       Three have no rosdep key and are pip installed (docs/development.md, "Using the
+       package in a colcon workspace"; pyproject.toml names them): symengine (the
+       derivation), mcap (reading a truncated mcap bag) and backports.zstd (zstd bag
+       compression before Python 3.14; rosbags brings it). -->
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -44,7 +44,7 @@ from ..correction.outputs import output_topics, OUTPUTS
 from ..correction.pose_corrector import BadJointState, NO_ROBOT_JOINT, PoseCorrector, \
     SkippedJointState
 from ..evaluation.pose_record import MAGNITUDES
-from ..files import file_mode
+from ..files import file_mode, named_write_error
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
 CHUNK = 4096
@@ -254,7 +254,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
         try:
             with atomic_bag_writer(output_bag, summary.storage,
                                    [csv_path] if csv_path else [], replace=replace,
-                                   options=options) as writer:
+                                   options=options, protect=[input_bag]) as writer:
                 with _csv_output(csv_path, corrector.robot.joint_names) as csv_stream:
                     done = _correct_messages(reader.messages(connections), writer, corrector,
                                              node_name, base_frame, csv_stream, summary,
@@ -279,10 +279,15 @@ def _csv_output(csv_path: Optional[str], joint_names: Sequence[str]):
     if not csv_path:
         yield None
         return
-    with open(extra_temporary(csv_path), 'w', encoding='utf-8') as stream:
-        os.chmod(stream.fileno(), file_mode(csv_path))
+    stream = _NamedStream(csv_path)
+    try:
         stream.write(csv_header(joint_names))
         yield stream
+    except BaseException:
+        with contextlib.suppress(OSError):  # the error on its way says it
+            stream.close()
+        raise
+    stream.close()
 
 
 def _correct_messages(messages, writer, corrector: PoseCorrector, node_name: str,
@@ -348,6 +353,31 @@ def _check_outcome(summary: BagSummary, reader, read_times, done: int, input_bag
         damage = f'{summary.damage_text()}; ' if summary.damaged else ''
         raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
                          f'usable for {robot_name} ({_skipped(summary)})')
+
+
+class _NamedStream:
+    """The CSV beside a bag, at its temporary name: a full disk names ``path``."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self._stream = open(extra_temporary(path), 'w', encoding='utf-8')
+        os.chmod(self._stream.fileno(), file_mode(path))
+
+    @property
+    def closed(self) -> bool:
+        return self._stream.closed
+
+    def write(self, text: str) -> None:
+        try:
+            self._stream.write(text)
+        except OSError as exc:
+            raise named_write_error(exc, self.path) from None
+
+    def close(self) -> None:
+        try:
+            self._stream.close()
+        except OSError as exc:
+            raise named_write_error(exc, self.path) from None
 
 
 def _skipped(summary: BagSummary) -> str:

@@ -77,15 +77,17 @@ from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
     parameter_uncertainty, prediction_leverage, robust_sigma
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian, pose_jacobian
-from ..model.description import LENGTH_UNITS, RobotDescription
+from ..model.description import ANGLE_UNITS, LENGTH_UNITS, RobotDescription
 from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
-from ..model.rotations import frame_transforms, orthonormalize, rotation_log
+from ..model.rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \
+    rotation_log, rotation_to_quaternion
 
 # Every name other modules, tests and benchmarks import from here, wherever it lives.
 __all__ = ['analyse', 'AUTO_LOSS', 'comparison_fit', 'DEFAULT_LOSS', 'DEFAULT_TOLERANCE',
            'DETERMINED', 'FRAME_KEYS', 'FRAME_NAMES', 'FRAME_TOLERANCE', 'frame_document',
            'frame_transforms', 'gram_factor', 'Identifiability', 'IdentificationResult',
-           'Identifier', 'LOSSES', 'MeasurementModel', 'Measurements', 'MODELS',
+           'Identifier', 'LOSSES', 'MAX_RESIDUAL_ROWS', 'MeasurementModel', 'Measurements',
+           'MODELS', 'read_identification_data', 'row_limit',
            'OUTLIER_QUANTILE', 'pivoted_qr', 'POSITION_COLUMNS', 'QUATERNION_COLUMNS',
            'read_measurements', 'registration', 'report_document', 'robust_sigma',
            'Solution', 'split_holdout', 'SUPPORT', 'unit_hint', 'validation_entry',
@@ -103,6 +105,45 @@ CHUNK_ROWS = 2048
 KEPT_JACOBIANS = 2
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
 COMPARISON_ROWS = 250
+#: Most residual rows (3 per position-only measurement, 6 with orientations) a fit
+#: takes: its memory grows with the rows (the Jacobians, about 1.5 KB a residual row:
+#: 4.5 KB a position measurement, 14 KB with orientations), so 600 000 (200 000 position
+#: or 100 000 pose measurements) keep it near 1 GB. More are refused
+#: (:func:`check_row_limit`).
+MAX_RESIDUAL_ROWS = 600_000
+
+
+def row_limit(rows_per_measurement: int) -> int:
+    """Return the most measurements a fit takes (:data:`MAX_RESIDUAL_ROWS`)."""
+    return MAX_RESIDUAL_ROWS // rows_per_measurement
+
+
+def _limit_note(limit: int, kind: str) -> str:
+    return (f'; identification takes at most {limit} {kind} measurements (its memory '
+            'grows with the rows, about 1 GB at the limit): fit a subset')
+
+
+def check_row_limit(data: Measurements, path: str = 'the data') -> None:
+    """Refuse more measurements than :func:`row_limit` allows, in one line."""
+    limit = row_limit(data.rows_per_measurement)
+    if data.count > limit:
+        kind = 'position-only' if data.rotation is None else 'pose'
+        raise ValueError(f'{path}: {data.count} rows' + _limit_note(limit, kind))
+
+
+def read_identification_data(path: str, robot: RobotDescription, **columns) -> Measurements:
+    """
+    Read measurements for a fit (:func:`read_measurements`), refusing too many rows.
+
+    The reading stops past the position-only limit, so that a huge file is refused
+    without being read whole; :func:`check_row_limit` then applies the limit of the
+    data's kind.
+    """
+    limit = row_limit(3)
+    data = read_measurements(path, robot, max_rows=limit,
+                             limit_note=_limit_note(limit, 'position-only'), **columns)
+    check_row_limit(data, path)
+    return data
 
 
 def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
@@ -351,6 +392,7 @@ class Identifier(MeasurementModel):
         if loss not in LOSSES and loss != AUTO_LOSS:
             raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
                              f'{", ".join(LOSSES)})')
+        check_row_limit(self.data)
         pinned = self.pinned(model, fixed, estimate_base, estimate_tool, free)
         held = np.unique(np.asarray(holdout, dtype=int))
         rows = np.setdiff1d(np.arange(self.data.count), held)
@@ -363,6 +405,14 @@ class Identifier(MeasurementModel):
         nominal_frames = (base.copy(), tool.copy())
         ident = self._analyse(data, pinned, base, tool, tolerance)
         check_structural_rank(ident, structure)
+        hint = joint_unit_hint(self.robot, data, base, tool, self, register=estimate_base)
+        if hint:
+            # Conclusive and cheap: refused before the fit (which would drop every
+            # error one refit at a time and explain nothing).
+            raise ValueError(f'the joint columns do not match the robot file{hint}')
+        hint = quaternion_order_hint(data, base, tool, self)
+        if hint:
+            raise ValueError(f'the measured orientations do not match the robot{hint}')
         zero = self.layout.zero_links()
         start_norms = self._norms(self._residual(data, zero, base, tool))
         holdout_before = self._norms(self._residual(check, zero, base, tool))
@@ -373,6 +423,7 @@ class Identifier(MeasurementModel):
         free, solution, used, unsupported, iterations = self._refine(
             data, list(ident.free), solution, loss, used, start_norms, max_rounds)
         errors, base, tool = solution.errors, solution.base, solution.tool
+        self._check_explained(data, ident.free, free, solution, start_norms, estimate_base)
         self._check_result(data, errors, base, tool, free, tolerance, start_norms)
         r = self._residual(data, errors, base, tool)
         sigma = robust_sigma(r)
@@ -544,6 +595,33 @@ class Identifier(MeasurementModel):
                                    free, r, threshold)
         return least_supported(self.robot, solution.x, std, free)
 
+    def _check_explained(self, data, identifiable, free, solution, start_norms,
+                         estimate_base):
+        """
+        Refuse a fit that explains nothing: every identifiable link error dropped.
+
+        The support rule kept each link error the rows identify at zero (the data do
+        not determine any of them): the errors file would be all zero, the residual
+        that of the robot file. Such data do not describe this robot as measured (joint
+        columns in another unit, another robot): refused with the unit hint.
+        """
+        links = set(self.link_columns)
+        fitted = [k for k in identifiable if k in links]
+        if not fitted or any(k in links for k in free):
+            return
+        before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) / self.robot.length_scale
+        after = self._norms(self._residual(data, solution.errors, solution.base,
+                                           solution.tool))
+        after = float(np.sqrt(np.mean(after[:, 0] ** 2))) / self.robot.length_scale
+        unit = self.robot.length_unit
+        raise ValueError(
+            f'the fit explains nothing: the data determine none of the {len(fitted)} '
+            f'identifiable link errors (each kept at zero; position RMS {before:.4g} '
+            f'{unit} before, {after:.4g} {unit} after)'
+            + (unit_hint(self.robot, data, solution.base, solution.tool, self,
+                         register=estimate_base)
+               or "; do the data come from this robot, in the robot file's units?"))
+
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""
         if free:
@@ -582,9 +660,85 @@ def _chunks(data: Measurements):
         yield data.subset(np.arange(start, min(start + CHUNK_ROWS, data.count)))
 
 
+#: The joint columns are taken to be in another angle unit when reading them so
+#: leaves a position residual (before the fit) this many times smaller.
+JOINT_UNIT_GAIN = 10.0
+
+
+def _position_rms(identifier: 'Identifier', data: Measurements, base, tool,
+                  register: bool) -> float:
+    """RMS position residual at zero errors; ``register``: after a rigid registration."""
+    _, W = identifier._poses(data, identifier.layout.zero_links(), base, tool)
+    points = W[:, :3, 3]
+    if register:
+        try:
+            B = registration(points, data.position)
+        except ValueError:
+            return float('inf')
+        points = points @ B[:3, :3].T + B[:3, 3]
+    return float(np.sqrt(np.mean(np.sum((data.position - points) ** 2, axis=1))))
+
+
+def joint_unit_hint(robot: RobotDescription, data: Measurements, base, tool,
+                    identifier: 'Identifier', register: bool = False) -> str:
+    """
+    Suggest the angle unit the joint columns seem to be in, or ''.
+
+    The revolute joint columns are read again in each other angle unit; one that
+    leaves a position residual (zero errors; after a rigid registration when
+    ``register``, i.e. the base is estimated) :data:`JOINT_UNIT_GAIN` times smaller
+    than the robot file's unit is named.
+    """
+    revolute = np.array([joint.revolute for joint in robot.joints])
+    if not revolute.any():
+        return ''
+    given = _position_rms(identifier, data, base, tool, register)
+    for unit, scale in ANGLE_UNITS.items():
+        if unit == robot.angle_unit:
+            continue
+        q = data.q.copy()
+        q[:, revolute] *= scale / robot.angle_scale
+        rms = _position_rms(identifier, replace(data, q=q), base, tool, register)
+        if rms * JOINT_UNIT_GAIN < given:
+            return (f': read in {unit}, the joint columns leave a position residual '
+                    f'of {rms / robot.length_scale:.4g} {robot.length_unit} RMS instead of '
+                    f'{given / robot.length_scale:.4g}; are the joint columns in {unit} '
+                    f'rather than {robot.angle_unit}?')
+    return ''
+
+
+def quaternion_order_hint(data: Measurements, base, tool, identifier: 'Identifier') -> str:
+    """
+    Suggest that the quaternion columns are in w x y z order, or ''.
+
+    The measured quaternions are read again w first; when that leaves an orientation
+    residual (zero errors) :data:`JOINT_UNIT_GAIN` times smaller, the order is named.
+    """
+    if data.rotation is None:
+        return ''
+    zero = identifier.layout.zero_links()
+
+    def rms(rows):
+        norms = identifier._norms(identifier._residual(rows, zero, base, tool))
+        return float(np.sqrt(np.mean(norms[:, 1] ** 2)))
+
+    read = rotation_to_quaternion(data.rotation)         # the file's columns, in order
+    swapped = replace(data, rotation=quaternion_to_rotation(np.roll(read, -1, axis=1)))
+    given, other = rms(data), rms(swapped)
+    if other * JOINT_UNIT_GAIN < given:
+        return (f': read w first (w x y z), the quaternion columns leave an orientation '
+                f'residual of {other:.4g} rad RMS instead of {given:.4g}; the columns are '
+                'expected in x y z w order (qx qy qz qw, or --orientation-columns QX QY '
+                'QZ QW naming them so): are the quaternions w-first?')
+    return ''
+
+
 def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
-              identifier: Identifier) -> str:
-    """Suggest the length unit the measured positions seem to be in, or ''."""
+              identifier: Identifier, register: bool = False) -> str:
+    """Suggest the joint angle or length unit the measurements seem to be in, or ''."""
+    joints = joint_unit_hint(robot, data, base, tool, identifier, register)
+    if joints:
+        return joints
     _, W = identifier._poses(data, robot.layout.zero_links(), base, tool)
     model = np.linalg.norm(W[:, :3, 3] - W[:, :3, 3].mean(axis=0), axis=1).mean()
     measured = np.linalg.norm(data.position - data.position.mean(axis=0), axis=1).mean()

@@ -1,9 +1,13 @@
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
+import contextlib
 import importlib
 import os
+import signal
 import sys
+import threading
+from typing import Sequence
 
 from ..files import atomic_open, unwritable_reason
 from ..model.description import ErrorsForAnotherRobot, RobotDescription
@@ -78,6 +82,18 @@ def order_value(choices):
     return value
 
 
+def seed_value(text: str) -> int:
+    """Argparse type of a random seed: a non-negative integer (argparse names the option)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a non-negative integer, got {text!r}') \
+            from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'expected a non-negative integer, got {text!r}')
+    return value
+
+
 def add_order_argument(parser: argparse.ArgumentParser, default: int = DEFAULT_ORDER,
                        exact: bool = False, what: str = 'model order',
                        note: str = '') -> None:
@@ -135,7 +151,7 @@ def add_force_argument(parser: argparse.ArgumentParser, outputs: bool = True,
     parser.add_argument('--force', action='store_true', help='; '.join(what))
 
 
-def check_outputs(args, *paths) -> None:
+def check_outputs(args, *paths, bags: Sequence = (), inputs: Sequence = ()) -> None:
     """
     Check every output path before any work: the one rule for all commands.
 
@@ -143,10 +159,14 @@ def check_outputs(args, *paths) -> None:
     (``args.force``); two outputs may not be the same file. None entries are skipped.
     A symbolic link stands for its target (which is replaced, the link kept), a
     device or FIFO for itself (written through): :func:`scrpe_ros.files.atomic_open`.
+    A file output (``paths``) that is a directory is refused, ``--force`` or not.
+    ``bags`` are output bags (directories): ``--force`` replaces only a bag, never
+    anything else nor one of ``inputs`` (:func:`scrpe_ros.bag.storage.replace_refusal`).
     """
     force = getattr(args, 'force', False)
     seen = {}
-    for path in paths:
+    bags = [path for path in bags if path]
+    for path in bags + list(paths):
         if not path:
             continue
         reason = unwritable_reason(path)
@@ -156,8 +176,15 @@ def check_outputs(args, *paths) -> None:
         if real in seen:
             raise ValueError(f'{path}: given for two outputs ({seen[real]} too)')
         seen[real] = path
+        if path not in bags and os.path.isdir(path):
+            raise ValueError(f'{path}: is a directory; not overwriting it')
         if os.path.lexists(path) and not force:
             raise ValueError(f'{path}: already exists; not overwriting (--force replaces it)')
+        if path in bags:
+            from ..bag.writing import replace_refusal
+            reason = replace_refusal(path, inputs)
+            if reason:
+                raise ValueError(reason)
 
 
 def robot_from_args(args) -> RobotDescription:
@@ -187,30 +214,51 @@ def errors_file(args, path: str, robot: RobotDescription):
         raise ValueError(f'{exc} (--force uses it anyway)') from None
 
 
-def errors_from_args(args, robot: RobotDescription):
+def errors_from_args(args, robot: RobotDescription, check=None):
     """
     SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
 
     --errors goes through :func:`errors_file` (another robot's file is refused unless
-    --force). Errors beyond the small-error bound (the node's defaults, which it
-    refuses) are one warning line: the numbers are computed, but the model is not
-    valid there.
+    --force). ``check(errors, source)``, if given, may refuse them (a ValueError)
+    before anything is said. Errors beyond the small-error bound (the node's
+    defaults, which it refuses) are one warning line: the numbers are computed, but
+    the model is not valid there.
     """
     path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
     errors = errors_file(args, path, robot) if path else starting_errors(robot)
+    if check is not None:
+        check(errors, path or robot.source)
     violations = small_error_violations(errors, layout=robot.layout)
     if violations:
         warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')
     return errors
 
 
-def write_output(text: str, path) -> None:
-    """Print, or write ``path`` through a temporary file and a rename."""
+def write_output(text: str, path, encoding: str = 'utf-8', newline=None) -> None:
+    """
+    Print, or write ``path`` through a temporary file and a rename.
+
+    ``encoding`` and ``newline`` go to open() (``newline=''`` writes the text's line
+    endings as they are).
+    """
     if not path:
         print(text, end='')
         return
-    with atomic_open(path, encoding='utf-8') as stream:
+    with atomic_open(path, encoding=encoding, newline=newline) as stream:
         stream.write(text)
+
+
+def write_outputs(outputs) -> None:
+    """
+    Write every output or none: each (path, str or bytes) to its temporary, renamed at the end.
+
+    An exception while writing any of them removes every temporary: no output is
+    replaced. (A device or descriptor is written through, as by :func:`atomic_open`.)
+    """
+    with contextlib.ExitStack() as stack:
+        for path, data in outputs:
+            stream = stack.enter_context(atomic_open(path, 'wb'))
+            stream.write(data.encode('utf-8') if isinstance(data, str) else data)
 
 
 def parse_number(text: str, what: str) -> float:
@@ -243,3 +291,45 @@ def ros_module(name: str):
         raise ValueError(f'this command needs rclpy and the ROS 2 message packages '
                          f'({exc}); source a ROS 2 Jazzy setup or use the package '
                          'venv') from None
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where Ctrl-C raises KeyboardInterrupt (its cleanup runs)."""
+
+    def __init__(self, number: int):
+        super().__init__(signal.Signals(number).name)
+        #: The exit status a shell gives a process killed by this signal.
+        self.status = 128 + number
+
+
+#: Ctrl-C's exit status (128 + SIGINT), as the command line returns it.
+INTERRUPTED = 130
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt(signals=(signal.SIGTERM, signal.SIGHUP)):
+    """
+    Within the block, ``signals`` raise :class:`Terminated` in the main thread.
+
+    So a command killed by SIGTERM (a service manager, ``timeout``, ``kill``) or SIGHUP
+    (its terminal closed) cleans up as on Ctrl-C: temporaries removed, nothing
+    half-written left. After the first, the signals are ignored until the block ends,
+    so that the cleanup is not cut short. Outside the main thread it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(number, frame):
+        for name in previous:
+            signal.signal(name, signal.SIG_IGN)
+        raise Terminated(number)
+
+    # A signal ignored already (SIGHUP under nohup) stays ignored.
+    previous = {name: signal.signal(name, handler) for name in signals
+                if signal.getsignal(name) is not signal.SIG_IGN}
+    try:
+        yield
+    finally:
+        for name, action in previous.items():
+            signal.signal(name, action)

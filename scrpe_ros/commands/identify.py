@@ -14,18 +14,20 @@ loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.calibration.id
 
 from dataclasses import replace
 import json
+import os
 
 import numpy as np
 
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
-    add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
-from .plots import save_figure
+    add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
+    write_outputs
+from .plots import check_plot_path, figure_bytes
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
-    DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_measurements, split_holdout
+    DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_identification_data, split_holdout
 from ..calibration.identification_report import report_document, validation_entry
 from ..model.description import Frame
 from ..model.errors_file import errors_file_data
-from ..model.yaml_files import write_yaml_atomic
+from ..model.yaml_files import yaml_text
 from ..model_loading import load_compiled_model, load_error_jacobian
 
 
@@ -70,7 +72,8 @@ def add_parser(sub) -> None:
                    help='pin parameters at zero (theta3 beta2 d1 base_z tool_rx, or '
                         'JOINT.PARAM with a joint name: arm_5_joint.alpha)')
     p.add_argument('--free', nargs='+', default=[], metavar='PARAM',
-                   help='fit parameters the model pins (names as --fix; --fix wins)')
+                   help='fit parameters the model pins (names as --fix; a parameter '
+                        'in both is refused)')
     p.add_argument('--loss', choices=(AUTO_LOSS,) + tuple(LOSSES), default=DEFAULT_LOSS,
                    help='auto: least squares, refitted with huber when the outlier test '
                         'finds outliers; or a robust loss scaled by the median absolute '
@@ -78,7 +81,7 @@ def add_parser(sub) -> None:
     p.add_argument('--holdout', type=float, default=0.0, metavar='FRACTION',
                    help='keep this random fraction of the rows out of the fit and report '
                         'RMS/max on them before and after (default 0)')
-    p.add_argument('--holdout-seed', type=int, default=0, metavar='N',
+    p.add_argument('--holdout-seed', type=seed_value, default=0, metavar='N',
                    help='seed of the random holdout (default 0)')
     p.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
                    help='pivot tolerance of the identifiability rule '
@@ -100,8 +103,8 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def plot_residuals(path: str, robot, result) -> None:
-    """Position residual per fitted row before and after, log scale; outliers marked."""
+def plot_residuals(path: str, robot, result) -> bytes:
+    """Position residual per fitted row before and after, log scale: the file's bytes."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -122,7 +125,7 @@ def plot_residuals(path: str, robot, result) -> None:
     axes.grid(True, which='both', alpha=0.3)
     axes.legend()
     figure.tight_layout()
-    save_figure(figure, path)
+    return figure_bytes(figure, path)
 
 
 def robot_document(robot, result) -> dict:
@@ -135,14 +138,19 @@ def robot_document(robot, result) -> dict:
 
 def run(args) -> int:
     check_outputs(args, args.output, args.output_robot, args.report, args.plot)
+    check_plot_path(args.plot)
+    for path in (args.output, args.output_robot, args.report, args.plot):
+        if path and os.path.isdir(path):
+            raise ValueError(f'{path}: a directory; not replacing it')
     if args.output_robot is None and (args.estimate_base or args.estimate_tool):
         raise ValueError('--estimate-base and --estimate-tool need --output-robot: the '
                          'errors are relative to the estimated base and tool')
     robot = robot_from_args(args)
     columns = {'point_columns': args.point_columns,
                'orientation_columns': args.orientation_columns}
-    data = read_measurements(args.measurements, robot, **columns)
-    checks = [(path, read_measurements(path, robot, **columns)) for path in args.validate]
+    data = read_identification_data(args.measurements, robot, **columns)
+    checks = [(path, read_identification_data(path, robot, **columns))
+              for path in args.validate]
     if args.orientation_weight is not None and not args.orientation_weight > 0:
         raise ValueError('--orientation-weight must be positive')
     if not 0 < args.tolerance < 1:
@@ -179,18 +187,23 @@ def run(args) -> int:
         for path, other in checks]
     doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
-    write_yaml_atomic(args.output, errors_file_data(robot, result.errors),
-                      header=f'Identified by scrpe identify ({args.model}, order '
-                             f'{args.order}) from {args.measurements}\nrobot file units '
-                             f'({robot.length_unit}, {robot.angle_unit}){relative}')
+    # Every output or none (a plot that cannot be drawn or a file that cannot be
+    # written leaves none of them): all rendered first, then written together.
+    outputs = [(args.output, yaml_text(
+        errors_file_data(robot, result.errors),
+        header=f'Identified by scrpe identify ({args.model}, order {args.order}) from '
+               f'{args.measurements}\nrobot file units ({robot.length_unit}, '
+               f'{robot.angle_unit}){relative}'))]
     if args.output_robot:
-        write_yaml_atomic(args.output_robot, robot_document(robot, result),
-                          header=f'{robot.source} with the base and tool identified by '
-                                 f'scrpe identify from {args.measurements}')
+        outputs.append((args.output_robot, yaml_text(
+            robot_document(robot, result),
+            header=f'{robot.source} with the base and tool identified by scrpe identify '
+                   f'from {args.measurements}')))
     if args.report:
-        write_output(json.dumps(doc, indent=2) + '\n', args.report)
+        outputs.append((args.report, json.dumps(doc, indent=2) + '\n'))
     if args.plot:
-        plot_residuals(args.plot, robot, result)
+        outputs.append((args.plot, plot_residuals(args.plot, robot, result)))
+    write_outputs(outputs)
     print_summary(robot, data, args, doc, result)
     return 0
 

@@ -11,9 +11,9 @@ import csv
 import json
 
 from .common import add_cache_arguments, add_force_argument, add_output_argument, \
-    add_robot_argument, check_outputs, robot_from_args, write_output
+    add_robot_argument, check_outputs, robot_from_args, seed_value, write_output
 from ..calibration.identification import POSITION_COLUMNS, QUATERNION_COLUMNS
-from ..calibration.pose_planning import DEFAULT_CANDIDATES, plan_poses
+from ..calibration.pose_planning import DEFAULT_CANDIDATES, MAX_CANDIDATES, plan_poses
 from ..files import atomic_open
 from ..model_loading import load_compiled_model, load_error_jacobian
 
@@ -30,8 +30,9 @@ def add_parser(sub) -> None:
     add_output_argument(p, 'POSES.csv', required=True,
                         text='the planned configurations (robot file units)')
     p.add_argument('--candidates', type=int, default=DEFAULT_CANDIDATES, metavar='M',
-                   help=f'random candidate configurations (default {DEFAULT_CANDIDATES})')
-    p.add_argument('--seed', type=int, default=0, metavar='S',
+                   help=f'random candidate configurations (default {DEFAULT_CANDIDATES}, at '
+                        f'most {MAX_CANDIDATES})')
+    p.add_argument('--seed', type=seed_value, default=0, metavar='S',
                    help='seed of the candidate draw (default 0)')
     p.add_argument('--estimate-base', action='store_true',
                    help='plan for identify --estimate-base')

@@ -12,8 +12,8 @@ import re
 
 import numpy as np
 
-from .description import ANGLE_UNITS, CONVENTIONS, Frame, Joint, JOINT_TYPES, \
-    LENGTH_UNITS, MAX_JOINTS, mdh_to_dh, RobotDescription, too_many_joints
+from .description import ANGLE_UNITS, CONVENTIONS, Frame, Joint, JOINT_TYPES, LENGTH_UNITS, \
+    MAX_JOINTS, mdh_to_dh, RobotDescription, too_many_joints
 from .error_layout import ANGLE_KEYS, ERROR_KEYS, FRAMES
 from .errors_file import parse_errors
 from .yaml_files import file_error, read_number, read_units, read_yaml

@@ -24,8 +24,41 @@ def file_error(path: str, where: str, message: str) -> RobotFileError:
 #: Largest robot or error file read, bytes: a robot file is a few KB; this keeps a
 #: mistaken path (a bag, a log) from taking minutes and gigabytes to be refused.
 MAX_FILE_BYTES = 1 << 20
-#: libyaml's loader when PyYAML was built with it (much faster than the pure-Python one).
-YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+class DuplicateKeyError(yaml.YAMLError):
+    """A mapping with a key twice (YAML says keys are unique; PyYAML keeps the last)."""
+
+    def __init__(self, key, mark):
+        super().__init__(f'the key {key!r} appears twice (line {mark.line + 1})')
+        self.problem, self.problem_mark = str(self), None
+
+
+class _UniqueKeyLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """
+    Load safely, refusing a key given twice in one mapping.
+
+    The safe loader is libyaml's when PyYAML was built with it (much faster than the
+    pure-Python one).
+    ``<<`` merge keys are left to the loader: a key given beside a merge overrides it.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen = set()
+            for key_node, _ in node.value:
+                if key_node.tag == 'tag:yaml.org,2002:merge':
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                except TypeError:  # an unhashable key: the loader says so
+                    break
+                if duplicate:
+                    raise DuplicateKeyError(key, key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+YAML_LOADER = _UniqueKeyLoader
 #: A number as people write it, which YAML 1.1 reads as a string (1e-3, 5E+2, .5e1).
 _NUMBER = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 
@@ -51,6 +84,8 @@ def read_yaml(path: str, what: str):
                              f'0x{raw[exc.start]:02x})') from None
     try:
         return yaml.load(text, Loader=YAML_LOADER)  # noqa: S506 - a safe loader
+    except DuplicateKeyError as exc:
+        raise RobotFileError(f'{path}: not valid YAML: {exc}') from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         line = f' (line {mark.line + 1})' if mark is not None else ''

@@ -288,3 +288,156 @@ def test_auto_loss_stays_least_squares_on_a_large_clean_set(puma):
     data.position[100] += [0.0, 2e-3, 0.0]         # one gross error (100 sigma)
     result = Identifier(model, jacobian, data).fit()
     assert result.loss == 'huber' and 100 in [row for row, *_ in result.outliers]
+
+
+@pytest.fixture(scope='module')
+def planar_csv(tmp_path_factory):
+    """20 exact measurements of planar3 with 1e-3 errors (robot file units)."""
+    robot = load_robot(robot_path('planar3'))
+    path = str(tmp_path_factory.mktemp('planar') / 'm.csv')
+    write_measurements(path, robot, simulate(robot, np.full((3, 5), 1e-3), 20, seed=12,
+                                             noise=0.0))
+    return path
+
+
+def identify_cli(tmp_path, capsys, csv_path, *options, robot='planar3'):
+    return run_cli(['identify', robot_path(robot), csv_path, '--output',
+                    str(tmp_path / 'e.yaml'), '--cache-dir', str(tmp_path), *options],
+                   capsys)
+
+
+def test_a_failing_plot_leaves_no_output(tmp_path, capsys, planar_csv):
+    """All outputs or none: a plot that cannot be written leaves no errors or report file."""
+    report = tmp_path / 'r.json'
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv, '--report', str(report),
+                                  '--plot', '/dev/full')
+    assert status == 2 and err.count('\n') == 1, err
+    assert not (tmp_path / 'e.yaml').exists() and not report.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith('.tmp')]
+    # A report path that is a directory: refused before the work, nothing written.
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv, '--report', str(tmp_path),
+                                  '--force')
+    assert status == 2 and 'a directory' in err
+    assert not (tmp_path / 'e.yaml').exists()
+
+
+@pytest.mark.parametrize('options, message', [
+    (['--fix', 'a2', '--free', 'joint2.a'], 'a2 is given to both --fix and --free'),
+    (['--model', 'offsets', '--fix', 'theta1', 'theta2', 'theta3'],
+     'every error parameter is fixed'),
+    (['--plot', 'p.xyz'], "--plot p.xyz: unknown plot format 'xyz'"),
+])
+def test_contradictory_or_empty_options_exit_2(options, message, tmp_path, capsys,
+                                               planar_csv, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv, *options)
+    assert status == 2 and err.count('\n') == 1 and message in err, err
+    assert not (tmp_path / 'e.yaml').exists() and not (tmp_path / 'p.xyz').exists()
+
+
+@pytest.mark.parametrize('argv, option', [
+    (['identify', 'planar3', 'm.csv', '--output', 'e.yaml', '--holdout-seed', '-1'],
+     '--holdout-seed'),
+    (['plan-poses', 'planar3', '--count', '5', '--output', 'p.csv', '--seed', '-1'],
+     '--seed'),
+    (['sensitivity', 'planar3', '--workspace', '--per-unit', '--seed', '-2'], '--seed'),
+])
+def test_a_negative_seed_is_refused_naming_the_option(argv, option, tmp_path, capsys,
+                                                      monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2
+    assert f"argument {option}: expected a non-negative integer, got '-" in err
+
+
+@pytest.mark.parametrize('argv', [
+    ['sensitivity', 'planar3', '--workspace', '--per-unit', '--samples', '20'],
+    ['bag', 'planar3', 'test/data/planar3_joint_states', '--output', 'out'],
+])
+def test_an_unknown_plot_format_is_refused_before_the_work(argv, tmp_path, capsys,
+                                                           monkeypatch):
+    import os
+    argv = [os.path.abspath(a) if a.startswith('test/') else a for a in argv]
+    monkeypatch.chdir(tmp_path)
+    status, _, err = run_cli(argv + ['--plot', 'p.xyz', '--cache-dir', str(tmp_path)],
+                             capsys)
+    assert status == 2 and "unknown plot format 'xyz'" in err and 'png' in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_joint_columns_in_rad_for_a_deg_robot_file_are_refused_with_a_hint(tmp_path, capsys):
+    """A fit that explains nothing exits 2, writes nothing and names the joint unit."""
+    robot = load_robot(robot_path('puma600'))
+    data = simulate(robot, true_errors(1), 60, seed=2)
+    # The joint columns hold radians, the robot file says degrees.
+    wrong = Measurements(q=np.radians(data.q), position=data.position)
+    csv_path = str(tmp_path / 'rad.csv')
+    write_measurements(csv_path, robot, wrong)
+    assert np.allclose(read_measurements(csv_path, robot).q, np.radians(data.q))
+    for options in ([], ['--estimate-base', '--output-robot', str(tmp_path / 'r.yaml')]):
+        status, out, err = identify_cli(tmp_path, capsys, csv_path, *options,
+                                        robot='puma600')
+        assert status == 2 and err.count('\n') == 1, err
+        assert 'are the joint columns in rad rather than deg?' in err
+        assert not (tmp_path / 'e.yaml').exists() and not (tmp_path / 'r.yaml').exists()
+    # The same rows in degrees fit.
+    write_measurements(csv_path, robot, data)
+    status, _, _ = identify_cli(tmp_path, capsys, csv_path, robot='puma600')
+    assert status == 0 and (tmp_path / 'e.yaml').exists()
+
+
+def test_data_of_another_robot_are_refused(puma):
+    """Positions unrelated to the joints: nothing is determined, the fit is refused."""
+    robot, model, jacobian = puma
+    data = simulate(robot, true_errors(1), 60, seed=2)
+    data.position = np.random.default_rng(3).uniform(-0.5, 0.5, data.position.shape)
+    with pytest.raises(ValueError, match='the fit explains nothing'):
+        Identifier(model, jacobian, data).fit()
+
+
+def test_more_rows_than_the_limit_are_refused_in_one_line(tmp_path, capsys, planar_csv,
+                                                          monkeypatch, puma):
+    """The memory limit (MAX_RESIDUAL_ROWS, lowered here): one line, exit 2, no output."""
+    import scrpe_ros.calibration.identification as identification
+    monkeypatch.setattr(identification, 'MAX_RESIDUAL_ROWS', 30)  # 10 position rows
+    status, _, err = identify_cli(tmp_path, capsys, planar_csv)
+    assert status == 2 and err.count('\n') == 1, err
+    # The reading stops at the limit: the file is not read whole.
+    assert f'{planar_csv}: more than 10 data rows; identification takes at most 10 ' \
+           'position-only measurements' in err
+    assert not (tmp_path / 'e.yaml').exists()
+    # Pose rows count twice: 8 rows with orientations are above a limit of 5.
+    robot = load_robot(robot_path('planar3'))
+    poses = str(tmp_path / 'poses.csv')
+    write_measurements(poses, robot, simulate(robot, np.zeros((3, 5)), 8, seed=1,
+                                              orientation=True))
+    status, _, err = identify_cli(tmp_path, capsys, poses)
+    assert status == 2 and err.count('\n') == 1
+    assert f'{poses}: 8 rows; identification takes at most 5 pose measurements' in err
+    # The core refuses too.
+    robot, model, jacobian = puma
+    with pytest.raises(ValueError, match='at most 10 position-only measurements'):
+        Identifier(model, jacobian, simulate(robot, true_errors(1), 11, seed=2)).fit()
+    # At the limit, the fit goes on.
+    monkeypatch.setattr(identification, 'MAX_RESIDUAL_ROWS', 48)
+    status, _, err = identify_cli(tmp_path, capsys, poses)
+    assert status == 0, err
+
+
+def test_quaternions_in_w_x_y_z_order_are_refused_naming_the_order(tmp_path, capsys):
+    robot = load_robot(robot_path('puma600'))
+    csv_path = tmp_path / 'poses.csv'
+    write_measurements(str(csv_path), robot, simulate(robot, true_errors(1), 60, seed=2,
+                                                      orientation=True))
+    lines = csv_path.read_text().splitlines()
+    # The same header (qx qy qz qw), the values w first.
+    swapped = [lines[0]] + [','.join(v[:9] + [v[12]] + v[9:12])
+                            for v in (line.split(',') for line in lines[1:])]
+    csv_path.write_text('\n'.join(swapped) + '\n')
+    status, _, err = identify_cli(tmp_path, capsys, str(csv_path), robot='puma600')
+    assert status == 2 and err.count('\n') == 1, err
+    assert 'expected in x y z w order' in err and 'are the quaternions w-first?' in err
+    assert 'robot file' not in err
+    assert not (tmp_path / 'e.yaml').exists()

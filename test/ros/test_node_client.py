@@ -2,8 +2,8 @@
 
 from dataclasses import replace
 import os
+import resource
 import subprocess
-import sys
 import time
 
 from conftest import errors_path, free_domain, robot_path, ROOT
@@ -19,7 +19,8 @@ from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model.yaml_files import write_yaml_atomic
 from std_msgs.msg import String
-from test_node import BASE_FRAME, check_outputs, Client, NodeProcess, write_errors
+from test_node import (BASE_FRAME, check_outputs, Client, executable, module_command,
+                       NodeProcess, write_errors)
 from test_node_monitoring import node_and_monitor
 from test_node_urdf import connect, imported, start, ur5e_text
 import yaml
@@ -34,10 +35,7 @@ Q = np.array([0.4, -0.9, 0.3, 1.2, -0.6, 0.8])
 
 def scrpe(*argv, timeout: float = 60.0, domain: int = DOMAIN, cwd=None):
     """Run the ``scrpe`` command line in ``domain`` (in ``cwd``); return (status, out, err)."""
-    script = os.path.join(ROOT, '.venv', 'bin', 'scrpe')
-    command = [script]
-    if not os.access(script, os.X_OK):
-        command = [sys.executable, '-m', 'scrpe_ros.cli']
+    command = executable('scrpe', '-m', 'scrpe_ros.cli')
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     done = subprocess.run(command + list(argv), capture_output=True, text=True, env=env,
@@ -134,9 +132,9 @@ def test_update_errors_into_a_closed_pipe_is_applied_and_silent(running, tmp_pat
     os.close(read_end)
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     try:
-        done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', 'scrpe'), 'update-errors',
-                               str(path)], stdout=write_end, stderr=subprocess.PIPE,
-                              text=True, env=env, timeout=60)
+        done = subprocess.run(executable('scrpe', '-m', 'scrpe_ros.cli') + [
+            'update-errors', str(path)], stdout=write_end, stderr=subprocess.PIPE,
+            text=True, env=env, timeout=60)
     finally:
         os.close(write_end)
     assert (done.returncode, done.stderr) == (141, '')
@@ -168,6 +166,45 @@ def test_a_bad_file_exits_2_and_the_errors_stay(running, tmp_path, text, words):
     assert words in lines[0]
     assert out == ''
     corrects_with(running, running.errors)
+
+
+def test_an_update_applied_but_not_persisted_exits_1_with_the_node_reason(
+        running, tmp_path):
+    """
+    persist_errors and a write that fails (a full disk): not "accepted", status 1.
+
+    The disk fills up after the start (the start checks that the file can be written):
+    here the node's file-size limit is lowered under the file's size, so that its
+    write fails half-way as on a full disk (EFBIG, where a full disk says ENOSPC).
+    """
+    domain = free_domain()
+    kept = tmp_path / 'persisted.yaml'
+    write_errors(kept, running.robot, running.errors)
+    parameters = {
+        'robot': 'puma600', 'errors_file': str(kept), 'persist_errors': 'true',
+        'cache_dir': str(running.directory / 'cache'), 'marker_rate': 0.0,
+        'base_frame': BASE_FRAME, 'max_error_length': MAX_LENGTH,
+        'max_error_angle': MAX_ANGLE}
+    with node_and_monitor(parameters, domain, running.names) as (process, client):
+        before = kept.read_text()
+        pid = process.process.pid
+        resource.prlimit(pid, resource.RLIMIT_FSIZE,
+                         (64, resource.prlimit(pid, resource.RLIMIT_FSIZE)[1]))
+        errors = running.errors.copy()
+        errors[1, 1] += 1e-4
+        path = tmp_path / 'update.yaml'
+        write_errors(path, running.robot, errors)
+        status, out, err = scrpe('update-errors', str(path), domain=domain)
+        assert (status, err.splitlines()) == (1, [
+            f'scrpe update-errors: not persisted: /scrpe_node applied, but not persisted: '
+            f'{kept}: cannot write error parameters: File too large (the node corrects '
+            'with them until it restarts, then with what its errors file holds: send them '
+            'again once it can be written)'])
+        assert 'accepted' not in out
+        assert out.startswith(f'/scrpe_node applied the errors of {path} (puma600, 6 '
+                              'joints), not persisted, in SI:')
+        assert kept.read_text() == before
+        check_outputs(client.correct(running.names, Q), running.robot, Q, errors)
 
 
 def test_a_refused_update_exits_2_with_the_node_reason(running, tmp_path):
@@ -360,9 +397,10 @@ def test_no_log_directory_is_one_line_naming_home(tmp_path, argv):
     env = {key: value for key, value in os.environ.items()
            if key not in ('HOME', 'ROS_LOG_DIR', 'ROS_HOME')}
     env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    done = subprocess.run([os.path.join(ROOT, '.venv', 'bin', argv[0])] + argv[1:],
-                          capture_output=True, text=True, env=env, timeout=60,
-                          cwd=tmp_path)
+    command = executable('scrpe', '-m', 'scrpe_ros.cli') if argv[0] == 'scrpe' \
+        else module_command(argv[0])
+    done = subprocess.run(command + argv[1:], capture_output=True, text=True, env=env,
+                          timeout=60, cwd=tmp_path)
     command = ' '.join(argv[:2]) if argv[0] == 'scrpe' else argv[0]
     assert (done.returncode, done.stdout, done.stderr) == (
         2, '', f'{command}: error: HOME is not set, so ROS 2 has no log directory: set '
@@ -406,13 +444,21 @@ def test_two_nodes_of_one_name_are_a_warning(tmp_path, monkeypatch):
 
 
 def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
-    """A node slower than --timeout: exit 1 'unknown' (it did apply it), not 'failed'."""
+    """
+    A node that takes the update and never answers: exit 1 'unknown', not 'failed'.
+
+    The stand-in takes the request and never answers it (its callback awaits a future
+    nobody completes), so that no --timeout is too short for what this proves; the
+    timeout is long enough for discovery on a loaded machine (it also bounds finding
+    the node and its robot).
+    """
     import threading
     import rclpy
     from rcl_interfaces.msg import SetParametersResult
     from rcl_interfaces.srv import SetParametersAtomically
     from rclpy.callback_groups import ReentrantCallbackGroup
     from rclpy.executors import MultiThreadedExecutor
+    from rclpy.task import Future
     domain = free_domain()
     robot = load_robot(robot_path('puma600'))
     errors_file = tmp_path / 'e.yaml'
@@ -420,11 +466,12 @@ def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('slow', context=context)
-    applied = []
+    taken = []
+    never = Future()
 
-    def update(request, response):
-        time.sleep(2.5)                     # longer than the client's --timeout 1
-        applied.append([p.name for p in request.parameters])
+    async def update(request, response):
+        taken.append([p.name for p in request.parameters])
+        await never                         # taken, applied perhaps, never answered
         response.result = SetParametersResult(successful=True)
         return response
 
@@ -441,16 +488,14 @@ def test_an_update_without_answer_is_unknown_never_a_failure(tmp_path):
     spinner.start()
     try:
         status, out, err = scrpe('update-errors', str(errors_file), '--node', '/slow',
-                                 '--timeout', '1', domain=domain)
+                                 '--timeout', '8', domain=domain)
         assert status == 1, err
         assert err.startswith('scrpe update-errors: unknown: /slow did not answer '
-                              'update_error_parameters within 1 s of the request: it may '
+                              'update_error_parameters within 8 s of the request: it may '
                               'have applied it') and err.count('\n') == 1
         assert 'refused' not in err and 'accepted' not in out
-        deadline = time.monotonic() + 10
-        while not applied and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert applied and 'errors.theta' in applied[0]   # it was applied after all
+        # The node had the request (it may have applied it): what 'unknown' says.
+        assert taken and 'errors.theta' in taken[0]
     finally:
         executor.shutdown(timeout_sec=2.0)
         spinner.join(timeout=5.0)
