@@ -11,6 +11,7 @@ CSV ``scrpe identify`` reads. From a bag (:mod:`scrpe_ros.bag.capture_reader`) o
 
 from .common import add_force_argument, add_output_argument, add_robot_argument, \
     check_outputs, robot_from_args, ros_module, warn
+from .driven_capture import add_drive_arguments, capture_driven
 from ..bag.capture_reader import capture_from_bag
 from ..calibration.capture_session import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_SPREAD, \
     DEFAULT_MIN_STILL, DEFAULT_STILL
@@ -58,10 +59,13 @@ def add_parser(sub) -> None:
                    help='stop after N rows (live: then write them)')
     p.add_argument('--timeout', type=float, metavar='S',
                    help='live: stop after S seconds and write what there is (default: '
-                        'until --count rows or Ctrl-C)')
+                        'until --count rows or Ctrl-C); with --drive: the wait for the '
+                        'topics before the first move and for each posture after its '
+                        'move time (default 30)')
     p.add_argument('--allow-damaged', action='store_true',
                    help='use what a damaged bag still holds (exit status 1; a warning '
                         'says what was lost) instead of refusing it (status 2)')
+    add_drive_arguments(p)
     add_force_argument(p)
     p.set_defaults(run=run)
 
@@ -73,6 +77,12 @@ def run(args) -> int:
     if args.timeout is not None and not args.timeout > 0:
         raise ValueError(f'--timeout must be positive, got {args.timeout}')
     robot = robot_from_args(args)
+    if args.drive is not None:
+        if args.bag is not None or args.count is not None:
+            raise ValueError('--drive records one row per posture: without --bag or --count')
+        return capture_driven(args, robot, args.output)[0]
+    if args.trajectory_topic is not None:
+        raise ValueError('--trajectory-topic applies to a driven capture (--drive)')
     session = CaptureSession(robot.joint_names, still=args.still, min_still=args.min_still,
                              lag=args.lag, max_spread=args.max_spread,
                              source=args.joint_states, max_rows=args.count)

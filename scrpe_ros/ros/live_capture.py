@@ -64,13 +64,20 @@ class _Inbox:
                 session.add_measurement(*sample)
 
 
-def _wait_for_type(node, topic: str, deadline: Optional[float], timeout) -> str:
-    """Return the type a publisher of ``topic`` announces; ValueError after ``deadline``."""
+def wait_for_measured_type(node, topic: str, deadline: Optional[float], timeout,
+                           stop: Optional[threading.Event] = None) -> str:
+    """
+    Return the type a publisher of ``topic`` announces; ValueError after ``deadline``.
+
+    Also a ValueError once ``stop`` (if given) is set: interrupted.
+    """
     name = node.resolve_topic_name(topic)
     while True:
         types = dict(node.get_topic_names_and_types()).get(name)
         if types:
             return measured_type(types, name)
+        if stop is not None and stop.is_set():
+            raise ValueError(f'interrupted before a publisher of {name} appeared')
         if deadline is not None and time.monotonic() > deadline:
             raise ValueError(f'no publisher of {name} appeared within {timeout:g} s')
         time.sleep(POLL)
@@ -97,7 +104,7 @@ def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states'
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()
         try:
-            msgtype = _wait_for_type(node, measured_topic, deadline, timeout)
+            msgtype = wait_for_measured_type(node, measured_topic, deadline, timeout)
         except KeyboardInterrupt:
             raise ValueError(f'interrupted before a publisher of {measured_topic} '
                              'appeared') from None
