@@ -1,0 +1,277 @@
+"""
+``scrpe capture --drive``: the robot driven through postures, against a simulated cell.
+
+The cell (test/support/simulated_controller.py) is a trajectory controller moving the
+PUMA's joints to each trajectory's point over its time_from_start and publishing joint
+states at 100 Hz, and a tracker publishing the tool point of the exact perturbed
+kinematics (base frame) at 50 Hz with 10 um noise. Moves of 0.3 s, holds of 0.3 s.
+"""
+
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from conftest import errors_path, free_domain, robot_path
+import numpy as np
+import pytest
+from scrpe_ros.calibration.capture_session import CaptureResult
+from scrpe_ros.calibration.driven_capture import check_postures, move_time, PostureHold
+from scrpe_ros.calibration.identification import read_measurements
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
+from simulated_controller import SimulatedCell
+
+BIN = os.path.dirname(sys.executable)
+NOISE = 1e-5
+TRAJECTORY = '/arm_controller/joint_trajectory'
+#: Postures (deg) of the PUMA, robot file units.
+POSTURES = np.array([[10, 20, 30, 40, 50, 60], [-10, -20, 15, 5, 25, -30],
+                     [30, -40, 20, -15, 35, 10], [-25, 10, -20, 30, -45, 20]], dtype=float)
+
+
+@pytest.fixture(scope='module')
+def puma():
+    robot = load_robot(robot_path('puma600'))
+    return robot, load_errors(errors_path('puma600'), robot)
+
+
+def write_poses(path, robot, postures):
+    """Write a posture CSV as plan-poses does (joint columns, empty x y z)."""
+    lines = [','.join(list(robot.joint_names) + ['x', 'y', 'z'])]
+    lines += [','.join([repr(float(v)) for v in row] + [''] * 3) for row in postures]
+    path.write_text('\n'.join(lines) + '\n')
+    return str(path)
+
+
+def dds_env(domain: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+class Run:
+    """``scrpe capture --drive`` as a subprocess, its standard output read line by line."""
+
+    def __init__(self, argv, domain):
+        self.process = subprocess.Popen(argv, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True,
+                                        env=dds_env(domain))
+        self.lines = queue.SimpleQueue()
+        self.out = []
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self):
+        for line in self.process.stdout:
+            self.lines.put(line)
+
+    def wait_for_line(self, text, timeout=120.0):
+        """Return once a line ``text`` was printed (the lines read kept in ``out``)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise AssertionError(f'no line {text!r} within {timeout} s: {self.out}')
+            self.out.append(line)
+            if line.strip() == text:
+                return
+
+    def finish(self, timeout=120.0):
+        """Return (status, standard output, standard error) once it ended."""
+        try:
+            err = self.process.stderr.read()
+            self.process.wait(timeout=timeout)
+        finally:
+            if self.process.poll() is None:
+                self.process.kill()
+                self.process.wait()
+        self.reader.join(timeout=10)
+        while not self.lines.empty():
+            self.out.append(self.lines.get())
+        return self.process.returncode, ''.join(self.out), err
+
+
+def capture_argv(robot_file, poses, output, *extra):
+    return [os.path.join(BIN, 'scrpe'), 'capture', robot_file, '--drive', poses,
+            '--trajectory-topic', TRAJECTORY, '--measured', '/tracker/point',
+            '--output', str(output), '--move-time', '0.3', '--settle', '0.3',
+            '--timeout', '60'] + list(extra)
+
+
+@pytest.fixture
+def cell_of(puma):
+    """Start a simulated cell (at the zero posture) on a free domain; closed after."""
+    cells = []
+
+    def start(**options):
+        robot, errors = puma
+        domain = free_domain()
+        cell = SimulatedCell(domain, robot, np.zeros(robot.dof), errors, noise=NOISE,
+                             **options)
+        cells.append(cell)
+        return cell, domain
+    yield start
+    for cell in cells:
+        cell.close()
+
+
+def check_rows(robot, errors, data, postures):
+    """Joints exactly the postures; points the true tool point to the noise."""
+    q = robot.joints_to_si(postures)
+    assert data.count == len(postures)
+    np.testing.assert_allclose(data.q, q, rtol=0, atol=1e-9)
+    truth = exact_pose(robot, q, errors)[:, :3, 3]
+    # About 15 readings per 0.3 s hold: the mean within 5 sigma of a single reading.
+    error = np.abs(data.position - truth)
+    assert error.max() < 5 * NOISE
+    assert error.max() > 1e-8
+
+
+def hold_was_sent(cell):
+    """The last trajectory is the hold: a latest published joint state, in 0.1 s."""
+    _, target, seconds, _ = cell.trajectories[-1]
+    assert seconds == pytest.approx(0.1)
+    assert min(np.abs(target - state).max() for state in cell.published) < 1e-12
+
+
+# --------------------------------------------------------------------------- the core
+
+def test_postures_outside_the_limits_are_named(write_yaml):
+    text = open(robot_path('puma600')).read().replace(
+        '    alpha: 0\n  - name: joint3', '    alpha: 0\n    limits: [-30, 30]\n'
+                                         '  - name: joint3', 1)
+    robot = load_robot(write_yaml(text))
+    q = robot.joints_to_si(POSTURES)
+    with pytest.raises(ValueError) as refused:
+        check_postures(robot, q, 'poses.csv')
+    assert str(refused.value) == ('poses.csv: posture 3: joint2 = -40 deg is outside its '
+                                  'limits [-30, 30]; nothing was moved')
+    assert check_postures(robot, q[:2], 'poses.csv') == ['joint1', 'joint3', 'joint4',
+                                                         'joint5', 'joint6']
+
+
+def test_the_default_move_time_is_the_largest_joint_distance_at_the_safe_speed(puma):
+    robot, _ = puma
+    start = np.zeros(6)
+    target = np.array([0.1, -0.5, 0.2, 0.0, 0.0, 0.3])
+    assert move_time(robot, start, target) == pytest.approx(0.5 / 0.25)
+    assert move_time(robot, start, start + 1e-3) == 1.0
+
+
+def test_a_posture_is_settled_when_reached_and_still_and_its_readings_are_in(puma):
+    robot, _ = puma
+    names = list(robot.joint_names)
+    target = np.full(6, 0.5)
+    hold = PostureHold(names, target, settle=0.2)
+    t0 = 10**18
+    for k in range(10):  # moving towards the target, 100 Hz
+        hold.add_joint_state(t0 + k * 10**7, names, list(target * k / 10))
+    for k in range(10, 31):  # at the target for 0.2 s
+        hold.add_joint_state(t0 + k * 10**7, names, list(target))
+        hold.add_measurement(t0 + k * 10**7, (1.0, 2.0, 3.0 + 1e-5 * (k % 3)))
+    assert hold.settled and hold.end_ns == t0 + 30 * 10**7
+    assert not hold.readings_in
+    hold.add_measurement(t0 + 31 * 10**7, (9.0, 9.0, 9.0))
+    assert hold.readings_in
+    result = hold.finish()
+    assert isinstance(result, CaptureResult)
+    np.testing.assert_allclose(result.measurements.q, [target], rtol=0, atol=0)
+    z = np.mean([3.0 + 1e-5 * (k % 3) for k in range(10, 31)])
+    np.testing.assert_allclose(result.measurements.position, [(1.0, 2.0, z)], rtol=0,
+                               atol=1e-15)
+
+
+def test_a_still_posture_away_from_the_target_is_not_settled(puma):
+    robot, _ = puma
+    names = list(robot.joint_names)
+    hold = PostureHold(names, np.full(6, 0.5), settle=0.2)
+    for k in range(50):
+        hold.add_joint_state(10**18 + k * 10**7, names, [0.49] * 6)
+    assert not hold.settled
+
+
+# --------------------------------------------------------------------------- over DDS
+
+def test_driven_capture_records_each_posture(tmp_path, puma, cell_of):
+    robot, errors = puma
+    cell, domain = cell_of()
+    poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
+    run = Run(capture_argv(robot_path('puma600'), poses, tmp_path / 'm.csv'), domain)
+    status, out, err = run.finish()
+    assert status == 0, err
+    assert out == ''.join(f'{k}/4 recorded\n' for k in range(1, 5)) + \
+        '4 rows from 4 still segments (0 skipped)\n'
+    assert err == ('scrpe capture: warning: no limits in the robot file for joint1 joint2 '
+                   'joint3 joint4 joint5 joint6: not checked\n')
+    check_rows(robot, errors, read_measurements(str(tmp_path / 'm.csv'), robot), POSTURES)
+    # One trajectory per posture: the robot's joint names, the posture, 0.3 s.
+    assert len(cell.trajectories) == 4
+    for (names, target, seconds, _), posture in zip(cell.trajectories, POSTURES):
+        assert names == list(robot.joint_names) and seconds == pytest.approx(0.3)
+        np.testing.assert_allclose(target, robot.joints_to_si(posture), rtol=0, atol=1e-12)
+
+
+def test_a_posture_beyond_the_limits_moves_nothing(tmp_path, puma, cell_of, write_yaml):
+    robot, _ = puma
+    text = open(robot_path('puma600')).read().replace(
+        '    alpha: 0\n  - name: joint3', '    alpha: 0\n    limits: [-30, 30]\n'
+                                         '  - name: joint3', 1)
+    robot_file = write_yaml(text, 'limited.yaml')
+    cell, domain = cell_of()
+    poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
+    run = Run(capture_argv(robot_file, poses, tmp_path / 'm.csv'), domain)
+    status, out, err = run.finish()
+    assert (status, out) == (2, '')
+    assert err.endswith(f'scrpe capture: error: {poses}: posture 3: joint2 = -40 deg is '
+                        'outside its limits [-30, 30]; nothing was moved\n')
+    assert not (tmp_path / 'm.csv').exists()
+    # The command ended before it made a node: nothing can still arrive.
+    assert cell.trajectories == []
+
+
+def test_no_joint_state_before_the_first_move_is_exit_2(tmp_path, puma, cell_of):
+    robot, _ = puma
+    cell, domain = cell_of()
+    cell.publishing_joints = False
+    poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
+    argv = capture_argv(robot_path('puma600'), poses, tmp_path / 'm.csv')
+    argv[argv.index('--timeout') + 1] = '3'
+    status, out, err = Run(argv, domain).finish()
+    assert (status, out) == (2, '')
+    assert err.endswith('scrpe capture: error: no joint state of every robot joint on '
+                        '/joint_states within 3 s; nothing was moved\n')
+    assert cell.trajectories == [] and not (tmp_path / 'm.csv').exists()
+
+
+@pytest.mark.parametrize('stop', ['SIGINT', 'SIGTERM', 'lost'])
+def test_a_stop_holds_the_robot_and_keeps_the_rows(tmp_path, puma, cell_of, stop):
+    """Ctrl-C or SIGTERM after two rows, or joint states that stop at the third move."""
+    robot, errors = puma
+    cell, domain = cell_of(stop_joints_at=3 if stop == 'lost' else 0)
+    poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
+    run = Run(capture_argv(robot_path('puma600'), poses, tmp_path / 'm.csv'), domain)
+    run.wait_for_line('2/4 recorded')
+    if stop != 'lost':
+        run.process.send_signal(getattr(signal, stop))
+    status, out, err = run.finish()
+    assert status == 1, err
+    recorded = out.count(' recorded\n')
+    why = 'joint state stream lost' if stop == 'lost' else 'interrupted'
+    # A signal may come as a third posture is recorded: the rows are the lines said.
+    assert recorded == 2 if stop == 'lost' else 2 <= recorded <= 3
+    assert out.endswith(f'{recorded + 1}/4 {why}: robot held at its measured position\n'
+                        f'{recorded} rows from {recorded} still segments (0 skipped)\n')
+    assert err.endswith(f'scrpe capture: warning: stopped ({why}) after {recorded} of 4 '
+                        f'postures recorded; the robot was held; {tmp_path / "m.csv"} '
+                        'holds them (exit status 1)\n')
+    check_rows(robot, errors, read_measurements(str(tmp_path / 'm.csv'), robot),
+               POSTURES[:recorded])
+    assert len(cell.trajectories) == recorded + 2
+    hold_was_sent(cell)
