@@ -22,6 +22,7 @@ COMMANDS = {
     'replay': 'replay',
     'capture': 'capture',
     'identify': 'identify',
+    'calibrate': 'calibrate',
     'plan-poses': 'plan_poses',
     'compensate': 'compensate',
     'sensitivity': 'sensitivity',

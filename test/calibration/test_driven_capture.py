@@ -7,6 +7,7 @@ states at 100 Hz, and a tracker publishing the tool point of the exact perturbed
 kinematics (base frame) at 50 Hz with 10 um noise. Moves of 0.3 s, holds of 0.3 s.
 """
 
+import json
 import os
 import queue
 import signal
@@ -275,3 +276,61 @@ def test_a_stop_holds_the_robot_and_keeps_the_rows(tmp_path, puma, cell_of, stop
                POSTURES[:recorded])
     assert len(cell.trajectories) == recorded + 2
     hold_was_sent(cell)
+
+
+# --------------------------------------------------------------------------- calibrate
+
+def test_calibrate_end_to_end_recovers_the_errors(tmp_path, puma, cell_of):
+    """Plan 16 postures, drive and identify: held-out RMS down from mm to the noise."""
+    robot, errors = puma
+    cell, domain = cell_of()
+    plan = subprocess.run([os.path.join(BIN, 'scrpe'), 'plan-poses', robot_path('puma600'),
+                           '--count', '16', '--position-only', '--output',
+                           str(tmp_path / 'poses.csv')], capture_output=True, text=True)
+    assert plan.returncode == 0, plan.stderr
+    out_dir = tmp_path / 'cal'
+    argv = [os.path.join(BIN, 'scrpe'), 'calibrate', robot_path('puma600'), '--drive',
+            str(tmp_path / 'poses.csv'), '--trajectory-topic', TRAJECTORY, '--measured',
+            '/tracker/point', '--output-dir', str(out_dir), '--move-time', '0.3',
+            '--settle', '0.3', '--timeout', '60']
+    status, out, err = Run(argv, domain).finish(timeout=300)
+    assert status == 0, err
+    assert '16 rows from 16 still segments (0 skipped)\n' in out
+    assert sorted(os.listdir(out_dir)) == ['errors.yaml', 'fit.csv', 'held_out.csv',
+                                           'measurements.csv', 'report.json', 'summary.md']
+    assert out.endswith(f'{out_dir / "summary.md"}: errors: errors.yaml, report: '
+                        'report.json\n')
+    report = json.loads((out_dir / 'report.json').read_text())
+    (held,) = report['validation']
+    assert held['rows'] == 4 and report['fitted'] == 12
+    # The errors move the tool by millimetres; calibrated, the held-out postures are
+    # predicted to the noise (10 um per axis, about 17 um per point).
+    assert held['before']['rms'] > 1e-3
+    assert held['after']['rms'] < 5 * NOISE
+    # The identified model predicts the true tool point of new postures to the noise.
+    fitted = load_errors(str(out_dir / 'errors.yaml'), robot)
+    q = robot.sample_configurations(50, seed=11)
+    gap = exact_pose(robot, q, fitted)[:, :3, 3] - exact_pose(robot, q, errors)[:, :3, 3]
+    assert np.linalg.norm(gap, axis=1).max() < 10 * NOISE
+    summary = (out_dir / 'summary.md').read_text()
+    assert f'| held-out rows (4, held_out.csv), RMS | {held["before"]["rms"]:.6g} | ' \
+           f'{held["after"]["rms"]:.6g} |' in summary
+
+
+def test_calibrate_stops_at_the_step_that_fails_and_keeps_what_it_wrote(tmp_path, puma,
+                                                                       cell_of):
+    """Four postures, one held out: three rows cannot identify the errors."""
+    robot, _ = puma
+    cell, domain = cell_of()
+    poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
+    out_dir = tmp_path / 'cal'
+    argv = [os.path.join(BIN, 'scrpe'), 'calibrate', robot_path('puma600'), '--drive',
+            poses, '--trajectory-topic', TRAJECTORY, '--measured', '/tracker/point',
+            '--output-dir', str(out_dir), '--move-time', '0.3', '--settle', '0.3']
+    status, out, err = Run(argv, domain).finish(timeout=300)
+    assert status == 2
+    assert out.endswith('4/4 recorded\n4 rows from 4 still segments (0 skipped)\n')
+    assert err.splitlines()[-1].startswith('scrpe calibrate: error: identify: ')
+    assert sorted(os.listdir(out_dir)) == ['fit.csv', 'held_out.csv', 'measurements.csv']
+    assert read_measurements(str(out_dir / 'fit.csv'), robot).count == 3
+    assert len(cell.trajectories) == 4
