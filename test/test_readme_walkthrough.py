@@ -40,6 +40,8 @@ NOT_RUN = [
     (r'scrpe_node|scrpe_lifecycle_node|^make run|^ros2 |scrpe (update-errors|show-errors|'
      r'replay)\b', 'needs a running node (test/ros/ runs one)'),
     (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),
+    (r'^scrpe calibrate\b', 'drives a robot (test/calibration/test_driven_capture.py '
+                            'simulates one)'),
     (r'calibration\.conf', "needs a UR controller's calibration.conf "
                            '(test/commands/test_import_ur.py makes one)'),
     (r'^make bench|^scrpe bench', 'a benchmark (test/commands/test_bench.py runs --quick)'),

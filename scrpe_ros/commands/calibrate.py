@@ -41,7 +41,7 @@ def add_parser(sub) -> None:
         'calibrate', help='drive, capture, identify, export and push in one command',
         description='Drive the robot through the postures of POSES.csv and record a '
                     'row at each (scrpe capture --drive), identify the errors from a '
-                    'share of the rows with identify\'s defaults and score the rest '
+                    "share of the rows with identify's defaults and score the rest "
                     '(identify --validate), write the calibrated URDF (export-urdf, '
                     'with --urdf) and push the errors to a running scrpe_node '
                     '(update-errors, with --push). The measured topic is read in the '

@@ -64,7 +64,7 @@ def capture_driven(args, robot, output: str):
         if value is not None and not value > 0:
             raise ValueError(f'--{name.replace("_", "-")} must be positive, got {value:g}')
     if args.trajectory_topic is None:
-        raise ValueError('--drive needs --trajectory-topic (the controller\'s '
+        raise ValueError("--drive needs --trajectory-topic (the controller's "
                          'JointTrajectory topic)')
     timeout = DEFAULT_TIMEOUT if args.timeout is None else args.timeout
     postures, _ = read_configurations(args.drive, robot)

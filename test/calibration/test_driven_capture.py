@@ -41,6 +41,13 @@ def puma():
     return robot, load_errors(errors_path('puma600'), robot)
 
 
+def limited_puma():
+    """Return the PUMA's robot file with joint2 limited to [-30, 30] deg."""
+    text = open(robot_path('puma600')).read()
+    return text.replace('    alpha: 0\n  - name: joint3',
+                        '    alpha: 0\n    limits: [-30, 30]\n  - name: joint3', 1)
+
+
 def write_poses(path, robot, postures):
     """Write a posture CSV as plan-poses does (joint columns, empty x y z)."""
     lines = [','.join(list(robot.joint_names) + ['x', 'y', 'z'])]
@@ -136,7 +143,7 @@ def check_rows(robot, errors, data, postures):
 
 
 def hold_was_sent(cell):
-    """The last trajectory is the hold: a latest published joint state, in 0.1 s."""
+    """Check that the last trajectory is the hold: a latest published joint state, 0.1 s."""
     _, target, seconds, _ = cell.trajectories[-1]
     assert seconds == pytest.approx(0.1)
     assert min(np.abs(target - state).max() for state in cell.published) < 1e-12
@@ -145,9 +152,7 @@ def hold_was_sent(cell):
 # --------------------------------------------------------------------------- the core
 
 def test_postures_outside_the_limits_are_named(write_yaml):
-    text = open(robot_path('puma600')).read().replace(
-        '    alpha: 0\n  - name: joint3', '    alpha: 0\n    limits: [-30, 30]\n'
-                                         '  - name: joint3', 1)
+    text = limited_puma()
     robot = load_robot(write_yaml(text))
     q = robot.joints_to_si(POSTURES)
     with pytest.raises(ValueError) as refused:
@@ -221,9 +226,7 @@ def test_driven_capture_records_each_posture(tmp_path, puma, cell_of):
 
 def test_a_posture_beyond_the_limits_moves_nothing(tmp_path, puma, cell_of, write_yaml):
     robot, _ = puma
-    text = open(robot_path('puma600')).read().replace(
-        '    alpha: 0\n  - name: joint3', '    alpha: 0\n    limits: [-30, 30]\n'
-                                         '  - name: joint3', 1)
+    text = limited_puma()
     robot_file = write_yaml(text, 'limited.yaml')
     cell, domain = cell_of()
     poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
@@ -317,8 +320,8 @@ def test_calibrate_end_to_end_recovers_the_errors(tmp_path, puma, cell_of):
            f'{held["after"]["rms"]:.6g} |' in summary
 
 
-def test_calibrate_stops_at_the_step_that_fails_and_keeps_what_it_wrote(tmp_path, puma,
-                                                                       cell_of):
+def test_calibrate_stops_at_the_failing_step_and_keeps_what_it_wrote(
+        tmp_path, puma, cell_of):
     """Four postures, one held out: three rows cannot identify the errors."""
     robot, _ = puma
     cell, domain = cell_of()
