@@ -55,6 +55,8 @@ NOT_RUN = [
                             'run until stopped, or the whole suite'),
     (r'^ros2 (?!lifecycle set )', 'the ros2 command line is not installed here'),
     (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),
+    (r'^scrpe calibrate\b', 'drives a robot (test/calibration/test_driven_capture.py '
+                            'simulates one)'),
     (r'calibration\.conf', "needs a UR controller's calibration.conf "
                            '(test/commands/test_import_ur.py makes one)'),
     (r'^make bench|^scrpe bench', 'a benchmark (test/commands/test_bench.py runs --quick)'),
