@@ -2,12 +2,14 @@
 ``scrpe export-urdf URDF --base LINK --tip LINK --errors E.yaml --output OUT``.
 
 Writes the URDF with the chain's joint origins calibrated, or those origins as a
-kinematics YAML (:mod:`scrpe_ros.urdf.urdf_export`).
+kinematics YAML (:mod:`scrpe_ros.urdf.urdf_export`), or ur_description's kinematics
+file of a ur_description chain (:mod:`scrpe_ros.urdf.ur_kinematics`).
 """
 
 from .common import add_errors_argument, add_force_argument, add_output_argument, \
     check_outputs, errors_from_args, write_output
 from ..model.yaml_files import write_yaml_atomic
+from ..urdf.ur_kinematics import check_ur_chain, ur_kinematics
 from ..urdf.urdf_export import calibrated_origins, calibrated_urdf_text, kinematics_yaml, \
     largest_change
 from ..urdf.urdf_import import parse_urdf, read_urdf_text, robot_from_urdf
@@ -32,9 +34,14 @@ def add_parser(sub) -> None:
                    help='length unit of the errors, as import-urdf --units (default m; '
                         'angles in rad)')
     add_output_argument(p, 'CALIBRATED.urdf', 'file to write', required=True)
-    p.add_argument('--format', choices=('urdf', 'yaml'), default='urdf',
+    p.add_argument('--format', choices=('urdf', 'yaml', 'ur'), default='urdf',
                    help='urdf: the whole URDF (default); yaml: the origins of the chain '
-                        "joints only, in ur_description's default_kinematics.yaml shape")
+                        "joints only, keyed by joint name, in ur_description's "
+                        "default_kinematics.yaml shape; ur: ur_description's kinematics "
+                        'file itself (shoulder .. wrist_3 and hash, for ur_robot_driver '
+                        'as kinematics_params_file), of the chain base_link -> tool0 of a '
+                        'URDF ur_description made, with a tcp entry (tool0 -> TCP) for '
+                        "the errors after wrist_3's rotation")
     add_force_argument(p, errors=True)
     p.set_defaults(run=run)
 
@@ -43,9 +50,13 @@ def run(args) -> int:
     check_outputs(args, args.output)
     text = read_urdf_text(args.urdf)
     urdf = parse_urdf(text, args.urdf)
+    if args.format == 'ur':
+        check_ur_chain(urdf, args.base, args.tip)
     robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
     errors = errors_from_args(args, robot)
     origins = calibrated_origins(urdf, args.base, args.tip, robot, errors)
+    if args.format == 'ur':
+        return _write_ur(args, urdf, robot, errors, origins)
     if args.format == 'yaml':
         write_yaml_atomic(args.output, kinematics_yaml(origins), header=(
             f'joint origins of {args.base} -> {args.tip} of {args.urdf}, calibrated with '
@@ -58,4 +69,23 @@ def run(args) -> int:
     print(f'{args.output}: {len(changed)} of {len(origins)} joint origins of '
           f'{args.base} -> {args.tip} changed ({", ".join(changed) or "none"}); largest '
           f'change {length * 1e3:.4g} mm, {angle * 1e3:.4g} mrad')
+    return 0
+
+
+def _write_ur(args, urdf, robot, errors, origins) -> int:
+    result = ur_kinematics(urdf, args.base, args.tip, robot, errors, origins)
+    header = (f"ur_description kinematics (ur_robot_driver's kinematics_params_file) of "
+              f'{args.base} -> {args.tip} of {args.urdf},\ncalibrated with {args.errors} '
+              '(scrpe export-urdf --format ur); m, rad')
+    if result.tcp is not None:
+        header += ("\ntcp: tool0 -> TCP, what the six entries cannot hold (wrist_3's a, "
+                   "alpha, beta and the tool error): the controller's TCP")
+    write_output(result.text(header), args.output)
+    print(f'{args.output}: ur_description kinematics of {args.base} -> {args.tip}, '
+          f'hash {result.hash}')
+    if result.tcp is not None:
+        pose = ', '.join(f'{v:.6g}' for v in result.tcp_pose())
+        print(f"{args.output}: tcp: wrist_3's a, alpha, beta and the tool error act after "
+              "wrist_3's rotation, which the kinematics cannot hold: set the controller's "
+              f'TCP to the tcp entry, p[{pose}] (m, rotation vector rad)')
     return 0
