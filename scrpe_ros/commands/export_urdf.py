@@ -22,7 +22,9 @@ def add_parser(sub) -> None:
                                    'from --base to --tip changed so that its kinematics '
                                    "equal scrpe's exact corrected kinematics (evaluate "
                                    '--order exact of the chain import-urdf makes), base '
-                                   'and tool errors included; everything else is kept.')
+                                   'and tool errors included; everything else is kept. '
+                                   "Or (--format ur) ur_description's kinematics file "
+                                   'that builds that chain.')
     p.add_argument('urdf', metavar='URDF', help='URDF file (.urdf, or .xacro with the '
                                                 'xacro package installed: written expanded)')
     p.add_argument('--base', required=True, metavar='LINK', help='base link of the chain')
