@@ -8,7 +8,10 @@ columns are found by name, in any order:
   ``q1 .. qN``;
 * the measured point: ``x y z``, or the names given (``--point-columns x1 y1 z1``);
 * the measured orientation, optional: ``qx qy qz qw`` when all four are present, or the
-  names given (``--orientation-columns``).
+  names given (``--orientation-columns``): four quaternion columns (x y z w), or with
+  ``--orientation-form`` three: ``rpy`` roll pitch yaw (R = Rz(yaw) Ry(pitch) Rx(roll),
+  as URDF writes frames) or ``rotvec`` a rotation vector (axis times angle); angles in
+  rad whatever the robot file's unit, as a quaternion is unitless.
 
 Every other column (a second marker, time stamps, a row index) is ignored and named in
 :attr:`Table.ignored`, so a session file can be read as the measuring system wrote it.
@@ -25,10 +28,16 @@ import numpy as np
 
 from ..files import atomic_open
 from ..model.description import RobotDescription
-from ..model.rotations import quaternion_to_rotation, rotation_to_quaternion
+from ..model.rotations import frame_transforms, quaternion_to_rotation, rotation_exp, \
+    rotation_to_quaternion
 
 POSITION_COLUMNS = ('x', 'y', 'z')
 QUATERNION_COLUMNS = ('qx', 'qy', 'qz', 'qw')
+#: The forms of a measured orientation and their number of columns.
+ORIENTATION_FORMS = {'quaternion': 4, 'rpy': 3, 'rotvec': 3}
+#: Where the rows were measured: in a frame fixed in the cell (the tool's pose), or in
+#: a frame carried by the tool (a fixed target's pose; identification's tool model).
+MEASURED_IN = ('fixed', 'tool')
 
 
 @dataclass
@@ -37,13 +46,16 @@ class Measurements:
     Measured configurations and poses, SI.
 
     ``q`` (M, N); ``position`` (M, 3); ``rotation`` (M, 3, 3) or None (position only);
-    ``ignored``: the columns of the file they were read from that were not used.
+    ``ignored``: the columns of the file they were read from that were not used;
+    ``measured_in`` (:data:`MEASURED_IN`): ``fixed``, the tool measured in a cell frame,
+    or ``tool``, a fixed target measured in a frame the tool carries.
     """
 
     q: np.ndarray
     position: np.ndarray
     rotation: Optional[np.ndarray] = None
     ignored: Tuple[str, ...] = ()
+    measured_in: str = 'fixed'
 
     @property
     def count(self) -> int:
@@ -57,7 +69,8 @@ class Measurements:
         """Return the measurements of ``rows`` (0-based indices)."""
         rows = np.asarray(rows, dtype=int)
         return Measurements(q=self.q[rows], position=self.position[rows],
-                            rotation=None if self.rotation is None else self.rotation[rows])
+                            rotation=None if self.rotation is None else self.rotation[rows],
+                            measured_in=self.measured_in)
 
     def distinct_configurations(self) -> int:
         """Count the configurations that differ by more than 1e-9 (rad or m) in a joint."""
@@ -173,22 +186,38 @@ def read_configurations(path: str, robot: RobotDescription) -> Tuple[np.ndarray,
 def read_measurements(path: str, robot: RobotDescription,
                       point_columns: Optional[Sequence[str]] = None,
                       orientation_columns: Optional[Sequence[str]] = None,
-                      table: Optional[Table] = None) -> Measurements:
+                      table: Optional[Table] = None, orientation_form: str = 'quaternion',
+                      measured_in: str = 'fixed') -> Measurements:
     """
     Read a measurement CSV (robot file units; columns by name, module docstring).
 
     ``point_columns`` (3 names, default x y z) and ``orientation_columns`` (4 names
-    qx qy qz qw; default those when all four are present, else position only).
-    The columns not used are named in the result's ``ignored``.
+    qx qy qz qw; default those when all four are present, else position only; 3 names
+    with ``orientation_form`` rpy or rotvec). The columns not used are named in the
+    result's ``ignored``; ``measured_in`` is kept in the result (:class:`Measurements`).
     """
+    if orientation_form not in ORIENTATION_FORMS:
+        raise ValueError(f'unknown orientation form {orientation_form!r} (expected '
+                         f'{", ".join(ORIENTATION_FORMS)})')
+    if measured_in not in MEASURED_IN:
+        raise ValueError(f'unknown measurement frame {measured_in!r} (expected '
+                         f'{", ".join(MEASURED_IN)})')
     table = table or read_table(path)
     joints = joint_columns(table, robot)
     point = _named(table, point_columns or POSITION_COLUMNS, 'measured point',
                    '--point-columns X Y Z')
-    if orientation_columns is None and all(c in table.header for c in QUATERNION_COLUMNS):
+    width = ORIENTATION_FORMS[orientation_form]
+    if orientation_columns is None and orientation_form == 'quaternion' \
+            and all(c in table.header for c in QUATERNION_COLUMNS):
         orientation_columns = QUATERNION_COLUMNS
+    if orientation_columns is None and orientation_form != 'quaternion':
+        raise ValueError(f'--orientation-form {orientation_form} needs '
+                         '--orientation-columns (3 names)')
+    if orientation_columns is not None and len(orientation_columns) != width:
+        raise ValueError(f'--orientation-columns takes {width} names with the '
+                         f'{orientation_form} form, got {len(orientation_columns)}')
     orientation = _named(table, orientation_columns, 'orientation',
-                         '--orientation-columns QX QY QZ QW') if orientation_columns else []
+                         '--orientation-columns') if orientation_columns else []
     used = joints + point + orientation
     overlap = {table.header[c] for c in used if used.count(c) > 1}
     if overlap:
@@ -200,15 +229,31 @@ def read_measurements(path: str, robot: RobotDescription,
     position = values[:, n:n + 3] * robot.length_scale
     rotation = None
     if orientation:
-        quaternion = values[:, n + 3:]
-        norms = np.linalg.norm(quaternion, axis=1)
+        names = ' '.join(table.header[c] for c in orientation)
+        rotation = orientation_rotations(values[:, n + 3:], orientation_form, path, names)
+    return Measurements(q=q, position=position, rotation=rotation, ignored=table.ignored,
+                        measured_in=measured_in)
+
+
+def orientation_rotations(values: np.ndarray, form: str, path: str = '',
+                          names: str = '') -> np.ndarray:
+    """
+    Rotation matrices (M, 3, 3) of orientation columns (M, 3 or 4) in ``form``.
+
+    quaternion (x y z w, normalised; refused when a norm is off 1 by more than 1e-3),
+    rpy (roll pitch yaw, R = Rz(yaw) Ry(pitch) Rx(roll)) or rotvec (axis times angle);
+    angles in rad, whatever the robot file's angle unit (as a quaternion is unitless).
+    """
+    if form == 'quaternion':
+        norms = np.linalg.norm(values, axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > 1e-3)
         if bad.size:
-            raise ValueError(f'{path}: data row {bad[0] + 1}: quaternion '
-                             f'{" ".join(table.header[c] for c in orientation)} has norm '
+            raise ValueError(f'{path}: data row {bad[0] + 1}: quaternion {names} has norm '
                              f'{norms[bad[0]]:.6g}, expected 1')
-        rotation = quaternion_to_rotation(quaternion / norms[:, None])
-    return Measurements(q=q, position=position, rotation=rotation, ignored=table.ignored)
+        return quaternion_to_rotation(values / norms[:, None])
+    if form == 'rpy':
+        return frame_transforms(np.hstack([np.zeros_like(values), values]))[:, :3, :3]
+    return rotation_exp(values)
 
 
 def write_measurements(path: str, robot: RobotDescription, data: Measurements) -> None:

@@ -23,6 +23,7 @@ from .plots import save_figure
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
     DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_measurements, split_holdout
 from ..calibration.identification_report import report_document, validation_entry
+from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
 from ..model.description import Frame
 from ..model.errors_file import errors_file_data
 from ..model.yaml_files import write_yaml_atomic
@@ -46,9 +47,21 @@ def add_parser(sub) -> None:
                         'columns by name, others ignored)')
     p.add_argument('--point-columns', nargs=3, metavar=('X', 'Y', 'Z'),
                    help='the columns of the measured point (default x y z)')
-    p.add_argument('--orientation-columns', nargs=4, metavar=('QX', 'QY', 'QZ', 'QW'),
-                   help='the columns of the measured orientation quaternion (default '
-                        'qx qy qz qw when present)')
+    p.add_argument('--orientation-columns', nargs='+', metavar='NAME',
+                   help='the columns of the measured orientation: 4 (quaternion, '
+                        'default qx qy qz qw when present) or 3 (--orientation-form '
+                        'rpy or rotvec)')
+    p.add_argument('--orientation-form', choices=tuple(ORIENTATION_FORMS),
+                   default='quaternion',
+                   help='quaternion (x y z w); rpy: roll pitch yaw in rad, R = Rz(yaw) '
+                        'Ry(pitch) Rx(roll) as URDF; rotvec: axis times angle in rad '
+                        '(default quaternion)')
+    p.add_argument('--measured-in', choices=MEASURED_IN, default='fixed',
+                   help='fixed: each row is the tool\'s point or pose in a frame fixed in '
+                        'the cell; tool: the point or pose of a target fixed in the cell, '
+                        'in a frame carried by the tool (a camera on the flange seeing a '
+                        'board); --estimate-tool then estimates tool -> camera, '
+                        '--estimate-base the target (default fixed)')
     p.add_argument('--validate', nargs='+', default=[], metavar='FILE',
                    help='score other measurement files (same columns) in the fitted '
                         'measurement frame, without registering them again')
@@ -140,7 +153,8 @@ def run(args) -> int:
                          'errors are relative to the estimated base and tool')
     robot = robot_from_args(args)
     columns = {'point_columns': args.point_columns,
-               'orientation_columns': args.orientation_columns}
+               'orientation_columns': args.orientation_columns,
+               'orientation_form': args.orientation_form, 'measured_in': args.measured_in}
     data = read_measurements(args.measurements, robot, **columns)
     checks = [(path, read_measurements(path, robot, **columns)) for path in args.validate]
     if args.orientation_weight is not None and not args.orientation_weight > 0:

@@ -173,6 +173,21 @@ def frame_transforms(values) -> np.ndarray:
     return out
 
 
+def rotation_exp(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) (Rodrigues), exact near 0."""
+    v = np.asarray(rotvec, dtype=float)
+    angle = np.linalg.norm(v, axis=-1)[..., None, None]
+    K = np.zeros(v.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    small = angle < 1e-4
+    safe = np.where(small, 1.0, angle)
+    # sin(t)/t and (1 - cos t)/t^2, by their series below 1e-4 rad.
+    a = np.where(small, 1.0 - angle ** 2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - angle ** 2 / 24.0, (1.0 - np.cos(safe)) / safe ** 2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
 def rpy_from_rotation(R: np.ndarray) -> Tuple[float, float, float]:
     """
     (roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll); yaw = 0 at gimbal lock.

@@ -1,0 +1,103 @@
+"""
+Calibration on real data: FIGAROH's UR10e hand-eye session (test/data/ur10e).
+
+The camera's pose in the board's frame, roll-pitch-yaw as FIGAROH ships it, read with
+``--orientation-form rpy`` and compared with the same file converted to quaternions here
+(by SciPy, independently of scrpe's rotation code).
+"""
+
+import csv
+import json
+import os
+
+from conftest import ROOT
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from scrpe_ros.cli import main
+
+DATA = os.path.join(ROOT, 'test', 'data', 'ur10e')
+URDF = os.path.join(DATA, 'ur10e_chain.urdf')
+SESSION = os.path.join(DATA, 'calibration.csv')
+RPY = ('phix1', 'phiy1', 'phiz1')
+
+
+@pytest.fixture(scope='module')
+def ur10e(tmp_path_factory):
+    directory = tmp_path_factory.mktemp('ur10e')
+    robot = str(directory / 'ur10e.yaml')
+    assert main(['import-urdf', URDF, '--base', 'base_link', '--tip',
+                 'camera_color_optical_frame', '--output', robot]) == 0
+    return robot, directory
+
+
+def identify(ur10e, capsys, measurements, *options):
+    robot, directory = ur10e
+    stem = directory / f'run{len(list(directory.iterdir()))}'
+    status = main(['identify', robot, str(measurements), '--point-columns', 'x1', 'y1',
+                   'z1', '--estimate-base', '--estimate-tool', '--output',
+                   f'{stem}.errors.yaml', '--output-robot', f'{stem}.robot.yaml',
+                   '--report', f'{stem}.json', '--force', '--cache-dir', str(directory),
+                   *options])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    return json.loads(open(f'{stem}.json').read()), out
+
+
+def converted(path, out_path, names=('qx', 'qy', 'qz', 'qw'), form='as_quat'):
+    """Write the session with quaternions (or rotation vectors) for roll-pitch-yaw (SciPy)."""
+    with open(path, newline='') as stream:
+        rows = list(csv.reader(stream))
+    header = rows[0]
+    columns = [header.index(name) for name in RPY]
+    keep = [c for c in range(len(header)) if c not in columns]
+    with open(out_path, 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow([header[c] for c in keep] + list(names))
+        for row in rows[1:]:
+            roll, pitch, yaw = (float(row[c]) for c in columns)
+            # R = Rz(yaw) Ry(pitch) Rx(roll): intrinsic z-y'-x''.
+            rotation = getattr(Rotation.from_euler('ZYX', [yaw, pitch, roll]), form)()
+            writer.writerow([row[c] for c in keep] + [repr(float(v)) for v in rotation])
+
+
+def values(doc):
+    return np.array([p['value'] for p in doc['parameters']])
+
+
+def test_roll_pitch_yaw_reads_as_its_quaternion_form(ur10e, capsys, tmp_path):
+    quaternions = tmp_path / 'quaternions.csv'
+    converted(SESSION, quaternions)
+    rpy, out = identify(ur10e, capsys, SESSION, '--orientation-form', 'rpy',
+                        '--orientation-columns', *RPY)
+    assert 'ignored columns' not in out
+    assert rpy['orientation_measured'] and rpy['measurements'] == 23
+    quat, _ = identify(ur10e, capsys, quaternions)
+    assert quat['orientation_measured']
+    assert values(rpy) == pytest.approx(values(quat), abs=1e-9)
+    for when in ('before', 'after'):
+        for what in ('position', 'orientation'):
+            assert rpy['residual_rms'][when][what] == pytest.approx(
+                quat['residual_rms'][when][what], abs=1e-9)
+    for frame in ('base', 'tool'):
+        assert rpy[frame]['xyz'] == pytest.approx(quat[frame]['xyz'], abs=1e-9)
+    # The fit explains the session to a few millimetres (FIGAROH's floor is ~4 mm).
+    assert rpy['residual_rms']['after']['position'] < 0.004
+    rotvec = tmp_path / 'rotvec.csv'
+    converted(SESSION, rotvec, ('rx', 'ry', 'rz'), 'as_rotvec')
+    vectors, _ = identify(ur10e, capsys, rotvec, '--orientation-form', 'rotvec',
+                          '--orientation-columns', 'rx', 'ry', 'rz')
+    assert values(vectors) == pytest.approx(values(quat), abs=1e-9)
+
+
+def test_orientation_form_needs_its_number_of_columns(ur10e, capsys):
+    robot, directory = ur10e
+    base = ['identify', robot, SESSION, '--point-columns', 'x1', 'y1', 'z1', '--output',
+            str(directory / 'never.yaml')]
+    assert main(base + ['--orientation-form', 'rpy', '--orientation-columns', *RPY,
+                        'x1']) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'takes 3 names with the rpy form, got 4' in err
+    assert main(base + ['--orientation-form', 'rpy']) == 2
+    assert 'needs --orientation-columns' in capsys.readouterr().err
+    assert not (directory / 'never.yaml').exists()
