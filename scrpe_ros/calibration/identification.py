@@ -16,7 +16,10 @@ link errors, folded into B and T, and fitted again from zero until they vanish; 
 robot file's base and tool become B . base and tool . T. ``--estimate-base`` starts B
 from a rigid registration (Kabsch) of the nominal model's points to the measured ones.
 When B or T is estimated, they are first fitted with the links as drawn: that nominal
-robot registered to the data is "before", and the start of the full fit.
+robot registered to the data is "before", and the start of the full fit. Rows measured
+in a frame the tool carries (a camera on the flange seeing a fixed target,
+``measured_in`` ``tool``) are modelled as inverse(P T) . G, G the target in B's place
+(:mod:`scrpe_ros.calibration.measurement_frames`); the rest is the same.
 
 Solver: :func:`scrpe_ros.calibration.least_squares.solve` (scipy.optimize.least_squares'
 trust-region reflective method, the variant of Levenberg-Marquardt that takes robust
@@ -70,6 +73,8 @@ from .identifiability import analyse, check_enough_configurations, check_rank_at
     Identifiability, least_supported, MODELS, pinned_columns, pivoted_qr, SUPPORT
 from .identification_report import frame_document, report_document, validation_entry
 from .identification_result import IdentificationResult
+from .measurement_frames import in_tool_frame, modelled_measurement, registration, \
+    starting_base, TOOL
 from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
     read_measurements, write_measurements
 from .relinearisation import FRAME_TOLERANCE, LOSSES, relinearised_fit, Solution
@@ -103,27 +108,6 @@ CHUNK_ROWS = 2048
 KEPT_JACOBIANS = 2
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
 COMPARISON_ROWS = 250
-
-
-def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
-    """
-    Rigid transform B (4x4) minimising sum |measured - B model_points|^2 (Kabsch).
-
-    ``model_points``, ``measured``: (M, 3). ValueError when the points do not span a
-    plane (the rotation is then undetermined).
-    """
-    p_mean, m_mean = model_points.mean(axis=0), measured.mean(axis=0)
-    H = (model_points - p_mean).T @ (measured - m_mean)
-    U, s, Vt = np.linalg.svd(H)
-    if s[1] <= 1e-9 * max(s[0], 1e-300):
-        raise ValueError('the measured points lie on a line: the measurement frame '
-                         'cannot be registered; measure configurations that span '
-                         'the workspace')
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0])
-    out = np.eye(4)
-    out[:3, :3] = Vt.T @ D @ U.T
-    out[:3, 3] = m_mean - out[:3, :3] @ p_mean
-    return out
 
 
 def split_holdout(count: int, fraction: float, seed: int = 0):
@@ -170,10 +154,10 @@ class MeasurementModel:
         self._factors: Dict[tuple, np.ndarray] = {}
         self._jacobians: List[tuple] = []
 
-    def _poses(self, data, errors, base, tool):
+    def _poses(self, data, errors, base, tool, measured_in=None):
         T, dT = self.compiled.pose_and_delta(data.q, errors)
         P = T + dT
-        return P, base @ P @ tool
+        return P, modelled_measurement(measured_in or data.measured_in, base, P, tool)
 
     def _residual(self, data, errors, base, tool) -> np.ndarray:
         if data.count > CHUNK_ROWS:
@@ -223,7 +207,9 @@ class MeasurementModel:
                 out[row:row + block.shape[0]] = block
                 row += block.shape[0]
             return out
-        P, W = self._poses(data, errors, base, tool)
+        # Measured in the tool: the Jacobian of W = P T, then of inverse(W) G.
+        target, base = (base, np.eye(4)) if data.measured_in == TOOL else (None, base)
+        P, W = self._poses(data, errors, base, tool, 'fixed')
         layout = self.layout
         R_B = base[:3, :3]
         arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
@@ -245,6 +231,8 @@ class MeasurementModel:
         rows_B = np.broadcast_to(R_B, (m, 3, 3))
         J[:, :, layout.base] = np.block([[rows_B, -R_B @ skew], [zero, rows_B]])
         J[:, :, layout.tool] = np.block([[R_W, zero], [zero, R_W]])
+        if target is not None:
+            J = in_tool_frame(J, W, target, layout)
         if data.rotation is None:
             J = J[:, :3, :]
         else:
@@ -269,7 +257,7 @@ class MeasurementModel:
         (the comparison of ``scrpe identify``) analyse the same Jacobians, and each
         factor is columns x columns, whatever the number of rows.
         """
-        key = (data.q.tobytes(), data.rotation is None, self.weight,
+        key = (data.q.tobytes(), data.rotation is None, data.measured_in, self.weight,
                np.asarray(base).tobytes(), np.asarray(tool).tobytes(), links)
         factor = self._factors.get(key)
         if factor is None:
@@ -325,7 +313,8 @@ class Identifier(MeasurementModel):
         q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
-                            else np.tile(np.eye(3), (q.shape[0], 1, 1)))
+                            else np.tile(np.eye(3), (q.shape[0], 1, 1)),
+                            measured_in=self.data.measured_in)
         J = self._zero_error_factor(rich, self.base if base is None else base,
                                     self.tool if tool is None else tool)
         return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
@@ -407,8 +396,8 @@ class Identifier(MeasurementModel):
         zero = self.layout.zero_links()
         base, tool = self.base.copy(), self.tool.copy()
         if estimate_base:
-            _, W = self._poses(data, zero, np.eye(4), tool)
-            base = registration(W[:, :3, 3], data.position)
+            _, W = self._poses(data, zero, np.eye(4), tool, 'fixed')
+            base = starting_base(data.measured_in, W, data.position, data.rotation)
         given = (self._norms(self._residual(data, zero, base, tool)),
                  self._norms(self._residual(check, zero, base, tool)))
         if estimate_base or estimate_tool:

@@ -92,16 +92,23 @@ def holdout_document(robot: RobotDescription, result: IdentificationResult,
 
 
 def frame_documents(robot: RobotDescription, result: IdentificationResult,
-                    estimated: Sequence[str]) -> dict:
-    """Return the estimated ``base`` and ``tool``: {xyz, rpy, std} in file units."""
+                    estimated: Sequence[str], measured_in: str = 'fixed') -> dict:
+    """
+    Return the estimated ``base`` and ``tool``: {xyz, rpy, std} in file units.
+
+    Measured in the tool, the base's place is the target's: ``target``, its pose in the
+    robot file's world frame.
+    """
     frame_std = dict(zip(FRAMES, np.split(result.frame_std, len(FRAMES))))
     frame_scales = robot.layout.frame_scales()
     doc = {}
-    for frame, T in (('base', result.base @ robot.base_matrix()),
-                     ('tool', robot.tool_matrix() @ result.tool)):
+    base = ('target', result.base) if measured_in == 'tool' \
+        else ('base', result.base @ robot.base_matrix())
+    for (name, T), frame in ((base, 'base'),
+                             (('tool', robot.tool_matrix() @ result.tool), 'tool')):
         if frame in estimated:
             std = frame_std[frame]
-            doc[frame] = dict(frame_document(robot, T), std={
+            doc[name] = dict(frame_document(robot, T), std={
                 key: (None if math.isnan(v) else float(v / s))
                 for key, v, s in zip(FRAME_ERROR_KEYS, std, frame_scales)})
     return doc
@@ -175,7 +182,8 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
         doc['validation'] = list(validation)
     if result.holdout.size:
         doc['holdout'] = holdout_document(robot, result, flagged)
-    doc.update(frame_documents(robot, result, estimated))
+    doc['measured_in'] = data.measured_in
+    doc.update(frame_documents(robot, result, estimated, data.measured_in))
     if others:
         doc['comparison'] = comparison_document(robot, result, others)
     return doc

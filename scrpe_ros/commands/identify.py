@@ -138,10 +138,15 @@ def plot_residuals(path: str, robot, result) -> None:
     save_figure(figure, path)
 
 
-def robot_document(robot, result) -> dict:
-    """Return the robot file (its own units) with the identified base and tool."""
-    frames = replace(robot, errors=None,
-                     base=Frame.from_matrix(result.base @ robot.base_matrix()),
+def robot_document(robot, result, measured_in='fixed') -> dict:
+    """
+    Return the robot file (its own units) with the identified base and tool.
+
+    Measured in the tool, the estimated "base" is the target's pose: the base stays.
+    """
+    base = robot.base_matrix() if measured_in == 'tool' \
+        else result.base @ robot.base_matrix()
+    frames = replace(robot, errors=None, base=Frame.from_matrix(base),
                      tool=Frame.from_matrix(robot.tool_matrix() @ result.tool))
     return frames.to_yaml_dict()
 
@@ -198,7 +203,7 @@ def run(args) -> int:
                              f'{args.order}) from {args.measurements}\nrobot file units '
                              f'({robot.length_unit}, {robot.angle_unit}){relative}')
     if args.output_robot:
-        write_yaml_atomic(args.output_robot, robot_document(robot, result),
+        write_yaml_atomic(args.output_robot, robot_document(robot, result, args.measured_in),
                           header=f'{robot.source} with the base and tool identified by '
                                  f'scrpe identify from {args.measurements}')
     if args.report:
@@ -249,7 +254,7 @@ def print_summary(robot, data, args, doc, result) -> None:
     for trade in ident['trade_offs']:
         print(f'  {trade["parameter"]} trades off against {" ".join(trade["with"])}: '
               'kept at zero')
-    for frame in ('base', 'tool'):
+    for frame in ('base', 'target', 'tool'):
         if frame in doc:
             xyz = ' '.join(f'{v:.6g}' for v in doc[frame]['xyz'])
             rpy = ' '.join(f'{v:.6g}' for v in doc[frame]['rpy'])

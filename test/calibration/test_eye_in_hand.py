@@ -1,0 +1,107 @@
+"""
+A camera on the arm seeing a fixed board (``--measured-in tool``), simulated exactly.
+
+The measurements are made here from the exact perturbed kinematics
+(:func:`scrpe_ros.model.kinematics.exact_pose`), composed with the camera and the
+board as the cell is built: M = inverse(T(q) . Camera) . Board.
+"""
+
+import json
+
+from conftest import robot_path
+import numpy as np
+import pytest
+from scrpe_ros.calibration.identification import MeasurementModel, Measurements, \
+    write_measurements
+from scrpe_ros.cli import main
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.rotations import frame_transforms, rotation_exp
+from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
+from test_identify import NOISE, true_errors
+
+#: The camera on the flange as built: 8 cm out, a few cm aside, turned 0.2-0.3 rad.
+CAMERA = frame_transforms(np.array([0.03, -0.02, 0.08, 0.1, -0.2, 0.3]))
+#: The board, fixed in the cell (robot file's world frame).
+BOARD = frame_transforms(np.array([0.9, 0.4, -0.3, 2.8, 0.1, 0.5]))
+
+
+def camera_data(robot, truth, count, seed, pose=True, noise=True):
+    """The board's pose (or origin) in the camera frame, 20 um and 20 um / reach noise."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (count, robot.dof))
+    M = np.linalg.inv(exact_pose(robot, q, truth) @ CAMERA) @ BOARD
+    position, rotation = M[:, :3, 3], M[:, :3, :3]
+    if noise:
+        position = position + rng.normal(0, NOISE, position.shape)
+        # Orientation noise that weighs as the position's (the default weight: reach).
+        angle_noise = NOISE / robot.reach
+        rotation = rotation_exp(rng.normal(0, angle_noise, (count, 3))) @ rotation
+    return Measurements(q=q, position=position, rotation=rotation if pose else None,
+                        measured_in='tool')
+
+
+@pytest.mark.parametrize('pose', [True, False], ids=['pose', 'point'])
+def test_tool_frame_jacobian_matches_finite_differences(pose):
+    robot = load_robot(robot_path('puma600'))
+    model = load_compiled_model(robot, 2, use_cache=False)
+    errors = true_errors(4)
+    q = np.random.default_rng(5).uniform(-np.pi, np.pi, (4, robot.dof))
+    P = sum(model.pose_and_delta(q, errors))
+    M = np.linalg.inv(P @ CAMERA) @ BOARD
+    # Measured = modelled at the point of the derivative: the rotation log is exact there.
+    data = Measurements(q=q, position=M[:, :3, 3], rotation=M[:, :3, :3] if pose else None,
+                        measured_in='tool')
+    fit = MeasurementModel(model, load_error_jacobian(robot, 2), data, 0.7, BOARD, CAMERA)
+    J = fit.jacobian_matrix(errors)
+    layout = robot.layout
+    h = 1e-6
+    for k in range(layout.size):
+        def residual(step):
+            x = np.zeros(layout.size)
+            x[k] = step
+            links, base, tool = layout.split(x)
+            return fit.residual(errors + links, BOARD @ frame_transforms(base),
+                                CAMERA @ frame_transforms(tool)).ravel()
+        numeric = -(residual(h) - residual(-h)) / (2 * h)
+        # 2e-6: the fixed-frame Jacobian's own agreement at 1 mm / 1 mrad errors (its
+        # second-order terms), entries of order 1.
+        assert np.allclose(J[:, k], numeric, atol=2e-6), layout.names[k]
+
+
+@pytest.mark.parametrize('pose', [True, False], ids=['pose', 'point'])
+def test_camera_on_the_arm_is_recovered_to_the_noise(pose, tmp_path, capsys):
+    robot = load_robot(robot_path('puma600'))
+    truth = true_errors(1)
+    measured, clean = str(tmp_path / 'camera.csv'), str(tmp_path / 'clean.csv')
+    write_measurements(measured, robot, camera_data(robot, truth, 80, seed=2, pose=pose))
+    write_measurements(clean, robot, camera_data(robot, truth, 200, seed=3, pose=pose,
+                                                 noise=False))
+    report = tmp_path / 'report.json'
+    status = main(['identify', robot_path('puma600'), measured, '--measured-in', 'tool',
+                   '--estimate-base', '--estimate-tool', '--validate', clean,
+                   '--output', str(tmp_path / 'e.yaml'), '--output-robot',
+                   str(tmp_path / 'r.yaml'), '--report', str(report),
+                   '--cache-dir', str(tmp_path)])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    doc = json.loads(report.read_text())
+    assert doc['measured_in'] == 'tool' and doc['orientation_measured'] == pose
+    assert 'target' in doc and 'base' not in doc and 'target: xyz' in out
+    # The board found where it is (to what the first link's errors trade off with).
+    assert doc['target']['xyz'] == pytest.approx(BOARD[:3, 3], abs=5e-3)
+    rows = 6 if pose else 3
+    # Residual of a least-squares fit, position part: about noise * sqrt(3 (M - p) / M).
+    p = doc['identifiability']['rank']
+    expected = NOISE * np.sqrt(3 * (80 * rows - p) / (80 * rows))
+    assert doc['residual_rms']['after']['position'] == pytest.approx(expected, rel=0.25)
+    assert doc["outliers"] == [], out
+    # Fresh postures, noise free: predicted within the noise, from cm before.
+    (check,) = doc['validation']
+    assert check['after']['rms'] < NOISE
+    assert check['before']['rms'] > 100 * check['after']['rms']
+    # The robot file written keeps the robot's base: the target is not part of it.
+    written = load_robot(str(tmp_path / 'r.yaml'))
+    assert np.allclose(written.base_matrix(), robot.base_matrix(), atol=1e-12)
+    assert np.allclose(written.tool_matrix()[:3, 3], (robot.tool_matrix() @ CAMERA)[:3, 3],
+                       atol=5e-3)
