@@ -101,3 +101,33 @@ def test_orientation_form_needs_its_number_of_columns(ur10e, capsys):
     assert main(base + ['--orientation-form', 'rpy']) == 2
     assert 'needs --orientation-columns' in capsys.readouterr().err
     assert not (directory / 'never.yaml').exists()
+
+
+def five_fold_rms(ur10e, capsys, tmp_path, *options):
+    """FIGAROH's folds: held-out position RMS (mm) pooled over them, before and after."""
+    with open(SESSION, newline='') as stream:
+        header, *rows = list(csv.reader(stream))
+    folds = np.array_split(np.random.default_rng(0).permutation(len(rows)), 5)
+    squares = np.zeros(2)
+    for k, held in enumerate(folds):
+        paths = [tmp_path / f'train{k}.csv', tmp_path / f'held{k}.csv']
+        for path, keep in zip(paths, (np.setdiff1d(np.arange(len(rows)), held), held)):
+            with open(path, 'w', newline='') as stream:
+                csv.writer(stream).writerows([header] + [rows[i] for i in keep])
+        doc, _ = identify(ur10e, capsys, paths[0], '--orientation-form', 'rpy',
+                          '--orientation-columns', *RPY, '--validate', str(paths[1]),
+                          *options)
+        (entry,) = doc['validation']
+        assert entry['rows'] == len(held)
+        squares += len(held) * np.array([entry['before']['rms'], entry['after']['rms']]) ** 2
+    return 1e3 * np.sqrt(squares / len(rows))
+
+
+def test_five_fold_study_beside_figaroh(ur10e, capsys, tmp_path):
+    # FIGAROH's weighting (0.5 m/rad): "before", the registration alone, is their 4.125 mm.
+    before, _ = five_fold_rms(ur10e, capsys, tmp_path, '--orientation-weight', '0.5')
+    assert before == pytest.approx(4.125, abs=5e-4)
+    # scrpe's defaults on the same folds (docs/calibration.md quotes it): 3.959 mm,
+    # beside FIGAROH's best regularised selection, 3.953 mm.
+    _, after = five_fold_rms(ur10e, capsys, tmp_path)
+    assert after == pytest.approx(3.959, abs=5e-4)
