@@ -42,6 +42,12 @@ SUPPORT = 0.5
 #: A link error beyond its bound whose standard deviation is below this fraction of
 #: the bound is a real, large error of the robot file: refused, not dropped.
 DETERMINED = 0.1
+#: A link error beyond its bound this many standard deviations from zero is not weakly
+#: determined: the data contradict the model (a moved marker, mixed sessions ...).
+CONTRADICTION = 3.0
+#: The words the support rule ends a contradicting error's reason with.
+CONTRADICTS = ('the data contradict the model here rather than failing to pin it down '
+               '(a marker that moved, the wrong robot file, mixed sessions?)')
 
 
 def pivoted_qr(A: np.ndarray, first: Sequence[int] = (), first_threshold: float = 0.0):
@@ -302,6 +308,11 @@ def least_supported(robot: RobotDescription, x: np.ndarray, std: np.ndarray,
                   f'small-error model (bound {bounds[k] / scale:.4g} {unit}) and the '
                   f'data do not pin it down (standard deviation {std[k] / scale:.2g} '
                   f'{unit})')
+        if abs(x[k]) >= CONTRADICTION * std[k]:
+            reason = (f'its estimate {x[k] / scale:.4g} {unit} is '
+                      f'{abs(x[k]) / std[k]:.1f} standard deviations from zero and beyond '
+                      f'the small-error bound {bounds[k] / scale:.4g} {unit}: '
+                      + CONTRADICTS)
     else:
         reason = (f'its uncertainty {std[k] / scale:.3g} {unit} is of the order of the '
                   f'small-error bound {bounds[k] / scale:.4g} {unit}: the data do not '

@@ -65,3 +65,22 @@ def prediction_leverage(J_free: np.ndarray, covariance: np.ndarray,
     """
     Jh = J_free.reshape(-1, per_row, J_free.shape[1])
     return np.einsum('mrp,pq,mrq->m', Jh, covariance, Jh) / per_row
+
+
+def repeat_noise(q: np.ndarray, position: np.ndarray, resolution: float = 1e-6):
+    """
+    The measuring noise the repeat rows show: pooled deviation per position component.
+
+    Rows whose joint values agree to ``resolution`` (rad or m) are one configuration
+    measured again; None when no configuration was measured twice.
+    """
+    keys = np.round(np.asarray(q) / resolution).astype(np.int64)
+    _, group = np.unique(keys, axis=0, return_inverse=True)
+    group = group.ravel()
+    counts = np.bincount(group)
+    if not (counts > 1).any():
+        return None
+    means = np.stack([np.bincount(group, position[:, k]) / counts for k in range(3)], 1)
+    squares = float(np.sum((position - means[group]) ** 2))
+    freedom = 3 * int(np.sum(counts - 1))
+    return math.sqrt(squares / freedom)

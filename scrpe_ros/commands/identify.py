@@ -14,6 +14,7 @@ loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.calibration.id
 
 from dataclasses import replace
 import json
+import sys
 
 import numpy as np
 
@@ -22,14 +23,18 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
 from .plots import save_figure
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
     DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_measurements, split_holdout
+from ..calibration.identifiability import CONTRADICTS
 from ..calibration.identification_report import report_document, validation_entry
 from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
+from ..calibration.residual_statistics import repeat_noise
 from ..model.description import Frame
 from ..model.errors_file import errors_file_data
 from ..model.yaml_files import write_yaml_atomic
 from ..model_loading import load_compiled_model, load_error_jacobian
 
 
+#: Residual after the fit (per axis) over the repeat rows' noise that contradicts the model.
+FAR_ABOVE_NOISE = 10.0
 #: The model each fit is compared with (both error models; offsets stand alone).
 COMPARED = {'hayati5': ('dh4',), 'dh4': ('hayati5',)}
 
@@ -211,7 +216,44 @@ def run(args) -> int:
     if args.plot:
         plot_residuals(args.plot, robot, result)
     print_summary(robot, data, args, doc, result)
-    return 0
+    return trust_status(robot, result, doc, data)
+
+
+def trust_status(robot, result, doc, data) -> int:
+    """
+    Say what the data say against the model; 1 when a validation file got worse.
+
+    A session whose link errors sit many standard deviations beyond the small-error
+    bound, or whose residual after the fit is over :data:`FAR_ABOVE_NOISE` times the
+    noise its repeat rows show, contradicts the model (one line, the likely causes);
+    a ``--validate`` file
+    whose RMS after the fit is not below its RMS before: a warning naming it, status 1
+    (the result is written, not to be trusted).
+    """
+    contradicting = [item['label'] for item in result.unsupported
+                     if CONTRADICTS in item['reason']]
+    if contradicting:
+        print(f'the data contradict the robot model: {", ".join(contradicting)} '
+              f'{"are" if len(contradicting) > 1 else "is"} pinned several standard '
+              'deviations beyond the small-error bound; likely causes: a marker that '
+              'moved during the session, the wrong robot file, mixed sessions')
+    noise = repeat_noise(data.q, data.position)
+    after = doc['residual_rms']['after']['position'] * robot.length_scale / np.sqrt(3)
+    if noise is not None and after > FAR_ABOVE_NOISE * noise:
+        print(f'the data contradict the robot model: the residual after the fit '
+              f'({after / robot.length_scale:.3g} {robot.length_unit} per axis) is '
+              f'{after / noise:.0f}x the noise the repeat rows show '
+              f'({noise / robot.length_scale:.3g}); likely causes: a marker that moved '
+              'during the session, the wrong robot file, mixed sessions')
+    status = 0
+    for entry in doc.get('validation', ()):
+        if not entry['after']['rms'] < entry['before']['rms']:
+            print(f'scrpe identify: warning: {entry["file"]}: position RMS after the fit '
+                  f'{entry["after"]["rms"]:.6g} {robot.length_unit} is not below its RMS '
+                  f'before ({entry["before"]["rms"]:.6g}): the fit does not predict this '
+                  'file; the result is written, not to be trusted', file=sys.stderr)
+            status = 1
+    return status
 
 
 def print_summary(robot, data, args, doc, result) -> None:

@@ -31,17 +31,22 @@ def ur10e(tmp_path_factory):
     return robot, directory
 
 
-def identify(ur10e, capsys, measurements, *options):
+def identify(ur10e, capsys, measurements, *options, status=0):
     robot, directory = ur10e
     stem = directory / f'run{len(list(directory.iterdir()))}'
-    status = main(['identify', robot, str(measurements), '--point-columns', 'x1', 'y1',
+    code = main(['identify', robot, str(measurements), '--point-columns', 'x1', 'y1',
                    'z1', '--estimate-base', '--estimate-tool', '--output',
                    f'{stem}.errors.yaml', '--output-robot', f'{stem}.robot.yaml',
                    '--report', f'{stem}.json', '--force', '--cache-dir', str(directory),
                    *options])
     out = capsys.readouterr().out
-    assert status == 0, out
-    return json.loads(open(f'{stem}.json').read()), out
+    doc = json.loads(open(f'{stem}.json').read())
+    if status is None:
+        # 1 exactly when a validation file is predicted no better than before the fit.
+        status = int(any(not entry['after']['rms'] < entry['before']['rms']
+                         for entry in doc.get('validation', ())))
+    assert code == status, out
+    return doc, out
 
 
 def converted(path, out_path, names=('qx', 'qy', 'qz', 'qw'), form='as_quat'):
@@ -108,7 +113,7 @@ def five_fold_rms(ur10e, capsys, tmp_path, *options):
     with open(SESSION, newline='') as stream:
         header, *rows = list(csv.reader(stream))
     folds = np.array_split(np.random.default_rng(0).permutation(len(rows)), 5)
-    squares = np.zeros(2)
+    squares, worse = np.zeros(2), []
     for k, held in enumerate(folds):
         paths = [tmp_path / f'train{k}.csv', tmp_path / f'held{k}.csv']
         for path, keep in zip(paths, (np.setdiff1d(np.arange(len(rows)), held), held)):
@@ -116,18 +121,22 @@ def five_fold_rms(ur10e, capsys, tmp_path, *options):
                 csv.writer(stream).writerows([header] + [rows[i] for i in keep])
         doc, _ = identify(ur10e, capsys, paths[0], '--orientation-form', 'rpy',
                           '--orientation-columns', *RPY, '--validate', str(paths[1]),
-                          *options)
+                          *options, status=None)
         (entry,) = doc['validation']
         assert entry['rows'] == len(held)
+        # A fold predicted no better than by the registration alone: status 1, said.
+        if not entry['after']['rms'] < entry['before']['rms']:
+            worse.append(k)
         squares += len(held) * np.array([entry['before']['rms'], entry['after']['rms']]) ** 2
-    return 1e3 * np.sqrt(squares / len(rows))
+    return (*(1e3 * np.sqrt(squares / len(rows))), worse)
 
 
 def test_five_fold_study_beside_figaroh(ur10e, capsys, tmp_path):
     # FIGAROH's weighting (0.5 m/rad): "before", the registration alone, is their 4.125 mm.
-    before, _ = five_fold_rms(ur10e, capsys, tmp_path, '--orientation-weight', '0.5')
+    before, _, _ = five_fold_rms(ur10e, capsys, tmp_path, '--orientation-weight', '0.5')
     assert before == pytest.approx(4.125, abs=5e-4)
     # scrpe's defaults on the same folds (docs/calibration.md quotes it): 3.959 mm,
     # beside FIGAROH's best regularised selection, 3.953 mm.
-    _, after = five_fold_rms(ur10e, capsys, tmp_path)
+    _, after, worse = five_fold_rms(ur10e, capsys, tmp_path)
     assert after == pytest.approx(3.959, abs=5e-4)
+    assert worse == [1, 4]
