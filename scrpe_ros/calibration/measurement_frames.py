@@ -55,7 +55,7 @@ def registration(model_points: np.ndarray, measured: np.ndarray) -> np.ndarray:
 def modelled_measurement(measured_in: str, base: np.ndarray, P: np.ndarray,
                          tool: np.ndarray) -> np.ndarray:
     """
-    The modelled measured pose of each row, (M, 4, 4): B P T, or inverse(P T) G.
+    Return the modelled measured pose of each row, (M, 4, 4): B P T or inverse(P T) G.
 
     The inverse is that of the rigid transform nearest P T (its rotation orthonormalised,
     as the orientation residual takes it): the second-order model's P is rigid to O(eps^2).
@@ -73,7 +73,7 @@ def modelled_measurement(measured_in: str, base: np.ndarray, P: np.ndarray,
 def starting_base(measured_in: str, W: np.ndarray, position: np.ndarray,
                   rotation) -> np.ndarray:
     """
-    The start of an estimated base (fixed) or target (tool) from the nominal W = P T.
+    Return the start of an estimated base (fixed) or target (tool), nominal W = P T.
 
     fixed: the registration of the nominal points to the measured ones; tool: the mean
     target W_i M_i over the rows (position only: its rotation the identity).
@@ -93,7 +93,7 @@ def starting_base(measured_in: str, W: np.ndarray, position: np.ndarray,
 def in_tool_frame(J: np.ndarray, W: np.ndarray, target: np.ndarray,
                   layout: ErrorLayout) -> np.ndarray:
     """
-    The Jacobian of M = inverse(W) G from that of W = P T, unweighted, (M, 6, columns).
+    Return the Jacobian of M = inverse(W) G from that of W = P T, (M, 6, columns).
 
     ``J``'s link and tool columns are W's (dp, w) in the world frame; its base columns
     are replaced by the target's (module docstring); for a point target the rotation

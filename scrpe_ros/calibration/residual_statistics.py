@@ -69,7 +69,7 @@ def prediction_leverage(J_free: np.ndarray, covariance: np.ndarray,
 
 def repeat_noise(q: np.ndarray, position: np.ndarray, resolution: float = 1e-6):
     """
-    The measuring noise the repeat rows show: pooled deviation per position component.
+    Return the noise the repeat rows show: pooled deviation per position component.
 
     Rows whose joint values agree to ``resolution`` (rad or m) are one configuration
     measured again; None when no configuration was measured twice.

@@ -21,9 +21,9 @@ import numpy as np
 from .common import add_cache_arguments, add_force_argument, add_order_argument, \
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, write_output
 from .plots import save_figure
+from ..calibration.identifiability import CONTRADICTS
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
     DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_measurements, split_holdout
-from ..calibration.identifiability import CONTRADICTS
 from ..calibration.identification_report import report_document, validation_entry
 from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
 from ..calibration.residual_statistics import repeat_noise
@@ -62,7 +62,7 @@ def add_parser(sub) -> None:
                         'Ry(pitch) Rx(roll) as URDF; rotvec: axis times angle in rad '
                         '(default quaternion)')
     p.add_argument('--measured-in', choices=MEASURED_IN, default='fixed',
-                   help='fixed: each row is the tool\'s point or pose in a frame fixed in '
+                   help="fixed: each row is the tool's point or pose in a frame fixed in "
                         'the cell; tool: the point or pose of a target fixed in the cell, '
                         'in a frame carried by the tool (a camera on the flange seeing a '
                         'board); --estimate-tool then estimates tool -> camera, '

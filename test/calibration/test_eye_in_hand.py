@@ -27,7 +27,7 @@ BOARD = frame_transforms(np.array([0.9, 0.4, -0.3, 2.8, 0.1, 0.5]))
 
 
 def camera_data(robot, truth, count, seed, pose=True, noise=True):
-    """The board's pose (or origin) in the camera frame, 20 um and 20 um / reach noise."""
+    """Return the board's pose (or origin) in the camera frame, 20 um and 20 um / reach noise."""
     rng = np.random.default_rng(seed)
     q = rng.uniform(-np.pi, np.pi, (count, robot.dof))
     M = np.linalg.inv(exact_pose(robot, q, truth) @ CAMERA) @ BOARD
@@ -95,7 +95,7 @@ def test_camera_on_the_arm_is_recovered_to_the_noise(pose, tmp_path, capsys):
     p = doc['identifiability']['rank']
     expected = NOISE * np.sqrt(3 * (80 * rows - p) / (80 * rows))
     assert doc['residual_rms']['after']['position'] == pytest.approx(expected, rel=0.25)
-    assert doc["outliers"] == [], out
+    assert doc['outliers'] == [], out
     # Fresh postures, noise free: predicted within the noise, from cm before.
     (check,) = doc['validation']
     assert check['after']['rms'] < NOISE

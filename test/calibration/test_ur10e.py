@@ -35,10 +35,10 @@ def identify(ur10e, capsys, measurements, *options, status=0):
     robot, directory = ur10e
     stem = directory / f'run{len(list(directory.iterdir()))}'
     code = main(['identify', robot, str(measurements), '--point-columns', 'x1', 'y1',
-                   'z1', '--estimate-base', '--estimate-tool', '--output',
-                   f'{stem}.errors.yaml', '--output-robot', f'{stem}.robot.yaml',
-                   '--report', f'{stem}.json', '--force', '--cache-dir', str(directory),
-                   *options])
+                 'z1', '--estimate-base', '--estimate-tool', '--output',
+                 f'{stem}.errors.yaml', '--output-robot', f'{stem}.robot.yaml',
+                 '--report', f'{stem}.json', '--force', '--cache-dir', str(directory),
+                 *options])
     out = capsys.readouterr().out
     doc = json.loads(open(f'{stem}.json').read())
     if status is None:
@@ -109,7 +109,11 @@ def test_orientation_form_needs_its_number_of_columns(ur10e, capsys):
 
 
 def five_fold_rms(ur10e, capsys, tmp_path, *options):
-    """FIGAROH's folds: held-out position RMS (mm) pooled over them, before and after."""
+    """
+    Return the held-out position RMS (mm) before and after, pooled over FIGAROH's folds.
+
+    And the folds predicted no better than by the registration alone.
+    """
     with open(SESSION, newline='') as stream:
         header, *rows = list(csv.reader(stream))
     folds = np.array_split(np.random.default_rng(0).permutation(len(rows)), 5)
