@@ -6,7 +6,11 @@ configuration; columns by name in any order (:mod:`scrpe_ros.calibration.measure
 joint
 values (joint names or q1..qN), x, y, z of the measured point (the tool point, in the
 measurement frame; or the columns of ``--point-columns``) and optionally qx, qy, qz, qw
-(orientation; ``--orientation-columns``); other columns are ignored. Writes an errors
+(orientation; ``--orientation-columns``, ``--orientation-form`` rpy or rotvec for three
+columns); other columns are ignored. ``--measured-in tool``: the rows are a fixed
+target's point or pose in a frame the tool carries (a camera on the flange,
+:mod:`scrpe_ros.calibration.measurement_frames`). Exit 1 when a ``--validate`` file is
+predicted no better than before the fit (the result is written, not to be trusted). Writes an errors
 YAML like config/errors/*.yaml and, with
 ``--output-robot``, the robot file with the estimated base and tool; the rules (solver,
 loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.calibration.identification`.
