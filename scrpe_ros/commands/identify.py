@@ -11,8 +11,9 @@ columns); other columns are ignored. ``--measured-in tool``: the rows are a fixe
 target's point or pose in a frame the tool carries (a camera on the flange,
 :mod:`scrpe_ros.calibration.measurement_frames`). Exit 1 when a ``--validate`` file is
 predicted no better than before the fit (the result is written, not to be trusted).
-Writes an errors YAML like config/errors/*.yaml and, with ``--output-robot``, the robot file with the estimated base and tool; the rules (solver,
-loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.calibration.identification`.
+Writes an errors YAML like config/errors/*.yaml and, with ``--output-robot``, the robot
+file with the estimated base and tool; the rules (solver, loss, outliers,
+identifiability, refusals) are in :mod:`scrpe_ros.calibration.identification`.
 """
 
 from dataclasses import replace
