@@ -27,6 +27,7 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>xacro</exec_depend>
   <!-- launch/scrpe.launch.py -->

@@ -92,7 +92,7 @@ setup(
             'scrpe = scrpe_ros.cli:main',
             'scrpe_demo = scrpe_ros.ros.demo:main',
             'scrpe_node = scrpe_ros.ros.node:main',
-            'scrpe_lifecycle_node = scrpe_ros.ros.node:lifecycle_main',
+            'scrpe_lifecycle_node = scrpe_ros.ros.lifecycle_node:main',
         ],
     },
 )

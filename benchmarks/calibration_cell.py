@@ -26,7 +26,7 @@ import os
 import sys
 
 import numpy as np
-from scrpe_ros.calibration.identification import Measurements, write_measurements
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot

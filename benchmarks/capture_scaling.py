@@ -4,9 +4,9 @@
     .venv/bin/python benchmarks/capture_scaling.py [--states 20000] [--check]
 
 A stream of 6-joint states at 100 Hz and tracker readings at 50 Hz goes through
-:class:`scrpe_ros.calibration.capture_session.CaptureSession` as ``scrpe capture`` feeds it (samples in
-stamp order, ``evaluate_ready`` every 4096 samples): 1.5 s holds and 0.5 s ramps, and
-long stretches where the joints creep (a break every few samples inside the still
+:class:`scrpe_ros.calibration.capture_session.CaptureSession` as ``scrpe capture`` feeds
+it (samples in stamp order, ``evaluate_ready`` every 4096 samples): 1.5 s holds and
+0.5 s ramps, and long stretches where the joints creep (a break every few samples inside the still
 window: each state breaks the run and starts one with all but its first states: the
 case that was quadratic). Measured at N and 10 N states: microseconds per state and
 the peak of the Python heap (tracemalloc) during the feed; the detector's peak over one

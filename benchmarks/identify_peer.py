@@ -54,7 +54,7 @@ def make_case(work: str, rows: int) -> dict:
     """Write cell.yaml, measured.csv (``rows``) and check.csv into ``work``."""
     sys.path.insert(0, HERE)
     import calibration_cell
-    from scrpe_ros.calibration.identification import Measurements, write_measurements
+    from scrpe_ros.calibration.measurements import Measurements, write_measurements
     from scrpe_ros.model.robot_file import load_robot
     cell = os.path.join(work, 'cell.yaml')
     calibration_cell.cad(argparse.Namespace(output=cell))

@@ -28,7 +28,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 from scrpe_ros.calibration.pose_planning import MAX_CANDIDATES  # noqa: E402, I100
-from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.robot_file import load_robot  # noqa: E402
 from scrpe_ros.resources import resolve  # noqa: E402
 
 #: Rows of the evaluate --csv tables and samples of the workspace map: (small, large).

@@ -123,7 +123,7 @@ def test_warm_node_compensate_and_identify_import_neither_sympy_nor_scipy(tmp_pa
 
     (scipy.optimize's import alone costs more than a small identification.)
     """
-    from scrpe_ros.calibration.identification import Measurements, write_measurements
+    from scrpe_ros.calibration.measurements import Measurements, write_measurements
     from scrpe_ros.model.kinematics import exact_pose
     from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'planar3.yaml'))

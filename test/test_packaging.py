@@ -43,6 +43,7 @@ DECLARED = {
     'visualization_msgs': ('visualization_msgs', None),
     'rcl_interfaces': ('rcl_interfaces', None),
     'lifecycle_msgs': ('lifecycle_msgs', None),
+    'trajectory_msgs': ('trajectory_msgs', None),
 }
 
 

@@ -336,7 +336,7 @@ EXAMPLES = document_examples()
 def puma600_measurements(path):
     """node.md's ``measured.csv``, "your measurements": exact poses with 0.8 mm/mrad errors."""
     import numpy as np
-    from scrpe_ros.calibration.identification import Measurements, write_measurements
+    from scrpe_ros.calibration.measurements import Measurements, write_measurements
     from scrpe_ros.model.kinematics import exact_pose
     from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'puma600.yaml'))

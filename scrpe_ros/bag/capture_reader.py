@@ -1,12 +1,12 @@
 """
 The bag side of ``scrpe capture``: a recorded cell's joint states and readings, read.
 
-Feeds a :class:`scrpe_ros.calibration.capture_session.CaptureSession` with the JointStates of one topic
-and the geometry_msgs/msg/PointStamped or PoseStamped readings of another, in header
-stamp order (a bag holds them in arrival order: they pass through a window of
-:data:`REORDER` messages), and has it evaluate the segments as the readings pass them,
-as live: memory does not grow with the bag. The damaged-bag rules are those of
-``scrpe bag`` (:func:`scrpe_ros.bag.processing.process_bag`).
+Feeds a :class:`scrpe_ros.calibration.capture_session.CaptureSession` with the
+JointStates of one topic and the geometry_msgs/msg/PointStamped or PoseStamped readings
+of another, in header stamp order (a bag holds them in arrival order: they pass through
+a window of :data:`REORDER` messages), and has it evaluate the segments as the readings
+pass them, as live: memory does not grow with the bag. The damaged-bag rules are those
+of ``scrpe bag`` (:func:`scrpe_ros.bag.processing.process_bag`).
 """
 
 import heapq

@@ -557,7 +557,3 @@ def _widen(interval: Optional[Tuple[int, int]], stamp_ns: int) -> Tuple[int, int
 def _seconds(stamp_ns: int) -> str:
     """Return a stamp (ns) in seconds, to the millisecond."""
     return f'{stamp_ns / 1e9:.3f}'
-
-
-
-

@@ -53,7 +53,9 @@ were measured, the rotation vector of R_measured R_model^T (rad) times
 :attr:`~scrpe_ros.model.description.RobotDescription.reach`), so a radian weighs as much as a
 displacement at the end of the arm.
 
-The parts: :class:`MeasurementModel` (residuals and their Jacobian), the identifiability
+The parts: :class:`~scrpe_ros.calibration.measurement_model.MeasurementModel` (residuals and
+their Jacobian), the hints of data in another unit
+(:mod:`scrpe_ros.calibration.unit_hints`), the identifiability
 and support rules (:mod:`scrpe_ros.calibration.identifiability`), the re-linearising solver
 (:mod:`scrpe_ros.calibration.relinearisation`), residual statistics
 (:mod:`scrpe_ros.calibration.residual_statistics`), the result
@@ -63,40 +65,25 @@ and support rules (:mod:`scrpe_ros.calibration.identifiability`), the re-lineari
 
 from dataclasses import replace
 from functools import partial
-import math
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
 from .identifiability import analyse, check_enough_configurations, check_rank_at_fit, \
-    check_small_errors, check_structural_rank, DEFAULT_TOLERANCE, DETERMINED, gram_factor, \
-    Identifiability, least_supported, MODELS, pinned_columns, pivoted_qr, SUPPORT
-from .identification_report import frame_document, report_document, validation_entry
+    check_small_errors, check_structural_rank, DEFAULT_TOLERANCE, Identifiability, \
+    least_supported, pinned_columns
 from .identification_result import IdentificationResult
-from .measurement_frames import in_tool_frame, modelled_measurement, registration, \
-    starting_base, TOOL
-from .measurements import Measurements, POSITION_COLUMNS, QUATERNION_COLUMNS, \
-    read_measurements, write_measurements
-from .relinearisation import FRAME_TOLERANCE, LOSSES, relinearised_fit, Solution
+from .measurement_frames import starting_base
+from .measurement_model import MeasurementModel
+from .measurements import Measurements, read_measurements
+from .relinearisation import LOSSES, relinearised_fit, Solution
 from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
     parameter_uncertainty, prediction_leverage, robust_sigma
+from .unit_hints import joint_unit_hint, quaternion_order_hint, unit_hint
 from ..evaluation.compiled import CompiledModel
-from ..evaluation.jacobians import CompiledJacobian, pose_jacobian
-from ..model.description import ANGLE_UNITS, LENGTH_UNITS, RobotDescription
+from ..evaluation.jacobians import CompiledJacobian
+from ..model.description import RobotDescription
 from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
-from ..model.rotations import frame_transforms, orthonormalize, quaternion_to_rotation, \
-    rotation_log, rotation_to_quaternion
-
-# Every name other modules, tests and benchmarks import from here, wherever it lives.
-__all__ = ['analyse', 'AUTO_LOSS', 'comparison_fit', 'DEFAULT_LOSS', 'DEFAULT_TOLERANCE',
-           'DETERMINED', 'FRAME_KEYS', 'FRAME_NAMES', 'FRAME_TOLERANCE', 'frame_document',
-           'frame_transforms', 'gram_factor', 'Identifiability', 'IdentificationResult',
-           'Identifier', 'LOSSES', 'MAX_RESIDUAL_ROWS', 'MeasurementModel', 'Measurements',
-           'MODELS', 'read_identification_data', 'row_limit',
-           'OUTLIER_QUANTILE', 'pivoted_qr', 'POSITION_COLUMNS', 'QUATERNION_COLUMNS',
-           'read_measurements', 'registration', 'report_document', 'robust_sigma',
-           'Solution', 'split_holdout', 'SUPPORT', 'unit_hint', 'validation_entry',
-           'write_measurements']
 
 #: The default: least squares, refitted with huber only when outliers are found.
 AUTO_LOSS = 'auto'
@@ -104,10 +91,6 @@ DEFAULT_LOSS = AUTO_LOSS
 #: The small corrections of the base and the tool, after the 5N link errors.
 FRAME_KEYS = FRAME_ERROR_KEYS
 FRAME_NAMES = FRAME_ERROR_NAMES
-#: Rows evaluated at once for residuals and Jacobians (bounds the temporaries).
-CHUNK_ROWS = 2048
-#: Jacobians an Identifier keeps for repeated requests (each rows x (5N + 12)).
-KEPT_JACOBIANS = 2
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
 COMPARISON_ROWS = 250
 #: Most residual rows (3 per position-only measurement, 6 with orientations) a fit
@@ -162,173 +145,7 @@ def split_holdout(count: int, fraction: float, seed: int = 0):
     return np.sort(order[held:]), np.sort(order[:held])
 
 
-class MeasurementModel:
-    """
-    The measured poses W_i = B . P(q_i, errors) . T of a measurement set, one compiled model.
-
-    Residuals (measured minus model, weighted rows) and their Jacobian with respect to
-    the errors and the base and tool corrections, in blocks of :data:`CHUNK_ROWS`
-    rows, with the Jacobians and Gram factors a fit asks for again kept.
-    ``base`` and ``tool`` (4x4, SI; default identity) are the starting measurement
-    frame -> model base and model tip -> measured point transforms, applied around
-    the compiled model's pose.
-    """
-
-    def __init__(self, compiled: CompiledModel, jacobian: CompiledJacobian,
-                 data: Measurements, orientation_weight: Optional[float] = None,
-                 base: Optional[np.ndarray] = None, tool: Optional[np.ndarray] = None):
-        if jacobian.wrt != 'errors' or jacobian.order != compiled.order:
-            raise ValueError('identification needs the error Jacobian of the same model')
-        self.robot = compiled.robot
-        self.compiled = compiled
-        self.jacobian = jacobian
-        self.data = data
-        self.weight = self.robot.reach if orientation_weight is None \
-            else float(orientation_weight)
-        self.base = np.eye(4) if base is None else np.asarray(base, dtype=float)
-        self.tool = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
-        self.layout = self.robot.layout
-        self.names = list(self.layout.names)
-        #: Column numbers of the link errors and of the base and tool corrections.
-        self.link_columns = range(self.layout.size)[self.layout.links]
-        self.frame_columns = range(self.layout.size)[self.layout.frames]
-        self._factors: Dict[tuple, np.ndarray] = {}
-        self._jacobians: List[tuple] = []
-
-    def _poses(self, data, errors, base, tool, measured_in=None):
-        T, dT = self.compiled.pose_and_delta(data.q, errors)
-        P = T + dT
-        return P, modelled_measurement(measured_in or data.measured_in, base, P, tool)
-
-    def _residual(self, data, errors, base, tool) -> np.ndarray:
-        if data.count > CHUNK_ROWS:
-            return np.concatenate([self._residual(part, errors, base, tool)
-                                   for part in _chunks(data)])
-        _, W = self._poses(data, errors, base, tool)
-        r = data.position - W[:, :3, 3]
-        if data.rotation is None:
-            return r
-        R = orthonormalize(W[:, :3, :3])
-        rotvec = rotation_log(data.rotation @ np.swapaxes(R, -1, -2))
-        return np.hstack([r, self.weight * rotvec])
-
-    def residual(self, errors, base=None, tool=None) -> np.ndarray:
-        """Measured minus model, weighted rows, shape (M, 3 or 6)."""
-        return self._residual(self.data, errors, self.base if base is None else base,
-                              self.tool if tool is None else tool)
-
-    def _norms(self, r: np.ndarray) -> np.ndarray:
-        rot = np.linalg.norm(r[:, 3:], axis=1) / self.weight if r.shape[1] == 6 \
-            else np.zeros(r.shape[0])
-        return np.stack([np.linalg.norm(r[:, :3], axis=1), rot], axis=1)
-
-    def residual_norms(self, errors, base=None, tool=None) -> np.ndarray:
-        """Per measurement (position m, orientation rad) residual norms, (M, 2)."""
-        return self._norms(self.residual(errors, base, tool))
-
-    def _jacobian(self, data, errors, base, tool, links: bool = True) -> np.ndarray:
-        """
-        d(model rows)/d(5N errors, base and tool corrections), weighted, (M * rows, 5N + 12).
-
-        With ``links`` False the link columns are left at zero (not evaluated): a fit
-        of the base and tool alone needs only theirs.
-
-        World position p = R_B (p_P + R_P t_T) + t_B: a link error moves it by
-        R_B (dp_P + w_P x R_P t_T) and turns it by R_B w_P; a base correction
-        (v, w) by R_B (v + w x (p_P + R_P t_T)) and R_B w; a tool correction by R_W v
-        and R_W w.
-        """
-        if data.count > CHUNK_ROWS:
-            # Row blocks: the temporaries (derivatives, pose Jacobians) stay the size of
-            # one block, only the result grows with the data.
-            out = np.empty((data.count * data.rows_per_measurement, self.layout.size))
-            row = 0
-            for part in _chunks(data):
-                block = self._jacobian(part, errors, base, tool, links)
-                out[row:row + block.shape[0]] = block
-                row += block.shape[0]
-            return out
-        # Measured in the tool: the Jacobian of W = P T, then of inverse(W) G.
-        target, base = (base, np.eye(4)) if data.measured_in == TOOL else (None, base)
-        P, W = self._poses(data, errors, base, tool, 'fixed')
-        layout = self.layout
-        R_B = base[:3, :3]
-        arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
-        tip = P[:, :3, 3] + arm
-        m = data.count
-        skew = np.zeros((m, 3, 3))
-        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -tip[:, 2], tip[:, 1], -tip[:, 0]
-        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = tip[:, 2], -tip[:, 1], tip[:, 0]
-        R_W = orthonormalize(W[:, :3, :3])
-        J = np.zeros((m, 6, layout.size))
-        if links:
-            D = pose_jacobian(P, self.jacobian.derivatives(data.q, errors)[..., layout.links])
-            dp = D[:, :3, :] + np.cross(D[:, 3:, :], arm[:, :, None], axisa=1, axisb=1,
-                                        axisc=1)
-            J[:, :3, layout.links] = np.einsum('ij,mjk->mik', R_B, dp)
-            J[:, 3:, layout.links] = np.einsum('ij,mjk->mik', R_B, D[:, 3:, :])
-        # A frame correction (v, w) = (x, y, z, rx, ry, rz): rows (position, rotation).
-        zero = np.zeros((m, 3, 3))
-        rows_B = np.broadcast_to(R_B, (m, 3, 3))
-        J[:, :, layout.base] = np.block([[rows_B, -R_B @ skew], [zero, rows_B]])
-        J[:, :, layout.tool] = np.block([[R_W, zero], [zero, R_W]])
-        if target is not None:
-            J = in_tool_frame(J, W, target, layout)
-        if data.rotation is None:
-            J = J[:, :3, :]
-        else:
-            J[:, 3:, :] *= self.weight
-        return J.reshape(-1, J.shape[-1])
-
-    def jacobian_matrix(self, errors, base=None, tool=None) -> np.ndarray:
-        """d(model rows)/d(errors, base, tool corrections), weighted, (M * rows, 5N + 12)."""
-        return self._jacobian(self.data, errors, self.base if base is None else base,
-                              self.tool if tool is None else tool)
-
-    def prediction_norms(self, data: Measurements, errors: np.ndarray, base: np.ndarray,
-                         tool: np.ndarray) -> np.ndarray:
-        """Per row (position m, orientation rad) residual norms of other measurements."""
-        return self._norms(self._residual(data, errors, base, tool))
-
-    def _zero_error_factor(self, data, base, tool, links: bool = True) -> np.ndarray:
-        """
-        Return :func:`gram_factor` of the Jacobian at zero errors, base and tool.
-
-        Kept for the model's life: the fits of several models on the same rows
-        (the comparison of ``scrpe identify``) analyse the same Jacobians, and each
-        factor is columns x columns, whatever the number of rows.
-        """
-        key = (data.q.tobytes(), data.rotation is None, data.measured_in, self.weight,
-               np.asarray(base).tobytes(), np.asarray(tool).tobytes(), links)
-        factor = self._factors.get(key)
-        if factor is None:
-            factor = gram_factor(self._fit_jacobian(data, self.layout.zero_links(), base,
-                                                    tool, links))
-            self._factors[key] = factor
-        return factor
-
-    def _fit_jacobian(self, data, errors, base, tool, links: bool = True) -> np.ndarray:
-        """
-        Return :meth:`_jacobian`, kept for the next calls with the same arguments.
-
-        A fit asks for the same Jacobian several times: the identifiability rule and
-        the solver's first step (zero errors), the support rule, the uncertainty and
-        the rank check (the result). The last :data:`KEPT_JACOBIANS` are kept (read
-        only: callers take columns, which copies).
-        """
-        key = (id(data), np.asarray(errors).tobytes(), np.asarray(base).tobytes(),
-               np.asarray(tool).tobytes(), links, self.weight)
-        for k, (kept_key, _, J) in enumerate(self._jacobians):
-            if kept_key == key:
-                self._jacobians.append(self._jacobians.pop(k))
-                return J
-        J = self._jacobian(data, errors, base, tool, links)
-        # The data object is kept with its key so that its id cannot be reused.
-        self._jacobians = self._jacobians[-(KEPT_JACOBIANS - 1):] + [(key, data, J)]
-        return J
-
-
-class Identifier(MeasurementModel):
+class Identifier:
     """
     Fits errors (and base and tool) to measurements with one compiled model.
 
@@ -340,7 +157,14 @@ class Identifier(MeasurementModel):
     def __init__(self, compiled: CompiledModel, jacobian: CompiledJacobian,
                  data: Measurements, orientation_weight: Optional[float] = None,
                  base: Optional[np.ndarray] = None, tool: Optional[np.ndarray] = None):
-        super().__init__(compiled, jacobian, data, orientation_weight, base, tool)
+        #: The residuals and Jacobians of ``data`` (the rows of every fit are a subset).
+        self.model = MeasurementModel(compiled, jacobian, data, orientation_weight, base,
+                                      tool)
+        model = self.model
+        self.robot, self.layout, self.names = model.robot, model.layout, model.names
+        self.data, self.base, self.tool, self.weight = data, model.base, model.tool, \
+            model.weight
+        self.link_columns, self.frame_columns = model.link_columns, model.frame_columns
         self._frames: Dict[tuple, tuple] = {}
 
     def rich_analysis(self, pinned: Sequence[int], tolerance: float, base=None,
@@ -356,8 +180,8 @@ class Identifier(MeasurementModel):
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)),
                             measured_in=self.data.measured_in)
-        J = self._zero_error_factor(rich, self.base if base is None else base,
-                                    self.tool if tool is None else tool)
+        J = self.model.zero_error_factor(rich, self.base if base is None else base,
+                                         self.tool if tool is None else tool)
         return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
     def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
@@ -394,17 +218,19 @@ class Identifier(MeasurementModel):
         nominal_frames = (base.copy(), tool.copy())
         ident = self._analyse(data, pinned, base, tool, tolerance)
         check_structural_rank(ident, structure)
-        hint = joint_unit_hint(self.robot, data, base, tool, self, register=estimate_base)
+        hint = joint_unit_hint(self.robot, data, base, tool, self.model,
+                               register=estimate_base)
         if hint:
             # Conclusive and cheap: refused before the fit (which would drop every
             # error one refit at a time and explain nothing).
             raise ValueError(f'the joint columns do not match the robot file{hint}')
-        hint = quaternion_order_hint(data, base, tool, self)
+        hint = quaternion_order_hint(data, base, tool, self.model)
         if hint:
             raise ValueError(f'the measured orientations do not match the robot{hint}')
         zero = self.layout.zero_links()
-        start_norms = self._norms(self._residual(data, zero, base, tool))
-        holdout_before = self._norms(self._residual(check, zero, base, tool))
+        start_norms = self.model.norms(self.model.rows_residual(data, zero, base, tool))
+        holdout_before = self.model.norms(self.model.rows_residual(check, zero, base,
+                                                                   tool))
         used = 'linear' if loss == AUTO_LOSS else loss
         ident, solution = self._first_solution(data, pinned, ident, base, tool, tolerance,
                                                used, max_rounds,
@@ -414,10 +240,10 @@ class Identifier(MeasurementModel):
         errors, base, tool = solution.errors, solution.base, solution.tool
         self._check_explained(data, ident.free, free, solution, start_norms, estimate_base)
         self._check_result(data, errors, base, tool, free, tolerance, start_norms)
-        r = self._residual(data, errors, base, tool)
+        r = self.model.rows_residual(data, errors, base, tool)
         sigma = robust_sigma(r)
         threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * sigma
-        holdout_r = self._residual(check, errors, base, tool)
+        holdout_r = self.model.rows_residual(check, errors, base, tool)
         std, covariance = self._uncertainty(data, errors, base, tool, free, r, threshold)
         outliers = self._outliers(rows, held, check, solution, free, r, holdout_r,
                                   threshold, covariance)
@@ -426,9 +252,9 @@ class Identifier(MeasurementModel):
         return IdentificationResult(
             model=model, errors=errors.copy(), std=layout.split(std)[0], base=base,
             tool=tool, frame_std=std[layout.frames], identifiability=ident,
-            residual_before=start_norms, residual_after=self._norms(r), rows=rows,
+            residual_before=start_norms, residual_after=self.model.norms(r), rows=rows,
             holdout=held, holdout_before=holdout_before,
-            holdout_after=self._norms(holdout_r), iterations=iterations,
+            holdout_after=self.model.norms(holdout_r), iterations=iterations,
             converged=solution.converged, orientation_weight=self.weight, loss=used,
             sigma=sigma, threshold=threshold, outliers=outliers,
             history=solution.history, unsupported=unsupported, loss_rule=loss,
@@ -447,10 +273,10 @@ class Identifier(MeasurementModel):
         zero = self.layout.zero_links()
         base, tool = self.base.copy(), self.tool.copy()
         if estimate_base:
-            _, W = self._poses(data, zero, np.eye(4), tool, 'fixed')
+            _, W = self.model.poses(data, zero, np.eye(4), tool, 'fixed')
             base = starting_base(data.measured_in, W, data.position, data.rotation)
-        given = (self._norms(self._residual(data, zero, base, tool)),
-                 self._norms(self._residual(check, zero, base, tool)))
+        given = (self.model.norms(self.model.rows_residual(data, zero, base, tool)),
+                 self.model.norms(self.model.rows_residual(check, zero, base, tool)))
         if estimate_base or estimate_tool:
             # "Before" is the nominal robot registered to the data: the base and tool
             # fitted with the links as drawn.
@@ -515,21 +341,22 @@ class Identifier(MeasurementModel):
         """
         leverage = np.zeros(check.count)
         if covariance is not None and check.count:
-            J = self._jacobian(check, solution.errors, solution.base, solution.tool)
+            J = self.model.rows_jacobian(check, solution.errors, solution.base,
+                                         solution.tool)
             leverage = prediction_leverage(J[:, free], covariance,
                                            check.rows_per_measurement)
-        after = self._norms(r)
+        after = self.model.norms(r)
         return sorted(
             [(int(rows[i]), *after[i], False) for i in
              np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)]
-            + [(int(held[i]), *self._norms(holdout_r)[i], True) for i in
+            + [(int(held[i]), *self.model.norms(holdout_r)[i], True) for i in
                np.flatnonzero(np.linalg.norm(holdout_r, axis=1)
                               > threshold * np.sqrt(1 + leverage))])
 
     def _analyse(self, data, pinned, base, tool, tolerance) -> Identifiability:
         """Apply the identifiability rule at zero errors and the given base and tool."""
         links = not set(self.link_columns) <= set(pinned)
-        J = self._zero_error_factor(data, base, tool, links)
+        J = self.model.zero_error_factor(data, base, tool, links)
         return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
     def _nominal_frames(self, data, free, base, tool, max_rounds):
@@ -537,7 +364,8 @@ class Identifier(MeasurementModel):
         Return base and tool fitted with the links as drawn (the "before" of a fit).
 
         The same for every error model (it fits no link error), so it is kept for the
-        Identifier's life, as :meth:`_zero_error_factor` is.
+        Identifier's life, as the model's Gram factors are
+        (:meth:`~scrpe_ros.calibration.measurement_model.MeasurementModel.zero_error_factor`).
         """
         key = (data.q.tobytes(), data.position.tobytes(),
                None if data.rotation is None else data.rotation.tobytes(), self.weight,
@@ -551,20 +379,21 @@ class Identifier(MeasurementModel):
 
     def _solve(self, data, free, x, base, tool, loss, max_rounds) -> Solution:
         """Fit the ``free`` columns from ``x`` on ``data``: :func:`relinearised_fit`."""
-        return relinearised_fit(partial(self._residual, data), partial(self._fit_jacobian, data),
+        return relinearised_fit(partial(self.model.rows_residual, data),
+                                partial(self.model.fit_jacobian, data),
                                 self.layout, self.robot.reach, free, x, base, tool, loss,
                                 max_rounds)
 
     def _outlier_rows(self, data, solution: Solution) -> bool:
         """Return True when the fitted rows hold more outliers than chance gives."""
-        r = self._residual(data, solution.errors, solution.base, solution.tool)
+        r = self.model.rows_residual(data, solution.errors, solution.base, solution.tool)
         return more_outliers_than_chance(r)
 
     def _uncertainty(self, data, errors, base, tool, free, r, threshold):
         """(std (5N + 12,), NaN where not fitted; covariance of ``free`` or None)."""
         if not free or r.size <= len(free):
             return np.full(self.layout.size, np.nan), None
-        Jf = self._fit_jacobian(data, errors, base, tool)[:, free]
+        Jf = self.model.fit_jacobian(data, errors, base, tool)[:, free]
         return parameter_uncertainty(Jf, r, threshold, free, self.layout.size)
 
     def _least_supported(self, data, solution: Solution, free, start_norms):
@@ -578,7 +407,7 @@ class Identifier(MeasurementModel):
         """
         if float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) > self.robot.reach:
             return None
-        r = self._residual(data, solution.errors, solution.base, solution.tool)
+        r = self.model.rows_residual(data, solution.errors, solution.base, solution.tool)
         threshold = OUTLIER_QUANTILE[data.rows_per_measurement] * robust_sigma(r)
         std, _ = self._uncertainty(data, solution.errors, solution.base, solution.tool,
                                    free, r, threshold)
@@ -599,24 +428,25 @@ class Identifier(MeasurementModel):
         if not fitted or any(k in links for k in free):
             return
         before = float(np.sqrt(np.mean(start_norms[:, 0] ** 2))) / self.robot.length_scale
-        after = self._norms(self._residual(data, solution.errors, solution.base,
-                                           solution.tool))
+        after = self.model.norms(self.model.rows_residual(data, solution.errors,
+                                                          solution.base, solution.tool))
         after = float(np.sqrt(np.mean(after[:, 0] ** 2))) / self.robot.length_scale
         unit = self.robot.length_unit
         raise ValueError(
             f'the fit explains nothing: the data determine none of the {len(fitted)} '
             f'identifiable link errors (each kept at zero; position RMS {before:.4g} '
             f'{unit} before, {after:.4g} {unit} after)'
-            + (unit_hint(self.robot, data, solution.base, solution.tool, self,
+            + (unit_hint(self.robot, data, solution.base, solution.tool, self.model,
                          register=estimate_base)
                or "; do the data come from this robot, in the robot file's units?"))
 
     def _check_result(self, data, errors, base, tool, free, tolerance, start_norms):
         """Refuse a fit that lost rank or left the small-error model (see module doc)."""
         if free:
-            check_rank_at_fit(self._fit_jacobian(data, errors, base, tool)[:, free], tolerance)
+            check_rank_at_fit(self.model.fit_jacobian(data, errors, base, tool)[:, free],
+                              tolerance)
         check_small_errors(self.robot, errors, start_norms,
-                           lambda: unit_hint(self.robot, data, base, tool, self))
+                           lambda: unit_hint(self.robot, data, base, tool, self.model))
 
 
 def comparison_fit(identifier: Identifier, model: str, result: IdentificationResult,
@@ -634,110 +464,10 @@ def comparison_fit(identifier: Identifier, model: str, result: IdentificationRes
     if rows.size <= limit:
         return identifier.fit(model, **options)
     sample = rows[np.linspace(0, rows.size - 1, limit).round().astype(int)]
-    subsample = Identifier(identifier.compiled, identifier.jacobian,
-                           identifier.data.subset(sample), identifier.weight,
-                           identifier.base, identifier.tool)
+    measured = identifier.model
+    subsample = Identifier(measured.compiled, measured.jacobian, identifier.data.subset(sample),
+                           identifier.weight, identifier.base, identifier.tool)
     fitted = subsample.fit(model, **dict(options, holdout=()))
-    after = identifier._norms(identifier._residual(identifier.data.subset(rows),
-                                                   fitted.errors, fitted.base, fitted.tool))
+    after = measured.norms(measured.rows_residual(identifier.data.subset(rows), fitted.errors,
+                                                  fitted.base, fitted.tool))
     return replace(fitted, residual_after=after)
-
-
-def _chunks(data: Measurements):
-    """Yield ``data`` in blocks of :data:`CHUNK_ROWS` rows."""
-    for start in range(0, data.count, CHUNK_ROWS):
-        yield data.subset(np.arange(start, min(start + CHUNK_ROWS, data.count)))
-
-
-#: The joint columns are taken to be in another angle unit when reading them so
-#: leaves a position residual (before the fit) this many times smaller.
-JOINT_UNIT_GAIN = 10.0
-
-
-def _position_rms(identifier: 'Identifier', data: Measurements, base, tool,
-                  register: bool) -> float:
-    """RMS position residual at zero errors; ``register``: after a rigid registration."""
-    _, W = identifier._poses(data, identifier.layout.zero_links(), base, tool)
-    points = W[:, :3, 3]
-    if register:
-        try:
-            B = registration(points, data.position)
-        except ValueError:
-            return float('inf')
-        points = points @ B[:3, :3].T + B[:3, 3]
-    return float(np.sqrt(np.mean(np.sum((data.position - points) ** 2, axis=1))))
-
-
-def joint_unit_hint(robot: RobotDescription, data: Measurements, base, tool,
-                    identifier: 'Identifier', register: bool = False) -> str:
-    """
-    Suggest the angle unit the joint columns seem to be in, or ''.
-
-    The revolute joint columns are read again in each other angle unit; one that
-    leaves a position residual (zero errors; after a rigid registration when
-    ``register``, i.e. the base is estimated) :data:`JOINT_UNIT_GAIN` times smaller
-    than the robot file's unit is named.
-    """
-    revolute = np.array([joint.revolute for joint in robot.joints])
-    if not revolute.any():
-        return ''
-    given = _position_rms(identifier, data, base, tool, register)
-    for unit, scale in ANGLE_UNITS.items():
-        if unit == robot.angle_unit:
-            continue
-        q = data.q.copy()
-        q[:, revolute] *= scale / robot.angle_scale
-        rms = _position_rms(identifier, replace(data, q=q), base, tool, register)
-        if rms * JOINT_UNIT_GAIN < given:
-            return (f': read in {unit}, the joint columns leave a position residual '
-                    f'of {rms / robot.length_scale:.4g} {robot.length_unit} RMS instead of '
-                    f'{given / robot.length_scale:.4g}; are the joint columns in {unit} '
-                    f'rather than {robot.angle_unit}?')
-    return ''
-
-
-def quaternion_order_hint(data: Measurements, base, tool, identifier: 'Identifier') -> str:
-    """
-    Suggest that the quaternion columns are in w x y z order, or ''.
-
-    The measured quaternions are read again w first; when that leaves an orientation
-    residual (zero errors) :data:`JOINT_UNIT_GAIN` times smaller, the order is named.
-    """
-    if data.rotation is None:
-        return ''
-    zero = identifier.layout.zero_links()
-
-    def rms(rows):
-        norms = identifier._norms(identifier._residual(rows, zero, base, tool))
-        return float(np.sqrt(np.mean(norms[:, 1] ** 2)))
-
-    read = rotation_to_quaternion(data.rotation)         # the file's columns, in order
-    swapped = replace(data, rotation=quaternion_to_rotation(np.roll(read, -1, axis=1)))
-    given, other = rms(data), rms(swapped)
-    if other * JOINT_UNIT_GAIN < given:
-        return (f': read w first (w x y z), the quaternion columns leave an orientation '
-                f'residual of {other:.4g} rad RMS instead of {given:.4g}; the columns are '
-                'expected in x y z w order (qx qy qz qw, or --orientation-columns QX QY '
-                'QZ QW naming them so): are the quaternions w-first?')
-    return ''
-
-
-def unit_hint(robot: RobotDescription, data: Measurements, base, tool,
-              identifier: Identifier, register: bool = False) -> str:
-    """Suggest the joint angle or length unit the measurements seem to be in, or ''."""
-    joints = joint_unit_hint(robot, data, base, tool, identifier, register)
-    if joints:
-        return joints
-    _, W = identifier._poses(data, robot.layout.zero_links(), base, tool)
-    model = np.linalg.norm(W[:, :3, 3] - W[:, :3, 3].mean(axis=0), axis=1).mean()
-    measured = np.linalg.norm(data.position - data.position.mean(axis=0), axis=1).mean()
-    if not model > 0 or not measured > 0:
-        return ": are the positions in the robot file's units?"
-    ratio = measured / model
-    for unit, factor in LENGTH_UNITS.items():
-        if abs(math.log(ratio * factor / robot.length_scale)) < math.log(1.5) \
-                and unit != robot.length_unit:
-            return (f": the measured points spread {ratio:.4g}x the model's; are the "
-                    f'positions in {unit} rather than {robot.length_unit}?')
-    return (f": the measured points spread {ratio:.4g}x the model's; are the positions "
-            f"in the robot file's units ({robot.length_unit})?")

@@ -25,7 +25,8 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from .identification import Identifier, Measurements
+from .identification import Identifier
+from .measurements import Measurements
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian
 
@@ -95,7 +96,7 @@ def plan_poses(compiled: CompiledModel, jacobian: CompiledJacobian, count: int,
     identifier = Identifier(compiled, jacobian, data, base=base, tool=tool)
     pinned = identifier.pinned('hayati5', (), estimate_base, estimate_tool)
     free = identifier.rich_analysis(pinned, 1e-6).free
-    J = identifier.jacobian_matrix(robot.layout.zero_links())[:, free]
+    J = identifier.model.jacobian_matrix(robot.layout.zero_links())[:, free]
     J = J / np.sqrt(np.mean(J ** 2, axis=0) * rows)
     blocks = J.reshape(candidates, rows, len(free))
     p = len(free)

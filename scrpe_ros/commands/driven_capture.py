@@ -9,7 +9,7 @@ imported only then), the rows written (temporary file + rename) and the summary 
 
 from .common import ros_module, warn
 from ..calibration.capture_session import DEFAULT_LAG, DEFAULT_MAX_SPREAD, DEFAULT_STILL
-from ..calibration.driven_capture import check_postures, DEFAULT_REACH, DEFAULT_SETTLE, \
+from ..calibration.driven_postures import check_postures, DEFAULT_REACH, DEFAULT_SETTLE, \
     DEFAULT_TIMEOUT, MIN_MOVE_TIME, SAFE_JOINT_SPEED, SAFE_PRISMATIC_SPEED
 from ..calibration.measurements import read_configurations, write_measurements
 

@@ -27,11 +27,12 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
     write_outputs
 from .plots import check_plot_path, figure_bytes
-from ..calibration.identifiability import CONTRADICTS
-from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
-    DEFAULT_TOLERANCE, Identifier, LOSSES, MODELS, read_identification_data, split_holdout
+from ..calibration.identifiability import CONTRADICTS, DEFAULT_TOLERANCE, MODELS
+from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, Identifier, \
+    read_identification_data, split_holdout
 from ..calibration.identification_report import report_document, validation_entry
 from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
+from ..calibration.relinearisation import LOSSES
 from ..calibration.residual_statistics import repeat_noise
 from ..model.description import Frame
 from ..model.errors_file import errors_file_data
@@ -209,9 +210,9 @@ def run(args) -> int:
                                        ('tool', args.estimate_tool)) if on]
     zero = np.zeros_like(result.errors)
     validation = [validation_entry(
-        robot, path, identifier.prediction_norms(other, zero, result.nominal_base,
-                                                 result.nominal_tool),
-        identifier.prediction_norms(other, result.errors, result.base, result.tool))
+        robot, path, identifier.model.prediction_norms(other, zero, result.nominal_base,
+                                                       result.nominal_tool),
+        identifier.model.prediction_norms(other, result.errors, result.base, result.tool))
         for path, other in checks]
     doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''

@@ -12,7 +12,7 @@ import json
 
 from .common import add_cache_arguments, add_force_argument, add_output_argument, \
     add_robot_argument, check_outputs, robot_from_args, seed_value, write_output
-from ..calibration.identification import POSITION_COLUMNS, QUATERNION_COLUMNS
+from ..calibration.measurements import POSITION_COLUMNS, QUATERNION_COLUMNS
 from ..calibration.pose_planning import DEFAULT_CANDIDATES, MAX_CANDIDATES, plan_poses
 from ..files import atomic_open
 from ..model_loading import load_compiled_model, load_error_jacobian

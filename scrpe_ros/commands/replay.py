@@ -12,6 +12,7 @@ rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 
 import math
 import sys
+
 from .common import add_force_argument, check_outputs, INTERRUPTED, ros_module, \
     terminate_as_interrupt, Terminated
 from ..bag.message_types import typestore

@@ -202,8 +202,8 @@ def cached(robot: RobotDescription, kind: str, order: int, simplify: Optional[st
 
 # --- the numeric self-check -------------------------------------------------------
 
-def self_check_sample(robot: RobotDescription, rng, frames: bool = True, home: bool = False
-            ) -> Tuple[np.ndarray, np.ndarray, float]:
+def self_check_sample(robot: RobotDescription, rng, frames: bool = True,
+                      home: bool = False) -> Tuple[np.ndarray, np.ndarray, float]:
     """
     Draw a configuration and an error direction; return them and the size.
 

@@ -24,6 +24,8 @@ def file_error(path: str, where: str, message: str) -> RobotFileError:
 #: Largest robot or error file read, bytes: a robot file is a few KB; this keeps a
 #: mistaken path (a bag, a log) from taking minutes and gigabytes to be refused.
 MAX_FILE_BYTES = 1 << 20
+
+
 class DuplicateKeyError(yaml.YAMLError):
     """A mapping with a key twice (YAML says keys are unique; PyYAML keeps the last)."""
 

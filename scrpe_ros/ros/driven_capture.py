@@ -5,7 +5,7 @@ For each posture (SI), a trajectory_msgs/msg/JointTrajectory of one point (the r
 joint names, the posture, zero velocities, ``time_from_start`` the move time) goes to
 the trajectory topic (a joint_trajectory_controller's ``~/joint_trajectory``); the
 joint states and the measured topic are watched by a
-:class:`~scrpe_ros.calibration.driven_capture.PostureHold` until the posture is settled
+:class:`~scrpe_ros.calibration.driven_postures.PostureHold` until the posture is settled
 and its readings are in, and the next posture follows. Before the first move there
 must be a measured topic's publisher, a joint state naming every robot joint (the
 first move starts from it) and a subscriber of the trajectory topic, each within
@@ -38,7 +38,7 @@ from .live_capture import CAPTURE_QOS, POLL, wait_for_measured_type
 from .messages import message_class
 from .spin import stop_spinning
 from ..calibration.capture_session import decode_reading
-from ..calibration.driven_capture import DrivenResult, move_time, PostureHold, RECORDED
+from ..calibration.driven_postures import DrivenResult, move_time, PostureHold, RECORDED
 from ..correction.pose_corrector import BadJointState, JointMerger, SkippedJointState
 
 #: Seconds without a joint state after which the stream counts as lost.

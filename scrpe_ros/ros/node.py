@@ -48,30 +48,26 @@ The numbers come from :func:`scrpe_ros.model_loading.load_compiled_model` and
 The node is wired from parts, each in a module of its own: the parameter table
 (:mod:`.parameter_table`, declared by :mod:`.settings`), the model holder and the URDF
 loader (:mod:`.model_holder`), the error parameters (:mod:`.error_parameters`), the
+parameters that change while it runs (:mod:`.live_parameters`), the
 hot path (:mod:`.joint_state_path`), the compensation of joint commands
 (:mod:`.command_compensation`) and the status (:mod:`.status`). Everything but the hot
 path and the compensation of a joint command runs on the executor's one thread, in the
 order the events come; the slow parts (a URDF's import and model, the compensation,
 writing the errors file) run on worker threads of their own
 (:class:`~scrpe_ros.ros.worker.BoundedWorker`), so that the joint states never wait for
-them.
+them. The managed (lifecycle) form of the node is :mod:`.lifecycle_node`.
 """
 
 import copy
-import dataclasses
-import functools
 import sys
 import time
 import warnings
 
 from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.msg import Transition
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.exceptions import ParameterException
-from rclpy.lifecycle import LifecycleNodeMixin, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (HistoryPolicy, QoSDurabilityPolicy, QoSPolicyKind, QoSProfile,
@@ -83,18 +79,18 @@ from visualization_msgs.msg import MarkerArray
 
 from .command_compensation import CommandCompensator
 from .diagnostics import DIAGNOSTICS_TOPIC
-from .error_parameters import ErrorParameters, NO_ROBOT_YET
+from .error_parameters import ErrorParameters
 from .joint_state_path import JointStatePath
-from .later_answer import answer_later, LaterAnswer, Resender
+from .later_answer import answer_later, Resender
+from .live_parameters import HEALTH_SETTINGS, LiveParameters
 from .markers import MarkerStream
 from .messages import message_class
 from .model_holder import DescriptionLoader, ModelHolder, ModelSettings
-from .parameter_table import DOUBLE_SETTINGS, help_text, LIVE, NODE_NAME
-from .parameters import (ALL_ERROR_PARAMETERS, check_error_names, check_error_update,
-                         check_live_settings, check_settings, errors_from_parameters,
-                         fixed_reason, parameters_from_errors)
+from .parameter_table import help_text, LIVE, NODE_NAME
+from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, check_live_settings,
+                         check_settings, errors_from_parameters, parameters_from_errors)
 from .settings import declare_settings
-from .spin import as_double, spin_until_shutdown
+from .spin import spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
 from ..correction.health import HealthLimits, StreamHealth
 from ..correction.outputs import OUTPUTS
@@ -107,12 +103,6 @@ from ..resources import resolve
 from ..urdf.urdf_import import chain_robot
 
 HELP = '\n' + help_text()
-LIFECYCLE_HELP = """
-scrpe_lifecycle_node: scrpe_node as a managed node (node name scrpe_node). It starts
-unconfigured; configure (lifecycle_msgs/srv/ChangeState on ~/change_state) checks the
-parameters and loads the model, activate starts correcting, deactivate stops it,
-cleanup releases the model. Everything else is scrpe_node's:
-"""
 #: QoS of the joint_states subscription and the pose outputs can be overridden as
 #: robot_state_publisher's: qos_overrides./joint_states.subscription.depth:=50,
 #: qos_overrides./scrpe_node/corrected_pose.publisher.reliability:=best_effort, ...:
@@ -137,18 +127,8 @@ def overridable(parameter_prefix: str) -> QoSOverridingOptions:
     return QoSOverridingOptions(policy_kinds=OVERRIDDEN_POLICIES, callback=check)
 
 
-#: The lifecycle transitions by id, for messages (lifecycle_msgs/Transition's constants).
-TRANSITION_LABELS = {getattr(Transition, name): name[len('TRANSITION_'):].lower()
-                     for name in dir(Transition)
-                     if name.startswith('TRANSITION_') and name.isupper()}
 #: Seconds a thread holding the GIL keeps it while another waits (the node sets it).
 GIL_SWITCH_INTERVAL_S = 0.0005
-#: The parameters an integer may set (``ros2 param set ... marker_rate 5``), as at start-up.
-DOUBLE_PARAMETERS = frozenset(DOUBLE_SETTINGS + ALL_ERROR_PARAMETERS)
-#: The settings of the health verdict (:class:`~scrpe_ros.correction.health.HealthLimits`' fields).
-HEALTH_SETTINGS = tuple(field.name for field in dataclasses.fields(HealthLimits))
-#: The settings of ~/markers.
-MARKER_SETTINGS = ('marker_rate', 'marker_scale')
 
 
 def joint_state_qos(depth: int) -> QoSProfile:
@@ -182,14 +162,7 @@ def error_descriptor(description: str) -> ParameterDescriptor:
     return ParameterDescriptor(description=description, read_only=False)
 
 
-def answer_persisted(answer: LaterAnswer, problem: str) -> None:
-    """Send the answer to an applied update, saying if it could not be persisted."""
-    if problem:
-        answer.response.result.reason = f'applied, but not persisted: {problem}'
-    answer.send()
-
-
-class ScrpeNode(Node):
+class ScrpeNode(LiveParameters, Node):
     """
     The online pose corrector (see the module docstring for its interface).
 
@@ -472,128 +445,6 @@ class ScrpeNode(Node):
             f'{self._errors.errors_file or "parameters"}, listening on '
             f'{self._joint_states.topic_name}, outputs in frame {self._path.frame}')
 
-    def _as_doubles(self, parameters) -> list:
-        """Pre-set callback: integers for double parameters, as at start-up (accept_integers)."""
-        return [as_double(p) if p.name in DOUBLE_PARAMETERS else p for p in parameters]
-
-    def set_parameters_atomically(self, parameter_list) -> SetParametersResult:
-        """Set parameters all at once; refused as a whole, with the reason, by :meth:`_refusal`."""
-        reason = self._refusal(parameter_list)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        return super().set_parameters_atomically(parameter_list)
-
-    def set_parameters(self, parameter_list) -> list:
-        """Set parameters one by one, each refused, with the reason, by :meth:`_refusal`."""
-        results = []
-        for parameter in parameter_list:
-            reason = self._refusal([parameter])
-            results.append(SetParametersResult(successful=False, reason=reason) if reason
-                           else super().set_parameters([parameter])[0])
-        return results
-
-    @staticmethod
-    def _refusal(parameters) -> str:
-        """
-        Say why a set is refused before rclpy looks at it ('' if it is not).
-
-        A read-only setting is named with why it is fixed; a live one is checked as at
-        start-up (:func:`~.parameters.check_live_settings`; integers as doubles), in the
-        node's words rather than rclpy's ("Wrong parameter type", no name).
-        """
-        for parameter in parameters:
-            reason = fixed_reason(parameter.name)
-            if reason:
-                return reason
-        return check_live_settings({p.name: as_double(p).value for p in parameters
-                                    if p.name in LIVE})
-
-    def _validate_parameters(self, parameters) -> SetParametersResult:
-        """
-        On-set callback: validation only, no side effects.
-
-        The settings of :data:`~.parameter_table.LIVE` are checked as at start-up
-        (:func:`~.parameters.check_live_settings`), errors.* by
-        :meth:`ErrorParameters.check`.
-        """
-        reason = check_live_settings({p.name: p.value for p in parameters if p.name in LIVE})
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        changes = {p.name: p.value for p in parameters if p.name in ALL_ERROR_PARAMETERS}
-        if not changes:
-            return SetParametersResult(successful=True)
-        reason = self._errors.check(changes, self._holder.robot)
-        return SetParametersResult(successful=not reason, reason=reason)
-
-    def _apply_parameters(self, parameters) -> None:
-        """Post-set callback: the validated settings and errors.* take effect at once."""
-        settings = [p.name for p in parameters if p.name in LIVE]
-        if settings:
-            self._apply_settings(settings)
-        self._apply_errors([p.name for p in parameters if p.name in ALL_ERROR_PARAMETERS])
-
-    def _apply_settings(self, names) -> None:
-        """
-        Use the live settings ``names`` (validated) from now on.
-
-        status_period: the status timer is made again with it; the thresholds: from
-        the next report on; max_joint_age: from the next joint state on (and for the
-        models of later URDFs); the markers: a new stream (the publisher made or
-        destroyed as marker_rate leaves or reaches 0).
-        """
-        value = self._value
-        if 'status_period' in names:
-            self.destroy_timer(self._status_timer)
-            self._status_timer = self._create_status_timer()
-        if set(names) & set(HEALTH_SETTINGS):
-            self._health.limits = self._health_limits()
-        if 'max_joint_age' in names:
-            holder = self._holder
-            holder.settings = dataclasses.replace(holder.settings,
-                                                  max_joint_age=value('max_joint_age'))
-            if holder.corrector is not None:
-                holder.corrector.set_max_joint_age(value('max_joint_age'))
-        if set(names) & set(MARKER_SETTINGS):
-            self._path.use_markers(self._marker_stream_factory())
-        self._log.info('set ' + ', '.join(f'{name} = {value(name):g}' for name in names))
-
-    def _apply_errors(self, changed) -> None:
-        """
-        Let the validated errors.* take effect, all at once.
-
-        The model's errors change from the next joint state on; the errors file is
-        written beside the executor (persist_errors).
-        """
-        model = self._holder.model
-        if not changed or model is None or model.robot is not self._holder.robot:
-            return  # no errors changed, or a model is being installed
-        errors = self._errors.current()
-        model.corrector.set_errors(errors)
-        self._log.info(f'error parameters updated ({", ".join(changed)})')
-        self._errors.persist_later(model.robot, errors)
-
-    def _update_error_parameters(self, request, response):
-        """
-        ~/update_error_parameters: errors.* only, all or nothing.
-
-        A refused update is answered at once; an accepted one once it is applied and,
-        with persist_errors, written (the answer then comes from the writer thread, and
-        says so if the file could not be written: the update was applied all the same).
-        """
-        reason = check_error_names([p.name for p in request.parameters])
-        if not reason and self._holder.robot is None:
-            reason = NO_ROBOT_YET
-        if reason:
-            response.result = SetParametersResult(successful=False, reason=reason)
-            return response
-        parameters = [Parameter.from_parameter_msg(p) for p in request.parameters]
-        response.result = self.set_parameters_atomically(parameters)
-        if not response.result.successful:
-            return response
-        answer = LaterAnswer(response)
-        self._errors.after_written(functools.partial(answer_persisted, answer))
-        return answer
-
     def _report_status(self) -> None:
         """Report the status (once per status_period): /diagnostics and the status line."""
         self._path.refresh()  # as a safety net for a missed "matched" event
@@ -664,83 +515,7 @@ class ScrpeNode(Node):
         self._path = None
 
 
-class ScrpeLifecycleNode(LifecycleNodeMixin, ScrpeNode):
-    """
-    scrpe_node as a managed (lifecycle) node: same parameters, topics and service.
-
-    configure checks every parameter and loads (or derives) the model, creating the
-    topics and the service (a failure leaves it unconfigured, the reason logged);
-    activate starts correcting; deactivate stops it (joint states ignored,
-    /diagnostics says inactive); cleanup releases the model and the topics.
-    """
-
-    BRING_UP_AT_START = False
-
-    def __init__(self, **kwargs):
-        ScrpeNode.__init__(self, **kwargs)
-        LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
-        change_state = self._service_change_state
-        change_state.callback = functools.partial(self._refuse_unavailable,
-                                                  change_state.callback)
-        self._answer_later_all()
-        # The lifecycle services (and the parameter ones) outlive every cleanup.
-        self._kept = self._entity_ids()
-
-    def _refuse_unavailable(self, change_state, request, response):
-        """
-        ~/change_state: answer ``success: false`` to a transition the state has not.
-
-        rclpy triggers a transition asked for by id without looking whether the current
-        state has it, and rcl's "Transition is not registered" ends the process; rclcpp
-        nodes (and rclpy by label) answer false and stay in the state.
-        """
-        transition = request.transition
-        state = self._state_machine.current_state[1]
-        available = {t[0] for t in self._state_machine.available_transitions}
-        if not transition.label and transition.id not in available:
-            self._log.warning(f'transition {TRANSITION_LABELS.get(transition.id, "?")} '
-                              f'({transition.id}) refused: not available in state {state}')
-            response.success = False
-            return response
-        return change_state(request, response)
-
-    def on_configure(self, state) -> TransitionCallbackReturn:
-        self._reread_errors = True
-        try:
-            self._bring_up()
-        except (ValueError, OSError, ParameterException, RuntimeError) as exc:
-            # RuntimeError: rclpy's word for a bad qos_overrides value.
-            self._log.error(f'configure failed: {exc}')
-            self._tear_down()
-            return TransitionCallbackReturn.FAILURE
-        except Exception as exc:  # noqa: B902 (rclpy would turn it into ERROR, unlogged)
-            self._log.error(f'configure failed: {type(exc).__name__}: {exc}')
-            self._tear_down()
-            return TransitionCallbackReturn.FAILURE
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_activate(self, state) -> TransitionCallbackReturn:
-        ignored = self._set_active(True)
-        self._log.info(f'active: correcting joint states ({ignored} joint state'
-                       f'{"" if ignored == 1 else "s"} ignored while inactive)')
-        return super().on_activate(state)
-
-    def on_deactivate(self, state) -> TransitionCallbackReturn:
-        self._set_active(False)
-        self._log.info('inactive: joint states ignored')
-        return super().on_deactivate(state)
-
-    def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self._tear_down()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self._set_active(False)
-        self._tear_down()
-        return TransitionCallbackReturn.SUCCESS
-
-
-def _prepare_process() -> None:
+def prepare_process() -> None:
     """Set what the node's process runs with (both executables)."""
     # A compensation on the command worker holds the GIL in its Python parts; a short
     # switch interval hands it to the joint-state stream sooner than the default.
@@ -753,15 +528,8 @@ def _prepare_process() -> None:
 
 def main(args=None) -> int:
     """Run the node until Ctrl-C or SIGTERM; a bad robot or errors file exits 2."""
-    _prepare_process()
+    prepare_process()
     return spin_until_shutdown(ScrpeNode, NODE_NAME, args, HELP)
-
-
-def lifecycle_main(args=None) -> int:
-    """Run the lifecycle node (unconfigured until configure) until Ctrl-C or SIGTERM."""
-    _prepare_process()
-    return spin_until_shutdown(ScrpeLifecycleNode, 'scrpe_lifecycle_node', args,
-                               LIFECYCLE_HELP + HELP)
 
 
 if __name__ == '__main__':

@@ -57,6 +57,8 @@ class _Recorder:
         self.counts = [0] * count
         self.last = time.monotonic()
         self.answered = threading.Condition(self.lock)
+        #: Joint states published so far (kept here, so that an interrupt keeps it).
+        self.published = 0
 
     def callback(self, index: int):
         def store(data: bytes) -> None:
@@ -154,7 +156,7 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
     no node answers within ``timeout`` s.
     """
     recorder = _Recorder(len(topics))
-    published, interrupted = 0, None
+    interrupted = None
 
     check_log_directory()
     context = rclpy.Context()
@@ -175,50 +177,13 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
         spinner.start()
 
         deadline = time.monotonic() + timeout
-        while publisher.get_subscription_count() < subscribers or \
-                any(s.get_publisher_count() < 1 for s in subscriptions):
-            if time.monotonic() > deadline:
-                others = f' (and {subscribers - 1} other subscriptions)' \
-                    if subscribers > 1 else ''
-                raise ValueError(f'no {node_name}{others} subscribed to '
-                                 f'{publisher.topic_name} and publishing within '
-                                 f'{timeout:g} s')
-            time.sleep(0.02)
+        _wait_for_matches(publisher, subscriptions, subscribers, node_name, deadline,
+                          timeout)
         _probe(publisher, recorder, messages, node_name, deadline)
 
         try:
-            latencies = collections.deque(maxlen=64)
-            start_wall = time.monotonic()
-            first_time = messages[0][0] if messages else 0
-            for bag_time, raw in messages:
-                if fast:
-                    with recorder.lock:
-                        before = recorder.counts[0]
-                    sent = time.monotonic()
-                    publisher.publish(raw)
-                    published += 1
-                    wait = max(MIN_ANSWER_WAIT, ANSWER_FACTOR * statistics.median(latencies)
-                               if latencies else 1.0)
-                    with recorder.lock:
-                        if recorder.answered.wait_for(lambda: recorder.counts[0] > before,
-                                                      timeout=wait):
-                            latencies.append(time.monotonic() - sent)
-                else:
-                    due = start_wall + (bag_time - first_time) * 1e-9 / rate
-                    pause = due - time.monotonic()
-                    if pause > 0:
-                        time.sleep(pause)
-                    publisher.publish(raw)
-                    published += 1
-
-            finish = time.monotonic() + timeout
-            while time.monotonic() < finish:
-                with recorder.lock:
-                    quiet = time.monotonic() - recorder.last > QUIET
-                    even = len(set(recorder.counts)) == 1
-                if quiet and even:
-                    break
-                time.sleep(0.02)
+            _publish(publisher, recorder, messages, fast, rate)
+            _wait_until_quiet(recorder, timeout)
         except KeyboardInterrupt as exc:
             interrupted = exc
             _drain(recorder)
@@ -228,4 +193,62 @@ def replay(messages, topics, publish_topic: str, node_name: str, fast: bool,
     with recorder.lock:
         received = sorted(recorder.received, key=lambda item: item[0])
         counts = list(recorder.counts)
-    return received, counts, published, interrupted
+    return received, counts, recorder.published, interrupted
+
+
+def _wait_for_matches(publisher, subscriptions, subscribers: int, node_name: str,
+                      deadline: float, timeout: float) -> None:
+    """Wait until ``subscribers`` subscriptions and every recorded topic have matched."""
+    while publisher.get_subscription_count() < subscribers or \
+            any(s.get_publisher_count() < 1 for s in subscriptions):
+        if time.monotonic() > deadline:
+            others = f' (and {subscribers - 1} other subscriptions)' \
+                if subscribers > 1 else ''
+            raise ValueError(f'no {node_name}{others} subscribed to '
+                             f'{publisher.topic_name} and publishing within '
+                             f'{timeout:g} s')
+        time.sleep(0.02)
+
+
+def _publish(publisher, recorder: _Recorder, messages, fast: bool, rate: float) -> None:
+    """
+    Publish ``messages``: ``fast``, each once the last is answered; else at ``rate``.
+
+    Fast: the wait for an answer is :data:`ANSWER_FACTOR` times the median latency so
+    far (at least :data:`MIN_ANSWER_WAIT`); at a rate, the bag's own timing, scaled.
+    """
+    latencies = collections.deque(maxlen=64)
+    start_wall = time.monotonic()
+    first_time = messages[0][0] if messages else 0
+    for bag_time, raw in messages:
+        if fast:
+            with recorder.lock:
+                before = recorder.counts[0]
+            sent = time.monotonic()
+            publisher.publish(raw)
+            recorder.published += 1
+            wait = max(MIN_ANSWER_WAIT, ANSWER_FACTOR * statistics.median(latencies)
+                       if latencies else 1.0)
+            with recorder.lock:
+                if recorder.answered.wait_for(lambda: recorder.counts[0] > before,
+                                              timeout=wait):
+                    latencies.append(time.monotonic() - sent)
+        else:
+            due = start_wall + (bag_time - first_time) * 1e-9 / rate
+            pause = due - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+            publisher.publish(raw)
+            recorder.published += 1
+
+
+def _wait_until_quiet(recorder: _Recorder, timeout: float) -> None:
+    """Wait (up to ``timeout`` s) until the answers stop and every topic has as many."""
+    finish = time.monotonic() + timeout
+    while time.monotonic() < finish:
+        with recorder.lock:
+            quiet = time.monotonic() - recorder.last > QUIET
+            even = len(set(recorder.counts)) == 1
+        if quiet and even:
+            break
+        time.sleep(0.02)

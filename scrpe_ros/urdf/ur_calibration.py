@@ -30,7 +30,9 @@ from typing import Dict
 
 import numpy as np
 
-from ..calibration.identification import IdentificationResult, Identifier, Measurements
+from ..calibration.identification import Identifier
+from ..calibration.identification_result import IdentificationResult
+from ..calibration.measurements import Measurements
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian
 from ..model.description import Joint, RobotDescription
@@ -141,7 +143,7 @@ def fit_small_errors(compiled: CompiledModel, jacobian: CompiledJacobian,
     truth = exact_pose(calibrated, Qv)
     check = Identifier(compiled, jacobian, Measurements(
         q=Qv, position=truth[:, :3, 3], rotation=truth[:, :3, :3]))
-    norms = check.residual_norms(result.errors)
+    norms = check.model.residual_norms(result.errors)
     validation = {'position_rms': float(np.sqrt(np.mean(norms[:, 0] ** 2))),
                   'position_max': float(norms[:, 0].max()),
                   'orientation_rms': float(np.sqrt(np.mean(norms[:, 1] ** 2))),

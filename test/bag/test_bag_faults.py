@@ -31,7 +31,7 @@ FORCE_RULE = '--force replaces only a bag: metadata.yaml and its storage files'
 
 def write_bag(path, count=40, storage='sqlite3'):
     write_joint_state_bag(path, synthetic_joint_states(NAMES, count, seed=4),
-                              storage=storage)
+                          storage=storage)
 
 
 def bag_args(input_bag, output, *extra):
@@ -133,7 +133,7 @@ def test_the_writer_itself_never_replaces_what_is_not_a_bag(tmp_path):
     write_bag(tmp_path / 'in')
     with pytest.raises(ValueError, match='is or holds the input bag'):
         with atomic_bag_writer(tmp_path / 'in', replace=True,
-                                   protect=[tmp_path / 'in']):
+                               protect=[tmp_path / 'in']):
             pass
     assert tree(tmp_path / 'D') == {'thesis.tex': b'x\n'}
     assert sorted(os.listdir(tmp_path)) == ['D', 'in']

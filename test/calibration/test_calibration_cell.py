@@ -7,8 +7,8 @@ import os
 from conftest import robot_path, ROOT
 import numpy as np
 import pytest
-from scrpe_ros.calibration.identification import FRAME_NAMES, Identifier, Measurements, \
-    read_measurements, split_holdout, write_measurements
+from scrpe_ros.calibration.identification import FRAME_NAMES, Identifier, split_holdout
+from scrpe_ros.calibration.measurements import Measurements, read_measurements, write_measurements
 from scrpe_ros.calibration.pose_planning import plan_poses
 from scrpe_ros.cli import main
 from scrpe_ros.model.kinematics import dh_parameters, exact_pose, link_transforms

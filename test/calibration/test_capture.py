@@ -21,7 +21,7 @@ from conftest import errors_path, free_domain, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.calibration.capture_session import StillDetector
-from scrpe_ros.calibration.identification import read_measurements
+from scrpe_ros.calibration.measurements import read_measurements
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.robot_file import load_robot

@@ -20,8 +20,8 @@ from conftest import errors_path, free_domain, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.calibration.capture_session import CaptureResult
-from scrpe_ros.calibration.driven_capture import check_postures, move_time, PostureHold
-from scrpe_ros.calibration.identification import read_measurements
+from scrpe_ros.calibration.driven_postures import check_postures, move_time, PostureHold
+from scrpe_ros.calibration.measurements import read_measurements
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot

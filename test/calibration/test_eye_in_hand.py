@@ -11,8 +11,8 @@ import json
 from conftest import robot_path
 import numpy as np
 import pytest
-from scrpe_ros.calibration.identification import MeasurementModel, Measurements, \
-    write_measurements
+from scrpe_ros.calibration.measurement_model import MeasurementModel
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
 from scrpe_ros.cli import main
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot

@@ -5,8 +5,8 @@ import json
 from conftest import robot_path
 import numpy as np
 import pytest
-from scrpe_ros.calibration.identification import Identifier, Measurements, read_measurements, \
-    write_measurements
+from scrpe_ros.calibration.identification import Identifier
+from scrpe_ros.calibration.measurements import Measurements, read_measurements, write_measurements
 from scrpe_ros.cli import main
 from scrpe_ros.evaluation.jacobians import parameter_index, pose_jacobian
 from scrpe_ros.model.errors_file import load_errors
@@ -143,7 +143,7 @@ def test_orientation_data_identifies_the_last_link_rotation(puma):
     # Orientations are exact here; only theta6 + theta4-type combinations are shared,
     # so compare the orientation the model predicts on new configurations.
     check = simulate(robot, truth, 50, seed=7, orientation=True, noise=0.0)
-    norms = Identifier(model, jacobian, check).residual_norms(result.errors)
+    norms = Identifier(model, jacobian, check).model.residual_norms(result.errors)
     assert np.sqrt(np.mean(norms[:, 1] ** 2)) < 1e-5
     assert np.isfinite(result.std.flat[k]) and result.std.flat[k] < 1e-4
 
@@ -263,18 +263,19 @@ def test_unknown_fix_name_exits_2(tmp_path, capsys):
 @pytest.mark.parametrize('orientation', [False, True])
 def test_row_blocks_give_the_same_residuals_jacobian_and_fit(puma, monkeypatch, orientation):
     """Residuals and Jacobians in blocks of rows (bounded memory) equal one batch."""
-    import scrpe_ros.calibration.identification as identification
+    import scrpe_ros.calibration.measurement_model as measurement_model
+    from scrpe_ros.model.rotations import frame_transforms
     robot, model, jacobian = puma
     data = simulate(robot, true_errors(21), 50, seed=22, orientation=orientation)
-    base = identification.frame_transforms(np.array([0.3, -0.2, 0.1, 0.02, 0.01, 0.4]))
+    base = frame_transforms(np.array([0.3, -0.2, 0.1, 0.02, 0.01, 0.4]))
     errors = true_errors(23)
     whole = Identifier(model, jacobian, data, base=base)
-    r, J = whole.residual(errors), whole.jacobian_matrix(errors)
+    r, J = whole.model.residual(errors), whole.model.jacobian_matrix(errors)
     fit = whole.fit(estimate_base=True)
-    monkeypatch.setattr(identification, 'CHUNK_ROWS', 7)
+    monkeypatch.setattr(measurement_model, 'CHUNK_ROWS', 7)
     blocks = Identifier(model, jacobian, data, base=base)
-    assert np.array_equal(blocks.residual(errors), r)
-    assert np.array_equal(blocks.jacobian_matrix(errors), J)
+    assert np.array_equal(blocks.model.residual(errors), r)
+    assert np.array_equal(blocks.model.jacobian_matrix(errors), J)
     assert np.abs(blocks.fit(estimate_base=True).errors - fit.errors).max() < 1e-12
 
 

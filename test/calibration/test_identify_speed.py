@@ -3,8 +3,9 @@
 from conftest import robot_path
 import numpy as np
 import pytest
-from scrpe_ros.calibration.identification import analyse, comparison_fit, gram_factor, \
-    Identifier, Measurements
+from scrpe_ros.calibration.identifiability import analyse, gram_factor
+from scrpe_ros.calibration.identification import comparison_fit, Identifier
+from scrpe_ros.calibration.measurements import Measurements
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
@@ -52,14 +53,14 @@ def test_kept_jacobians_equal_fresh_ones(puma):
     data = simulate(robot, 40, seed=5)
     identifier = Identifier(model, jacobian, data)
     errors = np.full((6, 5), 1e-3)
-    first = identifier._fit_jacobian(data, errors, np.eye(4), np.eye(4))
-    other = identifier._fit_jacobian(data, 2 * errors, np.eye(4), np.eye(4))
-    again = identifier._fit_jacobian(data, errors, np.eye(4), np.eye(4))
+    first = identifier.model.fit_jacobian(data, errors, np.eye(4), np.eye(4))
+    other = identifier.model.fit_jacobian(data, 2 * errors, np.eye(4), np.eye(4))
+    again = identifier.model.fit_jacobian(data, errors, np.eye(4), np.eye(4))
     assert again is first
-    assert np.array_equal(first, identifier._jacobian(data, errors, np.eye(4), np.eye(4)))
-    assert np.array_equal(other, identifier._jacobian(data, 2 * errors, np.eye(4),
-                                                      np.eye(4)))
-    frames = identifier._fit_jacobian(data, errors, np.eye(4), np.eye(4), links=False)
+    model = identifier.model
+    assert np.array_equal(first, model.rows_jacobian(data, errors, np.eye(4), np.eye(4)))
+    assert np.array_equal(other, model.rows_jacobian(data, 2 * errors, np.eye(4), np.eye(4)))
+    frames = identifier.model.fit_jacobian(data, errors, np.eye(4), np.eye(4), links=False)
     columns = identifier.layout.frames
     assert np.array_equal(frames[:, columns], first[:, columns])
     assert not frames[:, identifier.layout.links].any()

@@ -7,8 +7,9 @@ from scipy.optimize import least_squares
 from scipy.special import chdtri
 from scipy.stats import chi
 from scrpe_ros.calibration import relinearisation
-from scrpe_ros.calibration.identification import Identifier, Measurements
+from scrpe_ros.calibration.identification import Identifier
 from scrpe_ros.calibration.least_squares import chi_square_isf, LOSS_FUNCTIONS, solve
+from scrpe_ros.calibration.measurements import Measurements
 from scrpe_ros.calibration.residual_statistics import OUTLIER_QUANTILE
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot

@@ -4,7 +4,7 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.calibration.identifiability import CONTRADICTS, least_supported
-from scrpe_ros.calibration.identification import Measurements, write_measurements
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
 from scrpe_ros.calibration.residual_statistics import repeat_noise
 from scrpe_ros.cli import main
 from scrpe_ros.model.kinematics import exact_pose

@@ -518,7 +518,8 @@ def test_a_non_utf8_robot_file_is_named(tmp_path, capsys):
 
 def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
     from scrpe_ros.model import description, yaml_files
-    assert yaml_files.YAML_LOADER is getattr(__import__('yaml'), 'CSafeLoader')
+    # libyaml's safe loader, with the refusal of a key given twice on top of it.
+    assert yaml_files.YAML_LOADER.__mro__[1] is getattr(__import__('yaml'), 'CSafeLoader')
     big = tmp_path / 'big.yaml'
     big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (yaml_files.MAX_FILE_BYTES))
     with pytest.raises(ValueError, match=r'big.yaml: larger than 1 MB, not a robot file$'):
@@ -534,7 +535,7 @@ def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
 
 
 def test_a_csv_with_a_bom_reads_and_shows_no_invisible_character(tmp_path, capsys):
-    from scrpe_ros.calibration.identification import read_measurements
+    from scrpe_ros.calibration.measurements import read_measurements
     robot = load_robot(robot_path('planar3'))
     path = tmp_path / 'm.csv'
     path.write_text('\ufeffq1,q2,q3,x,y,z\n10,20,30,1,2,3\n', encoding='utf-8')

@@ -551,7 +551,7 @@ def test_a_forged_jacobian_peaked_at_the_home_pose_is_caught(planar, tmp_path):
     rewrite(os.path.join(tmp_path, name), forge)
     warnings = Warnings()
     jacobian = model_loading.load_error_jacobian(planar, 2, cache_dir=str(tmp_path),
-                                            warn=warnings)
+                                                 warn=warnings)
     assert len(warnings) == 1 and 'self-check failed' in warnings[0]
     assert_right_jacobian(jacobian, planar, 2, 'errors')
     fresh = scrpe_ros.symbolic.build.build_error_jacobian(planar, 2)

@@ -75,9 +75,9 @@ def test_the_extension_is_built_and_current_where_a_compiler_exists():
         pytest.skip('no C compiler runs ($CC, or the one Python was built with): the '
                     'Python path alone')
     assert _native is not None, (
-        f'scrpe_ros.evaluation._native cannot be imported ({NATIVE_IMPORT_ERROR}) though {compiler} '
-        'is here: rebuild it (make install, or python setup.py build_ext --inplace)')
-    source = os.path.join(os.path.dirname(scrpe_ros.__file__), '_native.c')
+        f'scrpe_ros.evaluation._native cannot be imported ({NATIVE_IMPORT_ERROR}) though '
+        f'{compiler} is here: rebuild it (make install, or python setup.py build_ext --inplace)')
+    source = os.path.join(os.path.dirname(scrpe_ros.__file__), 'evaluation', '_native.c')
     assert os.path.getmtime(_native.__file__) >= os.path.getmtime(source), (
         f'{_native.__file__} is older than {source}: rebuild it (make install, or '
         'python setup.py build_ext --inplace)')

@@ -7,7 +7,7 @@ import os
 from conftest import errors_path, robot_path, ROOT
 import numpy as np
 import pytest
-from scrpe_ros.calibration.identification import Measurements, write_measurements
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
 from scrpe_ros.cli import main
 from scrpe_ros.model.description import ErrorsForAnotherRobot, Frame, robot_fingerprint, \
     RobotFileError

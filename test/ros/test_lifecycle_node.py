@@ -22,8 +22,8 @@ from test_node_monitoring import Monitor, values
 
 pytestmark = pytest.mark.slow
 
-LIFECYCLE = executable('scrpe_lifecycle_node', '-c', 'import sys; from scrpe_ros.ros.node '
-                       'import lifecycle_main; sys.exit(lifecycle_main())')
+LIFECYCLE = executable('scrpe_lifecycle_node', '-c', 'import sys; from '
+                       'scrpe_ros.ros.lifecycle_node import main; sys.exit(main())')
 
 
 class Manager(Monitor):

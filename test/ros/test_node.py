@@ -700,9 +700,15 @@ def test_the_demo_publishes_the_trajectory_with_stamps():
     v = np.array([s.velocity for s in states])
     assert np.all(np.diff(t) > 0)
     assert np.abs(q).max() <= REVOLUTE_AMPLITUDE
-    # Velocity is the derivative of position along the stamps (trapezoid rule).
+    # Velocity is the derivative of position along the stamps (trapezoid rule), over
+    # consecutive states one period (100 Hz) apart: on a loaded machine a state can be
+    # late or lost (best effort), and over a longer gap the trapezoid rule's own error
+    # (dt^2 times the motion's third derivative) exceeds the tolerance.
     dt = np.diff(t)[:, None]
-    assert np.allclose(np.diff(q, axis=0) / dt, 0.5 * (v[1:] + v[:-1]), atol=2e-3)
+    one_period = dt[:, 0] < 1.5 / 100
+    assert one_period.sum() >= 10, dt[:, 0]
+    assert np.allclose((np.diff(q, axis=0) / dt)[one_period],
+                       (0.5 * (v[1:] + v[:-1]))[one_period], atol=2e-3)
     assert np.abs(v).max() > 0.05
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
-from scrpe_ros.calibration.identification import Measurements, write_measurements
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
 from scrpe_ros.cli import main
 from scrpe_ros.model.description import robot_fingerprint
 from scrpe_ros.model.errors_file import errors_file_data, errors_to_yaml_dict, load_errors

@@ -14,7 +14,7 @@ from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.ros import parameter_table
-from scrpe_ros.ros.node import ScrpeLifecycleNode
+from scrpe_ros.ros.lifecycle_node import ScrpeLifecycleNode
 from test_node import node_command
 import yaml
 

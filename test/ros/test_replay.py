@@ -240,7 +240,7 @@ def test_an_interrupted_replay_keeps_what_was_recorded(tmp_path, node, sig):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     samples = synthetic_joint_states(['joint1', 'joint2', 'joint3'], 40, rate_hz=50.0,
-                                         shuffle=False, seed=3)
+                                     shuffle=False, seed=3)
     write_joint_state_bag(tmp_path / 'in', samples)
     stamps = [s.stamp_ns for s in samples]
     context = rclpy.Context()
