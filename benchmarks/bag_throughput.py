@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Throughput of ``scrpe bag`` against the straightforward script (benchmarks/bag_naive.py).
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Bag throughput and node CPU per state of two checkouts, measured in alternation.
 

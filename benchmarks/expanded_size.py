@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The expanded text's size estimate against the terms really printed, 6 to 12 joints.
 

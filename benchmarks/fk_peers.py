@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 One evaluation and batches of the compiled model beside exact forward kinematics.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Chains of 20 to 40 joints: whole-process times and peak memory, medians of runs.
 

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The straightforward SymPy derivation of dT, the baseline for ``scrpe bench``.
 

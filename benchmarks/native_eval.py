@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The native path beside its peers: one evaluation and batches (not a test: prints figures).
 

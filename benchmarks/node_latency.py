@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Latency, CPU and start-up of ``scrpe_node`` over real DDS (not a test: prints figures).
 

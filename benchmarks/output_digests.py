@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Digests of what ``scrpe bag`` writes (bags and CSV), to compare two checkouts.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The node's per-state work and ``scrpe bag``'s batch, in process (no DDS): microseconds.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A bare rclpy relay shaped like ``scrpe_node``, for ``node_latency.py --relay``.
 

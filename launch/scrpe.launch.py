@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Launch scrpe_node with config/scrpe_node.yaml, and optionally scrpe_demo.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Symbolic pose-error models of Denavit-Hartenberg robots (SCRPE, 1990) for ROS 2.
 

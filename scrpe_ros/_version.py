@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The package's version, written once: setup.py reads it, package.xml says the same."""
 
 #: Part of every cache key; test/test_packaging.py checks it against package.xml and the

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Where the shipped robot and error files are: share/scrpe_ros or the checkout."""
 
 import os

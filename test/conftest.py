@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: robots built in the tests, paths of the shipped files, DDS domains."""
 
 import fcntl

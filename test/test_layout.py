@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The seams of the house: what each sub-package may import, checked in fresh processes."""
 
 import ast

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Every shell example of README.md and docs/ runs as written and prints what it shows.
 

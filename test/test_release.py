@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The files a ROS reviewer asks for (REP-2004): licence, changelog, package metadata.
 

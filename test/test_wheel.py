@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A pip user's install: a platform wheel of a clean copy, in a fresh venv without ROS.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Offline processing of rosbag2 bags with rosbags: no rclpy, no ROS message packages.
 

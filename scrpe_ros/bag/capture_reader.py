@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The bag side of ``scrpe capture``: a recorded cell's joint states and readings, read.
 

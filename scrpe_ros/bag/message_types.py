@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The rosbags side of the message types: a typestore of them, and rosbags messages.
 

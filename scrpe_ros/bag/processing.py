@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Offline processing of recorded joint states: rosbag2 in, the node's topics out.
 

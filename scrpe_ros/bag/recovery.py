@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Reading what a damaged rosbag2 bag still holds: a truncated mcap, a split bag short of a part.
 

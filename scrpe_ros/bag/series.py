@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Per-message series of a bag run kept on disk, so that memory does not grow with the bag.
 

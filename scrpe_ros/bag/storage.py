@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 files (sqlite3 or mcap, through rosbags): open, and joint-state bags written."""
 
 import contextlib

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Writing rosbag2 bags: atomically, fast, compressed and split as ``ros2 bag record`` does.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The driven capture's rules, without ROS: limits, move times, and when a posture is held.
 

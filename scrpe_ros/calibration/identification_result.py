@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The result of an identification: errors, base and tool, with their statistics."""
 
 from dataclasses import dataclass, field

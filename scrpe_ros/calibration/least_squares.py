@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Nonlinear least squares with robust losses: a trust-region Gauss-Newton in NumPy.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Where a measurement was taken: in a frame fixed in the cell, or in one the tool carries.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The measured poses of a measurement set as one compiled model: residuals and Jacobians.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Sensitivity of the pose error to the error parameters (the paper's section 4).
 

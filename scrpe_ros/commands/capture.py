@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe capture ROBOT --measured TOPIC --output M.csv [--bag BAG]``: measurements from ROS.
 

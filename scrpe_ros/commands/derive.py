@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe derive ROBOT.yaml``: print the symbolic model (A_i, 0T_N, dT) or code for it.
 

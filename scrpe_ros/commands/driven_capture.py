@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe capture ROBOT --drive POSES.csv --trajectory-topic TOPIC ...``: the driven capture.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe evaluate ROBOT.yaml --joints ...``: the model's numbers at one configuration.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe export-urdf URDF --base LINK --tip LINK --errors E.yaml --output OUT``.
 

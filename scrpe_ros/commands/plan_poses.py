@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe plan-poses ROBOT.yaml --count N --output POSES.csv``: configurations to measure.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """A progress bar on a terminal (the command line's; the core reports counts only)."""
 
 import sys

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe replay INPUT_BAG --record OUTPUT_BAG``: a bag's joint states through the live node.
 

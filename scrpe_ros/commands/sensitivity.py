@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 r"""
 ``scrpe sensitivity``: one-at-a-time sweeps and the workspace map of the errors.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe update-errors ERRORS.yaml``: push an errors file into a running scrpe_node.
 

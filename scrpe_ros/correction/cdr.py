@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 CDR bytes of the messages scrpe_ros writes and the joint states it reads, no ROS package.
 

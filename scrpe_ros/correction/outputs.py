@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The one table of outputs: what the node publishes and ``scrpe bag`` writes.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Joint states in, corrected poses out: the core shared by the node and ``scrpe bag``.
 

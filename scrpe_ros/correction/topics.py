@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Message types as rosbag2 and rosbags spell them, and the error-magnitude labels.
 

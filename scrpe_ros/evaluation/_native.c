@@ -1,3 +1,5 @@
+/* Copyright 2026 The scrpe_ros authors
+ * SPDX-License-Identifier: Apache-2.0 */
 /*
  * scrpe_ros.evaluation._native: the native path of the compiled model (scrpe_ros/evaluation/native.py).
  *

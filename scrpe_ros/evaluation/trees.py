@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Expression trees: the one grammar of the JSON trees in tapes and in the model cache.
 

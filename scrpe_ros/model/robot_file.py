@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The robot file (YAML, schema in docs/model.md) -> a validated RobotDescription.
 

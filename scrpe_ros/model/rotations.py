@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Rotation maths, in one place: polar projection, logarithm and quaternions.
 

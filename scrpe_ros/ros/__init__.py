@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The ROS 2 edge: the only sub-package that imports rclpy and ROS message packages.
 

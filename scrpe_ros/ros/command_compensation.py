@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The node's joint commands: ``~/joint_command`` in, ``~/compensated_joint_command`` out.
 

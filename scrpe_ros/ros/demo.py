@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe_demo``: a smooth joint trajectory on ``joint_states`` for trying the node.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The node's hot path: one serialised JointState in, the outputs with subscribers out.
 

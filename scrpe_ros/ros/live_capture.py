@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The live side of ``scrpe capture``: joint states and a tracker's readings over DDS.
 

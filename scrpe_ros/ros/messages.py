@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The rclpy message class of a type named as rosbag2 spells it (the output table's)."""
 
 import importlib

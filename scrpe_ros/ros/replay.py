@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The publishing side of ``scrpe replay``: a bag's joint states into a running node.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The one ``main`` of the package's ROS 2 executables (node and demo)."""
 
 import gc

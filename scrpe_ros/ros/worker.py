@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """A worker thread for the node's slow requests, so that joint states never wait for them."""
 
 import collections

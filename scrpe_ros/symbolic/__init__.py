@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The symbolic model: the only sub-package that imports SymPy and SymEngine.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Symbolic models in the model cache: exact JSON trees, whitelisted on loading.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The symbolic pose-error model (Vira, Gill & Tunstel 1990, Eqs. 4-16).
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Tapes (:mod:`scrpe_ros.evaluation.tape`) made from SymPy and SymEngine expressions."""
 
 from typing import Sequence

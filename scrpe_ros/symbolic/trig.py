@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Compound angles on a polynomial representation: what SymPy's TR10i does, much faster.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ur_description's kinematics file of a calibrated chain (``export-urdf --format ur``).
 

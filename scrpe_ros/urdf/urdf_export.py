@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A calibrated URDF: the chain's joint origins moved so that its kinematics are exact.
 

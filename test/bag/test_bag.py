@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``scrpe bag``: rosbag2 joint states in, the node's topics out, checked value by value."""
 
 import io

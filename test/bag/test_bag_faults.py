@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Output bags and files under faults (issue 32): ``--force``, signals, a full disk, limits.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Bags as ros2 bag users have them, in and out of ``scrpe bag``.
 

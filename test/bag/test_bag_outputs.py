@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The output table drives ``scrpe bag``: its rows are the bag's topics and the CSV's columns."""
 
 import csv

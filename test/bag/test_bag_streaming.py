@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``scrpe bag`` in bounded memory: small chunks and spools give the same bag and figures."""
 
 import math

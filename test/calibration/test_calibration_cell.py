@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """A calibration cell: tracker frame, tool point, outliers, holdout, refusals, pose planning."""
 
 import importlib.util

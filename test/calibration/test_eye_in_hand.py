@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A camera on the arm seeing a fixed board (``--measured-in tool``), simulated exactly.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The shortcuts of identification (Gram factor, kept Jacobians, comparison subsample)."""
 
 from conftest import robot_path

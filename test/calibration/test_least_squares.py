@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """scrpe_ros.calibration.least_squares against scipy: the same steps to the same minimum."""
 
 from conftest import robot_path

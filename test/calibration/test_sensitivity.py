@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Sensitivity sweeps against the paper's Figure 9 and the workspace map against FK."""
 
 import csv

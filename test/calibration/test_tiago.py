@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Calibration on real data: FIGAROH's TIAGo motion-capture sessions (test/data/tiago).
 

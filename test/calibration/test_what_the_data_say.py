@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Sessions that contradict the model, and validation files the fit predicts worse."""
 
 from conftest import robot_path

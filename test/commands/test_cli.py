@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The scrpe command line: derive and evaluate, their contracts and their errors."""
 
 import json

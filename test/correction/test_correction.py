@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The shared joint-state core: quaternions, joint matching, batch equals single."""
 
 from conftest import errors_path, robot_path

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The verdict behind /diagnostics (scrpe_ros.correction.health), on a clock the test drives."""
 
 from types import SimpleNamespace

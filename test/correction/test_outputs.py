@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The output table: today's topic names and CSV columns (contracts), the whole record."""
 
 from scrpe_ros.correction.outputs import OUTPUT_TOPICS, output_topics, OUTPUTS

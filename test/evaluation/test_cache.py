@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The model cache: hits, and every way an entry can be bad, end in the right model."""
 
 import json

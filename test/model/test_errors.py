@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The owner of the error-vector layout (scrpe_ros.model.error_layout), checked entry by entry."""
 
 import math

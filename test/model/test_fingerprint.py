@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Errors files name their robot: robot_fingerprint, and every reader refuses another's."""
 
 from dataclasses import replace

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Base and tool frames, modified DH, joint limits and the base/tool errors."""
 
 import math

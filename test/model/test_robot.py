@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Robot and error files: the schema, units, and one clear line for every bad file."""
 
 import math

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 scrpe_lifecycle_node driven through the lifecycle_msgs services over real DDS.
 

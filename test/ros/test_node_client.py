@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``scrpe update-errors`` and ``scrpe show-errors`` against scrpe_node over real DDS."""
 
 from dataclasses import replace

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``~/joint_command`` -> ``~/compensated_joint_command`` of scrpe_node over real DDS."""
 
 import os

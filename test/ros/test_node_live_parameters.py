@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Thresholds and rates set while the node runs (``ros2 param set``), over real DDS.
 

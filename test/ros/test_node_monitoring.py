@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``/diagnostics`` and ``~/markers`` of scrpe_node over real DDS."""
 
 import contextlib

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The node's pure parameter validation and conversions (no rclpy, no DDS)."""
 
 import math

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The shipped parameters file (keyed ``/**``) read by a renamed, namespaced node."""
 
 import os

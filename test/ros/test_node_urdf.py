@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 scrpe_node from a URDF over real DDS: the robot_description parameter and topic.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Bag-based testing of the live node: ``scrpe replay`` against ``scrpe bag``.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The node's command worker: in order, bounded like a KEEP_LAST history, survives errors."""
 
 import threading

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A simulated calibration cell: the tests' stand-in for a robot, a tracker and a recorder.
 

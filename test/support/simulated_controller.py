@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A simulated robot cell over DDS: a trajectory controller and a tracker, for driven capture.
 

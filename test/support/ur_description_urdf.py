@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A URDF of the shape ur_description's ``ur_macro.xacro`` makes, from a kinematics file.
 

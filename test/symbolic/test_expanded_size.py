@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The size of the expanded forms, estimated before anything is expanded, and its limit.
 

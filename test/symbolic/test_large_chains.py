@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 20- and 30-joint chains (test/data/hyper20.yaml, coil30.yaml) against exact kinematics.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The symbolic engine against the paper's example and the exact perturbed kinematics."""
 
 from conftest import build_model_from_expressions, errors_path, robot_path

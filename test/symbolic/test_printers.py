@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The output formats of ``scrpe derive``: read back, compiled and run where possible.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 scrpe export-urdf --format ur: ur_description's kinematics file of a calibrated UR.
 

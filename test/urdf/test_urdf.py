@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """scrpe import-urdf against an independent URDF forward kinematics, on awkward URDFs."""
 
 import json
