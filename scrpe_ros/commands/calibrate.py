@@ -138,7 +138,8 @@ def run(args) -> int:
         write_summary(paths, robot, args, len(fitted), done)
     if args.push is not None:
         status = run_step('update-errors', update_errors,
-                          [paths['errors'], '--node', args.push, '--robot', args.robot])
+                          [paths['errors'], '--node', args.push, '--robot', args.robot,
+                           '--timeout', repr(args.timeout)])
         if status:
             return status
         done.append(f'errors pushed to {args.push}')

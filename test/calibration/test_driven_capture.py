@@ -18,12 +18,13 @@ import sys
 import threading
 import time
 
-from conftest import errors_path, free_domain, robot_path
+from conftest import errors_path, free_domain, ROOT, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.calibration.capture_session import CaptureResult
 from scrpe_ros.calibration.driven_postures import check_postures, move_time, PostureHold
 from scrpe_ros.calibration.measurements import read_measurements
+from scrpe_ros.cli import main
 from scrpe_ros.model.errors_file import load_errors
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
@@ -32,6 +33,7 @@ from simulated_controller import SimulatedCell
 BIN = os.path.dirname(sys.executable)
 NOISE = 1e-5
 TRAJECTORY = '/arm_controller/joint_trajectory'
+UR5E_URDF = os.path.join(ROOT, 'config', 'urdf', 'ur5e.urdf')
 #: Postures (deg) of the PUMA, robot file units.
 POSTURES = np.array([[10, 20, 30, 40, 50, 60], [-10, -20, 15, 5, 25, -30],
                      [30, -40, 20, -15, 35, 10], [-25, 10, -20, 30, -45, 20]], dtype=float)
@@ -120,8 +122,9 @@ def cell_of(puma):
     """Start a simulated cell (at the zero posture) on a free domain; closed after."""
     cells = []
 
-    def start(**options):
-        robot, errors = puma
+    def start(robot=None, errors=None, **options):
+        if robot is None:
+            robot, errors = puma
         domain = free_domain()
         cell = SimulatedCell(domain, robot, np.zeros(robot.dof), errors, noise=NOISE,
                              **options)
@@ -283,6 +286,29 @@ def test_a_stop_holds_the_robot_and_keeps_the_rows(tmp_path, puma, cell_of, stop
     hold_was_sent(cell)
 
 
+def test_a_posture_not_reached_holds_the_robot_and_keeps_the_rows(tmp_path, puma, cell_of):
+    """The third move stops halfway (an obstacle): held, exit 1, the first two rows kept."""
+    robot, errors = puma
+    cell, domain = cell_of(blocked_at=3)
+    poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
+    output = tmp_path / 'm.csv'
+    status, out, err = Run(capture_argv(robot_path('puma600'), poses, output, '--timeout',
+                                        '5'), domain).finish()
+    assert status == 1, err
+    assert out.endswith('2/4 recorded\n3/4 not reached within 5 s: robot held at its '
+                        'measured position\n2 rows from 2 still segments (0 skipped)\n')
+    assert err.endswith('scrpe capture: warning: stopped (not reached within 5 s) after 2 '
+                        f'of 4 postures recorded; the robot was held; {output} holds them '
+                        '(exit status 1)\n')
+    check_rows(robot, errors, read_measurements(str(output), robot), POSTURES[:2])
+    # Three moves, the fourth posture never sent, then the hold where the robot stopped.
+    assert len(cell.trajectories) == 4
+    stopped_at = cell.trajectories[-1][3]
+    np.testing.assert_allclose(stopped_at, 0.5 * (cell.trajectories[2][3]
+                                                  + cell.trajectories[2][1]), atol=1e-9)
+    hold_was_sent(cell)
+
+
 # --------------------------------------------------------------------------- calibrate
 
 def test_calibrate_end_to_end_recovers_the_errors(tmp_path, puma, cell_of):
@@ -320,6 +346,60 @@ def test_calibrate_end_to_end_recovers_the_errors(tmp_path, puma, cell_of):
     summary = (out_dir / 'summary.md').read_text()
     assert f'| held-out rows (4, held_out.csv), RMS | {held["before"]["rms"]:.6g} | ' \
            f'{held["after"]["rms"]:.6g} |' in summary
+
+
+def test_calibrate_writes_the_calibrated_urdf_and_pushes_the_errors(tmp_path, cell_of):
+    """A UR5e from its URDF: calibrate --urdf --push; the URDF and the node take the fit."""
+    from test_node import NodeProcess
+    robot_file = tmp_path / 'ur5e.yaml'
+    assert main(['import-urdf', UR5E_URDF, '--base', 'base_link', '--tip', 'tool0',
+                 '--output', str(robot_file)]) == 0
+    robot = load_robot(str(robot_file))
+    errors = np.random.default_rng(8).normal(0.0, 5e-4, (robot.dof, 5))
+    cell, domain = cell_of(robot, errors)
+    assert main(['plan-poses', str(robot_file), '--count', '16', '--position-only',
+                 '--output', str(tmp_path / 'poses.csv')]) == 0
+    node = NodeProcess({'robot': str(robot_file), 'cache_dir': str(tmp_path / 'cache')},
+                       domain)
+    try:
+        assert node.wait_for('ready:', 240), node.output()
+        out_dir = tmp_path / 'cal'
+        argv = [os.path.join(BIN, 'scrpe'), 'calibrate', str(robot_file), '--drive',
+                str(tmp_path / 'poses.csv'), '--trajectory-topic', TRAJECTORY,
+                '--measured', '/tracker/point', '--output-dir', str(out_dir),
+                '--move-time', '0.3', '--settle', '0.3', '--timeout', '60', '--urdf',
+                UR5E_URDF, '--base', 'base_link', '--tip', 'tool0', '--push',
+                '/scrpe_node']
+        status, out, err = Run(argv, domain).finish(timeout=400)
+        assert status == 0, err
+        assert out.endswith(f'{out_dir / "summary.md"}: errors: errors.yaml, report: '
+                            'report.json; calibrated URDF: calibrated.urdf; errors pushed '
+                            'to /scrpe_node\n')
+        fitted = load_errors(str(out_dir / 'errors.yaml'), robot)
+        report = json.loads((out_dir / 'report.json').read_text())
+        assert report['validation'][0]['after']['rms'] < 5 * NOISE
+        # The node corrects with the fitted errors now: what it reports equals the file.
+        shown = tmp_path / 'shown.yaml'
+        shown_by = subprocess.run([os.path.join(BIN, 'scrpe'), 'show-errors', '--node',
+                                   '/scrpe_node', '--timeout', '60', '--output', str(shown)],
+                                  capture_output=True, text=True, env=dds_env(domain))
+        assert shown_by.returncode == 0, shown_by.stderr
+        np.testing.assert_allclose(load_errors(str(shown), robot), fitted, rtol=1e-9,
+                                   atol=1e-15)
+        assert node.wait_for('error parameters updated', 30), node.output()
+    finally:
+        node.process.send_signal(signal.SIGINT)
+        node.process.wait(60)
+    # The calibrated URDF, imported again, is the robot with the fitted errors (exact).
+    calibrated = tmp_path / 'calibrated.yaml'
+    assert main(['import-urdf', str(out_dir / 'calibrated.urdf'), '--base', 'base_link',
+                 '--tip', 'tool0', '--output', str(calibrated)]) == 0
+    q = robot.sample_configurations(20, seed=4)
+    np.testing.assert_allclose(exact_pose(load_robot(str(calibrated)), q),
+                               exact_pose(robot, q, fitted), rtol=0, atol=1e-9)
+    # ... and it predicts the true tool point of new postures to the noise.
+    gap = exact_pose(robot, q, fitted)[:, :3, 3] - exact_pose(robot, q, errors)[:, :3, 3]
+    assert np.linalg.norm(gap, axis=1).max() < 10 * NOISE
 
 
 def test_calibrate_stops_at_the_failing_step_and_keeps_what_it_wrote(

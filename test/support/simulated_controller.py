@@ -30,7 +30,8 @@ class SimulatedCell:
     def __init__(self, domain: int, robot, start, errors=None, noise: float = 1e-5,
                  trajectory_topic: str = '/arm_controller/joint_trajectory',
                  measured_topic: str = '/tracker/point', joint_rate: float = 100.0,
-                 tracker_rate: float = 50.0, stop_joints_at: int = 0, seed: int = 0):
+                 tracker_rate: float = 50.0, stop_joints_at: int = 0, blocked_at: int = 0,
+                 seed: int = 0):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, QoSReliabilityPolicy
@@ -46,6 +47,8 @@ class SimulatedCell:
         self.trajectories = []  # (names, positions, time_from_start s, joints at arrival)
         self.publishing_joints = True
         self.stop_joints_at = stop_joints_at
+        #: The move (1-based) that stops halfway, as against an obstacle (0: none).
+        self.blocked_at = blocked_at
         self.published = collections.deque(maxlen=200)  # the latest joint states sent
         self.types = JointState, PointStamped
         self.context = rclpy.Context()
@@ -80,6 +83,8 @@ class SimulatedCell:
         now = self.joints_now()
         with self.lock:
             self.trajectories.append((list(message.joint_names), target, seconds, now))
+            if len(self.trajectories) == self.blocked_at:
+                target = now + 0.5 * (target - now)
             self.start_q, self.target_q = now, target
             self.move_start, self.move_time = time.monotonic(), seconds
             if len(self.trajectories) == self.stop_joints_at:
