@@ -193,6 +193,8 @@ POSITIONALS_AND_OPTIONS = {
                                 '--max-joint-age', '0.25']),
     'replay': (['in'], ['--record', 'out', '--fast', '--qos-depth', '3']),
     'capture': (['planar3'], ['--measured', '/m', '--bag', 'b', '--output', 'm.csv']),
+    'calibrate': (['planar3'], ['--drive', 'p.csv', '--trajectory-topic', '/t', '--measured',
+                                '/m', '--output-dir', 'cal', '--validate-fraction', '0.3']),
     'identify': (['planar3', 'm.csv'], ['--output', 'e.yaml', '--validate', 'v.csv',
                                         '--holdout', '0.25']),
     'plan-poses': (['planar3'], ['--count', '10', '--output', 'p.csv']),
