@@ -14,7 +14,7 @@ DEMO ?= 1
 # then the test tools (requirements-test.txt).
 install: $(STAMP)
 
-$(RUNTIME): requirements.txt pyproject.toml setup.py package.xml scrpe_ros/_native.c
+$(RUNTIME): requirements.txt pyproject.toml setup.py package.xml scrpe_ros/evaluation/_native.c
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -r requirements.txt

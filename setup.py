@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Build script and metadata of the scrpe_ros ament_python package.
 
@@ -16,9 +18,9 @@ PACKAGE = 'scrpe_ros'
 
 
 def package_version() -> str:
-    """Return scrpe_ros.__version__, read from the source (the one place it is written)."""
+    """Return scrpe_ros.__version__, read from scrpe_ros/_version.py (where it is written)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    with open(os.path.join(here, PACKAGE, '__init__.py'), encoding='utf-8') as stream:
+    with open(os.path.join(here, PACKAGE, '_version.py'), encoding='utf-8') as stream:
         return re.search(r"^__version__ = '([^']+)'", stream.read(), re.M).group(1)
 
 
@@ -33,7 +35,7 @@ def long_description() -> str:
 
 def native_extensions():
     """
-    Return the optional C register machine of the compiled model (scrpe_ros/_native.c).
+    Return the optional C register machine of the compiled model (scrpe_ros/evaluation/_native.c).
 
     Optional: where it cannot be built (no C compiler, no NumPy headers) the package
     installs without it and the Python path runs (docs/performance.md). No FMA
@@ -43,7 +45,8 @@ def native_extensions():
         import numpy
     except ImportError:
         return []
-    return [Extension(PACKAGE + '._native', [os.path.join(PACKAGE, '_native.c')],
+    return [Extension(PACKAGE + '.evaluation._native',
+                      [os.path.join(PACKAGE, 'evaluation', '_native.c')],
                       include_dirs=[numpy.get_include()], optional=True,
                       extra_compile_args=['-ffp-contract=off', '-fno-math-errno'])]
 
@@ -91,7 +94,7 @@ setup(
             'scrpe = scrpe_ros.cli:main',
             'scrpe_demo = scrpe_ros.ros.demo:main',
             'scrpe_node = scrpe_ros.ros.node:main',
-            'scrpe_lifecycle_node = scrpe_ros.ros.node:lifecycle_main',
+            'scrpe_lifecycle_node = scrpe_ros.ros.lifecycle_node:main',
         ],
     },
 )

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A simulated laser-tracker cell for the README's calibration walk-through.
 
@@ -26,11 +28,13 @@ import os
 import sys
 
 import numpy as np
-from scrpe_ros.identification import Measurements, write_measurements
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.rotations import frame_transforms
+from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import frame_transforms, load_errors, load_robot
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The expanded text's size estimate against the terms really printed, 6 to 12 joints.
 
@@ -21,7 +23,7 @@ ONE = """
 import resource, sys, time
 import yaml
 from scrpe_ros.commands.bench import sweep_robot
-from scrpe_ros.robot import parse_robot
+from scrpe_ros.model.robot_file import parse_robot
 from scrpe_ros.symbolic.expanded import expanded_size, expanded_text, TermModel
 from scrpe_ros.symbolic.options import Selection
 kind, n, order = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe identify`` against scipy least_squares on the exact kinematics, same parameters.
 
@@ -11,7 +13,7 @@ included), model and Jacobian from a warm cache for scrpe:
   --validate check.csv ...`` (both error models fitted, report written);
 - peer: this file's ``peer`` step: Kabsch registration of the nominal points, then
   one ``scipy.optimize.least_squares`` (trust-region reflective, finite-difference
-  Jacobian, x_scale='jac') on :func:`scrpe_ros.kinematics.exact_pose` over the
+  Jacobian, x_scale='jac') on :func:`scrpe_ros.model.kinematics.exact_pose` over the
   parameters scrpe's report identified (link errors, base, tool point).
 
 Wall time and peak RSS (os.wait4 of each child) per run, median of ``--repeat``;
@@ -54,8 +56,8 @@ def make_case(work: str, rows: int) -> dict:
     """Write cell.yaml, measured.csv (``rows``) and check.csv into ``work``."""
     sys.path.insert(0, HERE)
     import calibration_cell
-    from scrpe_ros.identification import Measurements, write_measurements
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.calibration.measurements import Measurements, write_measurements
+    from scrpe_ros.model.robot_file import load_robot
     cell = os.path.join(work, 'cell.yaml')
     calibration_cell.cad(argparse.Namespace(output=cell))
     robot = load_robot(cell)
@@ -94,8 +96,8 @@ def free_parameters(report: dict) -> list:
 def peer(args) -> int:
     """Fit with scipy least_squares on exact_pose; print JSON: validation RMS (m)."""
     from scipy.optimize import least_squares
-    from scrpe_ros.kinematics import exact_pose
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(args.robot)
     names = list(robot.layout.names)
     free = [names.index(name) for name in args.free]
@@ -185,12 +187,12 @@ def row_limit_figures(work: str, peaks: dict) -> list:
     Check memory is bounded: the peak RSS at the row limit, and a file above it refused.
 
     ``peaks``: {rows: peak RSS MB} of the timed runs; the growth per row between the
-    two largest counts, extrapolated to :func:`~scrpe_ros.identification.row_limit`,
+    two largest counts, extrapolated to :func:`~scrpe_ros.calibration.identification.row_limit`,
     is set beside :data:`LIMIT_MB`. A file of one row more than the limit must exit 2
     (one line), its reading stopped at the limit (its peak RSS is reported).
     """
-    from scrpe_ros.identification import row_limit
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.calibration.identification import row_limit
+    from scrpe_ros.model.robot_file import load_robot
     limit = row_limit(3)
     figures = []
     if len(peaks) >= 2:

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Peak memory of the commands whose input length is the user's: flat, not growing.
 
@@ -27,9 +29,9 @@ from children import print_table, run_child  # noqa: E402, I100 (beside this fil
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from scrpe_ros.pose_planning import MAX_CANDIDATES  # noqa: E402, I100
+from scrpe_ros.calibration.pose_planning import MAX_CANDIDATES  # noqa: E402, I100
+from scrpe_ros.model.robot_file import load_robot  # noqa: E402
 from scrpe_ros.resources import resolve  # noqa: E402
-from scrpe_ros.robot import load_robot  # noqa: E402
 
 #: Rows of the evaluate --csv tables and samples of the workspace map: (small, large).
 TABLE_SIZES = (100_000, 1_000_000)

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The straightforward SymPy derivation of dT, the baseline for ``scrpe bench``.
 
@@ -18,8 +20,8 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
+from scrpe_ros.model.robot_file import load_robot  # noqa: E402
 from scrpe_ros.resources import resolve  # noqa: E402
-from scrpe_ros.robot import load_robot  # noqa: E402
 from scrpe_ros.symbolic.model import link_transform, robot_symbols  # noqa: E402
 import sympy as sp  # noqa: E402
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A bare rclpy relay shaped like ``scrpe_node``, for ``node_latency.py --relay``.
 
@@ -17,7 +19,7 @@ import rclpy
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.serialization import serialize_message
-from scrpe_ros.outputs import OUTPUTS
+from scrpe_ros.correction.outputs import OUTPUTS
 from scrpe_ros.ros.messages import message_class
 from scrpe_ros.ros.node import joint_state_qos, NODE_NAME, OUTPUT_QOS
 from sensor_msgs.msg import JointState

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Issue #21 item 4 as it was reported (not a test: prints a table).
 
@@ -31,8 +33,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from scrpe_ros.model.errors_file import errors_file_data, load_errors
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import errors_file_data, load_errors, load_robot, write_yaml_atomic
 from sensor_msgs.msg import JointState
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The ``scrpe`` command line: derive, evaluate and the rest.
 
@@ -22,6 +24,7 @@ COMMANDS = {
     'replay': 'replay',
     'capture': 'capture',
     'identify': 'identify',
+    'calibrate': 'calibrate',
     'plan-poses': 'plan_poses',
     'compensate': 'compensate',
     'sensitivity': 'sensitivity',
@@ -125,7 +128,7 @@ def build_parser(command=None) -> argparse.ArgumentParser:
 
 def version() -> str:
     """Return the installed package's version."""
-    from .cache import package_version
+    from .evaluation.cache import package_version
     return package_version()
 
 
@@ -134,7 +137,7 @@ def main(argv=None) -> int:
     parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     from .commands.progress import Elapsed
-    from .pipeline import set_derivation_progress
+    from .model_loading import set_derivation_progress
     set_derivation_progress(Elapsed)
     try:
         status = args.run(args) or 0

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The package builds with colcon and installs where ROS 2 tools look for it.
 
@@ -71,7 +73,7 @@ def test_symlink_install_links_the_sources_and_colcon_test_runs_the_tests(
         assert os.access(install / 'lib' / 'scrpe_ros' / name, os.X_OK), name
     status, output = colcon(workspace, 'test', '--packages-select', 'scrpe_ros',
                             '--pytest-args', 'test/test_release.py',
-                            'test/core/test_robot.py', timeout=600)
+                            'test/model/test_robot.py', timeout=600)
     assert status == 0, output
     status, output = colcon(workspace, 'test-result', '--all', '--verbose')
     assert status == 0, output

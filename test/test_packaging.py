@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 package.xml and setup.py declare every third-party module the code imports.
 
@@ -43,6 +45,7 @@ DECLARED = {
     'visualization_msgs': ('visualization_msgs', None),
     'rcl_interfaces': ('rcl_interfaces', None),
     'lifecycle_msgs': ('lifecycle_msgs', None),
+    'trajectory_msgs': ('trajectory_msgs', None),
 }
 
 
@@ -165,7 +168,7 @@ def test_one_version_everywhere():
     """scrpe_ros.__version__ is what is installed, what package.xml says and cache keys use."""
     from importlib.metadata import version
     import scrpe_ros
-    from scrpe_ros.cache import package_version
+    from scrpe_ros.evaluation.cache import package_version
     root = ElementTree.parse(os.path.join(ROOT, 'package.xml')).getroot()
     assert root.find('version').text == scrpe_ros.__version__ == package_version()
     assert version('scrpe_ros') == scrpe_ros.__version__

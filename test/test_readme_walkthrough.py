@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Every shell example of README.md and docs/ runs as written and prints what it shows.
 
@@ -55,6 +57,8 @@ NOT_RUN = [
                             'run until stopped, or the whole suite'),
     (r'^ros2 (?!lifecycle set )', 'the ros2 command line is not installed here'),
     (r'^scrpe capture (?!.*--bag)', 'reads live topics of a running cell'),
+    (r'^scrpe calibrate\b', 'drives a robot (test/calibration/test_driven_capture.py '
+                            'simulates one)'),
     (r'calibration\.conf', "needs a UR controller's calibration.conf "
                            '(test/commands/test_import_ur.py makes one)'),
     (r'^make bench|^scrpe bench', 'a benchmark (test/commands/test_bench.py runs --quick)'),
@@ -334,9 +338,9 @@ EXAMPLES = document_examples()
 def puma600_measurements(path):
     """node.md's ``measured.csv``, "your measurements": exact poses with 0.8 mm/mrad errors."""
     import numpy as np
-    from scrpe_ros.kinematics import exact_pose
-    from scrpe_ros.identification import Measurements, write_measurements
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.calibration.measurements import Measurements, write_measurements
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot_file import load_robot
     robot = load_robot(os.path.join(ROOT, 'config', 'robots', 'puma600.yaml'))
     truth = 8e-4 * np.random.default_rng(4).choice([-1.0, 1.0], (6, 5))
     q = np.random.default_rng(6).uniform(-np.pi, np.pi, (40, 6))
@@ -417,8 +421,8 @@ def test_every_block_says_what_it_is():
 def test_the_readme_python_api_runs_as_written(tmp_path):
     """The example prints what the README shows, and that is the exact perturbed pose."""
     import numpy as np
-    from scrpe_ros.kinematics import exact_pose
-    from scrpe_ros.robot import load_robot
+    from scrpe_ros.model.kinematics import exact_pose
+    from scrpe_ros.model.robot_file import load_robot
     with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as stream:
         text = stream.read()
     text = text[text.index('## Python API'):]

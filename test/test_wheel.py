@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 A pip user's install: a platform wheel of a clean copy, in a fresh venv without ROS.
 
@@ -63,7 +65,7 @@ def test_the_wheel_is_a_platform_wheel_with_the_native_path_and_the_shipped_file
     assert not wheel.name.endswith('-none-any.whl'), wheel.name
     assert f'-cp{sys.version_info.major}{sys.version_info.minor}-' in wheel.name
     names = zipfile.ZipFile(wheel).namelist()
-    assert any(n.startswith('scrpe_ros/_native') and n.endswith('.so') for n in names)
+    assert any(n.startswith('scrpe_ros/evaluation/_native') and n.endswith('.so') for n in names)
     data = 'scrpe_ros-{}.data/data/share/scrpe_ros/'.format(wheel.name.split('-')[1])
     for relative in ('config/robots/puma600.yaml', 'config/errors/planar3.yaml',
                      'config/urdf/ur5e.urdf', 'package.xml'):
@@ -91,7 +93,7 @@ def elsewhere(tmp_path):
 
 def test_without_ros_the_native_path_runs_and_shipped_robots_are_found(fresh, elsewhere):
     bin_dir, _ = fresh
-    code = ('import importlib.util, scrpe_ros, scrpe_ros._native\n'
+    code = ('import importlib.util, scrpe_ros, scrpe_ros.evaluation._native\n'
             'assert importlib.util.find_spec("rclpy") is None, "ROS leaked in"\n'
             'model = scrpe_ros.load_model(scrpe_ros.load_robot("puma600"), order=2)\n'
             'print(model.backend, scrpe_ros.__file__)')

@@ -1,22 +1,25 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Offline processing of recorded joint states: rosbag2 in, the node's topics out.
 
 No rclpy here: bags are read and written with ``rosbags`` (sqlite3 or mcap storage,
 found from the bag itself). The numbers come from the same place as the live node's:
-:class:`~scrpe_ros.correction.PoseCorrector` (``merge`` to merge each message by name
+:class:`~scrpe_ros.correction.pose_corrector.PoseCorrector` (``merge`` to merge each message by
+name
 as the node does, ``correct_batch`` to evaluate a chunk of them) on the model from
-:func:`scrpe_ros.pipeline.load_compiled_model`.
+:func:`scrpe_ros.model_loading.load_compiled_model`.
 
 Speed comes from doing per chunk what a straightforward script does per message:
 
-- input: :class:`~scrpe_ros.cdr.JointStateDecoder` reads only the stamp, names and
+- input: :class:`~scrpe_ros.correction.cdr.JointStateDecoder` reads only the stamp, names and
   positions;
 - output: one array of pose records per chunk (the node's
-  :class:`~scrpe_ros.outputs.PoseRecord`, in rows); each row of the output table
-  :data:`~scrpe_ros.outputs.OUTPUTS` is a stamp, a prefix that never changes
+  :class:`~scrpe_ros.evaluation.pose_record.PoseRecord`, in rows); each row of the output table
+  :data:`~scrpe_ros.correction.outputs.OUTPUTS` is a stamp, a prefix that never changes
   (frame_id, layout) and a tail of float64 values (its record columns), so one
   prefix plus a NumPy record array gives the bytes of thousands of messages at once
-  (:class:`~scrpe_ros.cdr.FixedLayoutEncoder`), and the CSV takes the table's CSV
+  (:class:`~scrpe_ros.correction.cdr.FixedLayoutEncoder`), and the CSV takes the table's CSV
   columns;
 - writing: :func:`write_many` stores a chunk with one call per storage.
 
@@ -33,16 +36,17 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .cdr import full_typestore, typestore
-from .parts import BagOptions
+from .message_types import full_typestore, typestore
 from .recovery import damage_of
 from .series import MessageSeries, Spool
-from .storage import atomic_bag_writer, bag_files, extra_temporary, open_joint_state_bag, \
-    storage_of, write_many
-from ..cdr import JointStateDecoder, output_encoders
-from ..correction import BadJointState, NO_ROBOT_JOINT, PoseCorrector, SkippedJointState
+from .storage import bag_files, open_joint_state_bag, storage_of
+from .writing import atomic_bag_writer, BagOptions, extra_temporary, write_many
+from ..correction.cdr import JointStateDecoder, output_encoders
+from ..correction.outputs import output_topics, OUTPUTS
+from ..correction.pose_corrector import BadJointState, NO_ROBOT_JOINT, PoseCorrector, \
+    SkippedJointState
+from ..evaluation.pose_record import MAGNITUDES
 from ..files import file_mode, named_write_error
-from ..outputs import MAGNITUDES, output_topics, OUTPUTS
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
 CHUNK = 4096
@@ -232,7 +236,7 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     at the input's bag time. Bad joint states are skipped and counted. ``progress``
     has ``update(done, total)`` and ``close()`` (the command line's progress bar).
     ``replace`` lets an existing output bag (and CSV) be replaced. ``options`` set the
-    output's compression and splitting (:class:`~scrpe_ros.bag.parts.BagOptions`).
+    output's compression and splitting (:class:`~scrpe_ros.bag.writing.BagOptions`).
 
     A topic without messages, or without one usable joint state, is a ValueError
     ('no joint states') and writes nothing. A damaged bag (fewer messages readable than
@@ -243,80 +247,23 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     """
     if not base_frame:
         raise ValueError('base frame must not be empty')
-    ts = typestore()
-    decode = JointStateDecoder()
-    merge = corrector.merge
-    encoders = output_encoders(base_frame)
     summary = BagSummary(output=str(output_bag), storage='', frame=base_frame)
-    extra = [csv_path] if csv_path else []
     # Bag times of every message read: only a damaged bag needs them (lost_ranges).
     read_times = Spool(np.int64)
     with open_joint_state_bag(input_bag, topic, recover=True) as (reader, connections):
         summary.storage = storage_of(reader)
-        total = sum(c.msgcount for c in connections)
-        summary.expected = total
-        csv_stream = None
+        summary.expected = sum(c.msgcount for c in connections)
         try:
-            with atomic_bag_writer(output_bag, summary.storage, extra, replace=replace,
+            with atomic_bag_writer(output_bag, summary.storage,
+                                   [csv_path] if csv_path else [], replace=replace,
                                    options=options, protect=[input_bag]) as writer:
-                outputs = [writer.add_connection(name, msgtype, typestore=ts)
-                           for name, msgtype in output_topics(node_name)]
-                if csv_path:
-                    csv_stream = _NamedStream(csv_path)
-                    csv_stream.write(csv_header(corrector.robot.joint_names))
-                done = 0
-                for chunk in read_chunks(reader.messages(connections), CHUNK, summary):
-                    times, sec, nanosec, rows = [], [], [], []
-                    read_times.append(np.array([t for _, t, _ in chunk], dtype=np.int64))
-                    for _, time, raw in chunk:
-                        try:
-                            stamp_sec, stamp_nanosec, names, positions = decode(raw)
-                        except ValueError:
-                            summary.skipped['undecodable'] += 1
-                            continue
-                        try:
-                            rows.append(merge(names, positions,
-                                              stamp_sec * 1_000_000_000 + stamp_nanosec))
-                        except BadJointState as exc:
-                            summary.skipped[_reason(exc)] += 1
-                            continue
-                        except SkippedJointState as exc:
-                            if exc.reason == NO_ROBOT_JOINT:
-                                summary.ignored += 1
-                            else:
-                                summary.skipped[exc.reason] += 1
-                            continue
-                        times.append(time)
-                        sec.append(stamp_sec)
-                        nanosec.append(stamp_nanosec)
-                    done += len(chunk)
-                    if rows:
-                        _write_chunk(writer, outputs, encoders, corrector, times,
-                                     np.array(sec, dtype=np.int64),
-                                     np.array(nanosec, dtype=np.int64),
-                                     np.array(rows), summary.series, csv_stream)
-                    if progress is not None:
-                        progress.update(done, total)
-                if csv_stream is not None:
-                    csv_stream.close()
-                summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage)
-                                           if d)
-                if done == 0 and not summary.damage:
-                    raise ValueError(f'{input_bag}: no joint states on {topic} '
-                                     '(0 messages)')
-                account_damage(summary, reader, read_times, done)
-                if summary.damaged and not allow_damaged:
-                    raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
-                                     'written (--allow-damaged writes what was read)')
-                if not len(summary.series):
-                    damage = f'{summary.damage_text()}; ' if summary.damaged else ''
-                    raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
-                                     f'usable for {corrector.robot.name} '
-                                     f'({_skipped(summary)})')
+                with _csv_output(csv_path, corrector.robot.joint_names) as csv_stream:
+                    done = _correct_messages(reader.messages(connections), writer, corrector,
+                                             node_name, base_frame, csv_stream, summary,
+                                             read_times, progress)
+                _check_outcome(summary, reader, read_times, done, f'{input_bag}', topic,
+                               corrector.robot.name, allow_damaged)
         finally:
-            if csv_stream is not None and not csv_stream.closed:
-                with contextlib.suppress(OSError):  # the error on its way says it
-                    csv_stream.close()
             if progress is not None:
                 progress.close()
     options = options or BagOptions()
@@ -326,6 +273,88 @@ def process_bag(input_bag, output_bag, corrector: PoseCorrector,
     read_times.close()
     summary.processed = len(summary.series)
     return summary
+
+
+@contextlib.contextmanager
+def _csv_output(csv_path: Optional[str], joint_names: Sequence[str]):
+    """Yield the CSV beside the output bag (at the name the bag writer renames), or None."""
+    if not csv_path:
+        yield None
+        return
+    stream = _NamedStream(csv_path)
+    try:
+        stream.write(csv_header(joint_names))
+        yield stream
+    except BaseException:
+        with contextlib.suppress(OSError):  # the error on its way says it
+            stream.close()
+        raise
+    stream.close()
+
+
+def _correct_messages(messages, writer, corrector: PoseCorrector, node_name: str,
+                      base_frame: str, csv_stream, summary: BagSummary, read_times,
+                      progress) -> int:
+    """Correct the joint states of ``messages`` chunk by chunk; return how many were read."""
+    ts = typestore()
+    outputs = [writer.add_connection(name, msgtype, typestore=ts)
+               for name, msgtype in output_topics(node_name)]
+    encoders = output_encoders(base_frame)
+    decode = JointStateDecoder()
+    done = 0
+    for chunk in read_chunks(messages, CHUNK, summary):
+        read_times.append(np.array([t for _, t, _ in chunk], dtype=np.int64))
+        times, sec, nanosec, rows = _merge_chunk(chunk, decode, corrector.merge, summary)
+        done += len(chunk)
+        if rows:
+            _write_chunk(writer, outputs, encoders, corrector, times,
+                         np.array(sec, dtype=np.int64), np.array(nanosec, dtype=np.int64),
+                         np.array(rows), summary.series, csv_stream)
+        if progress is not None:
+            progress.update(done, summary.expected)
+    return done
+
+
+def _merge_chunk(chunk, decode, merge, summary: BagSummary) -> Tuple[list, list, list, list]:
+    """Decode and merge a chunk's joint states; return the bag times, stamps and joints."""
+    times, sec, nanosec, rows = [], [], [], []
+    for _, time, raw in chunk:
+        try:
+            stamp_sec, stamp_nanosec, names, positions = decode(raw)
+        except ValueError:
+            summary.skipped['undecodable'] += 1
+            continue
+        try:
+            rows.append(merge(names, positions, stamp_sec * 1_000_000_000 + stamp_nanosec))
+        except BadJointState as exc:
+            summary.skipped[_reason(exc)] += 1
+            continue
+        except SkippedJointState as exc:
+            if exc.reason == NO_ROBOT_JOINT:
+                summary.ignored += 1
+            else:
+                summary.skipped[exc.reason] += 1
+            continue
+        times.append(time)
+        sec.append(stamp_sec)
+        nanosec.append(stamp_nanosec)
+    return times, sec, nanosec, rows
+
+
+def _check_outcome(summary: BagSummary, reader, read_times, done: int, input_bag: str,
+                   topic: str, robot_name: str, allow_damaged: bool) -> None:
+    """Refuse an output with no joint states in it, or one cut short (unless allowed)."""
+    summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage) if d)
+    if done == 0 and not summary.damage:
+        raise ValueError(f'{input_bag}: no joint states on {topic} (0 messages)')
+    account_damage(summary, reader, read_times, done)
+    if summary.damaged and not allow_damaged:
+        raise ValueError(f'{input_bag}: {summary.damage_text()}; nothing '
+                         'written (--allow-damaged writes what was read)')
+    if not len(summary.series):
+        damage = f'{summary.damage_text()}; ' if summary.damaged else ''
+        raise ValueError(f'{input_bag}: {damage}no joint states on {topic} '
+                         f'usable for {robot_name} ({_skipped(summary)})')
 
 
 class _NamedStream:

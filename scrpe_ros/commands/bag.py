@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe bag ROBOT.yaml INPUT_BAG --output OUTPUT_BAG``: offline correction.
 
@@ -15,13 +17,13 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     Terminated
 from .plots import check_plot_path, write_plot
 from .progress import ProgressBar
-from ..bag import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MIN_SPLIT_SIZE, \
-    process_bag
-from ..bag.parts import MAX_SPLIT_DURATION, MIN_SPLIT_DURATION
-from ..correction import DEFAULT_MAX_JOINT_AGE, PoseCorrector
-from ..outputs import OUTPUTS
-from ..pipeline import load_compiled_model
-from ..robot import output_frame
+from ..bag.processing import process_bag
+from ..bag.writing import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MAX_SPLIT_DURATION, \
+    MIN_SPLIT_DURATION, MIN_SPLIT_SIZE
+from ..correction.outputs import OUTPUTS
+from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
+from ..model.description import output_frame
+from ..model_loading import load_compiled_model
 
 
 def add_parser(sub) -> None:

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Arguments and helpers shared by the subcommands."""
 
 import argparse
@@ -10,9 +12,11 @@ import threading
 from typing import Sequence
 
 from ..files import atomic_open, unwritable_reason
+from ..model.description import ErrorsForAnotherRobot, RobotDescription
+from ..model.error_layout import describe_violations, small_error_violations
+from ..model.errors_file import load_errors, starting_errors
+from ..model.robot_file import load_robot
 from ..resources import resolve
-from ..robot import describe_violations, ErrorsForAnotherRobot, load_errors, \
-    load_robot, RobotDescription, small_error_violations, starting_errors
 
 
 #: The model orders; ``scrpe evaluate --order`` also takes :data:`EXACT`.
@@ -179,7 +183,7 @@ def check_outputs(args, *paths, bags: Sequence = (), inputs: Sequence = ()) -> N
         if os.path.lexists(path) and not force:
             raise ValueError(f'{path}: already exists; not overwriting (--force replaces it)')
         if path in bags:
-            from ..bag.storage import replace_refusal
+            from ..bag.writing import replace_refusal
             reason = replace_refusal(path, inputs)
             if reason:
                 raise ValueError(reason)

@@ -1,8 +1,10 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe evaluate ROBOT.yaml --joints ...``: the model's numbers at one configuration.
 
 ``--csv Q.csv [--output P.csv]``: every configuration of a table (joint columns by name,
-:mod:`scrpe_ros.measurements`), nominal and corrected pose per row, in one process.
+:mod:`scrpe_ros.calibration.measurements`), nominal and corrected pose per row, in one process.
 """
 
 from functools import partial
@@ -17,11 +19,11 @@ import numpy as np
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_joints_argument, add_order_argument, add_output_argument, add_robot_argument, \
     check_outputs, errors_from_args, EXACT, parse_joints, robot_from_args
-from ..compiled import evaluate_exact
+from ..calibration.measurements import configuration_chunks
+from ..evaluation.compiled import evaluate_exact
 from ..files import atomic_open
-from ..measurements import configuration_chunks
-from ..pipeline import load_compiled_model
-from ..rotations import rotation_to_quaternion
+from ..model.rotations import rotation_to_quaternion
+from ..model_loading import load_compiled_model
 
 #: Pose columns of ``--csv`` output, after the joints: nominal_x ... corrected_qw.
 POSE_COLUMNS = tuple(f'{pose}_{c}' for pose in ('nominal', 'corrected')

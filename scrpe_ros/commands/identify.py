@@ -1,19 +1,27 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe identify ROBOT.yaml MEASUREMENTS.csv``: calibrate the error parameters.
 
 MEASUREMENTS.csv (robot file units): a header row, then one row per measured
-configuration; columns by name in any order (:mod:`scrpe_ros.measurements`): the N joint
+configuration; columns by name in any order (:mod:`scrpe_ros.calibration.measurements`): the N
+joint
 values (joint names or q1..qN), x, y, z of the measured point (the tool point, in the
 measurement frame; or the columns of ``--point-columns``) and optionally qx, qy, qz, qw
-(orientation; ``--orientation-columns``); other columns are ignored. Writes an errors
-YAML like config/errors/*.yaml and, with
-``--output-robot``, the robot file with the estimated base and tool; the rules (solver,
-loss, outliers, identifiability, refusals) are in :mod:`scrpe_ros.identification`.
+(orientation; ``--orientation-columns``, ``--orientation-form`` rpy or rotvec for three
+columns); other columns are ignored. ``--measured-in tool``: the rows are a fixed
+target's point or pose in a frame the tool carries (a camera on the flange,
+:mod:`scrpe_ros.calibration.measurement_frames`). Exit 1 when a ``--validate`` file is
+predicted no better than before the fit (the result is written, not to be trusted).
+Writes an errors YAML like config/errors/*.yaml and, with ``--output-robot``, the robot
+file with the estimated base and tool; the rules (solver, loss, outliers,
+identifiability, refusals) are in :mod:`scrpe_ros.calibration.identification`.
 """
 
 from dataclasses import replace
 import json
 import os
+import sys
 
 import numpy as np
 
@@ -21,13 +29,21 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
     write_outputs
 from .plots import check_plot_path, figure_bytes
-from ..identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, DEFAULT_TOLERANCE, \
-    Identifier, LOSSES, MODELS, read_identification_data, split_holdout
-from ..identification_report import report_document, validation_entry
-from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import errors_file_data, Frame, yaml_text
+from ..calibration.identifiability import CONTRADICTS, DEFAULT_TOLERANCE, MODELS
+from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, Identifier, \
+    read_identification_data, split_holdout
+from ..calibration.identification_report import report_document, validation_entry
+from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
+from ..calibration.relinearisation import LOSSES
+from ..calibration.residual_statistics import repeat_noise
+from ..model.description import Frame
+from ..model.errors_file import errors_file_data
+from ..model.yaml_files import yaml_text
+from ..model_loading import load_compiled_model, load_error_jacobian
 
 
+#: Residual after the fit (per axis) over the repeat rows' noise that contradicts the model.
+FAR_ABOVE_NOISE = 10.0
 #: The model each fit is compared with (both error models; offsets stand alone).
 COMPARED = {'hayati5': ('dh4',), 'dh4': ('hayati5',)}
 
@@ -45,9 +61,21 @@ def add_parser(sub) -> None:
                         'columns by name, others ignored)')
     p.add_argument('--point-columns', nargs=3, metavar=('X', 'Y', 'Z'),
                    help='the columns of the measured point (default x y z)')
-    p.add_argument('--orientation-columns', nargs=4, metavar=('QX', 'QY', 'QZ', 'QW'),
-                   help='the columns of the measured orientation quaternion (default '
-                        'qx qy qz qw when present)')
+    p.add_argument('--orientation-columns', nargs='+', metavar='NAME',
+                   help='the columns of the measured orientation: 4 (quaternion, '
+                        'default qx qy qz qw when present) or 3 (--orientation-form '
+                        'rpy or rotvec)')
+    p.add_argument('--orientation-form', choices=tuple(ORIENTATION_FORMS),
+                   default='quaternion',
+                   help='quaternion (x y z w); rpy: roll pitch yaw in rad, R = Rz(yaw) '
+                        'Ry(pitch) Rx(roll) as URDF; rotvec: axis times angle in rad '
+                        '(default quaternion)')
+    p.add_argument('--measured-in', choices=MEASURED_IN, default='fixed',
+                   help="fixed: each row is the tool's point or pose in a frame fixed in "
+                        'the cell; tool: the point or pose of a target fixed in the cell, '
+                        'in a frame carried by the tool (a camera on the flange seeing a '
+                        'board); --estimate-tool then estimates tool -> camera, '
+                        '--estimate-base the target (default fixed)')
     p.add_argument('--validate', nargs='+', default=[], metavar='FILE',
                    help='score other measurement files (same columns) in the fitted '
                         'measurement frame, without registering them again')
@@ -125,10 +153,15 @@ def plot_residuals(path: str, robot, result) -> bytes:
     return figure_bytes(figure, path)
 
 
-def robot_document(robot, result) -> dict:
-    """Return the robot file (its own units) with the identified base and tool."""
-    frames = replace(robot, errors=None,
-                     base=Frame.from_matrix(result.base @ robot.base_matrix()),
+def robot_document(robot, result, measured_in='fixed') -> dict:
+    """
+    Return the robot file (its own units) with the identified base and tool.
+
+    Measured in the tool, the estimated "base" is the target's pose: the base stays.
+    """
+    base = robot.base_matrix() if measured_in == 'tool' \
+        else result.base @ robot.base_matrix()
+    frames = replace(robot, errors=None, base=Frame.from_matrix(base),
                      tool=Frame.from_matrix(robot.tool_matrix() @ result.tool))
     return frames.to_yaml_dict()
 
@@ -144,7 +177,8 @@ def run(args) -> int:
                          'errors are relative to the estimated base and tool')
     robot = robot_from_args(args)
     columns = {'point_columns': args.point_columns,
-               'orientation_columns': args.orientation_columns}
+               'orientation_columns': args.orientation_columns,
+               'orientation_form': args.orientation_form, 'measured_in': args.measured_in}
     data = read_identification_data(args.measurements, robot, **columns)
     checks = [(path, read_identification_data(path, robot, **columns))
               for path in args.validate]
@@ -178,9 +212,9 @@ def run(args) -> int:
                                        ('tool', args.estimate_tool)) if on]
     zero = np.zeros_like(result.errors)
     validation = [validation_entry(
-        robot, path, identifier.prediction_norms(other, zero, result.nominal_base,
-                                                 result.nominal_tool),
-        identifier.prediction_norms(other, result.errors, result.base, result.tool))
+        robot, path, identifier.model.prediction_norms(other, zero, result.nominal_base,
+                                                       result.nominal_tool),
+        identifier.model.prediction_norms(other, result.errors, result.base, result.tool))
         for path, other in checks]
     doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
@@ -193,7 +227,7 @@ def run(args) -> int:
                f'{robot.angle_unit}){relative}'))]
     if args.output_robot:
         outputs.append((args.output_robot, yaml_text(
-            robot_document(robot, result),
+            robot_document(robot, result, args.measured_in),
             header=f'{robot.source} with the base and tool identified by scrpe identify '
                    f'from {args.measurements}')))
     if args.report:
@@ -202,7 +236,44 @@ def run(args) -> int:
         outputs.append((args.plot, plot_residuals(args.plot, robot, result)))
     write_outputs(outputs)
     print_summary(robot, data, args, doc, result)
-    return 0
+    return trust_status(robot, result, doc, data)
+
+
+def trust_status(robot, result, doc, data) -> int:
+    """
+    Say what the data say against the model; 1 when a validation file got worse.
+
+    A session whose link errors sit many standard deviations beyond the small-error
+    bound, or whose residual after the fit is over :data:`FAR_ABOVE_NOISE` times the
+    noise its repeat rows show, contradicts the model (one line, the likely causes);
+    a ``--validate`` file
+    whose RMS after the fit is not below its RMS before: a warning naming it, status 1
+    (the result is written, not to be trusted).
+    """
+    contradicting = [item['label'] for item in result.unsupported
+                     if CONTRADICTS in item['reason']]
+    if contradicting:
+        print(f'the data contradict the robot model: {", ".join(contradicting)} '
+              f'{"are" if len(contradicting) > 1 else "is"} pinned several standard '
+              'deviations beyond the small-error bound; likely causes: a marker that '
+              'moved during the session, the wrong robot file, mixed sessions')
+    noise = repeat_noise(data.q, data.position)
+    after = doc['residual_rms']['after']['position'] * robot.length_scale / np.sqrt(3)
+    if noise is not None and after > FAR_ABOVE_NOISE * noise:
+        print(f'the data contradict the robot model: the residual after the fit '
+              f'({after / robot.length_scale:.3g} {robot.length_unit} per axis) is '
+              f'{after / noise:.0f}x the noise the repeat rows show '
+              f'({noise / robot.length_scale:.3g}); likely causes: a marker that moved '
+              'during the session, the wrong robot file, mixed sessions')
+    status = 0
+    for entry in doc.get('validation', ()):
+        if not entry['after']['rms'] < entry['before']['rms']:
+            print(f'scrpe identify: warning: {entry["file"]}: position RMS after the fit '
+                  f'{entry["after"]["rms"]:.6g} {robot.length_unit} is not below its RMS '
+                  f'before ({entry["before"]["rms"]:.6g}): the fit does not predict this '
+                  'file; the result is written, not to be trusted', file=sys.stderr)
+            status = 1
+    return status
 
 
 def print_summary(robot, data, args, doc, result) -> None:
@@ -245,7 +316,7 @@ def print_summary(robot, data, args, doc, result) -> None:
     for trade in ident['trade_offs']:
         print(f'  {trade["parameter"]} trades off against {" ".join(trade["with"])}: '
               'kept at zero')
-    for frame in ('base', 'tool'):
+    for frame in ('base', 'target', 'tool'):
         if frame in doc:
             xyz = ' '.join(f'{v:.6g}' for v in doc[frame]['xyz'])
             rpy = ' '.join(f'{v:.6g}' for v in doc[frame]['rpy'])

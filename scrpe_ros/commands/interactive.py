@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe interactive``: SCRPE's menu-driven session on a plain terminal.
 
@@ -13,9 +15,10 @@ import sys
 from typing import Callable, List, Optional, Sequence, TextIO, Tuple
 
 from .common import parse_number, write_output
+from ..model.description import ANGLE_UNITS, LENGTH_UNITS, MAX_JOINTS, RobotDescription
+from ..model.robot_file import load_robot, parse_robot
+from ..model.yaml_files import write_yaml_atomic
 from ..resources import resolve
-from ..robot import ANGLE_UNITS, LENGTH_UNITS, load_robot, MAX_JOINTS, parse_robot, \
-    RobotDescription, write_yaml_atomic
 from ..symbolic.options import default_show, Selection, self_contained, SHOW_CHOICES, \
     SIMPLIFY_LEVELS
 from ..symbolic.render import render

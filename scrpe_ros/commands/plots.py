@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """Plots of the command line (matplotlib, Agg backend), written atomically."""
 
 import io
@@ -6,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from ..files import atomic_open
 
-if TYPE_CHECKING:  # a type only: importing bag/ would cost every command 40 ms
+if TYPE_CHECKING:  # a type only: importing bag/ would slow every command
     from ..bag.processing import BagSummary
 
 

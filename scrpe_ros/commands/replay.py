@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe replay INPUT_BAG --record OUTPUT_BAG``: a bag's joint states through the live node.
 
@@ -5,7 +7,7 @@ Publishes the bag's JointStates (their serialised bytes, unchanged) on ``joint_s
 into a running ``scrpe_node``, with their original timing scaled by ``--rate`` or, with
 ``--fast``, one after the other as soon as the node has answered the previous one (a
 message the node skips gets no answer; replay moves on after a short wait), and
-records the node's output topics (:data:`scrpe_ros.outputs.OUTPUTS`) into a new bag
+records the node's output topics (:data:`scrpe_ros.correction.outputs.OUTPUTS`) into a new bag
 (same storage as the input).
 rclpy is imported only by :mod:`scrpe_ros.ros.replay`, when the command runs.
 """
@@ -15,9 +17,11 @@ import sys
 
 from .common import add_force_argument, check_outputs, INTERRUPTED, ros_module, \
     terminate_as_interrupt, Terminated
-from ..bag import atomic_bag_writer, open_joint_state_bag, storage_of, typestore
-from ..outputs import output_topics, OUTPUTS
-from ..topics import JOINT_STATE, MAX_QOS_DEPTH
+from ..bag.message_types import typestore
+from ..bag.storage import open_joint_state_bag, storage_of
+from ..bag.writing import atomic_bag_writer
+from ..correction.outputs import output_topics, OUTPUTS
+from ..correction.topics import JOINT_STATE, MAX_QOS_DEPTH
 
 #: --qos-profile names and their history depths (rmw's default and sensor-data profiles).
 QOS_DEPTHS = {'default': 10, 'sensor_data': 5}

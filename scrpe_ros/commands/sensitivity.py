@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 r"""
 ``scrpe sensitivity``: one-at-a-time sweeps and the workspace map of the errors.
 
@@ -23,12 +25,12 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     errors_from_args, parse_joints, robot_from_args, seed_value, SENSITIVITY_ORDER, \
     warn, write_output
 from .plots import check_plot_path, save_figure
-from .. import sensitivity
-from ..jacobians import parameter_index
-from ..pipeline import load_compiled_model, load_error_jacobian
-from ..robot import describe_violations, small_error_violations
-from ..sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
+from ..calibration import sensitivity
+from ..calibration.sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
+from ..evaluation.jacobians import parameter_index
+from ..model.error_layout import describe_violations, small_error_violations
+from ..model_loading import load_compiled_model, load_error_jacobian
 
 
 def add_parser(sub) -> None:

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe update-errors ERRORS.yaml``: push an errors file into a running scrpe_node.
 
@@ -12,8 +14,9 @@ robot is refused unless ``--force``. rclpy is imported only when the command run
 import sys
 
 from .common import add_force_argument, add_node_arguments, errors_file, ros_module, warn
+from ..model.error_layout import ANGLE_KEYS, FRAMES
+from ..model.robot_file import load_robot
 from ..resources import resolve
-from ..robot import ANGLE_KEYS, FRAMES, load_robot
 
 
 def add_parser(sub) -> None:

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe_demo``: a smooth joint trajectory on ``joint_states`` for trying the node.
 
@@ -17,8 +19,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .spin import accept_integers, spin_until_shutdown
+from ..model.description import RobotDescription
+from ..model.robot_file import load_robot
 from ..resources import resolve
-from ..robot import load_robot, RobotDescription
 
 #: Swing of a revolute joint about its zero, rad.
 REVOLUTE_AMPLITUDE = 0.8

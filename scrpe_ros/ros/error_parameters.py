@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The node's error parameters ``errors.*``: declared, validated, read and persisted.
 
@@ -17,7 +19,10 @@ from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, error_paramet
                          ERROR_PARAMETERS, errors_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from ..files import unwritable_reason
-from ..robot import ANGLE_KEYS, errors_file_data, RobotDescription, write_yaml_atomic
+from ..model.description import RobotDescription
+from ..model.error_layout import ANGLE_KEYS
+from ..model.errors_file import errors_file_data
+from ..model.yaml_files import write_yaml_atomic
 
 #: Why an update is refused before the node has a robot.
 NO_ROBOT_YET = 'no robot yet (waiting for the robot description)'

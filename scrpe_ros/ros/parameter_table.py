@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The node's parameter table, written once: every setting's name, type, default, text and range.
 
@@ -20,8 +22,8 @@ import sys
 import textwrap
 from typing import Optional, Tuple
 
-from ..correction import DEFAULT_MAX_JOINT_AGE
-from ..robot import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
+from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE
+from ..model.error_layout import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
 
 NODE_NAME = 'scrpe_node'
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The robot's links as SymEngine expressions: the builders under every symbolic form.
 
@@ -14,8 +16,8 @@ from typing import Dict
 
 import symengine as se
 
-from ..errors import FRAME_ERROR_NAMES
-from ..robot import ERROR_KEYS, RobotDescription
+from ..model.description import RobotDescription
+from ..model.error_layout import ERROR_KEYS, FRAME_ERROR_NAMES
 
 ERROR_PREFIXES = tuple('D' + k for k in ERROR_KEYS)
 

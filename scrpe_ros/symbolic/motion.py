@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The model in differential-motion (adjoint) form: what the compiled model is built from.
 
@@ -10,7 +12,7 @@ import symengine as se
 
 from .links import delta_transforms, frame_deltas, frame_error_symbols, frame_transform, \
     link_transform, robot_symbols
-from ..robot import RobotDescription
+from ..model.description import RobotDescription
 
 
 def _vee(M) -> list:

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The one renderer of the model: ``render(robot, order, format, selection, ...)``.
 
@@ -14,19 +16,18 @@ import os
 
 from .options import DEFAULT_FORM, DEFAULT_SHOW, DEFAULT_SIMPLIFY, Selection, \
     self_contained
-from ..pipeline import load_compiled_model, load_symbolic_model
+from ..model_loading import load_compiled_model, load_symbolic_model
 
 _ANGLE_PREFIXES = ('theta', 'alpha', 'beta', 'Dtheta', 'Dalpha', 'Dbeta')
 #: Most terms of an expanded form printed from the SymEngine terms (the default text),
 #: as :func:`scrpe_ros.symbolic.expanded.expanded_size` estimates them: about 20 MB of
-#: text, made in seconds and a few hundred MB (a 10-joint arm, second order), where an
-#: unlimited one ran for minutes in gigabytes (a 12-joint hyper-redundant arm: 460 s,
-#: 12 GB). The nested form and the code formats have no such limit.
+#: text (a 10-joint arm, second order), where an unlimited one grows exponentially with
+#: the chain (docs/performance.md). The nested form and the code formats have no such
+#: limit.
 EXPANDED_TERMS_LIMIT = 200_000
 #: Most terms of an expanded form SymPy prints (LaTeX, JSON, plain FORTRAN, text at the
-#: levels none and full) or the cache keeps for them: SymPy takes some 20 times the
-#: time and memory per term (a 7-joint arm's LaTeX, 17 000 terms estimated: 31 s on the
-#: loaded development machine, where its text took 1.6 s).
+#: levels none and full) or the cache keeps for them: SymPy takes far more time and
+#: memory per term than the SymEngine text (docs/performance.md).
 SYMPY_TERMS_LIMIT = 20_000
 #: What to use instead, by format.
 _SMALLER = {'text': '--form nested', 'latex': '--form nested', 'fortran': '--subroutine',
@@ -95,7 +96,7 @@ def check_expanded_size(model, fmt: str, show, limit: float) -> None:
 
 def _keep_symbolic_entry(robot, order: int, cache_dir=None) -> None:
     """Derive and store the symbolic model (for the other formats) if the cache has none."""
-    from ..cache import default_cache_dir, entry_key, entry_path
+    from ..evaluation.cache import default_cache_dir, entry_key, entry_path
     key, _ = entry_key(robot, 'symbolic', order, DEFAULT_SIMPLIFY)
     if not os.path.exists(entry_path(cache_dir or default_cache_dir(), 'symbolic', key)):
         load_symbolic_model(robot, order, DEFAULT_SIMPLIFY, cache_dir=cache_dir)

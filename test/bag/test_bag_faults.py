@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Output bags and files under faults (issue 32): ``--force``, signals, a full disk, limits.
 
@@ -18,7 +20,9 @@ import time
 
 from conftest import errors_path, robot_path
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag.processing import read_messages
+from scrpe_ros.bag.storage import bag_files, synthetic_joint_states, write_joint_state_bag
+from scrpe_ros.bag.writing import atomic_bag_writer, STORAGES
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.files import atomic_open
 
@@ -28,8 +32,8 @@ FORCE_RULE = '--force replaces only a bag: metadata.yaml and its storage files'
 
 
 def write_bag(path, count=40, storage='sqlite3'):
-    bag.write_joint_state_bag(path, bag.synthetic_joint_states(NAMES, count, seed=4),
-                              storage=storage)
+    write_joint_state_bag(path, synthetic_joint_states(NAMES, count, seed=4),
+                          storage=storage)
 
 
 def bag_args(input_bag, output, *extra):
@@ -117,7 +121,7 @@ def test_force_still_replaces_a_bag(tmp_path, capsys):
     write_bag(tmp_path / 'out', count=3, storage='mcap')
     assert cli_main(bag_args(tmp_path / 'in', tmp_path / 'out', '--force')) == 0
     capsys.readouterr()
-    assert len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 12
+    assert len(read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 12
     assert sorted(os.listdir(tmp_path)) == ['in', 'out']
 
 
@@ -126,12 +130,12 @@ def test_the_writer_itself_never_replaces_what_is_not_a_bag(tmp_path):
     (tmp_path / 'D').mkdir()
     (tmp_path / 'D' / 'thesis.tex').write_text('x\n')
     with pytest.raises(ValueError, match='not a bag'):
-        with bag.atomic_bag_writer(tmp_path / 'D', replace=True):
+        with atomic_bag_writer(tmp_path / 'D', replace=True):
             pass
     write_bag(tmp_path / 'in')
     with pytest.raises(ValueError, match='is or holds the input bag'):
-        with bag.atomic_bag_writer(tmp_path / 'in', replace=True,
-                                   protect=[tmp_path / 'in']):
+        with atomic_bag_writer(tmp_path / 'in', replace=True,
+                               protect=[tmp_path / 'in']):
             pass
     assert tree(tmp_path / 'D') == {'thesis.tex': b'x\n'}
     assert sorted(os.listdir(tmp_path)) == ['D', 'in']
@@ -176,7 +180,7 @@ def small_file_limit(limit=200_000):
     return apply
 
 
-@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('storage', STORAGES)
 @pytest.mark.parametrize('what', ['bag', 'csv'])
 def test_a_full_disk_is_one_line_naming_the_output(tmp_path, storage, what):
     write_bag(tmp_path / 'in', count=3000, storage=storage)
@@ -334,9 +338,9 @@ def test_max_bag_size_takes_whole_bytes_in_any_notation(tmp_path, capsys, text, 
     write_bag(tmp_path / 'in', count=1500, storage='mcap')
     assert cli_main(bag_args(tmp_path / 'in', tmp_path / 'out', '--max-bag-size', text)) == 0
     capsys.readouterr()
-    assert len(bag.bag_files(tmp_path / 'out')) >= parts
+    assert len(bag_files(tmp_path / 'out')) >= parts
     if parts == 1:
-        assert len(bag.bag_files(tmp_path / 'out')) == 1
+        assert len(bag_files(tmp_path / 'out')) == 1
 
 
 def test_max_bag_size_refuses_a_fraction_of_a_byte(tmp_path, capsys):

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe bench``: the registry of figures and the performance page it writes.
 
@@ -16,9 +18,9 @@ import numpy as np
 import pytest
 from scrpe_ros.cli import main as cli_main
 from scrpe_ros.commands import bench
-from scrpe_ros.kinematics import exact_pose
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import load_robot
 
 ROW = re.compile(r'^\| (?P<name>[^|]+) \| (?P<ours>[^|]+) \| (?P<peer>[^|]+) \| '
                  r'(?P<unit>[^|]+) \| (?P<ratio>[^|]+) \|$')

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """The scrpe command line: derive and evaluate, their contracts and their errors."""
 
 import json
@@ -9,8 +11,9 @@ from conftest import errors_path, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
 import sympy
 
 

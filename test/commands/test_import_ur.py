@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 UR calibration import: a calibration of our own making, from a known geometry.
 
@@ -13,9 +15,11 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.compiled import rotation_log
-from scrpe_ros.kinematics import dh_parameters, exact_pose, link_transforms
-from scrpe_ros.robot import load_errors, load_robot, robot_fingerprint
+from scrpe_ros.evaluation.compiled import rotation_log
+from scrpe_ros.model.description import robot_fingerprint
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.kinematics import dh_parameters, exact_pose, link_transforms
+from scrpe_ros.model.robot_file import load_robot
 import yaml
 
 

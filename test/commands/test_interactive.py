@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``scrpe interactive``, fed from strings: what it builds, prints and saves."""
 
 import io
@@ -8,7 +10,7 @@ import sys
 from conftest import robot_path, ROOT
 import numpy as np
 from scrpe_ros.commands.interactive import session_main
-from scrpe_ros.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.symbolic.model import derive_error_model
 from scrpe_ros.symbolic.printers import PRINTERS, Selection
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Large inputs: chunked, or refused above a stated limit; results too large refused.
 
@@ -11,13 +13,14 @@ test). A sweep whose result overflows is refused, one beyond the model's validit
 from conftest import errors_path
 import numpy as np
 import pytest
-from scrpe_ros import pose_planning, sensitivity
+from scrpe_ros.calibration import pose_planning, sensitivity
 from scrpe_ros.cli import main
 from scrpe_ros.commands import evaluate as evaluate_command
-from scrpe_ros.compiled import CompiledModel
-from scrpe_ros.pipeline import load_compiled_model, load_error_jacobian
+from scrpe_ros.evaluation.compiled import CompiledModel
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
 from scrpe_ros.resources import resolve
-from scrpe_ros.robot import load_errors, load_robot
 
 
 def run_cli(argv, capsys):

@@ -1,5 +1,7 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
-Bad input and faults (issue 12): nothing lost, nothing silently wrong.
+Bad input and faults: nothing lost, nothing silently wrong.
 
 Each test here failed before the fix it names: damaged and empty bags, errors beyond
 the small-error bound, non-finite results, joints named twice, outputs that exist or
@@ -20,13 +22,15 @@ import time
 from conftest import errors_path, robot_path
 import numpy as np
 import pytest
-from scrpe_ros import bag
+from scrpe_ros.bag.processing import read_messages
+from scrpe_ros.bag.storage import JointStateSample, synthetic_joint_states, write_joint_state_bag
 from scrpe_ros.cli import main as cli_main
-from scrpe_ros.correction import BadJointState, PoseCorrector
+from scrpe_ros.correction.pose_corrector import BadJointState, PoseCorrector
 from scrpe_ros.files import atomic_open
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import load_robot, MAX_ERROR_ANGLE, small_error_violations
+from scrpe_ros.model.error_layout import MAX_ERROR_ANGLE, small_error_violations
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model_loading import load_compiled_model
 
 PLANAR_NAMES = ['joint1', 'joint2', 'joint3']
 
@@ -58,8 +62,8 @@ def planar():
 
 
 def write_bag(path, count=200, storage='mcap', **kwargs):
-    samples = bag.synthetic_joint_states(PLANAR_NAMES, count, **kwargs)
-    bag.write_joint_state_bag(path, samples, storage=storage)
+    samples = synthetic_joint_states(PLANAR_NAMES, count, **kwargs)
+    write_joint_state_bag(path, samples, storage=storage)
     return samples
 
 
@@ -99,7 +103,7 @@ def test_a_damaged_bag_is_refused_naming_what_was_lost(tmp_path, capsys):
     assert out.startswith(f'damaged bag: {lost} of 2000 messages lost')
     assert 'warning' in err and 'exit status 1' in err
     written = {bag_time for bag_time, _ in
-               bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']}
+               read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']}
     missing = [s.bag_time_ns for s in samples if s.bag_time_ns not in written]
     assert len(written) == int(out.split('processed ')[1].split(';')[0])
     assert len(missing) == lost
@@ -125,9 +129,9 @@ def test_an_empty_bag_says_no_joint_states(tmp_path, capsys, storage):
 
 
 def test_a_bag_without_one_usable_state_says_so(tmp_path, capsys):
-    samples = [bag.JointStateSample(10**18 + k, ['joint1', 'joint2'], [0.0, 0.1])
+    samples = [JointStateSample(10**18 + k, ['joint1', 'joint2'], [0.0, 0.1])
                for k in range(5)]
-    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    write_joint_state_bag(tmp_path / 'in', samples)
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
     assert (status, out) == (2, '')
     assert err.endswith('no joint states on /joint_states usable for planar3 '
@@ -148,16 +152,16 @@ def test_a_joint_named_twice_is_rejected(planar):
 
 
 def test_the_bag_counts_joints_named_twice(tmp_path, capsys):
-    samples = [bag.JointStateSample(10**18 + k * 10**7,
-                                    PLANAR_NAMES + (['joint1'] if k % 2 else []),
-                                    [0.1, 0.2, 0.3, 0.4][:4 if k % 2 else 3])
+    samples = [JointStateSample(10**18 + k * 10**7,
+                                PLANAR_NAMES + (['joint1'] if k % 2 else []),
+                                [0.1, 0.2, 0.3, 0.4][:4 if k % 2 else 3])
                for k in range(10)]
-    bag.write_joint_state_bag(tmp_path / 'in', samples)
+    write_joint_state_bag(tmp_path / 'in', samples)
     status, out, err = run_cli(bag_args(tmp_path / 'in', tmp_path / 'out'), capsys)
     assert status == 0, err
     assert out.startswith('processed 5; skipped 5 (5 joint named twice); ')
     stamps = [bag_time for bag_time, _ in
-              bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']]
+              read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']]
     assert stamps == [10**18 + k * 10**7 for k in range(0, 10, 2)]
 
 
@@ -331,7 +335,7 @@ def test_bag_checks_every_output_before_any_work(tmp_path, capsys):
     status, out, err = run_cli(bag_args(tmp_path / 'in2', tmp_path / 'out', '--force'),
                                capsys)
     assert status == 0
-    assert len(bag.read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 7
+    assert len(read_messages(tmp_path / 'out')['/scrpe_node/corrected_pose']) == 7
     assert sorted(os.listdir(tmp_path)) == ['in', 'in2', 'out', 'out.csv']
 
 
@@ -475,7 +479,7 @@ def test_derive_says_which_options_its_format_ignores(capsys):
 
 
 def test_scrpe_version(capsys):
-    from scrpe_ros.cache import package_version
+    from scrpe_ros.evaluation.cache import package_version
     with pytest.raises(SystemExit) as info:
         cli_main(['--version'])
     assert info.value.code == 0
@@ -500,7 +504,7 @@ def test_numbers_as_users_write_them(tmp_path):
         load_robot(str(path))
     errors = tmp_path / 'e.yaml'
     errors.write_text('errors:\n  - {theta: 1E-4}\n  - {d: -5e-4}\n')
-    from scrpe_ros.robot import load_errors
+    from scrpe_ros.model.errors_file import load_errors
     assert load_errors(str(errors), robot).tolist() == [[1e-4, 0, 0, 0, 0],
                                                         [0, -5e-4, 0, 0, 0]]
 
@@ -515,24 +519,25 @@ def test_a_non_utf8_robot_file_is_named(tmp_path, capsys):
 
 
 def test_file_limits_and_the_c_loader(tmp_path, monkeypatch):
-    from scrpe_ros import robot as robot_module
-    assert robot_module._LOADER is getattr(__import__('yaml'), 'CSafeLoader')
+    from scrpe_ros.model import description, yaml_files
+    # libyaml's safe loader, with the refusal of a key given twice on top of it.
+    assert yaml_files.YAML_LOADER.__mro__[1] is getattr(__import__('yaml'), 'CSafeLoader')
     big = tmp_path / 'big.yaml'
-    big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (robot_module.MAX_FILE_BYTES))
+    big.write_text(ROBOT_TEXT.replace('THETA', '0') + '#' * (yaml_files.MAX_FILE_BYTES))
     with pytest.raises(ValueError, match=r'big.yaml: larger than 1 MB, not a robot file$'):
         load_robot(str(big))
     many = tmp_path / 'many.yaml'
     joint = '  - {type: revolute, theta: 0, d: 0, a: 1, alpha: 0}\n'
-    many.write_text('joints:\n' + joint * (robot_module.MAX_JOINTS + 1))
-    with pytest.raises(ValueError, match=rf'joints: {robot_module.MAX_JOINTS + 1} joints; at '
-                                         rf'most {robot_module.MAX_JOINTS} are supported'):
+    many.write_text('joints:\n' + joint * (description.MAX_JOINTS + 1))
+    with pytest.raises(ValueError, match=rf'joints: {description.MAX_JOINTS + 1} joints; at '
+                                         rf'most {description.MAX_JOINTS} are supported'):
         load_robot(str(many))
-    many.write_text('joints:\n' + joint * robot_module.MAX_JOINTS)
-    assert load_robot(str(many)).dof == robot_module.MAX_JOINTS
+    many.write_text('joints:\n' + joint * description.MAX_JOINTS)
+    assert load_robot(str(many)).dof == description.MAX_JOINTS
 
 
 def test_a_csv_with_a_bom_reads_and_shows_no_invisible_character(tmp_path, capsys):
-    from scrpe_ros.identification import read_measurements
+    from scrpe_ros.calibration.measurements import read_measurements
     robot = load_robot(robot_path('planar3'))
     path = tmp_path / 'm.csv'
     path.write_text('\ufeffq1,q2,q3,x,y,z\n10,20,30,1,2,3\n', encoding='utf-8')
@@ -570,8 +575,8 @@ class Terminal(io.StringIO):
 
 
 def test_long_derivations_show_progress_on_a_terminal_only(planar):
+    from scrpe_ros import model_loading
     from scrpe_ros.commands.progress import Elapsed
-    from scrpe_ros import pipeline
     stream = Terminal()
     with Elapsed('deriving', delay=0.01, stream=stream, period=0.01):
         # Two lines of progress: shown after the delay, then again every period.
@@ -594,12 +599,12 @@ def test_long_derivations_show_progress_on_a_terminal_only(planar):
         yield
 
     robot, _ = planar
-    pipeline.set_derivation_progress(record)
+    model_loading.set_derivation_progress(record)
     try:
-        pipeline.load_compiled_model(robot, 1, use_cache=False)
-        pipeline.load_joint_jacobian(robot, 1, use_cache=False)
+        model_loading.load_compiled_model(robot, 1, use_cache=False)
+        model_loading.load_joint_jacobian(robot, 1, use_cache=False)
     finally:
-        pipeline.set_derivation_progress(pipeline._no_progress)
+        model_loading.set_derivation_progress(model_loading._no_progress)
     assert seen == ['deriving the order-1 compiled model of planar3 (3 joints)',
                     'deriving the order-1 joint Jacobian of planar3 (3 joints)']
 

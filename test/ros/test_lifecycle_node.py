@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 scrpe_lifecycle_node driven through the lifecycle_msgs services over real DDS.
 
@@ -15,14 +17,15 @@ from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
 import pytest
-from scrpe_ros.robot import load_errors, load_robot, starting_errors
+from scrpe_ros.model.errors_file import load_errors, starting_errors
+from scrpe_ros.model.robot_file import load_robot
 from test_node import BASE_FRAME, check_outputs, executable, NodeProcess, TOPICS
 from test_node_monitoring import Monitor, values
 
 pytestmark = pytest.mark.slow
 
-LIFECYCLE = executable('scrpe_lifecycle_node', '-c', 'import sys; from scrpe_ros.ros.node '
-                       'import lifecycle_main; sys.exit(lifecycle_main())')
+LIFECYCLE = executable('scrpe_lifecycle_node', '-c', 'import sys; from '
+                       'scrpe_ros.ros.lifecycle_node import main; sys.exit(main())')
 
 
 class Manager(Monitor):

@@ -1,9 +1,11 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 ``scrpe_node`` over real DDS: a subprocess of the installed executable.
 
 The node runs puma600 with the second-order model and 1 mm / 1 mrad errors; this
 module publishes joint states from its own rclpy node and checks every output
-against the exact perturbed kinematics (:func:`scrpe_ros.kinematics.exact_pose`).
+against the exact perturbed kinematics (:func:`scrpe_ros.model.kinematics.exact_pose`).
 """
 
 import contextlib
@@ -30,13 +32,15 @@ from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import (errors_to_yaml_dict, load_errors, load_robot,
-                             parse_robot, robot_fingerprint, write_yaml_atomic)
+from scrpe_ros.correction.topics import MAGNITUDE_LAYOUT_LABEL
+from scrpe_ros.model.description import robot_fingerprint
+from scrpe_ros.model.errors_file import errors_to_yaml_dict, load_errors
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot, parse_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
+from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.ros.demo import PRISMATIC_AMPLITUDE, REVOLUTE_AMPLITUDE, trajectory
 from scrpe_ros.ros.node import ScrpeNode
-from scrpe_ros.topics import MAGNITUDE_LAYOUT_LABEL
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 import yaml
@@ -473,7 +477,10 @@ def test_a_refused_update_changes_nothing(running, values, reason):
 def test_an_update_that_cannot_be_persisted_is_refused(running):
     """persist_errors: an update the node cannot write back is refused, not only logged."""
     client = running.client
-    # What the node persists names its robot.
+    # What the node persists names its robot: an update of its own (the current values
+    # again) makes the node write the file, so the test holds alone too.
+    result = client.update({'errors.d': running.errors[:, 1].tolist()})
+    assert result.successful, result.reason
     raw = yaml.safe_load(running.errors_file.read_text())
     assert (raw['robot'], raw['fingerprint']) == ('puma600', robot_fingerprint(running.robot))
     directory = running.errors_file.parent
@@ -695,9 +702,15 @@ def test_the_demo_publishes_the_trajectory_with_stamps():
     v = np.array([s.velocity for s in states])
     assert np.all(np.diff(t) > 0)
     assert np.abs(q).max() <= REVOLUTE_AMPLITUDE
-    # Velocity is the derivative of position along the stamps (trapezoid rule).
+    # Velocity is the derivative of position along the stamps (trapezoid rule), over
+    # consecutive states one period (100 Hz) apart: on a loaded machine a state can be
+    # late or lost (best effort), and over a longer gap the trapezoid rule's own error
+    # (dt^2 times the motion's third derivative) exceeds the tolerance.
     dt = np.diff(t)[:, None]
-    assert np.allclose(np.diff(q, axis=0) / dt, 0.5 * (v[1:] + v[:-1]), atol=2e-3)
+    one_period = dt[:, 0] < 1.5 / 100
+    assert one_period.sum() >= 10, dt[:, 0]
+    assert np.allclose((np.diff(q, axis=0) / dt)[one_period],
+                       (0.5 * (v[1:] + v[:-1]))[one_period], atol=2e-3)
     assert np.abs(v).max() > 0.05
 
 

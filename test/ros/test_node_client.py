@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """``scrpe update-errors`` and ``scrpe show-errors`` against scrpe_node over real DDS."""
 
 from dataclasses import replace
@@ -11,11 +13,13 @@ import numpy as np
 import pytest
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
+from scrpe_ros.calibration.measurements import Measurements, write_measurements
 from scrpe_ros.cli import main
-from scrpe_ros.identification import Measurements, write_measurements
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import errors_file_data, errors_to_yaml_dict, load_errors, load_robot, \
-    robot_fingerprint, write_yaml_atomic
+from scrpe_ros.model.description import robot_fingerprint
+from scrpe_ros.model.errors_file import errors_file_data, errors_to_yaml_dict, load_errors
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model.yaml_files import write_yaml_atomic
 from std_msgs.msg import String
 from test_node import (BASE_FRAME, check_outputs, Client, executable, module_command,
                        NodeProcess, write_errors)

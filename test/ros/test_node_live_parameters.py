@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 Thresholds and rates set while the node runs (``ros2 param set``), over real DDS.
 
@@ -21,8 +23,8 @@ import pytest
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
 from rclpy.parameter import Parameter, parameter_value_to_python
-from scrpe_ros.pipeline import load_compiled_model, load_joint_jacobian
-from scrpe_ros.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
 from test_lifecycle_node import LIFECYCLE, Manager
 from test_node import BASE_FRAME, NodeProcess, write_errors
 from test_node_monitoring import CONFIGURATIONS, magnitudes, PERIOD, SMALL, values

@@ -1,5 +1,7 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
-Issue #21 item 4, the node's side: a burst of concurrent error updates while joint states flow.
+The node under a burst of concurrent error updates while joint states flow.
 
 ``scrpe_node`` runs in a subprocess with ``persist_errors:=true``; this module sends
 50 ``~/update_error_parameters`` calls at once from 50 threads (alternating two kinds
@@ -24,8 +26,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from scrpe_ros.kinematics import exact_pose
-from scrpe_ros.robot import load_errors, load_robot
+from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.kinematics import exact_pose
+from scrpe_ros.model.robot_file import load_robot
 from sensor_msgs.msg import JointState
 from test_node import NodeProcess, robot_path, write_errors
 

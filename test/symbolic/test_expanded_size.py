@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The size of the expanded forms, estimated before anything is expanded, and its limit.
 
@@ -14,7 +16,7 @@ import os
 from conftest import robot_path
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.robot import load_robot, parse_robot
+from scrpe_ros.model.robot_file import load_robot, parse_robot
 import scrpe_ros.symbolic.expanded as expanded
 from scrpe_ros.symbolic.expanded import expanded_size, expanded_text, TermModel
 from scrpe_ros.symbolic.options import Selection

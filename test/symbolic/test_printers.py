@@ -1,3 +1,5 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
 """
 The output formats of ``scrpe derive``: read back, compiled and run where possible.
 
@@ -17,8 +19,8 @@ from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.cli import main
-from scrpe_ros.pipeline import load_compiled_model
-from scrpe_ros.robot import load_robot
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.model_loading import load_compiled_model
 from scrpe_ros.symbolic.model import derive_error_model, ENTRY_NAMES
 from scrpe_ros.symbolic.printers import fixed_form, PRINTERS, routines, Selection
 import sympy as sp
