@@ -22,6 +22,11 @@ from ..model.rotations import frame_transforms
 LOSSES = {'linear': None, 'huber': 1.345, 'cauchy': 2.385}
 #: Largest folded base/tool correction (m, rad) at which the re-linearisation stops.
 FRAME_TOLERANCE = 1e-10
+#: The cost-reduction stop of a robust solve. A robust loss's fit converges linearly, and
+#: a relative cost reduction below ftol leaves the estimates about sqrt(ftol) of their
+#: size from the minimum: 1e-14 puts them within 1e-7 (the least-squares solves, which
+#: converge quadratically, keep 1e-12).
+ROBUST_FTOL = 1e-14
 
 
 @dataclass
@@ -81,7 +86,8 @@ def relinearised_fit(residual: Callable, jacobian: Callable, layout: ErrorLayout
         robust = scale is not None and k_loss is not None
         solution = solve(fun, jac, x[free], loss=loss if robust else 'linear',
                          f_scale=scale if robust else 1.0,
-                         ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=200)
+                         ftol=ROBUST_FTOL if robust else 1e-12, xtol=1e-12, gtol=1e-12,
+                         max_nfev=200)
         iterations += solution.nfev
         converged = solution.status > 0
         _, new_base, new_tool = unpack(solution.x)

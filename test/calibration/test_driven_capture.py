@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 
-from conftest import errors_path, free_domain, ROOT, robot_path
+from conftest import errors_path, free_domain, robot_path, ROOT
 import numpy as np
 import pytest
 from scrpe_ros.calibration.capture_session import CaptureResult
@@ -223,7 +223,7 @@ def test_driven_capture_records_each_posture(tmp_path, puma, cell_of):
                    'joint3 joint4 joint5 joint6: not checked\n')
     check_rows(robot, errors, read_measurements(str(tmp_path / 'm.csv'), robot), POSTURES)
     # One trajectory per posture: the robot's joint names, the posture, 0.3 s.
-    assert len(cell.trajectories) == 4
+    assert cell.wait_for_trajectories(4) == 4
     for (names, target, seconds, _), posture in zip(cell.trajectories, POSTURES):
         assert names == list(robot.joint_names) and seconds == pytest.approx(0.3)
         np.testing.assert_allclose(target, robot.joints_to_si(posture), rtol=0, atol=1e-12)
@@ -282,7 +282,7 @@ def test_a_stop_holds_the_robot_and_keeps_the_rows(tmp_path, puma, cell_of, stop
                         'holds them (exit status 1)\n')
     check_rows(robot, errors, read_measurements(str(tmp_path / 'm.csv'), robot),
                POSTURES[:recorded])
-    assert len(cell.trajectories) == recorded + 2
+    assert cell.wait_for_trajectories(recorded + 2) == recorded + 2
     hold_was_sent(cell)
 
 
@@ -302,7 +302,7 @@ def test_a_posture_not_reached_holds_the_robot_and_keeps_the_rows(tmp_path, puma
                         '(exit status 1)\n')
     check_rows(robot, errors, read_measurements(str(output), robot), POSTURES[:2])
     # Three moves, the fourth posture never sent, then the hold where the robot stopped.
-    assert len(cell.trajectories) == 4
+    assert cell.wait_for_trajectories(4) == 4
     stopped_at = cell.trajectories[-1][3]
     np.testing.assert_allclose(stopped_at, 0.5 * (cell.trajectories[2][3]
                                                   + cell.trajectories[2][1]), atol=1e-9)
@@ -418,4 +418,4 @@ def test_calibrate_stops_at_the_failing_step_and_keeps_what_it_wrote(
     assert err.splitlines()[-1].startswith('scrpe calibrate: error: identify: ')
     assert sorted(os.listdir(out_dir)) == ['fit.csv', 'held_out.csv', 'measurements.csv']
     assert read_measurements(str(out_dir / 'fit.csv'), robot).count == 3
-    assert len(cell.trajectories) == 4
+    assert cell.wait_for_trajectories(4) == 4

@@ -12,8 +12,9 @@ publishes geometry_msgs/msg/PointStamped at ``tracker_rate`` Hz: the tool point 
 exact perturbed kinematics (:func:`scrpe_ros.model.kinematics.exact_pose`) at its
 current joints, with Gaussian ``noise`` (m per axis). Both stamped with the wall clock.
 Every trajectory received is kept (:attr:`trajectories`), with the joints at its
-arrival; :attr:`publishing_joints` off stops the joint states (a lost stream), as
-does the ``stop_joints_at``-th trajectory; :attr:`published` keeps the latest states.
+arrival (:meth:`wait_for_trajectories` waits for them); :attr:`publishing_joints`
+off stops the joint states (a lost stream), as does the ``stop_joints_at``-th
+trajectory; :attr:`published` keeps the latest states.
 """
 
 import collections
@@ -42,6 +43,7 @@ class SimulatedCell:
         self.robot, self.errors, self.noise = robot, errors, noise
         self.rng = np.random.default_rng(seed)
         self.lock = threading.Lock()
+        self.arrived = threading.Condition(self.lock)
         self.start_q = np.asarray(start, dtype=float)
         self.target_q, self.move_start, self.move_time = self.start_q, 0.0, 0.0
         self.trajectories = []  # (names, positions, time_from_start s, joints at arrival)
@@ -89,6 +91,18 @@ class SimulatedCell:
             self.move_start, self.move_time = time.monotonic(), seconds
             if len(self.trajectories) == self.stop_joints_at:
                 self.publishing_joints = False
+            self.arrived.notify_all()
+
+    def wait_for_trajectories(self, count: int, timeout: float = 10.0) -> int:
+        """
+        Wait until ``count`` trajectories have arrived (or ``timeout`` s); return how many.
+
+        A command's last trajectory (the hold) is acknowledged by DDS before the command
+        exits, but its callback here may run a moment after: wait for it, not for a time.
+        """
+        with self.arrived:
+            self.arrived.wait_for(lambda: len(self.trajectories) >= count, timeout)
+            return len(self.trajectories)
 
     def _stamp(self, message) -> None:
         message.header.stamp.sec, message.header.stamp.nanosec = divmod(time.time_ns(),
