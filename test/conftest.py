@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: robots built in the tests, paths of the shipped files, DDS domains."""
 
+import contextlib
 import fcntl
 import os
 import random
@@ -69,14 +70,18 @@ def figures(monkeypatch):
 #: whatever else runs on the machine (``make run``).
 DOMAIN_IDS = range(1, 102)
 _held = []
+domain_lock_paths = {}  # domain -> its lock file
 
 
 def free_domain() -> int:
     """
     Return a ROS_DOMAIN_ID no other test run on this machine holds, for this process.
 
-    Each ID is claimed with an exclusive lock on a file in the temporary directory,
-    held until the process ends, so two test runs at once never share a domain.
+    Each ID is claimed with an exclusive lock on a file in the temporary directory, so
+    two test runs at once never share a domain. A test's own claims (its body and its
+    function-scoped fixtures) are given back when it ends (:func:`domains_given_back_after`),
+    after its fixtures have stopped what ran there; a wider fixture's, when the process
+    ends. So runs side by side do not use up the IDs.
     """
     directory = os.path.join(tempfile.gettempdir(), 'scrpe_ros-domains')
     os.makedirs(directory, exist_ok=True)
@@ -90,5 +95,26 @@ def free_domain() -> int:
             stream.close()
             continue
         _held.append(stream)
+        domain_lock_paths[candidate] = stream.name
         return candidate
     raise RuntimeError('no free ROS_DOMAIN_ID left for the DDS tests')
+
+
+@contextlib.contextmanager
+def domains_given_back_after():
+    """Within the block, domains claimed are given back when it ends."""
+    claimed = len(_held)
+    try:
+        yield
+    finally:
+        while len(_held) > claimed:
+            _held.pop().close()
+
+
+@pytest.fixture(autouse=True)
+def domains_given_back():
+    """Give back the domains a test claimed once it and its fixtures are done."""
+    # Autouse and function-scoped: set up after the wider fixtures, torn down after
+    # the test's other fixtures (which stop the nodes and processes on its domains).
+    with domains_given_back_after():
+        yield
