@@ -4,8 +4,8 @@
 
 import fcntl
 
-from conftest import domain_lock_paths, domains_given_back_after, free_domain
 import conftest
+from conftest import domain_lock_paths, domains_given_back_after, free_domain
 
 
 def locked_elsewhere(domain: int) -> bool:
