@@ -75,6 +75,7 @@ from .identifiability import analyse, check_enough_configurations, check_rank_at
     check_small_errors, check_structural_rank, DEFAULT_TOLERANCE, Identifiability, \
     least_supported, pinned_columns
 from .identification_result import IdentificationResult
+from .marker_bodies import point_tools, spread_points
 from .measurement_frames import starting_base
 from .measurement_model import MeasurementModel
 from .measurements import Measurements, read_measurements
@@ -147,6 +148,18 @@ def split_holdout(count: int, fraction: float, seed: int = 0):
     return np.sort(order[held:]), np.sort(order[:held])
 
 
+def holdout_rows(data: Measurements, fraction: float, seed: int = 0) -> np.ndarray:
+    """
+    Return the held-out rows of ``data`` (:func:`split_holdout`), a marker body's by posture.
+
+    A posture held out is held out with every point seen in it.
+    """
+    if data.posture is None:
+        return split_holdout(data.count, fraction, seed)[1]
+    _, held = split_holdout(int(data.posture.max()) + 1, fraction, seed)
+    return np.flatnonzero(np.isin(data.posture, held))
+
+
 class Identifier:
     """
     Fits errors (and base and tool) to measurements with one compiled model.
@@ -178,18 +191,41 @@ class Identifier:
         like the data (position only, or position and orientation).
         """
         q = self.robot.sample_configurations(50 * self.robot.dof, seed=0)
+        base = self.base if base is None else base
+        tool = self.tool if tool is None else tool
         rich = Measurements(q=q, position=np.zeros((q.shape[0], 3)),
                             rotation=None if self.data.rotation is None
                             else np.tile(np.eye(3), (q.shape[0], 1, 1)),
                             measured_in=self.data.measured_in)
-        J = self.model.zero_error_factor(rich, self.base if base is None else base,
-                                         self.tool if tool is None else tool)
+        if self.data.is_body:
+            # A body of as many points, spread a tenth of the reach: its rows are
+            # measured where the nominal model puts them, the tool points fitted.
+            k = len(self.data.point_names)
+            tool = point_tools(spread_points(k, 0.1 * self.robot.reach))
+            rich = Measurements(q=np.repeat(q, k, axis=0), position=np.zeros((k * len(q), 3)),
+                                point=np.tile(np.arange(k), len(q)),
+                                posture=np.repeat(np.arange(len(q)), k),
+                                point_names=self.data.point_names)
+            _, W = self.model.poses(rich, self.layout.zero_links(), base, tool)
+            rich = replace(rich, position=W[:, :3, 3], fit_points=True)
+        J = self.model.zero_error_factor(rich, base, tool)
         return analyse(J, self.names, pinned, tolerance, first=self.frame_columns)
 
     def pinned(self, model: str, fixed: Sequence[str], estimate_base: bool,
                estimate_tool: bool, free: Sequence[str] = ()) -> List[int]:
-        """Columns kept at zero: :func:`~scrpe_ros.calibration.identifiability.pinned_columns`."""
-        return pinned_columns(self.robot, model, fixed, estimate_base, estimate_tool, free)
+        """
+        Columns kept at zero: :func:`~scrpe_ros.calibration.identifiability.pinned_columns`.
+
+        A marker body's tool points stand for the tool correction: its columns are
+        pinned, and the body needs ``estimate_tool`` (each point's tool point).
+        """
+        if self.data.is_body and not estimate_tool:
+            raise ValueError(f'a marker body of {len(self.data.point_names)} points needs '
+                             "--estimate-tool: each point's tool point is estimated")
+        pinned = pinned_columns(self.robot, model, fixed, estimate_base, estimate_tool, free)
+        if self.data.is_body:
+            pinned = sorted(set(pinned) | set(range(self.layout.size)[self.layout.tool]))
+        return pinned
 
     def fit(self, model: str = 'hayati5', fixed: Sequence[str] = (),
             tolerance: float = DEFAULT_TOLERANCE, loss: str = DEFAULT_LOSS,
@@ -212,6 +248,7 @@ class Identifier:
         held = np.unique(np.asarray(holdout, dtype=int))
         rows = np.setdiff1d(np.arange(self.data.count), held)
         data = self.data.subset(rows)
+        data = replace(data, fit_points=data.is_body)
         check = self.data.subset(held)
         structure = self.rich_analysis(pinned, tolerance)
         check_enough_configurations(data, structure.rank)
@@ -239,7 +276,9 @@ class Identifier:
                                                estimate_base or estimate_tool)
         free, solution, used, unsupported, iterations = self._refine(
             data, list(ident.free), solution, loss, used, start_norms, max_rounds)
-        errors, base, tool = solution.errors, solution.base, solution.tool
+        errors, base = solution.errors, solution.base
+        tool = self.model.fitted_tools(data, errors, base, solution.tool)
+        solution = replace(solution, tool=tool)
         self._check_explained(data, ident.free, free, solution, start_norms, estimate_base)
         self._check_result(data, errors, base, tool, free, tolerance, start_norms)
         r = self.model.rows_residual(data, errors, base, tool)
@@ -274,9 +313,12 @@ class Identifier:
         """
         zero = self.layout.zero_links()
         base, tool = self.base.copy(), self.tool.copy()
+        if data.is_body:
+            tool = np.tile(tool, (len(data.point_names), 1, 1))
         if estimate_base:
             _, W = self.model.poses(data, zero, np.eye(4), tool, 'fixed')
             base = starting_base(data.measured_in, W, data.position, data.rotation)
+        tool = self.model.fitted_tools(data, zero, base, tool)
         given = (self.model.norms(self.model.rows_residual(data, zero, base, tool)),
                  self.model.norms(self.model.rows_residual(check, zero, base, tool)))
         if estimate_base or estimate_tool:
@@ -287,6 +329,7 @@ class Identifier:
             if nominal.free:
                 base, tool = self._nominal_frames(data, nominal.free, base, tool,
                                                   max_rounds)
+                tool = self.model.fitted_tools(data, zero, base, tool)
         return base, tool, given
 
     def _first_solution(self, data, pinned, ident, base, tool, tolerance, loss,

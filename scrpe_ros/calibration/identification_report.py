@@ -5,7 +5,8 @@ The ``scrpe identify --report`` document: an identification result in the robot 
 
 Built from an :class:`~scrpe_ros.calibration.identification_result.IdentificationResult` and the
 measurements it was fitted to; data rows are numbered from 1, the first row after the
-header.
+header. For a marker body the measurements, fitted rows and equations count the points
+seen (one measurement a point a posture), outliers name their data row and point.
 """
 
 import math
@@ -106,14 +107,44 @@ def frame_documents(robot: RobotDescription, result: IdentificationResult,
     doc = {}
     base = ('target', result.base) if measured_in == 'tool' \
         else ('base', result.base @ robot.base_matrix())
-    for (name, T), frame in ((base, 'base'),
-                             (('tool', robot.tool_matrix() @ result.tool), 'tool')):
-        if frame in estimated:
+    # A marker body's tool points are its own entry (:func:`body_document`).
+    tool = None if result.tool.ndim == 3 else robot.tool_matrix() @ result.tool
+    for (name, T), frame in ((base, 'base'), (('tool', tool), 'tool')):
+        if frame in estimated and T is not None:
             std = frame_std[frame]
             doc[name] = dict(frame_document(robot, T), std={
                 key: (None if math.isnan(v) else float(v / s))
                 for key, v, s in zip(FRAME_ERROR_KEYS, std, frame_scales)})
     return doc
+
+
+def body_document(robot: RobotDescription, result: IdentificationResult,
+                  data: Measurements) -> dict:
+    """
+    Return a marker body's ``postures`` and ``tool_points``, {} for other data.
+
+    Each tool point: its columns, xyz in the robot file's last frame (as its tool),
+    file units, and its rows' position RMS before and after (fitted, held out).
+    """
+    if data.point is None:
+        return {}
+    fitted, held = data.point[result.rows], data.point[result.holdout]
+
+    def rms(norms):
+        return IdentificationResult.rms(norms)['position'] / robot.length_scale
+
+    points = []
+    for j, name in enumerate(data.point_names):
+        xyz = (robot.tool_matrix() @ result.tool[j])[:3, 3] / robot.length_scale
+        entry = {'point': name, 'xyz': [float(v) for v in xyz],
+                 'fitted': int(np.sum(fitted == j)),
+                 'residual_rms': {'before': rms(result.residual_before[fitted == j]),
+                                  'after': rms(result.residual_after[fitted == j])}}
+        if result.holdout.size:
+            entry['holdout_rms'] = {'before': rms(result.holdout_before[held == j]),
+                                    'after': rms(result.holdout_after[held == j])}
+        points.append(entry)
+    return {'postures': int(data.posture.max()) + 1, 'tool_points': points}
 
 
 def comparison_document(robot: RobotDescription, result: IdentificationResult,
@@ -170,9 +201,12 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
         'residual_max': {'before': before['max'], 'after': after['max']},
         'residual_without_outliers': residual_stats(robot, result.residual_after[inliers]),
         'outlier_threshold': result.threshold / robot.length_scale,
-        'outliers': [{'row': row + 1, 'position': position / robot.length_scale,
-                      'orientation': orientation / robot.angle_scale,
-                      'held_out': bool(held)}
+        'outliers': [dict({'row': int(data.data_rows([row])[0]) + 1,
+                           'position': position / robot.length_scale,
+                           'orientation': orientation / robot.angle_scale,
+                           'held_out': bool(held)},
+                          **({'point': data.point_names[data.point[row]]}
+                             if data.is_body else {}))
                      for row, position, orientation, held in result.outliers],
         'unsupported': [{'parameter': item['parameter'], 'reason': item['reason']}
                         for item in result.unsupported],
@@ -184,6 +218,10 @@ def report_document(robot: RobotDescription, result: IdentificationResult,
         doc['validation'] = list(validation)
     if result.holdout.size:
         doc['holdout'] = holdout_document(robot, result, flagged)
+        if data.is_body:
+            doc['holdout']['rows'] = [int(r) + 1 for r in
+                                      np.unique(data.data_rows(result.holdout))]
+    doc.update(body_document(robot, result, data))
     doc['measured_in'] = data.measured_in
     doc.update(frame_documents(robot, result, estimated, data.measured_in))
     if others:

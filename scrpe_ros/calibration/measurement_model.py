@@ -11,11 +11,14 @@ respect to the link errors and the base and tool corrections, in blocks of
 :data:`CHUNK_ROWS` rows so that the temporaries stay the size of one block.
 """
 
+from dataclasses import replace
 from typing import Dict, List, Optional
 
 import numpy as np
 
 from .identifiability import gram_factor
+from .marker_bodies import normal_equations, point_tools, project_out_points, row_tools, \
+    solve_points
 from .measurement_frames import in_tool_frame, modelled_measurement, TOOL
 from .measurements import Measurements
 from ..evaluation.compiled import CompiledModel
@@ -37,6 +40,10 @@ def row_blocks(data: Measurements):
 class MeasurementModel:
     """
     The measured poses W_i = B . P(q_i, errors) . T of a measurement set, one compiled model.
+
+    For a marker body ``tool`` is a stack (k, 4, 4), one per point
+    (:mod:`scrpe_ros.calibration.marker_bodies`); rows whose ``fit_points`` is set
+    have their tool points fitted (variable projection) wherever a tool is given.
 
     Residuals (measured minus model, weighted rows) and their Jacobian with respect to
     the errors and the base and tool corrections, in blocks of :data:`CHUNK_ROWS`
@@ -71,10 +78,37 @@ class MeasurementModel:
         """(model poses P (M, 4, 4), modelled measurements W) of ``data``'s rows."""
         T, dT = self.compiled.pose_and_delta(data.q, errors)
         P = T + dT
-        return P, modelled_measurement(measured_in or data.measured_in, base, P, tool)
+        return P, modelled_measurement(measured_in or data.measured_in, base, P,
+                                       row_tools(tool, data.point, data.count))
+
+    def point_terms(self, data, errors, base):
+        """Return a body's (A (M, 3, 3), c (M, 3)): modelled point A t + c of tool point t."""
+        T, dT = self.compiled.pose_and_delta(data.q, errors)
+        P = T + dT
+        return base[:3, :3] @ P[:, :3, :3], P[:, :3, 3] @ base[:3, :3].T + base[:3, 3]
+
+    def fitted_tools(self, data, errors, base, tool) -> np.ndarray:
+        """
+        Return ``tool``, or a body's least-squares tool points when ``data.fit_points``.
+
+        The tool points of the rows ``data`` at ``errors`` and ``base``
+        (:mod:`scrpe_ros.calibration.marker_bodies`), as a (k, 4, 4) stack.
+        """
+        if not data.fit_points:
+            return tool
+        k = len(data.point_names)
+        N, rhs = np.zeros((k, 3, 3)), np.zeros((k, 3))
+        for part in row_blocks(data):
+            A, c = self.point_terms(part, errors, base)
+            n, b = normal_equations(A, part.position - c, part.point, k)
+            N, rhs = N + n, rhs + b
+        return point_tools(solve_points(N, rhs))
 
     def rows_residual(self, data, errors, base, tool) -> np.ndarray:
         """:meth:`residual` of the rows ``data`` (another set, a subset) at ``base``, ``tool``."""
+        if data.fit_points:
+            return self.rows_residual(replace(data, fit_points=False), errors, base,
+                                      self.fitted_tools(data, errors, base, tool))
         if data.count > CHUNK_ROWS:
             return np.concatenate([self.rows_residual(part, errors, base, tool)
                                    for part in row_blocks(data)])
@@ -111,8 +145,16 @@ class MeasurementModel:
         World position p = R_B (p_P + R_P t_T) + t_B: a link error moves it by
         R_B (dp_P + w_P x R_P t_T) and turns it by R_B w_P; a base correction
         (v, w) by R_B (v + w x (p_P + R_P t_T)) and R_B w; a tool correction by R_W v
-        and R_W w.
+        and R_W w. A body's fitted tool points are projected out
+        (:func:`~scrpe_ros.calibration.marker_bodies.project_out_points`).
         """
+        if data.fit_points:
+            tool = self.fitted_tools(data, errors, base, tool)
+            plain = replace(data, fit_points=False)
+            J = self.rows_jacobian(plain, errors, base, tool, links)
+            A = np.concatenate([self.point_terms(part, errors, base)[0]
+                                for part in row_blocks(plain)])
+            return project_out_points(J, A, data.point, len(data.point_names))
         if data.count > CHUNK_ROWS:
             # Row blocks: the temporaries (derivatives, pose Jacobians) stay the size of
             # one block, only the result grows with the data.
@@ -128,7 +170,8 @@ class MeasurementModel:
         P, W = self.poses(data, errors, base, tool, 'fixed')
         layout = self.layout
         R_B = base[:3, :3]
-        arm = np.einsum('mij,j->mi', orthonormalize(P[:, :3, :3]), tool[:3, 3])
+        arm = np.einsum('mij,mj->mi', orthonormalize(P[:, :3, :3]),
+                        row_tools(tool, data.point, data.count)[:, :3, 3])
         tip = P[:, :3, 3] + arm
         m = data.count
         skew = np.zeros((m, 3, 3))
@@ -174,6 +217,8 @@ class MeasurementModel:
         factor is columns x columns, whatever the number of rows.
         """
         key = (data.q.tobytes(), data.rotation is None, data.measured_in, self.weight,
+               None if data.point is None else data.point.tobytes(), data.fit_points,
+               data.position.tobytes() if data.fit_points else None,
                np.asarray(base).tobytes(), np.asarray(tool).tobytes(), links)
         factor = self._factors.get(key)
         if factor is None:

@@ -9,6 +9,9 @@ columns are found by name, in any order:
 * the joints: the robot's joint names (``torso_lift_joint``, ``arm_1_joint`` ...) or
   ``q1 .. qN``;
 * the measured point: ``x y z``, or the names given (``--point-columns x1 y1 z1``);
+  3k names are k points of one rigid marker body (``x1 y1 z1 x2 y2 z2``), a point's
+  three cells left empty in a row where it was not seen
+  (:mod:`scrpe_ros.calibration.marker_bodies`);
 * the measured orientation, optional: ``qx qy qz qw`` when all four are present, or the
   names given (``--orientation-columns``): four quaternion columns (x y z w), or with
   ``--orientation-form`` three: ``rpy`` roll pitch yaw (R = Rz(yaw) Ry(pitch) Rx(roll),
@@ -59,10 +62,29 @@ class Measurements:
     rotation: Optional[np.ndarray] = None
     ignored: Tuple[str, ...] = ()
     measured_in: str = 'fixed'
+    #: A marker body of k >= 2 points: each row is one point seen in one posture,
+    #: ``point`` (M,) its 0-based point, ``posture`` (M,) its 0-based data row,
+    #: ``point_names`` the k points' columns (``x1 y1 z1``); None, None, () otherwise.
+    point: Optional[np.ndarray] = None
+    posture: Optional[np.ndarray] = None
+    point_names: Tuple[str, ...] = ()
+    #: The points' tool points are fitted to these rows (the fitted rows of a body,
+    #: :class:`~scrpe_ros.calibration.measurement_model.MeasurementModel`).
+    fit_points: bool = False
 
     @property
     def count(self) -> int:
         return self.q.shape[0]
+
+    @property
+    def is_body(self) -> bool:
+        """Tell whether these are a marker body's rows (several points per posture)."""
+        return self.point is not None
+
+    def data_rows(self, rows: Sequence[int]) -> np.ndarray:
+        """Return the 0-based data rows (postures) of measurement ``rows``."""
+        rows = np.asarray(rows, dtype=int)
+        return rows if self.posture is None else self.posture[rows]
 
     @property
     def rows_per_measurement(self) -> int:
@@ -73,7 +95,10 @@ class Measurements:
         rows = np.asarray(rows, dtype=int)
         return Measurements(q=self.q[rows], position=self.position[rows],
                             rotation=None if self.rotation is None else self.rotation[rows],
-                            measured_in=self.measured_in)
+                            measured_in=self.measured_in,
+                            point=None if self.point is None else self.point[rows],
+                            posture=None if self.posture is None else self.posture[rows],
+                            point_names=self.point_names)
 
     def distinct_configurations(self) -> int:
         """Count the configurations that differ by more than 1e-9 (rad or m) in a joint."""
@@ -94,12 +119,20 @@ class Table:
     def column(self, name: str) -> int:
         return self.header.index(name)
 
-    def numbers(self, columns: Sequence[int]) -> np.ndarray:
-        """Return the given columns of every data row as finite floats, (rows, len(columns))."""
+    def numbers(self, columns: Sequence[int], blank: Sequence[int] = ()) -> np.ndarray:
+        """
+        Return the given columns of every data row as finite floats, (rows, len(columns)).
+
+        An empty cell of a column in ``blank`` is NaN (a point not seen), else refused.
+        """
         values = np.empty((len(self.rows), len(columns)))
+        blank = set(blank)
         for r, row in enumerate(self.rows):
             for k, c in enumerate(columns):
                 text = row[c]
+                if c in blank and not text.strip():
+                    values[r, k] = np.nan
+                    continue
                 try:
                     value = float(text)
                 except ValueError:
@@ -259,7 +292,8 @@ def read_measurements(path: str, robot: RobotDescription,
     """
     Read a measurement CSV (robot file units; columns by name, module docstring).
 
-    ``point_columns`` (3 names, default x y z) and ``orientation_columns`` (4 names
+    ``point_columns`` (3 names, default x y z; 3k a marker body,
+    :func:`body_measurements`) and ``orientation_columns`` (4 names
     qx qy qz qw; default those when all four are present, else position only; 3 names
     with ``orientation_form`` rpy or rotvec). The columns not used are named in the
     result's ``ignored``; ``measured_in`` is kept in the result (:class:`Measurements`).
@@ -273,10 +307,20 @@ def read_measurements(path: str, robot: RobotDescription,
                          f'{", ".join(MEASURED_IN)})')
     table = table or read_table(path, max_rows=max_rows, limit_note=limit_note)
     joints = joint_columns(table, robot)
-    point = _named(table, point_columns or POSITION_COLUMNS, 'measured point',
-                   '--point-columns X Y Z')
+    names = tuple(point_columns or POSITION_COLUMNS)
+    if len(names) % 3:
+        raise ValueError(f'--point-columns takes 3 names per point (X Y Z, or X1 Y1 Z1 X2 '
+                         f'Y2 Z2 ... for a marker body), got {len(names)}')
+    body = len(names) > 3
+    if body and (orientation_columns or orientation_form != 'quaternion'):
+        raise ValueError("a marker body's points are positions: --orientation-columns "
+                         'and --orientation-form do not go with several points')
+    if body and measured_in != 'fixed':
+        raise ValueError('a marker body is measured in a fixed frame: --measured-in tool '
+                         'takes one point or pose per row')
+    point = _named(table, names, 'measured point', '--point-columns X Y Z')
     width = ORIENTATION_FORMS[orientation_form]
-    if orientation_columns is None and orientation_form == 'quaternion' \
+    if orientation_columns is None and orientation_form == 'quaternion' and not body \
             and all(c in table.header for c in QUATERNION_COLUMNS):
         orientation_columns = QUATERNION_COLUMNS
     if orientation_columns is None and orientation_form != 'quaternion':
@@ -292,9 +336,11 @@ def read_measurements(path: str, robot: RobotDescription,
     if overlap:
         raise ValueError(f'{path}: column {sorted(overlap)[0]} is given for two roles')
     table.ignored = _ignored(table, used)
-    values = table.numbers(used)
+    values = table.numbers(used, blank=point if body else ())
     n = robot.dof
     q = robot.joints_to_si(values[:, :n])
+    if body:
+        return body_measurements(table, q, values[:, n:] * robot.length_scale, names)
     position = values[:, n:n + 3] * robot.length_scale
     rotation = None
     if orientation:
@@ -302,6 +348,35 @@ def read_measurements(path: str, robot: RobotDescription,
         rotation = orientation_rotations(values[:, n + 3:], orientation_form, path, names)
     return Measurements(q=q, position=position, rotation=rotation, ignored=table.ignored,
                         measured_in=measured_in)
+
+
+def body_measurements(table: Table, q: np.ndarray, points: np.ndarray,
+                      names: Sequence[str]) -> Measurements:
+    """
+    Return a marker body's rows: one per point seen in each posture (:class:`Measurements`).
+
+    ``q`` (M, N) SI, ``points`` (M, 3k) SI, NaN where a point was not seen; a point
+    with some of its three cells empty, or a row with no point, is refused.
+    """
+    k = len(names) // 3
+    seen = ~np.isnan(points.reshape(len(q), k, 3))
+    partial = np.flatnonzero((seen.any(axis=2) & ~seen.all(axis=2)).any(axis=1))
+    labels = tuple(' '.join(names[3 * j:3 * j + 3]) for j in range(k))
+    if partial.size:
+        r = partial[0]
+        j = int(np.flatnonzero(seen[r].any(axis=1) & ~seen[r].all(axis=1))[0])
+        raise ValueError(f'{table.path}: data row {r + table.first_row}: point {labels[j]} '
+                         'has some cells empty; leave all three empty when the point '
+                         'was not seen')
+    seen = seen.all(axis=2)
+    none = np.flatnonzero(~seen.any(axis=1))
+    if none.size:
+        raise ValueError(f'{table.path}: data row {none[0] + table.first_row}: no point '
+                         f'measured (the cells of {" ".join(names)} are all empty)')
+    posture, point = np.nonzero(seen)
+    return Measurements(q=q[posture], position=points.reshape(len(q), k, 3)[posture, point],
+                        ignored=table.ignored, point=point, posture=posture,
+                        point_names=labels)
 
 
 def orientation_rotations(values: np.ndarray, form: str, path: str = '',

@@ -30,8 +30,8 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     write_outputs
 from .plots import check_plot_path, figure_bytes
 from ..calibration.identifiability import CONTRADICTS, DEFAULT_TOLERANCE, MODELS
-from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, Identifier, \
-    read_identification_data, split_holdout
+from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
+    holdout_rows, Identifier, read_identification_data
 from ..calibration.identification_report import report_document, validation_entry
 from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
 from ..calibration.relinearisation import LOSSES
@@ -48,19 +48,13 @@ FAR_ABOVE_NOISE = 10.0
 COMPARED = {'hayati5': ('dh4',), 'dh4': ('hayati5',)}
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser('identify', help='identify error parameters from measured poses',
-                       description='Estimate the 5N error parameters (and, on request, '
-                                   'the base and tool transforms) from measured poses '
-                                   'by robust Levenberg-Marquardt on the derived model; '
-                                   'both error models are fitted and compared, the '
-                                   'chosen one is written.')
-    add_robot_argument(p)
-    p.add_argument('measurements', metavar='MEASUREMENTS.csv',
-                   help='joint values, x y z [qx qy qz qw] per row (robot file units; '
-                        'columns by name, others ignored)')
-    p.add_argument('--point-columns', nargs=3, metavar=('X', 'Y', 'Z'),
-                   help='the columns of the measured point (default x y z)')
+def add_column_arguments(p) -> None:
+    """Add the options that say what a row measures: columns, orientation form, frame."""
+    p.add_argument('--point-columns', nargs='+', metavar='NAME',
+                   help='the columns of the measured point (default x y z), or 3k names '
+                        'for k points of one marker body (x1 y1 z1 x2 y2 z2 ...; a point '
+                        'not seen in a row leaves its cells empty; needs --estimate-tool: '
+                        "each point's tool point is estimated)")
     p.add_argument('--orientation-columns', nargs='+', metavar='NAME',
                    help='the columns of the measured orientation: 4 (quaternion, '
                         'default qx qy qz qw when present) or 3 (--orientation-form '
@@ -76,6 +70,20 @@ def add_parser(sub) -> None:
                         'in a frame carried by the tool (a camera on the flange seeing a '
                         'board); --estimate-tool then estimates tool -> camera, '
                         '--estimate-base the target (default fixed)')
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('identify', help='identify error parameters from measured poses',
+                       description='Estimate the 5N error parameters (and, on request, '
+                                   'the base and tool transforms) from measured poses '
+                                   'by robust Levenberg-Marquardt on the derived model; '
+                                   'both error models are fitted and compared, the '
+                                   'chosen one is written.')
+    add_robot_argument(p)
+    p.add_argument('measurements', metavar='MEASUREMENTS.csv',
+                   help='joint values, x y z [qx qy qz qw] per row (robot file units; '
+                        'columns by name, others ignored)')
+    add_column_arguments(p)
     p.add_argument('--validate', nargs='+', default=[], metavar='FILE',
                    help='score other measurement files (same columns) in the fitted '
                         'measurement frame, without registering them again')
@@ -157,12 +165,15 @@ def robot_document(robot, result, measured_in='fixed') -> dict:
     """
     Return the robot file (its own units) with the identified base and tool.
 
-    Measured in the tool, the estimated "base" is the target's pose: the base stays.
+    Measured in the tool, the estimated "base" is the target's pose: the base stays; a
+    marker body's tool points are the report's (``tool_points``): the tool stays.
     """
     base = robot.base_matrix() if measured_in == 'tool' \
         else result.base @ robot.base_matrix()
+    tool = robot.tool_matrix() if result.tool.ndim == 3 \
+        else robot.tool_matrix() @ result.tool
     frames = replace(robot, errors=None, base=Frame.from_matrix(base),
-                     tool=Frame.from_matrix(robot.tool_matrix() @ result.tool))
+                     tool=Frame.from_matrix(tool))
     return frames.to_yaml_dict()
 
 
@@ -189,7 +200,7 @@ def run(args) -> int:
     for path, other in [(args.measurements, data)] + checks:
         if other.ignored:
             print(f'{path}: ignored columns {" ".join(other.ignored)}')
-    _, held = split_holdout(data.count, args.holdout, args.holdout_seed)
+    held = holdout_rows(data, args.holdout, args.holdout_seed)
     weight = None if args.orientation_weight is None \
         else args.orientation_weight * robot.length_scale
     compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
@@ -257,7 +268,9 @@ def trust_status(robot, result, doc, data) -> int:
               f'{"are" if len(contradicting) > 1 else "is"} pinned several standard '
               'deviations beyond the small-error bound; likely causes: a marker that '
               'moved during the session, the wrong robot file, mixed sessions')
-    noise = repeat_noise(data.q, data.position)
+    # A body's points are told apart: a configuration measured again is (q, point).
+    noise = repeat_noise(data.q if data.point is None
+                         else np.column_stack([data.q, data.point]), data.position)
     after = doc['residual_rms']['after']['position'] * robot.length_scale / np.sqrt(3)
     if noise is not None and after > FAR_ABOVE_NOISE * noise:
         print(f'the data contradict the robot model: the residual after the fit '
@@ -309,13 +322,19 @@ def print_summary(robot, data, args, doc, result) -> None:
               f'(max {entry["before"]["max"]:.6g} -> {entry["after"]["max"]:.6g})')
     outliers = doc['outliers']
     if outliers:
-        listed = ', '.join(f'{o["row"]} ({o["position"]:.3g})' for o in outliers[:10])
+        listed = ', '.join(f'{o["row"]}{" " + o["point"] if "point" in o else ""} '
+                           f'({o["position"]:.3g})' for o in outliers[:10])
         print(f'outliers (data row, position residual {length}; threshold '
               f'{doc["outlier_threshold"]:.3g}): {listed}'
               + (f' and {len(outliers) - 10} more' if len(outliers) > 10 else ''))
     for trade in ident['trade_offs']:
         print(f'  {trade["parameter"]} trades off against {" ".join(trade["with"])}: '
               'kept at zero')
+    for point in doc.get('tool_points', ()):
+        xyz = ' '.join(f'{v:.6g}' for v in point['xyz'])
+        print(f'tool point {point["point"]}: xyz [{xyz}] {length}, {point["fitted"]} rows, '
+              f'position RMS {point["residual_rms"]["before"]:.6g} -> '
+              f'{point["residual_rms"]["after"]:.6g} {length}')
     for frame in ('base', 'target', 'tool'):
         if frame in doc:
             xyz = ' '.join(f'{v:.6g}' for v in doc[frame]['xyz'])
