@@ -81,16 +81,18 @@ from .measurement_model import MeasurementModel
 from .measurements import Measurements, read_measurements
 from .relinearisation import LOSSES, relinearised_fit, Solution
 from .residual_statistics import more_outliers_than_chance, OUTLIER_QUANTILE, \
-    parameter_uncertainty, prediction_leverage, robust_sigma
+    parameter_uncertainty, prediction_leverage, robust_sigma, second_population
 from .unit_hints import joint_unit_hint, quaternion_order_hint, unit_hint
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian
 from ..model.description import RobotDescription
 from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
 
-#: The default: least squares, refitted with huber only when outliers are found.
+#: The default: least squares, refitted robustly when outliers or a second population are found.
 AUTO_LOSS = 'auto'
 DEFAULT_LOSS = AUTO_LOSS
+#: The loss ``auto`` fits with when the outliers are a second population.
+SECOND_POPULATION_LOSS = 'cauchy'
 #: The small corrections of the base and the tool, after the 5N link errors.
 FRAME_KEYS = FRAME_ERROR_KEYS
 FRAME_NAMES = FRAME_ERROR_NAMES
@@ -238,7 +240,8 @@ class Identifier:
         ``free``: parameters the model pins that are fitted all the same. ``holdout``:
         0-based rows left out of the fit and evaluated before and after. ``loss``
         ``auto``: least squares, refitted with the huber loss when the outlier test
-        finds outliers among the fitted rows.
+        finds outliers among the fitted rows, with :data:`SECOND_POPULATION_LOSS` when
+        they are a second population (:meth:`_second_population`).
         """
         if loss not in LOSSES and loss != AUTO_LOSS:
             raise ValueError(f'unknown loss {loss!r} (expected {AUTO_LOSS}, '
@@ -359,6 +362,10 @@ class Identifier:
         """
         unsupported: List[dict] = []
         iterations = solution.iterations
+        if loss == AUTO_LOSS and not self._outlier_rows(data, solution):
+            probe = self._second_population(data, solution, free, max_rounds)
+            iterations += probe.iterations if probe else 0
+            solution, used = (probe, SECOND_POPULATION_LOSS) if probe else (solution, used)
         while True:
             if loss == AUTO_LOSS and used == 'linear' and self._outlier_rows(data, solution):
                 used = 'huber'
@@ -433,6 +440,23 @@ class Identifier:
         """Return True when the fitted rows hold more outliers than chance gives."""
         r = self.model.rows_residual(data, solution.errors, solution.base, solution.tool)
         return more_outliers_than_chance(r)
+
+    def _second_population(self, data, solution: Solution, free, max_rounds):
+        """
+        Return a fit from ``solution`` whose outliers are a second population, or None.
+
+        The fit with :data:`SECOND_POPULATION_LOSS` (redescending: the rows of the
+        other population pull it little); the rule of
+        :func:`~scrpe_ros.calibration.residual_statistics.second_population`, in the
+        frame of the modelled measurement (the tool's, a target's seen from it).
+        """
+        probe = self._solve(data, free, solution.x, solution.base, solution.tool,
+                            SECOND_POPULATION_LOSS, max_rounds)
+        tool = self.model.fitted_tools(data, probe.errors, probe.base, probe.tool)
+        plain = replace(data, fit_points=False)
+        r = self.model.rows_residual(plain, probe.errors, probe.base, tool)
+        _, W = self.model.poses(plain, probe.errors, probe.base, tool)
+        return probe if second_population(r, W[:, :3, :3]).size else None
 
     def _uncertainty(self, data, errors, base, tool, free, r, threshold):
         """(std (5N + 12,), NaN where not fitted; covariance of ``free`` or None)."""

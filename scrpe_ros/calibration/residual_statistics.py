@@ -40,6 +40,46 @@ def more_outliers_than_chance(r: np.ndarray) -> bool:
     return bool(np.any(np.linalg.norm(r, axis=1) > threshold))
 
 
+#: A second population (:func:`second_population`): at least this many rows, their
+#: common offset beyond this many outlier thresholds, this share of them within one
+#: threshold (plus this fraction of the offset: the carrying frame's orientation is
+#: modelled only as well as the fit knows it) of it.
+SECOND_POPULATION_ROWS, SECOND_POPULATION_SEPARATION, SECOND_POPULATION_SHARE = 3, 2.0, 0.8
+SECOND_POPULATION_TURN = 0.05
+
+
+def second_population(r: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """
+    Return the rows of a second population among the outliers of ``r``, or none.
+
+    ``r`` (M, 3 or 6): the residual of a robust fit; ``rotation`` (M, 3, 3): each
+    row's modelled orientation of the frame that carries what is measured (the tool,
+    or a target seen from the tool). The outliers (beyond t, the per-row 99.9 %
+    threshold at the robust sigma) are a second population, one marker swapped or
+    moved for part of a session, when one offset explains them: in the carrying
+    frame (residuals turned by rotation^T) or in the measurement frame, their median
+    offset m is beyond 2 t and, with m taken out, at least 80 % of them are within
+    t + 0.05 |m| (the frame's modelled orientation is known to some mrad, not exactly);
+    they are at least 3 and at most half of the rows. Tails of the noise and gross
+    errors are not: their outliers lie just beyond t, or in all directions.
+    """
+    threshold = OUTLIER_QUANTILE[r.shape[1]] * robust_sigma(r)
+    rows = np.flatnonzero(np.linalg.norm(r, axis=1) > threshold)
+    if not SECOND_POPULATION_ROWS <= rows.size <= r.shape[0] // 2:
+        return rows[:0]
+    turn = np.swapaxes(rotation[rows], 1, 2)
+    carried = np.concatenate([np.einsum('mij,mj->mi', turn, r[rows, k:k + 3])
+                              for k in range(0, r.shape[1], 3)], axis=1)
+    for offsets in (carried, r[rows]):
+        m = np.median(offsets, axis=0)
+        size = np.linalg.norm(m)
+        agree = np.linalg.norm(offsets - m, axis=1) <= threshold + SECOND_POPULATION_TURN * size
+        if size > SECOND_POPULATION_SEPARATION * threshold \
+                and agree.mean() >= SECOND_POPULATION_SHARE:
+            return rows
+    return rows[:0]
+
+
 def parameter_uncertainty(J_free: np.ndarray, r: np.ndarray, threshold: float,
                           free, size: int):
     """

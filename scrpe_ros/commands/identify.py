@@ -109,7 +109,9 @@ def add_parser(sub) -> None:
                         'in both is refused)')
     p.add_argument('--loss', choices=(AUTO_LOSS,) + tuple(LOSSES), default=DEFAULT_LOSS,
                    help='auto: least squares, refitted with huber when the outlier test '
-                        'finds outliers; or a robust loss scaled by the median absolute '
+                        'finds outliers, or with cauchy when a robust fit finds a second '
+                        'population (outliers off by one offset); or a robust loss '
+                        'scaled by the median absolute '
                         f'deviation (default {DEFAULT_LOSS})')
     p.add_argument('--holdout', type=float, default=0.0, metavar='FRACTION',
                    help='keep this random fraction of the rows out of the fit and report '
