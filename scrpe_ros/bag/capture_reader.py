@@ -51,13 +51,17 @@ class _StampOrder:
         if kind == 0:
             self.session.add_joint_state(*sample)
         else:
-            self.session.add_measurement(*sample)
+            self.session.add_reading(kind - 1, *sample)
 
 
-def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/joint_states',
+def capture_from_bag(path, session, measured_topic, joint_topic: str = '/joint_states',
                      allow_damaged: bool = False) -> BagSummary:
     """
     Feed ``session`` every joint state of ``joint_topic`` and reading of ``measured_topic``.
+
+    ``measured_topic``: a topic, or a list of them for a
+    :class:`~scrpe_ros.calibration.multi_capture.MultiCaptureSession` (reading j of
+    topic j).
 
     Returns the bag's :class:`BagSummary` (storage, expected and lost messages). A
     missing or unreadable bag, a missing topic or one of another type is a ValueError;
@@ -73,13 +77,15 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
     with open_joint_state_bag(path, joint_topic, recover=True) as (reader,
                                                                    joint_connections):
         topics = reader.topics
-        if measured_topic not in topics:
-            names = ', '.join(sorted(topics))
-            raise ValueError(f'{path}: no topic {measured_topic} (topics: {names})')
-        measured_connections = topics[measured_topic].connections
-        msgtype = measured_type([c.msgtype for c in measured_connections], measured_topic,
-                                f'{path}: ')
-        connections = list(joint_connections) + list(measured_connections)
+        measured = [measured_topic] if isinstance(measured_topic, str) else measured_topic
+        for topic in measured:
+            if topic not in topics:
+                names = ', '.join(sorted(topics))
+                raise ValueError(f'{path}: no topic {topic} (topics: {names})')
+        msgtypes = {topic: measured_type([c.msgtype for c in topics[topic].connections],
+                                         topic, f'{path}: ') for topic in measured}
+        connections = list(joint_connections) + [c for topic in measured
+                                                 for c in topics[topic].connections]
         summary = BagSummary(output='', storage=storage_of(reader),
                              expected=sum(c.msgcount for c in connections))
         done = 0
@@ -91,6 +97,7 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
                     if connection.topic == joint_topic:
                         sec, nanosec, names, positions = decode(raw)
                     else:
+                        msgtype = msgtypes[connection.topic]
                         reading = decode_reading(ts.deserialize_cdr(raw, msgtype), msgtype)
                 except Exception:  # noqa: B902 - whatever undecodable bytes raise
                     summary.skipped['undecodable'] += 1
@@ -99,7 +106,7 @@ def capture_from_bag(path, session, measured_topic: str, joint_topic: str = '/jo
                     stamp_ns = sec * 10**9 + nanosec
                     order.put(stamp_ns, 0, (stamp_ns, names, positions))
                 else:
-                    order.put(reading[0], 1, reading)
+                    order.put(reading[0], 1 + measured.index(connection.topic), reading)
             session.evaluate_ready()
         summary.damage = '; '.join(d for d in (damage_of(reader), summary.damage) if d)
         account_damage(summary, reader, read_times, done)

@@ -287,17 +287,24 @@ class CaptureResult:
     bad_measurements: int = 0
     #: Why there are no rows, when the data say more than the counts (another clock).
     hint: str = ''
+    #: Several measured topics: (topic, rows with its point) each.
+    points: List[Tuple[str, int]] = field(default_factory=list)
 
     @property
     def rows(self) -> int:
-        return 0 if self.measurements is None else self.measurements.count
+        """Return the rows: postures (a marker body's measurements are its points)."""
+        data = self.measurements
+        if data is None:
+            return 0
+        return data.count if data.posture is None else int(data.posture.max()) + 1
 
     def summary_line(self) -> str:
         """``N rows from M still segments (K skipped: n reason, ...)``."""
         total = sum(self.skipped.values())
         reasons = ', '.join(f'{n} {reason}' for reason, n in sorted(self.skipped.items()))
         skipped = f'{total} skipped' + (f': {reasons}' if reasons else '')
-        return f'{self.rows} rows from {self.segments} still segments ({skipped})'
+        points = ''.join(f'; {topic} in {n}' for topic, n in self.points)
+        return f'{self.rows} rows from {self.segments} still segments ({skipped}){points}'
 
     def checked_measurements(self) -> Measurements:
         """Return the rows; zero rows is a ValueError that gives the summary."""
@@ -351,6 +358,9 @@ class CaptureSession:
         self._positions: List[np.ndarray] = []
         self._rotations: List[np.ndarray] = []
         self._rows: List[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]] = []
+        #: Each segment's first stamp (ns) and the reason it was skipped, '' for a row
+        #: (the segments of several measured topics are joined by it).
+        self.outcomes: List[Tuple[int, str]] = []
         self._rows_end_ns = 0
         # None before the first sample, then whether any had a stamp other than zero.
         self._stamped_joints: Optional[bool] = None
@@ -425,6 +435,16 @@ class CaptureSession:
         self._reading_range = _widen(self._reading_range, int(stamp_ns))
         self._stamps.append(int(stamp_ns))
         self._positions.append(position)
+
+    def add_reading(self, channel: int, stamp_ns: int, position: Sequence[float],
+                    quaternion: Optional[Sequence[float]] = None) -> None:
+        """Take a reading of measured topic ``channel`` (0, the one): :meth:`add_measurement`."""
+        self.add_measurement(stamp_ns, position, quaternion)
+
+    def segment_rows(self) -> List[Tuple[int, np.ndarray, np.ndarray, Optional[np.ndarray]]]:
+        """Return the rows as (segment's first stamp ns, joints, point, rotation or None)."""
+        starts = [start for start, reason in self.outcomes if not reason]
+        return [(start,) + row for start, row in zip(starts, self._rows)]
 
     def evaluate_ready(self) -> int:
         """
@@ -515,25 +535,30 @@ class CaptureSession:
             self.segments += 1
             inside = np.flatnonzero((stamps >= segment.start_ns + self.lag_ns)
                                     & (stamps <= segment.end_ns + self.lag_ns))
-            if inside.size == 0:
-                self.skipped[NO_MEASUREMENT] += 1
+            row, reason = self._row(positions[inside], rotations, inside)
+            self.outcomes.append((segment.start_ns, reason))
+            if reason:
+                self.skipped[reason] += 1
                 continue
-            points = positions[inside]
-            spread = np.linalg.norm(points - np.median(points, axis=0), axis=1).max()
-            if spread > self.max_spread:
-                self.skipped[NOT_STILL] += 1
-                continue
-            rotation = None
-            if self.orientation:
-                rotation = orthonormalize(rotations[inside].mean(axis=0))
-                # The angle of each reading from the mean: a flipping body (or a wrong
-                # lag) gives a mean between orientations that no reading had.
-                turns = rotation_log(np.swapaxes(rotation, -1, -2) @ rotations[inside])
-                if np.linalg.norm(turns, axis=1).max() > self.max_angle_spread:
-                    self.skipped[ORIENTATIONS_NOT_STILL] += 1
-                    continue
-            self._rows.append((segment.q, points.mean(axis=0), rotation))
+            self._rows.append((segment.q,) + row)
             self._rows_end_ns = segment.end_ns
+
+    def _row(self, points, rotations, inside):
+        """Return ((mean point, rotation or None), '') of a hold's readings, or (None, why)."""
+        if inside.size == 0:
+            return None, NO_MEASUREMENT
+        spread = np.linalg.norm(points - np.median(points, axis=0), axis=1).max()
+        if spread > self.max_spread:
+            return None, NOT_STILL
+        rotation = None
+        if self.orientation:
+            rotation = orthonormalize(rotations[inside].mean(axis=0))
+            # The angle of each reading from the mean: a flipping body (or a wrong
+            # lag) gives a mean between orientations that no reading had.
+            turns = rotation_log(np.swapaxes(rotation, -1, -2) @ rotations[inside])
+            if np.linalg.norm(turns, axis=1).max() > self.max_angle_spread:
+                return None, ORIENTATIONS_NOT_STILL
+        return (points.mean(axis=0), rotation), ''
 
     def _drop_old_readings(self) -> None:
         starts = [s.start_ns for s in self._pending]

@@ -401,9 +401,24 @@ def orientation_rotations(values: np.ndarray, form: str, path: str = '',
 
 
 def write_measurements(path: str, robot: RobotDescription, data: Measurements) -> None:
-    """Write measurements as CSV in robot file units (temporary file + rename)."""
+    """
+    Write measurements as CSV in robot file units (temporary file + rename).
+
+    A marker body's rows (:class:`Measurements` ``point``) are written one row a
+    posture, its points' columns (``x1 y1 z1 x2 ...``) left empty where not seen.
+    """
     header = list(robot.joint_names) + list(POSITION_COLUMNS)
     columns = [robot.joints_from_si(data.q), data.position / robot.length_scale]
+    if data.is_body:
+        postures = int(data.posture.max()) + 1
+        q = np.empty((postures, robot.dof))
+        q[data.posture] = data.q
+        points = np.full((postures, len(data.point_names), 3), np.nan)
+        points[data.posture, data.point] = data.position
+        header = list(robot.joint_names) + [n for label in data.point_names
+                                            for n in label.split()]
+        columns = [robot.joints_from_si(q),
+                   points.reshape(postures, -1) / robot.length_scale]
     if data.rotation is not None:
         header += list(QUATERNION_COLUMNS)
         columns.append(rotation_to_quaternion(data.rotation))
@@ -411,4 +426,5 @@ def write_measurements(path: str, robot: RobotDescription, data: Measurements) -
     with atomic_open(path, newline='', encoding='utf-8') as stream:
         writer = csv.writer(stream)
         writer.writerow(header)
-        writer.writerows([[repr(float(v)) for v in row] for row in table])
+        writer.writerows([['' if np.isnan(v) else repr(float(v)) for v in row]
+                          for row in table])

@@ -1,7 +1,7 @@
 # Copyright 2026 The scrpe_ros authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``scrpe capture ROBOT --measured TOPIC --output M.csv [--bag BAG]``: measurements from ROS.
+``scrpe capture ROBOT --measured TOPIC [TOPIC ...] --output M.csv [--bag BAG]``: from ROS.
 
 One row per still segment of the joint states (:mod:`scrpe_ros.calibration.capture_session`): the
 joints
@@ -20,6 +20,7 @@ from ..bag.capture_reader import capture_from_bag
 from ..calibration.capture_session import CaptureSession, DEFAULT_LAG, DEFAULT_MAX_ANGLE_SPREAD, \
     DEFAULT_MAX_SPREAD, DEFAULT_MIN_STILL, DEFAULT_STILL
 from ..calibration.measurements import write_measurements
+from ..calibration.multi_capture import MultiCaptureSession
 
 
 def add_parser(sub) -> None:
@@ -34,9 +35,11 @@ def add_parser(sub) -> None:
                     '--bag, else live until --count rows, --timeout or Ctrl-C. Header '
                     'stamps are used throughout.')
     add_robot_argument(p)
-    p.add_argument('--measured', required=True, metavar='TOPIC',
+    p.add_argument('--measured', required=True, nargs='+', metavar='TOPIC',
                    help="the measuring system's topic (PointStamped or PoseStamped, "
-                        'in m; the type is read from the bag or the live topic)')
+                        'in m; the type is read from the bag or the live topic); several: '
+                        'the points of one marker body, columns x1 y1 z1 x2 y2 z2 ..., a '
+                        "point left empty in a posture without that topic's measurement")
     add_output_argument(p, 'M.csv', required=True,
                         text='the measurement CSV (robot file units)')
     p.add_argument('--bag', metavar='BAG',
@@ -85,24 +88,30 @@ def run(args) -> int:
     if args.timeout is not None and not args.timeout > 0:
         raise ValueError(f'--timeout must be positive, got {args.timeout}')
     robot = robot_from_args(args)
+    multi = len(args.measured) > 1
     if args.drive is not None:
+        if multi:
+            raise ValueError('--drive takes one --measured topic')
+        args.measured = args.measured[0]
         if args.bag is not None or args.count is not None:
             raise ValueError('--drive records one row per posture: without --bag or --count')
         return capture_driven(args, robot, args.output)[0]
     if args.trajectory_topic is not None:
         raise ValueError('--trajectory-topic applies to a driven capture (--drive)')
-    session = CaptureSession(robot.joint_names, still=args.still, min_still=args.min_still,
-                             lag=args.lag, max_spread=args.max_spread,
-                             max_angle_spread=args.max_angle_spread,
-                             source=args.joint_states, measured=args.measured,
-                             max_rows=args.count)
+    options = {'still': args.still, 'min_still': args.min_still, 'lag': args.lag,
+               'max_spread': args.max_spread, 'max_angle_spread': args.max_angle_spread,
+               'source': args.joint_states}
+    measured = args.measured if multi else args.measured[0]
+    session = MultiCaptureSession(robot.joint_names, measured, args.count, **options) \
+        if multi else CaptureSession(robot.joint_names, measured=measured,
+                                     max_rows=args.count, **options)
     summary, stopped = None, ''
     if args.bag is not None:
-        summary = capture_from_bag(args.bag, session, args.measured, args.joint_states,
+        summary = capture_from_bag(args.bag, session, measured, args.joint_states,
                                    allow_damaged=args.allow_damaged)
     else:
         stopped = ros_module('live_capture').capture_live(
-            session, args.measured, args.joint_states, timeout=args.timeout,
+            session, measured, args.joint_states, timeout=args.timeout,
             on_row=lambda rows: print(f'scrpe capture: row {rows} recorded', file=sys.stderr,
                                       flush=True))
     try:

@@ -43,16 +43,20 @@ def _stamp_ns(message) -> int:
 class _Inbox:
     """What the subscriptions received, in arrival order, for the main thread."""
 
-    def __init__(self, msgtype: str):
+    def __init__(self, msgtypes):
         self.samples = queue.SimpleQueue()
-        self.msgtype = msgtype
+        self.msgtypes = list(msgtypes)
 
     def joint_state(self, message) -> None:
         self.samples.put(('joints', (_stamp_ns(message), list(message.name),
                                      list(message.position))))
 
-    def reading(self, message) -> None:
-        self.samples.put(('reading', decode_reading(message, self.msgtype)))
+    def reading(self, channel: int):
+        """Return the callback of measured topic ``channel``."""
+        def receive(message) -> None:
+            self.samples.put(('reading', (channel,) + decode_reading(
+                message, self.msgtypes[channel])))
+        return receive
 
     def feed(self, session, wait: float, most: int = 1000) -> None:
         """Hand up to ``most`` queued samples to ``session``, waiting ``wait`` s for one."""
@@ -66,7 +70,7 @@ class _Inbox:
             if kind == 'joints':
                 session.add_joint_state(*sample)
             else:
-                session.add_measurement(*sample)
+                session.add_reading(*sample)
 
 
 def wait_for_measured_type(node, topic: str, deadline: Optional[float], timeout,
@@ -123,14 +127,16 @@ class _StopSignals:
             raise KeyboardInterrupt
 
 
-def capture_live(session, measured_topic: str, joint_topic: str = 'joint_states',
+def capture_live(session, measured_topic, joint_topic: str = 'joint_states',
                  timeout: Optional[float] = None,
                  on_row: Optional[Callable[[int], None]] = None) -> str:
     """
     Feed ``session`` live data until it is full (``max_rows``), ``timeout`` s or Ctrl-C.
 
     Returns why it stopped ('count', 'timeout' or 'interrupted': Ctrl-C, SIGTERM or
-    SIGHUP). ``on_row(rows)`` is called each time rows are added. A measured topic
+    SIGHUP). ``measured_topic``: a topic, or a list of them (a
+    :class:`~scrpe_ros.calibration.multi_capture.MultiCaptureSession`). ``on_row(rows)``
+    is called each time rows are added. A measured topic
     that no publisher announces before the timeout (or a signal), or one of another
     type than PointStamped / PoseStamped, is a ValueError.
     """
@@ -150,15 +156,19 @@ def _capture(session, measured_topic, joint_topic, timeout, on_row, stop) -> str
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, daemon=True)
         spinner.start()
-        try:
-            msgtype = wait_for_measured_type(node, measured_topic, deadline, timeout)
-        except KeyboardInterrupt:
-            raise ValueError(f'interrupted before a publisher of {measured_topic} '
-                             'appeared') from None
-        inbox = _Inbox(msgtype)
+        measured = [measured_topic] if isinstance(measured_topic, str) else measured_topic
+        msgtypes = []
+        for topic in measured:
+            try:
+                msgtypes.append(wait_for_measured_type(node, topic, deadline, timeout))
+            except KeyboardInterrupt:
+                raise ValueError(f'interrupted before a publisher of {topic} '
+                                 'appeared') from None
+        inbox = _Inbox(msgtypes)
         node.create_subscription(JointState, joint_topic, inbox.joint_state, CAPTURE_QOS)
-        node.create_subscription(message_class(msgtype), measured_topic, inbox.reading,
-                                 CAPTURE_QOS)
+        for channel, (topic, msgtype) in enumerate(zip(measured, msgtypes)):
+            node.create_subscription(message_class(msgtype), topic, inbox.reading(channel),
+                                     CAPTURE_QOS)
         stop.collecting = True
         return _collect(session, inbox, deadline, context, stop, on_row)
     finally:

@@ -359,7 +359,7 @@ def dds_env(domain: int) -> dict:
 class Cell:
     """The test's rclpy node: publishes a recording at real time, stamps from now."""
 
-    def __init__(self, domain: int):
+    def __init__(self, domain: int, topics=('/tracker/point',)):
         import rclpy
         from rclpy.qos import QoSProfile, QoSReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
@@ -371,24 +371,30 @@ class Cell:
         self.node = rclpy.create_node('scrpe_capture_test', context=self.context)
         reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
         self.joints = self.node.create_publisher(JointState, 'joint_states', reliable)
-        self.tracker = self.node.create_publisher(PointStamped, '/tracker/point', reliable)
+        self.trackers = [self.node.create_publisher(PointStamped, topic, reliable)
+                         for topic in topics]
         self.types = JointState, PointStamped
 
     def wait_for_subscriber(self, process, timeout=60.0):
         deadline = time.monotonic() + timeout
         while self.joints.get_subscription_count() < 1 or \
-                self.tracker.get_subscription_count() < 1:
+                min(t.get_subscription_count() for t in self.trackers) < 1:
             assert process.poll() is None, process.communicate()
             assert time.monotonic() < deadline, 'scrpe capture did not subscribe'
             time.sleep(0.05)
         # Discovery on our side does not mean it is complete on the other side.
         time.sleep(0.5)
 
-    def publish(self, recording, start_ns):
-        """Publish every message at its stamp (the recording's stamps moved to now)."""
+    def publish(self, recording, start_ns, more=()):
+        """
+        Publish every message at its stamp (the recording's stamps moved to now).
+
+        ``more``: recordings whose readings go to the further topics, in order.
+        """
         JointState, PointStamped = self.types
         events = [(t, 0, (names, positions)) for t, names, positions in recording.joint_states]
-        events += [(t, 1, (point, None)) for t, point, _ in recording.measurements]
+        for kind, readings in enumerate([recording] + list(more), 1):
+            events += [(t, kind, (point, None)) for t, point, _ in readings.measurements]
         events.sort(key=lambda event: event[0])
         shift = start_ns - events[0][0]
         for stamp, kind, payload in events:
@@ -402,7 +408,7 @@ class Cell:
                 message = PointStamped()
                 message.point.x, message.point.y, message.point.z = map(float, payload[0])
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp, 10**9)
-            (self.joints if kind == 0 else self.tracker).publish(message)
+            (self.joints if kind == 0 else self.trackers[kind - 1]).publish(message)
         return shift
 
     def close(self):
@@ -728,7 +734,7 @@ def test_the_bag_reader_puts_samples_in_stamp_order_within_its_window():
         def add_joint_state(self, stamp, name, value):
             self.given.append((stamp, name))
 
-        def add_measurement(self, stamp, value):
+        def add_reading(self, channel, stamp, value):
             self.given.append((stamp, 'reading'))
 
     rng = np.random.default_rng(1)

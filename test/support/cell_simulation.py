@@ -48,7 +48,7 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
                             measurement_rate: float = 50.0, orientation: bool = False,
                             blind: Sequence[int] = (), split: bool = True,
                             start_ns: int = 1_700_000_000 * 10**9,
-                            seed: int = 0) -> CellRecording:
+                            seed: int = 0, tool: Optional[np.ndarray] = None) -> CellRecording:
     """
     Record a robot holding ``plateaus`` and a tracker measuring its tool point.
 
@@ -63,6 +63,7 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
     Gaussian ``noise`` (m per axis) and, with ``orientation``, the frame with a rotation
     of ``angle_noise`` (rad per axis); its stamps are ``lag`` s after the robot's. The
     plateaus listed in ``blind`` get no readings (the tracker lost the target).
+    ``tool`` (4x4, default identity) is composed on the right: another point on the tool.
     """
     rng = np.random.default_rng(seed)
     if isinstance(plateaus, (int, np.integer)):
@@ -108,7 +109,8 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
 
     # The tracker's clock starts 3 ms off the robot's ticks, as an unsynchronised one would.
     measured_t = np.arange(0.003, times[-1] + lag, 1.0 / measurement_rate)
-    poses = frame @ exact_pose(robot, trajectory(measured_t - lag), errors)
+    tool = np.eye(4) if tool is None else np.asarray(tool)
+    poses = frame @ exact_pose(robot, trajectory(measured_t - lag), errors) @ tool
     points_m = poses[:, :3, 3] + rng.normal(0.0, noise, (len(measured_t), 3))
     rotations = poses[:, :3, :3]
     if orientation and angle_noise:
@@ -124,7 +126,7 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
         measurements.append((start_ns + int(round(t * 1e9)), point,
                              quaternion if orientation else None))
 
-    true_poses = frame @ exact_pose(robot, plateaus, errors)
+    true_poses = frame @ exact_pose(robot, plateaus, errors) @ tool
     truth = Measurements(q=plateaus.copy(), position=true_poses[:, :3, 3],
                          rotation=true_poses[:, :3, :3] if orientation else None)
     return CellRecording(joint_states, measurements, truth, hold_stamps)
@@ -132,7 +134,8 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
 
 def write_calibration_cell_bag(path, recording, joint_topic: str = '/joint_states',
                                measured_topic: str = '/tracker/point',
-                               storage: str = 'sqlite3', delay_ns: int = 2_000_000) -> int:
+                               storage: str = 'sqlite3', delay_ns: int = 2_000_000,
+                               more: Sequence[Tuple[str, CellRecording]] = ()) -> int:
     """
     Write a calibration-cell recording into a new bag (atomically); returns the count.
 
@@ -140,22 +143,27 @@ def write_calibration_cell_bag(path, recording, joint_topic: str = '/joint_state
     JointStates on ``joint_topic``; on ``measured_topic`` a geometry_msgs/msg/PointStamped
     per reading, or a PoseStamped when the recording has orientations (frame ``tracker``).
     Each message is written at its header stamp plus ``delay_ns`` (the recorder receives
-    it a little later).
+    it a little later). ``more``: (topic, recording) of further measured topics, their
+    readings only (the points of a marker body).
     """
-    poses = any(quaternion is not None for _, _, quaternion in recording.measurements)
-    msgtype = POSE_STAMPED if poses else POINT_STAMPED
     ts = typestore()
     events = [(stamp, 0, joint_state_cdr(JointStateSample(stamp, names, positions)))
               for stamp, names, positions in recording.joint_states]
-    for stamp, point, quaternion in recording.measurements:
-        sec, nanosec = divmod(int(stamp), 10**9)
-        values = list(point) + (list(quaternion) if poses else [])
-        message = template_message(msgtype, 'tracker', sec, nanosec, values)
-        events.append((stamp, 1, bytes(ts.serialize_cdr(message, msgtype))))
+    types = []
+    for kind, (_, readings) in enumerate([(measured_topic, recording)] + list(more), 1):
+        poses = any(quaternion is not None for _, _, quaternion in readings.measurements)
+        msgtype = POSE_STAMPED if poses else POINT_STAMPED
+        types.append(msgtype)
+        for stamp, point, quaternion in readings.measurements:
+            sec, nanosec = divmod(int(stamp), 10**9)
+            values = list(point) + (list(quaternion) if poses else [])
+            message = template_message(msgtype, 'tracker', sec, nanosec, values)
+            events.append((stamp, kind, bytes(ts.serialize_cdr(message, msgtype))))
     events.sort(key=lambda event: event[0])
     with atomic_bag_writer(path, storage) as writer:
-        connections = [writer.add_connection(joint_topic, JOINT_STATE, typestore=ts),
-                       writer.add_connection(measured_topic, msgtype, typestore=ts)]
+        connections = [writer.add_connection(joint_topic, JOINT_STATE, typestore=ts)] + [
+            writer.add_connection(topic, msgtype, typestore=ts) for topic, msgtype in
+            zip([measured_topic] + [topic for topic, _ in more], types)]
         for stamp, kind, data in events:
             writer.write(connections[kind], int(stamp) + delay_ns, data)
     return len(events)
