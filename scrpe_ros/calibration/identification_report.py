@@ -10,7 +10,7 @@ seen (one measurement a point a posture), outliers name their data row and point
 """
 
 import math
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -29,13 +29,24 @@ def frame_document(robot: RobotDescription, T: np.ndarray) -> dict:
 
 
 def validation_entry(robot: RobotDescription, path: str, before: np.ndarray,
-                     after: np.ndarray) -> dict:
-    """One ``validation`` entry: the file, its rows and position {rms, max} (file units)."""
+                     after: np.ndarray, data: Optional[Measurements] = None) -> dict:
+    """
+    One ``validation`` entry: the file, its rows and position {rms, max} (file units).
+
+    For a marker body's ``data`` also ``points``: each point's rows, before and after.
+    """
     def stats(norms):
         return {'rms': IdentificationResult.rms(norms)['position'] / robot.length_scale,
                 'max': IdentificationResult.maximum(norms)['position'] / robot.length_scale}
-    return {'file': path, 'rows': int(before.shape[0]), 'before': stats(before),
-            'after': stats(after)}
+    entry = {'file': path, 'rows': int(before.shape[0]), 'before': stats(before),
+             'after': stats(after)}
+    if data is not None and data.is_body:
+        entry['points'] = [{'point': name, 'rows': int(np.sum(data.point == j)),
+                            'before': stats(before[data.point == j]),
+                            'after': stats(after[data.point == j])}
+                           for j, name in enumerate(data.point_names)
+                           if np.any(data.point == j)]
+    return entry
 
 
 def in_units(robot: RobotDescription, values: dict) -> dict:

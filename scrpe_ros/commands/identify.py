@@ -227,8 +227,8 @@ def run(args) -> int:
     validation = [validation_entry(
         robot, path, identifier.model.prediction_norms(other, zero, result.nominal_base,
                                                        result.nominal_tool),
-        identifier.model.prediction_norms(other, result.errors, result.base, result.tool))
-        for path, other in checks]
+        identifier.model.prediction_norms(other, result.errors, result.base, result.tool),
+        other) for path, other in checks]
     doc = report_document(robot, result, data, args.order, others, estimated, validation)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
     # Every output or none (a plot that cannot be drawn or a file that cannot be
@@ -322,6 +322,9 @@ def print_summary(robot, data, args, doc, result) -> None:
         print(f'validation {entry["file"]} ({entry["rows"]} rows): position RMS '
               f'{entry["before"]["rms"]:.6g} -> {entry["after"]["rms"]:.6g} {length} '
               f'(max {entry["before"]["max"]:.6g} -> {entry["after"]["max"]:.6g})')
+        for point in entry.get('points', ()):
+            print(f'  point {point["point"]} ({point["rows"]} rows): position RMS '
+                  f'{point["before"]["rms"]:.6g} -> {point["after"]["rms"]:.6g} {length}')
     outliers = doc['outliers']
     if outliers:
         listed = ', '.join(f'{o["row"]}{" " + o["point"] if "point" in o else ""} '

@@ -94,6 +94,9 @@ def test_three_point_body_is_recovered_to_the_noise(tmp_path, capsys):
     (check,) = doc['validation']
     assert check['after']['rms'] < NOISE / robot.length_scale
     assert check['before']['rms'] > 100 * check['after']['rms']
+    assert [(p['point'], p['rows']) for p in check['points']] == [
+        (name, 200) for name in ('x1 y1 z1', 'x2 y2 z2', 'x3 y3 z3')]
+    assert all(p['after']['rms'] < NOISE / robot.length_scale for p in check['points'])
     assert all(r['holdout_rms']['after'] < 2 * NOISE / robot.length_scale for r in points)
     assert 'tool point x2 y2 z2: xyz' in out
     # The robot file written keeps the robot's tool: the tool points are the report's.
