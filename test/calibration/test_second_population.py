@@ -8,11 +8,17 @@ drawing by mm, 20 um noise), simulated with the exact perturbed kinematics; 20 o
 80 rows see a marker 8 mm off in the tool frame (a tracker that swapped marker bodies).
 """
 
+import csv
+import json
+import os
+
+from conftest import ROOT
 import numpy as np
 import pytest
 from scrpe_ros.calibration.identification import Identifier, split_holdout
 from scrpe_ros.calibration.measurements import Measurements
 from scrpe_ros.calibration.residual_statistics import OUTLIER_QUANTILE, second_population
+from scrpe_ros.cli import main
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.rotations import frame_transforms
 from test_calibration_cell import BASE, CAD_TOOL, puma, TOOL  # noqa: F401 (fixture)
@@ -92,3 +98,38 @@ def test_the_rule_tells_an_offset_population_from_gross_errors_and_tails():
     near = r.copy()
     near[bad] += np.einsum('mij,j->mi', rotation[bad], offset / 2.5)
     assert second_population(near, rotation).size == 0          # not beyond 2 t
+
+
+def test_a_real_session_with_a_third_of_its_rows_off_by_a_marker_offset(tmp_path, capsys):
+    """
+    The TIAGo session of 2021-11-26 (FIGAROH's), a third of its rows moved 3 cm on the body.
+
+    The rows picked read point 1 moved a fifth of the way to marker 2 (a point of the
+    same rigid body: a coherent tool-frame offset of 3.2 cm, with the session's own
+    noise of about 1 mm); the defaults name exactly those rows.
+    """
+    data = os.path.join(ROOT, 'test', 'data', 'tiago')
+    robot = str(tmp_path / 'tiago.yaml')
+    assert main(['import-urdf', os.path.join(data, 'tiago_arm_chain.urdf'), '--base',
+                 'base_footprint', '--tip', 'wrist_ft_tool_link', '--output', robot]) == 0
+    with open(os.path.join(data, 'qualisys_2021-11-26_static_postures.csv'),
+              newline='') as stream:
+        header, *rows = list(csv.reader(stream))
+    bad = np.sort(np.random.default_rng(0).choice(len(rows), len(rows) // 3, replace=False))
+    for row in bad:
+        for axis in 'xyz':
+            one, two = header.index(f'{axis}1'), header.index(f'{axis}2')
+            value = float(rows[row][one])
+            rows[row][one] = repr(value + 0.2 * (float(rows[row][two]) - value))
+    session = tmp_path / 'session.csv'
+    with open(session, 'w', newline='') as stream:
+        csv.writer(stream).writerows([header] + rows)
+    report = tmp_path / 'report.json'
+    assert main(['identify', robot, str(session), '--point-columns', 'x1', 'y1', 'z1',
+                 '--estimate-base', '--estimate-tool', '--output', str(tmp_path / 'e.yaml'),
+                 '--output-robot', str(tmp_path / 'r.yaml'), '--report', str(report),
+                 '--cache-dir', str(tmp_path)]) == 0
+    capsys.readouterr()
+    doc = json.loads(report.read_text())
+    assert doc['loss'] == 'cauchy' and doc['loss_rule'] == 'auto'
+    assert [o['row'] for o in doc['outliers']] == (bad + 1).tolist()
