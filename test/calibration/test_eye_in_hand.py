@@ -10,11 +10,13 @@ board as the cell is built: M = inverse(T(q) . Camera) . Board.
 
 import json
 
+from cell_simulation import simulate_cell_recording, write_calibration_cell_bag
 from conftest import robot_path
 import numpy as np
 import pytest
 from scrpe_ros.calibration.measurement_model import MeasurementModel
-from scrpe_ros.calibration.measurements import Measurements, write_measurements
+from scrpe_ros.calibration.measurements import Measurements, read_measurements, \
+    write_measurements
 from scrpe_ros.cli import main
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
@@ -107,3 +109,40 @@ def test_camera_on_the_arm_is_recovered_to_the_noise(pose, tmp_path, capsys):
     assert np.allclose(written.base_matrix(), robot.base_matrix(), atol=1e-12)
     assert np.allclose(written.tool_matrix()[:3, 3], (robot.tool_matrix() @ CAMERA)[:3, 3],
                        atol=5e-3)
+
+
+def test_a_camera_pose_captured_from_a_bag_is_identified_in_the_tool_frame(tmp_path, capsys):
+    """The detector's PoseStamped (the board in the camera frame) -> capture -> identify."""
+    robot = load_robot(robot_path('puma600'))
+    truth = true_errors(4)
+    recording = simulate_cell_recording(
+        robot, plateaus=30, hold=1.2, errors=truth, noise=NOISE,
+        angle_noise=NOISE / robot.reach, orientation=True, lag=0.02, seed=6,
+        tool=CAMERA, target=BOARD)
+    write_calibration_cell_bag(tmp_path / 'cell', recording, measured_topic='/camera/board')
+    rows = str(tmp_path / 'camera.csv')
+    assert main(['capture', robot_path('puma600'), '--bag', str(tmp_path / 'cell'),
+                 '--measured', '/camera/board', '--lag', '0.02', '--output', rows]) == 0
+    assert capsys.readouterr().out == '30 rows from 30 still segments (0 skipped)\n'
+    data = read_measurements(rows, robot, measured_in='tool')
+    # The rows are the board seen from the camera at each plateau, to the noise averaged.
+    np.testing.assert_allclose(data.q, recording.truth.q, rtol=0, atol=1e-9)
+    assert np.abs(data.position - recording.truth.position).max() < NOISE
+    assert np.abs(data.rotation - recording.truth.rotation).max() < NOISE / robot.reach
+    clean = str(tmp_path / 'clean.csv')
+    write_measurements(clean, robot, camera_data(robot, truth, 200, seed=7, noise=False))
+    report = tmp_path / 'report.json'
+    status = main(['identify', robot_path('puma600'), rows, '--measured-in', 'tool',
+                   '--estimate-base', '--estimate-tool', '--validate', clean,
+                   '--output', str(tmp_path / 'e.yaml'), '--output-robot',
+                   str(tmp_path / 'r.yaml'), '--report', str(report),
+                   '--cache-dir', str(tmp_path)])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    doc = json.loads(report.read_text())
+    assert doc['measured_in'] == 'tool' and doc['orientation_measured']
+    assert doc['target']['xyz'] == pytest.approx(BOARD[:3, 3], abs=5e-3)
+    (check,) = doc['validation']
+    # Fresh postures predicted within the noise of one reading, from centimetres before.
+    assert check['after']['rms'] < NOISE
+    assert check['before']['rms'] > 100 * check['after']['rms']

@@ -48,7 +48,8 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
                             measurement_rate: float = 50.0, orientation: bool = False,
                             blind: Sequence[int] = (), split: bool = True,
                             start_ns: int = 1_700_000_000 * 10**9,
-                            seed: int = 0, tool: Optional[np.ndarray] = None) -> CellRecording:
+                            seed: int = 0, tool: Optional[np.ndarray] = None,
+                            target: Optional[np.ndarray] = None) -> CellRecording:
     """
     Record a robot holding ``plateaus`` and a tracker measuring its tool point.
 
@@ -64,6 +65,9 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
     of ``angle_noise`` (rad per axis); its stamps are ``lag`` s after the robot's. The
     plateaus listed in ``blind`` get no readings (the tracker lost the target).
     ``tool`` (4x4, default identity) is composed on the right: another point on the tool.
+    With ``target`` (4x4, in the robot's world frame) the tracker is a camera at ``tool``
+    seeing that fixed target: it reads inverse(exact_pose . tool) . target (eye in hand;
+    ``measurement_frame`` unused).
     """
     rng = np.random.default_rng(seed)
     if isinstance(plateaus, (int, np.integer)):
@@ -110,7 +114,12 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
     # The tracker's clock starts 3 ms off the robot's ticks, as an unsynchronised one would.
     measured_t = np.arange(0.003, times[-1] + lag, 1.0 / measurement_rate)
     tool = np.eye(4) if tool is None else np.asarray(tool)
-    poses = frame @ exact_pose(robot, trajectory(measured_t - lag), errors) @ tool
+
+    def seen(q):
+        carried = exact_pose(robot, q, errors) @ tool
+        return frame @ carried if target is None else np.linalg.inv(carried) @ target
+
+    poses = seen(trajectory(measured_t - lag))
     points_m = poses[:, :3, 3] + rng.normal(0.0, noise, (len(measured_t), 3))
     rotations = poses[:, :3, :3]
     if orientation and angle_noise:
@@ -126,7 +135,7 @@ def simulate_cell_recording(robot: RobotDescription, plateaus: Union[int, np.nda
         measurements.append((start_ns + int(round(t * 1e9)), point,
                              quaternion if orientation else None))
 
-    true_poses = frame @ exact_pose(robot, plateaus, errors) @ tool
+    true_poses = seen(plateaus)
     truth = Measurements(q=plateaus.copy(), position=true_poses[:, :3, 3],
                          rotation=true_poses[:, :3, :3] if orientation else None)
     return CellRecording(joint_states, measurements, truth, hold_stamps)
