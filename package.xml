@@ -37,7 +37,9 @@
        Three have no rosdep key and are pip installed (docs/development.md, "Using the
        package in a colcon workspace"; pyproject.toml names them): symengine (the
        derivation), mcap (reading a truncated mcap bag) and backports.zstd (zstd bag
-       compression before Python 3.14; rosbags brings it). -->
+       compression before Python 3.14; rosbags brings it). Optional, without a rosdep key
+       either: distributed (dask.distributed, the extra scrpe_ros[cluster], which runs
+       many bags of `scrpe bag` on a Dask cluster; pip install distributed). -->
   <exec_depend>python3-sympy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -76,8 +76,10 @@ setup(
     # and every offline command runs without them.
     install_requires=['sympy', 'symengine', 'numpy', 'pyyaml', 'matplotlib', 'rosbags',
                       'mcap', "backports.zstd; python_version < '3.14'"],
-    # What the tests need beyond running; colcon test finds pytest here.
-    extras_require={'test': ['pytest', 'scipy', 'pin']},
+    # What the tests need beyond running; colcon test finds pytest here. ``cluster``:
+    # dask.distributed, for ``scrpe bag ... --output-dir DIR --scheduler ADDRESS``.
+    extras_require={'test': ['pytest', 'scipy', 'pin'],
+                    'cluster': ['dask[distributed]', 'distributed']},
     zip_safe=False,
     author='scrpe_ros developers',
     maintainer='scrpe_ros maintainers',

@@ -34,6 +34,8 @@ DECLARED = {
     # backports.zstd (zstd bag compression before Python 3.14) has no rosdep key.
     'backports': (None, 'backports.zstd'),
     'mcap': (None, 'mcap'),
+    # dask.distributed (scrpe bag --scheduler): the optional extra ``cluster``, no key.
+    'distributed': (None, 'distributed'),
     'xacro': ('xacro', None),
     'rclpy': ('rclpy', None),
     'ament_index_python': ('ament_index_python', None),
@@ -94,6 +96,13 @@ def setup_requires():
     return {requirement_name(r) for r in setup_keywords()['install_requires']}
 
 
+def setup_extras():
+    """Distributions of setup.py's optional extras (beyond ``test``), by extra."""
+    return {extra: {requirement_name(r) for r in requirements}
+            for extra, requirements in setup_keywords()['extras_require'].items()
+            if extra != 'test'}
+
+
 def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
     modules = imported_modules()
     # The scan sees what it should (a module that moved would otherwise pass unseen).
@@ -101,7 +110,7 @@ def test_every_imported_module_is_declared_in_package_xml_and_setup_py():
     unknown = sorted(modules - set(DECLARED))
     assert not unknown, f'imported but not in this table: {unknown}'
     keys = package_xml_keys().get('exec_depend', set())
-    requires = setup_requires()
+    requires = setup_requires() | set().union(*setup_extras().values())
     for module in sorted(modules):
         key, distribution = DECLARED[module]
         assert key is None or key in keys, f'{module}: package.xml lacks {key}'
@@ -151,6 +160,14 @@ def test_the_test_extra_names_pytest_for_colcon_and_the_build_needs_numpy():
     names = {requirement_name(r) for r in build['requires']}
     assert names == {'setuptools', 'numpy'} and build['build-backend'] == \
         'setuptools.build_meta'
+
+
+def test_the_cluster_extra_brings_dask_distributed_and_the_tests_pin_it():
+    assert setup_extras()['cluster'] == {'dask', 'distributed'}
+    with open(os.path.join(ROOT, 'requirements-test.txt')) as stream:
+        pins = dict(line.strip().split('==') for line in stream
+                    if '==' in line and not line.startswith('#'))
+    assert pins['distributed'] == pins['dask[distributed]']
 
 
 def test_packages_without_a_rosdep_key_are_explained_in_the_readme():

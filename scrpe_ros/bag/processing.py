@@ -43,13 +43,16 @@ from .storage import bag_files, open_joint_state_bag, storage_of
 from .writing import atomic_bag_writer, BagOptions, extra_temporary, write_many
 from ..correction.cdr import JointStateDecoder, output_encoders
 from ..correction.outputs import output_topics, OUTPUTS
-from ..correction.pose_corrector import BadJointState, NO_ROBOT_JOINT, PoseCorrector, \
-    SkippedJointState
+from ..correction.pose_corrector import BadJointState, INCOMPLETE, NO_ROBOT_JOINT, \
+    PoseCorrector, SkippedJointState, STALE
 from ..evaluation.pose_record import MAGNITUDES
 from ..files import file_mode, named_write_error
 
 #: Joint states per chunk: one vectorised evaluation and one encoding per chunk.
 CHUNK = 4096
+#: Why a joint state is skipped (:attr:`BagSummary.skipped`'s keys), as the summary says.
+SKIP_REASONS = ('undecodable', 'missing joint', 'non-finite position', 'unequal lengths',
+                'no positions', 'joint named twice', INCOMPLETE, STALE)
 
 
 # --------------------------------------------------------------------------- processing

@@ -4,6 +4,8 @@
 ``scrpe bag ROBOT.yaml INPUT_BAG --output OUTPUT_BAG``: offline correction.
 
 ``scrpe bag INPUT_BAG --robot ROBOT.yaml ...`` (the first spelling) is the same.
+``scrpe bag ROBOT.yaml BAG [BAG ...] --output-dir DIR [--jobs N | --scheduler ADDRESS]``
+corrects many bags at once (:mod:`scrpe_ros.bag.fleet`), each as a single run would.
 """
 
 import argparse
@@ -11,19 +13,17 @@ import math
 import os
 import sys
 
+from .bag_many import bag_settings, run_many
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
-    add_order_argument, add_output_argument, add_robot_argument, check_outputs, \
-    errors_from_args, robot_from_args, robot_option_or_positional, terminate_as_interrupt, \
-    Terminated
+    add_order_argument, add_robot_argument, check_outputs, robot_option_or_positional, \
+    terminate_as_interrupt, Terminated
 from .plots import check_plot_path, write_plot
 from .progress import ProgressBar
-from ..bag.processing import process_bag
+from ..bag.fleet import compiled_model_for, correct_bag
 from ..bag.writing import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MAX_SPLIT_DURATION, \
     MIN_SPLIT_DURATION, MIN_SPLIT_SIZE
 from ..correction.outputs import OUTPUTS
-from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
-from ..model.description import output_frame
-from ..model_loading import load_compiled_model
+from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE
 
 
 def add_parser(sub) -> None:
@@ -37,13 +37,29 @@ def add_parser(sub) -> None:
                     "the input's header stamp at the input's bag time. Bad joint "
                     'states are skipped and counted.')
     add_robot_argument(p, option=True)
-    p.add_argument('input', metavar='INPUT_BAG', help='rosbag2 directory (or .db3/.mcap)')
+    p.add_argument('inputs', metavar='INPUT_BAG', nargs='+',
+                   help='rosbag2 directory (or .db3/.mcap); several with --output-dir')
     add_errors_argument(p)
     add_order_argument(p)
     p.add_argument('--topic', default='/joint_states',
                    help='joint-state topic in the input (default /joint_states)')
-    add_output_argument(p, 'OUTPUT_BAG', 'new bag directory (must not exist unless --force)',
-                        required=True)
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument('--output', metavar='OUTPUT_BAG',
+                       help='new bag directory (must not exist unless --force)')
+    where.add_argument('--output-dir', metavar='DIR',
+                       help="correct every INPUT_BAG into DIR/NAME (NAME: the input's "
+                            'name), each as a single run would, and write DIR/summary.csv '
+                            '(created if missing; a bag that fails is reported, the others '
+                            'finish, exit status 1)')
+    p.add_argument('--jobs', type=int, default=0, metavar='N',
+                   help='with --output-dir: bags corrected at once, in worker processes '
+                        '(default: one per core)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='with --output-dir: run the bags on the Dask distributed '
+                        'scheduler at ADDRESS (tcp://host:8786, or the scheduler file '
+                        'NAME.json that dask scheduler --scheduler-file writes), whose '
+                        'workers read and write the same paths (pip install '
+                        'scrpe_ros[cluster])')
     p.add_argument('--base-frame', default='',
                    help="frame_id of the output messages (default: the robot's base "
                         "frame, the robot file's frames.base or a URDF's base link, "
@@ -107,25 +123,26 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
+    if args.output_dir and args.robot_option is not None and args.robot is not None:
+        args.inputs.insert(0, args.robot)  # BAG BAG ... --robot ROBOT.yaml
+        args.robot = None
     robot_option_or_positional(args, 'INPUT_BAG')
     options = BagOptions(args.compression_mode, args.compression_format,
                          args.max_bag_size, args.max_bag_duration)
+    if args.output_dir:
+        return run_many(args, options)
+    if len(args.inputs) > 1:
+        raise ValueError(f'{len(args.inputs)} input bags and one --output: several bags '
+                         'take --output-dir DIR')
+    if args.jobs or args.scheduler:
+        raise ValueError('--jobs and --scheduler go with --output-dir')
+    args.input = args.inputs[0]
     check_outputs(args, args.csv, args.plot, bags=[args.output], inputs=[args.input])
     check_plot_path(args.plot)
-    if not (args.max_joint_age > 0 and math.isfinite(args.max_joint_age)):
-        raise ValueError(f'--max-joint-age must be positive and finite, got '
-                         f'{args.max_joint_age:g}')
-    robot = robot_from_args(args)
-    errors = errors_from_args(args, robot)
-    model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                use_cache=not args.no_cache)
-    corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix,
-                              max_joint_age=args.max_joint_age)
-    summary = process_bag(args.input, args.output, corrector, topic=args.topic,
-                          base_frame=output_frame(robot, args.base_frame),
-                          node_name=args.node_name,
-                          csv_path=args.csv, progress=ProgressBar(), replace=args.force,
-                          allow_damaged=args.allow_damaged, options=options)
+    robot, errors, settings = bag_settings(args, options)
+    compiled_model_for(robot, settings)
+    summary = correct_bag(robot, errors, settings, args.input, args.output,
+                          csv_path=args.csv, progress=ProgressBar())
     if args.plot:
         write_plot(args.plot, summary, title=f'{robot.name}, order {args.order}: '
                                              f'{os.path.basename(args.input)}')

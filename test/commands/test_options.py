@@ -164,18 +164,18 @@ def test_bag_takes_options_between_its_positionals(tmp_path, capsys):
                      str(tmp_path / 'twice')]) == 2
     assert capsys.readouterr().err == \
         'scrpe bag: error: the robot is given twice (planar3 and --robot planar3)\n'
-    with pytest.raises(SystemExit) as exit_:
-        cli_main(['bag', 'planar3', '--output', str(tmp_path / 'extra'), source, 'extra'])
-    assert exit_.value.code == 2
-    assert capsys.readouterr().err.splitlines()[-1] == \
-        'scrpe: error: unrecognized arguments: extra'
+    # (A word after INPUT_BAG is a second bag: one --output takes one.)
+    assert cli_main(['bag', 'planar3', '--output', str(tmp_path / 'extra'), source,
+                     'extra']) == 2
+    assert capsys.readouterr().err == 'scrpe bag: error: 2 input bags and one --output: ' \
+        'several bags take --output-dir DIR\n'
     assert not (tmp_path / 'twice').exists() and not (tmp_path / 'extra').exists()
 
 
 def test_a_negative_number_between_the_positionals_is_a_value(tmp_path, capsys):
     """-1e-05 between ROBOT and INPUT_BAG is --max-joint-age's value, refused by bag."""
     args = parse(['bag', 'planar3', '--max-joint-age', '-1e-05', 'in', '--output', 'out'])
-    assert (args.robot, args.input, args.max_joint_age) == ('planar3', 'in', -1e-05)
+    assert (args.robot, args.inputs, args.max_joint_age) == ('planar3', ['in'], -1e-05)
     assert cli_main(['bag', 'planar3', '--max-joint-age', '-1e-05', str(tmp_path / 'in'),
                      '--output', str(tmp_path / 'out')]) == 2
     assert capsys.readouterr().err == \
@@ -193,6 +193,8 @@ POSITIONALS_AND_OPTIONS = {
                                 '--max-joint-age', '0.25']),
     'replay': (['in'], ['--record', 'out', '--fast', '--qos-depth', '3']),
     'capture': (['planar3'], ['--measured', '/m', '--bag', 'b', '--output', 'm.csv']),
+    'calibrate': (['planar3'], ['--drive', 'p.csv', '--trajectory-topic', '/t',
+                                '--measured', '/m', '--output-dir', 'd']),
     'identify': (['planar3', 'm.csv'], ['--output', 'e.yaml', '--validate', 'v.csv',
                                         '--holdout', '0.25']),
     'plan-poses': (['planar3'], ['--count', '10', '--output', 'p.csv']),
@@ -214,7 +216,9 @@ def test_every_command_takes_its_options_before_between_and_after_positionals():
         after = parse([name] + positionals + options)
         dests = [a.dest for a in build_parser(name)._subparsers._group_actions[0]
                  .choices[name]._get_positional_actions()]
-        assert [getattr(after, dest) for dest in dests] == positionals, name
+        values = [getattr(after, dest) for dest in dests]  # bag's INPUT_BAG...: a list
+        flat = [v for value in values for v in (value if isinstance(value, list) else [value])]
+        assert flat == positionals, name
         for slot in range(len(positionals)):
             argv = [name] + positionals[:slot] + options + positionals[slot:]
             assert parse(argv) == after, argv
