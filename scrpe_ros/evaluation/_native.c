@@ -592,14 +592,32 @@ static int all_finite(const double *v, Py_ssize_t n)
 
 /*
  * The joint values as a new reference to a C-contiguous (N,) or (M, N) array.
- * Float arrays of that shape with finite values are taken as they are; anything
- * else goes through Python (compiled.joint_array: the one rule and its messages).
+ * Arrays of real numbers of that shape with finite values are cast here, once (a
+ * float64 C-contiguous one taken as it is); anything else goes through Python
+ * (compiled.joint_array: the one rule and its messages).
  */
+static int real_array(PyObject *obj)
+{
+    if (!PyArray_CheckExact(obj))
+        return 0;
+    PyArrayObject *a = (PyArrayObject *)obj;
+    return PyArray_ISBOOL(a) || PyArray_ISINTEGER(a) || PyArray_ISFLOAT(a);
+}
+
+/*
+ * Real numbers (bool, integer, float) as a C-contiguous array of doubles: a new
+ * reference (`obj` itself when it is one), cast as astype(float) casts.
+ */
+static PyArrayObject *as_doubles(PyObject *obj)
+{
+    return (PyArrayObject *)PyArray_FROM_OTF(obj, NPY_DOUBLE,
+                                             NPY_ARRAY_IN_ARRAY | NPY_ARRAY_FORCECAST);
+}
+
 static PyArrayObject *joint_array(Model *m, PyObject *q)
 {
-    if (PyArray_CheckExact(q) && PyArray_TYPE((PyArrayObject *)q) == NPY_DOUBLE) {
-        PyArrayObject *a = (PyArrayObject *)PyArray_FROM_OTF(q, NPY_DOUBLE,
-                                                             NPY_ARRAY_IN_ARRAY);
+    if (real_array(q)) {
+        PyArrayObject *a = as_doubles(q);
         if (a == NULL)
             return NULL;
         int nd = PyArray_NDIM(a);
@@ -625,52 +643,175 @@ static PyArrayObject *joint_array(Model *m, PyObject *q)
     return NULL;
 }
 
-/*
- * The arrays of one call.  Converting them may run Python code (and so another
- * thread); the stage is set from `e` in model_run, right before the program runs,
- * with no Python code in between.
- */
-typedef struct {
-    PyArrayObject *q, *e;
-    double *links;      /* or the full vector of link errors (N, 5), zero base and tool */
-} Call;
-
-/* Link errors alone, (N, 5): the full vector as the layout's vector() makes it. */
-static int link_errors(Model *m, PyObject *errors, Call *call)
+/* Read n exact floats of a list or tuple into `to`; 0 if q is not that. */
+static int exact_floats(PyObject *q, Py_ssize_t n, double *to)
 {
-    PyArrayObject *a = (PyArrayObject *)errors;
-    if (!PyArray_CheckExact(errors) || m->link_rows == 0 || !plain_doubles(a)
-            || PyArray_NDIM(a) != 2 || PyArray_DIM(a, 0) != m->link_rows
-            || PyArray_DIM(a, 1) != m->link_columns)
+    if (!(PyList_CheckExact(q) || PyTuple_CheckExact(q)) || PySequence_Fast_GET_SIZE(q) != n)
         return 0;
-    Py_ssize_t n = m->link_rows * m->link_columns;
-    call->links = PyMem_Calloc(m->n_errors, sizeof(double));
-    if (call->links == NULL) {
-        PyErr_NoMemory();
-        return -1;
+    PyObject **items = PySequence_Fast_ITEMS(q);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (!PyFloat_CheckExact(items[i]))
+            return 0;
+        to[i] = PyFloat_AS_DOUBLE(items[i]);
     }
-    memcpy(call->links, PyArray_DATA(a), n * sizeof(double));
     return 1;
 }
+
+/*
+ * Read one configuration of n values into `to` with no allocation: a list or tuple
+ * of floats, or an (n,) array of float64 or float32 of any stride (a row or a
+ * column of a 2D array, a view); 0 if q is not one of those.
+ */
+static int read_one(PyObject *q, Py_ssize_t n, double *to)
+{
+    if (exact_floats(q, n, to))
+        return 1;
+    if (!PyArray_CheckExact(q))
+        return 0;
+    PyArrayObject *a = (PyArrayObject *)q;
+    int type = PyArray_TYPE(a);
+    if (PyArray_NDIM(a) != 1 || PyArray_DIM(a, 0) != n || !PyArray_ISALIGNED(a)
+            || !PyArray_ISNOTSWAPPED(a) || (type != NPY_DOUBLE && type != NPY_FLOAT))
+        return 0;
+    const char *data = PyArray_DATA(a);
+    npy_intp stride = PyArray_STRIDE(a, 0);
+    if (type == NPY_DOUBLE)
+        for (Py_ssize_t i = 0; i < n; i++)
+            to[i] = *(const double *)(data + i * stride);
+    else
+        for (Py_ssize_t i = 0; i < n; i++)
+            to[i] = (double)*(const float *)(data + i * stride);
+    return 1;
+}
+
+/*
+ * Read `errors` as the full error vector into `to` (n_errors doubles), as the
+ * layout's vector() makes it: the full vector (n_errors,) or the link errors alone
+ * (link_rows, link_columns) with zero base and tool, as a list or tuple of floats
+ * (of lists or tuples for the links) or an array of real numbers (cast once, here).
+ * 1 if read; 0 if errors is none of those (Python gives the answer, or the message);
+ * -1 on an error set.
+ */
+static int read_errors(Model *m, PyObject *errors, double *to)
+{
+    Py_ssize_t n = m->n_errors, rows = m->link_rows, columns = m->link_columns;
+    if (exact_floats(errors, n, to))
+        return 1;
+    if ((PyList_CheckExact(errors) || PyTuple_CheckExact(errors)) && rows > 0
+            && PySequence_Fast_GET_SIZE(errors) == rows) {
+        PyObject **items = PySequence_Fast_ITEMS(errors);
+        memset(to, 0, n * sizeof(double));
+        for (Py_ssize_t i = 0; i < rows; i++)
+            if (!exact_floats(items[i], columns, to + i * columns))
+                return 0;
+        return 1;
+    }
+    if (!real_array(errors))
+        return 0;
+    PyArrayObject *a = (PyArrayObject *)errors;
+    int full = PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == n;
+    int links = rows > 0 && PyArray_NDIM(a) == 2 && PyArray_DIM(a, 0) == rows
+                && PyArray_DIM(a, 1) == columns;
+    if (!full && !links)
+        return 0;
+    PyArrayObject *d = as_doubles(errors);
+    if (d == NULL)
+        return -1;
+    if (links)
+        memset(to, 0, n * sizeof(double));
+    memcpy(to, PyArray_DATA(d), (full ? n : rows * columns) * sizeof(double));
+    Py_DECREF(d);
+    return 1;
+}
+
+/* Doubles of a call's own buffer on the stack (one configuration, the errors). */
+#define LOCAL_DOUBLES 256
+
+/*
+ * The inputs of one call.  Converting them may run Python code (and so another
+ * thread); the stage is set from `e` in model_run, right before the program runs,
+ * with no Python code in between.  `buffer` holds what was read here: one
+ * configuration (n_joints) and the error vector (n_errors).
+ */
+typedef struct {
+    PyArrayObject *q, *e;   /* arrays held while the call runs, or NULL */
+    const double *qdata;    /* (rows, N) or (N,) */
+    int q_nd;
+    Py_ssize_t rows;
+    const double *edata;    /* the full error vector */
+    double *buffer;         /* `local`, or allocated for a large robot */
+    double local[LOCAL_DOUBLES];
+} Call;
 
 static void call_done(Call *call)
 {
     Py_XDECREF(call->q);
     Py_XDECREF(call->e);
-    PyMem_Free(call->links);
+    if (call->buffer != call->local)
+        PyMem_Free(call->buffer);
 }
 
-static int model_prepare(Model *m, PyObject *q, PyObject *errors, Call *call)
+/*
+ * The full error vector of the call: `bound` (Model.bind), the array given, or
+ * read from errors into `to` (n_errors doubles).
+ */
+static int prepare_errors(Model *m, PyObject *errors, const double *bound, Call *call,
+                          double *to)
 {
-    call->e = NULL;
-    call->links = NULL;
-    call->q = joint_array(m, q);
-    if (call->q == NULL)
+    if (bound != NULL) {
+        call->edata = bound;
+        return 0;
+    }
+    if (errors == Py_None)
+        errors = m->zero;
+    if (PyArray_CheckExact(errors)) {
+        PyArrayObject *a = (PyArrayObject *)errors;
+        if (plain_doubles(a) && PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == m->n_errors) {
+            Py_INCREF(a);
+            call->e = a;
+            call->edata = PyArray_DATA(a);
+            return 0;
+        }
+    }
+    int read = read_errors(m, errors, to);
+    if (read < 0)
         return -1;
-    int links = link_errors(m, errors, call);
-    if (links == 0)
-        call->e = error_array(m, errors);
-    if (links < 0 || (links == 0 && call->e == NULL)) {
+    if (read) {
+        call->edata = to;
+        return 0;
+    }
+    call->e = error_array(m, errors);
+    if (call->e == NULL)
+        return -1;
+    call->edata = PyArray_DATA(call->e);
+    return 0;
+}
+
+static int model_prepare(Model *m, PyObject *q, PyObject *errors, const double *bound,
+                         Call *call)
+{
+    call->q = call->e = NULL;
+    Py_ssize_t size = m->n_joints + m->n_errors;
+    call->buffer = size <= LOCAL_DOUBLES ? call->local : PyMem_Malloc(size * sizeof(double));
+    if (call->buffer == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    if (read_one(q, m->n_joints, call->buffer) && all_finite(call->buffer, m->n_joints)) {
+        call->qdata = call->buffer;
+        call->q_nd = 1;
+        call->rows = 1;
+    } else {
+        call->q = joint_array(m, q);
+        if (call->q == NULL) {
+            call_done(call);
+            return -1;
+        }
+        call->qdata = PyArray_DATA(call->q);
+        call->q_nd = PyArray_NDIM(call->q);
+        call->rows = call->q_nd == 2 ? PyArray_DIM(call->q, 0) : 1;
+    }
+    if (prepare_errors(m, errors, bound, call, call->buffer + m->n_joints) < 0) {
         call_done(call);
         return -1;
     }
@@ -755,11 +896,10 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
 /* Set the stage of the call's errors and run on its q, (N,) or (M, N). */
 static int model_run(Model *m, Call *call, BlockWriter write, void *context)
 {
-    PyArrayObject *q = call->q;
-    model_stage(m, call->links ? call->links : (const double *)PyArray_DATA(call->e));
-    if (PyArray_NDIM(q) == 1)
-        return model_one(m, PyArray_DATA(q), write, context);
-    return model_rows(m, PyArray_DATA(q), PyArray_DIM(q, 0), write, context);
+    model_stage(m, call->edata);
+    if (call->q_nd == 1)
+        return model_one(m, call->qdata, write, context);
+    return model_rows(m, call->qdata, call->rows, write, context);
 }
 
 /* Top rows (12 pointers to `count` values) -> 4x4s at `to`, bottom row 0 0 0 last. */
@@ -791,26 +931,23 @@ static void write_pose(const double *const *out, Py_ssize_t count, Py_ssize_t fi
 }
 
 /* The leading shape of results: () for q (N,), (M,) for q (M, N). */
-static int lead(PyArrayObject *q, npy_intp *dims)
+static int lead(const Call *call, npy_intp *dims)
 {
-    if (PyArray_NDIM(q) == 2) {
-        dims[0] = PyArray_DIM(q, 0);
+    if (call->q_nd == 2) {
+        dims[0] = call->rows;
         return 1;
     }
     return 0;
 }
 
-static PyObject *model_pose_and_delta(Model *m, PyObject *const *args, Py_ssize_t nargs)
+static PyObject *pose_and_delta_of(Model *m, PyObject *q, PyObject *errors,
+                                   const double *bound)
 {
     Call call;
-    if (nargs != 2 || m->kind != KIND_POSE) {
-        PyErr_SetString(PyExc_TypeError, "pose_and_delta(q, errors) of a pose model");
-        return NULL;
-    }
-    if (model_prepare(m, args[0], args[1], &call) < 0)
+    if (model_prepare(m, q, errors, bound, &call) < 0)
         return NULL;
     npy_intp dims[3];
-    int nd = lead(call.q, dims);
+    int nd = lead(&call, dims);
     dims[nd] = 4;
     dims[nd + 1] = 4;
     PyObject *T = new_array(nd + 2, dims), *D = new_array(nd + 2, dims);
@@ -824,6 +961,15 @@ static PyObject *model_pose_and_delta(Model *m, PyObject *const *args, Py_ssize_
     Py_XDECREF(T);
     Py_XDECREF(D);
     return result;
+}
+
+static PyObject *model_pose_and_delta(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 || m->kind != KIND_POSE) {
+        PyErr_SetString(PyExc_TypeError, "pose_and_delta(q, errors) of a pose model");
+        return NULL;
+    }
+    return pose_and_delta_of(m, args[0], args[1], NULL);
 }
 
 typedef struct {
@@ -850,17 +996,13 @@ static void write_evaluation(const double *const *out, Py_ssize_t count,
     }
 }
 
-static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t nargs)
+static PyObject *evaluate_of(Model *m, PyObject *q, PyObject *errors, const double *bound)
 {
     Call call;
-    if (nargs != 2 || m->kind != KIND_POSE) {
-        PyErr_SetString(PyExc_TypeError, "evaluate(q, errors) of a pose model");
-        return NULL;
-    }
-    if (model_prepare(m, args[0], args[1], &call) < 0)
+    if (model_prepare(m, q, errors, bound, &call) < 0)
         return NULL;
     npy_intp dims[3];
-    int nd = lead(call.q, dims);
+    int nd = lead(&call, dims);
     PyObject *arrays[6] = {NULL};
     PyObject *result = NULL;
     dims[nd] = 4;
@@ -900,6 +1042,15 @@ done:
     return result;
 }
 
+static PyObject *model_evaluate(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2 || m->kind != KIND_POSE) {
+        PyErr_SetString(PyExc_TypeError, "evaluate(q, errors) of a pose model");
+        return NULL;
+    }
+    return evaluate_of(m, args[0], args[1], NULL);
+}
+
 typedef struct {
     double *out;
     Py_ssize_t n;
@@ -916,17 +1067,12 @@ static void write_flat(const double *const *out, Py_ssize_t count, Py_ssize_t fi
     }
 }
 
-static PyObject *model_outputs(Model *m, PyObject *const *args, Py_ssize_t nargs)
+static PyObject *outputs_of(Model *m, PyObject *q, PyObject *errors, const double *bound)
 {
     Call call;
-    if (nargs != 2) {
-        PyErr_SetString(PyExc_TypeError, "outputs(q, errors)");
+    if (model_prepare(m, q, errors, bound, &call) < 0)
         return NULL;
-    }
-    if (model_prepare(m, args[0], args[1], &call) < 0)
-        return NULL;
-    npy_intp dims[2] = {PyArray_NDIM(call.q) == 2 ? PyArray_DIM(call.q, 0) : 1,
-                        m->late->n_outputs};
+    npy_intp dims[2] = {call.rows, m->late->n_outputs};
     PyObject *out = new_array(2, dims);
     if (out != NULL) {
         FlatOut o = {PyArray_DATA((PyArrayObject *)out), m->late->n_outputs};
@@ -935,6 +1081,15 @@ static PyObject *model_outputs(Model *m, PyObject *const *args, Py_ssize_t nargs
     }
     call_done(&call);
     return out;
+}
+
+static PyObject *model_outputs(Model *m, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "outputs(q, errors)");
+        return NULL;
+    }
+    return outputs_of(m, args[0], args[1], NULL);
 }
 
 /* ----------------------------------------------------------------- Recorder */
@@ -955,37 +1110,16 @@ static void recorder_dealloc(Recorder *self)
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-/* Read n exact floats of a list or tuple into `to`; 0 if q is not that. */
-static int exact_floats(PyObject *q, Py_ssize_t n, double *to)
-{
-    if (!(PyList_CheckExact(q) || PyTuple_CheckExact(q)) || PySequence_Fast_GET_SIZE(q) != n)
-        return 0;
-    PyObject **items = PySequence_Fast_ITEMS(q);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        if (!PyFloat_CheckExact(items[i]))
-            return 0;
-        to[i] = PyFloat_AS_DOUBLE(items[i]);
-    }
-    return 1;
-}
-
 /*
  * Read the N joint values of one state into `to`: a list or tuple of floats, or a
- * float array of N, finite; anything else goes through Python (called with True:
- * compiled.recorder_joints, the recorders' rule and its messages on both paths).
+ * float64 or float32 array of N of any stride, finite; anything else goes through
+ * Python (called with True: compiled.recorder_joints, the recorders' rule and its
+ * messages on both paths).
  */
 static int read_joints(Model *m, PyObject *q, Py_ssize_t n, double *to)
 {
-    if (exact_floats(q, n, to) && all_finite(to, n))
+    if (read_one(q, n, to) && all_finite(to, n))
         return 0;
-    if (PyArray_CheckExact(q)) {
-        PyArrayObject *a = (PyArrayObject *)q;
-        if (plain_doubles(a) && PyArray_NDIM(a) == 1 && PyArray_DIM(a, 0) == n
-                && all_finite(PyArray_DATA(a), n)) {
-            memcpy(to, PyArray_DATA(a), n * sizeof(double));
-            return 0;
-        }
-    }
     PyObject *checked = PyObject_CallFunctionObjArgs(m->joints, q, Py_True, NULL);
     if (checked == NULL)
         return -1;
@@ -1096,6 +1230,98 @@ static PyObject *model_recorder(Model *m, PyObject *const *args, Py_ssize_t narg
     return (PyObject *)r;
 }
 
+/* -------------------------------------------------------------------- Bound */
+
+/* A model with its errors read once (Model.bind): calls take q alone. */
+typedef struct {
+    PyObject_HEAD
+    Model *model;
+    double *errors;         /* own copy of the full error vector */
+} Bound;
+
+static void bound_dealloc(Bound *self)
+{
+    Py_XDECREF(self->model);
+    PyMem_Free(self->errors);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyObject *bound_pose_and_delta(Bound *self, PyObject *q)
+{
+    return pose_and_delta_of(self->model, q, NULL, self->errors);
+}
+
+static PyObject *bound_evaluate(Bound *self, PyObject *q)
+{
+    return evaluate_of(self->model, q, NULL, self->errors);
+}
+
+static PyObject *bound_outputs(Bound *self, PyObject *q)
+{
+    return outputs_of(self->model, q, NULL, self->errors);
+}
+
+static PyObject *bound_get_errors(Bound *self, void *closure)
+{
+    npy_intp n = self->model->n_errors;
+    PyObject *out = new_array(1, &n);
+    if (out != NULL)
+        memcpy(PyArray_DATA((PyArrayObject *)out), self->errors, n * sizeof(double));
+    return out;
+}
+
+static PyMethodDef bound_methods[] = {
+    {"pose_and_delta", (PyCFunction)bound_pose_and_delta, METH_O,
+     "pose_and_delta(q) -> (T, dT) at the bound errors."},
+    {"evaluate", (PyCFunction)bound_evaluate, METH_O,
+     "evaluate(q) -> Model.evaluate's tuple at the bound errors."},
+    {"outputs", (PyCFunction)bound_outputs, METH_O,
+     "outputs(q) -> Model.outputs at the bound errors."},
+    {NULL}
+};
+
+static PyGetSetDef bound_getset[] = {
+    {"errors", (getter)bound_get_errors, NULL, "A copy of the bound error vector.", NULL},
+    {NULL}
+};
+
+static PyTypeObject BoundType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "scrpe_ros.evaluation._native.Bound",
+    .tp_basicsize = sizeof(Bound),
+    .tp_dealloc = (destructor)bound_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "A model bound to one error vector (Model.bind): calls take q alone.",
+    .tp_methods = bound_methods,
+    .tp_getset = bound_getset,
+};
+
+static PyObject *model_bind(Model *m, PyObject *errors)
+{
+    double *copy = PyMem_Malloc((m->n_errors + 1) * sizeof(double));
+    if (copy == NULL)
+        return PyErr_NoMemory();
+    Call call;
+    call.e = NULL;
+    if (prepare_errors(m, errors, NULL, &call, copy) < 0) {
+        Py_XDECREF(call.e);
+        PyMem_Free(copy);
+        return NULL;
+    }
+    if (call.edata != copy)
+        memcpy(copy, call.edata, m->n_errors * sizeof(double));
+    Py_XDECREF(call.e);
+    Bound *b = PyObject_New(Bound, &BoundType);
+    if (b == NULL) {
+        PyMem_Free(copy);
+        return NULL;
+    }
+    Py_INCREF(m);
+    b->model = m;
+    b->errors = copy;
+    return (PyObject *)b;
+}
+
 static PyObject *model_get_width(Model *self, void *closure)
 {
     return PyLong_FromSsize_t(block_width(self->late->n_slots));
@@ -1116,6 +1342,8 @@ static PyMethodDef model_methods[] = {
      "outputs(q, errors) -> (M, outputs) array of the late program's outputs."},
     {"recorder", (PyCFunction)(void (*)(void))model_recorder, METH_FASTCALL,
      "recorder(errors, record_type) -> record(q), fixed at these errors."},
+    {"bind", (PyCFunction)model_bind, METH_O,
+     "bind(errors) -> Bound: the errors read once, calls that take q alone."},
     {NULL}
 };
 
@@ -1189,7 +1417,7 @@ PyMODINIT_FUNC PyInit__native(void)
 {
     import_array();
     if (PyType_Ready(&ProgramType) < 0 || PyType_Ready(&ModelType) < 0
-            || PyType_Ready(&RecorderType) < 0)
+            || PyType_Ready(&RecorderType) < 0 || PyType_Ready(&BoundType) < 0)
         return NULL;
     PyObject *m = PyModule_Create(&native_module);
     if (m == NULL)

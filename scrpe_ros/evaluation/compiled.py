@@ -277,12 +277,23 @@ class CompiledModel:
             out[start:stop] = block.T
         return out
 
+    def bind(self, errors=None) -> 'BoundModel':
+        """
+        Return the model at ``errors`` (None, (N, 5) or (5N + 12,)), read and checked once.
+
+        Its ``pose_and_delta(q)``, ``evaluate(q)``, ``records(q)`` and ``recorder()``
+        give this model's results at those errors, bit for bit, and a loop over
+        configurations pays nothing per call for the errors (:class:`BoundModel`).
+        """
+        return BoundModel(self, errors)
+
     def pose_and_delta(self, q, errors=None):
         """(T, dT) with shape (..., 4, 4) for q of shape (N,) or (M, N)."""
         if self._native is not None:
             return self._native.pose_and_delta(q, errors)
-        q = self._joints(q)
-        stage = self._stage(errors)
+        return self._python_pose_and_delta(self._joints(q), self._stage(errors))
+
+    def _python_pose_and_delta(self, q: np.ndarray, stage):
         if q.ndim == 1:
             out = self._scalar(q.tolist(), stage)
             return (np.array(out[:12] + (0.0, 0.0, 0.0, 1.0)).reshape(4, 4),
@@ -297,26 +308,25 @@ class CompiledModel:
         ``q``: (M, N) joint values (SI). The columns are PoseRecord's fields, made by
         the arithmetic :meth:`recorder` runs on floats (:func:`record_values`).
         """
+        q = self._batch(q)
+        if self._native is not None:
+            return _records_of(*self._native.pose_and_delta(q, errors))
+        return self._rows(q, self._stage(errors), _record_columns,
+                          len(PoseRecord._fields))
+
+    def _batch(self, q) -> np.ndarray:
         q = self._joints(q)
         if q.ndim != 2:
             raise ValueError(f'records takes joint values of shape (M, N), got {q.shape}')
-        if self._native is not None:
-            nominal, dT = self._native.pose_and_delta(q, errors)
-            T = nominal[:, :3, :].reshape(-1, 12).T
-            D = dT[:, :3, :].reshape(-1, 12).T
-            return np.stack(record_values(T, D, ARRAYS), axis=1)
-        return self._rows(q, self._stage(errors), _record_columns,
-                          len(PoseRecord._fields))
+        return q
 
     def evaluate(self, q, errors=None) -> EvaluationResult:
         """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
         if self._native is not None:
-            # The magnitudes of one configuration come back as NumPy scalars, as below.
-            nominal, dT, corrected, rotvec, position, orientation = self._native.evaluate(
-                q, errors)
-            return EvaluationResult(nominal, dT, corrected, position, orientation, rotvec)
-        q = self._joints(q)
-        stage = self._stage(errors)
+            return _native_result(self._native.evaluate(q, errors))
+        return self._python_evaluate(self._joints(q), self._stage(errors))
+
+    def _python_evaluate(self, q: np.ndarray, stage) -> EvaluationResult:
         if q.ndim == 1:
             out = self._scalar(q.tolist(), stage)
             T, D = out[:12], out[12:]
@@ -333,6 +343,65 @@ class CompiledModel:
             nominal=out[:, :16].reshape(-1, 4, 4), dT=out[:, 16:32].reshape(-1, 4, 4),
             corrected=out[:, 32:48].reshape(-1, 4, 4), rotation_vector=out[:, 48:51],
             position_error=out[:, 51], orientation_error=out[:, 52])
+
+
+class BoundModel:
+    """
+    A compiled model with its errors bound once: ``model.bind(errors)``.
+
+    ``pose_and_delta(q)``, ``evaluate(q)``, ``records(q)`` and ``recorder()`` give what
+    the model's calls give at ``errors``, bit for bit, from every form of ``q`` the
+    model takes, without reading and checking the errors again on each call: the
+    loop of a caller whose errors stay fixed. ``errors`` is a read-only copy of the
+    full vector (5N + 12,): a later change to the caller's array changes nothing here.
+    """
+
+    def __init__(self, model: CompiledModel, errors=None):
+        self.model = model
+        self.errors = model.robot.layout.vector(errors)
+        self.errors.flags.writeable = False
+        self._bound = self._stage = None
+        if model._native is not None:
+            self._bound = model._native.bind(self.errors)
+            # The C method itself: one call, no Python frame in between.
+            self.pose_and_delta = self._bound.pose_and_delta
+        else:
+            self._stage = model._early(tuple(self.errors.tolist()))
+
+    def pose_and_delta(self, q):
+        """(T, dT) with shape (..., 4, 4) for q of shape (N,) or (M, N)."""
+        return self.model._python_pose_and_delta(self.model._joints(q), self._stage)
+
+    def evaluate(self, q) -> EvaluationResult:
+        """Nominal pose, dT, corrected pose and error magnitudes (SI)."""
+        if self._bound is not None:
+            return _native_result(self._bound.evaluate(q))
+        return self.model._python_evaluate(self.model._joints(q), self._stage)
+
+    def records(self, q) -> np.ndarray:
+        """Return the :class:`PoseRecord` of each configuration (M, N), as (M, 22)."""
+        q = self.model._batch(q)
+        if self._bound is not None:
+            return _records_of(*self._bound.pose_and_delta(q))
+        return self.model._rows(q, self._stage, _record_columns, len(PoseRecord._fields))
+
+    def recorder(self) -> Callable[[Sequence[float]], PoseRecord]:
+        """Return ``record(q)`` at the bound errors (:meth:`CompiledModel.recorder`)."""
+        return self.model.recorder(self.errors)
+
+
+def _native_result(values) -> EvaluationResult:
+    """Return the native evaluate's tuple as an EvaluationResult."""
+    # The magnitudes of one configuration come back as NumPy scalars, as the Python path.
+    nominal, dT, corrected, rotvec, position, orientation = values
+    return EvaluationResult(nominal, dT, corrected, position, orientation, rotvec)
+
+
+def _records_of(nominal: np.ndarray, dT: np.ndarray) -> np.ndarray:
+    """Return the (M, 22) pose records of native poses (M, 4, 4) and their dT."""
+    T = nominal[:, :3, :].reshape(-1, 12).T
+    D = dT[:, :3, :].reshape(-1, 12).T
+    return np.stack(record_values(T, D, ARRAYS), axis=1)
 
 
 def _matrices(T, D, zero, one) -> list:
