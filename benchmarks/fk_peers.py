@@ -157,6 +157,65 @@ def measure_single(quick: bool = False) -> list:
     return figures
 
 
+def input_forms(robot, q: np.ndarray, errors: np.ndarray) -> dict:
+    """(q, errors) of one configuration in the forms callers pass, by name."""
+    batch = np.stack([q, q * 0.5, q * 0.25])
+    wide = np.zeros((2, 2 * robot.dof))
+    wide[0, ::2] = q
+    links = robot.layout.split(errors)[0]
+    return {'contiguous float64 q': (q, errors), 'q as a list': (q.tolist(), errors),
+            'q as a tuple': (tuple(q.tolist()), errors), 'q a row of a 2D array': (
+                batch[0], errors),
+            'q a row of a Fortran-ordered array': (np.asfortranarray(batch)[0], errors),
+            'q float32': (q.astype(np.float32), errors),
+            'q a strided view': (wide[0, ::2], errors),
+            'errors as a list': (q, errors.tolist()), 'errors as (N, 5)': (q, links)}
+
+
+def measure_forms(quick: bool = False) -> list:
+    """
+    One pose_and_delta per input form beside the NumPy loop and Pinocchio, in us.
+
+    Every form of :func:`input_forms` with the errors passed each call, then a model
+    bound to its errors once (``model.bind(errors)``) called with a row of a 2D array
+    and with a list; each row twice, against the NumPy loop and against Pinocchio's
+    forwardKinematics, all measured in this one run.
+    """
+    robot, model, errors, q = puma_case()
+    loop = numpy_loop(robot, errors)
+    loops, inner = (3, 300) if quick else (5, 2000)
+    numpy_time = _median_of_best(lambda: loop(q), loops, inner)
+    pin_model = pinocchio_model(robot, errors)
+    pin_time = None
+    if pin_model is not None:
+        import pinocchio as pin
+        pmodel, pdata, _ = pin_model
+        pin_time = _median_of_best(lambda: pin.forwardKinematics(pmodel, pdata, q), loops,
+                                   inner)
+    bound = model.bind(errors)
+    forms = input_forms(robot, q, errors)
+    calls = {name: (lambda a=a, e=e: model.pose_and_delta(a, e), a, e)
+             for name, (a, e) in forms.items()}
+    for name in ('q a row of a 2D array', 'q as a list'):
+        calls[f'bound model, {name}'] = (lambda a=forms[name][0]: bound.pose_and_delta(a),
+                                         forms[name][0], errors)
+    figures = []
+    for name, (call, a, e) in calls.items():
+        # The same bits as the contiguous float64 form of the same numbers.
+        reference = model.pose_and_delta(np.array(a, dtype=float),
+                                         robot.layout.vector(e))
+        if not all(np.array_equal(x, y) for x, y in zip(call(), reference)):
+            raise RuntimeError(f'one pose_and_delta, {name}: not the contiguous result')
+        ours = _median_of_best(call, loops, inner) * 1e6
+        figures.append({'name': f'one pose_and_delta(), {name} vs a NumPy loop over the '
+                                'links', 'ours': ours, 'peer': numpy_time * 1e6, 'unit': 'us'})
+        if pin_time is not None:
+            figures.append({'name': f'one pose_and_delta(), {name} vs Pinocchio '
+                                    'forwardKinematics', 'ours': ours, 'peer': pin_time * 1e6,
+                            'unit': 'us'})
+    return figures
+
+
 def measure_batch(quick: bool = False, size=None) -> list:
     """Batches: ours (two calls) beside exact_pose vectorised, million configurations/s."""
     from scrpe_ros.model.kinematics import exact_pose
@@ -177,8 +236,8 @@ def measure_batch(quick: bool = False, size=None) -> list:
 
 
 def measure(quick: bool = False) -> list:
-    """Both tables: one evaluation and batches."""
-    return measure_single(quick) + measure_batch(quick)
+    """Return the tables: one evaluation, one per input form and batches."""
+    return measure_single(quick) + measure_forms(quick) + measure_batch(quick)
 
 
 def main(argv=None) -> int:

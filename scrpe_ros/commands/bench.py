@@ -8,7 +8,9 @@ A registry of figures (:data:`FIGURES`), each a function that returns a list of 
 the derivation beside the paper's Table 2 (VAX 11/750, MACSYMA) and the naive SymPy
 derivation (``benchmarks/naive_sympy.py``), each in a fresh process so that no SymPy
 cache is shared; the compiled model (tape build, cache load, evaluation); one
-evaluation and batches beside NumPy and Pinocchio (``benchmarks/fk_peers.py``);
+evaluation (from every input form) and batches beside NumPy and Pinocchio
+(``benchmarks/fk_peers.py``); many bags with 1 and 2 jobs and on a Dask cluster
+beside a shell loop of single runs (``benchmarks/bag_fleet.py``);
 ``scrpe bag``, ``scrpe identify`` and the node beside their peers
 (``benchmarks/bag_peer.py``, ``identify_peer.py``, ``node_peer.py``); whole
 processes; the size sweep. A figure whose script is missing is skipped with a note.
@@ -343,10 +345,14 @@ FIGURES = (
     Figure('model', 'The compiled model: tape, cache, evaluation', model_figures),
     Figure('evaluation', 'One evaluation (PUMA 600, second order, with errors)',
            script='fk_peers.py', function='measure_single'),
+    Figure('forms', 'One evaluation from every input form (PUMA 600, second order)',
+           script='fk_peers.py', function='measure_forms'),
     Figure('batch', 'Batches (PUMA 600, second order, with errors)',
            script='fk_peers.py', function='measure_batch'),
     Figure('native', 'The native path', script='native_eval.py'),
     Figure('bag', '`scrpe bag` beside rosbags and NumPy', script='bag_peer.py'),
+    Figure('fleet', 'Many bags: `scrpe bag ... --output-dir` with 1 and 2 jobs and on Dask',
+           script='bag_fleet.py'),
     Figure('memory', 'Peak memory against the input length', script='memory_bounds.py'),
     Figure('capture', '`scrpe capture`: the still detector as the stream grows',
            script='capture_scaling.py'),

@@ -92,6 +92,24 @@ def test_a_quick_run_writes_the_page(tmp_path, capsys):
     assert 'already exists' in capsys.readouterr().err and page.read_text() == text
 
 
+def test_the_input_form_and_many_bag_figures_measure():
+    """Quick runs of both scripts give every row, each figure positive (no speed asserted)."""
+    forms, note = bench.script_figures(next(f for f in bench.FIGURES if f.key == 'forms'),
+                                       True)
+    assert note == '' and all(r['ours'] > 0 and r['peer'] > 0 for r in forms)
+    names = {r['name'] for r in forms}
+    for form in ('q as a list', 'q a row of a 2D array', 'q float32', 'q a strided view',
+                 'errors as (N, 5)', 'bound model, q a row of a 2D array'):
+        assert f'one pose_and_delta(), {form} vs a NumPy loop over the links' in names
+    fleet, note = bench.script_figures(next(f for f in bench.FIGURES if f.key == 'fleet'),
+                                       True)
+    assert note == '' and all(r['ours'] > 0 and r['peer'] > 0 for r in fleet)
+    labels = ['--jobs 1', '--jobs 2'] + (
+        ['2-worker Dask LocalCluster'] if importlib.util.find_spec('distributed') else [])
+    assert [r['name'].split(', ')[1].split(':')[0] for r in fleet
+            if 'per worker' not in r['name']] == labels
+
+
 def test_a_script_that_fails_is_skipped_with_its_last_line(tmp_path, monkeypatch):
     (tmp_path / 'broken_peer.py').write_text(
         'def measure(quick=False):\n    raise RuntimeError("no peer on this machine")\n')
