@@ -15,6 +15,7 @@ import csv
 import io
 import json
 import os
+import re
 import socket
 
 from conftest import errors_path, robot_path
@@ -86,7 +87,7 @@ def check_like_single_runs(out_dir, inputs, singles, rows) -> None:
         assert int(row['messages']) == int(row['processed']) + int(row['skipped'])
         reasons = sum(int(v) for k, v in row.items()
                       if k.startswith('skipped_') and v != '')
-        assert reasons == int(row['skipped'])
+        assert reasons == int(row['skipped']) and row['skipped_other'] == '0'
         for column, values in (('position_mm', magnitudes[:, 0]),
                                ('orientation_mrad', magnitudes[:, 1])):
             expected = (values.max(), values.mean(), np.percentile(values, 95))
@@ -107,6 +108,13 @@ def test_two_jobs_write_what_single_runs_write(bags, capsys):
     assert out[-1] == f'3 of 3 bags written -> {out_dir}/summary.csv'
     rows = summary_rows(out_dir)
     check_like_single_runs(out_dir, inputs, singles, rows)
+    # The skips by reason are those the single run's line names.
+    for path, row in zip(inputs, rows):
+        named = re.search(r'skipped \d+(?: \(([^)]*)\))?;', lines[path]).group(1) or ''
+        counts = {reason.split(' ', 1)[1]: int(reason.split(' ', 1)[0])
+                  for reason in named.split(', ') if reason}
+        assert {k[len('skipped_'):].replace('_', ' '): int(v) for k, v in row.items()
+                if k.startswith('skipped_') and int(v)} == counts
     assert int(rows[1]['skipped']) > 0 and int(rows[0]['skipped']) == 0
 
 
