@@ -85,6 +85,24 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class Inertial:
+    """
+    A rigid body's mass (kg) and centre of mass (m, SI) in the frame that carries it.
+
+    A joint's ``inertial`` is what its child link carries, in the DH frame the joint
+    moves (frame i of joint i, after A_i); a robot's ``payload`` is in the tool frame.
+    """
+
+    mass: float
+    com: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+#: Gravity in the robot's base frame (the frame poses are in), m/s^2, when a file
+#: gives none.
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+
+
+@dataclass(frozen=True)
 class Joint:
     """
     One classic DH joint/link (Eq. 4), SI units.
@@ -102,6 +120,8 @@ class Joint:
     beta: float = 0.0
     #: (lower, upper) joint value limits in SI, or None (unlimited).
     limits: Optional[Tuple[float, float]] = None
+    #: What the joint's child link carries (mass properties), or None (massless).
+    inertial: Optional[Inertial] = None
 
     @property
     def revolute(self) -> bool:
@@ -133,6 +153,10 @@ class RobotDescription:
     tool: Optional[Frame] = None
     base_frame: str = ''
     tool_frame: str = ''
+    #: The mass the tool carries (given, never fitted), or None.
+    payload: Optional[Inertial] = None
+    #: Gravity in the base frame (the poses' frame), m/s^2.
+    gravity: Tuple[float, float, float] = DEFAULT_GRAVITY
 
     @property
     def dof(self) -> int:
@@ -169,6 +193,12 @@ class RobotDescription:
     def tool_matrix(self) -> np.ndarray:
         """Return the tool transform, 4x4 (identity when there is none)."""
         return np.eye(4) if self.tool is None else self.tool.matrix()
+
+    @property
+    def has_masses(self) -> bool:
+        """Tell whether any joint (or the payload) carries mass: gravity torques exist."""
+        bodies = [j.inertial for j in self.joints] + [self.payload]
+        return any(b is not None and b.mass > 0 for b in bodies)
 
     @functools.cached_property
     def layout(self) -> ErrorLayout:
@@ -275,9 +305,27 @@ class RobotDescription:
             if j.limits is not None:
                 scale = an if j.revolute else ls
                 entry['limits'] = [clean_number(x / scale) for x in j.limits]
+            if j.inertial is not None:
+                entry['inertial'] = inertial_entry(j.inertial, ls)
             joints.append(entry)
         out['joints'] = joints
+        out.update(self.mass_entries())
         return out
+
+    def mass_entries(self) -> dict:
+        """Return ``payload:`` and ``gravity:`` as a robot file writes them (file units)."""
+        out = {}
+        if self.payload is not None:
+            out['payload'] = inertial_entry(self.payload, self.length_scale)
+        if tuple(self.gravity) != DEFAULT_GRAVITY:
+            out['gravity'] = [float(f'{g:.12g}') + 0.0 for g in self.gravity]
+        return out
+
+
+def inertial_entry(body: Inertial, length_scale: float) -> dict:
+    """Return ``{mass, com}`` of a body as files write it (com in file length units)."""
+    return {'mass': float(f'{body.mass:.12g}'),
+            'com': [float(f'{x / length_scale:.12g}') for x in body.com]}
 
 
 def output_frame(robot: Optional['RobotDescription'], override: str = '') -> str:
@@ -316,16 +364,26 @@ def mdh_to_dh(joints: Sequence[Joint]) -> Tuple[Joint, ...]:
     out = []
     for i, joint in enumerate(joints):
         following = joints[i + 1] if i + 1 < len(joints) else None
+        a = following.a if following else 0.0
+        alpha = following.alpha if following else 0.0
         out.append(Joint(name=joint.name, type=joint.type, theta=joint.theta, d=joint.d,
-                         a=following.a if following else 0.0,
-                         alpha=following.alpha if following else 0.0,
-                         limits=joint.limits))
+                         a=a, alpha=alpha, limits=joint.limits,
+                         inertial=_moved_inertial(joint.inertial, a, alpha)))
     first = joints[0]
     X = np.eye(4)
     ca, sa = math.cos(first.alpha), math.sin(first.alpha)
     X[:3, :3] = [[1, 0, 0], [0, ca, -sa], [0, sa, ca]]
     X[0, 3] = first.a
     return tuple(out), X
+
+
+def _moved_inertial(body: Optional[Inertial], a: float, alpha: float):
+    """Return a Craig frame's body in the classic frame Trans(a, 0, 0) Rot(x, alpha) after it."""
+    if body is None:
+        return None
+    x, y, z = body.com
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    return Inertial(body.mass, (x - a, ca * y + sa * z, -sa * y + ca * z))
 
 
 def clean_number(value: float) -> float:
@@ -365,5 +423,26 @@ def robot_fingerprint(robot: RobotDescription) -> str:
                            clean_number(j.d / ls), clean_number(j.a / ls),
                            clean_number(j.alpha / an), clean_number(j.beta / an)]
                           for j in robot.joints]}
+    text = json.dumps(content, separators=(',', ':'))
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]
+
+
+def mass_fingerprint(robot: RobotDescription) -> str:
+    """
+    Return 16 hex digits (SHA-256) of the mass properties gravity torques come from.
+
+    Per joint its inertial's mass and centre of mass (SI, 12 significant digits, as
+    files write them), the payload and the gravity vector: what an errors file's
+    ``gravity_load:`` was fitted with (``mass_fingerprint:`` beside it). Kept apart
+    from :func:`robot_fingerprint`, so that geometric errors stay valid for a robot
+    file that gains masses.
+    """
+    def body(b):
+        return None if b is None else [float(f'{b.mass:.12g}')] + [
+            float(f'{x:.12g}') + 0.0 for x in b.com]
+
+    content = {'joints': [body(j.inertial) for j in robot.joints],
+               'payload': body(robot.payload),
+               'gravity': [float(f'{g:.12g}') + 0.0 for g in robot.gravity]}
     text = json.dumps(content, separators=(',', ':'))
     return hashlib.sha256(text.encode('utf-8')).hexdigest()[:16]

@@ -14,15 +14,15 @@ import re
 
 import numpy as np
 
-from .description import ANGLE_UNITS, CONVENTIONS, Frame, Joint, JOINT_TYPES, LENGTH_UNITS, \
-    MAX_JOINTS, mdh_to_dh, RobotDescription, too_many_joints
+from .description import ANGLE_UNITS, CONVENTIONS, DEFAULT_GRAVITY, Frame, Inertial, Joint, \
+    JOINT_TYPES, LENGTH_UNITS, MAX_JOINTS, mdh_to_dh, RobotDescription, too_many_joints
 from .error_layout import ANGLE_KEYS, ERROR_KEYS, FRAMES
 from .errors_file import parse_errors
 from .yaml_files import file_error, read_number, read_units, read_yaml
 
-_JOINT_KEYS = frozenset(('name', 'type', 'limits') + ERROR_KEYS)
+_JOINT_KEYS = frozenset(('name', 'type', 'limits', 'inertial') + ERROR_KEYS)
 _ROBOT_KEYS = frozenset(('name', 'units', 'convention', 'base', 'tool', 'frames', 'joints',
-                         'errors', 'base_error', 'tool_error'))
+                         'errors', 'base_error', 'tool_error', 'payload', 'gravity'))
 #: The frame names a robot file may give (``frames: {base: NAME, tool: NAME}``).
 FRAME_NAME_KEYS = ('base', 'tool')
 
@@ -67,7 +67,38 @@ def _joint(path: str, index: int, entry, length_scale: float, angle_scale: float
             raise file_error(path, where, f'limits: lower {raw[0]!r} is not below upper '
                              f'{raw[1]!r}')
         limits = (low, high)
-    return Joint(name=name, type=joint_type, limits=limits, **values)
+    inertial = None
+    if entry.get('inertial') is not None:
+        inertial = read_inertial(path, f'{where}: inertial', entry['inertial'], length_scale)
+    return Joint(name=name, type=joint_type, limits=limits, inertial=inertial, **values)
+
+
+def read_inertial(path: str, where: str, data, length_scale: float) -> Inertial:
+    """Read ``{mass: KG, com: [x, y, z]}`` (com in file length units) -> SI."""
+    if not isinstance(data, dict) or 'mass' not in data:
+        raise file_error(path, where, 'must be a mapping {mass: KG, com: [x, y, z]}')
+    unknown = set(data) - {'mass', 'com'}
+    if unknown:
+        raise file_error(path, where, f'unknown key {sorted(map(str, unknown))[0]!r} '
+                         '(expected mass, com)')
+    mass = read_number(path, where, 'mass', data['mass'])
+    if mass < 0:
+        raise file_error(path, where, f'mass must not be negative, got {data["mass"]!r}')
+    raw = data.get('com', [0, 0, 0])
+    if not isinstance(raw, list) or len(raw) != 3:
+        raise file_error(path, where, f'com must be a list of three numbers, got {raw!r}')
+    return Inertial(mass, tuple(read_number(path, where, 'com', x) * length_scale
+                                for x in raw))
+
+
+def _gravity(path: str, raw) -> tuple:
+    """Read ``gravity: [gx, gy, gz]`` (m/s^2, base frame); the default when absent."""
+    if raw is None:
+        return DEFAULT_GRAVITY
+    if not isinstance(raw, list) or len(raw) != 3:
+        raise file_error(path, 'gravity', f'must be a list of three numbers (m/s^2), got '
+                         f'{raw!r}')
+    return tuple(read_number(path, 'gravity', 'gravity', x) for x in raw)
 
 
 def _frame(path: str, key: str, data, length_scale: float, angle_scale: float) -> Frame:
@@ -145,7 +176,10 @@ def parse_robot(path: str, data) -> RobotDescription:
     robot = RobotDescription(name=name, joints=joints, length_unit=length_unit,
                              angle_unit=angle_unit, source=path, base=frames['base'],
                              tool=frames['tool'], base_frame=names.get('base', ''),
-                             tool_frame=names.get('tool', ''))
+                             tool_frame=names.get('tool', ''),
+                             payload=None if data.get('payload') is None else read_inertial(
+                                 path, 'payload', data['payload'], length_scale),
+                             gravity=_gravity(path, data.get('gravity')))
     if any(key in data for key in ('errors', 'base_error', 'tool_error')):
         robot = replace(robot, errors=parse_errors(path, data, robot))
     return robot

@@ -39,7 +39,7 @@ configurations (to 1e-9 m and rad) before it is returned.
 """
 
 import codecs
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 import math
 import os
 import re
@@ -50,6 +50,7 @@ import numpy as np
 
 from ..model.description import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_JOINTS, \
     RobotDescription, too_many_joints
+from .urdf_masses import chain_inertials, read_inertial
 from ..model.kinematics import exact_pose, link_transforms
 from ..model.yaml_files import MAX_FILE_BYTES
 
@@ -97,6 +98,8 @@ class Urdf:
     source: str
     links: List[str]
     joints: Dict[str, UrdfJoint]  # by child link
+    #: (mass, centre of mass in the link frame) of the links with an <inertial>.
+    inertials: Dict[str, tuple] = field(default_factory=dict)
 
     def _check_links(self, *links: str) -> None:
         known = set(self.links)
@@ -157,6 +160,15 @@ class Urdf:
             T = T @ joint.origin
             if joint.type in MOVABLE:
                 T = T @ joint_motion(joint, next(values))
+        return T
+
+    def rest_pose(self, base: str, link: str) -> np.ndarray:
+        """Return the pose of ``link`` in ``base`` with every joint at 0."""
+        T = np.eye(4)
+        while link != base:
+            joint = self.joints[link]
+            T = joint.origin @ T
+            link = joint.parent
         return T
 
 
@@ -250,6 +262,14 @@ def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
         raise UrdfError(f'{source}: not a URDF (root element <{root.tag}>, expected '
                         '<robot>)')
     links = [link.get('name') for link in root.findall('link') if link.get('name')]
+    inertials = {}
+    for element in root.findall('link'):
+        try:
+            body = read_inertial(element, f'link {element.get("name")!r}')
+        except ValueError as exc:
+            raise UrdfError(f'{source}: {exc}') from None
+        if body is not None and element.get('name'):
+            inertials[element.get('name')] = body
     joints: Dict[str, UrdfJoint] = {}
     names = set()
     for element in root.findall('joint'):
@@ -264,7 +284,7 @@ def parse_urdf(text: str, source: str = 'URDF') -> Urdf:
                             f'two parent joints ({joints[joint.child].name!r})')
         joints[joint.child] = joint
     return Urdf(name=root.get('name') or 'robot', source=source, links=links,
-                joints=joints)
+                joints=joints, inertials=inertials)
 
 
 def read_urdf(path: str) -> Urdf:
@@ -445,17 +465,20 @@ def robot_from_urdf(urdf: Urdf, base: str, tip: str, units: str = 'm',
     F = np.eye(4)
     F[:3, 0], F[:3, 1], F[:3, 2], F[:3, 3] = x, np.cross(z, x), z, origin
     base_frame = F.copy()
-    joints = []
+    joints, frames = [], []
     for i, joint in enumerate(movable):
         last = i + 1 == len(movable)
         # Rounding-level values (1e-17 alpha of parallel axes) are zeros.
         theta, d, a, alpha, beta = (0.0 if abs(v) < 1e-13 else v for v in _dh_link(
             F, *(axes[i + 1] if not last else axes[i]), last))
         F = F @ link_transforms(theta, d, a, alpha, beta)
+        frames.append(F)
         joints.append(Joint(name=joint.name, type='prismatic' if joint.type == 'prismatic'
                             else 'revolute', theta=theta, d=d, a=a, alpha=alpha, beta=beta,
                             limits=joint.limits))
     tool = np.linalg.inv(F) @ tip_pose
+    joints = [replace(j, inertial=body) for j, body in
+              zip(joints, chain_inertials(urdf, base, movable, frames))]
     robot = RobotDescription(name=name or urdf.name, joints=tuple(joints), length_unit=units,
                              angle_unit='rad', source=urdf.source,
                              base=_frame_or_none(base_frame), tool=_frame_or_none(tool),
@@ -516,6 +539,9 @@ def yaml_dict(robot: RobotDescription) -> dict:
             entry['beta'] = number(joint.beta)
         if joint.limits is not None:
             entry['limits'] = [number(v, not joint.revolute) for v in joint.limits]
+        if joint.inertial is not None:
+            entry['inertial'] = {'mass': number(joint.inertial.mass),
+                                 'com': [number(v, True) for v in joint.inertial.com]}
         joints.append(entry)
     out['joints'] = joints
     return out

@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 
-from conftest import errors_path, free_domain, ROOT, robot_path
+from conftest import errors_path, free_domain, robot_path, ROOT
 import numpy as np
 import pytest
 from scrpe_ros.calibration.capture_session import CaptureResult

@@ -1,0 +1,110 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Gravity torques of the chain and the load term they drive.
+
+tau_i(q) is the torque gravity exerts about joint i (N m; a force along the axis, N,
+for a prismatic joint): the weights of every body beyond joint i (each joint's
+``inertial`` in its DH frame, the ``payload`` in the tool frame) about joint i's
+axis, with ``gravity`` in the base frame (the poses' frame). It is minus what
+Pinocchio's ``computeGeneralizedGravity`` returns (the torque that holds the arm),
+so that a compliant joint with stiffness K deflects by +tau / K.
+
+The kinematics are the nominal chain's (:func:`~scrpe_ros.model.kinematics.dh_parameters`,
+exact link transforms): one forward pass for the frames, one backward pass summing
+the masses and their first moments.
+
+The load term of an errors file (``gravity_load: {JOINT: k}``) enters through the
+error values: joint i's Dtheta (Dd for a prismatic joint) is its constant part plus
+k_i tau_i(q) at each configuration (:func:`loaded_errors`), so that every model (all
+orders and the exact one) sees it with nothing else changed.
+"""
+
+from typing import Optional
+
+import numpy as np
+
+from .description import RobotDescription
+from .kinematics import dh_parameters, link_transforms
+
+
+def body_arrays(robot: RobotDescription):
+    """Return (masses (N,), centres of mass (N, 3) in their DH frames), SI."""
+    masses = np.zeros(robot.dof)
+    coms = np.zeros((robot.dof, 3))
+    for i, joint in enumerate(robot.joints):
+        if joint.inertial is not None:
+            masses[i] = joint.inertial.mass
+            coms[i] = joint.inertial.com
+    return masses, coms
+
+
+def gravity_torques(robot: RobotDescription, q) -> np.ndarray:
+    """
+    Return tau(q), the torque gravity exerts about each joint, shape (..., N).
+
+    q: joint values, SI, shape (N,) or (..., N) (module docstring for the sign).
+    """
+    q = np.asarray(q, dtype=float)
+    masses, coms = body_arrays(robot)
+    params = dh_parameters(robot, q)
+    links = link_transforms(*np.moveaxis(params, -1, 0))
+    shape = q.shape[:-1]
+    frame = np.broadcast_to(robot.base_matrix(), shape + (4, 4))
+    axes, points, centres = [], [], []
+    for i in range(robot.dof):
+        axes.append(frame[..., :3, 2])
+        points.append(frame[..., :3, 3])
+        frame = frame @ links[..., i, :, :]
+        centres.append(frame[..., :3, :3] @ coms[i] + frame[..., :3, 3])
+    payload_mass, payload_centre = 0.0, 0.0
+    if robot.payload is not None and robot.payload.mass > 0:
+        tip = frame @ robot.tool_matrix()
+        payload_mass = robot.payload.mass
+        payload_centre = tip[..., :3, :3] @ np.asarray(robot.payload.com) + tip[..., :3, 3]
+    g = np.asarray(robot.gravity, dtype=float)
+    total = np.full(shape, payload_mass)
+    moment = payload_mass * np.asarray(payload_centre) * np.ones(shape + (3,))
+    out = np.empty(shape + (robot.dof,))
+    for i in reversed(range(robot.dof)):
+        total = total + masses[i]
+        moment = moment + masses[i] * centres[i]
+        if robot.joints[i].revolute:
+            lever = moment - total[..., None] * points[i]
+            out[..., i] = np.einsum('...k,...k->...', axes[i], np.cross(lever, g))
+        else:
+            out[..., i] = total * (axes[i] @ g)
+    return out
+
+
+def load_vector(robot: RobotDescription, gravity_load: Optional[dict]) -> np.ndarray:
+    """Return k per joint (N,), SI, of ``{JOINT: k}`` (zero for joints not named)."""
+    k = np.zeros(robot.dof)
+    for name, value in (gravity_load or {}).items():
+        k[robot.joint_names.index(name)] = value
+    return k
+
+
+def load_deflections(robot: RobotDescription, gravity_load: Optional[dict], q) -> np.ndarray:
+    """Return k_i tau_i(q) per joint, shape (..., N), SI (rad, or m for prismatic)."""
+    return load_vector(robot, gravity_load) * gravity_torques(robot, q)
+
+
+def loaded_errors(robot: RobotDescription, errors, gravity_load: Optional[dict], q
+                  ) -> np.ndarray:
+    """
+    Return the full error vector at each configuration, shape (..., 5N + 12).
+
+    ``errors``: any error form (the constant part); joint i's Dtheta (Dd when
+    prismatic) gets k_i tau_i(q) added (module docstring).
+    """
+    vector = robot.layout.vector(errors)
+    q = np.asarray(q, dtype=float)
+    out = np.broadcast_to(vector, q.shape[:-1] + vector.shape).copy()
+    if not gravity_load:
+        return out
+    deflection = load_deflections(robot, gravity_load, q)
+    for i, joint in enumerate(robot.joints):
+        key = 'theta' if joint.revolute else 'd'
+        out[..., robot.layout.index(f'{key}{i + 1}')] += deflection[..., i]
+    return out
