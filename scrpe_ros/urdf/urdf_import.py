@@ -48,9 +48,9 @@ import xml.etree.ElementTree as ElementTree
 
 import numpy as np
 
+from .urdf_masses import chain_inertials, read_inertial
 from ..model.description import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_JOINTS, \
     RobotDescription, too_many_joints
-from .urdf_masses import chain_inertials, read_inertial
 from ..model.kinematics import exact_pose, link_transforms
 from ..model.yaml_files import MAX_FILE_BYTES
 
