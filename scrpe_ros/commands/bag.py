@@ -22,6 +22,7 @@ from ..bag.writing import BagOptions, COMPRESSION_FORMATS, COMPRESSION_MODES, MA
     MIN_SPLIT_DURATION, MIN_SPLIT_SIZE
 from ..correction.outputs import OUTPUTS
 from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
+from ..evaluation.loaded import with_load
 from ..model.description import output_frame
 from ..model_loading import load_compiled_model
 
@@ -116,9 +117,9 @@ def _run(args) -> int:
         raise ValueError(f'--max-joint-age must be positive and finite, got '
                          f'{args.max_joint_age:g}')
     robot = robot_from_args(args)
-    errors = errors_from_args(args, robot)
-    model = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                use_cache=not args.no_cache)
+    errors, gravity_load = errors_from_args(args, robot, load=True)
+    model = with_load(load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                          use_cache=not args.no_cache), gravity_load)
     corrector = PoseCorrector(robot, model, errors, prefix=args.joint_prefix,
                               max_joint_age=args.max_joint_age)
     summary = process_bag(args.input, args.output, corrector, topic=args.topic,

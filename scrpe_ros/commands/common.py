@@ -14,7 +14,7 @@ from typing import Sequence
 from ..files import atomic_open, unwritable_reason
 from ..model.description import ErrorsForAnotherRobot, RobotDescription
 from ..model.error_layout import describe_violations, small_error_violations
-from ..model.errors_file import load_errors, starting_errors
+from ..model.errors_file import read_errors_file, starting_errors
 from ..model.robot_file import load_robot
 from ..resources import resolve
 
@@ -198,9 +198,11 @@ def warn(args, message: str) -> None:
     print(f'scrpe {args.command}: warning: {message}', file=sys.stderr)
 
 
-def errors_file(args, path: str, robot: RobotDescription):
+def errors_file(args, path: str, robot: RobotDescription, load: bool = False):
     """
     SI errors of the errors file ``path`` for ``robot`` (robot.load_errors).
+
+    ``load``: return (errors, gravity_load), the file's load term too ({} when none).
 
     A file made for another robot (its ``fingerprint:`` is not ``robot``'s) is refused
     with how to override it, or with ``--force`` (``args.force``) used after one
@@ -210,15 +212,20 @@ def errors_file(args, path: str, robot: RobotDescription):
         warn(args, f'{message}; used anyway (--force)')
 
     try:
-        return load_errors(path, robot, other_robot if getattr(args, 'force', False)
-                           else None)
+        errors, gravity_load = read_errors_file(
+            path, robot, other_robot if getattr(args, 'force', False) else None)
     except ErrorsForAnotherRobot as exc:
         raise ValueError(f'{exc} (--force uses it anyway)') from None
+    return (errors, gravity_load) if load else errors
 
 
-def errors_from_args(args, robot: RobotDescription, check=None):
+def errors_from_args(args, robot: RobotDescription, check=None, load: bool = False):
     """
     SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
+
+    ``load``: return (errors, gravity_load), the errors file's load term too ({} when
+    there is none), for the commands that apply it
+    (:func:`scrpe_ros.evaluation.loaded.with_load`).
 
     --errors goes through :func:`errors_file` (another robot's file is refused unless
     --force). ``check(errors, source)``, if given, may refuse them (a ValueError)
@@ -227,13 +234,14 @@ def errors_from_args(args, robot: RobotDescription, check=None):
     the model is not valid there.
     """
     path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
-    errors = errors_file(args, path, robot) if path else starting_errors(robot)
+    errors, gravity_load = errors_file(args, path, robot, load=True) if path \
+        else (starting_errors(robot), {})
     if check is not None:
         check(errors, path or robot.source)
     violations = small_error_violations(errors, layout=robot.layout)
     if violations:
         warn(args, f'{path or robot.source}: {describe_violations(robot, violations)}')
-    return errors
+    return (errors, gravity_load) if load else errors
 
 
 def write_output(text: str, path, encoding: str = 'utf-8', newline=None) -> None:

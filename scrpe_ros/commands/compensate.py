@@ -14,6 +14,7 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     add_joints_argument, add_order_argument, add_robot_argument, errors_from_args, \
     parse_joints, robot_from_args
 from ..calibration.compensation import compensate, SEARCH_RADIUS, SINGULAR_THRESHOLD
+from ..evaluation.loaded import with_load
 from ..model_loading import load_compiled_model, load_joint_jacobian
 
 
@@ -42,12 +43,12 @@ def run(args) -> int:
     values = parse_joints(args, robot)
     if not args.singular_threshold > 0:
         raise ValueError('--singular-threshold must be positive')
-    errors = errors_from_args(args, robot)
-    compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                   use_cache=not args.no_cache)
+    errors, gravity_load = errors_from_args(args, robot, load=True)
+    compiled = with_load(load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                             use_cache=not args.no_cache), gravity_load)
     # The first-order J steers the Newton steps; the residual is the chosen order's.
-    jacobian = load_joint_jacobian(robot, 1, cache_dir=args.cache_dir,
-                                   use_cache=not args.no_cache)
+    jacobian = with_load(load_joint_jacobian(robot, 1, cache_dir=args.cache_dir,
+                                             use_cache=not args.no_cache), gravity_load)
     result = compensate(compiled, jacobian, robot.joints_to_si(values), errors,
                         singular_threshold=args.singular_threshold)
     joints = robot.joints_from_si(result.q).tolist()

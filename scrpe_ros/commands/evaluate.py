@@ -7,7 +7,6 @@
 :mod:`scrpe_ros.calibration.measurements`), nominal and corrected pose per row, in one process.
 """
 
-from functools import partial
 import json
 import math
 import shutil
@@ -20,7 +19,7 @@ from .common import add_cache_arguments, add_errors_argument, add_force_argument
     add_joints_argument, add_order_argument, add_output_argument, add_robot_argument, \
     check_outputs, errors_from_args, EXACT, parse_joints, robot_from_args
 from ..calibration.measurements import configuration_chunks
-from ..evaluation.compiled import evaluate_exact
+from ..evaluation.loaded import exact_with_load, with_load
 from ..files import atomic_open
 from ..model.rotations import rotation_to_quaternion
 from ..model_loading import load_compiled_model
@@ -106,12 +105,13 @@ def run_table(args, robot) -> int:
     """Evaluate --csv: the table in chunks of TABLE_CHUNK rows (bounded memory)."""
     check_outputs(args, args.output)
     with configuration_chunks(args.csv, robot, TABLE_CHUNK) as (table, chunks):
-        errors = errors_from_args(args, robot)
+        errors, gravity_load = errors_from_args(args, robot, load=True)
         if args.order == EXACT:
-            evaluate = partial(evaluate_exact, robot)
+            evaluate = exact_with_load(robot, gravity_load)
         else:
-            evaluate = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                           use_cache=not args.no_cache).evaluate
+            evaluate = with_load(load_compiled_model(
+                robot, args.order, cache_dir=args.cache_dir, use_cache=not args.no_cache),
+                gravity_load).evaluate
         # Standard output gets the table only once it is whole (nothing half-written):
         # it is spooled to an unnamed temporary file, not held in memory.
         with (atomic_open(args.output, encoding='utf-8') if args.output
@@ -143,13 +143,13 @@ def run(args) -> int:
         raise ValueError('--output is for --csv tables')
     values = parse_joints(args, robot)
     q = robot.joints_to_si(values)
-    errors = errors_from_args(args, robot)
+    errors, gravity_load = errors_from_args(args, robot, load=True)
     order = args.order
     if order == EXACT:
-        result = evaluate_exact(robot, q, errors)
+        result = exact_with_load(robot, gravity_load)(q, errors)
     else:
-        model = load_compiled_model(robot, order, cache_dir=args.cache_dir,
-                                    use_cache=not args.no_cache)
+        model = with_load(load_compiled_model(robot, order, cache_dir=args.cache_dir,
+                                              use_cache=not args.no_cache), gravity_load)
         result = model.evaluate(q, errors)
     doc = result_document(robot, result, order)
     if not np.all(np.isfinite(np.array([doc['nominal'], doc['dT'], doc['corrected']]))) \

@@ -6,10 +6,20 @@
 Writes the URDF with the chain's joint origins calibrated, or those origins as a
 kinematics YAML (:mod:`scrpe_ros.urdf.urdf_export`), or ur_description's kinematics
 file of a ur_description chain (:mod:`scrpe_ros.urdf.ur_kinematics`).
+
+An errors file with a load term (``gravity_load:``) is written without it (a URDF has
+no place for an error that depends on the configuration): one warning line with the
+position RMS it leaves out over sampled configurations, exit status 1.
 """
+
+import sys
+
+import numpy as np
 
 from .common import add_errors_argument, add_force_argument, add_output_argument, \
     check_outputs, errors_from_args, write_output
+from ..model.gravity import loaded_errors
+from ..model.kinematics import exact_pose
 from ..model.yaml_files import write_yaml_atomic
 from ..urdf.ur_kinematics import check_ur_chain, ur_kinematics
 from ..urdf.urdf_export import calibrated_origins, calibrated_urdf_text, check_error_range, \
@@ -57,8 +67,38 @@ def run(args) -> int:
     if args.format == 'ur':
         check_ur_chain(urdf, args.base, args.tip)
     robot = robot_from_urdf(urdf, args.base, args.tip, args.units)
-    errors = errors_from_args(args, robot, lambda errors, source: check_error_range(
-        robot, errors, source))
+    errors, gravity_load = errors_from_args(
+        args, robot, lambda errors, source: check_error_range(robot, errors, source),
+        load=True)
+    status = _write(args, source, urdf, robot, errors)
+    if not gravity_load:
+        return status
+    rms, largest = load_left_out(robot, errors, gravity_load)
+    print(f'scrpe export-urdf: warning: {args.errors}: the load term gravity_load '
+          f'({" ".join(gravity_load)}) has no URDF form: {args.output} holds the geometric '
+          f'errors only, which leaves out {rms * 1e3:.3g} mm RMS ({largest * 1e3:.3g} mm '
+          f'at most) of tool position over {LEFT_OUT_SAMPLES} configurations within the '
+          'joint limits (exit status 1)', file=sys.stderr)
+    return 1
+
+
+#: Configurations (uniform within the joint limits, ±pi without) the left-out RMS is over.
+LEFT_OUT_SAMPLES = 1000
+
+
+def load_left_out(robot, errors, gravity_load) -> tuple:
+    """Return (RMS, largest) tool position change (m) the load term makes, over samples."""
+    rng = np.random.default_rng(0)
+    low = np.array([j.limits[0] if j.limits else -np.pi for j in robot.joints])
+    high = np.array([j.limits[1] if j.limits else np.pi for j in robot.joints])
+    q = rng.uniform(low, high, size=(LEFT_OUT_SAMPLES, robot.dof))
+    moved = exact_pose(robot, q, loaded_errors(robot, errors, gravity_load, q))
+    change = np.linalg.norm(moved[:, :3, 3] - exact_pose(robot, q, errors)[:, :3, 3], axis=1)
+    return float(np.sqrt(np.mean(change ** 2))), float(change.max())
+
+
+def _write(args, source, urdf, robot, errors) -> int:
+    """Write the calibrated URDF (or YAML, or ur kinematics) of the geometric errors."""
     origins = calibrated_origins(urdf, args.base, args.tip, robot, errors, args.errors)
     if args.format == 'ur':
         return _write_ur(args, urdf, robot, errors, origins)

@@ -29,6 +29,7 @@ from ..calibration import sensitivity
 from ..calibration.sensitivity import is_angle, nominal_value, parse_sweep, sweep, unit_errors, \
     workspace_contributions
 from ..evaluation.jacobians import parameter_index
+from ..evaluation.loaded import with_load
 from ..model.error_layout import describe_violations, small_error_violations
 from ..model_loading import load_compiled_model, load_error_jacobian
 
@@ -170,8 +171,9 @@ def run_workspace(args, robot, compiled, errors) -> str:
     elif not np.any(errors):
         raise ValueError('all error parameters are zero: give --errors or --per-unit')
     Q = robot.sample_configurations(args.samples, args.seed)
-    jacobian = load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
-                                   use_cache=not args.no_cache)
+    jacobian = with_load(load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,
+                                             use_cache=not args.no_cache),
+                         getattr(compiled, 'gravity_load', {}))
     ranked = workspace_contributions(compiled, jacobian, errors, Q)
     scales = dict(zip((c.parameter for c in ranked), [
         robot.angle_scale if _unit(robot, c.parameter) == robot.angle_unit
@@ -208,9 +210,9 @@ def run(args) -> int:
     if args.workspace == bool(args.sweep):
         raise ValueError('give either --sweep PARAM:START:STOP (with --joints) or '
                          '--workspace')
-    errors = errors_from_args(args, robot)
-    compiled = load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
-                                   use_cache=not args.no_cache)
+    errors, gravity_load = errors_from_args(args, robot, load=True)
+    compiled = with_load(load_compiled_model(robot, args.order, cache_dir=args.cache_dir,
+                                             use_cache=not args.no_cache), gravity_load)
     text, summary = run_workspace(args, robot, compiled, errors) if args.workspace \
         else run_sweeps(args, robot, compiled, errors)
     write_output(text, args.csv)

@@ -9,6 +9,10 @@ converted to the SI values of the node's ``errors.*`` parameters and sent to
 units, joints and fingerprint) comes from the node itself; a file made for another
 robot is refused unless ``--force``. rclpy is imported only when the command runs
 (:mod:`scrpe_ros.ros.client`).
+
+A load term (``gravity_load:``) is not sent: the node reads it from its own
+``errors_file`` when it starts (and keeps it when it persists updates). A file with
+one is pushed without it, with a warning line and exit status 1.
 """
 
 import sys
@@ -40,12 +44,13 @@ def run(args) -> int:
     path = resolve(args.errors, 'errors')
     robot = load_robot(resolve(args.robot, 'robots')) if args.robot else None
     # With --robot a bad file is reported before the node is looked for.
-    errors = errors_file(args, path, robot) if robot is not None else None
+    errors, load = errors_file(args, path, robot, load=True) if robot is not None \
+        else (None, {})
     with client.NodeClient(args.node, args.timeout,
                            lambda message: warn(args, message)) as node:
         robot = client.node_robot(node, args.robot)
         if errors is None:
-            errors = errors_file(args, path, robot)
+            errors, load = errors_file(args, path, robot, load=True)
         try:
             accepted, reason, sent = client.push_errors(node, robot, errors)
         except client.UnknownOutcome as exc:
@@ -72,5 +77,12 @@ def run(args) -> int:
         print(f'scrpe update-errors: not persisted: {node.node} {reason} (the node '
               'corrects with them until it restarts, then with what its errors file holds: '
               'send them again once it can be written)', file=sys.stderr)
+        return 1
+    if load:
+        sys.stdout.flush()
+        print(f'scrpe update-errors: warning: {args.errors}: gravity_load '
+              f'({" ".join(load)}) not sent: {node.node} takes the load term from its '
+              'errors_file when it starts (the geometric errors above are applied)',
+              file=sys.stderr)
         return 1
     return 0

@@ -7,16 +7,23 @@ The one module the node, ``scrpe identify`` and ``scrpe update-errors`` read and
 errors files through. Values are in the robot file's units in the file and SI inside;
 ``robot:`` and ``fingerprint:`` (:func:`~scrpe_ros.model.description.robot_fingerprint`)
 say whose errors they are.
+
+``gravity_load: {JOINT: k}`` is the load term beside them
+(:mod:`scrpe_ros.model.gravity`): k in the file's angle unit per N m (its length unit
+per N for a prismatic joint), with ``mass_fingerprint:``
+(:func:`~scrpe_ros.model.description.mass_fingerprint`) naming the mass properties it
+was fitted with. A file without it has no load term.
 """
 
 import numpy as np
 
-from .description import ErrorsForAnotherRobot, robot_fingerprint, RobotDescription
+from .description import ErrorsForAnotherRobot, mass_fingerprint, robot_fingerprint, \
+    RobotDescription
 from .error_layout import ERROR_KEYS, FRAME_ERROR_KEYS
-from .yaml_files import file_error, read_named_numbers, read_units, read_yaml
+from .yaml_files import file_error, read_named_numbers, read_number, read_units, read_yaml
 
 _ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'robot',
-                              'fingerprint', 'units'))
+                              'fingerprint', 'units', 'gravity_load', 'mass_fingerprint'))
 
 
 def _frame_error(path: str, key: str, data, robot: 'RobotDescription') -> np.ndarray:
@@ -55,6 +62,48 @@ def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
                              _frame_error(path, 'tool_error', data.get('tool_error'), robot))
 
 
+def load_scale(robot: RobotDescription, index: int) -> float:
+    """SI per file unit of joint ``index``'s k (the angle unit, or length for prismatic)."""
+    return robot.angle_scale if robot.joints[index].revolute else robot.length_scale
+
+
+def parse_gravity_load(path: str, data, robot: RobotDescription) -> dict:
+    """Read ``gravity_load: {JOINT: k}`` (file units) -> {JOINT: k SI}; {} when absent."""
+    raw = data.get('gravity_load')
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise file_error(path, 'gravity_load', 'must be a mapping {JOINT: k}')
+    out = {}
+    for name, value in raw.items():
+        if name not in robot.joint_names:
+            raise file_error(path, 'gravity_load', f'unknown joint {name!r} (the robot '
+                             f'{robot.name!r} has {" ".join(robot.joint_names)})')
+        index = robot.joint_names.index(name)
+        out[name] = read_number(path, 'gravity_load', name, value) * load_scale(robot, index)
+    if out and not robot.has_masses:
+        raise file_error(path, 'gravity_load', f'the robot {robot.name!r} of '
+                         f'{robot.source or "the node"} has no masses (inertial:), so no '
+                         'gravity torques for the term')
+    return out
+
+
+def _check_masses(path: str, data: dict, robot: RobotDescription, warn) -> None:
+    """Refuse a ``gravity_load:`` fitted with other mass properties (``mass_fingerprint:``)."""
+    fingerprint = data.get('mass_fingerprint')
+    if fingerprint is None:
+        return
+    expected = mass_fingerprint(robot)
+    if fingerprint == expected:
+        return
+    message = (f'{path}: gravity_load fitted with other mass properties (mass_fingerprint '
+               f'{fingerprint}), not those of {robot.name!r} of {robot.source or "the node"} '
+               f'({expected}): its inertial:, payload: or gravity: differ')
+    if warn is None:
+        raise ErrorsForAnotherRobot(message)
+    warn(message)
+
+
 def check_errors_robot(path: str, data: dict, robot: RobotDescription, warn=None) -> None:
     """
     Refuse the errors mapping ``data`` (read from ``path``) when made for another robot.
@@ -83,6 +132,11 @@ def check_errors_robot(path: str, data: dict, robot: RobotDescription, warn=None
 
 
 def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
+    """Read an errors file's errors (:func:`read_errors_file` without the load term)."""
+    return read_errors_file(path, robot, warn)[0]
+
+
+def read_errors_file(path: str, robot: RobotDescription, warn=None):
     """
     Read an error-parameter YAML (``robot``'s units) -> SI errors (see parse_errors).
 
@@ -90,7 +144,9 @@ def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
     ``base_error:`` and ``tool_error:`` ({x, y, z, rx, ry, rz}); at least one of them.
     ``robot:``, ``fingerprint:`` and ``units:`` say whose errors they are: a file made
     for another robot is refused (:func:`check_errors_robot`; ``warn``: used with a
-    warning). The result is (N, 5) for a file with link errors only, else (5N + 12,).
+    warning). The errors are (N, 5) for a file with link errors only, else (5N + 12,).
+    Returns (errors, gravity_load): the load term {JOINT: k SI}, {} when there is none
+    (a file fitted with other mass properties is refused as for another robot).
     """
     data = read_yaml(path, 'error-parameter')
     keys = ('errors', 'base_error', 'tool_error')
@@ -108,7 +164,10 @@ def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
                          "written in the robot file's units")
     errors = parse_errors(path, data, robot)
     check_errors_robot(path, data, robot, warn)
-    return errors
+    gravity_load = parse_gravity_load(path, data, robot)
+    if gravity_load:
+        _check_masses(path, data, robot, warn)
+    return errors, gravity_load
 
 
 def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
@@ -125,16 +184,23 @@ def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
     return out
 
 
-def errors_file_data(robot: RobotDescription, errors: np.ndarray) -> dict:
+def errors_file_data(robot: RobotDescription, errors: np.ndarray,
+                     gravity_load: dict = None) -> dict:
     """
     SI errors (any form) -> a whole errors file: whose they are, then the errors.
 
     ``robot`` (the name), ``fingerprint`` (:func:`robot_fingerprint`) and ``units``
-    first: every errors file the package writes is made here.
+    first: every errors file the package writes is made here. ``gravity_load``
+    ({JOINT: k SI}) adds the load term and ``mass_fingerprint``.
     """
     data = {'robot': robot.name, 'fingerprint': robot_fingerprint(robot),
             'units': {'length': robot.length_unit, 'angle': robot.angle_unit}}
     data.update(errors_to_yaml_dict(robot, errors))
+    if gravity_load:
+        data['mass_fingerprint'] = mass_fingerprint(robot)
+        data['gravity_load'] = {
+            name: float(f'{k / load_scale(robot, robot.joint_names.index(name)):.12g}')
+            for name, k in gravity_load.items()}
     return data
 
 
@@ -151,8 +217,13 @@ def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
     :func:`check_errors_robot`), else the robot file's ``errors:`` key, else zero (the
     node's ``errors_file`` and the commands' ``--errors``).
     """
+    return starting_errors_and_load(robot, path)[0]
+
+
+def starting_errors_and_load(robot: RobotDescription, path: str = ''):
+    """Return (:func:`starting_errors`, the errors file's gravity_load or {})."""
     if path:
-        return load_errors(path, robot)
+        return read_errors_file(path, robot)
     if robot.errors is not None:
-        return robot.errors
-    return zero_errors(robot)
+        return robot.errors, {}
+    return zero_errors(robot), {}

@@ -48,6 +48,8 @@ class ErrorParameters:
         self._writer_name = writer_name
         self._log = node.get_logger()
         self._writer = None  # made with the first update to persist
+        #: The load term in use ({JOINT: k SI}, from errors_file), kept when persisting.
+        self.gravity_load = {}
 
     @property
     def declared(self) -> bool:
@@ -117,7 +119,8 @@ class ErrorParameters:
 
     def write(self, robot: RobotDescription, errors: np.ndarray) -> None:
         """Write ``errors`` (SI) to ``errors_file`` atomically, in the robot file's units."""
-        write_yaml_atomic(self.errors_file, errors_file_data(robot, errors), header=(
+        write_yaml_atomic(self.errors_file, errors_file_data(
+            robot, errors, self.gravity_load), header=(
             f'Error parameters of {robot.name} ({robot.length_unit}, '
             f'{robot.angle_unit}), written by {self._writer_name} on update.'))
 
@@ -136,6 +139,17 @@ class ErrorParameters:
             return
         writer.drain(timeout=5.0)
         writer.stop()
+
+
+def kept_load(robot: RobotDescription, gravity_load: dict, log) -> dict:
+    """Return the load term kept for a new robot: {} (a warning) when it does not fit."""
+    if not gravity_load:
+        return {}
+    if robot.has_masses and set(gravity_load) <= set(robot.joint_names):
+        return dict(gravity_load)
+    log.warning(f'the new robot {robot.name!r} has no masses or not the joints '
+                f'{" ".join(gravity_load)}: gravity_load dropped')
+    return {}
 
 
 class ErrorsWriter:

@@ -25,6 +25,7 @@ from std_msgs.msg import String
 from .worker import BoundedWorker
 from ..correction.pose_corrector import PoseCorrector
 from ..evaluation.compiled import CompiledModel
+from ..evaluation.loaded import with_load
 from ..model.description import RobotDescription
 from ..model_loading import load_compiled_model, load_joint_jacobian
 
@@ -79,20 +80,26 @@ class ModelHolder:
         return load_compiled_model(robot, self.settings.order,
                                    cache_dir=self.settings.cache_dir or None, warn=self._warn)
 
-    def make(self, robot: RobotDescription, compiled: CompiledModel, errors) -> Model:
+    def make(self, robot: RobotDescription, compiled: CompiledModel, errors,
+             gravity_load: Optional[dict] = None) -> Model:
         """
         Return the :class:`Model` of ``robot`` with ``errors`` (SI), not yet in use.
+
+        ``gravity_load`` ({JOINT: k SI}, the errors file's load term) is applied to the
+        corrected poses and the compensation (:func:`~scrpe_ros.evaluation.loaded.with_load`).
 
         The compensation Jacobian is loaded (derived, when it is not cached yet) on a
         thread of its own, so that neither start-up nor the joint states wait for it;
         the first joint command does if it comes early.
         """
         settings = self.settings
-        corrector = PoseCorrector(robot, compiled, errors, prefix=settings.joint_prefix,
+        load = gravity_load or {}
+        corrector = PoseCorrector(robot, with_load(compiled, load), errors,
+                                  prefix=settings.joint_prefix,
                                   max_joint_age=settings.max_joint_age)
         jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
-            load_joint_jacobian, robot, 1, cache_dir=settings.cache_dir or None,
-            warn=self._warn)
+            lambda: with_load(load_joint_jacobian(robot, 1, cache_dir=settings.cache_dir
+                                                  or None, warn=self._warn), load))
         return Model(robot, corrector, jacobian)
 
     def use(self, model: Model) -> None:

@@ -81,7 +81,7 @@ from visualization_msgs.msg import MarkerArray
 
 from .command_compensation import CommandCompensator
 from .diagnostics import DIAGNOSTICS_TOPIC
-from .error_parameters import ErrorParameters
+from .error_parameters import ErrorParameters, kept_load
 from .joint_state_path import JointStatePath
 from .later_answer import answer_later, Resender
 from .live_parameters import HEALTH_SETTINGS, LiveParameters
@@ -98,7 +98,7 @@ from ..correction.health import HealthLimits, StreamHealth
 from ..correction.outputs import OUTPUTS
 from ..correction.topics import MAX_QOS_DEPTH
 from ..model.description import output_frame
-from ..model.errors_file import starting_errors
+from ..model.errors_file import starting_errors_and_load
 from ..model.robot_file import load_robot
 from ..model.yaml_files import yaml_text
 from ..resources import resolve
@@ -383,8 +383,9 @@ class ScrpeNode(LiveParameters, Node):
         previous = holder.robot
         # Read before the robot changes: a file that does not fit it leaves none set.
         reread = errors.declared and self._reread_errors
-        starting = starting_errors(robot, errors.errors_file) \
-            if not errors.declared or reread else None
+        starting, load = starting_errors_and_load(robot, errors.errors_file) \
+            if not errors.declared or reread else (None, None)
+        load = kept_load(robot, errors.gravity_load, self._log) if load is None else load
         self._reread_errors = False
         holder.robot = robot  # what errors.* are checked against from here on
         try:
@@ -404,12 +405,13 @@ class ScrpeNode(LiveParameters, Node):
                 raise ValueError(f'{errors.errors_file or "the errors.* parameters"}: '
                                  f'{reason}')
             model = holder.make(robot, holder.load(robot) if compiled is None else compiled,
-                                errors_from_parameters(initial))
+                                errors_from_parameters(initial), load)
             frame = output_frame(robot, self._value('base_frame'))
         except BaseException:
             holder.robot = previous
             raise
         holder.use(model)
+        errors.gravity_load = load
         self._path.use(model.corrector, frame)
         self._facts = model.facts + (('base_frame', frame),)
         # What clients read the node's errors files against (scrpe update-errors).
