@@ -29,6 +29,8 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
     write_outputs
 from .plots import check_plot_path, figure_bytes
+from ..calibration.gravity_fit import chosen_joints, fit_load, load_entry, load_summary, \
+    loaded_model, MIN_NEW_DIRECTION, MIN_TORQUE_SPREAD
 from ..calibration.identifiability import CONTRADICTS, DEFAULT_TOLERANCE, MODELS
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, Identifier, \
     read_identification_data, split_holdout
@@ -114,6 +116,7 @@ def add_parser(sub) -> None:
     p.add_argument('--orientation-weight', type=float, default=None, metavar='L',
                    help='length units per radian for orientation residuals '
                         "(default: the robot's reach, sum of |a| + |d|)")
+    add_gravity_load_argument(p)
     add_output_argument(p, 'ERRORS.yaml', required=True,
                         text='identified errors (robot file units), relative to the '
                              'robot file written by --output-robot when base or tool are '
@@ -126,6 +129,17 @@ def add_parser(sub) -> None:
     add_force_argument(p)
     add_cache_arguments(p)
     p.set_defaults(run=run)
+
+
+def add_gravity_load_argument(p) -> None:
+    """Add ``--gravity-load [JOINT ...]`` (:mod:`scrpe_ros.calibration.gravity_fit`)."""
+    p.add_argument('--gravity-load', nargs='*', metavar='JOINT',
+                   help='fit a load term k * tau(q) per joint beside the errors (tau the '
+                        "gravity torque from the robot file's inertial:, payload: and "
+                        'gravity:): for the joints named, or with no names those whose '
+                        'torque varies over the data enough to be told apart from a '
+                        'joint offset (std >= 20 %% of its RMS, and 5 %% of its column '
+                        'beyond the geometric ones)')
 
 
 def plot_residuals(path: str, robot, result) -> bytes:
@@ -208,20 +222,25 @@ def run(args) -> int:
         except ValueError as exc:
             # The comparison is a comparison: a refused one does not undo the fit.
             print(f'  {other}: not fitted ({exc})')
+    geometric, load = result, None
+    if args.gravity_load is not None:
+        result, load = fit_gravity_load(args, robot, identifier, result)
     estimated = [name for name, on in (('base', args.estimate_base),
                                        ('tool', args.estimate_tool)) if on]
-    zero = np.zeros_like(result.errors)
-    validation = [validation_entry(
-        robot, path, identifier.model.prediction_norms(other, zero, result.nominal_base,
-                                                       result.nominal_tool),
-        identifier.model.prediction_norms(other, result.errors, result.base, result.tool))
-        for path, other in checks]
-    doc = report_document(robot, result, data, args.order, others, estimated, validation)
+    gravity_load = load.gravity_load if load is not None else {}
+    validation = validations(robot, identifier, checks, result, gravity_load)
+    # The comparison of the error models is of the geometric fits (the load term is
+    # fitted on the chosen one only): reported beside the load term.
+    doc = report_document(robot, result, data, args.order, () if load else others,
+                          estimated, validation)
+    if load is not None:
+        doc['gravity_load'] = load_document(robot, load, geometric, data, args.order, others,
+                                            estimated)
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
     # Every output or none (a plot that cannot be drawn or a file that cannot be
     # written leaves none of them): all rendered first, then written together.
     outputs = [(args.output, yaml_text(
-        errors_file_data(robot, result.errors),
+        errors_file_data(robot, result.errors, gravity_load),
         header=f'Identified by scrpe identify ({args.model}, order {args.order}) from '
                f'{args.measurements}\nrobot file units ({robot.length_unit}, '
                f'{robot.angle_unit}){relative}'))]
@@ -236,7 +255,89 @@ def run(args) -> int:
         outputs.append((args.plot, plot_residuals(args.plot, robot, result)))
     write_outputs(outputs)
     print_summary(robot, data, args, doc, result)
+    if load is not None:
+        print_load(robot, load, doc)
     return trust_status(robot, result, doc, data)
+
+
+def validations(robot, identifier, checks, result, gravity_load) -> list:
+    """Return the ``--validate`` entries: each file before and after (the load term too)."""
+    zero = np.zeros_like(result.errors)
+    return [validation_entry(
+        robot, path, identifier.model.prediction_norms(other, zero, result.nominal_base,
+                                                       result.nominal_tool),
+        loaded_model(identifier.model, other, gravity_load, result.base, result.tool)
+        .prediction_norms(other, result.errors, result.base, result.tool))
+        for path, other in checks]
+
+
+def fit_gravity_load(args, robot, identifier, result):
+    """Return (the result with the load term, its LoadFit), or (result, None) for no joint."""
+    if not robot.has_masses:
+        raise ValueError(f'--gravity-load: the robot {robot.name!r} of {robot.source} has no '
+                         'masses (inertial: per joint, from import-urdf or by hand)')
+    unknown = [name for name in args.gravity_load if name not in robot.joint_names]
+    if unknown:
+        raise ValueError(f'--gravity-load: unknown joint {unknown[0]!r} (the robot has '
+                         f'{" ".join(robot.joint_names)})')
+    model = identifier.model
+    rows = model.data.subset(result.rows)
+    rule = None
+    joints = list(dict.fromkeys(args.gravity_load))
+    if not joints:
+        rule = (f'torque std >= {MIN_TORQUE_SPREAD:g} x its RMS over the fitted rows and '
+                f'{MIN_NEW_DIRECTION:g} of its column beyond the geometric ones')
+        std = robot.layout.join(result.std, result.frame_std[:6], result.frame_std[6:])
+        joints = chosen_joints(model, rows, np.flatnonzero(np.isfinite(std)),
+                               robot.layout.vector(result.errors), result.base, result.tool)
+        if not joints:
+            print(f'gravity_load: no joint chosen ({rule}): no load term')
+            return result, None
+    held = model.data.subset(result.holdout) if result.holdout.size else None
+    load = fit_load(model, result, joints, held)
+    load.rule = rule
+    changed = replace(result, errors=load.errors, base=load.base, tool=load.tool,
+                      residual_after=load.residual_after, loss='linear', sigma=load.sigma,
+                      threshold=load.threshold, outliers=load.outliers)
+    if held is not None:
+        changed = replace(changed, holdout_after=load.holdout_after)
+    return changed, load
+
+
+def load_document(robot, load, geometric, data, order, others, estimated) -> dict:
+    """
+    Return the report's ``gravity_load``: k and their statistics, the geometric fit's RMS.
+
+    ``geometric_only``: the position RMS of the geometric fit alone (fitted and held-out
+    rows, file units) and the comparison of the error models (of the geometric fits).
+    """
+    out = {'fitted_rms': geometric.rms(geometric.residual_after)['position']
+           / robot.length_scale}
+    if geometric.holdout.size:
+        out['holdout_rms'] = geometric.rms(geometric.holdout_after)['position'] \
+            / robot.length_scale
+    if others:
+        out['comparison'] = report_document(robot, geometric, data, order, others,
+                                            estimated)['comparison']
+    entry = load_entry(robot, load, load.rule)
+    entry['geometric_only'] = out
+    return entry
+
+
+def print_load(robot, load, doc) -> None:
+    """Print the load term's lines: which joints (the rule), k, and the RMS it gains."""
+    entry = doc['gravity_load']
+    after = doc['residual_rms']['after']['position']
+    geometric = entry['geometric_only']
+    line = (f'gravity_load ({entry["rule"]}): {" ".join(load.joints)}; fitted rows position '
+            f'RMS {geometric["fitted_rms"]:.6g} (geometric only) -> {after:.6g} '
+            f'{robot.length_unit}')
+    if 'holdout_rms' in geometric and 'holdout' in doc:
+        line += (f'; held out {geometric["holdout_rms"]:.6g} -> '
+                 f'{doc["holdout"]["rms"]["after"]["position"]:.6g}')
+    print(line)
+    for text in load_summary(robot, load):
+        print(text)
 
 
 def trust_status(robot, result, doc, data) -> int:

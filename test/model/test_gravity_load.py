@@ -24,7 +24,7 @@ import yaml
 G = np.array([0.0, 0.0, -9.81])
 #: theta d a alpha (m, rad), type, mass (kg), centre of mass in the joint's DH frame (m).
 LINKS = [(0.0, 0.30, 0.05, math.pi / 2, 'revolute', 6.0, (-0.02, -0.1, 0.01)),
-         (0.2, 0.0, 0.60, 0.0, 'revolute', 9.0, (-0.3, 0.0, 0.05)),
+         (0.2, 0.0, 0.60, math.pi / 2, 'revolute', 9.0, (-0.3, 0.0, 0.05)),
          (0.0, 0.10, 0.0, -math.pi / 2, 'prismatic', 2.0, (0.0, 0.05, -0.05)),
          (-0.1, 0.0, 0.45, 0.0, 'revolute', 3.0, (-0.2, 0.01, 0.0))]
 PAYLOAD = (1.5, (0.0, 0.0, 0.08))
