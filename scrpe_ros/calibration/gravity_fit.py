@@ -19,9 +19,13 @@ add.
 The joints a k goes to, when none are named (:func:`chosen_joints`, the rule): a joint
 whose gravity torque over the fitted rows varies, standard deviation at least
 :data:`MIN_TORQUE_SPREAD` of its RMS (a torque that barely varies acts as a joint
-offset, which the geometric errors already hold), and whose k column keeps at least
+offset, which the geometric errors already hold), whose k column keeps at least
 :data:`MIN_NEW_DIRECTION` of its norm outside the span of the geometric columns (what
-the data can tell apart from the geometric errors).
+the data can tell apart from the geometric errors), and for which the most compliant
+real drive (:data:`DRIVE_COMPLIANCE`) would move the rows, beyond what the geometric
+errors absorb, by at least the residual deviation (RMS per residual component) of the
+fit with all the joints that pass the first two tests: a smaller effect could be
+fitted only with an unphysical k (:func:`chosen_fit`).
 
 The final fit is least squares (the geometric fit's robust loss was for the rows the
 missing term left as outliers); outliers are then the rows beyond the same threshold
@@ -118,14 +122,19 @@ def _k_columns(J: np.ndarray, tau: np.ndarray, columns: Sequence[int],
                             for i, c in columns]) if len(columns) else np.zeros((J.shape[0], 0))
 
 
-def chosen_joints(model: MeasurementModel, data, free: Sequence[int], errors, base,
-                  tool) -> List[str]:
-    """Return the joints the rule (module docstring) gives a k, in chain order."""
+def drive_effects(model: MeasurementModel, data, free: Sequence[int], errors, base,
+                  tool) -> dict:
+    """
+    Return {JOINT: effect} of the joints whose torque varies and tells apart (the rule).
+
+    ``effect``: the RMS per residual component by which the most compliant real drive
+    would move the rows beyond what the geometric errors absorb (m).
+    """
     robot = model.robot
     tau = gravity_torques(robot, data.q)
     J = model.rows_jacobian(data, errors, base, tool)
     geometric = J[:, list(free)]
-    out = []
+    out = {}
     nothing = negligible_torques(robot, tau)
     for i, name in enumerate(robot.joint_names):
         rms = np.sqrt(np.mean(tau[:, i] ** 2))
@@ -139,8 +148,31 @@ def chosen_joints(model: MeasurementModel, data, free: Sequence[int], errors, ba
         beyond = column - geometric @ np.linalg.lstsq(geometric, column, rcond=None)[0] \
             if geometric.shape[1] else column
         if np.linalg.norm(beyond) >= MIN_NEW_DIRECTION * norm:
-            out.append(name)
+            out[name] = float(np.linalg.norm(beyond) / np.sqrt(beyond.size)
+                              * DRIVE_COMPLIANCE[robot.joints[i].revolute][1])
     return out
+
+
+def chosen_fit(model: MeasurementModel, result, holdout_data=None):
+    """
+    Return (the joints the rule chooses, their LoadFit or None).
+
+    The candidates (torque that varies and tells apart) are fitted together; those whose
+    real-drive effect reaches that fit's residual deviation are kept (and fitted again
+    when some are dropped).
+    """
+    layout = model.robot.layout
+    std = layout.join(result.std, result.frame_std[:6], result.frame_std[6:])
+    effects = drive_effects(model, model.data.subset(result.rows),
+                            np.flatnonzero(np.isfinite(std)), layout.vector(result.errors),
+                            result.base, result.tool)
+    if not effects:
+        return [], None
+    trial = fit_load(model, result, list(effects), holdout_data)
+    joints = [name for name, effect in effects.items() if effect >= trial.sigma]
+    if joints == list(effects) or not joints:
+        return joints, trial if joints else None
+    return joints, fit_load(model, result, joints, holdout_data)
 
 
 def fit_load(model: MeasurementModel, result, joints: Sequence[str],

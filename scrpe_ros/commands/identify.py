@@ -29,7 +29,7 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
     write_outputs
 from .plots import check_plot_path, figure_bytes
-from ..calibration.gravity_fit import chosen_joints, fit_load, load_entry, load_summary, \
+from ..calibration.gravity_fit import chosen_fit, fit_load, load_entry, load_summary, \
     loaded_model, MIN_NEW_DIRECTION, MIN_TORQUE_SPREAD
 from ..calibration.identifiability import CONTRADICTS, DEFAULT_TOLERANCE, MODELS
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, Identifier, \
@@ -138,8 +138,9 @@ def add_gravity_load_argument(p) -> None:
                         "gravity torque from the robot file's inertial:, payload: and "
                         'gravity:): for the joints named, or with no names those whose '
                         'torque varies over the data enough to be told apart from a '
-                        'joint offset (std >= 20 %% of its RMS, and 5 %% of its column '
-                        'beyond the geometric ones)')
+                        'joint offset (std >= 20 %% of its RMS, 5 %% of its column '
+                        'beyond the geometric ones, and the most compliant real drive '
+                        'would move the rows by the residual deviation)')
 
 
 def plot_residuals(path: str, robot, result) -> bytes:
@@ -281,20 +282,20 @@ def fit_gravity_load(args, robot, identifier, result):
         raise ValueError(f'--gravity-load: unknown joint {unknown[0]!r} (the robot has '
                          f'{" ".join(robot.joint_names)})')
     model = identifier.model
-    rows = model.data.subset(result.rows)
     rule = None
     joints = list(dict.fromkeys(args.gravity_load))
     if not joints:
-        rule = (f'torque std >= {MIN_TORQUE_SPREAD:g} x its RMS over the fitted rows and '
-                f'{MIN_NEW_DIRECTION:g} of its column beyond the geometric ones')
-        std = robot.layout.join(result.std, result.frame_std[:6], result.frame_std[6:])
-        joints = chosen_joints(model, rows, np.flatnonzero(np.isfinite(std)),
-                               robot.layout.vector(result.errors), result.base, result.tool)
-        if not joints:
+        rule = (f'torque std >= {MIN_TORQUE_SPREAD:g} x its RMS over the fitted rows, '
+                f'{MIN_NEW_DIRECTION:g} of its column beyond the geometric ones, and a '
+                'real drive would move the rows by the residual deviation')
+    held = model.data.subset(result.holdout) if result.holdout.size else None
+    if rule is None:
+        load = fit_load(model, result, joints, held)
+    else:
+        joints, load = chosen_fit(model, result, held)
+        if load is None:
             print(f'gravity_load: no joint chosen ({rule}): no load term')
             return result, None
-    held = model.data.subset(result.holdout) if result.holdout.size else None
-    load = fit_load(model, result, joints, held)
     load.rule = rule
     changed = replace(result, errors=load.errors, base=load.base, tool=load.tool,
                       residual_after=load.residual_after, loss='linear', sigma=load.sigma,
