@@ -20,7 +20,7 @@ from dataclasses import fields
 import numpy as np
 
 from .compiled import evaluate_exact, EvaluationResult
-from ..model.gravity import loaded_errors
+from ..model.gravity import load_vector, loaded_errors, OneConfiguration, robot_column
 
 
 def _stack(parts: list):
@@ -85,12 +85,26 @@ class LoadedModel:
                                for row, e in zip(q, values)])
 
     def recorder(self, errors=None):
-        """:meth:`CompiledModel.recorder`: ``record(q)`` at q's loaded errors."""
+        """
+        :meth:`CompiledModel.recorder`: ``record(q)`` at q's loaded errors.
+
+        The torques of one state in plain floats
+        (:class:`~scrpe_ros.model.gravity.OneConfiguration`), added to a copy of the
+        constant vector: the node's hot path.
+        """
         make = self.model.recorder
-        errors_at = self.errors_at
+        constant = self.robot.layout.vector(errors).tolist()
+        torques = OneConfiguration(self.robot)
+        k = load_vector(self.robot, self.gravity_load).tolist()
+        terms = [(i, robot_column(self.robot, i), k[i]) for i in range(self.robot.dof)
+                 if k[i] != 0]
 
         def record(q):
-            return make(errors_at(np.asarray(q, dtype=float), errors))(q)
+            tau = torques(q)
+            values = list(constant)
+            for i, column, k_i in terms:
+                values[column] += k_i * tau[i]
+            return make(values)(q)
         return record
 
 

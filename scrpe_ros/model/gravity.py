@@ -20,6 +20,7 @@ k_i tau_i(q) at each configuration (:func:`loaded_errors`), so that every model 
 orders and the exact one) sees it with nothing else changed.
 """
 
+import math
 from typing import Optional
 
 import numpy as np
@@ -77,6 +78,79 @@ def gravity_torques(robot: RobotDescription, q) -> np.ndarray:
     return out
 
 
+class OneConfiguration:
+    """
+    tau(q) of one configuration in plain floats: the node's hot path (no NumPy per call).
+
+    The same forward and backward passes as :func:`gravity_torques` (which the tests
+    hold it to), on Python lists.
+    """
+
+    def __init__(self, robot: RobotDescription):
+        masses, coms = body_arrays(robot)
+        self.masses = masses.tolist()
+        self.coms = coms.tolist()
+        self.nominal = [j.parameters() for j in robot.joints]
+        self.revolute = [j.revolute for j in robot.joints]
+        self.base = robot.base_matrix().tolist()
+        tool = robot.tool_matrix()
+        body = robot.payload
+        self.payload = 0.0 if body is None else float(body.mass)
+        # The payload's centre in the last DH frame.
+        self.payload_centre = (tool[:3, :3] @ np.asarray(body.com) + tool[:3, 3]).tolist() \
+            if body is not None else [0.0, 0.0, 0.0]
+        self.g = [float(x) for x in robot.gravity]
+
+    def __call__(self, q) -> list:
+        """Return tau (N floats) at the joint values ``q`` (N floats, SI)."""
+        B = self.base
+        R = [row[:3] for row in B[:3]]
+        p = [B[0][3], B[1][3], B[2][3]]
+        axes, points, centres = [], [], []
+        for (theta, d, a, alpha, beta), revolute, value, com in zip(
+                self.nominal, self.revolute, q, self.coms):
+            if revolute:
+                theta += value
+            else:
+                d += value
+            axes.append([R[0][2], R[1][2], R[2][2]])
+            points.append(p)
+            ct, st = math.cos(theta), math.sin(theta)
+            ca, sa = math.cos(alpha), math.sin(alpha)
+            cb, sb = math.cos(beta), math.sin(beta)
+            L = ((ct * cb - st * sa * sb, -st * ca, ct * sb + st * sa * cb),
+                 (st * cb + ct * sa * sb, ct * ca, st * sb - ct * sa * cb),
+                 (-ca * sb, sa, ca * cb))
+            t = (a * ct, a * st, d)
+            p = [p[r] + R[r][0] * t[0] + R[r][1] * t[1] + R[r][2] * t[2] for r in range(3)]
+            R = [[R[r][0] * L[0][c] + R[r][1] * L[1][c] + R[r][2] * L[2][c]
+                  for c in range(3)] for r in range(3)]
+            centres.append([p[r] + R[r][0] * com[0] + R[r][1] * com[1] + R[r][2] * com[2]
+                            for r in range(3)])
+        c = self.payload_centre
+        mass = self.payload
+        moment = [mass * (p[r] + R[r][0] * c[0] + R[r][1] * c[1] + R[r][2] * c[2])
+                  for r in range(3)]
+        gx, gy, gz = self.g
+        out = [0.0] * len(axes)
+        for i in reversed(range(len(axes))):
+            m = self.masses[i]
+            mass += m
+            centre = centres[i]
+            moment = [moment[0] + m * centre[0], moment[1] + m * centre[1],
+                      moment[2] + m * centre[2]]
+            z = axes[i]
+            if self.revolute[i]:
+                point = points[i]
+                x, y, w = (moment[0] - mass * point[0], moment[1] - mass * point[1],
+                           moment[2] - mass * point[2])
+                out[i] = (z[0] * (y * gz - w * gy) + z[1] * (w * gx - x * gz)
+                          + z[2] * (x * gy - y * gx))
+            else:
+                out[i] = mass * (z[0] * gx + z[1] * gy + z[2] * gz)
+        return out
+
+
 def load_vector(robot: RobotDescription, gravity_load: Optional[dict]) -> np.ndarray:
     """Return k per joint (N,), SI, of ``{JOINT: k}`` (zero for joints not named)."""
     k = np.zeros(robot.dof)
@@ -104,7 +178,12 @@ def loaded_errors(robot: RobotDescription, errors, gravity_load: Optional[dict],
     if not gravity_load:
         return out
     deflection = load_deflections(robot, gravity_load, q)
-    for i, joint in enumerate(robot.joints):
-        key = 'theta' if joint.revolute else 'd'
-        out[..., robot.layout.index(f'{key}{i + 1}')] += deflection[..., i]
+    for i in range(robot.dof):
+        out[..., robot_column(robot, i)] += deflection[..., i]
     return out
+
+
+def robot_column(robot: RobotDescription, index: int) -> int:
+    """Return the place of joint ``index``'s Dtheta (Dd when prismatic) in the error vector."""
+    key = 'theta' if robot.joints[index].revolute else 'd'
+    return robot.layout.index(f'{key}{index + 1}')

@@ -207,3 +207,13 @@ def test_bad_urdf_mass_is_one_line():
     text = ARM_URDF.replace('<mass value="8.4"/>', '<mass value="heavy"/>')
     with pytest.raises(ValueError, match="link 'l2'.*non-negative number"):
         parse_urdf(text, 'bad.urdf')
+
+
+def test_one_configuration_in_floats_is_the_batch(arm):
+    from dataclasses import replace
+    from scrpe_ros.model.gravity import OneConfiguration
+    robot = replace(arm, payload=Inertial(2.0, (0.01, -0.03, 0.12)), gravity=(1.0, -2.0, -9.5))
+    torques = OneConfiguration(robot)
+    q = np.random.default_rng(12).uniform(-2, 2, size=(20, 6))
+    np.testing.assert_allclose([torques(row.tolist()) for row in q],
+                               gravity_torques(robot, q), rtol=0, atol=1e-12)
