@@ -5,7 +5,8 @@
 
 Checked against the test's own gravity torques and forward kinematics
 (:mod:`test_gravity_load`), over real DDS; an accepted update keeps the term, in the
-corrections and in the persisted file.
+corrections and in the persisted file; ``scrpe update-errors`` sends the geometric part
+of a file with a term and says that the term is not sent.
 """
 
 import os
@@ -17,6 +18,7 @@ from scrpe_ros.model.errors_file import errors_file_data, read_errors_file
 from scrpe_ros.model.robot_file import load_robot
 from test_gravity_load import ERRORS, LOAD, own_pose, robot_text
 from test_node import Client, error_parameters, NodeProcess
+from test_node_client import scrpe
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -82,3 +84,18 @@ def test_an_update_keeps_the_load_term(running):
         read_errors_file(str(errors_file), robot)[0][:, 2], new[:, 2], atol=1e-15), 10)
     stored, load = read_errors_file(str(errors_file), robot)
     np.testing.assert_allclose([load[k] for k in LOAD], list(LOAD.values()), rtol=1e-11)
+
+
+def test_update_errors_sends_the_geometric_part_and_says_so(running, tmp_path):
+    robot, _, client, _ = running
+    new = ERRORS.copy()
+    new[:, 2] = [-1e-4, 2e-4, -3e-4, 1e-4]
+    path = tmp_path / 'pushed.yaml'
+    path.write_text(yaml.safe_dump(errors_file_data(robot, new, LOAD)))
+    status, out, err = scrpe('update-errors', str(path), domain=DOMAIN)
+    assert status == 1, err
+    assert 'gravity_load (j2 j3 j4) not sent' in err and len(err.strip().splitlines()) == 1
+    # The geometric part is applied; the node's own term (from its errors_file) stays.
+    q = np.array([-0.4, 0.9, 0.05, -1.3])
+    np.testing.assert_allclose(corrected(client, robot, q), own_pose(q, LOAD, new)[:3, 3],
+                               rtol=0, atol=1e-9)
