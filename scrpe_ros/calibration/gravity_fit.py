@@ -81,6 +81,9 @@ class LoadFit:
     converged: bool
     sigma: float = 0.0
     threshold: float = 0.0
+    #: Standard deviations of the geometric parameters in this fit (5N + 12, NaN where
+    #: not fitted), in the error vector's order.
+    geometric_std: Optional[np.ndarray] = None
     outliers: List[tuple] = field(default_factory=list)
     rule: str = ''
     notes: List[str] = field(default_factory=list)
@@ -241,7 +244,9 @@ def fit_load(model: MeasurementModel, result, joints: Sequence[str],
     after = fit.norms(fitted_rows)
     outliers = sorted(_beyond(result.rows, fitted_rows, after, threshold, False)
                       + _beyond(result.holdout, held_rows, held, threshold, True))
-    return LoadFit(joints=list(joints), gravity_load=load,
+    geometric_std = np.full(layout.size, np.nan)
+    geometric_std[free] = deviation[:len(free)]
+    return LoadFit(joints=list(joints), gravity_load=load, geometric_std=geometric_std,
                    std={name: float(deviation[len(free) + n]) for n, name in
                         enumerate(joints)},
                    correlation=correlation, errors=links, base=base, tool=tool,

@@ -297,9 +297,11 @@ def fit_gravity_load(args, robot, identifier, result):
             print(f'gravity_load: no joint chosen ({rule}): no load term')
             return result, None
     load.rule = rule
+    links, base_std, tool_std = robot.layout.split(load.geometric_std)
     changed = replace(result, errors=load.errors, base=load.base, tool=load.tool,
                       residual_after=load.residual_after, loss='linear', sigma=load.sigma,
-                      threshold=load.threshold, outliers=load.outliers)
+                      threshold=load.threshold, outliers=load.outliers, std=links,
+                      frame_std=np.concatenate([base_std, tool_std]))
     if held is not None:
         changed = replace(changed, holdout_after=load.holdout_after)
     return changed, load
