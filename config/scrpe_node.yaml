@@ -11,7 +11,8 @@
     robot: puma600
     # error-parameter YAML (robot file units); seeds errors.*; empty: the robot file's
     # errors:, else zero; a file made for another robot (its fingerprint:) stops
-    # start-up
+    # start-up; its load term (gravity_load:) is applied to the corrected poses and the
+    # compensation, and kept by persist_errors
     errors_file: puma600
     # model order, 1 (Eq. 15) or 2 (Eq. 15 + 16)
     order: 2

@@ -112,9 +112,12 @@ SETTINGS = (
             fixed='the chain and its model are made from it'),
     Setting('errors_file', 'string', '', 'error-parameter YAML (robot file units); seeds '
             "`errors.*`; empty: the robot file's `errors:`, else zero; a file made for "
-            'another robot (its `fingerprint:`) stops start-up', example='puma600',
+            'another robot (its `fingerprint:`) stops start-up; its load term '
+            '(`gravity_load:`) is applied to the corrected poses and the compensation, and '
+            'kept by `persist_errors`', example='puma600',
             fixed='read once (and written by `persist_errors`); the errors change through '
-            '`errors.*`'),
+            '`errors.*`, the load term only with the file (`scrpe update-errors` sends the '
+            'geometric part, says so and exits 1)'),
     Setting('order', 'int', 2, 'model order, 1 (Eq. 15) or 2 (Eq. 15 + 16)', bounds=(1, 2),
             fixed='the model is derived for it'),
     Setting('cache_dir', 'string', '', 'model cache directory; empty: the default',
