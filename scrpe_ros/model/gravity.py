@@ -83,15 +83,18 @@ class OneConfiguration:
     tau(q) of one configuration in plain floats: the node's hot path (no NumPy per call).
 
     The same forward and backward passes as :func:`gravity_torques` (which the tests
-    hold it to), on Python lists.
+    hold it to), on Python floats, with what does not move (alpha, beta, a prismatic
+    joint's theta) precomputed.
     """
 
     def __init__(self, robot: RobotDescription):
         masses, coms = body_arrays(robot)
-        self.masses = masses.tolist()
-        self.coms = coms.tolist()
-        self.nominal = [j.parameters() for j in robot.joints]
-        self.revolute = [j.revolute for j in robot.joints]
+        self.links = []
+        for joint, mass, com in zip(robot.joints, masses.tolist(), coms.tolist()):
+            theta, d, a, alpha, beta = joint.parameters()
+            self.links.append((joint.revolute, theta, d, a, math.cos(alpha),
+                               math.sin(alpha), math.cos(beta), math.sin(beta),
+                               math.cos(theta), math.sin(theta), mass, *com))
         self.base = robot.base_matrix().tolist()
         tool = robot.tool_matrix()
         body = robot.payload
@@ -103,51 +106,52 @@ class OneConfiguration:
 
     def __call__(self, q) -> list:
         """Return tau (N floats) at the joint values ``q`` (N floats, SI)."""
-        B = self.base
-        R = [row[:3] for row in B[:3]]
-        p = [B[0][3], B[1][3], B[2][3]]
-        axes, points, centres = [], [], []
-        for (theta, d, a, alpha, beta), revolute, value, com in zip(
-                self.nominal, self.revolute, q, self.coms):
+        cos, sin = math.cos, math.sin
+        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = \
+            (row for row in self.base[:3])
+        frames, centres = [], []
+        for (revolute, theta, d, a, ca, sa, cb, sb, ct, st, _, cx, cy, cz), value in zip(
+                self.links, q):
+            frames.append((r02, r12, r22, px, py, pz))
             if revolute:
-                theta += value
+                ct, st = cos(theta + value), sin(theta + value)
             else:
                 d += value
-            axes.append([R[0][2], R[1][2], R[2][2]])
-            points.append(p)
-            ct, st = math.cos(theta), math.sin(theta)
-            ca, sa = math.cos(alpha), math.sin(alpha)
-            cb, sb = math.cos(beta), math.sin(beta)
-            L = ((ct * cb - st * sa * sb, -st * ca, ct * sb + st * sa * cb),
-                 (st * cb + ct * sa * sb, ct * ca, st * sb - ct * sa * cb),
-                 (-ca * sb, sa, ca * cb))
-            t = (a * ct, a * st, d)
-            p = [p[r] + R[r][0] * t[0] + R[r][1] * t[1] + R[r][2] * t[2] for r in range(3)]
-            R = [[R[r][0] * L[0][c] + R[r][1] * L[1][c] + R[r][2] * L[2][c]
-                  for c in range(3)] for r in range(3)]
-            centres.append([p[r] + R[r][0] * com[0] + R[r][1] * com[1] + R[r][2] * com[2]
-                            for r in range(3)])
-        c = self.payload_centre
+            l00, l01, l02 = ct * cb - st * sa * sb, -st * ca, ct * sb + st * sa * cb
+            l10, l11, l12 = st * cb + ct * sa * sb, ct * ca, st * sb - ct * sa * cb
+            l20, l21, l22 = -ca * sb, sa, ca * cb
+            tx, ty = a * ct, a * st
+            px, py, pz = (px + r00 * tx + r01 * ty + r02 * d, py + r10 * tx + r11 * ty
+                          + r12 * d, pz + r20 * tx + r21 * ty + r22 * d)
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+                r00 * l00 + r01 * l10 + r02 * l20, r00 * l01 + r01 * l11 + r02 * l21,
+                r00 * l02 + r01 * l12 + r02 * l22, r10 * l00 + r11 * l10 + r12 * l20,
+                r10 * l01 + r11 * l11 + r12 * l21, r10 * l02 + r11 * l12 + r12 * l22,
+                r20 * l00 + r21 * l10 + r22 * l20, r20 * l01 + r21 * l11 + r22 * l21,
+                r20 * l02 + r21 * l12 + r22 * l22)
+            centres.append((px + r00 * cx + r01 * cy + r02 * cz,
+                            py + r10 * cx + r11 * cy + r12 * cz,
+                            pz + r20 * cx + r21 * cy + r22 * cz))
+        cx, cy, cz = self.payload_centre
         mass = self.payload
-        moment = [mass * (p[r] + R[r][0] * c[0] + R[r][1] * c[1] + R[r][2] * c[2])
-                  for r in range(3)]
+        sx = mass * (px + r00 * cx + r01 * cy + r02 * cz)
+        sy = mass * (py + r10 * cx + r11 * cy + r12 * cz)
+        sz = mass * (pz + r20 * cx + r21 * cy + r22 * cz)
         gx, gy, gz = self.g
-        out = [0.0] * len(axes)
-        for i in reversed(range(len(axes))):
-            m = self.masses[i]
+        out = [0.0] * len(frames)
+        for i in range(len(frames) - 1, -1, -1):
+            link = self.links[i]
+            m = link[10]
             mass += m
-            centre = centres[i]
-            moment = [moment[0] + m * centre[0], moment[1] + m * centre[1],
-                      moment[2] + m * centre[2]]
-            z = axes[i]
-            if self.revolute[i]:
-                point = points[i]
-                x, y, w = (moment[0] - mass * point[0], moment[1] - mass * point[1],
-                           moment[2] - mass * point[2])
-                out[i] = (z[0] * (y * gz - w * gy) + z[1] * (w * gx - x * gz)
-                          + z[2] * (x * gy - y * gx))
+            x, y, z = centres[i]
+            sx, sy, sz = sx + m * x, sy + m * y, sz + m * z
+            zx, zy, zz, ox, oy, oz = frames[i]
+            if link[0]:
+                x, y, z = sx - mass * ox, sy - mass * oy, sz - mass * oz
+                out[i] = (zx * (y * gz - z * gy) + zy * (z * gx - x * gz)
+                          + zz * (x * gy - y * gx))
             else:
-                out[i] = mass * (z[0] * gx + z[1] * gy + z[2] * gz)
+                out[i] = mass * (zx * gx + zy * gy + zz * gz)
         return out
 
 
