@@ -28,6 +28,7 @@ import numpy as np
 from .processing import BagSummary, process_bag, SKIP_REASONS
 from .writing import BagOptions
 from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE, PoseCorrector
+from ..evaluation.loaded import with_load
 from ..model.description import RobotDescription
 from ..model_loading import load_compiled_model
 
@@ -52,6 +53,8 @@ class BagSettings:
     options: BagOptions = field(default_factory=BagOptions)
     cache_dir: Optional[str] = None
     use_cache: bool = True
+    #: The errors file's load term, ((joint, k), ...) (:mod:`scrpe_ros.model.gravity`).
+    gravity_load: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -110,7 +113,8 @@ def correct_bag(robot: RobotDescription, errors: np.ndarray, settings: BagSettin
                 input_bag: str, output_bag: str, csv_path: Optional[str] = None,
                 progress=None) -> BagSummary:
     """Correct one bag: the single ``scrpe bag`` run, and each job of many."""
-    corrector = PoseCorrector(robot, compiled_model_for(robot, settings), errors,
+    model = with_load(compiled_model_for(robot, settings), dict(settings.gravity_load))
+    corrector = PoseCorrector(robot, model, errors,
                               prefix=settings.joint_prefix,
                               max_joint_age=settings.max_joint_age)
     return process_bag(input_bag, output_bag, corrector, topic=settings.topic,

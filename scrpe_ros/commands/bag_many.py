@@ -28,8 +28,8 @@ def bag_settings(args, options: BagOptions):
         raise ValueError(f'--max-joint-age must be positive and finite, got '
                          f'{args.max_joint_age:g}')
     robot = robot_from_args(args)
-    errors = errors_from_args(args, robot)
-    settings = BagSettings(order=args.order, topic=args.topic,
+    errors, gravity_load = errors_from_args(args, robot, load=True)
+    settings = BagSettings(gravity_load=tuple(sorted(gravity_load.items())),order=args.order, topic=args.topic,
                            base_frame=output_frame(robot, args.base_frame),
                            node_name=args.node_name, joint_prefix=args.joint_prefix,
                            max_joint_age=args.max_joint_age,
