@@ -29,13 +29,14 @@ def bag_settings(args, options: BagOptions):
                          f'{args.max_joint_age:g}')
     robot = robot_from_args(args)
     errors, gravity_load = errors_from_args(args, robot, load=True)
-    settings = BagSettings(gravity_load=tuple(sorted(gravity_load.items())),order=args.order, topic=args.topic,
+    settings = BagSettings(order=args.order, topic=args.topic,
                            base_frame=output_frame(robot, args.base_frame),
                            node_name=args.node_name, joint_prefix=args.joint_prefix,
                            max_joint_age=args.max_joint_age,
                            allow_damaged=args.allow_damaged, replace=args.force,
                            options=options, cache_dir=args.cache_dir,
-                           use_cache=not args.no_cache)
+                           use_cache=not args.no_cache,
+                           gravity_load=tuple(sorted(gravity_load.items())))
     return robot, errors, settings
 
 

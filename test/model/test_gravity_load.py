@@ -311,3 +311,26 @@ def test_export_urdf_writes_the_geometry_and_says_the_term_is_left_out(tmp_path,
     # The RMS it names: a2's k tau at the end of a 0.4 m link, tau up to 2 kg x g x 0.2 m.
     rms = float(err.split('leaves out ')[1].split(' mm')[0])
     assert 0.05 < rms < 1e-4 * 2 * 9.81 * 0.2 * 0.4 * 1e3
+
+
+def test_many_bags_apply_the_term(files, tmp_path, capsys):
+    """``--output-dir`` with two jobs: each bag's poses the test's own, as a single run."""
+    robot, robot_file, with_load, _ = files
+    inputs = []
+    for k in range(2):
+        samples = synthetic_joint_states(robot.joint_names, 20, rate_hz=100.0,
+                                         amplitude=1.5, bad_every=0, seed=10 + k)
+        write_joint_state_bag(tmp_path / f'day{k}', samples, storage='mcap')
+        inputs.append(samples)
+    status, out, err = run(capsys, 'bag', robot_file, tmp_path / 'day0', tmp_path / 'day1',
+                           '--errors', with_load, '--output-dir', tmp_path / 'out',
+                           '--jobs', '2', '--order', '2', '--no-cache')
+    assert status == 0, err + out
+    for k, samples in enumerate(inputs):
+        corrected = read_messages(tmp_path / 'out' / f'day{k}')['/scrpe_node/corrected_pose']
+        assert len(corrected) == len(samples)
+        for sample, (_, message) in zip(samples, corrected):
+            q = [sample.positions[sample.names.index(n)] for n in robot.joint_names]
+            p = message.pose.position
+            np.testing.assert_allclose([p.x, p.y, p.z], own_pose(q)[:3, 3], rtol=0,
+                                       atol=1e-9)
