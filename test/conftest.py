@@ -81,12 +81,18 @@ def free_domain() -> int:
     two test runs at once never share a domain. A test's own claims (its body and its
     function-scoped fixtures) are given back when it ends (:func:`domains_given_back_after`),
     after its fixtures have stopped what ran there; a wider fixture's, when the process
-    ends. So runs side by side do not use up the IDs.
+    ends. So runs side by side do not use up the IDs. An ID this process has used is
+    taken again only when no fresh one is left (a node a test left behind cannot meet
+    a later test's).
     """
     directory = os.path.join(tempfile.gettempdir(), 'scrpe_ros-domains')
     os.makedirs(directory, exist_ok=True)
-    candidates = list(DOMAIN_IDS)
-    random.SystemRandom().shuffle(candidates)
+    shuffle = random.SystemRandom().shuffle
+    fresh = [d for d in DOMAIN_IDS if d not in domain_lock_paths]
+    used = [d for d in DOMAIN_IDS if d in domain_lock_paths]
+    shuffle(fresh)
+    shuffle(used)
+    candidates = fresh + used
     for candidate in candidates:
         stream = open(os.path.join(directory, f'{candidate}.lock'), 'w')
         try:

@@ -6,6 +6,7 @@ import fcntl
 
 import conftest
 from conftest import domain_lock_paths, domains_given_back_after, free_domain
+import pytest
 
 
 def locked_elsewhere(domain: int) -> bool:
@@ -35,3 +36,13 @@ def test_a_claimed_domain_is_held_until_given_back():
     # so they are not probed again here).
     assert all(stream.closed for stream in claims)
     assert not any(stream in conftest._held for stream in claims + [inner])
+
+
+def test_a_domain_given_back_is_not_taken_again_while_fresh_ones_are_left():
+    if len(conftest.DOMAIN_IDS) - len(domain_lock_paths) < 10:
+        pytest.skip('this run has used nearly every domain already')
+    with domains_given_back_after():
+        first = free_domain()
+    with domains_given_back_after():
+        again = [free_domain() for _ in range(5)]
+    assert first not in again and len(set(again)) == 5
