@@ -359,21 +359,24 @@ def dds_env(domain: int) -> dict:
 class Cell:
     """The test's rclpy node: publishes a recording at real time, stamps from now."""
 
-    def __init__(self, domain: int, topics=('/tracker/point',)):
+    def __init__(self, domain: int, topics=('/tracker/point',), frame_id: str = ''):
+        """``frame_id``: the readings are PoseStamped in that frame (a camera), else points."""
         import rclpy
         from rclpy.qos import QoSProfile, QoSReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
-        from geometry_msgs.msg import PointStamped
+        from geometry_msgs.msg import PointStamped, PoseStamped
         from sensor_msgs.msg import JointState
+        self.frame_id = frame_id
+        reading = PoseStamped if frame_id else PointStamped
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('scrpe_capture_test', context=self.context)
         reliable = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
         self.joints = self.node.create_publisher(JointState, 'joint_states', reliable)
-        self.trackers = [self.node.create_publisher(PointStamped, topic, reliable)
+        self.trackers = [self.node.create_publisher(reading, topic, reliable)
                          for topic in topics]
-        self.types = JointState, PointStamped
+        self.types = JointState, reading
 
     def wait_for_subscriber(self, process, timeout=60.0):
         deadline = time.monotonic() + timeout
@@ -391,10 +394,11 @@ class Cell:
 
         ``more``: recordings whose readings go to the further topics, in order.
         """
-        JointState, PointStamped = self.types
+        JointState, Reading = self.types
         events = [(t, 0, (names, positions)) for t, names, positions in recording.joint_states]
         for kind, readings in enumerate([recording] + list(more), 1):
-            events += [(t, kind, (point, None)) for t, point, _ in readings.measurements]
+            events += [(t, kind, (point, quaternion))
+                       for t, point, quaternion in readings.measurements]
         events.sort(key=lambda event: event[0])
         shift = start_ns - events[0][0]
         for stamp, kind, payload in events:
@@ -404,8 +408,15 @@ class Cell:
                 time.sleep(pause)
             if kind == 0:
                 message = JointState(name=list(payload[0]), position=list(payload[1]))
+            elif self.frame_id:
+                message = Reading()
+                message.header.frame_id = self.frame_id
+                position, orientation = message.pose.position, message.pose.orientation
+                position.x, position.y, position.z = map(float, payload[0])
+                orientation.x, orientation.y, orientation.z, orientation.w = \
+                    map(float, payload[1])
             else:
-                message = PointStamped()
+                message = Reading()
                 message.point.x, message.point.y, message.point.z = map(float, payload[0])
             message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp, 10**9)
             (self.joints if kind == 0 else self.trackers[kind - 1]).publish(message)

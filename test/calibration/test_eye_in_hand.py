@@ -9,9 +9,12 @@ board as the cell is built: M = inverse(T(q) . Camera) . Board.
 """
 
 import json
+import os
+import subprocess
+import time
 
 from cell_simulation import simulate_cell_recording, write_calibration_cell_bag
-from conftest import robot_path
+from conftest import free_domain, robot_path
 import numpy as np
 import pytest
 from scrpe_ros.calibration.measurement_model import MeasurementModel
@@ -22,6 +25,7 @@ from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model.rotations import frame_transforms, rotation_exp
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
+from test_capture import BIN, Cell, dds_env, Lines
 from test_identify import NOISE, true_errors
 
 #: The camera on the flange as built: 8 cm out, a few cm aside, turned 0.2-0.3 rad.
@@ -146,3 +150,42 @@ def test_a_camera_pose_captured_from_a_bag_is_identified_in_the_tool_frame(tmp_p
     # Fresh postures predicted within the noise of one reading, from centimetres before.
     assert check['after']['rms'] < NOISE
     assert check['before']['rms'] > 100 * check['after']['rms']
+
+
+def test_a_camera_pose_captured_live_over_dds(tmp_path, monkeypatch):
+    """The detector's PoseStamped (frame: the camera) at real time: three holds."""
+    robot = load_robot(robot_path('puma600'))
+    truth = true_errors(4)
+    domain = free_domain()
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.delenv('ROS_LOCALHOST_ONLY', raising=False)
+    recording = simulate_cell_recording(
+        robot, plateaus=3, hold=1.2, errors=truth, noise=NOISE,
+        angle_noise=NOISE / robot.reach, orientation=True, lag=0.02, seed=8,
+        tool=CAMERA, target=BOARD)
+    rows = tmp_path / 'camera.csv'
+    argv = [os.path.join(BIN, 'scrpe'), 'capture', robot_path('puma600'), '--measured',
+            '/camera/board', '--lag', '0.02', '--output', str(rows), '--timeout', '120',
+            '--count', '3']
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env=dds_env(domain))
+    errors_out = Lines(process.stderr)
+    cell = Cell(domain, ['/camera/board'], frame_id='camera_color_optical_frame')
+    try:
+        cell.wait_for_subscriber(process)
+        cell.publish(recording, time.time_ns() + 10**8)
+        out = process.stdout.read()
+        process.wait(timeout=60)
+        err = errors_out.text()
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+        cell.close()
+    assert process.returncode == 0, err
+    assert out == '3 rows from 3 still segments (0 skipped)\n'
+    data = read_measurements(str(rows), robot, measured_in='tool')
+    np.testing.assert_allclose(data.q, recording.truth.q, rtol=0, atol=1e-9)
+    # Best effort over DDS: the means of the readings that arrived, near the truth.
+    assert np.abs(data.position - recording.truth.position).max() < NOISE
+    assert np.abs(data.rotation - recording.truth.rotation).max() < NOISE / robot.reach
