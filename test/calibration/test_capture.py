@@ -490,37 +490,52 @@ def test_live_capture_over_dds(tmp_path, monkeypatch, puma, stop):
             '--timeout', '120' if stop != 'short' else '15']
     if stop in ('count', 'short'):
         argv += ['--count', '3' if stop == 'count' else '5']
-    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, env=dds_env(domain))
-    errors_out = Lines(process.stderr)
-    cell = Cell(domain)
-    try:
-        cell.wait_for_subscriber(process)
-        cell.publish(recording, time.time_ns() + 10**8)
-        signals = {'interrupt': signal.SIGINT, 'terminate': signal.SIGTERM,
-                   'hangup': signal.SIGHUP}
+    signals = {'interrupt': signal.SIGINT, 'terminate': signal.SIGTERM,
+               'hangup': signal.SIGHUP}
+
+    def stop_it(process, errors_out):
         if stop in signals:
             assert errors_out.wait_for('scrpe capture: row 3 recorded'), errors_out.lines
             process.send_signal(signals[stop])
-        out = process.stdout.read()
-        process.wait(timeout=60)
-        err = errors_out.text()
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
-        cell.close()
+    status, out, err = live_capture(argv, domain, recording, during=stop_it)
     if stop == 'short':
-        assert process.returncode == 1, err
+        assert status == 1, err
         assert err == ROWS + ('scrpe capture: warning: stopped (timeout) with 3 of the 5 '
                               'rows --count asked for (exit status 1)\n')
     else:
-        assert process.returncode == 0, err
+        assert status == 0, err
         assert err == ROWS
     assert out == '3 rows from 3 still segments (0 skipped)\n'
     # Best effort: a reading lost on a loaded machine would change a mean a little.
     check_rows(read_measurements(str(tmp_path / 'm.csv'), robot), recording, [0, 1, 2],
                exact=False)
+
+
+def live_capture(argv, domain, recording, more=(), during=None, **cell_options):
+    """
+    Run ``scrpe capture`` (``argv``) against a :class:`Cell` publishing at real time.
+
+    ``more``: recordings for the further topics; ``during(process, stderr lines)`` runs
+    once everything is published. Returns (status, stdout, stderr); nothing is left
+    running.
+    """
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env=dds_env(domain))
+    errors_out = Lines(process.stderr)
+    cell = Cell(domain, **cell_options)
+    try:
+        cell.wait_for_subscriber(process)
+        cell.publish(recording, time.time_ns() + 10**8, more=more)
+        if during is not None:
+            during(process, errors_out)
+        out = process.stdout.read()
+        process.wait(timeout=60)
+        return process.returncode, out, errors_out.text()
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+        cell.close()
 
 
 def test_live_capture_without_a_tracker_says_so(tmp_path):

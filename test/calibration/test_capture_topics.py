@@ -9,8 +9,6 @@ own topic; the tracker loses one of them in some holds. From a bag and live.
 """
 
 import os
-import subprocess
-import time
 
 from cell_simulation import write_calibration_cell_bag
 from conftest import free_domain, robot_path
@@ -18,7 +16,7 @@ import numpy as np
 import pytest
 from scrpe_ros.calibration.measurements import read_measurements
 from scrpe_ros.model.rotations import frame_transforms
-from test_capture import BIN, Cell, check_rows, dds_env, LAG, Lines, puma, record, \
+from test_capture import BIN, check_rows, LAG, live_capture, puma, record, \
     run_cli  # noqa: F401 (fixture)
 
 #: The body's second point, in the tool frame (m).
@@ -120,22 +118,8 @@ def test_two_point_topics_live_over_dds(tmp_path, monkeypatch, puma):  # noqa: F
     argv = [os.path.join(BIN, 'scrpe'), 'capture', robot_path('puma600'), '--measured',
             *topics, '--lag', str(LAG), '--output', str(tmp_path / 'm.csv'), '--timeout',
             '120', '--count', '3']
-    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, env=dds_env(domain))
-    errors_out = Lines(process.stderr)
-    cell = Cell(domain, topics)
-    try:
-        cell.wait_for_subscriber(process)
-        cell.publish(first, time.time_ns() + 10**8, more=[second])
-        out = process.stdout.read()
-        process.wait(timeout=60)
-        err = errors_out.text()
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
-        cell.close()
-    assert process.returncode == 0, err
+    status, out, err = live_capture(argv, domain, first, more=[second], topics=topics)
+    assert status == 0, err
     assert out == '3 rows from 3 still segments (0 skipped); /body/p1 in 3; /body/p2 in 2\n'
     data = read_measurements(str(tmp_path / 'm.csv'), robot, point_columns=NAMES)
     assert data.posture.tolist() == [0, 0, 1, 2, 2]

@@ -10,8 +10,6 @@ board as the cell is built: M = inverse(T(q) . Camera) . Board.
 
 import json
 import os
-import subprocess
-import time
 
 from cell_simulation import simulate_cell_recording, write_calibration_cell_bag
 from conftest import free_domain, robot_path
@@ -25,7 +23,7 @@ from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model.rotations import frame_transforms, rotation_exp
 from scrpe_ros.model_loading import load_compiled_model, load_error_jacobian
-from test_capture import BIN, Cell, dds_env, Lines
+from test_capture import BIN, live_capture
 from test_identify import NOISE, true_errors
 
 #: The camera on the flange as built: 8 cm out, a few cm aside, turned 0.2-0.3 rad.
@@ -77,14 +75,8 @@ def test_tool_frame_jacobian_matches_finite_differences(pose):
         assert np.allclose(J[:, k], numeric, atol=2e-6), layout.names[k]
 
 
-@pytest.mark.parametrize('pose', [True, False], ids=['pose', 'point'])
-def test_camera_on_the_arm_is_recovered_to_the_noise(pose, tmp_path, capsys):
-    robot = load_robot(robot_path('puma600'))
-    truth = true_errors(1)
-    measured, clean = str(tmp_path / 'camera.csv'), str(tmp_path / 'clean.csv')
-    write_measurements(measured, robot, camera_data(robot, truth, 80, seed=2, pose=pose))
-    write_measurements(clean, robot, camera_data(robot, truth, 200, seed=3, pose=pose,
-                                                 noise=False))
+def identify_camera(measured, clean, tmp_path, capsys):
+    """Identify ``measured`` with --measured-in tool (board and camera estimated): the report."""
     report = tmp_path / 'report.json'
     status = main(['identify', robot_path('puma600'), measured, '--measured-in', 'tool',
                    '--estimate-base', '--estimate-tool', '--validate', clean,
@@ -93,7 +85,18 @@ def test_camera_on_the_arm_is_recovered_to_the_noise(pose, tmp_path, capsys):
                    '--cache-dir', str(tmp_path)])
     out = capsys.readouterr().out
     assert status == 0, out
-    doc = json.loads(report.read_text())
+    return json.loads(report.read_text()), out
+
+
+@pytest.mark.parametrize('pose', [True, False], ids=['pose', 'point'])
+def test_camera_on_the_arm_is_recovered_to_the_noise(pose, tmp_path, capsys):
+    robot = load_robot(robot_path('puma600'))
+    truth = true_errors(1)
+    measured, clean = str(tmp_path / 'camera.csv'), str(tmp_path / 'clean.csv')
+    write_measurements(measured, robot, camera_data(robot, truth, 80, seed=2, pose=pose))
+    write_measurements(clean, robot, camera_data(robot, truth, 200, seed=3, pose=pose,
+                                                 noise=False))
+    doc, out = identify_camera(measured, clean, tmp_path, capsys)
     assert doc['measured_in'] == 'tool' and doc['orientation_measured'] == pose
     assert 'target' in doc and 'base' not in doc and 'target: xyz' in out
     # The board found where it is (to what the first link's errors trade off with).
@@ -135,15 +138,7 @@ def test_a_camera_pose_captured_from_a_bag_is_identified_in_the_tool_frame(tmp_p
     assert np.abs(data.rotation - recording.truth.rotation).max() < NOISE / robot.reach
     clean = str(tmp_path / 'clean.csv')
     write_measurements(clean, robot, camera_data(robot, truth, 200, seed=7, noise=False))
-    report = tmp_path / 'report.json'
-    status = main(['identify', robot_path('puma600'), rows, '--measured-in', 'tool',
-                   '--estimate-base', '--estimate-tool', '--validate', clean,
-                   '--output', str(tmp_path / 'e.yaml'), '--output-robot',
-                   str(tmp_path / 'r.yaml'), '--report', str(report),
-                   '--cache-dir', str(tmp_path)])
-    out = capsys.readouterr().out
-    assert status == 0, out
-    doc = json.loads(report.read_text())
+    doc, _ = identify_camera(rows, clean, tmp_path, capsys)
     assert doc['measured_in'] == 'tool' and doc['orientation_measured']
     assert doc['target']['xyz'] == pytest.approx(BOARD[:3, 3], abs=5e-3)
     (check,) = doc['validation']
@@ -167,22 +162,9 @@ def test_a_camera_pose_captured_live_over_dds(tmp_path, monkeypatch):
     argv = [os.path.join(BIN, 'scrpe'), 'capture', robot_path('puma600'), '--measured',
             '/camera/board', '--lag', '0.02', '--output', str(rows), '--timeout', '120',
             '--count', '3']
-    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, env=dds_env(domain))
-    errors_out = Lines(process.stderr)
-    cell = Cell(domain, ['/camera/board'], frame_id='camera_color_optical_frame')
-    try:
-        cell.wait_for_subscriber(process)
-        cell.publish(recording, time.time_ns() + 10**8)
-        out = process.stdout.read()
-        process.wait(timeout=60)
-        err = errors_out.text()
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
-        cell.close()
-    assert process.returncode == 0, err
+    status, out, err = live_capture(argv, domain, recording, topics=['/camera/board'],
+                                    frame_id='camera_color_optical_frame')
+    assert status == 0, err
     assert out == '3 rows from 3 still segments (0 skipped)\n'
     data = read_measurements(str(rows), robot, measured_in='tool')
     np.testing.assert_allclose(data.q, recording.truth.q, rtol=0, atol=1e-9)
