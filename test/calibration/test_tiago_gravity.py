@@ -13,16 +13,14 @@ held-out sessions are predicted exactly as by the geometric fit.
 """
 
 import importlib.metadata
-import json
 import os
 
 import numpy as np
 import pinocchio
 import pytest
-from scrpe_ros.cli import main
 from scrpe_ros.model.gravity import gravity_torques
 from scrpe_ros.urdf.urdf_import import parse_urdf, robot_from_urdf, yaml_dict
-from test_tiago import OTHERS, TRAIN, URDF
+from test_tiago import identify, URDF
 import yaml
 
 pytestmark = pytest.mark.slow
@@ -72,19 +70,6 @@ def massive_tiago(tmp_path_factory):
     path = directory / 'tiago.yaml'
     path.write_text(yaml.safe_dump(shipped))
     return str(path), directory
-
-
-def identify(massive_tiago, capsys, *options):
-    robot, directory = massive_tiago
-    report = directory / f'report{len(list(directory.iterdir()))}.json'
-    status = main(['identify', robot, TRAIN, '--point-columns', 'x1', 'y1', 'z1',
-                   '--estimate-base', '--estimate-tool', '--validate', *OTHERS,
-                   '--output', str(directory / 'e.yaml'), '--output-robot',
-                   str(directory / 'r.yaml'), '--report', str(report), '--force',
-                   '--cache-dir', str(directory), *options])
-    out = capsys.readouterr().out
-    assert status == 0
-    return json.loads(report.read_text()), out
 
 
 def held_out_mm(doc):
