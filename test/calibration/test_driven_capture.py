@@ -251,11 +251,12 @@ def test_no_joint_state_before_the_first_move_is_exit_2(tmp_path, puma, cell_of)
     cell.publishing_joints = False
     poses = write_poses(tmp_path / 'poses.csv', robot, POSTURES)
     argv = capture_argv(robot_path('puma600'), poses, tmp_path / 'm.csv')
-    argv[argv.index('--timeout') + 1] = '3'
+    # Long enough for the tracker's discovery on a loaded machine (it comes first).
+    argv[argv.index('--timeout') + 1] = '10'
     status, out, err = Run(argv, domain).finish()
     assert (status, out) == (2, '')
     assert err.endswith('scrpe capture: error: no joint state of every robot joint on '
-                        '/joint_states within 3 s; nothing was moved\n')
+                        '/joint_states within 10 s; nothing was moved\n')
     assert cell.trajectories == [] and not (tmp_path / 'm.csv').exists()
 
 
