@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The one ``main`` of the package's ROS 2 executables (node and demo)."""
 
+import ctypes
 import gc
 import os
 import re
@@ -99,6 +100,28 @@ def spin_events(node) -> None:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     finally:
         executor.shutdown()
+        retire(executor)
+
+
+#: Events executors spun and shut down: kept for the life of the process (:func:`retire`).
+RETIRED_EXECUTORS = []
+
+
+def retire(executor) -> None:
+    """
+    Keep a shut-down EventsExecutor alive until the process ends, never destroyed.
+
+    rclpy 7.1's EventsExecutor aborts the process in its destructor when any rcl
+    callback is still registered ("Destroying callback manager with callbacks
+    remaining"), and a Ctrl-C that shuts the context down while the executor tears
+    its entities down can leave one (seen in full test runs on a loaded machine: the
+    README tour's node, stopped by Ctrl-C, once in about ten runs). Kept alive, the
+    callbacks stay valid until the node's entities are destroyed (they then enqueue
+    onto a stopped queue), and the process exits with its status instead of SIGABRT.
+    The extra reference outlives interpreter finalization.
+    """
+    RETIRED_EXECUTORS.append(executor)
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(executor))
 
 
 def spin_until_shutdown(factory, name: str, args: Optional[Sequence[str]] = None,

@@ -10,6 +10,8 @@ replacement half way.
 """
 
 import concurrent.futures
+import contextlib
+import sys
 import threading
 import time
 import types
@@ -20,6 +22,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 import numpy as np
 import pytest
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
@@ -28,7 +31,7 @@ from scrpe_ros.correction.pose_corrector import PoseCorrector
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
-from scrpe_ros.ros import later_answer
+from scrpe_ros.ros import later_answer, spin
 from scrpe_ros.ros.command_compensation import CommandCompensator
 from scrpe_ros.ros.error_parameters import ErrorsWriter
 from scrpe_ros.ros.joint_state_path import JointStatePath
@@ -409,3 +412,33 @@ def test_a_command_is_not_compensated_when_the_jacobian_failed(puma):
                                      'could not be loaded (cache unreadable)']
     finally:
         compensator.stop()
+
+
+@pytest.mark.ros
+def test_the_events_executor_is_kept_alive_after_its_node_stops(monkeypatch):
+    """The node's executor outlives its spin (its destructor could abort the process)."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=free_domain(),
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('spun', context=context)
+    node.create_subscription(JointState, 'joint_states', lambda message: None, 10)
+    ticks = []
+
+    def tick():
+        ticks.append(time.monotonic())
+        if len(ticks) == 3:
+            context.try_shutdown()  # as Ctrl-C does
+    node.create_timer(0.05, tick)
+    before = list(spin.RETIRED_EXECUTORS)
+    try:
+        # Ended by the shutdown: as the loop sees it, or in the middle of a spin.
+        with contextlib.suppress(ExternalShutdownException):
+            spin.spin_events(node)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert len(ticks) == 3
+    (executor,) = [e for e in spin.RETIRED_EXECUTORS if not any(e is b for b in before)]
+    # The list, the reference that outlives finalization, this name and the argument.
+    assert sys.getrefcount(executor) >= 4
