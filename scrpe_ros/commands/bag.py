@@ -16,7 +16,7 @@ import sys
 from .bag_many import bag_settings, run_many
 from .common import add_cache_arguments, add_errors_argument, add_force_argument, \
     add_order_argument, add_robot_argument, check_outputs, robot_option_or_positional, \
-    terminate_as_interrupt, Terminated
+    terminable
 from .plots import check_plot_path, write_plot
 from .progress import ProgressBar
 from ..bag.fleet import compiled_model_for, correct_bag
@@ -114,15 +114,8 @@ def byte_count(text: str) -> int:
     return int(value)
 
 
+@terminable
 def run(args) -> int:
-    with terminate_as_interrupt():
-        try:
-            return _run(args)
-        except Terminated as signalled:
-            return signalled.status
-
-
-def _run(args) -> int:
     if args.output_dir and args.robot_option is not None and args.robot is not None:
         args.inputs.insert(0, args.robot)  # BAG BAG ... --robot ROBOT.yaml
         args.robot = None

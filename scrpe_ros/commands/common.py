@@ -4,12 +4,13 @@
 
 import argparse
 import contextlib
+import functools
 import importlib
 import os
 import signal
 import sys
 import threading
-from typing import Sequence
+from typing import Callable, Sequence
 
 from ..files import atomic_open, unwritable_reason
 from ..model.description import ErrorsForAnotherRobot, RobotDescription
@@ -343,3 +344,15 @@ def terminate_as_interrupt(signals=(signal.SIGTERM, signal.SIGHUP)):
     finally:
         for name, action in previous.items():
             signal.signal(name, action)
+
+
+def terminable(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """Return ``run`` with SIGTERM and SIGHUP taken as Ctrl-C; a signal's status ends it."""
+    @functools.wraps(run)
+    def run_until_signalled(args) -> int:
+        with terminate_as_interrupt():
+            try:
+                return run(args)
+            except Terminated as signalled:
+                return signalled.status
+    return run_until_signalled

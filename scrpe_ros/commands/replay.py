@@ -16,7 +16,7 @@ import math
 import sys
 
 from .common import add_force_argument, check_outputs, INTERRUPTED, ros_module, \
-    terminate_as_interrupt, Terminated
+    terminable
 from ..bag.message_types import typestore
 from ..bag.storage import open_joint_state_bag, storage_of
 from ..bag.writing import atomic_bag_writer
@@ -74,15 +74,8 @@ def _read_input(path, topic):
     return storage, messages
 
 
+@terminable
 def run(args) -> int:
-    with terminate_as_interrupt():
-        try:
-            return _run(args)
-        except Terminated as signalled:
-            return signalled.status
-
-
-def _run(args) -> int:
     check_outputs(args, bags=[args.record], inputs=[args.input])
     if not args.fast and not (args.rate > 0 and math.isfinite(args.rate)):
         raise ValueError(f'--rate must be positive, got {args.rate}')

@@ -36,7 +36,8 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .live_capture import CAPTURE_QOS, POLL, wait_for_measured_type
+from .live_capture import CAPTURE_QOS, joint_state_sample, POLL, queued, \
+    wait_for_measured_type
 from .messages import message_class
 from .spin import stop_spinning
 from ..calibration.capture_session import decode_reading
@@ -56,10 +57,6 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 
 INTERRUPTED = 'interrupted'
 LOST = 'joint state stream lost'
-
-
-def _stamp_ns(message) -> int:
-    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
 
 
 def _duration(seconds: float) -> Duration:
@@ -85,21 +82,14 @@ class DrivenCell:
                                  CAPTURE_QOS)
 
     def _joint_state(self, message) -> None:
-        self.samples.put(('joints', (_stamp_ns(message), list(message.name),
-                                     list(message.position))))
+        self.samples.put(joint_state_sample(message))
 
     def _reading(self, message) -> None:
         self.samples.put(('reading', decode_reading(message, self.msgtype)))
 
     def feed(self, hold: Optional[PostureHold], wait: float) -> None:
         """Hand the queued samples to ``hold`` (and the current state), waiting ``wait`` s."""
-        while True:
-            try:
-                kind, sample = self.samples.get(timeout=wait) if wait else \
-                    self.samples.get_nowait()
-            except queue.Empty:
-                return
-            wait = 0.0
+        for kind, sample in queued(self.samples, wait):
             if kind == 'joints':
                 self.last_joint_time = time.monotonic()
                 try:

@@ -36,8 +36,21 @@ CAPTURE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 POLL = 0.05
 
 
-def _stamp_ns(message) -> int:
-    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+def joint_state_sample(message) -> tuple:
+    """Return ('joints', (stamp ns, names, positions)) of a JointState, as queued."""
+    stamp = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+    return 'joints', (stamp, list(message.name), list(message.position))
+
+
+def queued(samples: queue.SimpleQueue, wait: float, most: Optional[int] = None):
+    """Yield up to ``most`` (kind, sample) of ``samples``, waiting ``wait`` s for the first."""
+    count = 0
+    while most is None or count < most:
+        try:
+            yield samples.get(timeout=wait) if wait else samples.get_nowait()
+        except queue.Empty:
+            return
+        wait, count = 0.0, count + 1
 
 
 class _Inbox:
@@ -48,8 +61,7 @@ class _Inbox:
         self.msgtypes = list(msgtypes)
 
     def joint_state(self, message) -> None:
-        self.samples.put(('joints', (_stamp_ns(message), list(message.name),
-                                     list(message.position))))
+        self.samples.put(joint_state_sample(message))
 
     def reading(self, channel: int):
         """Return the callback of measured topic ``channel``."""
@@ -60,13 +72,7 @@ class _Inbox:
 
     def feed(self, session, wait: float, most: int = 1000) -> None:
         """Hand up to ``most`` queued samples to ``session``, waiting ``wait`` s for one."""
-        for _ in range(most):
-            try:
-                kind, sample = self.samples.get(timeout=wait) if wait else \
-                    self.samples.get_nowait()
-            except queue.Empty:
-                return
-            wait = 0.0
+        for kind, sample in queued(self.samples, wait, most):
             if kind == 'joints':
                 session.add_joint_state(*sample)
             else:
