@@ -245,6 +245,28 @@ def sweep_temporaries(directory: str, path,
                                               check=_ours)
 
 
+def read_bounded(path: str, limit: int, what: str, error: Callable[[str], Exception]) -> bytes:
+    """
+    Return the bytes of the file ``path``, at most ``limit`` of them read.
+
+    A missing file, a directory, an unreadable one or one longer than ``limit`` bytes
+    raises ``error(message)``, one line naming ``path`` and ``what`` it should be
+    (``'robot file'``, ``'URDF'``).
+    """
+    try:
+        with open(path, 'rb') as stream:
+            raw = stream.read(limit + 1)
+    except FileNotFoundError:
+        raise error(f'{path}: no such {what}') from None
+    except IsADirectoryError:
+        raise error(f'{path}: is a directory, not a {what}') from None
+    except OSError as exc:
+        raise error(f'{path}: cannot read: {exc.strerror}') from None
+    if len(raw) > limit:
+        raise error(f'{path}: larger than {limit >> 20} MB, not a {what}')
+    return raw
+
+
 def warn_stderr(message: str) -> None:
     """Print one warning line on standard error."""
     print(f'scrpe_ros: warning: {message}', file=sys.stderr)

@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from .description import ANGLE_UNITS, LENGTH_UNITS, RobotFileError
-from ..files import atomic_open
+from ..files import atomic_open, read_bounded
 
 
 def file_error(path: str, where: str, message: str) -> RobotFileError:
@@ -68,18 +68,7 @@ _NUMBER = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$')
 
 
 def read_yaml(path: str, what: str):
-    try:
-        with open(path, 'rb') as stream:
-            raw = stream.read(MAX_FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise RobotFileError(f'{path}: no such {what} file') from None
-    except IsADirectoryError:
-        raise RobotFileError(f'{path}: is a directory, not a {what} file') from None
-    except OSError as exc:
-        raise RobotFileError(f'{path}: cannot read: {exc.strerror}') from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise RobotFileError(f'{path}: larger than {MAX_FILE_BYTES >> 20} MB, not a '
-                             f'{what} file')
+    raw = read_bounded(path, MAX_FILE_BYTES, f'{what} file', RobotFileError)
     try:
         text = raw.decode('utf-8-sig')
     except UnicodeDecodeError as exc:

@@ -52,6 +52,7 @@ from .urdf_masses import chain_inertials, read_inertial
 from ..model.description import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_JOINTS, \
     RobotDescription, too_many_joints
 from ..model.kinematics import exact_pose, link_transforms
+from ..files import read_bounded
 from ..model.yaml_files import MAX_FILE_BYTES
 
 JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed', 'floating', 'planar')
@@ -324,18 +325,7 @@ def read_urdf_source(path: str) -> UrdfSource:
             return UrdfSource(xacro.process_file(path).toxml())
         except Exception as exc:  # noqa: B902 - xacro raises many kinds
             raise UrdfError(f'{path}: xacro failed: {_xacro_reason(exc)}') from None
-    try:
-        with open(path, 'rb') as stream:
-            raw = stream.read(MAX_FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise UrdfError(f'{path}: no such file') from None
-    except IsADirectoryError:
-        raise UrdfError(f'{path}: is a directory, not a URDF') from None
-    except OSError as exc:
-        raise UrdfError(f'{path}: cannot read: {exc.strerror}') from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise UrdfError(f'{path}: larger than {MAX_FILE_BYTES >> 20} MB, the limit of '
-                        'robot files')
+    raw = read_bounded(path, MAX_FILE_BYTES, 'URDF', UrdfError)
     encoding = _encoding(raw, path)
     return UrdfSource(_decode(raw, path, encoding), encoding)
 

@@ -408,3 +408,19 @@ def test_link_names_with_dashes_and_dots_import_and_load(tmp_path):
     robot = import_file(tmp_path, text, 'my-world', 'tool.0')
     assert (robot.base_frame, robot.tool_frame) == ('my-world', 'tool.0')
     assert_same_kinematics(text, robot, 'my-world', 'tool.0')
+
+
+def test_a_urdf_file_that_cannot_be_read_is_named_as_a_robot_file_is(tmp_path):
+    # One bounded read (scrpe_ros.files.read_bounded) for robot files and URDFs alike.
+    from scrpe_ros.model.yaml_files import MAX_FILE_BYTES
+    from scrpe_ros.urdf.urdf_import import read_urdf_source, UrdfError
+    big = tmp_path / 'big.urdf'
+    big.write_bytes(b'<robot name="r"/>' + b' ' * MAX_FILE_BYTES)
+    cases = [(tmp_path / 'none.urdf', 'no such URDF'), (tmp_path, 'is a directory, not a URDF'),
+             (big, 'larger than 1 MB, not a URDF')]
+    for path, reason in cases:
+        with pytest.raises(UrdfError) as raised:
+            read_urdf_source(str(path))
+        assert str(raised.value) == f'{path}: {reason}'
+    big.write_bytes(b'<robot name="r"/>' + b' ' * (MAX_FILE_BYTES - 17))
+    assert read_urdf_source(str(big)).text.startswith('<robot name="r"/>')
