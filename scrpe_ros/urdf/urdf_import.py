@@ -49,10 +49,10 @@ import xml.etree.ElementTree as ElementTree
 import numpy as np
 
 from .urdf_masses import chain_inertials, read_inertial
+from ..files import read_bounded
 from ..model.description import Frame, frame_matrix, Joint, LENGTH_UNITS, MAX_JOINTS, \
     RobotDescription, too_many_joints
 from ..model.kinematics import exact_pose, link_transforms
-from ..files import read_bounded
 from ..model.yaml_files import MAX_FILE_BYTES
 
 JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed', 'floating', 'planar')
