@@ -10,7 +10,8 @@ outputs, no model) and then the node, each on a fresh warm start, and drives bot
 with the same joint states (benchmarks/node_latency.py's driver: PUMA 600, second
 order, shipped errors, 1 kHz, only ``~/corrected_pose`` subscribed), so that both see
 the same machine. Figures: CPU per state and p99 latency to delivery, medians of the
-rounds. Over real DDS on this machine (localhost only, a domain ID from the PID).
+rounds, and the longest gap from a joint state to its corrected pose in any round (1e4
+states a round at 1 kHz; 2e3 with --quick): the stalls a controller downstream sees. Over real DDS on this machine (localhost only, a domain ID from the PID).
 
 The rounds (:func:`rounds`) are benchmarks/node_vs_relay.py's too, which prints every
 run, takes other settings and runs another checkout's node beside this one's.
@@ -50,8 +51,8 @@ def one_run(settings, driver, cache_dir: str, relay: bool, pythonpath: str = '')
     Start the node (or the relay) warm, drive it once, stop it; return what it cost.
 
     ``pythonpath``: the node's code comes from there (another checkout) instead.
-    Returns CPU us per state, p50 and p99 to delivery in ms (NaN when nothing came
-    back), and the states sent and received.
+    Returns CPU us per state, p50, p99 and the longest time to delivery in ms (NaN
+    when nothing came back), and the states sent and received.
     """
     options = node_options(settings, relay)
     saved = os.environ.get('PYTHONPATH')
@@ -68,10 +69,11 @@ def one_run(settings, driver, cache_dir: str, relay: bool, pythonpath: str = '')
         run = node_latency.drive_once(options, driver, process)
     finally:
         node_latency.stop_node(process)
-    p50, p99 = (np.percentile(run['delivery'], [50, 99]) if run['received'] else
-                (float('nan'), float('nan')))
+    p50, p99, longest = (np.percentile(run['delivery'], [50, 99, 100]) if run['received']
+                         else (float('nan'),) * 3)
     return {'cpu_us': run['cpu'] / max(run['received'], 1) * 1e6, 'p50_ms': float(p50),
-            'p99_ms': float(p99), 'sent': run['sent'], 'received': run['received']}
+            'p99_ms': float(p99), 'max_ms': float(longest), 'sent': run['sent'],
+            'received': run['received']}
 
 
 def rounds(settings, count: int, baseline: str = '') -> dict:
@@ -106,7 +108,7 @@ def measure(quick: bool = False) -> list:
     """Run rounds of relay then node; return figures {name, ours, peer, unit}."""
     # Quick: three short rounds, not one: a single 2 s round on a 2-core machine
     # moved the CPU ratio by 0.1 between runs.
-    duration, count = (2.0, ROUNDS) if quick else (8.0, ROUNDS)
+    duration, count = (2.0, ROUNDS) if quick else (10.0, ROUNDS)
     settings = argparse.Namespace(robot='puma600', errors=PUMA_ERRORS, order=2,
                                   rate=1000.0, duration=duration,
                                   domain=150 + os.getpid() % 60)
@@ -121,7 +123,11 @@ def measure(quick: bool = False) -> list:
              'unit': 'us'},
             {'name': 'node, 1 kHz, p99 latency to delivery vs a bare rclpy relay',
              'ours': median('node', 'p99_ms'), 'peer': median('relay', 'p99_ms'),
-             'unit': 'ms'}]
+             'unit': 'ms'},
+            {'name': f'node, 1 kHz, longest gap state to corrected pose over '
+                     f'{int(duration * 1000)} states, worst of {count} rounds, vs the relay',
+             'ours': max(run['max_ms'] for run in runs['node']),
+             'peer': max(run['max_ms'] for run in runs['relay']), 'unit': 'ms'}]
 
 
 def main(argv=None) -> int:
