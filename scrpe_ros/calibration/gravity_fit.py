@@ -16,16 +16,21 @@ sigma k_i / b_i with b_i = bound / max |tau_i| and sigma the robust deviation of
 residual components at the current step, as a Gaussian prior of deviation b_i would
 add.
 
-The joints a k goes to, when none are named (:func:`chosen_joints`, the rule): a joint
+The joints a k goes to, when none are named (:func:`chosen_fit`, the rule): a joint
 whose gravity torque over the fitted rows varies, standard deviation at least
 :data:`MIN_TORQUE_SPREAD` of its RMS (a torque that barely varies acts as a joint
 offset, which the geometric errors already hold), whose k column keeps at least
 :data:`MIN_NEW_DIRECTION` of its norm outside the span of the geometric columns (what
-the data can tell apart from the geometric errors), and for which the most compliant
-real drive (:data:`DRIVE_COMPLIANCE`) would move the rows, beyond what the geometric
-errors absorb, by at least the residual deviation (RMS per residual component) of the
-fit with all the joints that pass the first two tests: a smaller effect could be
-fitted only with an unphysical k (:func:`chosen_fit`).
+the data can tell apart from the geometric errors), and for which a k of
+:data:`EMPIRICAL_LOAD_FACTOR` times the most compliant real drive
+(:data:`DRIVE_COMPLIANCE`) would move the rows, beyond what the geometric errors
+absorb, by at least the residual deviation (RMS per residual component) of the fit with
+all the joints that pass the first two tests (:func:`chosen_fit`). A load term is
+empirical (it absorbs gravity-correlated errors beside the drives' compliance: on real
+arms wrist terms of 10-45x a drive's compliance predict new postures better); a joint
+that would need a k beyond that factor to reach the residual is one whose torque is
+too small to be the cause (a hand's centre of mass a few mm off the wrist's roll axis)
+and only overfits.
 
 The final fit is least squares (the geometric fit's robust loss was for the rows the
 missing term left as outliers); outliers are then the rows beyond the same threshold
@@ -50,7 +55,7 @@ from ..model.gravity import gravity_torques
 from ..model.rotations import frame_transforms
 
 #: A joint's torque varies enough when its standard deviation over the rows is this
-#: fraction of its RMS (:func:`chosen_joints`).
+#: fraction of its RMS (:func:`chosen_fit`).
 MIN_TORQUE_SPREAD = 0.2
 #: ... and its k column keeps this fraction of its norm beyond the geometric columns.
 MIN_NEW_DIRECTION = 0.05
@@ -58,6 +63,10 @@ MIN_NEW_DIRECTION = 0.05
 #: negative k) is reported as far outside them. A harmonic drive's stiffness is
 #: 1e3..1e6 N m/rad.
 DRIVE_COMPLIANCE = {True: (0.0, 1e-3), False: (0.0, 1e-5)}
+#: The rule's ceiling on an empirical load term, in units of the most compliant real
+#: drive: a joint is chosen when a k this many times :data:`DRIVE_COMPLIANCE` would
+#: move the rows by the residual deviation (:func:`chosen_fit`).
+EMPIRICAL_LOAD_FACTOR = 100.0
 #: Gauss-Newton steps at most, and the change of the residual (relative to it) at
 #: which they stop.
 MAX_STEPS = 30
@@ -161,8 +170,8 @@ def chosen_fit(model: MeasurementModel, result, holdout_data=None):
     Return (the joints the rule chooses, their LoadFit or None).
 
     The candidates (torque that varies and tells apart) are fitted together; those whose
-    real-drive effect reaches that fit's residual deviation are kept (and fitted again
-    when some are dropped).
+    real-drive effect times :data:`EMPIRICAL_LOAD_FACTOR` reaches that fit's residual
+    deviation are kept (and fitted again when some are dropped).
     """
     layout = model.robot.layout
     std = layout.join(result.std, result.frame_std[:6], result.frame_std[6:])
@@ -172,7 +181,8 @@ def chosen_fit(model: MeasurementModel, result, holdout_data=None):
     if not effects:
         return [], None
     trial = fit_load(model, result, list(effects), holdout_data)
-    joints = [name for name, effect in effects.items() if effect >= trial.sigma]
+    joints = [name for name, effect in effects.items()
+              if EMPIRICAL_LOAD_FACTOR * effect >= trial.sigma]
     if joints == list(effects) or not joints:
         return joints, trial if joints else None
     return joints, fit_load(model, result, joints, holdout_data)

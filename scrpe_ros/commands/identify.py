@@ -29,8 +29,8 @@ from .common import add_cache_arguments, add_force_argument, add_order_argument,
     add_output_argument, add_robot_argument, check_outputs, robot_from_args, seed_value, \
     write_outputs
 from .plots import check_plot_path, figure_bytes
-from ..calibration.gravity_fit import chosen_fit, fit_load, load_entry, load_summary, \
-    loaded_model, MIN_NEW_DIRECTION, MIN_TORQUE_SPREAD
+from ..calibration.gravity_fit import chosen_fit, EMPIRICAL_LOAD_FACTOR, fit_load, \
+    load_entry, load_summary, loaded_model, MIN_NEW_DIRECTION, MIN_TORQUE_SPREAD
 from ..calibration.identifiability import CONTRADICTS, DEFAULT_TOLERANCE, MODELS
 from ..calibration.identification import AUTO_LOSS, comparison_fit, DEFAULT_LOSS, \
     holdout_rows, Identifier, read_identification_data
@@ -149,8 +149,8 @@ def add_gravity_load_argument(p) -> None:
                         'gravity:): for the joints named, or with no names those whose '
                         'torque varies over the data enough to be told apart from a '
                         'joint offset (std >= 20 %% of its RMS, 5 %% of its column '
-                        'beyond the geometric ones, and the most compliant real drive '
-                        'would move the rows by the residual deviation)')
+                        'beyond the geometric ones, and 100x the most compliant real '
+                        'drive would move the rows by the residual deviation)')
 
 
 def plot_residuals(path: str, robot, result) -> bytes:
@@ -299,8 +299,9 @@ def fit_gravity_load(args, robot, identifier, result):
     joints = list(dict.fromkeys(args.gravity_load))
     if not joints:
         rule = (f'torque std >= {MIN_TORQUE_SPREAD:g} x its RMS over the fitted rows, '
-                f'{MIN_NEW_DIRECTION:g} of its column beyond the geometric ones, and a '
-                'real drive would move the rows by the residual deviation')
+                f'{MIN_NEW_DIRECTION:g} of its column beyond the geometric ones, and '
+                f'{EMPIRICAL_LOAD_FACTOR:g}x the most compliant real drive would move the '
+                'rows by the residual deviation')
     held = model.data.subset(result.holdout) if result.holdout.size else None
     if rule is None:
         load = fit_load(model, result, joints, held)

@@ -8,10 +8,12 @@ example-robot-data package (a test dependency), never copied. Its chain imports 
 the inertials of every link below each joint (the head branch, the hand) lumped in,
 checked against Pinocchio on the whole URDF; on FIGAROH's sessions
 (:mod:`test_tiago`, the shipped chain's geometry with example-robot-data's masses by
-joint name) the rule of ``--gravity-load`` gives no joint a k on 37 postures, so the
-held-out sessions are predicted exactly as by the geometric fit.
+joint name) the rule of ``--gravity-load`` gives a k to arm_2 .. arm_6 and predicts
+every held-out session better than the geometric fit: the RMS computed here from the
+errors and robot files written, with the test's own exact kinematics and torques.
 """
 
+import csv
 import importlib.metadata
 import os
 
@@ -20,7 +22,7 @@ import pinocchio
 import pytest
 from scrpe_ros.model.gravity import gravity_torques
 from scrpe_ros.urdf.urdf_import import parse_urdf, robot_from_urdf, yaml_dict
-from test_tiago import identify, URDF
+from test_tiago import identify, OTHERS, URDF
 import yaml
 
 pytestmark = pytest.mark.slow
@@ -76,11 +78,119 @@ def held_out_mm(doc):
     return [round(1e3 * entry['after']['rms'], 2) for entry in doc['validation']]
 
 
-def test_the_rule_gives_no_tiago_joint_a_k_on_37_postures(massive_tiago, capsys):
-    geometric, _ = identify(massive_tiago, capsys)
-    ruled, out = identify(massive_tiago, capsys, '--gravity-load')
-    assert 'gravity_load: no joint chosen' in out and 'gravity_load' not in ruled
-    assert held_out_mm(ruled) == held_out_mm(geometric) == [3.08, 2.84, 2.44]
+def rotation(axis: str, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = {'x': (1, 2), 'y': (2, 0), 'z': (0, 1)}[axis]
+    R = np.eye(4)
+    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+    return R
+
+
+def shift(x=0.0, z=0.0) -> np.ndarray:
+    T = np.eye(4)
+    T[0, 3], T[2, 3] = x, z
+    return T
+
+
+def frame(entry) -> np.ndarray:
+    """Return a robot file's base or tool: xyz, then rpy as Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = entry.get('rpy', (0.0, 0.0, 0.0))
+    T = rotation('z', y) @ rotation('y', p) @ rotation('x', r)
+    T[:3, 3] = entry.get('xyz', (0.0, 0.0, 0.0))
+    return T
+
+
+def own_frames(robot: dict, q, errors=None) -> list:
+    """Frames 0..N, link by link Rz(theta) Tz(d) Tx(a) Rx(alpha) Ry(beta), written out."""
+    out = [frame(robot.get('base', {}))]
+    for n, (joint, value) in enumerate(zip(robot['joints'], q)):
+        e = (errors or [{}] * len(q))[n]
+        theta = joint['theta'] + e.get('theta', 0.0)
+        d = joint['d'] + e.get('d', 0.0)
+        if joint['type'] == 'revolute':
+            theta += value
+        else:
+            d += value
+        out.append(out[-1] @ rotation('z', theta) @ shift(z=d)
+                   @ shift(x=joint['a'] + e.get('a', 0.0))
+                   @ rotation('x', joint['alpha'] + e.get('alpha', 0.0))
+                   @ rotation('y', joint.get('beta', 0.0) + e.get('beta', 0.0)))
+    return out
+
+
+def own_torques(robot: dict, q) -> np.ndarray:
+    """Gravity's torque (force) about (along) each joint: each body's weight, one by one."""
+    F = own_frames(robot, q)
+    g = np.array([0.0, 0.0, -9.81])
+    out = np.zeros(len(q))
+    for k, joint in enumerate(robot['joints']):
+        mass = joint['inertial']['mass']
+        centre = F[k + 1][:3, :3] @ np.array(joint['inertial']['com']) + F[k + 1][:3, 3]
+        for i in range(k + 1):
+            axis, point = F[i][:3, 2], F[i][:3, 3]
+            out[i] += axis @ (mass * g) if robot['joints'][i]['type'] == 'prismatic' \
+                else axis @ np.cross(centre - point, mass * g)
+    return out
+
+
+def held_out_rms_mm(masses: dict, fitted: dict, errors: dict, path: str) -> float:
+    """
+    Return the position RMS of a held-out session: exact FK, the test's own torques (mm).
+
+    ``masses``: the robot file fitted (its base frame is gravity's, -z up to the
+    chain's base); ``fitted``: the robot written by --output-robot (the estimated base
+    and tool); ``errors``: the errors file (its gravity_load applied row by row).
+    """
+    rows = list(csv.DictReader(open(path)))
+    names = [j['name'] for j in masses['joints']]
+    load = errors.get('gravity_load', {})
+    squares = []
+    for row in rows:
+        q = [float(row[name]) for name in names]
+        tau = own_torques(masses, q)
+        loaded = [dict(e) for e in errors['errors']]
+        for i, (joint, e) in enumerate(zip(masses['joints'], loaded)):
+            key = 'theta' if joint['type'] == 'revolute' else 'd'
+            e[key] = e.get(key, 0.0) + load.get(joint['name'], 0.0) * tau[i]
+        pose = own_frames(fitted, q, loaded)[-1] @ frame(fitted['tool'])
+        measured = np.array([float(row[c]) for c in ('x1', 'y1', 'z1')])
+        squares.append(np.sum((pose[:3, 3] - measured) ** 2))
+    return 1e3 * float(np.sqrt(np.mean(squares)))
+
+
+def identified_files(massive_tiago, capsys, *options):
+    doc, out = identify(massive_tiago, capsys, *options)
+    directory = massive_tiago[1]
+    return doc, out, yaml.safe_load((directory / 'r.yaml').read_text()), \
+        yaml.safe_load((directory / 'e.yaml').read_text())
+
+
+def test_the_rule_predicts_every_held_out_session_better(massive_tiago, capsys):
+    masses = yaml.safe_load(open(massive_tiago[0]).read())
+    geometric, _, geometric_robot, geometric_errors = identified_files(massive_tiago, capsys)
+    ruled, out, robot, errors = identified_files(massive_tiago, capsys, '--gravity-load')
+    # The rule: the shoulder, elbow and wrist joints whose torque varies; not arm_1
+    # (vertical axis), the torso (a constant weight), nor arm_7 (0.03 N m from the
+    # hand's centre 2 mm off its axis: 2900x a drive would be needed).
+    chosen = [f'arm_{i}_joint' for i in range(2, 7)]
+    assert ruled['gravity_load']['joints'] == chosen, out
+    assert '100x the most compliant real drive' in ruled['gravity_load']['rule']
+    assert sorted(errors['gravity_load']) == chosen
+    # Wrist terms read as empirical (the study's 10-45x a drive's compliance).
+    far = ruled['gravity_load']['far_outside_real_drives']
+    assert any(line.startswith('arm_6_joint') for line in far)
+    ours, theirs = [], []
+    for n, path in enumerate(OTHERS):
+        ours.append(held_out_rms_mm(masses, robot, errors, path))
+        theirs.append(held_out_rms_mm(masses, geometric_robot, geometric_errors, path))
+        # The command's own figure (its order-2 model) agrees with the exact pose.
+        assert ours[-1] == pytest.approx(
+            1e3 * ruled['validation'][n]['after']['rms'], abs=0.02)
+    assert theirs == pytest.approx([3.08, 2.84, 2.44], abs=0.02)
+    print('held out, exact FK (mm): geometric', theirs, 'with the term', ours)
+    assert all(a < b for a, b in zip(ours, theirs)), (ours, theirs)
+    # The figures of docs/calibration.md.
+    assert held_out_mm(ruled) == pytest.approx([2.90, 2.73, 2.18], abs=0.011)
 
 
 def test_a_named_tiago_joint_is_reported_with_its_statistics(massive_tiago, capsys):
