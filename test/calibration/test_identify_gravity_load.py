@@ -19,6 +19,7 @@ from scrpe_ros.cli import main as cli_main
 from scrpe_ros.model.errors_file import read_errors_file
 from scrpe_ros.model.robot_file import load_robot
 from test_gravity_load import own_pose, robot_text
+import yaml
 
 pytestmark = pytest.mark.slow
 
@@ -129,3 +130,22 @@ def test_bad_gravity_load_arguments(session, capsys, tmp_path, argv, message):
                        '--no-cache', *argv])
     err = capsys.readouterr().err
     assert status == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_rule_chooses_no_joint_whose_torque_is_too_small(session, capsys, tmp_path):
+    # The same arm with masses a millionth of its own: 100x the most compliant drive
+    # would move the rows by microns at most, far below the residual: no joint chosen.
+    _, robot_file, data, _ = session
+    doc = yaml.safe_load(open(robot_file).read())
+    for joint in doc['joints']:
+        joint['inertial']['mass'] *= 1e-6
+    doc['payload']['mass'] *= 1e-6
+    feather = tmp_path / 'feather.yaml'
+    feather.write_text(yaml.safe_dump(doc))
+    out = tmp_path / 'e.yaml'
+    status = cli_main(['identify', str(feather), data, '--output', str(out), '--no-cache',
+                       '--gravity-load'])
+    text = capsys.readouterr().out
+    assert status == 0
+    assert 'gravity_load: no joint chosen (torque std' in text and 'no load term' in text
+    assert 'gravity_load' not in yaml.safe_load(out.read_text())
