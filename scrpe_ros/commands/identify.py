@@ -178,20 +178,24 @@ def plot_residuals(path: str, robot, result) -> bytes:
     return figure_bytes(figure, path)
 
 
-def robot_document(robot, result, measured_in='fixed') -> dict:
+def fitted_robot(robot, result, measured_in='fixed'):
     """
-    Return the robot file (its own units) with the identified base and tool.
+    Return the robot with the identified base and tool (the robot file --output-robot).
 
     Measured in the tool, the estimated "base" is the target's pose: the base stays; a
     marker body's tool points are the report's (``tool_points``): the tool stays.
+    Gravity (given in the poses' frame) is turned with the base into the frame the new
+    base is relative to, so that the robot written gives the gravity torques the fit
+    used (its load term's ``mass_fingerprint`` is this robot's).
     """
-    base = robot.base_matrix() if measured_in == 'tool' \
-        else result.base @ robot.base_matrix()
+    moved = measured_in != 'tool'
+    base = result.base @ robot.base_matrix() if moved else robot.base_matrix()
     tool = robot.tool_matrix() if result.tool.ndim == 3 \
         else robot.tool_matrix() @ result.tool
-    frames = replace(robot, errors=None, base=Frame.from_matrix(base),
-                     tool=Frame.from_matrix(tool))
-    return frames.to_yaml_dict()
+    gravity = tuple(float(g) for g in result.base[:3, :3] @ np.asarray(robot.gravity)) \
+        if moved else robot.gravity
+    return replace(robot, errors=None, base=Frame.from_matrix(base),
+                   tool=Frame.from_matrix(tool), gravity=gravity)
 
 
 def run(args) -> int:
@@ -253,14 +257,15 @@ def run(args) -> int:
     relative = f'\nrelative to {args.output_robot}' if estimated else ''
     # Every output or none (a plot that cannot be drawn or a file that cannot be
     # written leaves none of them): all rendered first, then written together.
+    written = fitted_robot(robot, result, args.measured_in)
     outputs = [(args.output, yaml_text(
-        errors_file_data(robot, result.errors, gravity_load),
+        errors_file_data(written, result.errors, gravity_load),
         header=f'Identified by scrpe identify ({args.model}, order {args.order}) from '
                f'{args.measurements}\nrobot file units ({robot.length_unit}, '
                f'{robot.angle_unit}){relative}'))]
     if args.output_robot:
         outputs.append((args.output_robot, yaml_text(
-            robot_document(robot, result, args.measured_in),
+            written.to_yaml_dict(),
             header=f'{robot.source} with the base and tool identified by scrpe identify '
                    f'from {args.measurements}')))
     if args.report:

@@ -205,3 +205,36 @@ def test_a_named_tiago_joint_is_reported_with_its_statistics(massive_tiago, caps
     assert f'gravity_load arm_2_joint: k = {k:.4g}' in out
     # Better on two held-out sessions, worse on one, than the geometric 3.08 2.84 2.44.
     assert held_out_mm(doc) == pytest.approx([3.11, 2.82, 2.34], abs=0.011)
+
+
+def test_the_written_robot_and_errors_give_the_torques_and_poses_of_the_fit(massive_tiago,
+                                                                          capsys):
+    # --estimate-base moves the poses' frame to the tracker's: the robot file written
+    # turns gravity with it, so that r.yaml + e.yaml reproduce the fitted term exactly.
+    from scrpe_ros.evaluation.loaded import exact_with_load
+    from scrpe_ros.model.errors_file import read_errors_file
+    from scrpe_ros.model.robot_file import load_robot
+    masses = yaml.safe_load(open(massive_tiago[0]).read())
+    _, _, robot_doc, errors_doc = identified_files(massive_tiago, capsys, '--gravity-load')
+    assert robot_doc['gravity'] != [0.0, 0.0, -9.81]
+    assert np.linalg.norm(robot_doc['gravity']) == pytest.approx(9.81, abs=1e-9)
+    directory = massive_tiago[1]
+    robot = load_robot(str(directory / 'r.yaml'))
+    # The load term's mass_fingerprint is the written robot's (its gravity turned).
+    errors, gravity_load = read_errors_file(str(directory / 'e.yaml'), robot)
+    corrected = exact_with_load(robot, gravity_load)
+    rows = list(csv.DictReader(open(OTHERS[0])))[:20]
+    names = [j['name'] for j in masses['joints']]
+    for row in rows:
+        q = np.array([float(row[name]) for name in names])
+        # The fit's torques (the robot read, gravity -z there) are the written robot's,
+        # to the rounding of the file's numbers (12 digits).
+        tau = own_torques(masses, q)
+        assert np.abs(gravity_torques(robot, q) - tau).max() < 1e-10 * np.abs(tau).max()
+        loaded = [dict(e) for e in errors_doc['errors']]
+        for i, joint in enumerate(masses['joints']):
+            loaded[i]['theta'] = loaded[i].get('theta', 0.0) + \
+                errors_doc['gravity_load'].get(joint['name'], 0.0) * tau[i]
+        ours = corrected(q, errors).corrected
+        theirs = own_frames(robot_doc, q, loaded)[-1] @ frame(robot_doc['tool'])
+        assert np.abs(ours - theirs).max() < 1e-9
