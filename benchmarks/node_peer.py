@@ -11,7 +11,8 @@ with the same joint states (benchmarks/node_latency.py's driver: PUMA 600, secon
 order, shipped errors, 1 kHz, only ``~/corrected_pose`` subscribed), so that both see
 the same machine. Figures: CPU per state and p99 latency to delivery, medians of the
 rounds, and the longest gap from a joint state to its corrected pose in any round (1e4
-states a round at 1 kHz; 2e3 with --quick): the stalls a controller downstream sees. Over real DDS on this machine (localhost only, a domain ID from the PID).
+states a round at 1 kHz; 2e3 with --quick): the stalls a controller downstream sees.
+Over real DDS on this machine (localhost only, a domain ID from the PID).
 
 The rounds (:func:`rounds`) are benchmarks/node_vs_relay.py's too, which prints every
 run, takes other settings and runs another checkout's node beside this one's.
