@@ -207,8 +207,8 @@ def test_a_named_tiago_joint_is_reported_with_its_statistics(massive_tiago, caps
     assert held_out_mm(doc) == pytest.approx([3.11, 2.82, 2.34], abs=0.011)
 
 
-def test_the_written_robot_and_errors_give_the_fitted_torques_and_poses(massive_tiago,
-                                                                       capsys):
+def test_the_written_robot_and_errors_give_the_fitted_torques_and_poses(
+        massive_tiago, capsys):
     # --estimate-base moves the poses' frame to the tracker's: the robot file written
     # turns gravity with it, so that r.yaml + e.yaml reproduce the fitted term exactly.
     from scrpe_ros.evaluation.loaded import exact_with_load
