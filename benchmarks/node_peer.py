@@ -74,13 +74,15 @@ def one_run(settings, driver, cache_dir: str, relay: bool, pythonpath: str = '')
             'p99_ms': float(p99), 'sent': run['sent'], 'received': run['received']}
 
 
-def rounds(settings, count: int, baseline: str = '') -> dict:
+def rounds(settings, count: int, baseline: str = '', other_errors: str = '') -> dict:
     """
     Run ``count`` rounds of the relay, then the node; return {name: [run, ...]}.
 
     Names 'relay' and 'node', and 'base' with ``baseline``: the node of that checkout
-    (its directory first on PYTHONPATH) in each round after this one's. One driver
-    for all, one model cache, filled by a first start that is not measured.
+    (its directory first on PYTHONPATH) in each round after this one's; 'other' with
+    ``other_errors``: this node with that errors file instead (a load term, say) last
+    in each round. One driver for all, one model cache, filled by a first start that
+    is not measured.
     """
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     robot = node_latency.load_robot(node_latency.resolve(settings.robot, 'robots'))
@@ -88,14 +90,18 @@ def rounds(settings, count: int, baseline: str = '') -> dict:
     runs = {'relay': [], 'node': []}
     if baseline:
         runs['base'] = []
+    if other_errors:
+        runs['other'] = []
     try:
         with tempfile.TemporaryDirectory(prefix='scrpe_cache_') as cache_dir:
             process, _ = node_latency.start_and_wait(node_options(settings, False),
                                                      driver, cache_dir)
             node_latency.stop_node(process)  # the first start fills the cache
+            other = argparse.Namespace(**{**vars(settings), 'errors': other_errors})
             for _ in range(count):
                 for name in runs:
-                    runs[name].append(one_run(settings, driver, cache_dir, name == 'relay',
+                    runs[name].append(one_run(other if name == 'other' else settings,
+                                              driver, cache_dir, name == 'relay',
                                               baseline if name == 'base' else ''))
     finally:
         driver.close()

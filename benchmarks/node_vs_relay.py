@@ -4,7 +4,7 @@
 ``scrpe_node`` beside the bare rclpy relay, in one session (not a test: prints a table).
 
     .venv/bin/python benchmarks/node_vs_relay.py [--runs 3] [--duration 8] [--rate 1000]
-                                                 [--baseline DIR]
+                                                 [--baseline DIR] [--other-errors FILE]
 
 Each round drives the relay (benchmarks/rclpy_relay.py) and then the node with the same
 joint states (:mod:`node_latency`'s driver: best effort, ``--rate`` Hz for
@@ -13,7 +13,9 @@ that both see the same load on the machine. It prints the CPU per state and the 
 to delivery of each run and the medians, and the node's CPU as a multiple of the
 relay's (issue #20's target: at most 1.25, p99 at most 1 ms). ``--baseline DIR`` runs,
 in each round, the node of another checkout too (``DIR/scrpe_ros`` first on
-PYTHONPATH): before and after in one session. The rounds are ``scrpe bench``'s
+PYTHONPATH): before and after in one session. ``--other-errors FILE`` runs, in each
+round, this node with that errors file too (the load term's cost: the same robot's
+errors with ``gravity_load:`` beside ``--errors`` without). The rounds are ``scrpe bench``'s
 (:func:`node_peer.rounds`), with the settings given here.
 """
 
@@ -40,9 +42,12 @@ def main(argv=None) -> int:
     parser.add_argument('--baseline', metavar='DIR', default='',
                         help="also run the node of another checkout's scrpe_ros (e.g. "
                              'git worktree of main), in the same rounds')
+    parser.add_argument('--other-errors', metavar='FILE', default='',
+                        help='also run this node with another errors file (e.g. with '
+                             'gravity_load:), in the same rounds')
     args = parser.parse_args(argv)
     robot = node_latency.load_robot(node_latency.resolve(args.robot, 'robots'))
-    rows = node_peer.rounds(args, args.runs, args.baseline)
+    rows = node_peer.rounds(args, args.runs, args.baseline, args.other_errors)
     print(f'{robot.name} order {args.order}, {args.rate:g} Hz for {args.duration:g} s, '
           f'{args.runs} rounds, corrected_pose subscribed')
     print(f'{"":6} {"CPU us/state (runs)":<26} {"median":>7} {"p50 ms":>7} {"p99 ms":>7} '
@@ -59,6 +64,11 @@ def main(argv=None) -> int:
     if args.baseline:
         ratio = np.median([r['cpu_us'] for r in rows['base']]) / relay
         print(f'base / relay CPU per state: {ratio:.2f}')
+    if args.other_errors:
+        node = np.median([r['cpu_us'] for r in rows['node']])
+        other = np.median([r['cpu_us'] for r in rows['other']])
+        print(f'other / relay CPU per state: {other / relay:.2f}; other / node: '
+              f'{other / node:.3f}')
     return 0
 
 

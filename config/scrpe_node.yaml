@@ -11,8 +11,7 @@
     robot: puma600
     # error-parameter YAML (robot file units); seeds errors.*; empty: the robot file's
     # errors:, else zero; a file made for another robot (its fingerprint:) stops
-    # start-up; its load term (gravity_load:) is applied to the corrected poses and the
-    # compensation, and kept by persist_errors
+    # start-up; its load term (gravity_load:) seeds errors.gravity_load
     errors_file: puma600
     # model order, 1 (Eq. 15) or 2 (Eq. 15 + 16)
     order: 2
@@ -61,5 +60,6 @@
     marker_scale: 100.0
     # The current error parameters (SI, one value per joint) are the parameters
     # errors.theta, errors.d, errors.a, errors.alpha, errors.beta (and errors.base,
-    # errors.tool: x, y, z, rx, ry, rz); set here they override errors_file, e.g.
+    # errors.tool: x, y, z, rx, ry, rz; errors.gravity_load: the load term, k per
+    # joint); set here they override errors_file, e.g.
     # errors.theta: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -4,7 +4,9 @@
 ``scrpe show-errors``: the current errors of a running scrpe_node, as an errors file.
 
 Reads the node's ``errors.*`` parameters (SI) and prints them in its robot file's
-units, the format ``scrpe identify`` writes and ``scrpe update-errors`` reads.
+units, the format ``scrpe identify`` writes and ``scrpe update-errors`` reads: the
+load term ``errors.gravity_load`` as ``gravity_load:`` (with ``mass_fingerprint:``)
+when it is not all zero.
 rclpy is imported only when the command runs (:mod:`scrpe_ros.ros.client`).
 """
 
@@ -32,8 +34,8 @@ def run(args) -> int:
     with client.NodeClient(args.node, args.timeout,
                            lambda message: warn(args, message)) as node:
         robot = client.node_robot(node, args.robot)
-        errors = client.node_errors(node, robot)
+        errors, load = client.node_errors(node, robot, load=True)
     header = (f'Error parameters of {node.node} ({robot.name}; {robot.length_unit}, '
               f'{robot.angle_unit}), read by scrpe show-errors')
-    write_output(yaml_text(errors_file_data(robot, errors), header), args.output)
+    write_output(yaml_text(errors_file_data(robot, errors, load), header), args.output)
     return 0

@@ -10,9 +10,9 @@ units, joints and fingerprint) comes from the node itself; a file made for anoth
 robot is refused unless ``--force``. rclpy is imported only when the command runs
 (:mod:`scrpe_ros.ros.client`).
 
-A load term (``gravity_load:``) is not sent: the node reads it from its own
-``errors_file`` when it starts (and keeps it when it persists updates). A file with
-one is pushed without it, with a warning line and exit status 1.
+The load term (``gravity_load:``) goes with them, as ``errors.gravity_load`` (k per
+joint, SI, 0 where the file has none): the node then corrects with exactly the file's
+errors and load term, from the same update. A file without one sets the node's to zero.
 """
 
 import sys
@@ -27,8 +27,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         'update-errors', help='push an errors file into a running scrpe_node',
         description='Read an errors file (robot file units, as scrpe identify writes '
-                    "it), convert it to the node's SI errors.* parameters and send "
-                    'them to <node>/update_error_parameters, all or nothing. Exit '
+                    "it), convert it to the node's SI errors.* parameters (its "
+                    'gravity_load: as errors.gravity_load) and send them to '
+                    '<node>/update_error_parameters, all or nothing. Exit '
                     'status 0 when the node accepted them (and, with persist_errors, '
                     'wrote them to its errors file), 1 when it applied them but could '
                     'not write them or did not answer in time, 2 when it refused them.')
@@ -52,7 +53,7 @@ def run(args) -> int:
         if errors is None:
             errors, load = errors_file(args, path, robot, load=True)
         try:
-            accepted, reason, sent = client.push_errors(node, robot, errors)
+            accepted, reason, sent = client.push_errors(node, robot, errors, load)
         except client.UnknownOutcome as exc:
             # Not a failure: never say an update failed that may have been applied.
             print(f'scrpe update-errors: unknown: {exc}', file=sys.stderr)
@@ -68,21 +69,19 @@ def run(args) -> int:
         print(f'{node.node} accepted the errors of {args.errors} ({robot.name}, '
               f'{robot.dof} joints), in SI:')
     for name, values in sent.items():
-        key = name.split('.', 1)[1]
-        unit = ('x y z m, rx ry rz rad' if key in FRAMES
-                else 'rad' if key in ANGLE_KEYS else 'm')
-        print(f'  {name} [{unit}]: ' + ' '.join(f'{v:.9g}' for v in values))
+        print(f'  {name} [{sent_unit(name)}]: ' + ' '.join(f'{v:.9g}' for v in values))
     if reason:
         sys.stdout.flush()
         print(f'scrpe update-errors: not persisted: {node.node} {reason} (the node '
               'corrects with them until it restarts, then with what its errors file holds: '
               'send them again once it can be written)', file=sys.stderr)
         return 1
-    if load:
-        sys.stdout.flush()
-        print(f'scrpe update-errors: warning: {args.errors}: gravity_load '
-              f'({" ".join(load)}) not sent: {node.node} takes the load term from its '
-              'errors_file when it starts (the geometric errors above are applied)',
-              file=sys.stderr)
-        return 1
     return 0
+
+
+def sent_unit(name: str) -> str:
+    """Return the SI unit of a sent parameter's values, as the output shows it."""
+    key = name.split('.', 1)[1]
+    if key == 'gravity_load':
+        return 'rad/N m, m/N prismatic'
+    return 'x y z m, rx ry rz rad' if key in FRAMES else 'rad' if key in ANGLE_KEYS else 'm'

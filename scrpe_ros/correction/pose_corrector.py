@@ -192,13 +192,16 @@ class PoseCorrector:
         self._merger.set_max_joint_age(max_joint_age)
         self.max_joint_age = self._merger.max_joint_age
 
-    def set_errors(self, errors: Optional[np.ndarray]) -> None:
+    def set_errors(self, errors: Optional[np.ndarray], compiled=None) -> None:
         """
         Replace the error parameters (SI, (N, 5) or (5N + 12,)); used from the next state.
 
         They are pushed to the model here (:meth:`CompiledModel.recorder`), so that the
-        states that follow do not compare error vectors.
+        states that follow do not compare error vectors. ``compiled``: the same robot's
+        model to evaluate with from then on (another load term); None keeps it.
         """
+        if compiled is not None:
+            self.compiled = compiled
         self.errors = self.robot.layout.vector(errors)
         self._record = self.compiled.recorder(self.errors)
 

@@ -155,6 +155,24 @@ class OneConfiguration:
         return out
 
 
+#: Configurations (drawn in the joint ranges, seed 0) that the node's bound on k is over.
+BOUND_SAMPLES = 4096
+
+
+def largest_torques(robot: RobotDescription, samples: int = BOUND_SAMPLES) -> np.ndarray:
+    """
+    Return max |tau_i| per joint (N,) over ``samples`` configurations in the joint ranges.
+
+    What the node bounds a k by (k_i max |tau_i| within the small-error bound), as
+    ``scrpe identify`` bounds it over its data: drawn by
+    :meth:`~scrpe_ros.model.description.RobotDescription.sample_configurations` (seed 0),
+    so the same robot always gets the same bound. Zero for a robot without masses.
+    """
+    if not robot.has_masses:
+        return np.zeros(robot.dof)
+    return np.abs(gravity_torques(robot, robot.sample_configurations(samples))).max(axis=0)
+
+
 def load_vector(robot: RobotDescription, gravity_load: Optional[dict]) -> np.ndarray:
     """Return k per joint (N,), SI, of ``{JOINT: k}`` (zero for joints not named)."""
     k = np.zeros(robot.dof)

@@ -5,8 +5,9 @@ The rclpy side of ``scrpe update-errors`` and ``scrpe show-errors``.
 
 A short-lived client of one running ``scrpe_node``: it reads the node's robot from the
 node itself (the robot file it publishes on ``~/robot``), asks its standard parameter
-services for its ``errors.*`` parameters and sends new ones (with ``errors.base`` and
-``errors.tool`` where the node has them) to ``<node>/update_error_parameters``
+services for its ``errors.*`` parameters and sends new ones (with ``errors.base``,
+``errors.tool`` and the load term ``errors.gravity_load`` where the node has them) to
+``<node>/update_error_parameters``
 (rcl_interfaces/SetParametersAtomically, all or nothing). Every wait is bounded by one
 deadline; a node that is not there is a ``ValueError`` with one line.
 """
@@ -26,11 +27,12 @@ from std_msgs.msg import String
 import yaml
 
 from .parameters import (ALL_ERROR_PARAMETERS, error_parameter_key, ERROR_PARAMETERS,
-                         errors_from_parameters, FRAME_ERROR_PARAMETERS, parameter_slice,
-                         parameters_from_errors)
+                         errors_from_parameters, FRAME_ERROR_PARAMETERS, LOAD_PARAMETER,
+                         parameter_slice, parameters_from_errors)
 from .spin import check_log_directory
 from ..files import warn_stderr
 from ..model.description import robot_fingerprint, RobotDescription
+from ..model.gravity import load_vector
 from ..model.robot_file import load_robot, parse_robot
 from ..resources import resolve
 
@@ -207,14 +209,19 @@ def node_robot(client: NodeClient, robot: Optional[str] = None) -> RobotDescript
     return description
 
 
-def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
+def node_errors(client: NodeClient, robot: RobotDescription, load: bool = False):
     """
     Return the node's current errors, SI: the full vector (5N + 12,).
 
     The base and tool errors are those of ``errors.base`` / ``errors.tool``; a node
-    without these parameters has none (zero).
+    without these parameters has none (zero). ``load``: return (errors, the load term
+    {JOINT: k SI} of ``errors.gravity_load``, {} when it is all zero or not there).
     """
-    values = client.parameters(list(ALL_ERROR_PARAMETERS))
+    values = client.parameters(list(ALL_ERROR_PARAMETERS) + [LOAD_PARAMETER])
+    gravity_load = values.pop(LOAD_PARAMETER) or ()
+    if len(gravity_load) not in (0, robot.dof):
+        raise ValueError(f'{client.node} has {len(gravity_load)} {LOAD_PARAMETER} values, '
+                         f'its robot {robot.name} {robot.dof} joints')
     for name in ALL_ERROR_PARAMETERS:
         size = len(robot.layout.names[parameter_slice(name, robot.layout)])
         array = values[name]
@@ -223,30 +230,41 @@ def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
         elif array is None or len(array) != size:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
-    return robot.layout.vector(errors_from_parameters(values))
+    errors = robot.layout.vector(errors_from_parameters(values))
+    if not load:
+        return errors
+    return errors, {name: float(k) for name, k in zip(robot.joint_names, gravity_load)
+                    if k != 0}
 
 
 class UnknownOutcome(Exception):
     """A change was sent and no answer came: whether the node applied it is unknown."""
 
 
-def push_errors(client: NodeClient, robot: RobotDescription,
-                errors: np.ndarray) -> Tuple[bool, str, dict]:
+def push_errors(client: NodeClient, robot: RobotDescription, errors: np.ndarray,
+                gravity_load: Optional[dict] = None) -> Tuple[bool, str, dict]:
     """
     Send SI errors ((N, 5) or (5N + 12,)) in one call; return (accepted, reason, sent).
 
     The five ``errors.*`` link arrays always; ``errors.base`` and ``errors.tool`` when
-    the node has them (so that it then holds exactly the file's errors, zero where the
-    file has none). Base or tool errors for a node without them are refused here.
+    the node has them, and ``errors.gravity_load`` (the load term ``gravity_load``,
+    {JOINT: k SI}) when it has it and the robot has masses (so that it then holds exactly
+    the file's errors, zero where the file has none). Base or tool errors, or a load
+    term, for a node without them are refused here.
     """
     links, *frames = robot.layout.split(robot.layout.vector(errors))
     values = parameters_from_errors(links, robot.layout)
-    present = client.parameters(list(FRAME_ERROR_PARAMETERS))
-    for name, frame in zip(FRAME_ERROR_PARAMETERS, frames):
+    present = client.parameters(list(FRAME_ERROR_PARAMETERS) + [LOAD_PARAMETER])
+    wanted = [(name, frame, f"the file's {error_parameter_key(name)}_error")
+              for name, frame in zip(FRAME_ERROR_PARAMETERS, frames)]
+    if robot.has_masses or gravity_load:
+        wanted.append((LOAD_PARAMETER, load_vector(robot, gravity_load),
+                       "the file's gravity_load (an older scrpe_node?)"))
+    for name, frame, what in wanted:
         if present[name] is not None:
             values[name] = frame.tolist()
         elif np.any(frame != 0):
             raise ValueError(f'{client.node} has no {name} parameter, so it cannot take '
-                             f"the file's {error_parameter_key(name)}_error")
+                             f'{what}')
     accepted, reason = client.update_error_parameters(values)
     return accepted, reason, values

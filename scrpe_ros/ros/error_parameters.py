@@ -3,6 +3,11 @@
 """
 The node's error parameters ``errors.*``: declared, validated, read and persisted.
 
+``errors.gravity_load`` (the load term, :mod:`.parameters`) is one of them: declared
+with the others (zero for a robot without masses), set by the same updates, checked
+against the robot's largest gravity torques and persisted as the file's
+``gravity_load:``.
+
 What they mean, their names and their pure checks are :mod:`.parameters`'; this part
 holds them on the node. Persisting (``persist_errors``) runs on a worker thread of its
 own, beside the executor: a write (a temporary file, fsync, rename) takes milliseconds,
@@ -15,13 +20,14 @@ from typing import Callable, Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
-from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, error_parameter_key,
-                         ERROR_PARAMETERS, errors_from_parameters, FRAME_ERROR_PARAMETERS,
-                         parameters_from_errors)
+from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, check_load_values,
+                         error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
+                         FRAME_ERROR_PARAMETERS, LOAD_PARAMETER, parameters_from_errors)
 from ..files import unwritable_reason
 from ..model.description import RobotDescription
 from ..model.error_layout import ANGLE_KEYS
 from ..model.errors_file import errors_file_data
+from ..model.gravity import largest_torques, load_vector
 from ..model.yaml_files import write_yaml_atomic
 
 #: Why an update is refused before the node has a robot.
@@ -48,16 +54,20 @@ class ErrorParameters:
         self._writer_name = writer_name
         self._log = node.get_logger()
         self._writer = None  # made with the first update to persist
-        #: The load term in use ({JOINT: k SI}, from errors_file), kept when persisting.
-        self.gravity_load = {}
+        self._torques = (None, None)  # (robot, its largest_torques), for the bound on k
 
     @property
     def declared(self) -> bool:
         """Tell whether ``errors.*`` are declared: once, the first robot's, for good."""
         return self._node.has_parameter(ERROR_PARAMETERS[0])
 
-    def declare(self, robot: RobotDescription, errors: np.ndarray) -> None:
-        """Declare ``errors.*`` with ``errors`` (SI) as defaults; parameter overrides win."""
+    def declare(self, robot: RobotDescription, errors: np.ndarray,
+                gravity_load: Optional[dict] = None) -> None:
+        """
+        Declare ``errors.*`` with ``errors`` (SI) as defaults; parameter overrides win.
+
+        ``gravity_load`` ({JOINT: k SI}) is ``errors.gravity_load``'s default.
+        """
         dof = robot.dof
         defaults = parameters_from_errors(robot.layout.vector(errors), robot.layout)
         for name in ERROR_PARAMETERS:
@@ -69,6 +79,11 @@ class ErrorParameters:
             self._node.declare_parameter(name, defaults[name], self._descriptor(
                 f'{error_parameter_key(name)} errors x, y, z (m), rx, ry, rz (rad): a '
                 'small displacement of that frame in its own axes.'))
+        self._node.declare_parameter(
+            LOAD_PARAMETER, load_vector(robot, gravity_load).tolist(), self._descriptor(
+                f'load term k of the {dof} joints, base to tip: rad/N m (m/N for a '
+                'prismatic joint); the joint angle error gains k times its gravity torque; '
+                '0: none.'))
 
     def values(self) -> Dict[str, list]:
         """Return the current ``errors.*`` values, by name."""
@@ -77,6 +92,13 @@ class ErrorParameters:
     def current(self) -> np.ndarray:
         """Return the current errors (SI, :func:`.parameters.errors_from_parameters`)."""
         return errors_from_parameters(self.values())
+
+    def current_load(self, robot: Optional[RobotDescription]) -> dict:
+        """Return the current load term {JOINT: k SI} of ``robot`` (its k other than 0)."""
+        if robot is None or not self.declared:
+            return {}
+        values = self._node.get_parameter(LOAD_PARAMETER).value
+        return {name: float(k) for name, k in zip(robot.joint_names, values) if k != 0}
 
     def persist_problem(self) -> str:
         """Return '', or why ``errors_file`` cannot be written while persisting is on."""
@@ -90,16 +112,27 @@ class ErrorParameters:
         """Return '' when ``changes`` (errors.* name -> values) fit ``robot``, else why."""
         if robot is None:
             return NO_ROBOT_YET
-        return check_error_update(changes, robot.dof, self.max_error_length,
-                                  self.max_error_angle) or self.persist_problem()
+        reason = check_error_update(changes, robot.dof, self.max_error_length,
+                                    self.max_error_angle)
+        if not reason and LOAD_PARAMETER in changes:
+            reason = self.check_load(changes[LOAD_PARAMETER], robot)
+        return reason or self.persist_problem()
 
-    def persist_later(self, robot: RobotDescription, errors: np.ndarray) -> None:
-        """Write ``errors`` (SI) to ``errors_file`` on the writer thread (persist_errors)."""
+    def check_load(self, values: Sequence[float], robot: RobotDescription) -> str:
+        """Return '' when ``errors.gravity_load`` ``values`` fit ``robot``, else why."""
+        if self._torques[0] is not robot:
+            self._torques = (robot, largest_torques(robot))
+        return check_load_values(values, robot, self._torques[1], self.max_error_length,
+                                 self.max_error_angle)
+
+    def persist_later(self, robot: RobotDescription, errors: np.ndarray,
+                      gravity_load: dict) -> None:
+        """Write ``errors`` and the load term (SI) to ``errors_file`` on the writer thread."""
         if not self.persist:
             return
         if self._writer is None:
             self._writer = ErrorsWriter(self.write, self._write_failed)
-        self._writer.submit(robot, errors)
+        self._writer.submit(robot, errors, gravity_load)
 
     def after_written(self, then: Callable[[str], None]) -> None:
         """
@@ -117,10 +150,10 @@ class ErrorParameters:
         """Tell whether every update handed to :meth:`persist_later` is written, or failed."""
         return self._writer is None or self._writer.drain(0.0)
 
-    def write(self, robot: RobotDescription, errors: np.ndarray) -> None:
-        """Write ``errors`` (SI) to ``errors_file`` atomically, in the robot file's units."""
+    def write(self, robot: RobotDescription, errors: np.ndarray, gravity_load: dict) -> None:
+        """Write ``errors`` and the load term (SI) to ``errors_file`` atomically, file units."""
         write_yaml_atomic(self.errors_file, errors_file_data(
-            robot, errors, self.gravity_load), header=(
+            robot, errors, gravity_load), header=(
             f'Error parameters of {robot.name} ({robot.length_unit}, '
             f'{robot.angle_unit}), written by {self._writer_name} on update.'))
 
@@ -156,10 +189,11 @@ class ErrorsWriter:
     """
     Writes the newest errors handed to it, on a thread of its own, then runs what waits.
 
-    ``write(robot, errors)`` writes a file; ``failed(exc)`` returns the one line of a
-    write that raised. Errors that come while a write is under way replace each other:
-    the next write has the newest. :meth:`after_written` runs a function after the
-    writes of everything submitted so far, with '' or the failure's line.
+    ``write(robot, errors, gravity_load)`` writes a file; ``failed(exc)`` returns the
+    one line of a write that raised. Errors that come while a write is under way
+    replace each other: the next write has the newest. :meth:`after_written` runs a
+    function after the writes of everything submitted so far, with '' or the failure's
+    line.
     """
 
     def __init__(self, write: Callable, failed: Callable[[BaseException], str]):
@@ -175,10 +209,10 @@ class ErrorsWriter:
         self._thread = threading.Thread(target=self._run, name='persist_errors', daemon=True)
         self._thread.start()
 
-    def submit(self, robot, errors) -> None:
-        """Write ``errors`` of ``robot`` next (instead of any waiting)."""
+    def submit(self, *update) -> None:
+        """Write ``update`` (what ``write`` takes) next, instead of any waiting."""
         with self._condition:
-            self._newest = (robot, errors)
+            self._newest = update
             self._condition.notify_all()
 
     def after_written(self, then: Callable[[str], None]) -> None:
@@ -212,11 +246,11 @@ class ErrorsWriter:
                 self._condition.wait_for(lambda: self._stopping or self._newest)
                 if self._stopping:
                     return
-                (robot, errors), self._newest = self._newest, None
+                update, self._newest = self._newest, None
                 self._current, self._waiting = self._waiting, []
                 self._busy = True
             try:
-                self._write(robot, errors)
+                self._write(*update)
                 problem = ''
             except Exception as exc:  # noqa: B902 (logged and answered, the node goes on)
                 problem = self._failed(exc)

@@ -8,9 +8,11 @@ answers a set of parameters (the standard parameter services, ``ros2 param set``
 ``~/update_error_parameters``): a read-only setting is refused with the reason it is
 fixed (:func:`~scrpe_ros.ros.parameters.fixed_reason`); the live settings of
 :data:`~scrpe_ros.ros.parameter_table.LIVE` (status period, health thresholds,
-max_joint_age, markers) and errors.* are checked as at start-up, in the node's words,
-then take effect from the next joint state or report on; accepted errors are written
-back to the errors file on a worker (persist_errors) before the update is answered.
+max_joint_age, markers) and errors.* (the load term ``errors.gravity_load`` with them)
+are checked as at start-up, in the node's words, then take effect from the next joint
+state or report on, the errors and the load term of one set together; accepted errors
+are written back to the errors file on a worker (persist_errors) before the update is
+answered.
 It uses the node's parts (``_holder``, ``_errors``, ``_path``, ``_health``,
 ``_status_timer``, ``_log``) that :class:`~scrpe_ros.ros.node.ScrpeNode` makes.
 """
@@ -24,13 +26,13 @@ from rclpy.parameter import Parameter
 from .error_parameters import NO_ROBOT_YET
 from .later_answer import LaterAnswer
 from .parameter_table import DOUBLE_SETTINGS, LIVE
-from .parameters import ALL_ERROR_PARAMETERS, check_error_names, check_live_settings, \
-    fixed_reason
+from .parameters import check_error_names, check_live_settings, fixed_reason, \
+    UPDATE_PARAMETERS
 from .spin import as_double
 from ..correction.health import HealthLimits
 
 #: The parameters an integer may set (``ros2 param set ... marker_rate 5``), as at start-up.
-DOUBLE_PARAMETERS = frozenset(DOUBLE_SETTINGS + ALL_ERROR_PARAMETERS)
+DOUBLE_PARAMETERS = frozenset(DOUBLE_SETTINGS + UPDATE_PARAMETERS)
 #: The settings of the health verdict (:class:`~scrpe_ros.correction.health.HealthLimits`' fields).
 HEALTH_SETTINGS = tuple(field.name for field in dataclasses.fields(HealthLimits))
 #: The settings of ~/markers.
@@ -94,7 +96,7 @@ class LiveParameters:
         reason = check_live_settings({p.name: p.value for p in parameters if p.name in LIVE})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
-        changes = {p.name: p.value for p in parameters if p.name in ALL_ERROR_PARAMETERS}
+        changes = {p.name: p.value for p in parameters if p.name in UPDATE_PARAMETERS}
         if not changes:
             return SetParametersResult(successful=True)
         reason = self._errors.check(changes, self._holder.robot)
@@ -105,7 +107,7 @@ class LiveParameters:
         settings = [p.name for p in parameters if p.name in LIVE]
         if settings:
             self._apply_settings(settings)
-        self._apply_errors([p.name for p in parameters if p.name in ALL_ERROR_PARAMETERS])
+        self._apply_errors([p.name for p in parameters if p.name in UPDATE_PARAMETERS])
 
     def _apply_settings(self, names) -> None:
         """
@@ -136,16 +138,17 @@ class LiveParameters:
         """
         Let the validated errors.* take effect, all at once.
 
-        The model's errors change from the next joint state on; the errors file is
-        written beside the executor (persist_errors).
+        The model's errors and load term change together from the next joint state on;
+        the errors file is written beside the executor (persist_errors).
         """
         model = self._holder.model
         if not changed or model is None or model.robot is not self._holder.robot:
             return  # no errors changed, or a model is being installed
         errors = self._errors.current()
-        model.corrector.set_errors(errors)
+        load = self._errors.current_load(model.robot)
+        self._holder.set_errors(errors, load)
         self._log.info(f'error parameters updated ({", ".join(changed)})')
-        self._errors.persist_later(model.robot, errors)
+        self._errors.persist_later(model.robot, errors, load)
 
     def _update_error_parameters(self, request, response):
         """

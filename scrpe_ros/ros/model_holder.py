@@ -14,7 +14,7 @@ one assignment: a replacement that fails leaves the old model whole.
 """
 
 import concurrent.futures
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 import functools
 import threading
 from typing import Callable, Optional
@@ -40,14 +40,36 @@ class ModelSettings:
     max_joint_age: float
 
 
+def loaded_future(jacobian: concurrent.futures.Future,
+                  gravity_load: dict) -> concurrent.futures.Future:
+    """Return a Future of ``jacobian``'s result with the load term (itself without one)."""
+    if not gravity_load:
+        return jacobian
+    out = concurrent.futures.Future()
+
+    def done(future):
+        if future.exception() is not None:
+            out.set_exception(future.exception())
+        else:
+            out.set_result(with_load(future.result(), gravity_load))
+    jacobian.add_done_callback(done)
+    return out
+
+
 @dataclass(frozen=True)
 class Model:
     """One robot's model, ready to correct: all of it or none of it is in use."""
 
     robot: RobotDescription
     corrector: PoseCorrector
-    #: The compensation Jacobian, loading (a Future of a compiled Jacobian).
+    #: The compensation Jacobian with the load term, loading (a Future of a compiled
+    #: Jacobian).
     jacobian: concurrent.futures.Future
+    #: The compiled model and the Jacobian (a Future) without the load term.
+    compiled: CompiledModel = None
+    plain_jacobian: concurrent.futures.Future = None
+    #: The load term in use, {JOINT: k SI}.
+    gravity_load: dict = field(default_factory=dict)
 
     @property
     def facts(self) -> tuple:
@@ -93,14 +115,31 @@ class ModelHolder:
         the first joint command does if it comes early.
         """
         settings = self.settings
-        load = gravity_load or {}
+        load = dict(gravity_load or {})
         corrector = PoseCorrector(robot, with_load(compiled, load), errors,
                                   prefix=settings.joint_prefix,
                                   max_joint_age=settings.max_joint_age)
         jacobian = concurrent.futures.ThreadPoolExecutor(max_workers=1).submit(
-            lambda: with_load(load_joint_jacobian(robot, 1, cache_dir=settings.cache_dir
-                                                  or None, warn=self._warn), load))
-        return Model(robot, corrector, jacobian)
+            lambda: load_joint_jacobian(robot, 1, cache_dir=settings.cache_dir or None,
+                                        warn=self._warn))
+        return Model(robot, corrector, loaded_future(jacobian, load), compiled, jacobian,
+                     load)
+
+    def set_errors(self, errors, gravity_load: dict) -> None:
+        """
+        Correct with ``errors`` and the load term ``gravity_load`` (SI) from the next state.
+
+        One update: the corrector takes both in one step (and the compensation its
+        Jacobian with the same term); the joint states merged so far are kept.
+        """
+        model = self.model
+        load = dict(gravity_load)
+        if load == model.gravity_load:
+            model.corrector.set_errors(errors)
+            return
+        model.corrector.set_errors(errors, with_load(model.compiled, load))
+        self.model = replace(model, jacobian=loaded_future(model.plain_jacobian, load),
+                             gravity_load=load)
 
     def use(self, model: Model) -> None:
         """Correct with ``model`` from the next joint state on."""

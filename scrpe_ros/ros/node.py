@@ -40,8 +40,9 @@ It publishes the robot it runs as a robot file (YAML, its own units) on ``~/robo
 ``scrpe update-errors`` and ``scrpe show-errors`` read errors files against.
 
 The error parameters are the parameters ``errors.theta``, ``errors.d``, ``errors.a``,
-``errors.alpha``, ``errors.beta`` (double arrays of length N, SI) and ``errors.base``,
-``errors.tool`` (double[6]: x, y, z, rx, ry, rz, SI). They change through
+``errors.alpha``, ``errors.beta`` (double arrays of length N, SI), ``errors.base``,
+``errors.tool`` (double[6]: x, y, z, rx, ry, rz, SI) and the load term
+``errors.gravity_load`` (double[N], k per joint, rad/N m or m/N). They change through
 ``~/update_error_parameters`` (rcl_interfaces/SetParametersAtomically) or the standard
 parameter services, all-or-nothing, validated by :mod:`scrpe_ros.ros.parameters`.
 The numbers come from :func:`scrpe_ros.model_loading.load_compiled_model` and
@@ -89,8 +90,9 @@ from .markers import MarkerStream
 from .messages import message_class
 from .model_holder import DescriptionLoader, ModelHolder, ModelSettings
 from .parameter_table import help_text, LIVE, NODE_NAME
-from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, check_live_settings,
-                         check_settings, errors_from_parameters, parameters_from_errors)
+from .parameters import (check_error_update, check_live_settings, check_settings,
+                         errors_from_parameters, LOAD_PARAMETER, parameters_from_errors,
+                         UPDATE_PARAMETERS)
 from .settings import declare_settings
 from .spin import spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
@@ -99,6 +101,7 @@ from ..correction.outputs import OUTPUTS
 from ..correction.topics import MAX_QOS_DEPTH
 from ..model.description import output_frame
 from ..model.errors_file import starting_errors_and_load
+from ..model.gravity import load_vector
 from ..model.robot_file import load_robot
 from ..model.yaml_files import yaml_text
 from ..resources import resolve
@@ -159,6 +162,18 @@ UPDATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
 QUIET = PublisherEventCallbacks(use_default_callbacks=False)
 
 
+def error_parameters(robot, errors, gravity_load: dict) -> list:
+    """
+    Return the errors.* parameters of ``errors`` (SI, or {name: values}) and the load term.
+
+    ``errors`` None: the load term (``errors.gravity_load``) only.
+    """
+    values = {} if errors is None else errors if isinstance(errors, dict) \
+        else parameters_from_errors(robot.error_vector(errors))
+    values = {**values, LOAD_PARAMETER: load_vector(robot, gravity_load).tolist()}
+    return [Parameter(name, Parameter.Type.DOUBLE_ARRAY, v) for name, v in values.items()]
+
+
 def error_descriptor(description: str) -> ParameterDescriptor:
     """Return the descriptor of an error parameter: settable at run time."""
     return ParameterDescriptor(description=description, read_only=False)
@@ -179,7 +194,7 @@ class ScrpeNode(LiveParameters, Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        declare_settings(self, ALL_ERROR_PARAMETERS)
+        declare_settings(self, UPDATE_PARAMETERS)
         self.add_pre_set_parameters_callback(self._as_doubles)
         self._log = self.get_logger()
         # Every service's answers are sent again while rmw drops them (later_answer.py).
@@ -375,7 +390,8 @@ class ScrpeNode(LiveParameters, Node):
 
         The first time, the errors.* parameters are declared (errors_file, else the
         robot file's errors, else zero; overrides win). Later (a new URDF), the
-        errors are kept when the joint count matches, else zeroed with a warning.
+        errors are kept when the joint count matches, else zeroed with a warning (the
+        load term too, and when the new robot has no masses).
         The new model is made whole before it replaces the old one; on any failure
         (a ValueError that says why) the old one stays.
         """
@@ -385,22 +401,23 @@ class ScrpeNode(LiveParameters, Node):
         reread = errors.declared and self._reread_errors
         starting, load = starting_errors_and_load(robot, errors.errors_file) \
             if not errors.declared or reread else (None, None)
-        load = kept_load(robot, errors.gravity_load, self._log) if load is None else load
+        if load is None:
+            load = kept_load(robot, errors.current_load(previous), self._log)
         self._reread_errors = False
         holder.robot = robot  # what errors.* are checked against from here on
         try:
             if starting is not None and reread:
-                self.set_parameters([
-                    Parameter(name, Parameter.Type.DOUBLE_ARRAY, values) for name, values
-                    in parameters_from_errors(robot.error_vector(starting)).items()])
+                self.set_parameters(error_parameters(robot, starting, load))
             elif starting is not None:
-                errors.declare(robot, starting)
+                errors.declare(robot, starting, load)
+                load = errors.current_load(robot)  # an override wins
             initial = errors.values()
             zeroed = previous is not None and previous.dof != robot.dof
             if zeroed:
                 initial = parameters_from_errors(robot.layout.zero_vector(), robot.layout)
             reason = check_error_update(initial, robot.dof, errors.max_error_length,
-                                        errors.max_error_angle)
+                                        errors.max_error_angle) \
+                or errors.check_load(load_vector(robot, load).tolist(), robot)
             if reason:
                 raise ValueError(f'{errors.errors_file or "the errors.* parameters"}: '
                                  f'{reason}')
@@ -411,7 +428,6 @@ class ScrpeNode(LiveParameters, Node):
             holder.robot = previous
             raise
         holder.use(model)
-        errors.gravity_load = load
         self._path.use(model.corrector, frame)
         self._facts = model.facts + (('base_frame', frame),)
         # What clients read the node's errors files against (scrpe update-errors).
@@ -419,8 +435,9 @@ class ScrpeNode(LiveParameters, Node):
         if zeroed:
             self._log.warning(f'the new robot has {robot.dof} joints, the old one '
                               f'{previous.dof}: error parameters set to zero')
-            self.set_parameters([Parameter(name, Parameter.Type.DOUBLE_ARRAY, values)
-                                 for name, values in initial.items()])
+            self.set_parameters_atomically(error_parameters(robot, initial, load))
+        elif load != errors.current_load(robot):  # dropped for a new robot
+            self.set_parameters_atomically(error_parameters(robot, None, load))
 
     def _install_description(self, robot, compiled) -> None:
         """Start with, or replace the model by, a URDF's (on the executor)."""

@@ -24,6 +24,7 @@ from typing import Optional, Tuple
 
 from ..correction.pose_corrector import DEFAULT_MAX_JOINT_AGE
 from ..model.error_layout import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
+from ..model.gravity import BOUND_SAMPLES
 
 NODE_NAME = 'scrpe_node'
 
@@ -113,11 +114,9 @@ SETTINGS = (
     Setting('errors_file', 'string', '', 'error-parameter YAML (robot file units); seeds '
             "`errors.*`; empty: the robot file's `errors:`, else zero; a file made for "
             'another robot (its `fingerprint:`) stops start-up; its load term '
-            '(`gravity_load:`) is applied to the corrected poses and the compensation, and '
-            'kept by `persist_errors`', example='puma600',
-            fixed='read once (and written by `persist_errors`); the errors change through '
-            '`errors.*`, the load term only with the file (`scrpe update-errors` sends the '
-            'geometric part, says so and exits 1)'),
+            '(`gravity_load:`) seeds `errors.gravity_load`', example='puma600',
+            fixed='read once (and written by `persist_errors`); the errors and the load '
+            'term change through `errors.*`'),
     Setting('order', 'int', 2, 'model order, 1 (Eq. 15) or 2 (Eq. 15 + 16)', bounds=(1, 2),
             fixed='the model is derived for it'),
     Setting('cache_dir', 'string', '', 'model cache directory; empty: the default',
@@ -185,6 +184,15 @@ SETTINGS = (
             'x, y, z (m), rx, ry, rz (rad), as in the errors files; bounded by '
             '`max_error_length` / `max_error_angle`', live=True, in_params_file=False,
             default_text='from `errors_file` (`base_error:`, `tool_error:`), else zero'),
+    Setting('errors.gravity_load', 'double[N]', None, 'the load term: k per joint, base to '
+            "tip (rad/N m; m/N for a prismatic joint), 0: none; joint i's `errors.theta` "
+            '(`errors.d`) value gains k_i times its gravity torque at each state (the '
+            "robot's `inertial:`, `payload:`, `gravity:`), in the corrected poses and the "
+            'compensation; k other than 0 needs the masses, and k_i times the largest '
+            f'absolute torque over {BOUND_SAMPLES} configurations in the joint ranges must be '
+            'within `max_error_angle` (`max_error_length`); set with the other `errors.*` in '
+            'one update (`scrpe update-errors`)', live=True, in_params_file=False,
+            default_text='from `errors_file` (`gravity_load:`), else zero'),
 )
 #: The rows the node declares from the table, by name.
 DECLARED = {setting.name: setting for setting in SETTINGS if setting.declared}
@@ -251,7 +259,8 @@ PARAMS_FILE_HEADER = """\
 PARAMS_FILE_FOOTER = """\
     # The current error parameters (SI, one value per joint) are the parameters
     # errors.theta, errors.d, errors.a, errors.alpha, errors.beta (and errors.base,
-    # errors.tool: x, y, z, rx, ry, rz); set here they override errors_file, e.g.
+    # errors.tool: x, y, z, rx, ry, rz; errors.gravity_load: the load term, k per
+    # joint); set here they override errors_file, e.g.
     # errors.theta: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 """
 

@@ -18,6 +18,10 @@ Together they are the (N, 5) error array of :mod:`scrpe_ros.model.description` (
 ``ERROR_KEYS`` order). Beside them, ``errors.base`` and ``errors.tool`` are double
 arrays of six, the base's and the tool's (x, y, z, rx, ry, rz) errors, SI (m, rad);
 with them the errors are the full vector (5N + 12,) of :mod:`scrpe_ros.model.description`.
+
+``errors.gravity_load`` (double array of N, base to tip) is the load term: k_i per joint
+(rad/N m, m/N for a prismatic joint, SI), 0 for none; joint i's Dtheta (Dd) is then its
+``errors.theta`` (``errors.d``) value plus k_i tau_i(q) (:mod:`scrpe_ros.model.gravity`).
 """
 
 import math
@@ -26,6 +30,7 @@ from typing import Dict, Mapping, Optional, Sequence
 import numpy as np
 
 from .parameter_table import DECLARED, LIVE
+from ..model.description import RobotDescription
 from ..model.error_layout import ERROR_KEYS, ErrorLayout, FRAMES, small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
@@ -34,6 +39,10 @@ ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)
 FRAME_ERROR_PARAMETERS = tuple('errors.' + frame for frame in FRAMES)
 #: Every error parameter the node has: the five link arrays, then base and tool.
 ALL_ERROR_PARAMETERS = ERROR_PARAMETERS + FRAME_ERROR_PARAMETERS
+#: The load term: k per joint, base to tip (SI: rad/N m, m/N prismatic); 0: no term.
+LOAD_PARAMETER = 'errors.gravity_load'
+#: What one update may set: the error parameters and the load term.
+UPDATE_PARAMETERS = ALL_ERROR_PARAMETERS + (LOAD_PARAMETER,)
 
 
 def error_parameter_key(name: str) -> str:
@@ -50,13 +59,13 @@ def parameter_slice(name: str, layout: ErrorLayout) -> slice:
 def check_error_names(names: Sequence[str]) -> str:
     """Names in an update request: known ``errors.*`` names, each at most once."""
     if not names:
-        return ('no parameters given (expected some of ' + ', '.join(ALL_ERROR_PARAMETERS)
+        return ('no parameters given (expected some of ' + ', '.join(UPDATE_PARAMETERS)
                 + ')')
     seen = set()
     for name in names:
-        if name not in ALL_ERROR_PARAMETERS:
+        if name not in UPDATE_PARAMETERS:
             return (f'unknown parameter {name!r} (expected one of '
-                    + ', '.join(ALL_ERROR_PARAMETERS) + ')')
+                    + ', '.join(UPDATE_PARAMETERS) + ')')
         if name in seen:
             return f'parameter {name!r} given twice'
         seen.add(name)
@@ -101,14 +110,56 @@ def check_error_values(name: str, values: Sequence[float], dof: int,
 
 def check_error_update(changes: Mapping[str, Sequence[float]], dof: int,
                        max_error_length: float, max_error_angle: float) -> str:
-    """Check a set of ``errors.*`` arrays to apply together: every one must be valid."""
+    """
+    Check a set of ``errors.*`` arrays to apply together: every one must be valid.
+
+    The load term (``errors.gravity_load``) is checked against the robot's torques
+    (:func:`check_load_values`), not here.
+    """
     reason = check_error_names(list(changes))
     if reason:
         return reason
     for name, values in changes.items():
+        if name == LOAD_PARAMETER:
+            continue
         reason = check_error_values(name, values, dof, max_error_length, max_error_angle)
         if reason:
             return reason
+    return ''
+
+
+def check_load_values(values, robot: RobotDescription, largest: Sequence[float],
+                      max_error_length: float, max_error_angle: float) -> str:
+    """
+    ``errors.gravity_load``: N finite numbers, each k_i |tau_i| within the small-error bound.
+
+    ``largest``: max |tau_i| per joint (:func:`~scrpe_ros.model.gravity.largest_torques`,
+    over configurations in the joint ranges, as ``scrpe identify`` bounds k over its
+    data); the bound is ``max_error_angle`` (rad) for a revolute joint,
+    ``max_error_length`` (m) for a prismatic one. A k other than 0 needs the robot's
+    masses (``inertial:``): without them there are no torques for it.
+    """
+    name, count = LOAD_PARAMETER, robot.dof
+    if isinstance(values, (str, bytes)) or not hasattr(values, '__len__'):
+        return f'{name} must be an array of {count} numbers, got {values!r}'
+    if len(values) != count:
+        return f'{name} must have {count} values (one per joint), got {len(values)}'
+    for index, value in enumerate(values):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{name}[{index}] must be a number, got {value!r}'
+        if not math.isfinite(value):
+            return f'{name}[{index}] must be finite, got {value}'
+    if any(values) and not robot.has_masses:
+        return (f'{name}: the robot {robot.name!r} has no masses (inertial:), so no gravity '
+                'torques for a load term (all values must be 0)')
+    for index, (value, joint, torque) in enumerate(zip(values, robot.joints, largest)):
+        bound, unit, bound_name = (max_error_angle, 'rad', 'max_error_angle') \
+            if joint.revolute else (max_error_length, 'm', 'max_error_length')
+        if abs(value) * torque > bound:
+            per = 'N m' if joint.revolute else 'N'
+            return (f'{name}[{index}] = {value:g} {unit}/{per} ({joint.name}) times its '
+                    f'largest gravity torque {torque:.4g} {per} is {abs(value) * torque:.4g} '
+                    f'{unit}, beyond the small-error bound {bound:g} {unit} ({bound_name})')
     return ''
 
 

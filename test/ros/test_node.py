@@ -459,6 +459,9 @@ def refused_updates():
         ({'errors.beta': [0.0, -2 * MAX_ANGLE, 0.0, 0.0, 0.0, 0.0]}, 'max_error_angle'),
         ({'errors.theta': good, 'errors.d': [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]}, 'beyond'),
         ({'errors.theta': 0.5}, 'type'),
+        # puma600 has no masses: no gravity torques for a load term.
+        ({'errors.gravity_load': [0.0, 1e-5, 0.0, 0.0, 0.0, 0.0]}, 'has no masses'),
+        ({'errors.d': [1e-4] * 6, 'errors.gravity_load': [1e-6] * 6}, 'has no masses'),
     ]
 
 

@@ -1,6 +1,11 @@
 # Copyright 2026 The scrpe_ros authors
 # SPDX-License-Identifier: Apache-2.0
-"""The node's pure parameter validation and conversions (no rclpy, no DDS)."""
+"""
+The node's pure parameter validation and conversions (no rclpy, no DDS).
+
+The load term's bound is checked against the test's own gravity torques
+(:mod:`test_gravity_load`).
+"""
 
 import math
 
@@ -9,12 +14,14 @@ import numpy as np
 import pytest
 from scrpe_ros.model.error_layout import ERROR_KEYS
 from scrpe_ros.model.errors_file import load_errors
+from scrpe_ros.model.gravity import BOUND_SAMPLES, largest_torques
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.ros.parameters import (check_error_names, check_error_update,
                                       check_error_values, check_live_settings,
-                                      check_settings, ERROR_PARAMETERS,
+                                      check_load_values, check_settings, ERROR_PARAMETERS,
                                       errors_from_parameters, fixed_reason,
                                       parameters_from_errors)
+from test_gravity_load import own_torques, robot_text
 
 BOUND_LENGTH = 0.05
 BOUND_ANGLE = 0.1
@@ -161,3 +168,71 @@ def test_a_fixed_setting_says_why():
     assert 'read-only: fixed at start-up:' in fixed_reason('qos_depth')
     assert fixed_reason('status_period') == ''
     assert fixed_reason('errors.theta') == ''
+
+
+@pytest.fixture(scope='module')
+def loaded4(tmp_path_factory):
+    """Return the 4-joint arm with masses of :mod:`test_gravity_load` (j3 prismatic)."""
+    path = tmp_path_factory.mktemp('loaded4') / 'loaded4.yaml'
+    path.write_text(robot_text())
+    return load_robot(str(path))
+
+
+def test_the_bound_on_k_is_over_the_largest_torques_in_the_joint_ranges(loaded4):
+    # The test's own torques (body by body) at the configurations the bound is over.
+    q = loaded4.sample_configurations(BOUND_SAMPLES)
+    ours = np.abs([own_torques(row) for row in q]).max(axis=0)
+    np.testing.assert_allclose(largest_torques(loaded4), ours, rtol=1e-12, atol=1e-12)
+    assert ours[0] < 1e-12 < ours[1]  # j1's axis is vertical: gravity has no torque on it
+    assert np.array_equal(largest_torques(load_robot(robot_path('puma600'))), np.zeros(6))
+
+
+def check_load(robot, values):
+    return check_load_values(values, robot, largest_torques(robot), BOUND_LENGTH,
+                             BOUND_ANGLE)
+
+
+def test_the_load_term_is_checked_against_the_bound(loaded4):
+    largest = largest_torques(loaded4)
+    # j2 revolute (rad/N m, max_error_angle), j3 prismatic (m/N, max_error_length).
+    within = [0.0, 0.999 * BOUND_ANGLE / largest[1], -0.999 * BOUND_LENGTH / largest[2], 0.0]
+    assert check_load(loaded4, within) == ''
+    assert check_load(loaded4, [5.0, 0.0, 0.0, 0.0]) == ''  # no torque: no deflection
+    beyond = list(within)
+    beyond[1] = -1.001 * BOUND_ANGLE / largest[1]
+    reason = check_load(loaded4, beyond)
+    assert reason.startswith(f'errors.gravity_load[1] = {beyond[1]:g} rad/N m (j2) times '
+                             f'its largest gravity torque {largest[1]:.4g} N m is ')
+    assert reason.endswith('beyond the small-error bound 0.1 rad (max_error_angle)')
+    beyond = list(within)
+    beyond[2] = 1.001 * BOUND_LENGTH / largest[2]
+    assert check_load(loaded4, beyond).endswith(
+        'beyond the small-error bound 0.05 m (max_error_length)')
+    assert '(j3) times' in check_load(loaded4, beyond)
+
+
+@pytest.mark.parametrize('values, reason', [
+    ([0.0, 1e-5, 0.0], 'errors.gravity_load must have 4 values (one per joint), got 3'),
+    ([0.0, math.nan, 0.0, 0.0], 'errors.gravity_load[1] must be finite, got nan'),
+    ([0.0, 0.0, 0.0, -math.inf], 'errors.gravity_load[3] must be finite, got -inf'),
+    ([0.0, True, 0.0, 0.0], 'errors.gravity_load[1] must be a number, got True'),
+    (1e-5, 'errors.gravity_load must be an array of 4 numbers, got 1e-05'),
+])
+def test_bad_load_values_say_why(loaded4, values, reason):
+    assert check_load(loaded4, values) == reason
+
+
+def test_a_robot_without_masses_takes_no_load_term():
+    robot = load_robot(robot_path('puma600'))
+    assert check_load(robot, [0.0] * 6) == ''
+    assert check_load(robot, [0.0, 1e-6, 0.0, 0.0, 0.0, 0.0]) == (
+        "errors.gravity_load: the robot 'puma600' has no masses (inertial:), so no gravity "
+        'torques for a load term (all values must be 0)')
+
+
+def test_an_update_may_carry_the_load_term():
+    assert check_error_names(['errors.theta', 'errors.gravity_load']) == ''
+    # Checked against the robot's torques apart (check_load_values), not by the arrays' check.
+    assert check_error_update({'errors.theta': [0.0] * 3, 'errors.gravity_load': [1.0]}, 3,
+                              BOUND_LENGTH, BOUND_ANGLE) == ''
+    assert 'errors.gravity_load' in check_error_names(['errors.gamma'])

@@ -36,10 +36,11 @@ from scrpe_ros.ros.command_compensation import CommandCompensator
 from scrpe_ros.ros.error_parameters import ErrorsWriter
 from scrpe_ros.ros.joint_state_path import JointStatePath
 from scrpe_ros.ros.later_answer import answer_later, LaterAnswer, Resender
-from scrpe_ros.ros.model_holder import Model
+from scrpe_ros.ros.model_holder import Model, ModelHolder, ModelSettings
 from scrpe_ros.ros.node import ScrpeNode
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from test_gravity_load import ERRORS, LOAD, own_pose, robot_text
 
 
 class StandInPublisher:
@@ -442,3 +443,38 @@ def test_the_events_executor_is_kept_alive_after_its_node_stops(monkeypatch):
     (executor,) = [e for e in spin.RETIRED_EXECUTORS if not any(e is b for b in before)]
     # The list, the reference that outlives finalization, this name and the argument.
     assert sys.getrefcount(executor) >= 4
+
+
+def test_a_new_load_term_reaches_the_poses_and_the_compensation(tmp_path):
+    """One set_errors: the corrector and the compensation's Jacobian take the new term."""
+    robot_file = tmp_path / 'loaded4.yaml'
+    robot_file.write_text(robot_text())
+    robot = load_robot(str(robot_file))
+    holder = ModelHolder(ModelSettings(2, str(tmp_path / 'cache'), '', 1.0), print)
+    model = holder.make(robot, holder.load(robot), ERRORS, LOAD)
+    holder.use(model)
+    new_load = {'j2': -2e-5, 'j4': 1.5e-5}
+    new = ERRORS.copy()
+    new[:, 2] = [-1e-4, 2e-4, -3e-4, 1e-4]
+    holder.set_errors(new, new_load)
+    assert holder.model.corrector is model.corrector  # the merged joint states stay
+    q = np.array([0.4, -1.2, 0.15, 0.8])
+    np.testing.assert_allclose(holder.corrector.record(q.tolist())[:3],
+                               own_pose(q, new_load, new)[:3, 3], rtol=0, atol=1e-9)
+    assert holder.model.jacobian.result(60).gravity_load == new_load
+    answers = Answers()
+    compensator = CommandCompensator(StandInNode(), holder, answers, print)
+    try:
+        q_c = np.array([0.3, -0.9, 0.1, 0.6])
+        compensator.on_joint_command(command(robot.joint_names, q_c, 41))
+        assert answers.wait_for(1)
+        reached = own_pose(np.array(answers.sent[0].position), new_load, new)
+        target = own_pose(q_c, {}, np.zeros((4, 5)))
+        assert np.linalg.norm(own_pose(q_c, new_load, new)[:3, 3] - target[:3, 3]) > 1e-4
+        assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 1e-6
+    finally:
+        compensator.stop()
+    # Without a term: the plain model and Jacobian again, no per-state torques.
+    holder.set_errors(new, {})
+    assert holder.corrector.compiled is model.compiled
+    assert holder.model.jacobian is model.plain_jacobian
