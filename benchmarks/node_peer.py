@@ -80,9 +80,9 @@ def rounds(settings, count: int, baseline: str = '', other_errors: str = '') -> 
 
     Names 'relay' and 'node', and 'base' with ``baseline``: the node of that checkout
     (its directory first on PYTHONPATH) in each round after this one's; 'other' with
-    ``other_errors``: this node with that errors file instead (a load term, say) last
-    in each round. One driver for all, one model cache, filled by a first start that
-    is not measured.
+    ``other_errors``: this node with that errors file instead (a load term, say), after
+    'node' in one round and before it in the next. One driver for all, one model
+    cache, filled by a first start that is not measured.
     """
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     robot = node_latency.load_robot(node_latency.resolve(settings.robot, 'robots'))
@@ -98,8 +98,11 @@ def rounds(settings, count: int, baseline: str = '', other_errors: str = '') -> 
                                                      driver, cache_dir)
             node_latency.stop_node(process)  # the first start fills the cache
             other = argparse.Namespace(**{**vars(settings), 'errors': other_errors})
-            for _ in range(count):
-                for name in runs:
+            for index in range(count):
+                names = list(runs)
+                if other_errors and index % 2:  # each of the node's two runs first in half
+                    names = [{'node': 'other', 'other': 'node'}.get(n, n) for n in names]
+                for name in names:
                     runs[name].append(one_run(other if name == 'other' else settings,
                                               driver, cache_dir, name == 'relay',
                                               baseline if name == 'base' else ''))

@@ -15,7 +15,8 @@ relay's (issue #20's target: at most 1.25, p99 at most 1 ms). ``--baseline DIR``
 in each round, the node of another checkout too (``DIR/scrpe_ros`` first on
 PYTHONPATH): before and after in one session. ``--other-errors FILE`` runs, in each
 round, this node with that errors file too (the load term's cost: the same robot's
-errors with ``gravity_load:`` beside ``--errors`` without). The rounds are ``scrpe bench``'s
+errors with ``gravity_load:`` beside ``--errors`` without), before or after the other
+node run in alternate rounds. The rounds are ``scrpe bench``'s
 (:func:`node_peer.rounds`), with the settings given here.
 """
 

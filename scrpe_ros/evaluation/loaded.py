@@ -20,7 +20,8 @@ from dataclasses import fields
 import numpy as np
 
 from .compiled import evaluate_exact, EvaluationResult
-from ..model.gravity import load_vector, loaded_errors, OneConfiguration, robot_column
+from .torque_program import one_configuration_torques
+from ..model.gravity import load_vector, loaded_errors, robot_column
 
 
 def _stack(parts: list):
@@ -46,6 +47,7 @@ class LoadedModel:
         self.model = model
         self.gravity_load = dict(gravity_load)
         self.robot = model.robot
+        self._torques = None  # tau(q) of one configuration, made with the first recorder
 
     def __getattr__(self, name):
         return getattr(self.model, name)
@@ -88,13 +90,15 @@ class LoadedModel:
         """
         :meth:`CompiledModel.recorder`: ``record(q)`` at q's loaded errors.
 
-        The torques of one state in plain floats
-        (:class:`~scrpe_ros.model.gravity.OneConfiguration`), added to a copy of the
-        constant vector: the node's hot path.
+        The torques of one state (:func:`~.torque_program.one_configuration_torques`:
+        a native program, else plain floats), times k, added to a copy of the constant
+        vector: the node's hot path.
         """
         make = self.model.recorder
         constant = self.robot.layout.vector(errors).tolist()
-        torques = OneConfiguration(self.robot)
+        if self._torques is None:
+            self._torques = one_configuration_torques(self.robot)
+        torques = self._torques
         k = load_vector(self.robot, self.gravity_load).tolist()
         terms = [(i, robot_column(self.robot, i), k[i]) for i in range(self.robot.dof)
                  if k[i] != 0]

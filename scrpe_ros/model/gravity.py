@@ -104,9 +104,13 @@ class OneConfiguration:
             if body is not None else [0.0, 0.0, 0.0]
         self.g = [float(x) for x in robot.gravity]
 
-    def __call__(self, q) -> list:
-        """Return tau (N floats) at the joint values ``q`` (N floats, SI)."""
-        cos, sin = math.cos, math.sin
+    def __call__(self, q, cos=math.cos, sin=math.sin) -> list:
+        """
+        Return tau (N floats) at the joint values ``q`` (N floats, SI).
+
+        ``cos``, ``sin``: of the joint angles; other functions (and values for ``q``)
+        trace the same arithmetic (:mod:`scrpe_ros.evaluation.torque_program`).
+        """
         (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = \
             (row for row in self.base[:3])
         frames, centres = [], []
