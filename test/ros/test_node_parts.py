@@ -28,6 +28,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from scrpe_ros.correction.health import HealthLimits, StreamHealth
 from scrpe_ros.correction.pose_corrector import PoseCorrector
+from scrpe_ros.model.errors_file import errors_file_data
 from scrpe_ros.model.kinematics import exact_pose
 from scrpe_ros.model.robot_file import load_robot
 from scrpe_ros.model_loading import load_compiled_model, load_joint_jacobian
@@ -41,6 +42,7 @@ from scrpe_ros.ros.node import ScrpeNode
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from test_gravity_load import ERRORS, LOAD, own_pose, robot_text
+import yaml
 
 
 class StandInPublisher:
@@ -478,3 +480,57 @@ def test_a_new_load_term_reaches_the_poses_and_the_compensation(tmp_path):
     holder.set_errors(new, {})
     assert holder.corrector.compiled is model.compiled
     assert holder.model.jacobian is model.plain_jacobian
+
+
+def test_the_load_term_parameter_follows_the_robot(tmp_path, monkeypatch):
+    """errors.gravity_load: seeded by errors_file, set with the errors, dropped without masses."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    robot_file = tmp_path / 'loaded4.yaml'
+    robot_file.write_text(robot_text())
+    robot = load_robot(str(robot_file))
+    errors_file = tmp_path / 'errors.yaml'
+    errors_file.write_text(yaml.safe_dump(errors_file_data(robot, ERRORS, LOAD)))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=free_domain(),
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = ScrpeNode(context=context, parameter_overrides=[
+        Parameter('robot', value=str(robot_file)), Parameter('order', value=2),
+        Parameter('errors_file', value=str(errors_file)),
+        Parameter('cache_dir', value=str(tmp_path / 'cache')),
+        Parameter('marker_rate', value=0.0)])
+    try:
+        def load_parameter():
+            return list(node.get_parameter('errors.gravity_load').value)
+        assert load_parameter() == [LOAD.get(name, 0.0) for name in robot.joint_names]
+        assert node._holder.model.gravity_load == LOAD
+        # The errors and the term of one atomic set are one update.
+        new_load = {'j3': -1e-6, 'j4': 2e-5}
+        new = ERRORS.copy()
+        new[:, 0] += 1e-4
+        result = node.set_parameters_atomically([
+            Parameter('errors.theta', Parameter.Type.DOUBLE_ARRAY, new[:, 0].tolist()),
+            Parameter('errors.gravity_load', Parameter.Type.DOUBLE_ARRAY,
+                      [0.0, 0.0, -1e-6, 2e-5])])
+        assert result.successful, result.reason
+        q = np.array([0.2, -0.6, 0.1, 1.4])
+        np.testing.assert_allclose(node._corrector.record(q.tolist())[:3],
+                                   own_pose(q, new_load, new)[:3, 3], rtol=0, atol=1e-9)
+        # A robot of the same joints without masses: the term is dropped, the errors kept.
+        bare = yaml.safe_load(robot_text())
+        del bare['payload']
+        for joint in bare['joints']:
+            del joint['inertial']
+        bare_file = tmp_path / 'bare4.yaml'
+        bare_file.write_text(yaml.safe_dump(bare))
+        node._install(load_robot(str(bare_file)))
+        assert load_parameter() == [0.0] * 4
+        assert node._holder.model.gravity_load == {}
+        np.testing.assert_allclose(node._corrector.record(q.tolist())[:3],
+                                   own_pose(q, {}, new)[:3, 3], rtol=0, atol=1e-9)
+        refused = node.set_parameters([Parameter('errors.gravity_load',
+                                                 Parameter.Type.DOUBLE_ARRAY,
+                                                 [0.0, 1e-5, 0.0, 0.0])])[0]
+        assert not refused.successful and 'has no masses' in refused.reason
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
