@@ -104,9 +104,13 @@ class OneConfiguration:
             if body is not None else [0.0, 0.0, 0.0]
         self.g = [float(x) for x in robot.gravity]
 
-    def __call__(self, q) -> list:
-        """Return tau (N floats) at the joint values ``q`` (N floats, SI)."""
-        cos, sin = math.cos, math.sin
+    def __call__(self, q, cos=math.cos, sin=math.sin) -> list:
+        """
+        Return tau (N floats) at the joint values ``q`` (N floats, SI).
+
+        ``cos``, ``sin``: of the joint angles; other functions (and values for ``q``)
+        trace the same arithmetic (:mod:`scrpe_ros.evaluation.torque_program`).
+        """
         (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = \
             (row for row in self.base[:3])
         frames, centres = [], []
@@ -153,6 +157,24 @@ class OneConfiguration:
             else:
                 out[i] = mass * (zx * gx + zy * gy + zz * gz)
         return out
+
+
+#: Configurations (drawn in the joint ranges, seed 0) that the node's bound on k is over.
+BOUND_SAMPLES = 4096
+
+
+def largest_torques(robot: RobotDescription, samples: int = BOUND_SAMPLES) -> np.ndarray:
+    """
+    Return max |tau_i| per joint (N,) over ``samples`` configurations in the joint ranges.
+
+    What the node bounds a k by (k_i max |tau_i| within the small-error bound), as
+    ``scrpe identify`` bounds it over its data: drawn by
+    :meth:`~scrpe_ros.model.description.RobotDescription.sample_configurations` (seed 0),
+    so the same robot always gets the same bound. Zero for a robot without masses.
+    """
+    if not robot.has_masses:
+        return np.zeros(robot.dof)
+    return np.abs(gravity_torques(robot, robot.sample_configurations(samples))).max(axis=0)
 
 
 def load_vector(robot: RobotDescription, gravity_load: Optional[dict]) -> np.ndarray:
