@@ -57,7 +57,7 @@ def placements(robot, errors):
     """
     from scrpe_ros.model.kinematics import link_transforms
     from scrpe_ros.model.rotations import frame_transforms
-    links, base_error, tool_error = robot.layout.split(errors)
+    links, base_error, tool_error = robot.split_errors(errors)
     params = np.array([j.parameters() for j in robot.joints]) + links
     previous, out = robot.base_matrix() @ frame_transforms(base_error), []
     for theta, d, a, alpha, beta in params:
@@ -162,7 +162,7 @@ def input_forms(robot, q: np.ndarray, errors: np.ndarray) -> dict:
     batch = np.stack([q, q * 0.5, q * 0.25])
     wide = np.zeros((2, 2 * robot.dof))
     wide[0, ::2] = q
-    links = robot.layout.split(errors)[0]
+    links = robot.split_errors(errors)[0]
     return {'contiguous float64 q': (q, errors), 'q as a list': (q.tolist(), errors),
             'q as a tuple': (tuple(q.tolist()), errors), 'q a row of a 2D array': (
                 batch[0], errors),
@@ -203,7 +203,7 @@ def measure_forms(quick: bool = False) -> list:
     for name, (call, a, e) in calls.items():
         # The same bits as the contiguous float64 form of the same numbers.
         reference = model.pose_and_delta(np.array(a, dtype=float),
-                                         robot.layout.vector(e))
+                                         robot.error_vector(e))
         if not all(np.array_equal(x, y) for x, y in zip(call(), reference)):
             raise RuntimeError(f'one pose_and_delta, {name}: not the contiguous result')
         ours = _median_of_best(call, loops, inner) * 1e6

@@ -40,6 +40,7 @@ import numpy as np
 
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian, pose_jacobian
+from ..model.error_layout import ErrorValues
 from ..model.rotations import orthonormalize, rotation_log
 
 #: Weighted smallest singular value of J below which a configuration is near-singular.
@@ -246,7 +247,7 @@ def compensate(compiled: CompiledModel, jacobian: CompiledJacobian, q_c, errors,
     q_c = np.asarray(q_c, dtype=float)
     if q_c.shape != (robot.dof,) or not np.all(np.isfinite(q_c)):
         raise ValueError(f'commanded joint values must be {robot.dof} finite numbers')
-    errors = np.asarray(errors, dtype=float)
+    errors = ErrorValues.of(robot.layout, errors).vector
     search = _Search(compiled, jacobian, q_c, errors, tolerance)
     pose, _ = search.state(q_c)
     smallest = float(np.linalg.svd(search.weighted_jacobian(pose, q_c),

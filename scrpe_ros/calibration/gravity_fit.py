@@ -45,7 +45,7 @@ import numpy as np
 from .measurement_model import MeasurementModel
 from .residual_statistics import OUTLIER_QUANTILE, robust_sigma
 from ..evaluation.loaded import with_load
-from ..model.error_layout import MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
+from ..model.error_layout import ErrorValues, MAX_ERROR_ANGLE, MAX_ERROR_LENGTH
 from ..model.gravity import gravity_torques
 from ..model.rotations import frame_transforms
 
@@ -165,9 +165,11 @@ def chosen_fit(model: MeasurementModel, result, holdout_data=None):
     when some are dropped).
     """
     layout = model.robot.layout
-    std = layout.join(result.std, result.frame_std[:6], result.frame_std[6:])
+    std = ErrorValues.from_links(layout, result.std, result.frame_std[:6],
+                                 result.frame_std[6:]).vector
     effects = drive_effects(model, model.data.subset(result.rows),
-                            np.flatnonzero(np.isfinite(std)), layout.vector(result.errors),
+                            np.flatnonzero(np.isfinite(std)),
+                            ErrorValues.from_links(layout, result.errors).vector,
                             result.base, result.tool)
     if not effects:
         return [], None
@@ -189,7 +191,8 @@ def fit_load(model: MeasurementModel, result, joints: Sequence[str],
     robot = model.robot
     layout = robot.layout
     data = model.data.subset(result.rows)
-    std = layout.join(result.std, result.frame_std[:6], result.frame_std[6:])
+    std = ErrorValues.from_links(layout, result.std, result.frame_std[:6],
+                                 result.frame_std[6:]).vector
     free = [int(c) for c in np.flatnonzero(np.isfinite(std))]
     tau = gravity_torques(robot, data.q)
     index = [robot.joint_names.index(name) for name in joints]
@@ -200,7 +203,7 @@ def fit_load(model: MeasurementModel, result, joints: Sequence[str],
                          'carries has mass): no k to fit')
     columns = [(i, _joint_column(robot, i)) for i in index]
     prior = _bounds(robot, tau)[index]
-    errors = layout.vector(result.errors)
+    errors = ErrorValues.from_links(layout, result.errors).vector
     base, tool = np.array(result.base), np.array(result.tool)
     k = np.zeros(len(index))
     rows = data.rows_per_measurement
@@ -222,9 +225,9 @@ def fit_load(model: MeasurementModel, result, joints: Sequence[str],
         step = np.linalg.lstsq(A / scale, b, rcond=None)[0] / scale
         full = np.zeros(layout.size)
         full[free] = step[:len(free)]
-        links, base_step, tool_step = layout.split(full)
-        errors = errors + layout.join(links)
-        base, tool = base @ frame_transforms(base_step), tool @ frame_transforms(tool_step)
+        moved = ErrorValues.from_vector(layout, full)
+        errors = errors + ErrorValues.from_links(layout, moved.links).vector
+        base, tool = base @ frame_transforms(moved.base), tool @ frame_transforms(moved.tool)
         k = k + step[len(free):]
         if np.linalg.norm(A @ step) <= STEP_TOLERANCE * np.linalg.norm(b):
             converged = True
@@ -238,7 +241,7 @@ def fit_load(model: MeasurementModel, result, joints: Sequence[str],
     if holdout_data is not None and holdout_data.count:
         held_rows = fit.rows_residual(holdout_data, errors, base, tool)
         held = fit.norms(held_rows)
-    links, _, _ = layout.split(errors)
+    links = ErrorValues.from_vector(layout, errors).links.copy()
     fitted_rows = fit.residual(errors)
     threshold = OUTLIER_QUANTILE[rows] * sigma
     after = fit.norms(fitted_rows)

@@ -86,7 +86,7 @@ from .unit_hints import joint_unit_hint, quaternion_order_hint, unit_hint
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian
 from ..model.description import RobotDescription
-from ..model.error_layout import FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
+from ..model.error_layout import ErrorValues, FRAME_ERROR_KEYS, FRAME_ERROR_NAMES
 
 #: The default: least squares, refitted robustly when outliers or a second population are found.
 AUTO_LOSS = 'auto'
@@ -294,8 +294,8 @@ class Identifier:
         ident.free = sorted(free)
         layout = self.layout
         return IdentificationResult(
-            model=model, errors=errors.copy(), std=layout.split(std)[0], base=base,
-            tool=tool, frame_std=std[layout.frames], identifiability=ident,
+            model=model, errors=errors.copy(), std=ErrorValues.from_vector(layout, std).links,
+            base=base, tool=tool, frame_std=std[layout.frames], identifiability=ident,
             residual_before=start_norms, residual_after=self.model.norms(r), rows=rows,
             holdout=held, holdout_before=holdout_before,
             holdout_after=self.model.norms(holdout_r), iterations=iterations,

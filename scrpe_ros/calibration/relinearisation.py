@@ -15,7 +15,7 @@ import numpy as np
 
 from .least_squares import solve
 from .residual_statistics import robust_sigma
-from ..model.error_layout import ErrorLayout
+from ..model.error_layout import ErrorLayout, ErrorValues
 from ..model.rotations import frame_transforms
 
 #: Robust losses (:mod:`scrpe_ros.calibration.least_squares`) and their tuning constants k.
@@ -44,7 +44,7 @@ class Solution:
     @property
     def errors(self) -> np.ndarray:
         """Return the link errors, (N, 5)."""
-        return self.layout.split(self.x)[0]
+        return ErrorValues.from_vector(self.layout, self.x).links
 
 
 def relinearised_fit(residual: Callable, jacobian: Callable, layout: ErrorLayout,
@@ -73,9 +73,9 @@ def relinearised_fit(residual: Callable, jacobian: Callable, layout: ErrorLayout
         def unpack(values, base=base, tool=tool):
             full = x.copy()
             full[free] = values
-            errors, base_step, tool_step = layout.split(full)
-            return (errors, base @ frame_transforms(base_step),
-                    tool @ frame_transforms(tool_step))
+            step = ErrorValues.from_vector(layout, full)
+            return (step.links, base @ frame_transforms(step.base),
+                    tool @ frame_transforms(step.tool))
 
         def fun(values):
             return residual(*unpack(values)).ravel()
@@ -97,7 +97,7 @@ def relinearised_fit(residual: Callable, jacobian: Callable, layout: ErrorLayout
         x = layout.zero_vector()
         x[free_links] = step[free_links]
         base, tool = new_base, new_tool
-        r = residual(layout.split(x)[0], base, tool)
+        r = residual(ErrorValues.from_vector(layout, x).links, base, tool)
         history.append(float(np.sum(r ** 2)))
         sigma = max(robust_sigma(r), 1e-12 * reach)
         new_scale = None if k_loss is None else k_loss * sigma

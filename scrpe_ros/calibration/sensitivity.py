@@ -24,6 +24,7 @@ from ..evaluation.compiled import CompiledModel
 from ..evaluation.jacobians import CompiledJacobian, parameter_index, parameter_names, \
     pose_jacobian
 from ..model.description import RobotDescription
+from ..model.error_layout import ErrorValues
 
 
 @dataclass
@@ -88,8 +89,9 @@ def sweep(compiled: CompiledModel, q, errors, name: str, values) -> Sweep:
     values = np.asarray(values, dtype=float)
     position = np.empty(values.shape)
     orientation = np.empty(values.shape)
+    vector = ErrorValues.of(robot.layout, errors).vector
     for k, value in enumerate(values):
-        e = robot.layout.vector(errors)
+        e = vector.copy()
         e[index] = value
         result = compiled.evaluate(q, e)
         position[k] = result.position_error
@@ -126,7 +128,7 @@ def workspace_contributions(compiled: CompiledModel, jacobian: CompiledJacobian,
     All 5N + 12 parameters (links, base, tool) are ranked; ``errors`` in either
     form of :mod:`scrpe_ros.model.description`. Q is taken in chunks of :data:`WORKSPACE_CHUNK`.
     """
-    errors = compiled.robot.layout.vector(errors)
+    errors = ErrorValues.of(compiled.robot.layout, errors).vector
     Q = np.asarray(Q, dtype=float)
     position = np.zeros(errors.size)
     orientation = np.zeros(errors.size)

@@ -15,7 +15,7 @@ from typing import Callable, Sequence
 from ..files import atomic_open, unwritable_reason
 from ..model.description import ErrorsForAnotherRobot, RobotDescription
 from ..model.error_layout import describe_violations, small_error_violations
-from ..model.errors_file import read_errors_file, starting_errors
+from ..model.errors_file import read_error_values, starting_values
 from ..model.robot_file import load_robot
 from ..resources import resolve
 
@@ -201,7 +201,7 @@ def warn(args, message: str) -> None:
 
 def errors_file(args, path: str, robot: RobotDescription, load: bool = False):
     """
-    SI errors of the errors file ``path`` for ``robot`` (robot.load_errors).
+    SI errors of the errors file ``path`` for ``robot`` (errors_file.read_error_values).
 
     ``load``: return (errors, gravity_load), the file's load term too ({} when none).
 
@@ -213,7 +213,7 @@ def errors_file(args, path: str, robot: RobotDescription, load: bool = False):
         warn(args, f'{message}; used anyway (--force)')
 
     try:
-        errors, gravity_load = read_errors_file(
+        errors, gravity_load = read_error_values(
             path, robot, other_robot if getattr(args, 'force', False) else None)
     except ErrorsForAnotherRobot as exc:
         raise ValueError(f'{exc} (--force uses it anyway)') from None
@@ -222,7 +222,9 @@ def errors_file(args, path: str, robot: RobotDescription, load: bool = False):
 
 def errors_from_args(args, robot: RobotDescription, check=None, load: bool = False):
     """
-    SI errors (N, 5) from --errors, the robot file, or zeros (robot.starting_errors).
+    SI errors from --errors, the robot file, or zeros (errors_file.starting_values).
+
+    The errors are :class:`~scrpe_ros.model.error_layout.ErrorValues`.
 
     ``load``: return (errors, gravity_load), the errors file's load term too ({} when
     there is none), for the commands that apply it
@@ -236,7 +238,7 @@ def errors_from_args(args, robot: RobotDescription, check=None, load: bool = Fal
     """
     path = resolve(args.errors, 'errors') if getattr(args, 'errors', None) else ''
     errors, gravity_load = errors_file(args, path, robot, load=True) if path \
-        else (starting_errors(robot), {})
+        else starting_values(robot)
     if check is not None:
         check(errors, path or robot.source)
     violations = small_error_violations(errors, layout=robot.layout)

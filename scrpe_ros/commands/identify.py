@@ -39,6 +39,7 @@ from ..calibration.measurements import MEASURED_IN, ORIENTATION_FORMS
 from ..calibration.relinearisation import LOSSES
 from ..calibration.residual_statistics import repeat_noise
 from ..model.description import Frame
+from ..model.error_layout import ErrorValues
 from ..model.errors_file import errors_file_data
 from ..model.yaml_files import yaml_text
 from ..model_loading import load_compiled_model, load_error_jacobian
@@ -310,11 +311,11 @@ def fit_gravity_load(args, robot, identifier, result):
             print(f'gravity_load: no joint chosen ({rule}): no load term')
             return result, None
     load.rule = rule
-    links, base_std, tool_std = robot.layout.split(load.geometric_std)
+    std = ErrorValues.from_vector(robot.layout, load.geometric_std)
     changed = replace(result, errors=load.errors, base=load.base, tool=load.tool,
                       residual_after=load.residual_after, loss='linear', sigma=load.sigma,
-                      threshold=load.threshold, outliers=load.outliers, std=links,
-                      frame_std=np.concatenate([base_std, tool_std]))
+                      threshold=load.threshold, outliers=load.outliers, std=std.links,
+                      frame_std=np.concatenate([std.base, std.tool]))
     if held is not None:
         changed = replace(changed, holdout_after=load.holdout_after)
     return changed, load

@@ -168,7 +168,7 @@ def run_workspace(args, robot, compiled, errors) -> str:
                          'configurations (the RMS over more changes little)')
     if args.per_unit:
         errors = unit_errors(robot)
-    elif not np.any(errors):
+    elif not np.any(errors.vector):
         raise ValueError('all error parameters are zero: give --errors or --per-unit')
     Q = robot.sample_configurations(args.samples, args.seed)
     jacobian = with_load(load_error_jacobian(robot, args.order, cache_dir=args.cache_dir,

@@ -19,6 +19,7 @@ import numpy as np
 from ..evaluation.compiled import CompiledModel
 from ..evaluation.pose_record import PoseRecord
 from ..model.description import RobotDescription
+from ..model.error_layout import ErrorValues
 
 
 #: Default ``max_joint_age`` (s): a merged state whose oldest joint value is older than
@@ -172,8 +173,8 @@ class PoseCorrector:
     ``prefix`` is prepended to the robot file's joint names when matching (for a robot
     whose driver publishes ``ur_shoulder_pan_joint``, say). ``errors`` are SI, (N, 5)
     or the full vector (5N + 12,) with the base and tool errors
-    (:mod:`scrpe_ros.model.description`);
-    they are kept as the full vector.
+    (:mod:`scrpe_ros.model.description`), or :class:`ErrorValues`; they are kept as
+    ``values`` (:class:`ErrorValues`) and ``errors``, its read-only full vector.
     """
 
     def __init__(self, robot: RobotDescription, compiled: CompiledModel,
@@ -194,12 +195,13 @@ class PoseCorrector:
 
     def set_errors(self, errors: Optional[np.ndarray]) -> None:
         """
-        Replace the error parameters (SI, (N, 5) or (5N + 12,)); used from the next state.
+        Replace the error parameters (SI, any form of :meth:`ErrorValues.of`); used next state on.
 
         They are pushed to the model here (:meth:`CompiledModel.recorder`), so that the
         states that follow do not compare error vectors.
         """
-        self.errors = self.robot.layout.vector(errors)
+        self.values = ErrorValues.of(self.robot.layout, errors)
+        self.errors = self.values.vector
         self._record = self.compiled.recorder(self.errors)
 
     def record(self, q: Sequence[float]) -> PoseRecord:

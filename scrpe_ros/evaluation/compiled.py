@@ -10,8 +10,10 @@ Call convention (every compiled function, written down once):
 ``q``: joint values in SI (rad for revolute, m for prismatic), shape (N,) or (M, N).
 ``errors``: the error parameters in SI, either the full vector (5N + 12,) (links,
 then base and tool, :mod:`scrpe_ros.model.description`) or the link errors alone, shape (N, 5),
-columns (Dtheta, Dd, Da, Dalpha, Dbeta). ``T`` is the nominal pose
-base . 0T_N . tool and ``dT`` the model's change of it (first or second order),
+columns (Dtheta, Dd, Da, Dalpha, Dbeta), or
+:class:`~scrpe_ros.model.error_layout.ErrorValues` (read once, at entry, by
+:meth:`ErrorValues.of`; the native model gets the full vector). ``T`` is the nominal
+pose base . 0T_N . tool and ``dT`` the model's change of it (first or second order),
 each the top three rows of the 4x4 matrix, shape (..., 3, 4).
 :meth:`CompiledModel.evaluate` adds the corrected pose and the
 error magnitudes (:class:`EvaluationResult`); :meth:`CompiledModel.recorder` (one
@@ -39,6 +41,7 @@ from .native import native_module, stage_programs
 from .pose_record import finish_components, pose_record, PoseRecord, record_values
 from .tape import compile_functions, function_source, reuse_names, split_stages
 from ..model.description import RobotDescription
+from ..model.error_layout import ErrorLayout, ErrorValues
 from ..model.kinematics import exact_pose
 from ..model.rotations import ARRAYS, orthonormalize, rotation_log
 
@@ -155,6 +158,11 @@ def checked_joints(q, one: bool = False, *, dof: int):
 BACKENDS = ('native', 'python')
 
 
+def full_vector(errors, *, layout: ErrorLayout) -> np.ndarray:
+    """Return ``errors`` of any form as the full vector (5N + 12,) the C registers take."""
+    return ErrorValues.of(layout, errors).vector
+
+
 def native_backend(backend: Optional[str]):
     """
     Return the native module a model of ``backend`` uses, or None for the Python path.
@@ -203,7 +211,8 @@ class CompiledModel:
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
                 pose=True, joints=partial(checked_joints, dof=robot.dof),
-                errors=robot.layout.vector, link_shape=robot.layout.link_shape)
+                errors=partial(full_vector, layout=robot.layout),
+                link_shape=robot.layout.link_shape)
             return
         unpack = [', '.join(exported) + ', = s'] if exported else []
         error_lines = [f'{name} = e[{k}]' for k, name in enumerate(self.error_names)]
@@ -225,7 +234,7 @@ class CompiledModel:
         """Return ``errors`` (None, (N, 5) or (5N + 12,)) as the tape's flat tuple."""
         if errors is None:
             return self._zero
-        return tuple(self.robot.layout.vector(errors).tolist())
+        return tuple(full_vector(errors, layout=self.robot.layout).tolist())
 
     def _stage(self, errors):
         """Return the error-only part of the tape for ``errors`` (validated, cached)."""
@@ -352,14 +361,15 @@ class BoundModel:
     ``pose_and_delta(q)``, ``evaluate(q)``, ``records(q)`` and ``recorder()`` give what
     the model's calls give at ``errors``, bit for bit, from every form of ``q`` the
     model takes, without reading and checking the errors again on each call: the
-    loop of a caller whose errors stay fixed. ``errors`` is a read-only copy of the
-    full vector (5N + 12,): a later change to the caller's array changes nothing here.
+    loop of a caller whose errors stay fixed. ``values`` are the errors
+    (:class:`ErrorValues`), ``errors`` their read-only full vector (5N + 12,): a later
+    change to the caller's array changes nothing here.
     """
 
     def __init__(self, model: CompiledModel, errors=None):
         self.model = model
-        self.errors = model.robot.layout.vector(errors)
-        self.errors.flags.writeable = False
+        self.values = ErrorValues.of(model.robot.layout, errors)
+        self.errors = self.values.vector
         self._bound = self._stage = None
         if model._native is not None:
             self._bound = model._native.bind(self.errors)

@@ -32,7 +32,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from .compiled import joint_array, joint_offsets, joint_prologue, native_backend
+from .compiled import full_vector, joint_array, joint_offsets, joint_prologue, native_backend
 from .native import stage_programs
 from .tape import compile_functions, python_source, split_stages
 from ..model.description import RobotDescription
@@ -90,7 +90,8 @@ class CompiledJacobian:
                 *stage_programs(native, self.joint_names, joint_offsets(robot),
                                 self.error_names, early, late, exported, tape['outputs']),
                 pose=False, joints=partial(joint_array, dof=robot.dof),
-                errors=robot.layout.vector, link_shape=robot.layout.link_shape)
+                errors=partial(full_vector, layout=robot.layout),
+                link_shape=robot.layout.link_shape)
             return
         self._vector = compile_functions({'jacobian': python_source(
             tape, 'jacobian', jacobian_prologue(robot, joint_names, error_names),
@@ -103,7 +104,7 @@ class CompiledJacobian:
         if self._native is not None:
             out = self._native.outputs(block, errors)
         else:
-            e = self.robot.layout.vector(errors)
+            e = full_vector(errors, layout=self.robot.layout)
             out = np.empty((block.shape[0], 12 * self.columns))
             for k, column in enumerate(self._vector(np.ascontiguousarray(block.T),
                                                     e.tolist())):

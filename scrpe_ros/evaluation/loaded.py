@@ -19,7 +19,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from .compiled import evaluate_exact, EvaluationResult
+from .compiled import evaluate_exact, EvaluationResult, full_vector
 from ..model.gravity import load_vector, loaded_errors, OneConfiguration, robot_column
 
 
@@ -93,7 +93,7 @@ class LoadedModel:
         constant vector: the node's hot path.
         """
         make = self.model.recorder
-        constant = self.robot.layout.vector(errors).tolist()
+        constant = full_vector(errors, layout=self.robot.layout).tolist()
         torques = OneConfiguration(self.robot)
         k = load_vector(self.robot, self.gravity_load).tolist()
         terms = [(i, robot_column(self.robot, i), k[i]) for i in range(self.robot.dof)

@@ -24,7 +24,8 @@ of length 5N + 12, SI,
 
 (:func:`error_parameter_names`); an (N, 5) array is the same with zero base and tool
 errors, and is accepted everywhere. :class:`scrpe_ros.model.error_layout.ErrorLayout` owns this
-layout (:attr:`RobotDescription.layout`): every module reads it from there.
+layout (:attr:`RobotDescription.layout`): every module reads it from there; the core
+passes the values themselves as one :class:`~scrpe_ros.model.error_layout.ErrorValues`.
 
 The perturbed pose is
 
@@ -44,7 +45,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from .error_layout import ErrorLayout
+from .error_layout import ErrorLayout, ErrorValues
 from .rotations import frame_transforms, rpy_from_rotation
 
 LENGTH_UNITS = {'m': 1.0, 'mm': 1e-3, 'cm': 1e-2, 'inch': 0.0254}
@@ -138,7 +139,8 @@ class RobotDescription:
     A serial robot in classic DH form, base to tip, SI units inside.
 
     ``base`` and ``tool`` are None when the file has none (identity transforms);
-    ``errors`` is the file's errors (SI, as :func:`parse_errors` returns them) or None.
+    ``errors`` is the file's errors (:class:`ErrorValues`, as :func:`parse_errors` returns
+    them) or None.
     ``base_frame`` / ``tool_frame``: the names of the frame the pose is in and of the
     frame it is the pose of (the file's ``frames:``, a URDF's links), '' when unnamed.
     """
@@ -148,7 +150,7 @@ class RobotDescription:
     length_unit: str = 'm'
     angle_unit: str = 'rad'
     source: str = ''
-    errors: Optional[np.ndarray] = field(default=None, compare=False, repr=False)
+    errors: Optional[ErrorValues] = field(default=None, compare=False, repr=False)
     base: Optional[Frame] = None
     tool: Optional[Frame] = None
     base_frame: str = ''
@@ -218,13 +220,19 @@ class RobotDescription:
         """
         Return the full error vector (5N + 12,) of ``errors``: None, (N, 5) or (5N + 12,).
 
-        An (N, 5) array gets zero base and tool errors (see the module docstring).
+        An (N, 5) array gets zero base and tool errors (see the module docstring). A
+        new array (:meth:`error_values` for the read-only one).
         """
-        return self.layout.vector(errors)
+        return self.error_values(errors).vector.copy()
 
     def split_errors(self, errors) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(link errors (N, 5), base error (6,), tool error (6,)) of any error form."""
-        return self.layout.split(self.layout.vector(errors))
+        values = self.error_values(errors)
+        return values.links.copy(), values.base.copy(), values.tool.copy()
+
+    def error_values(self, errors=None) -> ErrorValues:
+        """Return ``errors`` of any form as this robot's :class:`ErrorValues` (its ``of``)."""
+        return ErrorValues.of(self.layout, errors)
 
     @property
     def reach(self) -> float:

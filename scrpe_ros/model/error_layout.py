@@ -14,11 +14,14 @@ robot's joint name (``arm_5_joint.alpha``). An (N, 5) array is the link errors a
 with zero base and tool errors. :class:`ErrorLayout` is the only place that knows
 where an entry sits, how many there are, what each is called, its unit and its
 small-error bound; :attr:`scrpe_ros.model.description.RobotDescription.layout` is the robot's.
+:class:`ErrorValues` is the values themselves, the one shape the core passes around
+(links, base and tool, and the full vector), from the errors file to the C registers;
+:meth:`ErrorValues.of` is the one place that tells the forms above apart.
 """
 
 from dataclasses import dataclass
 import functools
-from typing import Optional, Sequence, Tuple
+from typing import Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -222,7 +225,7 @@ class ErrorLayout:
         """Return the small-error bound of each entry (SI), shape (5N + 12,)."""
         return np.where(self.angles, float(max_error_angle), float(max_error_length))
 
-    # --- the two forms ------------------------------------------------------------
+    # --- the errors' shape -------------------------------------------------------
 
     def shape_message(self, shape) -> str:
         """Say in one line that errors of ``shape`` are not this robot's."""
@@ -237,56 +240,142 @@ class ErrorLayout:
         """Return a zero full error vector, shape (5N + 12,)."""
         return np.zeros(self.size)
 
-    def vector(self, errors=None) -> np.ndarray:
-        """
-        Return ``errors`` (None, (N, 5) or (5N + 12,)) as the full error vector, (5N + 12,).
-
-        A new array; an (N, 5) array gets zero base and tool errors. Any other shape
-        is a ValueError of one line.
-        """
-        out = self.zero_vector()
-        if errors is None:
-            return out
-        errors = np.asarray(errors, dtype=float)
-        if errors.shape == self.link_shape:
-            out[self.links] = errors.ravel()
-        elif errors.shape == (self.size,):
-            out[:] = errors
-        else:
-            raise ValueError(self.shape_message(errors.shape))
-        return out
-
-    def split(self, errors) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """
-        (link errors (..., N, 5), base (..., 6), tool (..., 6)) of errors of any form.
-
-        ``errors``: None, (..., N, 5) (zero base and tool) or (..., 5N + 12); the
-        leading dimensions are kept (one set of errors per row, say).
-        """
-        if errors is None:
-            errors = self.zero_vector()
-        errors = np.asarray(errors, dtype=float)
-        frame = len(FRAME_ERROR_KEYS)
-        if errors.shape[-1:] == (self.size,):
-            lead = errors.shape[:-1]
-            return (errors[..., self.links].reshape(lead + self.link_shape),
-                    errors[..., self.base], errors[..., self.tool])
-        if errors.shape[-2:] == self.link_shape:
-            zero = np.zeros(errors.shape[:-2] + (frame,))
-            return errors, zero, zero.copy()
-        raise ValueError(self.shape_message(errors.shape))
-
-    def join(self, links=None, base=None, tool=None) -> np.ndarray:
-        """Return the full vector (5N + 12,) of link errors (N, 5), base (6,) and tool (6,)."""
-        out = self.vector(links)
-        for part, values in ((self.base, base), (self.tool, tool)):
-            if values is not None:
-                out[part] = values
-        return out
-
     def to_file_units(self, errors) -> np.ndarray:
         """SI errors (any form) -> the full vector in robot-file units, (5N + 12,)."""
-        return self.vector(errors) / self.scales()
+        return ErrorValues.of(self, errors).vector / self.scales()
+
+
+def _read_only(values: np.ndarray) -> np.ndarray:
+    values.flags.writeable = False
+    return values
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorValues:
+    """
+    The error parameters of one robot (SI): the one shape the core passes around.
+
+    ``links`` (..., N, 5), ``base`` (..., 6) and ``tool`` (..., 6), read-only float64
+    arrays; ``vector`` the full error vector (..., 5N + 12) of the module docstring,
+    made once. The leading dimensions are empty for one set of errors (the usual
+    case) or one set per row (the load term's errors per configuration). Made
+    from any form by :meth:`of`, the one place that tells the forms apart; a later
+    change to the array it was made from changes nothing here.
+    """
+
+    links: np.ndarray
+    base: np.ndarray
+    tool: np.ndarray
+
+    def __post_init__(self):
+        for name in ('links', 'base', 'tool'):
+            value = getattr(self, name)
+            if not (isinstance(value, np.ndarray) and value.dtype == np.float64
+                    and not value.flags.writeable):
+                object.__setattr__(self, name, _read_only(np.array(value, dtype=float)))
+        frame = (len(FRAME_ERROR_KEYS),)
+        lead = self.links.shape[:-2]
+        if self.links.shape[-1:] != (len(ERROR_KEYS),) or self.base.shape != lead + frame \
+                or self.tool.shape != lead + frame:
+            raise ValueError(f'error values of shapes {self.links.shape}, '
+                             f'{self.base.shape}, {self.tool.shape} do not fit together')
+
+    @staticmethod
+    def of(layout: Optional[ErrorLayout], errors=None) -> 'ErrorValues':
+        """
+        Return ``errors`` of any form as :class:`ErrorValues` of ``layout``'s robot.
+
+        ``errors``: None (zero), an :class:`ErrorValues` (itself), a mapping
+        {name: SI value} (any spelling of :meth:`ErrorLayout.index`; the others zero),
+        link errors (..., N, 5) (zero base and tool) or full vectors (..., 5N + 12).
+        ``layout`` None: the array's shape says the joint count
+        (:meth:`ErrorLayout.of_errors`). Any other shape is a ValueError of one line.
+        """
+        if isinstance(errors, ErrorValues):
+            if layout is not None and errors.links.shape[-2:] != layout.link_shape:
+                raise ValueError(layout.shape_message(errors.links.shape))
+            return errors
+        if isinstance(errors, Mapping):
+            return ErrorValues.from_mapping(layout, errors)
+        if layout is None:
+            layout = ErrorLayout.of_errors(errors)
+        if errors is None:
+            return ErrorValues.from_vector(layout, layout.zero_vector())
+        errors = np.asarray(errors, dtype=float)
+        if errors.shape[-1:] == (layout.size,):
+            return ErrorValues.from_vector(layout, errors)
+        if errors.shape[-2:] == layout.link_shape:
+            return ErrorValues.from_links(layout, errors)
+        raise ValueError(layout.shape_message(errors.shape))
+
+    @staticmethod
+    def from_vector(layout: ErrorLayout, vector) -> 'ErrorValues':
+        """Return the errors of full vectors ``vector`` (..., 5N + 12) (copied)."""
+        vector = np.array(vector, dtype=float)
+        if vector.shape[-1:] != (layout.size,):
+            raise ValueError(layout.shape_message(vector.shape))
+        lead = vector.shape[:-1]
+        out = ErrorValues(_read_only(vector[..., layout.links].reshape(lead + layout.link_shape)),
+                          _read_only(vector[..., layout.base]),
+                          _read_only(vector[..., layout.tool]))
+        out.__dict__['vector'] = _read_only(vector)
+        return out
+
+    @staticmethod
+    def from_links(layout: ErrorLayout, links=None, base=None, tool=None) -> 'ErrorValues':
+        """Return the errors of link errors (..., N, 5), base and tool (..., 6) (zero if None)."""
+        links = layout.zero_links() if links is None else np.asarray(links, dtype=float)
+        if links.shape[-2:] != layout.link_shape:
+            raise ValueError(layout.shape_message(links.shape))
+        vector = np.zeros(links.shape[:-2] + (layout.size,))
+        vector[..., layout.links] = links.reshape(links.shape[:-2] + (layout.link_size,))
+        for part, values in ((layout.base, base), (layout.tool, tool)):
+            if values is not None:
+                vector[..., part] = values
+        return ErrorValues.from_vector(layout, vector)
+
+    @staticmethod
+    def from_mapping(layout: ErrorLayout, values: Mapping) -> 'ErrorValues':
+        """Return the errors of {name: SI value} (:meth:`ErrorLayout.index`), the rest zero."""
+        if layout is None:
+            raise ValueError('errors given by name need the robot (its layout)')
+        vector = layout.zero_vector()
+        for name, value in values.items():
+            vector[layout.index(str(name))] = float(value)
+        return ErrorValues.from_vector(layout, vector)
+
+    @functools.cached_property
+    def vector(self) -> np.ndarray:
+        """Return the full error vector, shape (..., 5N + 12), read-only."""
+        lead = self.links.shape[:-2]
+        return _read_only(np.concatenate(
+            [self.links.reshape(lead + (-1,)), self.base, self.tool], axis=-1))
+
+    @property
+    def dof(self) -> int:
+        """Return the joint count N."""
+        return self.links.shape[-2]
+
+    @property
+    def has_frames(self) -> bool:
+        """Tell whether any base or tool error is not zero."""
+        return bool(np.any(self.base != 0) or np.any(self.tool != 0))
+
+    def smallest(self) -> np.ndarray:
+        """
+        Return a writable copy in the smallest array form that holds these errors.
+
+        The link errors (N, 5) when the base and tool errors are zero, else the full
+        vector (5N + 12,): the form the array-returning calls give.
+        """
+        return (self.vector if self.has_frames else self.links).copy()
+
+    def replace(self, links=None, base=None, tool=None) -> 'ErrorValues':
+        """Return these errors with ``links``, ``base`` or ``tool`` replaced (if given)."""
+        layout = ErrorLayout.of_joints(self.dof)
+        return ErrorValues.from_links(layout, self.links if links is None else links,
+                                      self.base if base is None else base,
+                                      self.tool if tool is None else tool)
 
 
 @dataclass(frozen=True)
@@ -329,8 +418,9 @@ def small_error_violations(errors: np.ndarray, max_error_length: float = MAX_ERR
     ``layout``: the robot's (:attr:`RobotDescription.layout`); without it the errors'
     shape says the joint count (:meth:`ErrorLayout.of_errors`).
     """
-    layout = ErrorLayout.of_errors(errors) if layout is None else layout
-    vector = layout.vector(errors)
+    values = ErrorValues.of(layout, errors)
+    layout = ErrorLayout.of_joints(values.dof) if layout is None else layout
+    vector = values.vector
     bounds = layout.bounds(max_error_length, max_error_angle)
     out = []
     for k in np.flatnonzero(np.abs(vector) > bounds):

@@ -19,7 +19,7 @@ import numpy as np
 
 from .description import ErrorsForAnotherRobot, mass_fingerprint, robot_fingerprint, \
     RobotDescription
-from .error_layout import ERROR_KEYS, FRAME_ERROR_KEYS
+from .error_layout import ERROR_KEYS, ErrorValues, FRAME_ERROR_KEYS
 from .yaml_files import file_error, read_named_numbers, read_number, read_units, read_yaml
 
 _ERROR_FILE_KEYS = frozenset(('errors', 'base_error', 'tool_error', 'name', 'robot',
@@ -43,23 +43,18 @@ def parse_link_errors(path: str, rows, robot: RobotDescription) -> np.ndarray:
     return out.reshape(robot.layout.link_shape) * robot.layout.link_scales()
 
 
-def parse_errors(path: str, data: dict, robot: RobotDescription) -> np.ndarray:
+def parse_errors(path: str, data: dict, robot: RobotDescription) -> ErrorValues:
     """
     Read the error keys of a mapping (``errors:``, ``base_error:``, ``tool_error:``), SI.
 
-    Returns the smallest form that holds them: the link errors (N, 5) when there is
-    no ``base_error:`` or ``tool_error:``, else the full vector (5N + 12,) (module
-    docstring). ``errors:`` may be missing when a frame error is given.
+    ``errors:`` may be missing when a frame error is given; a missing key is zero.
     """
-    if 'errors' in data:
-        links = parse_link_errors(path, data['errors'], robot)
-    else:
-        links = robot.layout.zero_links()
+    links = parse_link_errors(path, data['errors'], robot) if 'errors' in data else None
     if 'base_error' not in data and 'tool_error' not in data:
-        return links
-    return robot.layout.join(links, _frame_error(path, 'base_error', data.get('base_error'),
-                                                 robot),
-                             _frame_error(path, 'tool_error', data.get('tool_error'), robot))
+        return ErrorValues.from_links(robot.layout, links)
+    return ErrorValues.from_links(
+        robot.layout, links, _frame_error(path, 'base_error', data.get('base_error'), robot),
+        _frame_error(path, 'tool_error', data.get('tool_error'), robot))
 
 
 def load_scale(robot: RobotDescription, index: int) -> float:
@@ -138,14 +133,25 @@ def load_errors(path: str, robot: RobotDescription, warn=None) -> np.ndarray:
 
 def read_errors_file(path: str, robot: RobotDescription, warn=None):
     """
+    Return :func:`read_error_values` with the errors as an array.
+
+    (N, 5) when the base and tool errors are zero, else the full vector (5N + 12,)
+    (:meth:`ErrorValues.smallest`).
+    """
+    values, gravity_load = read_error_values(path, robot, warn)
+    return values.smallest(), gravity_load
+
+
+def read_error_values(path: str, robot: RobotDescription, warn=None):
+    """
     Read an error-parameter YAML (``robot``'s units) -> SI errors (see parse_errors).
 
     Keys: ``errors:`` (one mapping per joint, keys theta d a alpha beta),
     ``base_error:`` and ``tool_error:`` ({x, y, z, rx, ry, rz}); at least one of them.
     ``robot:``, ``fingerprint:`` and ``units:`` say whose errors they are: a file made
     for another robot is refused (:func:`check_errors_robot`; ``warn``: used with a
-    warning). The errors are (N, 5) for a file with link errors only, else (5N + 12,).
-    Returns (errors, gravity_load): the load term {JOINT: k SI}, {} when there is none
+    warning). Returns (:class:`ErrorValues`, gravity_load): the load term {JOINT: k SI},
+    {} when there is none
     (a file fitted with other mass properties is refused as for another robot).
     """
     data = read_yaml(path, 'error-parameter')
@@ -170,9 +176,10 @@ def read_errors_file(path: str, robot: RobotDescription, warn=None):
     return errors, gravity_load
 
 
-def errors_to_yaml_dict(robot: RobotDescription, errors: np.ndarray) -> dict:
-    """SI errors ((N, 5) or (5N + 12,)) -> an error-file mapping in the robot's units."""
-    links, base, tool = robot.layout.split(robot.layout.to_file_units(errors))
+def errors_to_yaml_dict(robot: RobotDescription, errors) -> dict:
+    """SI errors (any form of :meth:`ErrorValues.of`) -> an error-file mapping, robot units."""
+    values = ErrorValues.from_vector(robot.layout, robot.layout.to_file_units(errors))
+    links, base, tool = values.links, values.base, values.tool
     rows = []
     for row in links:
         rows.append({k: float(f'{v:.12g}') for k, v in zip(ERROR_KEYS, row) if v != 0})
@@ -204,26 +211,29 @@ def errors_file_data(robot: RobotDescription, errors: np.ndarray,
     return data
 
 
-def zero_errors(robot: RobotDescription) -> np.ndarray:
-    """All-zero error parameters, shape (N, 5)."""
-    return robot.layout.zero_links()
-
-
 def starting_errors(robot: RobotDescription, path: str = '') -> np.ndarray:
     """
     Return the error parameters to start from (SI, as :func:`load_errors`): the one rule.
+
+    An array (:meth:`ErrorValues.smallest`) of :func:`starting_values`'s.
+    """
+    return starting_values(robot, path)[0].smallest()
+
+
+def starting_errors_and_load(robot: RobotDescription, path: str = ''):
+    """Return (:func:`starting_errors`, the errors file's gravity_load or {})."""
+    values, gravity_load = starting_values(robot, path)
+    return values.smallest(), gravity_load
+
+
+def starting_values(robot: RobotDescription, path: str = ''):
+    """
+    Return (:class:`ErrorValues` to start from, the errors file's gravity_load or {}).
 
     The errors file at ``path`` if one is given (refused when made for another robot:
     :func:`check_errors_robot`), else the robot file's ``errors:`` key, else zero (the
     node's ``errors_file`` and the commands' ``--errors``).
     """
-    return starting_errors_and_load(robot, path)[0]
-
-
-def starting_errors_and_load(robot: RobotDescription, path: str = ''):
-    """Return (:func:`starting_errors`, the errors file's gravity_load or {})."""
     if path:
-        return read_errors_file(path, robot)
-    if robot.errors is not None:
-        return robot.errors, {}
-    return zero_errors(robot), {}
+        return read_error_values(path, robot)
+    return ErrorValues.of(robot.layout, robot.errors), {}

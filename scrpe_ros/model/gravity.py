@@ -26,6 +26,7 @@ from typing import Optional
 import numpy as np
 
 from .description import RobotDescription
+from .error_layout import ErrorValues
 from .kinematics import dh_parameters, link_transforms
 
 
@@ -176,7 +177,7 @@ def loaded_errors(robot: RobotDescription, errors, gravity_load: Optional[dict],
     ``errors``: any error form (the constant part); joint i's Dtheta (Dd when
     prismatic) gets k_i tau_i(q) added (module docstring).
     """
-    vector = robot.layout.vector(errors)
+    vector = ErrorValues.of(robot.layout, errors).vector
     q = np.asarray(q, dtype=float)
     out = np.broadcast_to(vector, q.shape[:-1] + vector.shape).copy()
     if not gravity_load:

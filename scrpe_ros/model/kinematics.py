@@ -12,6 +12,7 @@ order) or O(eps^3) (second order) when the errors are scaled by eps.
 import numpy as np
 
 from .description import RobotDescription
+from .error_layout import ErrorValues
 from .rotations import frame_transforms
 
 
@@ -54,15 +55,16 @@ def exact_pose(robot: RobotDescription, q, errors=None) -> np.ndarray:
 
     q: joint values in SI, shape (..., N); errors: SI, link errors (N, 5) or
     (..., N, 5), or full error vectors (5N + 12,) or (..., 5N + 12) (the layout of
-    :mod:`scrpe_ros.model.error_layout`; link errors alone leave base and tool as they are).
+    :mod:`scrpe_ros.model.error_layout`; link errors alone leave base and tool as they
+    are), or :class:`~scrpe_ros.model.error_layout.ErrorValues`.
     """
     params = dh_parameters(robot, q)
     base, tool = robot.base_matrix(), robot.tool_matrix()
     if errors is not None:
-        links, base_error, tool_error = robot.layout.split(errors)
-        params = params + links
-        base = base @ frame_transforms(base_error)
-        tool = tool @ frame_transforms(tool_error)
+        values = ErrorValues.of(robot.layout, errors)
+        params = params + values.links
+        base = base @ frame_transforms(values.base)
+        tool = tool @ frame_transforms(values.tool)
     links = link_transforms(*np.moveaxis(params, -1, 0))
     pose = base @ links[..., 0, :, :]
     for i in range(1, robot.dof):

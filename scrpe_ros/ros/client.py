@@ -26,7 +26,7 @@ from std_msgs.msg import String
 import yaml
 
 from .parameters import (ALL_ERROR_PARAMETERS, error_parameter_key, ERROR_PARAMETERS,
-                         errors_from_parameters, FRAME_ERROR_PARAMETERS, parameter_slice,
+                         error_values_from_parameters, FRAME_ERROR_PARAMETERS, parameter_slice,
                          parameters_from_errors)
 from .spin import check_log_directory
 from ..files import warn_stderr
@@ -223,7 +223,7 @@ def node_errors(client: NodeClient, robot: RobotDescription) -> np.ndarray:
         elif array is None or len(array) != size:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
-    return robot.layout.vector(errors_from_parameters(values))
+    return error_values_from_parameters(values, robot.layout).vector
 
 
 class UnknownOutcome(Exception):
@@ -239,8 +239,9 @@ def push_errors(client: NodeClient, robot: RobotDescription,
     the node has them (so that it then holds exactly the file's errors, zero where the
     file has none). Base or tool errors for a node without them are refused here.
     """
-    links, *frames = robot.layout.split(robot.layout.vector(errors))
-    values = parameters_from_errors(links, robot.layout)
+    errors = robot.error_values(errors)
+    frames = (errors.base, errors.tool)
+    values = parameters_from_errors(errors, robot.layout, frames=False)
     present = client.parameters(list(FRAME_ERROR_PARAMETERS))
     for name, frame in zip(FRAME_ERROR_PARAMETERS, frames):
         if present[name] is not None:

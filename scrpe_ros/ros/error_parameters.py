@@ -13,14 +13,12 @@ written only the newest waits, so the file always ends as the last accepted upda
 import threading
 from typing import Callable, Dict, Mapping, Optional, Sequence
 
-import numpy as np
-
 from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, error_parameter_key,
-                         ERROR_PARAMETERS, errors_from_parameters, FRAME_ERROR_PARAMETERS,
+                         ERROR_PARAMETERS, error_values_from_parameters, FRAME_ERROR_PARAMETERS,
                          parameters_from_errors)
 from ..files import unwritable_reason
 from ..model.description import RobotDescription
-from ..model.error_layout import ANGLE_KEYS
+from ..model.error_layout import ANGLE_KEYS, ErrorValues
 from ..model.errors_file import errors_file_data
 from ..model.yaml_files import write_yaml_atomic
 
@@ -56,10 +54,10 @@ class ErrorParameters:
         """Tell whether ``errors.*`` are declared: once, the first robot's, for good."""
         return self._node.has_parameter(ERROR_PARAMETERS[0])
 
-    def declare(self, robot: RobotDescription, errors: np.ndarray) -> None:
+    def declare(self, robot: RobotDescription, errors: ErrorValues) -> None:
         """Declare ``errors.*`` with ``errors`` (SI) as defaults; parameter overrides win."""
         dof = robot.dof
-        defaults = parameters_from_errors(robot.layout.vector(errors), robot.layout)
+        defaults = parameters_from_errors(errors, robot.layout, frames=True)
         for name in ERROR_PARAMETERS:
             key = error_parameter_key(name)
             unit = 'rad' if key in ANGLE_KEYS else 'm'
@@ -74,9 +72,9 @@ class ErrorParameters:
         """Return the current ``errors.*`` values, by name."""
         return {name: self._node.get_parameter(name).value for name in ALL_ERROR_PARAMETERS}
 
-    def current(self) -> np.ndarray:
-        """Return the current errors (SI, :func:`.parameters.errors_from_parameters`)."""
-        return errors_from_parameters(self.values())
+    def current(self) -> ErrorValues:
+        """Return the current errors (SI, :func:`.parameters.error_values_from_parameters`)."""
+        return error_values_from_parameters(self.values())
 
     def persist_problem(self) -> str:
         """Return '', or why ``errors_file`` cannot be written while persisting is on."""
@@ -93,7 +91,7 @@ class ErrorParameters:
         return check_error_update(changes, robot.dof, self.max_error_length,
                                   self.max_error_angle) or self.persist_problem()
 
-    def persist_later(self, robot: RobotDescription, errors: np.ndarray) -> None:
+    def persist_later(self, robot: RobotDescription, errors: ErrorValues) -> None:
         """Write ``errors`` (SI) to ``errors_file`` on the writer thread (persist_errors)."""
         if not self.persist:
             return
@@ -117,7 +115,7 @@ class ErrorParameters:
         """Tell whether every update handed to :meth:`persist_later` is written, or failed."""
         return self._writer is None or self._writer.drain(0.0)
 
-    def write(self, robot: RobotDescription, errors: np.ndarray) -> None:
+    def write(self, robot: RobotDescription, errors: ErrorValues) -> None:
         """Write ``errors`` (SI) to ``errors_file`` atomically, in the robot file's units."""
         write_yaml_atomic(self.errors_file, errors_file_data(
             robot, errors, self.gravity_load), header=(

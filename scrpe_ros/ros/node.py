@@ -90,7 +90,7 @@ from .messages import message_class
 from .model_holder import DescriptionLoader, ModelHolder, ModelSettings
 from .parameter_table import help_text, LIVE, NODE_NAME
 from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, check_live_settings,
-                         check_settings, errors_from_parameters, parameters_from_errors)
+                         check_settings, error_values_from_parameters, parameters_from_errors)
 from .settings import declare_settings
 from .spin import spin_until_shutdown
 from .status import StatusReporter, ThrottledWarnings, WARNING_THROTTLE_S
@@ -98,7 +98,7 @@ from ..correction.health import HealthLimits, StreamHealth
 from ..correction.outputs import OUTPUTS
 from ..correction.topics import MAX_QOS_DEPTH
 from ..model.description import output_frame
-from ..model.errors_file import starting_errors_and_load
+from ..model.errors_file import starting_values
 from ..model.robot_file import load_robot
 from ..model.yaml_files import yaml_text
 from ..resources import resolve
@@ -383,7 +383,7 @@ class ScrpeNode(LiveParameters, Node):
         previous = holder.robot
         # Read before the robot changes: a file that does not fit it leaves none set.
         reread = errors.declared and self._reread_errors
-        starting, load = starting_errors_and_load(robot, errors.errors_file) \
+        starting, load = starting_values(robot, errors.errors_file) \
             if not errors.declared or reread else (None, None)
         load = kept_load(robot, errors.gravity_load, self._log) if load is None else load
         self._reread_errors = False
@@ -392,20 +392,20 @@ class ScrpeNode(LiveParameters, Node):
             if starting is not None and reread:
                 self.set_parameters([
                     Parameter(name, Parameter.Type.DOUBLE_ARRAY, values) for name, values
-                    in parameters_from_errors(robot.error_vector(starting)).items()])
+                    in parameters_from_errors(starting, robot.layout, frames=True).items()])
             elif starting is not None:
                 errors.declare(robot, starting)
             initial = errors.values()
             zeroed = previous is not None and previous.dof != robot.dof
             if zeroed:
-                initial = parameters_from_errors(robot.layout.zero_vector(), robot.layout)
+                initial = parameters_from_errors(None, robot.layout, frames=True)
             reason = check_error_update(initial, robot.dof, errors.max_error_length,
                                         errors.max_error_angle)
             if reason:
                 raise ValueError(f'{errors.errors_file or "the errors.* parameters"}: '
                                  f'{reason}')
             model = holder.make(robot, holder.load(robot) if compiled is None else compiled,
-                                errors_from_parameters(initial), load)
+                                error_values_from_parameters(initial, robot.layout), load)
             frame = output_frame(robot, self._value('base_frame'))
         except BaseException:
             holder.robot = previous

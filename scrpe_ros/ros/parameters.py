@@ -26,7 +26,8 @@ from typing import Dict, Mapping, Optional, Sequence
 import numpy as np
 
 from .parameter_table import DECLARED, LIVE
-from ..model.error_layout import ERROR_KEYS, ErrorLayout, FRAMES, small_error_violations
+from ..model.error_layout import ERROR_KEYS, ErrorLayout, ErrorValues, FRAMES, \
+    small_error_violations
 
 #: Parameter name of each error column, in ``ERROR_KEYS`` order.
 ERROR_PARAMETERS = tuple('errors.' + key for key in ERROR_KEYS)
@@ -133,34 +134,46 @@ def check_settings(robot: str, errors_file: str, persist_errors: bool,
     return ''
 
 
-def parameters_from_errors(errors: np.ndarray,
-                           layout: Optional[ErrorLayout] = None) -> Dict[str, list]:
+def parameters_from_errors(errors, layout: Optional[ErrorLayout] = None,
+                           frames: Optional[bool] = None) -> Dict[str, list]:
     """
-    SI errors -> {``errors.theta``: [N floats], ...}.
+    SI errors (any form of :meth:`ErrorValues.of`) -> {``errors.theta``: [N floats], ...}.
 
-    (N, 5) gives the five link arrays; the full vector (5N + 12,) also
-    ``errors.base`` and ``errors.tool``. ``layout``: the robot's; without it the
-    errors' shape says the joint count (:meth:`ErrorLayout.of_errors`).
+    The five link arrays, and ``errors.base`` and ``errors.tool`` when ``frames``
+    (None: when they are not zero). ``layout``: the robot's; without it the errors'
+    shape says the joint count (:meth:`ErrorLayout.of_errors`).
     """
-    layout = ErrorLayout.of_errors(errors) if layout is None else layout
-    vector = layout.vector(errors)
-    names = ALL_ERROR_PARAMETERS if np.ndim(errors) == 1 else ERROR_PARAMETERS
-    return {name: vector[parameter_slice(name, layout)].tolist() for name in names}
+    values = ErrorValues.of(layout, errors)
+    layout = ErrorLayout.of_joints(values.dof) if layout is None else layout
+    names = ALL_ERROR_PARAMETERS if (values.has_frames if frames is None else frames) \
+        else ERROR_PARAMETERS
+    return {name: values.vector[parameter_slice(name, layout)].tolist() for name in names}
+
+
+def error_values_from_parameters(values: Mapping[str, Sequence[float]],
+                                 layout: Optional[ErrorLayout] = None) -> ErrorValues:
+    """
+    {``errors.theta``: [N floats], ...} (all five) -> SI :class:`ErrorValues`.
+
+    A missing ``errors.base`` or ``errors.tool`` is zero. ``layout``: the robot's;
+    without it the arrays' length says the joint count.
+    """
+    links = np.column_stack([np.asarray(values[name], dtype=float)
+                             for name in ERROR_PARAMETERS])
+    layout = ErrorLayout.of_joints(links.shape[0]) if layout is None else layout
+    return ErrorValues.from_links(layout, links,
+                                  *(values.get(name) for name in FRAME_ERROR_PARAMETERS))
 
 
 def errors_from_parameters(values: Mapping[str, Sequence[float]]) -> np.ndarray:
     """
-    {``errors.theta``: [N floats], ...} (all five) -> SI errors.
+    {``errors.theta``: [N floats], ...} (all five) -> SI errors as an array.
 
     (N, 5) when neither ``errors.base`` nor ``errors.tool`` is given or both are
-    zero, else the full vector (5N + 12,) (a missing frame is zero).
+    zero, else the full vector (5N + 12,) (a missing frame is zero):
+    :meth:`ErrorValues.smallest` of :func:`error_values_from_parameters`.
     """
-    links = np.column_stack([np.asarray(values[name], dtype=float)
-                             for name in ERROR_PARAMETERS])
-    frames = [values.get(name) for name in FRAME_ERROR_PARAMETERS]
-    if not any(frame is not None and np.any(frame) for frame in frames):
-        return links
-    return ErrorLayout.of_errors(links).join(links, *frames)
+    return error_values_from_parameters(values).smallest()
 
 
 def check_live_setting(name: str, value) -> str:

@@ -19,6 +19,7 @@ from ..evaluation.cache import CacheError, check_against_exact, self_check_compa
     SELF_CHECK_FIRST, self_check_rng, self_check_sample, SELF_CHECK_SCALE, SELF_CHECK_SECOND
 from ..evaluation.trees import check_tree, EXACT, TreeError
 from ..model.description import RobotDescription
+from ..model.error_layout import ErrorValues
 from ..model.kinematics import dh_parameters, link_transforms
 
 
@@ -148,7 +149,7 @@ def _check_symbolic(robot: RobotDescription, order: int, payload: dict, joint_sy
 
     check_against_exact(robot, order, parts, rng, samples=2, frames=bool(frame_errors))
     q, direction, size = self_check_sample(robot, rng, bool(frame_errors))
-    direction = robot.layout.split(direction)[0]
+    direction = ErrorValues.of(robot.layout, direction).links
     s = SELF_CHECK_SCALE
     params = dh_parameters(robot, q)
     v = values(q, s * direction)

@@ -52,6 +52,7 @@ import yaml
 from .urdf_export import JointOrigin
 from .urdf_import import EXACT, Urdf, UrdfError
 from ..model.description import frame_matrix, RobotDescription
+from ..model.error_layout import ErrorValues
 from ..model.kinematics import exact_pose, link_transforms
 from ..model.rotations import rotation_log, rpy_from_rotation
 
@@ -204,7 +205,8 @@ def ur_kinematics(urdf: Urdf, base: str, tip: str, robot: RobotDescription, erro
     """
     check_ur_chain(urdf, base, tip)
     calibrated = [origin.matrix() for origin in origins]
-    links, _, tool_error = robot.layout.split(robot.layout.vector(errors))
+    values = ErrorValues.of(robot.layout, errors)
+    links, tool_error = values.links, values.tool
     X = _wrist_3_screw(urdf.chain(base, tip), robot, links)
     matrices = [np.linalg.inv(fixed_frame(BASE_INERTIA[2])) @ calibrated[0] @ calibrated[1]]
     matrices += calibrated[2:6] + [calibrated[6] @ X]

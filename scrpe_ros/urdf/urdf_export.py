@@ -52,7 +52,7 @@ import numpy as np
 
 from .urdf_import import EXACT, MOVABLE, Urdf, UrdfError
 from ..model.description import frame_matrix, RobotDescription
-from ..model.error_layout import small_error_violations
+from ..model.error_layout import ErrorValues, small_error_violations
 from ..model.kinematics import exact_pose, link_transforms
 from ..model.rotations import frame_transforms, rotation_log, rpy_from_rotation
 
@@ -128,7 +128,8 @@ def calibrated_origins(urdf: Urdf, base: str, tip: str, robot: RobotDescription,
     if tuple(chain[k].name for k in movable) != robot.joint_names:
         raise ValueError(f'{urdf.source}: the robot ({", ".join(robot.joint_names)}) is '
                          f'not the chain {base!r} -> {tip!r}')
-    links, base_error, tool_error = robot.layout.split(robot.layout.vector(errors))
+    values = ErrorValues.of(robot.layout, errors)
+    links, base_error, tool_error = values.links, values.base, values.tool
     nominal = _dh_frames(robot, np.zeros_like(links), robot.base_matrix())
     calibrated = _dh_frames(robot, links, robot.base_matrix() @ frame_transforms(base_error))
     tool = robot.tool_matrix()

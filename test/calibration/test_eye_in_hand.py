@@ -66,7 +66,7 @@ def test_tool_frame_jacobian_matches_finite_differences(pose):
         def residual(step):
             x = np.zeros(layout.size)
             x[k] = step
-            links, base, tool = layout.split(x)
+            links, base, tool = robot.split_errors(x)
             return fit.residual(errors + links, BOARD @ frame_transforms(base),
                                 CAMERA @ frame_transforms(tool)).ravel()
         numeric = -(residual(h) - residual(-h)) / (2 * h)

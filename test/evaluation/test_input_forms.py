@@ -64,7 +64,7 @@ def error_forms(robot, full: np.ndarray, links: np.ndarray) -> dict:
     """(form, the full vector it stands for) of the errors."""
     padded = np.zeros((3, robot.layout.size))
     padded[1] = full
-    vector = robot.layout.vector(links)
+    vector = robot.error_vector(links)
     return {'full vector': (full, full), 'list': (full.tolist(), full),
             'tuple': (tuple(full.tolist()), full), 'float32': (full.astype(np.float32), full),
             'row of a 2D array': (padded[1], full), 'strided view': (

@@ -82,39 +82,6 @@ def test_scales_and_bounds_follow_the_kind_of_each_entry():
     assert np.allclose(LAYOUT.to_file_units(vector) * expected, vector)
 
 
-def test_the_two_forms_round_trip():
-    links = np.arange(10.0).reshape(2, 5)
-    vector = LAYOUT.vector(links)
-    assert vector.tolist() == list(range(10)) + [0.0] * 12
-    full = np.arange(22.0)
-    back, base, tool = LAYOUT.split(full)
-    assert back.tolist() == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
-    assert base.tolist() == list(range(10, 16)) and tool.tolist() == list(range(16, 22))
-    assert np.array_equal(LAYOUT.join(back, base, tool), full)
-    assert np.array_equal(LAYOUT.join(back), vector)
-    assert LAYOUT.vector(full) is not full and np.array_equal(LAYOUT.vector(full), full)
-    assert np.array_equal(LAYOUT.vector(), np.zeros(22))
-    assert np.array_equal(LAYOUT.zero_links(), np.zeros((2, 5)))
-
-
-def test_split_keeps_leading_dimensions():
-    rows = np.arange(66.0).reshape(3, 22)
-    links, base, tool = LAYOUT.split(rows)
-    assert links.shape == (3, 2, 5) and links[2, 1, 4] == 53.0
-    assert base[1].tolist() == list(range(32, 38)) and tool[2, 0] == 60.0
-    links, base, tool = LAYOUT.split(np.ones((4, 2, 5)))
-    assert links.shape == (4, 2, 5) and base.shape == tool.shape == (4, 6)
-    assert not base.any() and not tool.any()
-
-
-@pytest.mark.parametrize('shape', [(21,), (23,), (2, 6), (3, 5), (10,)])
-def test_a_wrong_size_is_refused_in_one_line(shape):
-    for convert in (LAYOUT.vector, LAYOUT.split):
-        with pytest.raises(ValueError) as error:
-            convert(np.zeros(shape))
-        assert str(error.value) == f'errors must have shape (2, 5) or (22,), got {shape}'
-
-
 def test_errors_given_alone_say_their_joint_count():
     assert ErrorLayout.of_errors(np.zeros((4, 5))).dof == 4
     assert ErrorLayout.of_errors(np.zeros(5 * 6 + 12)).dof == 6

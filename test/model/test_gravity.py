@@ -184,7 +184,7 @@ def test_loaded_errors_add_k_tau_to_theta_and_d(arm):
     load = {'j2': 2e-4, 'j4': 1e-5}
     out = loaded_errors(arm, errors, load, q)
     tau = gravity_torques(arm, q)
-    expected = np.broadcast_to(arm.layout.vector(errors), out.shape).copy()
+    expected = np.broadcast_to(arm.error_vector(errors), out.shape).copy()
     expected[:, 5 * 1 + 0] += 2e-4 * tau[:, 1]
     expected[:, 5 * 3 + 1] += 1e-5 * tau[:, 3]
     np.testing.assert_allclose(out, expected, rtol=0, atol=1e-15)

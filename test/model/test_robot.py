@@ -55,8 +55,8 @@ def test_error_files_round_trip(tmp_path):
 
 def test_errors_key_in_the_robot_file(write_yaml):
     robot = load_robot(write_yaml(GOOD + 'errors:\n  - {theta: 0.5}\n  - {d: 2}\n'))
-    assert robot.errors[0, 0] == pytest.approx(math.radians(0.5))
-    assert robot.errors[1, 1] == pytest.approx(0.002)
+    assert robot.errors.links[0, 0] == pytest.approx(math.radians(0.5))
+    assert robot.errors.links[1, 1] == pytest.approx(0.002)
 
 
 BAD_ROBOTS = [

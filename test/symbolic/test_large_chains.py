@@ -97,7 +97,7 @@ def test_jacobians_of_a_20_joint_chain_are_the_exact_derivatives():
     """d(T + dT)/d(errors) and d/dq against central differences of the exact kinematics."""
     robot = chain('hyper20')
     q, direction = inputs(robot, 3, seed=3)
-    errors = robot.layout.vector(1e-5 * direction)
+    errors = robot.error_vector(1e-5 * direction)
     by_errors = {order: load_error_jacobian(robot, order, use_cache=False)
                  for order in (1, 2)}
     by_joints = load_joint_jacobian(robot, 2, use_cache=False).derivatives(q, errors)
