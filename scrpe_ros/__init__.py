@@ -11,7 +11,8 @@ The Python API, named and kept (the call convention is :mod:`scrpe_ros.evaluatio
     T, dT = model.pose_and_delta(q, errors)       # q (N,): (4, 4) each; q (M, N): (M, 4, 4)
     result = model.evaluate(q, errors)            # nominal, dT, corrected pose, magnitudes
 
-``q`` in SI (rad, m), ``errors`` the (N, 5) link errors or the full 5N + 12 vector, SI.
+``q`` in SI (rad, m), ``errors`` the (N, 5) link errors or the full 5N + 12 vector, SI
+(or ``robot.error_values(errors)``, the read-only value the package passes around).
 Nothing heavy is imported here: ``import scrpe_ros`` loads only this module, and a
 model from a warm cache needs neither SymPy nor SymEngine.
 """

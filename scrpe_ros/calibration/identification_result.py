@@ -8,6 +8,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from .identifiability import Identifiability
+from ..model.error_layout import ErrorLayout, ErrorValues
 
 
 @dataclass
@@ -58,6 +59,11 @@ class IdentificationResult:
     given_holdout: Optional[np.ndarray] = None
     nominal_base: Optional[np.ndarray] = None
     nominal_tool: Optional[np.ndarray] = None
+
+    @property
+    def values(self) -> ErrorValues:
+        """Return the identified errors as :class:`ErrorValues` (no robot base or tool error)."""
+        return ErrorValues.from_links(ErrorLayout.of_joints(len(self.errors)), self.errors)
 
     @staticmethod
     def rms(residual: np.ndarray) -> Dict[str, float]:

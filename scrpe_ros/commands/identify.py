@@ -255,7 +255,7 @@ def run(args) -> int:
     # Every output or none (a plot that cannot be drawn or a file that cannot be
     # written leaves none of them): all rendered first, then written together.
     outputs = [(args.output, yaml_text(
-        errors_file_data(robot, result.errors, gravity_load),
+        errors_file_data(robot, result.values, gravity_load),
         header=f'Identified by scrpe identify ({args.model}, order {args.order}) from '
                f'{args.measurements}\nrobot file units ({robot.length_unit}, '
                f'{robot.angle_unit}){relative}'))]

@@ -70,7 +70,7 @@ class CommandCompensator:
                               f'be loaded ({jacobian.exception()})',
                               throttle_duration_sec=WARNING_THROTTLE_S)
             return
-        job = functools.partial(self._compensate, msg, q_c, corrector, corrector.errors,
+        job = functools.partial(self._compensate, msg, q_c, corrector, corrector.values,
                                 jacobian)
         if not self._worker.submit(job):
             waiting = '' if jacobian.done() else ' (the compensation Jacobian is still loading)'
