@@ -19,7 +19,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from .compiled import evaluate_exact, EvaluationResult
+from .compiled import evaluate_exact, EvaluationResult, full_vector
 from .torque_program import one_configuration_torques
 from ..model.gravity import load_vector, loaded_errors, robot_column
 
@@ -95,7 +95,7 @@ class LoadedModel:
         vector: the node's hot path.
         """
         make = self.model.recorder
-        constant = self.robot.layout.vector(errors).tolist()
+        constant = full_vector(errors, layout=self.robot.layout).tolist()
         if self._torques is None:
             self._torques = one_configuration_torques(self.robot)
         torques = self._torques

@@ -27,8 +27,8 @@ from std_msgs.msg import String
 import yaml
 
 from .parameters import (ALL_ERROR_PARAMETERS, error_parameter_key, ERROR_PARAMETERS,
-                         errors_from_parameters, FRAME_ERROR_PARAMETERS, LOAD_PARAMETER,
-                         parameter_slice, parameters_from_errors)
+                         error_values_from_parameters, FRAME_ERROR_PARAMETERS,
+                         LOAD_PARAMETER, parameter_slice, parameters_from_errors)
 from .spin import check_log_directory
 from ..files import warn_stderr
 from ..model.description import robot_fingerprint, RobotDescription
@@ -230,7 +230,7 @@ def node_errors(client: NodeClient, robot: RobotDescription, load: bool = False)
         elif array is None or len(array) != size:
             raise ValueError(f'{client.node} has no {size}-value {name} parameter; '
                              f'is it a scrpe_node for {robot.name}?')
-    errors = robot.layout.vector(errors_from_parameters(values))
+    errors = error_values_from_parameters(values, robot.layout).vector
     if not load:
         return errors
     return errors, {name: float(k) for name, k in zip(robot.joint_names, gravity_load)
@@ -252,8 +252,9 @@ def push_errors(client: NodeClient, robot: RobotDescription, errors: np.ndarray,
     the file's errors, zero where the file has none). Base or tool errors, or a load
     term, for a node without them are refused here.
     """
-    links, *frames = robot.layout.split(robot.layout.vector(errors))
-    values = parameters_from_errors(links, robot.layout)
+    errors = robot.error_values(errors)
+    frames = (errors.base, errors.tool)
+    values = parameters_from_errors(errors, robot.layout, frames=False)
     present = client.parameters(list(FRAME_ERROR_PARAMETERS) + [LOAD_PARAMETER])
     wanted = [(name, frame, f"the file's {error_parameter_key(name)}_error")
               for name, frame in zip(FRAME_ERROR_PARAMETERS, frames)]

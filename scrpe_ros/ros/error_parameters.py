@@ -18,14 +18,12 @@ written only the newest waits, so the file always ends as the last accepted upda
 import threading
 from typing import Callable, Dict, Mapping, Optional, Sequence
 
-import numpy as np
-
 from .parameters import (ALL_ERROR_PARAMETERS, check_error_update, check_load_values,
-                         error_parameter_key, ERROR_PARAMETERS, errors_from_parameters,
+                         error_parameter_key, ERROR_PARAMETERS, error_values_from_parameters,
                          FRAME_ERROR_PARAMETERS, LOAD_PARAMETER, parameters_from_errors)
 from ..files import unwritable_reason
 from ..model.description import RobotDescription
-from ..model.error_layout import ANGLE_KEYS
+from ..model.error_layout import ANGLE_KEYS, ErrorValues
 from ..model.errors_file import errors_file_data
 from ..model.gravity import largest_torques, load_vector
 from ..model.yaml_files import write_yaml_atomic
@@ -61,7 +59,7 @@ class ErrorParameters:
         """Tell whether ``errors.*`` are declared: once, the first robot's, for good."""
         return self._node.has_parameter(ERROR_PARAMETERS[0])
 
-    def declare(self, robot: RobotDescription, errors: np.ndarray,
+    def declare(self, robot: RobotDescription, errors: ErrorValues,
                 gravity_load: Optional[dict] = None) -> None:
         """
         Declare ``errors.*`` with ``errors`` (SI) as defaults; parameter overrides win.
@@ -69,7 +67,7 @@ class ErrorParameters:
         ``gravity_load`` ({JOINT: k SI}) is ``errors.gravity_load``'s default.
         """
         dof = robot.dof
-        defaults = parameters_from_errors(robot.layout.vector(errors), robot.layout)
+        defaults = parameters_from_errors(errors, robot.layout, frames=True)
         for name in ERROR_PARAMETERS:
             key = error_parameter_key(name)
             unit = 'rad' if key in ANGLE_KEYS else 'm'
@@ -89,9 +87,9 @@ class ErrorParameters:
         """Return the current ``errors.*`` values, by name."""
         return {name: self._node.get_parameter(name).value for name in ALL_ERROR_PARAMETERS}
 
-    def current(self) -> np.ndarray:
-        """Return the current errors (SI, :func:`.parameters.errors_from_parameters`)."""
-        return errors_from_parameters(self.values())
+    def current(self) -> ErrorValues:
+        """Return the current errors (SI, :func:`.parameters.error_values_from_parameters`)."""
+        return error_values_from_parameters(self.values())
 
     def current_load(self, robot: Optional[RobotDescription]) -> dict:
         """Return the current load term {JOINT: k SI} of ``robot`` (its k other than 0)."""
@@ -125,7 +123,7 @@ class ErrorParameters:
         return check_load_values(values, robot, self._torques[1], self.max_error_length,
                                  self.max_error_angle)
 
-    def persist_later(self, robot: RobotDescription, errors: np.ndarray,
+    def persist_later(self, robot: RobotDescription, errors: ErrorValues,
                       gravity_load: dict) -> None:
         """Write ``errors`` and the load term (SI) to ``errors_file`` on the writer thread."""
         if not self.persist:
@@ -150,7 +148,7 @@ class ErrorParameters:
         """Tell whether every update handed to :meth:`persist_later` is written, or failed."""
         return self._writer is None or self._writer.drain(0.0)
 
-    def write(self, robot: RobotDescription, errors: np.ndarray, gravity_load: dict) -> None:
+    def write(self, robot: RobotDescription, errors: ErrorValues, gravity_load: dict) -> None:
         """Write ``errors`` and the load term (SI) to ``errors_file`` atomically, file units."""
         write_yaml_atomic(self.errors_file, errors_file_data(
             robot, errors, gravity_load), header=(

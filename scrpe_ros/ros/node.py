@@ -91,7 +91,7 @@ from .messages import message_class
 from .model_holder import DescriptionLoader, ModelHolder, ModelSettings
 from .parameter_table import help_text, LIVE, NODE_NAME
 from .parameters import (check_error_update, check_live_settings, check_settings,
-                         errors_from_parameters, LOAD_PARAMETER, parameters_from_errors,
+                         error_values_from_parameters, LOAD_PARAMETER, parameters_from_errors,
                          UPDATE_PARAMETERS)
 from .settings import declare_settings
 from .spin import spin_until_shutdown
@@ -100,7 +100,7 @@ from ..correction.health import HealthLimits, StreamHealth
 from ..correction.outputs import OUTPUTS
 from ..correction.topics import MAX_QOS_DEPTH
 from ..model.description import output_frame
-from ..model.errors_file import starting_errors_and_load
+from ..model.errors_file import starting_values
 from ..model.gravity import load_vector
 from ..model.robot_file import load_robot
 from ..model.yaml_files import yaml_text
@@ -169,7 +169,7 @@ def error_parameters(robot, errors, gravity_load: dict) -> list:
     ``errors`` None: the load term (``errors.gravity_load``) only.
     """
     values = {} if errors is None else errors if isinstance(errors, dict) \
-        else parameters_from_errors(robot.error_vector(errors))
+        else parameters_from_errors(errors, robot.layout, frames=True)
     values = {**values, LOAD_PARAMETER: load_vector(robot, gravity_load).tolist()}
     return [Parameter(name, Parameter.Type.DOUBLE_ARRAY, v) for name, v in values.items()]
 
@@ -399,7 +399,7 @@ class ScrpeNode(LiveParameters, Node):
         previous = holder.robot
         # Read before the robot changes: a file that does not fit it leaves none set.
         reread = errors.declared and self._reread_errors
-        starting, load = starting_errors_and_load(robot, errors.errors_file) \
+        starting, load = starting_values(robot, errors.errors_file) \
             if not errors.declared or reread else (None, None)
         if load is None:
             load = kept_load(robot, errors.current_load(previous), self._log)
@@ -414,7 +414,7 @@ class ScrpeNode(LiveParameters, Node):
             initial = errors.values()
             zeroed = previous is not None and previous.dof != robot.dof
             if zeroed:
-                initial = parameters_from_errors(robot.layout.zero_vector(), robot.layout)
+                initial = parameters_from_errors(None, robot.layout, frames=True)
             reason = check_error_update(initial, robot.dof, errors.max_error_length,
                                         errors.max_error_angle) \
                 or errors.check_load(load_vector(robot, load).tolist(), robot)
@@ -422,7 +422,7 @@ class ScrpeNode(LiveParameters, Node):
                 raise ValueError(f'{errors.errors_file or "the errors.* parameters"}: '
                                  f'{reason}')
             model = holder.make(robot, holder.load(robot) if compiled is None else compiled,
-                                errors_from_parameters(initial), load)
+                                error_values_from_parameters(initial, robot.layout), load)
             frame = output_frame(robot, self._value('base_frame'))
         except BaseException:
             holder.robot = previous
