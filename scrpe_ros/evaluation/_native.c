@@ -17,7 +17,8 @@
  * `width` doubles), so the dispatch is paid once per block and the loops vectorise.
  *
  * Compile without FMA contraction and without -ffast-math: the results must be those
- * of the Python path, operation by operation.
+ * of the Python path, operation by operation (one configuration: bit for bit; a block
+ * takes sin and cos from block_sincos, within an ulp of libm's).
  */
 #define _GNU_SOURCE  /* sincos */
 #define PY_SSIZE_T_CLEAN
@@ -250,6 +251,98 @@ static PyTypeObject ProgramType = {
     .tp_getset = program_getset,
 };
 
+/* ------------------------------------------------------------ sin and cos */
+
+/*
+ * sin and cos of a block of arguments in plain IEEE operations the compiler
+ * vectorises (no libm call in the loop, no FMA: the same bits scalar or AVX2).  The
+ * reduction and kernels are FreeBSD msun's (__ieee754_rem_pio2's medium range with
+ * its second step always taken, __kernel_sin and __kernel_cos), accurate to under
+ * one ulp.  Arguments outside [2^-26, 2^19] in magnitude (tiny, huge, infinite, NaN)
+ * and those within 2^-40 |x| of a multiple of pi/2 (where the reduction would need
+ * its third step) are marked and then computed by libm's sincos: there the results
+ * are libm's exactly.
+ */
+static const double TRIG_ROUND = 0x1.8p52;              /* rint by adding, subtracting */
+static const double TRIG_INVPIO2 = 6.36619772367581382433e-01;  /* 0x3FE45F30 6DC9C883 */
+static const double TRIG_PIO2_1 = 1.57079632673412561417e+00;   /* first 33 bits of pi/2 */
+static const double TRIG_PIO2_2 = 6.07710050630396597660e-11;   /* second 33 bits */
+static const double TRIG_PIO2_2T = 2.02226624879595063154e-21;  /* pi/2 - PIO2_1 - PIO2_2 */
+static const double TRIG_S1 = -1.66666666666666324348e-01, TRIG_S2 = 8.33333333332248946124e-03,
+    TRIG_S3 = -1.98412698298579493134e-04, TRIG_S4 = 2.75573137070700676789e-06,
+    TRIG_S5 = -2.50507602534068634195e-08, TRIG_S6 = 1.58969099521155010221e-10;
+static const double TRIG_C1 = 4.16666666666666019037e-02, TRIG_C2 = -1.38888888888741095749e-03,
+    TRIG_C3 = 2.48015872894767294178e-05, TRIG_C4 = -2.75573143513906633035e-07,
+    TRIG_C5 = 2.08757232129817482790e-09, TRIG_C6 = -1.13596475577881948265e-11;
+#define TRIG_LOW 0x1p-26
+#define TRIG_HIGH 0x1p19
+
+static inline __attribute__((always_inline)) uint64_t bits_of(double v)
+{
+    uint64_t b;
+    memcpy(&b, &v, sizeof b);
+    return b;
+}
+
+static inline __attribute__((always_inline)) double double_of(uint64_t b)
+{
+    double v;
+    memcpy(&v, &b, sizeof v);
+    return v;
+}
+
+/* sin and cos of x[0..n) into s and c (which must not overlap x), n <= MAX_WIDTH. */
+static inline __attribute__((always_inline)) void
+block_sincos(const double *x, double *restrict s, double *restrict c, Py_ssize_t n)
+{
+    int marked = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double v = x[i], a = fabs(v);
+        double k = v * TRIG_INVPIO2 + TRIG_ROUND;
+        uint64_t quadrant = bits_of(k);
+        double fn = k - TRIG_ROUND;
+        double t = v - fn * TRIG_PIO2_1;            /* exact */
+        double w = fn * TRIG_PIO2_2;                /* exact */
+        double r = t - w;
+        w = fn * TRIG_PIO2_2T - ((t - r) - w);
+        double y0 = r - w;
+        double y1 = (r - y0) - w;
+        double z = y0 * y0, cube = z * y0;
+        double poly = TRIG_S2 + z * (TRIG_S3 + z * (TRIG_S4 + z * (TRIG_S5 + z * TRIG_S6)));
+        double ks = y0 - ((z * (0.5 * y1 - cube * poly) - y1) - cube * TRIG_S1);
+        double z2 = z * z;
+        double rc = z * (TRIG_C1 + z * (TRIG_C2 + z * TRIG_C3))
+                    + z2 * z2 * (TRIG_C4 + z * (TRIG_C5 + z * TRIG_C6));
+        double hz = 0.5 * z, one = 1.0 - hz;
+        double kc = one + (((1.0 - one) - hz) + (z * rc - y0 * y1));
+        uint64_t swap = 0 - (quadrant & 1), sb = bits_of(ks), cb = bits_of(kc);
+        uint64_t sine = (cb & swap) | (sb & ~swap), cosine = (sb & swap) | (cb & ~swap);
+        sine ^= (quadrant & 2) << 62;
+        cosine ^= ((quadrant + 1) & 2) << 62;
+        int bad = !(a >= TRIG_LOW && a <= TRIG_HIGH) | (fabs(y0) < a * 0x1p-40);
+        uint64_t keep = (uint64_t)bad - 1;          /* all ones where good */
+        s[i] = double_of((sine & keep) | (~keep & UINT64_C(0x7ff8000000000000)));
+        c[i] = double_of(cosine);
+        marked |= bad;
+    }
+    if (marked)
+        for (Py_ssize_t i = 0; i < n; i++)
+            if (isnan(s[i]))
+                sincos(x[i], s + i, c + i);
+}
+
+/* block_sincos over n values, block by block (for _native.sincos, the tests). */
+WIDE_VECTORS static void sincos_values(const double *x, double *s, double *c, Py_ssize_t n)
+{
+    double sines[MAX_WIDTH], cosines[MAX_WIDTH];
+    for (Py_ssize_t start = 0; start < n; start += MAX_WIDTH) {
+        Py_ssize_t count = n - start < MAX_WIDTH ? n - start : MAX_WIDTH;
+        block_sincos(x + start, sines, cosines, count);
+        memcpy(s + start, sines, count * sizeof(double));
+        memcpy(c + start, cosines, count * sizeof(double));
+    }
+}
+
 /* ---------------------------------------------------------------- execution */
 
 /* One instruction per element of a block of `width` rows (slot k at r + k * width). */
@@ -257,6 +350,7 @@ static inline __attribute__((always_inline)) void
 execute_block(const Program *p, double *r, const Py_ssize_t width)
 {
     const int32_t *c = p->code, *end = p->code + WIDE * p->n_code;
+    double sines[MAX_WIDTH], cosines[MAX_WIDTH];
     for (; c < end; c += WIDE) {
         double *d = r + c[1] * width;
         const double *x = r + c[2] * width;
@@ -270,9 +364,12 @@ execute_block(const Program *p, double *r, const Py_ssize_t width)
         case OP_MUL: for (i = 0; i < width; i++) d[i] = x[i] * y[i]; break;
         case OP_DIV: for (i = 0; i < width; i++) d[i] = x[i] / y[i]; break;
         case OP_POW: for (i = 0; i < width; i++) d[i] = pow(x[i], y[i]); break;
-        case OP_SIN: for (i = 0; i < width; i++) d[i] = sin(x[i]); break;
-        case OP_COS: for (i = 0; i < width; i++) d[i] = cos(x[i]); break;
-        case OP_SINCOS: for (i = 0; i < width; i++) sincos(x[i], d + i, z + i); break;
+        case OP_SIN: case OP_COS: case OP_SINCOS:
+            block_sincos(x, sines, cosines, width);
+            memcpy(d, c[0] == OP_COS ? cosines : sines, width * sizeof(double));
+            if (c[0] == OP_SINCOS)
+                memcpy(z, cosines, width * sizeof(double));
+            break;
         case OP_MULADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i] * z[i]; break;
         case OP_MUL3: for (i = 0; i < width; i++) d[i] = (x[i] * y[i]) * z[i]; break;
         }
@@ -1401,7 +1498,30 @@ done:
     return result;
 }
 
+static PyObject *native_sincos(PyObject *module, PyObject *values)
+{
+    PyArrayObject *x = (PyArrayObject *)PyArray_FROM_OTF(values, NPY_DOUBLE,
+                                                         NPY_ARRAY_IN_ARRAY);
+    if (x == NULL)
+        return NULL;
+    npy_intp n = PyArray_SIZE(x);
+    PyObject *s = PyArray_SimpleNew(1, &n, NPY_DOUBLE), *c = PyArray_SimpleNew(1, &n,
+                                                                               NPY_DOUBLE);
+    PyObject *result = NULL;
+    if (s != NULL && c != NULL) {
+        sincos_values(PyArray_DATA(x), PyArray_DATA((PyArrayObject *)s),
+                      PyArray_DATA((PyArrayObject *)c), n);
+        result = PyTuple_Pack(2, s, c);
+    }
+    Py_DECREF(x);
+    Py_XDECREF(s);
+    Py_XDECREF(c);
+    return result;
+}
+
 static PyMethodDef native_methods[] = {
+    {"sincos", (PyCFunction)native_sincos, METH_O,
+     "sincos(values) -> (sin, cos) of the values (flattened) as a batch computes them."},
     {"run", (PyCFunction)(void (*)(void))native_run, METH_FASTCALL,
      "run(program, uniforms, inputs) -> tuple of the outputs (one configuration)."},
     {NULL}

@@ -21,7 +21,8 @@ sized from the program (no fixed limit on the robot's size).
 The operations are those of the Python printer, in the same order (sums and products
 left to right, ``x^2`` as ``x*x``, ``x^-1`` as ``1.0/x``), so the native path gives the
 Python path's numbers: bit-equal for one configuration (the same libm), to rounding
-for batches (NumPy's vectorised sin and cos may differ in the last bit).
+for batches (the native block path's own vectorised sin and cos, and NumPy's on the
+Python path, may each differ from libm in the last bit).
 
 :func:`native_module` says which path runs: the extension, or None where it was not
 built or ``SCRPE_NATIVE=0`` is set; then the Python path runs and says so once, in one

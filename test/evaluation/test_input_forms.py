@@ -137,13 +137,18 @@ def test_every_form_of_a_batch_gives_the_contiguous_bits(models, case):
             for call in ('pose_and_delta', 'evaluate', 'records'):
                 same_results(getattr(model, call)(form, full), getattr(model, call)(q, full),
                              f'{model.backend} {call} {name}')
-    # Each row of a native batch has the bits of the Python path's call on that row
-    # alone (the Python path's own batches use NumPy's vectorised sin and cos, which
-    # may differ in the last bit).
+    # Each row of a native batch has the bits of that row alone as a batch (whatever
+    # its place in a block, full blocks or the rest), and the Python path's call on
+    # that row to rounding: a batch takes sin and cos from the block path's own
+    # vectorised kernel (within an ulp of libm's), one configuration from libm.
     native, python = models[0], models[-1]
-    T, dT = native.pose_and_delta(batch_forms(q)['list of lists'], full)
-    for k in range(len(q)):
-        same_results((T[k], dT[k]), python.pose_and_delta(q[k], full), f'row {k}')
+    many = np.vstack([q] * 5)       # 45 rows: one full block of 32 and a rest
+    T, dT = native.pose_and_delta(batch_forms(many)['list of lists'], full)
+    for k in range(len(many)):
+        alone = native.pose_and_delta(many[k:k + 1], full)
+        same_results((T[k], dT[k]), (alone[0][0], alone[1][0]), f'row {k} alone')
+        for ours, theirs in zip((T[k], dT[k]), python.pose_and_delta(many[k], full)):
+            assert np.abs(ours - theirs).max() <= 1e-14, f'row {k} against Python'
 
 
 def test_every_form_of_the_errors_gives_the_full_vectors_bits(models, case):

@@ -1,0 +1,100 @@
+# Copyright 2026 The scrpe_ros authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The block path's own sin and cos (``_native.sincos``, what a batch computes).
+
+Against libm (``math.sin`` and ``math.cos``, the one-configuration path) on dense grids:
+within one ulp everywhere, and libm's bits exactly where the kernel hands over to libm
+(tiny, huge, infinite and NaN arguments, and those next to a multiple of pi/2); against
+mpmath at 200 bits on a sample: under one ulp of the true value.
+"""
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+
+try:
+    from scrpe_ros.evaluation import _native
+except ImportError:
+    _native = None
+
+needs_native = pytest.mark.skipif(_native is None, reason='native path not built')
+
+
+def libm(x: np.ndarray):
+    """Return libm's sines and cosines of the values (NaN where Python refuses infinity)."""
+    sines = [math.sin(v) if math.isfinite(v) else math.nan for v in x]
+    return np.array(sines), np.array([math.cos(v) if math.isfinite(v) else math.nan
+                                      for v in x])
+
+
+def ulps(ours: np.ndarray, theirs: np.ndarray) -> np.ndarray:
+    """|ours - theirs| in units of the last place of the larger magnitude."""
+    return np.abs(ours - theirs) / np.spacing(np.maximum(np.abs(ours), np.abs(theirs)))
+
+
+def grids() -> dict:
+    rng = np.random.default_rng(31)
+    multiples = np.arange(-3000, 3000) * (math.pi / 2)
+    return {
+        'dense [-10, 10]': np.linspace(-10.0, 10.0, 200_001),
+        'joint range': rng.uniform(-2 * math.pi, 2 * math.pi, 50_000),
+        'large': rng.uniform(-4e5, 4e5, 50_000),
+        'magnitudes 1e-30 to 1e6': np.concatenate([sign * np.logspace(-30, 6, 20_000)
+                                                   for sign in (1.0, -1.0)]),
+        'multiples of pi/2 and neighbours': np.concatenate([
+            multiples, np.nextafter(multiples, np.inf), np.nextafter(multiples, -np.inf),
+            multiples + 1e-9]),
+    }
+
+
+@needs_native
+@pytest.mark.parametrize('name', list(grids()))
+def test_within_an_ulp_of_libm(name):
+    x = grids()[name]
+    s, c = _native.sincos(x)
+    ls, lc = libm(x)
+    assert ulps(s, ls).max() <= 1.0 and ulps(c, lc).max() <= 1.0, name
+    # Mostly libm's very bits (the kernels differ in the last bit now and then).
+    assert (s == ls).mean() > 0.9 and (c == lc).mean() > 0.9
+
+
+@needs_native
+def test_under_an_ulp_of_the_true_values():
+    mpmath.mp.prec = 200
+    x = np.concatenate([grids()[name][::97] for name in grids()])
+    s, c = _native.sincos(x)
+    for ours, function in ((s, mpmath.sin), (c, mpmath.cos)):
+        for v, got in zip(x, ours):
+            true = function(mpmath.mpf(float(v)))
+            if true != 0:
+                error = abs(mpmath.mpf(float(got)) - true) / np.spacing(abs(float(true)))
+                assert error < 0.8, (float(v), float(got))
+
+
+@needs_native
+def test_the_handover_to_libm_gives_libms_bits():
+    tiny = np.array([0.0, -0.0, 5e-324, -5e-324, 1e-300, 2.0**-27, -2.0**-27,
+                     np.nextafter(2.0**-26, 0)])
+    huge = np.array([np.nextafter(2.0**19, np.inf), 1e6, -3e7, 1e22, 1e300, -1.7e308])
+    near = np.array([k * (math.pi / 2) for k in range(1, 2000)])
+    for x in (tiny, huge, near):
+        s, c = _native.sincos(x)
+        ls, lc = libm(x)
+        assert s.tobytes() == ls.tobytes() and c.tobytes() == lc.tobytes()
+    assert np.signbit(_native.sincos(np.array([-0.0]))[0][0])
+    s, c = _native.sincos(np.array([np.inf, -np.inf, np.nan, 1.0]))
+    assert np.isnan(s[:3]).all() and np.isnan(c[:3]).all()
+    assert ulps(s[3:], np.array([math.sin(1.0)])).max() <= 1.0
+
+
+@needs_native
+def test_a_block_is_row_by_row():
+    """Each value's result is the same in any block, full or partial, and alone."""
+    x = np.random.default_rng(4).uniform(-7, 7, 77)
+    s, c = _native.sincos(x)
+    for k in (0, 31, 32, 50, 76):
+        one = _native.sincos(x[k:k + 1])
+        assert (one[0][0], one[1][0]) == (s[k], c[k])
