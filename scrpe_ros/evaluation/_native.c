@@ -35,6 +35,16 @@ enum {
     OP_COPY, OP_NEG, OP_ADD, OP_MUL, OP_DIV, OP_POW, OP_SIN, OP_COS, OP_SINCOS,
     OP_MULADD, OP_MUL3, OP_COUNT
 };
+/*
+ * The block path's own opcodes: an operation with some operands fixed (constants and
+ * uniforms, the same in every row) reads those once, as scalars (Program.block).
+ * Named by operand: V a row vector, S a scalar.
+ */
+enum {
+    BOP_MUL_SV = OP_COUNT + 1, BOP_MUL_VS, BOP_MUL_SS, BOP_ADD_VS, BOP_ADD_SV,
+    BOP_MULADD_VVS, BOP_MULADD_VSV, BOP_MULADD_VSS, BOP_MUL3_SVV, BOP_MUL3_SSV,
+    BOP_MUL3_SVS, BOP_MUL3_SSS
+};
 /* What each operand after the destination is: unused (-1), read, or written. */
 enum { NONE, READ, WRITE };
 static const char ROLES[OP_COUNT][3] = {
@@ -67,6 +77,7 @@ static const char *const OP_NAMES[OP_COUNT] = {
 typedef struct {
     PyObject_HEAD
     int32_t *code;          /* WIDE per instruction, then one OP_COUNT (the end) */
+    int32_t *block;         /* the same with the block path's opcodes (BOP_...) */
     Py_ssize_t n_code;
     double *constants;
     Py_ssize_t n_const, n_uniform, n_inputs, n_slots;
@@ -77,6 +88,7 @@ typedef struct {
 static void program_dealloc(Program *self)
 {
     PyMem_Free(self->code);
+    PyMem_Free(self->block);
     PyMem_Free(self->constants);
     PyMem_Free(self->outputs);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -160,6 +172,29 @@ static int program_check(Program *p)
     return 0;
 }
 
+/* The block path's opcode of checked instruction c: fixed operands read as scalars. */
+static int32_t block_opcode(const Program *p, const int32_t *c)
+{
+    Py_ssize_t fixed = p->n_const + p->n_uniform;
+    int a = c[2] >= 0 && c[2] < fixed, b = c[3] >= 0 && c[3] < fixed;
+    int z = c[4] >= 0 && c[4] < fixed;
+    switch (c[0]) {
+    case OP_MUL:
+        return a && b ? BOP_MUL_SS : a ? BOP_MUL_SV : b ? BOP_MUL_VS : OP_MUL;
+    case OP_ADD:
+        return a && b ? OP_ADD : a ? BOP_ADD_SV : b ? BOP_ADD_VS : OP_ADD;
+    case OP_MULADD:
+        if (a)
+            return OP_MULADD;
+        return b && z ? BOP_MULADD_VSS : b ? BOP_MULADD_VSV : z ? BOP_MULADD_VVS : OP_MULADD;
+    case OP_MUL3:
+        if (!a)
+            return OP_MUL3;
+        return b && z ? BOP_MUL3_SSS : b ? BOP_MUL3_SSV : z ? BOP_MUL3_SVS : BOP_MUL3_SVV;
+    }
+    return c[0];
+}
+
 static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
 {
     static char *names[] = {"code", "constants", "uniforms", "inputs", "slots",
@@ -217,6 +252,14 @@ static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
     Py_DECREF(seq);
     if (program_check(p) < 0)
         goto fail;
+    p->block = PyMem_Malloc((n_code + 1) * sizeof(int32_t));
+    if (p->block == NULL) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    memcpy(p->block, p->code, (n_code + 1) * sizeof(int32_t));
+    for (Py_ssize_t k = 0; k < p->n_code; k++)
+        p->block[WIDE * k] = block_opcode(p, p->code + WIDE * k);
     return (PyObject *)p;
 fail:
     Py_DECREF(p);
@@ -295,7 +338,7 @@ static inline __attribute__((always_inline)) double double_of(uint64_t b)
 static inline __attribute__((always_inline)) void
 block_sincos(const double *x, double *restrict s, double *restrict c, Py_ssize_t n)
 {
-    int marked = 0;
+    uint64_t marked = 0;
     for (Py_ssize_t i = 0; i < n; i++) {
         double v = x[i], a = fabs(v);
         double k = v * TRIG_INVPIO2 + TRIG_ROUND;
@@ -319,11 +362,12 @@ block_sincos(const double *x, double *restrict s, double *restrict c, Py_ssize_t
         uint64_t sine = (cb & swap) | (sb & ~swap), cosine = (sb & swap) | (cb & ~swap);
         sine ^= (quadrant & 2) << 62;
         cosine ^= ((quadrant + 1) & 2) << 62;
-        int bad = !(a >= TRIG_LOW && a <= TRIG_HIGH) | (fabs(y0) < a * 0x1p-40);
-        uint64_t keep = (uint64_t)bad - 1;          /* all ones where good */
+        /* All ones where the kernel holds (no short-circuit: the loop vectorises). */
+        uint64_t keep = (uint64_t)0 - (uint64_t)((a >= TRIG_LOW) & (a <= TRIG_HIGH)
+                                                 & (fabs(y0) >= a * 0x1p-40));
         s[i] = double_of((sine & keep) | (~keep & UINT64_C(0x7ff8000000000000)));
         c[i] = double_of(cosine);
-        marked |= bad;
+        marked |= ~keep;
     }
     if (marked)
         for (Py_ssize_t i = 0; i < n; i++)
@@ -349,13 +393,14 @@ WIDE_VECTORS static void sincos_values(const double *x, double *s, double *c, Py
 static inline __attribute__((always_inline)) void
 execute_block(const Program *p, double *r, const Py_ssize_t width)
 {
-    const int32_t *c = p->code, *end = p->code + WIDE * p->n_code;
+    const int32_t *c = p->block, *end = p->block + WIDE * p->n_code;
     double sines[MAX_WIDTH], cosines[MAX_WIDTH];
     for (; c < end; c += WIDE) {
         double *d = r + c[1] * width;
         const double *x = r + c[2] * width;
         const double *y = r + (c[3] < 0 ? 0 : c[3]) * width;
         double *z = r + (c[4] < 0 ? 0 : c[4]) * width;
+        double a, b;
         Py_ssize_t i;
         switch (c[0]) {
         case OP_COPY: for (i = 0; i < width; i++) d[i] = x[i]; break;
@@ -372,6 +417,28 @@ execute_block(const Program *p, double *r, const Py_ssize_t width)
             break;
         case OP_MULADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i] * z[i]; break;
         case OP_MUL3: for (i = 0; i < width; i++) d[i] = (x[i] * y[i]) * z[i]; break;
+        /* Scalar operands: element 0 of a fixed slot (all its elements are equal). */
+        case BOP_MUL_SV: a = x[0]; for (i = 0; i < width; i++) d[i] = a * y[i]; break;
+        case BOP_MUL_VS: b = y[0]; for (i = 0; i < width; i++) d[i] = x[i] * b; break;
+        case BOP_MUL_SS: a = x[0] * y[0]; for (i = 0; i < width; i++) d[i] = a; break;
+        case BOP_ADD_VS: b = y[0]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
+        case BOP_ADD_SV: a = x[0]; for (i = 0; i < width; i++) d[i] = a + y[i]; break;
+        case BOP_MULADD_VVS:
+            b = z[0]; for (i = 0; i < width; i++) d[i] = x[i] + y[i] * b; break;
+        case BOP_MULADD_VSV:
+            b = y[0]; for (i = 0; i < width; i++) d[i] = x[i] + b * z[i]; break;
+        case BOP_MULADD_VSS:
+            b = y[0] * z[0]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
+        case BOP_MUL3_SVV:
+            a = x[0]; for (i = 0; i < width; i++) d[i] = (a * y[i]) * z[i]; break;
+        case BOP_MUL3_SSV:
+            a = x[0] * y[0]; for (i = 0; i < width; i++) d[i] = a * z[i]; break;
+        case BOP_MUL3_SVS:
+            a = x[0]; b = z[0];
+            for (i = 0; i < width; i++) d[i] = (a * y[i]) * b;
+            break;
+        case BOP_MUL3_SSS:
+            a = (x[0] * y[0]) * z[0]; for (i = 0; i < width; i++) d[i] = a; break;
         }
     }
 }

@@ -1,19 +1,24 @@
 # Copyright 2026 The scrpe_ros authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The block path's own sin and cos (``_native.sincos``, what a batch computes).
+The block path (a batch, blocks of rows at once) computes what one configuration does.
 
-Against libm (``math.sin`` and ``math.cos``, the one-configuration path) on dense grids:
+Random programs over constants, uniforms and inputs (every operand fixed or per row, so
+every scalar-operand form of the block path runs) give, row by row, the bits of the
+one-configuration interpreter. The block path's own sin and cos (``_native.sincos``):
+against libm (``math.sin`` and ``math.cos``, the one-configuration path) on dense grids:
 within one ulp everywhere, and libm's bits exactly where the kernel hands over to libm
 (tiny, huge, infinite and NaN arguments, and those next to a multiple of pi/2); against
 mpmath at 200 bits on a sample: under one ulp of the true value.
 """
 
 import math
+import random
 
 import mpmath
 import numpy as np
 import pytest
+from scrpe_ros.evaluation.native import OPCODES
 
 try:
     from scrpe_ros.evaluation import _native
@@ -98,3 +103,44 @@ def test_a_block_is_row_by_row():
     for k in (0, 31, 32, 50, 76):
         one = _native.sincos(x[k:k + 1])
         assert (one[0][0], one[1][0]) == (s[k], c[k])
+
+
+#: Operations without sin and cos (libm's for one configuration, the kernel's in a block).
+ARITHMETIC = {'copy': 1, 'neg': 1, 'add': 2, 'mul': 2, 'div': 2, 'muladd': 3, 'mul3': 3}
+
+
+def random_model(rng):
+    """
+    Return a Model: errors (2) -> uniforms (2); late program of random arithmetic.
+
+    Late slots: constants 0-1, uniforms 2-3, inputs 4-5, working registers 6-11; each
+    operand a fixed slot, an input or a register written before (never a stale one).
+    """
+    early = _native.Program(code=[], constants=[], uniforms=0, inputs=2, slots=2,
+                            outputs=[0, 1])
+    code, readable = [], list(range(6))
+    for _ in range(rng.randint(1, 12)):
+        name = rng.choice(sorted(ARITHMETIC))
+        destination = rng.randint(6, 11)
+        operands = [rng.choice(readable) for _ in range(ARITHMETIC[name])]
+        code += [OPCODES[name], destination] + (operands + [-1, -1])[:2] + (
+            operands[2:] or [-1])
+        readable.append(destination)
+    outputs = [rng.choice(readable) for _ in range(3)]
+    late = _native.Program(code=code, constants=[rng.uniform(-2, 2), -0.75], uniforms=2,
+                           inputs=2, slots=12, outputs=outputs)
+    return _native.Model(early, late, False, np.asarray,
+                         lambda e: np.zeros(2) if e is None else np.asarray(e, dtype=float))
+
+
+@needs_native
+def test_random_programs_give_one_configurations_bits_in_every_block():
+    rng = random.Random(31)
+    values = np.random.default_rng(31)
+    for _ in range(300):
+        model = random_model(rng)
+        errors = values.uniform(-3, 3, 2)
+        q = values.uniform(-3, 3, (int(values.integers(1, 80)), 2))
+        batch = model.outputs(q, errors)
+        for k in range(len(q)):
+            assert batch[k].tobytes() == model.outputs(q[k], errors).tobytes()
