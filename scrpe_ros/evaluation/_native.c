@@ -45,6 +45,19 @@ enum {
     BOP_MULADD_VVS, BOP_MULADD_VSV, BOP_MULADD_VSS, BOP_MUL3_SVV, BOP_MUL3_SSV,
     BOP_MUL3_SVS, BOP_MUL3_SSS
 };
+/*
+ * The one-configuration path's fused pairs (Program.one, FUSED integers per
+ * instruction): an instruction and the muladd after it that reads its result, where
+ * that result is dead afterwards; the same operations, each rounded as before.
+ */
+enum {
+    FOP_MULADD2 = BOP_MUL3_SSS + 1,  /* d = (x + y*z) + u*w */
+    FOP_MULMULADD,                   /* d = x + (y*z)*u */
+    FOP_DOT2,                        /* d = x*y + z*u */
+    FOP_MUL3DOT,                     /* d = ((x*y)*z) + u*w */
+    FOP_COUNT
+};
+#define FUSED 7
 /* What each operand after the destination is: unused (-1), read, or written. */
 enum { NONE, READ, WRITE };
 static const char ROLES[OP_COUNT][3] = {
@@ -70,7 +83,9 @@ static const char *const OP_NAMES[OP_COUNT] = {
 #define MAX_SLOTS (1 << 24)
 /* Doubles per batch register file: a block of rows stays in the L2 cache. */
 #define BLOCK_DOUBLES (1 << 15)
-#define MAX_WIDTH 32
+/* Rows per block at most: 64 measured best (PUMA 600, order 2: 32 pays the dispatch
+ * twice as often, 128 leaves the L1 and L2 caches more). */
+#define MAX_WIDTH 64
 
 /* ------------------------------------------------------------------ Program */
 
@@ -78,6 +93,7 @@ typedef struct {
     PyObject_HEAD
     int32_t *code;          /* WIDE per instruction, then one OP_COUNT (the end) */
     int32_t *block;         /* the same with the block path's opcodes (BOP_...) */
+    int32_t *one;           /* FUSED per instruction, pairs fused (FOP_...), the end */
     Py_ssize_t n_code;
     double *constants;
     Py_ssize_t n_const, n_uniform, n_inputs, n_slots;
@@ -89,6 +105,7 @@ static void program_dealloc(Program *self)
 {
     PyMem_Free(self->code);
     PyMem_Free(self->block);
+    PyMem_Free(self->one);
     PyMem_Free(self->constants);
     PyMem_Free(self->outputs);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -195,6 +212,67 @@ static int32_t block_opcode(const Program *p, const int32_t *c)
     return c[0];
 }
 
+/*
+ * Program.one of a checked program: each muladd fused with the instruction before it
+ * when it reads that one's result t as the fused forms do, reads t nowhere else, and t
+ * is dead after it (overwritten, or read by no later instruction and no output).
+ */
+static int fuse_pairs(Program *p)
+{
+    Py_ssize_t n = p->n_code;
+    char *live = PyMem_Calloc(p->n_slots ? p->n_slots : 1, 1);
+    char *dead = PyMem_Calloc(n ? n : 1, 1);   /* dest of k dead after k + 1 */
+    p->one = PyMem_Malloc((FUSED * n + 1) * sizeof(int32_t));
+    if (live == NULL || dead == NULL || p->one == NULL) {
+        PyMem_Free(live);
+        PyMem_Free(dead);
+        PyErr_NoMemory();
+        return -1;
+    }
+    for (Py_ssize_t k = 0; k < p->n_outputs; k++)
+        live[p->outputs[k]] = 1;
+    for (Py_ssize_t j = n - 1; j >= 0; j--) {
+        const int32_t *c = p->code + WIDE * j;
+        if (j > 0)
+            dead[j - 1] = !live[c[1 - WIDE]];
+        live[c[1]] = 0;
+        if (c[0] == OP_SINCOS)
+            live[c[4]] = 0;
+        for (int o = 0; o < 3; o++)
+            if (ROLES[c[0]][o] == READ)
+                live[c[2 + o]] = 1;
+    }
+    Py_ssize_t m = 0;
+    for (Py_ssize_t k = 0; k < n; k++, m++) {
+        const int32_t *a = p->code + WIDE * k, *b = a + WIDE;
+        int32_t *o = p->one + FUSED * m, t = a[1];
+        int32_t f[FUSED] = {a[0], a[1], a[2], a[3], a[4], -1, -1};
+        if (k + 1 < n && b[0] == OP_MULADD && (dead[k] || b[1] == t)) {
+            int x = b[2] == t, y = b[3] == t, z = b[4] == t;
+            if (a[0] == OP_MULADD && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_MULADD2, b[1], a[2], a[3], a[4], b[3], b[4]};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_MUL && y && !x && !z) {
+                int32_t g[FUSED] = {FOP_MULMULADD, b[1], b[2], a[2], a[3], b[4], -1};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_MUL && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_DOT2, b[1], a[2], a[3], b[3], b[4], -1};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_MUL3 && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_MUL3DOT, b[1], a[2], a[3], a[4], b[3], b[4]};
+                memcpy(f, g, sizeof f);
+            }
+            if (f[0] != a[0])
+                k++;
+        }
+        memcpy(o, f, sizeof f);
+    }
+    p->one[FUSED * m] = OP_COUNT;
+    PyMem_Free(live);
+    PyMem_Free(dead);
+    return 0;
+}
+
 static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
 {
     static char *names[] = {"code", "constants", "uniforms", "inputs", "slots",
@@ -260,6 +338,8 @@ static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
     memcpy(p->block, p->code, (n_code + 1) * sizeof(int32_t));
     for (Py_ssize_t k = 0; k < p->n_code; k++)
         p->block[WIDE * k] = block_opcode(p, p->code + WIDE * k);
+    if (fuse_pairs(p) < 0)
+        goto fail;
     return (PyObject *)p;
 fail:
     Py_DECREF(p);
@@ -449,14 +529,23 @@ WIDE_VECTORS static void execute_full_block(const Program *p, double *r)
     execute_block(p, r, MAX_WIDTH);
 }
 
+/* A block of any width (a short batch, a large program), vectorised too. */
+WIDE_VECTORS static void execute_any_block(const Program *p, double *r, Py_ssize_t width)
+{
+    execute_block(p, r, width);
+}
+
 /* One configuration: threaded dispatch (each instruction jumps to the next). */
 static void execute_one(const Program *p, double *r)
 {
-    static const void *const labels[OP_COUNT + 1] = {
-        &&copy, &&neg, &&add, &&mul, &&div, &&pow_, &&sin_, &&cos_, &&sincos_,
-        &&muladd, &&mul3, &&end};
-    const int32_t *c = p->code;
-#define NEXT c += WIDE; goto *labels[c[0]]
+    static const void *const labels[FOP_COUNT] = {
+        [OP_COPY] = &&copy, [OP_NEG] = &&neg, [OP_ADD] = &&add, [OP_MUL] = &&mul,
+        [OP_DIV] = &&div, [OP_POW] = &&pow_, [OP_SIN] = &&sin_, [OP_COS] = &&cos_,
+        [OP_SINCOS] = &&sincos_, [OP_MULADD] = &&muladd, [OP_MUL3] = &&mul3,
+        [OP_COUNT] = &&end, [FOP_MULADD2] = &&muladd2, [FOP_MULMULADD] = &&mulmuladd,
+        [FOP_DOT2] = &&dot2, [FOP_MUL3DOT] = &&mul3dot};
+    const int32_t *c = p->one;
+#define NEXT c += FUSED; goto *labels[c[0]]
     goto *labels[c[0]];
 copy: r[c[1]] = r[c[2]]; NEXT;
 neg: r[c[1]] = -r[c[2]]; NEXT;
@@ -469,6 +558,10 @@ cos_: r[c[1]] = cos(r[c[2]]); NEXT;
 sincos_: sincos(r[c[2]], r + c[1], r + c[4]); NEXT;
 muladd: r[c[1]] = r[c[2]] + r[c[3]] * r[c[4]]; NEXT;
 mul3: r[c[1]] = (r[c[2]] * r[c[3]]) * r[c[4]]; NEXT;
+muladd2: r[c[1]] = (r[c[2]] + r[c[3]] * r[c[4]]) + r[c[5]] * r[c[6]]; NEXT;
+mulmuladd: r[c[1]] = r[c[2]] + (r[c[3]] * r[c[4]]) * r[c[5]]; NEXT;
+dot2: r[c[1]] = r[c[2]] * r[c[3]] + r[c[4]] * r[c[5]]; NEXT;
+mul3dot: r[c[1]] = ((r[c[2]] * r[c[3]]) * r[c[4]]) + r[c[5]] * r[c[6]]; NEXT;
 end:
     return;
 #undef NEXT
@@ -1049,7 +1142,7 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
         if (width == MAX_WIDTH)
             execute_full_block(p, r);
         else
-            execute_block(p, r, width);
+            execute_any_block(p, r, width);
         write(out, count, start, context);
     }
     PyMem_Free(r);

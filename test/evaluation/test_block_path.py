@@ -4,8 +4,9 @@
 The block path (a batch, blocks of rows at once) computes what one configuration does.
 
 Random programs over constants, uniforms and inputs (every operand fixed or per row, so
-every scalar-operand form of the block path runs) give, row by row, the bits of the
-one-configuration interpreter. The block path's own sin and cos (``_native.sincos``):
+every scalar-operand form of the block path runs, and results read by the next
+instruction, which the one-configuration path fuses where they are dead after it)
+give, row by row, the bits of the one-configuration interpreter. The block path's own sin and cos (``_native.sincos``):
 against libm (``math.sin`` and ``math.cos``, the one-configuration path) on dense grids:
 within one ulp everywhere, and libm's bits exactly where the kernel hands over to libm
 (tiny, huge, infinite and NaN arguments, and those next to a multiple of pi/2); against
@@ -122,7 +123,9 @@ def random_model(rng):
     for _ in range(rng.randint(1, 12)):
         name = rng.choice(sorted(ARITHMETIC))
         destination = rng.randint(6, 11)
-        operands = [rng.choice(readable) for _ in range(ARITHMETIC[name])]
+        # Often the last result (the pairs the one-configuration path fuses).
+        operands = [readable[-1] if rng.random() < 0.4 else rng.choice(readable)
+                    for _ in range(ARITHMETIC[name])]
         code += [OPCODES[name], destination] + (operands + [-1, -1])[:2] + (
             operands[2:] or [-1])
         readable.append(destination)
@@ -137,7 +140,7 @@ def random_model(rng):
 def test_random_programs_give_one_configurations_bits_in_every_block():
     rng = random.Random(31)
     values = np.random.default_rng(31)
-    for _ in range(300):
+    for _ in range(600):
         model = random_model(rng)
         errors = values.uniform(-3, 3, 2)
         q = values.uniform(-3, 3, (int(values.integers(1, 80)), 2))

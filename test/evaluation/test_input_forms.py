@@ -142,7 +142,8 @@ def test_every_form_of_a_batch_gives_the_contiguous_bits(models, case):
     # that row to rounding: a batch takes sin and cos from the block path's own
     # vectorised kernel (within an ulp of libm's), one configuration from libm.
     native, python = models[0], models[-1]
-    many = np.vstack([q] * 5)       # 45 rows: one full block of 32 and a rest
+    width = getattr(native._native, 'width', 64)    # rows per block: a full one, a rest
+    many = np.vstack([q] * (width // len(q) + 2))
     T, dT = native.pose_and_delta(batch_forms(many)['list of lists'], full)
     for k in range(len(many)):
         alone = native.pose_and_delta(many[k:k + 1], full)
