@@ -6,11 +6,13 @@ The block path (a batch, blocks of rows at once) computes what one configuration
 Random programs over constants, uniforms and inputs (every operand fixed or per row, so
 every scalar-operand form of the block path runs, and results read by the next
 instruction, which the one-configuration path fuses where they are dead after it)
-give, row by row, the bits of the one-configuration interpreter. The block path's own sin and cos (``_native.sincos``):
-against libm (``math.sin`` and ``math.cos``, the one-configuration path) on dense grids:
-within one ulp everywhere, and libm's bits exactly where the kernel hands over to libm
-(tiny, huge, infinite and NaN arguments, and those next to a multiple of pi/2); against
-mpmath at 200 bits on a sample: under one ulp of the true value.
+give, row by row, the bits of the one-configuration interpreter.
+
+The block path's own sin and cos (``_native.sincos``), against libm (``math.sin`` and
+``math.cos``, the one-configuration path) on dense grids: within one ulp everywhere,
+and libm's bits exactly where the kernel hands over to libm (tiny, huge, infinite and
+NaN arguments, and those next to a multiple of pi/2); against mpmath at 200 bits on a
+sample: under one ulp of the true value.
 """
 
 import math
