@@ -47,14 +47,18 @@ enum {
 };
 /*
  * The one-configuration path's fused pairs (Program.one, FUSED integers per
- * instruction): an instruction and the muladd after it that reads its result, where
- * that result is dead afterwards; the same operations, each rounded as before.
+ * instruction): an instruction and the muladd or add after it that reads its result,
+ * where that result is dead afterwards; the same operations, each rounded as before.
  */
 enum {
     FOP_MULADD2 = BOP_MUL3_SSS + 1,  /* d = (x + y*z) + u*w */
     FOP_MULMULADD,                   /* d = x + (y*z)*u */
     FOP_DOT2,                        /* d = x*y + z*u */
     FOP_MUL3DOT,                     /* d = ((x*y)*z) + u*w */
+    FOP_ADDMULADD,                   /* d = (x + y) + z*u */
+    FOP_MULADDADD,                   /* d = (x + y*z) + u */
+    FOP_ADD3,                        /* d = (x + y) + z */
+    FOP_MULADD1,                     /* d = x*y + z */
     FOP_COUNT
 };
 #define FUSED 7
@@ -247,7 +251,16 @@ static int fuse_pairs(Program *p)
         const int32_t *a = p->code + WIDE * k, *b = a + WIDE;
         int32_t *o = p->one + FUSED * m, t = a[1];
         int32_t f[FUSED] = {a[0], a[1], a[2], a[3], a[4], -1, -1};
-        if (k + 1 < n && b[0] == OP_MULADD && (dead[k] || b[1] == t)) {
+        if (k + 1 < n && b[0] == OP_ADD && (dead[k] || b[1] == t) && b[2] == t
+                && b[3] != t) {
+            int32_t g[3][FUSED] = {
+                {FOP_MULADDADD, b[1], a[2], a[3], a[4], b[3], -1},
+                {FOP_ADD3, b[1], a[2], a[3], b[3], -1, -1},
+                {FOP_MULADD1, b[1], a[2], a[3], b[3], -1, -1}};
+            int form = a[0] == OP_MULADD ? 0 : a[0] == OP_ADD ? 1 : a[0] == OP_MUL ? 2 : -1;
+            if (form >= 0)
+                memcpy(f, g[form], sizeof f);
+        } else if (k + 1 < n && b[0] == OP_MULADD && (dead[k] || b[1] == t)) {
             int x = b[2] == t, y = b[3] == t, z = b[4] == t;
             if (a[0] == OP_MULADD && x && !y && !z) {
                 int32_t g[FUSED] = {FOP_MULADD2, b[1], a[2], a[3], a[4], b[3], b[4]};
@@ -261,10 +274,13 @@ static int fuse_pairs(Program *p)
             } else if (a[0] == OP_MUL3 && x && !y && !z) {
                 int32_t g[FUSED] = {FOP_MUL3DOT, b[1], a[2], a[3], a[4], b[3], b[4]};
                 memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_ADD && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_ADDMULADD, b[1], a[2], a[3], b[3], b[4], -1};
+                memcpy(f, g, sizeof f);
             }
-            if (f[0] != a[0])
-                k++;
         }
+        if (f[0] != a[0])
+            k++;                /* the pair is one instruction */
         memcpy(o, f, sizeof f);
     }
     p->one[FUSED * m] = OP_COUNT;
@@ -469,9 +485,13 @@ WIDE_VECTORS static void sincos_values(const double *x, double *s, double *c, Py
 
 /* ---------------------------------------------------------------- execution */
 
-/* One instruction per element of a block of `width` rows (slot k at r + k * width). */
+/*
+ * One instruction per element of a block of `width` rows (slot k at r + k * width);
+ * the block opcodes read their scalar operands from `u`, a scalar register file of the
+ * same program (its constants and uniforms: a few cache lines, not one a slot).
+ */
 static inline __attribute__((always_inline)) void
-execute_block(const Program *p, double *r, const Py_ssize_t width)
+execute_block(const Program *p, double *r, const Py_ssize_t width, const double *u)
 {
     const int32_t *c = p->block, *end = p->block + WIDE * p->n_code;
     double sines[MAX_WIDTH], cosines[MAX_WIDTH];
@@ -497,42 +517,43 @@ execute_block(const Program *p, double *r, const Py_ssize_t width)
             break;
         case OP_MULADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i] * z[i]; break;
         case OP_MUL3: for (i = 0; i < width; i++) d[i] = (x[i] * y[i]) * z[i]; break;
-        /* Scalar operands: element 0 of a fixed slot (all its elements are equal). */
-        case BOP_MUL_SV: a = x[0]; for (i = 0; i < width; i++) d[i] = a * y[i]; break;
-        case BOP_MUL_VS: b = y[0]; for (i = 0; i < width; i++) d[i] = x[i] * b; break;
-        case BOP_MUL_SS: a = x[0] * y[0]; for (i = 0; i < width; i++) d[i] = a; break;
-        case BOP_ADD_VS: b = y[0]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
-        case BOP_ADD_SV: a = x[0]; for (i = 0; i < width; i++) d[i] = a + y[i]; break;
+        /* Scalar operands: the fixed slots of the scalar register file u. */
+        case BOP_MUL_SV: a = u[c[2]]; for (i = 0; i < width; i++) d[i] = a * y[i]; break;
+        case BOP_MUL_VS: b = u[c[3]]; for (i = 0; i < width; i++) d[i] = x[i] * b; break;
+        case BOP_MUL_SS: a = u[c[2]] * u[c[3]]; for (i = 0; i < width; i++) d[i] = a; break;
+        case BOP_ADD_VS: b = u[c[3]]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
+        case BOP_ADD_SV: a = u[c[2]]; for (i = 0; i < width; i++) d[i] = a + y[i]; break;
         case BOP_MULADD_VVS:
-            b = z[0]; for (i = 0; i < width; i++) d[i] = x[i] + y[i] * b; break;
+            b = u[c[4]]; for (i = 0; i < width; i++) d[i] = x[i] + y[i] * b; break;
         case BOP_MULADD_VSV:
-            b = y[0]; for (i = 0; i < width; i++) d[i] = x[i] + b * z[i]; break;
+            b = u[c[3]]; for (i = 0; i < width; i++) d[i] = x[i] + b * z[i]; break;
         case BOP_MULADD_VSS:
-            b = y[0] * z[0]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
+            b = u[c[3]] * u[c[4]]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
         case BOP_MUL3_SVV:
-            a = x[0]; for (i = 0; i < width; i++) d[i] = (a * y[i]) * z[i]; break;
+            a = u[c[2]]; for (i = 0; i < width; i++) d[i] = (a * y[i]) * z[i]; break;
         case BOP_MUL3_SSV:
-            a = x[0] * y[0]; for (i = 0; i < width; i++) d[i] = a * z[i]; break;
+            a = u[c[2]] * u[c[3]]; for (i = 0; i < width; i++) d[i] = a * z[i]; break;
         case BOP_MUL3_SVS:
-            a = x[0]; b = z[0];
+            a = u[c[2]]; b = u[c[4]];
             for (i = 0; i < width; i++) d[i] = (a * y[i]) * b;
             break;
         case BOP_MUL3_SSS:
-            a = (x[0] * y[0]) * z[0]; for (i = 0; i < width; i++) d[i] = a; break;
+            a = (u[c[2]] * u[c[3]]) * u[c[4]]; for (i = 0; i < width; i++) d[i] = a; break;
         }
     }
 }
 
 /* A full block (MAX_WIDTH rows), vectorised. */
-WIDE_VECTORS static void execute_full_block(const Program *p, double *r)
+WIDE_VECTORS static void execute_full_block(const Program *p, double *r, const double *u)
 {
-    execute_block(p, r, MAX_WIDTH);
+    execute_block(p, r, MAX_WIDTH, u);
 }
 
 /* A block of any width (a short batch, a large program), vectorised too. */
-WIDE_VECTORS static void execute_any_block(const Program *p, double *r, Py_ssize_t width)
+WIDE_VECTORS static void execute_any_block(const Program *p, double *r, Py_ssize_t width,
+                                           const double *u)
 {
-    execute_block(p, r, width);
+    execute_block(p, r, width, u);
 }
 
 /* One configuration: threaded dispatch (each instruction jumps to the next). */
@@ -543,7 +564,8 @@ static void execute_one(const Program *p, double *r)
         [OP_DIV] = &&div, [OP_POW] = &&pow_, [OP_SIN] = &&sin_, [OP_COS] = &&cos_,
         [OP_SINCOS] = &&sincos_, [OP_MULADD] = &&muladd, [OP_MUL3] = &&mul3,
         [OP_COUNT] = &&end, [FOP_MULADD2] = &&muladd2, [FOP_MULMULADD] = &&mulmuladd,
-        [FOP_DOT2] = &&dot2, [FOP_MUL3DOT] = &&mul3dot};
+        [FOP_DOT2] = &&dot2, [FOP_MUL3DOT] = &&mul3dot, [FOP_ADDMULADD] = &&addmuladd,
+        [FOP_MULADDADD] = &&muladdadd, [FOP_ADD3] = &&add3, [FOP_MULADD1] = &&muladd1};
     const int32_t *c = p->one;
 #define NEXT c += FUSED; goto *labels[c[0]]
     goto *labels[c[0]];
@@ -562,6 +584,10 @@ muladd2: r[c[1]] = (r[c[2]] + r[c[3]] * r[c[4]]) + r[c[5]] * r[c[6]]; NEXT;
 mulmuladd: r[c[1]] = r[c[2]] + (r[c[3]] * r[c[4]]) * r[c[5]]; NEXT;
 dot2: r[c[1]] = r[c[2]] * r[c[3]] + r[c[4]] * r[c[5]]; NEXT;
 mul3dot: r[c[1]] = ((r[c[2]] * r[c[3]]) * r[c[4]]) + r[c[5]] * r[c[6]]; NEXT;
+addmuladd: r[c[1]] = (r[c[2]] + r[c[3]]) + r[c[4]] * r[c[5]]; NEXT;
+muladdadd: r[c[1]] = (r[c[2]] + r[c[3]] * r[c[4]]) + r[c[5]]; NEXT;
+add3: r[c[1]] = (r[c[2]] + r[c[3]]) + r[c[4]]; NEXT;
+muladd1: r[c[1]] = r[c[2]] * r[c[3]] + r[c[4]]; NEXT;
 end:
     return;
 #undef NEXT
@@ -1140,9 +1166,9 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
             for (Py_ssize_t i = 0; i < count; i++)
                 r[(first + j) * width + i] = q[(start + i) * n + j];
         if (width == MAX_WIDTH)
-            execute_full_block(p, r);
+            execute_full_block(p, r, m->regs);
         else
-            execute_any_block(p, r, width);
+            execute_any_block(p, r, width, m->regs);
         write(out, count, start, context);
     }
     PyMem_Free(r);

@@ -337,6 +337,78 @@ def _constants(tree, add) -> None:
             _constants(argument, add)
 
 
+class Hoisting:
+    """
+    Move the parts of the late trees that are the same in every row to the early stage.
+
+    A compound subtree of uniforms and constants alone, and the leading factors of a
+    product or the leading terms of a sum that are (two or more of them), become new
+    early temporaries ``_h0``, ``_h1``, ... read as uniforms: the same operations in
+    the same order (products and sums left to right), computed once per error vector
+    instead of once per configuration.
+    """
+
+    def __init__(self, invariant: Sequence[str]):
+        self._invariant = set(invariant)
+        self.temps: List = []
+
+    def _fixed(self, tree) -> bool:
+        kind = tree[0]
+        if kind == 's':
+            return tree[1] in self._invariant
+        if kind == 'n':
+            return True
+        if kind == '^':
+            return self._fixed(tree[1])
+        return all(self._fixed(argument) for argument in tree[1:])
+
+    def _name(self, tree) -> list:
+        name = f'_h{len(self.temps)}'
+        self.temps.append([name, tree])
+        self._invariant.add(name)
+        return ['s', name]
+
+    def tree(self, tree) -> list:
+        """Return ``tree`` with its row-independent parts read from early names."""
+        kind = tree[0]
+        if kind in ('s', 'n'):
+            return tree
+        if self._fixed(tree):
+            return self._name(tree)
+        if kind == '^':
+            return ['^', self.tree(tree[1]), tree[2]]
+        if kind in ('sin', 'cos'):
+            return [kind, self.tree(tree[1])]
+        arguments = tree[1:]
+        lead = 0
+        while lead < len(arguments) and self._fixed(arguments[lead]):
+            lead += 1
+        if lead < 2:
+            return [kind] + [self.tree(argument) for argument in arguments]
+        return ([kind, self._name([kind] + arguments[:lead])]
+                + [self.tree(argument) for argument in arguments[lead:]])
+
+    def temp(self, target: str, tree) -> list:
+        """Return [target, tree] rewritten, or [] with the temporary moved early."""
+        if self._fixed(tree):
+            self.temps.append([target, tree])
+            self._invariant.add(target)
+            return []
+        return [target, self.tree(tree)]
+
+
+def hoist(exported: Sequence[str], late, outputs) -> tuple:
+    """
+    Return (hoisted early temporaries, late temporaries, outputs): :class:`Hoisting`.
+
+    ``exported``: the early names the late stage reads (its uniforms).
+    """
+    hoisting = Hoisting(exported)
+    temps = [hoisting.temp(target, tree) for target, tree in late]
+    return (hoisting.temps, [temp for temp in temps if temp],
+            [hoisting.tree(tree) for tree in outputs])
+
+
 def lower(uniforms: Sequence[str], inputs: Sequence[str], temps, outputs) -> dict:
     """Lower validated temporaries and output trees to ``_native.Program`` arguments."""
     lowering = Lowering(uniforms, inputs)
@@ -353,9 +425,12 @@ def stage_programs(native, joint_names: Sequence[str], offsets: Sequence[float],
     The early program maps the error vector (``error_names``) to the ``exported``
     values; the late one maps those (its uniforms) and the joint values to the
     ``outputs``, computing each DH variable (``joint_names``) as joint value + offset
-    first, as the Python prologue does.
+    first, as the Python prologue does. What the late trees compute the same in every
+    row moves to the early program first (:func:`hoist`).
     """
-    early_program = native.Program(**lower([], error_names, early,
+    hoisted, late, outputs = hoist(exported, late, outputs)
+    exported = list(exported) + [name for name, _ in hoisted]
+    early_program = native.Program(**lower([], error_names, list(early) + hoisted,
                                            [['s', name] for name in exported]))
     inputs = [f'_q{i}' for i in range(len(joint_names))]
     prologue = [[name, ['+', ['s', joint], ['n', float(offset)]]]

@@ -21,7 +21,7 @@ import random
 import mpmath
 import numpy as np
 import pytest
-from scrpe_ros.evaluation.native import OPCODES
+from scrpe_ros.evaluation.native import hoist, OPCODES
 
 try:
     from scrpe_ros.evaluation import _native
@@ -149,3 +149,17 @@ def test_random_programs_give_one_configurations_bits_in_every_block():
         batch = model.outputs(q, errors)
         for k in range(len(q)):
             assert batch[k].tobytes() == model.outputs(q[k], errors).tobytes()
+
+
+def test_row_independent_parts_move_to_the_early_stage():
+    """Whole subtrees, leading factors and leading terms of uniforms: same order."""
+    u, v, x = ['s', 'u'], ['s', 'v'], ['s', 'x']
+    late = [['t', ['+', ['*', u, v, x], ['*', x, u, v], ['sin', ['*', u, v]], x]]]
+    hoisted, temps, outputs = hoist(['u', 'v'], late, [['+', u, ['*', u, v], x], u])
+    assert hoisted == [['_h0', ['*', u, v]], ['_h1', ['sin', ['*', u, v]]],
+                       ['_h2', ['+', u, ['*', u, v]]]]
+    assert temps == [['t', ['+', ['*', ['s', '_h0'], x], ['*', x, u, v], ['s', '_h1'], x]]]
+    assert outputs == [['+', ['s', '_h2'], x], u]
+    # A temporary of uniforms alone moves whole, under its own name.
+    hoisted, temps, _ = hoist(['u'], [['w', ['^', u, 2]], ['y', ['*', ['s', 'w'], x]]], [])
+    assert hoisted == [['w', ['^', u, 2]]] and temps == [['y', ['*', ['s', 'w'], x]]]
