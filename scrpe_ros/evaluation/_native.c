@@ -24,7 +24,9 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#define NPY_TARGET_VERSION NPY_1_22_API_VERSION  /* PyDataMem_SetHandler */
 #include <numpy/arrayobject.h>
+#include <pythread.h>
 
 #include <math.h>
 #include <stddef.h>
@@ -1196,9 +1198,124 @@ static void homogeneous(const double *const *top, Py_ssize_t count, double last,
     }
 }
 
+/*
+ * The data of large results (POOL_SMALLEST to POOL_LARGEST bytes) comes from a small
+ * pool of blocks freed by earlier results (NumPy's allocation policy, NEP 49, set only
+ * while this module makes its arrays): a loop of batches reuses memory already
+ * mapped instead of having the kernel map and zero fresh pages for every result,
+ * which was half the time of a batch of 2e4 configurations.  At most POOL_BYTES are
+ * kept; the arrays are ordinary ones that own their data.
+ */
+#define POOL_SLOTS 4
+#define POOL_BYTES ((size_t)32 << 20)
+#define POOL_LARGEST ((size_t)16 << 20)
+#define POOL_SMALLEST ((size_t)256 << 10)
+#define POOL_HEADER 64          /* the block's size, keeping the data aligned */
+
+static struct {
+    char *block[POOL_SLOTS];
+    size_t kept;
+    PyThread_type_lock lock;
+} pool;
+
+static size_t block_size(const char *block)
+{
+    size_t size;
+    memcpy(&size, block, sizeof size);
+    return size;
+}
+
+static void *pool_malloc(void *context, size_t size)
+{
+    size_t want = size + POOL_HEADER;
+    char *block = NULL;
+    PyThread_acquire_lock(pool.lock, WAIT_LOCK);
+    for (int k = 0; k < POOL_SLOTS; k++) {
+        size_t have = pool.block[k] != NULL ? block_size(pool.block[k]) : 0;
+        if (have >= want && have / 2 <= want) {
+            block = pool.block[k];
+            pool.block[k] = NULL;
+            pool.kept -= have;
+            break;
+        }
+    }
+    PyThread_release_lock(pool.lock);
+    if (block == NULL) {
+        if (size > SIZE_MAX - POOL_HEADER || (block = malloc(want)) == NULL)
+            return NULL;
+        memcpy(block, &want, sizeof want);
+    }
+    return block + POOL_HEADER;
+}
+
+static void pool_free(void *context, void *data, size_t size)
+{
+    if (data == NULL)
+        return;
+    char *block = (char *)data - POOL_HEADER;
+    size_t have = block_size(block);
+    PyThread_acquire_lock(pool.lock, WAIT_LOCK);
+    for (int k = 0; k < POOL_SLOTS && have <= POOL_LARGEST
+            && pool.kept + have <= POOL_BYTES; k++) {
+        if (pool.block[k] == NULL) {
+            pool.block[k] = block;
+            pool.kept += have;
+            block = NULL;
+            break;
+        }
+    }
+    PyThread_release_lock(pool.lock);
+    free(block);
+}
+
+static void *pool_calloc(void *context, size_t count, size_t each)
+{
+    if (each != 0 && count > SIZE_MAX / each)
+        return NULL;
+    void *data = pool_malloc(context, count * each);
+    if (data != NULL)
+        memset(data, 0, count * each);
+    return data;
+}
+
+static void *pool_realloc(void *context, void *data, size_t size)
+{
+    if (data == NULL)
+        return pool_malloc(context, size);
+    size_t have = block_size((char *)data - POOL_HEADER) - POOL_HEADER;
+    if (size <= have)
+        return data;
+    void *moved = pool_malloc(context, size);
+    if (moved != NULL) {
+        memcpy(moved, data, have);
+        pool_free(context, data, have);
+    }
+    return moved;
+}
+
+static PyDataMem_Handler pool_handler = {
+    "scrpe_ros_result_pool", 1, {NULL, pool_malloc, pool_calloc, pool_realloc, pool_free}};
+static PyObject *pool_policy;   /* the capsule NumPy takes: "mem_handler" */
+
 static PyObject *new_array(int nd, npy_intp *dims)
 {
-    return PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+    size_t bytes = sizeof(double);
+    for (int k = 0; k < nd; k++)
+        bytes *= (size_t)dims[k];
+    if (bytes < POOL_SMALLEST || bytes > POOL_LARGEST || pool_policy == NULL)
+        return PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+    PyObject *before = PyDataMem_SetHandler(pool_policy);
+    if (before == NULL)
+        return NULL;
+    PyObject *array = PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+    PyObject *ours = PyDataMem_SetHandler(before);
+    Py_DECREF(before);
+    if (ours == NULL) {
+        Py_XDECREF(array);
+        return NULL;
+    }
+    Py_DECREF(ours);
+    return array;
 }
 
 typedef struct {
@@ -1724,6 +1841,12 @@ PyMODINIT_FUNC PyInit__native(void)
     import_array();
     if (PyType_Ready(&ProgramType) < 0 || PyType_Ready(&ModelType) < 0
             || PyType_Ready(&RecorderType) < 0 || PyType_Ready(&BoundType) < 0)
+        return NULL;
+    pool.lock = PyThread_allocate_lock();
+    if (pool.lock == NULL)
+        return PyErr_NoMemory();
+    pool_policy = PyCapsule_New(&pool_handler, "mem_handler", NULL);
+    if (pool_policy == NULL)
         return NULL;
     PyObject *m = PyModule_Create(&native_module);
     if (m == NULL)

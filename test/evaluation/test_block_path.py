@@ -6,7 +6,8 @@ The block path (a batch, blocks of rows at once) computes what one configuration
 Random programs over constants, uniforms and inputs (every operand fixed or per row, so
 every scalar-operand form of the block path runs, and results read by the next
 instruction, which the one-configuration path fuses where they are dead after it)
-give, row by row, the bits of the one-configuration interpreter.
+give, row by row, the bits of the one-configuration interpreter. Large results take
+their memory from a pool of freed blocks and are ordinary arrays all the same.
 
 The block path's own sin and cos (``_native.sincos``), against libm (``math.sin`` and
 ``math.cos``, the one-configuration path) on dense grids: within one ulp everywhere,
@@ -16,12 +17,16 @@ sample: under one ulp of the true value.
 """
 
 import math
+import os
 import random
 
+from conftest import ROBOTS
 import mpmath
 import numpy as np
 import pytest
 from scrpe_ros.evaluation.native import hoist, OPCODES
+from scrpe_ros.model.robot_file import load_robot
+from scrpe_ros.symbolic.build import build_compiled_model
 
 try:
     from scrpe_ros.evaluation import _native
@@ -163,3 +168,26 @@ def test_row_independent_parts_move_to_the_early_stage():
     # A temporary of uniforms alone moves whole, under its own name.
     hoisted, temps, _ = hoist(['u'], [['w', ['^', u, 2]], ['y', ['*', ['s', 'w'], x]]], [])
     assert hoisted == [['w', ['^', u, 2]]] and temps == [['y', ['*', ['s', 'w'], x]]]
+
+
+@needs_native
+def test_large_results_are_ordinary_arrays_whatever_memory_they_reuse():
+    """Results from the pool of freed blocks: own data, apart, right, resizable."""
+    model = build_compiled_model(load_robot(os.path.join(ROBOTS, 'planar3.yaml')), 1)
+    rng = np.random.default_rng(5)
+    batches = [rng.uniform(-2, 2, (m, 3)) for m in (3000, 2500, 3000, 40000, 3000)]
+    reference = [[a.copy() for a in model.pose_and_delta(q)] for q in batches]
+    kept = []
+    for _ in range(3):          # freed blocks come back: the results stay right
+        for q, (T, dT) in zip(batches, reference):
+            ours = model.pose_and_delta(q)
+            assert ours[0].tobytes() == T.tobytes() and ours[1].tobytes() == dT.tobytes()
+            assert all(a.flags.owndata and a.flags.writeable for a in ours)
+            kept.append(ours[0])
+    for a, b in zip(kept, kept[1:]):
+        assert not np.shares_memory(a, b)
+    T = model.pose_and_delta(batches[0])[0]
+    T.resize((4000, 4, 4), refcheck=False)
+    assert T[:3000].tobytes() == reference[0][0].tobytes() and not T[3000:].any()
+    result = model.evaluate(batches[3])
+    assert np.abs(result.nominal - reference[3][0]).max() == 0
