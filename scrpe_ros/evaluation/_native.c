@@ -1128,13 +1128,16 @@ static int output_pointers(const Program *p, const double *r, Py_ssize_t width,
 static int model_one(Model *m, const double *q, BlockWriter write, void *context)
 {
     const Program *p = m->late;
-    const double **out;
-    if (output_pointers(p, m->regs, 1, &out) < 0)
+    const double *local[64], **out = local;
+    if (p->n_outputs > 64 && output_pointers(p, m->regs, 1, &out) < 0)
         return -1;
+    for (Py_ssize_t k = 0; out == local && k < p->n_outputs; k++)
+        local[k] = m->regs + p->outputs[k];
     memcpy(m->regs + p->n_const + p->n_uniform, q, m->n_joints * sizeof(double));
     execute_one(p, m->regs);
     write(out, 1, 0, context);
-    PyMem_Free(out);
+    if (out != local)
+        PyMem_Free(out);
     return 0;
 }
 

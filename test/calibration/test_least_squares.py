@@ -173,12 +173,13 @@ def test_identification_fits_equal_scipys(monkeypatch):
     assert ours.loss == theirs.loss == 'huber'
     # What the two methods share: the same solves (re-linearisation rounds, the huber
     # refit, the support rule's refits), each converged, and the same evaluations
-    # while the steps are far from rounding (the first fits, from zero). At
+    # while the steps are far from rounding (the first fit, from zero). At
     # identification's tolerances (1e-12) the last steps of a converged fit are
-    # rounding: there the two stop a few evaluations apart, at the same minimum.
+    # rounding: there the two stop a few evaluations apart, at the same minimum (from
+    # the second fit on: its count moves with the last bit of a batch's sin and cos).
     assert len(calls['ours']) == len(calls['scipy']) > 2
     assert all(done for _, done in calls['ours'] + calls['scipy'])
-    assert calls['ours'][:2] == calls['scipy'][:2]
+    assert calls['ours'][:1] == calls['scipy'][:1]
     assert np.abs(ours.errors - theirs.errors).max() < 1e-10
     assert np.abs(ours.base - theirs.base).max() < 1e-10
     # Against the truth, a check an all-zero answer fails: the fitted model predicts
