@@ -127,7 +127,7 @@ def random_model(rng):
     early = _native.Program(code=[], constants=[], uniforms=0, inputs=2, slots=2,
                             outputs=[0, 1])
     code, readable = [], list(range(6))
-    for _ in range(rng.randint(1, 12)):
+    for _ in range(rng.randint(1, 16)):
         name = rng.choice(sorted(ARITHMETIC))
         destination = rng.randint(6, 11)
         # Often the last result (the pairs the one-configuration path fuses).
@@ -147,7 +147,7 @@ def random_model(rng):
 def test_random_programs_give_one_configurations_bits_in_every_block():
     rng = random.Random(31)
     values = np.random.default_rng(31)
-    for _ in range(600):
+    for _ in range(2000):
         model = random_model(rng)
         errors = values.uniform(-3, 3, 2)
         q = values.uniform(-3, 3, (int(values.integers(1, 80)), 2))
