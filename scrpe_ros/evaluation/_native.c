@@ -17,13 +17,16 @@
  * `width` doubles), so the dispatch is paid once per block and the loops vectorise.
  *
  * Compile without FMA contraction and without -ffast-math: the results must be those
- * of the Python path, operation by operation.
+ * of the Python path, operation by operation (one configuration: bit for bit; a block
+ * takes sin and cos from block_sincos, within an ulp of libm's).
  */
 #define _GNU_SOURCE  /* sincos */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#define NPY_TARGET_VERSION NPY_1_22_API_VERSION  /* PyDataMem_SetHandler */
 #include <numpy/arrayobject.h>
+#include <pythread.h>
 
 #include <math.h>
 #include <stddef.h>
@@ -34,6 +37,33 @@ enum {
     OP_COPY, OP_NEG, OP_ADD, OP_MUL, OP_DIV, OP_POW, OP_SIN, OP_COS, OP_SINCOS,
     OP_MULADD, OP_MUL3, OP_COUNT
 };
+/*
+ * The block path's own opcodes: an operation with some operands fixed (constants and
+ * uniforms, the same in every row) reads those once, as scalars (Program.block).
+ * Named by operand: V a row vector, S a scalar.
+ */
+enum {
+    BOP_MUL_SV = OP_COUNT + 1, BOP_MUL_VS, BOP_MUL_SS, BOP_ADD_VS, BOP_ADD_SV,
+    BOP_MULADD_VVS, BOP_MULADD_VSV, BOP_MULADD_VSS, BOP_MUL3_SVV, BOP_MUL3_SSV,
+    BOP_MUL3_SVS, BOP_MUL3_SSS
+};
+/*
+ * The one-configuration path's fused pairs (Program.one, FUSED integers per
+ * instruction): an instruction and the muladd or add after it that reads its result,
+ * where that result is dead afterwards; the same operations, each rounded as before.
+ */
+enum {
+    FOP_MULADD2 = BOP_MUL3_SSS + 1,  /* d = (x + y*z) + u*w */
+    FOP_MULMULADD,                   /* d = x + (y*z)*u */
+    FOP_DOT2,                        /* d = x*y + z*u */
+    FOP_MUL3DOT,                     /* d = ((x*y)*z) + u*w */
+    FOP_ADDMULADD,                   /* d = (x + y) + z*u */
+    FOP_MULADDADD,                   /* d = (x + y*z) + u */
+    FOP_ADD3,                        /* d = (x + y) + z */
+    FOP_MULADD1,                     /* d = x*y + z */
+    FOP_COUNT
+};
+#define FUSED 7
 /* What each operand after the destination is: unused (-1), read, or written. */
 enum { NONE, READ, WRITE };
 static const char ROLES[OP_COUNT][3] = {
@@ -59,13 +89,17 @@ static const char *const OP_NAMES[OP_COUNT] = {
 #define MAX_SLOTS (1 << 24)
 /* Doubles per batch register file: a block of rows stays in the L2 cache. */
 #define BLOCK_DOUBLES (1 << 15)
-#define MAX_WIDTH 32
+/* Rows per block at most: 64 measured best (PUMA 600, order 2: 32 pays the dispatch
+ * twice as often, 128 leaves the L1 and L2 caches more). */
+#define MAX_WIDTH 64
 
 /* ------------------------------------------------------------------ Program */
 
 typedef struct {
     PyObject_HEAD
     int32_t *code;          /* WIDE per instruction, then one OP_COUNT (the end) */
+    int32_t *block;         /* the same with the block path's opcodes (BOP_...) */
+    int32_t *one;           /* FUSED per instruction, pairs fused (FOP_...), the end */
     Py_ssize_t n_code;
     double *constants;
     Py_ssize_t n_const, n_uniform, n_inputs, n_slots;
@@ -76,6 +110,8 @@ typedef struct {
 static void program_dealloc(Program *self)
 {
     PyMem_Free(self->code);
+    PyMem_Free(self->block);
+    PyMem_Free(self->one);
     PyMem_Free(self->constants);
     PyMem_Free(self->outputs);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -159,6 +195,102 @@ static int program_check(Program *p)
     return 0;
 }
 
+/* The block path's opcode of checked instruction c: fixed operands read as scalars. */
+static int32_t block_opcode(const Program *p, const int32_t *c)
+{
+    Py_ssize_t fixed = p->n_const + p->n_uniform;
+    int a = c[2] >= 0 && c[2] < fixed, b = c[3] >= 0 && c[3] < fixed;
+    int z = c[4] >= 0 && c[4] < fixed;
+    switch (c[0]) {
+    case OP_MUL:
+        return a && b ? BOP_MUL_SS : a ? BOP_MUL_SV : b ? BOP_MUL_VS : OP_MUL;
+    case OP_ADD:
+        return a && b ? OP_ADD : a ? BOP_ADD_SV : b ? BOP_ADD_VS : OP_ADD;
+    case OP_MULADD:
+        if (a)
+            return OP_MULADD;
+        return b && z ? BOP_MULADD_VSS : b ? BOP_MULADD_VSV : z ? BOP_MULADD_VVS : OP_MULADD;
+    case OP_MUL3:
+        if (!a)
+            return OP_MUL3;
+        return b && z ? BOP_MUL3_SSS : b ? BOP_MUL3_SSV : z ? BOP_MUL3_SVS : BOP_MUL3_SVV;
+    }
+    return c[0];
+}
+
+/*
+ * Program.one of a checked program: each muladd fused with the instruction before it
+ * when it reads that one's result t as the fused forms do, reads t nowhere else, and t
+ * is dead after it (overwritten, or read by no later instruction and no output).
+ */
+static int fuse_pairs(Program *p)
+{
+    Py_ssize_t n = p->n_code;
+    char *live = PyMem_Calloc(p->n_slots ? p->n_slots : 1, 1);
+    char *dead = PyMem_Calloc(n ? n : 1, 1);   /* dest of k dead after k + 1 */
+    p->one = PyMem_Malloc((FUSED * n + 1) * sizeof(int32_t));
+    if (live == NULL || dead == NULL || p->one == NULL) {
+        PyMem_Free(live);
+        PyMem_Free(dead);
+        PyErr_NoMemory();
+        return -1;
+    }
+    for (Py_ssize_t k = 0; k < p->n_outputs; k++)
+        live[p->outputs[k]] = 1;
+    for (Py_ssize_t j = n - 1; j >= 0; j--) {
+        const int32_t *c = p->code + WIDE * j;
+        if (j > 0)
+            dead[j - 1] = !live[c[1 - WIDE]];
+        live[c[1]] = 0;
+        if (c[0] == OP_SINCOS)
+            live[c[4]] = 0;
+        for (int o = 0; o < 3; o++)
+            if (ROLES[c[0]][o] == READ)
+                live[c[2 + o]] = 1;
+    }
+    Py_ssize_t m = 0;
+    for (Py_ssize_t k = 0; k < n; k++, m++) {
+        const int32_t *a = p->code + WIDE * k, *b = a + WIDE;
+        int32_t *o = p->one + FUSED * m, t = a[1];
+        int32_t f[FUSED] = {a[0], a[1], a[2], a[3], a[4], -1, -1};
+        if (k + 1 < n && b[0] == OP_ADD && (dead[k] || b[1] == t) && b[2] == t
+                && b[3] != t) {
+            int32_t g[3][FUSED] = {
+                {FOP_MULADDADD, b[1], a[2], a[3], a[4], b[3], -1},
+                {FOP_ADD3, b[1], a[2], a[3], b[3], -1, -1},
+                {FOP_MULADD1, b[1], a[2], a[3], b[3], -1, -1}};
+            int form = a[0] == OP_MULADD ? 0 : a[0] == OP_ADD ? 1 : a[0] == OP_MUL ? 2 : -1;
+            if (form >= 0)
+                memcpy(f, g[form], sizeof f);
+        } else if (k + 1 < n && b[0] == OP_MULADD && (dead[k] || b[1] == t)) {
+            int x = b[2] == t, y = b[3] == t, z = b[4] == t;
+            if (a[0] == OP_MULADD && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_MULADD2, b[1], a[2], a[3], a[4], b[3], b[4]};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_MUL && y && !x && !z) {
+                int32_t g[FUSED] = {FOP_MULMULADD, b[1], b[2], a[2], a[3], b[4], -1};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_MUL && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_DOT2, b[1], a[2], a[3], b[3], b[4], -1};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_MUL3 && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_MUL3DOT, b[1], a[2], a[3], a[4], b[3], b[4]};
+                memcpy(f, g, sizeof f);
+            } else if (a[0] == OP_ADD && x && !y && !z) {
+                int32_t g[FUSED] = {FOP_ADDMULADD, b[1], a[2], a[3], b[3], b[4], -1};
+                memcpy(f, g, sizeof f);
+            }
+        }
+        if (f[0] != a[0])
+            k++;                /* the pair is one instruction */
+        memcpy(o, f, sizeof f);
+    }
+    p->one[FUSED * m] = OP_COUNT;
+    PyMem_Free(live);
+    PyMem_Free(dead);
+    return 0;
+}
+
 static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
 {
     static char *names[] = {"code", "constants", "uniforms", "inputs", "slots",
@@ -216,6 +348,16 @@ static PyObject *program_new(PyTypeObject *type, PyObject *args, PyObject *kwds)
     Py_DECREF(seq);
     if (program_check(p) < 0)
         goto fail;
+    p->block = PyMem_Malloc((n_code + 1) * sizeof(int32_t));
+    if (p->block == NULL) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    memcpy(p->block, p->code, (n_code + 1) * sizeof(int32_t));
+    for (Py_ssize_t k = 0; k < p->n_code; k++)
+        p->block[WIDE * k] = block_opcode(p, p->code + WIDE * k);
+    if (fuse_pairs(p) < 0)
+        goto fail;
     return (PyObject *)p;
 fail:
     Py_DECREF(p);
@@ -250,18 +392,117 @@ static PyTypeObject ProgramType = {
     .tp_getset = program_getset,
 };
 
+/* ------------------------------------------------------------ sin and cos */
+
+/*
+ * sin and cos of a block of arguments in plain IEEE operations the compiler
+ * vectorises (no libm call in the loop, no FMA: the same bits scalar or AVX2).  The
+ * reduction and kernels are FreeBSD msun's (__ieee754_rem_pio2's medium range with
+ * its second step always taken, __kernel_sin and __kernel_cos), accurate to under
+ * one ulp.  Arguments outside [2^-26, 2^19] in magnitude (tiny, huge, infinite, NaN)
+ * and those within 2^-40 |x| of a multiple of pi/2 (where the reduction would need
+ * its third step) are marked and then computed by libm's sincos: there the results
+ * are libm's exactly.
+ */
+static const double TRIG_ROUND = 0x1.8p52;              /* rint by adding, subtracting */
+static const double TRIG_INVPIO2 = 6.36619772367581382433e-01;  /* 0x3FE45F30 6DC9C883 */
+static const double TRIG_PIO2_1 = 1.57079632673412561417e+00;   /* first 33 bits of pi/2 */
+static const double TRIG_PIO2_2 = 6.07710050630396597660e-11;   /* second 33 bits */
+static const double TRIG_PIO2_2T = 2.02226624879595063154e-21;  /* pi/2 - PIO2_1 - PIO2_2 */
+static const double TRIG_S1 = -1.66666666666666324348e-01, TRIG_S2 = 8.33333333332248946124e-03,
+    TRIG_S3 = -1.98412698298579493134e-04, TRIG_S4 = 2.75573137070700676789e-06,
+    TRIG_S5 = -2.50507602534068634195e-08, TRIG_S6 = 1.58969099521155010221e-10;
+static const double TRIG_C1 = 4.16666666666666019037e-02, TRIG_C2 = -1.38888888888741095749e-03,
+    TRIG_C3 = 2.48015872894767294178e-05, TRIG_C4 = -2.75573143513906633035e-07,
+    TRIG_C5 = 2.08757232129817482790e-09, TRIG_C6 = -1.13596475577881948265e-11;
+#define TRIG_LOW 0x1p-26
+#define TRIG_HIGH 0x1p19
+
+static inline __attribute__((always_inline)) uint64_t bits_of(double v)
+{
+    uint64_t b;
+    memcpy(&b, &v, sizeof b);
+    return b;
+}
+
+static inline __attribute__((always_inline)) double double_of(uint64_t b)
+{
+    double v;
+    memcpy(&v, &b, sizeof v);
+    return v;
+}
+
+/* sin and cos of x[0..n) into s and c (which must not overlap x), n <= MAX_WIDTH. */
+static inline __attribute__((always_inline)) void
+block_sincos(const double *x, double *restrict s, double *restrict c, Py_ssize_t n)
+{
+    uint64_t marked = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double v = x[i], a = fabs(v);
+        double k = v * TRIG_INVPIO2 + TRIG_ROUND;
+        uint64_t quadrant = bits_of(k);
+        double fn = k - TRIG_ROUND;
+        double t = v - fn * TRIG_PIO2_1;            /* exact */
+        double w = fn * TRIG_PIO2_2;                /* exact */
+        double r = t - w;
+        w = fn * TRIG_PIO2_2T - ((t - r) - w);
+        double y0 = r - w;
+        double y1 = (r - y0) - w;
+        double z = y0 * y0, cube = z * y0;
+        double poly = TRIG_S2 + z * (TRIG_S3 + z * (TRIG_S4 + z * (TRIG_S5 + z * TRIG_S6)));
+        double ks = y0 - ((z * (0.5 * y1 - cube * poly) - y1) - cube * TRIG_S1);
+        double z2 = z * z;
+        double rc = z * (TRIG_C1 + z * (TRIG_C2 + z * TRIG_C3))
+                    + z2 * z2 * (TRIG_C4 + z * (TRIG_C5 + z * TRIG_C6));
+        double hz = 0.5 * z, one = 1.0 - hz;
+        double kc = one + (((1.0 - one) - hz) + (z * rc - y0 * y1));
+        uint64_t swap = 0 - (quadrant & 1), sb = bits_of(ks), cb = bits_of(kc);
+        uint64_t sine = (cb & swap) | (sb & ~swap), cosine = (sb & swap) | (cb & ~swap);
+        sine ^= (quadrant & 2) << 62;
+        cosine ^= ((quadrant + 1) & 2) << 62;
+        /* All ones where the kernel holds (no short-circuit: the loop vectorises). */
+        uint64_t keep = (uint64_t)0 - (uint64_t)((a >= TRIG_LOW) & (a <= TRIG_HIGH)
+                                                 & (fabs(y0) >= a * 0x1p-40));
+        s[i] = double_of((sine & keep) | (~keep & UINT64_C(0x7ff8000000000000)));
+        c[i] = double_of(cosine);
+        marked |= ~keep;
+    }
+    if (marked)
+        for (Py_ssize_t i = 0; i < n; i++)
+            if (isnan(s[i]))
+                sincos(x[i], s + i, c + i);
+}
+
+/* block_sincos over n values, block by block (for _native.sincos, the tests). */
+WIDE_VECTORS static void sincos_values(const double *x, double *s, double *c, Py_ssize_t n)
+{
+    double sines[MAX_WIDTH], cosines[MAX_WIDTH];
+    for (Py_ssize_t start = 0; start < n; start += MAX_WIDTH) {
+        Py_ssize_t count = n - start < MAX_WIDTH ? n - start : MAX_WIDTH;
+        block_sincos(x + start, sines, cosines, count);
+        memcpy(s + start, sines, count * sizeof(double));
+        memcpy(c + start, cosines, count * sizeof(double));
+    }
+}
+
 /* ---------------------------------------------------------------- execution */
 
-/* One instruction per element of a block of `width` rows (slot k at r + k * width). */
+/*
+ * One instruction per element of a block of `width` rows (slot k at r + k * width);
+ * the block opcodes read their scalar operands from `u`, a scalar register file of the
+ * same program (its constants and uniforms: a few cache lines, not one a slot).
+ */
 static inline __attribute__((always_inline)) void
-execute_block(const Program *p, double *r, const Py_ssize_t width)
+execute_block(const Program *p, double *r, const Py_ssize_t width, const double *u)
 {
-    const int32_t *c = p->code, *end = p->code + WIDE * p->n_code;
+    const int32_t *c = p->block, *end = p->block + WIDE * p->n_code;
+    double sines[MAX_WIDTH], cosines[MAX_WIDTH];
     for (; c < end; c += WIDE) {
         double *d = r + c[1] * width;
         const double *x = r + c[2] * width;
         const double *y = r + (c[3] < 0 ? 0 : c[3]) * width;
         double *z = r + (c[4] < 0 ? 0 : c[4]) * width;
+        double a, b;
         Py_ssize_t i;
         switch (c[0]) {
         case OP_COPY: for (i = 0; i < width; i++) d[i] = x[i]; break;
@@ -270,29 +511,65 @@ execute_block(const Program *p, double *r, const Py_ssize_t width)
         case OP_MUL: for (i = 0; i < width; i++) d[i] = x[i] * y[i]; break;
         case OP_DIV: for (i = 0; i < width; i++) d[i] = x[i] / y[i]; break;
         case OP_POW: for (i = 0; i < width; i++) d[i] = pow(x[i], y[i]); break;
-        case OP_SIN: for (i = 0; i < width; i++) d[i] = sin(x[i]); break;
-        case OP_COS: for (i = 0; i < width; i++) d[i] = cos(x[i]); break;
-        case OP_SINCOS: for (i = 0; i < width; i++) sincos(x[i], d + i, z + i); break;
+        case OP_SIN: case OP_COS: case OP_SINCOS:
+            block_sincos(x, sines, cosines, width);
+            memcpy(d, c[0] == OP_COS ? cosines : sines, width * sizeof(double));
+            if (c[0] == OP_SINCOS)
+                memcpy(z, cosines, width * sizeof(double));
+            break;
         case OP_MULADD: for (i = 0; i < width; i++) d[i] = x[i] + y[i] * z[i]; break;
         case OP_MUL3: for (i = 0; i < width; i++) d[i] = (x[i] * y[i]) * z[i]; break;
+        /* Scalar operands: the fixed slots of the scalar register file u. */
+        case BOP_MUL_SV: a = u[c[2]]; for (i = 0; i < width; i++) d[i] = a * y[i]; break;
+        case BOP_MUL_VS: b = u[c[3]]; for (i = 0; i < width; i++) d[i] = x[i] * b; break;
+        case BOP_MUL_SS: a = u[c[2]] * u[c[3]]; for (i = 0; i < width; i++) d[i] = a; break;
+        case BOP_ADD_VS: b = u[c[3]]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
+        case BOP_ADD_SV: a = u[c[2]]; for (i = 0; i < width; i++) d[i] = a + y[i]; break;
+        case BOP_MULADD_VVS:
+            b = u[c[4]]; for (i = 0; i < width; i++) d[i] = x[i] + y[i] * b; break;
+        case BOP_MULADD_VSV:
+            b = u[c[3]]; for (i = 0; i < width; i++) d[i] = x[i] + b * z[i]; break;
+        case BOP_MULADD_VSS:
+            b = u[c[3]] * u[c[4]]; for (i = 0; i < width; i++) d[i] = x[i] + b; break;
+        case BOP_MUL3_SVV:
+            a = u[c[2]]; for (i = 0; i < width; i++) d[i] = (a * y[i]) * z[i]; break;
+        case BOP_MUL3_SSV:
+            a = u[c[2]] * u[c[3]]; for (i = 0; i < width; i++) d[i] = a * z[i]; break;
+        case BOP_MUL3_SVS:
+            a = u[c[2]]; b = u[c[4]];
+            for (i = 0; i < width; i++) d[i] = (a * y[i]) * b;
+            break;
+        case BOP_MUL3_SSS:
+            a = (u[c[2]] * u[c[3]]) * u[c[4]]; for (i = 0; i < width; i++) d[i] = a; break;
         }
     }
 }
 
 /* A full block (MAX_WIDTH rows), vectorised. */
-WIDE_VECTORS static void execute_full_block(const Program *p, double *r)
+WIDE_VECTORS static void execute_full_block(const Program *p, double *r, const double *u)
 {
-    execute_block(p, r, MAX_WIDTH);
+    execute_block(p, r, MAX_WIDTH, u);
+}
+
+/* A block of any width (a short batch, a large program), vectorised too. */
+WIDE_VECTORS static void execute_any_block(const Program *p, double *r, Py_ssize_t width,
+                                           const double *u)
+{
+    execute_block(p, r, width, u);
 }
 
 /* One configuration: threaded dispatch (each instruction jumps to the next). */
 static void execute_one(const Program *p, double *r)
 {
-    static const void *const labels[OP_COUNT + 1] = {
-        &&copy, &&neg, &&add, &&mul, &&div, &&pow_, &&sin_, &&cos_, &&sincos_,
-        &&muladd, &&mul3, &&end};
-    const int32_t *c = p->code;
-#define NEXT c += WIDE; goto *labels[c[0]]
+    static const void *const labels[FOP_COUNT] = {
+        [OP_COPY] = &&copy, [OP_NEG] = &&neg, [OP_ADD] = &&add, [OP_MUL] = &&mul,
+        [OP_DIV] = &&div, [OP_POW] = &&pow_, [OP_SIN] = &&sin_, [OP_COS] = &&cos_,
+        [OP_SINCOS] = &&sincos_, [OP_MULADD] = &&muladd, [OP_MUL3] = &&mul3,
+        [OP_COUNT] = &&end, [FOP_MULADD2] = &&muladd2, [FOP_MULMULADD] = &&mulmuladd,
+        [FOP_DOT2] = &&dot2, [FOP_MUL3DOT] = &&mul3dot, [FOP_ADDMULADD] = &&addmuladd,
+        [FOP_MULADDADD] = &&muladdadd, [FOP_ADD3] = &&add3, [FOP_MULADD1] = &&muladd1};
+    const int32_t *c = p->one;
+#define NEXT c += FUSED; goto *labels[c[0]]
     goto *labels[c[0]];
 copy: r[c[1]] = r[c[2]]; NEXT;
 neg: r[c[1]] = -r[c[2]]; NEXT;
@@ -305,6 +582,14 @@ cos_: r[c[1]] = cos(r[c[2]]); NEXT;
 sincos_: sincos(r[c[2]], r + c[1], r + c[4]); NEXT;
 muladd: r[c[1]] = r[c[2]] + r[c[3]] * r[c[4]]; NEXT;
 mul3: r[c[1]] = (r[c[2]] * r[c[3]]) * r[c[4]]; NEXT;
+muladd2: r[c[1]] = (r[c[2]] + r[c[3]] * r[c[4]]) + r[c[5]] * r[c[6]]; NEXT;
+mulmuladd: r[c[1]] = r[c[2]] + (r[c[3]] * r[c[4]]) * r[c[5]]; NEXT;
+dot2: r[c[1]] = r[c[2]] * r[c[3]] + r[c[4]] * r[c[5]]; NEXT;
+mul3dot: r[c[1]] = ((r[c[2]] * r[c[3]]) * r[c[4]]) + r[c[5]] * r[c[6]]; NEXT;
+addmuladd: r[c[1]] = (r[c[2]] + r[c[3]]) + r[c[4]] * r[c[5]]; NEXT;
+muladdadd: r[c[1]] = (r[c[2]] + r[c[3]] * r[c[4]]) + r[c[5]]; NEXT;
+add3: r[c[1]] = (r[c[2]] + r[c[3]]) + r[c[4]]; NEXT;
+muladd1: r[c[1]] = r[c[2]] * r[c[3]] + r[c[4]]; NEXT;
 end:
     return;
 #undef NEXT
@@ -843,13 +1128,16 @@ static int output_pointers(const Program *p, const double *r, Py_ssize_t width,
 static int model_one(Model *m, const double *q, BlockWriter write, void *context)
 {
     const Program *p = m->late;
-    const double **out;
-    if (output_pointers(p, m->regs, 1, &out) < 0)
+    const double *local[64], **out = local;
+    if (p->n_outputs > 64 && output_pointers(p, m->regs, 1, &out) < 0)
         return -1;
+    for (Py_ssize_t k = 0; out == local && k < p->n_outputs; k++)
+        local[k] = m->regs + p->outputs[k];
     memcpy(m->regs + p->n_const + p->n_uniform, q, m->n_joints * sizeof(double));
     execute_one(p, m->regs);
     write(out, 1, 0, context);
-    PyMem_Free(out);
+    if (out != local)
+        PyMem_Free(out);
     return 0;
 }
 
@@ -883,9 +1171,9 @@ static int model_rows(Model *m, const double *q, Py_ssize_t rows, BlockWriter wr
             for (Py_ssize_t i = 0; i < count; i++)
                 r[(first + j) * width + i] = q[(start + i) * n + j];
         if (width == MAX_WIDTH)
-            execute_full_block(p, r);
+            execute_full_block(p, r, m->regs);
         else
-            execute_block(p, r, width);
+            execute_any_block(p, r, width, m->regs);
         write(out, count, start, context);
     }
     PyMem_Free(r);
@@ -913,9 +1201,124 @@ static void homogeneous(const double *const *top, Py_ssize_t count, double last,
     }
 }
 
+/*
+ * The data of large results (POOL_SMALLEST to POOL_LARGEST bytes) comes from a small
+ * pool of blocks freed by earlier results (NumPy's allocation policy, NEP 49, set only
+ * while this module makes its arrays): a loop of batches reuses memory already
+ * mapped instead of having the kernel map and zero fresh pages for every result,
+ * which was half the time of a batch of 2e4 configurations.  At most POOL_BYTES are
+ * kept; the arrays are ordinary ones that own their data.
+ */
+#define POOL_SLOTS 4
+#define POOL_BYTES ((size_t)32 << 20)
+#define POOL_LARGEST ((size_t)16 << 20)
+#define POOL_SMALLEST ((size_t)256 << 10)
+#define POOL_HEADER 64          /* the block's size, keeping the data aligned */
+
+static struct {
+    char *block[POOL_SLOTS];
+    size_t kept;
+    PyThread_type_lock lock;
+} pool;
+
+static size_t block_size(const char *block)
+{
+    size_t size;
+    memcpy(&size, block, sizeof size);
+    return size;
+}
+
+static void *pool_malloc(void *context, size_t size)
+{
+    size_t want = size + POOL_HEADER;
+    char *block = NULL;
+    PyThread_acquire_lock(pool.lock, WAIT_LOCK);
+    for (int k = 0; k < POOL_SLOTS; k++) {
+        size_t have = pool.block[k] != NULL ? block_size(pool.block[k]) : 0;
+        if (have >= want && have / 2 <= want) {
+            block = pool.block[k];
+            pool.block[k] = NULL;
+            pool.kept -= have;
+            break;
+        }
+    }
+    PyThread_release_lock(pool.lock);
+    if (block == NULL) {
+        if (size > SIZE_MAX - POOL_HEADER || (block = malloc(want)) == NULL)
+            return NULL;
+        memcpy(block, &want, sizeof want);
+    }
+    return block + POOL_HEADER;
+}
+
+static void pool_free(void *context, void *data, size_t size)
+{
+    if (data == NULL)
+        return;
+    char *block = (char *)data - POOL_HEADER;
+    size_t have = block_size(block);
+    PyThread_acquire_lock(pool.lock, WAIT_LOCK);
+    for (int k = 0; k < POOL_SLOTS && have <= POOL_LARGEST
+            && pool.kept + have <= POOL_BYTES; k++) {
+        if (pool.block[k] == NULL) {
+            pool.block[k] = block;
+            pool.kept += have;
+            block = NULL;
+            break;
+        }
+    }
+    PyThread_release_lock(pool.lock);
+    free(block);
+}
+
+static void *pool_calloc(void *context, size_t count, size_t each)
+{
+    if (each != 0 && count > SIZE_MAX / each)
+        return NULL;
+    void *data = pool_malloc(context, count * each);
+    if (data != NULL)
+        memset(data, 0, count * each);
+    return data;
+}
+
+static void *pool_realloc(void *context, void *data, size_t size)
+{
+    if (data == NULL)
+        return pool_malloc(context, size);
+    size_t have = block_size((char *)data - POOL_HEADER) - POOL_HEADER;
+    if (size <= have)
+        return data;
+    void *moved = pool_malloc(context, size);
+    if (moved != NULL) {
+        memcpy(moved, data, have);
+        pool_free(context, data, have);
+    }
+    return moved;
+}
+
+static PyDataMem_Handler pool_handler = {
+    "scrpe_ros_result_pool", 1, {NULL, pool_malloc, pool_calloc, pool_realloc, pool_free}};
+static PyObject *pool_policy;   /* the capsule NumPy takes: "mem_handler" */
+
 static PyObject *new_array(int nd, npy_intp *dims)
 {
-    return PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+    size_t bytes = sizeof(double);
+    for (int k = 0; k < nd; k++)
+        bytes *= (size_t)dims[k];
+    if (bytes < POOL_SMALLEST || bytes > POOL_LARGEST || pool_policy == NULL)
+        return PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+    PyObject *before = PyDataMem_SetHandler(pool_policy);
+    if (before == NULL)
+        return NULL;
+    PyObject *array = PyArray_SimpleNew(nd, dims, NPY_DOUBLE);
+    PyObject *ours = PyDataMem_SetHandler(before);
+    Py_DECREF(before);
+    if (ours == NULL) {
+        Py_XDECREF(array);
+        return NULL;
+    }
+    Py_DECREF(ours);
+    return array;
 }
 
 typedef struct {
@@ -1401,7 +1804,30 @@ done:
     return result;
 }
 
+static PyObject *native_sincos(PyObject *module, PyObject *values)
+{
+    PyArrayObject *x = (PyArrayObject *)PyArray_FROM_OTF(values, NPY_DOUBLE,
+                                                         NPY_ARRAY_IN_ARRAY);
+    if (x == NULL)
+        return NULL;
+    npy_intp n = PyArray_SIZE(x);
+    PyObject *s = PyArray_SimpleNew(1, &n, NPY_DOUBLE), *c = PyArray_SimpleNew(1, &n,
+                                                                               NPY_DOUBLE);
+    PyObject *result = NULL;
+    if (s != NULL && c != NULL) {
+        sincos_values(PyArray_DATA(x), PyArray_DATA((PyArrayObject *)s),
+                      PyArray_DATA((PyArrayObject *)c), n);
+        result = PyTuple_Pack(2, s, c);
+    }
+    Py_DECREF(x);
+    Py_XDECREF(s);
+    Py_XDECREF(c);
+    return result;
+}
+
 static PyMethodDef native_methods[] = {
+    {"sincos", (PyCFunction)native_sincos, METH_O,
+     "sincos(values) -> (sin, cos) of the values (flattened) as a batch computes them."},
     {"run", (PyCFunction)(void (*)(void))native_run, METH_FASTCALL,
      "run(program, uniforms, inputs) -> tuple of the outputs (one configuration)."},
     {NULL}
@@ -1418,6 +1844,12 @@ PyMODINIT_FUNC PyInit__native(void)
     import_array();
     if (PyType_Ready(&ProgramType) < 0 || PyType_Ready(&ModelType) < 0
             || PyType_Ready(&RecorderType) < 0 || PyType_Ready(&BoundType) < 0)
+        return NULL;
+    pool.lock = PyThread_allocate_lock();
+    if (pool.lock == NULL)
+        return PyErr_NoMemory();
+    pool_policy = PyCapsule_New(&pool_handler, "mem_handler", NULL);
+    if (pool_policy == NULL)
         return NULL;
     PyObject *m = PyModule_Create(&native_module);
     if (m == NULL)
