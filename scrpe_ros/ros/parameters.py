@@ -73,6 +73,20 @@ def check_error_names(names: Sequence[str]) -> str:
     return ''
 
 
+def number_array_problem(name: str, values, count: int, what: str) -> str:
+    """Return '' when ``values`` are ``count`` finite numbers (not bools), else why."""
+    if isinstance(values, (str, bytes)) or not hasattr(values, '__len__'):
+        return f'{name} must be an array of {count} numbers, got {values!r}'
+    if len(values) != count:
+        return f'{name} must have {count} values {what}, got {len(values)}'
+    for index, value in enumerate(values):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{name}[{index}] must be a number, got {value!r}'
+        if not math.isfinite(value):
+            return f'{name}[{index}] must be finite, got {value}'
+    return ''
+
+
 def check_error_values(name: str, values: Sequence[float], dof: int,
                        max_error_length: float, max_error_angle: float) -> str:
     """
@@ -89,16 +103,10 @@ def check_error_values(name: str, values: Sequence[float], dof: int,
     layout = ErrorLayout.of_joints(dof)
     part = parameter_slice(name, layout)
     count = len(layout.names[part])
-    if isinstance(values, (str, bytes)) or not hasattr(values, '__len__'):
-        return f'{name} must be an array of {count} numbers, got {values!r}'
-    if len(values) != count:
-        what = '(x, y, z, rx, ry, rz)' if frame else '(one per joint)'
-        return f'{name} must have {count} values {what}, got {len(values)}'
-    for index, value in enumerate(values):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f'{name}[{index}] must be a number, got {value!r}'
-        if not math.isfinite(value):
-            return f'{name}[{index}] must be finite, got {value}'
+    problem = number_array_problem(name, values, count,
+                                   '(x, y, z, rx, ry, rz)' if frame else '(one per joint)')
+    if problem:
+        return problem
     vector = layout.zero_vector()
     vector[part] = values
     violations = small_error_violations(vector, max_error_length, max_error_angle, layout)
@@ -140,16 +148,10 @@ def check_load_values(values, robot: RobotDescription, largest: Sequence[float],
     ``max_error_length`` (m) for a prismatic one. A k other than 0 needs the robot's
     masses (``inertial:``): without them there are no torques for it.
     """
-    name, count = LOAD_PARAMETER, robot.dof
-    if isinstance(values, (str, bytes)) or not hasattr(values, '__len__'):
-        return f'{name} must be an array of {count} numbers, got {values!r}'
-    if len(values) != count:
-        return f'{name} must have {count} values (one per joint), got {len(values)}'
-    for index, value in enumerate(values):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f'{name}[{index}] must be a number, got {value!r}'
-        if not math.isfinite(value):
-            return f'{name}[{index}] must be finite, got {value}'
+    name = LOAD_PARAMETER
+    problem = number_array_problem(name, values, robot.dof, '(one per joint)')
+    if problem:
+        return problem
     if any(values) and not robot.has_masses:
         return (f'{name}: the robot {robot.name!r} has no masses (inertial:), so no gravity '
                 'torques for a load term (all values must be 0)')
