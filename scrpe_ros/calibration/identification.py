@@ -99,10 +99,10 @@ FRAME_NAMES = FRAME_ERROR_NAMES
 #: Most rows the comparison model of ``scrpe identify`` is fitted on (comparison_fit).
 COMPARISON_ROWS = 250
 #: Most residual rows (3 per position-only measurement, 6 with orientations) a fit
-#: takes: its memory grows with the rows (the Jacobians, about 1.5 KB a residual row:
-#: 4.5 KB a position measurement, 14 KB with orientations), so 600 000 (200 000 position
-#: or 100 000 pose measurements) keep it near 1 GB. More are refused
-#: (:func:`check_row_limit`).
+#: takes: its memory grows with the rows (the Jacobians: 1.5 KB a residual row by
+#: their size, about 8 KB a position measurement as make bench measures the whole
+#: process; docs/calibration.md), so 600 000 (200 000 position or 100 000 pose
+#: measurements) keep it within about 2 GB. More are refused (:func:`check_row_limit`).
 MAX_RESIDUAL_ROWS = 600_000
 
 
