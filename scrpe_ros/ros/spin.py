@@ -94,13 +94,15 @@ def spin_events(node) -> None:
     which starves the node's other threads and timers.
     """
     executor = EventsExecutor(context=node.context)
+    # Retired first: a signal may raise out of shutdown() itself, and the frame's end
+    # must not be the executor's.
+    retire(executor)
     executor.add_node(node)
     try:
         while node.context.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     finally:
         executor.shutdown()
-        retire(executor)
 
 
 #: Events executors spun and shut down: kept for the life of the process (:func:`retire`).
