@@ -154,7 +154,7 @@ def test_a_file_without_the_term_clears_it(running, tmp_path):
 
 
 def test_the_standard_parameter_service_sets_the_term(running):
-    robot, _, client, _ = running
+    robot, errors_file, client, _ = running
     result = client.update(error_parameters(ERRORS))
     assert result.successful, result.reason
     request = SetParameters.Request(parameters=[Parameter(
@@ -165,6 +165,11 @@ def test_the_standard_parameter_service_sets_the_term(running):
     q = np.array([1.1, -0.7, 0.25, 0.6])
     np.testing.assert_allclose(corrected(client, robot, q),
                                own_pose(q, LOAD, ERRORS)[:3, 3], rtol=0, atol=1e-9)
+    # Persisted too (on the writer thread: wait for it), so the file is settled for
+    # the tests that compare it before and after a refusal.
+    assert client.spin_until(lambda: read_errors_file(str(errors_file), robot)[1].keys()
+                             == LOAD.keys(), 10)
+    assert_load(read_errors_file(str(errors_file), robot)[1], LOAD)
 
 
 def refused_loads():
